@@ -1,0 +1,180 @@
+# dbw: drive-by-wire HIL gateway. Plain GNU make; see README.md.
+#
+#   make            build every library and program into $(BUILD)
+#   make deps       install what is missing (apt-get as root), make the venv
+#   make test       unit tests, clang build, HIL tests inside hil/vm
+#   make bench      benchmarks (not part of the tests)
+#   make run        exp2 over real SocketCAN with a report
+#   make install    PREFIX/DESTDIR honoured
+#   V=1             show every command
+#
+# Layout: one static library per folder under src/ (and hil/plant); files named
+# *_main.c / *_main.cpp are program entry points and stay out of the libraries.
+
+BUILD    ?= build
+PREFIX   ?= /usr/local
+DESTDIR  ?=
+CC       ?= cc
+CXX      ?= g++
+CFLAGS   ?= -O2 -g
+CXXFLAGS ?= -O2 -g
+LDFLAGS  ?=
+PYTHON   ?= python3
+
+ifeq ($(origin CC),default)
+CC := cc
+endif
+ifeq ($(origin CXX),default)
+CXX := g++
+endif
+
+ifeq ($(V),1)
+Q :=
+msg = @true
+else
+Q := @
+msg = @printf '  %-6s %s\n' $(1) $(2)
+endif
+
+PKGS      := eigen3 nlopt CycloneDDS cmocka inih libsystemd
+PKG_CFLAGS := $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
+PKG_LIBS   := $(shell pkg-config --libs $(PKGS) 2>/dev/null)
+
+WARN      := -Wall -Wextra -Werror
+GEN       := $(BUILD)/gen
+INCS      := -Isrc -Ihil -I$(GEN)
+DEPFLAGS   = -MMD -MP
+ALL_CFLAGS   = -std=c11 -D_GNU_SOURCE $(WARN) $(DEPFLAGS) $(INCS) $(PKG_CFLAGS) $(CFLAGS)
+ALL_CXXFLAGS = -std=c++17 -D_GNU_SOURCE $(WARN) $(DEPFLAGS) $(INCS) $(PKG_CFLAGS) \
+               -fno-exceptions -fno-rtti $(CXXFLAGS)
+LIBS         = $(PKG_LIBS) -lpthread -lm
+
+VENV      := $(BUILD)/venv
+VENV_PY   := $(VENV)/bin/python
+VENV_STAMP := $(VENV)/.stamp-$(shell cksum < tools/requirements.txt | cut -d' ' -f1)
+CANTOOLS  := $(VENV)/bin/cantools
+
+# ---- generated codec (never committed) --------------------------------------
+DBC       := can_dbc/minibaja.dbc
+GEN_CODEC := $(GEN)/minibaja.c $(GEN)/minibaja.h
+
+# ---- libraries: one per folder ---------------------------------------------
+LIBDIRS := src/common src/can src/control src/estimation src/sched src/gateway \
+           src/operator src/sim hil/plant
+srcs_of  = $(filter-out %_main.c %_main.cpp,$(wildcard $(1)/*.c $(1)/*.cpp))
+objs_of  = $(patsubst %,$(BUILD)/obj/%.o,$(basename $(call srcs_of,$(1))))
+libname  = $(BUILD)/lib/libdbw_$(notdir $(1)).a
+
+define LIB_template
+$(call libname,$(1)): $(call objs_of,$(1)) $(if $(filter src/can,$(1)),$(BUILD)/obj/gen/minibaja.o)
+	$$(call msg,AR,$$@)
+	@mkdir -p $$(dir $$@)
+	$(Q)rm -f $$@ && ar rcs $$@ $$^
+endef
+$(foreach d,$(LIBDIRS),$(eval $(call LIB_template,$(d))))
+
+# link order: dependants first
+LINK_ORDER := gateway operator sim plant estimation sched control can common
+ALL_LIBS    = $(foreach l,$(LINK_ORDER),$(BUILD)/lib/libdbw_$(l).a)
+
+# ---- programs ---------------------------------------------------------------
+# name : main source
+PROGRAMS := dbw-gatewayd:src/gateway/gatewayd_main.c \
+            dbw-console:src/operator/console_main.c \
+            dbw-sim:src/sim/sim_main.c \
+            dbw-plant:hil/plant/plant_main.c \
+            dbw-canprobe:src/can/canprobe_main.c
+prog_name = $(word 1,$(subst :, ,$(1)))
+prog_main = $(word 2,$(subst :, ,$(1)))
+EXISTING_PROGRAMS := $(foreach p,$(PROGRAMS),$(if $(wildcard $(call prog_main,$(p))),$(p)))
+BINS := $(foreach p,$(EXISTING_PROGRAMS),$(BUILD)/bin/$(call prog_name,$(p)))
+
+define PROG_template
+$(BUILD)/bin/$(call prog_name,$(1)): $(BUILD)/obj/$(basename $(call prog_main,$(1))).o $$(ALL_LIBS)
+	$$(call msg,LINK,$$@)
+	@mkdir -p $$(dir $$@)
+	$(Q)$$(CXX) $$(LDFLAGS) -o $$@ $$< $$(ALL_LIBS) $$(LIBS)
+endef
+$(foreach p,$(EXISTING_PROGRAMS),$(eval $(call PROG_template,$(p))))
+
+# ---- unit tests: tests/test_<module>.c, cmocka -------------------------------
+TEST_SRCS := $(wildcard tests/test_*.c)
+TEST_BINS := $(patsubst tests/%.c,$(BUILD)/tests/%,$(TEST_SRCS))
+
+$(BUILD)/tests/%: $(BUILD)/obj/tests/%.o $(ALL_LIBS)
+	$(call msg,LINK,$@)
+	@mkdir -p $(dir $@)
+	$(Q)$(CXX) $(LDFLAGS) -o $@ $< $(ALL_LIBS) $(LIBS)
+
+# ---- generic compile rules ---------------------------------------------------
+$(BUILD)/obj/%.o: %.c $(GEN)/minibaja.h
+	$(call msg,CC,$<)
+	@mkdir -p $(dir $@)
+	$(Q)$(CC) $(ALL_CFLAGS) -c -o $@ $<
+
+$(BUILD)/obj/%.o: %.cpp $(GEN)/minibaja.h
+	$(call msg,CXX,$<)
+	@mkdir -p $(dir $@)
+	$(Q)$(CXX) $(ALL_CXXFLAGS) -c -o $@ $<
+
+# cantools' generated code is not ours to lint beyond -Wall -Wextra.
+$(BUILD)/obj/gen/minibaja.o: $(GEN)/minibaja.c $(GEN)/minibaja.h
+	$(call msg,CC,$<)
+	@mkdir -p $(dir $@)
+	$(Q)$(CC) $(ALL_CFLAGS) -c -o $@ $<
+
+$(GEN)/minibaja.c $(GEN)/minibaja.h &: $(DBC) $(VENV_STAMP)
+	$(call msg,GEN,$(DBC))
+	@mkdir -p $(GEN)
+	$(Q)$(CANTOOLS) generate_c_source --database-name minibaja -o $(GEN) $(DBC) >/dev/null
+
+$(VENV_STAMP): tools/requirements.txt
+	$(call msg,VENV,$(VENV))
+	$(Q)rm -rf $(VENV) && $(PYTHON) -m venv $(VENV)
+	$(Q)$(VENV)/bin/pip install -q --disable-pip-version-check -r tools/requirements.txt
+	$(Q)touch $@
+
+# ---- top-level targets -------------------------------------------------------
+.PHONY: all deps test unit-test hil-test clang-build bench run install clean venv
+.DEFAULT_GOAL := all
+
+all: $(BINS) $(TEST_BINS)
+
+venv: $(VENV_STAMP)
+
+deps:
+	$(Q)tools/deps.sh
+	$(Q)$(MAKE) --no-print-directory venv
+
+unit-test: all
+	$(Q)BUILD=$(BUILD) tools/run-tests.sh unit
+
+hil-test: all
+	$(Q)BUILD=$(BUILD) tools/run-tests.sh hil
+
+clang-build:
+	$(Q)$(MAKE) --no-print-directory BUILD=$(BUILD)/clang CC=clang CXX=clang++ all
+
+test: deps
+	$(Q)$(MAKE) --no-print-directory all
+	$(Q)BUILD=$(BUILD) tools/run-tests.sh all
+
+bench: deps
+	$(Q)$(MAKE) --no-print-directory all
+	$(Q)BUILD=$(BUILD) tools/bench.sh
+
+run: deps
+	$(Q)$(MAKE) --no-print-directory all
+	$(Q)hil/run exp2-s-path-r10 --out $(BUILD)/run/exp2
+
+install: all
+	install -d $(DESTDIR)$(PREFIX)/bin
+	$(foreach b,$(filter-out %/dbw-canprobe,$(BINS)),install -m 0755 $(b) $(DESTDIR)$(PREFIX)/bin/ &&) true
+	install -d $(DESTDIR)$(PREFIX)/share/dbw
+	install -m 0644 $(DBC) $(DESTDIR)$(PREFIX)/share/dbw/
+
+clean:
+	rm -rf $(BUILD)
+
+-include $(shell find $(BUILD)/obj -name '*.d' 2>/dev/null)
+.SECONDARY:
