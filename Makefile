@@ -59,7 +59,7 @@ DBC       := can_dbc/minibaja.dbc
 GEN_CODEC := $(GEN)/minibaja.c $(GEN)/minibaja.h
 
 # ---- libraries: one per folder ---------------------------------------------
-LIBDIRS := src/common src/can src/control src/estimation src/sched src/gateway \
+LIBDIRS := src/common src/config src/can src/control src/estimation src/sched src/gateway \
            src/operator src/sim hil/plant
 srcs_of  = $(filter-out %_main.c %_main.cpp,$(wildcard $(1)/*.c $(1)/*.cpp))
 objs_of  = $(patsubst %,$(BUILD)/obj/%.o,$(basename $(call srcs_of,$(1))))
@@ -74,7 +74,7 @@ endef
 $(foreach d,$(LIBDIRS),$(eval $(call LIB_template,$(d))))
 
 # link order: dependants first
-LINK_ORDER := gateway operator sim plant estimation sched control can common
+LINK_ORDER := gateway operator sim plant estimation sched control config can common
 ALL_LIBS    = $(foreach l,$(LINK_ORDER),$(BUILD)/lib/libdbw_$(l).a)
 
 # ---- programs ---------------------------------------------------------------
