@@ -26,6 +26,32 @@ extern "C" {
 
 /* ==== vehicle parameters and models ======================================= */
 
+/* The vehicle (Mini-Baja by default), loaded from a vehicle file by
+ * src/config/dbw_cfg_vehicle and checked by ctl_vehicle_validate(). Symbols of
+ * the paper in brackets. */
+struct ctl_vehicle_params {
+    double mass_kg;                 /* [m] */
+    double yaw_inertia_kg_m2;       /* [Jz] */
+    double cg_to_front_m;           /* [df] CM to front axle */
+    double cg_to_rear_m;            /* [dr] CM to rear axle */
+    double cornering_front_n_rad;   /* [cf] front axle cornering stiffness */
+    double cornering_rear_n_rad;    /* [cr] rear axle cornering stiffness */
+    double kin_length_m;            /* length in theta' = (vf / L) sin(delta), see ctl.h models */
+    double tire_mu;                 /* road friction: lateral force saturates at mu * Fz */
+    double steer_max_rad;           /* |delta| limit of the steering drive */
+    double steer_rate_max_rad_s;    /* steering drive rate limit */
+    double steer_lag_s;             /* first-order time constant of the steering drive */
+    double steer_delay_s;           /* pure input delay of the steering drive */
+    double speed_max_m_s;           /* top speed */
+    double accel_max_m_s2;          /* comfortable acceleration limit (speed loop) */
+    double decel_max_m_s2;          /* bounded deceleration, also for obstacle stops */
+    double jerk_max_m_s3;           /* jerk limit (speed loop) */
+    double drive_force_max_n;       /* traction force at full throttle */
+    double brake_force_max_n;       /* braking force at full brake */
+    double traction_lag_s;          /* first-order lag of throttle and brake */
+    double rolling_resist_n;        /* constant rolling resistance while moving */
+};
+
 /* ==== reference path, abs2Local, Pure-Pursuit approaching path ============= */
 
 /* ==== kinematic LGPC, E-SSPC, dynamic GPC, delay compensation ============= */
