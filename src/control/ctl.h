@@ -52,13 +52,357 @@ struct ctl_vehicle_params {
     double rolling_resist_n;        /* constant rolling resistance while moving */
 };
 
+/* Choice of kin_length_m (the length L in theta' = (vf / L) sin(delta) of (1),
+ * (5), (6), (16)): the paper writes df (CM to front axle). With the guiding point
+ * at the middle of the front axle and vf the speed of that point, the rear axle
+ * moves along the body and the heading rate of a rigid bicycle is exactly
+ * theta' = vf sin(delta) / (df + dr): the wheelbase, not df. The default (and
+ * the Mini-Baja file) therefore sets kin_length_m = df + dr; a scenario that
+ * wants the paper's literal df sets kin_length_m = cg_to_front_m. Every model
+ * and controller reads the length only from kin_length_m. */
+
+/* A planar pose: position of the guiding point (middle of the front axle) and
+ * heading of the body. Also used as a 3-vector state [x, y, theta] and for its
+ * derivative [x', y', theta']. */
+struct ctl_pose {
+    double x_m;
+    double y_m;
+    double theta_rad;
+};
+
+/* Check every field of p: finite, masses/inertia/lengths/stiffnesses/forces/
+ * limits > 0 where physical, lags and delay >= 0, tire_mu in (0, 2],
+ * steer_max_rad in (0, 1.2], kin_length_m within [0.2, 3] * wheelbase.
+ * Returns DBW_OK or DBW_E_RANGE / DBW_E_INVALID_ARG with err->msg naming the
+ * field ("cornering_rear_n_rad = -1 must be > 0"). */
+dbw_status_t ctl_vehicle_validate(const struct ctl_vehicle_params *p, struct dbw_error *err);
+
+/* (10) vmax = sqrt(cr dr (dr + df) / (df m)): the speed below which the
+ * steady-state side-slip gain keeps its sign. p must be valid. */
+double ctl_vmax_m_s(const struct ctl_vehicle_params *p);
+
+/* (9) Ks_beta(v): steady-state side slip per steering angle (beta / delta) of
+ * the linear bicycle (7)/(8) with Fxf = 0; > 0 for v < vmax, 0 at vmax,
+ * < 0 above. Equals G_beta(0) of (22). v_m_s >= 0. */
+double ctl_ks_beta(const struct ctl_vehicle_params *p, double v_m_s);
+
+/* (1) kinematic model, continuous: writes [x', y', theta'] of the guiding
+ * point for front-point speed vf and steering delta. Hot, pure. */
+void ctl_kin_deriv(const struct ctl_vehicle_params *p, const struct ctl_pose *s,
+                   double vf_m_s, double delta_rad, struct ctl_pose *dot);
+
+/* (1) integrated exactly over dt_s with vf and delta held constant (circular
+ * arc; straight line when theta' is ~0). Hot, pure; out may alias s. */
+void ctl_kin_step(const struct ctl_vehicle_params *p, const struct ctl_pose *s,
+                  double vf_m_s, double delta_rad, double dt_s, struct ctl_pose *out);
+
+/* (1) one classical RK4 step of ctl_kin_deriv (for comparison with the exact
+ * step and for tests). Hot, pure; out may alias s. */
+void ctl_kin_step_rk4(const struct ctl_vehicle_params *p, const struct ctl_pose *s,
+                      double vf_m_s, double delta_rad, double dt_s, struct ctl_pose *out);
+
+/* (5) local model: [xL', yL', theta'] = [vf cos(delta), vf sin(delta),
+ * (vf / L) sin(delta)] (independent of the local state). Hot, pure. */
+void ctl_local_deriv(const struct ctl_vehicle_params *p, double vf_m_s, double delta_rad,
+                     struct ctl_pose *dot);
+
+/* (6) small-angle Euler step of the local model over the sample T_s:
+ * xL += vf T, yL += vf T delta, theta += (vf T / L) delta. Hot, pure; out may
+ * alias s. */
+void ctl_local_step(const struct ctl_vehicle_params *p, const struct ctl_pose *s,
+                    double vf_m_s, double delta_rad, double T_s, struct ctl_pose *out);
+
+/* (15)/(16) error model x~(k+1) = A(k) x~(k) + B(k) u~(k) about the reference
+ * (theta_r, delta_r) at speed vf and sample T. A is 3x3 row-major, B is 3x1.
+ * Hot, pure. */
+void ctl_error_model(const struct ctl_vehicle_params *p, double vf_m_s, double T_s,
+                     double theta_r_rad, double delta_r_rad, double A[9], double B[3]);
+
+/* (7)/(8) dynamic linear bicycle, continuous: derivative of [beta, yaw rate] for
+ * speed v at the CM, front traction force Fxf and steering delta.
+ * v_m_s must be > 0 (DBW_E_RANGE otherwise); outputs checked for NaN
+ * (DBW_E_NUMERIC). */
+dbw_status_t ctl_dyn_deriv(const struct ctl_vehicle_params *p, double v_m_s, double fxf_n,
+                           double beta_rad, double yaw_rate_rad_s, double delta_rad,
+                           double *beta_dot_rad_s, double *yaw_acc_rad_s2);
+
+/* The same model as x' = Ac x + Bc delta with x = [beta; yaw rate]:
+ * Ac = [[-a, b], [c, -d]] (row-major), Bc = [e; f] with a..f of (22).
+ * v_m_s > 0. */
+dbw_status_t ctl_dyn_matrices(const struct ctl_vehicle_params *p, double v_m_s, double fxf_n,
+                              double Ac[4], double Bc[2]);
+
+/* (22) transfer matrix from delta to [beta; yaw rate] at one speed:
+ *   G(s) = 1/(s^2 + den[1] s + den[2]) * [num_beta[0] s + num_beta[1];
+ *                                         num_yaw[0]  s + num_yaw[1]]
+ * den = {1, a + d, a d - b c}, num_beta = {e, d e + b f}, num_yaw = {f, a f + c e}. */
+struct ctl_tf22 {
+    double a, b, c, d, e, f;
+    double den[3];
+    double num_beta[2];
+    double num_yaw[2];
+};
+
+/* Fill tf for speed v_m_s > 0 and front traction force fxf_n. DBW_E_RANGE for
+ * v <= 0, DBW_E_NUMERIC for a non-finite result. */
+dbw_status_t ctl_tf22_compute(const struct ctl_vehicle_params *p, double v_m_s, double fxf_n,
+                              struct ctl_tf22 *tf);
+
 /* ==== reference path, abs2Local, Pure-Pursuit approaching path ============= */
+
+/* A reference path: waypoints (x, y[, speed]) smoothed by a natural cubic
+ * spline in chord length, resampled into a dense polyline (spacing
+ * ctl_path_config.ds_m) that carries arc length s, heading and curvature
+ * (curvature from the spline's derivatives). Queries interpolate the dense
+ * samples. Created and destroyed off the hot path (J3); everything else on a
+ * path is hot (no allocation) and the path itself is read-only after create,
+ * so several tasks may read it. The only mutable per-user state is the small
+ * ctl_path_tracker. */
+struct ctl_path;
+
+struct ctl_waypoint {
+    double x_m;
+    double y_m;
+    double speed_m_s; /* read only when ctl_path_create(.., has_speed = 1, ..) */
+};
+
+struct ctl_path_config {
+    double ds_m;            /* dense resampling step, (0, 1]; default 0.05 */
+    double window_back_m;   /* projection window behind the previous s; default 2 */
+    double window_fwd_m;    /* projection window ahead of the previous s; default 6 */
+};
+
+/* Defaults above. */
+void ctl_path_config_default(struct ctl_path_config *cfg);
+
+/* Build a path from n waypoints. Rejects (whole, with the index in err->msg):
+ * wp NULL or n < 2 (DBW_E_INVALID_ARG), a non-finite coordinate or speed, a
+ * negative speed, two consecutive points closer than 1e-6 m (DBW_E_RANGE),
+ * a bad cfg (DBW_E_RANGE), more than 2e6 dense samples (DBW_E_RANGE).
+ * cfg NULL = defaults. Allocates; *out is NULL on failure. */
+dbw_status_t ctl_path_create(const struct ctl_waypoint *wp, size_t n, int has_speed,
+                             const struct ctl_path_config *cfg, struct ctl_path **out,
+                             struct dbw_error *err);
+void ctl_path_destroy(struct ctl_path *path);
+
+/* Total arc length (of the smoothed path) in metres. */
+double ctl_path_length_m(const struct ctl_path *path);
+/* 1 when the waypoints carried speeds. */
+int ctl_path_has_speed(const struct ctl_path *path);
+
+/* A point of the path at arc length s. */
+struct ctl_path_point {
+    double s_m;
+    double x_m;
+    double y_m;
+    double heading_rad;     /* direction of travel, unwrapped along s */
+    double curvature_1_m;   /* signed, > 0 turning left */
+    double speed_m_s;       /* interpolated waypoint speed, 0 without speeds */
+};
+
+/* Point at s (clamped to [0, length]). Hot, pure. */
+void ctl_path_point_at(const struct ctl_path *path, double s_m, struct ctl_path_point *out);
+
+/* Per-user projection state: the previous projection's arc length. Set
+ * initialised = 0 (or call ctl_path_tracker_reset) to force a global search
+ * at the next projection. */
+struct ctl_path_tracker {
+    double s_m;
+    int initialised;
+};
+void ctl_path_tracker_reset(struct ctl_path_tracker *t);
+
+/* Result of a projection. */
+struct ctl_path_proj {
+    struct ctl_path_point pt;  /* nearest point on the path */
+    double lateral_m;          /* signed distance, > 0 when the query is left of the path */
+    double dist_m;             /* |lateral_m| (Euclidean distance to pt) */
+    int at_end;                /* 1 when pt is the path's last point */
+};
+
+/* Nearest point of (x, y). Initialised tracker: search only s in
+ * [t->s_m - window_back_m, t->s_m + window_fwd_m], so a self-crossing path
+ * never makes the projection jump to the other branch; otherwise a global
+ * search. Updates t. Hot (bounded: window / ds samples), no allocation.
+ * DBW_E_INVALID_ARG on NULL or non-finite input. */
+dbw_status_t ctl_path_project(const struct ctl_path *path, struct ctl_path_tracker *t,
+                              double x_m, double y_m, struct ctl_path_proj *out);
+
+/* abs2Local: express world pose w in the local frame of the vehicle pose veh
+ * (origin at veh, x_L along the body heading veh->theta_rad). theta of the
+ * result is wrapped to (-pi, pi]. Hot, pure; out may alias w. */
+void ctl_abs2local(const struct ctl_pose *veh, const struct ctl_pose *w, struct ctl_pose *out);
+/* The inverse: local pose l of vehicle veh back to the world. */
+void ctl_local2abs(const struct ctl_pose *veh, const struct ctl_pose *l, struct ctl_pose *out);
+
+/* Lookahead law (the paper's "adaptive lookahead", its exact law not given):
+ *   Ld = clamp(ld0_m + k_lat * |e|, ld_min_m, ld_max_m)
+ * with e the lateral distance from the vehicle to the path. Fixed lookahead:
+ * k_lat = 0 and ld_min_m <= ld0_m <= ld_max_m (exp1: 5 m). Near the path the
+ * lookahead is short (accurate in corners); far from it, long (gentle approach). */
+struct ctl_lookahead {
+    double ld0_m;
+    double k_lat;
+    double ld_min_m;
+    double ld_max_m;
+};
+
+/* The N2 local reference points of one sample (input of the LGPC), all in the
+ * vehicle's local frame at the time of the call. Index j = 0..n-1 holds the
+ * paper's j + 1 (the point vf T (j + 1) along the approach path). */
+struct ctl_local_ref {
+    int n;
+    double xL_m[CTL_HORIZON_MAX];
+    double yL_m[CTL_HORIZON_MAX];
+    double theta_rad[CTL_HORIZON_MAX];
+    struct ctl_path_proj proj;      /* projection of the vehicle (guiding point) */
+    double lookahead_m;             /* Ld used */
+    struct ctl_pose look_local;     /* lookahead point in the local frame */
+    double arc_curvature_1_m;       /* pure-pursuit arc 2 yL / Ld^2 */
+    double arc_length_m;            /* length of the arc from the vehicle to the lookahead point */
+    int past_end;                   /* 1 when points beyond the path end were extrapolated */
+};
+
+/* Reference Trajectory Generator of one sample (tau1): project the vehicle
+ * pose veh (guiding point, body heading) onto the path (windowed, updates t),
+ * choose Ld by la, find the path point ahead of the projection at Euclidean
+ * distance Ld, and build the approach path: the pure-pursuit circular arc
+ * tangent to the body axis through that point, followed by the path itself
+ * from the lookahead point on (straight extrapolation past the path end).
+ * Points are taken by arc length s_j = (j + 1) vf T along that approach path;
+ * theta is the approach path's tangent direction in the local frame
+ * (continuous along the arc, then the path heading). Hot: no allocation
+ * (bounded by Ld_max / ds + n2 * vf T / ds samples). Rejects NULLs, non-finite
+ * input, n2 outside [1, CTL_HORIZON_MAX], vf_m_s < 0, T_s <= 0, a bad la
+ * (DBW_E_INVALID_ARG / DBW_E_RANGE); output checked for NaN (DBW_E_NUMERIC). */
+dbw_status_t ctl_path_reference(const struct ctl_path *path, struct ctl_path_tracker *t,
+                                const struct ctl_pose *veh, double vf_m_s, double T_s, int n2,
+                                const struct ctl_lookahead *la, struct ctl_local_ref *out);
 
 /* ==== kinematic LGPC, E-SSPC, dynamic GPC, delay compensation ============= */
 
 /* ==== speed loop (tau9, ACC) ================================================ */
 
+/* ACC-style speed loop. A jerk- and acceleration-limited internal reference
+ * (v_ref, a_ref) moves toward the setpoint (clamped to [0, speed_max_m_s]);
+ * the force command is m a_ref + rolling resistance (feed-forward) plus a PI
+ * on v_ref - v (conditional integration = anti-windup), split into throttle
+ * (force > 0) or brake (force < -coast band), never both. An obstacle sets
+ * the target to 0 and brakes at the deceleration needed to stop
+ * stop_margin_m before it, never more than decel_max_m_s2 (jerk-limited).
+ * Public struct so the caller owns the memory: no allocation anywhere. */
+struct ctl_speed_params {
+    double kp_1_s;          /* accel per speed error (1/s); default 1.5 */
+    double ki_1_s2;         /* integral gain (1/s^2); default 0.5 */
+    double integ_max_m_s2;  /* |integral term| bound (m/s^2); default 1.0 */
+    double coast_band_m_s2; /* |negative accel| below this: neither pedal; default 0.05 */
+    double stop_margin_m;   /* obstacle stop this far before it; default 1.0 */
+    double standstill_m_s;  /* below this with v_ref = 0: hold brake; default 0.05 */
+    double hold_brake;      /* brake at standstill [0, 1]; default 0.3 */
+};
+void ctl_speed_params_default(struct ctl_speed_params *sp);
+
+struct ctl_speed {
+    struct ctl_speed_params prm;
+    double mass_kg, accel_max_m_s2, decel_max_m_s2, jerk_max_m_s3, speed_max_m_s;
+    double drive_force_max_n, brake_force_max_n, rolling_resist_n;
+    double v_ref_m_s;       /* internal reference speed */
+    double a_ref_m_s2;      /* internal reference acceleration */
+    double integ_m_s2;      /* integral term */
+};
+
+struct ctl_speed_input {
+    double setpoint_m_s;    /* desired speed (>= 0; clamped to speed_max) */
+    double measured_m_s;    /* measured longitudinal speed */
+    int obstacle;           /* 1: obstacle ahead, stop */
+    double obstacle_dist_m; /* distance to it; <= 0 or inf = unknown (brake at decel_max) */
+};
+
+struct ctl_speed_output {
+    double throttle;        /* [0, 1] */
+    double brake;           /* [0, 1]; throttle and brake are never both > 0 */
+    double v_ref_m_s;
+    double a_ref_m_s2;
+    double force_cmd_n;     /* signed force wanted before the pedal split */
+};
+
+/* Initialise s from the vehicle (mass, limits, forces) and prm (NULL =
+ * defaults), reference at rest. Validates both (DBW_E_RANGE with the field). */
+dbw_status_t ctl_speed_init(struct ctl_speed *s, const struct ctl_vehicle_params *veh,
+                            const struct ctl_speed_params *prm, struct dbw_error *err);
+/* Restart the reference at the measured speed (a_ref = 0, integral = 0). */
+void ctl_speed_reset(struct ctl_speed *s, double v_m_s);
+/* One period of tau9 (dt_s in (0, 1]). Hot: pure apart from s, no allocation.
+ * DBW_E_INVALID_ARG on NULL or non-finite input (s unchanged); outputs checked
+ * for NaN (DBW_E_NUMERIC). */
+dbw_status_t ctl_speed_step(struct ctl_speed *s, const struct ctl_speed_input *in, double dt_s,
+                            struct ctl_speed_output *out);
+
 /* ==== nonlinear plant (shared by dbw-sim and dbw-plant) ==================== */
+
+/* The vehicle as a nonlinear plant, one implementation for dbw-sim and for the
+ * HIL emulator dbw-plant. Actuators of both kinds:
+ *   steering: command -> pure delay steer_delay_s -> clamp to steer_max_rad ->
+ *     first-order lag steer_lag_s with rate limit steer_rate_max_rad_s;
+ *   traction: throttle * drive_force_max_n and brake * brake_force_max_n, each
+ *     through a first-order lag traction_lag_s; drive on the rear axle, brake
+ *     split by static axle load; brake and rolling resistance oppose motion
+ *     and never reverse the vehicle (speed >= 0).
+ * CTL_PLANT_DYNAMIC: planar bicycle at the CM with states u, vy, yaw rate;
+ *   tire lateral force Fy = -Fmax tanh(C alpha / Fmax), Fmax = tire_mu * Fz of
+ *   the axle (static load), so the linear part is (7)/(8) and side slip grows
+ *   beyond the linear model near saturation. Below 0.3 m/s it is the kinematic
+ *   bicycle, above 0.6 m/s fully dynamic, blended between (no division by
+ *   speed at rest).
+ * CTL_PLANT_KINEMATIC: model (1) for the guiding point, vf = u / cos(delta).
+ * Integration: RK4 with fixed sub-steps of at most 1 ms inside each
+ * ctl_plant_step (deterministic: same inputs, same outputs). */
+enum ctl_plant_kind {
+    CTL_PLANT_KINEMATIC = 0,
+    CTL_PLANT_DYNAMIC = 1,
+};
+
+struct ctl_plant;
+
+struct ctl_plant_state {
+    double t_s;                 /* plant time since reset */
+    double x_m, y_m, theta_rad; /* guiding point (middle of the front axle), body heading */
+    double cg_x_m, cg_y_m;      /* centre of mass */
+    double speed_m_s;           /* longitudinal body speed u (what a wheel-speed sensor sees) */
+    double vf_m_s;              /* speed of the guiding point (vf of model (1)) */
+    double lat_vel_m_s;         /* lateral velocity vy at the CM */
+    double beta_rad;            /* side slip at the CM, atan2(vy, u); 0 at rest */
+    double yaw_rate_rad_s;
+    double accel_m_s2;          /* longitudinal acceleration u' (last sub-step) */
+    double lat_accel_m_s2;      /* lateral acceleration at the CM (last sub-step) */
+    double steer_rad;           /* actual steering angle */
+    double steer_rate_rad_s;    /* its rate (last sub-step) */
+    double steer_cmd_delayed_rad; /* command now acting after the delay (clamped) */
+    double drive_force_n;       /* lagged traction force */
+    double brake_force_n;       /* lagged brake force */
+};
+
+/* Allocate a plant for valid params (copied) of the given kind, at rest at
+ * the origin. Allocates (delay line included). */
+dbw_status_t ctl_plant_create(const struct ctl_vehicle_params *p, enum ctl_plant_kind kind,
+                              struct ctl_plant **out, struct dbw_error *err);
+void ctl_plant_destroy(struct ctl_plant *plant);
+/* Place the guiding point at pose, longitudinal speed speed_m_s >= 0, straight
+ * wheels, actuators settled (drive force = rolling resistance if moving, so a
+ * coasting start is steady), delay line filled with 0, t = 0. */
+dbw_status_t ctl_plant_reset(struct ctl_plant *plant, const struct ctl_pose *pose,
+                             double speed_m_s);
+/* Advance by dt_s in (0, 1] s holding the commands: steer_cmd_rad (finite,
+ * clamped by the drive), throttle and brake in [0, 1]. Rejects bad input
+ * whole (DBW_E_INVALID_ARG / DBW_E_RANGE, state unchanged); DBW_E_NUMERIC if
+ * the state became non-finite. Hot: no allocation. */
+dbw_status_t ctl_plant_step(struct ctl_plant *plant, double steer_cmd_rad, double throttle,
+                            double brake, double dt_s);
+/* Copy the current state. */
+void ctl_plant_state(const struct ctl_plant *plant, struct ctl_plant_state *out);
+/* The kind and the parameters the plant was created with. */
+enum ctl_plant_kind ctl_plant_kind_of(const struct ctl_plant *plant);
+const struct ctl_vehicle_params *ctl_plant_params(const struct ctl_plant *plant);
 
 #ifdef __cplusplus
 }
