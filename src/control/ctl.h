@@ -281,6 +281,372 @@ dbw_status_t ctl_path_reference(const struct ctl_path *path, struct ctl_path_tra
 
 /* ==== kinematic LGPC, E-SSPC, dynamic GPC, delay compensation ============= */
 
+/* Overview (owner: ctl_qp.cpp, ctl_lgpc.cpp, ctl_essp.cpp, ctl_dyn.cpp,
+ * ctl_delay.cpp).
+ * - A law (ctl_lgpc_law, ctl_dyn_schedule) is a value built by a design call
+ *   (the paper's J2: may allocate, preemptible, run in the background) and
+ *   read by the per-sample step (tau1 / tau8: hot). Laws have fixed-size
+ *   storage, so ctl_*_copy(dst, src) into a preallocated slot never allocates:
+ *   J2 designs into a spare law, the daemon copies or swaps it in atomically.
+ * - A controller state (ctl_lgpc, ctl_essp, ctl_dyn) holds what one loop
+ *   remembers between samples (past command, the ring of commands not yet
+ *   acted on, past outputs, the QP workspace). Created off the hot path.
+ * - Every step validates its whole input first (bad input: nothing changes,
+ *   DBW_E_INVALID_ARG / DBW_E_RANGE and a reason), checks its outputs for NaN
+ *   (DBW_E_NUMERIC), never allocates, and reports the floating-point
+ *   operations it executed (counted from the sizes actually used), so the
+ *   cost of E-SSPC and LGPC can be compared in operations, not wall time.
+ * - On a QP failure (infeasible, iteration bound, numerical), the step
+ *   returns the status with a reason, outputs the previous command
+ *   (d_delta = 0) and keeps its state: the caller falls back safely. */
+
+/* Maximum input delay of the steering drive, in samples of the loop. */
+#define CTL_DELAY_MAX 32
+/* Maximum general (non-box) rows of a QP; its variables are <= CTL_HORIZON_MAX. */
+#define CTL_QP_ROWS_MAX (2 * CTL_HORIZON_MAX)
+/* Maximum grid points of the dynamic GPC gain schedule. */
+#define CTL_DYN_GRID_MAX 32
+
+/* ---- dense convex QP (Goldfarb-Idnani dual active set) ------------------- */
+
+/*   min 1/2 x' H x + g' x   s.t.  lb <= x <= ub,  lbA <= A x <= ubA
+ * n <= CTL_HORIZON_MAX variables, m <= CTL_QP_ROWS_MAX general rows, each row
+ * and each box entry two-sided (use -INFINITY / INFINITY for a missing side;
+ * lb < ub required, no equalities). H symmetric positive definite.
+ * Multipliers: H x + g + lam_box + A' lam_A = 0 at the solution, with
+ * lam > 0 where the upper side is active, < 0 where the lower side is. */
+struct ctl_qp_problem {
+    int n;
+    int m;
+    const double *H;   /* n x n, row-major */
+    const double *g;   /* n */
+    const double *lb;  /* n, or NULL: no box */
+    const double *ub;  /* n, or NULL: no box (lb and ub NULL together) */
+    const double *A;   /* m x n, row-major (NULL when m = 0) */
+    const double *lbA; /* m */
+    const double *ubA; /* m */
+};
+
+enum ctl_qp_reason {
+    CTL_QP_SOLVED = 0,       /* optimal; unconstrained_feasible tells which kind */
+    CTL_QP_BAD_INPUT,        /* sizes, NULLs, NaN, lb >= ub (DBW_E_INVALID_ARG/RANGE) */
+    CTL_QP_NOT_CONVEX,       /* H not positive definite (DBW_E_NUMERIC) */
+    CTL_QP_INFEASIBLE,       /* the constraints admit no x (DBW_E_INFEASIBLE) */
+    CTL_QP_MAX_ITER,         /* iteration bound reached (DBW_E_NUMERIC) */
+    CTL_QP_DEPENDENT,        /* numerically dependent active constraints (DBW_E_NUMERIC) */
+    CTL_QP_NAN,              /* a NaN appeared in the iterates (DBW_E_NUMERIC) */
+};
+
+/* What one solve did. */
+struct ctl_qp_info {
+    dbw_status_t status;
+    enum ctl_qp_reason reason;
+    int unconstrained_feasible; /* 1: the unconstrained minimiser met every bound */
+    int active_set_size;        /* active constraints at the solution */
+    int iterations;             /* constraint additions + removals */
+    uint64_t flops;             /* floating-point operations of the solve */
+};
+
+/* Workspace of fixed maximum size (no allocation after create). */
+struct ctl_qp;
+struct ctl_qp *ctl_qp_create(void);      /* NULL on allocation failure */
+void ctl_qp_destroy(struct ctl_qp *qp);
+/* Iteration bound (additions + removals); <= 0 restores the default
+ * 4 * (n + 2 m) + 10. */
+void ctl_qp_set_max_iter(struct ctl_qp *qp, int max_iter);
+
+/* Solve p (factorises H, then the dual active set from the unconstrained
+ * minimiser). x (n) receives the solution; lam_box (n) and lam_A (m) the
+ * multipliers (either may be NULL). info may be NULL. Hot: no allocation.
+ * On failure x holds the last iterate only if finite, else zeros, and the
+ * status/reason/err say why. */
+dbw_status_t ctl_qp_solve(struct ctl_qp *qp, const struct ctl_qp_problem *p, double *x,
+                          double *lam_box, double *lam_A, struct ctl_qp_info *info,
+                          struct dbw_error *err);
+
+/* ---- kinematic LGPC (17)-(21) on the CARIMA model (19) of (6) ------------ */
+
+/* Design parameters of one LGPC law. Outputs yL (horizon n2_y) and theta
+ * (horizon n2_theta), one input delta, decision d_delta(k .. k+nu-1).
+ * Delay compensation (delay_comp = 1): the prediction model gets the steering
+ * drive, as Autoware's MPC does: the actual steering follows the command
+ * through a pure delay d = round(steer_delay_s / sample_s) samples and a
+ * first-order lag a = exp(-sample_s / steer_lag_s):
+ *   s(k) = a s(k-1) + (1 - a) u(k - d),  yL(k+1) = yL(k) + vf T s(k), ...
+ * G becomes the step response of that model, and the free response starts
+ * from the state propagated through the commands already sent but not yet
+ * acted on (a ring of the last d commands) and the actual steering (measured
+ * or modelled). delay_comp = 0 is the paper's model (6) exactly. */
+struct ctl_lgpc_config {
+    int n2_y;                   /* N2yL, 1 .. CTL_HORIZON_MAX */
+    int n2_theta;               /* N2theta, 0 .. CTL_HORIZON_MAX */
+    int nu;                     /* Nu, 1 .. min(CTL_HORIZON_MAX, max(n2_y, n2_theta)) */
+    double q_y;                 /* Qb weight of yL, >= 0 */
+    double q_theta;             /* Qb weight of theta, >= 0 (not both 0) */
+    double r;                   /* Rb (scalar weight of d_delta^2), > 0 */
+    double sample_s;            /* T, (0, 1] */
+    double length_m;            /* L of theta' = (vf / L) sin(delta): vehicle kin_length_m */
+    int constrained;            /* 1: exact QP every sample; 0: analytic law (21) only */
+    double steer_max_rad;       /* delta_max (> 0), used when constrained */
+    double steer_step_max_rad;  /* d_delta_max per sample (> 0), used when constrained */
+    int delay_comp;             /* 1: model the steering delay and lag (see above) */
+    double steer_lag_s;         /* first-order lag time constant, >= 0 (delay_comp) */
+    double steer_delay_s;       /* pure delay, >= 0, <= CTL_DELAY_MAX samples (delay_comp) */
+    int qp_max_iter;            /* 0: default bound */
+};
+
+/* Defaults from the paper's experiment 2 (N2 = [30 30], Nu = 30, Q = I,
+ * R = 10) with the vehicle's length and limits (d_delta_max =
+ * steer_rate_max_rad_s * sample_s), constrained, delay compensation off with
+ * the vehicle's lag and delay filled in. vp may be NULL (L = 1 m, 0.5 rad,
+ * 0.5 rad/s, no lag). */
+void ctl_lgpc_config_default(struct ctl_lgpc_config *cfg, const struct ctl_vehicle_params *vp,
+                             double sample_s);
+
+/* A designed law for one speed: G, the free-response model, the gain row k
+ * (first row of (G' Qb G + Rb)^-1 G' Qb), and what the exact constrained
+ * step needs (G' Qb, the inverse Cholesky factor of the QP Hessian). */
+struct ctl_lgpc_law;
+struct ctl_lgpc_law *ctl_lgpc_law_create(void); /* empty law; NULL on allocation failure */
+void ctl_lgpc_law_destroy(struct ctl_lgpc_law *law);
+
+/* J2: design law for cfg at speed vf_m_s (> 0, finite). Rejects a bad cfg
+ * whole with the field named (law unchanged). Does not allocate (all storage
+ * is in the law) but is O(Nu^3 + Nu^2 Ny): not for the hot path. */
+dbw_status_t ctl_lgpc_law_design(struct ctl_lgpc_law *law, const struct ctl_lgpc_config *cfg,
+                                 double vf_m_s, struct dbw_error *err);
+/* Copy a designed (or empty) law into a preallocated one. Hot-safe: no
+ * allocation, copies only the used sizes. */
+void ctl_lgpc_law_copy(struct ctl_lgpc_law *dst, const struct ctl_lgpc_law *src);
+/* 1 when law is designed and |vf_m_s - designed speed| <= tol_m_s, else 0
+ * (then J2 should redesign). Hot. */
+int ctl_lgpc_law_valid_for(const struct ctl_lgpc_law *law, double vf_m_s, double tol_m_s);
+/* Designed speed (NaN when empty). */
+double ctl_lgpc_law_speed(const struct ctl_lgpc_law *law);
+/* The configuration the law was designed with (zeros when empty). */
+void ctl_lgpc_law_config(const struct ctl_lgpc_law *law, struct ctl_lgpc_config *cfg);
+/* The gain row k of (21): k[0 .. n2_y-1] for yL, k[n2_y .. n2_y+n2_theta-1]
+ * for theta. cap = room in k. Writes *n. DBW_E_STATE if empty, DBW_E_RANGE
+ * if cap is too small. */
+dbw_status_t ctl_lgpc_law_gain(const struct ctl_lgpc_law *law, double *k, size_t cap, int *n);
+/* The step-response matrix G, row-major rows = n2_y + n2_theta, cols = nu
+ * (rows 0 .. n2_y-1: yL(k+1 ..), then theta(k+1 ..)). */
+dbw_status_t ctl_lgpc_law_step_matrix(const struct ctl_lgpc_law *law, double *G, size_t cap,
+                                      int *rows, int *cols);
+
+/* Per-loop LGPC state: the previous command u(k-1), the ring of commands not
+ * yet acted on, the modelled actual steering, QP workspace. */
+struct ctl_lgpc;
+struct ctl_lgpc *ctl_lgpc_create(void);   /* NULL on allocation failure */
+void ctl_lgpc_destroy(struct ctl_lgpc *c);
+/* Restart with the steering at rest at steer_rad: u(k-1), the delay ring
+ * and the modelled actual steering all set to it. */
+void ctl_lgpc_reset(struct ctl_lgpc *c, double steer_rad);
+
+/* One sample's input, all in the vehicle's local frame (the paper's frame:
+ * the vehicle is at its origin, so y_m = theta_rad = 0 unless the caller
+ * uses another frame). */
+struct ctl_lgpc_input {
+    double y_m;                   /* yL(k) */
+    double theta_rad;             /* theta(k) */
+    const double *y_ref_m;        /* yr(k+1 .. k+n2_y): n2_y values (ctl_local_ref.yL_m) */
+    const double *theta_ref_rad;  /* thetar(k+1 .. k+n2_theta) (ctl_local_ref.theta_rad); NULL if n2_theta = 0 */
+    int has_steer_measured;       /* delay_comp: 1 when steer_measured_rad is valid */
+    double steer_measured_rad;    /* actual steering angle now (else the model's estimate is used) */
+    int want_plan;                /* 1: fill steer_plan_rad also when unconstrained */
+};
+
+struct ctl_lgpc_output {
+    double steer_rad;             /* delta(k) = delta(k-1) + d_delta(k): the command */
+    double steer_step_rad;        /* d_delta(k) */
+    struct ctl_qp_info qp;        /* constrained: the QP; unconstrained: status only */
+    int n_plan;                   /* entries in steer_plan_rad (nu), 0 if not computed */
+    double steer_plan_rad[CTL_HORIZON_MAX]; /* planned delta(k .. k+nu-1): the kinematic horizon */
+    uint64_t flops;               /* floating-point operations of this step (QP included) */
+};
+
+/* tau1: one LGPC sample with law: free response f from the (delay-
+ * propagated) local state and past commands, then d_delta = k (yr - f)
+ * (unconstrained law) or the exact QP (constrained law; the analytic
+ * solution when it meets every bound, flagged in out->qp). Updates c
+ * (u(k-1) = out->steer_rad, ring) only on success. Hot: no allocation. */
+dbw_status_t ctl_lgpc_step(struct ctl_lgpc *c, const struct ctl_lgpc_law *law,
+                           const struct ctl_lgpc_input *in, struct ctl_lgpc_output *out,
+                           struct dbw_error *err);
+
+/* The constrained QP that ctl_lgpc_step would solve for (c, law, in), in
+ * ctl_qp_problem form (for tests and the OSQP comparison of the bench).
+ * Buffers: H nu*nu, g nu, lb/ub nu, A nu*nu, lbA/ubA nu (caller-owned, at
+ * least CTL_HORIZON_MAX^2 / CTL_HORIZON_MAX each); p's pointers are set to
+ * them. Does not change c. */
+struct ctl_qp_buffers {
+    double H[CTL_HORIZON_MAX * CTL_HORIZON_MAX];
+    double g[CTL_HORIZON_MAX];
+    double lb[CTL_HORIZON_MAX];
+    double ub[CTL_HORIZON_MAX];
+    double A[CTL_QP_ROWS_MAX * CTL_HORIZON_MAX];
+    double lbA[CTL_QP_ROWS_MAX];
+    double ubA[CTL_QP_ROWS_MAX];
+};
+dbw_status_t ctl_lgpc_qp(const struct ctl_lgpc *c, const struct ctl_lgpc_law *law,
+                         const struct ctl_lgpc_input *in, struct ctl_qp_buffers *buf,
+                         struct ctl_qp_problem *p, struct dbw_error *err);
+
+/* Operation count of one unconstrained LGPC step at these sizes (the same
+ * number ctl_lgpc_step reports for an unconstrained law). */
+uint64_t ctl_lgpc_flops_unconstrained(const struct ctl_lgpc_config *cfg);
+
+/* ---- E-SSPC (11)-(16): error-model state-space MPC ----------------------- */
+
+/* Successive linearisation along the reference each sample: A(k+i), B(k+i)
+ * of (15)/(16) (ctl_error_model) at the reference's theta_r, delta_r;
+ * predictions (12)-(13) x^ = Px x~(k) + Hx u~ over n2 steps (u~ held after
+ * nu); cost (11) with Qa = diag(q_x, q_y, q_theta) per step, Ra = r, target
+ * x~r = 0, u~r = 0; unconstrained solution (14), or the QP with
+ * |delta_r + u~| <= steer_max_rad and |delta(k+i) - delta(k+i-1)| <=
+ * steer_step_max_rad. */
+struct ctl_essp_config {
+    int n2;                     /* 1 .. CTL_HORIZON_MAX */
+    int nu;                     /* 1 .. n2 */
+    double q_x, q_y, q_theta;   /* Qa diagonal, >= 0, not all 0 */
+    double r;                   /* Ra, > 0 */
+    double sample_s;            /* T */
+    int constrained;
+    double steer_max_rad;
+    double steer_step_max_rad;
+    int qp_max_iter;            /* 0: default */
+};
+
+struct ctl_essp;
+/* Validate cfg and vp (copied) and allocate the state (fixed sizes). */
+dbw_status_t ctl_essp_create(const struct ctl_essp_config *cfg,
+                             const struct ctl_vehicle_params *vp, struct ctl_essp **out,
+                             struct dbw_error *err);
+void ctl_essp_destroy(struct ctl_essp *e);
+void ctl_essp_reset(struct ctl_essp *e, double steer_rad);
+
+struct ctl_essp_input {
+    double vf_m_s;               /* speed of the guiding point, > 0 */
+    struct ctl_pose vehicle;     /* world pose now */
+    const struct ctl_pose *ref;  /* reference robot (2) at k .. k+n2: n2 + 1 poses */
+    const double *ref_steer_rad; /* its input delta_r(k .. k+n2-1): n2 values */
+};
+
+struct ctl_essp_output {
+    double steer_rad;            /* delta(k) = delta_r(k) + u~(k) */
+    double steer_err_rad;        /* u~(k) */
+    struct ctl_qp_info qp;
+    uint64_t flops;
+};
+
+/* One E-SSPC sample. Hot: no allocation. */
+dbw_status_t ctl_essp_step(struct ctl_essp *e, const struct ctl_essp_input *in,
+                           struct ctl_essp_output *out, struct dbw_error *err);
+
+/* ---- dynamic cascade GPC on [beta; yaw rate] from (22) ------------------- */
+
+/* One input (delta), two outputs [beta; yaw rate], model (22) discretised
+ * at sample_s with a zero-order hold, GPC on its CARIMA form (free response
+ * by the Diophantine-free recursion of A(z^-1) Delta), designed for each
+ * point of a uniform speed grid [speed_min, speed_max] (gain schedule, J2);
+ * the step uses the grid point nearest to the current speed. */
+struct ctl_dyn_config {
+    int n2_beta;                /* paper: 10 */
+    int n2_yaw;                 /* paper: 10 */
+    int nu;                     /* paper: 10 */
+    double q_beta, q_yaw;       /* paper: Q = I */
+    double r;                   /* paper: 0.5 */
+    double sample_s;            /* dynamic sample time */
+    double speed_min_m_s;       /* below: no dynamic law (DBW_E_RANGE, use kinematic only) */
+    double speed_max_m_s;       /* top of the grid */
+    int grid_n;                 /* 1 .. CTL_DYN_GRID_MAX points */
+    double fxf_n;               /* front traction force Fxf in (22) (0: rear drive) */
+    double steer_max_rad;       /* |delta| bound used by the step's QP when constrained */
+    double steer_step_max_rad;
+    int constrained;
+};
+void ctl_dyn_config_default(struct ctl_dyn_config *cfg, const struct ctl_vehicle_params *vp,
+                            double sample_s);
+
+struct ctl_dyn_schedule;
+struct ctl_dyn_schedule *ctl_dyn_schedule_create(void);
+void ctl_dyn_schedule_destroy(struct ctl_dyn_schedule *s);
+/* J2: design every grid point for vehicle vp. Rejects bad input whole. */
+dbw_status_t ctl_dyn_schedule_design(struct ctl_dyn_schedule *s, const struct ctl_dyn_config *cfg,
+                                     const struct ctl_vehicle_params *vp, struct dbw_error *err);
+void ctl_dyn_schedule_copy(struct ctl_dyn_schedule *dst, const struct ctl_dyn_schedule *src);
+/* Index of the grid point used at speed v (-1 below speed_min or empty). */
+int ctl_dyn_schedule_index(const struct ctl_dyn_schedule *s, double v_m_s);
+/* Step response (of the discretised model) at grid point i: g_beta[j],
+ * g_yaw[j] = output j + 1 samples after a unit step of delta, j < n. */
+dbw_status_t ctl_dyn_schedule_step_response(const struct ctl_dyn_schedule *s, int i,
+                                            double *g_beta, double *g_yaw, int n);
+
+struct ctl_dyn;
+struct ctl_dyn *ctl_dyn_create(void);
+void ctl_dyn_destroy(struct ctl_dyn *d);
+/* Restart: past outputs set to (beta, yaw rate), past command to steer_rad. */
+void ctl_dyn_reset(struct ctl_dyn *d, double steer_rad, double beta_rad, double yaw_rate_rad_s);
+
+struct ctl_dyn_input {
+    double speed_m_s;            /* speed at the CM */
+    double beta_rad;             /* side slip now (measured or estimated) */
+    double yaw_rate_rad_s;       /* yaw rate now */
+    const double *beta_ref_rad;  /* beta references (k+1 .. k+n2_beta) */
+    const double *yaw_ref_rad_s; /* yaw-rate references (k+1 .. k+n2_yaw) */
+};
+
+struct ctl_dyn_output {
+    double steer_rad;
+    double steer_step_rad;
+    int grid_index;
+    double grid_speed_m_s;
+    struct ctl_qp_info qp;
+    uint64_t flops;
+};
+
+/* tau8: one dynamic GPC sample. DBW_E_RANGE "speed below the dynamic
+ * minimum" when v < speed_min (out->steer_rad = previous command; the caller
+ * uses the kinematic loop only). Hot: no allocation. */
+dbw_status_t ctl_dyn_step(struct ctl_dyn *d, const struct ctl_dyn_schedule *s,
+                          const struct ctl_dyn_input *in, struct ctl_dyn_output *out,
+                          struct dbw_error *err);
+
+/* Cascade: references of the dynamic loop from the kinematic horizon. The
+ * planned steering plan[0 .. n_plan-1] (one value per kin_sample_s, e.g.
+ * ctl_lgpc_output.steer_plan_rad) is held over each kinematic sample and
+ * sampled at dyn_sample_s; each value maps to the kinematic bicycle's
+ * beta = atan(dr tan(delta) / L) and yaw rate = (vf / L) sin(delta).
+ * Fills n_beta and n_yaw references (time k+1 ..). Hot, pure. */
+dbw_status_t ctl_dyn_refs_from_plan(const struct ctl_vehicle_params *vp, double vf_m_s,
+                                    const double *plan, int n_plan, double kin_sample_s,
+                                    double dyn_sample_s, double *beta_ref, int n_beta,
+                                    double *yaw_ref, int n_yaw);
+
+/* ---- delay compensation (steering drive) --------------------------------- */
+
+/* The steering drive as the controllers model it: pure delay of d samples
+ * then a first-order lag a = exp(-T / lag): s(k) = a s(k-1) + (1-a) u(k-d).
+ * A fixed ring of the last CTL_DELAY_MAX commands. Public struct (no
+ * allocation); used inside ctl_lgpc and usable on its own. */
+struct ctl_steer_model {
+    int delay_n;                      /* d */
+    double lag_a;                     /* a in [0, 1) */
+    double steer_rad;                 /* modelled actual steering s(k-1) */
+    int head;                         /* ring position of the oldest command */
+    double ring[CTL_DELAY_MAX];       /* u(k-d) .. u(k-1) from head on */
+};
+/* Set up for sample T, lag, delay (rounded to samples): DBW_E_RANGE when the
+ * delay exceeds CTL_DELAY_MAX samples or an argument is not finite/positive. */
+dbw_status_t ctl_steer_model_init(struct ctl_steer_model *m, double sample_s, double lag_s,
+                                  double delay_s, double steer_rad, struct dbw_error *err);
+/* Advance one sample with the command u(k) just sent: s(k) from u(k-d),
+ * then push u(k). Returns s(k). Hot. */
+double ctl_steer_model_push(struct ctl_steer_model *m, double u_rad);
+/* Command acting i samples ahead (0 = now: u(k-d)); for i >= d returns
+ * u_hold (the future command). Hot. */
+double ctl_steer_model_pending(const struct ctl_steer_model *m, int i, double u_hold);
+
 /* ==== speed loop (tau9, ACC) ================================================ */
 
 /* ACC-style speed loop. A jerk- and acceleration-limited internal reference
