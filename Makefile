@@ -58,6 +58,20 @@ CANTOOLS  := $(VENV)/bin/cantools
 DBC       := can_dbc/minibaja.dbc
 GEN_CODEC := $(GEN)/minibaja.c $(GEN)/minibaja.h
 
+# ---- operator IDL (issue 6): idlc -> $(GEN)/dbw_msgs.{c,h}, into libdbw_operator.a
+IDL_OP    := src/operator/dbw_msgs.idl
+IDLC      ?= idlc
+$(GEN)/dbw_msgs.c $(GEN)/dbw_msgs.h &: $(IDL_OP)
+	$(call msg,IDLC,$(IDL_OP))
+	@mkdir -p $(GEN)
+	$(Q)$(IDLC) -o $(GEN) $(IDL_OP)
+$(BUILD)/obj/gen/dbw_msgs.o: $(GEN)/dbw_msgs.c $(GEN)/dbw_msgs.h
+	$(call msg,CC,$<)
+	@mkdir -p $(dir $@)
+	$(Q)$(CC) $(ALL_CFLAGS) -c -o $@ $<
+# the generated header exists before any object that may include it
+$(patsubst %.c,$(BUILD)/obj/%.o,$(wildcard src/operator/*.c src/gateway/*.c tests/op_*.c tests/test_op_*.c)): $(GEN)/dbw_msgs.h
+
 # ---- libraries: one per folder ---------------------------------------------
 LIBDIRS := src/common src/config src/can src/control src/estimation src/sched src/gateway \
            src/operator src/sim hil/plant
@@ -66,7 +80,7 @@ objs_of  = $(patsubst %,$(BUILD)/obj/%.o,$(basename $(call srcs_of,$(1))))
 libname  = $(BUILD)/lib/libdbw_$(notdir $(1)).a
 
 define LIB_template
-$(call libname,$(1)): $(call objs_of,$(1)) $(if $(filter src/can,$(1)),$(BUILD)/obj/gen/minibaja.o)
+$(call libname,$(1)): $(call objs_of,$(1)) $(if $(filter src/can,$(1)),$(BUILD)/obj/gen/minibaja.o) $(if $(filter src/operator,$(1)),$(BUILD)/obj/gen/dbw_msgs.o)
 	$$(call msg,AR,$$@)
 	@mkdir -p $$(dir $$@)
 	$(Q)rm -f $$@ && ar rcs $$@ $$^
@@ -83,7 +97,8 @@ PROGRAMS := dbw-gatewayd:src/gateway/gatewayd_main.c \
             dbw-console:src/operator/console_main.c \
             dbw-sim:src/sim/sim_main.c \
             dbw-plant:hil/plant/plant_main.c \
-            dbw-canprobe:src/can/canprobe_main.c
+            dbw-canprobe:src/can/canprobe_main.c \
+            dbw-op-peer:tests/op_peer_main.c
 prog_name = $(word 1,$(subst :, ,$(1)))
 prog_main = $(word 2,$(subst :, ,$(1)))
 EXISTING_PROGRAMS := $(foreach p,$(PROGRAMS),$(if $(wildcard $(call prog_main,$(p))),$(p)))
