@@ -1,6 +1,6 @@
 #!/bin/sh
 # tools/run-tests.sh MODE: run the test suite and print one summary line.
-#   unit         every $BUILD/tests/test_* (cmocka, TAP output)
+#   unit         every $BUILD/tests/test_* (cmocka, TAP output) and tests/test_*.sh
 #   hil          tests/hil/test_*.sh inside one hil/vm boot
 #   hil-inside   (used by hil): the HIL scripts, run where vcan exists
 #   all          unit + clang build + hil
@@ -52,6 +52,10 @@ unit() {
     for t in "$BUILD"/tests/test_*; do
         [ -x "$t" ] || continue
         CMOCKA_MESSAGE_OUTPUT=TAP run_tap "$(basename "$t")" "$t"
+    done
+    for t in tests/test_*.sh; do
+        [ -f "$t" ] || continue
+        BUILD=$BUILD run_tap "$(basename "$t" .sh)" sh "$t"
     done
 }
 
