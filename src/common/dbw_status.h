@@ -9,6 +9,10 @@
 
 #include <stddef.h>
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef enum dbw_status {
     DBW_OK = 0,
     DBW_E_INVALID_ARG,   /* caller passed a bad argument (NULL, NaN, size) */
@@ -46,5 +50,9 @@ const char *dbw_status_name(dbw_status_t s);
  * Usable from hot paths: formats into the fixed buffer, never allocates. */
 dbw_status_t dbw_error_set(struct dbw_error *err, dbw_status_t s, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif
