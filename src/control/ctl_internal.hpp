@@ -1,0 +1,44 @@
+// ctl_internal.hpp: small helpers shared by the ctlA files of the control
+// library (models, path, speed loop, plant). Not part of the C API.
+#ifndef DBW_CTL_INTERNAL_HPP
+#define DBW_CTL_INTERNAL_HPP
+
+#include <cmath>
+
+namespace ctl_detail {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kGravity_m_s2 = 9.80665;
+
+inline bool is_fin(double v) { return std::isfinite(v); }
+
+inline double clamp(double v, double lo, double hi) { return v < lo ? lo : (v > hi ? hi : v); }
+
+// Wrap to (-pi, pi].
+inline double wrap_pi(double a)
+{
+    if (a > -kPi && a <= kPi)
+        return a;
+    double w = std::fmod(a + kPi, 2.0 * kPi);
+    if (w <= 0.0)
+        w += 2.0 * kPi;
+    return w - kPi;
+}
+
+// sin(x)/x and (1 - cos(x))/x, accurate near 0.
+inline double sinc(double x)
+{
+    if (std::fabs(x) < 1e-4)
+        return 1.0 - x * x / 6.0;
+    return std::sin(x) / x;
+}
+inline double cosc(double x)
+{
+    if (std::fabs(x) < 1e-4)
+        return x / 2.0 - x * x * x / 24.0;
+    return (1.0 - std::cos(x)) / x;
+}
+
+} // namespace ctl_detail
+
+#endif

@@ -1,0 +1,374 @@
+/* test_ctl_path.c: reference path (arc length, heading, curvature), windowed
+ * projection on a self-crossing path, abs2Local, the Pure-Pursuit approaching
+ * path and its N2 local reference points, rejection of bad paths, and no
+ * allocation in the per-sample calls. */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "ctl_test_support.h"
+
+static struct ctl_vehicle_params veh;
+
+static int setup(void **state)
+{
+    (void)state;
+    return ctl_test_load_minibaja(&veh);
+}
+
+static struct ctl_path *make_line(double x0, double x1)
+{
+    struct ctl_waypoint wp[2] = {{x0, 0.0, 0.0}, {x1, 0.0, 0.0}};
+    struct ctl_path *p = NULL;
+    struct dbw_error e;
+    assert_int_equal(ctl_path_create(wp, 2, 0, NULL, &p, &e), DBW_OK);
+    return p;
+}
+
+static void straight_line_has_its_length_zero_curvature_and_heading(void **state)
+{
+    (void)state;
+    struct ctl_waypoint wp[3] = {{0, 0, 0}, {3, 4, 0}, {6, 8, 0}};
+    struct ctl_path *p = NULL;
+    struct dbw_error e;
+    assert_int_equal(ctl_path_create(wp, 3, 0, NULL, &p, &e), DBW_OK);
+    assert_true(fabs(ctl_path_length_m(p) - 10.0) < 1e-9);
+    for (double s = 0; s <= 10.0; s += 0.37) {
+        struct ctl_path_point q;
+        ctl_path_point_at(p, s, &q);
+        assert_true(fabs(q.x_m - 0.6 * s) < 1e-9 && fabs(q.y_m - 0.8 * s) < 1e-9);
+        assert_true(fabs(q.heading_rad - atan2(4, 3)) < 1e-9);
+        assert_true(fabs(q.curvature_1_m) < 1e-9);
+    }
+    ctl_path_destroy(p);
+}
+
+static void circle_arc_length_and_curvature_is_one_over_r(void **state)
+{
+    (void)state;
+    const double R = 10.0;
+    struct ctl_waypoint wp[28];
+    for (int i = 0; i < 28; i++) { /* 270 degrees, one waypoint every 10 degrees */
+        double a = i * 10.0 * M_PI / 180.0;
+        wp[i].x_m = R * sin(a);
+        wp[i].y_m = R * (1 - cos(a)); /* counter-clockwise, starts heading +x */
+        wp[i].speed_m_s = 1.0 + i;
+    }
+    struct ctl_path *p = NULL;
+    struct dbw_error e;
+    assert_int_equal(ctl_path_create(wp, 28, 1, NULL, &p, &e), DBW_OK);
+    double L = ctl_path_length_m(p), Lref = R * 270.0 * M_PI / 180.0;
+    printf("# circle R=10, 270 deg: length %.5f m (exact %.5f)\n", L, Lref);
+    assert_true(fabs(L - Lref) / Lref < 1e-3);
+    double kmin = 1e9, kmax = -1e9;
+    for (double s = 0.15 * L; s <= 0.85 * L; s += 0.1) { /* away from the natural ends */
+        struct ctl_path_point q;
+        ctl_path_point_at(p, s, &q);
+        kmin = fmin(kmin, q.curvature_1_m);
+        kmax = fmax(kmax, q.curvature_1_m);
+        assert_true(fabs(hypot(q.x_m, q.y_m - R) - R) < 2e-3);   /* on the circle */
+        assert_true(fabs(q.heading_rad - s / R) < 5e-3);          /* unwrapped tangent */
+    }
+    printf("# curvature in the middle 70%%: [%.5f, %.5f] 1/m (1/R = 0.1)\n", kmin, kmax);
+    assert_true(fabs(kmin - 0.1) < 0.002 && fabs(kmax - 0.1) < 0.002);
+    struct ctl_path_point q;
+    ctl_path_point_at(p, L / 2, &q);
+    assert_true(q.speed_m_s > 10.0 && q.speed_m_s < 19.0); /* interpolated waypoint speeds */
+    assert_int_equal(ctl_path_has_speed(p), 1);
+    ctl_path_destroy(p);
+}
+
+static void bad_paths_are_rejected_with_a_reason(void **state)
+{
+    (void)state;
+    struct ctl_path *p = (struct ctl_path *)1;
+    struct dbw_error e;
+    struct ctl_waypoint one[1] = {{0, 0, 0}};
+    assert_int_equal(ctl_path_create(one, 1, 0, NULL, &p, &e), DBW_E_INVALID_ARG);
+    assert_null(p);
+    assert_non_null(strstr(e.msg, "at least 2"));
+    struct ctl_waypoint wp[5] = {{0, 0, 1}, {1, 0, 1}, {2, 0, 1}, {3, 0, 1}, {4, 0, 1}};
+    wp[2].y_m = NAN;
+    assert_int_equal(ctl_path_create(wp, 5, 0, NULL, &p, &e), DBW_E_RANGE);
+    assert_non_null(strstr(e.msg, "waypoint 2"));
+    wp[2].y_m = 0;
+    wp[4].x_m = INFINITY;
+    assert_int_equal(ctl_path_create(wp, 5, 0, NULL, &p, &e), DBW_E_RANGE);
+    assert_non_null(strstr(e.msg, "waypoint 4"));
+    wp[4].x_m = 4;
+    wp[3] = wp[2];
+    assert_int_equal(ctl_path_create(wp, 5, 0, NULL, &p, &e), DBW_E_RANGE);
+    assert_non_null(strstr(e.msg, "waypoint 3 repeats waypoint 2"));
+    wp[3].x_m = 3;
+    wp[1].speed_m_s = -1;
+    assert_int_equal(ctl_path_create(wp, 5, 1, NULL, &p, &e), DBW_E_RANGE);
+    assert_non_null(strstr(e.msg, "waypoint 1"));
+    assert_int_equal(ctl_path_create(wp, 5, 0, NULL, &p, &e), DBW_OK); /* speed not read */
+    ctl_path_destroy(p);
+    struct ctl_path_config cfg;
+    ctl_path_config_default(&cfg);
+    cfg.ds_m = 0;
+    assert_int_equal(ctl_path_create(wp, 5, 0, &cfg, &p, &e), DBW_E_RANGE);
+    assert_non_null(strstr(e.msg, "ds_m"));
+    assert_int_equal(ctl_path_create(NULL, 5, 0, NULL, &p, &e), DBW_E_INVALID_ARG);
+}
+
+/* Lemniscate of Gerono x = a sin t, y = a sin t cos t, t in
+ * [-pi/2 + 0.2, 3pi/2 - 0.2] (open, so the ends do not meet): a figure eight
+ * crossing itself at the origin (t = 0 and t = pi). */
+#define FIG8_N 400
+static struct ctl_path *make_figure_eight(double a)
+{
+    static struct ctl_waypoint wp[FIG8_N];
+    for (int i = 0; i < FIG8_N; i++) {
+        double t = -M_PI / 2 + 0.2 + (2 * M_PI - 0.4) * i / (FIG8_N - 1);
+        wp[i].x_m = a * sin(t);
+        wp[i].y_m = a * sin(t) * cos(t);
+    }
+    struct ctl_path *p = NULL;
+    struct dbw_error e;
+    assert_int_equal(ctl_path_create(wp, FIG8_N, 0, NULL, &p, &e), DBW_OK);
+    return p;
+}
+
+static void projection_stays_on_the_near_branch_at_a_figure_eight_crossing(void **state)
+{
+    (void)state;
+    struct ctl_path *p = make_figure_eight(20.0);
+    const double L = ctl_path_length_m(p);
+    struct ctl_path_tracker tr;
+    ctl_path_tracker_reset(&tr);
+    double worst = 0, worst_global = 0;
+    int crossings_seen = 0;
+    /* walk along the path 0.3 m to its left, 0.25 m per sample */
+    for (double s = 0.0; s < L; s += 0.25) {
+        struct ctl_path_point q;
+        ctl_path_point_at(p, s, &q);
+        double x = q.x_m - 0.3 * sin(q.heading_rad), y = q.y_m + 0.3 * cos(q.heading_rad);
+        struct ctl_path_proj pr, pg;
+        assert_int_equal(ctl_path_project(p, &tr, x, y, &pr), DBW_OK);
+        worst = fmax(worst, fabs(pr.pt.s_m - s));
+        assert_true(fabs(pr.lateral_m - 0.3) < 0.01);
+        struct ctl_path_tracker fresh;
+        ctl_path_tracker_reset(&fresh);
+        assert_int_equal(ctl_path_project(p, &fresh, x, y, &pg), DBW_OK);
+        if (hypot(q.x_m, q.y_m) < 0.5)
+            crossings_seen++;
+        worst_global = fmax(worst_global, fabs(pg.pt.s_m - s));
+    }
+    printf("# figure eight L=%.1f m: windowed |s err| max %.3f m, global search max %.1f m, "
+           "samples near the crossing %d\n", L, worst, worst_global, crossings_seen);
+    assert_true(crossings_seen >= 4);
+    assert_true(worst < 0.1);
+    /* the hazard is real: a global search jumps to the other branch there */
+    assert_true(worst_global > 10.0);
+    ctl_path_destroy(p);
+}
+
+static void projection_gives_signed_lateral_distance(void **state)
+{
+    (void)state;
+    struct ctl_path *p = make_line(-10, 10);
+    struct ctl_path_tracker tr;
+    ctl_path_tracker_reset(&tr);
+    struct ctl_path_proj pr;
+    assert_int_equal(ctl_path_project(p, &tr, 2.0, 1.5, &pr), DBW_OK);
+    assert_true(fabs(pr.lateral_m - 1.5) < 1e-9 && fabs(pr.pt.s_m - 12.0) < 1e-9);
+    assert_int_equal(ctl_path_project(p, &tr, 2.5, -0.5, &pr), DBW_OK);
+    assert_true(fabs(pr.lateral_m + 0.5) < 1e-9 && fabs(pr.dist_m - 0.5) < 1e-9);
+    assert_int_equal(ctl_path_project(p, &tr, NAN, 0, &pr), DBW_E_INVALID_ARG);
+    ctl_path_destroy(p);
+}
+
+static void abs2local_known_values_and_round_trip(void **state)
+{
+    (void)state;
+    struct ctl_pose veh_pose = {1.0, 2.0, M_PI / 2}, w, l, back;
+    w = (struct ctl_pose){1.0, 5.0, M_PI / 2};
+    ctl_abs2local(&veh_pose, &w, &l);
+    assert_true(fabs(l.x_m - 3.0) < 1e-12 && fabs(l.y_m) < 1e-12 && fabs(l.theta_rad) < 1e-12);
+    w = (struct ctl_pose){0.0, 2.0, M_PI};
+    ctl_abs2local(&veh_pose, &w, &l);
+    assert_true(fabs(l.x_m) < 1e-12 && fabs(l.y_m - 1.0) < 1e-12);
+    assert_true(fabs(l.theta_rad - M_PI / 2) < 1e-12);
+    w = (struct ctl_pose){4.0, -3.0, -3.0};
+    ctl_abs2local(&veh_pose, &w, &l);
+    assert_true(fabs(l.x_m + 5.0) < 1e-12 && fabs(l.y_m + 3.0) < 1e-12);
+    assert_true(l.theta_rad > -M_PI && l.theta_rad <= M_PI);
+    ctl_local2abs(&veh_pose, &l, &back);
+    assert_true(fabs(back.x_m - w.x_m) < 1e-12 && fabs(back.y_m - w.y_m) < 1e-12);
+    assert_true(fabs(remainder(back.theta_rad - w.theta_rad, 2 * M_PI)) < 1e-12);
+}
+
+static void pure_pursuit_points_on_an_offset_straight_path_converge_toward_it(void **state)
+{
+    (void)state;
+    struct ctl_path *p = make_line(-10, 200);
+    struct ctl_path_tracker tr;
+    ctl_path_tracker_reset(&tr);
+    struct ctl_lookahead la = {5.0, 0.0, 5.0, 5.0}; /* fixed 5 m (exp1) */
+    struct ctl_pose v = {0.0, 1.0, 0.0};
+    static struct ctl_local_ref ref;
+    assert_int_equal(ctl_path_reference(p, &tr, &v, 1.0, 0.1, 30, &la, &ref), DBW_OK);
+    assert_int_equal(ref.n, 30);
+    assert_true(fabs(ref.lookahead_m - 5.0) < 1e-12);
+    assert_true(fabs(ref.look_local.y_m + 1.0) < 1e-9);
+    assert_true(fabs(hypot(ref.look_local.x_m, ref.look_local.y_m) - 5.0) < 1e-6);
+    assert_true(fabs(ref.arc_curvature_1_m - 2.0 * -1.0 / 25.0) < 1e-6);
+    double prev_y = 0.0;
+    for (int j = 0; j < 30; j++) {
+        /* points spaced vf T = 0.1 m along the arc, heading toward the path */
+        double dx = ref.xL_m[j] - (j ? ref.xL_m[j - 1] : 0), dy = ref.yL_m[j] - prev_y;
+        assert_true(fabs(hypot(dx, dy) - 0.1) < 1e-3);
+        assert_true(ref.yL_m[j] < prev_y && ref.yL_m[j] >= -1.0 - 1e-9);
+        assert_true(ref.theta_rad[j] < 0.0);
+        prev_y = ref.yL_m[j];
+    }
+    /* Closed loop: the kinematic model steered by the arc's curvature
+     * (delta = atan(L kappa), |delta| <= steer_max) converges to the path. */
+    double e_prev = 1.0;
+    for (int k = 0; k < 400; k++) { /* 40 s at 1 m/s */
+        assert_int_equal(ctl_path_reference(p, &tr, &v, 1.0, 0.1, 30, &la, &ref), DBW_OK);
+        double d = atan(veh.kin_length_m * ref.arc_curvature_1_m);
+        d = fmax(-veh.steer_max_rad, fmin(veh.steer_max_rad, d));
+        ctl_kin_step(&veh, &v, 1.0, d, 0.1, &v);
+        if (k % 50 == 49) {
+            double e = fabs(ref.proj.lateral_m);
+            assert_true(e < e_prev + 1e-3);
+            e_prev = e;
+        }
+    }
+    printf("# pure pursuit, 1 m offset, Ld = 5 m: |e| after 40 m = %.4f m\n", fabs(v.y_m));
+    assert_true(fabs(v.y_m) < 0.02);
+    ctl_path_destroy(p);
+}
+
+static void adaptive_lookahead_follows_its_bounded_law(void **state)
+{
+    (void)state;
+    struct ctl_path *p = make_line(-10, 200);
+    struct ctl_lookahead la = {2.0, 1.5, 2.5, 8.0};
+    static struct ctl_local_ref ref;
+    const double offs[] = {0.0, 0.2, 1.0, 3.0, 10.0};
+    const double want[] = {2.5, 2.5, 3.5, 6.5, 8.0};
+    for (int i = 0; i < 5; i++) {
+        struct ctl_path_tracker tr;
+        ctl_path_tracker_reset(&tr);
+        struct ctl_pose v = {0.0, offs[i], 0.0};
+        assert_int_equal(ctl_path_reference(p, &tr, &v, 1.0, 0.1, 10, &la, &ref), DBW_OK);
+        assert_true(fabs(ref.lookahead_m - want[i]) < 1e-12);
+        if (offs[i] < want[i])
+            assert_true(fabs(hypot(ref.look_local.x_m, ref.look_local.y_m) - want[i]) < 1e-6);
+    }
+    struct ctl_path_tracker tr;
+    ctl_path_tracker_reset(&tr);
+    struct ctl_pose v = {0, 0, 0};
+    la.ld_min_m = 0.0;
+    assert_int_equal(ctl_path_reference(p, &tr, &v, 1.0, 0.1, 10, &la, &ref), DBW_E_RANGE);
+    la.ld_min_m = 2.5;
+    assert_int_equal(ctl_path_reference(p, &tr, &v, 1.0, 0.1, CTL_HORIZON_MAX + 1, &la, &ref),
+                     DBW_E_RANGE);
+    v.theta_rad = NAN;
+    assert_int_equal(ctl_path_reference(p, &tr, &v, 1.0, 0.1, 10, &la, &ref), DBW_E_INVALID_ARG);
+    ctl_path_destroy(p);
+}
+
+static void reference_beyond_the_path_end_extends_straight(void **state)
+{
+    (void)state;
+    struct ctl_path *p = make_line(0, 10);
+    struct ctl_path_tracker tr;
+    ctl_path_tracker_reset(&tr);
+    struct ctl_lookahead la = {3.0, 0.0, 3.0, 3.0};
+    struct ctl_pose v = {9.0, 0.0, 0.0};
+    static struct ctl_local_ref ref;
+    assert_int_equal(ctl_path_reference(p, &tr, &v, 1.0, 0.1, 50, &la, &ref), DBW_OK);
+    assert_int_equal(ref.past_end, 1);
+    assert_true(fabs(ref.look_local.x_m - 3.0) < 1e-6);
+    for (int j = 0; j < 50; j++) {
+        assert_true(fabs(ref.yL_m[j]) < 1e-9 && fabs(ref.theta_rad[j]) < 1e-9);
+        assert_true(fabs(ref.xL_m[j] - 0.1 * (j + 1)) < 1e-9);
+    }
+    ctl_path_destroy(p);
+}
+
+static void reference_on_a_curve_is_continuous_in_heading(void **state)
+{
+    (void)state;
+    /* a U-turn of radius 4 m: heading changes by pi within the horizon */
+    struct ctl_waypoint wp[40];
+    int n = 0;
+    for (int i = 0; i < 10; i++, n++)
+        wp[n] = (struct ctl_waypoint){-10.0 + i, 0.0, 0};
+    for (int i = 0; i <= 20; i++, n++) {
+        double a = -M_PI / 2 + M_PI * i / 20.0;
+        wp[n] = (struct ctl_waypoint){4.0 * cos(a), 4.0 + 4.0 * sin(a), 0};
+    }
+    for (int i = 1; i <= 9; i++, n++)
+        wp[n] = (struct ctl_waypoint){-1.0 * i, 8.0, 0};
+    struct ctl_path *p = NULL;
+    struct dbw_error e;
+    assert_int_equal(ctl_path_create(wp, (size_t)n, 0, NULL, &p, &e), DBW_OK);
+    struct ctl_path_tracker tr;
+    ctl_path_tracker_reset(&tr);
+    struct ctl_lookahead la = {2.0, 1.0, 2.0, 6.0};
+    struct ctl_pose v = {-2.0, 0.1, 0.0};
+    static struct ctl_local_ref ref;
+    assert_int_equal(ctl_path_reference(p, &tr, &v, 1.0, 0.4, 50, &la, &ref), DBW_OK);
+    for (int j = 1; j < 50; j++)
+        assert_true(fabs(ref.theta_rad[j] - ref.theta_rad[j - 1]) < 0.4);
+    assert_true(fabs(ref.theta_rad[49] - M_PI) < 0.05); /* 20 m along: on the return leg */
+    ctl_path_destroy(p);
+}
+
+static void per_sample_path_calls_do_not_allocate(void **state)
+{
+    (void)state;
+    struct ctl_path *p = make_figure_eight(15.0);
+    struct ctl_path_tracker tr;
+    ctl_path_tracker_reset(&tr);
+    struct ctl_lookahead la = {2.0, 1.0, 2.0, 8.0};
+    static struct ctl_local_ref ref;
+    struct ctl_pose v = {-15.0, 0.5, M_PI / 2};
+    size_t a0 = ctl_test_allocs();
+    for (int k = 0; k < 2000; k++) {
+        assert_true(ctl_path_reference(p, &tr, &v, 1.0, 0.1, 30, &la, &ref) == DBW_OK);
+        double d = atan(veh.kin_length_m * ref.arc_curvature_1_m);
+        d = fmax(-veh.steer_max_rad, fmin(veh.steer_max_rad, d));
+        ctl_kin_step(&veh, &v, 1.0, d, 0.1, &v);
+        struct ctl_path_point q;
+        ctl_path_point_at(p, ref.proj.pt.s_m, &q);
+    }
+    size_t a1 = ctl_test_allocs();
+    printf("# allocations in 2000 reference samples: %zu\n", a1 - a0);
+    assert_true(a1 == a0);
+    /* the hook counts: a create allocates */
+    struct ctl_path *p2 = make_line(0, 1);
+    assert_true(ctl_test_allocs() > a1);
+    ctl_path_destroy(p2);
+    ctl_path_destroy(p);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(straight_line_has_its_length_zero_curvature_and_heading),
+        cmocka_unit_test(circle_arc_length_and_curvature_is_one_over_r),
+        cmocka_unit_test(bad_paths_are_rejected_with_a_reason),
+        cmocka_unit_test(projection_stays_on_the_near_branch_at_a_figure_eight_crossing),
+        cmocka_unit_test(projection_gives_signed_lateral_distance),
+        cmocka_unit_test(abs2local_known_values_and_round_trip),
+        cmocka_unit_test(pure_pursuit_points_on_an_offset_straight_path_converge_toward_it),
+        cmocka_unit_test(adaptive_lookahead_follows_its_bounded_law),
+        cmocka_unit_test(reference_beyond_the_path_end_extends_straight),
+        cmocka_unit_test(reference_on_a_curve_is_continuous_in_heading),
+        cmocka_unit_test(per_sample_path_calls_do_not_allocate),
+    };
+    return cmocka_run_group_tests(tests, setup, NULL);
+}
