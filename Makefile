@@ -87,8 +87,8 @@ $(call libname,$(1)): $(call objs_of,$(1)) $(if $(filter src/can,$(1)),$(BUILD)/
 endef
 $(foreach d,$(LIBDIRS),$(eval $(call LIB_template,$(d))))
 
-# link order: dependants first
-LINK_ORDER := gateway operator sim plant estimation sched control config can common
+# link order: dependants first (config before control: the vehicle file calls ctl_vehicle_validate)
+LINK_ORDER := gateway operator sim plant estimation sched config control can common
 ALL_LIBS    = $(foreach l,$(LINK_ORDER),$(BUILD)/lib/libdbw_$(l).a)
 
 # ---- programs ---------------------------------------------------------------
