@@ -168,7 +168,7 @@ dbw_status_t dbw_op_tuning_merge(const struct dbw_op_tuning *cur, const struct d
     return DBW_OK;
 }
 
-dbw_status_t dbw_op_tuning_set_kv(struct dbw_op_tuning *t, const char *kv, struct dbw_error *err)
+static dbw_status_t tuning_kv(struct dbw_op_tuning *t, const char *kv, bool check, struct dbw_error *err)
 {
     const char *eq = kv ? strchr(kv, '=') : NULL;
     if (!eq || eq == kv)
@@ -193,11 +193,13 @@ dbw_status_t dbw_op_tuning_set_kv(struct dbw_op_tuning *t, const char *kv, struc
     if (*val == 0 || end == val || *end != 0 || errno == ERANGE)
         return dbw_error_set(err, DBW_E_PARSE, "tuning key %s: '%s' is not %s", k->key, val,
                              k->is_int ? "an integer" : "a number");
-    if (!isfinite(v))
+    if (check && !isfinite(v))
         return dbw_error_set(err, DBW_E_NUMERIC, "tuning key %s is not finite", k->key);
-    if (v < k->min || v > k->max)
+    if (check && (v < k->min || v > k->max))
         return dbw_error_set(err, DBW_E_RANGE, "tuning key %s = %g%s%s outside [%g, %g]", k->key, v,
                              k->unit[0] ? " " : "", k->unit, k->min, k->max);
+    if (k->is_int && (v < INT32_MIN || v > INT32_MAX))
+        return dbw_error_set(err, DBW_E_RANGE, "tuning key %s = %g does not fit an int32", k->key, v);
     tuning_put(t, k->bit, v);
     t->set_mask |= UINT32_C(1) << k->bit;
     return DBW_OK;
@@ -352,4 +354,14 @@ dbw_status_t dbw_op_path_parse_csv(const char *text, const char *fname, struct d
             return dbw_error_set(err, DBW_E_NUMERIC, "%s:%u: value is not finite", fname, line);
     }
     return DBW_OK;
+}
+
+dbw_status_t dbw_op_tuning_set_kv(struct dbw_op_tuning *t, const char *kv, struct dbw_error *err)
+{
+    return tuning_kv(t, kv, true, err);
+}
+
+dbw_status_t dbw_op_tuning_parse_kv(struct dbw_op_tuning *t, const char *kv, struct dbw_error *err)
+{
+    return tuning_kv(t, kv, false, err);
 }

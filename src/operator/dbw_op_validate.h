@@ -150,6 +150,10 @@ const struct dbw_op_tune_key *dbw_op_tune_keys(size_t *n);
  * DBW_E_PARSE for a malformed value, DBW_E_RANGE outside the bounds. */
 dbw_status_t dbw_op_tuning_set_kv(struct dbw_op_tuning *t, const char *kv, struct dbw_error *err);
 
+/* Like dbw_op_tuning_set_kv but without the bound check (dbw-console sends
+ * the value as typed; the vehicle's validation is the authority). */
+dbw_status_t dbw_op_tuning_parse_kv(struct dbw_op_tuning *t, const char *kv, struct dbw_error *err);
+
 /* Read a field of t by bit, as double (integers converted). */
 double dbw_op_tuning_get(const struct dbw_op_tuning *t, unsigned bit);
 

@@ -1,0 +1,792 @@
+/* console_main.c: dbw-console, the operator's command line over DDS.
+ *
+ *   dbw-console [OPTIONS] COMMAND [ARGS]
+ *     status | watch | start | stop | estop | speed V | path load FILE.csv |
+ *     path show | tune KEY=VALUE... | log fetch OUT.csv | events
+ *
+ * Exit status (also in `dbw-console --help`):
+ *   0 done (accepted; for tune: accepted and applied)
+ *   1 local input error (CSV file:line, KEY=VALUE syntax, output file)
+ *   2 usage
+ *   3 refused by the vehicle: the message is the CommandAck's reason
+ *   4 no vehicle / no answer within --timeout
+ *   5 vehicle lost: its liveliness lease expired or telemetry missed its deadline
+ *   6 refused by DDS Security (this identity may not do that, or bad credentials)
+ *   7 other DDS failure */
+#include <errno.h>
+#include <inttypes.h>
+#include <math.h>
+#include <signal.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "common/dbw_time.h"
+#include "operator/dbw_op_dds.h"
+#include "operator/dbw_op_validate.h"
+
+enum {
+    EX_DONE = 0,
+    EX_INPUT = 1,
+    EX_USAGEX = 2,
+    EX_REFUSED = 3,
+    EX_NO_VEHICLE = 4,
+    EX_LOST = 5,
+    EX_SECURITY = 6,
+    EX_DDS = 7,
+};
+
+struct console {
+    struct dbw_op_dds_config dds;
+    double timeout_s;
+    long count;                 /* watch: stop after N samples (0: until ^C) */
+    bool follow;                /* events: keep printing */
+    char issuer[DBW_OP_ISSUER_LEN];
+    const char *identity;
+    dds_entity_t pp;
+    dds_entity_t r_tel;
+    struct dbw_op_liveness veh; /* liveliness of the vehicle's telemetry writer */
+    dbw_msgs_msg_dds__Telemetry_ tel;
+    bool have_tel;
+};
+
+static volatile sig_atomic_t interrupted;
+static void on_sigint(int s)
+{
+    (void)s;
+    interrupted = 1;
+}
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static void nap_ms(long ms)
+{
+    struct timespec ts = {.tv_sec = ms / 1000, .tv_nsec = (ms % 1000) * DBW_NS_PER_MS};
+    nanosleep(&ts, NULL);
+}
+
+static int fail(int code, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+static int fail(int code, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    fprintf(stderr, "dbw-console: ");
+    vfprintf(stderr, fmt, ap);
+    fprintf(stderr, "\n");
+    va_end(ap);
+    return code;
+}
+
+static int dds_fail(const struct dbw_error *e)
+{
+    return fail(e->status == DBW_E_PERM ? EX_SECURITY : EX_DDS, "%s: %s", dbw_status_name(e->status), e->msg);
+}
+
+static const char *mode_name(unsigned m)
+{
+    static const char *const n[] = {"IDLE", "RUNNING", "STOPPING", "ESTOP", "FAULT"};
+    return m < 5 ? n[m] : "?";
+}
+
+/* Take every pending telemetry sample, keep the last. */
+static void pump_telemetry(struct console *c)
+{
+    dbw_msgs_msg_dds__Telemetry_ m;
+    void *ptr = &m;
+    dds_sample_info_t si;
+    while (dds_take(c->r_tel, &ptr, &si, 1, 1) > 0)
+        if (si.valid_data) {
+            c->tel = m;
+            c->have_tel = true;
+        }
+}
+
+/* The vehicle is lost if its lease expired, or its telemetry (once seen)
+ * missed the deadline. Returns EX_LOST with a message, or 0. */
+static int check_lost(struct console *c)
+{
+    uint32_t lost = atomic_load(&c->veh.lost);
+    uint32_t dl = atomic_load(&c->veh.deadline_missed);
+    if (lost > 0)
+        return fail(EX_LOST, "vehicle lost: liveliness lease (%.2f s) of its writer expired (vehicle %s)",
+                    c->dds.liveliness_lease_s, "dead, hung or cut off");
+    if (dl > 0 && c->have_tel)
+        return fail(EX_LOST, "vehicle lost: telemetry missed its %.2f s deadline", c->dds.deadline_s);
+    return 0;
+}
+
+/* One 20 ms step of every wait loop: assert our liveliness, take telemetry,
+ * check for a lost vehicle. */
+static int step(struct console *c)
+{
+    nap_ms(20);
+    dds_assert_liveliness(c->pp);
+    pump_telemetry(c);
+    if (interrupted)
+        return fail(EX_NO_VEHICLE, "interrupted");
+    return check_lost(c);
+}
+
+static int open_session(struct console *c)
+{
+    struct dbw_error e = {0};
+    if (dbw_op_dds_open(&c->dds, &c->pp, &e) != DBW_OK)
+        return dds_fail(&e);
+    c->r_tel = dbw_op_dds_reader(c->pp, DBW_OP_T_TELEMETRY, &c->dds, dbw_op_dds_liveness_listener(&c->veh), &e);
+    if (c->r_tel < 0)
+        return dds_fail(&e);
+    return 0;
+}
+
+static void close_session(struct console *c)
+{
+    if (c->pp > 0) {
+        dds_entity_t dom = dds_get_parent(c->pp);
+        dds_delete(c->pp);
+        if (dom > 0)
+            dds_delete(dom);
+    }
+}
+
+static uint64_t new_command_id(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_REALTIME, &ts);
+    return (uint64_t)ts.tv_sec * 1000000000u + (uint64_t)ts.tv_nsec;
+}
+
+/* Wait until writer w and the ack reader are matched with the vehicle. */
+static int wait_matched(struct console *c, dds_entity_t w, dds_entity_t r_ack, const char *what)
+{
+    double t_end = now_s() + c->timeout_s;
+    for (;;) {
+        dds_publication_matched_status_t pm;
+        dds_subscription_matched_status_t sm;
+        dds_get_publication_matched_status(w, &pm);
+        dds_get_subscription_matched_status(r_ack, &sm);
+        if (pm.current_count > 0 && sm.current_count > 0)
+            return 0;
+        if (now_s() > t_end)
+            return fail(EX_NO_VEHICLE, "%s: no vehicle on domain %u within %.1f s (not running, another domain, "
+                                       "or not authenticated by DDS Security)",
+                        what, (unsigned)c->dds.domain_id, c->timeout_s);
+        int rc = step(c);
+        if (rc)
+            return rc;
+    }
+}
+
+/* Wait for the ack of (id, our issuer). */
+static int wait_ack(struct console *c, dds_entity_t r_ack, uint64_t id, const char *what)
+{
+    double t_end = now_s() + c->timeout_s;
+    for (;;) {
+        dbw_msgs_msg_dds__CommandAck_ a;
+        void *ptr = &a;
+        dds_sample_info_t si;
+        while (dds_take(r_ack, &ptr, &si, 1, 1) > 0) {
+            if (!si.valid_data || a.command_id != id || strcmp(a.issuer, c->issuer) != 0)
+                continue;
+            if (a.accepted) {
+                printf("%s: accepted (id %" PRIu64 ")\n", what, id);
+                return 0;
+            }
+            return fail(EX_REFUSED, "%s refused by the vehicle (%s): %s", what,
+                        dbw_status_name((dbw_status_t)a.reason_code), a.reason);
+        }
+        if (now_s() > t_end)
+            return fail(EX_NO_VEHICLE, "%s: no answer from the vehicle within %.1f s", what, c->timeout_s);
+        int rc = step(c);
+        if (rc)
+            return rc;
+    }
+}
+
+static int make_writer(struct console *c, enum dbw_op_topic t, dds_entity_t *w)
+{
+    struct dbw_error e = {0};
+    *w = dbw_op_dds_writer(c->pp, t, &c->dds, &e);
+    if (*w < 0) {
+        if (e.status == DBW_E_PERM)
+            return fail(EX_SECURITY, "refused by DDS Security: identity '%s' may not publish %s",
+                        c->identity ? c->identity : "(none)", dbw_op_dds_topic_name(t));
+        return dds_fail(&e);
+    }
+    return 0;
+}
+
+static int make_reader(struct console *c, enum dbw_op_topic t, dds_entity_t *r)
+{
+    struct dbw_error e = {0};
+    *r = dbw_op_dds_reader(c->pp, t, &c->dds, NULL, &e);
+    if (*r < 0) {
+        if (e.status == DBW_E_PERM)
+            return fail(EX_SECURITY, "refused by DDS Security: identity '%s' may not subscribe to %s",
+                        c->identity ? c->identity : "(none)", dbw_op_dds_topic_name(t));
+        return dds_fail(&e);
+    }
+    return 0;
+}
+
+/* ---- commands --------------------------------------------------------------- */
+
+static int cmd_command(struct console *c, uint8_t kind, double value)
+{
+    dds_entity_t w, r_ack;
+    int rc;
+    if ((rc = make_writer(c, DBW_OP_T_COMMAND, &w)) || (rc = make_reader(c, DBW_OP_T_ACK, &r_ack)))
+        return rc;
+    const char *what = dbw_op_cmd_name(kind);
+    if ((rc = wait_matched(c, w, r_ack, what)))
+        return rc;
+    dbw_msgs_msg_dds__Command_ m = {.command_id = new_command_id(), .kind = kind, .value = value};
+    dbw_op_strlcpy(m.issuer, c->issuer, sizeof m.issuer);
+    dds_return_t wr = dds_write(w, &m);
+    if (wr < 0)
+        return fail(EX_DDS, "%s: write failed: %s", what, dds_strretcode(wr));
+    return wait_ack(c, r_ack, m.command_id, what);
+}
+
+static char *read_file(const char *fname, size_t max, int *rc)
+{
+    FILE *f = fopen(fname, "r");
+    if (!f) {
+        *rc = fail(EX_INPUT, "%s: %s", fname, strerror(errno));
+        return NULL;
+    }
+    char *buf = malloc(max + 1);
+    size_t n = buf ? fread(buf, 1, max + 1, f) : 0;
+    fclose(f);
+    if (!buf || n > max) {
+        free(buf);
+        *rc = fail(EX_INPUT, "%s: larger than %zu bytes", fname, max);
+        return NULL;
+    }
+    buf[n] = 0;
+    return buf;
+}
+
+static int cmd_path_load(struct console *c, const char *fname)
+{
+    int rc = 0;
+    char *text = read_file(fname, 4u << 20, &rc);
+    if (!text)
+        return rc;
+    static struct dbw_op_waypoint pts[DBW_OP_PATH_MAX_POINTS];
+    size_t n = 0;
+    struct dbw_error e = {0};
+    dbw_status_t s = dbw_op_path_parse_csv(text, fname, pts, DBW_OP_PATH_MAX_POINTS, &n, &e);
+    free(text);
+    if (s != DBW_OK)
+        return fail(EX_INPUT, "%s", e.msg);
+    /* geometry (NaN, repeats, speeds, count) is the vehicle's to judge */
+    dds_entity_t w, r_ack;
+    if ((rc = make_writer(c, DBW_OP_T_PATH, &w)) || (rc = make_reader(c, DBW_OP_T_ACK, &r_ack)))
+        return rc;
+    if ((rc = wait_matched(c, w, r_ack, "path")))
+        return rc;
+    static dbw_msgs_msg_dds__Waypoint_ wp[DBW_OP_PATH_MAX_POINTS];
+    for (size_t i = 0; i < n; i++)
+        wp[i] = (dbw_msgs_msg_dds__Waypoint_){pts[i].x_m, pts[i].y_m, pts[i].speed_m_s, pts[i].has_speed};
+    dbw_msgs_msg_dds__Path_ m = {.command_id = new_command_id()};
+    dbw_op_strlcpy(m.issuer, c->issuer, sizeof m.issuer);
+    m.points._buffer = wp;
+    m.points._length = (uint32_t)n;
+    m.points._maximum = DBW_OP_PATH_MAX_POINTS;
+    m.points._release = false;
+    dds_return_t wr = dds_write(w, &m);
+    if (wr < 0)
+        return fail(EX_DDS, "path: write failed: %s", dds_strretcode(wr));
+    char what[64];
+    snprintf(what, sizeof what, "path (%zu points)", n);
+    return wait_ack(c, r_ack, m.command_id, what);
+}
+
+static void print_tuning(const dbw_msgs_msg_dds__Tuning_ *m)
+{
+    printf("tuning id %" PRIu64 " from %s:", m->command_id, m->issuer[0] ? m->issuer : "(defaults)");
+    printf(" n2_yl=%d n2_theta=%d nu=%d q_y=%g q_theta=%g r=%g lookahead_base_m=%g lookahead_gain=%g"
+           " lookahead_min_m=%g lookahead_max_m=%g steer_max_rad=%g steer_rate_max_rad_s=%g speed_max_m_s=%g\n",
+           (int)m->n2_yl, (int)m->n2_theta, (int)m->nu, m->q_y, m->q_theta, m->r, m->lookahead_base_m,
+           m->lookahead_gain, m->lookahead_min_m, m->lookahead_max_m, m->steer_max_rad, m->steer_rate_max_rad_s,
+           m->speed_max_m_s);
+}
+
+static int cmd_tune(struct console *c, int argc, char **argv)
+{
+    struct dbw_op_tuning t = {0};
+    struct dbw_error e = {0};
+    if (argc == 0)
+        return fail(EX_USAGEX, "tune: give KEY=VALUE...");
+    for (int i = 0; i < argc; i++)
+        if (dbw_op_tuning_parse_kv(&t, argv[i], &e) != DBW_OK)
+            return fail(EX_INPUT, "%s", e.msg);
+    dds_entity_t w, r_ack, r_act;
+    int rc;
+    if ((rc = make_writer(c, DBW_OP_T_TUNING, &w)) || (rc = make_reader(c, DBW_OP_T_ACK, &r_ack)) ||
+        (rc = make_reader(c, DBW_OP_T_TUNING_ACTIVE, &r_act)))
+        return rc;
+    if ((rc = wait_matched(c, w, r_ack, "tune")))
+        return rc;
+    dbw_msgs_msg_dds__Tuning_ m = {.command_id = new_command_id(), .set_mask = t.set_mask, .n2_yl = t.n2_yl,
+                                   .n2_theta = t.n2_theta, .nu = t.nu, .q_y = t.q_y, .q_theta = t.q_theta,
+                                   .r = t.r, .lookahead_base_m = t.lookahead_base_m,
+                                   .lookahead_gain = t.lookahead_gain, .lookahead_min_m = t.lookahead_min_m,
+                                   .lookahead_max_m = t.lookahead_max_m, .steer_max_rad = t.steer_max_rad,
+                                   .steer_rate_max_rad_s = t.steer_rate_max_rad_s,
+                                   .speed_max_m_s = t.speed_max_m_s};
+    dbw_op_strlcpy(m.issuer, c->issuer, sizeof m.issuer);
+    dds_return_t wr = dds_write(w, &m);
+    if (wr < 0)
+        return fail(EX_DDS, "tune: write failed: %s", dds_strretcode(wr));
+    if ((rc = wait_ack(c, r_ack, m.command_id, "tune")))
+        return rc;
+    /* accepted: now wait until the vehicle's law uses it */
+    double t_end = now_s() + c->timeout_s;
+    for (;;) {
+        dbw_msgs_msg_dds__Tuning_ a;
+        void *ptr = &a;
+        dds_sample_info_t si;
+        while (dds_take(r_act, &ptr, &si, 1, 1) > 0)
+            if (si.valid_data && a.command_id == m.command_id) {
+                printf("applied: ");
+                print_tuning(&a);
+                return 0;
+            }
+        if (now_s() > t_end)
+            return fail(EX_NO_VEHICLE, "tune: accepted but not applied within %.1f s", c->timeout_s);
+        if ((rc = step(c)))
+            return rc;
+    }
+}
+
+static int wait_telemetry(struct console *c)
+{
+    double t_end = now_s() + c->timeout_s;
+    while (!c->have_tel) {
+        if (now_s() > t_end)
+            return fail(EX_NO_VEHICLE, "no telemetry from a vehicle on domain %u within %.1f s",
+                        (unsigned)c->dds.domain_id, c->timeout_s);
+        int rc = step(c);
+        if (rc)
+            return rc;
+    }
+    return 0;
+}
+
+static void format_line(const dbw_msgs_msg_dds__Telemetry_ *t, char *out, size_t cap)
+{
+    snprintf(out, cap,
+             "%-8s x %8.2f y %8.2f th %6.3f | v %5.2f/%5.2f m/s | steer %6.3f/%6.3f rad | e_y %6.3f m e_th "
+             "%6.3f rad | health %02x | rej %u | seq %u",
+             mode_name(t->mode), t->x_m, t->y_m, t->theta_rad, t->speed_m_s, t->speed_set_m_s, t->steer_act_rad,
+             t->steer_cmd_rad, t->lateral_err_m, t->heading_err_rad, (unsigned)t->sensor_health,
+             (unsigned)(t->rej_crc + t->rej_counter + t->rej_dlc + t->rej_unknown_id + t->rej_stale + t->rej_other +
+                        t->commands_rejected),
+             (unsigned)t->seq);
+}
+
+static int cmd_status(struct console *c)
+{
+    int rc = wait_telemetry(c);
+    if (rc)
+        return rc;
+    const dbw_msgs_msg_dds__Telemetry_ *t = &c->tel;
+    printf("vehicle: %s\n", t->source);
+    printf("mode: %s\n", mode_name(t->mode));
+    printf("pose: x %.3f m, y %.3f m, theta %.4f rad\n", t->x_m, t->y_m, t->theta_rad);
+    printf("speed: %.3f m/s (set %.3f m/s)\n", t->speed_m_s, t->speed_set_m_s);
+    printf("steering: actual %.4f rad, commanded %.4f rad\n", t->steer_act_rad, t->steer_cmd_rad);
+    printf("errors: lateral %.4f m, heading %.4f rad\n", t->lateral_err_m, t->heading_err_rad);
+    printf("sensor health: 0x%02x\n", (unsigned)t->sensor_health);
+    printf("rejected frames: crc %u counter %u dlc %u unknown-id %u stale %u other %u; requests rejected %u\n",
+           (unsigned)t->rej_crc, (unsigned)t->rej_counter, (unsigned)t->rej_dlc, (unsigned)t->rej_unknown_id,
+           (unsigned)t->rej_stale, (unsigned)t->rej_other, (unsigned)t->commands_rejected);
+    printf("path: id %" PRIu64 ", %u points\n", t->path_id, (unsigned)t->path_points);
+    printf("tuning in use: id %" PRIu64 "\n", t->tuning_id);
+    /* the full tuning, if this identity may read it */
+    struct dbw_error e = {0};
+    dds_entity_t r = dbw_op_dds_reader(c->pp, DBW_OP_T_TUNING_ACTIVE, &c->dds, NULL, &e);
+    if (r > 0) {
+        double t_end = now_s() + 1.0;
+        while (now_s() < t_end) {
+            dbw_msgs_msg_dds__Tuning_ a;
+            void *ptr = &a;
+            dds_sample_info_t si;
+            if (dds_take(r, &ptr, &si, 1, 1) > 0 && si.valid_data) {
+                print_tuning(&a);
+                break;
+            }
+            nap_ms(20);
+        }
+    }
+    return 0;
+}
+
+static int cmd_watch(struct console *c)
+{
+    /* a console that watches is an operator's console: announce presence with
+     * a command writer (liveliness), if this identity may */
+    struct dbw_error e = {0};
+    (void)dbw_op_dds_writer(c->pp, DBW_OP_T_COMMAND, &c->dds, &e);
+    int rc = wait_telemetry(c);
+    if (rc)
+        return rc;
+    bool tty = isatty(STDOUT_FILENO);
+    uint32_t last_seq = 0;
+    long shown = 0;
+    c->have_tel = true;
+    for (;;) {
+        if (c->tel.seq != last_seq) {
+            last_seq = c->tel.seq;
+            char line[256];
+            format_line(&c->tel, line, sizeof line);
+            printf("\r%s%s", line, tty ? "\033[K" : "");
+            fflush(stdout);
+            if (c->count > 0 && ++shown >= c->count) {
+                printf("\n");
+                return 0;
+            }
+        }
+        rc = step(c);
+        if (rc) {
+            printf("\n");
+            return interrupted ? 0 : rc;
+        }
+    }
+}
+
+static int cmd_path_show(struct console *c)
+{
+    dds_entity_t r;
+    int rc = make_reader(c, DBW_OP_T_PATH_ACTIVE, &r);
+    if (rc)
+        return rc;
+    double t_end = now_s() + c->timeout_s;
+    dbw_msgs_msg_dds__Path_ m;
+    memset(&m, 0, sizeof m);
+    for (;;) {
+        void *ptr = &m;
+        dds_sample_info_t si;
+        if (dds_take(r, &ptr, &si, 1, 1) > 0 && si.valid_data)
+            break;
+        if (now_s() > t_end)
+            return fail(EX_NO_VEHICLE, "path show: no active path from a vehicle within %.1f s", c->timeout_s);
+        if ((rc = step(c)))
+            return rc;
+    }
+    printf("# active path id %" PRIu64 " from %s, %u points\n", m.command_id, m.issuer, (unsigned)m.points._length);
+    printf("x_m,y_m,speed_m_s\n");
+    for (uint32_t i = 0; i < m.points._length; i++) {
+        const dbw_msgs_msg_dds__Waypoint_ *w = &m.points._buffer[i];
+        if (w->has_speed)
+            printf("%.6g,%.6g,%.6g\n", w->x_m, w->y_m, w->speed_m_s);
+        else
+            printf("%.6g,%.6g\n", w->x_m, w->y_m);
+    }
+    dds_sample_free(&m, &dbw_msgs_msg_dds__Path__desc, DDS_FREE_CONTENTS);
+    return 0;
+}
+
+static int cmd_log_fetch(struct console *c, const char *out)
+{
+    dds_entity_t r;
+    int rc = make_reader(c, DBW_OP_T_RUN_LOG, &r);
+    if (rc)
+        return rc;
+    enum { CHUNKS = 64 };
+    static dbw_msgs_msg_dds__RunSample_ buf[CHUNKS][dbw_msgs_msg_dds__RUNLOG_CHUNK_MAX];
+    static uint32_t len[CHUNKS];
+    static bool have[CHUNKS];
+    uint64_t run = 0;
+    uint32_t count = 0, total = 0;
+    double t_end = now_s() + c->timeout_s;
+    dbw_msgs_msg_dds__RunLog_ m;
+    memset(&m, 0, sizeof m);
+    for (;;) {
+        void *ptr = &m;
+        dds_sample_info_t si;
+        while (dds_take(r, &ptr, &si, 1, 1) > 0) {
+            if (!si.valid_data || m.chunk_count == 0 || m.chunk_count > CHUNKS || m.chunk_index >= m.chunk_count ||
+                m.samples._length > dbw_msgs_msg_dds__RUNLOG_CHUNK_MAX || m.run_id < run)
+                continue;
+            if (m.run_id > run) { /* a newer run: start over */
+                run = m.run_id;
+                memset(have, 0, sizeof have);
+                count = m.chunk_count;
+                total = m.total_samples;
+            }
+            memcpy(buf[m.chunk_index], m.samples._buffer, m.samples._length * sizeof buf[0][0]);
+            len[m.chunk_index] = m.samples._length;
+            have[m.chunk_index] = true;
+        }
+        bool complete = count > 0;
+        for (uint32_t i = 0; i < count; i++)
+            complete = complete && have[i];
+        if (complete)
+            break;
+        if (now_s() > t_end) {
+            dds_sample_free(&m, &dbw_msgs_msg_dds__RunLog__desc, DDS_FREE_CONTENTS);
+            if (count == 0)
+                return fail(EX_NO_VEHICLE, "log fetch: no run log from a vehicle within %.1f s (no run "
+                                           "recorded yet?)",
+                            c->timeout_s);
+            return fail(EX_NO_VEHICLE, "log fetch: run %" PRIu64 " incomplete after %.1f s", run, c->timeout_s);
+        }
+        if ((rc = step(c)))
+            return rc;
+    }
+    dds_sample_free(&m, &dbw_msgs_msg_dds__RunLog__desc, DDS_FREE_CONTENTS);
+    FILE *f = fopen(out, "w");
+    if (!f)
+        return fail(EX_INPUT, "%s: %s", out, strerror(errno));
+    fprintf(f, "t_s,x_m,y_m,theta_rad,speed_m_s,steer_cmd_rad,steer_act_rad,lateral_err_m\n");
+    uint32_t n = 0;
+    int64_t t0 = count > 0 && len[0] > 0 ? buf[0][0].t_ns : 0;
+    for (uint32_t i = 0; i < count; i++)
+        for (uint32_t k = 0; k < len[i]; k++, n++) {
+            const dbw_msgs_msg_dds__RunSample_ *s = &buf[i][k];
+            fprintf(f, "%.6f,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g\n", 1e-9 * (double)(s->t_ns - t0), s->x_m, s->y_m,
+                    s->theta_rad, s->speed_m_s, s->steer_cmd_rad, s->steer_act_rad, s->lateral_err_m);
+        }
+    if (fclose(f) != 0)
+        return fail(EX_INPUT, "%s: %s", out, strerror(errno));
+    printf("run %" PRIu64 ": %u samples (of %u) written to %s\n", run, (unsigned)n, (unsigned)total, out);
+    return n == total ? 0 : fail(EX_DDS, "run %" PRIu64 ": got %u samples, expected %u", run, n, total);
+}
+
+static int cmd_events(struct console *c)
+{
+    dds_entity_t r;
+    int rc = make_reader(c, DBW_OP_T_EVENT, &r);
+    if (rc)
+        return rc;
+    static const char *const sev[] = {"info", "warning", "error"};
+    double t_end = now_s() + c->timeout_s, settle = -1;
+    unsigned shown = 0;
+    for (;;) {
+        dbw_msgs_msg_dds__Event_ m;
+        void *ptr = &m;
+        dds_sample_info_t si;
+        while (dds_take(r, &ptr, &si, 1, 1) > 0) {
+            if (!si.valid_data)
+                continue;
+            time_t wt = (time_t)(m.wall_ns / DBW_NS_PER_S);
+            struct tm tm;
+            char ts[32];
+            gmtime_r(&wt, &tm);
+            strftime(ts, sizeof ts, "%H:%M:%S", &tm);
+            printf("%s.%03d #%u %-7s kind %u (%s): %s\n", ts, (int)((m.wall_ns / DBW_NS_PER_MS) % 1000),
+                   (unsigned)m.seq, m.severity < 3 ? sev[m.severity] : "?", (unsigned)m.kind,
+                   dbw_status_name((dbw_status_t)m.reason_code), m.reason);
+            shown++;
+        }
+        fflush(stdout);
+        dds_subscription_matched_status_t sm;
+        dds_get_subscription_matched_status(r, &sm);
+        if (sm.current_count > 0 && settle < 0)
+            settle = now_s() + 0.5; /* the history arrives right after the match */
+        if (!c->follow && settle > 0 && now_s() > settle)
+            return 0;
+        if (!c->follow && now_s() > t_end)
+            return fail(EX_NO_VEHICLE, "events: no vehicle on domain %u within %.1f s", (unsigned)c->dds.domain_id,
+                        c->timeout_s);
+        if ((rc = step(c)))
+            return interrupted ? 0 : rc;
+    }
+}
+
+static void usage(FILE *f)
+{
+    fprintf(f,
+            "usage: dbw-console [OPTIONS] COMMAND [ARGS]\n"
+            "commands:\n"
+            "  status                 one telemetry snapshot and the tuning in use\n"
+            "  watch                  live, one refreshed line (^C to end; --count N)\n"
+            "  start | stop | estop   run control\n"
+            "  speed V                set speed in m/s\n"
+            "  path load FILE.csv     x,y[,speed] per line, header optional (only while stopped)\n"
+            "  path show              the vehicle's active path as CSV\n"
+            "  tune KEY=VALUE...      e.g. tune r=40 n2_yl=30; waits until applied\n"
+            "  log fetch OUT.csv      the last recorded run (J5)\n"
+            "  events                 recent events (--follow to keep printing)\n"
+            "options:\n"
+            "  --domain N             DDS domain (default 0)\n"
+            "  --config URI           Cyclone config (file://..., inline XML); default $CYCLONEDDS_URI\n"
+            "  --sec-dir DIR          DDS Security files made by hil/security/make-pki.sh\n"
+            "  --identity NAME        identity in DIR (default console)\n"
+            "  --ca F --cert F --key F --perm-ca F --governance F --permissions F   explicit files\n"
+            "  --no-security          join without DDS Security (the vehicle must allow it)\n"
+            "  --timeout S            wait for the vehicle/answers (default 5)\n"
+            "  --lease S              liveliness lease (default 1; a lost vehicle is reported within it)\n"
+            "  --issuer NAME          name in commands (default console-HOST-PID)\n"
+            "  --count N  --follow    see watch / events\n"
+            "exit: 0 done, 1 input error, 2 usage, 3 refused by the vehicle (its reason), 4 no vehicle or no\n"
+            "      answer in time, 5 vehicle lost, 6 refused by DDS Security, 7 other DDS failure\n");
+}
+
+int main(int argc, char **argv)
+{
+    static struct console c;
+    c.dds.liveliness_lease_s = 1.0;
+    c.dds.deadline_s = 1.0;
+    c.dds.security = true;
+    c.timeout_s = 5.0;
+    const char *sec_dir = NULL;
+    c.identity = "console";
+    static char f[6][4096];
+    const char *explicit_files[6] = {0};
+    int i = 1;
+    for (; i < argc && argv[i][0] == '-' && argv[i][1] == '-'; i++) {
+        const char *a = argv[i];
+        if (!strcmp(a, "--help")) {
+            usage(stdout);
+            return 0;
+        }
+        if (!strcmp(a, "--no-security")) {
+            c.dds.security = false;
+            continue;
+        }
+        if (!strcmp(a, "--follow")) {
+            c.follow = true;
+            continue;
+        }
+        if (i + 1 >= argc) {
+            usage(stderr);
+            return EX_USAGEX;
+        }
+        const char *v = argv[++i];
+        if (!strcmp(a, "--domain"))
+            c.dds.domain_id = (uint32_t)strtoul(v, NULL, 10);
+        else if (!strcmp(a, "--config"))
+            c.dds.dds_config = v;
+        else if (!strcmp(a, "--sec-dir"))
+            sec_dir = v;
+        else if (!strcmp(a, "--identity"))
+            c.identity = v;
+        else if (!strcmp(a, "--ca"))
+            explicit_files[0] = v;
+        else if (!strcmp(a, "--cert"))
+            explicit_files[1] = v;
+        else if (!strcmp(a, "--key"))
+            explicit_files[2] = v;
+        else if (!strcmp(a, "--perm-ca"))
+            explicit_files[3] = v;
+        else if (!strcmp(a, "--governance"))
+            explicit_files[4] = v;
+        else if (!strcmp(a, "--permissions"))
+            explicit_files[5] = v;
+        else if (!strcmp(a, "--timeout"))
+            c.timeout_s = strtod(v, NULL);
+        else if (!strcmp(a, "--lease"))
+            c.dds.liveliness_lease_s = strtod(v, NULL);
+        else if (!strcmp(a, "--issuer"))
+            dbw_op_strlcpy(c.issuer, v, sizeof c.issuer);
+        else if (!strcmp(a, "--count"))
+            c.count = strtol(v, NULL, 10);
+        else {
+            fprintf(stderr, "dbw-console: unknown option %s\n", a);
+            usage(stderr);
+            return EX_USAGEX;
+        }
+    }
+    if (i >= argc) {
+        usage(stderr);
+        return EX_USAGEX;
+    }
+    if (!(c.timeout_s > 0 && c.timeout_s <= 3600) || !(c.dds.liveliness_lease_s >= 0.05 && c.dds.liveliness_lease_s <= 60))
+        return fail(EX_USAGEX, "--timeout must be in (0, 3600] s and --lease in [0.05, 60] s");
+    if (!c.issuer[0]) {
+        char host[64] = "host";
+        gethostname(host, sizeof host - 1);
+        host[sizeof host - 1] = 0;
+        snprintf(c.issuer, sizeof c.issuer, "console-%.16s-%d", host, (int)getpid());
+    }
+    if (c.dds.security) {
+        const char *fmt[6] = {"%s/ca.pem", "%s/%s/cert.pem", "%s/%s/key.pem", "%s/ca.pem", "%s/governance.p7s",
+                              "%s/%s/permissions.p7s"};
+        for (int k = 0; k < 6; k++) {
+            if (explicit_files[k])
+                dbw_op_strlcpy(f[k], explicit_files[k], sizeof f[k]);
+            else if (sec_dir) {
+                if (k == 0 || k == 3 || k == 4)
+                    snprintf(f[k], sizeof f[k], fmt[k], sec_dir);
+                else
+                    snprintf(f[k], sizeof f[k], fmt[k], sec_dir, c.identity);
+            } else {
+                return fail(EX_USAGEX, "security is on: give --sec-dir DIR [--identity NAME] (or the six file "
+                                       "options), or --no-security");
+            }
+        }
+        c.dds.identity_ca = f[0];
+        c.dds.identity_cert = f[1];
+        c.dds.private_key = f[2];
+        c.dds.permissions_ca = f[3];
+        c.dds.governance = f[4];
+        c.dds.permissions = f[5];
+    } else {
+        c.identity = NULL;
+    }
+
+    const char *cmd = argv[i];
+    int nargs = argc - i - 1;
+    char **args = argv + i + 1;
+    /* usage errors before joining the domain */
+    double speed = 0;
+    if (!strcmp(cmd, "speed")) {
+        char *end = NULL;
+        if (nargs != 1 || (speed = strtod(args[0], &end), end == args[0] || *end))
+            return fail(EX_USAGEX, "speed: give one number in m/s");
+    } else if (!strcmp(cmd, "path")) {
+        if (!(nargs == 2 && !strcmp(args[0], "load")) && !(nargs == 1 && !strcmp(args[0], "show")))
+            return fail(EX_USAGEX, "path: 'path load FILE.csv' or 'path show'");
+    } else if (!strcmp(cmd, "log")) {
+        if (nargs != 2 || strcmp(args[0], "fetch"))
+            return fail(EX_USAGEX, "log: 'log fetch OUT.csv'");
+    } else if (!strcmp(cmd, "tune")) {
+        if (nargs < 1)
+            return fail(EX_USAGEX, "tune: give KEY=VALUE...");
+    } else if (strcmp(cmd, "status") && strcmp(cmd, "watch") && strcmp(cmd, "start") && strcmp(cmd, "stop") &&
+               strcmp(cmd, "estop") && strcmp(cmd, "events")) {
+        fprintf(stderr, "dbw-console: unknown command '%s'\n", cmd);
+        usage(stderr);
+        return EX_USAGEX;
+    }
+    signal(SIGINT, on_sigint);
+    signal(SIGTERM, on_sigint);
+    int rc = open_session(&c);
+    if (rc) {
+        close_session(&c);
+        return rc;
+    }
+    if (!strcmp(cmd, "status"))
+        rc = cmd_status(&c);
+    else if (!strcmp(cmd, "watch"))
+        rc = cmd_watch(&c);
+    else if (!strcmp(cmd, "start"))
+        rc = cmd_command(&c, DBW_OP_CMD_START, 0);
+    else if (!strcmp(cmd, "stop"))
+        rc = cmd_command(&c, DBW_OP_CMD_STOP, 0);
+    else if (!strcmp(cmd, "estop"))
+        rc = cmd_command(&c, DBW_OP_CMD_ESTOP, 0);
+    else if (!strcmp(cmd, "speed"))
+        rc = cmd_command(&c, DBW_OP_CMD_SET_SPEED, speed);
+    else if (!strcmp(cmd, "path"))
+        rc = !strcmp(args[0], "load") ? cmd_path_load(&c, args[1]) : cmd_path_show(&c);
+    else if (!strcmp(cmd, "tune"))
+        rc = cmd_tune(&c, nargs, args);
+    else if (!strcmp(cmd, "log"))
+        rc = cmd_log_fetch(&c, args[1]);
+    else if (!strcmp(cmd, "events"))
+        rc = cmd_events(&c);
+    close_session(&c);
+    return rc;
+}
