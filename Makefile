@@ -57,6 +57,8 @@ CANTOOLS  := $(VENV)/bin/cantools
 # ---- generated codec (never committed) --------------------------------------
 DBC       := can_dbc/minibaja.dbc
 GEN_CODEC := $(GEN)/minibaja.c $(GEN)/minibaja.h
+# descriptor table (tools/gen_can_table.py): IDs, timing, E2E, signal limits
+GEN_TABLE := $(GEN)/minibaja_table.c $(GEN)/minibaja_table.h
 
 # ---- operator IDL (issue 6): idlc -> $(GEN)/dbw_msgs.{c,h}, into libdbw_operator.a
 IDL_OP    := src/operator/dbw_msgs.idl
@@ -80,7 +82,7 @@ objs_of  = $(patsubst %,$(BUILD)/obj/%.o,$(basename $(call srcs_of,$(1))))
 libname  = $(BUILD)/lib/libdbw_$(notdir $(1)).a
 
 define LIB_template
-$(call libname,$(1)): $(call objs_of,$(1)) $(if $(filter src/can,$(1)),$(BUILD)/obj/gen/minibaja.o) $(if $(filter src/operator,$(1)),$(BUILD)/obj/gen/dbw_msgs.o)
+$(call libname,$(1)): $(call objs_of,$(1)) $(if $(filter src/can,$(1)),$(BUILD)/obj/gen/minibaja.o $(BUILD)/obj/gen/minibaja_table.o) $(if $(filter src/operator,$(1)),$(BUILD)/obj/gen/dbw_msgs.o)
 	$$(call msg,AR,$$@)
 	@mkdir -p $$(dir $$@)
 	$(Q)rm -f $$@ && ar rcs $$@ $$^
@@ -122,12 +124,12 @@ $(BUILD)/tests/%: $(BUILD)/obj/tests/%.o $(ALL_LIBS)
 	$(Q)$(CXX) $(LDFLAGS) -o $@ $< $(ALL_LIBS) $(LIBS)
 
 # ---- generic compile rules ---------------------------------------------------
-$(BUILD)/obj/%.o: %.c $(GEN)/minibaja.h
+$(BUILD)/obj/%.o: %.c $(GEN)/minibaja.h $(GEN)/minibaja_table.h
 	$(call msg,CC,$<)
 	@mkdir -p $(dir $@)
 	$(Q)$(CC) $(ALL_CFLAGS) -c -o $@ $<
 
-$(BUILD)/obj/%.o: %.cpp $(GEN)/minibaja.h
+$(BUILD)/obj/%.o: %.cpp $(GEN)/minibaja.h $(GEN)/minibaja_table.h
 	$(call msg,CXX,$<)
 	@mkdir -p $(dir $@)
 	$(Q)$(CXX) $(ALL_CXXFLAGS) -c -o $@ $<
@@ -141,7 +143,17 @@ $(BUILD)/obj/gen/minibaja.o: $(GEN)/minibaja.c $(GEN)/minibaja.h
 $(GEN)/minibaja.c $(GEN)/minibaja.h &: $(DBC) $(VENV_STAMP)
 	$(call msg,GEN,$(DBC))
 	@mkdir -p $(GEN)
-	$(Q)$(CANTOOLS) generate_c_source --database-name minibaja -o $(GEN) $(DBC) >/dev/null
+	$(Q)$(CANTOOLS) generate_c_source --use-round --database-name minibaja -o $(GEN) $(DBC) >/dev/null
+
+$(BUILD)/obj/gen/minibaja_table.o: $(GEN)/minibaja_table.c $(GEN)/minibaja_table.h $(GEN)/minibaja.h
+	$(call msg,CC,$<)
+	@mkdir -p $(dir $@)
+	$(Q)$(CC) $(ALL_CFLAGS) -c -o $@ $<
+
+$(GEN)/minibaja_table.c $(GEN)/minibaja_table.h &: $(DBC) tools/gen_can_table.py $(VENV_STAMP)
+	$(call msg,GEN,$(GEN)/minibaja_table)
+	@mkdir -p $(GEN)
+	$(Q)$(VENV_PY) tools/gen_can_table.py --database-name minibaja -o $(GEN) $(DBC)
 
 $(VENV_STAMP): tools/requirements.txt
 	$(call msg,VENV,$(VENV))

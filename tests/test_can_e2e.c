@@ -1,0 +1,324 @@
+/* test_can_e2e.c: CRC-8 SAE J1850 vectors, counter and CRC on transmit, the
+ * receive policy (repeat, skip, wrap, resynchronisation after a gap). */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "can/dbw_can_codec.h"
+#include "can/dbw_can_e2e.h"
+
+#define MS DBW_NS_PER_MS
+
+static const struct dbw_can_msg_desc *steer_cmd(void)
+{
+    return &minibaja_table[MINIBAJA_IDX_GW_STEERING_CMD];
+}
+
+/* A valid GW_STEERING_CMD payload (ANGLE 0.1234 rad, RATE_LIMIT 0.5 rad/s)
+ * with counter c and a correct CRC. */
+static void steer_frame(uint8_t *d, uint8_t c)
+{
+    static const uint8_t base[6] = {0xd2, 0x04, 0x88, 0x13, 0x00, 0x00};
+    memcpy(d, base, sizeof base);
+    d[4] = (uint8_t)(c & 0x0F);
+    d[5] = dbw_can_e2e_crc(0x100, d, 5);
+}
+
+static void crc8_check_value_of_123456789_is_0x4b(void **state)
+{
+    (void)state;
+    assert_int_equal(dbw_can_crc8_j1850((const uint8_t *)"123456789", 9), 0x4B);
+}
+
+/* Expected values computed independently with crccheck 1.3.1 Crc8SaeJ1850 in
+ * the project venv (they are also the AUTOSAR CRC library's SAE J1850 table). */
+static void crc8_matches_independent_vectors(void **state)
+{
+    (void)state;
+    static const struct {
+        uint8_t data[9];
+        size_t len;
+        uint8_t crc;
+    } v[] = {
+        {{0}, 0, 0x00},
+        {{0x00}, 1, 0x3B},
+        {{0xFF}, 1, 0xFF},
+        {{0x00, 0x00, 0x00, 0x00}, 4, 0x59},
+        {{0xF2, 0x01, 0x83}, 3, 0x37},
+        {{0x0F, 0xAA, 0x00, 0x55}, 4, 0x79},
+        {{0x00, 0xFF, 0x55, 0x11}, 4, 0xB8},
+        {{0x33, 0x22, 0x55, 0xAA, 0xBB, 0xCC, 0xDD, 0xEE, 0xFF}, 9, 0xCB},
+        {{0x92, 0x6B, 0x55}, 3, 0x8C},
+        {{0xFF, 0xFF, 0xFF, 0xFF}, 4, 0x74},
+    };
+    for (size_t i = 0; i < sizeof v / sizeof v[0]; i++)
+        assert_int_equal(dbw_can_crc8_j1850(v[i].data, v[i].len), v[i].crc);
+}
+
+/* crccheck: Crc8SaeJ1850.calc(bytes([0x01, 0x00, 0xd2, 0x04, 0x88, 0x13, 0x03])) = 0x14 */
+static void e2e_crc_covers_id_big_endian_then_payload(void **state)
+{
+    (void)state;
+    const uint8_t payload[5] = {0xd2, 0x04, 0x88, 0x13, 0x03};
+    const uint8_t all[7] = {0x01, 0x00, 0xd2, 0x04, 0x88, 0x13, 0x03};
+    assert_int_equal(dbw_can_e2e_crc(0x100, payload, 5), 0x14);
+    assert_int_equal(dbw_can_e2e_crc(0x100, payload, 5), dbw_can_crc8_j1850(all, 7));
+    /* the same payload under another ID gives another CRC */
+    assert_int_not_equal(dbw_can_e2e_crc(0x101, payload, 5), 0x14);
+}
+
+static void protect_sets_counter_and_crc_and_wraps_after_15(void **state)
+{
+    (void)state;
+    const struct dbw_can_msg_desc *d = steer_cmd();
+    struct dbw_can_e2e_tx tx;
+    dbw_can_e2e_tx_init(&tx);
+    for (int i = 0; i < 40; i++) {
+        uint8_t f[6] = {0x11, 0x22, 0x33, 0x44, 0xF0, 0x00}; /* high nibble of byte 4 is not COUNTER */
+        assert_int_equal(dbw_can_e2e_protect(d, &tx, f, 6, NULL), DBW_OK);
+        assert_int_equal(dbw_can_e2e_counter_of(d, f), i % 16);
+        assert_int_equal(f[4] & 0xF0, 0xF0);
+        assert_int_equal(f[5], dbw_can_e2e_crc(0x100, f, 5));
+        assert_int_equal(f[0], 0x11);
+    }
+}
+
+static void protect_rejects_a_wrong_length_and_changes_nothing(void **state)
+{
+    (void)state;
+    struct dbw_can_e2e_tx tx;
+    struct dbw_error e;
+    dbw_can_e2e_tx_init(&tx);
+    uint8_t f[8] = {0};
+    assert_int_equal(dbw_can_e2e_protect(steer_cmd(), &tx, f, 8, &e), DBW_E_INVALID_ARG);
+    assert_non_null(strstr(e.msg, "GW_STEERING_CMD"));
+    assert_int_equal(tx.next_counter, 0);
+    for (int i = 0; i < 8; i++)
+        assert_int_equal(f[i], 0);
+    assert_int_equal(dbw_can_e2e_protect(NULL, &tx, f, 6, NULL), DBW_E_INVALID_ARG);
+}
+
+static void first_frame_is_accepted_whatever_its_counter(void **state)
+{
+    (void)state;
+    struct dbw_can_e2e_rx rx;
+    dbw_can_e2e_rx_init(&rx);
+    uint8_t f[6];
+    steer_frame(f, 9);
+    enum dbw_can_reject why = DBW_CAN_REJ_COUNT;
+    assert_int_equal(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, 1000 * MS, &why, NULL), DBW_OK);
+    assert_int_equal(why, DBW_CAN_REJ_NONE);
+    assert_int_equal(rx.resyncs, 1);
+    assert_int_equal(rx.ref_counter, 9);
+}
+
+static void in_sequence_frames_pass_across_the_wrap(void **state)
+{
+    (void)state;
+    struct dbw_can_e2e_rx rx;
+    dbw_can_e2e_rx_init(&rx);
+    uint8_t f[6];
+    for (int i = 0; i < 50; i++) {
+        steer_frame(f, (uint8_t)((12 + i) & 0x0F));
+        assert_int_equal(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, i * 20 * MS, NULL, NULL), DBW_OK);
+    }
+    assert_int_equal(rx.resyncs, 1);
+    for (int r = 0; r < DBW_CAN_REJ_COUNT; r++)
+        assert_int_equal(rx.rejected[r], 0);
+}
+
+static void repeated_counter_is_rejected_and_keeps_the_reference(void **state)
+{
+    (void)state;
+    struct dbw_can_e2e_rx rx;
+    struct dbw_error e;
+    dbw_can_e2e_rx_init(&rx);
+    uint8_t f[6];
+    steer_frame(f, 4);
+    assert_int_equal(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, 0, NULL, NULL), DBW_OK);
+    enum dbw_can_reject why;
+    assert_int_equal(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, 20 * MS, &why, &e), DBW_E_COUNTER);
+    assert_int_equal(why, DBW_CAN_REJ_COUNTER_REPEATED);
+    assert_non_null(strstr(e.msg, "repeated"));
+    assert_int_equal(rx.rejected[DBW_CAN_REJ_COUNTER_REPEATED], 1);
+    assert_int_equal(rx.rejected[DBW_CAN_REJ_COUNTER_SKIPPED], 0);
+    assert_int_equal(rx.ref_counter, 4);
+    steer_frame(f, 5);
+    assert_int_equal(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, 40 * MS, NULL, NULL), DBW_OK);
+}
+
+static void skipped_counter_is_rejected_then_resynchronises(void **state)
+{
+    (void)state;
+    struct dbw_can_e2e_rx rx;
+    dbw_can_e2e_rx_init(&rx);
+    uint8_t f[6];
+    steer_frame(f, 14);
+    assert_int_equal(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, 0, NULL, NULL), DBW_OK);
+    steer_frame(f, 2); /* 15, 0, 1 lost: delta 4 across the wrap */
+    enum dbw_can_reject why;
+    assert_int_equal(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, 80 * MS, &why, NULL), DBW_E_COUNTER);
+    assert_int_equal(why, DBW_CAN_REJ_COUNTER_SKIPPED);
+    assert_int_equal(rx.rejected[DBW_CAN_REJ_COUNTER_SKIPPED], 1);
+    assert_int_equal(rx.lost, 3);
+    steer_frame(f, 3);
+    assert_int_equal(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, 100 * MS, &why, NULL), DBW_OK);
+    assert_int_equal(why, DBW_CAN_REJ_NONE);
+}
+
+static void wrong_crc_is_rejected_and_leaves_the_counter_state(void **state)
+{
+    (void)state;
+    struct dbw_can_e2e_rx rx;
+    struct dbw_error e;
+    dbw_can_e2e_rx_init(&rx);
+    uint8_t f[6];
+    steer_frame(f, 1);
+    assert_int_equal(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, 0, NULL, NULL), DBW_OK);
+    steer_frame(f, 2);
+    f[1] ^= 0x10; /* one flipped payload bit */
+    enum dbw_can_reject why;
+    assert_int_equal(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, 20 * MS, &why, &e), DBW_E_CRC);
+    assert_int_equal(why, DBW_CAN_REJ_CRC);
+    assert_non_null(strstr(e.msg, "0x100"));
+    assert_int_equal(rx.rejected[DBW_CAN_REJ_CRC], 1);
+    assert_int_equal(rx.ref_counter, 1);
+    assert_int_equal(rx.last_seen_ns, 0);
+    steer_frame(f, 2);
+    assert_int_equal(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, 40 * MS, NULL, NULL), DBW_OK);
+}
+
+static void wrong_dlc_is_rejected_before_the_crc(void **state)
+{
+    (void)state;
+    struct dbw_can_e2e_rx rx;
+    dbw_can_e2e_rx_init(&rx);
+    uint8_t f[8] = {0};
+    steer_frame(f, 0);
+    enum dbw_can_reject why;
+    assert_int_equal(dbw_can_e2e_check(steer_cmd(), &rx, f, 5, 0, &why, NULL), DBW_E_DLC);
+    assert_int_equal(why, DBW_CAN_REJ_DLC);
+    assert_int_equal(dbw_can_e2e_check(steer_cmd(), &rx, f, 8, 0, &why, NULL), DBW_E_DLC);
+    assert_int_equal(rx.rejected[DBW_CAN_REJ_DLC], 2);
+    assert_int_equal(rx.rejected[DBW_CAN_REJ_CRC], 0);
+    assert_false(rx.seen);
+}
+
+static void a_gap_longer_than_the_timeout_resynchronises(void **state)
+{
+    (void)state;
+    const struct dbw_can_msg_desc *d = steer_cmd(); /* timeout 100 ms */
+    struct dbw_can_e2e_rx rx;
+    dbw_can_e2e_rx_init(&rx);
+    uint8_t f[6];
+    steer_frame(f, 7);
+    assert_int_equal(dbw_can_e2e_check(d, &rx, f, 6, 0, NULL, NULL), DBW_OK);
+    /* exactly the timeout later: still synchronised, the repeat is caught */
+    assert_int_equal(dbw_can_e2e_check(d, &rx, f, 6, 100 * MS, NULL, NULL), DBW_E_COUNTER);
+    /* the repeat was authentic: the gap counts from it. Just over 100 ms
+     * later, the same counter is accepted as a resynchronisation. */
+    assert_int_equal(dbw_can_e2e_check(d, &rx, f, 6, 200 * MS + 1, NULL, NULL), DBW_OK);
+    assert_int_equal(rx.resyncs, 2);
+    /* and a jump after another gap is not a skip either */
+    steer_frame(f, 1);
+    assert_int_equal(dbw_can_e2e_check(d, &rx, f, 6, 400 * MS, NULL, NULL), DBW_OK);
+    assert_int_equal(rx.resyncs, 3);
+    assert_int_equal(rx.rejected[DBW_CAN_REJ_COUNTER_SKIPPED], 0);
+}
+
+static void a_sender_stuck_on_one_counter_never_resynchronises(void **state)
+{
+    (void)state;
+    const struct dbw_can_msg_desc *d = steer_cmd();
+    struct dbw_can_e2e_rx rx;
+    dbw_can_e2e_rx_init(&rx);
+    uint8_t f[6];
+    steer_frame(f, 3);
+    assert_int_equal(dbw_can_e2e_check(d, &rx, f, 6, 0, NULL, NULL), DBW_OK);
+    for (int i = 1; i <= 100; i++) /* 2 s of the same frame every 20 ms */
+        assert_int_equal(dbw_can_e2e_check(d, &rx, f, 6, i * 20 * MS, NULL, NULL), DBW_E_COUNTER);
+    assert_int_equal(rx.rejected[DBW_CAN_REJ_COUNTER_REPEATED], 100);
+    assert_int_equal(rx.resyncs, 1);
+}
+
+static void corrupt_frames_do_not_hold_off_the_resynchronisation(void **state)
+{
+    (void)state;
+    const struct dbw_can_msg_desc *d = steer_cmd();
+    struct dbw_can_e2e_rx rx;
+    dbw_can_e2e_rx_init(&rx);
+    uint8_t f[6];
+    steer_frame(f, 3);
+    assert_int_equal(dbw_can_e2e_check(d, &rx, f, 6, 0, NULL, NULL), DBW_OK);
+    uint8_t bad[6];
+    steer_frame(bad, 4);
+    bad[5] ^= 1;
+    for (int i = 1; i <= 10; i++)
+        assert_int_equal(dbw_can_e2e_check(d, &rx, bad, 6, i * 20 * MS, NULL, NULL), DBW_E_CRC);
+    steer_frame(f, 12); /* 220 ms after the last authentic frame */
+    assert_int_equal(dbw_can_e2e_check(d, &rx, f, 6, 220 * MS, NULL, NULL), DBW_OK);
+}
+
+static void messages_without_e2e_only_check_the_dlc(void **state)
+{
+    (void)state;
+    const struct dbw_can_msg_desc *d = &minibaja_table[MINIBAJA_IDX_GW_CAN_DIAG];
+    assert_false(d->e2e);
+    assert_int_equal(d->counter_sig, -1);
+    assert_int_equal(d->crc_sig, -1);
+    struct dbw_can_e2e_rx rx;
+    struct dbw_can_e2e_tx tx;
+    dbw_can_e2e_rx_init(&rx);
+    dbw_can_e2e_tx_init(&tx);
+    uint8_t f[8] = {1, 2, 3, 4, 5, 6, 7, 8};
+    assert_int_equal(dbw_can_e2e_protect(d, &tx, f, 8, NULL), DBW_OK);
+    assert_int_equal(f[7], 8); /* untouched */
+    for (int i = 0; i < 3; i++) /* identical frames are fine */
+        assert_int_equal(dbw_can_e2e_check(d, &rx, f, 8, i * 1000 * MS, NULL, NULL), DBW_OK);
+    assert_int_equal(dbw_can_e2e_check(d, &rx, f, 7, 0, NULL, NULL), DBW_E_DLC);
+    assert_int_equal(dbw_can_e2e_counter_of(d, f), -1);
+}
+
+static void every_reject_reason_has_its_own_name_and_code(void **state)
+{
+    (void)state;
+    for (int i = 0; i < DBW_CAN_REJ_COUNT; i++)
+        for (int j = 0; j < i; j++)
+            assert_string_not_equal(dbw_can_reject_name((enum dbw_can_reject)i),
+                                    dbw_can_reject_name((enum dbw_can_reject)j));
+    assert_int_equal(dbw_can_reject_status(DBW_CAN_REJ_NONE), DBW_OK);
+    assert_int_equal(dbw_can_reject_status(DBW_CAN_REJ_UNKNOWN_ID), DBW_E_UNKNOWN_ID);
+    assert_int_equal(dbw_can_reject_status(DBW_CAN_REJ_DLC), DBW_E_DLC);
+    assert_int_equal(dbw_can_reject_status(DBW_CAN_REJ_CRC), DBW_E_CRC);
+    assert_int_equal(dbw_can_reject_status(DBW_CAN_REJ_COUNTER_REPEATED), DBW_E_COUNTER);
+    assert_int_equal(dbw_can_reject_status(DBW_CAN_REJ_COUNTER_SKIPPED), DBW_E_COUNTER);
+    assert_int_equal(dbw_can_reject_status(DBW_CAN_REJ_RANGE), DBW_E_RANGE);
+    assert_string_equal(dbw_can_reject_name(DBW_CAN_REJ_COUNT), "unknown-reject");
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(crc8_check_value_of_123456789_is_0x4b),
+        cmocka_unit_test(crc8_matches_independent_vectors),
+        cmocka_unit_test(e2e_crc_covers_id_big_endian_then_payload),
+        cmocka_unit_test(protect_sets_counter_and_crc_and_wraps_after_15),
+        cmocka_unit_test(protect_rejects_a_wrong_length_and_changes_nothing),
+        cmocka_unit_test(first_frame_is_accepted_whatever_its_counter),
+        cmocka_unit_test(in_sequence_frames_pass_across_the_wrap),
+        cmocka_unit_test(repeated_counter_is_rejected_and_keeps_the_reference),
+        cmocka_unit_test(skipped_counter_is_rejected_then_resynchronises),
+        cmocka_unit_test(wrong_crc_is_rejected_and_leaves_the_counter_state),
+        cmocka_unit_test(wrong_dlc_is_rejected_before_the_crc),
+        cmocka_unit_test(a_gap_longer_than_the_timeout_resynchronises),
+        cmocka_unit_test(a_sender_stuck_on_one_counter_never_resynchronises),
+        cmocka_unit_test(corrupt_frames_do_not_hold_off_the_resynchronisation),
+        cmocka_unit_test(messages_without_e2e_only_check_the_dlc),
+        cmocka_unit_test(every_reject_reason_has_its_own_name_and_code),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
