@@ -650,12 +650,20 @@ double ctl_steer_model_pending(const struct ctl_steer_model *m, int i, double u_
 /* ==== speed loop (tau9, ACC) ================================================ */
 
 /* ACC-style speed loop. A jerk- and acceleration-limited internal reference
- * (v_ref, a_ref) moves toward the setpoint (clamped to [0, speed_max_m_s]);
- * the force command is m a_ref + rolling resistance (feed-forward) plus a PI
- * on v_ref - v (conditional integration = anti-windup), split into throttle
- * (force > 0) or brake (force < -coast band), never both. An obstacle sets
- * the target to 0 and brakes at the deceleration needed to stop
- * stop_margin_m before it, never more than decel_max_m_s2 (jerk-limited).
+ * (v_ref, a_ref) moves toward the setpoint (clamped to [0, speed_max_m_s];
+ * scenarios above the Mini-Baja's 2.77 m/s must raise speed_max_m_s) and
+ * reaches it without overshoot (|a| bounded by what a jerk-limited ramp to 0
+ * can absorb). The force command is m (a_ref + traction_lag * jerk_ref) +
+ * rolling resistance (feed-forward through the lagged actuator) plus a PI on
+ * v_ref - v (conditional integration = anti-windup), bounded so that the
+ * car's own acceleration stays in [-decel_max, accel_max] on flat ground
+ * (drive - roll <= m accel_max, brake + roll <= m decel_max), and split into
+ * throttle (force > 0) or brake (force < -coast band), never both.
+ * Obstacle: target 0. With a known distance: the comfortable profile
+ * (|a| <= accel_max) unless stopping stop_margin_m before the obstacle needs
+ * more, never more than decel_max; unknown distance: decel_max. Braking sets
+ * in at the jerk limit and ends when the reference reaches 0 (from 2.77 m/s
+ * the shortest stop is about 3.1 m with the Mini-Baja's limits).
  * Public struct so the caller owns the memory: no allocation anywhere. */
 struct ctl_speed_params {
     double kp_1_s;          /* accel per speed error (1/s); default 1.5 */
@@ -671,7 +679,7 @@ void ctl_speed_params_default(struct ctl_speed_params *sp);
 struct ctl_speed {
     struct ctl_speed_params prm;
     double mass_kg, accel_max_m_s2, decel_max_m_s2, jerk_max_m_s3, speed_max_m_s;
-    double drive_force_max_n, brake_force_max_n, rolling_resist_n;
+    double drive_force_max_n, brake_force_max_n, rolling_resist_n, traction_lag_s;
     double v_ref_m_s;       /* internal reference speed */
     double a_ref_m_s2;      /* internal reference acceleration */
     double integ_m_s2;      /* integral term */
