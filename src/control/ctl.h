@@ -712,6 +712,212 @@ void ctl_speed_reset(struct ctl_speed *s, double v_m_s);
 dbw_status_t ctl_speed_step(struct ctl_speed *s, const struct ctl_speed_input *in, double dt_s,
                             struct ctl_speed_output *out);
 
+/* ==== closed-loop stages (tau1, tau8, tau9 task-body cores) ================ */
+
+/* Owner: ctl_loop.cpp. The pure cores of the daemon's periodic task bodies, so
+ * dbw-sim and dbw-gatewayd run the same control code:
+ *   tau1 kinematic stage: pose + speed + path -> projection, Pure-Pursuit
+ *        reference points, LGPC or E-SSPC step (unconstrained or the exact
+ *        constrained QP, with or without steering-delay compensation) ->
+ *        kinematic delta command and the kinematic horizon (plan) for tau8;
+ *   tau8 dynamic stage: with the cascade on, the beta / yaw-rate GPC follows
+ *        the references of the kinematic horizon and gives the steering
+ *        command; with the cascade off (or below the dynamic speed grid) the
+ *        kinematic delta goes straight to the steering actuator;
+ *   tau9 speed stage: the ACC loop (ctl_speed_step) with the setpoint (path
+ *        speed when the path carries speeds), obstacle stop, stop at the end.
+ * Time is a parameter (t_s, seconds on any monotonic base); no stage reads a
+ * clock. Each stage's state lives in a handle created at init (allocates;
+ * J2-style design calls allocate nothing either but are O(Nu^3)); the steps
+ * never allocate. Controller selection: lgpc | essp, cascade on/off,
+ * constrained on/off, delay compensation on/off (lgpc only: ctl_essp has no
+ * steering-drive model; ctl_kin_stage_create rejects essp + delay_comp).
+ *
+ * Sample times: tau1 runs every kin_period_s (the paper: every 50 ms) while
+ * the kinematic prediction model is sampled at kin_sample_s (the paper:
+ * 0.1 s, Table I); kin_sample_s >= kin_period_s. Each call re-anchors the
+ * local frame at the vehicle, so the receding horizon simply restarts; the
+ * steering-step bound of the constrained QP is steer_rate_max_rad_s *
+ * kin_period_s (the real time between two commands; on the model's later
+ * samples this is conservative by kin_sample_s / kin_period_s). */
+
+enum ctl_loop_controller {
+    CTL_LOOP_LGPC = 0,
+    CTL_LOOP_ESSP = 1,
+};
+
+struct ctl_loop_config {
+    enum ctl_loop_controller controller;
+    int cascade;                /* 1: tau8's dynamic GPC drives the steering */
+    int constrained;            /* 1: exact QP each sample (|delta|, |d_delta| bounds) */
+    int delay_comp;             /* 1: steering delay + lag in the prediction (lgpc only) */
+    double kin_period_s;        /* tau1 period, (0, 1] */
+    double kin_sample_s;        /* T of the kinematic model, [kin_period_s, 1] */
+    double dyn_period_s;        /* tau8 period = dynamic GPC sample, (0, kin_period_s] */
+    double speed_period_s;      /* tau9 period, (0, 1] */
+    double redesign_tol_m_s;    /* LGPC law redesigned when |vf - designed| exceeds it (> 0) */
+    double speed_min_m_s;       /* below: the kinematic stage holds its command (> 0) */
+    struct ctl_lookahead lookahead;
+    /* LGPC: n2_y, n2_theta, nu, q_y, q_theta, r, qp_max_iter are read; sample_s,
+     * length_m, constrained, steer_max_rad, steer_step_max_rad, delay_comp,
+     * steer_lag_s, steer_delay_s are set by the stage from the switches above
+     * and the vehicle. */
+    struct ctl_lgpc_config lgpc;
+    /* E-SSPC: n2, nu, q_x, q_y, q_theta, r, qp_max_iter are read; sample_s,
+     * constrained and the limits are set by the stage. */
+    struct ctl_essp_config essp;
+    /* Dynamic GPC: n2_beta, n2_yaw, nu, q_beta, q_yaw, r, speed_min_m_s,
+     * speed_max_m_s, grid_n, fxf_n are read; sample_s = dyn_period_s,
+     * constrained and the limits are set by the stage. */
+    struct ctl_dyn_config dyn;
+};
+
+/* Defaults: LGPC of the paper's experiment 2 (N2 = [30 30], Nu = 30, Q = I,
+ * R = 10), constrained, no cascade, no delay compensation, tau1 50 ms with
+ * T = 0.1 s, tau8 10 ms, tau9 20 ms, adaptive lookahead Ld = clamp(2.5 +
+ * 2 |e|, 2.5, 6) m, E-SSPC N2 = Nu = 30, Qa = I, Ra = 10, the dynamic GPC of
+ * Section V (N2 = [10 10], Nu = 10, Q = I, R = 0.5) on a grid from 3 m/s to
+ * the vehicle's top speed (at least 3.5 m/s). vp may be NULL (Mini-Baja-like
+ * top speed 2.77 m/s). */
+void ctl_loop_config_default(struct ctl_loop_config *cfg, const struct ctl_vehicle_params *vp);
+
+/* The kinematic horizon written by tau1 and read by tau8 (the paper's shared
+ * resource "kinematic control horizon"): the planned delta(k .. k+n-1), one
+ * value per kin_sample_s from t_s on, and the local-model prediction (6)
+ * (with the steering-drive model when delay_comp) of yL and theta at
+ * k+1 .. k+n, in the local frame of the vehicle at t_s. A plain value: copy it
+ * under the resource's mutex. */
+struct ctl_kin_horizon {
+    int valid;                          /* 0 until the first successful step */
+    double t_s;                         /* time of the sample that made it */
+    double vf_m_s;                      /* speed it was planned for */
+    double kin_sample_s;                /* spacing of the entries */
+    int n;                              /* entries, <= CTL_HORIZON_MAX */
+    double steer_rad[CTL_HORIZON_MAX];  /* planned delta(k + j) */
+    double yL_m[CTL_HORIZON_MAX];       /* predicted yL(k + j + 1) */
+    double theta_rad[CTL_HORIZON_MAX];  /* predicted theta(k + j + 1) */
+};
+
+struct ctl_kin_stage;
+
+struct ctl_kin_input {
+    double t_s;                         /* time of this sample */
+    struct ctl_pose pose;               /* estimated pose of the guiding point */
+    double vf_m_s;                      /* estimated speed of the guiding point, >= 0 */
+    int has_steer_measured;             /* 1: steer_measured_rad is the actual angle */
+    double steer_measured_rad;
+};
+
+struct ctl_kin_output {
+    double steer_cmd_rad;               /* kinematic delta command */
+    double steer_step_rad;              /* its change since the previous sample */
+    double lateral_err_m;               /* signed, > 0 vehicle left of the path */
+    double heading_err_rad;             /* body heading - path heading, wrapped */
+    double s_m;                         /* arc length of the projection */
+    double curvature_1_m;               /* path curvature at the projection */
+    double lookahead_m;                 /* Ld used */
+    int at_end;                         /* projection at the path's end */
+    int held;                           /* 1: below speed_min, command held, no MPC step */
+    int unconstrained;                  /* 1: the analytic (unconstrained) solution was applied */
+    int needs_redesign;                 /* 1: speed out of the law's tolerance: call ctl_kin_stage_redesign (J2) */
+    struct ctl_qp_info qp;              /* the step's QP (constrained) */
+    uint64_t flops;                     /* operations of the controller step (reference generation excluded) */
+    struct ctl_kin_horizon horizon;     /* the plan for tau8 */
+};
+
+/* Validate cfg against vp (copied) and build the stage: the controller state,
+ * its law designed for vf_design_m_s (> 0), the projection tracker (reset),
+ * scratch. The path is borrowed (must outlive the stage; replace it with
+ * ctl_kin_stage_set_path). Allocates. Reasons name the offending field. */
+dbw_status_t ctl_kin_stage_create(const struct ctl_loop_config *cfg,
+                                  const struct ctl_vehicle_params *vp,
+                                  const struct ctl_path *path, double vf_design_m_s,
+                                  struct ctl_kin_stage **out, struct dbw_error *err);
+void ctl_kin_stage_destroy(struct ctl_kin_stage *k);
+/* New path (J3, vehicle stopped). path not NULL. The projection restarts at
+ * the path's beginning (windowed around s = 0, so a closed path whose end
+ * meets its start is followed from the start). */
+void ctl_kin_stage_set_path(struct ctl_kin_stage *k, const struct ctl_path *path);
+/* Restart: controller state at rest at steer_rad, projection back at the
+ * path's start, horizon invalid. */
+void ctl_kin_stage_reset(struct ctl_kin_stage *k, double steer_rad);
+/* J2: redesign the law for speed vf_m_s (> 0). Not hot (O(Nu^3)), no allocation. */
+dbw_status_t ctl_kin_stage_redesign(struct ctl_kin_stage *k, double vf_m_s, struct dbw_error *err);
+/* Designed speed of the current law (NaN for essp, which linearises every sample). */
+double ctl_kin_stage_design_speed(const struct ctl_kin_stage *k);
+
+/* tau1: one kinematic sample. Bad input (NULL, non-finite) rejected whole
+ * (state unchanged). A failed controller step (QP infeasible, iteration
+ * bound) returns its status with the reason, out->steer_cmd_rad = the
+ * previous command and the horizon left as it was: the caller holds the
+ * steering. Hot: no allocation. */
+dbw_status_t ctl_kin_stage_step(struct ctl_kin_stage *k, const struct ctl_kin_input *in,
+                                struct ctl_kin_output *out, struct dbw_error *err);
+
+struct ctl_dyn_stage;
+
+struct ctl_dyn_stage_input {
+    double t_s;                          /* time of this sample */
+    double speed_m_s;                    /* speed at the CM */
+    double beta_rad;                     /* side slip (measured or estimated) */
+    double yaw_rate_rad_s;
+    const struct ctl_kin_horizon *horizon; /* latest kinematic horizon (may be invalid) */
+    double kin_steer_cmd_rad;            /* latest kinematic command */
+};
+
+struct ctl_dyn_stage_output {
+    double steer_cmd_rad;                /* to the steering actuator */
+    int dynamic_active;                  /* 1: the dynamic GPC made it; 0: kinematic pass-through */
+    int grid_index;                      /* schedule point used (-1: none) */
+    struct ctl_qp_info qp;
+    uint64_t flops;
+};
+
+/* Build the dynamic stage; with cfg->cascade the schedule is designed here
+ * (J2; allocates). Reasons name the field. */
+dbw_status_t ctl_dyn_stage_create(const struct ctl_loop_config *cfg,
+                                  const struct ctl_vehicle_params *vp,
+                                  struct ctl_dyn_stage **out, struct dbw_error *err);
+void ctl_dyn_stage_destroy(struct ctl_dyn_stage *d);
+void ctl_dyn_stage_reset(struct ctl_dyn_stage *d, double steer_rad);
+
+/* tau8: cascade on, a valid horizon and speed inside the grid: references
+ * from the horizon's plan (held per kin_sample_s, mapped by
+ * ctl_dyn_refs_from_plan, shifted by t_s - horizon->t_s) and one
+ * ctl_dyn_step; otherwise the kinematic command passes through (the GPC is
+ * reset to it, so switching back is bumpless). A failed dynamic step passes
+ * the kinematic command through and returns the status. Hot. */
+dbw_status_t ctl_dyn_stage_step(struct ctl_dyn_stage *d, const struct ctl_dyn_stage_input *in,
+                                struct ctl_dyn_stage_output *out, struct dbw_error *err);
+
+struct ctl_spd_stage {
+    struct ctl_speed speed;              /* the ACC loop */
+    double period_s;                     /* dt of the first step */
+    double last_t_s;
+    int started;
+};
+
+struct ctl_spd_stage_input {
+    double t_s;
+    double setpoint_m_s;                 /* operator / scenario speed */
+    double measured_m_s;                 /* longitudinal speed */
+    const struct ctl_path *path;         /* may be NULL; with speeds, they cap the setpoint */
+    double s_m;                          /* projection on path (from tau1) */
+    int at_end;                          /* 1: path end reached: stop */
+    int obstacle;                        /* crash/obstacle sensor */
+    double obstacle_dist_m;
+};
+
+/* Initialise from the vehicle and prm (NULL: defaults) with the tau9 period. */
+dbw_status_t ctl_spd_stage_init(struct ctl_spd_stage *s, const struct ctl_vehicle_params *vp,
+                                const struct ctl_speed_params *prm, double period_s,
+                                double v0_m_s, struct dbw_error *err);
+/* tau9: setpoint = min(setpoint, path speed at s) (0 at the end), then
+ * ctl_speed_step with dt = t_s - previous t_s (period_s on the first call).
+ * Hot. */
+dbw_status_t ctl_spd_stage_step(struct ctl_spd_stage *s, const struct ctl_spd_stage_input *in,
+                                struct ctl_speed_output *out, struct dbw_error *err);
+
 /* ==== nonlinear plant (shared by dbw-sim and dbw-plant) ==================== */
 
 /* The vehicle as a nonlinear plant, one implementation for dbw-sim and for the
