@@ -13,6 +13,7 @@
 #include <unistd.h>
 
 #include "config/dbw_cfg.h"
+#include "control/ctl.h"
 #include "estimation/dbw_est.h"
 #include "estimation/dbw_est_cfg.h"
 #include "estimation/dbw_est_geo.h"
@@ -32,6 +33,7 @@ struct sim {
     double v_m_s, radius_m, th0_rad, x0_m, y0_m;
     double compass_err_deg;
     double antenna_fwd_m;
+    double ell_m;       /* rear axle to guiding point */
     dbw_time_ns t0;
     long lat_steps;     /* fix latency in steps */
     long every;         /* steps between fixes */
@@ -57,6 +59,14 @@ static void truth(const struct sim *s, dbw_time_ns t, double *x, double *y, doub
     }
 }
 
+/* The guiding point, ell ahead of the rear point along the heading. */
+static void guide(const struct sim *s, dbw_time_ns t, double *x, double *y, double *th)
+{
+    truth(s, t, x, y, th);
+    *x += s->ell_m * cos(*th);
+    *y += s->ell_m * sin(*th);
+}
+
 static void sim_init(struct sim *s, struct dbw_est_config *cfg, double v, double radius,
                      double compass_deg)
 {
@@ -71,9 +81,10 @@ static void sim_init(struct sim *s, struct dbw_est_config *cfg, double v, double
     s->every = GPS_EVERY;
     s->gps = true;
     s->antenna_fwd_m = cfg->antenna_fwd_m;
+    s->ell_m = 1.6;
     assert_int_equal(dbw_est_geo_datum(&s->datum, LAT0, LON0, 0.0, NULL), DBW_OK);
     struct dbw_error e;
-    if (dbw_est_init(&s->est, cfg, &e) != DBW_OK)
+    if (dbw_est_init(&s->est, cfg, s->ell_m, &e) != DBW_OK)
         fail_msg("%s", e.msg);
 }
 
@@ -91,7 +102,7 @@ static void config(struct dbw_est_config *c)
 static struct dbw_est_gps_fix make_fix(struct sim *s, dbw_time_ns t_meas)
 {
     double x, y, th, lat, lon;
-    truth(s, t_meas, &x, &y, &th);
+    guide(s, t_meas, &x, &y, &th);
     x += s->antenna_fwd_m * cos(th) + s->fix_dx_m;
     y += s->antenna_fwd_m * sin(th);
     s->fix_dx_m = 0.0;
@@ -127,7 +138,7 @@ static dbw_status_t run(struct sim *s, long n, struct dbw_est_out *out, struct d
 static double pos_err(const struct sim *s, const struct dbw_est_out *o)
 {
     double x, y, th;
-    truth(s, o->t_ns, &x, &y, &th);
+    guide(s, o->t_ns, &x, &y, &th);
     return hypot(o->x_m - x, o->y_m - y);
 }
 
@@ -147,7 +158,7 @@ static void dead_reckoning_straight_line_exact(void **state)
     assert_int_equal(run(&s, 2000, &o, &e), DBW_OK); /* 20 s, 40 m */
     assert_true(o.dead_reckoning);
     double x, y, th;
-    truth(&s, o.t_ns, &x, &y, &th);
+    guide(&s, o.t_ns, &x, &y, &th);
     if (!(pos_err(&s, &o) < 1e-9))
         fail_msg("straight line: error %.3g m", pos_err(&s, &o));
     assert_true(fabs(o.theta_rad - dbw_est_compass_to_theta(30.0)) < 1e-12);
@@ -183,6 +194,51 @@ static void dead_reckoning_circle_exact(void **state)
         fail_msg("yaw rate %.12f want %.12f", o.yaw_rate_rad_s, 0.25);
 }
 
+static void guiding_point_matches_kinematic_model(void **state)
+{
+    (void)state;
+    /* the control library's model (1): the guiding point moves along
+     * theta + delta at vf; the rear wheels read vf cos(delta). Dead reckoning
+     * the rear point and publishing the point L ahead reproduces it exactly. */
+    struct ctl_vehicle_params p;
+    memset(&p, 0, sizeof p);
+    p.cg_to_front_m = 0.9;
+    p.cg_to_rear_m = 0.7;
+    p.kin_length_m = 1.6;
+    struct dbw_est_config c;
+    config(&c);
+    c.gps_timeout_s = 30.0;
+    struct dbw_est est;
+    struct dbw_error e;
+    assert_int_equal(dbw_est_init(&est, &c, p.kin_length_m, &e), DBW_OK);
+    struct dbw_est_geo_datum d;
+    assert_int_equal(dbw_est_geo_datum(&d, LAT0, LON0, 0.0, NULL), DBW_OK);
+    struct ctl_pose f = {3.0, 4.0, 0.3};
+    const double vf = 2.0, delta = 0.2, dt = 0.01;
+    dbw_time_ns t = 0;
+    struct dbw_est_out o;
+    for (int k = 0; k <= 2000; k++) {
+        t = (dbw_time_ns)k * PERIOD_NS;
+        dbw_est_compass(&est, dbw_est_theta_to_compass(f.theta_rad), t);
+        dbw_est_wheel_speed(&est, vf * cos(delta), t);
+        dbw_status_t st = dbw_est_step(&est, t, &o, &e);
+        if (k == 0) {
+            double lat, lon;
+            assert_int_equal(dbw_est_geo_from_local(&d, f.x_m, f.y_m, &lat, &lon), DBW_OK);
+            struct dbw_est_gps_fix fix = {lat, lon, 1.0, 1, t + LATENCY_NS};
+            assert_int_equal(dbw_est_gps(&est, &fix, t + LATENCY_NS, &e), DBW_OK);
+        } else {
+            assert_int_equal(st, DBW_OK);
+            if (!(hypot(o.x_m - f.x_m, o.y_m - f.y_m) < 1e-6))
+                fail_msg("step %d: estimate (%.6f, %.6f), model (%.6f, %.6f)", k, o.x_m, o.y_m,
+                         f.x_m, f.y_m);
+        }
+        ctl_kin_step(&p, &f, vf, delta, dt, &f);
+    }
+    /* 20 s at 2 m/s on a radius L / tan(delta) = 7.9 m: several laps */
+    assert_true(fabs(o.yaw_rate_rad_s - vf * sin(delta) / p.kin_length_m) < 1e-9);
+}
+
 static void gps_fixes_with_latency_keep_exact_pose(void **state)
 {
     (void)state;
@@ -209,8 +265,8 @@ static void gps_fixes_with_latency_keep_exact_pose(void **state)
     /* the same without compensation: the latest pose is 0.2 m ahead of a
      * fix measured 0.1 s ago (what a latency-blind filter would compare) */
     double x, y, th, xm, ym;
-    truth(&s, o.t_ns, &x, &y, &th);
-    truth(&s, o.t_ns - LATENCY_NS, &xm, &ym, &th);
+    guide(&s, o.t_ns, &x, &y, &th);
+    guide(&s, o.t_ns - LATENCY_NS, &xm, &ym, &th);
     assert_true(hypot(x - xm, y - ym) > 0.19);
 }
 
@@ -237,7 +293,7 @@ static void late_fix_shifts_every_later_pose(void **state)
     run(&s, to_fix, &o, &e);
     assert_int_equal(s.last_fix_status, DBW_OK);
     double x, y, th;
-    truth(&s, o.t_ns, &x, &y, &th);
+    guide(&s, o.t_ns, &x, &y, &th);
     double shift = hypot(o.x_m - x, o.y_m - y);
     print_message("# a 1 m fix error moves the pose %.3f m\n", shift);
     assert_true(shift > 0.01 && shift < 1.0);
@@ -322,7 +378,7 @@ static void outlier_fix_rejected_and_counted(void **state)
     run(&s, GPS_EVERY, &o, &e);
     assert_int_equal(s.last_fix_status, DBW_OK);
     double x, y, th;
-    truth(&s, o.t_ns, &x, &y, &th);
+    guide(&s, o.t_ns, &x, &y, &th);
     assert_true(o.x_m - x > 0.0 && o.x_m - x < 1.0);
 }
 
@@ -424,7 +480,7 @@ static void stale_inputs_reported(void **state)
     struct dbw_est est;
     struct dbw_est_out o;
     struct dbw_error e;
-    assert_int_equal(dbw_est_init(&est, &c, &e), DBW_OK);
+    assert_int_equal(dbw_est_init(&est, &c, 1.6, &e), DBW_OK);
     dbw_time_ns t = 5000 * MS;
     assert_int_equal(dbw_est_step(&est, t, &o, &e), DBW_E_TIMEOUT);
     assert_string_equal(e.msg, "no compass reading yet");
@@ -477,19 +533,22 @@ static void config_checked(void **state)
     struct dbw_error e;
     config(&c);
     c.gps_latency_s = 3.0; /* more than 256 steps of 10 ms */
-    assert_int_equal(dbw_est_init(&est, &c, &e), DBW_E_RANGE);
+    assert_int_equal(dbw_est_init(&est, &c, 1.6, &e), DBW_E_RANGE);
     assert_non_null(strstr(e.msg, "history"));
     config(&c);
     c.gps_sigma_m = NAN;
-    assert_int_equal(dbw_est_init(&est, &c, &e), DBW_E_RANGE);
+    assert_int_equal(dbw_est_init(&est, &c, 1.6, &e), DBW_E_RANGE);
     assert_non_null(strstr(e.msg, "gps_sigma_m"));
     config(&c);
     c.datum_lat_deg = 91.0;
-    assert_int_equal(dbw_est_init(&est, &c, &e), DBW_E_RANGE);
+    assert_int_equal(dbw_est_init(&est, &c, 1.6, &e), DBW_E_RANGE);
     config(&c);
     c.period_s = 0.05; /* 12.7 s of history at 50 ms */
     c.gps_latency_s = 3.0;
-    assert_int_equal(dbw_est_init(&est, &c, &e), DBW_OK);
+    assert_int_equal(dbw_est_init(&est, &c, 1.6, &e), DBW_OK);
+    assert_int_equal(dbw_est_init(&est, &c, -0.1, &e), DBW_E_RANGE);
+    assert_non_null(strstr(e.msg, "rear_to_guide_m"));
+    assert_int_equal(dbw_est_init(&est, &c, NAN, &e), DBW_E_RANGE);
 }
 
 static void estimation_keys_match_defaults(void **state)
@@ -527,6 +586,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(dead_reckoning_straight_line_exact),
         cmocka_unit_test(dead_reckoning_circle_exact),
+        cmocka_unit_test(guiding_point_matches_kinematic_model),
         cmocka_unit_test(gps_fixes_with_latency_keep_exact_pose),
         cmocka_unit_test(late_fix_shifts_every_later_pose),
         cmocka_unit_test(gps_corrects_integrated_drift),

@@ -92,15 +92,19 @@ dbw_status_t dbw_est_config_check(const struct dbw_est_config *c, struct dbw_err
 }
 
 dbw_status_t dbw_est_init(struct dbw_est *e, const struct dbw_est_config *c,
-                          struct dbw_error *err)
+                          double rear_to_guide_m, struct dbw_error *err)
 {
     if (!e || !c)
         return dbw_error_set(err, DBW_E_INVALID_ARG, "estimator: NULL");
     dbw_status_t st = dbw_est_config_check(c, err);
     if (st != DBW_OK)
         return st;
+    if (!isfinite(rear_to_guide_m) || rear_to_guide_m < 0.0 || rear_to_guide_m > 20.0)
+        return dbw_error_set(err, DBW_E_RANGE, "estimator: rear_to_guide_m = %g outside [0, 20]",
+                             rear_to_guide_m);
     memset(e, 0, sizeof *e);
     e->cfg = *c;
+    e->rear_to_guide_m = rear_to_guide_m;
     return dbw_est_geo_datum(&e->datum, c->datum_lat_deg, c->datum_lon_deg, c->datum_h_m, err);
 }
 
@@ -203,6 +207,7 @@ dbw_status_t dbw_est_gps(struct dbw_est *e, const struct dbw_est_gps_fix *fix, d
                       "not newer than the last accepted fix (s)", ns_to_s(t_meas),
                       ns_to_s(e->last_fix_t_ns));
     double sig = c->gps_sigma_m * (hdop > 1.0 ? hdop : 1.0);
+    double afwd = c->antenna_fwd_m + e->rear_to_guide_m; /* antenna ahead of the rear point */
     double r = sig * sig;
 
     if (e->hist_len == 0) {
@@ -210,8 +215,8 @@ dbw_status_t dbw_est_gps(struct dbw_est *e, const struct dbw_est_gps_fix *fix, d
         double th = e->have_compass ? e->theta_rad : 0.0;
         struct dbw_est_hist h = {
             .t_ns = t_meas,
-            .x_m = zx - (cos(th) * c->antenna_fwd_m - sin(th) * c->antenna_left_m),
-            .y_m = zy - (sin(th) * c->antenna_fwd_m + cos(th) * c->antenna_left_m),
+            .x_m = zx - (cos(th) * afwd - sin(th) * c->antenna_left_m),
+            .y_m = zy - (sin(th) * afwd + cos(th) * c->antenna_left_m),
             .theta_rad = th,
             .pxx = r,
             .pxy = 0.0,
@@ -255,10 +260,10 @@ dbw_status_t dbw_est_gps(struct dbw_est *e, const struct dbw_est_gps_fix *fix, d
         p.x_m += e->step_speed_m_s * dt * cos(h0->theta_rad);
         p.y_m += e->step_speed_m_s * dt * sin(h0->theta_rad);
     }
-    /* the tracked point according to the fix */
+    /* the rear point according to the fix */
     double cth = cos(p.theta_rad), sth = sin(p.theta_rad);
-    zx -= cth * c->antenna_fwd_m - sth * c->antenna_left_m;
-    zy -= sth * c->antenna_fwd_m + cth * c->antenna_left_m;
+    zx -= cth * afwd - sth * c->antenna_left_m;
+    zy -= sth * afwd + cth * c->antenna_left_m;
     double nx = zx - p.x_m, ny = zy - p.y_m;
     e->last_innovation_m = hypot(nx, ny);
 
@@ -366,8 +371,8 @@ dbw_status_t dbw_est_step(struct dbw_est *e, dbw_time_ns now, struct dbw_est_out
     bool gps_lost = e->initialised && !(gps_age <= c->gps_timeout_s);
     if (out) {
         out->t_ns = h->t_ns;
-        out->x_m = h->x_m;
-        out->y_m = h->y_m;
+        out->x_m = h->x_m + e->rear_to_guide_m * cos(h->theta_rad);
+        out->y_m = h->y_m + e->rear_to_guide_m * sin(h->theta_rad);
         out->theta_rad = h->theta_rad;
         out->speed_m_s = v;
         out->yaw_rate_rad_s = e->have_yaw_rate ? e->yaw_rate_rad_s : 0.0;

@@ -1,15 +1,23 @@
 /* dbw_est.h: tau4, integration error correction.
  *
- * Dead reckoning of the tracked point (the controller's guiding point, middle
- * of the front axle) from compass heading and wheel speed between GPS fixes,
+ * Dead reckoning from compass heading and rear wheel speed between GPS fixes,
  * and a correction of the integrated position with each accepted fix.
  *
+ * Points. The wheel speed sensors sit on the rear (non-steered) axle, whose
+ * middle moves along the body axis without slip (exact in the kinematic model
+ * (1), a small-slip approximation in the dynamic one): that point is dead-
+ * reckoned. The published pose is the controller's guiding point (middle of
+ * the front axle), rear_to_guide_m (the wheelbase, cg_to_front_m +
+ * cg_to_rear_m) ahead along the heading; the GPS antenna offsets are given
+ * relative to the guiding point too. The published speed is the rear axle's
+ * (the wheel speed); the guiding point's is vf = v / cos(delta).
+ *
  * Model. Heading comes from the compass (theta = pi/2 - (reading + offset));
- * it is not a filter state. Position (x east, y north, metres, plane of
+ * it is not a filter state. The rear point (x east, y north, metres, plane of
  * dbw_est_geo) is integrated on each step along the exact circular arc from
  * the previous step's heading to the current one (exact for a constant speed
- * and turn rate), with the speed held from the latest wheel-speed reading.
- * Its 2x2 covariance P grows per metre travelled: along-track variance
+ * and turn rate), with the mean of the previous and latest wheel speed. Its
+ * 2x2 covariance P grows per metre travelled: along-track variance
  * dr_along_sigma^2 * ds, cross-track dr_cross_sigma^2 * ds (ds = |v| dt), so
  * the growth does not depend on the step period.
  *
@@ -83,8 +91,8 @@ struct dbw_est_config {
     double gps_hdop_max;        /* fixes with a larger HDOP are rejected */
     int gps_quality_min;        /* fixes with a lower quality are rejected (1 = GPS) */
     double gate_sigma;          /* innovation gate (Mahalanobis distance) */
-    double antenna_fwd_m;       /* GPS antenna ahead of the tracked point, body frame */
-    double antenna_left_m;      /* GPS antenna left of the tracked point */
+    double antenna_fwd_m;       /* GPS antenna ahead of the guiding point, body frame */
+    double antenna_left_m;      /* GPS antenna left of the guiding point */
     double compass_offset_deg;  /* added to every reading (declination, mounting) */
     double compass_timeout_s;
     double speed_timeout_s;
@@ -103,7 +111,7 @@ struct dbw_est_gps_fix {
     dbw_time_ns t_rx_ns; /* reception time */
 };
 
-/* One stored step of the pose history. */
+/* One stored step of the pose history (the rear axle point). */
 struct dbw_est_hist {
     dbw_time_ns t_ns;
     double x_m, y_m, theta_rad;
@@ -114,6 +122,7 @@ struct dbw_est_hist {
  * read the estimate with dbw_est_step's out. */
 struct dbw_est {
     struct dbw_est_config cfg;
+    double rear_to_guide_m;
     struct dbw_est_geo_datum datum;
     struct dbw_est_hist hist[DBW_EST_HISTORY];
     unsigned hist_head;       /* index of the newest entry */
@@ -141,8 +150,8 @@ struct dbw_est {
 /* What tau4 publishes (to the integrating memory). */
 struct dbw_est_out {
     dbw_time_ns t_ns;           /* time of the pose (the last step) */
-    double x_m, y_m, theta_rad; /* pose of the tracked point, local frame */
-    double speed_m_s;
+    double x_m, y_m, theta_rad; /* pose of the guiding point, local frame */
+    double speed_m_s;           /* rear axle (wheel) speed, signed */
     double yaw_rate_rad_s;      /* from heading differences, low-passed */
     double pxx, pxy, pyy;       /* position covariance, m^2 */
     double pos_sigma_m;         /* sqrt of P's largest eigenvalue */
@@ -165,15 +174,18 @@ void dbw_est_config_default(struct dbw_est_config *cfg);
  * fix interval within the history at period_s. DBW_E_RANGE naming the field. */
 dbw_status_t dbw_est_config_check(const struct dbw_est_config *cfg, struct dbw_error *err);
 
-/* dbw_est_config_check(cfg), then reset e to "no inputs, no fix". */
+/* dbw_est_config_check(cfg), then reset e to "no inputs, no fix".
+ * rear_to_guide_m in [0, 20]: distance from the rear axle middle forward to
+ * the published guiding point (the vehicle's cg_to_front_m + cg_to_rear_m). */
 dbw_status_t dbw_est_init(struct dbw_est *e, const struct dbw_est_config *cfg,
-                          struct dbw_error *err);
+                          double rear_to_guide_m, struct dbw_error *err);
 
 /* Latest compass reading (degrees clockwise from north) at time t_ns.
  * DBW_E_INVALID_ARG (ignored) if not finite. Hot. */
 dbw_status_t dbw_est_compass(struct dbw_est *e, double heading_deg, dbw_time_ns t_ns);
 
-/* Latest wheel speed of the tracked point (m/s, signed, before speed_scale)
+/* Latest rear axle speed (m/s, signed, before speed_scale: the mean of the
+ * two rear wheel speeds)
  * at time t_ns. DBW_E_INVALID_ARG (ignored) if not finite. Hot. */
 dbw_status_t dbw_est_wheel_speed(struct dbw_est *e, double v_m_s, dbw_time_ns t_ns);
 
