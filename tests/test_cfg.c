@@ -194,6 +194,11 @@ static void each_error_names_file_line_and_reason(void **state)
     struct dbw_error e;
     assert_int_equal(dbw_cfg_load(write_file(longline), &tschema, &c, &e), DBW_E_PARSE);
     assert_non_null(strstr(e.msg, ":4: line longer than"));
+    /* a long comment line is fine, and the line count stays right */
+    char longcomment[700];
+    snprintf(longcomment, sizeof longcomment, "; %0500d\n[sched]\nperiod_s = 0.1\nlo_m = x\n", 7);
+    assert_int_equal(dbw_cfg_load(write_file(longcomment), &tschema, &c, &e), DBW_E_PARSE);
+    assert_non_null(strstr(e.msg, ":4: [sched] lo_m: 'x' is not a number"));
 }
 
 static void missing_file_is_io_error(void **state)

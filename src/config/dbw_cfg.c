@@ -301,9 +301,17 @@ static char *reader(char *str, int num, void *stream)
     c->line++;
     size_t n = strlen(str);
     if (n > 0 && str[n - 1] != '\n' && !feof(c->f)) {
+        /* longer than the parser's buffer: fine for a comment (the rest is
+         * dropped), an error for anything else (inih would split it) */
+        const char *q = str;
+        while (*q == ' ' || *q == '\t')
+            q++;
+        bool comment = (*q == ';' || *q == '#');
         int ch;
         while ((ch = fgetc(c->f)) != EOF && ch != '\n')
             ;
+        if (comment)
+            return str;
         add_error(c, c->line, DBW_E_PARSE, "line longer than %d characters", num - 2);
         str[0] = '\n';
         str[1] = 0;
