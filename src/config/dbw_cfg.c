@@ -59,13 +59,9 @@ static dbw_status_t parse_value(const struct dbw_cfg_key *k, const char *text, v
             snprintf(why, why_len, "'%s' is not a number", text);
             return DBW_E_PARSE;
         }
-        if (!isfinite(v)) {
+        if (!isfinite(v)) { /* nan, inf, and overflow (strtod gives inf) */
             snprintf(why, why_len, "'%s' is not a finite number", text);
             return DBW_E_PARSE;
-        }
-        if (errno == ERANGE && fabs(v) >= 1.0) {
-            snprintf(why, why_len, "'%s' overflows a double", text);
-            return DBW_E_RANGE;
         }
         if (v < k->min || v > k->max) {
             snprintf(why, why_len, "%s out of range [%g, %g]", text, k->min, k->max);
