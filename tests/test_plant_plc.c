@@ -1,0 +1,382 @@
+/* test_plant_plc.c: the emulated STEERING_PLC and TRACTION_PLC logic
+ * (hil/plant/dbw_plant_{plc,steer,trac}): enable edge, refusals, watchdog,
+ * rejections, override latch, position loop, stop on disengage. Pure: time is
+ * injected, no CAN. */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "plant/dbw_plant_steer.h"
+#include "plant/dbw_plant_trac.h"
+
+#define MS(x) ((dbw_time_ns)(x) * DBW_NS_PER_MS)
+
+static const struct dbw_plant_plc_timing TM = {.sys_timeout_ns = MS(100), .hb_timeout_ns = MS(300)};
+
+static void steer_new(struct dbw_plant_steer *s)
+{
+    struct dbw_plant_steer_cfg c = {.tm = TM, .cmd_timeout_ns = MS(100), .angle_max_rad = 0.5,
+                                    .rate_max_rad_s = 0.4};
+    dbw_plant_steer_init(s, &c, 0.0);
+}
+
+/* run the PLC from t0 to t1 (ms, exclusive) with the measured angle = setpoint */
+static double steer_run(struct dbw_plant_steer *s, int t0, int t1)
+{
+    double sp = s->setpoint_rad;
+    for (int t = t0; t < t1; t++)
+        sp = dbw_plant_steer_step(s, MS(t), 1e-3, sp);
+    return sp;
+}
+
+/* the gateway's usual start: heartbeat, command, DISABLE then ENABLE */
+static int steer_engage(struct dbw_plant_steer *s, int t, double angle)
+{
+    dbw_plant_steer_on_heartbeat(s, MS(t));
+    dbw_plant_steer_on_cmd(s, MS(t), angle, 0.0);
+    dbw_plant_steer_on_system(s, MS(t), DBW_PLANT_REQ_DISABLE, 0);
+    dbw_plant_steer_on_cmd(s, MS(t + 20), angle, 0.0);
+    return dbw_plant_steer_on_system(s, MS(t + 20), DBW_PLANT_REQ_ENABLE, 0);
+}
+
+static void enables_on_disable_to_enable_edge(void **state)
+{
+    (void)state;
+    struct dbw_plant_steer s;
+    steer_new(&s);
+    assert_int_equal(steer_engage(&s, 0, 0.1), 1);
+    assert_true(s.plc.enabled);
+    struct dbw_plant_steer_report r;
+    dbw_plant_steer_report(&s, MS(20), &r);
+    assert_true(r.enabled);
+    assert_int_equal(r.disengage_reason, DBW_PLANT_DIS_NONE);
+}
+
+static void refuses_enable_without_edge(void **state)
+{
+    (void)state;
+    struct dbw_plant_steer s;
+    steer_new(&s);
+    dbw_plant_steer_on_heartbeat(&s, MS(0));
+    dbw_plant_steer_on_cmd(&s, MS(0), 0.1, 0.0);
+    /* ENABLE from the start (previous request NONE) */
+    assert_int_equal(dbw_plant_steer_on_system(&s, MS(0), DBW_PLANT_REQ_ENABLE, 0), 0);
+    assert_int_equal(dbw_plant_steer_on_system(&s, MS(20), DBW_PLANT_REQ_ENABLE, 0), 0);
+    assert_false(s.plc.enabled);
+    assert_int_equal(s.plc.last_refuse, DBW_PLANT_REFUSE_NO_EDGE);
+    assert_int_equal(s.plc.refused[DBW_PLANT_REFUSE_NO_EDGE], 1); /* one attempt, not per frame */
+    /* NONE then ENABLE is no edge either */
+    dbw_plant_steer_on_system(&s, MS(40), DBW_PLANT_REQ_NONE, 0);
+    assert_int_equal(dbw_plant_steer_on_system(&s, MS(60), DBW_PLANT_REQ_ENABLE, 0), 0);
+    /* a DISABLE older than the system command timeout no longer makes an edge */
+    dbw_plant_steer_on_system(&s, MS(80), DBW_PLANT_REQ_DISABLE, 0);
+    steer_run(&s, 80, 200);
+    dbw_plant_steer_on_cmd(&s, MS(200), 0.1, 0.0);
+    dbw_plant_steer_on_heartbeat(&s, MS(200));
+    assert_int_equal(dbw_plant_steer_on_system(&s, MS(200), DBW_PLANT_REQ_ENABLE, 0), 0);
+    assert_false(s.plc.enabled);
+}
+
+static void refuses_enable_with_fault(void **state)
+{
+    (void)state;
+    struct dbw_plant_steer s;
+    steer_new(&s);
+    dbw_plant_steer_set_faults(&s, DBW_PLANT_STEER_FAULT_DRIVE);
+    assert_int_equal(steer_engage(&s, 0, 0.1), 0);
+    assert_int_equal(s.plc.last_refuse, DBW_PLANT_REFUSE_FAULT);
+    dbw_plant_steer_set_faults(&s, 0);
+    assert_int_equal(steer_engage(&s, 40, 0.1), 1);
+}
+
+static void refuses_enable_with_stale_command(void **state)
+{
+    (void)state;
+    struct dbw_plant_steer s;
+    steer_new(&s);
+    dbw_plant_steer_on_heartbeat(&s, MS(0));
+    dbw_plant_steer_on_cmd(&s, MS(0), 0.1, 0.0);
+    dbw_plant_steer_on_heartbeat(&s, MS(120));
+    dbw_plant_steer_on_system(&s, MS(100), DBW_PLANT_REQ_DISABLE, 0);
+    /* the command is 120 ms old (timeout 100 ms) */
+    assert_int_equal(dbw_plant_steer_on_system(&s, MS(120), DBW_PLANT_REQ_ENABLE, 0), 0);
+    assert_int_equal(s.plc.last_refuse, DBW_PLANT_REFUSE_STALE_CMD);
+    /* no command at all */
+    struct dbw_plant_steer t;
+    steer_new(&t);
+    dbw_plant_steer_on_heartbeat(&t, MS(0));
+    dbw_plant_steer_on_system(&t, MS(0), DBW_PLANT_REQ_DISABLE, 0);
+    assert_int_equal(dbw_plant_steer_on_system(&t, MS(20), DBW_PLANT_REQ_ENABLE, 0), 0);
+    assert_int_equal(t.plc.last_refuse, DBW_PLANT_REFUSE_STALE_CMD);
+    /* no heartbeat */
+    struct dbw_plant_steer u;
+    steer_new(&u);
+    dbw_plant_steer_on_cmd(&u, MS(0), 0.0, 0.0);
+    dbw_plant_steer_on_system(&u, MS(0), DBW_PLANT_REQ_DISABLE, 0);
+    assert_int_equal(dbw_plant_steer_on_system(&u, MS(20), DBW_PLANT_REQ_ENABLE, 0), 0);
+    assert_int_equal(u.plc.last_refuse, DBW_PLANT_REFUSE_HEARTBEAT);
+}
+
+static void watchdog_disengages_at_100_ms_and_holds(void **state)
+{
+    (void)state;
+    struct dbw_plant_steer s;
+    steer_new(&s);
+    assert_int_equal(steer_engage(&s, 0, 0.2), 1);
+    /* last command at 20 ms; heartbeat keeps coming */
+    for (int t = 20; t < 119; t++) {
+        if (t % 100 == 0)
+            dbw_plant_steer_on_heartbeat(&s, MS(t));
+        dbw_plant_steer_step(&s, MS(t), 1e-3, s.setpoint_rad);
+    }
+    assert_true(s.plc.enabled); /* 98 ms after the last command */
+    double before = s.setpoint_rad;
+    dbw_plant_steer_step(&s, MS(119), 1e-3, before);
+    assert_true(s.plc.enabled); /* 99 ms */
+    double held = s.setpoint_rad;
+    dbw_plant_steer_step(&s, MS(120), 1e-3, held); /* 100 ms: timeout */
+    assert_false(s.plc.enabled);
+    assert_int_equal(s.plc.reason, DBW_PLANT_DIS_CMD_TIMEOUT);
+    struct dbw_plant_steer_report r;
+    dbw_plant_steer_report(&s, MS(120), &r);
+    assert_true(r.fault_cmd_timeout);
+    assert_int_equal(r.disengage_reason, DBW_PLANT_DIS_CMD_TIMEOUT);
+    /* held: a late command does not move the setpoint */
+    dbw_plant_steer_on_cmd(&s, MS(130), -0.4, 0.0);
+    double after = steer_run(&s, 121, 400);
+    assert_float_equal(after, held, 1e-12);
+    /* the gateway re-engages only through a new edge; that clears the bit */
+    assert_int_equal(steer_engage(&s, 400, 0.0), 1);
+    dbw_plant_steer_report(&s, MS(420), &r);
+    assert_false(r.fault_cmd_timeout);
+}
+
+static void rejected_command_disengages_and_never_moves_setpoint(void **state)
+{
+    (void)state;
+    static const enum dbw_plant_reject why[] = {DBW_PLANT_REJ_CRC, DBW_PLANT_REJ_COUNTER,
+                                                DBW_PLANT_REJ_DLC, DBW_PLANT_REJ_RANGE};
+    for (size_t k = 0; k < 4; k++) {
+        struct dbw_plant_steer s;
+        steer_new(&s);
+        assert_int_equal(steer_engage(&s, 0, 0.05), 1);
+        for (int t = 20; t < 400; t += 20) {
+            dbw_plant_steer_on_cmd(&s, MS(t), 0.05, 0.0);
+            dbw_plant_steer_on_heartbeat(&s, MS(t));
+        }
+        double sp = steer_run(&s, 20, 400);
+        assert_float_equal(sp, 0.05, 1e-9);
+        dbw_plant_steer_on_reject(&s, why[k]);
+        assert_false(s.plc.enabled);
+        assert_int_equal(s.plc.reason, DBW_PLANT_DIS_E2E_ERROR);
+        assert_int_equal(s.plc.rejected[why[k]], 1);
+        struct dbw_plant_steer_report r;
+        dbw_plant_steer_report(&s, MS(400), &r);
+        assert_true(r.fault_cmd_e2e);
+        assert_float_equal(steer_run(&s, 400, 600), 0.05, 1e-12);
+    }
+}
+
+static void position_loop_ramps_at_the_rate_limit(void **state)
+{
+    (void)state;
+    struct dbw_plant_steer s;
+    steer_new(&s);
+    assert_int_equal(steer_engage(&s, 0, 0.3), 1);
+    double sp = 0.0;
+    for (int t = 20; t < 520; t++) {
+        if (t % 20 == 0) {
+            dbw_plant_steer_on_cmd(&s, MS(t), 0.3, 0.0);
+            dbw_plant_steer_on_heartbeat(&s, MS(t));
+        }
+        sp = dbw_plant_steer_step(&s, MS(t), 1e-3, sp);
+    }
+    assert_float_equal(sp, 0.4 * 0.5, 1e-9); /* 0.5 s at 0.4 rad/s */
+    /* a command RATE_LIMIT below the drive's is honoured; angle clamped to 0.5 */
+    struct dbw_plant_steer u;
+    steer_new(&u);
+    assert_int_equal(steer_engage(&u, 0, 0.9), 1);
+    sp = 0.0;
+    for (int t = 20; t < 5520; t++) {
+        if (t % 20 == 0)
+            dbw_plant_steer_on_cmd(&u, MS(t), 0.9, 0.1);
+        if (t % 100 == 0)
+            dbw_plant_steer_on_heartbeat(&u, MS(t));
+        sp = dbw_plant_steer_step(&u, MS(t), 1e-3, sp);
+        if (t == 1019)
+            assert_float_equal(sp, 0.1, 1e-9);
+    }
+    assert_float_equal(sp, 0.5, 1e-9);
+}
+
+static void override_latches_until_cleared(void **state)
+{
+    (void)state;
+    struct dbw_plant_steer s;
+    steer_new(&s);
+    assert_int_equal(steer_engage(&s, 0, 0.0), 1);
+    dbw_plant_steer_override(&s, true);
+    assert_false(s.plc.enabled);
+    assert_int_equal(s.plc.reason, DBW_PLANT_DIS_OVERRIDE);
+    dbw_plant_steer_override(&s, false);
+    assert_int_equal(steer_engage(&s, 40, 0.0), 0);
+    assert_int_equal(s.plc.last_refuse, DBW_PLANT_REFUSE_OVERRIDE);
+    dbw_plant_steer_on_system(&s, MS(80), DBW_PLANT_REQ_CLEAR_OVERRIDE, 0);
+    assert_false(s.plc.override_latched);
+    assert_int_equal(steer_engage(&s, 100, 0.0), 1);
+}
+
+static void disable_and_estop_reasons(void **state)
+{
+    (void)state;
+    struct dbw_plant_steer s;
+    steer_new(&s);
+    assert_int_equal(steer_engage(&s, 0, 0.0), 1);
+    dbw_plant_steer_on_system(&s, MS(40), DBW_PLANT_REQ_DISABLE, 1);
+    assert_int_equal(s.plc.reason, DBW_PLANT_DIS_COMMANDED);
+    assert_int_equal(steer_engage(&s, 60, 0.0), 1);
+    dbw_plant_steer_on_system(&s, MS(100), DBW_PLANT_REQ_DISABLE, DBW_PLANT_SYS_REASON_ESTOP);
+    assert_int_equal(s.plc.reason, DBW_PLANT_DIS_ESTOP);
+    /* heartbeat timeout */
+    assert_int_equal(steer_engage(&s, 120, 0.0), 1);
+    for (int t = 140; t < 600; t++) {
+        if (t % 20 == 0)
+            dbw_plant_steer_on_cmd(&s, MS(t), 0.0, 0.0);
+        dbw_plant_steer_step(&s, MS(t), 1e-3, 0.0);
+    }
+    assert_false(s.plc.enabled);
+    assert_int_equal(s.plc.reason, DBW_PLANT_DIS_HEARTBEAT_TIMEOUT);
+}
+
+/* ---- traction -------------------------------------------------------------- */
+
+static void trac_new(struct dbw_plant_trac *t, double v)
+{
+    struct dbw_plant_trac_cfg c = {
+        .tm = TM, .cmd_timeout_ns = MS(100), .mass_kg = 250, .drive_force_max_n = 800,
+        .brake_force_max_n = 1800, .rolling_resist_n = 100, .accel_max_m_s2 = 1.0,
+        .decel_max_m_s2 = 2.5, .stop_decel_m_s2 = 1.5, .kp_1_s = 1.5, .ki_1_s2 = 0.5,
+        .integ_max_m_s2 = 1.0, .hold_brake = 0.3, .standstill_m_s = 0.05};
+    dbw_plant_trac_init(t, &c, v);
+}
+
+/* a point mass with the same forces (no lag): enough to check the loop */
+static double mass_step(double v, double th, double br, double dt)
+{
+    double f = th * 800 - (v > 0 ? br * 1800 + 100 : 0);
+    v += f / 250 * dt;
+    return v < 0 ? 0 : v;
+}
+
+static void trac_throttle_brake_mode_and_stop_on_timeout(void **state)
+{
+    (void)state;
+    struct dbw_plant_trac t;
+    trac_new(&t, 0.0);
+    dbw_plant_trac_on_heartbeat(&t, MS(0));
+    dbw_plant_trac_on_tb_cmd(&t, MS(0), 0.3, 0.0);
+    dbw_plant_trac_on_system(&t, MS(0), DBW_PLANT_REQ_DISABLE, 0);
+    assert_int_equal(dbw_plant_trac_on_system(&t, MS(20), DBW_PLANT_REQ_ENABLE, 0), 1);
+    assert_int_equal(t.mode, DBW_PLANT_TRAC_THROTTLE_BRAKE);
+    double v = 0, th, br;
+    for (int k = 20; k < 3000; k++) {
+        if (k % 20 == 0)
+            dbw_plant_trac_on_tb_cmd(&t, MS(k), 0.3, 0.0);
+        if (k % 100 == 0)
+            dbw_plant_trac_on_heartbeat(&t, MS(k));
+        dbw_plant_trac_step(&t, MS(k), 1e-3, v, &th, &br);
+        assert_float_equal(th, 0.3, 1e-12);
+        v = mass_step(v, th, br, 1e-3);
+    }
+    double v_stop = v;
+    assert_true(v_stop > 1.5);
+    /* commands stop at 2980 ms: timeout, then a controlled stop */
+    double vmin_rate = 0.0;
+    int stopped_at = -1;
+    for (int k = 3000; k < 8000; k++) {
+        if (k % 100 == 0)
+            dbw_plant_trac_on_heartbeat(&t, MS(k));
+        dbw_plant_trac_step(&t, MS(k), 1e-3, v, &th, &br);
+        double nv = mass_step(v, th, br, 1e-3);
+        double a = (nv - v) / 1e-3;
+        if (a < vmin_rate)
+            vmin_rate = a;
+        v = nv;
+        if (v == 0.0 && stopped_at < 0)
+            stopped_at = k;
+    }
+    assert_false(t.plc.enabled);
+    assert_int_equal(t.plc.reason, DBW_PLANT_DIS_CMD_TIMEOUT);
+    assert_true(stopped_at > 0);
+    /* deceleration bounded near the stop ramp (1.5 m/s^2; PI overshoot < 0.8) */
+    assert_true(vmin_rate > -2.3);
+    /* stop time about v / 1.5 (+ the 100 ms timeout), generously bounded */
+    double ts = (stopped_at - 3000) * 1e-3;
+    assert_true(ts > 0.5 * v_stop / 1.5 && ts < 2.0 * v_stop / 1.5 + 0.5);
+    assert_true(br >= 0.3 - 1e-12 && th == 0.0); /* hold brake at standstill */
+}
+
+static void trac_speed_mode_tracks_setpoint(void **state)
+{
+    (void)state;
+    struct dbw_plant_trac t;
+    trac_new(&t, 0.0);
+    dbw_plant_trac_on_heartbeat(&t, MS(0));
+    dbw_plant_trac_on_speed_cmd(&t, MS(0), 2.0, 0.0, 0.0);
+    dbw_plant_trac_on_system(&t, MS(0), DBW_PLANT_REQ_DISABLE, 0);
+    assert_int_equal(dbw_plant_trac_on_system(&t, MS(20), DBW_PLANT_REQ_ENABLE, 0), 1);
+    assert_int_equal(t.mode, DBW_PLANT_TRAC_SPEED);
+    double v = 0, th, br;
+    for (int k = 20; k < 10000; k++) {
+        if (k % 20 == 0)
+            dbw_plant_trac_on_speed_cmd(&t, MS(k), 2.0, 0.0, 0.0);
+        if (k % 100 == 0)
+            dbw_plant_trac_on_heartbeat(&t, MS(k));
+        dbw_plant_trac_step(&t, MS(k), 1e-3, v, &th, &br);
+        assert_false(th > 0.0 && br > 0.0);
+        v = mass_step(v, th, br, 1e-3);
+    }
+    assert_float_equal(v, 2.0, 0.02);
+}
+
+static void trac_conflict_refuses_enable(void **state)
+{
+    (void)state;
+    struct dbw_plant_trac t;
+    trac_new(&t, 0.0);
+    dbw_plant_trac_on_heartbeat(&t, MS(0));
+    dbw_plant_trac_on_speed_cmd(&t, MS(0), 1.0, 0.0, 0.0);
+    dbw_plant_trac_on_tb_cmd(&t, MS(0), 0.1, 0.0);
+    dbw_plant_trac_on_system(&t, MS(0), DBW_PLANT_REQ_DISABLE, 0);
+    assert_int_equal(dbw_plant_trac_on_system(&t, MS(20), DBW_PLANT_REQ_ENABLE, 0), 0);
+    assert_int_equal(t.plc.last_refuse, DBW_PLANT_REFUSE_CONFLICT);
+    dbw_plant_trac_set_faults(&t, DBW_PLANT_TRAC_FAULT_BRAKE);
+    dbw_plant_trac_on_system(&t, MS(40), DBW_PLANT_REQ_DISABLE, 0);
+    assert_int_equal(dbw_plant_trac_on_system(&t, MS(60), DBW_PLANT_REQ_ENABLE, 0), 0);
+    assert_int_equal(t.plc.last_refuse, DBW_PLANT_REFUSE_FAULT);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(enables_on_disable_to_enable_edge),
+        cmocka_unit_test(refuses_enable_without_edge),
+        cmocka_unit_test(refuses_enable_with_fault),
+        cmocka_unit_test(refuses_enable_with_stale_command),
+        cmocka_unit_test(watchdog_disengages_at_100_ms_and_holds),
+        cmocka_unit_test(rejected_command_disengages_and_never_moves_setpoint),
+        cmocka_unit_test(position_loop_ramps_at_the_rate_limit),
+        cmocka_unit_test(override_latches_until_cleared),
+        cmocka_unit_test(disable_and_estop_reasons),
+        cmocka_unit_test(trac_throttle_brake_mode_and_stop_on_timeout),
+        cmocka_unit_test(trac_speed_mode_tracks_setpoint),
+        cmocka_unit_test(trac_conflict_refuses_enable),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
