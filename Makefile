@@ -123,6 +123,27 @@ $(BUILD)/tests/%: $(BUILD)/obj/tests/%.o $(ALL_LIBS)
 	@mkdir -p $(dir $@)
 	$(Q)$(CXX) $(LDFLAGS) -o $@ $< $(ALL_LIBS) $(LIBS)
 
+# ---- sched (issue 5): task table checked and generated at build time ---------
+# tools/schedgen.py (stdlib Python) runs the response-time analysis on
+# src/sched/tasks.tbl, computes the ceilings and writes $(GEN)/dbw_task_table.{c,h}
+# and $(GEN)/schedule-report.txt; an unschedulable table fails the build with
+# the report. Every object waits for the generated header (order-only).
+SCHED_TBL := src/sched/tasks.tbl
+GEN_SCHED := $(GEN)/dbw_task_table.c $(GEN)/dbw_task_table.h
+$(GEN_SCHED) &: $(SCHED_TBL) tools/schedgen.py
+	$(call msg,GEN,$(SCHED_TBL))
+	@mkdir -p $(GEN)
+	$(Q)$(PYTHON) tools/schedgen.py --table $(SCHED_TBL) --out-c $(GEN)/dbw_task_table.c \
+	    --out-h $(GEN)/dbw_task_table.h --report $(GEN)/schedule-report.txt
+$(BUILD)/obj/gen/dbw_task_table.o: $(GEN)/dbw_task_table.c $(GEN)/dbw_task_table.h
+	$(call msg,CC,$<)
+	@mkdir -p $(dir $@)
+	$(Q)$(CC) $(ALL_CFLAGS) -c -o $@ $<
+$(call libname,src/sched): $(BUILD)/obj/gen/dbw_task_table.o
+$(foreach d,$(LIBDIRS),$(call objs_of,$(d))) $(patsubst tests/%.c,$(BUILD)/obj/tests/%.o,$(TEST_SRCS)) \
+  $(foreach p,$(EXISTING_PROGRAMS),$(BUILD)/obj/$(basename $(call prog_main,$(p))).o): | $(GEN)/dbw_task_table.h
+# ---- end sched -----------------------------------------------------------------
+
 # ---- generic compile rules ---------------------------------------------------
 $(BUILD)/obj/%.o: %.c $(GEN)/minibaja.h $(GEN)/minibaja_table.h
 	$(call msg,CC,$<)

@@ -1,0 +1,627 @@
+/* test_sched_runtime.c: periodic releases, the background server, PP mutex
+ * ceilings, lock faults, statistics and the hard-miss policy.
+ *
+ * Timing on the test machine is noisy: no absolute time is asserted. Release
+ * counts are checked with tolerant bounds, and properties that hold by
+ * construction (a job never starts before its release, releases lie on the
+ * t0 + offset + k*period grid) are checked exactly. Tests that need RT
+ * scheduling report a cmocka skip when it is not permitted. */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include <cmocka.h>
+#include <pthread.h>
+#include <sched.h>
+#include <stdatomic.h>
+#include <stdio.h>
+#include <string.h>
+#include <time.h>
+
+#include "dbw_task_table.h"
+#include "sched/dbw_sched.h"
+#include "sched/dbw_sched_pp.h"
+
+#define MS (1000000LL)
+
+/* a small table: two periodic tasks, one sporadic, two aperiodic jobs */
+enum { T_FAST, T_SLOW, T_SPOR, T_JOB, T_STOPJOB, T_N };
+enum { R_A, R_B, R_N };
+static const struct dbw_res_desc test_res[R_N] = {
+    { .name = "ra", .description = "used by fast, slow, job", .ceiling = 30 },
+    { .name = "rb", .description = "used by slow only", .ceiling = 20 },
+};
+static const struct dbw_task_desc test_tasks[T_N] = {
+    [T_FAST] = { .name = "fast", .kind = DBW_TASK_PERIODIC, .period_ns = 5 * MS, .offset_ns = 1 * MS,
+                 .deadline_ns = 5 * MS, .priority = 30, .budget_ns = 1 * MS, .hard = true, .n_uses = 1,
+                 .uses = { { R_A, 200000 } } },
+    [T_SLOW] = { .name = "slow", .kind = DBW_TASK_PERIODIC, .period_ns = 20 * MS, .offset_ns = 0,
+                 .deadline_ns = 20 * MS, .priority = 20, .budget_ns = 2 * MS, .hard = false, .n_uses = 2,
+                 .uses = { { R_A, 200000 }, { R_B, 200000 } } },
+    [T_SPOR] = { .name = "spor", .kind = DBW_TASK_SPORADIC, .period_ns = 10 * MS, .deadline_ns = 10 * MS,
+                 .priority = 40, .budget_ns = 1 * MS, .hard = true },
+    [T_JOB] = { .name = "job", .kind = DBW_TASK_APERIODIC, .deadline_ns = 500 * MS, .priority = 1,
+                .budget_ns = 50 * MS, .n_uses = 1, .uses = { { R_A, 200000 } } },
+    [T_STOPJOB] = { .name = "stopjob", .kind = DBW_TASK_APERIODIC, .deadline_ns = 500 * MS, .priority = 1,
+                    .budget_ns = 1 * MS, .stopped_only = true },
+};
+static const struct dbw_task_table test_table = {
+    .tasks = test_tasks, .n_tasks = T_N, .resources = test_res, .n_resources = R_N,
+    .server_priority = 1, .utilisation_ppm = 0,
+};
+
+#define MAXREC 512
+struct rec {
+    atomic_uint n;
+    int64_t release[MAXREC], start[MAXREC], end[MAXREC];
+    int policy[MAXREC];
+};
+
+struct ctx {
+    struct dbw_sched *s;
+    struct rec fast, slow;
+    /* PP observations */
+    atomic_int base_prio, held_prio, after_prio, pthread_prio_held, job_held_prio;
+    atomic_int lock_st, relock_st, undeclared_st, above_st;
+    atomic_bool do_pp, do_errors, errors_done, pp_done;
+    /* aperiodic */
+    atomic_int job_runs, stopjob_runs;
+    atomic_bool job_hold;   /* job spins while set */
+    atomic_bool job_busy;   /* job burns CPU for job_busy_ns */
+    int64_t job_busy_ns;
+    _Atomic int64_t job_start, job_end;
+    atomic_int faults;
+    struct dbw_sched_fault last_fault;
+};
+
+static int kernel_prio(void)
+{
+    struct sched_param sp;
+    return sched_getparam(0, &sp) == 0 ? sp.sched_priority : -1;
+}
+
+static void note(struct rec *r, const struct dbw_sched_activation *a)
+{
+    unsigned i = atomic_load(&r->n);
+    if (i < MAXREC) {
+        r->release[i] = a->release_ns;
+        r->start[i] = a->start_ns;
+        r->end[i] = dbw_sched_now();
+        r->policy[i] = sched_getscheduler(0);
+    }
+    atomic_store(&r->n, i + 1);
+}
+
+static void fast_body(void *p, const struct dbw_sched_activation *a)
+{
+    struct ctx *c = p;
+    note(&c->fast, a);
+    if (atomic_load(&c->do_errors) && !atomic_load(&c->errors_done)) {
+        struct dbw_error e;
+        /* rb is not declared by fast */
+        atomic_store(&c->undeclared_st, dbw_sched_lock(c->s, R_B, &e));
+        /* relock by the holder */
+        if (dbw_sched_lock(c->s, R_A, &e) == DBW_OK) {
+            atomic_store(&c->relock_st, dbw_sched_lock(c->s, R_A, &e));
+            dbw_sched_unlock(c->s, R_A, &e);
+        }
+        /* a caller above the ceiling (30): glibc refuses with EINVAL in RT mode */
+        if (dbw_sched_is_rt(c->s)) {
+            struct sched_param sp = { .sched_priority = 35 };
+            pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+            dbw_status_t st = dbw_sched_lock(c->s, R_A, &e);
+            if (st == DBW_OK)
+                dbw_sched_unlock(c->s, R_A, &e);
+            atomic_store(&c->above_st, st);
+            sp.sched_priority = 30;
+            pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+        }
+        atomic_store(&c->errors_done, true);
+    }
+}
+
+static void slow_body(void *p, const struct dbw_sched_activation *a)
+{
+    struct ctx *c = p;
+    note(&c->slow, a);
+    if (atomic_load(&c->do_pp) && !atomic_load(&c->pp_done)) {
+        struct dbw_error e;
+        atomic_store(&c->base_prio, kernel_prio());
+        dbw_status_t st = dbw_sched_lock(c->s, R_A, &e);
+        atomic_store(&c->lock_st, st);
+        if (st == DBW_OK) {
+            atomic_store(&c->held_prio, kernel_prio());
+            struct sched_param sp;
+            int pol;
+            pthread_getschedparam(pthread_self(), &pol, &sp);
+            atomic_store(&c->pthread_prio_held, sp.sched_priority);
+            dbw_sched_unlock(c->s, R_A, &e);
+        }
+        atomic_store(&c->after_prio, kernel_prio());
+        atomic_store(&c->pp_done, true);
+    }
+}
+
+static void job_body(void *p, const struct dbw_sched_activation *a)
+{
+    struct ctx *c = p;
+    (void)a;
+    struct dbw_error e;
+    if (dbw_sched_lock(c->s, R_A, &e) == DBW_OK) {
+        atomic_store(&c->job_held_prio, kernel_prio());
+        dbw_sched_unlock(c->s, R_A, &e);
+    }
+    c->job_start = dbw_sched_now();
+    while (atomic_load(&c->job_hold)) {
+        struct timespec ts = { 0, 200000 };
+        nanosleep(&ts, NULL);
+    }
+    if (atomic_load(&c->job_busy)) {
+        int64_t t0 = dbw_sched_now();
+        volatile uint64_t x = 0;
+        while (dbw_sched_now() - t0 < c->job_busy_ns)
+            x = x + 1;
+    }
+    c->job_end = dbw_sched_now();
+    atomic_fetch_add(&c->job_runs, 1);
+}
+
+static void stopjob_body(void *p, const struct dbw_sched_activation *a)
+{
+    struct ctx *c = p;
+    (void)a;
+    atomic_fetch_add(&c->stopjob_runs, 1);
+}
+
+static void on_fault(void *p, const struct dbw_sched_fault *f)
+{
+    struct ctx *c = p;
+    c->last_fault = *f;
+    atomic_fetch_add(&c->faults, 1);
+}
+
+static struct ctx C;
+
+static void sleep_ms(int ms)
+{
+    struct timespec ts = { ms / 1000, (long)(ms % 1000) * 1000000L };
+    while (nanosleep(&ts, &ts) != 0) {
+    }
+}
+
+/* Create and start the test table with every body bound. */
+static struct dbw_sched *start_test(enum dbw_sched_rt rt, unsigned hard_limit)
+{
+    memset(&C, 0, sizeof C);
+    struct dbw_sched_config cfg;
+    dbw_sched_config_default(&cfg);
+    cfg.table = &test_table;
+    cfg.rt = rt;
+    cfg.hard_miss_limit = hard_limit;
+    cfg.on_fault = on_fault;
+    cfg.fault_ctx = &C;
+    struct dbw_error e = { 0 };
+    struct dbw_sched *s = NULL;
+    assert_int_equal(dbw_sched_create(&s, &cfg, &e), DBW_OK);
+    C.s = s;
+    assert_int_equal(dbw_sched_bind(s, T_FAST, fast_body, &C, &e), DBW_OK);
+    assert_int_equal(dbw_sched_bind(s, T_SLOW, slow_body, &C, &e), DBW_OK);
+    assert_int_equal(dbw_sched_bind(s, T_JOB, job_body, &C, &e), DBW_OK);
+    assert_int_equal(dbw_sched_bind(s, T_STOPJOB, stopjob_body, &C, &e), DBW_OK);
+    assert_int_equal(dbw_sched_bind(s, T_SPOR, fast_body, &C, &e), DBW_E_INVALID_ARG);
+    dbw_status_t st = dbw_sched_start(s, &e);
+    if (st != DBW_OK)
+        fail_msg("start: %s", e.msg);
+    if (dbw_sched_is_rt(s))
+        print_message("# RT mode, CPU %d\n", dbw_sched_cpu(s));
+    else
+        print_message("# %s\n", dbw_sched_degraded_reason(s));
+    return s;
+}
+
+static void check_releases(struct dbw_sched *s, const struct rec *r, const struct dbw_task_desc *d,
+                           int64_t t_stop)
+{
+    unsigned n = atomic_load(&r->n);
+    int64_t t0 = dbw_sched_t0(s);
+    /* releases that fell due before t_stop */
+    int64_t due = (t_stop - t0 - d->offset_ns) / d->period_ns + 1;
+    print_message("# %s: %u releases, %lld due\n", d->name, n, (long long)due);
+    assert_true(n >= 1);
+    assert_true((int64_t)n <= due + 1);
+    assert_true((int64_t)n * 2 >= due); /* tolerant: at least half on a loaded machine */
+    for (unsigned i = 0; i < n && i < MAXREC; i++) {
+        int64_t k = (r->release[i] - t0 - d->offset_ns) / d->period_ns;
+        assert_int_equal(r->release[i], t0 + d->offset_ns + k * d->period_ns); /* on the grid */
+        assert_true(r->start[i] >= r->release[i]);                             /* never early */
+        if (i > 0)
+            assert_true(r->release[i] > r->release[i - 1]);
+    }
+    struct dbw_task_stats_summary sum;
+    assert_int_equal(dbw_sched_stats_read(s, (unsigned)(d - test_tasks), &sum, NULL), DBW_OK);
+    assert_int_equal(sum.jobs, n);
+    assert_true(sum.resp_max_ns >= sum.resp_p99_ns && sum.resp_p99_ns >= sum.resp_p50_ns);
+    assert_true(sum.resp_p50_ns > 0);
+}
+
+static void periodic_threads_release_on_schedule(void **state)
+{
+    (void)state;
+    struct dbw_sched *s = start_test(DBW_SCHED_RT_AUTO, 3);
+    sleep_ms(210);
+    dbw_sched_stop(s);
+    int64_t t_after = dbw_sched_now();
+    check_releases(s, &C.fast, &test_tasks[T_FAST], t_after);
+    check_releases(s, &C.slow, &test_tasks[T_SLOW], t_after);
+    int want = dbw_sched_is_rt(s) ? SCHED_FIFO : SCHED_OTHER;
+    assert_int_equal(C.fast.policy[0], want);
+    assert_int_equal(C.slow.policy[0], want);
+    dbw_sched_destroy(s);
+}
+
+static void degraded_mode_says_so_and_keeps_releasing(void **state)
+{
+    (void)state;
+    struct dbw_sched *s = start_test(DBW_SCHED_RT_OFF, 3);
+    assert_false(dbw_sched_is_rt(s));
+    const char *why = dbw_sched_degraded_reason(s);
+    assert_non_null(strstr(why, "degraded: "));
+    assert_non_null(strstr(why, "RT disabled by configuration"));
+    assert_null(strchr(why, '\n')); /* one line */
+    /* PRIO_NONE mutexes: a tagged thread locks without ceiling boosts */
+    atomic_store(&C.do_pp, true);
+    sleep_ms(120);
+    dbw_sched_stop(s);
+    int64_t t = dbw_sched_now();
+    check_releases(s, &C.fast, &test_tasks[T_FAST], t);
+    assert_true(atomic_load(&C.pp_done));
+    assert_int_equal(atomic_load(&C.lock_st), DBW_OK);
+    assert_int_equal(atomic_load(&C.held_prio), 0);
+    assert_int_equal(C.fast.policy[0], SCHED_OTHER);
+    dbw_sched_destroy(s);
+}
+
+static void pp_mutex_holder_runs_at_its_ceiling(void **state)
+{
+    (void)state;
+    struct dbw_sched *s = start_test(DBW_SCHED_RT_AUTO, 3);
+    if (!dbw_sched_is_rt(s)) {
+        print_message("# SKIP: %s\n", dbw_sched_degraded_reason(s));
+        dbw_sched_destroy(s);
+        skip();
+    }
+    atomic_store(&C.do_pp, true);
+    atomic_store(&C.job_hold, false);
+    struct dbw_error e;
+    assert_int_equal(dbw_sched_post(s, T_JOB, &e), DBW_OK);
+    for (int i = 0; i < 100 && (!atomic_load(&C.pp_done) || atomic_load(&C.job_runs) == 0); i++)
+        sleep_ms(5);
+    dbw_sched_stop(s);
+    assert_true(atomic_load(&C.pp_done));
+    assert_int_equal(atomic_load(&C.lock_st), DBW_OK);
+    print_message("# slow: base %d, holding ra %d (pthread_getschedparam %d), after %d; job holding %d\n",
+                  atomic_load(&C.base_prio), atomic_load(&C.held_prio), atomic_load(&C.pthread_prio_held),
+                  atomic_load(&C.after_prio), atomic_load(&C.job_held_prio));
+    assert_int_equal(atomic_load(&C.base_prio), test_tasks[T_SLOW].priority);
+    assert_int_equal(atomic_load(&C.held_prio), test_res[R_A].ceiling);
+    assert_int_equal(atomic_load(&C.after_prio), test_tasks[T_SLOW].priority);
+    /* the server's job (priority 1) also runs at the ceiling inside */
+    assert_int_equal(atomic_load(&C.job_runs), 1);
+    assert_int_equal(atomic_load(&C.job_held_prio), test_res[R_A].ceiling);
+    assert_int_equal(C.slow.policy[0], SCHED_FIFO);
+    assert_int_equal(atomic_load(&C.faults), 0);
+    dbw_sched_destroy(s);
+}
+
+static void lock_errors_are_reported(void **state)
+{
+    (void)state;
+    struct dbw_sched *s = start_test(DBW_SCHED_RT_AUTO, 3);
+    struct dbw_error e = { 0 };
+    /* from this (untagged) thread: refused, counted, latched */
+    assert_int_equal(dbw_sched_lock(s, R_A, &e), DBW_E_PERM);
+    assert_non_null(strstr(e.msg, "not a scheduler thread"));
+    print_message("# %s\n", e.msg);
+    atomic_store(&C.do_errors, true);
+    for (int i = 0; i < 100 && !atomic_load(&C.errors_done); i++)
+        sleep_ms(5);
+    sleep_ms(12); /* let fast publish the job that saw the errors */
+    assert_true(atomic_load(&C.errors_done));
+    assert_int_equal(atomic_load(&C.undeclared_st), DBW_E_PERM);
+    assert_int_equal(atomic_load(&C.relock_st), DBW_E_STATE);
+    unsigned expect_faults = 2;
+    if (dbw_sched_is_rt(s)) {
+        assert_int_equal(atomic_load(&C.above_st), DBW_E_INVALID_ARG);
+        expect_faults = 3;
+    }
+    struct dbw_task_stats_summary sum;
+    assert_int_equal(dbw_sched_stats_read(s, T_FAST, &sum, NULL), DBW_OK);
+    assert_int_equal(sum.lock_faults, expect_faults);
+    dbw_sched_stop(s);
+    /* the untagged caller has no task: its fault is latched but its callback is
+     * not called (no tag); every task fault called on_fault */
+    assert_int_equal(atomic_load(&C.faults), (int)expect_faults);
+    struct dbw_sched_fault f;
+    assert_true(dbw_sched_fault(s, &f));
+    assert_int_equal(f.kind, DBW_SCHED_FAULT_LOCK);
+    assert_int_equal(f.task, T_FAST);
+    print_message("# first fault: %s\n", f.msg);
+    dbw_sched_destroy(s);
+}
+
+static void server_coalesces_gates_and_is_preempted(void **state)
+{
+    (void)state;
+    struct dbw_sched *s = start_test(DBW_SCHED_RT_AUTO, 3);
+    struct dbw_error e;
+    atomic_store(&C.job_hold, true);
+    assert_int_equal(dbw_sched_post(s, T_JOB, &e), DBW_OK);
+    for (int i = 0; i < 200 && C.job_start == 0; i++)
+        sleep_ms(1);
+    /* running: a post queues one more instance; further posts coalesce */
+    assert_int_equal(dbw_sched_post(s, T_JOB, &e), DBW_OK);
+    assert_int_equal(dbw_sched_post(s, T_JOB, &e), DBW_E_AGAIN);
+    assert_non_null(strstr(e.msg, "already pending"));
+    /* stopped-only job */
+    dbw_sched_set_stopped(s, false);
+    assert_int_equal(dbw_sched_post(s, T_STOPJOB, &e), DBW_E_STATE);
+    dbw_sched_set_stopped(s, true);
+    assert_int_equal(dbw_sched_post(s, T_STOPJOB, &e), DBW_OK);
+    assert_int_equal(dbw_sched_post(s, T_FAST, &e), DBW_E_INVALID_ARG);
+    /* second run burns 40 ms of CPU: periodic tasks must run in between */
+    C.job_busy_ns = 40 * MS;
+    atomic_store(&C.job_busy, true);
+    atomic_store(&C.job_hold, false);
+    for (int i = 0; i < 400 && (atomic_load(&C.job_runs) < 2 || atomic_load(&C.stopjob_runs) < 1); i++)
+        sleep_ms(2);
+    dbw_sched_stop(s);
+    assert_int_equal(atomic_load(&C.job_runs), 2);
+    assert_int_equal(atomic_load(&C.stopjob_runs), 1);
+    unsigned inside = 0, n = atomic_load(&C.fast.n);
+    for (unsigned i = 0; i < n && i < MAXREC; i++)
+        if (C.fast.start[i] > C.job_start && C.fast.end[i] < C.job_end)
+            inside++;
+    print_message("# fast ran %u times inside the last %lld ms job (%s)\n", inside,
+                  (long long)((C.job_end - C.job_start) / MS), dbw_sched_is_rt(s) ? "RT" : "degraded");
+    if (dbw_sched_is_rt(s))
+        assert_true(inside >= 2); /* preempted: 40 ms of job, fast every 5 ms */
+    struct dbw_task_stats_summary sum;
+    assert_int_equal(dbw_sched_stats_read(s, T_JOB, &sum, NULL), DBW_OK);
+    assert_int_equal(sum.jobs, 2);
+    assert_int_equal(dbw_sched_stats_read(s, T_STOPJOB, &sum, NULL), DBW_OK);
+    assert_int_equal(sum.refused, 1);
+    dbw_sched_destroy(s);
+}
+
+static void stats_percentiles_on_synthetic_samples(void **state)
+{
+    (void)state;
+    static struct dbw_hist h;
+    dbw_hist_reset(&h);
+    assert_int_equal(dbw_hist_quantile(&h, 0.5), 0);
+    /* small values have exact bins */
+    for (int64_t v = 0; v < 16; v++) {
+        assert_int_equal(dbw_hist_bin(v), (unsigned)v);
+        assert_int_equal(dbw_hist_bin_upper((unsigned)v), v);
+    }
+    /* every value lies within its bin, bins are contiguous and 1/16 wide */
+    for (int64_t v = 16; v < 5000000; v = v * 17 / 16 + 1) {
+        unsigned b = dbw_hist_bin(v);
+        assert_true(v <= dbw_hist_bin_upper(b));
+        assert_true(b == 0 || v > dbw_hist_bin_upper(b - 1));
+        assert_true(dbw_hist_bin_upper(b) - dbw_hist_bin_upper(b - 1) <= v / 16 + 1);
+    }
+    /* 1 .. 1000 us, shuffled order */
+    for (int i = 0; i < 1000; i++)
+        dbw_hist_add(&h, (int64_t)((i * 379) % 1000 + 1) * 1000);
+    assert_int_equal(h.count, 1000);
+    assert_int_equal(h.max_ns, 1000000);
+    assert_int_equal(h.min_ns, 1000);
+    int64_t p50 = dbw_hist_quantile(&h, 0.50), p99 = dbw_hist_quantile(&h, 0.99);
+    print_message("# p50 %lld ns (true 500000), p99 %lld ns (true 990000)\n", (long long)p50, (long long)p99);
+    assert_true(p50 >= 500000 && p50 <= 500000 + 500000 / 16);
+    assert_true(p99 >= 990000 && p99 <= 990000 + 990000 / 16);
+    assert_int_equal(dbw_hist_quantile(&h, 1.0), 1000000);
+    /* the summary of a task's statistics carries them */
+    static struct dbw_task_stats st;
+    dbw_task_stats_reset(&st);
+    for (int i = 1; i <= 100; i++)
+        dbw_task_stats_record(&st, &test_tasks[T_SLOW], 0, i * 10000, i * 20000);
+    struct dbw_task_stats_summary sum;
+    dbw_task_stats_summarise(&st, &test_tasks[T_SLOW], 7, &sum);
+    assert_int_equal(sum.jobs, 100);
+    assert_int_equal(sum.exec_max_ns, 1000000);
+    assert_true(sum.exec_p50_ns >= 500000 && sum.exec_p50_ns <= 500000 * 17 / 16);
+    assert_true(sum.resp_p99_ns >= 1980000 && sum.resp_p99_ns <= 2000000);
+    assert_int_equal(sum.overruns, 0); /* budget 2 ms */
+    assert_int_equal(sum.misses, 0);   /* deadline 20 ms */
+    assert_int_equal(sum.last_end_ns, 7);
+}
+
+static void hard_miss_policy_trips_after_n_consecutive_misses(void **state)
+{
+    (void)state;
+    memset(&C, 0, sizeof C);
+    struct dbw_sched_config cfg;
+    dbw_sched_config_default(&cfg);
+    cfg.table = &test_table;
+    cfg.hard_miss_limit = 3;
+    cfg.on_fault = on_fault;
+    cfg.fault_ctx = &C;
+    struct dbw_sched *s = NULL;
+    assert_int_equal(dbw_sched_create(&s, &cfg, NULL), DBW_OK);
+    const int64_t D = test_tasks[T_FAST].deadline_ns, B = test_tasks[T_FAST].budget_ns;
+    int64_t r = 1000 * MS;
+    /* injected: miss, miss, met (resets), then three misses trip once */
+    unsigned f;
+    f = dbw_sched_record_job(s, T_FAST, r, r, r + D + 1, B / 2);
+    assert_int_equal(f, DBW_STATS_MISS);
+    f = dbw_sched_record_job(s, T_FAST, r, r, r + D + 1, B + 1);
+    assert_int_equal(f, DBW_STATS_MISS | DBW_STATS_OVERRUN);
+    f = dbw_sched_record_job(s, T_FAST, r, r, r + D, B); /* exactly on time, exactly the budget */
+    assert_int_equal(f, 0);
+    assert_false(dbw_sched_fault(s, NULL));
+    f = dbw_sched_record_job(s, T_FAST, r, r, r + 2 * D, 1);
+    f |= dbw_sched_record_job(s, T_FAST, r, r, r + 2 * D, 1);
+    assert_int_equal(f & DBW_STATS_HARD_TRIP, 0);
+    assert_int_equal(atomic_load(&C.faults), 0);
+    f = dbw_sched_record_job(s, T_FAST, r, r, r + 2 * D, 1);
+    assert_true(f & DBW_STATS_HARD_TRIP);
+    assert_int_equal(atomic_load(&C.faults), 1);
+    assert_int_equal(C.last_fault.kind, DBW_SCHED_FAULT_HARD_MISS);
+    assert_int_equal(C.last_fault.task, T_FAST);
+    assert_int_equal(C.last_fault.consecutive, 3);
+    /* the streak goes on: no second trip for the same streak */
+    f = dbw_sched_record_job(s, T_FAST, r, r, r + 2 * D, 1);
+    assert_int_equal(f & DBW_STATS_HARD_TRIP, 0);
+    assert_int_equal(atomic_load(&C.faults), 1);
+    struct dbw_sched_fault lf;
+    assert_true(dbw_sched_fault(s, &lf));
+    assert_int_equal(lf.kind, DBW_SCHED_FAULT_HARD_MISS);
+    print_message("# %s\n", lf.msg);
+    struct dbw_task_stats_summary sum;
+    assert_int_equal(dbw_sched_stats_read(s, T_FAST, &sum, NULL), DBW_OK);
+    assert_int_equal(sum.jobs, 7);
+    assert_int_equal(sum.misses, 6);
+    assert_int_equal(sum.overruns, 1);
+    assert_int_equal(sum.consecutive_misses, 4);
+    assert_int_equal(sum.max_consecutive_misses, 4);
+    assert_int_equal(sum.hard_trips, 1);
+    /* a soft task never trips */
+    for (int i = 0; i < 10; i++)
+        f = dbw_sched_record_job(s, T_SLOW, r, r, r + 100 * MS, 1);
+    assert_int_equal(f, DBW_STATS_MISS);
+    assert_int_equal(atomic_load(&C.faults), 1);
+    dbw_sched_destroy(s);
+}
+
+static void skipped_releases_count_as_misses(void **state)
+{
+    (void)state;
+    static struct dbw_task_stats st;
+    dbw_task_stats_reset(&st);
+    unsigned f = dbw_task_stats_skip(&st, &test_tasks[T_FAST], 2, 1);
+    assert_int_equal(f, DBW_STATS_MISS);
+    f = dbw_task_stats_skip(&st, &test_tasks[T_FAST], 2, 3);
+    assert_true(f & DBW_STATS_HARD_TRIP);
+    assert_int_equal(st.skipped, 4);
+    assert_int_equal(st.misses, 4);
+    assert_int_equal(st.consecutive_misses, 4);
+}
+
+static void bad_tables_and_calls_are_refused(void **state)
+{
+    (void)state;
+    struct dbw_res_desc res[R_N];
+    memcpy(res, test_res, sizeof res);
+    res[R_A].ceiling = 25; /* hand-written and wrong */
+    struct dbw_task_table bad = test_table;
+    bad.resources = res;
+    struct dbw_sched_config cfg;
+    dbw_sched_config_default(&cfg);
+    cfg.table = &bad;
+    struct dbw_sched *s = NULL;
+    struct dbw_error e = { 0 };
+    assert_int_equal(dbw_sched_create(&s, &cfg, &e), DBW_E_INVALID_ARG);
+    assert_non_null(strstr(e.msg, "ra"));
+    assert_null(s);
+    /* a periodic task without a body: refused at start */
+    cfg.table = &test_table;
+    assert_int_equal(dbw_sched_create(&s, &cfg, &e), DBW_OK);
+    assert_int_equal(dbw_sched_start(s, &e), DBW_E_STATE);
+    assert_non_null(strstr(e.msg, "fast"));
+    assert_int_equal(dbw_sched_post(s, T_JOB, &e), DBW_E_STATE);
+    assert_int_equal(dbw_sched_lock(s, R_A, &e), DBW_E_STATE);
+    dbw_sched_destroy(s);
+}
+
+static atomic_int noop_runs;
+static void noop_body(void *p, const struct dbw_sched_activation *a)
+{
+    (void)p;
+    (void)a;
+    atomic_fetch_add(&noop_runs, 1);
+}
+
+struct adopt_result {
+    struct dbw_sched *s;
+    dbw_status_t adopt, lock;
+    int policy, prio;
+};
+
+static void *adopted_main(void *p)
+{
+    struct adopt_result *r = p;
+    struct dbw_error e;
+    r->adopt = dbw_sched_adopt_thread(r->s, DBW_TASK_CANRX, &e);
+    r->policy = sched_getscheduler(0);
+    r->prio = kernel_prio();
+    r->lock = dbw_sched_lock(r->s, DBW_RES_MODEL, &e); /* canrx declares no resource */
+    int64_t t = dbw_sched_now();
+    dbw_sched_record_job(r->s, DBW_TASK_CANRX, t, t, t + 1000, 1000);
+    dbw_sched_release_thread();
+    return NULL;
+}
+
+static void shipped_table_runs(void **state)
+{
+    (void)state;
+    struct dbw_sched_config cfg;
+    dbw_sched_config_default(&cfg);
+    cfg.allow_unbound = true;
+    struct dbw_sched *s = NULL;
+    struct dbw_error e = { 0 };
+    assert_int_equal(dbw_sched_create(&s, &cfg, &e), DBW_OK);
+    unsigned periodic = 0;
+    for (unsigned i = 0; i < DBW_TASK_COUNT; i++)
+        if (dbw_task_table.tasks[i].kind == DBW_TASK_PERIODIC) {
+            assert_int_equal(dbw_sched_bind(s, i, noop_body, NULL, &e), DBW_OK);
+            periodic++;
+        }
+    assert_true(periodic >= 4);
+    atomic_store(&noop_runs, 0);
+    assert_int_equal(dbw_sched_start(s, &e), DBW_OK);
+    print_message("# shipped table: %s\n", dbw_sched_is_rt(s) ? "RT" : dbw_sched_degraded_reason(s));
+    struct adopt_result ar = { .s = s };
+    pthread_t th;
+    assert_int_equal(pthread_create(&th, NULL, adopted_main, &ar), 0);
+    pthread_join(th, NULL);
+    assert_int_equal(ar.adopt, DBW_OK);
+    assert_int_equal(ar.lock, DBW_E_PERM);
+    if (dbw_sched_is_rt(s)) {
+        assert_int_equal(ar.policy, SCHED_FIFO);
+        assert_int_equal(ar.prio, dbw_task_table.tasks[DBW_TASK_CANRX].priority);
+    }
+    sleep_ms(150);
+    dbw_sched_stop(s);
+    assert_true(atomic_load(&noop_runs) >= (int)periodic);
+    for (unsigned i = 0; i < DBW_TASK_COUNT; i++) {
+        struct dbw_task_stats_summary sum;
+        if (dbw_task_table.tasks[i].kind != DBW_TASK_PERIODIC)
+            continue;
+        assert_int_equal(dbw_sched_stats_read(s, i, &sum, &e), DBW_OK);
+        print_message("# %-10s jobs %3llu  exec p50 %6lld ns max %7lld ns  resp p99 %7lld ns  misses %llu\n",
+                      dbw_task_table.tasks[i].name, (unsigned long long)sum.jobs, (long long)sum.exec_p50_ns,
+                      (long long)sum.exec_max_ns, (long long)sum.resp_p99_ns, (unsigned long long)sum.misses);
+        assert_true(sum.jobs >= 1);
+    }
+    dbw_sched_destroy(s);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(periodic_threads_release_on_schedule),
+        cmocka_unit_test(degraded_mode_says_so_and_keeps_releasing),
+        cmocka_unit_test(pp_mutex_holder_runs_at_its_ceiling),
+        cmocka_unit_test(lock_errors_are_reported),
+        cmocka_unit_test(server_coalesces_gates_and_is_preempted),
+        cmocka_unit_test(stats_percentiles_on_synthetic_samples),
+        cmocka_unit_test(hard_miss_policy_trips_after_n_consecutive_misses),
+        cmocka_unit_test(skipped_releases_count_as_misses),
+        cmocka_unit_test(bad_tables_and_calls_are_refused),
+        cmocka_unit_test(shipped_table_runs),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
