@@ -44,7 +44,16 @@
  * status stays DBW_OK with out.dead_reckoning set.
  *
  * No allocation, no clock, no I/O: time is a parameter (dbw_time_ns, the
- * same clock for every timestamp). Single writer; not thread-safe. */
+ * same clock for every timestamp). Single writer; not thread-safe.
+ *
+ * Use (the tau4 body, every period, inputs from the sensor mailboxes):
+ *   dbw_est_compass(e, heading_deg, t_compass);
+ *   dbw_est_wheel_speed(e, 0.5 * (rear_left + rear_right), t_wheel);
+ *   if (a new GPS_LATITUDE/GPS_LONGITUDE pair) dbw_est_gps(e, &fix, now, &err);
+ *   st = dbw_est_step(e, now, &out, &err);  publish out; st != DBW_OK: stop
+ * The compass heading is held between its readings (no extrapolation by the
+ * yaw rate); at 20 Hz and 0.25 rad/s that lags 6 mrad on average, which the
+ * GPS correction absorbs. */
 #ifndef DBW_EST_H
 #define DBW_EST_H
 
