@@ -1,0 +1,362 @@
+/* test_ctl_qp.c: the dense QP solver (Goldfarb-Idnani dual active set)
+ * against NLopt's SLSQP on random feasible problems, its KKT conditions,
+ * the unconstrained shortcut, failure statuses, and no allocation per solve. */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+#include <math.h>
+#include <stdio.h>
+
+#include <cmocka.h>
+#include <nlopt.h>
+
+#include "control/ctl.h"
+#include "ctl_alloc_count.h"
+
+#define NM CTL_HORIZON_MAX
+#define MM CTL_QP_ROWS_MAX
+
+static uint64_t rng_state = 0x9e3779b97f4a7c15ull;
+static double urand(void) /* [0, 1) */
+{
+    rng_state ^= rng_state << 13;
+    rng_state ^= rng_state >> 7;
+    rng_state ^= rng_state << 17;
+    return (double)(rng_state >> 11) * (1.0 / 9007199254740992.0);
+}
+static double srand1(void) { return 2.0 * urand() - 1.0; }
+
+struct prob {
+    int n, m;
+    double H[NM * NM], g[NM], lb[NM], ub[NM], A[MM * NM], lbA[MM], ubA[MM];
+    struct ctl_qp_problem p;
+};
+
+/* A random strictly convex problem with a known interior-ish feasible point
+ * and a gradient pushing the unconstrained optimum outside the bounds. */
+static void make_random(struct prob *P, int n, int m, double push)
+{
+    double M[NM * NM], xf[NM];
+    P->n = n;
+    P->m = m;
+    for (int i = 0; i < n * n; i++)
+        M[i] = srand1();
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < n; j++) {
+            double s = (i == j) ? 0.1 * n : 0.0;
+            for (int k = 0; k < n; k++)
+                s += M[i * n + k] * M[j * n + k];
+            P->H[i * n + j] = s;
+        }
+    for (int i = 0; i < n; i++) {
+        xf[i] = 0.5 * srand1();
+        P->lb[i] = xf[i] - 0.05 - urand();
+        P->ub[i] = xf[i] + 0.05 + urand();
+        P->g[i] = push * srand1() * n;
+    }
+    for (int j = 0; j < m; j++) {
+        double s = 0.0;
+        for (int i = 0; i < n; i++) {
+            P->A[j * n + i] = (urand() < 0.6) ? srand1() : 0.0;
+            s += P->A[j * n + i] * xf[i];
+        }
+        P->lbA[j] = s - 0.02 - 0.5 * urand();
+        P->ubA[j] = s + 0.02 + 0.5 * urand();
+    }
+    P->p = (struct ctl_qp_problem){n, m, P->H, P->g, P->lb, P->ub, P->A, P->lbA, P->ubA};
+}
+
+/* ---- NLopt SLSQP reference ---------------------------------------------- */
+static double nl_obj(unsigned n, const double *x, double *grad, void *data)
+{
+    const struct prob *P = data;
+    double f = 0.0;
+    for (unsigned i = 0; i < n; i++) {
+        double hx = 0.0;
+        for (unsigned j = 0; j < n; j++)
+            hx += P->H[i * n + j] * x[j];
+        f += 0.5 * x[i] * hx + P->g[i] * x[i];
+        if (grad)
+            grad[i] = hx + P->g[i];
+    }
+    return f;
+}
+/* c(x) <= 0: rows 0..m-1: A x - ubA, rows m..2m-1: lbA - A x */
+static void nl_cons(unsigned mm, double *res, unsigned n, const double *x, double *grad, void *data)
+{
+    const struct prob *P = data;
+    unsigned m = mm / 2;
+    for (unsigned j = 0; j < m; j++) {
+        double s = 0.0;
+        for (unsigned i = 0; i < n; i++)
+            s += P->A[j * n + i] * x[i];
+        res[j] = s - P->ubA[j];
+        res[m + j] = P->lbA[j] - s;
+        if (grad)
+            for (unsigned i = 0; i < n; i++) {
+                grad[j * n + i] = P->A[j * n + i];
+                grad[(m + j) * n + i] = -P->A[j * n + i];
+            }
+    }
+}
+
+static int nlopt_solve(struct prob *P, double *x)
+{
+    nlopt_opt o = nlopt_create(NLOPT_LD_SLSQP, (unsigned)P->n);
+    nlopt_set_min_objective(o, nl_obj, P);
+    nlopt_set_lower_bounds(o, P->lb);
+    nlopt_set_upper_bounds(o, P->ub);
+    if (P->m > 0) {
+        double tol[2 * MM];
+        for (int j = 0; j < 2 * P->m; j++)
+            tol[j] = 0.0;
+        nlopt_add_inequality_mconstraint(o, (unsigned)(2 * P->m), nl_cons, P, tol);
+    }
+    /* Tight tolerances: only the step criterion, at rounding level. */
+    nlopt_set_xtol_rel(o, 1e-16);
+    nlopt_set_xtol_abs1(o, 1e-15);
+    nlopt_set_maxeval(o, 100000);
+    for (int i = 0; i < P->n; i++)
+        x[i] = 0.5 * (P->lb[i] + P->ub[i]);
+    double f;
+    nlopt_result r = nlopt_optimize(o, x, &f);
+    /* SLSQP's line search can stop early on these; restarting it from its own
+     * answer (a fresh quasi-Newton model) converges to rounding level. */
+    for (int again = 0; again < 3 && (r > 0 || r == NLOPT_ROUNDOFF_LIMITED); again++)
+        r = nlopt_optimize(o, x, &f);
+    nlopt_destroy(o);
+    return r > 0 || r == NLOPT_ROUNDOFF_LIMITED;
+}
+
+/* KKT residuals of (x, lam_box, lam_A): stationarity, primal feasibility,
+ * dual sign + complementarity. Returns the worst. */
+static double kkt_worst(const struct prob *P, const double *x, const double *lb_, const double *la)
+{
+    int n = P->n, m = P->m;
+    double worst = 0.0;
+    for (int i = 0; i < n; i++) {
+        double s = P->g[i] + lb_[i];
+        for (int j = 0; j < n; j++)
+            s += P->H[i * n + j] * x[j];
+        for (int j = 0; j < m; j++)
+            s += P->A[j * n + i] * la[j];
+        worst = fmax(worst, fabs(s));
+        /* primal */
+        worst = fmax(worst, fmax(P->lb[i] - x[i], x[i] - P->ub[i]));
+        /* dual sign and complementarity */
+        if (lb_[i] > 0)
+            worst = fmax(worst, fabs(lb_[i] * (P->ub[i] - x[i])));
+        if (lb_[i] < 0)
+            worst = fmax(worst, fabs(lb_[i] * (x[i] - P->lb[i])));
+    }
+    for (int j = 0; j < m; j++) {
+        double ax = 0.0;
+        for (int i = 0; i < n; i++)
+            ax += P->A[j * n + i] * x[i];
+        worst = fmax(worst, fmax(P->lbA[j] - ax, ax - P->ubA[j]));
+        if (la[j] > 0)
+            worst = fmax(worst, fabs(la[j] * (P->ubA[j] - ax)));
+        if (la[j] < 0)
+            worst = fmax(worst, fabs(la[j] * (ax - P->lbA[j])));
+    }
+    return worst;
+}
+
+static double infeas(const struct prob *P, const double *x)
+{
+    double w = 0.0;
+    for (int i = 0; i < P->n; i++)
+        w = fmax(w, fmax(P->lb[i] - x[i], x[i] - P->ub[i]));
+    for (int j = 0; j < P->m; j++) {
+        double ax = 0.0;
+        for (int i = 0; i < P->n; i++)
+            ax += P->A[j * P->n + i] * x[i];
+        w = fmax(w, fmax(P->lbA[j] - ax, ax - P->ubA[j]));
+    }
+    return w;
+}
+
+static struct prob P; /* large: keep off the stack */
+
+/* Generic dense problems with many active constraints. Our answer must
+ * satisfy KKT (which for a strictly convex QP certifies the unique optimum);
+ * NLopt's SLSQP, with tolerances at rounding level, agrees to 1e-6 on most of
+ * them but stalls short of the optimum on some (ROUNDOFF_LIMITED with up to
+ * ~25 of 30 constraints active): there its objective is worse than ours and
+ * its point is not a KKT point, so the disagreement is SLSQP's. The test
+ * requires: KKT <= 1e-8 everywhere, agreement to 1e-6 on at least 50 of 70,
+ * and in every disagreement SLSQP's point either has a higher objective than
+ * ours or violates a constraint (by ~1e-10, which buys it a lower objective). */
+static void random_problems_satisfy_kkt_and_match_nlopt_slsqp(void **state)
+{
+    (void)state;
+    struct ctl_qp *qp = ctl_qp_create();
+    assert_non_null(qp);
+    int agree = 0, constrained_cases = 0, active_total = 0;
+    const int total = 70;
+    double worst_kkt = 0.0, worst_agree = 0.0;
+    for (int t = 0; t < total; t++) {
+        int n = 3 + (int)(urand() * 28);          /* 3 .. 30 */
+        int m = (int)(urand() * (n + 1));         /* 0 .. n   */
+        make_random(&P, n, m, 0.3 + 1.5 * urand());
+        double x[NM], xr[NM], lbx[NM], la[MM];
+        struct ctl_qp_info info;
+        struct dbw_error err = {0};
+        dbw_status_t st = ctl_qp_solve(qp, &P.p, x, lbx, la, &info, &err);
+        if (st != DBW_OK)
+            fail_msg("problem %d (n=%d m=%d): %s", t, n, m, err.msg);
+        if (!info.unconstrained_feasible)
+            constrained_cases++;
+        active_total += info.active_set_size;
+        double k = kkt_worst(&P, x, lbx, la);
+        worst_kkt = fmax(worst_kkt, k);
+        if (k > 1e-8)
+            fail_msg("problem %d (n=%d m=%d): KKT residual %.3g", t, n, m, k);
+        assert_true(nlopt_solve(&P, xr));
+        double d = 0.0;
+        for (int i = 0; i < n; i++)
+            d = fmax(d, fabs(x[i] - xr[i]));
+        double f = nl_obj((unsigned)n, x, NULL, &P), fr = nl_obj((unsigned)n, xr, NULL, &P);
+        if (d <= 1e-6) {
+            agree++;
+            worst_agree = fmax(worst_agree, d);
+        } else {
+            printf("# problem %d (n=%d m=%d active=%d): |x - x_slsqp| = %.2e, f_slsqp - f = %.2e, "
+                   "slsqp infeasibility %.1e\n", t, n, m, info.active_set_size, d, fr - f, infeas(&P, xr));
+            /* A disagreement is SLSQP's only if its point is no better
+             * feasible point than ours: higher objective, or infeasible. */
+            if (!(fr > f || infeas(&P, xr) > 1e-12))
+                fail_msg("problem %d: SLSQP differs by %.3g with a feasible objective %.17g <= ours %.17g",
+                         t, d, fr, f);
+        }
+    }
+    printf("# %d problems (%d with active constraints, mean active set %.1f): KKT max %.2e; "
+           "%d agree with SLSQP to 1e-6 (max diff %.2e)\n",
+           total, constrained_cases, (double)active_total / total, worst_kkt, agree, worst_agree);
+    assert_true(constrained_cases >= 50);
+    assert_true(agree >= 50);
+    ctl_qp_destroy(qp);
+}
+
+static void feasible_unconstrained_minimiser_is_returned_and_flagged(void **state)
+{
+    (void)state;
+    struct ctl_qp *qp = ctl_qp_create();
+    make_random(&P, 12, 6, 0.0);
+    for (int i = 0; i < 12; i++) {
+        P.lb[i] = -1e3;
+        P.ub[i] = 1e3;
+        P.g[i] = srand1();
+    }
+    for (int j = 0; j < 6; j++) {
+        P.lbA[j] = -1e3;
+        P.ubA[j] = 1e3;
+    }
+    double x[NM], lbx[NM], la[MM];
+    struct ctl_qp_info info;
+    assert_int_equal(ctl_qp_solve(qp, &P.p, x, lbx, la, &info, NULL), DBW_OK);
+    assert_true(info.unconstrained_feasible);
+    assert_int_equal(info.active_set_size, 0);
+    assert_int_equal(info.iterations, 0);
+    /* H x = -g */
+    for (int i = 0; i < 12; i++) {
+        double s = P.g[i];
+        for (int j = 0; j < 12; j++)
+            s += P.H[i * 12 + j] * x[j];
+        assert_true(fabs(s) < 1e-10);
+        assert_true(lbx[i] == 0.0);
+    }
+    ctl_qp_destroy(qp);
+}
+
+static void infeasible_constraints_give_status_reason_and_no_nan(void **state)
+{
+    (void)state;
+    struct ctl_qp *qp = ctl_qp_create();
+    double H[4] = {2, 0, 0, 2}, g[2] = {0, 0}, lb[2] = {0, 0}, ub[2] = {1, 1};
+    double A[2] = {1, 1}, lbA[1] = {5}, ubA[1] = {6};
+    struct ctl_qp_problem p = {2, 1, H, g, lb, ub, A, lbA, ubA};
+    double x[2] = {NAN, NAN};
+    struct ctl_qp_info info;
+    struct dbw_error err = {0};
+    assert_int_equal(ctl_qp_solve(qp, &p, x, NULL, NULL, &info, &err), DBW_E_INFEASIBLE);
+    assert_int_equal(info.reason, CTL_QP_INFEASIBLE);
+    assert_true(strstr(err.msg, "infeasible") != NULL);
+    assert_true(x[0] == 0.0 && x[1] == 0.0);
+    ctl_qp_destroy(qp);
+}
+
+static void nan_and_bad_bounds_are_rejected_with_reason(void **state)
+{
+    (void)state;
+    struct ctl_qp *qp = ctl_qp_create();
+    double H[4] = {2, 0, 0, 2}, g[2] = {NAN, 0}, lb[2] = {0, 0}, ub[2] = {1, 1};
+    struct ctl_qp_problem p = {2, 0, H, g, lb, ub, NULL, NULL, NULL};
+    double x[2] = {NAN, NAN};
+    struct ctl_qp_info info;
+    struct dbw_error err = {0};
+    assert_int_equal(ctl_qp_solve(qp, &p, x, NULL, NULL, &info, &err), DBW_E_INVALID_ARG);
+    assert_int_equal(info.reason, CTL_QP_BAD_INPUT);
+    assert_true(strstr(err.msg, "g[0]") != NULL);
+    assert_false(isnan(x[0]) || isnan(x[1]));
+    g[0] = 0;
+    lb[1] = 2;
+    assert_int_equal(ctl_qp_solve(qp, &p, x, NULL, NULL, &info, &err), DBW_E_RANGE);
+    assert_true(strstr(err.msg, "box 1") != NULL);
+    lb[1] = 0;
+    H[3] = -1; /* not positive definite */
+    assert_int_equal(ctl_qp_solve(qp, &p, x, NULL, NULL, &info, &err), DBW_E_NUMERIC);
+    assert_int_equal(info.reason, CTL_QP_NOT_CONVEX);
+    p.n = CTL_HORIZON_MAX + 1;
+    assert_int_equal(ctl_qp_solve(qp, &p, x, NULL, NULL, &info, &err), DBW_E_INVALID_ARG);
+    ctl_qp_destroy(qp);
+}
+
+static void iteration_bound_stops_with_reason(void **state)
+{
+    (void)state;
+    struct ctl_qp *qp = ctl_qp_create();
+    make_random(&P, 20, 10, 3.0);
+    double x[NM];
+    struct ctl_qp_info info;
+    assert_int_equal(ctl_qp_solve(qp, &P.p, x, NULL, NULL, &info, NULL), DBW_OK);
+    assert_true(info.iterations > 1);
+    ctl_qp_set_max_iter(qp, 1);
+    struct dbw_error err = {0};
+    assert_int_equal(ctl_qp_solve(qp, &P.p, x, NULL, NULL, &info, &err), DBW_E_NUMERIC);
+    assert_int_equal(info.reason, CTL_QP_MAX_ITER);
+    assert_true(strstr(err.msg, "iteration") != NULL);
+    for (int i = 0; i < 20; i++)
+        assert_true(x[i] == 0.0);
+    ctl_qp_destroy(qp);
+}
+
+static void solve_does_not_allocate(void **state)
+{
+    (void)state;
+    struct ctl_qp *qp = ctl_qp_create();
+    make_random(&P, 30, 30, 3.0);
+    double x[NM], lbx[NM], la[MM];
+    struct ctl_qp_info info;
+    ctl_alloc_reset();
+    for (int r = 0; r < 20; r++)
+        assert_int_equal(ctl_qp_solve(qp, &P.p, x, lbx, la, &info, NULL), DBW_OK);
+    assert_int_equal(ctl_alloc_count(), 0);
+    assert_true(info.active_set_size > 0);
+    ctl_qp_destroy(qp);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(random_problems_satisfy_kkt_and_match_nlopt_slsqp),
+        cmocka_unit_test(feasible_unconstrained_minimiser_is_returned_and_flagged),
+        cmocka_unit_test(infeasible_constraints_give_status_reason_and_no_nan),
+        cmocka_unit_test(nan_and_bad_bounds_are_rejected_with_reason),
+        cmocka_unit_test(iteration_bound_stops_with_reason),
+        cmocka_unit_test(solve_does_not_allocate),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
