@@ -40,9 +40,23 @@ struct sim {
     long k;             /* next step index */
     bool gps;           /* fixes are sent */
     double fix_dx_m;    /* error added to the next fix (once) */
+    double fix_noise_m; /* Gaussian noise per axis on every fix */
+    double compass_noise_deg;
+    uint64_t rng;
     dbw_status_t last_fix_status;
     struct dbw_error last_fix_err;
 };
+
+/* Deterministic standard normal (LCG + Box-Muller). */
+static double gauss(struct sim *s)
+{
+    double u[2];
+    for (int i = 0; i < 2; i++) {
+        s->rng = s->rng * 6364136223846793005ULL + 1442695040888963407ULL;
+        u[i] = ((double)(s->rng >> 11) + 0.5) / 9007199254740992.0;
+    }
+    return sqrt(-2.0 * log(u[0])) * cos(2.0 * M_PI * u[1]);
+}
 
 static void truth(const struct sim *s, dbw_time_ns t, double *x, double *y, double *th)
 {
@@ -105,6 +119,10 @@ static struct dbw_est_gps_fix make_fix(struct sim *s, dbw_time_ns t_meas)
     guide(s, t_meas, &x, &y, &th);
     x += s->antenna_fwd_m * cos(th) + s->fix_dx_m;
     y += s->antenna_fwd_m * sin(th);
+    if (s->fix_noise_m > 0.0) {
+        x += s->fix_noise_m * gauss(s);
+        y += s->fix_noise_m * gauss(s);
+    }
     s->fix_dx_m = 0.0;
     assert_int_equal(dbw_est_geo_from_local(&s->datum, x, y, &lat, &lon), DBW_OK);
     struct dbw_est_gps_fix f = {lat, lon, 1.0, 1, t_meas + s->lat_steps * PERIOD_NS};
@@ -119,7 +137,9 @@ static dbw_status_t run(struct sim *s, long n, struct dbw_est_out *out, struct d
         dbw_time_ns t = s->t0 + s->k * PERIOD_NS;
         double x, y, th;
         truth(s, t, &x, &y, &th);
-        assert_int_equal(dbw_est_compass(&s->est, dbw_est_theta_to_compass(th) + s->compass_err_deg,
+        double noise = s->compass_noise_deg > 0.0 ? s->compass_noise_deg * gauss(s) : 0.0;
+        assert_int_equal(dbw_est_compass(&s->est,
+                                         dbw_est_theta_to_compass(th) + s->compass_err_deg + noise,
                                          t),
                          DBW_OK);
         assert_int_equal(dbw_est_wheel_speed(&s->est, s->v_m_s, t), DBW_OK);
@@ -339,6 +359,42 @@ static void gps_corrects_integrated_drift(void **state)
     double after = pos_err(&a, &oa);
     print_message("# one fix after the drift: %.3f m -> %.3f m\n", before, after);
     assert_true(after < 0.7 * before);
+}
+
+static void noisy_fixes_filtered_without_false_rejections(void **state)
+{
+    (void)state;
+    /* fixes with 0.5 m noise per axis (the configured sigma), compass noise
+     * 0.5 deg and a 1 deg bias, 10 Hz GPS, 1 m/s on a 10 m circle for 120 s */
+    struct dbw_est_config c;
+    config(&c);
+    c.gps_period_s = 0.1;
+    struct sim s;
+    sim_init(&s, &c, 1.0, 10.0, 0.0);
+    s.every = 10;
+    s.fix_noise_m = 0.5;
+    s.compass_noise_deg = 0.5;
+    s.compass_err_deg = 1.0;
+    s.rng = 12345;
+    struct dbw_est_out o;
+    struct dbw_error e;
+    assert_int_equal(run(&s, 500, &o, &e), DBW_OK); /* settle */
+    double sum2 = 0.0, max = 0.0;
+    long n = 0;
+    for (int i = 0; i < 12000; i++) {
+        assert_int_equal(run(&s, 1, &o, &e), DBW_OK);
+        double err = pos_err(&s, &o);
+        sum2 += err * err;
+        max = fmax(max, err);
+        n++;
+    }
+    double rms = sqrt(sum2 / (double)n);
+    double raw_rms = 0.5 * sqrt(2.0); /* of a fix, 2-D */
+    print_message("# noisy GPS (0.5 m/axis, raw 2-D RMS %.3f m): estimate RMS %.3f m, max %.3f m, "
+                  "%u accepted, %u gated\n",
+                  raw_rms, rms, max, o.fixes_accepted, o.rejected[DBW_EST_REJ_GATE]);
+    assert_true(rms < 0.5 * raw_rms);
+    assert_int_equal(o.rejected[DBW_EST_REJ_GATE], 0);
 }
 
 static void outlier_fix_rejected_and_counted(void **state)
@@ -590,6 +646,7 @@ int main(void)
         cmocka_unit_test(gps_fixes_with_latency_keep_exact_pose),
         cmocka_unit_test(late_fix_shifts_every_later_pose),
         cmocka_unit_test(gps_corrects_integrated_drift),
+        cmocka_unit_test(noisy_fixes_filtered_without_false_rejections),
         cmocka_unit_test(outlier_fix_rejected_and_counted),
         cmocka_unit_test(other_rejections_counted),
         cmocka_unit_test(gps_loss_dead_reckons_then_times_out),
