@@ -171,6 +171,42 @@ static void projection_stays_on_the_near_branch_at_a_figure_eight_crossing(void 
     ctl_path_destroy(p);
 }
 
+static void pure_pursuit_drives_through_the_figure_eight_crossing_without_jumps(void **state)
+{
+    (void)state;
+    struct ctl_path *p = make_figure_eight(20.0);
+    const double L = ctl_path_length_m(p);
+    struct ctl_path_point q0;
+    ctl_path_point_at(p, 0.0, &q0);
+    struct ctl_pose v = {q0.x_m - 0.5 * sin(q0.heading_rad), q0.y_m + 0.5 * cos(q0.heading_rad),
+                         q0.heading_rad};
+    struct ctl_path_tracker tr;
+    ctl_path_tracker_reset(&tr);
+    struct ctl_lookahead la = {2.0, 1.0, 2.0, 8.0};
+    static struct ctl_local_ref ref;
+    double s_prev = -1, emax = 0, ds_max = 0;
+    int k = 0;
+    for (; k < 2000 && tr.s_m < L - 3.0; k++) { /* 1 m/s, T = 0.1 s */
+        assert_int_equal(ctl_path_reference(p, &tr, &v, 1.0, 0.1, 30, &la, &ref), DBW_OK);
+        if (s_prev >= 0) {
+            double ds = ref.proj.pt.s_m - s_prev;
+            assert_true(ds > -1e-9 && ds < 0.2); /* never a jump to the other branch */
+            ds_max = fmax(ds_max, ds);
+        }
+        s_prev = ref.proj.pt.s_m;
+        if (k > 50)
+            emax = fmax(emax, fabs(ref.proj.lateral_m));
+        double d = atan(veh.kin_length_m * ref.arc_curvature_1_m);
+        d = fmax(-veh.steer_max_rad, fmin(veh.steer_max_rad, d));
+        ctl_kin_step(&veh, &v, 1.0, d, 0.1, &v);
+    }
+    printf("# pure pursuit on the figure eight (L %.1f m): %d samples, |e| max %.3f m after 5 m, "
+           "ds per sample max %.3f m\n", L, k, emax, ds_max);
+    assert_true(tr.s_m >= L - 3.0);
+    assert_true(emax < 1.0);
+    ctl_path_destroy(p);
+}
+
 static void projection_gives_signed_lateral_distance(void **state)
 {
     (void)state;
@@ -362,6 +398,7 @@ int main(void)
         cmocka_unit_test(circle_arc_length_and_curvature_is_one_over_r),
         cmocka_unit_test(bad_paths_are_rejected_with_a_reason),
         cmocka_unit_test(projection_stays_on_the_near_branch_at_a_figure_eight_crossing),
+        cmocka_unit_test(pure_pursuit_drives_through_the_figure_eight_crossing_without_jumps),
         cmocka_unit_test(projection_gives_signed_lateral_distance),
         cmocka_unit_test(abs2local_known_values_and_round_trip),
         cmocka_unit_test(pure_pursuit_points_on_an_offset_straight_path_converge_toward_it),
