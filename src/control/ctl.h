@@ -933,9 +933,14 @@ dbw_status_t ctl_spd_stage_step(struct ctl_spd_stage *s, const struct ctl_spd_st
  *   beyond the linear model near saturation. Below 0.3 m/s it is the kinematic
  *   bicycle, above 0.6 m/s fully dynamic, blended between (no division by
  *   speed at rest).
- * CTL_PLANT_KINEMATIC: model (1) for the guiding point, vf = u / cos(delta).
+ * CTL_PLANT_KINEMATIC: model (1) for the guiding point, vf = u / cos(delta),
+ *   with L = kin_length_m (the dynamic plant's geometry is always df, dr).
+ * Brake and rolling resistance act like friction: at rest they hold the car
+ * against a drive force up to their sum (no creep).
  * Integration: RK4 with fixed sub-steps of at most 1 ms inside each
- * ctl_plant_step (deterministic: same inputs, same outputs). */
+ * ctl_plant_step (deterministic: same inputs, same outputs). The steering
+ * delay line holds 4096 commands: steps shorter than steer_delay_s / 4096
+ * make the oldest pending command act early. */
 enum ctl_plant_kind {
     CTL_PLANT_KINEMATIC = 0,
     CTL_PLANT_DYNAMIC = 1,
