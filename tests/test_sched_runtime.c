@@ -220,17 +220,22 @@ static struct dbw_sched *start_test(enum dbw_sched_rt rt, unsigned hard_limit)
     return s;
 }
 
+/* Releases of r: at most those due before t_after (when stop returned); in
+ * RT mode at least half of those due before t_before (when stop was called);
+ * in degraded mode (SCHED_OTHER, no guarantee) at least one. */
 static void check_releases(struct dbw_sched *s, const struct rec *r, const struct dbw_task_desc *d,
-                           int64_t t_stop)
+                           int64_t t_before, int64_t t_after)
 {
     unsigned n = atomic_load(&r->n);
     int64_t t0 = dbw_sched_t0(s);
-    /* releases that fell due before t_stop */
-    int64_t due = (t_stop - t0 - d->offset_ns) / d->period_ns + 1;
-    print_message("# %s: %u releases, %lld due\n", d->name, n, (long long)due);
+    int64_t due_lo = (t_before - t0 - d->offset_ns) / d->period_ns + 1;
+    int64_t due_hi = (t_after - t0 - d->offset_ns) / d->period_ns + 1;
+    print_message("# %s: %u releases, %lld due when stopping (%s)\n", d->name, n, (long long)due_lo,
+                  dbw_sched_is_rt(s) ? "RT" : "degraded");
     assert_true(n >= 1);
-    assert_true((int64_t)n <= due + 1);
-    assert_true((int64_t)n * 2 >= due); /* tolerant: at least half on a loaded machine */
+    assert_true((int64_t)n <= due_hi);
+    if (dbw_sched_is_rt(s))
+        assert_true((int64_t)n * 2 >= due_lo); /* tolerant: a loaded machine may delay some */
     for (unsigned i = 0; i < n && i < MAXREC; i++) {
         int64_t k = (r->release[i] - t0 - d->offset_ns) / d->period_ns;
         assert_int_equal(r->release[i], t0 + d->offset_ns + k * d->period_ns); /* on the grid */
@@ -250,10 +255,11 @@ static void periodic_threads_release_on_schedule(void **state)
     (void)state;
     struct dbw_sched *s = start_test(DBW_SCHED_RT_AUTO, 3);
     sleep_ms(210);
+    int64_t t_before = dbw_sched_now();
     dbw_sched_stop(s);
     int64_t t_after = dbw_sched_now();
-    check_releases(s, &C.fast, &test_tasks[T_FAST], t_after);
-    check_releases(s, &C.slow, &test_tasks[T_SLOW], t_after);
+    check_releases(s, &C.fast, &test_tasks[T_FAST], t_before, t_after);
+    check_releases(s, &C.slow, &test_tasks[T_SLOW], t_before, t_after);
     int want = dbw_sched_is_rt(s) ? SCHED_FIFO : SCHED_OTHER;
     assert_int_equal(C.fast.policy[0], want);
     assert_int_equal(C.slow.policy[0], want);
@@ -272,9 +278,12 @@ static void degraded_mode_says_so_and_keeps_releasing(void **state)
     /* PRIO_NONE mutexes: a tagged thread locks without ceiling boosts */
     atomic_store(&C.do_pp, true);
     sleep_ms(120);
+    for (int i = 0; i < 200 && !atomic_load(&C.pp_done); i++)
+        sleep_ms(10);
+    int64_t t_before = dbw_sched_now();
     dbw_sched_stop(s);
-    int64_t t = dbw_sched_now();
-    check_releases(s, &C.fast, &test_tasks[T_FAST], t);
+    int64_t t_after = dbw_sched_now();
+    check_releases(s, &C.fast, &test_tasks[T_FAST], t_before, t_after);
     assert_true(atomic_load(&C.pp_done));
     assert_int_equal(atomic_load(&C.lock_st), DBW_OK);
     assert_int_equal(atomic_load(&C.held_prio), 0);
@@ -295,7 +304,7 @@ static void pp_mutex_holder_runs_at_its_ceiling(void **state)
     atomic_store(&C.job_hold, false);
     struct dbw_error e;
     assert_int_equal(dbw_sched_post(s, T_JOB, &e), DBW_OK);
-    for (int i = 0; i < 100 && (!atomic_load(&C.pp_done) || atomic_load(&C.job_runs) == 0); i++)
+    for (int i = 0; i < 400 && (!atomic_load(&C.pp_done) || atomic_load(&C.job_runs) == 0); i++)
         sleep_ms(5);
     dbw_sched_stop(s);
     assert_true(atomic_load(&C.pp_done));
@@ -324,9 +333,8 @@ static void lock_errors_are_reported(void **state)
     assert_non_null(strstr(e.msg, "not a scheduler thread"));
     print_message("# %s\n", e.msg);
     atomic_store(&C.do_errors, true);
-    for (int i = 0; i < 100 && !atomic_load(&C.errors_done); i++)
+    for (int i = 0; i < 400 && !atomic_load(&C.errors_done); i++)
         sleep_ms(5);
-    sleep_ms(12); /* let fast publish the job that saw the errors */
     assert_true(atomic_load(&C.errors_done));
     assert_int_equal(atomic_load(&C.undeclared_st), DBW_E_PERM);
     assert_int_equal(atomic_load(&C.relock_st), DBW_E_STATE);
@@ -335,10 +343,10 @@ static void lock_errors_are_reported(void **state)
         assert_int_equal(atomic_load(&C.above_st), DBW_E_INVALID_ARG);
         expect_faults = 3;
     }
+    dbw_sched_stop(s); /* fast has published the job that saw the errors */
     struct dbw_task_stats_summary sum;
     assert_int_equal(dbw_sched_stats_read(s, T_FAST, &sum, NULL), DBW_OK);
     assert_int_equal(sum.lock_faults, expect_faults);
-    dbw_sched_stop(s);
     /* the untagged caller has no task: its fault is latched but its callback is
      * not called (no tag); every task fault called on_fault */
     assert_int_equal(atomic_load(&C.faults), (int)expect_faults);
@@ -594,6 +602,17 @@ static void shipped_table_runs(void **state)
         assert_int_equal(ar.prio, dbw_task_table.tasks[DBW_TASK_CANRX].priority);
     }
     sleep_ms(150);
+    for (int k = 0; k < 200; k++) { /* every periodic task ran at least once (loaded machines: wait) */
+        unsigned ran = 0;
+        for (unsigned i = 0; i < DBW_TASK_COUNT; i++) {
+            struct dbw_task_stats_summary sum;
+            if (dbw_task_table.tasks[i].kind == DBW_TASK_PERIODIC && dbw_sched_stats_read(s, i, &sum, NULL) == DBW_OK)
+                ran++;
+        }
+        if (ran == periodic)
+            break;
+        sleep_ms(10);
+    }
     dbw_sched_stop(s);
     assert_true(atomic_load(&noop_runs) >= (int)periodic);
     for (unsigned i = 0; i < DBW_TASK_COUNT; i++) {
@@ -606,6 +625,115 @@ static void shipped_table_runs(void **state)
                       (long long)sum.exec_max_ns, (long long)sum.resp_p99_ns, (unsigned long long)sum.misses);
         assert_true(sum.jobs >= 1);
     }
+    dbw_sched_destroy(s);
+}
+
+/* For every shipped resource, its lowest-priority periodic user (and J2 on
+ * the model memory, from the server) locks it: the holder runs at the
+ * resource's ceiling (kernel view, sched_getparam), and returns to its own
+ * priority after unlocking. */
+struct holder {
+    struct dbw_sched *s;
+    int task;
+    unsigned n;
+    int res[DBW_SCHED_MAX_RES];
+    atomic_int held[DBW_SCHED_MAX_RES], after[DBW_SCHED_MAX_RES], st[DBW_SCHED_MAX_RES];
+    atomic_int base;
+    atomic_bool done;
+};
+
+static void holder_body(void *p, const struct dbw_sched_activation *a)
+{
+    struct holder *h = p;
+    (void)a;
+    if (atomic_load(&h->done))
+        return;
+    struct dbw_error e;
+    atomic_store(&h->base, kernel_prio());
+    for (unsigned i = 0; i < h->n; i++) {
+        dbw_status_t st = dbw_sched_lock(h->s, (unsigned)h->res[i], &e);
+        if (st == DBW_OK) {
+            atomic_store(&h->held[i], kernel_prio());
+            st = dbw_sched_unlock(h->s, (unsigned)h->res[i], &e);
+        }
+        atomic_store(&h->after[i], kernel_prio());
+        atomic_store(&h->st[i], st);
+    }
+    atomic_store(&h->done, true);
+}
+
+static void each_shipped_mutex_holder_runs_at_its_ceiling(void **state)
+{
+    (void)state;
+    const struct dbw_task_table *t = &dbw_task_table;
+    struct dbw_sched_config cfg;
+    dbw_sched_config_default(&cfg);
+    cfg.allow_unbound = true;
+    struct dbw_sched *s = NULL;
+    struct dbw_error e = { 0 };
+    assert_int_equal(dbw_sched_create(&s, &cfg, &e), DBW_OK);
+    static struct holder h[DBW_SCHED_MAX_TASKS];
+    memset(h, 0, sizeof h);
+    for (unsigned i = 0; i < t->n_tasks; i++) {
+        h[i].s = s;
+        h[i].task = (int)i;
+    }
+    /* each resource: its lowest-priority periodic user, and J2 on the model */
+    for (unsigned r = 0; r < t->n_resources; r++) {
+        int best = -1;
+        for (unsigned i = 0; i < t->n_tasks; i++) {
+            if (t->tasks[i].kind != DBW_TASK_PERIODIC)
+                continue;
+            for (unsigned u = 0; u < t->tasks[i].n_uses; u++)
+                if (t->tasks[i].uses[u].res == r && (best < 0 || t->tasks[i].priority < t->tasks[best].priority))
+                    best = (int)i;
+        }
+        assert_true(best >= 0);
+        h[best].res[h[best].n++] = (int)r;
+    }
+    h[DBW_TASK_J2].res[h[DBW_TASK_J2].n++] = DBW_RES_MODEL;
+    for (unsigned i = 0; i < t->n_tasks; i++) {
+        if (h[i].n > 0)
+            assert_int_equal(dbw_sched_bind(s, i, holder_body, &h[i], &e), DBW_OK);
+        else if (t->tasks[i].kind == DBW_TASK_PERIODIC)
+            assert_int_equal(dbw_sched_bind(s, i, noop_body, NULL, &e), DBW_OK);
+    }
+    assert_int_equal(dbw_sched_start(s, &e), DBW_OK);
+    if (!dbw_sched_is_rt(s)) {
+        print_message("# SKIP: %s\n", dbw_sched_degraded_reason(s));
+        dbw_sched_destroy(s);
+        skip();
+    }
+    assert_int_equal(dbw_sched_post(s, DBW_TASK_J2, &e), DBW_OK);
+    for (int k = 0; k < 400; k++) {
+        bool all = true;
+        for (unsigned i = 0; i < t->n_tasks; i++)
+            all = all && (h[i].n == 0 || atomic_load(&h[i].done));
+        if (all)
+            break;
+        sleep_ms(5);
+    }
+    dbw_sched_stop(s);
+    unsigned checked = 0;
+    for (unsigned i = 0; i < t->n_tasks; i++) {
+        const struct dbw_task_desc *d = &t->tasks[i];
+        if (h[i].n == 0)
+            continue;
+        assert_true(atomic_load(&h[i].done));
+        assert_int_equal(atomic_load(&h[i].base), d->priority);
+        for (unsigned k = 0; k < h[i].n; k++) {
+            int ceiling = t->resources[h[i].res[k]].ceiling;
+            print_message("# %-5s holding %-8s: priority %d -> %d (ceiling %d) -> %d\n", d->name,
+                          t->resources[h[i].res[k]].name, atomic_load(&h[i].base), atomic_load(&h[i].held[k]),
+                          ceiling, atomic_load(&h[i].after[k]));
+            assert_int_equal(atomic_load(&h[i].st[k]), DBW_OK);
+            assert_int_equal(atomic_load(&h[i].held[k]), ceiling);
+            assert_int_equal(atomic_load(&h[i].after[k]), d->priority);
+            checked++;
+        }
+    }
+    assert_int_equal(checked, t->n_resources + 1);
+    assert_false(dbw_sched_fault(s, NULL));
     dbw_sched_destroy(s);
 }
 
@@ -622,6 +750,7 @@ int main(void)
         cmocka_unit_test(skipped_releases_count_as_misses),
         cmocka_unit_test(bad_tables_and_calls_are_refused),
         cmocka_unit_test(shipped_table_runs),
+        cmocka_unit_test(each_shipped_mutex_holder_runs_at_its_ceiling),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -106,6 +106,37 @@ static void validate_rejects_a_hand_written_ceiling(void **state)
     print_message("# rejected: %s\n", e.msg);
 }
 
+static void validate_rejects_a_response_beyond_the_deadline(void **state)
+{
+    (void)state;
+    struct dbw_task_desc tasks[DBW_TASK_COUNT];
+    memcpy(tasks, T->tasks, sizeof tasks);
+    tasks[DBW_TASK_TAU8].response_bound_ns = tasks[DBW_TASK_TAU8].deadline_ns + 1;
+    struct dbw_task_table bad = *T;
+    bad.tasks = tasks;
+    struct dbw_error e = { 0 };
+    assert_int_equal(dbw_sched_table_validate(&bad, &e), DBW_E_UNSCHEDULABLE);
+    assert_non_null(strstr(e.msg, "tau8"));
+}
+
+static void embedded_report_and_printout(void **state)
+{
+    (void)state;
+    assert_non_null(strstr(dbw_task_table_report, "verdict: SCHEDULABLE"));
+    assert_non_null(strstr(dbw_task_table_report, "tau1"));
+    char *buf = NULL;
+    size_t len = 0;
+    FILE *f = open_memstream(&buf, &len);
+    assert_non_null(f);
+    dbw_sched_table_print(T, f);
+    fclose(f);
+    assert_non_null(strstr(buf, "tau8"));
+    char want[64];
+    snprintf(want, sizeof want, "resource model    ceiling %2d", T->resources[DBW_RES_MODEL].ceiling);
+    assert_non_null(strstr(buf, want));
+    free(buf);
+}
+
 /* ---- the generator as a subprocess -------------------------------------------------- */
 
 static char tmpdir[64];
@@ -282,6 +313,8 @@ int main(void)
         cmocka_unit_test(shipped_table_is_schedulable_and_valid),
         cmocka_unit_test(ceilings_are_the_max_priority_of_the_users),
         cmocka_unit_test(validate_rejects_a_hand_written_ceiling),
+        cmocka_unit_test(validate_rejects_a_response_beyond_the_deadline),
+        cmocka_unit_test(embedded_report_and_printout),
         cmocka_unit_test_setup_teardown(checker_accepts_the_shipped_table, setup_tmp, teardown_tmp),
         cmocka_unit_test_setup_teardown(rta_matches_hand_computed_textbook_values, setup_tmp, teardown_tmp),
         cmocka_unit_test_setup_teardown(unschedulable_table_is_rejected_with_its_report, setup_tmp,

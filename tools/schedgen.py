@@ -361,7 +361,18 @@ def c_ident(name):
 
 
 def c_str(s):
-    return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    """A C string literal of s (ASCII; control characters escaped)."""
+    out = []
+    for ch in s:
+        if ch in '\\"':
+            out.append("\\" + ch)
+        elif ch == "\n":
+            out.append("\\n")
+        elif ord(ch) < 32 or ord(ch) > 126:
+            out.append(f"\\{ord(ch) & 0xff:03o}")
+        else:
+            out.append(ch)
+    return '"' + "".join(out) + '"'
 
 
 def gen_h(t, src):
@@ -381,11 +392,13 @@ def gen_h(t, src):
         lines.append(f"    DBW_RES_{c_ident(r['name'])} = {i},")
     lines += [f"    DBW_RES_COUNT = {len(t['resources'])}", "};", "",
               "/* The shipped, checked table (ceilings and response bounds computed offline). */",
-              "extern const struct dbw_task_table dbw_task_table;", "", "#endif", ""]
+              "extern const struct dbw_task_table dbw_task_table;", "",
+              "/* The checker's report for it (what schedule-report.txt holds). */",
+              "extern const char dbw_task_table_report[];", "", "#endif", ""]
     return "\n".join(lines)
 
 
-def gen_c(t, src):
+def gen_c(t, src, rep):
     kinds = {"periodic": "DBW_TASK_PERIODIC", "sporadic": "DBW_TASK_SPORADIC",
              "aperiodic": "DBW_TASK_APERIODIC"}
     resid = {r["name"]: i for i, r in enumerate(t["resources"])}
@@ -424,7 +437,10 @@ def gen_c(t, src):
               f"    .n_resources = {len(t['resources'])},",
               f"    .server_priority = {t['server']['prio'] if t['server'] else 0},",
               f"    .utilisation_ppm = {round(t['U'] * 1e6)},",
-              "};", ""]
+              "};", "", "const char dbw_task_table_report[] ="]
+    for ln in rep.splitlines():
+        lines.append("    " + c_str(ln)[:-1] + '\\n"')
+    lines += ["    ;", ""]
     return "\n".join(lines)
 
 
@@ -474,7 +490,7 @@ def main(argv):
         return 1
     src = os.path.relpath(a.table)
     write_atomic(a.out_h, gen_h(t, src))
-    write_atomic(a.out_c, gen_c(t, src))
+    write_atomic(a.out_c, gen_c(t, src, rep))
     return 0
 
 

@@ -1,6 +1,7 @@
 /* dbw_sched_table.c: pure checks of a task table (ceilings re-derived). */
 #include "sched/dbw_sched_table.h"
 
+#include <stdio.h>
 #include <string.h>
 
 int dbw_sched_table_ceiling(const struct dbw_task_table *t, unsigned res)
@@ -70,6 +71,10 @@ dbw_status_t dbw_sched_table_validate(const struct dbw_task_table *t, struct dbw
                                          "tasks %s and %s share priority %d", t->tasks[j].name, n,
                                          d->priority);
         }
+        if (d->response_bound_ns > 0 && d->deadline_ns > 0 && d->response_bound_ns > d->deadline_ns)
+            return dbw_error_set(err, DBW_E_UNSCHEDULABLE,
+                                 "task %s: response bound %lld us beyond its deadline %lld us", n,
+                                 (long long)(d->response_bound_ns / 1000), (long long)(d->deadline_ns / 1000));
         if (d->n_uses > DBW_SCHED_MAX_USES)
             return dbw_error_set(err, DBW_E_RANGE, "task %s: %u resource uses, at most %d", n,
                                  d->n_uses, DBW_SCHED_MAX_USES);
@@ -105,4 +110,41 @@ dbw_status_t dbw_sched_table_validate(const struct dbw_task_table *t, struct dbw
                                  t->resources[r].ceiling, c);
     }
     return DBW_OK;
+}
+
+static const char *kind_name(enum dbw_task_kind k)
+{
+    switch (k) {
+    case DBW_TASK_PERIODIC: return "periodic";
+    case DBW_TASK_SPORADIC: return "sporadic";
+    case DBW_TASK_APERIODIC: return "aperiodic";
+    }
+    return "?";
+}
+
+void dbw_sched_table_print(const struct dbw_task_table *t, FILE *out)
+{
+    if (!t || !out)
+        return;
+    fprintf(out, "%-11s %-9s %4s %4s %9s %9s %9s %9s %9s  resources\n", "task", "kind", "prio", "crit",
+            "T_us", "D_us", "C_us", "B_us", "R_us");
+    for (unsigned i = 0; i < t->n_tasks; i++) {
+        const struct dbw_task_desc *d = &t->tasks[i];
+        fprintf(out, "%-11s %-9s %4d %4s %9lld %9lld %9lld %9lld %9lld ", d->name, kind_name(d->kind),
+                d->priority, d->hard ? "hard" : "soft", (long long)(d->period_ns / 1000),
+                (long long)(d->deadline_ns / 1000), (long long)(d->budget_ns / 1000),
+                (long long)(d->blocking_ns / 1000), (long long)(d->response_bound_ns / 1000));
+        if (d->n_uses == 0)
+            fprintf(out, " -");
+        for (unsigned u = 0; u < d->n_uses && u < DBW_SCHED_MAX_USES; u++)
+            if (d->uses[u].res < t->n_resources)
+                fprintf(out, " %s:%lldus", t->resources[d->uses[u].res].name,
+                        (long long)(d->uses[u].cs_ns / 1000));
+        fprintf(out, "%s\n", d->stopped_only ? "  (only when stopped)" : "");
+    }
+    for (unsigned r = 0; r < t->n_resources; r++)
+        fprintf(out, "resource %-8s ceiling %2d  %s\n", t->resources[r].name, t->resources[r].ceiling,
+                t->resources[r].description ? t->resources[r].description : "");
+    fprintf(out, "server priority %d, utilisation %.4f\n", t->server_priority,
+            (double)t->utilisation_ppm / 1e6);
 }

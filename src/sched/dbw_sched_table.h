@@ -10,6 +10,7 @@
 
 #include <stdbool.h>
 #include <stdint.h>
+#include <stdio.h>
 
 #include "common/dbw_status.h"
 
@@ -69,9 +70,14 @@ int dbw_sched_table_ceiling(const struct dbw_task_table *t, unsigned res);
 /* Check the table's shape: counts within the limits, priorities within
  * 1..49 and distinct among periodic/sporadic tasks, periods > 0 and
  * deadlines <= periods, offsets < periods, resource indices valid, and each
- * stored ceiling equal to dbw_sched_table_ceiling(). Returns DBW_OK or an
- * error naming the first offending task/resource. Pure. */
+ * stored ceiling equal to dbw_sched_table_ceiling(); a stored response bound
+ * beyond its deadline is DBW_E_UNSCHEDULABLE. Returns DBW_OK or an error
+ * naming the first offending task/resource. Pure. */
 dbw_status_t dbw_sched_table_validate(const struct dbw_task_table *t, struct dbw_error *err);
+
+/* Print the table (one line per task: kind, priority, T, D, C, B, R in us,
+ * resources; then the ceilings) to out, for --check-config. Start-up only. */
+void dbw_sched_table_print(const struct dbw_task_table *t, FILE *out);
 
 /* Index of the task called name, or -1. */
 int dbw_sched_table_find(const struct dbw_task_table *t, const char *name);
