@@ -10,7 +10,7 @@
  *
  *   dbw-op-peer [--domain N] [--config URI] [--no-security | --sec-dir DIR
  *               [--identity NAME]] [--lost-console ignore|stop|estop]
- *               [--lease S] [--period-ms MS] [--vmax M_S]
+ *               [--lease S] [--period-ms MS] [--vmax M_S] [--path-max N]
  *
  * Runs until SIGINT/SIGTERM. */
 #include <math.h>
@@ -212,7 +212,7 @@ static void usage(void)
 {
     fprintf(stderr, "usage: dbw-op-peer [--domain N] [--config URI] [--no-security | --sec-dir DIR "
                     "[--identity NAME]] [--lost-console ignore|stop|estop] [--lease S] [--period-ms MS] "
-                    "[--vmax M_S]\n");
+                    "[--vmax M_S] [--path-max N]\n");
 }
 
 int main(int argc, char **argv)
@@ -250,6 +250,8 @@ int main(int argc, char **argv)
             period_ms = strtol(v, NULL, 10);
         else if (!strcmp(a, "--vmax"))
             cfg.limits.speed_max_m_s = strtod(v, NULL);
+        else if (!strcmp(a, "--path-max"))
+            cfg.limits.path_max_points = (size_t)strtoul(v, NULL, 10);
         else if (!strcmp(a, "--lost-console")) {
             if (dbw_op_lost_policy_parse(v, &cfg.lost_console, &e) != DBW_OK) {
                 fprintf(stderr, "dbw-op-peer: %s\n", e.msg);

@@ -300,8 +300,11 @@ static void csv_errors_name_file_and_line(void **state)
     assert_non_null(strstr(e.msg, "p.csv:2: more than 3"));
     assert_int_equal(dbw_op_path_parse_csv("0,0\n1,1\n2,2\n3,3\n", "p.csv", p, 3, &n, &e), DBW_E_RANGE);
     assert_non_null(strstr(e.msg, "p.csv:4:"));
-    assert_int_equal(dbw_op_path_parse_csv("0,0\n1,inf\n", "p.csv", p, 3, &n, &e), DBW_E_NUMERIC);
-    assert_non_null(strstr(e.msg, "p.csv:2:"));
+    /* non-finite numbers are syntax-valid; the path validation rejects them */
+    assert_int_equal(dbw_op_path_parse_csv("0,0\n1,inf\n", "p.csv", p, 3, &n, &e), DBW_OK);
+    struct dbw_op_limits l = lim();
+    assert_int_equal(dbw_op_validate_path(p, n, &l, &e), DBW_E_NUMERIC);
+    assert_non_null(strstr(e.msg, "point 1"));
     /* a header that is not the first content line is an error */
     assert_int_equal(dbw_op_path_parse_csv("0,0\nx,y\n", "p.csv", p, 3, &n, &e), DBW_E_PARSE);
     assert_non_null(strstr(e.msg, "p.csv:2:"));

@@ -350,8 +350,6 @@ dbw_status_t dbw_op_path_parse_csv(const char *text, const char *fname, struct d
         w->y_m = v[1];
         w->has_speed = nf == 3;
         w->speed_m_s = nf == 3 ? v[2] : 0.0;
-        if (!isfinite(w->x_m) || !isfinite(w->y_m) || (w->has_speed && !isfinite(w->speed_m_s)))
-            return dbw_error_set(err, DBW_E_NUMERIC, "%s:%u: value is not finite", fname, line);
     }
     return DBW_OK;
 }

@@ -169,7 +169,8 @@ const char *dbw_op_cmd_name(unsigned kind);
  * line whose first field is not a number; blank lines and lines starting with
  * '#' skipped). fname names the file in reasons ("p.csv:7: ..."). Fills
  * out[0..*n-1] (cap entries at most). Syntax is checked here; the geometry is
- * checked by dbw_op_validate_path(). */
+ * checked by dbw_op_validate_path() (so "nan" and "inf" parse here and are
+ * rejected there, by the vehicle, naming the point). */
 dbw_status_t dbw_op_path_parse_csv(const char *text, const char *fname, struct dbw_op_waypoint *out,
                                    size_t cap, size_t *n, struct dbw_error *err);
 
