@@ -173,6 +173,12 @@ dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct db
  * snprintf would have written. */
 int dbw_sim_metrics_json(const struct dbw_sim_metrics *m, char *buf, size_t cap);
 
+/* The command line of dbw-sim, in-process: argv as main's. Prints the JSON
+ * line on out and messages on errf; returns the exit status (0 done, 1 run
+ * failed, 2 bad command line, scenario or --set: "dbw-sim: FILE:LINE:
+ * [section] key: reason" or "dbw-sim: FILE: --set section.key: reason"). */
+int dbw_sim_cli(int argc, char **argv, FILE *out, FILE *errf);
+
 #ifdef __cplusplus
 }
 #endif

@@ -1,0 +1,98 @@
+/* dbw_sim_cli.c: the command line of dbw-sim, callable in-process (tests).
+ *   dbw-sim SCENARIO.ini [--set section.key=value ...] [--csv OUT.csv]
+ * Prints, as the last line of out, one JSON object of metrics. Returns the
+ * exit status: 0 done, 1 the run failed (numerics, I/O), 2 bad command line,
+ * scenario file or --set (the message on errf names file, key and reason). */
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "sim/dbw_sim.h"
+
+static void usage(FILE *f)
+{
+    fprintf(f, "usage: dbw-sim SCENARIO.ini [--set section.key=value ...] [--csv OUT.csv]\n"
+               "       dbw-sim --dump SCENARIO.ini [--set ...]   (print the effective scenario)\n");
+}
+
+int dbw_sim_cli(int argc, char **argv, FILE *out, FILE *errf)
+{
+    const char *scen = NULL, *csv_path = NULL;
+    int dump = 0;
+    const char *sets[256];
+    int n_sets = 0;
+    for (int i = 1; i < argc; i++) {
+        if (strcmp(argv[i], "--set") == 0 || strcmp(argv[i], "--csv") == 0) {
+            if (i + 1 >= argc) {
+                fprintf(errf, "dbw-sim: %s needs an argument\n", argv[i]);
+                usage(errf);
+                return 2;
+            }
+            if (argv[i][2] == 's') {
+                if (n_sets == (int)(sizeof sets / sizeof sets[0])) {
+                    fprintf(errf, "dbw-sim: too many --set\n");
+                    return 2;
+                }
+                sets[n_sets++] = argv[++i];
+            } else {
+                csv_path = argv[++i];
+            }
+        } else if (strncmp(argv[i], "--set=", 6) == 0) {
+            if (n_sets < (int)(sizeof sets / sizeof sets[0]))
+                sets[n_sets++] = argv[i] + 6;
+        } else if (strcmp(argv[i], "--dump") == 0) {
+            dump = 1;
+        } else if (strcmp(argv[i], "-h") == 0 || strcmp(argv[i], "--help") == 0) {
+            usage(out);
+            return 0;
+        } else if (argv[i][0] == '-' || scen) {
+            fprintf(errf, "dbw-sim: unexpected argument '%s'\n", argv[i]);
+            usage(errf);
+            return 2;
+        } else {
+            scen = argv[i];
+        }
+    }
+    if (!scen) {
+        usage(errf);
+        return 2;
+    }
+    struct dbw_sim_scenario sc;
+    struct dbw_error err;
+    if (dbw_sim_scenario_load(scen, &sc, &err) != DBW_OK) {
+        fprintf(errf, "dbw-sim: %s\n", err.msg);
+        return 2;
+    }
+    for (int i = 0; i < n_sets; i++) {
+        if (dbw_sim_scenario_set(&sc, sets[i], &err) != DBW_OK) {
+            fprintf(errf, "dbw-sim: %s: %s\n", scen, err.msg);
+            return 2;
+        }
+    }
+    if (dump)
+        return dbw_cfg_dump(out, dbw_sim_schema(), &sc) == DBW_OK ? 0 : 1;
+    FILE *csv = NULL;
+    if (csv_path) {
+        csv = fopen(csv_path, "w");
+        if (!csv) {
+            fprintf(errf, "dbw-sim: %s: cannot create: %s\n", csv_path, strerror(errno));
+            return 1;
+        }
+    }
+    struct dbw_sim_metrics m;
+    int setup_failed = 0;
+    dbw_status_t st = dbw_sim_run(&sc, csv, &m, &setup_failed, &err);
+    if (csv && fclose(csv) != 0) {
+        fprintf(errf, "dbw-sim: %s: write failed\n", csv_path);
+        return 1;
+    }
+    if (st != DBW_OK) {
+        fprintf(errf, "dbw-sim: %s\n", err.msg);
+        return setup_failed ? 2 : 1;
+    }
+    char buf[2048];
+    dbw_sim_metrics_json(&m, buf, sizeof buf);
+    fprintf(out, "%s\n", buf);
+    return 0;
+}

@@ -1,0 +1,357 @@
+/* test_sim.c: dbw-sim's scenario handling (file:line/key/reason errors, --set,
+ * exit status 2), the path CSV parser, the path generators, determinism of
+ * the closed loop, and no heap allocation in the closed-loop stages' steps.
+ * Everything in-process through the dbw_sim library. Run from the top of the
+ * tree (tools/run-tests.sh does). */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include <cmocka.h>
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "config/dbw_cfg_path.h"
+#include "config/dbw_cfg_vehicle.h"
+#include "ctl_alloc_count.h"
+#include "sim/dbw_sim.h"
+
+#define EXP2 "hil/scenarios/exp2-s-path-r10.ini"
+
+static char tmpdir[64];
+
+static const char *write_tmp(const char *name, const char *text)
+{
+    static char path[160];
+    snprintf(path, sizeof path, "%s/%s", tmpdir, name);
+    FILE *f = fopen(path, "w");
+    assert_non_null(f);
+    fputs(text, f);
+    fclose(f);
+    return path;
+}
+
+static int setup_dir(void **state)
+{
+    (void)state;
+    strcpy(tmpdir, "/tmp/test_sim_XXXXXX");
+    return mkdtemp(tmpdir) ? 0 : -1;
+}
+
+static int teardown_dir(void **state)
+{
+    (void)state;
+    char cmd[128];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmpdir);
+    return system(cmd) == 0 ? 0 : -1;
+}
+
+static const char *good_head = "[scenario]\nname = t\n"
+                               "vehicle_file = /work/none.ini\n"
+                               "[path]\ntype = s_path\n"
+                               "[speed]\nsetpoint_m_s = 1\n";
+
+static void bad_key_names_file_line_key(void **state)
+{
+    (void)state;
+    char text[512];
+    snprintf(text, sizeof text, "%s[control]\nbogus_key = 1\n", good_head);
+    const char *p = write_tmp("bad_key.ini", text);
+    struct dbw_sim_scenario sc;
+    struct dbw_error e;
+    assert_int_not_equal(dbw_sim_scenario_load(p, &sc, &e), DBW_OK);
+    assert_non_null(strstr(e.msg, p));
+    assert_non_null(strstr(e.msg, ":9:"));
+    assert_non_null(strstr(e.msg, "bogus_key"));
+}
+
+static void bad_value_names_key_and_reason(void **state)
+{
+    (void)state;
+    char text[512];
+    snprintf(text, sizeof text, "%s[lgpc]\nr = ten\n", good_head);
+    const char *p = write_tmp("bad_val.ini", text);
+    struct dbw_sim_scenario sc;
+    struct dbw_error e;
+    assert_int_not_equal(dbw_sim_scenario_load(p, &sc, &e), DBW_OK);
+    assert_non_null(strstr(e.msg, p));
+    assert_non_null(strstr(e.msg, ":9:"));
+    assert_non_null(strstr(e.msg, "[lgpc] r"));
+    /* out of range and cross-field */
+    snprintf(text, sizeof text, "%s[lgpc]\nn2_y = 10\nn2_theta = 10\nnu = 20\n", good_head);
+    p = write_tmp("bad_nu.ini", text);
+    assert_int_not_equal(dbw_sim_scenario_load(p, &sc, &e), DBW_OK);
+    assert_non_null(strstr(e.msg, "nu = 20"));
+    snprintf(text, sizeof text, "%s[control]\nkin_period_s = 0.0505\n", good_head);
+    p = write_tmp("bad_period.ini", text);
+    assert_int_not_equal(dbw_sim_scenario_load(p, &sc, &e), DBW_OK);
+    assert_non_null(strstr(e.msg, "kin_period_s"));
+}
+
+static void missing_required_key(void **state)
+{
+    (void)state;
+    const char *p = write_tmp("missing.ini", "[scenario]\nname = t\n[path]\ntype = s_path\n");
+    struct dbw_sim_scenario sc;
+    struct dbw_error e;
+    assert_int_not_equal(dbw_sim_scenario_load(p, &sc, &e), DBW_OK);
+    assert_non_null(strstr(e.msg, "setpoint_m_s"));
+    assert_non_null(strstr(e.msg, "missing"));
+}
+
+static void set_errors_leave_the_scenario_unchanged(void **state)
+{
+    (void)state;
+    struct dbw_sim_scenario sc, before;
+    struct dbw_error e;
+    assert_int_equal(dbw_sim_scenario_load(EXP2, &sc, &e), DBW_OK);
+    before = sc;
+    assert_int_not_equal(dbw_sim_scenario_set(&sc, "control.nope=1", &e), DBW_OK);
+    assert_non_null(strstr(e.msg, "control.nope"));
+    assert_int_not_equal(dbw_sim_scenario_set(&sc, "lgpc.r=-1", &e), DBW_OK);
+    assert_non_null(strstr(e.msg, "lgpc.r"));
+    assert_int_not_equal(dbw_sim_scenario_set(&sc, "lgpc.nu=45", &e), DBW_OK);
+    assert_non_null(strstr(e.msg, "nu"));
+    assert_int_not_equal(dbw_sim_scenario_set(&sc, "control.controller=nmpc", &e), DBW_OK);
+    assert_non_null(strstr(e.msg, "controller"));
+    assert_int_not_equal(dbw_sim_scenario_set(&sc, "control.delay_comp=maybe", &e), DBW_OK);
+    assert_int_equal(dbw_sim_scenario_set(&sc, "control.controller=essp", &e), DBW_OK);
+    assert_int_not_equal(dbw_sim_scenario_set(&sc, "control.delay_comp=yes", &e), DBW_OK);
+    assert_non_null(strstr(e.msg, "delay_comp"));
+    assert_int_equal(dbw_sim_scenario_set(&sc, "control.controller=lgpc", &e), DBW_OK);
+    assert_memory_equal(&sc, &before, sizeof sc);
+    assert_int_equal(dbw_sim_scenario_set(&sc, "lgpc.r=40", &e), DBW_OK);
+    assert_true(sc.r == 40.0);
+}
+
+static int run_cli(int argc, char **argv, char *errbuf, size_t cap)
+{
+    FILE *out = tmpfile(), *err = tmpfile();
+    assert_non_null(out);
+    assert_non_null(err);
+    int rc = dbw_sim_cli(argc, argv, out, err);
+    rewind(err);
+    size_t n = fread(errbuf, 1, cap - 1, err);
+    errbuf[n] = 0;
+    fclose(out);
+    fclose(err);
+    return rc;
+}
+
+static void cli_exit_status_2_with_file_key_reason(void **state)
+{
+    (void)state;
+    char buf[1024];
+    char *a1[] = {"dbw-sim", EXP2, "--set", "lgpc.r=abc", NULL};
+    assert_int_equal(run_cli(4, a1, buf, sizeof buf), 2);
+    assert_non_null(strstr(buf, EXP2));
+    assert_non_null(strstr(buf, "lgpc.r"));
+    char *a2[] = {"dbw-sim", "hil/scenarios/no-such.ini", NULL};
+    assert_int_equal(run_cli(2, a2, buf, sizeof buf), 2);
+    assert_non_null(strstr(buf, "no-such.ini"));
+    char text[512];
+    snprintf(text, sizeof text, "%s[initial]\nspeed_m_s = abc\n", good_head);
+    char *a3[] = {"dbw-sim", (char *)write_tmp("cli_bad.ini", text), NULL};
+    assert_int_equal(run_cli(2, a3, buf, sizeof buf), 2);
+    assert_non_null(strstr(buf, ":9:"));
+    assert_non_null(strstr(buf, "[initial] speed_m_s"));
+    /* a set-up failure (the vehicle file does not exist) is a scenario error too */
+    snprintf(text, sizeof text, "%s", good_head);
+    char *a4[] = {"dbw-sim", (char *)write_tmp("cli_noveh.ini", text), NULL};
+    assert_int_equal(run_cli(2, a4, buf, sizeof buf), 2);
+    assert_non_null(strstr(buf, "/work/none.ini"));
+    char *a5[] = {"dbw-sim", EXP2, "--bogus", NULL};
+    assert_int_equal(run_cli(3, a5, buf, sizeof buf), 2);
+}
+
+static void path_csv_parser(void **state)
+{
+    (void)state;
+    struct ctl_waypoint wp[16];
+    size_t n;
+    int hs;
+    struct dbw_error e;
+    assert_int_equal(dbw_cfg_path_parse("# c\nx,y,speed\n0,0,1\n\n 1 , 0 ,1.5\n2,1,0\n", "p.csv", wp,
+                                        16, &n, &hs, &e),
+                     DBW_OK);
+    assert_int_equal(n, 3);
+    assert_int_equal(hs, 1);
+    assert_true(wp[1].x_m == 1.0 && wp[1].speed_m_s == 1.5);
+    assert_int_equal(dbw_cfg_path_parse("0,0\n1,0\n", "p.csv", wp, 16, &n, &hs, &e), DBW_OK);
+    assert_int_equal(hs, 0);
+    static const struct {
+        const char *text, *want;
+    } bad[] = {
+        {"0,0\n1,nan\n", "p.csv:2: y is not finite"},
+        {"0,0\ninf,1\n", "p.csv:2: x is not finite"},
+        {"0,0\n", "p.csv: 1 point(s)"},
+        {"x,y\n", "p.csv: 0 point(s)"},
+        {"0,0\n1,1\n1,1\n", "p.csv:3: point (1, 1) repeats"},
+        {"0,0,1\n1,1\n", "p.csv:2: 2 fields where"},
+        {"0,0\n1,1,1,1\n", "p.csv:2: too many fields"},
+        {"0,0,1\n1,1,-2\n", "p.csv:2: speed -2 is negative"},
+        {"0,0\n1,x\n", "p.csv:2: y is not a number"},
+        {"0,0\n5\n", "p.csv:2: too few fields"},
+        {"x,y\n0,0\nx,y\n", "p.csv:3: x is not a number"},
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        assert_int_not_equal(dbw_cfg_path_parse(bad[i].text, "p.csv", wp, 16, &n, &hs, &e), DBW_OK);
+        if (!strstr(e.msg, bad[i].want))
+            fail_msg("case %zu: '%s' lacks '%s'", i, e.msg, bad[i].want);
+        assert_int_equal(n, 0);
+    }
+    assert_int_not_equal(dbw_cfg_path_parse("0,0\n1,0\n2,0\n", "p.csv", wp, 2, &n, &hs, &e), DBW_OK);
+    assert_non_null(strstr(e.msg, "p.csv:3: more than 2 points"));
+    assert_int_equal(dbw_cfg_path_load("/nonexistent/p.csv", wp, 16, &n, &hs, &e), DBW_E_IO);
+    assert_non_null(strstr(e.msg, "/nonexistent/p.csv"));
+}
+
+static void csv_path_scenario_runs(void **state)
+{
+    (void)state;
+    /* a straight path given as CSV, the vehicle 0.3 m beside it */
+    char csv[2048] = "x,y,speed\n";
+    for (int i = 0; i <= 30; i++)
+        snprintf(csv + strlen(csv), sizeof csv - strlen(csv), "%d,0,1\n", i);
+    write_tmp("straight.csv", csv);
+    char text[1024];
+    snprintf(text, sizeof text,
+             "[scenario]\nname = csv\nvehicle_file = %s/src/control/params/minibaja.ini\n"
+             "duration_max_s = 60\n[path]\ntype = csv\nfile = straight.csv\n"
+             "[initial]\ny_m = 0.3\n[speed]\nsetpoint_m_s = 1\n",
+             getcwd((char[512]){0}, 512));
+    struct dbw_sim_scenario sc;
+    struct dbw_error e;
+    assert_int_equal(dbw_sim_scenario_load(write_tmp("csv.ini", text), &sc, &e), DBW_OK);
+    struct dbw_sim_metrics m;
+    int sf;
+    dbw_status_t st = dbw_sim_run(&sc, NULL, &m, &sf, &e);
+    if (st != DBW_OK)
+        fail_msg("%s", e.msg);
+    assert_int_equal(m.path_completed, 1);
+    assert_true(m.lateral_max_m <= 0.3 + 1e-6);
+    assert_true(m.lateral_rms_m < 0.3);
+    assert_int_equal(m.constraint_violations, 0);
+}
+
+static void rounded_rect_generator(void **state)
+{
+    (void)state;
+    static struct ctl_waypoint wp[4000];
+    size_t n;
+    struct dbw_error e;
+    double w = 24, h = 14, rc = 4;
+    assert_int_equal(dbw_sim_path_rounded_rect(1, 1, 0, w, h, rc, 0.25, wp, 4000, &n, &e), DBW_OK);
+    assert_true(n > 100);
+    assert_true(fabs(wp[n - 1].x_m - 1) < 1e-9 && fabs(wp[n - 1].y_m - 1) < 1e-9); /* closed */
+    double len = 0, want = 2 * (w - 2 * rc) + 2 * (h - 2 * rc) + 2 * M_PI * rc;
+    for (size_t i = 1; i < n; i++)
+        len += hypot(wp[i].x_m - wp[i - 1].x_m, wp[i].y_m - wp[i - 1].y_m);
+    assert_true(fabs(len - want) < 0.01 * want);
+    for (size_t i = 0; i < n; i++) /* inside the bounding box */
+        assert_true(wp[i].x_m > 1 - rc - 1e-9 && wp[i].x_m < 1 + w - rc + 1e-9 &&
+                    wp[i].y_m > 1 - 1e-9 && wp[i].y_m < 1 + h + 1e-9);
+    assert_int_not_equal(dbw_sim_path_rounded_rect(0, 0, 0, 4, 4, 3, 0.25, wp, 4000, &n, &e),
+                         DBW_OK);
+    assert_int_not_equal(dbw_sim_path_rounded_rect(0, 0, 0, 400, 400, 3, 0.25, wp, 100, &n, &e),
+                         DBW_OK);
+    /* S-path: shifts by the amplitude, zero slope at the ends */
+    assert_int_equal(dbw_sim_path_s(1, 1, 0, 8, 24, 4, 10, 0.25, wp, 4000, &n, &e), DBW_OK);
+    assert_true(fabs(wp[n - 1].y_m - 9) < 1e-9 && fabs(wp[n - 1].x_m - 39) < 1e-9);
+}
+
+static void same_scenario_same_metrics(void **state)
+{
+    (void)state;
+    struct dbw_sim_scenario sc;
+    struct dbw_error e;
+    assert_int_equal(dbw_sim_scenario_load(EXP2, &sc, &e), DBW_OK);
+    struct dbw_sim_metrics a, b;
+    int sf;
+    assert_int_equal(dbw_sim_run(&sc, NULL, &a, &sf, &e), DBW_OK);
+    assert_int_equal(dbw_sim_run(&sc, NULL, &b, &sf, &e), DBW_OK);
+    a.step_us_p50 = b.step_us_p50 = a.step_us_p99 = b.step_us_p99 = 0; /* wall time */
+    char ja[2048], jb[2048];
+    dbw_sim_metrics_json(&a, ja, sizeof ja);
+    dbw_sim_metrics_json(&b, jb, sizeof jb);
+    assert_string_equal(ja, jb);
+    assert_true(a.lateral_rms_m == b.lateral_rms_m && a.steer_rms_rad == b.steer_rms_rad);
+    assert_true(a.kin_steps > 100);
+}
+
+/* The stages' steps never allocate (after create), in every controller
+ * selection. */
+static void stage_steps_do_not_allocate(void **state)
+{
+    (void)state;
+    struct ctl_vehicle_params vp;
+    struct dbw_error e;
+    assert_int_equal(dbw_cfg_vehicle_load("src/control/params/minibaja.ini", &vp, &e), DBW_OK);
+    vp.speed_max_m_s = 16;
+    static struct ctl_waypoint wp[4000];
+    size_t n;
+    assert_int_equal(dbw_sim_path_rounded_rect(0, 0, 0, 60, 40, 10, 0.5, wp, 4000, &n, &e), DBW_OK);
+    struct ctl_path *path;
+    assert_int_equal(ctl_path_create(wp, n, 0, NULL, &path, &e), DBW_OK);
+    for (int sel = 0; sel < 6; sel++) {
+        struct ctl_loop_config lc;
+        ctl_loop_config_default(&lc, &vp);
+        lc.controller = sel >= 4 ? CTL_LOOP_ESSP : CTL_LOOP_LGPC;
+        lc.constrained = sel & 1;
+        lc.delay_comp = sel == 2 || sel == 3;
+        lc.cascade = sel >= 2;
+        double v = lc.cascade ? 6.0 : 2.0;
+        struct ctl_kin_stage *k;
+        struct ctl_dyn_stage *d;
+        struct ctl_spd_stage s;
+        if (ctl_kin_stage_create(&lc, &vp, path, v, &k, &e) != DBW_OK)
+            fail_msg("selection %d: %s", sel, e.msg);
+        if (ctl_dyn_stage_create(&lc, &vp, &d, &e) != DBW_OK)
+            fail_msg("selection %d: %s", sel, e.msg);
+        assert_int_equal(ctl_spd_stage_init(&s, &vp, NULL, 0.02, v, &e), DBW_OK);
+        struct ctl_kin_output ko;
+        struct ctl_dyn_stage_output dout;
+        struct ctl_speed_output so;
+        ctl_alloc_reset();
+        for (int i = 0; i < 40; i++) {
+            double t = 0.05 * i;
+            struct ctl_kin_input ki = {t, {v * t, 0.3, 0.01}, v, 1, 0.0};
+            assert_int_equal(ctl_kin_stage_step(k, &ki, &ko, &e), DBW_OK);
+            for (int j = 0; j < 5; j++) {
+                struct ctl_dyn_stage_input di = {t + 0.01 * j, v, 0.0, 0.0, &ko.horizon,
+                                                 ko.steer_cmd_rad};
+                assert_int_equal(ctl_dyn_stage_step(d, &di, &dout, &e), DBW_OK);
+            }
+            struct ctl_spd_stage_input si = {t, v, v, path, ko.s_m, 0, 0, 0};
+            assert_int_equal(ctl_spd_stage_step(&s, &si, &so, &e), DBW_OK);
+        }
+        assert_int_equal(ctl_alloc_count(), 0);
+        if (lc.cascade)
+            assert_int_equal(dout.dynamic_active, 1);
+        ctl_kin_stage_destroy(k);
+        ctl_dyn_stage_destroy(d);
+    }
+    ctl_path_destroy(path);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(bad_key_names_file_line_key),
+        cmocka_unit_test(bad_value_names_key_and_reason),
+        cmocka_unit_test(missing_required_key),
+        cmocka_unit_test(set_errors_leave_the_scenario_unchanged),
+        cmocka_unit_test(cli_exit_status_2_with_file_key_reason),
+        cmocka_unit_test(path_csv_parser),
+        cmocka_unit_test(csv_path_scenario_runs),
+        cmocka_unit_test(rounded_rect_generator),
+        cmocka_unit_test(same_scenario_same_metrics),
+        cmocka_unit_test(stage_steps_do_not_allocate),
+    };
+    return cmocka_run_group_tests(tests, setup_dir, teardown_dir);
+}
