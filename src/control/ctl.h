@@ -59,7 +59,12 @@ struct ctl_vehicle_params {
  * theta' = vf sin(delta) / (df + dr): the wheelbase, not df. The default (and
  * the Mini-Baja file) therefore sets kin_length_m = df + dr; a scenario that
  * wants the paper's literal df sets kin_length_m = cg_to_front_m. Every model
- * and controller reads the length only from kin_length_m. */
+ * and controller reads the length only from kin_length_m.
+ *
+ * The void model functions below are pure arithmetic for the hot path and do
+ * no checks: p must be valid (ctl_vehicle_validate) and a non-finite input
+ * gives a non-finite output, so their callers check what they pass on. The
+ * functions returning dbw_status_t check their inputs and outputs. */
 
 /* A planar pose: position of the guiding point (middle of the front axle) and
  * heading of the body. Also used as a 3-vector state [x, y, theta] and for its
