@@ -1,0 +1,315 @@
+/* bench_ctl_main.c: dbw-bench-ctl, per-step timing of the control laws
+ * (not a test: timings on this machine are noisy and never asserted).
+ *
+ *   dbw-bench-ctl [--reps N] [--json FILE]
+ *
+ * Prints a table (median and p99 over N repetitions of each call, the
+ * operations each step counted) and writes the constrained LGPC QP at
+ * N2 = Nu = 30 with tight limits (H, g, bounds, A, our solution and our
+ * times) to FILE for tools/bench_osqp.py, which solves the same QP with
+ * OSQP and prints the comparison. */
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "control/ctl.h"
+
+static double now_ns(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
+}
+
+static int cmp_d(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+struct stat {
+    double med_us, p99_us;
+};
+
+static struct stat stats(double *t, int n)
+{
+    qsort(t, (size_t)n, sizeof *t, cmp_d);
+    struct stat s = {t[n / 2] / 1e3, t[(int)floor(0.99 * (n - 1))] / 1e3};
+    return s;
+}
+
+static void row(const char *what, struct stat s, uint64_t flops, const char *note)
+{
+    printf("| %-52s | %10.3f | %10.3f | %9llu | %s\n", what, s.med_us, s.p99_us, (unsigned long long)flops,
+           note);
+}
+
+static struct ctl_vehicle_params vehicle(void)
+{
+    /* src/control/params/minibaja.ini */
+    struct ctl_vehicle_params p = {
+        .mass_kg = 250, .yaw_inertia_kg_m2 = 100, .cg_to_front_m = 0.9, .cg_to_rear_m = 0.7,
+        .cornering_front_n_rad = 12000, .cornering_rear_n_rad = 17902, .kin_length_m = 1.6,
+        .tire_mu = 0.8, .steer_max_rad = 0.5, .steer_rate_max_rad_s = 0.4, .steer_lag_s = 0.25,
+        .steer_delay_s = 0.04, .speed_max_m_s = 2.77, .accel_max_m_s2 = 1, .decel_max_m_s2 = 2.5,
+        .jerk_max_m_s3 = 2, .drive_force_max_n = 800, .brake_force_max_n = 1800,
+        .traction_lag_s = 0.3, .rolling_resist_n = 100};
+    return p;
+}
+
+static void die(const char *what, const struct dbw_error *e)
+{
+    fprintf(stderr, "dbw-bench-ctl: %s: %s\n", what, e ? e->msg : "failed");
+    exit(1);
+}
+
+static struct ctl_qp_buffers qb;
+
+int main(int argc, char **argv)
+{
+    int reps = 20000;
+    const char *json = NULL;
+    for (int i = 1; i < argc; i++) {
+        if (!strcmp(argv[i], "--reps") && i + 1 < argc)
+            reps = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--json") && i + 1 < argc)
+            json = argv[++i];
+        else {
+            fprintf(stderr, "usage: dbw-bench-ctl [--reps N] [--json FILE]\n");
+            return 2;
+        }
+    }
+    if (reps < 100)
+        reps = 100;
+    double *t = malloc(sizeof(double) * (size_t)reps);
+    if (!t)
+        return 1;
+    struct ctl_vehicle_params vp = vehicle();
+    struct dbw_error err = {0};
+    const int N = 30;
+    double yr[CTL_HORIZON_MAX], tr[CTL_HORIZON_MAX];
+    /* the paper's exp2 situation: approach path curving toward an offset of 1.5 m */
+    for (int j = 0; j < N; j++) {
+        double x = 0.1 * (j + 1);
+        yr[j] = 1.5 * (1 - exp(-x));
+        tr[j] = atan(1.5 * exp(-x));
+    }
+    printf("# dbw-bench-ctl: %d repetitions per row, N2 = Nu = %d unless stated (times in us)\n", reps, N);
+    printf("| %-52s | %10s | %10s | %9s | %s\n", "step", "median", "p99", "flops", "note");
+    printf("|%s|------------|------------|-----------|------\n", "------------------------------------------------------");
+
+    /* LGPC unconstrained */
+    struct ctl_lgpc_config cfg;
+    ctl_lgpc_config_default(&cfg, &vp, 0.1);
+    cfg.constrained = 0;
+    struct ctl_lgpc_law *lu = ctl_lgpc_law_create(), *lc = ctl_lgpc_law_create();
+    if (ctl_lgpc_law_design(lu, &cfg, 1.0, &err) != DBW_OK)
+        die("design", &err);
+    struct ctl_lgpc *c = ctl_lgpc_create();
+    struct ctl_lgpc_input in = {.y_ref_m = yr, .theta_ref_rad = tr};
+    struct ctl_lgpc_output out;
+    for (int r = 0; r < reps; r++) {
+        ctl_lgpc_reset(c, 0.0);
+        double t0 = now_ns();
+        dbw_status_t st = ctl_lgpc_step(c, lu, &in, &out, &err);
+        t[r] = now_ns() - t0;
+        if (st != DBW_OK)
+            die("lgpc step", &err);
+    }
+    struct stat s_unc = stats(t, reps);
+    row("LGPC unconstrained (21)", s_unc, out.flops, "k (yr - f)");
+
+    /* LGPC constrained, tight limits: constraints active */
+    cfg.constrained = 1;
+    cfg.steer_max_rad = 0.1;
+    cfg.steer_step_max_rad = 0.01;
+    if (ctl_lgpc_law_design(lc, &cfg, 1.0, &err) != DBW_OK)
+        die("design", &err);
+    int active = 0, iters = 0;
+    for (int r = 0; r < reps; r++) {
+        ctl_lgpc_reset(c, 0.0);
+        double t0 = now_ns();
+        dbw_status_t st = ctl_lgpc_step(c, lc, &in, &out, &err);
+        t[r] = now_ns() - t0;
+        if (st != DBW_OK)
+            die("lgpc constrained step", &err);
+        active = out.qp.active_set_size;
+        iters = out.qp.iterations;
+    }
+    struct stat s_con = stats(t, reps);
+    char note[128];
+    snprintf(note, sizeof note, "|delta|<=0.1, |d_delta|<=0.01: %d active, %d iterations%s", active, iters,
+             out.qp.unconstrained_feasible ? " (unconstrained feasible!)" : "");
+    row("LGPC constrained (exact QP, dual active set)", s_con, out.flops, note);
+    double ours_x[CTL_HORIZON_MAX];
+    for (int i = 0; i < N; i++)
+        ours_x[i] = out.steer_plan_rad[i] - (i ? out.steer_plan_rad[i - 1] : 0.0);
+
+    /* the generic solver on the same problem (factorises H every call) */
+    struct ctl_qp_problem p;
+    ctl_lgpc_reset(c, 0.0);
+    if (ctl_lgpc_qp(c, lc, &in, &qb, &p, &err) != DBW_OK)
+        die("lgpc qp export", &err);
+    struct ctl_qp *qp = ctl_qp_create();
+    double x[CTL_HORIZON_MAX];
+    struct ctl_qp_info qi;
+    for (int r = 0; r < reps; r++) {
+        double t0 = now_ns();
+        dbw_status_t st = ctl_qp_solve(qp, &p, x, NULL, NULL, &qi, &err);
+        t[r] = now_ns() - t0;
+        if (st != DBW_OK)
+            die("qp solve", &err);
+    }
+    struct stat s_qp = stats(t, reps);
+    row("same QP by ctl_qp_solve (incl. Cholesky of H)", s_qp, qi.flops, "generic dense rows");
+
+    /* LGPC with delay compensation, constrained */
+    cfg.delay_comp = 1;
+    cfg.steer_delay_s = 0.2;
+    cfg.steer_lag_s = 0.25;
+    struct ctl_lgpc_law *ld = ctl_lgpc_law_create();
+    if (ctl_lgpc_law_design(ld, &cfg, 1.0, &err) != DBW_OK)
+        die("design", &err);
+    for (int r = 0; r < reps; r++) {
+        ctl_lgpc_reset(c, 0.0);
+        double t0 = now_ns();
+        dbw_status_t st = ctl_lgpc_step(c, ld, &in, &out, &err);
+        t[r] = now_ns() - t0;
+        if (st != DBW_OK)
+            die("lgpc delay step", &err);
+    }
+    row("LGPC constrained + delay compensation", stats(t, reps), out.flops, "delay 2 samples, lag 0.25 s");
+
+    /* E-SSPC */
+    struct ctl_pose ref[CTL_HORIZON_MAX + 1];
+    double drf[CTL_HORIZON_MAX];
+    for (int i = 0; i <= N; i++) {
+        double a = 0.1 * i / 6.0;
+        ref[i] = (struct ctl_pose){6.0 * sin(a), 6.0 * (1 - cos(a)), a};
+        if (i < N)
+            drf[i] = atan(1.6 / 6.0);
+    }
+    for (int cons = 0; cons < 2; cons++) {
+        struct ctl_essp_config ec = {.n2 = N, .nu = N, .q_x = 1, .q_y = 1, .q_theta = 1, .r = 10,
+                                     .sample_s = 0.1, .constrained = cons, .steer_max_rad = 0.3,
+                                     .steer_step_max_rad = 0.01};
+        struct ctl_essp *e;
+        if (ctl_essp_create(&ec, &vp, &e, &err) != DBW_OK)
+            die("essp", &err);
+        struct ctl_essp_input ei = {.vf_m_s = 1.0, .vehicle = {0.0, -1.0, 0.0}, .ref = ref, .ref_steer_rad = drf};
+        struct ctl_essp_output eo;
+        for (int r = 0; r < reps; r++) {
+            ctl_essp_reset(e, 0.0);
+            double t0 = now_ns();
+            dbw_status_t st = ctl_essp_step(e, &ei, &eo, &err);
+            t[r] = now_ns() - t0;
+            if (st != DBW_OK)
+                die("essp step", &err);
+        }
+        snprintf(note, sizeof note, "relinearised each sample%s", cons ? ", |d_delta|<=0.01 active" : "");
+        row(cons ? "E-SSPC constrained" : "E-SSPC unconstrained (14)", stats(t, reps), eo.flops, note);
+        ctl_essp_destroy(e);
+    }
+
+    /* dynamic GPC, paper tuning */
+    struct ctl_dyn_config dc;
+    ctl_dyn_config_default(&dc, &vp, 0.02);
+    struct ctl_dyn_schedule *ds = ctl_dyn_schedule_create();
+    if (ctl_dyn_schedule_design(ds, &dc, &vp, &err) != DBW_OK)
+        die("dyn design", &err);
+    struct ctl_dyn *dy = ctl_dyn_create();
+    double br[10], yw[10];
+    for (int j = 0; j < 10; j++) {
+        br[j] = 0.01;
+        yw[j] = 0.3;
+    }
+    struct ctl_dyn_input di = {.speed_m_s = 9.0, .beta_rad = 0.0, .yaw_rate_rad_s = 0.1, .beta_ref_rad = br,
+                               .yaw_ref_rad_s = yw};
+    struct ctl_dyn_output dout;
+    for (int r = 0; r < reps; r++) {
+        double t0 = now_ns();
+        dbw_status_t st = ctl_dyn_step(dy, ds, &di, &dout, &err);
+        t[r] = now_ns() - t0;
+        if (st != DBW_OK)
+            die("dyn step", &err);
+    }
+    row("dynamic GPC [beta; yaw rate], N2 = [10 10], Nu = 10", stats(t, reps), dout.flops, "9 m/s grid point");
+
+    /* J2 designs */
+    int dreps = reps / 20 < 50 ? 50 : reps / 20;
+    struct ctl_lgpc_law *lw = ctl_lgpc_law_create();
+    cfg.delay_comp = 0;
+    for (int r = 0; r < dreps; r++) {
+        double t0 = now_ns();
+        dbw_status_t st = ctl_lgpc_law_design(lw, &cfg, 1.0 + 0.001 * r, &err);
+        t[r] = now_ns() - t0;
+        if (st != DBW_OK)
+            die("design", &err);
+    }
+    snprintf(note, sizeof note, "%d repetitions; G, K, G'Q, inverse Cholesky", dreps);
+    row("J2: LGPC law design (N2 = [30 30], Nu = 30)", stats(t, dreps), 0, note);
+    int sreps = 20;
+    for (int r = 0; r < sreps; r++) {
+        double t0 = now_ns();
+        dbw_status_t st = ctl_dyn_schedule_design(ds, &dc, &vp, &err);
+        t[r] = now_ns() - t0;
+        if (st != DBW_OK)
+            die("dyn design", &err);
+    }
+    snprintf(note, sizeof note, "%d repetitions; %d grid points 1..16 m/s", sreps, dc.grid_n);
+    row("J2: dynamic GPC gain schedule design", stats(t, sreps), 0, note);
+    for (int r = 0; r < reps; r++) {
+        double t0 = now_ns();
+        ctl_lgpc_law_copy(lw, lc);
+        t[r] = now_ns() - t0;
+    }
+    row("law publication: ctl_lgpc_law_copy (N = 30)", stats(t, reps), 0, "into a preallocated slot");
+
+    if (json) {
+        FILE *f = fopen(json, "w");
+        if (!f) {
+            perror(json);
+            return 1;
+        }
+        int n = p.n, m = p.m;
+        fprintf(f, "{\n \"n\": %d, \"m\": %d,\n", n, m);
+        fprintf(f, " \"ours_step_median_us\": %.6f, \"ours_step_p99_us\": %.6f,\n", s_con.med_us, s_con.p99_us);
+        fprintf(f, " \"ours_qp_solve_median_us\": %.6f,\n", s_qp.med_us);
+        fprintf(f, " \"ours_unconstrained_median_us\": %.6f,\n", s_unc.med_us);
+        fprintf(f, " \"active\": %d,\n", active);
+#define ARR(name, ptr, len)                                                                                \
+    do {                                                                                                   \
+        fprintf(f, " \"%s\": [", name);                                                                    \
+        for (int i_ = 0; i_ < (len); i_++)                                                                 \
+            fprintf(f, "%s%.17g", i_ ? ", " : "", (ptr)[i_]);                                              \
+        fprintf(f, "],\n");                                                                                \
+    } while (0)
+        ARR("H", p.H, n * n);
+        ARR("g", p.g, n);
+        ARR("lb", p.lb, n);
+        ARR("ub", p.ub, n);
+        ARR("A", p.A, m * n);
+        ARR("lbA", p.lbA, m);
+        ARR("ubA", p.ubA, m);
+        ARR("x_step", ours_x, n);
+        fprintf(f, " \"x_qp\": [");
+        for (int i = 0; i < n; i++)
+            fprintf(f, "%s%.17g", i ? ", " : "", x[i]);
+        fprintf(f, "]\n}\n");
+        fclose(f);
+        printf("# constrained LGPC QP written to %s\n", json);
+    }
+    ctl_qp_destroy(qp);
+    ctl_lgpc_destroy(c);
+    ctl_lgpc_law_destroy(lu);
+    ctl_lgpc_law_destroy(lc);
+    ctl_lgpc_law_destroy(ld);
+    ctl_lgpc_law_destroy(lw);
+    ctl_dyn_destroy(dy);
+    ctl_dyn_schedule_destroy(ds);
+    free(t);
+    return 0;
+}
