@@ -16,6 +16,7 @@
 #include <sched.h>
 #include <stdatomic.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <time.h>
 
@@ -752,5 +753,9 @@ int main(void)
         cmocka_unit_test(shipped_table_runs),
         cmocka_unit_test(each_shipped_mutex_holder_runs_at_its_ceiling),
     };
+    /* DBW_TEST_FILTER="*ceiling*" runs a subset (tests/hil/test_sched.sh) */
+    const char *filter = getenv("DBW_TEST_FILTER");
+    if (filter && *filter)
+        cmocka_set_test_filter(filter);
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
