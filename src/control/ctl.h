@@ -482,7 +482,7 @@ dbw_status_t ctl_lgpc_step(struct ctl_lgpc *c, const struct ctl_lgpc_law *law,
  * ctl_qp_problem form (for tests and the OSQP comparison of the bench).
  * Buffers: H nu*nu, g nu, lb/ub nu, A nu*nu, lbA/ubA nu (caller-owned, at
  * least CTL_HORIZON_MAX^2 / CTL_HORIZON_MAX each); p's pointers are set to
- * them. Does not change c. */
+ * them. Does not change c. Not hot (allocates a scratch copy of c). */
 struct ctl_qp_buffers {
     double H[CTL_HORIZON_MAX * CTL_HORIZON_MAX];
     double g[CTL_HORIZON_MAX];
@@ -743,7 +743,11 @@ dbw_status_t ctl_speed_step(struct ctl_speed *s, const struct ctl_speed_input *i
  * local frame at the vehicle, so the receding horizon simply restarts; the
  * steering-step bound of the constrained QP is steer_rate_max_rad_s *
  * kin_period_s (the real time between two commands; on the model's later
- * samples this is conservative by kin_sample_s / kin_period_s). */
+ * samples this is conservative by kin_sample_s / kin_period_s). Delay
+ * compensation advances ctl_lgpc's ring of pending commands once per call, so
+ * with kin_sample_s > kin_period_s it is accepted only while the steering
+ * delay rounds to 0 model samples (the lag, and the measured actual steering,
+ * are still used); otherwise set kin_sample_s = kin_period_s. */
 
 enum ctl_loop_controller {
     CTL_LOOP_LGPC = 0,
