@@ -167,6 +167,12 @@ static void cli_exit_status_2_with_file_key_reason(void **state)
     assert_non_null(strstr(buf, "/work/none.ini"));
     char *a5[] = {"dbw-sim", EXP2, "--bogus", NULL};
     assert_int_equal(run_cli(3, a5, buf, sizeof buf), 2);
+    /* delay compensation on a multi-rate loop whose delay spans a model sample */
+    char *a6[] = {"dbw-sim", EXP2, "--set", "control.delay_comp=true", "--set",
+                  "vehicle.steer_delay_s=0.2", NULL};
+    assert_int_equal(run_cli(6, a6, buf, sizeof buf), 2);
+    assert_non_null(strstr(buf, "delay_comp"));
+    assert_non_null(strstr(buf, EXP2));
 }
 
 static void path_csv_parser(void **state)

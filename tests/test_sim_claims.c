@@ -102,7 +102,7 @@ static void check(int holds, const char *what, const char *detail)
 
 int main(void)
 {
-    printf("1..10\n");
+    printf("1..11\n");
     struct dbw_sim_metrics r10, r40, e1f, e1a, c9, k9, c15, k15, l20, s20, l30, s30, m;
     int bad = 0;
     bad |= run(DIR "exp2-s-path-r10.ini", &r10, NULL);
@@ -127,8 +127,11 @@ int main(void)
     bad |= run(DIR "exp1-rounded-rect.ini", &m, "control.controller=essp", NULL);
     bad |= run(DIR "sim-9ms-cascade.ini", &m, "control.controller=essp", NULL);
     bad |= run(DIR "sim-15ms-kinematic.ini", &m, "control.controller=essp", NULL);
-    bad |= run(DIR "exp2-s-path-r10-dc.ini", &m, NULL);
-    bad |= run(DIR "sim-9ms-kinematic-dc.ini", &m, NULL);
+    /* delay compensation pairs (the "show what it buys") */
+    struct dbw_sim_metrics r10dc, sd, sddc;
+    bad |= run(DIR "exp2-s-path-r10-dc.ini", &r10dc, NULL);
+    bad |= run(DIR "sim-9ms-slowdrive.ini", &sd, NULL);
+    bad |= run(DIR "sim-9ms-slowdrive-dc.ini", &sddc, NULL);
 
     check(bad == 0, "every scenario loads and runs", " a run failed, see the # lines above");
     if (bad) {
@@ -167,5 +170,12 @@ int main(void)
     claim(r10.unconstrained_fraction == 1.0 && r40.unconstrained_fraction == 1.0,
           "exp2: the unconstrained (analytic) solution is taken in every sample",
           "fraction R10 %.4f, R40 %.4f", r10.unconstrained_fraction, r40.unconstrained_fraction);
+    claim(sddc.corner_lateral_rms_m < sd.corner_lateral_rms_m,
+          "9 m/s with the Mini-Baja's slow steering drive: delay compensation lowers the corner "
+          "lateral RMS",
+          "with %.4f m, without %.4f m (lateral RMS %.4f / %.4f m; exp2 R = 10: with %.4f m, "
+          "without %.4f m)",
+          sddc.corner_lateral_rms_m, sd.corner_lateral_rms_m, sddc.lateral_rms_m, sd.lateral_rms_m,
+          r10dc.lateral_rms_m, r10.lateral_rms_m);
     return n_real_fail ? 1 : 0;
 }

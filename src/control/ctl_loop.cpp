@@ -65,6 +65,13 @@ dbw_status_t check_loop_config(const ctl_loop_config *c, const ctl_vehicle_param
         return dbw_error_set(err, DBW_E_RANGE,
                              "delay_comp = 1 is implemented for controller lgpc only "
                              "(ctl_essp has no steering-drive model)");
+    if (c->delay_comp && c->kin_sample_s > c->kin_period_s * (1.0 + 1e-9) &&
+        std::lround(vp->steer_delay_s / c->kin_sample_s) >= 1)
+        return dbw_error_set(err, DBW_E_RANGE,
+                             "delay_comp = 1 with kin_sample_s = %g > kin_period_s = %g needs a "
+                             "steering delay under half a sample (steer_delay_s = %g): the "
+                             "command ring advances one model sample per call",
+                             c->kin_sample_s, c->kin_period_s, vp->steer_delay_s);
     if (c->cascade != 0 && c->cascade != 1)
         return dbw_error_set(err, DBW_E_RANGE, "cascade = %d must be 0 or 1", c->cascade);
     return ctl_vehicle_validate(vp, err);
