@@ -53,7 +53,9 @@ enum dbw_sched_rt {
 #define DBW_SCHED_CPU_ANY (-1)  /* no pinning (the uniprocessor analysis then does not hold) */
 #define DBW_SCHED_CPU_LAST (-2) /* the highest-numbered CPU the process may use */
 
+#ifndef DBW_SCHED_STACK_DEFAULT /* overridable for sanitizer builds, which need more */
 #define DBW_SCHED_STACK_DEFAULT ((size_t)256 * 1024)
+#endif
 
 /* One release of a task, handed to its body. */
 struct dbw_sched_activation {
