@@ -1,7 +1,8 @@
 #!/bin/sh
 # tools/run-tests.sh MODE: run the test suite and print one summary line.
 #   unit         every $BUILD/tests/test_* (cmocka, TAP output) and tests/test_*.sh
-#   hil          tests/hil/test_*.sh inside one hil/vm boot
+#   hil          tests/hil/test_*.sh inside one hil/vm boot, then tests/hil/check_*.sh
+#                on the host (checks of what the HIL tests recorded)
 #   hil-inside   (used by hil): the HIL scripts, run where vcan exists
 #   all          unit + clang build + hil
 # Every test reports TAP lines ("ok N - name", "not ok N - name"); a line with
@@ -90,6 +91,11 @@ hil() {
     fi
     count "$out"
     printf '  %-34s %s\n' hil "$(grep -cE '^ok ' "$out") ok, $(grep -cE '^not ok ' "$out") not ok (log: $out)"
+    # host-side checks of what the HIL tests recorded (decoding, plots, ...)
+    for t in tests/hil/check_*.sh; do
+        [ -f "$t" ] || continue
+        BUILD=$BUILD run_tap "$(basename "$t" .sh)" sh "$t"
+    done
 }
 
 case $mode in

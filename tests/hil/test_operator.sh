@@ -22,6 +22,10 @@ SEC=$BUILD/security
 work=$(mktemp -d "${TMPDIR:-/tmp}/dbw-op-test.XXXXXX")
 DOM=$((100 + $$ % 100))
 export CYCLONEDDS_URI="file://$top/hil/dds/loopback.xml"
+# The VM is emulated (TCG) and shares 2 cores with other runs: give answers
+# more time and leases more slack there (a stall longer than the lease is,
+# correctly, a lost peer).
+if [ "${DBW_IN_VM:-0}" = 1 ]; then T=30 TN=10 LEASE=3; else T=5 TN=3 LEASE=1; fi
 n=0
 pids=""
 
@@ -40,7 +44,7 @@ trap cleanup EXIT INT TERM
 
 # con ARGS...: run the console (secure, identity console); output in $work/out, status in $rc
 con() {
-    "$CON" --domain "$DOM" --timeout 5 --sec-dir "$SEC" "$@" >"$work/out" 2>&1
+    "$CON" --domain "$DOM" --timeout $T --lease $LEASE --sec-dir "$SEC" "$@" >"$work/out" 2>&1
     rc=$?
 }
 # expect RC WHAT ARGS...: con ARGS; TAP line WHAT with the status and output on failure
@@ -52,19 +56,19 @@ expect() {
 has() { grep -q -- "$1" "$work/out"; }
 # state: mode, path id and tuning id of the vehicle, one line
 state() {
-    "$CON" --domain "$DOM" --timeout 5 --sec-dir "$SEC" status 2>/dev/null | grep -E '^(mode|path|tuning in use):' | tr '\n' ' '
+    "$CON" --domain "$DOM" --timeout $T --lease $LEASE --sec-dir "$SEC" status 2>/dev/null | grep -E '^(mode|path|tuning in use):' | tr '\n' ' '
 }
 
 start_peer() { # LOGNAME ARGS...
     log=$work/$1.log; shift
-    "$PEER" --domain "$DOM" "$@" >"$log" 2>&1 &
+    "$PEER" --domain "$DOM" --lease $LEASE "$@" >"$log" 2>&1 &
     peer_pid=$!
     pids="$pids $peer_pid"
 }
 wait_peer() {
     i=0
-    while [ $i -lt 50 ]; do
-        "$CON" --domain "$DOM" --timeout 1 "$@" status >/dev/null 2>&1 && return 0
+    while [ $i -lt 30 ]; do
+        "$CON" --domain "$DOM" --timeout $T --lease $LEASE "$@" status >/dev/null 2>&1 && return 0
         i=$((i + 1))
     done
     return 1
@@ -87,7 +91,7 @@ fi
 rt=""
 if chrt -f 5 true 2>/dev/null; then rt="chrt -f 5"; fi
 log=$work/peer.log
-$rt "$PEER" --domain "$DOM" --sec-dir "$SEC" --lost-console stop >"$log" 2>&1 &
+$rt "$PEER" --domain "$DOM" --lease $LEASE --sec-dir "$SEC" --lost-console stop >"$log" 2>&1 &
 peer_pid=$!
 pids="$pids $peer_pid"
 if wait_peer --sec-dir "$SEC"; then ok "secure vehicle answers a secure console"; else nok "secure vehicle answers"; sed 's/^/#   /' "$log"; exit 0; fi
@@ -114,6 +118,8 @@ expect 0 "speed 1.0 accepted" speed 1.0
 expect 0 "start accepted" start
 con status
 if has "mode: RUNNING"; then ok "status shows RUNNING"; else nok "status shows RUNNING"; sed 's/^/#   /' "$work/out"; fi
+expect 0 "tasks shows the task statistics" tasks
+if has "^fake_tau1 "; then ok "task statistics list the vehicle's tasks"; else nok "task statistics list the vehicle's tasks"; sed 's/^/#   /' "$work/out"; fi
 expect 0 "tune r=40 accepted and applied" tune r=40
 if has "applied: " && has " r=40 "; then ok "applied tuning has r=40"; else nok "applied tuning has r=40"; sed 's/^/#   /' "$work/out"; fi
 tid=$(sed -n 's/^applied: tuning id \([0-9]*\).*/\1/p' "$work/out")
@@ -174,11 +180,11 @@ if has "rejected (out-of-range): tuning key r = 4e+07" && has "start .* rejected
 
 # ---- security ---------------------------------------------------------------------
 before=$(state)
-"$CON" --domain "$DOM" --timeout 3 --no-security status >"$work/out" 2>&1; rc=$?
+"$CON" --domain "$DOM" --timeout $TN --lease $LEASE --no-security status >"$work/out" 2>&1; rc=$?
 if [ "$rc" -eq 4 ]; then ok "a participant without credentials does not see the vehicle (exit 4)"; else nok "no-credentials status (exit $rc, want 4)"; sed 's/^/#   /' "$work/out"; fi
-"$CON" --domain "$DOM" --timeout 3 --no-security start >"$work/out" 2>&1; rc=$?
+"$CON" --domain "$DOM" --timeout $TN --lease $LEASE --no-security start >"$work/out" 2>&1; rc=$?
 if [ "$rc" -eq 4 ] && [ "$(state)" = "$before" ]; then ok "a participant without credentials cannot command it (exit 4, nothing changed)"; else nok "no-credentials start (exit $rc, want 4)"; fi
-"$CON" --domain "$DOM" --timeout 3 --ca "$SEC/rogue-ca/ca.pem" --cert "$SEC/rogue/cert.pem" --key "$SEC/rogue/key.pem" \
+"$CON" --domain "$DOM" --timeout $TN --lease $LEASE --ca "$SEC/rogue-ca/ca.pem" --cert "$SEC/rogue/cert.pem" --key "$SEC/rogue/key.pem" \
     --perm-ca "$SEC/ca.pem" --governance "$SEC/governance.p7s" --permissions "$SEC/rogue/permissions.p7s" start >"$work/out" 2>&1; rc=$?
 if [ "$rc" -eq 4 ] && [ "$(state)" = "$before" ]; then ok "an identity from another CA is not authenticated (exit 4, nothing changed)"; else nok "rogue-CA start (exit $rc, want 4)"; sed 's/^/#   /' "$work/out" | tail -n 3; fi
 con --identity observer status
@@ -197,7 +203,7 @@ if [ "$rc" -eq 6 ]; then ok "the observer's path is refused by DDS Security (exi
 
 # ---- lost console, lost vehicle ----------------------------------------------------
 expect 0 "start for the lost-console test" start
-"$CON" --domain "$DOM" --timeout 5 --sec-dir "$SEC" watch >/dev/null 2>&1 &
+"$CON" --domain "$DOM" --timeout $T --lease $LEASE --sec-dir "$SEC" watch >/dev/null 2>&1 &
 wpid=$!
 sleep 2
 kill -9 "$wpid" 2>/dev/null; wait "$wpid" 2>/dev/null
@@ -221,7 +227,7 @@ cnt1=$(grep -c "console lost" "$work/out")
 if [ "$cnt1" -eq "$cnt0" ]; then ok "consoles that exit cleanly are not reported lost"; else nok "clean exits reported lost ($cnt0 -> $cnt1)"; fi
 expect 0 "stop" stop
 
-"$CON" --domain "$DOM" --timeout 5 --sec-dir "$SEC" watch >"$work/watch.out" 2>&1 &
+"$CON" --domain "$DOM" --timeout $T --lease $LEASE --sec-dir "$SEC" watch >"$work/watch.out" 2>&1 &
 wpid=$!
 sleep 2
 t0=$(date +%s%N)
@@ -234,13 +240,13 @@ if [ "$wrc" -eq 5 ] && grep -q "vehicle lost" "$work/watch.out"; then
 else
     nok "a hung vehicle is reported lost by watch (exit $wrc, want 5)"; tail -c 300 "$work/watch.out" | sed 's/^/#   /'
 fi
-diag "measured: lost vehicle reported $(( (t1 - t0) / 1000000 )) ms after SIGSTOP (liveliness lease 1000 ms, telemetry deadline 1000 ms)"
+diag "measured: lost vehicle reported $(( (t1 - t0) / 1000000 )) ms after SIGSTOP (liveliness lease and telemetry deadline $LEASE s)"
 stop_peer "$peer_pid"
 
 # ---- security off: an explicit setting, logged as a warning --------------------------
 start_peer insecure --no-security
 if wait_peer --no-security; then
-    "$CON" --domain "$DOM" --timeout 5 --no-security events >"$work/out" 2>&1
+    "$CON" --domain "$DOM" --timeout $T --lease $LEASE --no-security events >"$work/out" 2>&1
     if grep -q "DDS Security is OFF" "$work/insecure.log" && has "DDS Security is off by configuration"; then
         ok "security off is logged and published as a warning event"
     else
@@ -249,7 +255,7 @@ if wait_peer --no-security; then
 else
     nok "insecure vehicle answers"
 fi
-"$CON" --domain "$DOM" --timeout 5 --no-security start >"$work/out" 2>&1; rc=$?
+"$CON" --domain "$DOM" --timeout $T --lease $LEASE --no-security start >"$work/out" 2>&1; rc=$?
 if [ "$rc" -eq 3 ] && has "no path loaded"; then ok "start without a path is refused with its reason"; else nok "start without a path (exit $rc)"; fi
 stop_peer "$peer_pid"
 
@@ -277,10 +283,10 @@ X
         }
         mkcfg 10.77.0.1 10.77.0.2 >"$work/ns_a.xml"
         mkcfg 10.77.0.2 10.77.0.1 >"$work/ns_b.xml"
-        ip netns exec dbwop_a env CYCLONEDDS_URI="file://$work/ns_a.xml" "$PEER" --domain "$DOM" --sec-dir "$SEC" >"$work/ns_peer.log" 2>&1 &
+        ip netns exec dbwop_a env CYCLONEDDS_URI="file://$work/ns_a.xml" "$PEER" --domain "$DOM" --lease $LEASE --sec-dir "$SEC" >"$work/ns_peer.log" 2>&1 &
         nspeer=$!
         pids="$pids $nspeer"
-        nscon() { ip netns exec dbwop_b env CYCLONEDDS_URI="file://$work/ns_b.xml" "$CON" --domain "$DOM" --timeout 10 --sec-dir "$SEC" "$@" >"$work/out" 2>&1; rc=$?; }
+        nscon() { ip netns exec dbwop_b env CYCLONEDDS_URI="file://$work/ns_b.xml" "$CON" --domain "$DOM" --timeout $T --lease $LEASE --sec-dir "$SEC" "$@" >"$work/out" 2>&1; rc=$?; }
         steps="path_load speed start watch stop log"
         good=1
         for s in $steps; do

@@ -1,0 +1,224 @@
+#!/bin/sh
+# tests/hil/test_plant.sh: dbw-plant on a real vcan (inside hil/vm), driven by
+# dbw-plant-driver (the gateway's side, real codec, real sockets).
+#
+# Timing: the VM runs under TCG on a shared 2-core host, so wall-clock times
+# carry tens of ms of scheduling noise. Wall-clock bounds below are loose and
+# one-sided where they can be (and say why); everything measured in the
+# emulator's own plant time (the truth log: fixed 1 ms steps) is exact and is
+# checked tightly.
+set -u
+BUILD=${BUILD:-build}
+BIN=$BUILD/bin
+IF=${DBW_PLANT_IF:-vcan0}
+VEH=src/control/params/minibaja.ini
+SCN=hil/plant/scenarios
+OUT=$BUILD/test-logs/plant
+mkdir -p "$OUT"
+n=0
+
+tap() { # tap OK(0/1) TEXT
+    n=$((n + 1))
+    if [ "$1" -eq 0 ]; then echo "ok $n - $2"; else echo "not ok $n - $2"; fi
+}
+# inside a case's check function: record a result for the attempt
+res() { echo "$1|$2" >>"$RES"; }
+val() { sed -n "s/^$1=//p" "$2" | head -n 1; }
+# numeric check through awk: cond "a >= b" style with variables x, y
+chk() { awk -v x="$1" -v y="${3:-0}" "BEGIN { exit !($2) }"; }
+
+# run NAME SCENARIO SCRIPT: start dbw-plant, run the driver script, stop the plant.
+# The plant gets 1 s to open its port (process start-up in a loaded VM).
+run() {
+    name=$1 scn=$2 script=$3
+    "$BIN/dbw-plant" --can "$IF" --vehicle "$VEH" --scenario "$scn" --seed 7 \
+        --truth "$OUT/$name.truth.csv" 2>"$OUT/$name.plant.log" &
+    ppid=$!
+    sleep 1
+    "$BIN/dbw-plant-driver" --can "$IF" "$script" >"$OUT/$name.drv" 2>"$OUT/$name.drv.err"
+    drc=$?
+    sleep 0.2
+    kill -TERM "$ppid" 2>/dev/null
+    wait "$ppid"
+    prc=$?
+    if [ $drc -ne 0 ] || [ $prc -ne 0 ]; then
+        echo "# $name: driver exit $drc, plant exit $prc"
+        sed 's/^/#   /' "$OUT/$name.plant.log" "$OUT/$name.drv.err"
+    fi
+}
+
+if [ ! -x "$BIN/dbw-plant" ] || [ ! -x "$BIN/dbw-plant-driver" ]; then
+    echo "not ok 1 - dbw-plant and dbw-plant-driver are built in $BIN"
+    exit 1
+fi
+
+# ---- start-up errors: exit status 2 with the reason ------------------------
+"$BIN/dbw-plant" --can dbwnone0 --vehicle "$VEH" --scenario "$SCN/test-ideal.ini" 2>"$OUT/noif.err"
+rc=$?
+grep -q "dbwnone0" "$OUT/noif.err" && [ $rc -eq 2 ]
+tap $? "a missing CAN interface exits 2 naming it ($(head -c 120 "$OUT/noif.err"))"
+printf '[gps]\nnoise_m = 0.5\n[event1]\ntype = obstacle\nx_m = far\n' >"$OUT/bad.ini"
+"$BIN/dbw-plant" --can "$IF" --vehicle "$VEH" --scenario "$OUT/bad.ini" 2>"$OUT/bad.err"
+rc=$?
+grep -q "bad.ini:5: \[event1\] x_m" "$OUT/bad.err" && [ $rc -eq 2 ]
+tap $? "a bad scenario file exits 2 with file:line [section] key ($(cat "$OUT/bad.err"))"
+printf '[mass]\nmass_kg = -3\n' >"$OUT/badveh.ini"
+"$BIN/dbw-plant" --can "$IF" --vehicle "$OUT/badveh.ini" --scenario "$SCN/test-ideal.ini" 2>"$OUT/badveh.err"
+rc=$?
+grep -q "badveh.ini:2" "$OUT/badveh.err" && [ $rc -eq 2 ]
+tap $? "a bad vehicle file exits 2 with file:line ($(cat "$OUT/badveh.err"))"
+
+# attempt NAME SCENARIO SCRIPT CHECK: run the case and its check function
+# (which calls res). A failed attempt is repeated (at most 3 attempts) only
+# when the run was disturbed: the driver's 1 ms timer or the plant's loop
+# stalled for more than 30 ms (the VM descheduled; a gateway then rightly
+# sees timeouts). Each retry is reported as a TAP comment.
+attempt() {
+    name=$1 scn=$2 script=$3 check=$4
+    att=1
+    while :; do
+        run "$name" "$scn" "$script"
+        RES=$OUT/$name.res
+        : >"$RES"
+        "$check"
+        stall=$(val stall_ms "$OUT/$name.drv")
+        catch=$(sed -n 's/.*largest catch-up \([0-9]*\).*/\1/p' "$OUT/$name.plant.log")
+        if ! grep -q '^1|' "$RES"; then break; fi
+        if [ $att -ge 3 ] || ! chk "${stall:-0}" "x > 30 || y > 30" "${catch:-0}"; then break; fi
+        echo "# $name: attempt $att failed in a disturbed run (driver stall ${stall} ms, plant catch-up ${catch} steps), retrying"
+        att=$((att + 1))
+    done
+    while IFS='|' read -r rc text; do tap "$rc" "$text"; done <"$RES"
+}
+
+# ---- watchdog ----------------------------------------------------------------
+check_watchdog() {
+    d=$OUT/watchdog.drv
+    lat=$(val disengage_after_last_cmd_ms "$d")
+    [ "$(val enabled_before_event "$d")" = 1 ]
+    res $? "watchdog: engaged through the DISABLE->ENABLE edge before commands stop"
+    [ "$(val reason "$d")" = 3 ] && [ "$(val timeout_bit "$d")" = 1 ]
+    res $? "watchdog: disengages with DISENGAGE_REASON CMD_TIMEOUT and FAULT_CMD_TIMEOUT (reason $(val reason_name "$d"))"
+    # 100 ms timeout + 10 ms report period; lower bound 99 (1 ms steps), upper
+    # bound + 60 ms for TCG scheduling noise between two processes in the VM.
+    chk "${lat:-0}" "x >= 99 && x <= 170"
+    res $? "watchdog: report of the disengage $lat ms after the last command (100 + 10 ms, +60 ms VM slack)"
+    chk "$(val max_dev_after "$d")" "x < 0.002"
+    res $? "watchdog: steering held after the timeout (max deviation $(val max_dev_after "$d") rad)"
+}
+attempt watchdog "$SCN/test-ideal.ini" watchdog check_watchdog
+
+# ---- E2E rejections ---------------------------------------------------------
+check_e2e() {
+    d=$OUT/e2e-$k.drv
+    case $k in crc) col=crc ;; repeat) col=counter ;; dlc) col=dlc ;; range) col=range ;; esac
+    cnt=$(sed -n "s/.*steering engaged [0-9]*, rejected .*$col \([0-9]*\).*/\1/p" "$OUT/e2e-$k.plant.log")
+    [ "$(val enabled_before_event "$d")" = 1 ] && [ "${cnt:-0}" -ge 1 ] &&
+        [ "$(val reason "$d")" = 5 ] && [ "$(val e2e_bit "$d")" = 1 ]
+    res $? "e2e $k: rejected and counted ($col $cnt), reported as E2E_ERROR with FAULT_CMD_E2E (reason $(val reason_name "$d"))"
+    chk "$(val max_dev_after "$d")" "x < 0.002" && chk "$(val angle_cmd_after "$d")" "x > 0.099 && x < 0.101"
+    res $? "e2e $k: the actuator did not act on it (ANGLE_CMD $(val angle_cmd_after "$d"), max deviation $(val max_dev_after "$d") rad)"
+    [ "$(val report_rejects "$d")" = 0 ]
+    res $? "e2e $k: every report of the emulator passed the driver's E2E check ($(val reports "$d") frames)"
+}
+for k in crc repeat dlc range; do
+    attempt "e2e-$k" "$SCN/test-ideal.ini" "$k" check_e2e
+done
+
+# ---- enable refusals ---------------------------------------------------------
+check_noedge() {
+    d=$OUT/noedge.drv
+    [ "$(val enabled_phase1 "$d")" = 0 ] && [ "$(val enabled_phase2 "$d")" = 1 ] &&
+        grep -q "steering .*refused no_edge [1-9]" "$OUT/noedge.plant.log"
+    res $? "enable refused without the DISABLE->ENABLE edge (then engages with it)"
+}
+attempt noedge "$SCN/test-ideal.ini" noedge check_noedge
+check_fault() {
+    d=$OUT/fault.drv
+    [ "$(val enabled_phase1 "$d")" = 0 ] && [ "$(val enabled_phase2 "$d")" = 0 ] &&
+        [ "$(val fault_sensor_bit "$d")" = 1 ] && grep -q "steering .*fault [1-9]" "$OUT/fault.plant.log"
+    res $? "enable refused with a fault present (FAULT_SENSOR reported)"
+}
+attempt fault "$SCN/test-steer-fault.ini" fault check_fault
+check_stale() {
+    d=$OUT/stale.drv
+    [ "$(val enabled_phase1 "$d")" = 0 ] && [ "$(val enabled_phase2 "$d")" = 1 ] &&
+        grep -q "steering .*stale_cmd [1-9]" "$OUT/stale.plant.log"
+    res $? "enable refused with a stale steering command (then engages with a fresh one)"
+}
+attempt stale "$SCN/test-ideal.ini" stale check_stale
+
+# ---- steering step, open loop, replay ---------------------------------------
+check_step() {
+    a=$OUT/step.ana
+    : >"$a"
+    python3 - "$OUT/step.truth.csv" "$a" <<'PY'
+import csv, math, sys
+rows = list(csv.DictReader(open(sys.argv[1])))
+t = [float(r["t_s"]) for r in rows]
+st = [float(r["steer_rad"]) for r in rows]
+sp = [float(r["steer_setpoint_rad"]) for r in rows]
+out = open(sys.argv[2], "w")
+# the step: first row whose setpoint (PLC -> drive) is the new 0.3 rad
+k0 = next((i for i, v in enumerate(sp) if v > 0.15), None)
+if k0 is None:
+    print("error=the steering step never reached the drive (not engaged?)", file=out)
+    sys.exit(0)
+t0 = t[k0] - 0.001  # the setpoint acts from the step that ends at t[k0]
+k1 = next(i for i in range(k0, len(st)) if st[i] > 1e-6)
+delay = t[k1] - 0.001 - t0
+rate = max((st[i] - st[i - 1]) / (t[i] - t[i - 1]) for i in range(k0 + 1, len(st)))
+# exponential tail: e = S - steer once below (rate_max * lag) = 0.1 rad
+S = sp[-1]
+tail = [(t[i], S - st[i]) for i in range(k1, len(st)) if 0.005 < S - st[i] < 0.08]
+n = len(tail)
+mx = sum(a for a, _ in tail) / n
+my = sum(math.log(b) for _, b in tail) / n
+slope = sum((a - mx) * (math.log(b) - my) for a, b in tail) / sum((a - mx) ** 2 for a, _ in tail)
+tau = -1.0 / slope
+print("delay_s=%.4f" % delay, file=out)
+print("rate_max_rad_s=%.5f" % rate, file=out)
+print("tau_s=%.5f" % tau, file=out)
+print("final_err_rad=%.2e" % abs(S - st[-1]), file=out)
+# open loop: steady turn at the end (speed mode 2 m/s, steering 0.3 rad)
+r = rows[-1]
+u, yaw, d = float(r["speed_m_s"]), float(r["yaw_rate_rad_s"]), float(r["steer_rad"])
+L, m, df, dr, cf, cr = 1.6, 250.0, 0.9, 0.7, 12000.0, 17902.0
+K = m / L * (dr / cf - df / cr)  # understeer gradient, rad per m/s^2
+print("speed_m_s=%.4f" % u, file=out)
+print("yaw_rate_rad_s=%.5f" % yaw, file=out)
+print("beta_rad=%.5f" % float(r["beta_rad"]), file=out)
+print("yaw_kin_rad_s=%.5f" % (u * math.tan(d) / L), file=out)
+print("yaw_linear_bicycle_rad_s=%.5f" % (u * d / (L + K * u * u)), file=out)
+print("radius_m=%.4f" % (u / yaw if yaw else float("inf")), file=out)
+PY
+    sed 's/^/# step: /' "$a"
+    # delay: 40 ms of the vehicle file, in plant time (1 ms steps): +-2 ms
+    chk "$(val delay_s "$a")" "x >= 0.038 && x <= 0.042"
+    res $? "steering step: pure delay $(val delay_s "$a") s (steer_delay_s 0.04, +-2 ms = 2 steps)"
+    # rate: the ramp between 0 and S - rate*lag runs at the limit exactly
+    chk "$(val rate_max_rad_s "$a")" "x >= 0.396 && x <= 0.4004"
+    res $? "steering step: rate $(val rate_max_rad_s "$a") rad/s (steer_rate_max_rad_s 0.4, -1 %)"
+    # lag: log-linear fit of the tail; 5 % for the 1 ms sampling of the fit
+    chk "$(val tau_s "$a")" "x >= 0.2375 && x <= 0.2625"
+    res $? "steering step: lag $(val tau_s "$a") s (steer_lag_s 0.25, +-5 %)"
+    chk "$(val final_err_rad "$a")" "x < 0.001"
+    res $? "steering step: settles at the command (error $(val final_err_rad "$a") rad)"
+    # the speed-setpoint mode holds 2 m/s (level-1 PI of the traction PLC)
+    chk "$(val speed_m_s "$a")" "x > 1.95 && x < 2.05"
+    res $? "traction speed mode holds the 2 m/s setpoint ($(val speed_m_s "$a") m/s)"
+    # steady yaw rate vs the linear bicycle with understeer: 5 % covers
+    # delta vs tan(delta) (3 % at 0.3 rad) and the tanh tire at 0.75 m/s^2
+    chk "$(val yaw_rate_rad_s "$a")" "x > 0.95 * y && x < 1.05 * y" "$(val yaw_linear_bicycle_rad_s "$a")"
+    res $? "open loop: steady yaw rate $(val yaw_rate_rad_s "$a") rad/s vs linear bicycle $(val yaw_linear_bicycle_rad_s "$a") (kinematic v tan(d)/L $(val yaw_kin_rad_s "$a"))"
+    "$BIN/dbw-plant-driver" replay --vehicle "$VEH" --truth "$OUT/step.truth.csv" >"$OUT/replay.txt"
+    sed 's/^/# replay: /' "$OUT/replay.txt"
+    [ "$(val gaps "$OUT/replay.txt")" = 0 ]
+    res $? "the emulator integrated fixed 1 ms steps only ($(val rows "$OUT/replay.txt") rows, no gap)"
+    ok=0
+    for c in x_m y_m theta_rad speed_m_s steer_rad beta_rad yaw_rate_rad_s; do
+        chk "$(val "max_err_$c" "$OUT/replay.txt")" "x <= 1e-9" || ok=1
+    done
+    res $ok "ctl_plant offline (dbw-sim's plant) replaying the logged inputs agrees with the emulator to 1e-9"
+}
+attempt step "$SCN/test-ideal.ini" step check_step
