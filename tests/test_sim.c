@@ -290,6 +290,35 @@ static void same_scenario_same_metrics(void **state)
     assert_true(a.kin_steps > 100);
 }
 
+static void obstacle_stops_the_vehicle_before_it(void **state)
+{
+    (void)state;
+    struct dbw_sim_scenario sc;
+    struct dbw_error e;
+    assert_int_equal(dbw_sim_scenario_load(EXP2, &sc, &e), DBW_OK);
+    assert_int_equal(dbw_sim_scenario_set(&sc, "obstacle.enabled=true", &e), DBW_OK);
+    assert_int_equal(dbw_sim_scenario_set(&sc, "obstacle.s_m=20", &e), DBW_OK);
+    assert_int_equal(dbw_sim_scenario_set(&sc, "scenario.duration_max_s=40", &e), DBW_OK);
+    FILE *csv = tmpfile();
+    assert_non_null(csv);
+    struct dbw_sim_metrics m;
+    int sf;
+    assert_int_equal(dbw_sim_run(&sc, csv, &m, &sf, &e), DBW_OK);
+    assert_int_equal(m.path_completed, 0);
+    /* the last CSV row: standing still, before the obstacle */
+    rewind(csv);
+    char line[512], last[512] = "";
+    while (fgets(line, sizeof line, csv))
+        strcpy(last, line);
+    fclose(csv);
+    double v[12];
+    assert_int_equal(sscanf(last, "%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf", &v[0], &v[1],
+                            &v[2], &v[3], &v[4], &v[5], &v[6], &v[7], &v[8], &v[9], &v[10], &v[11]),
+                     12);
+    assert_true(v[4] < 0.05);               /* speed */
+    assert_true(v[11] < 20.0 && v[11] > 14.0); /* s: stopped within the sensor range, before it */
+}
+
 /* The stages' steps never allocate (after create), in every controller
  * selection. */
 static void stage_steps_do_not_allocate(void **state)
@@ -357,6 +386,7 @@ int main(void)
         cmocka_unit_test(csv_path_scenario_runs),
         cmocka_unit_test(rounded_rect_generator),
         cmocka_unit_test(same_scenario_same_metrics),
+        cmocka_unit_test(obstacle_stops_the_vehicle_before_it),
         cmocka_unit_test(stage_steps_do_not_allocate),
     };
     return cmocka_run_group_tests(tests, setup_dir, teardown_dir);

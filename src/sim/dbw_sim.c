@@ -122,7 +122,9 @@ static const struct dbw_cfg_key keys[] = {
        "grid top, m/s (< 0: the vehicle's top speed)"),
 
     KB(obstacle, "obstacle", "enabled", "false", "an obstacle on the path"),
-    KD(obstacle_s_m, "obstacle", "s_m", 0, 1e6, "0", "its arc length; seen when within 30 m"),
+    KD(obstacle_s_m, "obstacle", "s_m", 0, 1e6, "0", "its arc length on the path, m"),
+    KD(obstacle_range_m, "obstacle", "range_m", 0.5, 200, "5",
+       "the obstacle sensor sees it this far ahead (arc length), m"),
 
     KD(m_sample_s, "metrics", "sample_s", 0.001, 1, "0.01", "metrics and CSV sample, s"),
     KD(m_corner_curvature_1_m, "metrics", "corner_curvature_1_m", 0, 100, "0.1",
@@ -578,7 +580,7 @@ dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct db
     long n_uncon = 0, dyn_active = 0;
     double kin_flops = 0.0, dyn_flops = 0.0;
     const double eps = 1e-9;
-    const double obst_range_m = 30.0;
+    const double obst_range_m = sc->obstacle_range_m;
 
     if (csv)
         fprintf(csv, "t_s,x_m,y_m,theta_rad,speed_m_s,steer_cmd_rad,steer_rad,beta_rad,"

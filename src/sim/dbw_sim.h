@@ -101,7 +101,7 @@ struct dbw_sim_scenario {
     double d_q_beta, d_q_yaw, d_r, d_speed_min_m_s, d_speed_max_m_s;
     /* [obstacle] */
     bool obstacle;
-    double obstacle_s_m;
+    double obstacle_s_m, obstacle_range_m;
     /* [metrics] */
     double m_sample_s, m_corner_curvature_1_m, m_rate_deadband_rad_s;
     /* not in the file: directory of the scenario file (relative file names
