@@ -77,7 +77,7 @@ struct ctl_dyn {
     double y[2][3] = {};       /* [beta, yaw][y(k), y(k-1), y(k-2)] */
     ctl::QpSolver qp;
     double e[ctl::YMAX];
-    double xunc[ctl::NMAX], g[ctl::NMAX], lb[ctl::NMAX], ub[ctl::NMAX], lbA[ctl::NMAX], ubA[ctl::NMAX],
+    double xunc[ctl::NMAX], lb[ctl::NMAX], ub[ctl::NMAX], lbA[ctl::NMAX], ubA[ctl::NMAX],
         du[ctl::NMAX];
 };
 
@@ -364,22 +364,19 @@ extern "C" dbw_status_t ctl_dyn_step(struct ctl_dyn *d, const struct ctl_dyn_sch
         out->qp.unconstrained_feasible = 1;
     } else {
         for (int i = 0; i < nu; i++) {
-            double t = 0.0, h = 0.0;
-            for (int j = 0; j < ny; j++) {
+            double t = 0.0;
+            for (int j = 0; j < ny; j++)
                 t += core.K(i, j) * d->e[j];
-                h += core.GtQ(i, j) * d->e[j];
-            }
             d->xunc[i] = t;
-            d->g[i] = -h;
             d->lb[i] = -c.steer_step_max_rad;
             d->ub[i] = c.steer_step_max_rad;
             d->lbA[i] = -c.steer_max_rad - d->u_prev;
             d->ubA[i] = c.steer_max_rad - d->u_prev;
         }
-        fl += 4u * (uint64_t)nu * (uint64_t)ny;
+        fl += 2u * (uint64_t)nu * (uint64_t)ny;
         ctl::QpIn q;
         q.n = nu;
-        q.g = d->g;
+        q.g = nullptr; /* not needed: the start point x_unc = K e is given */
         q.lb = d->lb;
         q.ub = d->ub;
         q.rows = ctl::Rows::Cumsum;

@@ -48,7 +48,7 @@ struct ctl_lgpc {
     ctl_steer_model sm{};     /* commands not yet acted on + modelled actual steering */
     ctl::QpSolver qp;
     double e[YMAX];
-    double xunc[NMAX], g[NMAX], lb[NMAX], ub[NMAX], lbA[NMAX], ubA[NMAX], du[NMAX];
+    double xunc[NMAX], lb[NMAX], ub[NMAX], lbA[NMAX], ubA[NMAX], du[NMAX];
 };
 
 namespace {
@@ -444,22 +444,19 @@ extern "C" dbw_status_t ctl_lgpc_step(struct ctl_lgpc *c, const struct ctl_lgpc_
     } else {
         /* x_unc = K e (the analytic solution), g = -G'Q e */
         for (int i = 0; i < nu; i++) {
-            double t = 0.0, h = 0.0;
-            for (int j = 0; j < ny; j++) {
+            double t = 0.0;
+            for (int j = 0; j < ny; j++)
                 t += core.K(i, j) * e[j];
-                h += core.GtQ(i, j) * e[j];
-            }
             c->xunc[i] = t;
-            c->g[i] = -h;
             c->lb[i] = -cfg.steer_step_max_rad;
             c->ub[i] = cfg.steer_step_max_rad;
             c->lbA[i] = -cfg.steer_max_rad - c->u_prev;
             c->ubA[i] = cfg.steer_max_rad - c->u_prev;
         }
-        fl += 4u * (uint64_t)nu * (uint64_t)ny + 2;
+        fl += 2u * (uint64_t)nu * (uint64_t)ny + 2;
         ctl::QpIn q;
         q.n = nu;
-        q.g = c->g;
+        q.g = nullptr; /* not needed: the start point x_unc = K e is given */
         q.lb = c->lb;
         q.ub = c->ub;
         q.rows = ctl::Rows::Cumsum;

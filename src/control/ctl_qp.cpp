@@ -281,7 +281,7 @@ dbw_status_t QpSolver::solve(const MatN &J0, const QpIn &in, double *x, double *
     in_ = &in;
     flops_ = 0;
     const int n = n_;
-    if (n < 1 || n > NMAX || m_ < 0 || m_ > MMAX || !in.g || !x ||
+    if (n < 1 || n > NMAX || m_ < 0 || m_ > MMAX || (!in.g && !in.x_unc) || !x ||
         (in.rows != Rows::None && (!in.lbA || !in.ubA)) ||
         (in.rows == Rows::Dense && !in.A) ||
         ((in.rows == Rows::Cumsum || in.rows == Rows::Diff) && m_ != n) ||

@@ -32,7 +32,8 @@ enum class Rows {
 
 struct QpIn {
     int n = 0;
-    const double *g = nullptr;     /* n */
+    const double *g = nullptr;     /* n; may be nullptr when x_unc is given (the dual
+                                    * method needs g only for the start point) */
     const double *lb = nullptr;    /* n or nullptr (no box) */
     const double *ub = nullptr;
     Rows rows = Rows::None;
