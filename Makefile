@@ -71,6 +71,10 @@ $(BUILD)/obj/gen/dbw_msgs.o: $(GEN)/dbw_msgs.c $(GEN)/dbw_msgs.h
 	$(call msg,CC,$<)
 	@mkdir -p $(dir $@)
 	$(Q)$(CC) $(ALL_CFLAGS) -c -o $@ $<
+# DDS Security test PKI (issue 6): made on the host at build time, keys stay in $(BUILD)/security
+$(BUILD)/security/.complete: hil/security/make-pki.sh hil/security/governance.xml
+	$(call msg,PKI,$(BUILD)/security)
+	$(Q)hil/security/make-pki.sh $(BUILD)/security >/dev/null
 # the generated header exists before any object that may include it
 $(patsubst %.c,$(BUILD)/obj/%.o,$(wildcard src/operator/*.c src/gateway/*.c tests/op_*.c tests/test_op_*.c)): $(GEN)/dbw_msgs.h
 
@@ -187,7 +191,7 @@ $(VENV_STAMP): tools/requirements.txt
 .PHONY: all deps test unit-test hil-test clang-build bench run install clean venv
 .DEFAULT_GOAL := all
 
-all: $(BINS) $(TEST_BINS)
+all: $(BINS) $(TEST_BINS) $(BUILD)/security/.complete
 
 venv: $(VENV_STAMP)
 

@@ -244,8 +244,8 @@ int main(int argc, char **argv)
             sec_dir = v;
         else if (!strcmp(a, "--identity"))
             identity = v;
-        else if (!strcmp(a, "--lease"))
-            cfg.liveliness_lease_s = strtod(v, NULL);
+        else if (!strcmp(a, "--lease")) /* telemetry deadline = lease */
+            cfg.liveliness_lease_s = cfg.telemetry_deadline_s = strtod(v, NULL);
         else if (!strcmp(a, "--period-ms"))
             period_ms = strtol(v, NULL, 10);
         else if (!strcmp(a, "--vmax"))

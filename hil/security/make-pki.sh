@@ -8,7 +8,8 @@
 #   NAME/permissions.xml NAME/permissions.p7s   its permissions, signed by the CA
 #   rogue/...                       an identity from ANOTHER CA (must be refused)
 # Signing uses `openssl smime -sign -text`, the format Cyclone DDS expects.
-# Re-running keeps an existing CA (delete OUTDIR to start over).
+# Re-running keeps an existing CA (delete OUTDIR to start over) and does
+# nothing while OUTDIR/.complete is newer than this script and the governance.
 set -eu
 here=$(cd "$(dirname "$0")" && pwd)
 out=${1:-build/security}
@@ -17,6 +18,13 @@ subj_base="/C=BR/O=dbw test"
 mkdir -p "$out"
 out=$(cd "$out" && pwd)
 umask 077
+# up to date: nothing to do (make builds it on the host; the HIL test re-checks)
+if [ -f "$out/.complete" ] && [ "$out/.complete" -nt "$here/make-pki.sh" ] &&
+   [ "$out/.complete" -nt "$here/governance.xml" ]; then
+    echo "make-pki: test PKI in $out is up to date"
+    exit 0
+fi
+rm -f "$out/.complete"
 
 q() { "$@" >/dev/null 2>&1 || { echo "make-pki: failed: $*" >&2; "$@"; exit 1; }; }
 
@@ -96,4 +104,5 @@ q openssl req -x509 -newkey ec -pkeyopt ec_paramgen_curve:prime256v1 -nodes -sha
 identity console "$out/rogue-ca/ca.pem" "$out/rogue-ca/ca.key" "$out/rogue"
 cp "$out/console/permissions.p7s" "$out/rogue/permissions.p7s"
 
+touch "$out/.complete"
 echo "make-pki: test PKI in $out (CA, governance, vehicle, console, observer, rogue)"

@@ -1,7 +1,7 @@
 /* console_main.c: dbw-console, the operator's command line over DDS.
  *
  *   dbw-console [OPTIONS] COMMAND [ARGS]
- *     status | watch | start | stop | estop | speed V | path load FILE.csv |
+ *     status | tasks | watch | start | stop | estop | speed V | path load FILE.csv |
  *     path show | tune KEY=VALUE... | log fetch OUT.csv | events
  *
  * Exit status (also in `dbw-console --help`):
@@ -431,6 +431,41 @@ static int cmd_status(struct console *c)
     return 0;
 }
 
+static int cmd_tasks(struct console *c)
+{
+    dds_entity_t r;
+    int rc = make_reader(c, DBW_OP_T_TASK_STATS, &r);
+    if (rc)
+        return rc;
+    double t_end = now_s() + c->timeout_s;
+    dbw_msgs_msg_dds__TaskStats_ m;
+    memset(&m, 0, sizeof m);
+    for (;;) {
+        void *ptr = &m;
+        dds_sample_info_t si;
+        if (dds_take(r, &ptr, &si, 1, 1) > 0 && si.valid_data)
+            break;
+        if (now_s() > t_end)
+            return fail(EX_NO_VEHICLE, "tasks: no task statistics from a vehicle within %.1f s", c->timeout_s);
+        if ((rc = step(c)))
+            return rc;
+    }
+    printf("%-15s %9s %25s %25s %9s %7s %12s\n", "task", "period_us", "exec p50/p99/max us",
+           "response p50/p99/max us", "overruns", "misses", "releases");
+    for (uint32_t i = 0; i < m.tasks._length; i++) {
+        const dbw_msgs_msg_dds__TaskStat_ *t = &m.tasks._buffer[i];
+        char ex[40], re[40];
+        snprintf(ex, sizeof ex, "%u/%u/%u", (unsigned)t->exec_p50_us, (unsigned)t->exec_p99_us,
+                 (unsigned)t->exec_max_us);
+        snprintf(re, sizeof re, "%u/%u/%u", (unsigned)t->resp_p50_us, (unsigned)t->resp_p99_us,
+                 (unsigned)t->resp_max_us);
+        printf("%-15s %9u %25s %25s %9u %7u %12" PRIu64 "\n", t->name, (unsigned)t->period_us, ex, re,
+               (unsigned)t->overruns, (unsigned)t->misses, t->releases);
+    }
+    dds_sample_free(&m, &dbw_msgs_msg_dds__TaskStats__desc, DDS_FREE_CONTENTS);
+    return 0;
+}
+
 static int cmd_watch(struct console *c)
 {
     /* a console that watches is an operator's console: announce presence with
@@ -610,6 +645,7 @@ static void usage(FILE *f)
             "usage: dbw-console [OPTIONS] COMMAND [ARGS]\n"
             "commands:\n"
             "  status                 one telemetry snapshot and the tuning in use\n"
+            "  tasks                  the schedule's task statistics (execution/response times)\n"
             "  watch                  live, one refreshed line (^C to end; --count N)\n"
             "  start | stop | estop   run control\n"
             "  speed V                set speed in m/s\n"
@@ -626,7 +662,8 @@ static void usage(FILE *f)
             "  --ca F --cert F --key F --perm-ca F --governance F --permissions F   explicit files\n"
             "  --no-security          join without DDS Security (the vehicle must allow it)\n"
             "  --timeout S            wait for the vehicle/answers (default 5)\n"
-            "  --lease S              liveliness lease (default 1; a lost vehicle is reported within it)\n"
+            "  --lease S              liveliness lease and telemetry deadline (default 1; a lost vehicle\n"
+            "                         is reported within it; use the vehicle's value)\n"
             "  --issuer NAME          name in commands (default console-HOST-PID)\n"
             "  --count N  --follow    see watch / events\n"
             "exit: 0 done, 1 input error, 2 usage, 3 refused by the vehicle (its reason), 4 no vehicle or no\n"
@@ -686,8 +723,8 @@ int main(int argc, char **argv)
             explicit_files[5] = v;
         else if (!strcmp(a, "--timeout"))
             c.timeout_s = strtod(v, NULL);
-        else if (!strcmp(a, "--lease"))
-            c.dds.liveliness_lease_s = strtod(v, NULL);
+        else if (!strcmp(a, "--lease")) /* the telemetry deadline requested = lease */
+            c.dds.liveliness_lease_s = c.dds.deadline_s = strtod(v, NULL);
         else if (!strcmp(a, "--issuer"))
             dbw_op_strlcpy(c.issuer, v, sizeof c.issuer);
         else if (!strcmp(a, "--count"))
@@ -754,7 +791,7 @@ int main(int argc, char **argv)
     } else if (!strcmp(cmd, "tune")) {
         if (nargs < 1)
             return fail(EX_USAGEX, "tune: give KEY=VALUE...");
-    } else if (strcmp(cmd, "status") && strcmp(cmd, "watch") && strcmp(cmd, "start") && strcmp(cmd, "stop") &&
+    } else if (strcmp(cmd, "status") && strcmp(cmd, "tasks") && strcmp(cmd, "watch") && strcmp(cmd, "start") && strcmp(cmd, "stop") &&
                strcmp(cmd, "estop") && strcmp(cmd, "events")) {
         fprintf(stderr, "dbw-console: unknown command '%s'\n", cmd);
         usage(stderr);
@@ -769,6 +806,8 @@ int main(int argc, char **argv)
     }
     if (!strcmp(cmd, "status"))
         rc = cmd_status(&c);
+    else if (!strcmp(cmd, "tasks"))
+        rc = cmd_tasks(&c);
     else if (!strcmp(cmd, "watch"))
         rc = cmd_watch(&c);
     else if (!strcmp(cmd, "start"))

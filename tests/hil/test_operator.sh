@@ -147,8 +147,13 @@ rej() { # WHAT REASON_PATTERN ARGS...
     con "$@"
     if [ "$rc" -eq 3 ] && has "$pat"; then ok "$what: refused with its reason"
     else nok "$what: refused with its reason (exit $rc, want 3 and '$pat')"; sed 's/^/#   /' "$work/out"; fi
+}
+# unchanged WHAT: the vehicle's mode, path id and tuning id are what they were
+# before the group of rejections WHAT (one status call per group: the VM is slow)
+unchanged() {
     now=$(state)
-    if [ "$now" = "$before" ]; then ok "$what: nothing changed"; else nok "$what: nothing changed"; diag "before: $before"; diag "after:  $now"; fi
+    if [ -n "$now" ] && [ "$now" = "$before" ]; then ok "$1: nothing changed ($now)"
+    else nok "$1: nothing changed"; diag "before: $before"; diag "after:  $now"; fi
 }
 printf '0,0\n1,0\nnan,2\n3,3\n' >"$work/nan.csv"
 rej "path with NaN" "path point 2: coordinate is not finite" path load "$work/nan.csv"
@@ -158,16 +163,20 @@ printf '0,0\n1,0\n1,0\n2,0\n' >"$work/rep.csv"
 rej "path with a repeated point" "point 2 repeats point 1" path load "$work/rep.csv"
 printf '0,0\n1,0,1\n2,0,9\n' >"$work/fast.csv"
 rej "path with a speed over vmax" "path point 2: speed 9 m/s outside" path load "$work/fast.csv"
+unchanged "the rejected paths"
 rej "tune r out of bounds" "tuning key r = 4e+07 outside" tune r=4e7
 rej "tune nu out of bounds" "tuning key nu = 60 outside" tune nu=60
 rej "tune r=nan" "tuning key r is not finite" tune r=nan
 rej "tune lookahead min above max" "lookahead_min_m" tune lookahead_min_m=20
+unchanged "the rejected tunings"
 rej "speed over vmax" "command speed: 9 m/s outside" speed 9
 rej "negative speed" "outside \[0," speed -1
+unchanged "the rejected speeds"
 expect 0 "start again" start
 before=$(state)
 rej "start while running" "already running" start
 rej "path while running" "only accepted while stopped" path load "$work/path.csv"
+unchanged "the rejected start and path while running"
 expect 0 "stop again" stop
 before=$(state)
 printf 'x,y\n0,0\n1,zz\n' >"$work/bad.csv"
