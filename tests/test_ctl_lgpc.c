@@ -398,11 +398,11 @@ static void constrained_step_satisfies_kkt_and_equals_nlopt_on_random_problems(v
         double d = 0.0;
         for (int i = 0; i < cfg.nu; i++)
             d = fmax(d, fabs(du[i] - xr[i]));
-        worst_d = fmax(worst_d, d);
         double fgap = qp_obj((unsigned)cfg.nu, xr, &qp_p) - qp_obj((unsigned)cfg.nu, du, &qp_p);
-        if (d <= 1e-6)
+        if (d <= 1e-6) {
             agree++;
-        else if (!(fgap > 0.0)) /* a disagreement must be SLSQP stopping short */
+            worst_d = fmax(worst_d, d);
+        } else if (!(fgap > 0.0)) /* a disagreement must be SLSQP stopping short */
             fail_msg("trial %d: SLSQP differs by %.3g with an objective not above ours (%.3g)", t, d, fgap);
         else
             printf("# trial %d (nu %d, active %d): |du - du_slsqp| = %.2e, f_slsqp - f = %.2e\n", t,
@@ -410,7 +410,7 @@ static void constrained_step_satisfies_kkt_and_equals_nlopt_on_random_problems(v
                    qp_obj((unsigned)cfg.nu, du, &qp_p));
     }
     printf("# %d LGPC problems, %d with active constraints, KKT max %.2e, %d agree with SLSQP to "
-           "1e-6 (max diff %.2e)\n", total, n_active, worst_k, agree, worst_d);
+           "1e-6 (max diff among them %.2e)\n", total, n_active, worst_k, agree, worst_d);
     assert_true(n_active >= 50);
     assert_true(agree >= 50);
     ctl_qp_destroy(qp);
@@ -630,6 +630,117 @@ static void delay_compensation_reduces_overshoot_with_a_slow_steering_drive(void
     assert_true(iae1 < iae0);
 }
 
+/* The same lane change against the library's nonlinear kinematic plant
+ * (ctl_plant: continuous first-order lag with rate limit after a pure delay,
+ * RK4 sub-steps), the drive slowed to delay 0.2 s, lag 0.4 s, 0.4 rad/s; the
+ * controller's drive model has no rate limit, so this is not the model it
+ * predicts with. The measured actual steering is fed back. */
+static void run_lane_change_plant(int delay_comp, double *overshoot, double *iae)
+{
+    struct ctl_vehicle_params vp = vehicle();
+    vp.steer_delay_s = 0.2;
+    vp.steer_lag_s = 0.4;
+    struct ctl_lgpc_config cfg;
+    ctl_lgpc_config_default(&cfg, &vp, 0.1);
+    cfg.r = 10;
+    cfg.delay_comp = delay_comp;
+    struct ctl_lgpc_law *law = ctl_lgpc_law_create();
+    assert_int_equal(ctl_lgpc_law_design(law, &cfg, 1.0, NULL), DBW_OK);
+    struct ctl_lgpc *c = ctl_lgpc_create();
+    struct ctl_plant *pl;
+    struct dbw_error err = {0};
+    if (ctl_plant_create(&vp, CTL_PLANT_KINEMATIC, &pl, &err) != DBW_OK)
+        fail_msg("%s", err.msg);
+    struct ctl_pose start = {0, 0, 0};
+    assert_int_equal(ctl_plant_reset(pl, &start, 1.0), DBW_OK);
+    double throttle = vp.rolling_resist_n / vp.drive_force_max_n;
+    *overshoot = 0.0;
+    *iae = 0.0;
+    for (int k = 0; k < 300; k++) {
+        struct ctl_plant_state ps;
+        ctl_plant_state(pl, &ps);
+        struct ctl_pose s = {ps.x_m, ps.y_m, ps.theta_rad};
+        double yr[HM], tr[HM];
+        for (int j = 0; j < 30; j++) {
+            struct ctl_pose w = {s.x_m + 0.1 * (j + 1), 1.0, 0.0}, l;
+            ctl_abs2local(&s, &w, &l);
+            yr[j] = l.y_m;
+            tr[j] = l.theta_rad;
+        }
+        struct ctl_lgpc_input in = {.y_ref_m = yr, .theta_ref_rad = tr, .has_steer_measured = 1,
+                                    .steer_measured_rad = ps.steer_rad};
+        struct ctl_lgpc_output out;
+        assert_int_equal(ctl_lgpc_step(c, law, &in, &out, NULL), DBW_OK);
+        assert_int_equal(ctl_plant_step(pl, out.steer_rad, throttle, 0.0, 0.1), DBW_OK);
+        *overshoot = fmax(*overshoot, ps.y_m - 1.0);
+        *iae += fabs(ps.y_m - 1.0) * 0.1;
+    }
+    ctl_plant_destroy(pl);
+    ctl_lgpc_destroy(c);
+    ctl_lgpc_law_destroy(law);
+}
+
+static void delay_compensation_helps_against_the_nonlinear_plant_drive(void **state)
+{
+    (void)state;
+    double os0, iae0, os1, iae1;
+    run_lane_change_plant(0, &os0, &iae0);
+    run_lane_change_plant(1, &os1, &iae1);
+    printf("# ctl_plant lane change 1 m, drive delay 0.2 s + lag 0.4 s + 0.4 rad/s: overshoot %.3f m -> "
+           "%.3f m, IAE %.3f -> %.3f m s (without -> with delay compensation)\n", os0, os1, iae0, iae1);
+    assert_true(os1 < os0);
+    assert_true(iae1 < iae0);
+}
+
+/* The largest sizes: N2 = [50 50], Nu = 50 (200 one-sided constraints),
+ * tight limits: the step solves it and its solution satisfies KKT. */
+static void largest_horizon_with_200_constraints_is_solved_exactly(void **state)
+{
+    (void)state;
+    struct ctl_vehicle_params vp = vehicle();
+    struct ctl_lgpc_config cfg;
+    ctl_lgpc_config_default(&cfg, &vp, 0.1);
+    cfg.n2_y = cfg.n2_theta = cfg.nu = CTL_HORIZON_MAX;
+    cfg.steer_max_rad = 0.15;
+    cfg.steer_step_max_rad = 0.01;
+    struct ctl_lgpc_law *law = ctl_lgpc_law_create();
+    assert_int_equal(ctl_lgpc_law_design(law, &cfg, 1.0, NULL), DBW_OK);
+    struct ctl_lgpc *c = ctl_lgpc_create();
+    struct ctl_qp *qp = ctl_qp_create();
+    double yr[HM], tr[HM];
+    for (int j = 0; j < HM; j++) {
+        double x = 0.1 * (j + 1);
+        yr[j] = 2.0 * (1 - exp(-x)) - 0.3 * sin(x);
+        tr[j] = 0.2 * sin(x);
+    }
+    struct ctl_lgpc_input in = {.y_ref_m = yr, .theta_ref_rad = tr};
+    for (int k = 0; k < 10; k++) {
+        assert_int_equal(ctl_lgpc_qp(c, law, &in, &qb, &qp_p, NULL), DBW_OK);
+        double prev_plan0;
+        struct ctl_lgpc_output out;
+        double x[HM], lbx[HM], la[HM];
+        struct ctl_qp_info info;
+        assert_int_equal(ctl_qp_solve(qp, &qp_p, x, lbx, la, &info, NULL), DBW_OK);
+        double k_res = kkt(&qp_p, x, lbx, la);
+        assert_true(k_res < 1e-8);
+        struct dbw_error err = {0};
+        if (ctl_lgpc_step(c, law, &in, &out, &err) != DBW_OK)
+            fail_msg("step %d: %s", k, err.msg);
+        prev_plan0 = out.steer_plan_rad[0] - out.steer_step_rad;
+        for (int i = 0; i < HM; i++) {
+            double du = out.steer_plan_rad[i] - (i ? out.steer_plan_rad[i - 1] : prev_plan0);
+            assert_true(fabs(du - x[i]) < 1e-10);
+        }
+        if (k == 0)
+            printf("# N = 50: %d active of 200, %d iterations, %llu flops\n", out.qp.active_set_size,
+                   out.qp.iterations, (unsigned long long)out.flops);
+        assert_true(k > 0 || out.qp.active_set_size > 0);
+    }
+    ctl_qp_destroy(qp);
+    ctl_lgpc_destroy(c);
+    ctl_lgpc_law_destroy(law);
+}
+
 static void no_allocation_in_any_step_after_design(void **state)
 {
     (void)state;
@@ -691,6 +802,8 @@ int main(void)
         cmocka_unit_test(infeasible_and_nan_inputs_give_status_reason_and_no_nan),
         cmocka_unit_test(law_copy_and_speed_validity),
         cmocka_unit_test(delay_compensation_reduces_overshoot_with_a_slow_steering_drive),
+        cmocka_unit_test(delay_compensation_helps_against_the_nonlinear_plant_drive),
+        cmocka_unit_test(largest_horizon_with_200_constraints_is_solved_exactly),
         cmocka_unit_test(no_allocation_in_any_step_after_design),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
