@@ -188,7 +188,7 @@ dbw_status_t dbw_sched_create(struct dbw_sched **out, const struct dbw_sched_con
         tr->summary_ok = true;
     }
     if (pthread_mutex_init(&s->gate_m, NULL) != 0 || pthread_cond_init(&s->gate_c, NULL) != 0) {
-        free(s);
+        dbw_sched_destroy(s);
         return dbw_error_set(err, DBW_E_INTERNAL, "sched: start gate init failed");
     }
     if (sem_init(&s->jobs_sem, 0, 0) != 0) {
