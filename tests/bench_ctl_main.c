@@ -68,17 +68,97 @@ static void die(const char *what, const struct dbw_error *e)
 
 static struct ctl_qp_buffers qb;
 
+/* --only NAME: run one kind of step reps times with nothing else, for an
+ * instruction count under callgrind (tools/bench.sh divides Ir by reps;
+ * the design calls are outside the collected function). */
+static int run_only(const char *name, int reps, const struct ctl_vehicle_params *vp, const double *yr,
+                    const double *tr)
+{
+    struct dbw_error err = {0};
+    const int N = 30;
+    if (!strncmp(name, "lgpc", 4)) {
+        struct ctl_lgpc_config cfg;
+        ctl_lgpc_config_default(&cfg, vp, 0.1);
+        cfg.constrained = !strcmp(name, "lgpc-con");
+        cfg.steer_max_rad = 0.1;
+        cfg.steer_step_max_rad = 0.01;
+        struct ctl_lgpc_law *law = ctl_lgpc_law_create();
+        if (ctl_lgpc_law_design(law, &cfg, 1.0, &err) != DBW_OK)
+            die("design", &err);
+        struct ctl_lgpc *c = ctl_lgpc_create();
+        struct ctl_lgpc_input in = {.y_ref_m = yr, .theta_ref_rad = tr};
+        struct ctl_lgpc_output out;
+        for (int r = 0; r < reps; r++) {
+            ctl_lgpc_reset(c, 0.0);
+            if (ctl_lgpc_step(c, law, &in, &out, &err) != DBW_OK)
+                die("step", &err);
+        }
+        printf("flops %llu active %d\n", (unsigned long long)out.flops, out.qp.active_set_size);
+        return 0;
+    }
+    if (!strncmp(name, "essp", 4)) {
+        struct ctl_pose ref[CTL_HORIZON_MAX + 1];
+        double drf[CTL_HORIZON_MAX];
+        for (int i = 0; i <= N; i++) {
+            double a = 0.1 * i / 6.0;
+            ref[i] = (struct ctl_pose){6.0 * sin(a), 6.0 * (1 - cos(a)), a};
+            if (i < N)
+                drf[i] = atan(1.6 / 6.0);
+        }
+        struct ctl_essp_config ec = {.n2 = N, .nu = N, .q_x = 1, .q_y = 1, .q_theta = 1, .r = 10,
+                                     .sample_s = 0.1, .constrained = !strcmp(name, "essp-con"),
+                                     .steer_max_rad = 0.3, .steer_step_max_rad = 0.01};
+        struct ctl_essp *e;
+        if (ctl_essp_create(&ec, vp, &e, &err) != DBW_OK)
+            die("essp", &err);
+        struct ctl_essp_input ei = {.vf_m_s = 1.0, .vehicle = {0.0, -1.0, 0.0}, .ref = ref, .ref_steer_rad = drf};
+        struct ctl_essp_output eo;
+        for (int r = 0; r < reps; r++) {
+            ctl_essp_reset(e, 0.0);
+            if (ctl_essp_step(e, &ei, &eo, &err) != DBW_OK)
+                die("essp step", &err);
+        }
+        printf("flops %llu active %d\n", (unsigned long long)eo.flops, eo.qp.active_set_size);
+        return 0;
+    }
+    if (!strcmp(name, "dyn")) {
+        struct ctl_dyn_config dc;
+        ctl_dyn_config_default(&dc, vp, 0.02);
+        struct ctl_dyn_schedule *ds = ctl_dyn_schedule_create();
+        if (ctl_dyn_schedule_design(ds, &dc, vp, &err) != DBW_OK)
+            die("dyn design", &err);
+        struct ctl_dyn *dy = ctl_dyn_create();
+        double br[10], yw[10];
+        for (int j = 0; j < 10; j++) {
+            br[j] = 0.01;
+            yw[j] = 0.3;
+        }
+        struct ctl_dyn_input di = {.speed_m_s = 9.0, .yaw_rate_rad_s = 0.1, .beta_ref_rad = br, .yaw_ref_rad_s = yw};
+        struct ctl_dyn_output dout;
+        for (int r = 0; r < reps; r++)
+            if (ctl_dyn_step(dy, ds, &di, &dout, &err) != DBW_OK)
+                die("dyn step", &err);
+        printf("flops %llu\n", (unsigned long long)dout.flops);
+        return 0;
+    }
+    fprintf(stderr, "dbw-bench-ctl: unknown --only %s\n", name);
+    return 2;
+}
+
 int main(int argc, char **argv)
 {
     int reps = 20000;
-    const char *json = NULL;
+    const char *json = NULL, *only = NULL;
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--reps") && i + 1 < argc)
             reps = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--json") && i + 1 < argc)
             json = argv[++i];
+        else if (!strcmp(argv[i], "--only") && i + 1 < argc)
+            only = argv[++i];
         else {
-            fprintf(stderr, "usage: dbw-bench-ctl [--reps N] [--json FILE]\n");
+            fprintf(stderr, "usage: dbw-bench-ctl [--reps N] [--json FILE] "
+                            "[--only lgpc-unc|lgpc-con|essp-unc|essp-con|dyn]\n");
             return 2;
         }
     }
@@ -97,6 +177,8 @@ int main(int argc, char **argv)
         yr[j] = 1.5 * (1 - exp(-x));
         tr[j] = atan(1.5 * exp(-x));
     }
+    if (only)
+        return run_only(only, reps, &vp, yr, tr);
     printf("# dbw-bench-ctl: %d repetitions per row, N2 = Nu = %d unless stated (times in us)\n", reps, N);
     printf("| %-52s | %10s | %10s | %9s | %s\n", "step", "median", "p99", "flops", "note");
     printf("|%s|------------|------------|-----------|------\n", "------------------------------------------------------");

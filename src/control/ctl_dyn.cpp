@@ -336,6 +336,7 @@ extern "C" dbw_status_t ctl_dyn_step(struct ctl_dyn *d, const struct ctl_dyn_sch
     const dyn_point &p = s->pt[idx];
     const ctl::GpcCore &core = p.core;
     const int nb = c.n2_beta, nyw = c.n2_yaw, ny = nb + nyw, nu = c.nu;
+    const double *Kd = core.K.data(); /* row-major nu x ny; no per-element assertions */
     uint64_t fl = 0;
     /* free response: y(k+j) = (1 - a1) y(k+j-1) + (a1 - a2) y(k+j-2) + a2 y(k+j-3)
      *                         + b1 du(k+j-1) + b2 du(k+j-2), future du = 0 */
@@ -357,7 +358,7 @@ extern "C" dbw_status_t ctl_dyn_step(struct ctl_dyn *d, const struct ctl_dyn_sch
     if (!c.constrained) {
         double t = 0.0;
         for (int j = 0; j < ny; j++)
-            t += core.K(0, j) * d->e[j];
+            t += Kd[(size_t)(0) * (size_t)ny + (size_t)(j)] * d->e[j];
         du0 = t;
         fl += 2u * (uint64_t)ny;
         out->qp.status = DBW_OK;
@@ -366,7 +367,7 @@ extern "C" dbw_status_t ctl_dyn_step(struct ctl_dyn *d, const struct ctl_dyn_sch
         for (int i = 0; i < nu; i++) {
             double t = 0.0;
             for (int j = 0; j < ny; j++)
-                t += core.K(i, j) * d->e[j];
+                t += Kd[(size_t)(i) * (size_t)ny + (size_t)(j)] * d->e[j];
             d->xunc[i] = t;
             d->lb[i] = -c.steer_step_max_rad;
             d->ub[i] = c.steer_step_max_rad;

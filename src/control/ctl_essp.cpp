@@ -138,7 +138,9 @@ extern "C" dbw_status_t ctl_essp_step(struct ctl_essp *e, const struct ctl_essp_
     /* Predictions: P (3x3) and the 3 x nu block row of Hx, step by step. */
     double P[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
     MatXN &Hx = e->Hx;
-    Hx.setZero(3 * n2, nu);
+    const int rows = 3 * n2;
+    Hx.setZero(rows, nu);
+    double *Hxd = Hx.data(); /* column-major rows x nu */
     double Hr[3][ctl::NMAX];
     for (int r = 0; r < 3; r++)
         for (int j = 0; j < nu; j++)
@@ -166,26 +168,26 @@ extern "C" dbw_status_t ctl_essp_step(struct ctl_essp *e, const struct ctl_essp_
         fl += 3;
         for (int r = 0; r < 3; r++) {
             for (int j = 0; j <= jmax; j++)
-                Hx(3 * i + r, j) = Hr[r][j];
+                Hxd[(size_t)(j) * (size_t)rows + (size_t)(3 * i + r)] = Hr[r][j];
             e->w[3 * i + r] = P[3 * r] * x0[0] + P[3 * r + 1] * x0[1] + P[3 * r + 2] * x0[2];
         }
         fl += 15;
     }
     /* H = Hx' Qa Hx + r I (symmetric: upper half computed), g = Hx' Qa w */
     const double q[3] = {c.q_x, c.q_y, c.q_theta};
-    const int rows = 3 * n2;
     e->H.resize(nu, nu);
+    double *Hd = e->H.data();
     for (int a = 0; a < nu; a++) {
         double ga = 0.0;
         for (int t = 3 * a; t < rows; t++) /* Hx(t, a) = 0 for t < 3a */
-            ga += Hx(t, a) * q[t % 3] * e->w[t];
+            ga += Hxd[(size_t)(a) * (size_t)rows + (size_t)(t)] * q[t % 3] * e->w[t];
         e->g[a] = ga;
         fl += 3u * (uint64_t)(rows - 3 * a);
         for (int b = a; b < nu; b++) {
             double s = 0.0;
             for (int t = 3 * b; t < rows; t++)
-                s += Hx(t, a) * q[t % 3] * Hx(t, b);
-            e->H(a, b) = e->H(b, a) = s + (a == b ? c.r : 0.0);
+                s += Hxd[(size_t)(a) * (size_t)rows + (size_t)(t)] * q[t % 3] * Hxd[(size_t)(b) * (size_t)rows + (size_t)(t)];
+            Hd[(size_t)(b) * (size_t)nu + (size_t)(a)] = Hd[(size_t)(a) * (size_t)nu + (size_t)(b)] = s + (a == b ? c.r : 0.0);
             fl += 3u * (uint64_t)(rows - 3 * b) + (a == b);
         }
     }

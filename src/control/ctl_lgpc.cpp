@@ -411,6 +411,7 @@ extern "C" dbw_status_t ctl_lgpc_step(struct ctl_lgpc *c, const struct ctl_lgpc_
     const ctl_lgpc_config &cfg = law->cfg;
     const GpcCore &core = law->core;
     const int ny = core.ny, nu = core.nu, n2y = cfg.n2_y;
+    const double *Kd = core.K.data(); /* row-major nu x ny; no per-element assertions */
     double *e = c->e;
     free_response(c, law, in, e);
     for (int j = 0; j < n2y; j++)
@@ -424,7 +425,7 @@ extern "C" dbw_status_t ctl_lgpc_step(struct ctl_lgpc *c, const struct ctl_lgpc_
     if (!cfg.constrained) {
         double s = 0.0;
         for (int j = 0; j < ny; j++)
-            s += core.K(0, j) * e[j];
+            s += Kd[(size_t)(0) * (size_t)ny + (size_t)(j)] * e[j];
         du0 = s;
         fl += 2u * (uint64_t)ny + 1;
         out->qp.status = DBW_OK;
@@ -434,7 +435,7 @@ extern "C" dbw_status_t ctl_lgpc_step(struct ctl_lgpc *c, const struct ctl_lgpc_
             for (int i = 0; i < nu; i++) {
                 double t = 0.0;
                 for (int j = 0; j < ny; j++)
-                    t += core.K(i, j) * e[j];
+                    t += Kd[(size_t)(i) * (size_t)ny + (size_t)(j)] * e[j];
                 c->du[i] = t;
             }
             c->du[0] = du0;
@@ -446,7 +447,7 @@ extern "C" dbw_status_t ctl_lgpc_step(struct ctl_lgpc *c, const struct ctl_lgpc_
         for (int i = 0; i < nu; i++) {
             double t = 0.0;
             for (int j = 0; j < ny; j++)
-                t += core.K(i, j) * e[j];
+                t += Kd[(size_t)(i) * (size_t)ny + (size_t)(j)] * e[j];
             c->xunc[i] = t;
             c->lb[i] = -cfg.steer_step_max_rad;
             c->ub[i] = cfg.steer_step_max_rad;

@@ -32,52 +32,55 @@ bool qp_factor(const MatN &H, int n, MatN &J0, uint64_t *flops)
     /* Cholesky in place of a lower triangle L (column-major). */
     MatN L;
     L.setZero(n, n);
+    double *Ld = L.data();
+    const double *Hd = H.data();
     uint64_t fl = 0;
     for (int j = 0; j < n; j++) {
-        double s = H(j, j);
+        double s = Hd[(size_t)(j) * (size_t)H.rows() + (size_t)(j)];
         for (int k = 0; k < j; k++)
-            s -= L(j, k) * L(j, k);
+            s -= Ld[(size_t)(k) * (size_t)n + (size_t)(j)] * Ld[(size_t)(k) * (size_t)n + (size_t)(j)];
         fl += 2u * (uint64_t)j + 1;
         if (!(s > 0.0) || !finite(s))
             return false;
         double ljj = std::sqrt(s);
-        L(j, j) = ljj;
+        Ld[(size_t)(j) * (size_t)n + (size_t)(j)] = ljj;
         for (int i = j + 1; i < n; i++) {
-            double t = H(i, j);
+            double t = Hd[(size_t)(j) * (size_t)H.rows() + (size_t)(i)];
             for (int k = 0; k < j; k++)
-                t -= L(i, k) * L(j, k);
-            L(i, j) = t / ljj;
+                t -= Ld[(size_t)(k) * (size_t)n + (size_t)(i)] * Ld[(size_t)(k) * (size_t)n + (size_t)(j)];
+            Ld[(size_t)(j) * (size_t)n + (size_t)(i)] = t / ljj;
         }
         fl += (uint64_t)(n - j - 1) * (2u * (uint64_t)j + 1);
     }
     /* Reject a numerically singular factor (condition beyond ~1e14). */
     double dmax = 0, dmin = kInf;
     for (int j = 0; j < n; j++) {
-        dmax = std::fmax(dmax, L(j, j));
-        dmin = std::fmin(dmin, L(j, j));
+        dmax = std::fmax(dmax, Ld[(size_t)(j) * (size_t)n + (size_t)(j)]);
+        dmin = std::fmin(dmin, Ld[(size_t)(j) * (size_t)n + (size_t)(j)]);
     }
     if (n > 0 && dmin < 1e-7 * dmax)
         return false;
     /* J0 = L^-T: solve L' J0 = I column by column (J0 upper triangular). */
     J0.setZero(n, n);
+    double *J0d = J0.data();
     for (int c = 0; c < n; c++) {
         /* column c of L^-T = row c of L^-1; L^-1 lower triangular: solve
-         * L w = e_c, then J0(:, c)' ... use J0 = (L^-1)': J0(i, c) = Linv(c, i). */
+         * L w = e_c, then J0d[(size_t)(c) * (size_t)n + (size_t)(:)]' ... use J0 = (L^-1)': J0d[(size_t)(c) * (size_t)n + (size_t)(i)] = Linv(c, i). */
         /* w = L^-1 e_c has w_i = 0 for i < c. */
         double w[NMAX];
         for (int i = 0; i < c; i++)
             w[i] = 0.0;
-        w[c] = 1.0 / L(c, c);
+        w[c] = 1.0 / Ld[(size_t)(c) * (size_t)n + (size_t)(c)];
         for (int i = c + 1; i < n; i++) {
             double t = 0.0;
             for (int k = c; k < i; k++)
-                t -= L(i, k) * w[k];
-            w[i] = t / L(i, i);
+                t -= Ld[(size_t)(k) * (size_t)n + (size_t)(i)] * w[k];
+            w[i] = t / Ld[(size_t)(i) * (size_t)n + (size_t)(i)];
         }
         fl += 1 + (uint64_t)(n - c - 1) * (uint64_t)(n - c) + (uint64_t)(n - c - 1);
-        /* Linv(:, c) = w, so J0(c, i) = Linv(i, c) = w_i. */
+        /* Linv(:, c) = w, so J0d[(size_t)(i) * (size_t)n + (size_t)(c)] = Linv(i, c) = w_i. */
         for (int i = c; i < n; i++)
-            J0(c, i) = w[i];
+            J0d[(size_t)(i) * (size_t)n + (size_t)(c)] = w[i];
     }
     if (flops)
         *flops += fl;
@@ -104,25 +107,25 @@ double QpSolver::bound(int id) const
     return (id & 1) ? -in_->ubA[j] : in_->lbA[j];
 }
 
-double QpSolver::normal_dot(int id, const VecN &v) const
+double QpSolver::normal_dot(int id, const double *v) const
 {
     double sgn = (id & 1) ? -1.0 : 1.0;
     if (id < 2 * n_)
-        return sgn * v(id >> 1);
+        return sgn * v[id >> 1];
     int j = (id - 2 * n_) >> 1;
     double s = 0.0;
     switch (in_->rows) {
     case Rows::Cumsum:
         for (int i = 0; i <= j; i++)
-            s += v(i);
+            s += v[i];
         break;
     case Rows::Diff:
-        s = v(j) - (j > 0 ? v(j - 1) : 0.0);
+        s = v[j] - (j > 0 ? v[j - 1] : 0.0);
         break;
     case Rows::Dense: {
         const double *a = in_->A + (size_t)j * (size_t)n_;
         for (int i = 0; i < n_; i++)
-            s += a[i] * v(i);
+            s += a[i] * v[i];
         break;
     }
     case Rows::None:
@@ -140,7 +143,7 @@ void QpSolver::normal_dot_J(int id)
     if (id < 2 * n) {
         int i = id >> 1;
         for (int k = 0; k < n; k++)
-            d_(k) = sgn * J_(i, k);
+            d_[k] = sgn * Jm(i, k);
         flops_ += (uint64_t)n;
         return;
     }
@@ -150,14 +153,14 @@ void QpSolver::normal_dot_J(int id)
         for (int k = 0; k < n; k++) {
             double s = 0.0;
             for (int i = 0; i <= j; i++)
-                s += J_(i, k);
-            d_(k) = sgn * s;
+                s += Jm(i, k);
+            d_[k] = sgn * s;
         }
         flops_ += (uint64_t)n * (uint64_t)(j + 1);
         break;
     case Rows::Diff:
         for (int k = 0; k < n; k++)
-            d_(k) = sgn * (J_(j, k) - (j > 0 ? J_(j - 1, k) : 0.0));
+            d_[k] = sgn * (Jm(j, k) - (j > 0 ? Jm(j - 1, k) : 0.0));
         flops_ += 2u * (uint64_t)n;
         break;
     case Rows::Dense: {
@@ -165,8 +168,8 @@ void QpSolver::normal_dot_J(int id)
         for (int k = 0; k < n; k++) {
             double s = 0.0;
             for (int i = 0; i < n; i++)
-                s += a[i] * J_(i, k);
-            d_(k) = sgn * s;
+                s += a[i] * Jm(i, k);
+            d_[k] = sgn * s;
         }
         flops_ += 2u * (uint64_t)n * (uint64_t)n;
         break;
@@ -177,38 +180,38 @@ void QpSolver::normal_dot_J(int id)
 }
 
 /* Append the constraint whose d_ = J' n was computed: Givens rotations zero
- * d_(q+1 .. n-1), applied to J's columns; R gets column q = d_(0 .. q). */
+ * d_[q+1 .. n-1], applied to J's columns; R gets column q = d_[0 .. q]. */
 bool QpSolver::add_constraint(int q, double &r_norm)
 {
     const int n = n_;
     for (int j = n - 1; j >= q + 1; j--) {
-        double cc = d_(j - 1), ss = d_(j);
+        double cc = d_[j - 1], ss = d_[j];
         double h = std::hypot(cc, ss);
         if (h < kEps * 1e-3)
             continue;
-        d_(j) = 0.0;
+        d_[j] = 0.0;
         ss /= h;
         cc /= h;
         if (cc < 0.0) {
             cc = -cc;
             ss = -ss;
-            d_(j - 1) = -h;
+            d_[j - 1] = -h;
         } else {
-            d_(j - 1) = h;
+            d_[j - 1] = h;
         }
         double xny = ss / (1.0 + cc);
         for (int k = 0; k < n; k++) {
-            double t1 = J_(k, j - 1), t2 = J_(k, j);
-            J_(k, j - 1) = t1 * cc + t2 * ss;
-            J_(k, j) = xny * (t1 + J_(k, j - 1)) - t2;
+            double t1 = Jm(k, j - 1), t2 = Jm(k, j);
+            Jm(k, j - 1) = t1 * cc + t2 * ss;
+            Jm(k, j) = xny * (t1 + Jm(k, j - 1)) - t2;
         }
         flops_ += 10 + 6u * (uint64_t)n;
     }
     for (int i = 0; i <= q; i++)
-        R_(i, q) = d_(i);
-    if (std::fabs(d_(q)) <= 1e-12 * r_norm)
+        Rm(i, q) = d_[i];
+    if (std::fabs(d_[q]) <= 1e-12 * r_norm)
         return false;
-    r_norm = std::fmax(r_norm, std::fabs(d_(q)));
+    r_norm = std::fmax(r_norm, std::fabs(d_[q]));
     return true;
 }
 
@@ -222,39 +225,39 @@ void QpSolver::delete_constraint(int pos, int q)
         act_[i] = act_[i + 1];
         u_[i] = u_[i + 1];
         for (int j = 0; j < n; j++)
-            R_(j, i) = R_(j, i + 1);
+            Rm(j, i) = Rm(j, i + 1);
     }
     act_[q - 1] = -1;
     u_[q - 1] = u_[q];
     u_[q] = 0.0;
     for (int j = 0; j < n; j++)
-        R_(j, q - 1) = 0.0;
+        Rm(j, q - 1) = 0.0;
     int nq = q - 1;
     for (int j = pos; j < nq; j++) {
-        double cc = R_(j, j), ss = R_(j + 1, j);
+        double cc = Rm(j, j), ss = Rm(j + 1, j);
         double h = std::hypot(cc, ss);
         if (h < kEps * 1e-3)
             continue;
         cc /= h;
         ss /= h;
-        R_(j + 1, j) = 0.0;
+        Rm(j + 1, j) = 0.0;
         if (cc < 0.0) {
-            R_(j, j) = -h;
+            Rm(j, j) = -h;
             cc = -cc;
             ss = -ss;
         } else {
-            R_(j, j) = h;
+            Rm(j, j) = h;
         }
         double xny = ss / (1.0 + cc);
         for (int k = j + 1; k < nq; k++) {
-            double t1 = R_(j, k), t2 = R_(j + 1, k);
-            R_(j, k) = t1 * cc + t2 * ss;
-            R_(j + 1, k) = xny * (t1 + R_(j, k)) - t2;
+            double t1 = Rm(j, k), t2 = Rm(j + 1, k);
+            Rm(j, k) = t1 * cc + t2 * ss;
+            Rm(j + 1, k) = xny * (t1 + Rm(j, k)) - t2;
         }
         for (int k = 0; k < n; k++) {
-            double t1 = J_(k, j), t2 = J_(k, j + 1);
-            J_(k, j) = t1 * cc + t2 * ss;
-            J_(k, j + 1) = xny * (J_(k, j) + t1) - t2;
+            double t1 = Jm(k, j), t2 = Jm(k, j + 1);
+            Jm(k, j) = t1 * cc + t2 * ss;
+            Jm(k, j + 1) = xny * (Jm(k, j) + t1) - t2;
         }
         flops_ += 10 + 6u * (uint64_t)(nq - j - 1) + 6u * (uint64_t)n;
     }
@@ -291,38 +294,35 @@ dbw_status_t QpSolver::solve(const MatN &J0, const QpIn &in, double *x, double *
     int limit = max_iter_ > 0 ? max_iter_ : 4 * (n + 2 * m_) + 10;
 
     /* Unconstrained minimiser x = -J0 J0' g (or the caller's). */
+    const double *J0d = J0.data();
     J_ = J0;
     R_.setZero(n, n);
-    x_.resize(n);
     if (in.x_unc) {
         for (int i = 0; i < n; i++)
-            x_(i) = in.x_unc[i];
+            x_[i] = in.x_unc[i];
     } else {
-        VecN w(n);
+        double w[NMAX];
         for (int k = 0; k < n; k++) { /* w = J0' g, J0 upper: column k has rows 0..k */
             double s = 0.0;
             for (int i = 0; i <= k; i++)
-                s += J0(i, k) * in.g[i];
-            w(k) = s;
+                s += J0d[(size_t)(k) * (size_t)n + (size_t)(i)] * in.g[i];
+            w[k] = s;
         }
         for (int i = 0; i < n; i++) { /* x = -J0 w, row i has columns i..n-1 */
             double s = 0.0;
             for (int k = i; k < n; k++)
-                s += J0(i, k) * w(k);
-            x_(i) = -s;
+                s += J0d[(size_t)(k) * (size_t)n + (size_t)(i)] * w[k];
+            x_[i] = -s;
         }
         flops_ += 2u * (uint64_t)n * (uint64_t)(n + 1);
     }
-    z_.resize(n);
-    d_.resize(n);
-    r_.resize(n);
     for (int i = 0; i <= NMAX; i++) {
         act_[i] = -1;
         u_[i] = 0.0;
     }
     std::memset(is_act_, 0, sizeof is_act_);
     for (int i = 0; i < n; i++)
-        if (!finite(x_(i)))
+        if (!finite(x_[i]))
             return fail(info, err, DBW_E_NUMERIC, CTL_QP_NAN, "unconstrained minimiser not finite", 0);
 
     double r_norm = 1.0;
@@ -335,7 +335,7 @@ dbw_status_t QpSolver::solve(const MatN &J0, const QpIn &in, double *x, double *
         double sp = -kFeasTol;
         if (in.lb) {
             for (int i = 0; i < n; i++) {
-                double lo = x_(i) - in.lb[i], hi = in.ub[i] - x_(i);
+                double lo = x_[i] - in.lb[i], hi = in.ub[i] - x_[i];
                 if (lo < sp && !is_act_[2 * i]) { sp = lo; p = 2 * i; }
                 if (hi < sp && !is_act_[2 * i + 1]) { sp = hi; p = 2 * i + 1; }
             }
@@ -346,21 +346,21 @@ dbw_status_t QpSolver::solve(const MatN &J0, const QpIn &in, double *x, double *
             case Rows::Cumsum: {
                 double s = 0.0;
                 for (int j = 0; j < m_; j++) {
-                    s += x_(j);
+                    s += x_[j];
                     rowbuf[j] = s;
                 }
                 break;
             }
             case Rows::Diff:
                 for (int j = 0; j < m_; j++)
-                    rowbuf[j] = x_(j) - (j > 0 ? x_(j - 1) : 0.0);
+                    rowbuf[j] = x_[j] - (j > 0 ? x_[j - 1] : 0.0);
                 break;
             case Rows::Dense:
                 for (int j = 0; j < m_; j++) {
                     const double *a = in.A + (size_t)j * (size_t)n;
                     double s = 0.0;
                     for (int i = 0; i < n; i++)
-                        s += a[i] * x_(i);
+                        s += a[i] * x_[i];
                     rowbuf[j] = s;
                 }
                 flops_ += 2u * (uint64_t)m_ * (uint64_t)n;
@@ -389,28 +389,30 @@ dbw_status_t QpSolver::solve(const MatN &J0, const QpIn &in, double *x, double *
 
         for (;;) { /* Step 2: add constraint p (possibly after removals) */
             normal_dot_J(p);
-            /* z = J(:, q:n) d(q:n) */
-            for (int i = 0; i < n; i++) {
-                double s = 0.0;
-                for (int k = q; k < n; k++)
-                    s += J_(i, k) * d_(k);
-                z_(i) = s;
+            /* z = J(:, q:n) d(q:n), as column updates (contiguous) */
+            for (int i = 0; i < n; i++)
+                z_[i] = 0.0;
+            for (int k = q; k < n; k++) {
+                const double dk = d_[k];
+                const double *col = &Jm(0, k);
+                for (int i = 0; i < n; i++)
+                    z_[i] += col[i] * dk;
             }
             flops_ += 2u * (uint64_t)n * (uint64_t)(n - q);
             /* r = R(0:q, 0:q)^-1 d(0:q) */
             for (int i = q - 1; i >= 0; i--) {
-                double s = d_(i);
+                double s = d_[i];
                 for (int k = i + 1; k < q; k++)
-                    s -= R_(i, k) * r_(k);
-                r_(i) = s / R_(i, i);
+                    s -= Rm(i, k) * r_[k];
+                r_[i] = s / Rm(i, i);
             }
             flops_ += (uint64_t)q * (uint64_t)q + (uint64_t)q;
             /* partial step length t1 (dual), full step length t2 (primal) */
             double t1 = kInf;
             int l = -1;
             for (int k = 0; k < q; k++) {
-                if (r_(k) > 0.0) {
-                    double tk = u_[k] / r_(k);
+                if (r_[k] > 0.0) {
+                    double tk = u_[k] / r_[k];
                     if (tk < t1) {
                         t1 = tk;
                         l = k;
@@ -420,7 +422,7 @@ dbw_status_t QpSolver::solve(const MatN &J0, const QpIn &in, double *x, double *
             double zn = normal_dot(p, z_);
             double dd = 0.0;
             for (int k = 0; k < n; k++)
-                dd += d_(k) * d_(k);
+                dd += d_[k] * d_[k];
             flops_ += 4u * (uint64_t)n + (uint64_t)q;
             double t2 = (zn > 1e-14 * dd) ? -s_p / zn : kInf;
             double t = std::fmin(t1, t2);
@@ -434,7 +436,7 @@ dbw_status_t QpSolver::solve(const MatN &J0, const QpIn &in, double *x, double *
             if (!(t2 < kInf)) {
                 /* dual step only, then drop constraint l */
                 for (int k = 0; k < q; k++)
-                    u_[k] -= t * r_(k);
+                    u_[k] -= t * r_[k];
                 u_[q] += t;
                 is_act_[act_[l]] = 0;
                 delete_constraint(l, q);
@@ -447,9 +449,9 @@ dbw_status_t QpSolver::solve(const MatN &J0, const QpIn &in, double *x, double *
             }
             /* primal and dual step */
             for (int i = 0; i < n; i++)
-                x_(i) += t * z_(i);
+                x_[i] += t * z_[i];
             for (int k = 0; k < q; k++)
-                u_[k] -= t * r_(k);
+                u_[k] -= t * r_[k];
             u_[q] += t;
             flops_ += 2u * (uint64_t)n + 2u * (uint64_t)q;
             iters++;
@@ -476,9 +478,9 @@ dbw_status_t QpSolver::solve(const MatN &J0, const QpIn &in, double *x, double *
         }
     }
     for (int i = 0; i < n; i++) {
-        if (!finite(x_(i)))
+        if (!finite(x_[i]))
             return fail(info, err, DBW_E_NUMERIC, CTL_QP_NAN, "solution not finite", iters);
-        x[i] = x_(i);
+        x[i] = x_[i];
     }
     if (lam_box)
         for (int i = 0; i < n; i++)

@@ -62,7 +62,11 @@ class QpSolver {
     const QpIn *in_ = nullptr;
     int max_iter_ = 0;
     MatN J_, R_;
-    VecN x_, z_, d_, r_, np_;
+    double x_[NMAX], z_[NMAX], d_[NMAX], r_[NMAX];
+    /* element access of J_ and R_ (column-major, leading dimension n_)
+     * without Eigen's per-coefficient range assertions on the hot path */
+    double &Jm(int i, int k) { return J_.data()[(size_t)k * (size_t)n_ + (size_t)i]; }
+    double &Rm(int i, int k) { return R_.data()[(size_t)k * (size_t)n_ + (size_t)i]; }
     double u_[NMAX + 1];
     int act_[NMAX + 1];                 /* active constraint ids, in order */
     unsigned char is_act_[2 * NMAX + 2 * MMAX];
@@ -72,7 +76,7 @@ class QpSolver {
     double bound(int id) const;        /* b of n' x >= b */
     double value(int id) const;        /* n' x - b at x_ */
     void normal_dot_J(int id);         /* d_ = J_' n */
-    double normal_dot(int id, const VecN &v) const; /* n' v */
+    double normal_dot(int id, const double *v) const; /* n' v */
     bool add_constraint(int q, double &r_norm);
     void delete_constraint(int pos, int q);
 };
