@@ -319,6 +319,51 @@ static void obstacle_stops_the_vehicle_before_it(void **state)
     assert_true(v[11] < 20.0 && v[11] > 14.0); /* s: stopped within the sensor range, before it */
 }
 
+/* tau8 at 10 ms with the dynamic GPC sampled at 50 ms: the GPC runs on every
+ * fifth call, the command is held in between; a bad multiple is rejected. */
+static void dyn_stage_subsamples(void **state)
+{
+    (void)state;
+    struct ctl_vehicle_params vp;
+    struct dbw_error e;
+    assert_int_equal(dbw_cfg_vehicle_load("src/control/params/minibaja.ini", &vp, &e), DBW_OK);
+    vp.speed_max_m_s = 16;
+    struct ctl_loop_config lc;
+    ctl_loop_config_default(&lc, &vp);
+    lc.cascade = 1;
+    lc.dyn_sample_s = 0.035;
+    struct ctl_dyn_stage *d;
+    assert_int_not_equal(ctl_dyn_stage_create(&lc, &vp, &d, &e), DBW_OK);
+    assert_non_null(strstr(e.msg, "dyn_sample_s"));
+    lc.dyn_sample_s = 0.05;
+    assert_int_equal(ctl_dyn_stage_create(&lc, &vp, &d, &e), DBW_OK);
+    struct ctl_kin_horizon h;
+    memset(&h, 0, sizeof h);
+    h.valid = 1;
+    h.vf_m_s = 8.0;
+    h.kin_sample_s = 0.1;
+    h.n = 30;
+    for (int i = 0; i < 30; i++)
+        h.steer_rad[i] = 0.02;
+    int steps = 0;
+    double held = NAN;
+    for (int i = 0; i < 20; i++) {
+        struct ctl_dyn_stage_input di = {0.01 * i, 8.0, 0.0, 0.1, &h, 0.02};
+        struct ctl_dyn_stage_output o;
+        assert_int_equal(ctl_dyn_stage_step(d, &di, &o, &e), DBW_OK);
+        assert_int_equal(o.dynamic_active, 1);
+        assert_int_equal(o.stepped, i % 5 == 0);
+        if (o.stepped) {
+            steps++;
+            held = o.steer_cmd_rad;
+        } else {
+            assert_true(o.steer_cmd_rad == held);
+        }
+    }
+    assert_int_equal(steps, 4);
+    ctl_dyn_stage_destroy(d);
+}
+
 /* The stages' steps never allocate (after create), in every controller
  * selection. */
 static void stage_steps_do_not_allocate(void **state)
@@ -387,6 +432,7 @@ int main(void)
         cmocka_unit_test(rounded_rect_generator),
         cmocka_unit_test(same_scenario_same_metrics),
         cmocka_unit_test(obstacle_stops_the_vehicle_before_it),
+        cmocka_unit_test(dyn_stage_subsamples),
         cmocka_unit_test(stage_steps_do_not_allocate),
     };
     return cmocka_run_group_tests(tests, setup_dir, teardown_dir);

@@ -761,7 +761,9 @@ struct ctl_loop_config {
     int delay_comp;             /* 1: steering delay + lag in the prediction (lgpc only) */
     double kin_period_s;        /* tau1 period, (0, 1] */
     double kin_sample_s;        /* T of the kinematic model, [kin_period_s, 1] */
-    double dyn_period_s;        /* tau8 period = dynamic GPC sample, (0, kin_period_s] */
+    double dyn_period_s;        /* tau8 period, (0, kin_period_s] */
+    double dyn_sample_s;        /* dynamic GPC sample: a whole multiple of dyn_period_s (0: = dyn_period_s);
+                                 * between its samples tau8 holds the GPC's last command */
     double speed_period_s;      /* tau9 period, (0, 1] */
     double redesign_tol_m_s;    /* LGPC law redesigned when |vf - designed| exceeds it (> 0) */
     double speed_min_m_s;       /* below: the kinematic stage holds its command (> 0) */
@@ -775,7 +777,7 @@ struct ctl_loop_config {
      * constrained and the limits are set by the stage. */
     struct ctl_essp_config essp;
     /* Dynamic GPC: n2_beta, n2_yaw, nu, q_beta, q_yaw, r, speed_min_m_s,
-     * speed_max_m_s, grid_n, fxf_n are read; sample_s = dyn_period_s,
+     * speed_max_m_s, grid_n, fxf_n are read; sample_s = dyn_sample_s,
      * constrained and the limits are set by the stage. */
     struct ctl_dyn_config dyn;
 };
@@ -853,6 +855,17 @@ void ctl_kin_stage_reset(struct ctl_kin_stage *k, double steer_rad);
 dbw_status_t ctl_kin_stage_redesign(struct ctl_kin_stage *k, double vf_m_s, struct dbw_error *err);
 /* Designed speed of the current law (NaN for essp, which linearises every sample). */
 double ctl_kin_stage_design_speed(const struct ctl_kin_stage *k);
+/* J2 in the background (dbw-gatewayd): the LGPC configuration the stage
+ * designs its laws with, so a law designed elsewhere with ctl_lgpc_law_design
+ * (into a spare law, off the hot path) matches the stage. DBW_E_STATE for
+ * essp (no law). Pure read of what create fixed (safe while tau1 steps). */
+dbw_status_t ctl_kin_stage_lgpc_config(const struct ctl_kin_stage *k, struct ctl_lgpc_config *out,
+                                       struct dbw_error *err);
+/* Install a designed law (copied with ctl_lgpc_law_copy: no allocation):
+ * DBW_E_STATE for essp or an empty law, DBW_E_RANGE when its horizons or
+ * sample differ from the stage's configuration (stage unchanged). Hot-safe. */
+dbw_status_t ctl_kin_stage_set_law(struct ctl_kin_stage *k, const struct ctl_lgpc_law *law,
+                                   struct dbw_error *err);
 
 /* tau1: one kinematic sample. Bad input (NULL, non-finite) rejected whole
  * (state unchanged). A failed controller step (QP infeasible, iteration
@@ -877,6 +890,7 @@ struct ctl_dyn_stage_output {
     double steer_cmd_rad;                /* to the steering actuator */
     int dynamic_active;                  /* 1: the dynamic GPC made it; 0: kinematic pass-through */
     int grid_index;                      /* schedule point used (-1: none) */
+    int stepped;                         /* 1: the GPC ran this call (0: held or pass-through) */
     struct ctl_qp_info qp;
     uint64_t flops;
 };
@@ -892,7 +906,7 @@ void ctl_dyn_stage_reset(struct ctl_dyn_stage *d, double steer_rad);
 /* tau8: cascade on, a valid horizon and speed inside the grid: references
  * from the horizon's plan (held per kin_sample_s, mapped by
  * ctl_dyn_refs_from_plan, shifted by t_s - horizon->t_s) and one
- * ctl_dyn_step; otherwise the kinematic command passes through (the GPC is
+ * ctl_dyn_step every dyn_sample_s (the command held in between); otherwise the kinematic command passes through (the GPC is
  * reset to it, so switching back is bumpless). A failed dynamic step passes
  * the kinematic command through and returns the status. Hot. */
 dbw_status_t ctl_dyn_stage_step(struct ctl_dyn_stage *d, const struct ctl_dyn_stage_input *in,

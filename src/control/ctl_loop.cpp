@@ -45,6 +45,15 @@ dbw_status_t check_loop_config(const ctl_loop_config *c, const ctl_vehicle_param
         return dbw_error_set(err, DBW_E_RANGE,
                              "dyn_period_s = %g must be in (0, kin_period_s = %g]",
                              c->dyn_period_s, c->kin_period_s);
+    if (c->dyn_sample_s != 0.0) {
+        double q = c->dyn_sample_s / c->dyn_period_s;
+        if (!fin(c->dyn_sample_s) || c->dyn_sample_s < 0.0 || q < 1.0 - 1e-9 ||
+            std::fabs(q - std::round(q)) > 1e-6 || c->dyn_sample_s > 1.0)
+            return dbw_error_set(err, DBW_E_RANGE,
+                                 "dyn_sample_s = %g must be 0 or a whole multiple of "
+                                 "dyn_period_s = %g (<= 1 s)",
+                                 c->dyn_sample_s, c->dyn_period_s);
+    }
     if (!fin(c->speed_period_s) || c->speed_period_s <= 0.0 || c->speed_period_s > 1.0)
         return dbw_error_set(err, DBW_E_RANGE, "speed_period_s = %g must be in (0, 1]",
                              c->speed_period_s);
@@ -106,6 +115,10 @@ struct ctl_dyn_stage {
     ctl_dyn_schedule *sched;
     ctl_dyn *dyn;
     int n2max;
+    double sample_s;                     // GPC sample
+    int active;                          // the GPC made the previous command
+    double last_t;                       // time of its last step
+    double held_cmd;
     double beta_buf[kDynRefMax];
     double yaw_buf[kDynRefMax];
 };
@@ -122,6 +135,7 @@ void ctl_loop_config_default(ctl_loop_config *cfg, const ctl_vehicle_params *vp)
     cfg->kin_period_s = 0.05;
     cfg->kin_sample_s = 0.1;
     cfg->dyn_period_s = 0.01;
+    cfg->dyn_sample_s = 0.0;
     cfg->speed_period_s = 0.02;
     cfg->redesign_tol_m_s = 0.1;
     cfg->speed_min_m_s = 0.2;
@@ -276,6 +290,36 @@ dbw_status_t ctl_kin_stage_redesign(ctl_kin_stage *k, double vf_m_s, dbw_error *
 double ctl_kin_stage_design_speed(const ctl_kin_stage *k)
 {
     return k->law ? ctl_lgpc_law_speed(k->law) : NAN;
+}
+
+dbw_status_t ctl_kin_stage_lgpc_config(const ctl_kin_stage *k, ctl_lgpc_config *out, dbw_error *err)
+{
+    if (!k || !out)
+        return dbw_error_set(err, DBW_E_INVALID_ARG, "kinematic stage: NULL argument");
+    if (!k->law)
+        return dbw_error_set(err, DBW_E_STATE, "kinematic stage: essp has no law to design");
+    *out = k->lcfg;
+    return DBW_OK;
+}
+
+dbw_status_t ctl_kin_stage_set_law(ctl_kin_stage *k, const ctl_lgpc_law *law, dbw_error *err)
+{
+    if (!k || !law)
+        return dbw_error_set(err, DBW_E_INVALID_ARG, "kinematic stage: NULL argument");
+    if (!k->law)
+        return dbw_error_set(err, DBW_E_STATE, "kinematic stage: essp has no law");
+    if (!std::isfinite(ctl_lgpc_law_speed(law)))
+        return dbw_error_set(err, DBW_E_STATE, "kinematic stage: the law is not designed");
+    ctl_lgpc_config c;
+    ctl_lgpc_law_config(law, &c);
+    if (c.n2_y != k->lcfg.n2_y || c.n2_theta != k->lcfg.n2_theta || c.nu != k->lcfg.nu ||
+        c.sample_s != k->lcfg.sample_s || c.delay_comp != k->lcfg.delay_comp ||
+        c.constrained != k->lcfg.constrained)
+        return dbw_error_set(err, DBW_E_RANGE,
+                             "kinematic stage: law designed for another configuration "
+                             "(N2 %d/%d Nu %d T %g)", c.n2_y, c.n2_theta, c.nu, c.sample_s);
+    ctl_lgpc_law_copy(k->law, law);
+    return DBW_OK;
 }
 
 // Reference robot of the E-SSPC from the Pure-Pursuit approach path: the
@@ -448,10 +492,11 @@ dbw_status_t ctl_dyn_stage_create(const ctl_loop_config *cfg, const ctl_vehicle_
     d->cfg = *cfg;
     d->vp = *vp;
     d->dcfg = cfg->dyn;
-    d->dcfg.sample_s = cfg->dyn_period_s;
+    d->sample_s = cfg->dyn_sample_s > 0.0 ? cfg->dyn_sample_s : cfg->dyn_period_s;
+    d->dcfg.sample_s = d->sample_s;
     d->dcfg.constrained = cfg->constrained;
     d->dcfg.steer_max_rad = vp->steer_max_rad;
-    d->dcfg.steer_step_max_rad = vp->steer_rate_max_rad_s * cfg->dyn_period_s;
+    d->dcfg.steer_step_max_rad = vp->steer_rate_max_rad_s * d->sample_s;
     d->n2max = d->dcfg.n2_beta > d->dcfg.n2_yaw ? d->dcfg.n2_beta : d->dcfg.n2_yaw;
     if (cfg->cascade) {
         if (d->n2max < 1 || d->n2max > CTL_HORIZON_MAX) {
@@ -488,6 +533,8 @@ void ctl_dyn_stage_destroy(ctl_dyn_stage *d)
 
 void ctl_dyn_stage_reset(ctl_dyn_stage *d, double steer_rad)
 {
+    d->active = 0;
+    d->held_cmd = steer_rad;
     if (d->dyn)
         ctl_dyn_reset(d->dyn, steer_rad, 0.0, 0.0);
 }
@@ -502,18 +549,29 @@ dbw_status_t ctl_dyn_stage_step(ctl_dyn_stage *d, const ctl_dyn_stage_input *in,
         return dbw_error_set(err, DBW_E_INVALID_ARG, "dynamic stage step: non-finite input");
     out->steer_cmd_rad = in->kin_steer_cmd_rad;
     out->dynamic_active = 0;
+    out->stepped = 0;
     out->grid_index = -1;
     out->flops = 0;
     std::memset(&out->qp, 0, sizeof out->qp);
     const ctl_kin_horizon *h = in->horizon;
-    if (!d->cfg.cascade || !h || !h->valid || h->n < 1)
+    if (!d->cfg.cascade || !h || !h->valid || h->n < 1) {
+        d->active = 0;
         return DBW_OK;
+    }
     int idx = ctl_dyn_schedule_index(d->sched, in->speed_m_s);
     if (idx < 0) {
         ctl_dyn_reset(d->dyn, in->kin_steer_cmd_rad, in->beta_rad, in->yaw_rate_rad_s);
+        d->active = 0;
         return DBW_OK;
     }
-    const double T = d->dcfg.sample_s;
+    const double T = d->sample_s;
+    if (d->active && in->t_s - d->last_t < T * (1.0 - 1e-6)) {
+        // between two GPC samples: hold its command
+        out->steer_cmd_rad = d->held_cmd;
+        out->dynamic_active = 1;
+        out->grid_index = idx;
+        return DBW_OK;
+    }
     double el = in->t_s - h->t_s;
     int off = el > 0.0 ? (int)std::floor(el / T + 1e-6) : 0;
     if (off > kDynRefMax - d->n2max)
@@ -524,6 +582,7 @@ dbw_status_t ctl_dyn_stage_step(ctl_dyn_stage *d, const ctl_dyn_stage_input *in,
                                              off + d->dcfg.n2_yaw);
     if (st != DBW_OK) {
         ctl_dyn_reset(d->dyn, in->kin_steer_cmd_rad, in->beta_rad, in->yaw_rate_rad_s);
+        d->active = 0;
         return dbw_error_set(err, st, "dynamic references from the kinematic plan failed (%s)",
                              dbw_status_name(st));
     }
@@ -540,10 +599,15 @@ dbw_status_t ctl_dyn_stage_step(ctl_dyn_stage *d, const ctl_dyn_stage_input *in,
     out->grid_index = dout.grid_index;
     if (st != DBW_OK) {
         ctl_dyn_reset(d->dyn, in->kin_steer_cmd_rad, in->beta_rad, in->yaw_rate_rad_s);
+        d->active = 0;
         return st;
     }
+    d->active = 1;
+    d->last_t = in->t_s;
+    d->held_cmd = dout.steer_rad;
     out->steer_cmd_rad = dout.steer_rad;
     out->dynamic_active = 1;
+    out->stepped = 1;
     return DBW_OK;
 }
 

@@ -85,6 +85,8 @@ static const struct dbw_cfg_key keys[] = {
     KD(kin_period_s, "control", "kin_period_s", 0.001, 1, "0.05", "tau1 period, s"),
     KD(kin_sample_s, "control", "kin_sample_s", 0.001, 1, "0.1", "kinematic model sample T, s"),
     KD(dyn_period_s, "control", "dyn_period_s", 0.001, 1, "0.01", "tau8 period, s"),
+    KD(dyn_sample_s, "control", "dyn_sample_s", 0, 1, "0",
+       "dynamic GPC sample, a multiple of dyn_period_s (0: = dyn_period_s), s"),
     KD(speed_period_s, "control", "speed_period_s", 0.001, 1, "0.02", "tau9 period, s"),
     KD(redesign_tol_m_s, "control", "redesign_tol_m_s", 1e-3, 10, "0.1",
        "LGPC law redesign when the speed moved more, m/s"),
@@ -163,6 +165,14 @@ static dbw_status_t scenario_check(const void *cfg, struct dbw_error *err)
         if (ticks_of(per[i].v) == 0)
             return dbw_error_set(err, DBW_E_RANGE, "%s = %g must be a whole number of ms",
                                  per[i].key, per[i].v);
+    if (s->dyn_sample_s != 0) {
+        long a = ticks_of(s->dyn_sample_s), b = ticks_of(s->dyn_period_s);
+        if (a == 0 || b == 0 || a % b != 0)
+            return dbw_error_set(err, DBW_E_RANGE,
+                                 "[control] dyn_sample_s = %g must be 0 or a whole multiple of "
+                                 "dyn_period_s = %g",
+                                 s->dyn_sample_s, s->dyn_period_s);
+    }
     if (s->kin_sample_s < s->kin_period_s)
         return dbw_error_set(err, DBW_E_RANGE,
                              "[control] kin_sample_s = %g must be >= kin_period_s = %g",
@@ -389,6 +399,7 @@ static void build_loop_config(const S *sc, const struct ctl_vehicle_params *vp,
     lc->kin_period_s = sc->kin_period_s;
     lc->kin_sample_s = sc->kin_sample_s;
     lc->dyn_period_s = sc->dyn_period_s;
+    lc->dyn_sample_s = sc->dyn_sample_s;
     lc->speed_period_s = sc->speed_period_s;
     lc->redesign_tol_m_s = sc->redesign_tol_m_s;
     lc->speed_min_m_s = sc->speed_min_m_s;
@@ -408,7 +419,7 @@ static void build_loop_config(const S *sc, const struct ctl_vehicle_params *vp,
     lc->essp.q_y = sc->e_q_y;
     lc->essp.q_theta = sc->e_q_theta;
     lc->essp.r = sc->e_r;
-    ctl_dyn_config_default(&lc->dyn, vp, sc->dyn_period_s);
+    ctl_dyn_config_default(&lc->dyn, vp, sc->dyn_sample_s > 0 ? sc->dyn_sample_s : sc->dyn_period_s);
     lc->dyn.n2_beta = sc->d_n2_beta;
     lc->dyn.n2_yaw = sc->d_n2_yaw;
     lc->dyn.nu = sc->d_nu;
@@ -580,6 +591,7 @@ dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct db
     long n_uncon = 0, dyn_active = 0;
     double kin_flops = 0.0, dyn_flops = 0.0;
     const double eps = 1e-9;
+    const double dyn_sample = sc->dyn_sample_s > 0 ? sc->dyn_sample_s : sc->dyn_period_s;
     const double obst_range_m = sc->obstacle_range_m;
 
     if (csv)
@@ -631,12 +643,13 @@ dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct db
             act_cmd = dout.steer_cmd_rad;
             if (sc->cascade) {
                 m->dyn_steps++;
+                m->dyn_gpc_steps += dout.stepped;
                 dyn_flops += (double)dout.flops;
                 dyn_active += dout.dynamic_active;
                 if (dout.dynamic_active &&
                     (fabs(act_cmd) > vp.steer_max_rad + eps ||
                      (prev_dyn_active && fabs(act_cmd - prev_dyn_cmd) >
-                                             vp.steer_rate_max_rad_s * sc->dyn_period_s + eps)))
+                                             vp.steer_rate_max_rad_s * dyn_sample + eps)))
                     m->constraint_violations++;
             }
             prev_dyn_active = dout.dynamic_active;
@@ -702,7 +715,7 @@ dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct db
     long good = m->kin_steps - m->step_failures;
     m->unconstrained_fraction = m->kin_steps ? (double)n_uncon / (double)m->kin_steps : 0.0;
     m->kin_flops_per_step = good > 0 ? kin_flops / (double)good : 0.0;
-    m->dyn_flops_per_step = m->dyn_steps ? dyn_flops / (double)m->dyn_steps : 0.0;
+    m->dyn_flops_per_step = m->dyn_gpc_steps ? dyn_flops / (double)m->dyn_gpc_steps : 0.0;
     m->dyn_active_fraction = m->dyn_steps ? (double)dyn_active / (double)m->dyn_steps : 0.0;
     if (m->kin_steps > 0) {
         qsort(step_us, (size_t)m->kin_steps, sizeof *step_us, cmp_double);
@@ -731,7 +744,7 @@ int dbw_sim_metrics_json(const struct dbw_sim_metrics *m, char *buf, size_t cap)
         "\"steer_sign_changes\":%ld,\"constraint_violations\":%ld,"
         "\"unconstrained_fraction\":%.4f,\"step_us_p50\":%.2f,\"step_us_p99\":%.2f,"
         "\"kin_flops_per_step\":%.0f,\"dyn_flops_per_step\":%.0f,\"dyn_active_fraction\":%.4f,"
-        "\"kin_steps\":%ld,\"dyn_steps\":%ld,\"redesigns\":%ld,\"step_failures\":%ld,"
+        "\"kin_steps\":%ld,\"dyn_steps\":%ld,\"dyn_gpc_steps\":%ld,\"redesigns\":%ld,\"step_failures\":%ld,"
         "\"path_length_m\":%.3f,\"path_completed\":%s,\"sim_time_s\":%.3f}",
         m->name, m->controller, m->plant, m->cascade ? "true" : "false",
         m->constrained ? "true" : "false", m->delay_comp ? "true" : "false", m->speed_m_s,
@@ -739,6 +752,6 @@ int dbw_sim_metrics_json(const struct dbw_sim_metrics *m, char *buf, size_t cap)
         m->corner_samples, m->steer_rms_rad, m->steer_rate_rms_rad_s, m->steer_sign_changes,
         m->constraint_violations, m->unconstrained_fraction, m->step_us_p50, m->step_us_p99,
         m->kin_flops_per_step, m->dyn_flops_per_step, m->dyn_active_fraction, m->kin_steps,
-        m->dyn_steps, m->redesigns, m->step_failures, m->path_length_m,
+        m->dyn_steps, m->dyn_gpc_steps, m->redesigns, m->step_failures, m->path_length_m,
         m->path_completed ? "true" : "false", m->sim_time_s);
 }

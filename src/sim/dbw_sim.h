@@ -27,7 +27,8 @@
  *   constraint_violations  commands outside the drive's limits: a tau1
  *               (cascade off) or tau8 (cascade on) command with |delta| >
  *               steer_max_rad, or changing by more than steer_rate_max_rad_s
- *               times the task's period, +1e-9 rad tolerance;
+ *               times the task's period (tau8: the GPC's sample), +1e-9 rad
+ *               tolerance;
  *   unconstrained_fraction  fraction of tau1 samples whose command is the
  *               analytic (unconstrained) solution (1 in unconstrained mode);
  *   step_us_p50/p99  measured wall time of ctl_kin_stage_step (never
@@ -86,7 +87,7 @@ struct dbw_sim_scenario {
     /* [control] */
     int controller;            /* enum ctl_loop_controller */
     bool cascade, constrained, delay_comp;
-    double kin_period_s, kin_sample_s, dyn_period_s, speed_period_s;
+    double kin_period_s, kin_sample_s, dyn_period_s, dyn_sample_s, speed_period_s;
     double redesign_tol_m_s, speed_min_m_s;
     /* [lookahead] */
     double ld0_m, k_lat, ld_min_m, ld_max_m;
@@ -126,7 +127,7 @@ struct dbw_sim_metrics {
     double step_us_p50, step_us_p99;
     double kin_flops_per_step, dyn_flops_per_step;
     double dyn_active_fraction;
-    long kin_steps, dyn_steps, redesigns, step_failures;
+    long kin_steps, dyn_steps, dyn_gpc_steps, redesigns, step_failures;
     int path_completed;
     double path_length_m;
     double sim_time_s;
