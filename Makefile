@@ -103,6 +103,7 @@ PROGRAMS := dbw-gatewayd:src/gateway/gatewayd_main.c \
             dbw-console:src/operator/console_main.c \
             dbw-sim:src/sim/sim_main.c \
             dbw-plant:hil/plant/plant_main.c \
+            dbw-plant-driver:hil/plant/plant_driver_main.c \
             dbw-canprobe:src/can/canprobe_main.c \
             dbw-op-peer:tests/op_peer_main.c \
             dbw-bench-ctl:tests/bench_ctl_main.c

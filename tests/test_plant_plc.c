@@ -183,7 +183,7 @@ static void rejected_command_disengages_and_never_moves_setpoint(void **state)
     }
 }
 
-static void position_loop_ramps_at_the_rate_limit(void **state)
+static void position_loop_follows_command_and_rate_limit(void **state)
 {
     (void)state;
     struct dbw_plant_steer s;
@@ -197,7 +197,7 @@ static void position_loop_ramps_at_the_rate_limit(void **state)
         }
         sp = dbw_plant_steer_step(&s, MS(t), 1e-3, sp);
     }
-    assert_float_equal(sp, 0.4 * 0.5, 1e-9); /* 0.5 s at 0.4 rad/s */
+    assert_float_equal(sp, 0.3, 1e-12); /* RATE_LIMIT 0: the drive's own limit acts */
     /* a command RATE_LIMIT below the drive's is honoured; angle clamped to 0.5 */
     struct dbw_plant_steer u;
     steer_new(&u);
@@ -371,7 +371,7 @@ int main(void)
         cmocka_unit_test(refuses_enable_with_stale_command),
         cmocka_unit_test(watchdog_disengages_at_100_ms_and_holds),
         cmocka_unit_test(rejected_command_disengages_and_never_moves_setpoint),
-        cmocka_unit_test(position_loop_ramps_at_the_rate_limit),
+        cmocka_unit_test(position_loop_follows_command_and_rate_limit),
         cmocka_unit_test(override_latches_until_cleared),
         cmocka_unit_test(disable_and_estop_reasons),
         cmocka_unit_test(trac_throttle_brake_mode_and_stop_on_timeout),

@@ -89,16 +89,18 @@ double dbw_plant_steer_step(struct dbw_plant_steer *s, dbw_time_ns now, double d
     if (c->enabled) {
         double lim = s->cfg.angle_max_rad;
         double target = fmin(fmax(s->cmd_angle_rad, -lim), lim);
-        double rate = s->cfg.rate_max_rad_s;
-        if (s->cmd_rate_rad_s > 0.0 && s->cmd_rate_rad_s < rate)
-            rate = s->cmd_rate_rad_s;
-        double step = rate * dt_s;
-        double d = target - s->setpoint_rad;
-        if (d > step)
-            d = step;
-        else if (d < -step)
-            d = -step;
-        s->setpoint_rad += d;
+        if (s->cmd_rate_rad_s > 0.0 && s->cmd_rate_rad_s < s->cfg.rate_max_rad_s) {
+            /* the gateway asked for a slower move than the drive's own */
+            double step = s->cmd_rate_rad_s * dt_s;
+            double d = target - s->setpoint_rad;
+            if (d > step)
+                d = step;
+            else if (d < -step)
+                d = -step;
+            s->setpoint_rad += d;
+        } else {
+            s->setpoint_rad = target; /* the drive rate-limits itself */
+        }
     }
     return s->setpoint_rad;
 }

@@ -1,11 +1,11 @@
 /* dbw_plant_steer.h: the emulated STEERING_PLC's logic (pure: time and the
  * measured angle are parameters, frames arrive already decoded and checked).
  *
- * Position loop: while enabled the drive setpoint moves toward the last
- * accepted GW_STEERING_CMD ANGLE (clamped to the drive's angle limit) at
- * most at the command's RATE_LIMIT (0 or above the drive's rate: the drive's
- * own maximum); the drive itself (ctl_plant: delay, lag, rate limit, clamp)
- * follows the setpoint. Disabled: the setpoint is held at the angle measured
+ * Position loop: while enabled the drive setpoint is the last accepted
+ * GW_STEERING_CMD ANGLE (clamped to the drive's angle limit); when the
+ * command's RATE_LIMIT is below the drive's own rate limit the setpoint ramps
+ * toward it at RATE_LIMIT instead (0 = the drive's maximum). The drive itself
+ * (ctl_plant: delay, lag, rate limit, clamp) follows the setpoint. Disabled: the setpoint is held at the angle measured
  * at the first step after the disengage ("steering held").
  * Watchdog: enabled and the last accepted command is cmd_timeout_ns old:
  * disengage with CMD_TIMEOUT, FAULT_CMD_TIMEOUT set. A rejected command never

@@ -21,6 +21,7 @@
 #include <string.h>
 #include <sys/epoll.h>
 #include <sys/signalfd.h>
+#include <sys/socket.h>
 #include <sys/timerfd.h>
 #include <time.h>
 #include <unistd.h>
@@ -91,6 +92,31 @@ static int advance(struct run *r, dbw_time_ns target_ns, dbw_time_ns end_ns)
         r->max_catchup = n;
     if (n > 1)
         r->late_wakeups++;
+    return 0;
+}
+
+/* Receive every queued frame (bounded per call), advancing the emulator to
+ * each frame's receive time before applying it. */
+static int rx_all(struct run *r, dbw_time_ns t0, dbw_time_ns end_ns)
+{
+    struct dbw_error err;
+    for (int k = 0; k < 1024; k++) {
+        struct can_frame f;
+        dbw_time_ns ts;
+        enum dbw_can_rx_kind kind;
+        dbw_status_t st = dbw_can_port_recv(&r->port, &f, &ts, &kind, &err);
+        if (st == DBW_E_AGAIN)
+            return 0;
+        if (st != DBW_OK) {
+            fprintf(stderr, "dbw-plant: %s\n", err.msg);
+            return 0;
+        }
+        if (kind != DBW_CAN_RX_DATA)
+            continue;
+        if (advance(r, ts - t0, end_ns) < 0)
+            return -1;
+        dbw_plant_on_frame(r->plant, &f);
+    }
     return 0;
 }
 
@@ -180,6 +206,12 @@ int main(int argc, char **argv)
         dbw_plant_destroy(r.plant);
         return 2;
     }
+    /* room for a second of traffic while the loop is descheduled (the
+     * default ~200 frames overflow in a stall and show as skipped counters);
+     * SO_RCVBUFFORCE needs CAP_NET_ADMIN, plain SO_RCVBUF is capped by rmem_max */
+    int rcvbuf = 4 << 20;
+    if (setsockopt(dbw_can_port_fd(&r.port), SOL_SOCKET, SO_RCVBUFFORCE, &rcvbuf, sizeof rcvbuf) < 0)
+        (void)setsockopt(dbw_can_port_fd(&r.port), SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof rcvbuf);
     for (int i = 0; i < DBW_PLANT_EVENTS_MAX; i++)
         if (scn.ev[i].type == DBW_PLANT_EV_FLOOD)
             r.have_flood = 1;
@@ -251,27 +283,7 @@ int main(int argc, char **argv)
                 while (read(tfd, &exp, sizeof exp) > 0) {
                 }
             } else if (fd == dbw_can_port_fd(&r.port)) {
-                for (int k = 0; k < 256; k++) {
-                    struct can_frame f;
-                    dbw_time_ns ts;
-                    enum dbw_can_rx_kind kind;
-                    dbw_status_t st = dbw_can_port_recv(&r.port, &f, &ts, &kind, &err);
-                    if (st == DBW_E_AGAIN)
-                        break;
-                    if (st != DBW_OK) {
-                        fprintf(stderr, "dbw-plant: %s\n", err.msg);
-                        break;
-                    }
-                    if (kind != DBW_CAN_RX_DATA)
-                        continue;
-                    /* steps up to the frame's receive time first */
-                    if (advance(&r, ts - t0, end_ns) < 0) {
-                        rc = 1;
-                        stop = 1;
-                        break;
-                    }
-                    dbw_plant_on_frame(r.plant, &f);
-                }
+                /* drained below, on every wake-up */
             } else if (r.have_flood && fd == dbw_can_port_fd(&r.flood)) {
                 struct can_frame f;
                 dbw_time_ns ts;
@@ -280,6 +292,11 @@ int main(int argc, char **argv)
                 }
             }
         }
+        /* frames first, each after the steps up to its kernel receive time,
+         * then the steps up to now: after a stall of this process the frames
+         * queued meanwhile still act at the times they arrived */
+        if (!stop && rx_all(&r, t0, end_ns) < 0)
+            rc = 1, stop = 1;
         if (!stop && advance(&r, mono_now() - t0, end_ns) < 0)
             rc = 1, stop = 1;
     }
@@ -293,6 +310,11 @@ int main(int argc, char **argv)
             (double)dbw_plant_now(r.plant) * 1e-9, st.ticks, r.max_catchup, r.late_wakeups,
             st.frames_rx, st.tx_queued, r.tx_fail, st.tx_dropped_event, st.tx_corrupted_event,
             st.flood_queued);
+    fprintf(stderr,
+            "dbw-plant: port %s: rx %" PRIu64 ", kernel rx drops %" PRIu64 ", tx %" PRIu64
+            ", tx queue full %" PRIu64 ", bus state %s\n",
+            ifname, r.port.stats.rx_frames, r.port.stats.rx_dropped_kernel, r.port.stats.tx_frames,
+            r.port.stats.tx_nobufs, dbw_can_bus_state_name(r.port.bus_state));
     fprintf(stderr,
             "dbw-plant: steering engaged %u, rejected crc %u counter %u dlc %u range %u, refused "
             "no_edge %u override %u fault %u heartbeat %u stale_cmd %u\n",

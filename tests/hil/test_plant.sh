@@ -25,7 +25,8 @@ tap() { # tap OK(0/1) TEXT
 res() { echo "$1|$2" >>"$RES"; }
 val() { sed -n "s/^$1=//p" "$2" | head -n 1; }
 # numeric check through awk: cond "a >= b" style with variables x, y
-chk() { awk -v x="$1" -v y="${3:-0}" "BEGIN { exit !($2) }"; }
+# (an empty value fails: a missing result is never a pass)
+chk() { [ -n "$1" ] && awk -v x="$1" -v y="${3:-0}" "BEGIN { exit !($2) }"; }
 
 # run NAME SCENARIO SCRIPT: start dbw-plant, run the driver script, stop the plant.
 # The plant gets 1 s to open its port (process start-up in a loaded VM).
@@ -152,46 +153,7 @@ attempt stale "$SCN/test-ideal.ini" stale check_stale
 check_step() {
     a=$OUT/step.ana
     : >"$a"
-    python3 - "$OUT/step.truth.csv" "$a" <<'PY'
-import csv, math, sys
-rows = list(csv.DictReader(open(sys.argv[1])))
-t = [float(r["t_s"]) for r in rows]
-st = [float(r["steer_rad"]) for r in rows]
-sp = [float(r["steer_setpoint_rad"]) for r in rows]
-out = open(sys.argv[2], "w")
-# the step: first row whose setpoint (PLC -> drive) is the new 0.3 rad
-k0 = next((i for i, v in enumerate(sp) if v > 0.15), None)
-if k0 is None:
-    print("error=the steering step never reached the drive (not engaged?)", file=out)
-    sys.exit(0)
-t0 = t[k0] - 0.001  # the setpoint acts from the step that ends at t[k0]
-k1 = next(i for i in range(k0, len(st)) if st[i] > 1e-6)
-delay = t[k1] - 0.001 - t0
-rate = max((st[i] - st[i - 1]) / (t[i] - t[i - 1]) for i in range(k0 + 1, len(st)))
-# exponential tail: e = S - steer once below (rate_max * lag) = 0.1 rad
-S = sp[-1]
-tail = [(t[i], S - st[i]) for i in range(k1, len(st)) if 0.005 < S - st[i] < 0.08]
-n = len(tail)
-mx = sum(a for a, _ in tail) / n
-my = sum(math.log(b) for _, b in tail) / n
-slope = sum((a - mx) * (math.log(b) - my) for a, b in tail) / sum((a - mx) ** 2 for a, _ in tail)
-tau = -1.0 / slope
-print("delay_s=%.4f" % delay, file=out)
-print("rate_max_rad_s=%.5f" % rate, file=out)
-print("tau_s=%.5f" % tau, file=out)
-print("final_err_rad=%.2e" % abs(S - st[-1]), file=out)
-# open loop: steady turn at the end (speed mode 2 m/s, steering 0.3 rad)
-r = rows[-1]
-u, yaw, d = float(r["speed_m_s"]), float(r["yaw_rate_rad_s"]), float(r["steer_rad"])
-L, m, df, dr, cf, cr = 1.6, 250.0, 0.9, 0.7, 12000.0, 17902.0
-K = m / L * (dr / cf - df / cr)  # understeer gradient, rad per m/s^2
-print("speed_m_s=%.4f" % u, file=out)
-print("yaw_rate_rad_s=%.5f" % yaw, file=out)
-print("beta_rad=%.5f" % float(r["beta_rad"]), file=out)
-print("yaw_kin_rad_s=%.5f" % (u * math.tan(d) / L), file=out)
-print("yaw_linear_bicycle_rad_s=%.5f" % (u * d / (L + K * u * u)), file=out)
-print("radius_m=%.4f" % (u / yaw if yaw else float("inf")), file=out)
-PY
+    "$BIN/dbw-plant-driver" analyze-step --vehicle "$VEH" --truth "$OUT/step.truth.csv" >"$a"
     sed 's/^/# step: /' "$a"
     # delay: 40 ms of the vehicle file, in plant time (1 ms steps): +-2 ms
     chk "$(val delay_s "$a")" "x >= 0.038 && x <= 0.042"
@@ -207,8 +169,8 @@ PY
     # the speed-setpoint mode holds 2 m/s (level-1 PI of the traction PLC)
     chk "$(val speed_m_s "$a")" "x > 1.95 && x < 2.05"
     res $? "traction speed mode holds the 2 m/s setpoint ($(val speed_m_s "$a") m/s)"
-    # steady yaw rate vs the linear bicycle with understeer: 5 % covers
-    # delta vs tan(delta) (3 % at 0.3 rad) and the tanh tire at 0.75 m/s^2
+    # steady yaw rate vs the linear bicycle with understeer r = u d / (L + K u^2):
+    # 5 % covers d vs tan(d) (3 % at 0.3 rad) and the tanh tire at 0.75 m/s^2
     chk "$(val yaw_rate_rad_s "$a")" "x > 0.95 * y && x < 1.05 * y" "$(val yaw_linear_bicycle_rad_s "$a")"
     res $? "open loop: steady yaw rate $(val yaw_rate_rad_s "$a") rad/s vs linear bicycle $(val yaw_linear_bicycle_rad_s "$a") (kinematic v tan(d)/L $(val yaw_kin_rad_s "$a"))"
     "$BIN/dbw-plant-driver" replay --vehicle "$VEH" --truth "$OUT/step.truth.csv" >"$OUT/replay.txt"
