@@ -304,6 +304,86 @@ static void scenario_errors_name_file_line_key(void **state)
     unlink(path);
 }
 
+/* Scenario events act on the nodes: obstacle distance, GPS dropout, override,
+ * a one-shot CRC corruption, drops, a flood on the second port. */
+static void events_take_effect(void **state)
+{
+    (void)state;
+    struct ctl_vehicle_params v = minibaja();
+    struct dbw_plant_scenario scn;
+    dbw_plant_scn_defaults(&scn);
+    scn.ev[0] = (struct dbw_plant_event){.type = DBW_PLANT_EV_OBSTACLE, .x_m = 8.0, .y_m = 0.5};
+    scn.ev[1] = (struct dbw_plant_event){.type = DBW_PLANT_EV_GPS_DROPOUT, .at_s = 1.0,
+                                         .duration_s = 0.5};
+    scn.ev[2] = (struct dbw_plant_event){.type = DBW_PLANT_EV_OVERRIDE, .at_s = 1.5,
+                                         .node = DBW_PLANT_NODE_STEERING};
+    scn.ev[3] = (struct dbw_plant_event){.type = DBW_PLANT_EV_CORRUPT, .at_s = 0.5,
+                                         .node = DBW_PLANT_NODE_COMPASS, .count = 1};
+    scn.ev[4] = (struct dbw_plant_event){.type = DBW_PLANT_EV_DROP, .at_s = 0.0,
+                                         .duration_s = 0.5, .node = DBW_PLANT_NODE_CRASH,
+                                         .probability = 1.0};
+    scn.ev[5] = (struct dbw_plant_event){.type = DBW_PLANT_EV_FLOOD, .at_s = 0.2,
+                                         .duration_s = 0.1, .id = 0x055, .rate_hz = 4000};
+    struct dbw_plant *p = NULL;
+    assert_int_equal(dbw_plant_create(&v, &scn, 3, &p, NULL), DBW_OK);
+    struct gw g;
+    gw_init(&g);
+    g.keep_tx = 1;
+    struct dbw_can_rx rx;
+    dbw_can_rx_init(&rx);
+    int flood = 0, crash_before = 0, crash_after = 0, compass_bad = 0, compass_ok = 0;
+    int nofix_in = 0, fix_out = 0;
+    double dist = -1.0;
+    for (int t = 0; t < 2000; t++) {
+        gw_ms(&g, p, t, t < 100 ? DBW_PLANT_REQ_DISABLE : DBW_PLANT_REQ_ENABLE, 0.0, 0.0, 1);
+        struct dbw_plant_tx tx;
+        while (dbw_plant_tx_pop(p, &tx)) {
+            if (tx.port == 1) {
+                assert_int_equal(tx.frame.can_id, 0x055);
+                flood++;
+                continue;
+            }
+            dbw_can_any_msg m;
+            dbw_status_t st = dbw_can_decode(&rx, &tx.frame, (dbw_time_ns)t * DBW_NS_PER_MS, &m,
+                                             sizeof m, NULL, NULL);
+            if (tx.frame.can_id == MINIBAJA_COMPASS_HEADING_FRAME_ID)
+                st == DBW_OK ? compass_ok++ : compass_bad++;
+            if (st != DBW_OK)
+                continue;
+            if (tx.frame.can_id == MINIBAJA_CRASH_SENSOR_REPORT_FRAME_ID) {
+                t < 500 ? crash_before++ : crash_after++;
+                dist = minibaja_crash_sensor_report_distance_decode(m.crash_sensor_report.distance);
+            }
+            if (tx.frame.can_id == MINIBAJA_GPS_LATITUDE_FRAME_ID) {
+                int q = m.gps_latitude.fix_quality;
+                if (t > 1000 && t < 1500)
+                    nofix_in += q == 0;
+                else
+                    fix_out += q == 4;
+            }
+        }
+        struct dbw_plant_truth r;
+        while (dbw_plant_truth_pop(p, &r))
+            g.truth = r;
+    }
+    assert_int_equal(flood, 400);          /* 4000 /s for 0.1 s */
+    assert_int_equal(crash_before, 0);     /* dropped while the drop event is on */
+    assert_true(crash_after > 50);
+    assert_float_equal(dist, 8.0, 1e-3);   /* along the heading (x), not the 8.02 m range */
+    /* one-shot corruption: one CRC failure (the receiver then also rejects the
+     * next frame as a skipped counter, its policy, and resynchronises) */
+    assert_int_equal(dbw_can_rejects(&rx, dbw_can_msg_at(MINIBAJA_IDX_COMPASS_HEADING),
+                                     DBW_CAN_REJ_CRC),
+                     1);
+    assert_true(compass_bad >= 1 && compass_bad <= 2);
+    assert_true(compass_ok > 30);
+    assert_int_equal(nofix_in, 5);
+    assert_true(fix_out >= 14);
+    assert_int_equal(g.truth.steer_enabled, 0);
+    assert_int_equal(g.truth.steer_reason, DBW_PLANT_DIS_OVERRIDE);
+    dbw_plant_destroy(p);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -312,6 +392,7 @@ int main(void)
         cmocka_unit_test(same_seed_same_run_other_seed_other_noise),
         cmocka_unit_test(open_loop_kinematic_turn),
         cmocka_unit_test(scenario_errors_name_file_line_key),
+        cmocka_unit_test(events_take_effect),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
