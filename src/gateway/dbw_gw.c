@@ -1,0 +1,1293 @@
+/* dbw_gw.c: dbw-gatewayd's task bodies, CAN threads and start-up (see dbw_gw.h). */
+#include "gateway/dbw_gw.h"
+
+#include <errno.h>
+#include <math.h>
+#include <pthread.h>
+#include <stdarg.h>
+#include <stdatomic.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/epoll.h>
+#include <sys/eventfd.h>
+#include <systemd/sd-daemon.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "can/dbw_can_codec.h"
+#include "can/dbw_can_port.h"
+#include "common/dbw_mbox.h"
+#include "config/dbw_cfg_path.h"
+#include "config/dbw_cfg_vehicle.h"
+#include "control/ctl.h"
+#include "dbw_task_table.h"
+#include "estimation/dbw_est.h"
+#include "gateway/dbw_gw_law.h"
+#include "gateway/dbw_gw_mode.h"
+#include "sched/dbw_sched.h"
+
+#define WAYPOINTS_MAX 20000
+#define LOG_FIFO_LEN 256
+#define TX_PERIOD_NS (20 * DBW_NS_PER_MS)
+#define STEER_CMD_MAX_AGE_NS (50 * DBW_NS_PER_MS)
+#define TRAC_CMD_MAX_AGE_NS (60 * DBW_NS_PER_MS)
+#define MODE_MAX_AGE_NS (300 * DBW_NS_PER_MS)
+
+/* ---- mailbox payloads ---------------------------------------------------- */
+struct rep_steer {
+    double actual_rad, cmd_rad;
+    int enabled, override, fault, reason;
+};
+struct rep_trac {
+    double speed_m_s;
+    int mode, enabled, override, fault, reason;
+};
+struct rep_wheel {
+    double rl_m_s, rr_m_s;
+};
+struct rep_compass {
+    double heading_deg;
+    int status;
+};
+struct rep_crash {
+    int obstacle, status;
+    double dist_m;
+};
+struct est_pub {
+    struct dbw_est_out out;
+    int status;
+    char msg[160];
+};
+struct kin_pub {
+    int valid;         /* tau1 ran the controller this period */
+    double s_m, lateral_m, heading_err_rad, steer_cmd_rad;
+    int at_end, obstacle;
+    double obstacle_dist_m;
+    uint32_t fails_consec;
+    char fail_msg[160];
+};
+struct cmd_steer {
+    int valid;
+    double angle_rad;
+};
+struct cmd_trac {
+    int valid;
+    double throttle, brake, speed_sp_m_s;
+};
+struct mode_pub {
+    struct dbw_gw_mode_output out;
+    int fault;
+};
+struct logline {
+    int prio;
+    char text[236];
+};
+enum { EV_START = 1, EV_STOP = 2 };
+struct sample {
+    double t_s, x_m, y_m, theta_rad, speed_m_s, steer_cmd_rad, steer_rad, lateral_m, heading_err_rad;
+    int mode;
+};
+
+/* the shared resources (behind their PP mutexes) */
+struct res_integ {
+    struct dbw_est_out est;
+    int status;
+};
+struct res_horizon {
+    int valid;
+    dbw_time_ns t_ns;
+    double kin_cmd_rad;
+    struct ctl_kin_horizon hz;
+};
+
+struct dbw_gw {
+    struct dbw_gw_config cfg;
+    struct ctl_vehicle_params vp;
+    struct ctl_loop_config lc;
+    char vehicle_path[2 * DBW_GW_FILE_MAX];
+    char path_path[2 * DBW_GW_FILE_MAX];
+    size_t path_points;
+    struct ctl_path *path;
+    _Atomic(struct ctl_path *) path_pending; /* J3 -> tau1 */
+    _Atomic(struct ctl_path *) path_retired; /* tau1 -> J3 (to free) */
+    struct ctl_kin_stage *kin;
+    struct ctl_dyn_stage *dyn;
+    struct ctl_spd_stage spd;
+    struct dbw_gw_law law;
+    bool has_law;
+    struct dbw_est est;
+    struct dbw_sched *sched;
+    bool started;
+    dbw_time_ns t_base;
+    /* CAN */
+    struct dbw_can_port port;
+    struct dbw_can_rx rx;
+    struct dbw_can_tx tx;
+    const struct dbw_can_msg_desc *d_sys, *d_hb, *d_steer_cmd, *d_speed_cmd, *d_tb_cmd, *d_fault;
+    const struct dbw_can_msg_desc *d_steer, *d_trac, *d_wheel, *d_crash, *d_compass, *d_lat, *d_lon;
+    pthread_t th_rx, th_tx;
+    bool th_rx_up, th_tx_up;
+    int efd;
+    _Atomic int run;
+    _Atomic int bus_off;
+    /* mailboxes */
+    struct dbw_mbox_latest mb_steer, mb_trac, mb_wheel, mb_compass, mb_crash, mb_gps;
+    struct dbw_mbox_latest mb_est, mb_kin, mb_cmd_steer, mb_cmd_trac, mb_mode;
+    struct dbw_mbox_fifo log_sup, log_srv, ev;
+    /* resources */
+    struct res_integ integ;
+    struct res_horizon horizon;
+    uint32_t gps_seen; /* tau4: version of the last GPS fix offered */
+    /* tau1 private */
+    uint64_t law_seen;
+    uint32_t kin_fails;
+    int tau1_prev_mode;
+    _Atomic uint64_t j2_speed_bits;
+    /* tau8/tau9 private */
+    int tau8_prev_follow, tau9_prev_actuate;
+    uint64_t tau8_law_version;
+    /* supervisor private */
+    struct dbw_gw_modem modem;
+    uint64_t sup_jobs[DBW_SCHED_MAX_TASKS];
+    bool sup_sched_fault_seen, sup_dr, sup_bus_off_seen;
+    uint64_t sup_ticks;
+    int sup_prev_quiet;
+    _Atomic int mode_now;
+    _Atomic int quiet;
+    /* run log (tau1 writes, J5 reads while stopped) */
+    struct sample *ring;
+    size_t ring_cap;
+    _Atomic uint64_t ring_n;
+    _Atomic int run_log_dirty;
+    /* rx pairing of GPS halves */
+    bool lat_have;
+    int lat_counter;
+    double lat_deg, lat_hdop;
+    int lat_quality;
+};
+
+/* ---- small helpers ----------------------------------------------------------- */
+static double sig(const struct dbw_can_msg_desc *d, const void *m, const char *name)
+{
+    int i = dbw_can_signal_index(d, name);
+    return i >= 0 ? d->signals[i].get(m) : NAN;
+}
+
+static dbw_status_t sset(const struct dbw_can_msg_desc *d, void *m, const char *name, double v)
+{
+    int i = dbw_can_signal_index(d, name);
+    if (i < 0)
+        return DBW_E_INTERNAL;
+    return d->signals[i].set(m, v);
+}
+
+static double ts(const struct dbw_gw *g, dbw_time_ns t) { return (double)(t - g->t_base) * 1e-9; }
+
+/* read a mailbox; true when a value exists and is no older than max_age_ns at now */
+static bool fresh(const struct dbw_mbox_latest *mb, void *out, dbw_time_ns now, int64_t max_age_ns,
+                  dbw_time_ns *stamp)
+{
+    dbw_time_ns t = 0;
+    if (dbw_mbox_latest_read(mb, out, &t, NULL) != DBW_OK)
+        return false;
+    if (stamp)
+        *stamp = t;
+    return now - t <= max_age_ns;
+}
+
+static int64_t grace(const struct dbw_gw *g) { return (int64_t)llround(g->cfg.input_grace_s * 1e9); }
+#define timeout_of(d) ((int64_t)(d)->timeout_ms * DBW_NS_PER_MS + grace(g))
+
+static void logq(struct dbw_mbox_fifo *q, int prio, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+static void logq(struct dbw_mbox_fifo *q, int prio, const char *fmt, ...)
+{
+    struct logline l;
+    l.prio = prio;
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(l.text, sizeof l.text, fmt, ap);
+    va_end(ap);
+    (void)dbw_mbox_fifo_push(q, &l); /* a full FIFO drops the line (counted by the FIFO) */
+}
+
+static dbw_status_t lk(struct dbw_gw *g, unsigned res, bool lock, struct dbw_error *err)
+{
+    if (!g->started)
+        return DBW_OK;
+    return lock ? dbw_sched_lock(g->sched, res, err) : dbw_sched_unlock(g->sched, res, err);
+}
+
+static dbw_status_t law_lock(void *ctx, bool lock, struct dbw_error *err)
+{
+    return lk(ctx, DBW_RES_MODEL, lock, err);
+}
+
+static struct dbw_gw_mode_output mode_out(struct dbw_gw *g, dbw_time_ns now, bool *ok)
+{
+    struct mode_pub mp;
+    *ok = fresh(&g->mb_mode, &mp, now, MODE_MAX_AGE_NS + grace(g), NULL);
+    if (!*ok)
+        memset(&mp, 0, sizeof mp);
+    return mp.out;
+}
+
+/* ---- create / describe ----------------------------------------------------------- */
+static dbw_status_t load_path(struct dbw_gw *g, const char *file, struct ctl_path **out,
+                              size_t *npts, struct dbw_error *err)
+{
+    struct ctl_waypoint *wp = malloc(sizeof *wp * WAYPOINTS_MAX);
+    if (!wp)
+        return dbw_error_set(err, DBW_E_NOMEM, "path: out of memory");
+    size_t n = 0;
+    int has_speed = 0;
+    dbw_status_t st = dbw_cfg_path_load(file, wp, WAYPOINTS_MAX, &n, &has_speed, err);
+    if (st == DBW_OK) {
+        struct dbw_error e;
+        st = ctl_path_create(wp, n, has_speed, NULL, out, &e);
+        if (st != DBW_OK)
+            dbw_error_set(err, st, "%s: %s", file, e.msg);
+    }
+    free(wp);
+    if (st == DBW_OK && npts)
+        *npts = n;
+    (void)g;
+    return st;
+}
+
+static dbw_status_t mb_init(struct dbw_gw *g, struct dbw_error *err)
+{
+    struct {
+        struct dbw_mbox_latest *mb;
+        size_t size;
+    } m[] = {
+        {&g->mb_steer, sizeof(struct rep_steer)},    {&g->mb_trac, sizeof(struct rep_trac)},
+        {&g->mb_wheel, sizeof(struct rep_wheel)},    {&g->mb_compass, sizeof(struct rep_compass)},
+        {&g->mb_crash, sizeof(struct rep_crash)},    {&g->mb_gps, sizeof(struct dbw_est_gps_fix)},
+        {&g->mb_est, sizeof(struct est_pub)},        {&g->mb_kin, sizeof(struct kin_pub)},
+        {&g->mb_cmd_steer, sizeof(struct cmd_steer)}, {&g->mb_cmd_trac, sizeof(struct cmd_trac)},
+        {&g->mb_mode, sizeof(struct mode_pub)},
+    };
+    for (size_t i = 0; i < sizeof m / sizeof m[0]; i++) {
+        dbw_status_t st = dbw_mbox_latest_init(m[i].mb, m[i].size, err);
+        if (st != DBW_OK)
+            return st;
+    }
+    dbw_status_t st = dbw_mbox_fifo_init(&g->log_sup, sizeof(struct logline), LOG_FIFO_LEN, err);
+    if (st == DBW_OK)
+        st = dbw_mbox_fifo_init(&g->log_srv, sizeof(struct logline), LOG_FIFO_LEN, err);
+    if (st == DBW_OK)
+        st = dbw_mbox_fifo_init(&g->ev, sizeof(int), 16, err);
+    return st;
+}
+
+static double period_s(unsigned task)
+{
+    return (double)dbw_task_table.tasks[task].period_ns * 1e-9;
+}
+
+dbw_status_t dbw_gw_create(struct dbw_gw **out, const struct dbw_gw_config *cfg,
+                           struct dbw_error *err)
+{
+    *out = NULL;
+    struct dbw_gw *g = calloc(1, sizeof *g);
+    if (!g)
+        return dbw_error_set(err, DBW_E_NOMEM, "out of memory");
+    g->cfg = *cfg;
+    g->port.fd = -1;
+    g->efd = -1;
+    struct dbw_error e;
+    dbw_status_t st;
+#define FAIL(...)                                   \
+    do {                                            \
+        st = dbw_error_set(err, st, __VA_ARGS__);   \
+        goto fail;                                  \
+    } while (0)
+
+    st = dbw_sched_table_validate(&dbw_task_table, &e);
+    if (st != DBW_OK)
+        FAIL("schedule table: %s", e.msg);
+    if (fabs(cfg->est.period_s - period_s(DBW_TASK_TAU4)) > 1e-9) {
+        st = DBW_E_RANGE;
+        FAIL("[estimation] period_s = %g must equal the tau4 period of the task table (%g s)",
+             cfg->est.period_s, period_s(DBW_TASK_TAU4));
+    }
+    dbw_gw_config_resolve(cfg, cfg->vehicle_file, g->vehicle_path, sizeof g->vehicle_path);
+    st = dbw_cfg_vehicle_load(g->vehicle_path, &g->vp, &e);
+    if (st != DBW_OK)
+        FAIL("[vehicle] file: %s", e.msg);
+    if (cfg->speed_m_s > g->vp.speed_max_m_s) {
+        st = DBW_E_RANGE;
+        FAIL("[run] speed_m_s = %g exceeds the vehicle's speed_max_m_s = %g", cfg->speed_m_s,
+             g->vp.speed_max_m_s);
+    }
+    if (cfg->path_file[0]) {
+        dbw_gw_config_resolve(cfg, cfg->path_file, g->path_path, sizeof g->path_path);
+        st = load_path(g, g->path_path, &g->path, &g->path_points, &e);
+        if (st != DBW_OK)
+            FAIL("[path] file: %s", e.msg);
+    } else {
+        /* the stage needs a path to exist: a 2-point placeholder, never driven
+         * (start is refused without a defined path) */
+        struct ctl_waypoint wp[2] = {{0, 0, 0}, {1, 0, 0}};
+        st = ctl_path_create(wp, 2, 0, NULL, &g->path, &e);
+        if (st != DBW_OK)
+            FAIL("placeholder path: %s", e.msg);
+    }
+    dbw_gw_config_loop(cfg, &g->vp, period_s(DBW_TASK_TAU1), period_s(DBW_TASK_TAU8),
+                       period_s(DBW_TASK_TAU9), &g->lc);
+    double vdesign = fmax(cfg->speed_m_s, cfg->speed_min_m_s);
+    st = ctl_kin_stage_create(&g->lc, &g->vp, g->path, vdesign, &g->kin, &e);
+    if (st != DBW_OK)
+        FAIL("[control]: %s", e.msg);
+    st = ctl_dyn_stage_create(&g->lc, &g->vp, &g->dyn, &e);
+    if (st != DBW_OK)
+        FAIL("[control] dynamic stage: %s", e.msg);
+    st = ctl_spd_stage_init(&g->spd, &g->vp, NULL, period_s(DBW_TASK_TAU9), 0.0, &e);
+    if (st != DBW_OK)
+        FAIL("speed stage: %s", e.msg);
+    if (cfg->controller == CTL_LOOP_LGPC) {
+        struct ctl_lgpc_config lcfg;
+        st = ctl_kin_stage_lgpc_config(g->kin, &lcfg, &e);
+        if (st == DBW_OK)
+            st = dbw_gw_law_init(&g->law, &lcfg, vdesign, law_lock, g, &e);
+        if (st != DBW_OK)
+            FAIL("control law: %s", e.msg);
+        g->has_law = true;
+    }
+    st = dbw_est_init(&g->est, &cfg->est, g->vp.cg_to_front_m + g->vp.cg_to_rear_m, &e);
+    if (st != DBW_OK)
+        FAIL("[estimation]: %s", e.msg);
+    struct dbw_gw_mode_config mc = {
+        (int64_t)llround(cfg->safe_default_s * 1e9), (int64_t)llround(cfg->enable_timeout_s * 1e9),
+        (int64_t)llround(cfg->stop_timeout_s * 1e9), cfg->standstill_m_s};
+    st = dbw_gw_mode_config_check(&mc, &e);
+    if (st != DBW_OK)
+        FAIL("[supervisor] %s", e.msg);
+    g->t_base = dbw_sched_now();
+    dbw_gw_mode_init(&g->modem, &mc, g->t_base);
+    st = mb_init(g, &e);
+    if (st != DBW_OK)
+        FAIL("mailboxes: %s", e.msg);
+    g->ring_cap = (size_t)cfg->run_log_samples;
+    g->ring = calloc(g->ring_cap, sizeof *g->ring);
+    if (!g->ring) {
+        st = DBW_E_NOMEM;
+        FAIL("run log: out of memory");
+    }
+    dbw_can_rx_init(&g->rx);
+    dbw_can_tx_init(&g->tx);
+    g->d_sys = dbw_can_msg_at(MINIBAJA_IDX_GW_SYSTEM_CMD);
+    g->d_hb = dbw_can_msg_at(MINIBAJA_IDX_GW_HEARTBEAT);
+    g->d_steer_cmd = dbw_can_msg_at(MINIBAJA_IDX_GW_STEERING_CMD);
+    g->d_speed_cmd = dbw_can_msg_at(MINIBAJA_IDX_GW_SPEED_CMD);
+    g->d_tb_cmd = dbw_can_msg_at(MINIBAJA_IDX_GW_THROTTLE_BRAKE_CMD);
+    g->d_fault = dbw_can_msg_at(MINIBAJA_IDX_GW_FAULT);
+    g->d_steer = dbw_can_msg_at(MINIBAJA_IDX_STEERING_REPORT);
+    g->d_trac = dbw_can_msg_at(MINIBAJA_IDX_TRACTION_REPORT);
+    g->d_wheel = dbw_can_msg_at(MINIBAJA_IDX_WHEEL_SPEED_REPORT);
+    g->d_crash = dbw_can_msg_at(MINIBAJA_IDX_CRASH_SENSOR_REPORT);
+    g->d_compass = dbw_can_msg_at(MINIBAJA_IDX_COMPASS_HEADING);
+    g->d_lat = dbw_can_msg_at(MINIBAJA_IDX_GPS_LATITUDE);
+    g->d_lon = dbw_can_msg_at(MINIBAJA_IDX_GPS_LONGITUDE);
+    g->tau1_prev_mode = DBW_GW_IDLE;
+    atomic_store(&g->quiet, 1);
+    *out = g;
+    return DBW_OK;
+fail:
+#undef FAIL
+    dbw_gw_destroy(g);
+    return st;
+}
+
+void dbw_gw_destroy(struct dbw_gw *g)
+{
+    if (!g)
+        return;
+    dbw_gw_stop(g, NULL);
+    dbw_sched_destroy(g->sched);
+    ctl_kin_stage_destroy(g->kin);
+    ctl_dyn_stage_destroy(g->dyn);
+    if (g->has_law)
+        dbw_gw_law_destroy(&g->law);
+    ctl_path_destroy(g->path);
+    ctl_path_destroy(atomic_load(&g->path_pending));
+    ctl_path_destroy(atomic_load(&g->path_retired));
+    struct dbw_mbox_latest *m[] = {&g->mb_steer, &g->mb_trac, &g->mb_wheel, &g->mb_compass,
+                                   &g->mb_crash, &g->mb_gps,  &g->mb_est,   &g->mb_kin,
+                                   &g->mb_cmd_steer, &g->mb_cmd_trac, &g->mb_mode};
+    for (size_t i = 0; i < sizeof m / sizeof m[0]; i++)
+        if (m[i]->words)
+            dbw_mbox_latest_destroy(m[i]);
+    if (g->log_sup.slots)
+        dbw_mbox_fifo_destroy(&g->log_sup);
+    if (g->log_srv.slots)
+        dbw_mbox_fifo_destroy(&g->log_srv);
+    if (g->ev.slots)
+        dbw_mbox_fifo_destroy(&g->ev);
+    free(g->ring);
+    dbw_can_port_close(&g->port);
+    if (g->efd >= 0)
+        close(g->efd);
+    free(g);
+}
+
+void dbw_gw_describe(const struct dbw_gw *g, FILE *f)
+{
+    fprintf(f, "# dbw-gatewayd configuration (effective values)\n");
+    dbw_cfg_dump(f, dbw_gw_config_schema(), &g->cfg);
+    fprintf(f, "\n# vehicle file %s: ok (mass %g kg, wheelbase %g m, steer_max %g rad, "
+               "speed_max %g m/s)\n",
+            g->vehicle_path, g->vp.mass_kg, g->vp.cg_to_front_m + g->vp.cg_to_rear_m,
+            g->vp.steer_max_rad, g->vp.speed_max_m_s);
+    if (g->cfg.path_file[0])
+        fprintf(f, "# path %s: ok (%zu points, %.2f m, %s speeds)\n", g->path_path,
+                g->path_points, ctl_path_length_m(g->path),
+                ctl_path_has_speed(g->path) ? "with" : "without");
+    else
+        fprintf(f, "# path: none (start refused until a path is defined)\n");
+    fprintf(f, "# control: %s%s%s%s, law designed for %.3g m/s, traction %s\n",
+            g->cfg.controller == CTL_LOOP_ESSP ? "essp" : "lgpc",
+            g->cfg.cascade ? " + cascade" : "", g->cfg.constrained ? ", constrained" : "",
+            g->cfg.delay_comp ? ", delay compensation" : "",
+            g->has_law ? ctl_kin_stage_design_speed(g->kin) : NAN,
+            g->cfg.traction == DBW_GW_TRACTION_SPEED ? "speed (GW_SPEED_CMD)"
+                                                     : "throttle_brake (GW_THROTTLE_BRAKE_CMD)");
+    fprintf(f, "\n# schedule table (checked):\n");
+    dbw_sched_table_print(&dbw_task_table, f);
+    fprintf(f, "\n%s", dbw_task_table_report);
+}
+
+/* ---- canrx ------------------------------------------------------------------ */
+static void rx_frame(struct dbw_gw *g, const struct can_frame *fr, dbw_time_ns t)
+{
+    dbw_can_any_msg m;
+    struct dbw_can_rx_info info;
+    if (dbw_can_decode(&g->rx, fr, t, &m, sizeof m, &info, NULL) != DBW_OK)
+        return; /* counted per message and reason by the codec */
+    const struct dbw_can_msg_desc *d = info.desc;
+    if (d == g->d_steer) {
+        struct rep_steer r = {sig(d, &m, "ANGLE_ACTUAL"), sig(d, &m, "ANGLE_CMD"),
+                              sig(d, &m, "ENABLED") > 0.5, sig(d, &m, "OVERRIDE") > 0.5,
+                              sig(d, &m, "FAULT_SENSOR") > 0.5 || sig(d, &m, "FAULT_DRIVE") > 0.5 ||
+                                  sig(d, &m, "FAULT_POWER") > 0.5,
+                              (int)sig(d, &m, "DISENGAGE_REASON")};
+        dbw_mbox_latest_write(&g->mb_steer, &r, t);
+    } else if (d == g->d_trac) {
+        struct rep_trac r = {sig(d, &m, "SPEED"), (int)sig(d, &m, "MODE"),
+                             sig(d, &m, "ENABLED") > 0.5, sig(d, &m, "OVERRIDE") > 0.5,
+                             sig(d, &m, "FAULT_THROTTLE") > 0.5 || sig(d, &m, "FAULT_BRAKE") > 0.5 ||
+                                 sig(d, &m, "FAULT_SPEED_SENSOR") > 0.5,
+                             (int)sig(d, &m, "DISENGAGE_REASON")};
+        dbw_mbox_latest_write(&g->mb_trac, &r, t);
+    } else if (d == g->d_wheel) {
+        struct rep_wheel r = {sig(d, &m, "REAR_LEFT"), sig(d, &m, "REAR_RIGHT")};
+        dbw_mbox_latest_write(&g->mb_wheel, &r, t);
+    } else if (d == g->d_compass) {
+        struct rep_compass r = {sig(d, &m, "HEADING"), (int)sig(d, &m, "STATUS")};
+        if (r.status != 2) /* FAULT: no reading */
+            dbw_mbox_latest_write(&g->mb_compass, &r, t);
+    } else if (d == g->d_crash) {
+        struct rep_crash r = {sig(d, &m, "OBSTACLE") > 0.5, (int)sig(d, &m, "STATUS"),
+                              sig(d, &m, "DISTANCE")};
+        dbw_mbox_latest_write(&g->mb_crash, &r, t);
+    } else if (d == g->d_lat) {
+        g->lat_have = true;
+        g->lat_counter = (int)sig(d, &m, "COUNTER");
+        g->lat_deg = sig(d, &m, "LATITUDE");
+        g->lat_hdop = sig(d, &m, "HDOP");
+        g->lat_quality = (int)sig(d, &m, "FIX_QUALITY");
+    } else if (d == g->d_lon) {
+        if (g->lat_have && g->lat_counter == (int)sig(d, &m, "COUNTER")) {
+            struct dbw_est_gps_fix fx = {g->lat_deg, sig(d, &m, "LONGITUDE"), g->lat_hdop,
+                                         g->lat_quality, t};
+            dbw_mbox_latest_write(&g->mb_gps, &fx, t);
+        }
+        g->lat_have = false;
+    }
+}
+
+static int64_t thread_cpu_ns(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+    return (int64_t)t.tv_sec * DBW_NS_PER_S + t.tv_nsec;
+}
+
+static void *canrx_main(void *arg)
+{
+    struct dbw_gw *g = arg;
+    struct dbw_error e;
+    if (dbw_sched_adopt_thread(g->sched, DBW_TASK_CANRX, &e) != DBW_OK)
+        logq(&g->log_srv, 4, "canrx: %s (runs at normal priority)", e.msg);
+    int ep = epoll_create1(EPOLL_CLOEXEC);
+    struct epoll_event ev = {.events = EPOLLIN, .data.fd = dbw_can_port_fd(&g->port)};
+    epoll_ctl(ep, EPOLL_CTL_ADD, ev.data.fd, &ev);
+    struct epoll_event ev2 = {.events = EPOLLIN, .data.fd = g->efd};
+    epoll_ctl(ep, EPOLL_CTL_ADD, g->efd, &ev2);
+    while (atomic_load(&g->run)) {
+        struct epoll_event got[2];
+        int n = epoll_wait(ep, got, 2, 200);
+        if (n <= 0)
+            continue;
+        dbw_time_ns rel = dbw_sched_now();
+        int64_t c0 = thread_cpu_ns();
+        for (int k = 0; k < 64; k++) {
+            struct can_frame fr;
+            dbw_time_ns t;
+            enum dbw_can_rx_kind kind;
+            dbw_status_t st = dbw_can_port_recv(&g->port, &fr, &t, &kind, NULL);
+            if (st != DBW_OK)
+                break;
+            if (kind == DBW_CAN_RX_DATA)
+                rx_frame(g, &fr, t);
+            else if (g->port.bus_state == DBW_CAN_BUS_OFF)
+                atomic_store(&g->bus_off, 1);
+        }
+        dbw_sched_record_job(g->sched, DBW_TASK_CANRX, rel, rel, dbw_sched_now(),
+                             thread_cpu_ns() - c0);
+    }
+    close(ep);
+    dbw_sched_release_thread();
+    return NULL;
+}
+
+/* ---- cantx ------------------------------------------------------------------ */
+static void tx(struct dbw_gw *g, const struct dbw_can_msg_desc *d, const void *m)
+{
+    struct can_frame fr;
+    if (dbw_can_encode(d, m, &g->tx, &fr, NULL) == DBW_OK)
+        (void)dbw_can_port_send(&g->port, &fr, NULL); /* ENOBUFS counted, frame dropped */
+}
+
+static int fault_code(int f)
+{
+    switch (f) {
+    case DBW_GW_FAULT_SENSOR_TIMEOUT:
+    case DBW_GW_FAULT_GPS_LOST:
+    case DBW_GW_FAULT_PLC_REPORT:
+    case DBW_GW_FAULT_ENABLE_TIMEOUT: return 1;
+    case DBW_GW_FAULT_ESTIMATE: return 7;
+    case DBW_GW_FAULT_PLC_OVERRIDE: return 8;
+    case DBW_GW_FAULT_PLC_FAULT:
+    case DBW_GW_FAULT_PLC_DISENGAGED: return 6;
+    case DBW_GW_FAULT_BUS_OFF: return 9;
+    case DBW_GW_FAULT_DEADLINE: return 11;
+    default: return f ? 12 : 0;
+    }
+}
+
+static int fault_source(int f)
+{
+    switch (f) {
+    case DBW_GW_FAULT_GPS_LOST: return 3;
+    case DBW_GW_FAULT_PLC_OVERRIDE:
+    case DBW_GW_FAULT_PLC_FAULT:
+    case DBW_GW_FAULT_PLC_DISENGAGED:
+    case DBW_GW_FAULT_PLC_REPORT: return 1;
+    case DBW_GW_FAULT_BUS_OFF: return 7;
+    default: return 0;
+    }
+}
+
+/* a command older than this is not sent: its producer's period bound plus the
+ * grace, never beyond the command's own DBC timeout */
+static int64_t cmd_age(const struct dbw_gw *g, int64_t base, const struct dbw_can_msg_desc *d)
+{
+    int64_t a = base + grace(g), lim = (int64_t)d->timeout_ms * DBW_NS_PER_MS;
+    return a < lim ? a : lim;
+}
+
+static void cantx_cycle(struct dbw_gw *g, dbw_time_ns now, uint64_t k, uint32_t *sent_seq)
+{
+    struct mode_pub mp;
+    if (!fresh(&g->mb_mode, &mp, now, MODE_MAX_AGE_NS + grace(g), NULL))
+        return; /* supervisor silent: no heartbeat, no commands: the PLCs disengage */
+    const struct dbw_gw_mode_output *o = &mp.out;
+    dbw_can_any_msg m;
+    memset(&m, 0, sizeof m);
+    int req = o->request;
+    if (req == DBW_GW_REQ_ENABLE) {
+        if (*sent_seq != o->enable_seq)
+            *sent_seq = o->enable_seq; /* exactly one ENABLE frame per edge */
+        else
+            req = DBW_GW_REQ_NONE;
+    }
+    sset(g->d_sys, &m, "REQUEST", req);
+    sset(g->d_sys, &m, "REASON", req == DBW_GW_REQ_NONE ? 0 : o->reason);
+    tx(g, g->d_sys, &m);
+    if (o->actuate) {
+        struct cmd_steer cs;
+        dbw_time_ns t;
+        if (fresh(&g->mb_cmd_steer, &cs, now, cmd_age(g, STEER_CMD_MAX_AGE_NS, g->d_steer_cmd), &t) && cs.valid) {
+            memset(&m, 0, sizeof m);
+            double a = fmax(-0.6, fmin(0.6, cs.angle_rad));
+            sset(g->d_steer_cmd, &m, "ANGLE", a);
+            sset(g->d_steer_cmd, &m, "RATE_LIMIT", fmin(2.0, g->vp.steer_rate_max_rad_s));
+            tx(g, g->d_steer_cmd, &m);
+        }
+        struct cmd_trac ct;
+        if (fresh(&g->mb_cmd_trac, &ct, now, cmd_age(g, TRAC_CMD_MAX_AGE_NS, g->d_tb_cmd), &t) && ct.valid) {
+            memset(&m, 0, sizeof m);
+            if (g->cfg.traction == DBW_GW_TRACTION_SPEED) {
+                sset(g->d_speed_cmd, &m, "SPEED", fmax(0.0, fmin(5.0, ct.speed_sp_m_s)));
+                sset(g->d_speed_cmd, &m, "ACCEL_LIMIT", fmin(5.0, g->vp.accel_max_m_s2));
+                sset(g->d_speed_cmd, &m, "DECEL_LIMIT", fmin(5.0, g->vp.decel_max_m_s2));
+                tx(g, g->d_speed_cmd, &m);
+            } else {
+                sset(g->d_tb_cmd, &m, "THROTTLE", fmax(0.0, fmin(1.0, ct.throttle)));
+                sset(g->d_tb_cmd, &m, "BRAKE", fmax(0.0, fmin(1.0, ct.brake)));
+                tx(g, g->d_tb_cmd, &m);
+            }
+        }
+    }
+    if (k % 5 == 0) {
+        memset(&m, 0, sizeof m);
+        sset(g->d_hb, &m, "STATE", o->hb_state);
+        sset(g->d_hb, &m, "CONTROL_MODE", g->cfg.traction == DBW_GW_TRACTION_SPEED ? 1 : 2);
+        tx(g, g->d_hb, &m);
+        memset(&m, 0, sizeof m);
+        int active = o->mode == DBW_GW_SAFE_STOP && mp.fault != 0;
+        sset(g->d_fault, &m, "SOURCE", active ? fault_source(mp.fault) : 0);
+        sset(g->d_fault, &m, "SEVERITY", active ? 2 : 0);
+        sset(g->d_fault, &m, "CODE", active ? fault_code(mp.fault) : 0);
+        sset(g->d_fault, &m, "ACTIVE_COUNT", active ? 1 : 0);
+        tx(g, g->d_fault, &m);
+    }
+}
+
+static void *cantx_main(void *arg)
+{
+    struct dbw_gw *g = arg;
+    struct dbw_error e;
+    if (dbw_sched_adopt_thread(g->sched, DBW_TASK_CANTX, &e) != DBW_OK)
+        logq(&g->log_srv, 4, "cantx: %s (runs at normal priority)", e.msg);
+    uint32_t sent_seq = 0;
+    struct timespec next;
+    clock_gettime(CLOCK_MONOTONIC, &next);
+    for (uint64_t k = 0; atomic_load(&g->run); k++) {
+        next.tv_nsec += TX_PERIOD_NS;
+        while (next.tv_nsec >= DBW_NS_PER_S) {
+            next.tv_nsec -= DBW_NS_PER_S;
+            next.tv_sec++;
+        }
+        while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, NULL) == EINTR) {
+        }
+        dbw_time_ns rel = (dbw_time_ns)next.tv_sec * DBW_NS_PER_S + next.tv_nsec;
+        dbw_time_ns st = dbw_sched_now();
+        int64_t c0 = thread_cpu_ns();
+        cantx_cycle(g, st, k, &sent_seq);
+        dbw_sched_record_job(g->sched, DBW_TASK_CANTX, rel, st, dbw_sched_now(), thread_cpu_ns() - c0);
+    }
+    dbw_sched_release_thread();
+    return NULL;
+}
+
+/* ---- tau4 ------------------------------------------------------------------- */
+void dbw_gw_tau4_run(struct dbw_gw *g, dbw_time_ns now)
+{
+    struct rep_compass c;
+    struct rep_wheel w;
+    struct dbw_est_gps_fix fx;
+    dbw_time_ns t;
+    uint32_t ver;
+    if (dbw_mbox_latest_read(&g->mb_compass, &c, &t, NULL) == DBW_OK)
+        dbw_est_compass(&g->est, c.heading_deg, t);
+    if (dbw_mbox_latest_read(&g->mb_wheel, &w, &t, NULL) == DBW_OK)
+        dbw_est_wheel_speed(&g->est, 0.5 * (w.rl_m_s + w.rr_m_s), t);
+    if (dbw_mbox_latest_read(&g->mb_gps, &fx, &t, &ver) == DBW_OK && ver != g->gps_seen) {
+        g->gps_seen = ver;
+        struct dbw_error ge;
+        (void)dbw_est_gps(&g->est, &fx, now, &ge); /* rejections are counted in the estimate */
+    }
+    struct est_pub p;
+    memset(&p, 0, sizeof p);
+    struct dbw_error e;
+    e.msg[0] = 0;
+    dbw_status_t st = dbw_est_step(&g->est, now, &p.out, &e);
+    p.status = st;
+    if (st != DBW_OK)
+        snprintf(p.msg, sizeof p.msg, "%s", e.msg);
+    if (lk(g, DBW_RES_INTEG, true, NULL) == DBW_OK) {
+        g->integ.est = p.out;
+        g->integ.status = st;
+        lk(g, DBW_RES_INTEG, false, NULL);
+    }
+    dbw_mbox_latest_write(&g->mb_est, &p, now);
+}
+
+/* ---- tau1 ------------------------------------------------------------------- */
+static void take_pending_path(struct dbw_gw *g)
+{
+    if (atomic_load(&g->path_retired))
+        return; /* J3 has not freed the previous one yet: install at a later period */
+    struct ctl_path *np = atomic_exchange(&g->path_pending, NULL);
+    if (!np)
+        return;
+    ctl_kin_stage_set_path(g->kin, np);
+    atomic_store(&g->path_retired, g->path);
+    g->path = np;
+}
+
+void dbw_gw_tau1_run(struct dbw_gw *g, dbw_time_ns now)
+{
+    bool mok;
+    struct dbw_gw_mode_output mo = mode_out(g, now, &mok);
+    struct kin_pub kp;
+    memset(&kp, 0, sizeof kp);
+    struct res_integ in;
+    struct dbw_error e;
+    e.msg[0] = 0;
+    if (lk(g, DBW_RES_INTEG, true, &e) != DBW_OK)
+        return;
+    in = g->integ;
+    lk(g, DBW_RES_INTEG, false, NULL);
+    if (g->has_law) {
+        bool copied;
+        if (dbw_gw_law_fetch(&g->law, g->kin, &g->law_seen, &copied, NULL, &e) != DBW_OK)
+            kp.fails_consec = ++g->kin_fails;
+    }
+    int mode = mok ? (int)mo.mode : DBW_GW_IDLE;
+    if (mode == DBW_GW_STARTING && g->tau1_prev_mode != DBW_GW_STARTING) {
+        take_pending_path(g);
+        struct rep_steer rs;
+        double a = fresh(&g->mb_steer, &rs, now, timeout_of(g->d_steer), NULL) ? rs.actual_rad : 0.0;
+        ctl_kin_stage_reset(g->kin, a);
+        g->kin_fails = 0;
+    } else if (mode == DBW_GW_IDLE) {
+        take_pending_path(g);
+    }
+    g->tau1_prev_mode = mode;
+
+    struct rep_crash cr;
+    bool crash_ok = fresh(&g->mb_crash, &cr, now, timeout_of(g->d_crash), NULL);
+    kp.obstacle = !crash_ok || cr.obstacle; /* a silent crash sensor counts as an obstacle */
+    kp.obstacle_dist_m = crash_ok ? cr.dist_m : 0.0;
+    struct rep_steer rs;
+    bool steer_ok = fresh(&g->mb_steer, &rs, now, timeout_of(g->d_steer), NULL);
+    bool est_ok = in.status == DBW_OK && now - in.est.t_ns <= (int64_t)(g->cfg.estimate_timeout_s * 1e9) + grace(g);
+    if (mo.follow && est_ok) {
+        double delta = steer_ok ? rs.actual_rad : 0.0;
+        double vf = fmax(0.0, in.est.speed_m_s / cos(delta));
+        struct ctl_kin_input ki = {ts(g, now), {in.est.x_m, in.est.y_m, in.est.theta_rad}, vf,
+                                   steer_ok, delta};
+        static struct ctl_kin_output ko; /* only tau1 runs this body (single thread) */
+        dbw_status_t ks = ctl_kin_stage_step(g->kin, &ki, &ko, &e);
+        kp.s_m = ko.s_m;
+        kp.at_end = ko.at_end;
+        kp.lateral_m = ko.lateral_err_m;
+        kp.heading_err_rad = ko.heading_err_rad;
+        kp.steer_cmd_rad = ko.steer_cmd_rad;
+        if (ks == DBW_OK) {
+            g->kin_fails = 0;
+            kp.valid = 1;
+            if (lk(g, DBW_RES_HORIZON, true, NULL) == DBW_OK) {
+                g->horizon.valid = 1;
+                g->horizon.t_ns = now;
+                g->horizon.kin_cmd_rad = ko.steer_cmd_rad;
+                g->horizon.hz = ko.horizon;
+                lk(g, DBW_RES_HORIZON, false, NULL);
+            }
+            if (ko.needs_redesign && g->has_law && g->started) {
+                double v = fmax(vf, g->cfg.speed_min_m_s);
+                uint64_t bits;
+                memcpy(&bits, &v, sizeof bits);
+                atomic_store(&g->j2_speed_bits, bits);
+                (void)dbw_sched_post(g->sched, DBW_TASK_J2, NULL); /* AGAIN: already pending */
+            }
+        } else {
+            kp.fails_consec = ++g->kin_fails;
+            snprintf(kp.fail_msg, sizeof kp.fail_msg, "%s", e.msg);
+        }
+        uint64_t n = atomic_load(&g->ring_n);
+        struct sample *s = &g->ring[n % g->ring_cap];
+        *s = (struct sample){ts(g, now), in.est.x_m, in.est.y_m, in.est.theta_rad, in.est.speed_m_s,
+                             ko.steer_cmd_rad, steer_ok ? rs.actual_rad : NAN, ko.lateral_err_m,
+                             ko.heading_err_rad, mode};
+        atomic_store(&g->ring_n, n + 1);
+        atomic_store(&g->run_log_dirty, 1);
+    } else if (!est_ok && mo.follow) {
+        kp.fails_consec = g->kin_fails; /* the supervisor faults on the estimate itself */
+    }
+    dbw_mbox_latest_write(&g->mb_kin, &kp, now);
+}
+
+/* ---- tau8 ------------------------------------------------------------------- */
+void dbw_gw_tau8_run(struct dbw_gw *g, dbw_time_ns now)
+{
+    bool mok;
+    struct dbw_gw_mode_output mo = mode_out(g, now, &mok);
+    static struct res_horizon h; /* tau8's own copy (single thread) */
+    if (lk(g, DBW_RES_HORIZON, true, NULL) != DBW_OK)
+        return;
+    h = g->horizon;
+    lk(g, DBW_RES_HORIZON, false, NULL);
+    if (g->has_law && lk(g, DBW_RES_MODEL, true, NULL) == DBW_OK) {
+        g->tau8_law_version = g->law.version; /* which law the horizon came from (telemetry) */
+        lk(g, DBW_RES_MODEL, false, NULL);
+    }
+    struct rep_steer rs;
+    bool steer_ok = fresh(&g->mb_steer, &rs, now, timeout_of(g->d_steer), NULL);
+    struct est_pub ep;
+    bool est_ok = fresh(&g->mb_est, &ep, now, (int64_t)(g->cfg.estimate_timeout_s * 1e9) + grace(g), NULL) &&
+                  ep.status == DBW_OK;
+    struct cmd_steer c = {0, 0.0};
+    bool hz_ok = h.valid && now - h.t_ns <= (int64_t)(g->cfg.horizon_timeout_s * 1e9) + grace(g);
+    if (mok && mo.follow && hz_ok && est_ok) {
+        if (!g->tau8_prev_follow)
+            ctl_dyn_stage_reset(g->dyn, steer_ok ? rs.actual_rad : h.kin_cmd_rad);
+        struct ctl_dyn_stage_input di = {ts(g, now), ep.out.speed_m_s, 0.0, ep.out.yaw_rate_rad_s,
+                                         &h.hz, h.kin_cmd_rad};
+        struct ctl_dyn_stage_output dout;
+        (void)ctl_dyn_stage_step(g->dyn, &di, &dout, NULL); /* a failure passes the kinematic command */
+        c.valid = 1;
+        c.angle_rad = dout.steer_cmd_rad;
+        g->tau8_prev_follow = 1;
+    } else {
+        g->tau8_prev_follow = 0;
+        if (mok && mo.actuate && steer_ok) { /* hold the wheels where they are */
+            c.valid = 1;
+            c.angle_rad = rs.actual_rad;
+        }
+    }
+    dbw_mbox_latest_write(&g->mb_cmd_steer, &c, now);
+}
+
+/* ---- tau9 ------------------------------------------------------------------- */
+void dbw_gw_tau9_run(struct dbw_gw *g, dbw_time_ns now)
+{
+    bool mok;
+    struct dbw_gw_mode_output mo = mode_out(g, now, &mok);
+    if (g->has_law && lk(g, DBW_RES_MODEL, true, NULL) == DBW_OK) {
+        lk(g, DBW_RES_MODEL, false, NULL); /* declared use: the speed law shares the model memory */
+    }
+    struct rep_trac rt;
+    bool trac_ok = fresh(&g->mb_trac, &rt, now, timeout_of(g->d_trac), NULL);
+    struct kin_pub kp;
+    bool kin_ok = fresh(&g->mb_kin, &kp, now, 2 * dbw_task_table.tasks[DBW_TASK_TAU1].period_ns + grace(g), NULL);
+    struct rep_crash cr;
+    bool crash_ok = fresh(&g->mb_crash, &cr, now, timeout_of(g->d_crash), NULL);
+    struct cmd_trac c = {0, 0, 0, 0};
+    if (mok && mo.actuate && trac_ok) {
+        if (!g->tau9_prev_actuate)
+            ctl_speed_reset(&g->spd.speed, rt.speed_m_s);
+        bool obstacle = !crash_ok || cr.obstacle;
+        struct ctl_spd_stage_input si = {ts(g, now),
+                                         mo.stop ? 0.0 : g->cfg.speed_m_s,
+                                         rt.speed_m_s,
+                                         mo.follow ? g->path : NULL,
+                                         kin_ok ? kp.s_m : 0.0,
+                                         mo.follow && kin_ok && kp.at_end,
+                                         obstacle,
+                                         crash_ok && cr.obstacle ? cr.dist_m : 0.0};
+        struct ctl_speed_output so;
+        if (ctl_spd_stage_step(&g->spd, &si, &so, NULL) == DBW_OK) {
+            c = (struct cmd_trac){1, so.throttle, so.brake, so.v_ref_m_s};
+        }
+        g->tau9_prev_actuate = 1;
+    } else {
+        g->tau9_prev_actuate = 0;
+    }
+    dbw_mbox_latest_write(&g->mb_cmd_trac, &c, now);
+}
+
+/* ---- supervisor ------------------------------------------------------------------ */
+static void log_change(struct dbw_gw *g)
+{
+    int prio = g->modem.mode == DBW_GW_SAFE_STOP ? 3 : 5;
+    logq(&g->log_sup, prio, "mode %s: %s", dbw_gw_mode_name(g->modem.mode), g->modem.why);
+}
+
+static void sup_fault(struct dbw_gw *g, dbw_time_ns now, enum dbw_gw_fault f, const char *text)
+{
+    if (dbw_gw_mode_fault(&g->modem, now, f, text))
+        log_change(g);
+}
+
+void dbw_gw_supervisor_run(struct dbw_gw *g, dbw_time_ns now)
+{
+    struct dbw_error e;
+    int ev;
+    while (dbw_mbox_fifo_pop(&g->ev, &ev) == DBW_OK) {
+        dbw_status_t st;
+        if (ev == EV_START) {
+            bool have_path = g->cfg.path_file[0] != 0;
+            st = dbw_gw_mode_start(&g->modem, now, have_path, &e);
+        } else {
+            st = dbw_gw_mode_stop(&g->modem, now, DBW_GW_REASON_OPERATOR, &e);
+        }
+        if (st == DBW_OK)
+            log_change(g);
+        else
+            logq(&g->log_sup, 4, "%s", e.msg);
+    }
+    struct rep_steer rs;
+    struct rep_trac rt;
+    bool s_ok = fresh(&g->mb_steer, &rs, now, timeout_of(g->d_steer), NULL);
+    bool t_ok = fresh(&g->mb_trac, &rt, now, timeout_of(g->d_trac), NULL);
+    struct est_pub ep;
+    bool ep_ok = fresh(&g->mb_est, &ep, now, 5 * dbw_task_table.tasks[DBW_TASK_TAU4].period_ns + grace(g), NULL);
+    struct kin_pub kp;
+    bool kp_ok = fresh(&g->mb_kin, &kp, now, 3 * dbw_task_table.tasks[DBW_TASK_TAU1].period_ns + grace(g), NULL);
+    struct rep_crash cr;
+    bool c_ok = fresh(&g->mb_crash, &cr, now, timeout_of(g->d_crash), NULL);
+
+    int m = g->modem.mode;
+    bool active = m == DBW_GW_STARTING || m == DBW_GW_RUNNING || m == DBW_GW_STOPPING;
+    char why[200];
+    if (ep_ok && ep.out.dead_reckoning != g->sup_dr && ep.out.initialised) {
+        g->sup_dr = ep.out.dead_reckoning;
+        logq(&g->log_sup, g->sup_dr ? 4 : 5,
+             g->sup_dr ? "GPS fixes missing for %.2f s: dead reckoning (bound %.2f s)"
+                       : "GPS fixes back (age %.2f s): position corrected",
+             ep.out.gps_age_s, g->cfg.est.gps_timeout_s);
+    }
+    if (active) {
+        if (!ep_ok) {
+            sup_fault(g, now, DBW_GW_FAULT_ESTIMATE, "tau4 has not published an estimate recently");
+        } else if (ep.status != DBW_OK) {
+            enum dbw_gw_fault f = DBW_GW_FAULT_ESTIMATE;
+            if (ep.status == DBW_E_TIMEOUT)
+                f = ep.out.gps_lost ? DBW_GW_FAULT_GPS_LOST : DBW_GW_FAULT_SENSOR_TIMEOUT;
+            sup_fault(g, now, f, ep.msg);
+        }
+        if (!c_ok)
+            sup_fault(g, now, DBW_GW_FAULT_SENSOR_TIMEOUT, "CRASH_SENSOR_REPORT older than its timeout");
+        if (kp_ok && kp.fails_consec >= (uint32_t)g->cfg.control_fail_limit) {
+            snprintf(why, sizeof why, "%u consecutive tau1 failures: %s", kp.fails_consec, kp.fail_msg);
+            sup_fault(g, now, DBW_GW_FAULT_CONTROL, why);
+        }
+        if (atomic_load(&g->bus_off) && !g->sup_bus_off_seen) {
+            g->sup_bus_off_seen = true;
+            sup_fault(g, now, DBW_GW_FAULT_BUS_OFF, "CAN controller bus-off");
+        }
+    }
+    struct dbw_sched_fault sf;
+    if (g->started && !g->sup_sched_fault_seen && dbw_sched_fault(g->sched, &sf)) {
+        /* sticky in the scheduler: logged once; acted on when it happens while driving */
+        g->sup_sched_fault_seen = true;
+        logq(&g->log_sup, 3, "scheduler fault: %s", sf.msg);
+        if (active)
+            sup_fault(g, now,
+                      sf.kind == DBW_SCHED_FAULT_HARD_MISS ? DBW_GW_FAULT_DEADLINE : DBW_GW_FAULT_INTERNAL,
+                      sf.msg);
+    }
+    /* the hard-miss policy while driving, from the live counters (the sticky
+     * fault above is only the first one since start) */
+    if (g->started && active && g->cfg.hard_miss_limit > 0) {
+        for (unsigned i = 0; i < dbw_task_table.n_tasks; i++) {
+            const struct dbw_task_desc *d = &dbw_task_table.tasks[i];
+            struct dbw_task_stats_summary su;
+            if (d->kind != DBW_TASK_PERIODIC || !d->hard ||
+                dbw_sched_stats_read(g->sched, i, &su, NULL) != DBW_OK)
+                continue;
+            if (su.consecutive_misses >= (uint32_t)g->cfg.hard_miss_limit) {
+                snprintf(why, sizeof why, "%s missed %u consecutive deadlines (%lld us)", d->name,
+                         su.consecutive_misses, (long long)(d->deadline_ns / 1000));
+                sup_fault(g, now, DBW_GW_FAULT_DEADLINE, why);
+                break;
+            }
+        }
+    }
+    struct dbw_gw_mode_input mi = {now,
+                                   s_ok && t_ok,
+                                   s_ok && rs.enabled,
+                                   t_ok && rt.enabled,
+                                   s_ok && rs.override,
+                                   t_ok && rt.override,
+                                   s_ok && rs.fault,
+                                   t_ok && rt.fault,
+                                   t_ok,
+                                   t_ok ? rt.speed_m_s : NAN,
+                                   kp_ok && kp.valid && kp.at_end};
+    struct mode_pub mp;
+    if (dbw_gw_mode_step(&g->modem, &mi, &mp.out))
+        log_change(g);
+    mp.fault = g->modem.mode == DBW_GW_SAFE_STOP ? (int)g->modem.fault : 0;
+    dbw_mbox_latest_write(&g->mb_mode, &mp, now);
+    atomic_store(&g->mode_now, (int)g->modem.mode);
+    int quiet = g->modem.mode == DBW_GW_IDLE || (g->modem.mode == DBW_GW_SAFE_STOP && g->modem.phase == 1);
+    atomic_store(&g->quiet, quiet);
+    if (g->started) {
+        dbw_sched_set_stopped(g->sched, quiet);
+        if (quiet && !g->sup_prev_quiet && g->cfg.run_log[0] && atomic_load(&g->run_log_dirty))
+            (void)dbw_sched_post(g->sched, DBW_TASK_J5, NULL);
+    }
+    g->sup_prev_quiet = quiet;
+
+    /* watchdog: every periodic task ran since the last ping */
+    bool progress = true;
+    if (g->started) {
+        for (unsigned i = 0; i < dbw_task_table.n_tasks; i++) {
+            if (dbw_task_table.tasks[i].kind != DBW_TASK_PERIODIC || i == DBW_TASK_SUPERVISOR)
+                continue;
+            struct dbw_task_stats_summary su;
+            if (dbw_sched_stats_read(g->sched, i, &su, NULL) != DBW_OK || su.jobs == g->sup_jobs[i])
+                progress = false;
+            else
+                g->sup_jobs[i] = su.jobs;
+        }
+    }
+    if (progress)
+        sd_notify(0, "WATCHDOG=1");
+    if (g->sup_ticks++ % 10 == 0 || mp.out.mode != DBW_GW_IDLE)
+        sd_notifyf(0, "STATUS=%s%s%s, est %s", dbw_gw_mode_name(g->modem.mode),
+                   g->modem.mode == DBW_GW_SAFE_STOP ? " " : "",
+                   g->modem.mode == DBW_GW_SAFE_STOP ? dbw_gw_fault_name(g->modem.fault) : "",
+                   ep_ok ? (ep.status == DBW_OK ? (ep.out.dead_reckoning ? "dead-reckoning" : "ok") : "invalid")
+                         : "none");
+}
+
+/* ---- aperiodic jobs ------------------------------------------------------------------ */
+static void j2_body(void *ctx, const struct dbw_sched_activation *a)
+{
+    (void)a;
+    struct dbw_gw *g = ctx;
+    uint64_t bits = atomic_load(&g->j2_speed_bits);
+    double v;
+    memcpy(&v, &bits, sizeof v);
+    struct dbw_error e;
+    if (dbw_gw_law_redesign(&g->law, v, &e) != DBW_OK)
+        logq(&g->log_srv, 4, "J2: redesign for %.3f m/s failed: %s", v, e.msg);
+    else if (g->law.designs <= 3 || g->law.designs % 50 == 0)
+        logq(&g->log_srv, 7, "J2: law %llu designed for %.3f m/s", (unsigned long long)g->law.version, v);
+}
+
+static void j3_body(void *ctx, const struct dbw_sched_activation *a)
+{
+    (void)a;
+    struct dbw_gw *g = ctx;
+    struct ctl_path *old = atomic_exchange(&g->path_retired, NULL);
+    ctl_path_destroy(old);
+    if (!g->cfg.path_file[0]) {
+        logq(&g->log_srv, 4, "J3: no [path] file configured, nothing to reload");
+        return;
+    }
+    struct ctl_path *p = NULL;
+    size_t n = 0;
+    struct dbw_error e;
+    if (load_path(g, g->path_path, &p, &n, &e) != DBW_OK) {
+        logq(&g->log_srv, 3, "J3: path refused, the old one stays: %s", e.msg);
+        return;
+    }
+    struct ctl_path *prev = atomic_exchange(&g->path_pending, p);
+    ctl_path_destroy(prev);
+    logq(&g->log_srv, 5, "J3: path %s: %zu points, %.2f m (installed by tau1 while stopped)",
+         g->path_path, n, ctl_path_length_m(p));
+}
+
+static void write_run_log(struct dbw_gw *g, struct dbw_mbox_fifo *q)
+{
+    if (!g->cfg.run_log[0])
+        return;
+    char path[2 * DBW_GW_FILE_MAX];
+    snprintf(path, sizeof path, "%s", g->cfg.run_log);
+    FILE *f = fopen(path, "w");
+    if (!f) {
+        logq(q, 3, "J5: run log %s: %s", path, strerror(errno));
+        return;
+    }
+    uint64_t n = atomic_load(&g->ring_n);
+    uint64_t first = n > g->ring_cap ? n - g->ring_cap : 0;
+    fprintf(f, "t_s,x_m,y_m,theta_rad,speed_m_s,steer_cmd_rad,steer_rad,lateral_err_m,heading_err_rad,mode\n");
+    for (uint64_t i = first; i < n; i++) {
+        const struct sample *s = &g->ring[i % g->ring_cap];
+        fprintf(f, "%.3f,%.4f,%.4f,%.5f,%.4f,%.5f,%.5f,%.4f,%.5f,%s\n", s->t_s, s->x_m, s->y_m,
+                s->theta_rad, s->speed_m_s, s->steer_cmd_rad, s->steer_rad, s->lateral_m,
+                s->heading_err_rad, dbw_gw_mode_name((enum dbw_gw_mode)s->mode));
+    }
+    int bad = ferror(f);
+    bad |= fclose(f) != 0;
+    atomic_store(&g->run_log_dirty, 0);
+    logq(q, bad ? 3 : 6, "J5: run log %s: %llu samples%s", path, (unsigned long long)(n - first),
+         bad ? " (write error)" : "");
+}
+
+static void j5_body(void *ctx, const struct dbw_sched_activation *a)
+{
+    (void)a;
+    struct dbw_gw *g = ctx;
+    write_run_log(g, &g->log_srv);
+}
+
+static void j6_body(void *ctx, const struct dbw_sched_activation *a)
+{
+    (void)a;
+    struct dbw_gw *g = ctx;
+    int ev = EV_START;
+    if (dbw_mbox_fifo_push(&g->ev, &ev) != DBW_OK)
+        logq(&g->log_srv, 4, "J6: start dropped (event queue full)");
+}
+
+static void j7_body(void *ctx, const struct dbw_sched_activation *a)
+{
+    (void)a;
+    struct dbw_gw *g = ctx;
+    int ev = EV_STOP;
+    if (dbw_mbox_fifo_push(&g->ev, &ev) != DBW_OK)
+        logq(&g->log_srv, 4, "J7: stop dropped (event queue full)");
+}
+
+#define BODY(name, fn)                                                     \
+    static void name(void *ctx, const struct dbw_sched_activation *a)    \
+    {                                                                      \
+        fn(ctx, a->start_ns);                                              \
+    }
+BODY(b_tau4, dbw_gw_tau4_run)
+BODY(b_tau1, dbw_gw_tau1_run)
+BODY(b_tau8, dbw_gw_tau8_run)
+BODY(b_tau9, dbw_gw_tau9_run)
+BODY(b_sup, dbw_gw_supervisor_run)
+
+static void on_sched_fault(void *ctx, const struct dbw_sched_fault *f)
+{
+    (void)ctx;
+    (void)f; /* sticky in the scheduler; the supervisor reads it with dbw_sched_fault */
+}
+
+/* ---- start / stop ------------------------------------------------------------------ */
+dbw_status_t dbw_gw_start(struct dbw_gw *g, struct dbw_error *err)
+{
+    uint32_t ids[] = {g->d_steer->id, g->d_trac->id, g->d_wheel->id, g->d_crash->id,
+                      g->d_compass->id, g->d_lat->id, g->d_lon->id};
+    struct dbw_error e;
+    dbw_status_t st = dbw_can_port_open(&g->port, g->cfg.can_interface, ids, sizeof ids / sizeof ids[0], &e);
+    if (st != DBW_OK)
+        return dbw_error_set(err, st, "[can] interface: %s", e.msg);
+    g->efd = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+    if (g->efd < 0)
+        return dbw_error_set(err, DBW_E_IO, "eventfd: %s", strerror(errno));
+    struct dbw_sched_config sc;
+    dbw_sched_config_default(&sc);
+    sc.rt = (enum dbw_sched_rt)g->cfg.rt;
+    sc.cpu = g->cfg.cpu;
+    sc.hard_miss_limit = (unsigned)g->cfg.hard_miss_limit;
+    sc.on_fault = on_sched_fault;
+    sc.fault_ctx = g;
+    st = dbw_sched_create(&g->sched, &sc, &e);
+    if (st != DBW_OK)
+        return dbw_error_set(err, st, "scheduler: %s", e.msg);
+    struct {
+        unsigned t;
+        dbw_sched_body_fn fn;
+    } b[] = {{DBW_TASK_TAU4, b_tau4}, {DBW_TASK_TAU1, b_tau1}, {DBW_TASK_TAU8, b_tau8},
+             {DBW_TASK_TAU9, b_tau9}, {DBW_TASK_SUPERVISOR, b_sup}, {DBW_TASK_J2, j2_body},
+             {DBW_TASK_J3, j3_body}, {DBW_TASK_J5, j5_body}, {DBW_TASK_J6, j6_body},
+             {DBW_TASK_J7, j7_body}};
+    for (size_t i = 0; i < sizeof b / sizeof b[0]; i++) {
+        st = dbw_sched_bind(g->sched, b[i].t, b[i].fn, g, &e);
+        if (st != DBW_OK)
+            return dbw_error_set(err, st, "scheduler bind: %s", e.msg);
+    }
+    g->started = true; /* the bodies take their locks from here on */
+    atomic_store(&g->run, 1);
+    st = dbw_sched_start(g->sched, &e);
+    if (st != DBW_OK) {
+        g->started = false;
+        return dbw_error_set(err, st, "scheduler start: %s", e.msg);
+    }
+    if (!dbw_sched_is_rt(g->sched))
+        logq(&g->log_srv, 4, "degraded (no real-time guarantee): %s", dbw_sched_degraded_reason(g->sched));
+    else
+        logq(&g->log_srv, 6, "real-time: SCHED_FIFO, memory locked, CPU %d", dbw_sched_cpu(g->sched));
+    if (pthread_create(&g->th_rx, NULL, canrx_main, g) != 0)
+        return dbw_error_set(err, DBW_E_IO, "canrx thread: %s", strerror(errno));
+    g->th_rx_up = true;
+    if (pthread_create(&g->th_tx, NULL, cantx_main, g) != 0)
+        return dbw_error_set(err, DBW_E_IO, "cantx thread: %s", strerror(errno));
+    g->th_tx_up = true;
+    return DBW_OK;
+}
+
+dbw_status_t dbw_gw_request_start(struct dbw_gw *g, struct dbw_error *err)
+{
+    return dbw_sched_post(g->sched, DBW_TASK_J6, err);
+}
+
+dbw_status_t dbw_gw_request_stop(struct dbw_gw *g, struct dbw_error *err)
+{
+    return dbw_sched_post(g->sched, DBW_TASK_J7, err);
+}
+
+dbw_status_t dbw_gw_request_path_reload(struct dbw_gw *g, struct dbw_error *err)
+{
+    return dbw_sched_post(g->sched, DBW_TASK_J3, err);
+}
+
+static const char *prio_prefix(int p)
+{
+    static const char *const s[] = {"<0>", "<1>", "<2>", "<3>", "<4>", "<5>", "<6>", "<7>"};
+    return s[p < 0 ? 0 : p > 7 ? 7 : p];
+}
+
+int dbw_gw_drain_logs(struct dbw_gw *g, FILE *f)
+{
+    struct logline l;
+    int n = 0;
+    struct dbw_mbox_fifo *q[] = {&g->log_srv, &g->log_sup};
+    for (int i = 0; i < 2; i++)
+        while (dbw_mbox_fifo_pop(q[i], &l) == DBW_OK) {
+            fprintf(f, "%sdbw-gatewayd: %s\n", prio_prefix(l.prio), l.text);
+            n++;
+        }
+    if (n)
+        fflush(f);
+    return n;
+}
+
+int dbw_gw_mode_now(struct dbw_gw *g) { return atomic_load(&g->mode_now); }
+bool dbw_gw_is_quiet(struct dbw_gw *g) { return atomic_load(&g->quiet); }
+
+static void us(FILE *f, int64_t ns) { fprintf(f, " %8.1f", (double)ns / 1e3); }
+
+void dbw_gw_stop(struct dbw_gw *g, FILE *f)
+{
+    if (!g->started)
+        return;
+    atomic_store(&g->run, 0);
+    if (g->efd >= 0) {
+        uint64_t one = 1;
+        ssize_t w = write(g->efd, &one, sizeof one);
+        (void)w;
+    }
+    if (g->th_rx_up)
+        pthread_join(g->th_rx, NULL);
+    if (g->th_tx_up)
+        pthread_join(g->th_tx, NULL);
+    g->th_rx_up = g->th_tx_up = false;
+    dbw_sched_stop(g->sched);
+    g->started = false;
+    if (atomic_load(&g->run_log_dirty))
+        write_run_log(g, &g->log_srv);
+    if (!f)
+        return;
+    dbw_gw_drain_logs(g, f);
+    fprintf(f, "<6>dbw-gatewayd: task statistics (%s), times in us:\n",
+            dbw_sched_is_rt(g->sched) ? "SCHED_FIFO" : "degraded, SCHED_OTHER");
+    fprintf(f, "<6>dbw-gatewayd:   task           jobs exec_p50 exec_p99 exec_max resp_p50 "
+               "resp_p99 resp_max  budget deadline misses overruns\n");
+    for (unsigned i = 0; i < dbw_task_table.n_tasks; i++) {
+        struct dbw_task_stats_summary s;
+        if (dbw_sched_stats_read(g->sched, i, &s, NULL) != DBW_OK)
+            continue;
+        fprintf(f, "<6>dbw-gatewayd:   %-10s %8llu", dbw_task_table.tasks[i].name,
+                (unsigned long long)s.jobs);
+        us(f, s.exec_p50_ns);
+        us(f, s.exec_p99_ns);
+        us(f, s.exec_max_ns);
+        us(f, s.resp_p50_ns);
+        us(f, s.resp_p99_ns);
+        us(f, s.resp_max_ns);
+        us(f, s.budget_ns);
+        us(f, s.deadline_ns);
+        fprintf(f, " %6llu %8llu\n", (unsigned long long)s.misses, (unsigned long long)s.overruns);
+    }
+    struct dbw_can_port_stats ps = g->port.stats;
+    fprintf(f, "<6>dbw-gatewayd: CAN: rx %llu frames, tx %llu frames, tx dropped %llu, bus-off %llu; "
+               "law redesigns %llu (failures %llu); estimate: %u fixes accepted\n",
+            (unsigned long long)ps.rx_frames, (unsigned long long)ps.tx_frames,
+            (unsigned long long)ps.tx_nobufs, (unsigned long long)ps.bus_off,
+            (unsigned long long)g->law.designs, (unsigned long long)g->law.failures,
+            g->est.fixes_accepted);
+    fflush(f);
+}

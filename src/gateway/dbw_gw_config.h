@@ -1,0 +1,81 @@
+/* dbw_gw_config.h: the configuration file of dbw-gatewayd (INI via dbw_cfg).
+ *
+ * Sections (every key, its range and default: `dbw-gatewayd --config F
+ * --check-config` prints them; README "dbw-gatewayd"):
+ *   [can]         interface
+ *   [vehicle]     file (the vehicle file, required)
+ *   [path]        file (CSV x,y[,speed]; optional initial path, "" = none)
+ *   [run]         autostart speed_m_s run_log run_log_samples
+ *   [control]     controller cascade constrained delay_comp traction kin_sample_s dyn_sample_s
+ *                 redesign_tol_m_s speed_min_m_s n2_y n2_theta nu q_y q_theta r
+ *                 ld0_m k_lat ld_min_m ld_max_m essp_n2 essp_nu essp_r
+ *   [estimation]  DBW_EST_CFG_KEYS (estimation/dbw_est_cfg.h)
+ *   [supervisor]  safe_default_s enable_timeout_s stop_timeout_s standstill_m_s
+ *                 horizon_timeout_s estimate_timeout_s input_grace_s control_fail_limit
+ *   [schedule]    rt (auto|off|require) cpu hard_miss_limit
+ *   [dds]         enabled domain security lost_console (stop|continue)
+ * Relative file names are resolved against the config file's directory.
+ * Unknown sections/keys, bad or out-of-range values: FILE:LINE reasons. */
+#ifndef DBW_GW_CONFIG_H
+#define DBW_GW_CONFIG_H
+
+#include <stdbool.h>
+
+#include "common/dbw_status.h"
+#include "config/dbw_cfg.h"
+#include "control/ctl.h"
+#include "estimation/dbw_est.h"
+
+#define DBW_GW_FILE_MAX 256
+
+enum dbw_gw_traction { DBW_GW_TRACTION_THROTTLE_BRAKE = 0, DBW_GW_TRACTION_SPEED = 1 };
+enum dbw_gw_lost_console { DBW_GW_LOST_STOP = 0, DBW_GW_LOST_CONTINUE = 1 };
+
+struct dbw_gw_config {
+    char can_interface[16];
+    char vehicle_file[DBW_GW_FILE_MAX];
+    char path_file[DBW_GW_FILE_MAX];
+    bool autostart;
+    double speed_m_s;
+    char run_log[DBW_GW_FILE_MAX];
+    int run_log_samples;
+    int controller;               /* enum ctl_loop_controller */
+    bool cascade, constrained, delay_comp;
+    int traction;                 /* enum dbw_gw_traction */
+    double kin_sample_s, dyn_sample_s, redesign_tol_m_s, speed_min_m_s;
+    int n2_y, n2_theta, nu;
+    double q_y, q_theta, r;
+    double ld0_m, k_lat, ld_min_m, ld_max_m;
+    int essp_n2, essp_nu;
+    double essp_r;
+    struct dbw_est_config est;
+    double safe_default_s, enable_timeout_s, stop_timeout_s, standstill_m_s;
+    double horizon_timeout_s, estimate_timeout_s, input_grace_s;
+    int control_fail_limit;
+    int rt;                       /* enum dbw_sched_rt */
+    int cpu;
+    int hard_miss_limit;
+    bool dds_enabled;
+    int dds_domain;
+    bool dds_security;
+    int lost_console;
+    /* not in the file: the directory of the file (for relative names) */
+    char dir[DBW_GW_FILE_MAX];
+};
+
+const struct dbw_cfg_schema *dbw_gw_config_schema(void);
+
+/* Defaults, then the file at path (dbw_cfg_load: FILE:LINE reasons). */
+dbw_status_t dbw_gw_config_load(const char *path, struct dbw_gw_config *c, struct dbw_error *err);
+/* --set section.key=value on a loaded config. */
+dbw_status_t dbw_gw_config_set(struct dbw_gw_config *c, const char *assignment,
+                               struct dbw_error *err);
+/* name resolved against c->dir when relative (out gets cap bytes). */
+void dbw_gw_config_resolve(const struct dbw_gw_config *c, const char *name, char *out, size_t cap);
+/* The loop configuration for vehicle vp with the task periods of the table
+ * (kin_period_s = tau1's, dyn = tau8's, speed = tau9's). */
+void dbw_gw_config_loop(const struct dbw_gw_config *c, const struct ctl_vehicle_params *vp,
+                        double kin_period_s, double dyn_period_s, double speed_period_s,
+                        struct ctl_loop_config *lc);
+
+#endif

@@ -1,0 +1,199 @@
+/* test_gw_config.c: dbw-gatewayd's configuration: bad files refused with
+ * FILE:LINE and a reason, unknown keys, ranges, --set, the shipped files. */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include <cmocka.h>
+
+#include "gateway/dbw_gw.h"
+#include "gateway/dbw_gw_config.h"
+
+static const char *base =
+    "[can]\ninterface = vcan0\n"
+    "[vehicle]\nfile = %s/src/control/params/minibaja.ini\n"
+    "[estimation]\ndatum_lat_deg = -30\ndatum_lon_deg = -51\nperiod_s = 0.02\n";
+
+static char tmpl[] = "/tmp/test_gw_config_XXXXXX";
+static char dir[64];
+static char cwd[160];
+
+static int setup(void **state)
+{
+    (void)state;
+    snprintf(dir, sizeof dir, "%s", tmpl);
+    assert_non_null(mkdtemp(dir));
+    assert_non_null(getcwd(cwd, sizeof cwd));
+    return 0;
+}
+
+static int teardown(void **state)
+{
+    (void)state;
+    char cmd[128];
+    snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
+    return system(cmd);
+}
+
+/* write base + extra to dir/name; returns the path in a static buffer */
+static const char *write_cfg(const char *name, const char *extra)
+{
+    static char p[256];
+    snprintf(p, sizeof p, "%s/%s", dir, name);
+    FILE *f = fopen(p, "w");
+    assert_non_null(f);
+    fprintf(f, base, cwd);
+    fputs(extra, f);
+    fclose(f);
+    return p;
+}
+
+static void minimal_config_loads_with_defaults(void **state)
+{
+    (void)state;
+    struct dbw_gw_config c;
+    struct dbw_error e;
+    assert_int_equal(dbw_gw_config_load(write_cfg("ok.ini", ""), &c, &e), DBW_OK);
+    assert_string_equal(c.can_interface, "vcan0");
+    assert_false(c.autostart);
+    assert_int_equal(c.traction, DBW_GW_TRACTION_THROTTLE_BRAKE);
+    assert_int_equal(c.hard_miss_limit, 3);
+    assert_int_equal(c.nu, 30);
+    assert_false(c.dds_enabled);
+    /* and the daemon builds from it (vehicle, stages, law, estimator) */
+    struct dbw_gw *g = NULL;
+    assert_int_equal(dbw_gw_create(&g, &c, &e), DBW_OK);
+    char buf[65536];
+    FILE *f = fmemopen(buf, sizeof buf, "w");
+    dbw_gw_describe(g, f);
+    fclose(f);
+    assert_non_null(strstr(buf, "verdict: SCHEDULABLE"));
+    assert_non_null(strstr(buf, "[estimation]"));
+    assert_non_null(strstr(buf, "path: none"));
+    dbw_gw_destroy(g);
+}
+
+static void expect_error(const char *extra, dbw_status_t st, const char *line, const char *text)
+{
+    struct dbw_gw_config c;
+    struct dbw_error e;
+    const char *p = write_cfg("bad.ini", extra);
+    assert_int_equal(dbw_gw_config_load(p, &c, &e), st);
+    if (line) {
+        char want[300];
+        snprintf(want, sizeof want, "%s:%s", p, line);
+        if (!strstr(e.msg, want))
+            fail_msg("'%s' lacks '%s'", e.msg, want);
+    }
+    if (!strstr(e.msg, text))
+        fail_msg("'%s' lacks '%s'", e.msg, text);
+}
+
+static void bad_files_are_refused_with_file_line_reason(void **state)
+{
+    (void)state;
+    /* the base has 8 lines: extras start at line 9 */
+    expect_error("[run]\nspeeed_m_s = 1\n", DBW_E_PARSE, "10", "speeed_m_s");
+    expect_error("[run]\nspeed_m_s = 9\n", DBW_E_RANGE, "10", "speed_m_s");
+    expect_error("[schedule]\nrt = sometimes\n", DBW_E_PARSE, "10", "rt");
+    expect_error("[control]\nnu = 0\n", DBW_E_RANGE, "10", "nu");
+    expect_error("[bogus]\nx = 1\n", DBW_E_PARSE, "9", "bogus");
+    expect_error("[estimation]\ndatum_lat_deg = 5\n", DBW_E_PARSE, "10", "duplicate");
+    expect_error("[estimation]\ngps_timeout_s = -1\n", DBW_E_RANGE, "10", "gps_timeout_s");
+    expect_error("[run]\nautostart = true\n", DBW_E_RANGE, NULL, "needs [path] file");
+    expect_error("[dds]\nenabled = true\n", DBW_E_RANGE, NULL, "not integrated");
+    expect_error("[control]\nld0_m = 10\n", DBW_E_RANGE, NULL, "ld_min_m <= ld0_m <= ld_max_m");
+}
+
+static void missing_required_key_and_file(void **state)
+{
+    (void)state;
+    struct dbw_gw_config c;
+    struct dbw_error e;
+    char p[256];
+    snprintf(p, sizeof p, "%s/novehicle.ini", dir);
+    FILE *f = fopen(p, "w");
+    fputs("[estimation]\ndatum_lat_deg = 1\ndatum_lon_deg = 2\n", f);
+    fclose(f);
+    assert_int_equal(dbw_gw_config_load(p, &c, &e), DBW_E_PARSE);
+    assert_non_null(strstr(e.msg, "[vehicle] file"));
+    assert_non_null(strstr(e.msg, "missing"));
+    assert_int_equal(dbw_gw_config_load("/nonexistent/x.ini", &c, &e), DBW_E_IO);
+}
+
+static void set_overrides_and_rejects(void **state)
+{
+    (void)state;
+    struct dbw_gw_config c;
+    struct dbw_error e;
+    assert_int_equal(dbw_gw_config_load(write_cfg("set.ini", ""), &c, &e), DBW_OK);
+    assert_int_equal(dbw_gw_config_set(&c, "control.traction=speed", &e), DBW_OK);
+    assert_int_equal(c.traction, DBW_GW_TRACTION_SPEED);
+    assert_int_equal(dbw_gw_config_set(&c, "run.speed_m_s=99", &e), DBW_E_RANGE);
+    assert_non_null(strstr(e.msg, "--set run.speed_m_s"));
+    assert_int_equal(dbw_gw_config_set(&c, "run.nope=1", &e), DBW_E_PARSE);
+}
+
+static void create_refuses_bad_vehicle_path_and_period(void **state)
+{
+    (void)state;
+    struct dbw_gw_config c;
+    struct dbw_error e;
+    struct dbw_gw *g;
+    assert_int_equal(dbw_gw_config_load(write_cfg("c.ini", "[path]\nfile = nothere.csv\n"), &c, &e),
+                     DBW_OK);
+    assert_int_not_equal(dbw_gw_create(&g, &c, &e), DBW_OK);
+    assert_non_null(strstr(e.msg, "[path] file"));
+    assert_non_null(strstr(e.msg, "nothere.csv"));
+    assert_int_equal(dbw_gw_config_load(write_cfg("c.ini", "[control]\n"), &c, &e), DBW_OK);
+    c.est.period_s = 0.01;
+    assert_int_equal(dbw_gw_create(&g, &c, &e), DBW_E_RANGE);
+    assert_non_null(strstr(e.msg, "tau4 period"));
+    /* a bad CSV line is named with its line */
+    char p[256];
+    snprintf(p, sizeof p, "%s/bad.csv", dir);
+    FILE *f = fopen(p, "w");
+    fputs("x,y\n0,0\n1,zz\n", f);
+    fclose(f);
+    assert_int_equal(dbw_gw_config_load(write_cfg("c.ini", "[path]\nfile = bad.csv\n"), &c, &e), DBW_OK);
+    assert_int_not_equal(dbw_gw_create(&g, &c, &e), DBW_OK);
+    assert_non_null(strstr(e.msg, "bad.csv:3"));
+}
+
+static void shipped_configs_load(void **state)
+{
+    (void)state;
+    struct dbw_gw_config c;
+    struct dbw_error e;
+    assert_int_equal(dbw_gw_config_load("hil/gateway-vcan.ini", &c, &e), DBW_OK);
+    assert_true(c.autostart);
+    assert_string_equal(c.can_interface, "vcan0");
+    struct dbw_gw *g = NULL;
+    assert_int_equal(dbw_gw_create(&g, &c, &e), DBW_OK);
+    dbw_gw_destroy(g);
+    assert_int_equal(dbw_gw_config_load("src/gateway/dbw-gatewayd.ini", &c, &e), DBW_OK);
+    assert_false(c.autostart);
+    assert_false(c.dds_enabled);
+    /* the installed vehicle file path is substituted by make install; here the tree's */
+    snprintf(c.vehicle_file, sizeof c.vehicle_file, "%s/src/control/params/minibaja.ini", cwd);
+    assert_int_equal(dbw_gw_create(&g, &c, &e), DBW_OK);
+    dbw_gw_destroy(g);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(minimal_config_loads_with_defaults),
+        cmocka_unit_test(bad_files_are_refused_with_file_line_reason),
+        cmocka_unit_test(missing_required_key_and_file),
+        cmocka_unit_test(set_overrides_and_rejects),
+        cmocka_unit_test(create_refuses_bad_vehicle_path_and_period),
+        cmocka_unit_test(shipped_configs_load),
+    };
+    return cmocka_run_group_tests(tests, setup, teardown);
+}

@@ -1,0 +1,246 @@
+/* test_gw_mode.c: the mode machine of dbw-gatewayd (pure). */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "gateway/dbw_gw_mode.h"
+
+#define MS DBW_NS_PER_MS
+
+static struct dbw_gw_mode_input plc(dbw_time_ns now, bool enabled, double speed)
+{
+    struct dbw_gw_mode_input in;
+    memset(&in, 0, sizeof in);
+    in.now = now;
+    in.reports_fresh = true;
+    in.steer_enabled = in.trac_enabled = enabled;
+    in.speed_known = true;
+    in.speed_m_s = speed;
+    return in;
+}
+
+/* IDLE -> STARTING -> RUNNING with the handshake; returns the time */
+static dbw_time_ns to_running(struct dbw_gw_modem *m)
+{
+    struct dbw_gw_mode_output o;
+    struct dbw_error e;
+    dbw_gw_mode_init(m, NULL, 0);
+    assert_int_equal(dbw_gw_mode_start(m, 0, true, &e), DBW_OK);
+    dbw_gw_mode_step(m, &(struct dbw_gw_mode_input){.now = 0}, &o);
+    /* safe default phase: DISABLE with safe commands, no following */
+    assert_int_equal(o.mode, DBW_GW_STARTING);
+    assert_int_equal(o.request, DBW_GW_REQ_DISABLE);
+    assert_true(o.actuate);
+    assert_false(o.follow);
+    assert_true(o.stop);
+    uint32_t seq0 = o.enable_seq;
+    struct dbw_gw_mode_input in = plc(100 * MS, false, 0);
+    dbw_gw_mode_step(m, &in, &o);
+    assert_int_equal(o.request, DBW_GW_REQ_ENABLE);
+    assert_int_equal(o.enable_seq, seq0 + 1); /* exactly one edge */
+    in = plc(200 * MS, true, 0);
+    assert_true(dbw_gw_mode_step(m, &in, &o));
+    assert_int_equal(o.mode, DBW_GW_RUNNING);
+    assert_true(o.follow);
+    assert_false(o.stop);
+    assert_int_equal(o.request, DBW_GW_REQ_NONE);
+    return 200 * MS;
+}
+
+static void start_refused_without_path_or_when_not_idle(void **state)
+{
+    (void)state;
+    struct dbw_gw_modem m;
+    struct dbw_error e;
+    dbw_gw_mode_init(&m, NULL, 0);
+    assert_int_equal(dbw_gw_mode_start(&m, 0, false, &e), DBW_E_STATE);
+    assert_non_null(strstr(e.msg, "no path"));
+    assert_int_equal(m.mode, DBW_GW_IDLE);
+    to_running(&m);
+    assert_int_equal(dbw_gw_mode_start(&m, 0, true, &e), DBW_E_STATE);
+    assert_non_null(strstr(e.msg, "RUNNING"));
+}
+
+static void handshake_then_stop_to_idle_with_disable(void **state)
+{
+    (void)state;
+    struct dbw_gw_modem m;
+    struct dbw_gw_mode_output o;
+    struct dbw_error e;
+    dbw_time_ns t = to_running(&m);
+    assert_int_equal(dbw_gw_mode_stop(&m, t, DBW_GW_REASON_OPERATOR, &e), DBW_OK);
+    struct dbw_gw_mode_input in = plc(t + 100 * MS, true, 0.8);
+    dbw_gw_mode_step(&m, &in, &o);
+    assert_int_equal(o.mode, DBW_GW_STOPPING);
+    assert_true(o.stop);
+    assert_true(o.actuate);
+    in = plc(t + 2000 * MS, true, 0.01);
+    assert_true(dbw_gw_mode_step(&m, &in, &o));
+    assert_int_equal(o.mode, DBW_GW_IDLE);
+    assert_int_equal(o.request, DBW_GW_REQ_DISABLE);
+    assert_int_equal(o.reason, DBW_GW_REASON_OPERATOR);
+    assert_false(o.actuate);
+    /* idle again: nothing to stop */
+    assert_int_equal(dbw_gw_mode_stop(&m, t, DBW_GW_REASON_OPERATOR, &e), DBW_E_STATE);
+}
+
+static void path_end_brings_a_controlled_stop(void **state)
+{
+    (void)state;
+    struct dbw_gw_modem m;
+    struct dbw_gw_mode_output o;
+    dbw_time_ns t = to_running(&m);
+    struct dbw_gw_mode_input in = plc(t + 100 * MS, true, 1.0);
+    in.at_end = true;
+    assert_true(dbw_gw_mode_step(&m, &in, &o));
+    assert_int_equal(o.mode, DBW_GW_STOPPING);
+    assert_int_equal(m.stop_reason, DBW_GW_REASON_PATH_COMPLETE);
+    in = plc(t + 3000 * MS, true, 0.0);
+    dbw_gw_mode_step(&m, &in, &o);
+    assert_int_equal(o.mode, DBW_GW_IDLE);
+    assert_int_equal(o.reason, DBW_GW_REASON_PATH_COMPLETE);
+}
+
+static void enable_timeout_is_a_fault(void **state)
+{
+    (void)state;
+    struct dbw_gw_modem m;
+    struct dbw_gw_mode_output o;
+    struct dbw_error e;
+    dbw_gw_mode_init(&m, NULL, 0);
+    dbw_gw_mode_start(&m, 0, true, &e);
+    struct dbw_gw_mode_input in = plc(100 * MS, false, 0);
+    dbw_gw_mode_step(&m, &in, &o);
+    in.steer_enabled = true; /* traction never engages */
+    in.now = 400 * MS;
+    dbw_gw_mode_step(&m, &in, &o);
+    assert_int_equal(o.mode, DBW_GW_STARTING);
+    in.now = 700 * MS;
+    assert_true(dbw_gw_mode_step(&m, &in, &o));
+    assert_int_equal(o.mode, DBW_GW_SAFE_STOP);
+    assert_int_equal(m.fault, DBW_GW_FAULT_ENABLE_TIMEOUT);
+    assert_non_null(strstr(m.why, "traction disabled"));
+}
+
+static void plc_events_give_safe_stop_with_reason(void **state)
+{
+    (void)state;
+    struct {
+        int what;
+        enum dbw_gw_fault want;
+        const char *text;
+    } cases[] = {
+        {0, DBW_GW_FAULT_PLC_OVERRIDE, "override on the steering"},
+        {1, DBW_GW_FAULT_PLC_FAULT, "traction PLC reports a fault"},
+        {2, DBW_GW_FAULT_PLC_DISENGAGED, "steering PLC disengaged"},
+        {3, DBW_GW_FAULT_PLC_REPORT, "older than its timeout"},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        struct dbw_gw_modem m;
+        struct dbw_gw_mode_output o;
+        dbw_time_ns t = to_running(&m);
+        struct dbw_gw_mode_input in = plc(t + 100 * MS, true, 1.0);
+        if (cases[i].what == 0)
+            in.steer_override = true;
+        else if (cases[i].what == 1)
+            in.trac_fault = true;
+        else if (cases[i].what == 2)
+            in.steer_enabled = false;
+        else
+            in.reports_fresh = false;
+        assert_true(dbw_gw_mode_step(&m, &in, &o));
+        assert_int_equal(o.mode, DBW_GW_SAFE_STOP);
+        assert_int_equal(m.fault, cases[i].want);
+        assert_non_null(strstr(m.why, cases[i].text));
+        assert_true(o.actuate); /* brake to a stop while the data allows */
+        assert_true(o.stop);
+        assert_false(o.follow);
+        assert_int_equal(o.hb_state, 3);
+    }
+}
+
+static void daemon_fault_then_stop_then_disable_latched(void **state)
+{
+    (void)state;
+    struct dbw_gw_modem m;
+    struct dbw_gw_mode_output o;
+    struct dbw_error e;
+    dbw_time_ns t = to_running(&m);
+    assert_true(dbw_gw_mode_fault(&m, t, DBW_GW_FAULT_GPS_LOST, "gps lost for 2.1 s"));
+    assert_string_equal(dbw_gw_fault_name(m.fault), "gps_lost");
+    assert_non_null(strstr(m.why, "gps lost for 2.1 s"));
+    /* a second fault keeps the first reason */
+    assert_false(dbw_gw_mode_fault(&m, t, DBW_GW_FAULT_BUS_OFF, "x"));
+    assert_int_equal(m.fault, DBW_GW_FAULT_GPS_LOST);
+    assert_int_equal(dbw_gw_mode_reset(&m, t, &e), DBW_E_STATE); /* still moving */
+    struct dbw_gw_mode_input in = plc(t + 100 * MS, false, 0.5);
+    dbw_gw_mode_step(&m, &in, &o);
+    assert_int_equal(o.mode, DBW_GW_SAFE_STOP);
+    assert_true(o.actuate);
+    in = plc(t + 1500 * MS, false, 0.0);
+    assert_true(dbw_gw_mode_step(&m, &in, &o));
+    assert_false(o.actuate);
+    assert_int_equal(o.request, DBW_GW_REQ_DISABLE);
+    assert_int_equal(o.reason, DBW_GW_REASON_FAULT);
+    /* latched until reset; start refused meanwhile */
+    assert_int_equal(dbw_gw_mode_start(&m, t, true, &e), DBW_E_STATE);
+    assert_int_equal(dbw_gw_mode_reset(&m, t, &e), DBW_OK);
+    assert_int_equal(m.mode, DBW_GW_IDLE);
+    assert_int_equal(dbw_gw_mode_start(&m, t, true, &e), DBW_OK);
+}
+
+static void safe_stop_with_unknown_speed_disables_at_once(void **state)
+{
+    (void)state;
+    struct dbw_gw_modem m;
+    struct dbw_gw_mode_output o;
+    dbw_time_ns t = to_running(&m);
+    dbw_gw_mode_fault(&m, t, DBW_GW_FAULT_BUS_OFF, "bus-off");
+    struct dbw_gw_mode_input in = plc(t + 100 * MS, false, NAN);
+    in.speed_known = false;
+    in.reports_fresh = false;
+    dbw_gw_mode_step(&m, &in, &o);
+    assert_false(o.actuate);
+    assert_int_equal(o.request, DBW_GW_REQ_DISABLE);
+    assert_non_null(strstr(m.why, "speed unknown"));
+}
+
+static void faults_in_idle_change_nothing(void **state)
+{
+    (void)state;
+    struct dbw_gw_modem m;
+    dbw_gw_mode_init(&m, NULL, 0);
+    assert_false(dbw_gw_mode_fault(&m, 0, DBW_GW_FAULT_SENSOR_TIMEOUT, "compass"));
+    assert_int_equal(m.mode, DBW_GW_IDLE);
+    struct dbw_gw_mode_config c;
+    struct dbw_error e;
+    dbw_gw_mode_config_default(&c);
+    assert_int_equal(dbw_gw_mode_config_check(&c, &e), DBW_OK);
+    c.enable_timeout_ns = 0;
+    assert_int_equal(dbw_gw_mode_config_check(&c, &e), DBW_E_RANGE);
+    assert_non_null(strstr(e.msg, "enable_timeout"));
+    for (int i = 0; i < DBW_GW_MODE_COUNT; i++)
+        assert_string_not_equal(dbw_gw_mode_name((enum dbw_gw_mode)i), "?");
+    for (int i = 0; i < DBW_GW_FAULT_COUNT; i++)
+        assert_string_not_equal(dbw_gw_fault_name((enum dbw_gw_fault)i), "?");
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(start_refused_without_path_or_when_not_idle),
+        cmocka_unit_test(handshake_then_stop_to_idle_with_disable),
+        cmocka_unit_test(path_end_brings_a_controlled_stop),
+        cmocka_unit_test(enable_timeout_is_a_fault),
+        cmocka_unit_test(plc_events_give_safe_stop_with_reason),
+        cmocka_unit_test(daemon_fault_then_stop_then_disable_latched),
+        cmocka_unit_test(safe_stop_with_unknown_speed_disables_at_once),
+        cmocka_unit_test(faults_in_idle_change_nothing),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
