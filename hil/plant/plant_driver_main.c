@@ -23,7 +23,10 @@
  *   fault         DISABLE -> ENABLE with fresh commands (the scenario holds a fault)
  *   stale         steering silent 300..1000, DISABLE -> ENABLE at 800 (stale);
  *                 steering again from 1000, DISABLE -> ENABLE at 1300 (control)
- *   step          speed mode 2 m/s; steering 0 then 0.3 rad at 3000; until 5500
+ *   step          speed mode 2 m/s (the scenario starts the car at 2 m/s); steering
+ *                 0 then 0.3 rad at 1000; until 3000
+ * t = 0 is the first report received from the emulator (it waits up to 20 s
+ * for one), so no script races the emulator's start-up.
  * Every script also prints stall_ms, the longest gap between two of its 1 ms
  * timer wake-ups (a loaded VM deschedules it; the tests retry a disturbed run).
  * Exit status: 0 ran (results printed), 1 runtime failure, 2 bad usage. */
@@ -119,7 +122,7 @@ static int t_event(const struct drv *dv)
 {
     switch (dv->sc) {
     case S_WATCHDOG: case S_CRC: case S_REPEAT: case S_DLC: case S_RANGE: return 1200;
-    case S_STEP: return 3000;
+    case S_STEP: return 1000;
     default: return 1000;
     }
 }
@@ -127,7 +130,7 @@ static int t_event(const struct drv *dv)
 static int t_end(const struct drv *dv)
 {
     switch (dv->sc) {
-    case S_STEP: return 5500;
+    case S_STEP: return 3000;
     case S_NOEDGE: case S_STALE: return 1800;
     default: return 1800;
     }
@@ -160,7 +163,7 @@ static void schedule(struct drv *dv, int t)
     if (sc == S_STALE && t >= 300 && t < 1000)
         steer_on = 0;
     if (sc == S_STEP)
-        angle = t < 3000 ? 0.0 : 0.3;
+        angle = t < 1000 ? 0.0 : 0.3;
     int bad = (sc == S_CRC || sc == S_REPEAT || sc == S_DLC || sc == S_RANGE) && t == 1200;
     if (steer_on) {
         if (bad) {
@@ -268,6 +271,26 @@ static int run_script(const char *ifname, enum script sc)
     int tfd = timerfd_create(CLOCK_MONOTONIC, 0);
     if (tfd < 0) {
         fprintf(stderr, "dbw-plant-driver: timerfd: %s\n", strerror(errno));
+        return 1;
+    }
+    /* wait for the emulator: its first report starts the script */
+    dbw_time_ns wait_until = mono_now() + 20 * DBW_NS_PER_S;
+    int up = 0;
+    while (!up && mono_now() < wait_until) {
+        struct can_frame f;
+        dbw_time_ns ts;
+        enum dbw_can_rx_kind kind;
+        if (dbw_can_port_recv(&dv.port, &f, &ts, &kind, NULL) == DBW_OK) {
+            up = kind == DBW_CAN_RX_DATA;
+        } else {
+            struct timespec nap = {0, 2000000};
+            nanosleep(&nap, NULL);
+        }
+    }
+    if (!up) {
+        fprintf(stderr, "dbw-plant-driver: no report from the emulator on %s within 20 s\n", ifname);
+        dbw_can_port_close(&dv.port);
+        close(tfd);
         return 1;
     }
     dv.t0 = mono_now();
@@ -464,39 +487,62 @@ static int analyze_step(int argc, char **argv)
     }
     int ct = col_index(line, "t_s"), cs = col_index(line, "steer_rad"),
         cp = col_index(line, "steer_setpoint_rad"), cu = col_index(line, "speed_m_s"),
-        cy = col_index(line, "yaw_rate_rad_s"), cb = col_index(line, "beta_rad");
-    if (ct < 0 || cs < 0 || cp < 0 || cu < 0 || cy < 0 || cb < 0) {
+        cy = col_index(line, "yaw_rate_rad_s"), cb = col_index(line, "beta_rad"),
+        ce = col_index(line, "steer_enabled"), cte = col_index(line, "trac_enabled");
+    if (ct < 0 || cs < 0 || cp < 0 || cu < 0 || cy < 0 || cb < 0 || ce < 0 || cte < 0) {
         fprintf(stderr, "dbw-plant-driver: %s: missing columns\n", truth);
         return 2;
     }
     size_t cap = 1 << 15, n = 0;
     double *t = malloc(cap * sizeof *t), *st = malloc(cap * sizeof *st),
            *sp = malloc(cap * sizeof *sp);
-    double v[NCOL], u = 0, yaw = 0, beta = 0;
-    while (t && st && sp && fgets(line, sizeof line, f)) {
-        if (split(line, v, NCOL) <= cb)
+    double v[NCOL];
+    /* per row: both PLCs engaged, and the state for the steady turn */
+    char *eng = malloc(cap);
+    double *uu = malloc(cap * sizeof *uu), *yy = malloc(cap * sizeof *yy),
+           *bb = malloc(cap * sizeof *bb);
+    while (t && st && sp && eng && uu && yy && bb && fgets(line, sizeof line, f)) {
+        if (split(line, v, NCOL) <= (cte > ce ? cte : ce))
             continue;
+
         if (n == cap) {
             cap *= 2;
             t = realloc(t, cap * sizeof *t);
             st = realloc(st, cap * sizeof *st);
             sp = realloc(sp, cap * sizeof *sp);
-            if (!t || !st || !sp)
+            eng = realloc(eng, cap);
+            uu = realloc(uu, cap * sizeof *uu);
+            yy = realloc(yy, cap * sizeof *yy);
+            bb = realloc(bb, cap * sizeof *bb);
+            if (!t || !st || !sp || !eng || !uu || !yy || !bb)
                 break;
         }
         t[n] = v[ct];
         st[n] = v[cs];
         sp[n] = v[cp];
-        u = v[cu];
-        yaw = v[cy];
-        beta = v[cb];
+        eng[n] = v[ce] > 0.5 && v[cte] > 0.5;
+        uu[n] = v[cu];
+        yy[n] = v[cy];
+        bb[n] = v[cb];
         n++;
     }
     fclose(f);
-    if (!t || !st || !sp) {
+    if (!t || !st || !sp || !eng || !uu || !yy || !bb) {
         fprintf(stderr, "dbw-plant-driver: out of memory\n");
         return 1;
     }
+    /* the engaged interval: from the first row with both PLCs engaged to the
+     * last (after the script ends the commands stop and both time out, which
+     * is not part of the step); any disengaged row inside it is a failure */
+    size_t e0 = 0, e1 = n;
+    while (e0 < n && !eng[e0])
+        e0++;
+    while (e1 > e0 && !eng[e1 - 1])
+        e1--;
+    long disengaged_rows = 0;
+    for (size_t i = e0; i < e1; i++)
+        disengaged_rows += !eng[i];
+    n = e1; /* analyse the engaged run only */
     size_t k0 = 0;
     while (k0 < n && !(sp[k0] > 0.15))
         k0++;
@@ -508,7 +554,10 @@ static int analyze_step(int argc, char **argv)
     size_t k1 = k0;
     while (k1 < n && !(st[k1] > 1e-6))
         k1++;
-    double S = sp[n - 1];
+    double S = sp[k0];
+    for (size_t i = k0; i < n; i++)
+        if (sp[i] > S)
+            S = sp[i]; /* the target, not a held value after a disengage */
     double rate = 0.0;
     for (size_t i = k0 + 1; i < n; i++)
         rate = fmax(rate, (st[i] - st[i - 1]) / (t[i] - t[i - 1]));
@@ -532,6 +581,10 @@ static int analyze_step(int argc, char **argv)
                (veh.cg_to_rear_m / veh.cornering_front_n_rad -
                 veh.cg_to_front_m / veh.cornering_rear_n_rad); /* understeer gradient */
     double d = st[n - 1];
+    double u = uu[n - 1], yaw = yy[n - 1], beta = bb[n - 1];
+    printf("disengaged_rows=%ld\n", disengaged_rows);
+    printf("engaged_s=%.3f\n", t[n - 1] - t[e0]);
+    printf("after_step_s=%.3f\n", t[n - 1] - t0);
     printf("delay_s=%.4f\n", k1 < n ? t[k1] - 0.001 - t0 : NAN);
     printf("rate_max_rad_s=%.5f\n", rate);
     printf("tau_s=%.5f\n", -1.0 / slope);
@@ -548,6 +601,10 @@ static int analyze_step(int argc, char **argv)
     free(t);
     free(st);
     free(sp);
+    free(eng);
+    free(uu);
+    free(yy);
+    free(bb);
     return 0;
 }
 

@@ -29,13 +29,12 @@ val() { sed -n "s/^$1=//p" "$2" | head -n 1; }
 chk() { [ -n "$1" ] && awk -v x="$1" -v y="${3:-0}" "BEGIN { exit !($2) }"; }
 
 # run NAME SCENARIO SCRIPT: start dbw-plant, run the driver script, stop the plant.
-# The plant gets 1 s to open its port (process start-up in a loaded VM).
+# The driver starts its script at the emulator's first report.
 run() {
     name=$1 scn=$2 script=$3
     "$BIN/dbw-plant" --can "$IF" --vehicle "$VEH" --scenario "$scn" --seed 7 \
         --truth "$OUT/$name.truth.csv" 2>"$OUT/$name.plant.log" &
     ppid=$!
-    sleep 1
     "$BIN/dbw-plant-driver" --can "$IF" "$script" >"$OUT/$name.drv" 2>"$OUT/$name.drv.err"
     drc=$?
     sleep 0.2
@@ -155,6 +154,8 @@ check_step() {
     : >"$a"
     "$BIN/dbw-plant-driver" analyze-step --vehicle "$VEH" --truth "$OUT/step.truth.csv" >"$a"
     sed 's/^/# step: /' "$a"
+    [ "$(val disengaged_rows "$a")" = 0 ] && chk "$(val after_step_s "$a")" "x >= 1.5"
+    res $? "steering step: both PLCs stayed engaged from the enable until $(val after_step_s "$a") s after the step ($(val disengaged_rows "$a") rows disengaged in between)"
     # delay: 40 ms of the vehicle file, in plant time (1 ms steps): +-2 ms
     chk "$(val delay_s "$a")" "x >= 0.038 && x <= 0.042"
     res $? "steering step: pure delay $(val delay_s "$a") s (steer_delay_s 0.04, +-2 ms = 2 steps)"
@@ -167,7 +168,7 @@ check_step() {
     chk "$(val final_err_rad "$a")" "x < 0.001"
     res $? "steering step: settles at the command (error $(val final_err_rad "$a") rad)"
     # the speed-setpoint mode holds 2 m/s (level-1 PI of the traction PLC)
-    chk "$(val speed_m_s "$a")" "x > 1.95 && x < 2.05"
+    chk "$(val speed_m_s "$a")" "x > 1.96 && x < 2.04"
     res $? "traction speed mode holds the 2 m/s setpoint ($(val speed_m_s "$a") m/s)"
     # steady yaw rate vs the linear bicycle with understeer r = u d / (L + K u^2):
     # 5 % covers d vs tan(d) (3 % at 0.3 rad) and the tanh tire at 0.75 m/s^2
@@ -183,4 +184,4 @@ check_step() {
     done
     res $ok "ctl_plant offline (dbw-sim's plant) replaying the logged inputs agrees with the emulator to 1e-9"
 }
-attempt step "$SCN/test-ideal.ini" step check_step
+attempt step "$SCN/test-turn.ini" step check_step
