@@ -7,7 +7,9 @@
  *   dbw_op_bridge_config_default(&cfg); fill cfg (domain, config, security
  *   files, lost-console policy, limits, callbacks);
  *   dbw_op_bridge_create(&cfg, &b, &err);                  start-up
- *   loop every 20..100 ms:
+ *   loop every 20..100 ms (at least 4 times per liveliness lease: the poll
+ *   asserts the vehicle's liveliness; a bridge thread stalled longer than the
+ *   lease makes every console report the vehicle lost, on purpose):
  *       dbw_op_bridge_poll(b, 16, &res);                   requests -> callbacks
  *       dbw_op_bridge_publish_telemetry(b, &t);            from a snapshot mailbox
  *       dbw_op_bridge_publish_task_stats(b, st, n, now);   e.g. once a second
