@@ -21,14 +21,16 @@ failed_names=""
 
 # count LOGFILE: add the TAP results in LOGFILE to the totals.
 count() {
+    # cmocka prints a skipped test as "not ok N # SKIP name"
     p=$(grep -cE '^ok [0-9]+' "$1" | tr -d ' ')
-    s=$(grep -E '^ok [0-9]+' "$1" | grep -ci '# skip' | tr -d ' ')
-    x=$(grep -E '^not ok [0-9]+' "$1" | grep -ci '# todo' | tr -d ' ')
-    f=$(grep -E '^not ok [0-9]+' "$1" | grep -vci '# todo' | tr -d ' ')
-    pass=$((pass + p - s)); skip=$((skip + s)); xfail=$((xfail + x)); fail=$((fail + f))
+    s=$(grep -E '^(not )?ok [0-9]+' "$1" | grep -ci '# skip' | tr -d ' ')
+    s_ok=$(grep -E '^ok [0-9]+' "$1" | grep -ci '# skip' | tr -d ' ')
+    x=$(grep -E '^not ok [0-9]+' "$1" | grep -vi '# skip' | grep -ci '# todo' | tr -d ' ')
+    f=$(grep -E '^not ok [0-9]+' "$1" | grep -vi '# todo' | grep -vci '# skip' | tr -d ' ')
+    pass=$((pass + p - s_ok)); skip=$((skip + s)); xfail=$((xfail + x)); fail=$((fail + f))
     if [ "$f" -gt 0 ]; then
         failed_names="$failed_names
-$(grep -E '^not ok [0-9]+' "$1" | grep -vi '# todo' | sed "s|^|  $(basename "$1" .log): |")"
+$(grep -E '^not ok [0-9]+' "$1" | grep -vi '# todo' | grep -vi '# skip' | sed "s|^|  $(basename "$1" .log): |")"
     fi
 }
 

@@ -25,7 +25,7 @@
 #include "can/dbw_can_codec.h"
 #include "can/dbw_can_port.h"
 
-static void usage(void)
+static _Noreturn void usage(void)
 {
     fprintf(stderr, "usage: dbw-canprobe send|recv|raw --can IF [options] (see %s)\n", __FILE__);
     exit(2);
@@ -291,7 +291,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "dbw-canprobe: %s\n", err.msg);
         return 2;
     }
-    int rc;
+    int rc = 2;
     if (!strcmp(mode, "send"))
         rc = do_send(&port, rounds, seed, gap_us, only, bad_crc);
     else if (!strcmp(mode, "recv"))
