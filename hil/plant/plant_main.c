@@ -9,12 +9,16 @@
  * (each applied after the steps up to its kernel receive time), a signalfd
  * ends the run cleanly on SIGINT/SIGTERM. Frames produced by a step are sent
  * right after it (non-blocking; a full kernel queue is counted, the frame
- * dropped). Truth rows go through the emulator's bounded ring into a stdio
- * buffer of 1 MiB that is flushed once per second of plant time and at exit:
- * never written inside a step.
+ * dropped). Truth rows never touch a file from the loop: the loop moves them
+ * from the emulator's ring into a bounded single-producer single-consumer
+ * ring (C11 atomics, no lock) that a writer thread drains every 20 ms into a
+ * 1 MiB stdio buffer (flushed once per second); a full ring drops rows and
+ * counts them (reported at exit), so a slow disk never stalls the 1 ms loop.
  * Exit status: 0 done, 1 runtime failure, 2 bad arguments / files / interface. */
 #include <errno.h>
 #include <inttypes.h>
+#include <pthread.h>
+#include <stdatomic.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -43,12 +47,56 @@ static dbw_time_ns mono_now(void)
     return (dbw_time_ns)ts.tv_sec * DBW_NS_PER_S + ts.tv_nsec;
 }
 
+#define TRUTH_Q 16384 /* rows: 16 s at 1 kHz */
+
+struct truth_q {
+    struct dbw_plant_truth rows[TRUTH_Q];
+    _Atomic size_t head;   /* written by the loop */
+    _Atomic size_t tail;   /* written by the writer thread */
+    _Atomic int stop;
+    uint64_t dropped;      /* loop only */
+    FILE *f;
+    int write_error;
+};
+
+static void *truth_writer(void *arg)
+{
+    struct truth_q *q = arg;
+    char line[512];
+    dbw_time_ns last_flush = 0;
+    for (;;) {
+        int stopping = atomic_load_explicit(&q->stop, memory_order_acquire);
+        size_t tail = atomic_load_explicit(&q->tail, memory_order_relaxed);
+        size_t head = atomic_load_explicit(&q->head, memory_order_acquire);
+        while (tail != head) {
+            int n = dbw_plant_truth_format(&q->rows[tail % TRUTH_Q], line, sizeof line);
+            if (fwrite(line, 1, (size_t)n, q->f) != (size_t)n)
+                q->write_error = 1;
+            tail++;
+            atomic_store_explicit(&q->tail, tail, memory_order_release);
+        }
+        struct timespec ts;
+        clock_gettime(CLOCK_MONOTONIC, &ts);
+        dbw_time_ns now = (dbw_time_ns)ts.tv_sec * DBW_NS_PER_S + ts.tv_nsec;
+        if (now - last_flush >= DBW_NS_PER_S) {
+            fflush(q->f);
+            last_flush = now;
+        }
+        if (stopping)
+            break;
+        struct timespec nap = {0, 20000000};
+        nanosleep(&nap, NULL);
+    }
+    return NULL;
+}
+
 struct run {
     struct dbw_plant *plant;
     struct dbw_can_port port, flood;
     int have_flood;
     FILE *truth;
     char *truth_buf;
+    struct truth_q *q;
     uint64_t tx_fail;
     uint64_t max_catchup;
     uint64_t late_wakeups;
@@ -63,12 +111,17 @@ static void drain(struct run *r)
             r->tx_fail++;
     }
     struct dbw_plant_truth row;
-    char line[512];
     while (dbw_plant_truth_pop(r->plant, &row)) {
-        if (r->truth) {
-            int n = dbw_plant_truth_format(&row, line, sizeof line);
-            fwrite(line, 1, (size_t)n, r->truth);
+        if (!r->q)
+            continue;
+        size_t head = atomic_load_explicit(&r->q->head, memory_order_relaxed);
+        size_t tail = atomic_load_explicit(&r->q->tail, memory_order_acquire);
+        if (head - tail >= TRUTH_Q) {
+            r->q->dropped++;
+            continue;
         }
+        r->q->rows[head % TRUTH_Q] = row;
+        atomic_store_explicit(&r->q->head, head + 1, memory_order_release);
     }
 }
 
@@ -85,8 +138,6 @@ static int advance(struct run *r, dbw_time_ns target_ns, dbw_time_ns end_ns)
         }
         drain(r);
         n++;
-        if (r->truth && dbw_plant_now(r->plant) % DBW_NS_PER_S == 0)
-            fflush(r->truth);
     }
     if (n > r->max_catchup)
         r->max_catchup = n;
@@ -229,6 +280,28 @@ int main(int argc, char **argv)
         if (r.truth_buf)
             setvbuf(r.truth, r.truth_buf, _IOFBF, 1 << 20);
         fprintf(r.truth, "%s\n", dbw_plant_truth_header());
+        r.q = calloc(1, sizeof *r.q);
+        if (!r.q) {
+            fprintf(stderr, "dbw-plant: out of memory\n");
+            return 1;
+        }
+        r.q->f = r.truth;
+    }
+    pthread_t writer;
+    int have_writer = 0;
+    if (r.q) {
+        /* the writer inherits a mask with SIGINT/SIGTERM blocked (set below
+         * before the thread starts), so the signalfd alone receives them */
+        sigset_t all;
+        sigemptyset(&all);
+        sigaddset(&all, SIGINT);
+        sigaddset(&all, SIGTERM);
+        sigprocmask(SIG_BLOCK, &all, NULL);
+        if (pthread_create(&writer, NULL, truth_writer, r.q) != 0) {
+            fprintf(stderr, "dbw-plant: cannot start the truth writer thread\n");
+            return 1;
+        }
+        have_writer = 1;
     }
 
     sigset_t mask;
@@ -327,6 +400,15 @@ int main(int argc, char **argv)
             st.engaged_trac, st.rej_trac[0], st.rej_trac[1], st.rej_trac[2], st.rej_trac[3],
             st.refused_trac[1], st.refused_trac[2], st.refused_trac[3], st.refused_trac[4],
             st.refused_trac[5], st.refused_trac[6]);
+    if (have_writer) {
+        atomic_store_explicit(&r.q->stop, 1, memory_order_release);
+        pthread_join(writer, NULL);
+        if (r.q->dropped)
+            fprintf(stderr, "dbw-plant: truth log: %" PRIu64 " rows dropped (writer too slow)\n",
+                    r.q->dropped);
+        if (r.q->write_error)
+            rc = 1;
+    }
     if (r.truth) {
         if (fclose(r.truth) != 0) {
             fprintf(stderr, "dbw-plant: --truth %s: %s\n", truth, strerror(errno));
@@ -334,6 +416,7 @@ int main(int argc, char **argv)
         }
     }
     free(r.truth_buf);
+    free(r.q);
     dbw_can_port_close(&r.port);
     dbw_can_port_close(&r.flood);
     dbw_plant_destroy(r.plant);

@@ -14,7 +14,11 @@ IF=${DBW_PLANT_IF:-vcan0}
 VEH=src/control/params/minibaja.ini
 SCN=hil/plant/scenarios
 OUT=$BUILD/test-logs/plant
-mkdir -p "$OUT"
+# truth logs are written to a local tmpfs during the run (the VM's /tmp; the
+# build tree is 9p-shared with the host and slow) and copied to $OUT after
+TT=${TMPDIR:-/tmp}/dbw-plant-hil.$$
+mkdir -p "$OUT" "$TT"
+trap 'rm -rf "$TT"' EXIT
 n=0
 
 tap() { # tap OK(0/1) TEXT
@@ -33,7 +37,7 @@ chk() { [ -n "$1" ] && awk -v x="$1" -v y="${3:-0}" "BEGIN { exit !($2) }"; }
 run() {
     name=$1 scn=$2 script=$3
     "$BIN/dbw-plant" --can "$IF" --vehicle "$VEH" --scenario "$scn" --seed 7 \
-        --truth "$OUT/$name.truth.csv" 2>"$OUT/$name.plant.log" &
+        --truth "$TT/$name.truth.csv" 2>"$OUT/$name.plant.log" &
     ppid=$!
     "$BIN/dbw-plant-driver" --can "$IF" "$script" >"$OUT/$name.drv" 2>"$OUT/$name.drv.err"
     drc=$?
@@ -41,6 +45,7 @@ run() {
     kill -TERM "$ppid" 2>/dev/null
     wait "$ppid"
     prc=$?
+    cp "$TT/$name.truth.csv" "$OUT/$name.truth.csv" 2>/dev/null
     if [ $drc -ne 0 ] || [ $prc -ne 0 ]; then
         echo "# $name: driver exit $drc, plant exit $prc"
         sed 's/^/#   /' "$OUT/$name.plant.log" "$OUT/$name.drv.err"
