@@ -19,6 +19,7 @@
 #include "config/dbw_cfg_path.h"
 #include "config/dbw_cfg_vehicle.h"
 #include "ctl_alloc_count.h"
+#include "ctl_test_support.h"
 #include "sim/dbw_sim.h"
 
 #define EXP2 "hil/scenarios/exp2-s-path-r10.ini"
@@ -245,6 +246,33 @@ static void csv_path_scenario_runs(void **state)
     assert_int_equal(m.constraint_violations, 0);
 }
 
+static void dump_path_writes_the_generated_waypoints(void **state)
+{
+    (void)state;
+    /* dbw-sim --dump-path: the file reloads to exactly the generator's waypoints */
+    static struct ctl_waypoint gen[4000], back[4000];
+    size_t ng, nb;
+    int hs = -1;
+    struct dbw_error e;
+    struct dbw_sim_scenario sc;
+    assert_int_equal(dbw_sim_scenario_load(EXP2, &sc, &e), DBW_OK);
+    assert_int_equal(dbw_sim_path_s(sc.path_x0_m, sc.path_y0_m, sc.path_heading_rad, sc.s_amplitude_m,
+                                    sc.s_length_m, sc.s_lead_in_m, sc.s_lead_out_m, sc.spacing_m, gen,
+                                    4000, &ng, &e),
+                     DBW_OK);
+    const char *out = write_tmp("dumped-path.csv", "");
+    char buf[1024];
+    char *a[] = {"dbw-sim", "--dump-path", (char *)out, EXP2, NULL};
+    assert_int_equal(run_cli(4, a, buf, sizeof buf), 0);
+    assert_int_equal(dbw_cfg_path_load(out, back, 4000, &nb, &hs, &e), DBW_OK);
+    assert_int_equal(nb, ng);
+    assert_int_equal(hs, 0);
+    for (size_t i = 0; i < ng; i++)
+        assert_true(fabs(back[i].x_m - gen[i].x_m) < 1e-6 && fabs(back[i].y_m - gen[i].y_m) < 1e-6);
+    char *b[] = {"dbw-sim", "--dump-path", NULL};
+    assert_int_equal(run_cli(2, b, buf, sizeof buf), 2);
+}
+
 static void rounded_rect_generator(void **state)
 {
     (void)state;
@@ -326,7 +354,11 @@ static void dyn_stage_subsamples(void **state)
     (void)state;
     struct ctl_vehicle_params vp;
     struct dbw_error e;
-    assert_int_equal(dbw_cfg_vehicle_load("src/control/params/minibaja.ini", &vp, &e), DBW_OK);
+    assert_int_equal(ctl_test_load_minibaja(&vp), 0);
+    /* deliberately not the file's 2.77 m/s: the cascade runs at 6-8 m/s here
+     * (the paper's cascade simulations go to 15 m/s), so the dynamic GPC's
+     * speed schedule must reach that far (ctl_loop_config_default takes its
+     * top from speed_max_m_s) */
     vp.speed_max_m_s = 16;
     struct ctl_loop_config lc;
     ctl_loop_config_default(&lc, &vp);
@@ -371,7 +403,11 @@ static void stage_steps_do_not_allocate(void **state)
     (void)state;
     struct ctl_vehicle_params vp;
     struct dbw_error e;
-    assert_int_equal(dbw_cfg_vehicle_load("src/control/params/minibaja.ini", &vp, &e), DBW_OK);
+    assert_int_equal(ctl_test_load_minibaja(&vp), 0);
+    /* deliberately not the file's 2.77 m/s: the cascade runs at 6-8 m/s here
+     * (the paper's cascade simulations go to 15 m/s), so the dynamic GPC's
+     * speed schedule must reach that far (ctl_loop_config_default takes its
+     * top from speed_max_m_s) */
     vp.speed_max_m_s = 16;
     static struct ctl_waypoint wp[4000];
     size_t n;
@@ -397,7 +433,7 @@ static void stage_steps_do_not_allocate(void **state)
         struct ctl_kin_output ko;
         struct ctl_dyn_stage_output dout;
         struct ctl_speed_output so;
-        ctl_alloc_reset();
+        size_t a0 = ctl_alloc_count();
         for (int i = 0; i < 40; i++) {
             double t = 0.05 * i;
             struct ctl_kin_input ki = {t, {v * t, 0.3, 0.01}, v, 1, 0.0};
@@ -410,7 +446,7 @@ static void stage_steps_do_not_allocate(void **state)
             struct ctl_spd_stage_input si = {t, v, v, path, ko.s_m, 0, 0, 0};
             assert_int_equal(ctl_spd_stage_step(&s, &si, &so, &e), DBW_OK);
         }
-        assert_int_equal(ctl_alloc_count(), 0);
+        assert_int_equal(ctl_alloc_count() - a0, 0);
         if (lc.cascade)
             assert_int_equal(dout.dynamic_active, 1);
         ctl_kin_stage_destroy(k);
@@ -429,6 +465,7 @@ int main(void)
         cmocka_unit_test(cli_exit_status_2_with_file_key_reason),
         cmocka_unit_test(path_csv_parser),
         cmocka_unit_test(csv_path_scenario_runs),
+        cmocka_unit_test(dump_path_writes_the_generated_waypoints),
         cmocka_unit_test(rounded_rect_generator),
         cmocka_unit_test(same_scenario_same_metrics),
         cmocka_unit_test(obstacle_stops_the_vehicle_before_it),

@@ -467,6 +467,25 @@ static dbw_status_t setup_vehicle(const S *sc, struct ctl_vehicle_params *vp,
     return DBW_OK;
 }
 
+/* the scenario's waypoints into wp (DBW_SIM_WAYPOINTS_MAX of room) */
+static dbw_status_t gen_waypoints(const S *sc, struct ctl_waypoint *wp, size_t *n, int *has_speed,
+                                  struct dbw_error *err)
+{
+    *n = 0;
+    *has_speed = 0;
+    if (sc->path_type == DBW_SIM_PATH_ROUNDED_RECT)
+        return dbw_sim_path_rounded_rect(sc->path_x0_m, sc->path_y0_m, sc->path_heading_rad,
+                                         sc->rr_width_m, sc->rr_height_m, sc->rr_corner_radius_m,
+                                         sc->spacing_m, wp, DBW_SIM_WAYPOINTS_MAX, n, err);
+    if (sc->path_type == DBW_SIM_PATH_S)
+        return dbw_sim_path_s(sc->path_x0_m, sc->path_y0_m, sc->path_heading_rad, sc->s_amplitude_m,
+                              sc->s_length_m, sc->s_lead_in_m, sc->s_lead_out_m, sc->spacing_m, wp,
+                              DBW_SIM_WAYPOINTS_MAX, n, err);
+    char pf[2 * DBW_SIM_FILE_MAX + 2];
+    resolve(sc, sc->path_file, pf, sizeof pf);
+    return dbw_cfg_path_load(pf, wp, DBW_SIM_WAYPOINTS_MAX, n, has_speed, err);
+}
+
 static dbw_status_t setup_path(const S *sc, struct ctl_path **path, struct dbw_error *err)
 {
     struct ctl_waypoint *wp = malloc(sizeof *wp * DBW_SIM_WAYPOINTS_MAX);
@@ -474,22 +493,33 @@ static dbw_status_t setup_path(const S *sc, struct ctl_path **path, struct dbw_e
         return dbw_error_set(err, DBW_E_NOMEM, "path: out of memory");
     size_t n = 0;
     int has_speed = 0;
-    dbw_status_t st;
-    if (sc->path_type == DBW_SIM_PATH_ROUNDED_RECT) {
-        st = dbw_sim_path_rounded_rect(sc->path_x0_m, sc->path_y0_m, sc->path_heading_rad,
-                                       sc->rr_width_m, sc->rr_height_m, sc->rr_corner_radius_m,
-                                       sc->spacing_m, wp, DBW_SIM_WAYPOINTS_MAX, &n, err);
-    } else if (sc->path_type == DBW_SIM_PATH_S) {
-        st = dbw_sim_path_s(sc->path_x0_m, sc->path_y0_m, sc->path_heading_rad, sc->s_amplitude_m,
-                            sc->s_length_m, sc->s_lead_in_m, sc->s_lead_out_m, sc->spacing_m, wp,
-                            DBW_SIM_WAYPOINTS_MAX, &n, err);
-    } else {
-        char pf[2 * DBW_SIM_FILE_MAX + 2];
-        resolve(sc, sc->path_file, pf, sizeof pf);
-        st = dbw_cfg_path_load(pf, wp, DBW_SIM_WAYPOINTS_MAX, &n, &has_speed, err);
-    }
+    dbw_status_t st = gen_waypoints(sc, wp, &n, &has_speed, err);
     if (st == DBW_OK)
         st = ctl_path_create(wp, n, has_speed, NULL, path, err);
+    free(wp);
+    return st;
+}
+
+dbw_status_t dbw_sim_path_write(const struct dbw_sim_scenario *sc, FILE *out, struct dbw_error *err)
+{
+    if (!sc || !out)
+        return dbw_error_set(err, DBW_E_INVALID_ARG, "dbw_sim_path_write: NULL argument");
+    struct ctl_waypoint *wp = malloc(sizeof *wp * DBW_SIM_WAYPOINTS_MAX);
+    if (!wp)
+        return dbw_error_set(err, DBW_E_NOMEM, "path: out of memory");
+    size_t n = 0;
+    int has_speed = 0;
+    dbw_status_t st = gen_waypoints(sc, wp, &n, &has_speed, err);
+    if (st == DBW_OK) {
+        fprintf(out, "# %s: the path of scenario %s (dbw-sim --dump-path)\n", sc->name, sc->file);
+        fprintf(out, has_speed ? "x,y,speed\n" : "x,y\n");
+        for (size_t i = 0; i < n; i++) {
+            if (has_speed)
+                fprintf(out, "%.6f,%.6f,%.6f\n", wp[i].x_m, wp[i].y_m, wp[i].speed_m_s);
+            else
+                fprintf(out, "%.6f,%.6f\n", wp[i].x_m, wp[i].y_m);
+        }
+    }
     free(wp);
     return st;
 }

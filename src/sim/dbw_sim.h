@@ -161,6 +161,11 @@ dbw_status_t dbw_sim_path_s(double x0, double y0, double heading, double a, doub
                             struct ctl_waypoint *out, size_t cap, size_t *n,
                             struct dbw_error *err);
 
+/* Write the scenario's path (the waypoints dbw_sim_run follows) as a path
+ * CSV to out: a '#' comment line, a header "x,y" (or "x,y,speed"), one row per
+ * waypoint, 6 decimals; the form dbw_cfg_path_load reads (dbw-gatewayd's
+ * [path] file). DBW_E_RANGE etc. from the generator or the path file. */
+dbw_status_t dbw_sim_path_write(const struct dbw_sim_scenario *sc, FILE *out, struct dbw_error *err);
 /* Run the scenario. csv (may be NULL) receives a header and one row per
  * metrics sample. On a set-up failure (vehicle file, path, controller
  * design) returns its status with the reason (prefixed by the scenario

@@ -1,5 +1,6 @@
 /* dbw_sim_cli.c: the command line of dbw-sim, callable in-process (tests).
  *   dbw-sim SCENARIO.ini [--set section.key=value ...] [--csv OUT.csv]
+ *   dbw-sim --dump-path OUT.csv SCENARIO.ini [--set ...]  (write the path, no run)
  * Prints, as the last line of out, one JSON object of metrics. Returns the
  * exit status: 0 done, 1 the run failed (numerics, I/O), 2 bad command line,
  * scenario file or --set (the message on errf names file, key and reason). */
@@ -13,17 +14,25 @@
 static void usage(FILE *f)
 {
     fprintf(f, "usage: dbw-sim SCENARIO.ini [--set section.key=value ...] [--csv OUT.csv]\n"
-               "       dbw-sim --dump SCENARIO.ini [--set ...]   (print the effective scenario)\n");
+               "       dbw-sim --dump SCENARIO.ini [--set ...]   (print the effective scenario)\n"
+               "       dbw-sim --dump-path OUT.csv SCENARIO.ini [--set ...]   (write its path CSV)\n");
 }
 
 int dbw_sim_cli(int argc, char **argv, FILE *out, FILE *errf)
 {
-    const char *scen = NULL, *csv_path = NULL;
+    const char *scen = NULL, *csv_path = NULL, *path_out = NULL;
     int dump = 0;
     const char *sets[256];
     int n_sets = 0;
     for (int i = 1; i < argc; i++) {
-        if (strcmp(argv[i], "--set") == 0 || strcmp(argv[i], "--csv") == 0) {
+        if (strcmp(argv[i], "--dump-path") == 0) {
+            if (i + 1 >= argc) {
+                fprintf(errf, "dbw-sim: --dump-path needs an argument\n");
+                usage(errf);
+                return 2;
+            }
+            path_out = argv[++i];
+        } else if (strcmp(argv[i], "--set") == 0 || strcmp(argv[i], "--csv") == 0) {
             if (i + 1 >= argc) {
                 fprintf(errf, "dbw-sim: %s needs an argument\n", argv[i]);
                 usage(errf);
@@ -72,6 +81,23 @@ int dbw_sim_cli(int argc, char **argv, FILE *out, FILE *errf)
     }
     if (dump)
         return dbw_cfg_dump(out, dbw_sim_schema(), &sc) == DBW_OK ? 0 : 1;
+    if (path_out) {
+        FILE *pf = strcmp(path_out, "-") == 0 ? out : fopen(path_out, "w");
+        if (!pf) {
+            fprintf(errf, "dbw-sim: %s: cannot create: %s\n", path_out, strerror(errno));
+            return 1;
+        }
+        dbw_status_t pst = dbw_sim_path_write(&sc, pf, &err);
+        if (pf != out && fclose(pf) != 0 && pst == DBW_OK) {
+            fprintf(errf, "dbw-sim: %s: write failed\n", path_out);
+            return 1;
+        }
+        if (pst != DBW_OK) {
+            fprintf(errf, "dbw-sim: %s\n", err.msg);
+            return 2;
+        }
+        return 0;
+    }
     FILE *csv = NULL;
     if (csv_path) {
         csv = fopen(csv_path, "w");
