@@ -1,8 +1,10 @@
 /* bench_ctl_main.c: dbw-bench-ctl, per-step timing of the control laws
  * (not a test: timings on this machine are noisy and never asserted).
  *
- *   dbw-bench-ctl [--reps N] [--json FILE]
+ *   dbw-bench-ctl [--reps N] [--json FILE] [--only lgpc-unc|lgpc-con|essp-unc|essp-con|dyn]
  *
+ * Run from the repo root (tools/bench.sh does): the vehicle is the shipped
+ * src/control/params/minibaja.ini (tests/ctl_test_support.h).
  * Prints a table (median and p99 over N repetitions of each call, the
  * operations each step counted) and writes the constrained LGPC QP at
  * N2 = Nu = 30 with tight limits (H, g, bounds, A, our solution and our
@@ -16,6 +18,7 @@
 #include <time.h>
 
 #include "control/ctl.h"
+#include "ctl_test_support.h"
 
 static double now_ns(void)
 {
@@ -45,19 +48,6 @@ static void row(const char *what, struct stat s, uint64_t flops, const char *not
 {
     printf("| %-52s | %10.3f | %10.3f | %9llu | %s\n", what, s.med_us, s.p99_us, (unsigned long long)flops,
            note);
-}
-
-static struct ctl_vehicle_params vehicle(void)
-{
-    /* src/control/params/minibaja.ini */
-    struct ctl_vehicle_params p = {
-        .mass_kg = 250, .yaw_inertia_kg_m2 = 100, .cg_to_front_m = 0.9, .cg_to_rear_m = 0.7,
-        .cornering_front_n_rad = 12000, .cornering_rear_n_rad = 17902, .kin_length_m = 1.6,
-        .tire_mu = 0.8, .steer_max_rad = 0.5, .steer_rate_max_rad_s = 0.4, .steer_lag_s = 0.25,
-        .steer_delay_s = 0.04, .speed_max_m_s = 2.77, .accel_max_m_s2 = 1, .decel_max_m_s2 = 2.5,
-        .jerk_max_m_s3 = 2, .drive_force_max_n = 800, .brake_force_max_n = 1800,
-        .traction_lag_s = 0.3, .rolling_resist_n = 100};
-    return p;
 }
 
 static void die(const char *what, const struct dbw_error *e)
@@ -167,7 +157,11 @@ int main(int argc, char **argv)
     double *t = malloc(sizeof(double) * (size_t)reps);
     if (!t)
         return 1;
-    struct ctl_vehicle_params vp = vehicle();
+    struct ctl_vehicle_params vp;
+    if (ctl_test_load_minibaja(&vp) != 0) {
+        free(t);
+        return 1;
+    }
     struct dbw_error err = {0};
     const int N = 30;
     double yr[CTL_HORIZON_MAX], tr[CTL_HORIZON_MAX];

@@ -15,17 +15,16 @@
 
 #include "control/ctl.h"
 #include "ctl_alloc_count.h"
+#include "ctl_test_support.h"
 
-static struct ctl_vehicle_params vehicle(void)
+/* The Mini-Baja of src/control/params/minibaja.ini, loaded once by setup();
+ * each test takes its own copy. */
+static struct ctl_vehicle_params veh;
+
+static int setup(void **state)
 {
-    struct ctl_vehicle_params p = {
-        .mass_kg = 250, .yaw_inertia_kg_m2 = 100, .cg_to_front_m = 0.9, .cg_to_rear_m = 0.7,
-        .cornering_front_n_rad = 12000, .cornering_rear_n_rad = 17902, .kin_length_m = 1.6,
-        .tire_mu = 0.8, .steer_max_rad = 0.5, .steer_rate_max_rad_s = 0.4, .steer_lag_s = 0.25,
-        .steer_delay_s = 0.04, .speed_max_m_s = 2.77, .accel_max_m_s2 = 1, .decel_max_m_s2 = 2.5,
-        .jerk_max_m_s3 = 2, .drive_force_max_n = 800, .brake_force_max_n = 1800,
-        .traction_lag_s = 0.3, .rolling_resist_n = 100};
-    return p;
+    (void)state;
+    return ctl_test_load_minibaja(&veh);
 }
 
 /* (7)/(8) integrated by RK4 with fine sub-steps over T, delta held. */
@@ -48,7 +47,7 @@ static void integrate(const struct ctl_vehicle_params *vp, double v, double T, d
 static void zoh_step_response_equals_integrated_bicycle_model(void **state)
 {
     (void)state;
-    struct ctl_vehicle_params vp = vehicle();
+    struct ctl_vehicle_params vp = veh;
     struct ctl_dyn_config cfg;
     ctl_dyn_config_default(&cfg, &vp, 0.02);
     struct ctl_dyn_schedule *s = ctl_dyn_schedule_create();
@@ -76,7 +75,7 @@ static void zoh_step_response_equals_integrated_bicycle_model(void **state)
 static void closed_loop_tracks_consistent_references_without_offset(void **state)
 {
     (void)state;
-    struct ctl_vehicle_params vp = vehicle();
+    struct ctl_vehicle_params vp = veh;
     struct ctl_dyn_config cfg;
     ctl_dyn_config_default(&cfg, &vp, 0.02);
     struct ctl_dyn_schedule *s = ctl_dyn_schedule_create();
@@ -116,7 +115,7 @@ static void closed_loop_tracks_consistent_references_without_offset(void **state
 static void low_speed_gives_status_with_reason_and_the_previous_command(void **state)
 {
     (void)state;
-    struct ctl_vehicle_params vp = vehicle();
+    struct ctl_vehicle_params vp = veh;
     struct ctl_dyn_config cfg;
     ctl_dyn_config_default(&cfg, &vp, 0.02);
     struct ctl_dyn_schedule *s = ctl_dyn_schedule_create();
@@ -150,7 +149,7 @@ static void low_speed_gives_status_with_reason_and_the_previous_command(void **s
 static void references_from_the_kinematic_plan(void **state)
 {
     (void)state;
-    struct ctl_vehicle_params vp = vehicle();
+    struct ctl_vehicle_params vp = veh;
     double plan[3] = {0.1, 0.2, -0.1}, br[10], yr[10];
     /* kinematic T = 0.1 s, dynamic T = 0.05 s: each plan value covers two */
     assert_int_equal(ctl_dyn_refs_from_plan(&vp, 2.0, plan, 3, 0.1, 0.05, br, 10, yr, 10), DBW_OK);
@@ -165,7 +164,7 @@ static void references_from_the_kinematic_plan(void **state)
 static void no_allocation_in_step_or_schedule_copy(void **state)
 {
     (void)state;
-    struct ctl_vehicle_params vp = vehicle();
+    struct ctl_vehicle_params vp = veh;
     struct ctl_dyn_config cfg;
     ctl_dyn_config_default(&cfg, &vp, 0.02);
     struct ctl_dyn_schedule *s = ctl_dyn_schedule_create(), *slot = ctl_dyn_schedule_create();
@@ -180,7 +179,7 @@ static void no_allocation_in_step_or_schedule_copy(void **state)
         yr[j] = 0.5;
     }
     struct ctl_dyn_output out;
-    ctl_alloc_reset();
+    size_t a0 = ctl_alloc_count();
     for (int t = 0; t < 50; t++) {
         struct ctl_dyn_input in = {.speed_m_s = 3.0 + 0.1 * t, .beta_rad = 0.0, .yaw_rate_rad_s = 0.01 * t,
                                    .beta_ref_rad = br, .yaw_ref_rad_s = yr};
@@ -189,7 +188,7 @@ static void no_allocation_in_step_or_schedule_copy(void **state)
         assert_true(fabs(out.steer_rad) <= cfg.steer_max_rad + 1e-12);
     }
     ctl_dyn_schedule_copy(slot, s);
-    assert_int_equal(ctl_alloc_count(), 0);
+    assert_int_equal(ctl_alloc_count() - a0, 0);
     assert_int_equal(ctl_dyn_schedule_index(slot, 5.0), ctl_dyn_schedule_index(s, 5.0));
     ctl_dyn_destroy(d);
     ctl_dyn_destroy(dc);
@@ -207,5 +206,5 @@ int main(void)
         cmocka_unit_test(references_from_the_kinematic_plan),
         cmocka_unit_test(no_allocation_in_step_or_schedule_copy),
     };
-    return cmocka_run_group_tests(tests, NULL, NULL);
+    return cmocka_run_group_tests(tests, setup, NULL);
 }

@@ -15,19 +15,18 @@
 
 #include "control/ctl.h"
 #include "ctl_alloc_count.h"
+#include "ctl_test_support.h"
 
 #define HM CTL_HORIZON_MAX
 
-static struct ctl_vehicle_params vehicle(void)
+/* The Mini-Baja of src/control/params/minibaja.ini, loaded once by setup();
+ * each test takes its own copy. */
+static struct ctl_vehicle_params veh;
+
+static int setup(void **state)
 {
-    struct ctl_vehicle_params p = {
-        .mass_kg = 250, .yaw_inertia_kg_m2 = 100, .cg_to_front_m = 0.9, .cg_to_rear_m = 0.7,
-        .cornering_front_n_rad = 12000, .cornering_rear_n_rad = 17902, .kin_length_m = 1.6,
-        .tire_mu = 0.8, .steer_max_rad = 0.5, .steer_rate_max_rad_s = 0.4, .steer_lag_s = 0.25,
-        .steer_delay_s = 0.04, .speed_max_m_s = 2.77, .accel_max_m_s2 = 1, .decel_max_m_s2 = 2.5,
-        .jerk_max_m_s3 = 2, .drive_force_max_n = 800, .brake_force_max_n = 1800,
-        .traction_lag_s = 0.3, .rolling_resist_n = 100};
-    return p;
+    (void)state;
+    return ctl_test_load_minibaja(&veh);
 }
 
 /* a reference robot on a circle of radius R at speed vf, sample T */
@@ -113,7 +112,7 @@ static double dr[HM];
 static void unconstrained_step_equals_brute_force_least_squares(void **state)
 {
     (void)state;
-    struct ctl_vehicle_params vp = vehicle();
+    struct ctl_vehicle_params vp = veh;
     int sizes[3][2] = {{30, 30}, {20, 8}, {10, 1}};
     for (int s = 0; s < 3; s++) {
         struct ctl_essp_config c = {.n2 = sizes[s][0], .nu = sizes[s][1], .q_x = 1, .q_y = 1,
@@ -135,7 +134,7 @@ static void unconstrained_step_equals_brute_force_least_squares(void **state)
 static void zero_error_gives_the_reference_input(void **state)
 {
     (void)state;
-    struct ctl_vehicle_params vp = vehicle();
+    struct ctl_vehicle_params vp = veh;
     struct ctl_essp_config c = {.n2 = 20, .nu = 20, .q_x = 1, .q_y = 1, .q_theta = 1, .r = 1, .sample_s = 0.1};
     struct ctl_essp *e;
     assert_int_equal(ctl_essp_create(&c, &vp, &e, NULL), DBW_OK);
@@ -151,7 +150,7 @@ static void zero_error_gives_the_reference_input(void **state)
 static void constrained_step_meets_steering_and_rate_bounds(void **state)
 {
     (void)state;
-    struct ctl_vehicle_params vp = vehicle();
+    struct ctl_vehicle_params vp = veh;
     struct ctl_essp_config c = {.n2 = 30, .nu = 30, .q_x = 1, .q_y = 1, .q_theta = 1, .r = 1, .sample_s = 0.1,
                                 .constrained = 1, .steer_max_rad = 0.3, .steer_step_max_rad = 0.02};
     struct ctl_essp *e, *eu;
@@ -185,7 +184,7 @@ static void constrained_step_meets_steering_and_rate_bounds(void **state)
 static void bad_input_is_rejected_with_reason_and_no_nan(void **state)
 {
     (void)state;
-    struct ctl_vehicle_params vp = vehicle();
+    struct ctl_vehicle_params vp = veh;
     struct ctl_essp_config c = {.n2 = 10, .nu = 10, .q_x = 1, .q_y = 1, .q_theta = 1, .r = 1, .sample_s = 0.1};
     struct ctl_essp *e;
     struct dbw_error err = {0};
@@ -211,7 +210,7 @@ static void bad_input_is_rejected_with_reason_and_no_nan(void **state)
 static void essp_costs_more_operations_per_step_than_lgpc(void **state)
 {
     (void)state;
-    struct ctl_vehicle_params vp = vehicle();
+    struct ctl_vehicle_params vp = veh;
     int hs[4][2] = {{30, 30}, {20, 20}, {10, 5}, {5, 5}};
     for (int h = 0; h < 4; h++) {
         for (int cons = 0; cons < 2; cons++) {
@@ -260,7 +259,7 @@ static void essp_costs_more_operations_per_step_than_lgpc(void **state)
 static void no_allocation_in_the_step(void **state)
 {
     (void)state;
-    struct ctl_vehicle_params vp = vehicle();
+    struct ctl_vehicle_params vp = veh;
     struct ctl_essp_config c = {.n2 = 30, .nu = 30, .q_x = 1, .q_y = 1, .q_theta = 1, .r = 1, .sample_s = 0.1,
                                 .constrained = 1, .steer_max_rad = 0.3, .steer_step_max_rad = 0.02};
     struct ctl_essp *e;
@@ -268,10 +267,10 @@ static void no_allocation_in_the_step(void **state)
     circle_ref(6.0, 1.0, 0.1, 30, ref, dr, 1.6);
     struct ctl_essp_input in = {.vf_m_s = 1.0, .vehicle = {0.0, -1.5, 0.0}, .ref = ref, .ref_steer_rad = dr};
     struct ctl_essp_output out;
-    ctl_alloc_reset();
+    size_t a0 = ctl_alloc_count();
     for (int k = 0; k < 20; k++)
         assert_int_equal(ctl_essp_step(e, &in, &out, NULL), DBW_OK);
-    assert_int_equal(ctl_alloc_count(), 0);
+    assert_int_equal(ctl_alloc_count() - a0, 0);
     ctl_essp_destroy(e);
 }
 
@@ -285,5 +284,5 @@ int main(void)
         cmocka_unit_test(essp_costs_more_operations_per_step_than_lgpc),
         cmocka_unit_test(no_allocation_in_the_step),
     };
-    return cmocka_run_group_tests(tests, NULL, NULL);
+    return cmocka_run_group_tests(tests, setup, NULL);
 }

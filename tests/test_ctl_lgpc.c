@@ -16,6 +16,7 @@
 
 #include "control/ctl.h"
 #include "ctl_alloc_count.h"
+#include "ctl_test_support.h"
 
 #define HM CTL_HORIZON_MAX
 #define YM (2 * CTL_HORIZON_MAX)
@@ -30,17 +31,14 @@ static double urand(void)
 }
 static double srand1(void) { return 2.0 * urand() - 1.0; }
 
-/* The Mini-Baja file's numbers (src/control/params/minibaja.ini). */
-static struct ctl_vehicle_params vehicle(void)
+/* The Mini-Baja of src/control/params/minibaja.ini, loaded once by setup();
+ * each test takes its own copy. */
+static struct ctl_vehicle_params veh;
+
+static int setup(void **state)
 {
-    struct ctl_vehicle_params p = {
-        .mass_kg = 250, .yaw_inertia_kg_m2 = 100, .cg_to_front_m = 0.9, .cg_to_rear_m = 0.7,
-        .cornering_front_n_rad = 12000, .cornering_rear_n_rad = 17902, .kin_length_m = 1.6,
-        .tire_mu = 0.8, .steer_max_rad = 0.5, .steer_rate_max_rad_s = 0.4, .steer_lag_s = 0.25,
-        .steer_delay_s = 0.04, .speed_max_m_s = 2.77, .accel_max_m_s2 = 1, .decel_max_m_s2 = 2.5,
-        .jerk_max_m_s3 = 2, .drive_force_max_n = 800, .brake_force_max_n = 1800,
-        .traction_lag_s = 0.3, .rolling_resist_n = 100};
-    return p;
+    (void)state;
+    return ctl_test_load_minibaja(&veh);
 }
 
 static double G[YM * HM];
@@ -48,7 +46,7 @@ static double G[YM * HM];
 static void step_matrix_equals_simulated_step_response_of_model_6(void **state)
 {
     (void)state;
-    struct ctl_vehicle_params vp = vehicle();
+    struct ctl_vehicle_params vp = veh;
     struct ctl_lgpc_config cfg;
     ctl_lgpc_config_default(&cfg, &vp, 0.1);
     cfg.n2_y = 30;
@@ -81,7 +79,7 @@ static void step_matrix_equals_simulated_step_response_of_model_6(void **state)
 static void delay_compensated_step_matrix_equals_simulated_delayed_lagged_model(void **state)
 {
     (void)state;
-    struct ctl_vehicle_params vp = vehicle();
+    struct ctl_vehicle_params vp = veh;
     struct ctl_lgpc_config cfg;
     ctl_lgpc_config_default(&cfg, &vp, 0.05);
     cfg.n2_y = cfg.n2_theta = 20;
@@ -165,7 +163,7 @@ static void stacked_ls(const double *Gm, int ny, int nu, const double *q, double
 static void gain_row_equals_brute_force_least_squares_of_20(void **state)
 {
     (void)state;
-    struct ctl_vehicle_params vp = vehicle();
+    struct ctl_vehicle_params vp = veh;
     for (int trial = 0; trial < 6; trial++) {
         struct ctl_lgpc_config cfg;
         ctl_lgpc_config_default(&cfg, &vp, 0.1);
@@ -207,7 +205,7 @@ static void gain_row_equals_brute_force_least_squares_of_20(void **state)
 static void unconstrained_step_is_gain_row_times_error_to_free_response(void **state)
 {
     (void)state;
-    struct ctl_vehicle_params vp = vehicle();
+    struct ctl_vehicle_params vp = veh;
     struct ctl_lgpc_config cfg;
     ctl_lgpc_config_default(&cfg, &vp, 0.1);
     cfg.constrained = 0;
@@ -346,7 +344,7 @@ static double kkt(const struct ctl_qp_problem *p, const double *x, const double 
 static void constrained_step_satisfies_kkt_and_equals_nlopt_on_random_problems(void **state)
 {
     (void)state;
-    struct ctl_vehicle_params vp = vehicle();
+    struct ctl_vehicle_params vp = veh;
     struct ctl_lgpc_law *law = ctl_lgpc_law_create();
     struct ctl_lgpc *c = ctl_lgpc_create();
     struct ctl_qp *qp = ctl_qp_create();
@@ -421,7 +419,7 @@ static void constrained_step_satisfies_kkt_and_equals_nlopt_on_random_problems(v
 static void feasible_unconstrained_case_returns_the_analytic_law(void **state)
 {
     (void)state;
-    struct ctl_vehicle_params vp = vehicle();
+    struct ctl_vehicle_params vp = veh;
     struct ctl_lgpc_config cfg;
     ctl_lgpc_config_default(&cfg, &vp, 0.1);
     struct ctl_lgpc_law *lc = ctl_lgpc_law_create(), *lu = ctl_lgpc_law_create();
@@ -455,7 +453,7 @@ static void feasible_unconstrained_case_returns_the_analytic_law(void **state)
 static void tight_limits_are_met_exactly_not_by_clipping(void **state)
 {
     (void)state;
-    struct ctl_vehicle_params vp = vehicle();
+    struct ctl_vehicle_params vp = veh;
     struct ctl_lgpc_config cfg;
     ctl_lgpc_config_default(&cfg, &vp, 0.1);
     cfg.steer_max_rad = 0.1;
@@ -491,7 +489,7 @@ static void tight_limits_are_met_exactly_not_by_clipping(void **state)
 static void infeasible_and_nan_inputs_give_status_reason_and_no_nan(void **state)
 {
     (void)state;
-    struct ctl_vehicle_params vp = vehicle();
+    struct ctl_vehicle_params vp = veh;
     struct ctl_lgpc_config cfg;
     ctl_lgpc_config_default(&cfg, &vp, 0.1);
     cfg.steer_max_rad = 0.1;
@@ -546,7 +544,7 @@ static void infeasible_and_nan_inputs_give_status_reason_and_no_nan(void **state
 static void law_copy_and_speed_validity(void **state)
 {
     (void)state;
-    struct ctl_vehicle_params vp = vehicle();
+    struct ctl_vehicle_params vp = veh;
     struct ctl_lgpc_config cfg;
     ctl_lgpc_config_default(&cfg, &vp, 0.1);
     struct ctl_lgpc_law *a = ctl_lgpc_law_create(), *b = ctl_lgpc_law_create();
@@ -555,9 +553,9 @@ static void law_copy_and_speed_validity(void **state)
     assert_int_equal(ctl_lgpc_law_design(a, &cfg, 1.0, NULL), DBW_OK);
     assert_true(ctl_lgpc_law_valid_for(a, 1.05, 0.1));
     assert_false(ctl_lgpc_law_valid_for(a, 1.2, 0.1));
-    ctl_alloc_reset();
+    size_t a0 = ctl_alloc_count();
     ctl_lgpc_law_copy(b, a);
-    assert_int_equal(ctl_alloc_count(), 0);
+    assert_int_equal(ctl_alloc_count() - a0, 0);
     assert_true(ctl_lgpc_law_valid_for(b, 1.0, 0.0));
     double ka[YM], kb[YM];
     int na, nb;
@@ -573,6 +571,33 @@ static void law_copy_and_speed_validity(void **state)
     ctl_lgpc_law_destroy(b);
 }
 
+/* One LGPC sample of the lane-change tests: the reference is the straight
+ * line y = 1 seen from the pose s (30 points 0.1 m apart, local frame), the
+ * measured steering angle is fed back; returns the commanded angle. */
+static double lane_change_step(struct ctl_lgpc *c, const struct ctl_lgpc_law *law, const struct ctl_pose *s,
+                               double steer_measured_rad)
+{
+    double yr[HM], tr[HM];
+    for (int j = 0; j < 30; j++) {
+        struct ctl_pose w = {s->x_m + 0.1 * (j + 1), 1.0, 0.0}, l;
+        ctl_abs2local(s, &w, &l);
+        yr[j] = l.y_m;
+        tr[j] = l.theta_rad;
+    }
+    struct ctl_lgpc_input in = {.y_ref_m = yr, .theta_ref_rad = tr, .has_steer_measured = 1,
+                                .steer_measured_rad = steer_measured_rad};
+    struct ctl_lgpc_output out;
+    assert_int_equal(ctl_lgpc_step(c, law, &in, &out, NULL), DBW_OK);
+    return out.steer_rad;
+}
+
+/* Overshoot over y = 1 and lateral IAE (sample 0.1 s) accumulated over a run. */
+static void lane_change_score(double y_m, double *overshoot, double *iae)
+{
+    *overshoot = fmax(*overshoot, y_m - 1.0);
+    *iae += fabs(y_m - 1.0) * 0.1;
+}
+
 /* Closed loop on a lane offset of 1 m at 1 m/s with a slow steering drive
  * (delay 0.2 s, lag 0.4 s): the kinematic plant (1) is driven through the
  * drive model; the controller with delay compensation (the drive in its
@@ -580,7 +605,7 @@ static void law_copy_and_speed_validity(void **state)
  * overshoot less and settle with a smaller lateral error integral. */
 static void run_lane_change(int delay_comp, double *overshoot, double *iae)
 {
-    struct ctl_vehicle_params vp = vehicle();
+    struct ctl_vehicle_params vp = veh;
     struct ctl_lgpc_config cfg;
     ctl_lgpc_config_default(&cfg, &vp, 0.1);
     cfg.r = 10;
@@ -598,21 +623,10 @@ static void run_lane_change(int delay_comp, double *overshoot, double *iae)
     *overshoot = 0.0;
     *iae = 0.0;
     for (int k = 0; k < 300; k++) {
-        double yr[HM], tr[HM];
-        for (int j = 0; j < 30; j++) { /* straight line y = 1 in the local frame */
-            struct ctl_pose w = {s.x_m + 0.1 * (j + 1), 1.0, 0.0}, l;
-            ctl_abs2local(&s, &w, &l);
-            yr[j] = l.y_m;
-            tr[j] = l.theta_rad;
-        }
-        struct ctl_lgpc_input in = {.y_ref_m = yr, .theta_ref_rad = tr, .has_steer_measured = 1,
-                                    .steer_measured_rad = drive.steer_rad};
-        struct ctl_lgpc_output out;
-        assert_int_equal(ctl_lgpc_step(c, law, &in, &out, NULL), DBW_OK);
-        double act = ctl_steer_model_push(&drive, out.steer_rad);
+        double cmd = lane_change_step(c, law, &s, drive.steer_rad);
+        double act = ctl_steer_model_push(&drive, cmd);
         ctl_kin_step(&vp, &s, 1.0, act, 0.1, &s);
-        *overshoot = fmax(*overshoot, s.y_m - 1.0);
-        *iae += fabs(s.y_m - 1.0) * 0.1;
+        lane_change_score(s.y_m, overshoot, iae);
     }
     ctl_lgpc_destroy(c);
     ctl_lgpc_law_destroy(law);
@@ -637,7 +651,7 @@ static void delay_compensation_reduces_overshoot_with_a_slow_steering_drive(void
  * predicts with. The measured actual steering is fed back. */
 static void run_lane_change_plant(int delay_comp, double *overshoot, double *iae)
 {
-    struct ctl_vehicle_params vp = vehicle();
+    struct ctl_vehicle_params vp = veh;
     vp.steer_delay_s = 0.2;
     vp.steer_lag_s = 0.4;
     struct ctl_lgpc_config cfg;
@@ -660,20 +674,9 @@ static void run_lane_change_plant(int delay_comp, double *overshoot, double *iae
         struct ctl_plant_state ps;
         ctl_plant_state(pl, &ps);
         struct ctl_pose s = {ps.x_m, ps.y_m, ps.theta_rad};
-        double yr[HM], tr[HM];
-        for (int j = 0; j < 30; j++) {
-            struct ctl_pose w = {s.x_m + 0.1 * (j + 1), 1.0, 0.0}, l;
-            ctl_abs2local(&s, &w, &l);
-            yr[j] = l.y_m;
-            tr[j] = l.theta_rad;
-        }
-        struct ctl_lgpc_input in = {.y_ref_m = yr, .theta_ref_rad = tr, .has_steer_measured = 1,
-                                    .steer_measured_rad = ps.steer_rad};
-        struct ctl_lgpc_output out;
-        assert_int_equal(ctl_lgpc_step(c, law, &in, &out, NULL), DBW_OK);
-        assert_int_equal(ctl_plant_step(pl, out.steer_rad, throttle, 0.0, 0.1), DBW_OK);
-        *overshoot = fmax(*overshoot, ps.y_m - 1.0);
-        *iae += fabs(ps.y_m - 1.0) * 0.1;
+        double cmd = lane_change_step(c, law, &s, ps.steer_rad);
+        assert_int_equal(ctl_plant_step(pl, cmd, throttle, 0.0, 0.1), DBW_OK);
+        lane_change_score(ps.y_m, overshoot, iae);
     }
     ctl_plant_destroy(pl);
     ctl_lgpc_destroy(c);
@@ -697,7 +700,7 @@ static void delay_compensation_helps_against_the_nonlinear_plant_drive(void **st
 static void largest_horizon_with_200_constraints_is_solved_exactly(void **state)
 {
     (void)state;
-    struct ctl_vehicle_params vp = vehicle();
+    struct ctl_vehicle_params vp = veh;
     struct ctl_lgpc_config cfg;
     ctl_lgpc_config_default(&cfg, &vp, 0.1);
     cfg.n2_y = cfg.n2_theta = cfg.nu = CTL_HORIZON_MAX;
@@ -744,7 +747,7 @@ static void largest_horizon_with_200_constraints_is_solved_exactly(void **state)
 static void no_allocation_in_any_step_after_design(void **state)
 {
     (void)state;
-    struct ctl_vehicle_params vp = vehicle();
+    struct ctl_vehicle_params vp = veh;
     struct ctl_lgpc_config cfg;
     ctl_lgpc_config_default(&cfg, &vp, 0.1);
     cfg.steer_max_rad = 0.1;
@@ -767,7 +770,7 @@ static void no_allocation_in_any_step_after_design(void **state)
     struct ctl_lgpc_output out;
     struct dbw_error err;
     int active = 0;
-    ctl_alloc_reset();
+    size_t a0 = ctl_alloc_count();
     for (int k = 0; k < 50; k++) {
         assert_int_equal(ctl_lgpc_step(c, lc, &in, &out, &err), DBW_OK);
         active += out.qp.active_set_size > 0;
@@ -778,7 +781,7 @@ static void no_allocation_in_any_step_after_design(void **state)
     }
     yr[0] = NAN; /* the error path formats a reason: still no allocation */
     assert_int_equal(ctl_lgpc_step(c, lc, &in, &out, &err), DBW_E_INVALID_ARG);
-    assert_int_equal(ctl_alloc_count(), 0);
+    assert_int_equal(ctl_alloc_count() - a0, 0);
     assert_true(active > 0);
     ctl_lgpc_destroy(c);
     ctl_lgpc_destroy(cu);
@@ -806,5 +809,5 @@ int main(void)
         cmocka_unit_test(largest_horizon_with_200_constraints_is_solved_exactly),
         cmocka_unit_test(no_allocation_in_any_step_after_design),
     };
-    return cmocka_run_group_tests(tests, NULL, NULL);
+    return cmocka_run_group_tests(tests, setup, NULL);
 }

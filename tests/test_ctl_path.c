@@ -12,6 +12,7 @@
 
 #include <cmocka.h>
 
+#include "ctl_alloc_count.h"
 #include "ctl_test_support.h"
 
 static struct ctl_vehicle_params veh;
@@ -372,7 +373,7 @@ static void per_sample_path_calls_do_not_allocate(void **state)
     struct ctl_lookahead la = {2.0, 1.0, 2.0, 8.0};
     static struct ctl_local_ref ref;
     struct ctl_pose v = {-15.0, 0.5, M_PI / 2};
-    size_t a0 = ctl_test_allocs();
+    size_t a0 = ctl_alloc_count();
     for (int k = 0; k < 2000; k++) {
         assert_true(ctl_path_reference(p, &tr, &v, 1.0, 0.1, 30, &la, &ref) == DBW_OK);
         double d = atan(veh.kin_length_m * ref.arc_curvature_1_m);
@@ -381,12 +382,12 @@ static void per_sample_path_calls_do_not_allocate(void **state)
         struct ctl_path_point q;
         ctl_path_point_at(p, ref.proj.pt.s_m, &q);
     }
-    size_t a1 = ctl_test_allocs();
+    size_t a1 = ctl_alloc_count();
     printf("# allocations in 2000 reference samples: %zu\n", a1 - a0);
     assert_true(a1 == a0);
     /* the hook counts: a create allocates */
     struct ctl_path *p2 = make_line(0, 1);
-    assert_true(ctl_test_allocs() > a1);
+    assert_true(ctl_alloc_count() > a1);
     ctl_path_destroy(p2);
     ctl_path_destroy(p);
 }

@@ -13,6 +13,7 @@
 
 #include <cmocka.h>
 
+#include "ctl_alloc_count.h"
 #include "ctl_test_support.h"
 
 static struct ctl_vehicle_params veh;
@@ -414,7 +415,7 @@ static void plant_step_does_not_allocate(void **state)
     struct ctl_plant *pl = mk(&veh, CTL_PLANT_DYNAMIC), *pk = mk(&veh, CTL_PLANT_KINEMATIC);
     struct ctl_pose z = {0, 0, 0};
     ctl_plant_reset(pl, &z, 0.0);
-    size_t a0 = ctl_test_allocs();
+    size_t a0 = ctl_alloc_count();
     struct ctl_plant_state s;
     for (int i = 0; i < 5000; i++) {
         ctl_plant_state(pl, &s);
@@ -422,7 +423,7 @@ static void plant_step_does_not_allocate(void **state)
         ctl_plant_step(pk, 0.3 * sin(i * 0.01), 0.3, 0.0, 0.002);
     }
     ctl_plant_reset(pl, &z, 1.0);
-    size_t a1 = ctl_test_allocs();
+    size_t a1 = ctl_alloc_count();
     printf("# allocations in 10000 plant steps: %zu\n", a1 - a0);
     assert_true(a1 == a0);
     ctl_plant_destroy(pl);

@@ -340,10 +340,10 @@ static void solve_does_not_allocate(void **state)
     make_random(&P, 30, 30, 3.0);
     double x[NM], lbx[NM], la[MM];
     struct ctl_qp_info info;
-    ctl_alloc_reset();
+    size_t a0 = ctl_alloc_count();
     for (int r = 0; r < 20; r++)
         assert_int_equal(ctl_qp_solve(qp, &P.p, x, lbx, la, &info, NULL), DBW_OK);
-    assert_int_equal(ctl_alloc_count(), 0);
+    assert_int_equal(ctl_alloc_count() - a0, 0);
     assert_true(info.active_set_size > 0);
     ctl_qp_destroy(qp);
 }

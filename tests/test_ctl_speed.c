@@ -12,6 +12,7 @@
 
 #include <cmocka.h>
 
+#include "ctl_alloc_count.h"
 #include "ctl_test_support.h"
 
 static struct ctl_vehicle_params veh;
@@ -242,13 +243,13 @@ static void speed_step_does_not_allocate(void **state)
     struct ctl_speed sp;
     struct dbw_error e;
     assert_int_equal(ctl_speed_init(&sp, &veh, NULL, &e), DBW_OK);
-    size_t a0 = ctl_test_allocs();
+    size_t a0 = ctl_alloc_count();
     for (int k = 0; k < 10000; k++) {
         struct ctl_speed_input in = {2.0 + sin(k * 0.01), sp.v_ref_m_s * 0.98, k > 8000, 5.0};
         struct ctl_speed_output out;
         ctl_speed_step(&sp, &in, 0.02, &out);
     }
-    assert_true(ctl_test_allocs() == a0);
+    assert_true(ctl_alloc_count() == a0);
 }
 
 int main(void)

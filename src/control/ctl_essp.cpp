@@ -14,22 +14,14 @@
 #include <cstring>
 #include <new>
 
+#include "control/ctl_internal.hpp"
 #include "control/ctl_qp.hpp"
 
 namespace {
 constexpr int XMAX = 3 * CTL_HORIZON_MAX;
 using MatXN = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor, XMAX, ctl::NMAX>;
 
-double wrap_pi(double a)
-{
-    const double pi = 3.14159265358979323846;
-    if (a > -pi && a <= pi)
-        return a;
-    double w = std::fmod(a + pi, 2.0 * pi);
-    if (w <= 0.0)
-        w += 2.0 * pi;
-    return w - pi;
-}
+using ctl_detail::wrap_pi;
 } // namespace
 
 struct ctl_essp {

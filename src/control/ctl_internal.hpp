@@ -1,5 +1,6 @@
-// ctl_internal.hpp: small helpers shared by the ctlA files of the control
-// library (models, path, speed loop, plant). Not part of the C API.
+// ctl_internal.hpp: small helpers shared by the files of the control library
+// (models, path, speed loop, plant, E-SSPC, closed-loop stages). Not part of
+// the C API.
 #ifndef DBW_CTL_INTERNAL_HPP
 #define DBW_CTL_INTERNAL_HPP
 

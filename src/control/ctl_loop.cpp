@@ -6,23 +6,15 @@
 #include <new>
 
 #include "control/ctl.h"
+#include "control/ctl_internal.hpp"
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using ctl_detail::wrap_pi;
+
 // References of the dynamic loop are computed once per tau8 call for the
 // time elapsed since the horizon was made plus the dynamic horizon.
 constexpr int kDynRefMax = 4 * CTL_HORIZON_MAX;
-
-double wrap_pi(double a)
-{
-    if (a > -kPi && a <= kPi)
-        return a;
-    double w = std::fmod(a + kPi, 2.0 * kPi);
-    if (w <= 0.0)
-        w += 2.0 * kPi;
-    return w - kPi;
-}
 
 bool fin(double v) { return std::isfinite(v); }
 
