@@ -222,11 +222,19 @@ run: deps
 	$(Q)$(MAKE) --no-print-directory all
 	$(Q)hil/run exp2-s-path-r10 --out $(BUILD)/run/exp2
 
+# dbw-gatewayd (issue 5): unit with @PREFIX@/@SYSCONFDIR@ substituted, default
+# config (never overwritten) naming the installed vehicle file, vehicle file, DBC, README.
+SYSCONFDIR ?= /etc
+UNITDIR    ?= $(PREFIX)/lib/systemd/system
 install: all
 	install -d $(DESTDIR)$(PREFIX)/bin
-	$(foreach b,$(filter-out %/dbw-canprobe,$(BINS)),install -m 0755 $(b) $(DESTDIR)$(PREFIX)/bin/ &&) true
-	install -d $(DESTDIR)$(PREFIX)/share/dbw
-	install -m 0644 $(DBC) $(DESTDIR)$(PREFIX)/share/dbw/
+	$(foreach b,$(filter-out %/dbw-canprobe %/dbw-truth-metrics,$(BINS)),install -m 0755 $(b) $(DESTDIR)$(PREFIX)/bin/ &&) true
+	install -d $(DESTDIR)$(PREFIX)/share/dbw $(DESTDIR)$(PREFIX)/share/doc/dbw $(DESTDIR)$(UNITDIR) $(DESTDIR)$(SYSCONFDIR)/dbw
+	install -m 0644 $(DBC) src/control/params/minibaja.ini $(DESTDIR)$(PREFIX)/share/dbw/
+	install -m 0644 README.md $(DESTDIR)$(PREFIX)/share/doc/dbw/
+	sed -e 's#@PREFIX@#$(PREFIX)#g' -e 's#@SYSCONFDIR@#$(SYSCONFDIR)#g' src/gateway/dbw-gatewayd.service.in >$(DESTDIR)$(UNITDIR)/dbw-gatewayd.service
+	chmod 0644 $(DESTDIR)$(UNITDIR)/dbw-gatewayd.service
+	[ -e $(DESTDIR)$(SYSCONFDIR)/dbw/dbw-gatewayd.ini ] || { sed -e 's#/usr/local/share/dbw/#$(PREFIX)/share/dbw/#' src/gateway/dbw-gatewayd.ini >$(DESTDIR)$(SYSCONFDIR)/dbw/dbw-gatewayd.ini && chmod 0644 $(DESTDIR)$(SYSCONFDIR)/dbw/dbw-gatewayd.ini; }
 
 clean:
 	rm -rf $(BUILD)

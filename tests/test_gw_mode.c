@@ -117,14 +117,29 @@ static void enable_timeout_is_a_fault(void **state)
     struct dbw_gw_mode_input in = plc(100 * MS, false, 0);
     dbw_gw_mode_step(&m, &in, &o);
     in.steer_enabled = true; /* traction never engages */
-    in.now = 400 * MS;
+    uint32_t seq = o.enable_seq;
+    dbw_time_ns t = 100 * MS;
+    for (int edge = 1; edge < DBW_GW_ENABLE_TRIES; edge++) {
+        /* timeout: back to safe defaults + DISABLE, then a new edge */
+        in.now = t + 500 * MS;
+        dbw_gw_mode_step(&m, &in, &o);
+        assert_int_equal(o.mode, DBW_GW_STARTING);
+        assert_int_equal(o.request, DBW_GW_REQ_DISABLE);
+        in.now = t + 600 * MS;
+        dbw_gw_mode_step(&m, &in, &o);
+        assert_int_equal(o.request, DBW_GW_REQ_ENABLE);
+        assert_int_equal(o.enable_seq, seq + (uint32_t)edge);
+        t += 600 * MS;
+    }
+    in.now = t + 400 * MS;
     dbw_gw_mode_step(&m, &in, &o);
     assert_int_equal(o.mode, DBW_GW_STARTING);
-    in.now = 700 * MS;
+    in.now = t + 500 * MS;
     assert_true(dbw_gw_mode_step(&m, &in, &o));
     assert_int_equal(o.mode, DBW_GW_SAFE_STOP);
     assert_int_equal(m.fault, DBW_GW_FAULT_ENABLE_TIMEOUT);
     assert_non_null(strstr(m.why, "traction disabled"));
+    assert_non_null(strstr(m.why, "3 edges"));
 }
 
 static void plc_events_give_safe_stop_with_reason(void **state)

@@ -130,6 +130,8 @@ struct dbw_gw {
     int efd;
     _Atomic int run;
     _Atomic int bus_off;
+    _Atomic int adopt_fail[2]; /* canrx/cantx could not adopt their priority: main logs it */
+    char adopt_msg[2][300];
     /* mailboxes */
     struct dbw_mbox_latest mb_steer, mb_trac, mb_wheel, mb_compass, mb_crash, mb_gps;
     struct dbw_mbox_latest mb_est, mb_kin, mb_cmd_steer, mb_cmd_trac, mb_mode;
@@ -518,8 +520,10 @@ static void *canrx_main(void *arg)
 {
     struct dbw_gw *g = arg;
     struct dbw_error e;
-    if (dbw_sched_adopt_thread(g->sched, DBW_TASK_CANRX, &e) != DBW_OK)
-        logq(&g->log_srv, 4, "canrx: %s (runs at normal priority)", e.msg);
+    if (dbw_sched_adopt_thread(g->sched, DBW_TASK_CANRX, &e) != DBW_OK) {
+        snprintf(g->adopt_msg[0], sizeof g->adopt_msg[0], "canrx: %s (runs at normal priority)", e.msg);
+        atomic_store(&g->adopt_fail[0], 1);
+    }
     int ep = epoll_create1(EPOLL_CLOEXEC);
     struct epoll_event ev = {.events = EPOLLIN, .data.fd = dbw_can_port_fd(&g->port)};
     epoll_ctl(ep, EPOLL_CTL_ADD, ev.data.fd, &ev);
@@ -660,8 +664,10 @@ static void *cantx_main(void *arg)
 {
     struct dbw_gw *g = arg;
     struct dbw_error e;
-    if (dbw_sched_adopt_thread(g->sched, DBW_TASK_CANTX, &e) != DBW_OK)
-        logq(&g->log_srv, 4, "cantx: %s (runs at normal priority)", e.msg);
+    if (dbw_sched_adopt_thread(g->sched, DBW_TASK_CANTX, &e) != DBW_OK) {
+        snprintf(g->adopt_msg[1], sizeof g->adopt_msg[1], "cantx: %s (runs at normal priority)", e.msg);
+        atomic_store(&g->adopt_fail[1], 1);
+    }
     uint32_t sent_seq = 0;
     struct timespec next;
     clock_gettime(CLOCK_MONOTONIC, &next);
@@ -1186,6 +1192,7 @@ dbw_status_t dbw_gw_start(struct dbw_gw *g, struct dbw_error *err)
         g->started = false;
         return dbw_error_set(err, st, "scheduler start: %s", e.msg);
     }
+    /* the server's FIFO: no job can be posted before this function returns */
     if (!dbw_sched_is_rt(g->sched))
         logq(&g->log_srv, 4, "degraded (no real-time guarantee): %s", dbw_sched_degraded_reason(g->sched));
     else
@@ -1224,6 +1231,11 @@ int dbw_gw_drain_logs(struct dbw_gw *g, FILE *f)
 {
     struct logline l;
     int n = 0;
+    for (int i = 0; i < 2; i++)
+        if (atomic_exchange(&g->adopt_fail[i], 0) == 1) {
+            fprintf(f, "<4>dbw-gatewayd: %s\n", g->adopt_msg[i]);
+            n++;
+        }
     struct dbw_mbox_fifo *q[] = {&g->log_srv, &g->log_sup};
     for (int i = 0; i < 2; i++)
         while (dbw_mbox_fifo_pop(q[i], &l) == DBW_OK) {

@@ -60,6 +60,7 @@ dbw_status_t dbw_gw_mode_start(struct dbw_gw_modem *m, dbw_time_ns now, bool hav
         return dbw_error_set(err, DBW_E_STATE, "start refused: no path defined (J3 first)");
     m->fault = DBW_GW_FAULT_NONE;
     m->stop_reason = DBW_GW_REASON_NONE;
+    m->enable_tries = 0;
     enter(m, DBW_GW_STARTING, now, "start: enable handshake, safe default commands first");
     return DBW_OK;
 }
@@ -159,9 +160,16 @@ bool dbw_gw_mode_step(struct dbw_gw_modem *m, const struct dbw_gw_mode_input *in
             }
         } else if (in->reports_fresh && in->steer_enabled && in->trac_enabled) {
             enter(m, DBW_GW_RUNNING, now, "both PLCs enabled: running");
+        } else if (now - m->t_phase >= m->cfg.enable_timeout_ns &&
+                   m->enable_tries + 1 < DBW_GW_ENABLE_TRIES) {
+            /* a refused edge (e.g. a node command seen stale): safe defaults
+             * and DISABLE again, then a new edge */
+            m->enable_tries++;
+            m->phase = 0;
+            m->t_phase = now;
         } else if (now - m->t_phase >= m->cfg.enable_timeout_ns) {
-            snprintf(why, sizeof why, "PLCs not enabled within %lld ms (steering %s, traction %s%s)",
-                     (long long)(m->cfg.enable_timeout_ns / DBW_NS_PER_MS),
+            snprintf(why, sizeof why, "PLCs not enabled within %lld ms, %d edges (steering %s, traction %s%s)",
+                     (long long)(m->cfg.enable_timeout_ns / DBW_NS_PER_MS), DBW_GW_ENABLE_TRIES,
                      in->steer_enabled ? "enabled" : "disabled",
                      in->trac_enabled ? "enabled" : "disabled",
                      in->reports_fresh ? "" : ", reports stale");

@@ -10,7 +10,9 @@
  * safe_default_ns (so the PLCs see the DISABLE half of the edge and fresh node
  * commands), then one ENABLE edge (enable_seq advances: the transmitter sends
  * exactly one ENABLE frame per value), then waiting until both PLC reports say
- * ENABLED; not within enable_timeout_ns -> SAFE_STOP(ENABLE_TIMEOUT).
+ * ENABLED; not within enable_timeout_ns the handshake restarts (safe
+ * defaults, DISABLE, a new edge), and after DBW_GW_ENABLE_TRIES edges ->
+ * SAFE_STOP(ENABLE_TIMEOUT).
  * While RUNNING, a PLC that reports disabled, override or a fault, and any
  * fault the daemon raises (dbw_gw_mode_fault), give SAFE_STOP with that
  * reason. An obstacle is not a fault (the speed stage stops for it).
@@ -70,6 +72,9 @@ enum dbw_gw_request {
     DBW_GW_REQ_DISABLE = 2,
 };
 
+/* ENABLE edges tried before STARTING gives up. */
+#define DBW_GW_ENABLE_TRIES 3
+
 struct dbw_gw_mode_config {
     int64_t safe_default_ns;    /* STARTING: safe commands + DISABLE before the edge (> 0) */
     int64_t enable_timeout_ns;  /* STARTING: edge -> both enabled (> 0) */
@@ -110,6 +115,7 @@ struct dbw_gw_modem {
     enum dbw_gw_fault fault;    /* the reason of the current / last SAFE_STOP */
     int stop_reason;            /* enum dbw_gw_sys_reason of the current stop */
     uint32_t enable_seq;
+    int enable_tries;           /* STARTING: edges tried so far - 1 */
     uint32_t changes;           /* mode changes so far */
     char why[200];              /* the reason text of the last change */
 };
