@@ -220,7 +220,7 @@ bench: deps
 
 run: deps
 	$(Q)$(MAKE) --no-print-directory all
-	$(Q)hil/run exp2-s-path-r10 --out $(BUILD)/run/exp2
+	$(Q)BUILD=$(BUILD) hil/run exp2-s-path-r10 --out $(BUILD)/run/exp2
 
 # dbw-gatewayd (issue 5): unit with @PREFIX@/@SYSCONFDIR@ substituted, default
 # config (never overwritten) naming the installed vehicle file, vehicle file, DBC, README.

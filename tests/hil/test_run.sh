@@ -1,0 +1,36 @@
+#!/bin/sh
+# tests/hil/test_run.sh: hil/run's phase 1 end to end (inside hil/vm), TAP.
+# Each HIL scenario of $DBW_RUN_SCENARIOS (default: exp2 R = 10 and the six
+# fault scenarios, all short but exp2) is run by `hil/run NAME --no-report`
+# into $BUILD/hil-artifacts/run/NAME: candump, dbw-plant, dbw-gatewayd, the
+# drive (console or autostart), the end, the stop, the files. The report, the
+# bus check and the end states are checked on the host by check_run.sh.
+set -u
+BUILD=${BUILD:-build}
+export BUILD
+ART=$BUILD/hil-artifacts/run
+mkdir -p "$ART"
+SCNS=${DBW_RUN_SCENARIOS:-"exp2-s-path-r10 fault-crash fault-gps-dropout fault-override fault-actuator fault-obstacle fault-flood"}
+n=0
+tap() { n=$((n + 1)); if [ "$1" -eq 0 ]; then echo "ok $n - $2"; else echo "not ok $n - $2"; fi; }
+hil/run no-such-scenario --no-report >/dev/null 2>"$ART/nosuch.err"; rc=$?
+[ $rc -eq 2 ] && grep -q "HIL scenarios:" "$ART/nosuch.err"; tap $? "an unknown scenario is refused with the list (exit $rc)"
+hil/run sim-9ms-cascade --no-report >/dev/null 2>"$ART/offline.err"; rc=$?
+[ $rc -eq 2 ] && grep -q "offline" "$ART/offline.err"; tap $? "a 9 m/s sim scenario is refused as offline-only (exit $rc)"
+for s in $SCNS; do
+    d=$ART/$s; rm -rf "$d"; mkdir -p "$d"
+    t0=$(date +%s)
+    hil/run "$s" --out "$d" --no-report >"$d/hil-run.out" 2>&1; rc=$?
+    t1=$(date +%s)
+    ok=1
+    [ $rc -eq 0 ] && [ -s "$d/bus.log" ] && [ -s "$d/truth.csv" ] && [ -s "$d/gw.err" ] && [ -s "$d/run.env" ] && ok=0
+    end=$(sed -n 's/^end=//p' "$d/run.env" 2>/dev/null); att=$(sed -n 's/^attempts=//p' "$d/run.env" 2>/dev/null)
+    tap $ok "hil/run $s: phase 1 wrote bus.log, truth.csv, gw.err, run.env (exit $rc, ended by ${end:-?}, attempt ${att:-?}, $((t1 - t0)) s)"
+done
+d=$ART/exp2-s-path-r10
+if [ -d "$d" ]; then
+    grep -q '^hil/run: drive: ' "$d/hil-run.out"
+    tap $? "hil/run says on one line how the run was driven ($(grep -m1 '^hil/run: drive: ' "$d/hil-run.out" | cut -c1-90))"
+    grep -q 'hil/run: .* s  mode RUNNING' "$d/hil-run.out"
+    tap $? "hil/run printed a progress line with elapsed time, mode and s ($(tr '\r' '\n' <"$d/hil-run.out" | grep 'mode RUNNING' | tail -1 | sed 's/  */ /g'))"
+fi
