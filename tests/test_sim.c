@@ -396,6 +396,63 @@ static void dyn_stage_subsamples(void **state)
     ctl_dyn_stage_destroy(d);
 }
 
+/* tau8 with the cascade on but no valid kinematic horizon passes the
+ * kinematic command through and resets the GPC to it (ctl.h), so the first
+ * GPC step once a horizon is there again is the same as that of a stage
+ * freshly reset to that command: no bump from the GPC's state of before. */
+static void dyn_stage_pass_through_resets_the_gpc(void **state)
+{
+    (void)state;
+    struct ctl_vehicle_params vp;
+    struct dbw_error e;
+    assert_int_equal(ctl_test_load_minibaja(&vp), 0);
+    vp.speed_max_m_s = 16; /* as in dyn_stage_subsamples: cascade at 8 m/s */
+    struct ctl_loop_config lc;
+    ctl_loop_config_default(&lc, &vp);
+    lc.cascade = 1;
+    struct ctl_dyn_stage *a, *b;
+    assert_int_equal(ctl_dyn_stage_create(&lc, &vp, &a, &e), DBW_OK);
+    assert_int_equal(ctl_dyn_stage_create(&lc, &vp, &b, &e), DBW_OK);
+    struct ctl_kin_horizon h, none;
+    memset(&h, 0, sizeof h);
+    h.valid = 1;
+    h.vf_m_s = 8.0;
+    h.kin_sample_s = 0.1;
+    h.n = 30;
+    for (int i = 0; i < 30; i++)
+        h.steer_rad[i] = 0.02;
+    none = h;
+    none.valid = 0;
+    const double T = lc.dyn_period_s, x = -0.05;
+    struct ctl_dyn_stage_output o;
+    int i = 0;
+    for (; i < 10; i++) { /* the GPC follows the plan: its state is not x */
+        struct ctl_dyn_stage_input di = {T * i, 8.0, 0.0, 0.0, &h, 0.02};
+        assert_int_equal(ctl_dyn_stage_step(a, &di, &o, &e), DBW_OK);
+        assert_int_equal(o.stepped, 1);
+    }
+    assert_true(fabs(o.steer_cmd_rad - x) > 1e-3);
+    for (; i < 13; i++) { /* horizon gone: kinematic pass-through */
+        struct ctl_dyn_stage_input di = {T * i, 8.0, 0.0, 0.0, &none, x};
+        assert_int_equal(ctl_dyn_stage_step(a, &di, &o, &e), DBW_OK);
+        assert_int_equal(o.dynamic_active, 0);
+        assert_true(o.steer_cmd_rad == x);
+    }
+    h.t_s = T * i;
+    struct ctl_dyn_stage_input di = {T * i, 8.0, 0.0, 0.0, &h, x};
+    struct ctl_dyn_stage_output oa, ob;
+    assert_int_equal(ctl_dyn_stage_step(a, &di, &oa, &e), DBW_OK);
+    ctl_dyn_stage_reset(b, x);
+    assert_int_equal(ctl_dyn_stage_step(b, &di, &ob, &e), DBW_OK);
+    assert_int_equal(oa.stepped, 1);
+    assert_int_equal(ob.stepped, 1);
+    printf("# first GPC command after the pass-through: %.6f rad, fresh stage reset to %.3f: %.6f rad\n",
+           oa.steer_cmd_rad, x, ob.steer_cmd_rad);
+    assert_true(oa.steer_cmd_rad == ob.steer_cmd_rad);
+    ctl_dyn_stage_destroy(a);
+    ctl_dyn_stage_destroy(b);
+}
+
 /* The stages' steps never allocate (after create), in every controller
  * selection. */
 static void stage_steps_do_not_allocate(void **state)
@@ -470,6 +527,7 @@ int main(void)
         cmocka_unit_test(same_scenario_same_metrics),
         cmocka_unit_test(obstacle_stops_the_vehicle_before_it),
         cmocka_unit_test(dyn_stage_subsamples),
+        cmocka_unit_test(dyn_stage_pass_through_resets_the_gpc),
         cmocka_unit_test(stage_steps_do_not_allocate),
     };
     return cmocka_run_group_tests(tests, setup_dir, teardown_dir);

@@ -547,6 +547,10 @@ dbw_status_t ctl_dyn_stage_step(ctl_dyn_stage *d, const ctl_dyn_stage_input *in,
     std::memset(&out->qp, 0, sizeof out->qp);
     const ctl_kin_horizon *h = in->horizon;
     if (!d->cfg.cascade || !h || !h->valid || h->n < 1) {
+        // pass-through: with the cascade on, the GPC restarts from the
+        // kinematic command (bumpless when a horizon comes back)
+        if (d->cfg.cascade)
+            ctl_dyn_reset(d->dyn, in->kin_steer_cmd_rad, in->beta_rad, in->yaw_rate_rad_s);
         d->active = 0;
         return DBW_OK;
     }
