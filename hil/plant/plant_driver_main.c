@@ -24,7 +24,7 @@
  *   stale         steering silent 300..1000, DISABLE -> ENABLE at 800 (stale);
  *                 steering again from 1000, DISABLE -> ENABLE at 1300 (control)
  *   step          speed mode 2 m/s (the scenario starts the car at 2 m/s); steering
- *                 0 then 0.3 rad at 1000; until 3000
+ *                 0 then 0.3 rad at 600; until 2300
  * t = 0 is the first report received from the emulator (it waits up to 20 s
  * for one), so no script races the emulator's start-up.
  * Every script also prints stall_ms, the longest gap between two of its 1 ms
@@ -122,7 +122,7 @@ static int t_event(const struct drv *dv)
 {
     switch (dv->sc) {
     case S_WATCHDOG: case S_CRC: case S_REPEAT: case S_DLC: case S_RANGE: return 1200;
-    case S_STEP: return 1000;
+    case S_STEP: return 600;
     default: return 1000;
     }
 }
@@ -130,7 +130,7 @@ static int t_event(const struct drv *dv)
 static int t_end(const struct drv *dv)
 {
     switch (dv->sc) {
-    case S_STEP: return 3000;
+    case S_STEP: return 2300;
     case S_NOEDGE: case S_STALE: return 1800;
     default: return 1800;
     }
@@ -163,7 +163,7 @@ static void schedule(struct drv *dv, int t)
     if (sc == S_STALE && t >= 300 && t < 1000)
         steer_on = 0;
     if (sc == S_STEP)
-        angle = t < 1000 ? 0.0 : 0.3;
+        angle = t < 600 ? 0.0 : 0.3;
     int bad = (sc == S_CRC || sc == S_REPEAT || sc == S_DLC || sc == S_RANGE) && t == 1200;
     if (steer_on) {
         if (bad) {
@@ -488,8 +488,9 @@ static int analyze_step(int argc, char **argv)
     int ct = col_index(line, "t_s"), cs = col_index(line, "steer_rad"),
         cp = col_index(line, "steer_setpoint_rad"), cu = col_index(line, "speed_m_s"),
         cy = col_index(line, "yaw_rate_rad_s"), cb = col_index(line, "beta_rad"),
-        ce = col_index(line, "steer_enabled"), cte = col_index(line, "trac_enabled");
-    if (ct < 0 || cs < 0 || cp < 0 || cu < 0 || cy < 0 || cb < 0 || ce < 0 || cte < 0) {
+        ce = col_index(line, "steer_enabled"), cte = col_index(line, "trac_enabled"),
+        ctr = col_index(line, "trac_reason");
+    if (ct < 0 || cs < 0 || cp < 0 || cu < 0 || cy < 0 || cb < 0 || ce < 0 || cte < 0 || ctr < 0) {
         fprintf(stderr, "dbw-plant-driver: %s: missing columns\n", truth);
         return 2;
     }
@@ -499,6 +500,7 @@ static int analyze_step(int argc, char **argv)
     double v[NCOL];
     /* per row: both PLCs engaged, and the state for the steady turn */
     char *eng = malloc(cap);
+    int last_trac_reason = 0;
     double *uu = malloc(cap * sizeof *uu), *yy = malloc(cap * sizeof *yy),
            *bb = malloc(cap * sizeof *bb);
     while (t && st && sp && eng && uu && yy && bb && fgets(line, sizeof line, f)) {
@@ -521,6 +523,7 @@ static int analyze_step(int argc, char **argv)
         st[n] = v[cs];
         sp[n] = v[cp];
         eng[n] = v[ce] > 0.5 && v[cte] > 0.5;
+        last_trac_reason = (int)v[ctr];
         uu[n] = v[cu];
         yy[n] = v[cy];
         bb[n] = v[cb];
@@ -542,6 +545,13 @@ static int analyze_step(int argc, char **argv)
     long disengaged_rows = 0;
     for (size_t i = e0; i < e1; i++)
         disengaged_rows += !eng[i];
+    /* after the engaged run (the script stopped sending): the traction PLC's
+     * stop. Deceleration from 20 ms differences of the speed. */
+    double stop_decel = 0.0, stop_end_speed = e1 < n ? uu[n - 1] : NAN;
+    double stop_s = e1 < n ? t[n - 1] - t[e1] : 0.0;
+    for (size_t i = e1 + 20; i < n; i += 1)
+        stop_decel = fmax(stop_decel, -(uu[i] - uu[i - 20]) / (t[i] - t[i - 20]));
+    size_t n_all = n;
     n = e1; /* analyse the engaged run only */
     size_t k0 = 0;
     while (k0 < n && !(sp[k0] > 0.15))
@@ -598,6 +608,8 @@ static int analyze_step(int argc, char **argv)
     printf("yaw_linear_bicycle_rad_s=%.5f\n", u * d / (L + K * u * u));
     printf("understeer_gradient_rad_s2_m=%.6f\n", K);
     printf("radius_m=%.4f\n", yaw != 0.0 ? u / yaw : INFINITY);
+    printf("stop_s=%.3f\nstop_reason=%d\nstop_decel_max_m_s2=%.4f\nstop_end_speed_m_s=%.4f\n",
+           stop_s, n_all > e1 ? last_trac_reason : -1, stop_decel, stop_end_speed);
     free(t);
     free(st);
     free(sp);

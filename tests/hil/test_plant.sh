@@ -41,7 +41,9 @@ run() {
     ppid=$!
     "$BIN/dbw-plant-driver" --can "$IF" "$script" >"$OUT/$name.drv" 2>"$OUT/$name.drv.err"
     drc=$?
-    sleep 0.2
+    # the step run keeps the emulator 2.5 s longer: the traction PLC's stop
+    # after the commands end is part of what it checks
+    if [ "$script" = step ]; then sleep 2.5; else sleep 0.2; fi
     kill -TERM "$ppid" 2>/dev/null
     wait "$ppid"
     prc=$?
@@ -179,6 +181,12 @@ check_step() {
     # 5 % covers d vs tan(d) (3 % at 0.3 rad) and the tanh tire at 0.75 m/s^2
     chk "$(val yaw_rate_rad_s "$a")" "x > 0.95 * y && x < 1.05 * y" "$(val yaw_linear_bicycle_rad_s "$a")"
     res $? "open loop: steady yaw rate $(val yaw_rate_rad_s "$a") rad/s vs linear bicycle $(val yaw_linear_bicycle_rad_s "$a") (kinematic v tan(d)/L $(val yaw_kin_rad_s "$a"))"
+    # commands stop: the traction PLC times out and brakes to a stop at its
+    # 1.5 m/s^2 ramp ([traction] stop_decel_m_s2); the bound 2.5 m/s^2 is the
+    # vehicle's decel_max (the PI and the 0.3 s brake lag overshoot the ramp)
+    [ "$(val stop_reason "$a")" = 3 ] && chk "$(val stop_end_speed_m_s "$a")" "x < 0.05" &&
+        chk "$(val stop_decel_max_m_s2 "$a")" "x > 1.0 && x <= 2.5"
+    res $? "traction: on the command timeout it brakes to a stop (reason $(val stop_reason "$a"), peak deceleration $(val stop_decel_max_m_s2 "$a") m/s^2, $(val stop_end_speed_m_s "$a") m/s after $(val stop_s "$a") s)"
     "$BIN/dbw-plant-driver" replay --vehicle "$VEH" --truth "$OUT/step.truth.csv" >"$OUT/replay.txt"
     sed 's/^/# replay: /' "$OUT/replay.txt"
     [ "$(val gaps "$OUT/replay.txt")" = 0 ]
