@@ -3,8 +3,9 @@
  * Sections II to V of Raffo et al. 2009 behind opaque handles. Nothing here does
  * I/O, reads a clock or starts a thread: time is a parameter. Design calls
  * (ctl_*_create, ctl_*_design) may allocate; per-sample calls (ctl_*_step and
- * everything marked "hot") never allocate, never throw, and check their outputs
- * for NaN before returning them.
+ * everything marked "hot") never allocate and never throw. Those returning
+ * dbw_status_t check their outputs for NaN before returning them; the void
+ * "pure" model helpers do no checks (see "vehicle parameters and models").
  *
  * Units are SI and appear in names: _m, _rad, _m_s, _rad_s, _s, _n (newton).
  * Every fallible call returns dbw_status_t and, where it can explain itself,
@@ -36,7 +37,7 @@ struct ctl_vehicle_params {
     double cg_to_rear_m;            /* [dr] CM to rear axle */
     double cornering_front_n_rad;   /* [cf] front axle cornering stiffness */
     double cornering_rear_n_rad;    /* [cr] rear axle cornering stiffness */
-    double kin_length_m;            /* length in theta' = (vf / L) sin(delta), see ctl.h models */
+    double kin_length_m;            /* length L in theta' = (vf / L) sin(delta), see below */
     double tire_mu;                 /* road friction: lateral force saturates at mu * Fz */
     double steer_max_rad;           /* |delta| limit of the steering drive */
     double steer_rate_max_rad_s;    /* steering drive rate limit */
@@ -56,9 +57,9 @@ struct ctl_vehicle_params {
  * (5), (6), (16)): the paper writes df (CM to front axle). With the guiding point
  * at the middle of the front axle and vf the speed of that point, the rear axle
  * moves along the body and the heading rate of a rigid bicycle is exactly
- * theta' = vf sin(delta) / (df + dr): the wheelbase, not df. The default (and
- * the Mini-Baja file) therefore sets kin_length_m = df + dr; a scenario that
- * wants the paper's literal df sets kin_length_m = cg_to_front_m. Every model
+ * theta' = vf sin(delta) / (df + dr): the wheelbase, not df. The Mini-Baja
+ * file therefore sets kin_length_m = df + dr; a scenario that wants the
+ * paper's literal df sets kin_length_m = cg_to_front_m. Every model
  * and controller reads the length only from kin_length_m.
  *
  * The void model functions below are pure arithmetic for the hot path and do
@@ -76,10 +77,12 @@ struct ctl_pose {
 };
 
 /* Check every field of p: finite, masses/inertia/lengths/stiffnesses/forces/
- * limits > 0 where physical, lags and delay >= 0, tire_mu in (0, 2],
- * steer_max_rad in (0, 1.2], kin_length_m within [0.2, 3] * wheelbase.
- * Returns DBW_OK or DBW_E_RANGE / DBW_E_INVALID_ARG with err->msg naming the
- * field ("cornering_rear_n_rad = -1 must be > 0"). */
+ * limits > 0 where physical, lags, delay and rolling resistance >= 0, each
+ * below a plausibility bound that catches unit slips (tire_mu <= 2,
+ * steer_max_rad <= 1.2, ...), kin_length_m within [0.2, 3] * wheelbase,
+ * rolling_resist_n < drive_force_max_n. Returns DBW_OK, DBW_E_INVALID_ARG
+ * (p NULL) or DBW_E_RANGE with err->msg naming the field
+ * ("cornering_rear_n_rad = -1 must be > 0"). */
 dbw_status_t ctl_vehicle_validate(const struct ctl_vehicle_params *p, struct dbw_error *err);
 
 /* (10) vmax = sqrt(cr dr (dr + df) / (df m)): the speed below which the
@@ -415,8 +418,9 @@ struct ctl_lgpc_law *ctl_lgpc_law_create(void); /* empty law; NULL on allocation
 void ctl_lgpc_law_destroy(struct ctl_lgpc_law *law);
 
 /* J2: design law for cfg at speed vf_m_s (> 0, finite). Rejects a bad cfg
- * whole with the field named (law unchanged). Does not allocate (all storage
- * is in the law) but is O(Nu^3 + Nu^2 Ny): not for the hot path. */
+ * whole with the field named (law unchanged). Builds into a scratch law that
+ * it allocates and frees (law is written only on success; DBW_E_NOMEM when
+ * the scratch cannot be had) and is O(Nu^3 + Nu^2 Ny): not for the hot path. */
 dbw_status_t ctl_lgpc_law_design(struct ctl_lgpc_law *law, const struct ctl_lgpc_config *cfg,
                                  double vf_m_s, struct dbw_error *err);
 /* Copy a designed (or empty) law into a preallocated one. Hot-safe: no
@@ -479,10 +483,12 @@ dbw_status_t ctl_lgpc_step(struct ctl_lgpc *c, const struct ctl_lgpc_law *law,
                            struct dbw_error *err);
 
 /* The constrained QP that ctl_lgpc_step would solve for (c, law, in), in
- * ctl_qp_problem form (for tests and the OSQP comparison of the bench).
- * Buffers: H nu*nu, g nu, lb/ub nu, A nu*nu, lbA/ubA nu (caller-owned, at
- * least CTL_HORIZON_MAX^2 / CTL_HORIZON_MAX each); p's pointers are set to
- * them. Does not change c. Not hot (allocates a scratch copy of c). */
+ * ctl_qp_problem form (for tests and the OSQP comparison of the bench):
+ * n = m = nu, box |d_delta| <= steer_step_max_rad, rows |delta| <=
+ * steer_max_rad (infinite bounds for an unconstrained law). buf is
+ * caller-owned and receives H (nu x nu), g, lb/ub, A (nu x nu, lower
+ * triangular ones) and lbA/ubA (nu); p's pointers are set into buf. Does
+ * not change c. Not hot (allocates a scratch copy of c). */
 struct ctl_qp_buffers {
     double H[CTL_HORIZON_MAX * CTL_HORIZON_MAX];
     double g[CTL_HORIZON_MAX];
@@ -527,6 +533,7 @@ dbw_status_t ctl_essp_create(const struct ctl_essp_config *cfg,
                              const struct ctl_vehicle_params *vp, struct ctl_essp **out,
                              struct dbw_error *err);
 void ctl_essp_destroy(struct ctl_essp *e);
+/* Restart with the previous command delta(k-1) = steer_rad (0 if not finite). */
 void ctl_essp_reset(struct ctl_essp *e, double steer_rad);
 
 struct ctl_essp_input {
@@ -569,13 +576,19 @@ struct ctl_dyn_config {
     double steer_step_max_rad;
     int constrained;
 };
+/* Defaults: Section V's N2 = [10 10], Nu = 10, Q = I, R = 0.5 at sample_s;
+ * grid 1 .. 16 m/s in 31 points (covers the paper's 15 m/s cascade
+ * simulation; ctl_loop_config_default narrows it to the vehicle), Fxf = 0,
+ * unconstrained, limits from vp (NULL: 0.5 rad, 0.5 rad/s). */
 void ctl_dyn_config_default(struct ctl_dyn_config *cfg, const struct ctl_vehicle_params *vp,
                             double sample_s);
 
 struct ctl_dyn_schedule;
-struct ctl_dyn_schedule *ctl_dyn_schedule_create(void);
+struct ctl_dyn_schedule *ctl_dyn_schedule_create(void); /* empty; NULL on allocation failure */
 void ctl_dyn_schedule_destroy(struct ctl_dyn_schedule *s);
-/* J2: design every grid point for vehicle vp. Rejects bad input whole. */
+/* J2: design every grid point for vehicle vp into a scratch schedule that it
+ * allocates and frees (s is written only on success). Rejects bad input
+ * whole. Not hot. */
 dbw_status_t ctl_dyn_schedule_design(struct ctl_dyn_schedule *s, const struct ctl_dyn_config *cfg,
                                      const struct ctl_vehicle_params *vp, struct dbw_error *err);
 void ctl_dyn_schedule_copy(struct ctl_dyn_schedule *dst, const struct ctl_dyn_schedule *src);
@@ -587,7 +600,7 @@ dbw_status_t ctl_dyn_schedule_step_response(const struct ctl_dyn_schedule *s, in
                                             double *g_beta, double *g_yaw, int n);
 
 struct ctl_dyn;
-struct ctl_dyn *ctl_dyn_create(void);
+struct ctl_dyn *ctl_dyn_create(void); /* NULL on allocation failure */
 void ctl_dyn_destroy(struct ctl_dyn *d);
 /* Restart: past outputs set to (beta, yaw rate), past command to steer_rad. */
 void ctl_dyn_reset(struct ctl_dyn *d, double steer_rad, double beta_rad, double yaw_rate_rad_s);
@@ -711,8 +724,9 @@ dbw_status_t ctl_speed_init(struct ctl_speed *s, const struct ctl_vehicle_params
 /* Restart the reference at the measured speed (a_ref = 0, integral = 0). */
 void ctl_speed_reset(struct ctl_speed *s, double v_m_s);
 /* One period of tau9 (dt_s in (0, 1]). Hot: pure apart from s, no allocation.
- * DBW_E_INVALID_ARG on NULL or non-finite input (s unchanged); outputs checked
- * for NaN (DBW_E_NUMERIC). */
+ * DBW_E_INVALID_ARG on NULL or non-finite input (obstacle_dist_m may be
+ * infinite, not NaN), s unchanged; outputs checked for NaN (DBW_E_NUMERIC).
+ * No struct dbw_error: the status alone is the reason. */
 dbw_status_t ctl_speed_step(struct ctl_speed *s, const struct ctl_speed_input *in, double dt_s,
                             struct ctl_speed_output *out);
 
@@ -731,9 +745,9 @@ dbw_status_t ctl_speed_step(struct ctl_speed *s, const struct ctl_speed_input *i
  *   tau9 speed stage: the ACC loop (ctl_speed_step) with the setpoint (path
  *        speed when the path carries speeds), obstacle stop, stop at the end.
  * Time is a parameter (t_s, seconds on any monotonic base); no stage reads a
- * clock. Each stage's state lives in a handle created at init (allocates;
- * J2-style design calls allocate nothing either but are O(Nu^3)); the steps
- * never allocate. Controller selection: lgpc | essp, cascade on/off,
+ * clock. Each stage's state lives in a handle created at init (allocates);
+ * the J2 redesign (ctl_kin_stage_redesign) is O(Nu^3) and allocates a scratch
+ * law; the steps never allocate. Controller selection: lgpc | essp, cascade on/off,
  * constrained on/off, delay compensation on/off (lgpc only: ctl_essp has no
  * steering-drive model; ctl_kin_stage_create rejects essp + delay_comp).
  *
@@ -851,7 +865,9 @@ void ctl_kin_stage_set_path(struct ctl_kin_stage *k, const struct ctl_path *path
 /* Restart: controller state at rest at steer_rad, projection back at the
  * path's start, horizon invalid. */
 void ctl_kin_stage_reset(struct ctl_kin_stage *k, double steer_rad);
-/* J2: redesign the law for speed vf_m_s (> 0). Not hot (O(Nu^3)), no allocation. */
+/* J2: redesign the law for speed vf_m_s (> 0) with ctl_lgpc_law_design. Not
+ * hot: O(Nu^3), allocates (and frees) a scratch law. DBW_OK without work for
+ * essp. */
 dbw_status_t ctl_kin_stage_redesign(struct ctl_kin_stage *k, double vf_m_s, struct dbw_error *err);
 /* Designed speed of the current law (NaN for essp, which linearises every sample). */
 double ctl_kin_stage_design_speed(const struct ctl_kin_stage *k);
@@ -906,9 +922,11 @@ void ctl_dyn_stage_reset(struct ctl_dyn_stage *d, double steer_rad);
 /* tau8: cascade on, a valid horizon and speed inside the grid: references
  * from the horizon's plan (held per kin_sample_s, mapped by
  * ctl_dyn_refs_from_plan, shifted by t_s - horizon->t_s) and one
- * ctl_dyn_step every dyn_sample_s (the command held in between); otherwise the kinematic command passes through (the GPC is
- * reset to it, so switching back is bumpless). A failed dynamic step passes
- * the kinematic command through and returns the status. Hot. */
+ * ctl_dyn_step every dyn_sample_s (the command held in between); otherwise
+ * the kinematic command passes through (with the cascade on, the GPC is
+ * reset to it, so switching back is bumpless). A failed dynamic step passes the
+ * kinematic command through and returns the status. Non-finite input is
+ * rejected (DBW_E_INVALID_ARG). Hot: no allocation. */
 dbw_status_t ctl_dyn_stage_step(struct ctl_dyn_stage *d, const struct ctl_dyn_stage_input *in,
                                 struct ctl_dyn_stage_output *out, struct dbw_error *err);
 
