@@ -18,6 +18,7 @@
 # run that ends in a SAFE_STOP it was not meant to is therefore repeated (at
 # most twice more) and the attempts are reported.
 set -u
+ATT_MAX=${DBW_GW_ATTEMPTS:-3}   # attempts per closed-loop case
 BUILD=${BUILD:-build}
 BIN=$BUILD/bin
 IF=vcan0
@@ -82,14 +83,14 @@ rm -rf "$tmpd"
 
 # ---- 2. exp2 closed loop ----------------------------------------------------------
 att=0; good=1
-while [ $att -lt 3 ]; do
+while [ $att -lt $ATT_MAX ]; do
     att=$((att + 1))
     run exp2 hil/gateway/plant-exp2.ini 75 "mode IDLE|SAFE_STOP"
     if grep -q "mode IDLE: stopped" "$ART/exp2/gw.err" && ! grep -q SAFE_STOP "$ART/exp2/gw.err"; then good=0; break; fi
     cp "$ART/exp2/gw.err" "$ART/exp2-attempt$att.err"
 done
 echo "$att" >"$ART/exp2/attempts"
-tap $good "exp2: handshake, path driven to its end, controlled stop to IDLE (attempt $att of 3$( [ $good -ne 0 ] && echo ": $(grep -m1 SAFE_STOP "$ART/exp2/gw.err")"))"
+tap $good "exp2: handshake, path driven to its end, controlled stop to IDLE (attempt $att of $ATT_MAX$( [ $good -ne 0 ] && echo ": $(grep -m1 SAFE_STOP "$ART/exp2/gw.err")"))"
 grep -q "mode RUNNING: both PLCs enabled" "$ART/exp2/gw.err"; tap $? "exp2: both PLCs engaged through the enable handshake"
 grep -q "end of the path" "$ART/exp2/gw.err"; tap $? "exp2: the end of the path brings the controlled stop"
 grep -q "task statistics" "$ART/exp2/gw.err" && [ "$(cat "$ART/exp2/gw.rc")" = 0 ]
@@ -99,7 +100,7 @@ grep "dbw-gatewayd:   " "$ART/exp2/gw.err" | sed 's/^<6>dbw-gatewayd: */# /'
 
 # ---- 3. obstacle ------------------------------------------------------------------
 att=0; good=1
-while [ $att -lt 3 ]; do
+while [ $att -lt $ATT_MAX ]; do
     att=$((att + 1))
     run obstacle hil/gateway/plant-exp2-obstacle.ini 16 "SAFE_STOP"
     t=$ART/obstacle/truth.csv
@@ -114,7 +115,7 @@ tap $? "obstacle: the daemon stays RUNNING (the stop is the speed loop's, not a 
 
 # ---- 4. GPS dropout ---------------------------------------------------------------
 att=0
-while [ $att -lt 3 ]; do
+while [ $att -lt $ATT_MAX ]; do
     att=$((att + 1))
     run gps hil/gateway/plant-exp2-gps.ini 30 "safe stop \(gps_lost\) complete|mode IDLE"
     grep -q "fault gps_lost" "$ART/gps/gw.err" && break
@@ -128,7 +129,7 @@ tap $? "GPS dropout: the car brakes to a stop, then the PLCs are disabled (max $
 
 # ---- 5. kill -9 -------------------------------------------------------------------
 katt=0
-while [ $katt -lt 3 ]; do
+while [ $katt -lt $ATT_MAX ]; do
 katt=$((katt + 1))
 d=$ART/kill; rm -rf "$d"; mkdir -p "$d"
 candump -L "$IF,100:7FF,200:7FF,210:7FF" >"$d/candump.log" 2>/dev/null &
