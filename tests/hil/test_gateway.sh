@@ -147,20 +147,28 @@ sleep 1.5
 kill -TERM $pl_pid; wait $pl_pid 2>/dev/null
 kill $cd_pid; wait $cd_pid 2>/dev/null
 PIDS=""
-grep -q "mode RUNNING" "$d/gw.err" && ! grep -q "SAFE_STOP" "$d/gw.err" && break
-done
+# both PLCs must still report ENABLED just before the daemon's last command
+# (else a VM stall had disengaged them already: "none"). The delays are on the
+# kernel's receive clock; the PLC watchdogs run in plant time, which catches up
+# in bursts after a VM stall, so a delay may come out shorter than the 0.1 s
+# watchdog: the reason codes (CMD_TIMEOUT / HEARTBEAT_TIMEOUT) are the evidence
+# of who disengaged them, the bound 0.32 s (heartbeat watchdog + one report) the
+# timing check.
 # (ts) vcan0 ID#DATA; STEERING_REPORT 200: ENABLED = byte 4 bit 0, reason = byte 5 low
 # nibble; TRACTION_REPORT 210: ENABLED = byte 0 bit 2, reason = byte 3 high nibble
 awk '
   function hex(h,   i, v) { v = 0; h = toupper(h); for (i = 1; i <= length(h); i++) v = v * 16 + index("0123456789ABCDEF", substr(h, i, 1)) - 1; return v }
   { t = substr($1, 2, length($1) - 2); split($3, p, "#"); id = p[1]; data = p[2] }
   NR == FNR { if (id == "100") last = t; next }
-  last == "" || t <= last { next }
+  last == "" { next }
+  t <= last { if (id == "200") es = hex(substr(data, 9, 2)) % 2; if (id == "210") et = int(hex(substr(data, 1, 2)) / 4) % 2; next }
   id == "200" && s == "" { b = hex(substr(data, 9, 2)); if (b % 2 == 0) { s = t; sr = hex(substr(data, 11, 2)) % 16 } }
   id == "210" && r == "" { b = hex(substr(data, 1, 2)); if (int(b / 4) % 2 == 0) { r = t; rr = int(hex(substr(data, 7, 2)) / 16) } }
-  END { if (last == "" || s == "" || r == "") { print "none"; exit }
+  END { if (last == "" || s == "" || r == "" || es != 1 || et != 1) { print "none"; exit }
         printf "%.3f %.3f %d %d\n", s - last, r - last, sr, rr }' "$d/candump.log" "$d/candump.log" >"$d/disengage.txt"
 read ds dt sr tr <"$d/disengage.txt"
+grep -q "mode RUNNING" "$d/gw.err" && [ "$ds" != none ] && break
+done
 grep -q "mode RUNNING" "$d/gw.err" && [ "$ds" != none ] &&
     awk -v a="$ds" -v b="$dt" 'BEGIN { exit !(a > 0 && b > 0 && a <= 0.32 && b <= 0.32) }' &&
     [ "$sr" -eq 3 -o "$sr" -eq 4 ] && [ "$tr" -eq 3 -o "$tr" -eq 4 ]
