@@ -183,7 +183,15 @@ def main():
         except (KeyError, ValueError):
             return None
 
-    t_last = {k: (v[-1] if v else None) for k, v in truth.items()}
+    # the state when hil/run sent SIGTERM (the daemon's own controlled stop on
+    # SIGTERM comes after the run's end): the last truth row before it
+    k_end = len(truth.get("t_s", [])) - 1
+    sig = env.get("sigterm_at_s")
+    if sig and truth.get("t_s"):
+        lim = float(sig) - 0.1
+        while k_end > 0 and truth["t_s"][k_end] > lim:
+            k_end -= 1
+    t_last = {k: (v[k_end] if v else None) for k, v in truth.items()}
     engaged_end = int(bool(t_last.get("steer_enabled")) and bool(t_last.get("trac_enabled"))) \
         if truth else None
     speed_end = t_last.get("speed_m_s")
@@ -208,7 +216,7 @@ def main():
            "log": bool(expected["log"]) and any(re.search(expected["log"], l) for l in gw_lines)}
     checks = {
         "mode": got["mode"] == expected["mode"],
-        "reason": got["reason"] == expected["reason"],
+        "reason": re.fullmatch(expected["reason"], got["reason"]) is not None,
         "engaged": got["engaged"] == expected["engaged"],
         "stopped": got["stopped"] == expected["stopped"] or not expected["stopped"],
         "log": got["log"] or not expected["log"],
@@ -334,7 +342,10 @@ def main():
          f"{v['deadline']:.0f} | {int(v['misses'])} |" for n, v in tasks.items()] + [""]
     for name, title in pngs:
         md += [f"### {title}", "", f"![{title}]({name})", ""]
-    md += ["## Mode and event log", "", f"({gps_gaps} GPS gaps bridged by dead reckoning in all.)", "", "```"] + \
+    hev = open(os.path.join(out, "events.txt")).read().splitlines() \
+        if os.path.exists(os.path.join(out, "events.txt")) else []
+    md += ["## Mode and event log", "", "hil/run (seconds from the plant's start):", "", "```"] + hev + ["```", "",
+           "dbw-gatewayd:", "", f"({gps_gaps} GPS gaps bridged by dead reckoning in all.)", "", "```"] + \
         ev_short[:80] + ["```", ""]
     open(os.path.join(out, "report.md"), "w").write("\n".join(md))
 
