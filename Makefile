@@ -207,19 +207,22 @@ unit-test: all
 hil-test: all
 	$(Q)BUILD=$(BUILD) tools/run-tests.sh hil
 
+# Parallel by default for the top-level jobs (JOBS=1 for a serial build).
+JOBS ?= $(shell nproc 2>/dev/null || echo 2)
+
 clang-build:
-	$(Q)$(MAKE) --no-print-directory BUILD=$(BUILD)/clang CC=clang CXX=clang++ all
+	$(Q)$(MAKE) --no-print-directory -j$(JOBS) BUILD=$(BUILD)/clang CC=clang CXX=clang++ all
 
 test: deps
-	$(Q)$(MAKE) --no-print-directory all
+	$(Q)$(MAKE) --no-print-directory -j$(JOBS) all
 	$(Q)BUILD=$(BUILD) tools/run-tests.sh all
 
 bench: deps
-	$(Q)$(MAKE) --no-print-directory all
+	$(Q)$(MAKE) --no-print-directory -j$(JOBS) all
 	$(Q)BUILD=$(BUILD) tools/bench.sh
 
 run: deps
-	$(Q)$(MAKE) --no-print-directory all
+	$(Q)$(MAKE) --no-print-directory -j$(JOBS) all
 	$(Q)BUILD=$(BUILD) hil/run exp2-s-path-r10 --out $(BUILD)/run/exp2
 
 # dbw-gatewayd (issue 5): unit with @PREFIX@/@SYSCONFDIR@ substituted, default
