@@ -44,10 +44,17 @@ def main():
         for line in open(f):
             if "DROPCOUNT" in line and "total drops" in line:
                 drops = max(drops, int(line.split("total drops")[1].strip(" )\n")))
+    # frames in the order they were sent: on a 2-CPU machine vcan may hand
+    # frames sent from two CPUs to candump's socket out of their (send-time)
+    # timestamp order, so the log is sorted by timestamp (stable) first
+    recs = []
     for line in open(a.log):
         p = line.split()
         if len(p) < 3 or "#" not in p[2]:
             continue
+        recs.append((float(p[0].strip("()")), p))
+    recs.sort(key=lambda r: r[0])
+    for _, p in recs:
         ids, data = p[2].split("#", 1)
         fid, data = int(ids, 16), bytes.fromhex(data)
         if fid in foreign:
