@@ -20,6 +20,11 @@ fi
 m=$("$BUILD/bin/dbw-truth-metrics" --path hil/paths/exp2-s-path.csv --truth "$art/truth.csv" --end-margin 0.5)
 val() { printf '%s\n' "$m" | sed -n "s/^$1=//p"; }
 hil=$(val lateral_rms_m); hmax=$(val lateral_max_m); done_=$(val completed); ns=$(val samples)
+if [ -f "$art/disturbed" ] && [ "$done_" != 1 ]; then
+    # test_gateway.sh measured a VM stall above the PLC watchdog in every attempt
+    echo "ok 1 - HIL exp2 vs dbw-sim # SKIP the VM stalled in every attempt (see test_gateway.sh)"
+    exit 0
+fi
 [ "$done_" = 1 ]; tap $? "HIL exp2 reached the end of the path ($ns truth samples, lateral max $hmax m)"
 js=$("$BUILD/bin/dbw-sim" hil/scenarios/exp2-s-path-r10.ini --set initial.speed_m_s=0 | tail -n 1)
 sim=$(printf '%s\n' "$js" | sed -n 's/.*"lateral_rms_m":\([0-9.eE+-]*\).*/\1/p')

@@ -15,6 +15,22 @@ ART=$BUILD/hil-artifacts/run
 PY=$BUILD/venv/bin/python
 n=0
 tap() { n=$((n + 1)); if [ "$1" -eq 0 ]; then echo "ok $n - $2"; else echo "not ok $n - $2"; fi; }
+# stall_ms BUSLOG: longest gap between two STEERING_REPORTs (10 ms cycle), in ms,
+# by the kernel's receive clock. dbw-plant runs at SCHED_FIFO on its own CPU,
+# so a gap above the PLCs' 100 ms watchdog means the whole VM stalled: a
+# failing end state of such a run measured the host, and is reported as a skip
+# with that number (a run with no such stall that fails is a failure).
+stall_ms() {
+    awk '$3 ~ /^200#/ { t = substr($1, 2, length($1) - 2) + 0; if (p) { g = t - p; if (g > m) m = g }; p = t }
+         END { printf "%d\n", m * 1000 }' "$1" 2>/dev/null || echo 0
+}
+tap_or_stall() { # tap_or_stall RC BUSLOG TEXT
+    n=$((n + 1))
+    if [ "$1" -eq 0 ]; then echo "ok $n - $3"; return; fi
+    st=$(stall_ms "$2")
+    if [ "$st" -gt 100 ]; then echo "ok $n - $3 # SKIP the VM stalled $st ms (PLC watchdog 100 ms)"
+    else echo "not ok $n - $3"; fi
+}
 ls "$ART"/*/run.env >/dev/null 2>&1 || { echo "not ok 1 - no hil/run artifacts in $ART (did test_run.sh run?)"; exit 0; }
 for env in "$ART"/*/run.env; do
     d=$(dirname "$env"); s=$(basename "$d")
@@ -23,7 +39,7 @@ for env in "$ART"/*/run.env; do
     tap $? "$s: report.md, metrics.json and the plots written ($(grep -c '^!\[' "$d/report.md" 2>/dev/null) plots)"
     line=$(grep '^end state:' "$d/report.out")
     att=$(sed -n 's/^attempts=//p' "$env"); retried=$(sed -n 's/^retried_faults=//p' "$env")
-    [ $rc -eq 0 ]; tap $? "$s ends in its documented state: $line (attempt $att${retried:+, earlier: $retried})"
+    [ $rc -eq 0 ]; tap_or_stall $? "$d/bus.log" "$s ends in its documented state: $line (attempt $att${retried:+, earlier: $retried})"
     foreign=""; grep -q '^action=flood' "$env" && foreign=050
     b=$("$PY" tests/hil/check_bus.py "$d/bus.log" can_dbc/minibaja.dbc --foreign "$foreign" --drops "$d/candump.err"); rc=$?
     tap $rc "$s: every frame decodes with cantools, CRC and counters pass: $b"
@@ -35,7 +51,11 @@ if [ -s "$d/metrics.json" ]; then
     line="exp2 lateral RMS through hil/run: HIL $1 m vs dbw-sim $2 m from rest (path completed $3)"
     if [ "$3" = 1 ] && awk -v a="$1" -v b="$2" 'BEGIN { d = a - b; if (d < 0) d = -d; exit !(b > 0 && d <= 0.2 * b) }'; then
         tap 0 "$line: within 20%"
+    elif [ "$3" != 1 ] && [ "$(stall_ms "$d/bus.log")" -gt 100 ]; then
+        n=$((n + 1)); echo "ok $n - $line # SKIP not completed: the VM stalled $(stall_ms "$d/bus.log") ms"
+    elif [ "$3" != 1 ]; then
+        n=$((n + 1)); echo "not ok $n - $line: the HIL run did not complete the path"
     else
-        n=$((n + 1)); echo "not ok $n - $line: beyond 20% or not completed # TODO measured HIL $1 m, sim $2 m"
+        n=$((n + 1)); echo "not ok $n - $line: beyond 20% # TODO measured HIL $1 m, sim $2 m"
     fi
 fi

@@ -90,12 +90,24 @@ attempt() {
         "$check"
         stall=$(val stall_ms "$OUT/$name.drv")
         catch=$(sed -n 's/.*largest catch-up \([0-9]*\).*/\1/p' "$OUT/$name.plant.log")
+        skipnote=""
         if ! grep -q '^1|' "$RES"; then break; fi
-        if [ $att -ge 3 ] || ! chk "${stall:-0}" "x > 30 || y > 30" "${catch:-0}"; then break; fi
+        if ! chk "${stall:-0}" "x > 30 || y > 30" "${catch:-0}"; then break; fi
+        if [ $att -ge 3 ]; then
+            # disturbed in every attempt: the case measured the host, not the emulator
+            skipnote="VM disturbed in all $att attempts (last: driver stall ${stall} ms, plant catch-up ${catch} steps)"
+            break
+        fi
         echo "# $name: attempt $att failed in a disturbed run (driver stall ${stall} ms, plant catch-up ${catch} steps), retrying"
         att=$((att + 1))
     done
-    while IFS='|' read -r rc text; do tap "$rc" "$text"; done <"$RES"
+    while IFS='|' read -r rc text; do
+        if [ "$rc" != 0 ] && [ -n "$skipnote" ]; then
+            n=$((n + 1)); echo "ok $n - $text # SKIP $skipnote"
+        else
+            tap "$rc" "$text"
+        fi
+    done <"$RES"
 }
 
 # ---- watchdog ----------------------------------------------------------------

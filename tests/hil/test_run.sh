@@ -1,8 +1,9 @@
 #!/bin/sh
 # tests/hil/test_run.sh: hil/run's phase 1 end to end (inside hil/vm), TAP.
-# Each HIL scenario of $DBW_RUN_SCENARIOS (default: exp2 R = 10 and the four
-# short fault scenarios crash, override, actuator, obstacle, to keep the VM
-# time small; "all" adds fault-gps-dropout and fault-flood) is run by `hil/run NAME --no-report`
+# Each HIL scenario of $DBW_RUN_SCENARIOS (default: exp2 R = 10 and the fault
+# scenarios override and actuator; crash, obstacle and GPS dropout are covered
+# by tests/hil/test_gateway.sh, so they are left out here to keep the VM time
+# small; "all" runs every one, flood included) is run by `hil/run NAME --no-report`
 # into $BUILD/hil-artifacts/run/NAME: candump, dbw-plant, dbw-gatewayd, the
 # drive (console or autostart), the end, the stop, the files. The report, the
 # bus check and the end states are checked on the host by check_run.sh.
@@ -12,7 +13,7 @@ export BUILD
 ART=$BUILD/hil-artifacts/run
 mkdir -p "$ART"
 ALL="exp2-s-path-r10 fault-crash fault-override fault-actuator fault-obstacle fault-gps-dropout fault-flood"
-SCNS=${DBW_RUN_SCENARIOS:-"exp2-s-path-r10 fault-crash fault-override fault-actuator fault-obstacle"}
+SCNS=${DBW_RUN_SCENARIOS:-"exp2-s-path-r10 fault-override fault-actuator"}
 [ "$SCNS" = all ] && SCNS=$ALL
 n=0
 tap() { n=$((n + 1)); if [ "$1" -eq 0 ]; then echo "ok $n - $2"; else echo "not ok $n - $2"; fi; }
