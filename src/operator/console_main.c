@@ -431,25 +431,34 @@ static int cmd_status(struct console *c)
     return 0;
 }
 
+/* Wait for one valid sample of reader r into *m (timeout c->timeout_s);
+ * EX_NO_VEHICLE naming what when none arrives. */
+static int take_one(struct console *c, dds_entity_t r, void *m, const char *what)
+{
+    double t_end = now_s() + c->timeout_s;
+    for (;;) {
+        void *ptr = m;
+        dds_sample_info_t si;
+        int rc;
+        if (dds_take(r, &ptr, &si, 1, 1) > 0 && si.valid_data)
+            return 0;
+        if (now_s() > t_end)
+            return fail(EX_NO_VEHICLE, "%s from a vehicle within %.1f s", what, c->timeout_s);
+        if ((rc = step(c)))
+            return rc;
+    }
+}
+
 static int cmd_tasks(struct console *c)
 {
     dds_entity_t r;
     int rc = make_reader(c, DBW_OP_T_TASK_STATS, &r);
     if (rc)
         return rc;
-    double t_end = now_s() + c->timeout_s;
     dbw_msgs_msg_dds__TaskStats_ m;
     memset(&m, 0, sizeof m);
-    for (;;) {
-        void *ptr = &m;
-        dds_sample_info_t si;
-        if (dds_take(r, &ptr, &si, 1, 1) > 0 && si.valid_data)
-            break;
-        if (now_s() > t_end)
-            return fail(EX_NO_VEHICLE, "tasks: no task statistics from a vehicle within %.1f s", c->timeout_s);
-        if ((rc = step(c)))
-            return rc;
-    }
+    if ((rc = take_one(c, r, &m, "tasks: no task statistics")))
+        return rc;
     printf("%-15s %9s %25s %25s %9s %7s %12s\n", "task", "period_us", "exec p50/p99/max us",
            "response p50/p99/max us", "overruns", "misses", "releases");
     for (uint32_t i = 0; i < m.tasks._length; i++) {
@@ -505,19 +514,10 @@ static int cmd_path_show(struct console *c)
     int rc = make_reader(c, DBW_OP_T_PATH_ACTIVE, &r);
     if (rc)
         return rc;
-    double t_end = now_s() + c->timeout_s;
     dbw_msgs_msg_dds__Path_ m;
     memset(&m, 0, sizeof m);
-    for (;;) {
-        void *ptr = &m;
-        dds_sample_info_t si;
-        if (dds_take(r, &ptr, &si, 1, 1) > 0 && si.valid_data)
-            break;
-        if (now_s() > t_end)
-            return fail(EX_NO_VEHICLE, "path show: no active path from a vehicle within %.1f s", c->timeout_s);
-        if ((rc = step(c)))
-            return rc;
-    }
+    if ((rc = take_one(c, r, &m, "path show: no active path")))
+        return rc;
     printf("# active path id %" PRIu64 " from %s, %u points\n", m.command_id, m.issuer, (unsigned)m.points._length);
     printf("x_m,y_m,speed_m_s\n");
     for (uint32_t i = 0; i < m.points._length; i++) {
