@@ -65,6 +65,9 @@ static void minimal_config_loads_with_defaults(void **state)
     assert_int_equal(c.hard_miss_limit, 3);
     assert_int_equal(c.nu, 30);
     assert_false(c.dds_enabled);
+    assert_true(c.dds_security); /* off only when said explicitly */
+    assert_int_equal(c.lost_console, DBW_GW_LOST_STOP);
+    assert_true(c.dds_lease_s == 1.0);
     /* and the daemon builds from it (vehicle, stages, law, estimator) */
     struct dbw_gw *g = NULL;
     assert_int_equal(dbw_gw_create(&g, &c, &e), DBW_OK);
@@ -106,7 +109,10 @@ static void bad_files_are_refused_with_file_line_reason(void **state)
     expect_error("[estimation]\ndatum_lat_deg = 5\n", DBW_E_PARSE, "10", "duplicate");
     expect_error("[estimation]\ngps_timeout_s = -1\n", DBW_E_RANGE, "10", "gps_timeout_s");
     expect_error("[run]\nautostart = true\n", DBW_E_RANGE, NULL, "needs [path] file");
-    expect_error("[dds]\nenabled = true\n", DBW_E_RANGE, NULL, "not integrated");
+    expect_error("[dds]\nenabled = true\nsecurity = false\n", DBW_E_RANGE, NULL, "not integrated");
+    expect_error("[dds]\nenabled = true\n", DBW_E_RANGE, NULL, "needs identity_ca");
+    expect_error("[dds]\nlost_console = continue\n", DBW_E_PARSE, NULL, "continue");
+    expect_error("[dds]\nlease = 0\n", DBW_E_RANGE, NULL, "lease");
     expect_error("[control]\nld0_m = 10\n", DBW_E_RANGE, NULL, "ld_min_m <= ld0_m <= ld_max_m");
 }
 

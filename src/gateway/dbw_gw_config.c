@@ -19,8 +19,9 @@ static const struct dbw_cfg_enum_name rt_names[] = {{"auto", DBW_SCHED_RT_AUTO},
                                                     {"off", DBW_SCHED_RT_OFF},
                                                     {"require", DBW_SCHED_RT_REQUIRE},
                                                     {NULL, 0}};
-static const struct dbw_cfg_enum_name lost_names[] = {{"stop", DBW_GW_LOST_STOP},
-                                                      {"continue", DBW_GW_LOST_CONTINUE},
+static const struct dbw_cfg_enum_name lost_names[] = {{"ignore", DBW_GW_LOST_IGNORE},
+                                                      {"stop", DBW_GW_LOST_STOP},
+                                                      {"estop", DBW_GW_LOST_ESTOP},
                                                       {NULL, 0}};
 
 #define KD(f, s, k, lo, hi, def, doc) DBW_CFG_KEY_DOUBLE(C, f, s, k, lo, hi, def, doc)
@@ -84,11 +85,21 @@ static const struct dbw_cfg_key keys[] = {
     KI(cpu, "schedule", "cpu", -2, 1023, "-2", "CPU of the RT threads (-2 last, -1 no pinning)"),
     KI(hard_miss_limit, "schedule", "hard_miss_limit", 0, 1000, "3",
        "consecutive misses of a hard task -> safe stop (0 off)"),
-    KB(dds_enabled, "dds", "enabled", "false", "operator DDS bridge (not integrated yet: must be false)"),
+    KB(dds_enabled, "dds", "enabled", "false",
+       "operator DDS bridge (the daemon's operator thread is not integrated yet: must be false)"),
     KI(dds_domain, "dds", "domain", 0, 232, "0", "DDS domain id"),
-    KB(dds_security, "dds", "security", "false", "DDS Security"),
+    KS(dds_config, "dds", "config", 0, "", "Cyclone DDS config URI(s) or XML (\"\" = $CYCLONEDDS_URI)"),
+    KB(dds_security, "dds", "security", "true",
+       "DDS Security (false must be set explicitly: logged and published as a warning event)"),
+    KS(dds_identity_ca, "dds", "identity_ca", 0, "", "identity CA certificate, PEM"),
+    KS(dds_identity_cert, "dds", "identity_cert", 0, "", "the vehicle's identity certificate, PEM"),
+    KS(dds_private_key, "dds", "private_key", 0, "", "the vehicle's private key, PEM"),
+    KS(dds_permissions_ca, "dds", "permissions_ca", 0, "", "permissions CA certificate, PEM"),
+    KS(dds_governance, "dds", "governance", 0, "", "signed governance document (S/MIME)"),
+    KS(dds_permissions, "dds", "permissions", 0, "", "signed permissions document (S/MIME)"),
     DBW_CFG_KEY_ENUM(C, lost_console, "dds", "lost_console", lost_names, "stop",
-                     "console liveliness lost while running: stop | continue"),
+                     "console liveliness lost while running: ignore | stop | estop"),
+    KD(dds_lease_s, "dds", "lease", 0.1, 30, "1", "liveliness lease of consoles and vehicle, s"),
 };
 
 static dbw_status_t check(const void *p, struct dbw_error *err)
@@ -103,6 +114,16 @@ static dbw_status_t check(const void *p, struct dbw_error *err)
                              c->ld_min_m, c->ld0_m, c->ld_max_m);
     if (c->nu > (c->n2_y > c->n2_theta ? c->n2_y : c->n2_theta))
         return dbw_error_set(err, DBW_E_RANGE, "[control] nu = %d exceeds max(n2_y, n2_theta)", c->nu);
+    if (c->dds_enabled && c->dds_security) {
+        const char *f[6] = {c->dds_identity_ca, c->dds_identity_cert, c->dds_private_key,
+                            c->dds_permissions_ca, c->dds_governance, c->dds_permissions};
+        const char *k[6] = {"identity_ca", "identity_cert", "private_key", "permissions_ca", "governance",
+                            "permissions"};
+        for (int i = 0; i < 6; i++)
+            if (!f[i][0])
+                return dbw_error_set(err, DBW_E_RANGE,
+                                     "[dds] security = true needs %s (or set security = false explicitly)", k[i]);
+    }
     if (c->dds_enabled)
         return dbw_error_set(err, DBW_E_RANGE,
                              "[dds] enabled = true: the DDS bridge is not integrated in this "

@@ -13,7 +13,8 @@
  *   [supervisor]  safe_default_s enable_timeout_s stop_timeout_s standstill_m_s
  *                 horizon_timeout_s estimate_timeout_s input_grace_s control_fail_limit
  *   [schedule]    rt (auto|off|require) cpu hard_miss_limit
- *   [dds]         enabled domain security lost_console (stop|continue)
+ *   [dds]         enabled domain config security identity_ca identity_cert private_key
+ *                 permissions_ca governance permissions lost_console (ignore|stop|estop) lease
  * Relative file names are resolved against the config file's directory.
  * Unknown sections/keys, bad or out-of-range values: FILE:LINE reasons. */
 #ifndef DBW_GW_CONFIG_H
@@ -29,7 +30,8 @@
 #define DBW_GW_FILE_MAX 256
 
 enum dbw_gw_traction { DBW_GW_TRACTION_THROTTLE_BRAKE = 0, DBW_GW_TRACTION_SPEED = 1 };
-enum dbw_gw_lost_console { DBW_GW_LOST_STOP = 0, DBW_GW_LOST_CONTINUE = 1 };
+/* = enum dbw_op_lost_policy (operator/dbw_op_bridge.h) */
+enum dbw_gw_lost_console { DBW_GW_LOST_IGNORE = 0, DBW_GW_LOST_STOP = 1, DBW_GW_LOST_ESTOP = 2 };
 
 struct dbw_gw_config {
     char can_interface[16];
@@ -57,8 +59,12 @@ struct dbw_gw_config {
     int hard_miss_limit;
     bool dds_enabled;
     int dds_domain;
+    char dds_config[1024];
     bool dds_security;
-    int lost_console;
+    char dds_identity_ca[DBW_GW_FILE_MAX], dds_identity_cert[DBW_GW_FILE_MAX], dds_private_key[DBW_GW_FILE_MAX];
+    char dds_permissions_ca[DBW_GW_FILE_MAX], dds_governance[DBW_GW_FILE_MAX], dds_permissions[DBW_GW_FILE_MAX];
+    int lost_console;             /* enum dbw_gw_lost_console */
+    double dds_lease_s;
     /* not in the file: the directory of the file (for relative names) */
     char dir[DBW_GW_FILE_MAX];
 };
