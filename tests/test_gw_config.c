@@ -109,7 +109,6 @@ static void bad_files_are_refused_with_file_line_reason(void **state)
     expect_error("[estimation]\ndatum_lat_deg = 5\n", DBW_E_PARSE, "10", "duplicate");
     expect_error("[estimation]\ngps_timeout_s = -1\n", DBW_E_RANGE, "10", "gps_timeout_s");
     expect_error("[run]\nautostart = true\n", DBW_E_RANGE, NULL, "needs [path] file");
-    expect_error("[dds]\nenabled = true\nsecurity = false\n", DBW_E_RANGE, NULL, "not integrated");
     expect_error("[dds]\nenabled = true\n", DBW_E_RANGE, NULL, "needs identity_ca");
     expect_error("[dds]\nlost_console = continue\n", DBW_E_PARSE, NULL, "continue");
     expect_error("[dds]\nlease = 0\n", DBW_E_RANGE, NULL, "lease");

@@ -92,7 +92,7 @@ static void commands_checked_against_the_snapshot(void **state)
     set_state(&f->o, DBW_GW_RUNNING, false, true);
     c = cmd(7, DBW_OP_CMD_START, 0);
     assert_int_equal(dbw_gw_op_on_command(&f->o, &c, &r), DBW_E_STATE);
-    assert_non_null(strstr(r.msg, "RUNNING"));
+    assert_non_null(strstr(r.msg, "already running"));
     c = cmd(8, DBW_OP_CMD_STOP, 0);
     assert_int_equal(dbw_gw_op_on_command(&f->o, &c, &r), DBW_OK);
     c = cmd(9, DBW_OP_CMD_ESTOP, 0);
@@ -129,7 +129,7 @@ static void path_only_while_stopped_and_valid(void **state)
     struct dbw_op_path p = {.command_id = 11, .n = 3, .points = pts};
     set_state(&f->o, DBW_GW_RUNNING, false, true);
     assert_int_equal(dbw_gw_op_on_path(&f->o, &p, &r), DBW_E_STATE);
-    assert_non_null(strstr(r.msg, "only while stopped"));
+    assert_non_null(strstr(r.msg, "only accepted while stopped"));
     assert_int_equal(dbw_gw_op_take_path(&f->o, &got), DBW_E_AGAIN);
 
     set_state(&f->o, DBW_GW_IDLE, true, false);
@@ -187,6 +187,15 @@ static void tuning_merged_and_checked(void **state)
     assert_int_equal(dbw_gw_op_on_tuning(&f->o, &t, &r), DBW_E_RANGE);
     assert_non_null(strstr(r.msg, "speed_max_m_s"));
     f->o.limits.speed_max_m_s = 2.77;
+
+    /* a key the vehicle does not apply: refused by name, nothing queued */
+    f->o.applicable_mask = UINT32_C(1) << DBW_OP_TUNE_R;
+    memset(&t, 0, sizeof t);
+    assert_int_equal(dbw_op_tuning_set_kv(&t, "r=5", &r), DBW_OK);
+    assert_int_equal(dbw_op_tuning_set_kv(&t, "lookahead_gain=0.5", &r), DBW_OK);
+    assert_int_equal(dbw_gw_op_on_tuning(&f->o, &t, &r), DBW_E_INVALID_ARG);
+    assert_non_null(strstr(r.msg, "lookahead_gain"));
+    assert_int_equal(dbw_gw_op_take_tuning(&f->o, &out), DBW_E_AGAIN);
 
     /* several pending: J2 takes only the newest */
     memset(&t, 0, sizeof t);

@@ -24,6 +24,8 @@
 #include "estimation/dbw_est.h"
 #include "gateway/dbw_gw_law.h"
 #include "gateway/dbw_gw_mode.h"
+#include "gateway/dbw_gw_op.h"
+#include "operator/dbw_op_bridge.h"
 #include "sched/dbw_sched.h"
 
 #define WAYPOINTS_MAX 20000
@@ -32,6 +34,10 @@
 #define STEER_CMD_MAX_AGE_NS (50 * DBW_NS_PER_MS)
 #define TRAC_CMD_MAX_AGE_NS (60 * DBW_NS_PER_MS)
 #define MODE_MAX_AGE_NS (300 * DBW_NS_PER_MS)
+#define OP_POLL_NS (50 * DBW_NS_PER_MS)       /* operator thread period */
+#define OP_RUNLOG_MAX (64 * DBW_OP_RUNLOG_CHUNK) /* what the bridge keeps for late consoles */
+#define OP_APPLICABLE (DBW_OP_TUNE_BIT(DBW_OP_TUNE_Q_Y) | DBW_OP_TUNE_BIT(DBW_OP_TUNE_Q_THETA) | DBW_OP_TUNE_BIT(DBW_OP_TUNE_R))
+#define DBW_OP_TUNE_BIT(b) (UINT32_C(1) << (b))
 
 /* ---- mailbox payloads ---------------------------------------------------- */
 struct rep_steer {
@@ -166,7 +172,43 @@ struct dbw_gw {
     int lat_counter;
     double lat_deg, lat_hdop;
     int lat_quality;
+    /* operator over DDS (issue 6; [dds] enabled): the operator thread owns the
+     * bridge; the supervisor writes mb_tele and op_ev, J2 writes mb_applied */
+    bool op_on;
+    struct dbw_gw_op op;
+    struct dbw_op_bridge *bridge;
+    pthread_t th_op;
+    bool th_op_up;
+    struct dbw_mbox_latest mb_tele, mb_applied;
+    struct dbw_mbox_fifo op_ev, log_op;
+    _Atomic int have_path;
+    _Atomic uint64_t speed_set_bits;
+    _Atomic uint64_t path_id, tuning_id;
+    _Atomic int op_log_dirty;  /* tau1 recorded samples the consoles have not got yet */
+    struct dbw_gw_op_path *j3_path; /* J3 private */
+    struct ctl_waypoint *j3_wp;     /* J3 private */
+    struct dbw_op_run_sample *op_samples; /* operator thread private */
+    uint32_t tele_seq;
+    _Atomic uint32_t op_path_points;
+    uint64_t op_run_id;
+    char dds_file[6][2 * DBW_GW_FILE_MAX];
+    char dds_cfg[1024];
 };
+
+static double speed_set(const struct dbw_gw *g)
+{
+    uint64_t b = atomic_load(&g->speed_set_bits);
+    double v;
+    memcpy(&v, &b, sizeof v);
+    return v;
+}
+
+static void speed_set_store(struct dbw_gw *g, double v)
+{
+    uint64_t b;
+    memcpy(&b, &v, sizeof b);
+    atomic_store(&g->speed_set_bits, b);
+}
 
 /* ---- small helpers ----------------------------------------------------------- */
 static double sig(const struct dbw_can_msg_desc *d, const void *m, const char *name)
@@ -377,6 +419,44 @@ dbw_status_t dbw_gw_create(struct dbw_gw **out, const struct dbw_gw_config *cfg,
         st = DBW_E_NOMEM;
         FAIL("run log: out of memory");
     }
+    atomic_store(&g->have_path, cfg->path_file[0] != 0);
+    speed_set_store(g, cfg->speed_m_s);
+    if (cfg->dds_enabled) {
+        struct dbw_op_limits lim;
+        dbw_op_limits_default(&lim);
+        lim.speed_max_m_s = g->vp.speed_max_m_s;
+        struct dbw_op_tuning t0;
+        dbw_gw_op_tuning_from_config(cfg, g->vp.steer_max_rad, g->vp.steer_rate_max_rad_s, &t0);
+        if (t0.speed_max_m_s > lim.speed_max_m_s)
+            t0.speed_max_m_s = lim.speed_max_m_s;
+        st = dbw_gw_op_init(&g->op, &lim, &t0, &e);
+        if (st != DBW_OK)
+            FAIL("[dds] %s", e.msg);
+        g->op_on = true;
+        g->op.applicable_mask = OP_APPLICABLE;
+        st = dbw_mbox_latest_init(&g->mb_tele, sizeof(struct dbw_op_telemetry), &e);
+        if (st == DBW_OK)
+            st = dbw_mbox_latest_init(&g->mb_applied, sizeof(struct dbw_op_tuning), &e);
+        if (st == DBW_OK)
+            st = dbw_mbox_fifo_init(&g->op_ev, sizeof(struct dbw_op_event), 64, &e);
+        if (st == DBW_OK)
+            st = dbw_mbox_fifo_init(&g->log_op, sizeof(struct logline), LOG_FIFO_LEN, &e);
+        if (st != DBW_OK)
+            FAIL("[dds] mailboxes: %s", e.msg);
+        g->j3_path = malloc(sizeof *g->j3_path);
+        g->j3_wp = malloc(sizeof *g->j3_wp * DBW_OP_PATH_MAX_POINTS);
+        g->op_samples = malloc(sizeof *g->op_samples * OP_RUNLOG_MAX);
+        if (!g->j3_path || !g->j3_wp || !g->op_samples) {
+            st = DBW_E_NOMEM;
+            FAIL("[dds]: out of memory");
+        }
+        const char *f[6] = {cfg->dds_identity_ca, cfg->dds_identity_cert, cfg->dds_private_key,
+                            cfg->dds_permissions_ca, cfg->dds_governance, cfg->dds_permissions};
+        for (int i = 0; i < 6; i++)
+            if (f[i][0])
+                dbw_gw_config_resolve(cfg, f[i], g->dds_file[i], sizeof g->dds_file[i]);
+        snprintf(g->dds_cfg, sizeof g->dds_cfg, "%s", cfg->dds_config);
+    }
     dbw_can_rx_init(&g->rx);
     dbw_can_tx_init(&g->tx);
     g->d_sys = dbw_can_msg_at(MINIBAJA_IDX_GW_SYSTEM_CMD);
@@ -428,6 +508,20 @@ void dbw_gw_destroy(struct dbw_gw *g)
     if (g->ev.slots)
         dbw_mbox_fifo_destroy(&g->ev);
     free(g->ring);
+    if (g->op_on) {
+        dbw_gw_op_destroy(&g->op);
+        if (g->mb_tele.words)
+            dbw_mbox_latest_destroy(&g->mb_tele);
+        if (g->mb_applied.words)
+            dbw_mbox_latest_destroy(&g->mb_applied);
+        if (g->op_ev.slots)
+            dbw_mbox_fifo_destroy(&g->op_ev);
+        if (g->log_op.slots)
+            dbw_mbox_fifo_destroy(&g->log_op);
+    }
+    free(g->j3_path);
+    free(g->j3_wp);
+    free(g->op_samples);
     dbw_can_port_close(&g->port);
     if (g->efd >= 0)
         close(g->efd);
@@ -812,6 +906,7 @@ void dbw_gw_tau1_run(struct dbw_gw *g, dbw_time_ns now)
                              ko.heading_err_rad, mode};
         atomic_store(&g->ring_n, n + 1);
         atomic_store(&g->run_log_dirty, 1);
+        atomic_store(&g->op_log_dirty, 1);
     } else if (!est_ok && mo.follow) {
         kp.fails_consec = g->kin_fails; /* the supervisor faults on the estimate itself */
     }
@@ -879,7 +974,7 @@ void dbw_gw_tau9_run(struct dbw_gw *g, dbw_time_ns now)
             ctl_speed_reset(&g->spd.speed, rt.speed_m_s);
         bool obstacle = !crash_ok || cr.obstacle;
         struct ctl_spd_stage_input si = {ts(g, now),
-                                         mo.stop ? 0.0 : g->cfg.speed_m_s,
+                                         mo.stop ? 0.0 : speed_set(g),
                                          rt.speed_m_s,
                                          mo.follow ? g->path : NULL,
                                          kin_ok ? kp.s_m : 0.0,
@@ -902,6 +997,93 @@ static void log_change(struct dbw_gw *g)
 {
     int prio = g->modem.mode == DBW_GW_SAFE_STOP ? 3 : 5;
     logq(&g->log_sup, prio, "mode %s: %s", dbw_gw_mode_name(g->modem.mode), g->modem.why);
+    if (g->op_on) {
+        struct dbw_op_event ev = {g->modem.t_enter, g->modem.mode == DBW_GW_SAFE_STOP ? DBW_OP_SEV_ERROR : DBW_OP_SEV_INFO,
+                                  g->modem.mode == DBW_GW_SAFE_STOP ? DBW_OP_EV_FAULT : DBW_OP_EV_MODE, DBW_OK, ""};
+        if (g->modem.mode == DBW_GW_SAFE_STOP)
+            ev.reason_code = DBW_E_STATE;
+        snprintf(ev.reason, sizeof ev.reason, "mode %s: %s", dbw_gw_mode_name(g->modem.mode), g->modem.why);
+        (void)dbw_mbox_fifo_push(&g->op_ev, &ev); /* full: the console misses it, the log has it */
+    }
+}
+
+/* Supervisor: the commands the operator thread queued, answered by the mode logic. */
+static void sup_operator(struct dbw_gw *g, dbw_time_ns now)
+{
+    struct dbw_gw_op_cmd oc;
+    struct dbw_error e;
+    while (dbw_gw_op_take_command(&g->op, &oc) == DBW_OK) {
+        dbw_status_t st = DBW_OK;
+        const char *who = oc.lost_console ? "console lost" : "operator";
+        switch (oc.kind) {
+        case DBW_OP_CMD_START:
+            st = dbw_gw_mode_start(&g->modem, now, atomic_load(&g->have_path), &e);
+            break;
+        case DBW_OP_CMD_STOP:
+            st = dbw_gw_mode_stop(&g->modem, now, DBW_GW_REASON_OPERATOR, &e);
+            break;
+        case DBW_OP_CMD_ESTOP:
+            st = dbw_gw_mode_stop(&g->modem, now, DBW_GW_REASON_ESTOP, &e);
+            break;
+        case DBW_OP_CMD_SET_SPEED:
+            speed_set_store(g, oc.value);
+            logq(&g->log_sup, 5, "%s: speed setpoint %.2f m/s (command %llu)", who, oc.value,
+                 (unsigned long long)oc.command_id);
+            continue;
+        default:
+            continue;
+        }
+        if (st == DBW_OK)
+            log_change(g);
+        else
+            logq(&g->log_sup, 4, "%s %s (command %llu): %s", who, dbw_op_cmd_name(oc.kind),
+                 (unsigned long long)oc.command_id, e.msg);
+    }
+}
+
+/* Supervisor: the snapshots the operator thread validates against and publishes. */
+static void sup_publish_op(struct dbw_gw *g, dbw_time_ns now, int quiet, bool ep_ok, const struct est_pub *ep,
+                           bool s_ok, const struct rep_steer *rs, bool t_ok, bool kp_ok, const struct kin_pub *kp,
+                           bool c_ok)
+{
+    struct dbw_gw_op_state os = {(int)g->modem.mode, quiet != 0, atomic_load(&g->have_path) != 0,
+                                 atomic_load(&g->path_id)};
+    (void)dbw_gw_op_publish_state(&g->op, &os, now);
+    struct dbw_op_telemetry t;
+    memset(&t, 0, sizeof t);
+    t.stamp_ns = now;
+    t.seq = ++g->tele_seq;
+    t.mode = (uint8_t)dbw_gw_op_mode((int)g->modem.mode, g->modem.stop_reason);
+    if (ep_ok) {
+        t.x_m = ep->out.x_m;
+        t.y_m = ep->out.y_m;
+        t.theta_rad = ep->out.theta_rad;
+        t.speed_m_s = ep->out.speed_m_s;
+        if (ep->out.initialised && !ep->out.gps_lost)
+            t.sensor_health |= DBW_OP_HEALTH_GPS;
+        if (!ep->out.compass_stale)
+            t.sensor_health |= DBW_OP_HEALTH_COMPASS;
+        if (!ep->out.speed_stale)
+            t.sensor_health |= DBW_OP_HEALTH_WHEEL_SPEED;
+    }
+    t.speed_set_m_s = speed_set(g);
+    if (s_ok) {
+        t.steer_act_rad = rs->actual_rad;
+        t.sensor_health |= DBW_OP_HEALTH_STEER_DRIVE;
+    }
+    if (t_ok)
+        t.sensor_health |= DBW_OP_HEALTH_THROTTLE | DBW_OP_HEALTH_BRAKE;
+    if (c_ok)
+        t.sensor_health |= DBW_OP_HEALTH_CRASH_SENSOR;
+    if (kp_ok && kp->valid) {
+        t.steer_cmd_rad = kp->steer_cmd_rad;
+        t.lateral_err_m = kp->lateral_m;
+        t.heading_err_rad = kp->heading_err_rad;
+    }
+    t.path_id = atomic_load(&g->path_id);
+    t.path_points = atomic_load(&g->op_path_points);
+    t.tuning_id = atomic_load(&g->tuning_id);
+    (void)dbw_mbox_latest_write(&g->mb_tele, &t, now);
 }
 
 static void sup_fault(struct dbw_gw *g, dbw_time_ns now, enum dbw_gw_fault f, const char *text)
@@ -917,7 +1099,7 @@ void dbw_gw_supervisor_run(struct dbw_gw *g, dbw_time_ns now)
     while (dbw_mbox_fifo_pop(&g->ev, &ev) == DBW_OK) {
         dbw_status_t st;
         if (ev == EV_START) {
-            bool have_path = g->cfg.path_file[0] != 0;
+            bool have_path = atomic_load(&g->have_path) != 0;
             st = dbw_gw_mode_start(&g->modem, now, have_path, &e);
         } else {
             st = dbw_gw_mode_stop(&g->modem, now, DBW_GW_REASON_OPERATOR, &e);
@@ -927,6 +1109,8 @@ void dbw_gw_supervisor_run(struct dbw_gw *g, dbw_time_ns now)
         else
             logq(&g->log_sup, 4, "%s", e.msg);
     }
+    if (g->op_on)
+        sup_operator(g, now);
     struct rep_steer rs;
     struct rep_trac rt;
     bool s_ok = fresh(&g->mb_steer, &rs, now, timeout_of(g->d_steer), NULL);
@@ -1014,6 +1198,8 @@ void dbw_gw_supervisor_run(struct dbw_gw *g, dbw_time_ns now)
     atomic_store(&g->mode_now, (int)g->modem.mode);
     int quiet = g->modem.mode == DBW_GW_IDLE || (g->modem.mode == DBW_GW_SAFE_STOP && g->modem.phase == 1);
     atomic_store(&g->quiet, quiet);
+    if (g->op_on)
+        sup_publish_op(g, now, quiet, ep_ok, &ep, s_ok, &rs, t_ok, kp_ok, &kp, c_ok);
     if (g->started) {
         dbw_sched_set_stopped(g->sched, quiet);
         if (quiet && !g->sup_prev_quiet && g->cfg.run_log[0] && atomic_load(&g->run_log_dirty))
@@ -1053,6 +1239,25 @@ static void j2_body(void *ctx, const struct dbw_sched_activation *a)
     double v;
     memcpy(&v, &bits, sizeof v);
     struct dbw_error e;
+    struct dbw_op_tuning t;
+    if (g->op_on && dbw_gw_op_take_tuning(&g->op, &t) == DBW_OK) {
+        /* an operator tuning: the weights of the next law (J2 is the only writer of law.cfg) */
+        struct ctl_lgpc_config keep = g->law.cfg;
+        g->law.cfg.q_y = t.q_y;
+        g->law.cfg.q_theta = t.q_theta;
+        g->law.cfg.r = t.r;
+        if (dbw_gw_law_redesign(&g->law, v, &e) != DBW_OK) {
+            g->law.cfg = keep;
+            logq(&g->log_srv, 3, "J2: tuning %llu not applied, the law stays: %s", (unsigned long long)t.command_id,
+                 e.msg);
+            return;
+        }
+        atomic_store(&g->tuning_id, t.command_id);
+        (void)dbw_mbox_latest_write(&g->mb_applied, &t, dbw_sched_now());
+        logq(&g->log_srv, 5, "J2: tuning %llu applied in law %llu (q_y %g, q_theta %g, r %g) for %.3f m/s",
+             (unsigned long long)t.command_id, (unsigned long long)g->law.version, t.q_y, t.q_theta, t.r, v);
+        return;
+    }
     if (dbw_gw_law_redesign(&g->law, v, &e) != DBW_OK)
         logq(&g->log_srv, 4, "J2: redesign for %.3f m/s failed: %s", v, e.msg);
     else if (g->law.designs <= 3 || g->law.designs % 50 == 0)
@@ -1065,6 +1270,29 @@ static void j3_body(void *ctx, const struct dbw_sched_activation *a)
     struct dbw_gw *g = ctx;
     struct ctl_path *old = atomic_exchange(&g->path_retired, NULL);
     ctl_path_destroy(old);
+    struct dbw_error e0;
+    if (g->op_on && dbw_gw_op_take_path(&g->op, g->j3_path) == DBW_OK) {
+        const struct dbw_gw_op_path *op = g->j3_path;
+        int has_speed = 1;
+        for (uint32_t i = 0; i < op->n; i++) {
+            g->j3_wp[i] = (struct ctl_waypoint){op->points[i].x_m, op->points[i].y_m, op->points[i].speed_m_s};
+            has_speed &= op->points[i].has_speed;
+        }
+        struct ctl_path *p = NULL;
+        if (ctl_path_create(g->j3_wp, op->n, has_speed, NULL, &p, &e0) != DBW_OK) {
+            logq(&g->log_srv, 3, "J3: operator path %llu refused, the old one stays: %s",
+                 (unsigned long long)op->command_id, e0.msg);
+            return;
+        }
+        struct ctl_path *prev = atomic_exchange(&g->path_pending, p);
+        ctl_path_destroy(prev);
+        atomic_store(&g->op_path_points, op->n);
+        atomic_store(&g->path_id, op->command_id);
+        atomic_store(&g->have_path, 1);
+        logq(&g->log_srv, 5, "J3: operator path %llu: %u points, %.2f m (installed by tau1 while stopped)",
+             (unsigned long long)op->command_id, op->n, ctl_path_length_m(p));
+        return;
+    }
     if (!g->cfg.path_file[0]) {
         logq(&g->log_srv, 4, "J3: no [path] file configured, nothing to reload");
         return;
@@ -1151,6 +1379,173 @@ static void on_sched_fault(void *ctx, const struct dbw_sched_fault *f)
     (void)f; /* sticky in the scheduler; the supervisor reads it with dbw_sched_fault */
 }
 
+/* ---- operator thread (SCHED_OTHER; owns the DDS bridge; takes no PP mutex) ------------ */
+static void op_log(void *user, int severity, const char *msg)
+{
+    struct dbw_gw *g = user;
+    logq(&g->log_op, severity == DBW_OP_SEV_ERROR ? 3 : severity == DBW_OP_SEV_WARNING ? 4 : 6, "dds: %s", msg);
+}
+
+static dbw_status_t op_on_path(void *user, const struct dbw_op_path *p, struct dbw_error *reason)
+{
+    struct dbw_gw *g = user;
+    dbw_status_t st = dbw_gw_op_on_path(&g->op, p, reason);
+    if (st == DBW_OK && dbw_sched_post(g->sched, DBW_TASK_J3, NULL) != DBW_OK)
+        logq(&g->log_op, 4, "operator path %llu: J3 already pending, taken at its next run",
+             (unsigned long long)p->command_id);
+    return st;
+}
+
+static dbw_status_t op_on_tuning(void *user, const struct dbw_op_tuning *t, struct dbw_error *reason)
+{
+    struct dbw_gw *g = user;
+    dbw_status_t st = dbw_gw_op_on_tuning(&g->op, t, reason);
+    if (st == DBW_OK)
+        (void)dbw_sched_post(g->sched, DBW_TASK_J2, NULL); /* AGAIN: a redesign is pending and takes it */
+    return st;
+}
+
+static dbw_status_t op_on_command(void *user, const struct dbw_op_command *c, struct dbw_error *reason)
+{
+    struct dbw_gw *g = user;
+    return dbw_gw_op_on_command(&g->op, c, reason);
+}
+
+static void op_on_lost(void *user, enum dbw_op_lost_policy policy, unsigned lost, int alive)
+{
+    struct dbw_gw *g = user;
+    int k = lost ? dbw_gw_op_lost_action(&g->op, policy) : 0;
+    logq(&g->log_op, 4, "%u console(s) lost (%d alive), policy %s%s", lost, alive, dbw_op_lost_policy_name(policy),
+         k ? (k == DBW_OP_CMD_ESTOP ? ": emergency stop" : ": controlled stop") : "");
+}
+
+/* The recorded run (J5's ring) to the consoles; only while quiet (tau1 does not write then). */
+static void op_publish_run_log(struct dbw_gw *g)
+{
+    uint64_t n = atomic_load(&g->ring_n);
+    uint64_t first = n > g->ring_cap ? n - g->ring_cap : 0;
+    if (n - first > OP_RUNLOG_MAX)
+        first = n - OP_RUNLOG_MAX;
+    size_t k = 0;
+    for (uint64_t i = first; i < n; i++, k++) {
+        const struct sample *s = &g->ring[i % g->ring_cap];
+        g->op_samples[k] = (struct dbw_op_run_sample){(dbw_time_ns)llround(s->t_s * 1e9), s->x_m, s->y_m,
+                                                      s->theta_rad, s->speed_m_s, s->steer_cmd_rad, s->steer_rad,
+                                                      s->lateral_m};
+    }
+    dbw_status_t st = dbw_op_bridge_publish_run_log(g->bridge, ++g->op_run_id, g->op_samples, k);
+    logq(&g->log_op, st == DBW_OK ? 6 : 4, "run log %llu: %zu samples published to the consoles (%s)",
+         (unsigned long long)g->op_run_id, k, dbw_status_name(st));
+}
+
+static void *op_main(void *arg)
+{
+    struct dbw_gw *g = arg;
+    pthread_setname_np(pthread_self(), "dbw-op");
+    uint32_t applied_seen = 0;
+    uint64_t ticks = 0;
+    struct timespec next;
+    clock_gettime(CLOCK_MONOTONIC, &next);
+    while (atomic_load(&g->run)) {
+        struct dbw_op_poll_result r;
+        (void)dbw_op_bridge_poll(g->bridge, 16, &r);
+        struct dbw_op_event ev;
+        while (dbw_mbox_fifo_pop(&g->op_ev, &ev) == DBW_OK)
+            (void)dbw_op_bridge_publish_event(g->bridge, &ev);
+        struct dbw_op_telemetry t;
+        if (dbw_mbox_latest_read(&g->mb_tele, &t, NULL, NULL) == DBW_OK) {
+            t.commands_rejected = g->op.rejected;
+            (void)dbw_op_bridge_publish_telemetry(g->bridge, &t);
+        }
+        struct dbw_op_tuning at;
+        uint32_t v = 0;
+        if (dbw_mbox_latest_read(&g->mb_applied, &at, NULL, &v) == DBW_OK && v != applied_seen) {
+            applied_seen = v;
+            (void)dbw_op_bridge_publish_tuning_applied(g->bridge, &at);
+        }
+        if (ticks++ % 20 == 0) { /* task statistics once a second */
+            struct dbw_op_task_stat st[DBW_OP_TASKS_MAX];
+            size_t n = 0;
+            for (unsigned i = 0; i < dbw_task_table.n_tasks && n < DBW_OP_TASKS_MAX; i++) {
+                struct dbw_task_stats_summary su;
+                if (dbw_sched_stats_read(g->sched, i, &su, NULL) != DBW_OK)
+                    continue;
+                struct dbw_op_task_stat *o = &st[n++];
+                memset(o, 0, sizeof *o);
+                snprintf(o->name, sizeof o->name, "%s", dbw_task_table.tasks[i].name);
+                o->period_us = (uint32_t)(dbw_task_table.tasks[i].period_ns / 1000);
+                o->exec_p50_us = (uint32_t)(su.exec_p50_ns / 1000);
+                o->exec_p99_us = (uint32_t)(su.exec_p99_ns / 1000);
+                o->exec_max_us = (uint32_t)(su.exec_max_ns / 1000);
+                o->resp_p50_us = (uint32_t)(su.resp_p50_ns / 1000);
+                o->resp_p99_us = (uint32_t)(su.resp_p99_ns / 1000);
+                o->resp_max_us = (uint32_t)(su.resp_max_ns / 1000);
+                o->overruns = (uint32_t)su.overruns;
+                o->misses = (uint32_t)su.misses;
+                o->releases = su.jobs;
+            }
+            (void)dbw_op_bridge_publish_task_stats(g->bridge, st, n, dbw_sched_now());
+        }
+        if (atomic_load(&g->quiet) && atomic_load(&g->mode_now) != DBW_GW_STARTING &&
+            atomic_exchange(&g->op_log_dirty, 0))
+            op_publish_run_log(g);
+        next.tv_nsec += OP_POLL_NS;
+        while (next.tv_nsec >= 1000000000L) {
+            next.tv_nsec -= 1000000000L;
+            next.tv_sec++;
+        }
+        while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, NULL) == EINTR) {
+        }
+    }
+    return NULL;
+}
+
+static dbw_status_t op_start(struct dbw_gw *g, struct dbw_error *err)
+{
+    struct dbw_op_bridge_config bc;
+    dbw_op_bridge_config_default(&bc);
+    bc.domain_id = (uint32_t)g->cfg.dds_domain;
+    bc.dds_config = g->dds_cfg[0] ? g->dds_cfg : NULL;
+    bc.security = g->cfg.dds_security;
+    bc.identity_ca = g->dds_file[0];
+    bc.identity_cert = g->dds_file[1];
+    bc.private_key = g->dds_file[2];
+    bc.permissions_ca = g->dds_file[3];
+    bc.governance = g->dds_file[4];
+    bc.permissions = g->dds_file[5];
+    bc.liveliness_lease_s = g->cfg.dds_lease_s;
+    bc.lost_console = (enum dbw_op_lost_policy)g->cfg.lost_console;
+    bc.limits = g->op.limits;
+    bc.source = "dbw-gatewayd";
+    bc.user = g;
+    bc.on_command = op_on_command;
+    bc.on_path = op_on_path;
+    bc.on_tuning = op_on_tuning;
+    bc.on_console_lost = op_on_lost;
+    bc.log = op_log;
+    if (!g->cfg.dds_security)
+        logq(&g->log_op, 4, "[dds] security = false: the operator interface is NOT authenticated");
+    struct dbw_error e;
+    dbw_status_t st = dbw_op_bridge_create(&bc, &g->bridge, &e);
+    if (st != DBW_OK)
+        return dbw_error_set(err, st, "[dds] %s", e.msg);
+    pthread_attr_t a;
+    pthread_attr_init(&a);
+    pthread_attr_setinheritsched(&a, PTHREAD_EXPLICIT_SCHED);
+    pthread_attr_setschedpolicy(&a, SCHED_OTHER);
+    struct sched_param sp = {0};
+    pthread_attr_setschedparam(&a, &sp);
+    int rc = pthread_create(&g->th_op, &a, op_main, g);
+    pthread_attr_destroy(&a);
+    if (rc != 0)
+        return dbw_error_set(err, DBW_E_IO, "operator thread: %s", strerror(rc));
+    g->th_op_up = true;
+    logq(&g->log_op, 6, "operator bridge up: domain %d, security %s, lost console: %s, lease %.2f s",
+         g->cfg.dds_domain, g->cfg.dds_security ? "on" : "OFF", dbw_op_lost_policy_name(bc.lost_console),
+         g->cfg.dds_lease_s);
+    return DBW_OK;
+}
+
 /* ---- start / stop ------------------------------------------------------------------ */
 dbw_status_t dbw_gw_start(struct dbw_gw *g, struct dbw_error *err)
 {
@@ -1203,6 +1598,8 @@ dbw_status_t dbw_gw_start(struct dbw_gw *g, struct dbw_error *err)
     if (pthread_create(&g->th_tx, NULL, cantx_main, g) != 0)
         return dbw_error_set(err, DBW_E_IO, "cantx thread: %s", strerror(errno));
     g->th_tx_up = true;
+    if (g->op_on)
+        return op_start(g, err);
     return DBW_OK;
 }
 
@@ -1236,8 +1633,8 @@ int dbw_gw_drain_logs(struct dbw_gw *g, FILE *f)
             fprintf(f, "<4>dbw-gatewayd: %s\n", g->adopt_msg[i]);
             n++;
         }
-    struct dbw_mbox_fifo *q[] = {&g->log_srv, &g->log_sup};
-    for (int i = 0; i < 2; i++)
+    struct dbw_mbox_fifo *q[] = {&g->log_srv, &g->log_sup, &g->log_op};
+    for (int i = 0; i < (g->op_on ? 3 : 2); i++)
         while (dbw_mbox_fifo_pop(q[i], &l) == DBW_OK) {
             fprintf(f, "%sdbw-gatewayd: %s\n", prio_prefix(l.prio), l.text);
             n++;
@@ -1266,7 +1663,11 @@ void dbw_gw_stop(struct dbw_gw *g, FILE *f)
         pthread_join(g->th_rx, NULL);
     if (g->th_tx_up)
         pthread_join(g->th_tx, NULL);
-    g->th_rx_up = g->th_tx_up = false;
+    if (g->th_op_up)
+        pthread_join(g->th_op, NULL);
+    g->th_rx_up = g->th_tx_up = g->th_op_up = false;
+    dbw_op_bridge_destroy(g->bridge); /* leaves the domain: consoles see the vehicle go */
+    g->bridge = NULL;
     dbw_sched_stop(g->sched);
     g->started = false;
     if (atomic_load(&g->run_log_dirty))

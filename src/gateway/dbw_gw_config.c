@@ -86,7 +86,7 @@ static const struct dbw_cfg_key keys[] = {
     KI(hard_miss_limit, "schedule", "hard_miss_limit", 0, 1000, "3",
        "consecutive misses of a hard task -> safe stop (0 off)"),
     KB(dds_enabled, "dds", "enabled", "false",
-       "operator DDS bridge (the daemon's operator thread is not integrated yet: must be false)"),
+       "operator console over DDS (the daemon's operator thread owns the bridge)"),
     KI(dds_domain, "dds", "domain", 0, 232, "0", "DDS domain id"),
     KS(dds_config, "dds", "config", 0, "", "Cyclone DDS config URI(s) or XML (\"\" = $CYCLONEDDS_URI)"),
     KB(dds_security, "dds", "security", "true",
@@ -124,10 +124,6 @@ static dbw_status_t check(const void *p, struct dbw_error *err)
                 return dbw_error_set(err, DBW_E_RANGE,
                                      "[dds] security = true needs %s (or set security = false explicitly)", k[i]);
     }
-    if (c->dds_enabled)
-        return dbw_error_set(err, DBW_E_RANGE,
-                             "[dds] enabled = true: the DDS bridge is not integrated in this "
-                             "build of dbw-gatewayd (set enabled = false)");
     if (c->autostart && !c->path_file[0])
         return dbw_error_set(err, DBW_E_RANGE, "[run] autostart = true needs [path] file");
     return DBW_OK;

@@ -14,6 +14,7 @@ dbw_status_t dbw_gw_op_init(struct dbw_gw_op *o, const struct dbw_op_limits *lim
                              tuning0->set_mask != DBW_OP_TUNE_ALL ? "not a full set" : e.msg);
     o->limits = *lim;
     o->tuning = *tuning0;
+    o->applicable_mask = DBW_OP_TUNE_ALL;
     o->staging = calloc(1, sizeof *o->staging);
     if (!o->staging)
         return dbw_error_set(err, DBW_E_NOMEM, "operator: path staging buffer");
@@ -85,8 +86,8 @@ dbw_status_t dbw_gw_op_on_command(void *user, const struct dbw_op_command *c, st
     switch (c->kind) {
     case DBW_OP_CMD_START:
         if (s.mode != DBW_GW_IDLE)
-            return reject(o, dbw_error_set(reason, DBW_E_STATE, "start refused: vehicle is %s (start needs IDLE)",
-                                           mode));
+            return reject(o, dbw_error_set(reason, DBW_E_STATE, "start refused: %s (vehicle is %s; start needs IDLE)",
+                                           moving(s.mode) ? "already running" : "not idle", mode));
         if (!s.have_path)
             return reject(o, dbw_error_set(reason, DBW_E_STATE, "start refused: no path loaded"));
         break;
@@ -120,7 +121,7 @@ dbw_status_t dbw_gw_op_on_path(void *user, const struct dbw_op_path *p, struct d
         return reject(o, reason->status);
     if (!s.quiet)
         return reject(o, dbw_error_set(reason, DBW_E_STATE,
-                                       "path refused: vehicle is %s (a path is loaded only while stopped)",
+                                       "path refused: only accepted while stopped (vehicle is %s)",
                                        dbw_gw_mode_name((enum dbw_gw_mode)s.mode)));
     struct dbw_error e;
     if (dbw_op_validate_path(p->points, p->n, &o->limits, &e) != DBW_OK)
@@ -139,6 +140,17 @@ dbw_status_t dbw_gw_op_on_tuning(void *user, const struct dbw_op_tuning *t, stru
     struct dbw_gw_op *o = user;
     struct dbw_op_tuning merged;
     struct dbw_error e;
+    uint32_t extra = t->set_mask & DBW_OP_TUNE_ALL & ~o->applicable_mask;
+    if (extra) {
+        size_t nk;
+        const struct dbw_op_tune_key *k = dbw_op_tune_keys(&nk);
+        unsigned b = 0;
+        while (!(extra & (UINT32_C(1) << b)))
+            b++;
+        return reject(o, dbw_error_set(reason, DBW_E_INVALID_ARG,
+                                       "tuning key %s is not applied by this vehicle (nothing changed)",
+                                       b < nk ? k[b].key : "?"));
+    }
     if (dbw_op_tuning_merge(&o->tuning, t, &merged, &e) != DBW_OK)
         return reject(o, dbw_error_set(reason, e.status, "%s", e.msg));
     if (merged.speed_max_m_s > o->limits.speed_max_m_s)

@@ -64,6 +64,7 @@ struct dbw_gw_op {
     struct dbw_gw_op_path *staging; /* the operator thread's copy buffer (allocated at init) */
     uint32_t path_version_seen;     /* J3 side: last path mailbox version taken */
     uint32_t rejected;              /* requests rejected by these callbacks */
+    uint32_t applicable_mask;       /* tuning keys the daemon applies (init: all) */
 };
 
 /* Allocate the mailboxes. tuning0: the tuning of the first law (full set).
@@ -85,7 +86,7 @@ dbw_status_t dbw_gw_op_on_command(void *user, const struct dbw_op_command *c, st
 /* Path: only while quiet (DBW_E_STATE otherwise); validated again here with
  * dbw_op_validate_path (the bridge did too); then the latest path mailbox. */
 dbw_status_t dbw_gw_op_on_path(void *user, const struct dbw_op_path *p, struct dbw_error *reason);
-/* Tuning: merged onto the last accepted one (dbw_op_tuning_merge), the
+/* Tuning: keys outside applicable_mask refused (named); merged onto the last accepted one (dbw_op_tuning_merge), the
  * merge's cross-field rules and the vehicle limits checked, then the FIFO. */
 dbw_status_t dbw_gw_op_on_tuning(void *user, const struct dbw_op_tuning *t, struct dbw_error *reason);
 /* Lost consoles: policy stop -> STOP, estop -> ESTOP, queued only while

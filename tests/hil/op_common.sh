@@ -1,9 +1,10 @@
 # tests/hil/op_common.sh: sourced by tests/hil/test_operator*.sh (issue 6).
 #
-# THE VEHICLE IN THESE TESTS IS dbw-op-peer, a TEST STAND-IN
-# (tests/op_peer_main.c): the real bridge and validation behind a tiny fake
-# vehicle. The end-to-end tests against dbw-gatewayd are NOT done until the
-# daemon exists; switch PEER below to the daemon then.
+# The vehicle: PEER=gateway (default inside hil/vm, where vcan0 exists) is
+# the real dbw-gatewayd ([dds] enabled, secure) driving dbw-plant on vcan0;
+# PEER=fake is dbw-op-peer (tests/op_peer_main.c), a TEST STAND-IN with the
+# real bridge and validation behind a tiny fake vehicle (for hosts without
+# SocketCAN, and for test_operator_lost.sh).
 #
 # Sets up: TAP helpers, the console wrappers, the test PKI, a secure vehicle
 # (under SCHED_FIFO where permitted, to check Cyclone's threads stay
@@ -14,7 +15,10 @@ BUILD=${BUILD:-build}
 top=$(cd "$(dirname "$0")/../.." && pwd) # $0: the sourcing test_*.sh
 cd "$top"
 B=$BUILD/bin
-PEER=$B/dbw-op-peer
+PEER_BIN=$B/dbw-op-peer
+if [ -z "${PEER:-}" ]; then
+    if ip link show vcan0 >/dev/null 2>&1; then PEER=gateway; else PEER=fake; fi
+fi
 CON=$B/dbw-console
 SEC=$BUILD/security
 work=$(mktemp -d "${TMPDIR:-/tmp}/dbw-op-test.XXXXXX")
@@ -59,7 +63,7 @@ state() {
 
 start_peer() { # LOGNAME ARGS...
     log=$work/$1.log; shift
-    "$PEER" --domain "$DOM" --lease $LEASE "$@" >"$log" 2>&1 &
+    "$PEER_BIN" --domain "$DOM" --lease $LEASE "$@" >"$log" 2>&1 &
     peer_pid=$!
     pids="$pids $peer_pid"
 }
@@ -73,10 +77,24 @@ wait_peer() {
 }
 stop_peer() { kill "$1" 2>/dev/null; wait "$1" 2>/dev/null; }
 
-for f in "$PEER" "$CON"; do
+for f in "$PEER_BIN" "$CON" $B/dbw-gatewayd $B/dbw-plant; do
     if [ ! -x "$f" ]; then nok "$f is built"; exit 0; fi
 done
-diag "vehicle stand-in: dbw-op-peer (FAKE vehicle); domain $DOM; Cyclone config $CYCLONEDDS_URI"
+if [ "$PEER" = gateway ]; then
+    diag "vehicle: dbw-gatewayd + dbw-plant on vcan0; domain $DOM; Cyclone config $CYCLONEDDS_URI"
+else
+    diag "vehicle stand-in: dbw-op-peer (FAKE vehicle); domain $DOM; Cyclone config $CYCLONEDDS_URI"
+fi
+# wait_mode MODE: poll status until the vehicle reports MODE (a stop takes the braking time)
+wait_mode() {
+    i=0
+    while [ $i -lt 40 ]; do
+        con status
+        has "mode: $1" && return 0
+        i=$((i + 1)); sleep 1
+    done
+    return 1
+}
 
 # ---- PKI ----------------------------------------------------------------------
 if hil/security/make-pki.sh "$SEC" >"$work/pki.log" 2>&1 && [ -f "$SEC/vehicle/permissions.p7s" ]; then
@@ -89,18 +107,38 @@ fi
 rt=""
 if chrt -f 5 true 2>/dev/null; then rt="chrt -f 5"; fi
 log=$work/peer.log
-$rt "$PEER" --domain "$DOM" --lease $LEASE --sec-dir "$SEC" --lost-console stop >"$log" 2>&1 &
-peer_pid=$!
+if [ "$PEER" = gateway ]; then
+    # the daemon picks its own RT policy ([schedule] rt = auto); its operator
+    # thread (dbw-op) and Cyclone's threads must stay SCHED_OTHER, its RT
+    # task threads (unnamed: dbw-gatewayd) are left out of the check
+    $B/dbw-plant --can vcan0 --vehicle src/control/params/minibaja.ini --scenario hil/gateway/plant-exp2.ini \
+        --truth "$work/truth.csv" >/dev/null 2>"$work/plant.err" &
+    pids="$pids $!"
+    sleep 1
+    V=$SEC/vehicle
+    $B/dbw-gatewayd --config hil/gateway-vcan.ini --set path.file= --set run.autostart=false \
+        --set dds.enabled=true --set dds.domain=$DOM --set dds.lease=$LEASE --set dds.lost_console=stop \
+        --set dds.identity_ca=$top/$SEC/ca.pem --set dds.permissions_ca=$top/$SEC/ca.pem \
+        --set dds.governance=$top/$SEC/governance.p7s --set dds.identity_cert=$top/$V/cert.pem \
+        --set dds.private_key=$top/$V/key.pem --set dds.permissions=$top/$V/permissions.p7s >"$log" 2>&1 &
+    peer_pid=$!
+else
+    $rt "$PEER_BIN" --domain "$DOM" --lease $LEASE --sec-dir "$SEC" --lost-console stop >"$log" 2>&1 &
+    peer_pid=$!
+fi
 pids="$pids $peer_pid"
 if wait_peer --sec-dir "$SEC"; then ok "secure vehicle answers a secure console"; else nok "secure vehicle answers"; sed 's/^/#   /' "$log"; exit 0; fi
 if [ -n "$rt" ]; then
     bad=""
     for t in /proc/$peer_pid/task/*; do
         [ "$(basename "$t")" = "$peer_pid" ] && continue
+        [ "$PEER" = gateway ] && [ "$(cat "$t/comm")" = dbw-gatewayd ] && continue
         pol=$(awk '{print $41}' "$t/stat")
         [ "$pol" = 0 ] || bad="$bad $(cat "$t/comm")=$pol"
     done
+    [ "$PEER" = gateway ] && diag "daemon threads: $(for t in /proc/$peer_pid/task/*; do printf '%s=%s ' "$(cat "$t/comm")" "$(awk '{print $41}' "$t/stat")"; done)"
     names=$(for t in /proc/$peer_pid/task/*; do cat "$t/comm"; done | tr '\n' ' ')
+    if [ "$PEER" = gateway ] && ! echo "$names" | grep -q dbw-op; then bad="$bad (no dbw-op thread)"; fi
     if [ -z "$bad" ]; then ok "Cyclone threads SCHED_OTHER although the process runs SCHED_FIFO ($names)"
     else nok "Cyclone threads SCHED_OTHER (not:$bad)"; fi
 else

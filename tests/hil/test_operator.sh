@@ -5,8 +5,9 @@
 # (no credentials, another CA, the observer). Part 2: test_operator_lost.sh.
 #
 # Runs inside hil/vm (`hil/vm -- sh tests/hil/test_operator.sh`) or on a host.
-# The vehicle is dbw-op-peer, a FAKE stand-in until dbw-gatewayd exists (see
-# tests/hil/op_common.sh). Prints TAP lines.
+# The vehicle is dbw-gatewayd + dbw-plant on vcan0 (PEER=gateway, the default
+# where vcan0 exists) or the dbw-op-peer stand-in (PEER=fake); see
+# tests/hil/op_common.sh. Prints TAP lines.
 . "$(dirname "$0")/op_common.sh"
 
 # ---- the run: path, speed, start, tune, watch, stop, log --------------------------
@@ -18,7 +19,7 @@ expect 0 "start accepted" start
 con status
 if has "mode: RUNNING"; then ok "status shows RUNNING"; else nok "status shows RUNNING"; sed 's/^/#   /' "$work/out"; fi
 expect 0 "tasks shows the task statistics" tasks
-if has "^fake_tau1 "; then ok "task statistics list the vehicle's tasks"; else nok "task statistics list the vehicle's tasks"; sed 's/^/#   /' "$work/out"; fi
+if has "^fake_tau1 " || has "^tau1 "; then ok "task statistics list the vehicle's tasks"; else nok "task statistics list the vehicle's tasks"; sed 's/^/#   /' "$work/out"; fi
 expect 0 "tune r=40 accepted and applied" tune r=40
 if has "applied: " && has " r=40 "; then ok "applied tuning has r=40"; else nok "applied tuning has r=40"; sed 's/^/#   /' "$work/out"; fi
 tid=$(sed -n 's/^applied: tuning id \([0-9]*\).*/\1/p' "$work/out")
@@ -29,8 +30,8 @@ if [ "$(tr '\r' '\n' <"$work/out" | grep -c 'RUNNING')" -ge 3 ]; then ok "watch 
 diag "watch screen: $(tr '\r' '\n' <"$work/out" | grep RUNNING | tail -n 1)"
 sleep 1
 expect 0 "stop accepted" stop
-con status
-if has "mode: IDLE"; then ok "status shows IDLE after stop"; else nok "status shows IDLE after stop"; fi
+if wait_mode IDLE; then ok "status shows IDLE after stop"; else nok "status shows IDLE after stop"; sed 's/^/#   /' "$work/out"; fi
+[ "$PEER" = gateway ] && sleep 1 # the run log goes out on the next operator poll once quiet
 expect 0 "log fetch writes the run log" log fetch "$work/run.csv"
 lines=$(($(wc -l <"$work/run.csv" 2>/dev/null || echo 1) - 1))
 if head -n 1 "$work/run.csv" 2>/dev/null | grep -q '^t_s,x_m,y_m,theta_rad,speed_m_s,steer_cmd_rad,steer_act_rad,lateral_err_m$' && [ "$lines" -ge 5 ]; then
@@ -75,6 +76,7 @@ rej "start while running" "already running" start
 rej "path while running" "only accepted while stopped" path load "$work/path.csv"
 unchanged "the rejected start and path while running"
 expect 0 "stop again" stop
+wait_mode IDLE >/dev/null
 before=$(state)
 printf 'x,y\n0,0\n1,zz\n' >"$work/bad.csv"
 con path load "$work/bad.csv"
@@ -107,5 +109,6 @@ done
 con --identity observer path load "$work/path.csv"
 if [ "$rc" -eq 6 ]; then ok "the observer's path is refused by DDS Security (exit 6)"; else nok "the observer's path is refused (exit $rc)"; fi
 
-diag "end-to-end with dbw-gatewayd: NOT DONE (the daemon does not exist yet; these tests use dbw-op-peer)"
+if [ "$PEER" = gateway ]; then diag "end-to-end against dbw-gatewayd + dbw-plant on vcan0"; grep -E 'dds|operator|J2: tuning|J3: operator|run log' "$log" | head -n 20 | sed 's/^/#   daemon: /'
+else diag "vehicle was the dbw-op-peer stand-in (PEER=fake)"; fi
 echo "1..$n"

@@ -7,6 +7,7 @@
 #
 # The vehicle is dbw-op-peer, a FAKE stand-in until dbw-gatewayd exists (see
 # tests/hil/op_common.sh). Prints TAP lines.
+PEER=fake # lost consoles/vehicle: the stand-in (it can be stopped and started quickly)
 . "$(dirname "$0")/op_common.sh"
 
 expect 0 "path load" path load "$work/path.csv"
@@ -93,7 +94,7 @@ X
         }
         mkcfg 10.77.0.1 10.77.0.2 >"$work/ns_a.xml"
         mkcfg 10.77.0.2 10.77.0.1 >"$work/ns_b.xml"
-        ip netns exec dbwop_a env CYCLONEDDS_URI="file://$work/ns_a.xml" "$PEER" --domain "$DOM" --lease $LEASE --sec-dir "$SEC" >"$work/ns_peer.log" 2>&1 &
+        ip netns exec dbwop_a env CYCLONEDDS_URI="file://$work/ns_a.xml" "$PEER_BIN" --domain "$DOM" --lease $LEASE --sec-dir "$SEC" >"$work/ns_peer.log" 2>&1 &
         nspeer=$!
         pids="$pids $nspeer"
         nscon() { ip netns exec dbwop_b env CYCLONEDDS_URI="file://$work/ns_b.xml" "$CON" --domain "$DOM" --timeout $T --lease $LEASE --sec-dir "$SEC" "$@" >"$work/out" 2>&1; rc=$?; }
