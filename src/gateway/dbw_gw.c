@@ -381,6 +381,11 @@ dbw_status_t dbw_gw_create(struct dbw_gw **out, const struct dbw_gw_config *cfg,
     dbw_gw_config_loop(cfg, &g->vp, period_s(DBW_TASK_TAU1), period_s(DBW_TASK_TAU8),
                        period_s(DBW_TASK_TAU9), &g->lc);
     double vdesign = fmax(cfg->speed_m_s, cfg->speed_min_m_s);
+    {
+        uint64_t vb;
+        memcpy(&vb, &vdesign, sizeof vb);
+        atomic_store(&g->j2_speed_bits, vb); /* J2 posted before tau1 flagged one (an operator tuning) */
+    }
     st = ctl_kin_stage_create(&g->lc, &g->vp, g->path, vdesign, &g->kin, &e);
     if (st != DBW_OK)
         FAIL("[control]: %s", e.msg);
