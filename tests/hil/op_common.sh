@@ -70,6 +70,7 @@ start_peer() { # LOGNAME ARGS...
 wait_peer() {
     i=0
     while [ $i -lt 30 ]; do
+        kill -0 "$peer_pid" 2>/dev/null || return 1 # the vehicle exited
         "$CON" --domain "$DOM" --timeout $T --lease $LEASE "$@" status >/dev/null 2>&1 && return 0
         i=$((i + 1))
     done
@@ -116,11 +117,12 @@ if [ "$PEER" = gateway ]; then
     pids="$pids $!"
     sleep 1
     V=$SEC/vehicle
-    $B/dbw-gatewayd --config hil/gateway-vcan.ini --set path.file= --set run.autostart=false \
-        --set dds.enabled=true --set dds.domain=$DOM --set dds.lease=$LEASE --set dds.lost_console=stop \
+    $B/dbw-gatewayd --config hil/gateway-vcan.ini --set run.autostart=false --set path.file= \
+        --set dds.domain=$DOM --set dds.lease=$LEASE --set dds.lost_console=stop \
         --set dds.identity_ca=$top/$SEC/ca.pem --set dds.permissions_ca=$top/$SEC/ca.pem \
         --set dds.governance=$top/$SEC/governance.p7s --set dds.identity_cert=$top/$V/cert.pem \
-        --set dds.private_key=$top/$V/key.pem --set dds.permissions=$top/$V/permissions.p7s >"$log" 2>&1 &
+        --set dds.private_key=$top/$V/key.pem --set dds.permissions=$top/$V/permissions.p7s \
+        --set dds.enabled=true >"$log" 2>&1 & # enabled last: each --set is checked whole
     peer_pid=$!
 else
     $rt "$PEER_BIN" --domain "$DOM" --lease $LEASE --sec-dir "$SEC" --lost-console stop >"$log" 2>&1 &
