@@ -512,6 +512,34 @@ static void stage_steps_do_not_allocate(void **state)
     ctl_path_destroy(path);
 }
 
+/* The daemon's start -> stop -> idle -> start: a speed stage stepped again long
+ * after its last step refuses the dt, and after ctl_spd_stage_reset steps from
+ * the measured speed with its period (regression: the second start of a
+ * daemon sent no traction command, the traction PLC refused to engage). */
+static void spd_stage_reset_restarts_after_a_long_idle(void **state)
+{
+    (void)state;
+    struct ctl_vehicle_params vp;
+    struct dbw_error e;
+    assert_int_equal(ctl_test_load_minibaja(&vp), 0);
+    struct ctl_spd_stage s;
+    struct ctl_speed_output so;
+    assert_int_equal(ctl_spd_stage_init(&s, &vp, NULL, 0.02, 0.0, &e), DBW_OK);
+    struct ctl_spd_stage_input si = {10.0, 1.0, 0.0, NULL, 0.0, 0, 0, 0};
+    for (int i = 0; i < 50; i++) {
+        si.t_s = 10.0 + 0.02 * i;
+        assert_int_equal(ctl_spd_stage_step(&s, &si, &so, &e), DBW_OK);
+    }
+    si.t_s = 25.0; /* stopped, idle for 14 s, started again */
+    assert_int_equal(ctl_spd_stage_step(&s, &si, &so, &e), DBW_E_RANGE);
+    assert_non_null(strstr(e.msg, "dt = "));
+    ctl_spd_stage_reset(&s, 0.0);
+    assert_int_equal(ctl_spd_stage_step(&s, &si, &so, &e), DBW_OK);
+    assert_true(so.throttle >= 0.0 && so.brake >= 0.0);
+    si.t_s += 0.02;
+    assert_int_equal(ctl_spd_stage_step(&s, &si, &so, &e), DBW_OK);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -529,6 +557,7 @@ int main(void)
         cmocka_unit_test(dyn_stage_subsamples),
         cmocka_unit_test(dyn_stage_pass_through_resets_the_gpc),
         cmocka_unit_test(stage_steps_do_not_allocate),
+        cmocka_unit_test(spd_stage_reset_restarts_after_a_long_idle),
     };
     return cmocka_run_group_tests(tests, setup_dir, teardown_dir);
 }

@@ -79,7 +79,9 @@ hil_inside() {
         [ -f "$t" ] || continue
         name=$(basename "$t" .sh)
         echo "# ---- $name"
+        s0=$(date +%s)
         BUILD=$BUILD timeout 600 sh "$t" 2>&1 | sed 's/^/    /; s/^    \(\(not \)\{0,1\}ok [0-9]\)/\1/'
+        echo "# ---- $name took $(($(date +%s) - s0)) s"
     done
 }
 

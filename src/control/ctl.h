@@ -952,6 +952,10 @@ struct ctl_spd_stage_input {
 dbw_status_t ctl_spd_stage_init(struct ctl_spd_stage *s, const struct ctl_vehicle_params *vp,
                                 const struct ctl_speed_params *prm, double period_s,
                                 double v0_m_s, struct dbw_error *err);
+/* A new run from measured speed v0_m_s: the ACC loop reset to it and the
+ * stage clock restarted (the next step uses period_s), so a run started long
+ * after the previous one ended is not refused for its dt. */
+void ctl_spd_stage_reset(struct ctl_spd_stage *s, double v0_m_s);
 /* tau9: setpoint = min(setpoint, path speed at s) (0 at the end), then
  * ctl_speed_step with dt = t_s - previous t_s (period_s on the first call).
  * Hot. */

@@ -628,6 +628,13 @@ dbw_status_t ctl_spd_stage_init(ctl_spd_stage *s, const ctl_vehicle_params *vp,
     return DBW_OK;
 }
 
+void ctl_spd_stage_reset(ctl_spd_stage *s, double v0_m_s)
+{
+    ctl_speed_reset(&s->speed, fin(v0_m_s) && v0_m_s > 0.0 ? v0_m_s : 0.0);
+    s->last_t_s = 0.0;
+    s->started = 0;
+}
+
 dbw_status_t ctl_spd_stage_step(ctl_spd_stage *s, const ctl_spd_stage_input *in,
                                 ctl_speed_output *out, dbw_error *err)
 {

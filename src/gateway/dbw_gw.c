@@ -79,6 +79,8 @@ struct cmd_steer {
 struct cmd_trac {
     int valid;
     double throttle, brake, speed_sp_m_s;
+    uint32_t fails_consec; /* consecutive failed tau9 steps while actuating */
+    char fail_msg[160];
 };
 struct mode_pub {
     struct dbw_gw_mode_output out;
@@ -149,6 +151,7 @@ struct dbw_gw {
     /* tau1 private */
     uint64_t law_seen;
     uint32_t kin_fails;
+    uint32_t spd_fails;
     int tau1_prev_mode;
     _Atomic uint64_t j2_speed_bits;
     /* tau8/tau9 private */
@@ -973,10 +976,11 @@ void dbw_gw_tau9_run(struct dbw_gw *g, dbw_time_ns now)
     bool kin_ok = fresh(&g->mb_kin, &kp, now, 2 * dbw_task_table.tasks[DBW_TASK_TAU1].period_ns + grace(g), NULL);
     struct rep_crash cr;
     bool crash_ok = fresh(&g->mb_crash, &cr, now, timeout_of(g->d_crash), NULL);
-    struct cmd_trac c = {0, 0, 0, 0};
+    struct cmd_trac c;
+    memset(&c, 0, sizeof c);
     if (mok && mo.actuate && trac_ok) {
         if (!g->tau9_prev_actuate)
-            ctl_speed_reset(&g->spd.speed, rt.speed_m_s);
+            ctl_spd_stage_reset(&g->spd, rt.speed_m_s); /* a new run: not the last one's clock */
         bool obstacle = !crash_ok || cr.obstacle;
         struct ctl_spd_stage_input si = {ts(g, now),
                                          mo.stop ? 0.0 : speed_set(g),
@@ -987,12 +991,23 @@ void dbw_gw_tau9_run(struct dbw_gw *g, dbw_time_ns now)
                                          obstacle,
                                          crash_ok && cr.obstacle ? cr.dist_m : 0.0};
         struct ctl_speed_output so;
-        if (ctl_spd_stage_step(&g->spd, &si, &so, NULL) == DBW_OK) {
-            c = (struct cmd_trac){1, so.throttle, so.brake, so.v_ref_m_s};
+        struct dbw_error e;
+        if (ctl_spd_stage_step(&g->spd, &si, &so, &e) == DBW_OK) {
+            c.valid = 1;
+            c.throttle = so.throttle;
+            c.brake = so.brake;
+            c.speed_sp_m_s = so.v_ref_m_s;
+            g->spd_fails = 0;
+        } else {
+            /* no traction command (the PLC times out to its safe state) and
+             * the supervisor faults with this reason at control_fail_limit */
+            c.fails_consec = ++g->spd_fails;
+            snprintf(c.fail_msg, sizeof c.fail_msg, "%.159s", e.msg);
         }
         g->tau9_prev_actuate = 1;
     } else {
         g->tau9_prev_actuate = 0;
+        g->spd_fails = 0;
     }
     dbw_mbox_latest_write(&g->mb_cmd_trac, &c, now);
 }
@@ -1150,6 +1165,12 @@ void dbw_gw_supervisor_run(struct dbw_gw *g, dbw_time_ns now)
             sup_fault(g, now, DBW_GW_FAULT_SENSOR_TIMEOUT, "CRASH_SENSOR_REPORT older than its timeout");
         if (kp_ok && kp.fails_consec >= (uint32_t)g->cfg.control_fail_limit) {
             snprintf(why, sizeof why, "%u consecutive tau1 failures: %s", kp.fails_consec, kp.fail_msg);
+            sup_fault(g, now, DBW_GW_FAULT_CONTROL, why);
+        }
+        struct cmd_trac ct;
+        if (fresh(&g->mb_cmd_trac, &ct, now, 3 * dbw_task_table.tasks[DBW_TASK_TAU9].period_ns + grace(g), NULL) &&
+            ct.fails_consec >= (uint32_t)g->cfg.control_fail_limit) {
+            snprintf(why, sizeof why, "%u consecutive tau9 failures: %.150s", ct.fails_consec, ct.fail_msg);
             sup_fault(g, now, DBW_GW_FAULT_CONTROL, why);
         }
         if (atomic_load(&g->bus_off) && !g->sup_bus_off_seen) {
