@@ -183,9 +183,16 @@ static void shipped_configs_load(void **state)
     dbw_gw_destroy(g);
     assert_int_equal(dbw_gw_config_load("src/gateway/dbw-gatewayd.ini", &c, &e), DBW_OK);
     assert_false(c.autostart);
-    assert_false(c.dds_enabled);
+    assert_true(c.dds_enabled); /* the shipped vehicle config: console over DDS, secure */
+    assert_true(c.dds_security);
+    assert_string_equal(c.dds_private_key, "dds/vehicle/key.pem"); /* resolved against c.dir at start */
     /* the installed vehicle file path is substituted by make install; here the tree's */
     snprintf(c.vehicle_file, sizeof c.vehicle_file, "%s/src/control/params/minibaja.ini", cwd);
+    /* no credentials next to the file here: refused, naming the key and the file */
+    assert_int_not_equal(dbw_gw_create(&g, &c, &e), DBW_OK);
+    assert_non_null(strstr(e.msg, "[dds] identity_ca = "));
+    assert_non_null(strstr(e.msg, "src/gateway/dds/ca.pem: No such file or directory"));
+    c.dds_enabled = false;
     assert_int_equal(dbw_gw_create(&g, &c, &e), DBW_OK);
     dbw_gw_destroy(g);
 }

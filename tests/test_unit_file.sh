@@ -35,6 +35,14 @@ score=$(printf '%s\n' "$sec" | sed -n 's/.*Overall exposure level for [^:]*: \([
 for k in "Type=notify" "WatchdogSec=" "Restart=on-failure" "LimitRTPRIO=" "LimitMEMLOCK="; do
     grep -q "^$k" "$tmp/unit/dbw-gatewayd.service"; tap $? "unit has $k"
 done
+# the shipped config is secure: without its DDS credentials it refuses, naming the file
 "$prefix/bin/dbw-gatewayd" --config "$tmp/etc/dbw/dbw-gatewayd.ini" --set "vehicle.file=$(pwd)/src/control/params/minibaja.ini" --check-config >"$tmp/check.out" 2>&1
 rc=$?
-[ $rc -eq 0 ]; tap $? "ExecStartPre's --check-config accepts the default config (with the tree's vehicle file; rc $rc)"
+[ $rc -ne 0 ] && grep -q "\[dds\] identity_ca = $tmp/etc/dbw/dds/ca.pem: No such file" "$tmp/check.out"
+tap $? "--check-config of the default config without DDS credentials fails naming the file (rc $rc: $(grep -o '\[dds\] identity_ca[^(]*' "$tmp/check.out" | head -n 1))"
+# with the README's test PKI in /etc/dbw/dds (here under $tmp)
+hil/security/make-pki.sh "$tmp/etc/dbw/dds" >"$tmp/pki.out" 2>&1
+"$prefix/bin/dbw-gatewayd" --config "$tmp/etc/dbw/dbw-gatewayd.ini" --set "vehicle.file=$(pwd)/src/control/params/minibaja.ini" --check-config >"$tmp/check.out" 2>&1
+rc=$?
+[ $rc -eq 0 ]; tap $? "ExecStartPre's --check-config accepts the default config (with the tree's vehicle file and a PKI made by hil/security/make-pki.sh /etc/dbw/dds; rc $rc)"
+[ $rc -eq 0 ] || sed 's/^/#   /' "$tmp/check.out" | tail -n 3

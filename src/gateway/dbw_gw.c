@@ -460,9 +460,19 @@ dbw_status_t dbw_gw_create(struct dbw_gw **out, const struct dbw_gw_config *cfg,
         }
         const char *f[6] = {cfg->dds_identity_ca, cfg->dds_identity_cert, cfg->dds_private_key,
                             cfg->dds_permissions_ca, cfg->dds_governance, cfg->dds_permissions};
+        static const char *const fk[6] = {"identity_ca", "identity_cert", "private_key",
+                                          "permissions_ca", "governance", "permissions"};
         for (int i = 0; i < 6; i++)
-            if (f[i][0])
+            if (f[i][0]) {
                 dbw_gw_config_resolve(cfg, f[i], g->dds_file[i], sizeof g->dds_file[i]);
+                /* a missing credential is a configuration error, named here, not
+                 * a DDS failure at start */
+                if (cfg->dds_security && access(g->dds_file[i], R_OK) != 0) {
+                    st = DBW_E_IO;
+                    FAIL("[dds] %s = %s: %s (a test PKI: hil/security/make-pki.sh DIR; or set security = false "
+                         "explicitly)", fk[i], g->dds_file[i], strerror(errno));
+                }
+            }
         snprintf(g->dds_cfg, sizeof g->dds_cfg, "%s", cfg->dds_config);
     }
     dbw_can_rx_init(&g->rx);
@@ -1040,10 +1050,12 @@ static void sup_operator(struct dbw_gw *g, dbw_time_ns now)
             st = dbw_gw_mode_start(&g->modem, now, atomic_load(&g->have_path), &e);
             break;
         case DBW_OP_CMD_STOP:
-            st = dbw_gw_mode_stop(&g->modem, now, DBW_GW_REASON_OPERATOR, &e);
+            st = dbw_gw_mode_stop(&g->modem, now, oc.lost_console ? DBW_GW_REASON_TIMEOUT : DBW_GW_REASON_OPERATOR,
+                                  oc.lost_console ? "console lost (policy stop)" : "operator", &e);
             break;
         case DBW_OP_CMD_ESTOP:
-            st = dbw_gw_mode_stop(&g->modem, now, DBW_GW_REASON_ESTOP, &e);
+            st = dbw_gw_mode_stop(&g->modem, now, DBW_GW_REASON_ESTOP,
+                                  oc.lost_console ? "console lost (policy estop)" : "operator e-stop", &e);
             break;
         case DBW_OP_CMD_SET_SPEED:
             speed_set_store(g, oc.value);
@@ -1122,7 +1134,7 @@ void dbw_gw_supervisor_run(struct dbw_gw *g, dbw_time_ns now)
             bool have_path = atomic_load(&g->have_path) != 0;
             st = dbw_gw_mode_start(&g->modem, now, have_path, &e);
         } else {
-            st = dbw_gw_mode_stop(&g->modem, now, DBW_GW_REASON_OPERATOR, &e);
+            st = dbw_gw_mode_stop(&g->modem, now, DBW_GW_REASON_SHUTDOWN, "SIGTERM/SIGINT", &e);
         }
         if (st == DBW_OK)
             log_change(g);

@@ -133,9 +133,11 @@ void dbw_gw_mode_init(struct dbw_gw_modem *m, const struct dbw_gw_mode_config *c
  * and have_path. */
 dbw_status_t dbw_gw_mode_start(struct dbw_gw_modem *m, dbw_time_ns now, bool have_path,
                                struct dbw_error *err);
-/* J7: controlled stop with reason (enum dbw_gw_sys_reason). From STARTING or
- * RUNNING -> STOPPING; DBW_E_STATE otherwise (nothing to stop). */
-dbw_status_t dbw_gw_mode_stop(struct dbw_gw_modem *m, dbw_time_ns now, int reason,
+/* J7: controlled stop with reason (enum dbw_gw_sys_reason, sent to the PLCs)
+ * requested by `by` (words for the mode's why, e.g. "operator", "console lost
+ * (policy stop)"; NULL: the reason's name). From STARTING or RUNNING ->
+ * STOPPING; DBW_E_STATE otherwise (nothing to stop). */
+dbw_status_t dbw_gw_mode_stop(struct dbw_gw_modem *m, dbw_time_ns now, int reason, const char *by,
                               struct dbw_error *err);
 /* A fault with its text: STARTING/RUNNING/STOPPING -> SAFE_STOP. Returns true
  * when the mode changed (IDLE and SAFE_STOP keep their mode: the first

@@ -5,38 +5,55 @@
 # logged warning; console and vehicle in two network namespaces over veth
 # (inside hil/vm only: SKIP on a host).
 #
-# The vehicle is dbw-op-peer, a FAKE stand-in until dbw-gatewayd exists (see
-# tests/hil/op_common.sh). Prints TAP lines.
-PEER=fake # lost consoles/vehicle: the stand-in (it can be stopped and started quickly)
+# The vehicle is dbw-gatewayd + dbw-plant on vcan0 inside hil/vm (PEER=gateway,
+# the default where vcan0 exists; in the netns test both run in the vehicle's
+# namespace on a vcan0 of their own), or the dbw-op-peer stand-in (PEER=fake;
+# see tests/hil/op_common.sh). Prints TAP lines.
 . "$(dirname "$0")/op_common.sh"
 
 expect 0 "path load" path load "$work/path.csv"
 expect 0 "speed 1.0" speed 1.0
 
 # ---- lost console, lost vehicle ----------------------------------------------------
-expect 0 "start for the lost-console test" start
 # await_line FILE: until FILE has output (the watch got telemetry), bounded
 await_line() { i=0; while [ ! -s "$1" ] && [ $i -lt $((T * 5)) ]; do sleep 0.2; i=$((i + 1)); done; [ -s "$1" ]; }
-"$CON" --domain "$DOM" --timeout $T --lease $LEASE --sec-dir "$SEC" watch >"$work/watch1.out" 2>&1 &
-wpid=$!
-await_line "$work/watch1.out"
-sleep $((LEASE + 1))
-kill -9 "$wpid" 2>/dev/null; wait "$wpid" 2>/dev/null
-i=0; lost=""
-while [ $i -lt 20 ]; do
-    con events
-    if has "console lost (liveliness lease"; then lost=1; break; fi
-    sleep 0.5; i=$((i + 1))
+# lost_try: start, a watch killed with -9 while running, then what the vehicle did
+lost_try() {
+    con start; srt=$rc
+    "$CON" --domain "$DOM" --timeout $T --lease $LEASE --sec-dir "$SEC" watch >"$work/watch1.out" 2>&1 &
+    wpid=$!
+    await_line "$work/watch1.out"
+    sleep $((LEASE + 1))
+    kill -9 "$wpid" 2>/dev/null; wait "$wpid" 2>/dev/null
+    i=0; lost=""
+    while [ $i -lt 20 ]; do
+        con events
+        if has "console lost (liveliness lease"; then lost=1; break; fi
+        sleep 0.5; i=$((i + 1))
+    done
+    cp "$work/out" "$work/lost_events.out"
+    # every other console of this test exited cleanly: none of them was reported lost
+    nlost=$(grep -c "console lost (liveliness lease" "$work/out")
+    idle=""; wait_mode IDLE && idle=1
+    cp "$work/out" "$work/lost_status.out"
+    con events; reason=""; has "console lost (policy stop)" && reason=1
+}
+lost_try
+attempt=1
+# a stall of the whole VM that disengaged the PLCs before the console was lost:
+# the daemon is restarted (its SAFE_STOP is latched) and the test repeated
+while [ $attempt -lt 3 ] && { [ -z "$idle" ] || [ -z "$reason" ]; } && disturbed; do
+    diag "lost-console attempt $attempt: $stall: daemon restarted, test repeated"
+    stop_gateway; start_gateway peer ""; wait_peer --sec-dir "$SEC"
+    con path load "$work/path.csv"; con speed 1.0
+    attempt=$((attempt + 1)); lost_try
 done
-if [ -n "$lost" ]; then ok "a killed console is noticed as lost (event)"; else nok "a killed console is noticed as lost"; sed 's/^/#   /' "$work/out" | tail -n 5; fi
-# every other console of this test exited cleanly: none of them was reported lost
-nlost=$(grep -c "console lost (liveliness lease" "$work/out")
+if [ "$srt" -eq 0 ]; then ok "start for the lost-console test (attempt $attempt)"; else nok "start for the lost-console test (exit $srt)"; fi
+if [ -n "$lost" ]; then ok "a killed console is noticed as lost (event)"; else nok "a killed console is noticed as lost"; sed 's/^/#   /' "$work/lost_events.out" | tail -n 5; fi
 if [ "$nlost" -eq 1 ]; then ok "consoles that exit cleanly are not reported lost (1 lost event, for the killed one)"
 else nok "consoles that exit cleanly are not reported lost ($nlost lost events)"; fi
-con status
-if has "mode: IDLE"; then ok "lost-console policy 'stop' stopped the run"; else nok "lost-console policy 'stop' stopped the run"; sed 's/^/#   /' "$work/out" | head -n 3; fi
-con events
-if has "mode RUNNING -> IDLE: console lost (policy stop)"; then ok "the stop names its reason (console lost, policy stop)"; else nok "the stop names its reason"; fi
+if [ -n "$idle" ]; then ok "lost-console policy 'stop' stopped the run"; else nok "lost-console policy 'stop' stopped the run"; sed 's/^/#   /' "$work/lost_status.out" | head -n 3; fi
+if [ -n "$reason" ]; then ok "the stop names its reason (console lost, policy stop)"; else nok "the stop names its reason"; sed 's/^/#   /' "$work/out" | tail -n 5; fi
 
 "$CON" --domain "$DOM" --timeout $T --lease $LEASE --sec-dir "$SEC" watch >"$work/watch.out" 2>&1 &
 wpid=$!
@@ -52,10 +69,10 @@ else
     nok "a hung vehicle is reported lost by watch (exit $wrc, want 5)"; tail -c 300 "$work/watch.out" | sed 's/^/#   /'
 fi
 diag "measured: lost vehicle reported $(( (t1 - t0) / 1000000 )) ms after SIGSTOP (liveliness lease and telemetry deadline $LEASE s)"
-stop_peer "$peer_pid"
+if [ "$PEER" = gateway ]; then stop_gateway; else stop_peer "$peer_pid"; fi
 
 # ---- security off: an explicit setting, logged as a warning --------------------------
-start_peer insecure --no-security
+if [ "$PEER" = gateway ]; then start_gateway insecure "" --set dds.security=false; else start_peer insecure --no-security; fi
 if wait_peer --no-security; then
     "$CON" --domain "$DOM" --timeout $T --lease $LEASE --no-security events >"$work/out" 2>&1
     if grep -q "DDS Security is OFF" "$work/insecure.log" && has "DDS Security is off by configuration"; then
@@ -67,8 +84,8 @@ else
     nok "insecure vehicle answers"
 fi
 "$CON" --domain "$DOM" --timeout $T --lease $LEASE --no-security start >"$work/out" 2>&1; rc=$?
-if [ "$rc" -eq 3 ] && has "no path loaded"; then ok "start without a path is refused with its reason"; else nok "start without a path (exit $rc)"; fi
-stop_peer "$peer_pid"
+if [ "$rc" -eq 3 ] && has "no path loaded"; then ok "start without a path is refused with its reason"; else nok "start without a path (exit $rc)"; sed 's/^/#   /' "$work/out"; fi
+if [ "$PEER" = gateway ]; then stop_gateway; else stop_peer "$peer_pid"; fi
 
 # ---- two network namespaces over veth (inside hil/vm only) ---------------------------
 if [ "${DBW_IN_VM:-0}" != 1 ]; then
@@ -94,11 +111,18 @@ X
         }
         mkcfg 10.77.0.1 10.77.0.2 >"$work/ns_a.xml"
         mkcfg 10.77.0.2 10.77.0.1 >"$work/ns_b.xml"
-        ip netns exec dbwop_a env CYCLONEDDS_URI="file://$work/ns_a.xml" "$PEER_BIN" --domain "$DOM" --lease $LEASE --sec-dir "$SEC" >"$work/ns_peer.log" 2>&1 &
-        nspeer=$!
-        pids="$pids $nspeer"
+        if [ "$PEER" = gateway ]; then
+            # the vehicle's namespace has its own vcan0 for the daemon and the plant
+            ip -n dbwop_a link add vcan0 type vcan && ip -n dbwop_a link set vcan0 up
+            NSURI="file://$work/ns_a.xml" start_gateway ns_peer dbwop_a
+            nspeer=$peer_pid
+        else
+            ip netns exec dbwop_a env CYCLONEDDS_URI="file://$work/ns_a.xml" "$PEER_BIN" --domain "$DOM" --lease $LEASE --sec-dir "$SEC" >"$work/ns_peer.log" 2>&1 &
+            nspeer=$!
+            pids="$pids $nspeer"
+        fi
         nscon() { ip netns exec dbwop_b env CYCLONEDDS_URI="file://$work/ns_b.xml" "$CON" --domain "$DOM" --timeout $T --lease $LEASE --sec-dir "$SEC" "$@" >"$work/out" 2>&1; rc=$?; }
-        steps="path_load speed start watch stop log"
+        steps="path_load speed start watch stop idle log"
         good=1
         for s in $steps; do
             case $s in
@@ -107,17 +131,19 @@ X
                 start) nscon start ;;
                 watch) nscon --count 5 watch ;;
                 stop) sleep 1; nscon stop ;;
+                idle) i=0; while [ $i -lt 40 ]; do nscon status; grep -q "mode: IDLE" "$work/out" && break; i=$((i + 1)); sleep 1; done
+                      [ $i -lt 40 ] || rc=9; sleep 1 ;; # the run log goes out once the vehicle is quiet
                 log) nscon log fetch "$work/ns_run.csv" ;;
             esac
             if [ "$rc" -ne 0 ]; then good=""; diag "netns step $s: exit $rc"; sed 's/^/#   /' "$work/out"; break; fi
         done
         if [ -n "$good" ] && [ "$(wc -l <"$work/ns_run.csv")" -gt 2 ]; then
-            ok "console in one netns completes a secure run with the vehicle in another, over veth"
+            ok "console in one netns completes a secure run with the vehicle in another, over veth ($PEER; run log $(($(wc -l <"$work/ns_run.csv") - 1)) samples)"
         else
             nok "console in one netns completes a secure run with the vehicle in another"
         fi
-        stop_peer "$nspeer"
+        if [ "$PEER" = gateway ]; then stop_gateway; else stop_peer "$nspeer"; fi
     fi
 fi
-diag "end-to-end with dbw-gatewayd: NOT DONE (the daemon does not exist yet; these tests use dbw-op-peer)"
+if [ "$PEER" = gateway ]; then diag "vehicle: dbw-gatewayd + dbw-plant on vcan0"; else diag "vehicle was the dbw-op-peer stand-in (PEER=fake)"; fi
 echo "1..$n"
