@@ -134,6 +134,8 @@ def main():
     path = read_csv(os.path.join(out, "path.csv"))
     truth = read_csv(os.path.join(out, "truth.csv"))
     runlog = read_csv(os.path.join(out, "run.csv"))
+    # the run log as dbw-console fetched it over DDS (J5's RunLog), when console-driven
+    conlog = read_csv(os.path.join(out, "run-console.csv")) if os.path.exists(os.path.join(out, "run-console.csv")) else None
     simcsv = read_csv(os.path.join(out, "sim.csv"))
     gw_lines = open(os.path.join(out, "gw.err"), errors="replace").read().splitlines() \
         if os.path.exists(os.path.join(out, "gw.err")) else []
@@ -225,9 +227,11 @@ def main():
     metrics = {
         "scenario": env.get("scenario"), "sim_scenario": env.get("sim"), "plant_scenario": env.get("plant"),
         "drive": env.get("drive"),
-        "drive_note": ("the run was driven by dbw-console over DDS" if env.get("drive") == "console" else
+        "drive_note": ("the run was driven by dbw-console over DDS (secure): path load, speed, start, "
+                       "stop, log fetch" if env.get("drive") == "console" else
                        "the run was started by the daemon's [run] autostart, not through dbw-console: "
-                       "dbw-gatewayd has no DDS bridge yet ([dds] enabled = true is refused)"),
+                       + (env.get("drive_why") or "reason not recorded")),
+        "run_log_console_samples": (len(next(iter(conlog.values()))) if conlog else 0) if conlog is not None else None,
         "in_vm": env.get("in_vm") == "1", "end": env.get("end"), "elapsed_s": float(env.get("elapsed_s", 0)),
         "attempts": int(env.get("attempts", "1")), "retried_faults": env.get("retried_faults", ""),
         "hil": hilm, "sim": sim, "sim_as_shipped": sim_shipped,
@@ -308,7 +312,9 @@ def main():
           f"Scenario `{a.hil}` (dbw-sim `{env.get('sim')}`, dbw-plant `{env.get('plant')}`); "
           f"{'inside hil/vm (QEMU TCG, no timing guarantee)' if env.get('in_vm') == '1' else 'native vcan'}; "
           f"run ended by: {env.get('end')} after {env.get('elapsed_s')} s.", "",
-          f"**Drive:** {metrics['drive_note']}.", "",
+          f"**Drive:** {metrics['drive_note']}" + (
+              f"; run log fetched over DDS: {metrics['run_log_console_samples']} samples (run-console.csv)"
+              if metrics['run_log_console_samples'] is not None else "") + ".", "",
           "## Metrics", "",
           "HIL metrics from dbw-plant's ground truth with the control library's projection "
           "(dbw-truth-metrics: from both PLCs engaged to the path's end or a disengage); dbw-sim's on the "

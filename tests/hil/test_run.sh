@@ -5,7 +5,7 @@
 # by tests/hil/test_gateway.sh, so they are left out here to keep the VM time
 # small; "all" runs every one, flood included) is run by `hil/run NAME --no-report`
 # into $BUILD/hil-artifacts/run/NAME: candump, dbw-plant, dbw-gatewayd, the
-# drive (console or autostart), the end, the stop, the files. The report, the
+# drive (dbw-console over DDS), the end, the stop, the files. The report, the
 # bus check and the end states are checked on the host by check_run.sh.
 set -u
 BUILD=${BUILD:-build}
@@ -33,8 +33,12 @@ for s in $SCNS; do
 done
 d=$ART/exp2-s-path-r10
 if [ -d "$d" ]; then
-    grep -q '^hil/run: drive: ' "$d/hil-run.out"
-    tap $? "hil/run says on one line how the run was driven ($(grep -m1 '^hil/run: drive: ' "$d/hil-run.out" | cut -c1-90))"
+    grep -q '^hil/run: drive: dbw-console' "$d/hil-run.out"
+    tap $? "hil/run drives the run through dbw-console and says so ($(grep -m1 '^hil/run: drive: ' "$d/hil-run.out" | cut -c1-100))"
+    # the console's own words: path accepted, start accepted, the run log fetched over DDS
+    samples=$(($(wc -l <"$d/run-console.csv" 2>/dev/null || echo 1) - 1))
+    grep -q '^path (.* points): accepted' "$d/console.log" && grep -q '^start: accepted' "$d/console.log" && [ "$samples" -ge 100 ]
+    tap $? "dbw-console loaded the path, started the run and fetched its run log over DDS ($samples samples; $(grep -c '^\$ dbw-console' "$d/console.log" 2>/dev/null) console calls)"
     grep -q 'hil/run: .* s  mode RUNNING' "$d/hil-run.out"
     tap $? "hil/run printed a progress line with elapsed time, mode and s ($(tr '\r' '\n' <"$d/hil-run.out" | grep 'mode RUNNING' | tail -1 | sed 's/  */ /g'))"
 fi
