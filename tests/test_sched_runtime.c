@@ -252,6 +252,15 @@ static void check_releases(struct dbw_sched *s, const struct rec *r, const struc
     assert_int_equal(sum.jobs, n);
     assert_true(sum.resp_max_ns >= sum.resp_p99_ns && sum.resp_p99_ns >= sum.resp_p50_ns);
     assert_true(sum.resp_p50_ns > 0);
+    /* the response histogram (read after stop) holds every job, its max the summary's */
+    struct dbw_hist h;
+    assert_int_equal(dbw_sched_resp_hist(s, (unsigned)(d - test_tasks), &h, NULL), DBW_OK);
+    assert_int_equal(h.count, n);
+    uint64_t in_bins = 0;
+    for (unsigned b = 0; b < DBW_HIST_BINS; b++)
+        in_bins += h.bins[b];
+    assert_int_equal(in_bins, n);
+    assert_int_equal(h.max_ns, sum.resp_max_ns);
 }
 
 static void periodic_threads_release_on_schedule(void **state)
@@ -259,6 +268,8 @@ static void periodic_threads_release_on_schedule(void **state)
     (void)state;
     struct dbw_sched *s = start_test(DBW_SCHED_RT_AUTO, 3);
     sleep_ms(210);
+    struct dbw_hist h; /* the writers run: no copy of a histogram being written */
+    assert_int_equal(dbw_sched_resp_hist(s, T_FAST, &h, NULL), DBW_E_STATE);
     int64_t t_before = dbw_sched_now();
     dbw_sched_stop(s);
     int64_t t_after = dbw_sched_now();

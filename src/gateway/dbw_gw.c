@@ -138,6 +138,8 @@ struct dbw_gw {
     int efd;
     _Atomic int run;
     _Atomic int bus_off;
+    /* frames canrx rejected, per reason (written by canrx only, read by anyone) */
+    _Atomic uint32_t rx_rej[DBW_CAN_REJ_COUNT];
     _Atomic int adopt_fail[2]; /* canrx/cantx could not adopt their priority: main logs it */
     char adopt_msg[2][300];
     /* mailboxes */
@@ -573,12 +575,21 @@ void dbw_gw_describe(const struct dbw_gw *g, FILE *f)
 }
 
 /* ---- canrx ------------------------------------------------------------------ */
+static uint32_t rx_rej(struct dbw_gw *g, enum dbw_can_reject r)
+{
+    return atomic_load_explicit(&g->rx_rej[r], memory_order_relaxed);
+}
+
 static void rx_frame(struct dbw_gw *g, const struct can_frame *fr, dbw_time_ns t)
 {
     dbw_can_any_msg m;
     struct dbw_can_rx_info info;
-    if (dbw_can_decode(&g->rx, fr, t, &m, sizeof m, &info, NULL) != DBW_OK)
-        return; /* counted per message and reason by the codec */
+    if (dbw_can_decode(&g->rx, fr, t, &m, sizeof m, &info, NULL) != DBW_OK) {
+        /* counted per message and reason by the codec; totals for telemetry and the log */
+        if (info.reject > DBW_CAN_REJ_NONE && info.reject < DBW_CAN_REJ_COUNT)
+            atomic_fetch_add_explicit(&g->rx_rej[info.reject], 1, memory_order_relaxed);
+        return;
+    }
     const struct dbw_can_msg_desc *d = info.desc;
     if (d == g->d_steer) {
         struct rep_steer r = {sig(d, &m, "ANGLE_ACTUAL"), sig(d, &m, "ANGLE_CMD"),
@@ -1493,6 +1504,11 @@ static void *op_main(void *arg)
         struct dbw_op_telemetry t;
         if (dbw_mbox_latest_read(&g->mb_tele, &t, NULL, NULL) == DBW_OK) {
             t.commands_rejected = g->op.rejected;
+            t.rej_crc = rx_rej(g, DBW_CAN_REJ_CRC);
+            t.rej_counter = rx_rej(g, DBW_CAN_REJ_COUNTER_REPEATED) + rx_rej(g, DBW_CAN_REJ_COUNTER_SKIPPED);
+            t.rej_dlc = rx_rej(g, DBW_CAN_REJ_DLC);
+            t.rej_unknown_id = rx_rej(g, DBW_CAN_REJ_UNKNOWN_ID);
+            t.rej_other = rx_rej(g, DBW_CAN_REJ_RANGE); /* rej_stale: not counted (stale inputs are faults) */
             (void)dbw_op_bridge_publish_telemetry(g->bridge, &t);
         }
         struct dbw_op_tuning at;
@@ -1733,7 +1749,22 @@ void dbw_gw_stop(struct dbw_gw *g, FILE *f)
         us(f, s.deadline_ns);
         fprintf(f, " %6llu %8llu\n", (unsigned long long)s.misses, (unsigned long long)s.overruns);
     }
+    /* the response-time histograms (upper bin edge in us: jobs), for plots */
+    for (unsigned i = 0; i < dbw_task_table.n_tasks; i++) {
+        struct dbw_hist h; /* 2 KiB on the main thread's stack, at exit */
+        if (dbw_sched_resp_hist(g->sched, i, &h, NULL) != DBW_OK || !h.count)
+            continue;
+        fprintf(f, "<7>dbw-gatewayd: response histogram %s (us:jobs):", dbw_task_table.tasks[i].name);
+        for (unsigned b = 0; b < DBW_HIST_BINS; b++)
+            if (h.bins[b])
+                fprintf(f, " %.1f:%u", (double)dbw_hist_bin_upper(b) / 1000.0, h.bins[b]);
+        fputc('\n', f);
+    }
     struct dbw_can_port_stats ps = g->port.stats;
+    fprintf(f, "<6>dbw-gatewayd: CAN rx rejected: crc %u counter-repeated %u counter-skipped %u dlc %u range %u "
+               "unknown-id %u\n",
+            rx_rej(g, DBW_CAN_REJ_CRC), rx_rej(g, DBW_CAN_REJ_COUNTER_REPEATED), rx_rej(g, DBW_CAN_REJ_COUNTER_SKIPPED),
+            rx_rej(g, DBW_CAN_REJ_DLC), rx_rej(g, DBW_CAN_REJ_RANGE), rx_rej(g, DBW_CAN_REJ_UNKNOWN_ID));
     fprintf(f, "<6>dbw-gatewayd: CAN: rx %llu frames, tx %llu frames, tx dropped %llu, bus-off %llu; "
                "law redesigns %llu (failures %llu); estimate: %u fixes accepted\n",
             (unsigned long long)ps.rx_frames, (unsigned long long)ps.tx_frames,

@@ -268,6 +268,19 @@ dbw_status_t dbw_sched_stats_read(const struct dbw_sched *s, unsigned task,
     return DBW_OK;
 }
 
+dbw_status_t dbw_sched_resp_hist(const struct dbw_sched *s, unsigned task, struct dbw_hist *out,
+                                 struct dbw_error *err)
+{
+    if (!s || !out)
+        return dbw_error_set(err, DBW_E_INVALID_ARG, "sched hist: NULL argument");
+    if (task >= s->t->n_tasks)
+        return dbw_error_set(err, DBW_E_RANGE, "sched hist: task %u out of range", task);
+    if (s->started)
+        return dbw_error_set(err, DBW_E_STATE, "sched hist: %s: only while stopped", s->t->tasks[task].name);
+    *out = s->task[task].stats.resp;
+    return DBW_OK;
+}
+
 /* ---- thread tagging and pinning --------------------------------------------------- */
 
 static void tag_thread(struct dbw_sched *s, int task, int prio)

@@ -172,6 +172,12 @@ unsigned dbw_sched_record_job(struct dbw_sched *s, unsigned task, dbw_time_ns re
 dbw_status_t dbw_sched_stats_read(const struct dbw_sched *s, unsigned task,
                                   struct dbw_task_stats_summary *out, struct dbw_error *err);
 
+/* A copy of the response-time histogram of `task`. Only while no writer runs
+ * (before dbw_sched_start, or after dbw_sched_stop with every thread that
+ * records jobs of its own joined): DBW_E_STATE while started. */
+dbw_status_t dbw_sched_resp_hist(const struct dbw_sched *s, unsigned task, struct dbw_hist *out,
+                                 struct dbw_error *err);
+
 /* The first fault since start (sticky): true and *out filled when one was
  * raised. Any thread, lock-free. */
 bool dbw_sched_fault(const struct dbw_sched *s, struct dbw_sched_fault *out);
