@@ -115,6 +115,16 @@ def task_stats(lines):
     return tasks
 
 
+def resp_hists(lines):
+    """The daemon's response-time histograms at stop: {task: [(upper edge us, jobs), ...]}."""
+    out = {}
+    for line in lines:
+        m = re.match(r"^<\d>dbw-gatewayd: response histogram (\S+) \(bin upper edge ns:jobs\):(.*)$", line)
+        if m:
+            out[m.group(1)] = [(int(e), int(c)) for e, c in re.findall(r"(\d+):(\d+)", m.group(2))]
+    return out
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", required=True)
@@ -177,6 +187,9 @@ def main():
     can_line = next((l for l in gw_lines if "CAN: rx" in l), "")
     m = re.search(r"rx (\d+) frames, tx (\d+) frames, tx dropped (\d+), bus-off (\d+)", can_line)
     gw_can = dict(zip(("rx", "tx", "tx_dropped", "bus_off"), map(int, m.groups()))) if m else {}
+    rej_line = next((l for l in gw_lines if "CAN rx rejected:" in l), "")
+    gw_rej = {k: int(v) for k, v in re.findall(r"([a-z-]+) (\d+)", rej_line.split("CAN rx rejected:", 1)[1])} \
+        if rej_line else None
 
     # ---- metrics --------------------------------------------------------------------
     def f(k):
@@ -236,8 +249,7 @@ def main():
         "attempts": int(env.get("attempts", "1")), "retried_faults": env.get("retried_faults", ""),
         "hil": hilm, "sim": sim, "sim_as_shipped": sim_shipped,
         "bus": bus, "bitrate_bit_s": CAN_BITRATE,
-        "frames_rejected_by_plcs": rej, "daemon_can": gw_can,
-        "daemon_rx_rejections": "not exported by dbw-gatewayd (its log has rx/tx totals only)",
+        "frames_rejected_by_plcs": rej, "frames_rejected_by_daemon": gw_rej, "daemon_can": gw_can,
         "deadline_misses": misses, "tasks_us": tasks,
         "gps_gaps_dead_reckoned": gps_gaps,
         "mode_log": [l for l in events if "mode " in l],
@@ -292,8 +304,36 @@ def main():
         ax.plot(list(x), [tasks[n]["deadline"] / 1000 for n in names], "k_", ms=20, mew=2, label="deadline")
         ax.set_yscale("log"); ax.set_xticks(list(x)); ax.set_xticklabels(names, fontsize=8)
         ax.set_ylabel("response time [ms]"); ax.legend(fontsize=7); ax.grid(alpha=0.3, axis="y")
-        save(fig, "tasks.png", "Per-task response time p50/p99/max against the deadline (a bar chart: the daemon "
-                               "exports percentiles only, no samples or histogram bins)")
+        save(fig, "tasks.png", "Per-task response time p50/p99/max against the deadline")
+    hists = resp_hists(gw_lines)
+    if hists:
+        names = list(hists)
+        cols = 3
+        rows_n = (len(names) + cols - 1) // cols
+        fig, axs = plt.subplots(rows_n, cols, figsize=(9, 2.2 * rows_n), squeeze=False)
+        for k, name in enumerate(names):
+            ax = axs[k // cols][k % cols]
+            # the last bin (beyond 34 s, upper edge INT64_MAX) is drawn at 34 s
+            edges = [min(e, 1 << 35) for e, _ in hists[name]]  # ns
+            counts = [c for _, c in hists[name]]
+            # log-linear bins (dbw_sched_stats.h): 16 per power of two, so a bin whose upper
+            # edge e lies in (2^k, 2^(k+1)] is 2^k / 16 wide (1 ns below 16 ns)
+            widths = [max(1, (1 << (max(e - 1, 1).bit_length() - 1)) // 16) for e in edges]
+            ax.bar([(e - w) / 1e6 for e, w in zip(edges, widths)], counts, width=[w / 1e6 for w in widths],
+                   align="edge", color="tab:blue")
+            dl = tasks.get(name, {}).get("deadline")  # us
+            if dl:
+                ax.axvline(dl / 1000, color="r", lw=1, label="deadline")
+                ax.legend(fontsize=6)
+            ax.set_xscale("log"); ax.set_yscale("log")
+            ax.set_title(f"{name} ({sum(counts)} jobs)", fontsize=8)
+            ax.tick_params(labelsize=6)
+            ax.set_xlabel("response [ms]", fontsize=6)
+        for k in range(len(names), rows_n * cols):
+            axs[k // cols][k % cols].axis("off")
+        fig.tight_layout()
+        save(fig, "tasks-hist.png", "Histogram of each task's response time (the daemon's own bins: 16 per power "
+                                    "of two; red: the deadline)")
 
     # ---- report ---------------------------------------------------------------------
     def fmt(v, nd=4):
@@ -339,8 +379,9 @@ def main():
           "Rejected by the PLCs (dbw-plant, the daemon's commands): " +
           "; ".join(f"{n} crc {r['crc']} counter {r['counter']} dlc {r['dlc']} range {r['range']}"
                     for n, r in rej.items()) + ". "
-          "Rejected by the daemon on receive: not exported by dbw-gatewayd (its log has only "
-          f"rx {gw_can.get('rx', '-')}, tx {gw_can.get('tx', '-')}, tx dropped {gw_can.get('tx_dropped', '-')}, "
+          + ("Rejected by the daemon on receive: " + ", ".join(f"{k} {v}" for k, v in gw_rej.items())
+             if gw_rej is not None else "Rejected by the daemon on receive: not in its log") +
+          f" (rx {gw_can.get('rx', '-')}, tx {gw_can.get('tx', '-')}, tx dropped {gw_can.get('tx_dropped', '-')}, "
           f"bus-off {gw_can.get('bus_off', '-')}). tests/hil/check_run.sh checks every frame of bus.log.", "",
           "| task | jobs | resp p50 [us] | resp p99 [us] | resp max [us] | deadline [us] | misses |",
           "|---|---|---|---|---|---|---|"] + \

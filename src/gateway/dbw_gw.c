@@ -1749,15 +1749,15 @@ void dbw_gw_stop(struct dbw_gw *g, FILE *f)
         us(f, s.deadline_ns);
         fprintf(f, " %6llu %8llu\n", (unsigned long long)s.misses, (unsigned long long)s.overruns);
     }
-    /* the response-time histograms (upper bin edge in us: jobs), for plots */
+    /* the response-time histograms (upper bin edge in ns: jobs), for plots */
     for (unsigned i = 0; i < dbw_task_table.n_tasks; i++) {
         struct dbw_hist h; /* 2 KiB on the main thread's stack, at exit */
         if (dbw_sched_resp_hist(g->sched, i, &h, NULL) != DBW_OK || !h.count)
             continue;
-        fprintf(f, "<7>dbw-gatewayd: response histogram %s (us:jobs):", dbw_task_table.tasks[i].name);
+        fprintf(f, "<7>dbw-gatewayd: response histogram %s (bin upper edge ns:jobs):", dbw_task_table.tasks[i].name);
         for (unsigned b = 0; b < DBW_HIST_BINS; b++)
             if (h.bins[b])
-                fprintf(f, " %.1f:%u", (double)dbw_hist_bin_upper(b) / 1000.0, h.bins[b]);
+                fprintf(f, " %lld:%u", (long long)dbw_hist_bin_upper(b), h.bins[b]);
         fputc('\n', f);
     }
     struct dbw_can_port_stats ps = g->port.stats;

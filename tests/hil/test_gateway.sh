@@ -160,6 +160,9 @@ grep -q "mode SAFE_STOP: fault gps_lost" "$g"; tap $? "GPS dropout beyond the bo
 vfin=$(tcol "$ART/gps/truth.csv" speed_m_s); vmax=$(tmax "$ART/gps/truth.csv" speed_m_s)
 grep -q "safe stop (gps_lost) complete" "$g" && awk -v b="$vfin" -v a="$vmax" 'BEGIN { exit !(a > 0.5 && b < 0.05) }'
 tap $? "GPS dropout: the car brakes to a stop, then the PLCs are disabled (max $vmax, final $vfin m/s)"
+# the scenario also corrupts the CRC of 5 compass frames at 5 s
+rl=$(grep -m1 'CAN rx rejected:' "$g" | sed 's/^<[0-9]>dbw-gatewayd: //')
+echo "$rl" | grep -q 'crc 5 '; tap $? "5 compass frames with a bad CRC are rejected and counted by reason (${rl:-no CAN rx rejected line})"
 
 # ---- 5. kill -9 -------------------------------------------------------------------
 SKIPNOTE=""
