@@ -512,6 +512,43 @@ static void stage_steps_do_not_allocate(void **state)
     ctl_path_destroy(path);
 }
 
+/* An operator's lookahead tuning: a bad law is refused and changes nothing; a
+ * good one is used from the next step (Ld = clamp(ld0 + k |e|, min, max)). */
+static void kin_stage_lookahead_is_replaced_whole_or_not_at_all(void **state)
+{
+    (void)state;
+    struct ctl_vehicle_params vp;
+    struct dbw_error e;
+    assert_int_equal(ctl_test_load_minibaja(&vp), 0);
+    static struct ctl_waypoint wp[400];
+    for (int i = 0; i < 400; i++)
+        wp[i] = (struct ctl_waypoint){0.25 * i, 0.0, 0.0};
+    struct ctl_path *path;
+    assert_int_equal(ctl_path_create(wp, 400, 0, NULL, &path, &e), DBW_OK);
+    struct ctl_loop_config lc;
+    ctl_loop_config_default(&lc, &vp);
+    struct ctl_kin_stage *k;
+    assert_int_equal(ctl_kin_stage_create(&lc, &vp, path, 1.0, &k, &e), DBW_OK);
+    struct ctl_kin_output ko;
+    struct ctl_kin_input ki = {0.0, {0.5, 0.0, 0.0}, 1.0, 1, 0.0}; /* on the path: Ld = ld0 = 2.5 */
+    assert_int_equal(ctl_kin_stage_step(k, &ki, &ko, &e), DBW_OK);
+    print_message("# lookahead %.6f m, lateral %.6f m\n", ko.lookahead_m, ko.lateral_err_m);
+    assert_true(fabs(ko.lookahead_m - 2.5) < 1e-9);
+    struct ctl_lookahead bad = {4.0, 1.0, 5.0, 3.0}; /* min > max */
+    assert_int_equal(ctl_kin_stage_set_lookahead(k, &bad, &e), DBW_E_RANGE);
+    assert_non_null(strstr(e.msg, "ld_min_m <= ld_max_m"));
+    ki.t_s = 0.05;
+    assert_int_equal(ctl_kin_stage_step(k, &ki, &ko, &e), DBW_OK);
+    assert_true(fabs(ko.lookahead_m - 2.5) < 1e-9); /* unchanged */
+    struct ctl_lookahead good = {4.0, 0.0, 3.0, 8.0};
+    assert_int_equal(ctl_kin_stage_set_lookahead(k, &good, &e), DBW_OK);
+    ki.t_s = 0.10;
+    assert_int_equal(ctl_kin_stage_step(k, &ki, &ko, &e), DBW_OK);
+    assert_true(fabs(ko.lookahead_m - 4.0) < 1e-9);
+    ctl_kin_stage_destroy(k);
+    ctl_path_destroy(path);
+}
+
 /* The daemon's start -> stop -> idle -> start: a speed stage stepped again long
  * after its last step refuses the dt, and after ctl_spd_stage_reset steps from
  * the measured speed with its period (regression: the second start of a
@@ -558,6 +595,7 @@ int main(void)
         cmocka_unit_test(dyn_stage_pass_through_resets_the_gpc),
         cmocka_unit_test(stage_steps_do_not_allocate),
         cmocka_unit_test(spd_stage_reset_restarts_after_a_long_idle),
+        cmocka_unit_test(kin_stage_lookahead_is_replaced_whole_or_not_at_all),
     };
     return cmocka_run_group_tests(tests, setup_dir, teardown_dir);
 }

@@ -952,6 +952,14 @@ struct ctl_spd_stage_input {
 dbw_status_t ctl_spd_stage_init(struct ctl_spd_stage *s, const struct ctl_vehicle_params *vp,
                                 const struct ctl_speed_params *prm, double period_s,
                                 double v0_m_s, struct dbw_error *err);
+/* 0 < ld_min_m <= ld_max_m, k_lat >= 0, all finite (the check of the loop
+ * config); DBW_E_RANGE with the values otherwise. Pure. */
+dbw_status_t ctl_lookahead_check(const struct ctl_lookahead *la, struct dbw_error *err);
+/* Replace the stage's lookahead law (an operator tuning), checked first;
+ * nothing changes on error. Hot: no allocation. */
+dbw_status_t ctl_kin_stage_set_lookahead(struct ctl_kin_stage *k, const struct ctl_lookahead *la,
+                                         struct dbw_error *err);
+
 /* A new run from measured speed v0_m_s: the ACC loop reset to it and the
  * stage clock restarted (the next step uses period_s), so a run started long
  * after the previous one ended is not refused for its dt. */

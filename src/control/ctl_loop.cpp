@@ -55,13 +55,9 @@ dbw_status_t check_loop_config(const ctl_loop_config *c, const ctl_vehicle_param
     if (!fin(c->speed_min_m_s) || c->speed_min_m_s <= 0.0)
         return dbw_error_set(err, DBW_E_RANGE, "speed_min_m_s = %g must be > 0",
                              c->speed_min_m_s);
-    const ctl_lookahead &la = c->lookahead;
-    if (!fin(la.ld0_m) || !fin(la.k_lat) || !fin(la.ld_min_m) || !fin(la.ld_max_m) ||
-        la.ld_min_m <= 0.0 || la.ld_max_m < la.ld_min_m || la.k_lat < 0.0)
-        return dbw_error_set(err, DBW_E_RANGE,
-                             "lookahead (ld0_m %g, k_lat %g, ld_min_m %g, ld_max_m %g): need "
-                             "0 < ld_min_m <= ld_max_m, k_lat >= 0",
-                             la.ld0_m, la.k_lat, la.ld_min_m, la.ld_max_m);
+    dbw_status_t lst = ctl_lookahead_check(&c->lookahead, err);
+    if (lst != DBW_OK)
+        return lst;
     if (c->delay_comp && c->controller == CTL_LOOP_ESSP)
         return dbw_error_set(err, DBW_E_RANGE,
                              "delay_comp = 1 is implemented for controller lgpc only "
@@ -625,6 +621,31 @@ dbw_status_t ctl_spd_stage_init(ctl_spd_stage *s, const ctl_vehicle_params *vp,
     s->period_s = period_s;
     s->last_t_s = 0.0;
     s->started = 0;
+    return DBW_OK;
+}
+
+dbw_status_t ctl_lookahead_check(const ctl_lookahead *pla, dbw_error *err)
+{
+    if (!pla)
+        return dbw_error_set(err, DBW_E_INVALID_ARG, "lookahead: NULL");
+    const ctl_lookahead &la = *pla;
+    if (!fin(la.ld0_m) || !fin(la.k_lat) || !fin(la.ld_min_m) || !fin(la.ld_max_m) ||
+        la.ld_min_m <= 0.0 || la.ld_max_m < la.ld_min_m || la.k_lat < 0.0)
+        return dbw_error_set(err, DBW_E_RANGE,
+                             "lookahead (ld0_m %g, k_lat %g, ld_min_m %g, ld_max_m %g): need "
+                             "0 < ld_min_m <= ld_max_m, k_lat >= 0",
+                             la.ld0_m, la.k_lat, la.ld_min_m, la.ld_max_m);
+    return DBW_OK;
+}
+
+dbw_status_t ctl_kin_stage_set_lookahead(ctl_kin_stage *k, const ctl_lookahead *la, dbw_error *err)
+{
+    if (!k)
+        return dbw_error_set(err, DBW_E_INVALID_ARG, "kin stage set_lookahead: NULL stage");
+    dbw_status_t st = ctl_lookahead_check(la, err);
+    if (st != DBW_OK)
+        return st;
+    k->cfg.lookahead = *la;
     return DBW_OK;
 }
 

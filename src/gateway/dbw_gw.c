@@ -36,7 +36,10 @@
 #define MODE_MAX_AGE_NS (300 * DBW_NS_PER_MS)
 #define OP_POLL_NS (50 * DBW_NS_PER_MS)       /* operator thread period */
 #define OP_RUNLOG_MAX (64 * DBW_OP_RUNLOG_CHUNK) /* what the bridge keeps for late consoles */
-#define OP_APPLICABLE (DBW_OP_TUNE_BIT(DBW_OP_TUNE_Q_Y) | DBW_OP_TUNE_BIT(DBW_OP_TUNE_Q_THETA) | DBW_OP_TUNE_BIT(DBW_OP_TUNE_R))
+#define OP_APPLICABLE                                                                                      \
+    (DBW_OP_TUNE_BIT(DBW_OP_TUNE_Q_Y) | DBW_OP_TUNE_BIT(DBW_OP_TUNE_Q_THETA) | DBW_OP_TUNE_BIT(DBW_OP_TUNE_R) | \
+     DBW_OP_TUNE_BIT(DBW_OP_TUNE_LOOKAHEAD_BASE_M) | DBW_OP_TUNE_BIT(DBW_OP_TUNE_LOOKAHEAD_GAIN) |           \
+     DBW_OP_TUNE_BIT(DBW_OP_TUNE_LOOKAHEAD_MIN_M) | DBW_OP_TUNE_BIT(DBW_OP_TUNE_LOOKAHEAD_MAX_M))
 #define DBW_OP_TUNE_BIT(b) (UINT32_C(1) << (b))
 
 /* ---- mailbox payloads ---------------------------------------------------- */
@@ -153,6 +156,7 @@ struct dbw_gw {
     /* tau1 private */
     uint64_t law_seen;
     uint32_t kin_fails;
+    uint32_t tau1_applied_seen; /* mb_applied version whose lookahead tau1 installed */
     uint32_t spd_fails;
     int tau1_prev_mode;
     _Atomic uint64_t j2_speed_bits;
@@ -876,6 +880,19 @@ void dbw_gw_tau1_run(struct dbw_gw *g, dbw_time_ns now)
         if (dbw_gw_law_fetch(&g->law, g->kin, &g->law_seen, &copied, NULL, &e) != DBW_OK)
             kp.fails_consec = ++g->kin_fails;
     }
+    if (g->op_on) { /* an applied operator tuning's lookahead law (J2 checked it) */
+        struct dbw_op_tuning at;
+        uint32_t v = 0;
+        if (dbw_mbox_latest_read(&g->mb_applied, &at, NULL, &v) == DBW_OK && v != g->tau1_applied_seen) {
+            g->tau1_applied_seen = v;
+            struct ctl_lookahead la = {at.lookahead_base_m, at.lookahead_gain, at.lookahead_min_m,
+                                       at.lookahead_max_m};
+            /* J2 ran the same check before publishing: a refusal here is a broken
+             * invariant, reported through tau1's failure channel */
+            if (ctl_kin_stage_set_lookahead(g->kin, &la, &e) != DBW_OK)
+                kp.fails_consec = ++g->kin_fails;
+        }
+    }
     int mode = mok ? (int)mo.mode : DBW_GW_IDLE;
     if (mode == DBW_GW_STARTING && g->tau1_prev_mode != DBW_GW_STARTING) {
         take_pending_path(g);
@@ -1291,6 +1308,12 @@ static void j2_body(void *ctx, const struct dbw_sched_activation *a)
     struct dbw_op_tuning t;
     if (g->op_on && dbw_gw_op_take_tuning(&g->op, &t) == DBW_OK) {
         /* an operator tuning: the weights of the next law (J2 is the only writer of law.cfg) */
+        struct ctl_lookahead la = {t.lookahead_base_m, t.lookahead_gain, t.lookahead_min_m, t.lookahead_max_m};
+        if (ctl_lookahead_check(&la, &e) != DBW_OK) {
+            logq(&g->log_srv, 3, "J2: tuning %llu not applied, the law stays: %s", (unsigned long long)t.command_id,
+                 e.msg);
+            return;
+        }
         struct ctl_lgpc_config keep = g->law.cfg;
         g->law.cfg.q_y = t.q_y;
         g->law.cfg.q_theta = t.q_theta;
@@ -1303,8 +1326,11 @@ static void j2_body(void *ctx, const struct dbw_sched_activation *a)
         }
         atomic_store(&g->tuning_id, t.command_id);
         (void)dbw_mbox_latest_write(&g->mb_applied, &t, dbw_sched_now());
-        logq(&g->log_srv, 5, "J2: tuning %llu applied in law %llu (q_y %g, q_theta %g, r %g) for %.3f m/s",
-             (unsigned long long)t.command_id, (unsigned long long)g->law.version, t.q_y, t.q_theta, t.r, v);
+        logq(&g->log_srv, 5,
+             "J2: tuning %llu applied in law %llu (q_y %g, q_theta %g, r %g) for %.3f m/s; lookahead "
+             "clamp(%g + %g |e|, %g, %g) m from tau1's next period",
+             (unsigned long long)t.command_id, (unsigned long long)g->law.version, t.q_y, t.q_theta, t.r, v,
+             la.ld0_m, la.k_lat, la.ld_min_m, la.ld_max_m);
         return;
     }
     if (dbw_gw_law_redesign(&g->law, v, &e) != DBW_OK)

@@ -141,7 +141,7 @@ if [ $good -ne 0 ] && [ $all_stalled -eq 1 ]; then disturbed_note "$stalls"; fi
 awk -v a="$vmax" -v b="$vfin" -v d="$dmin" 'BEGIN { exit !(a > 0.5 && b < 0.05 && d > 0.3) }' && [ $good -eq 0 ]
 tap $? "an obstacle on the path brings a stop before it without a fault (max speed $vmax, final $vfin m/s, closest $dmin m; attempt $att)"
 grep -q "mode RUNNING" "$ART/obstacle/gw.err" && ! grep -q "SAFE_STOP" "$ART/obstacle/gw.err" &&
-    ! grep -B100 "SIGTERM" "$ART/obstacle/gw.err" | grep -q "mode STOPPING\|mode IDLE"
+    ! sed -n "/SIGTERM/q;p" "$ART/obstacle/gw.err" | grep -q "mode STOPPING\|mode IDLE"
 tap $? "obstacle: the daemon stays RUNNING (the stop is the speed loop's, not a fault)"
 
 # ---- 4. GPS dropout ---------------------------------------------------------------

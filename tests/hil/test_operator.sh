@@ -20,8 +20,8 @@ con status
 if has "mode: RUNNING"; then ok "status shows RUNNING"; else nok "status shows RUNNING"; sed 's/^/#   /' "$work/out"; fi
 expect 0 "tasks shows the task statistics" tasks
 if has "^fake_tau1 " || has "^tau1 "; then ok "task statistics list the vehicle's tasks"; else nok "task statistics list the vehicle's tasks"; sed 's/^/#   /' "$work/out"; fi
-expect 0 "tune r=40 accepted and applied" tune r=40
-if has "applied: " && has " r=40 "; then ok "applied tuning has r=40"; else nok "applied tuning has r=40"; sed 's/^/#   /' "$work/out"; fi
+expect 0 "tune r=40 lookahead_max_m=5 accepted and applied" tune r=40 lookahead_max_m=5
+if has "applied: " && has " r=40 " && has "lookahead_max_m=5"; then ok "applied tuning has r=40 and lookahead_max_m=5"; else nok "applied tuning has r=40 and lookahead_max_m=5"; sed 's/^/#   /' "$work/out"; fi
 tid=$(sed -n 's/^applied: tuning id \([0-9]*\).*/\1/p' "$work/out")
 con status
 if [ -n "$tid" ] && has "tuning in use: id $tid"; then ok "telemetry reports the applied tuning id $tid"; else nok "telemetry reports the applied tuning id ($tid)"; sed 's/^/#   /' "$work/out"; fi
@@ -67,6 +67,9 @@ unchanged "the rejected paths"
 rej "tune r out of bounds" "tuning key r = 4e+07 outside" tune r=4e7
 rej "tune nu out of bounds" "tuning key nu = 60 outside" tune nu=60
 rej "tune lookahead min above max" "lookahead_min_m" tune lookahead_min_m=20
+if [ "$PEER" = gateway ]; then
+    rej "tune a key this vehicle does not apply (horizon)" "tuning key nu is not applied by this vehicle" tune nu=20
+fi
 unchanged "the rejected tunings"
 rej "speed over vmax" "command speed: 9 m/s outside" speed 9
 unchanged "the rejected speeds"
