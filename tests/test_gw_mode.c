@@ -73,8 +73,8 @@ static void handshake_then_stop_to_idle_with_disable(void **state)
     struct dbw_gw_mode_output o;
     struct dbw_error e;
     dbw_time_ns t = to_running(&m);
-    assert_int_equal(dbw_gw_mode_stop(&m, t, DBW_GW_REASON_OPERATOR, NULL, &e), DBW_OK);
-    assert_non_null(strstr(m.why, "stop requested by operator (reason 1)")); /* NULL: the reason's name */
+    assert_int_equal(dbw_gw_mode_stop(&m, t, DBW_GW_REASON_OPERATOR, "operator", &e), DBW_OK);
+    assert_non_null(strstr(m.why, "stop requested by operator (reason 1)"));
     struct dbw_gw_mode_input in = plc(t + 100 * MS, true, 0.8);
     dbw_gw_mode_step(&m, &in, &o);
     assert_int_equal(o.mode, DBW_GW_STOPPING);

@@ -204,19 +204,20 @@ struct dbw_gw {
     char dds_cfg[1024];
 };
 
-static double speed_set(const struct dbw_gw *g)
+/* A double shared between threads, as the bits of an atomic uint64_t. */
+static double f64_load(_Atomic uint64_t *a)
 {
-    uint64_t b = atomic_load(&g->speed_set_bits);
+    uint64_t b = atomic_load(a);
     double v;
     memcpy(&v, &b, sizeof v);
     return v;
 }
 
-static void speed_set_store(struct dbw_gw *g, double v)
+static void f64_store(_Atomic uint64_t *a, double v)
 {
     uint64_t b;
     memcpy(&b, &v, sizeof b);
-    atomic_store(&g->speed_set_bits, b);
+    atomic_store(a, b);
 }
 
 /* ---- small helpers ----------------------------------------------------------- */
@@ -390,11 +391,7 @@ dbw_status_t dbw_gw_create(struct dbw_gw **out, const struct dbw_gw_config *cfg,
     dbw_gw_config_loop(cfg, &g->vp, period_s(DBW_TASK_TAU1), period_s(DBW_TASK_TAU8),
                        period_s(DBW_TASK_TAU9), &g->lc);
     double vdesign = fmax(cfg->speed_m_s, cfg->speed_min_m_s);
-    {
-        uint64_t vb;
-        memcpy(&vb, &vdesign, sizeof vb);
-        atomic_store(&g->j2_speed_bits, vb); /* J2 posted before tau1 flagged one (an operator tuning) */
-    }
+    f64_store(&g->j2_speed_bits, vdesign); /* J2 posted before tau1 flagged one (an operator tuning) */
     st = ctl_kin_stage_create(&g->lc, &g->vp, g->path, vdesign, &g->kin, &e);
     if (st != DBW_OK)
         FAIL("[control]: %s", e.msg);
@@ -434,7 +431,7 @@ dbw_status_t dbw_gw_create(struct dbw_gw **out, const struct dbw_gw_config *cfg,
         FAIL("run log: out of memory");
     }
     atomic_store(&g->have_path, cfg->path_file[0] != 0);
-    speed_set_store(g, cfg->speed_m_s);
+    f64_store(&g->speed_set_bits, cfg->speed_m_s);
     if (cfg->dds_enabled) {
         struct dbw_op_limits lim;
         dbw_op_limits_default(&lim);
@@ -888,9 +885,11 @@ void dbw_gw_tau1_run(struct dbw_gw *g, dbw_time_ns now)
             struct ctl_lookahead la = {at.lookahead_base_m, at.lookahead_gain, at.lookahead_min_m,
                                        at.lookahead_max_m};
             /* J2 ran the same check before publishing: a refusal here is a broken
-             * invariant, reported through tau1's failure channel */
-            if (ctl_kin_stage_set_lookahead(g->kin, &la, &e) != DBW_OK)
+             * invariant, reported through tau1's failure channel with its reason */
+            if (ctl_kin_stage_set_lookahead(g->kin, &la, &e) != DBW_OK) {
                 kp.fails_consec = ++g->kin_fails;
+                snprintf(kp.fail_msg, sizeof kp.fail_msg, "%s", e.msg);
+            }
         }
     }
     int mode = mok ? (int)mo.mode : DBW_GW_IDLE;
@@ -935,10 +934,7 @@ void dbw_gw_tau1_run(struct dbw_gw *g, dbw_time_ns now)
                 lk(g, DBW_RES_HORIZON, false, NULL);
             }
             if (ko.needs_redesign && g->has_law && g->started) {
-                double v = fmax(vf, g->cfg.speed_min_m_s);
-                uint64_t bits;
-                memcpy(&bits, &v, sizeof bits);
-                atomic_store(&g->j2_speed_bits, bits);
+                f64_store(&g->j2_speed_bits, fmax(vf, g->cfg.speed_min_m_s));
                 (void)dbw_sched_post(g->sched, DBW_TASK_J2, NULL); /* AGAIN: already pending */
             }
         } else {
@@ -1021,7 +1017,7 @@ void dbw_gw_tau9_run(struct dbw_gw *g, dbw_time_ns now)
             ctl_spd_stage_reset(&g->spd, rt.speed_m_s); /* a new run: not the last one's clock */
         bool obstacle = !crash_ok || cr.obstacle;
         struct ctl_spd_stage_input si = {ts(g, now),
-                                         mo.stop ? 0.0 : speed_set(g),
+                                         mo.stop ? 0.0 : f64_load(&g->speed_set_bits),
                                          rt.speed_m_s,
                                          mo.follow ? g->path : NULL,
                                          kin_ok ? kp.s_m : 0.0,
@@ -1086,7 +1082,7 @@ static void sup_operator(struct dbw_gw *g, dbw_time_ns now)
                                   oc.lost_console ? "console lost (policy estop)" : "operator e-stop", &e);
             break;
         case DBW_OP_CMD_SET_SPEED:
-            speed_set_store(g, oc.value);
+            f64_store(&g->speed_set_bits, oc.value);
             logq(&g->log_sup, 5, "%s: speed setpoint %.2f m/s (command %llu)", who, oc.value,
                  (unsigned long long)oc.command_id);
             continue;
@@ -1126,7 +1122,7 @@ static void sup_publish_op(struct dbw_gw *g, dbw_time_ns now, int quiet, bool ep
         if (!ep->out.speed_stale)
             t.sensor_health |= DBW_OP_HEALTH_WHEEL_SPEED;
     }
-    t.speed_set_m_s = speed_set(g);
+    t.speed_set_m_s = f64_load(&g->speed_set_bits);
     if (s_ok) {
         t.steer_act_rad = rs->actual_rad;
         t.sensor_health |= DBW_OP_HEALTH_STEER_DRIVE;
@@ -1301,9 +1297,7 @@ static void j2_body(void *ctx, const struct dbw_sched_activation *a)
 {
     (void)a;
     struct dbw_gw *g = ctx;
-    uint64_t bits = atomic_load(&g->j2_speed_bits);
-    double v;
-    memcpy(&v, &bits, sizeof v);
+    double v = f64_load(&g->j2_speed_bits);
     struct dbw_error e;
     struct dbw_op_tuning t;
     if (g->op_on && dbw_gw_op_take_tuning(&g->op, &t) == DBW_OK) {

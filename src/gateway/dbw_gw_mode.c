@@ -68,16 +68,13 @@ dbw_status_t dbw_gw_mode_start(struct dbw_gw_modem *m, dbw_time_ns now, bool hav
 dbw_status_t dbw_gw_mode_stop(struct dbw_gw_modem *m, dbw_time_ns now, int reason, const char *by,
                               struct dbw_error *err)
 {
-    static const char *const names[] = {"none",     "operator",      "estop",   "fault",   "timeout",
-                                        "obstacle", "path complete", "startup", "shutdown"};
     if (m->mode != DBW_GW_STARTING && m->mode != DBW_GW_RUNNING)
         return dbw_error_set(err, DBW_E_STATE, "stop: mode is %s, nothing to stop",
                              dbw_gw_mode_name(m->mode));
     m->stop_reason = reason;
     char why[96];
-    if (!by)
-        by = reason >= 0 && reason < (int)(sizeof names / sizeof names[0]) ? names[reason] : "unknown";
-    snprintf(why, sizeof why, "stop requested by %.40s (reason %d): controlled stop to 0 m/s", by, reason);
+    snprintf(why, sizeof why, "stop requested by %.40s (reason %d): controlled stop to 0 m/s", by ? by : "(unnamed)",
+             reason);
     enter(m, DBW_GW_STOPPING, now, why);
     return DBW_OK;
 }

@@ -135,7 +135,7 @@ dbw_status_t dbw_gw_mode_start(struct dbw_gw_modem *m, dbw_time_ns now, bool hav
                                struct dbw_error *err);
 /* J7: controlled stop with reason (enum dbw_gw_sys_reason, sent to the PLCs)
  * requested by `by` (words for the mode's why, e.g. "operator", "console lost
- * (policy stop)"; NULL: the reason's name). From STARTING or RUNNING ->
+ * (policy stop)"). From STARTING or RUNNING ->
  * STOPPING; DBW_E_STATE otherwise (nothing to stop). */
 dbw_status_t dbw_gw_mode_stop(struct dbw_gw_modem *m, dbw_time_ns now, int reason, const char *by,
                               struct dbw_error *err);
