@@ -15,8 +15,13 @@ expect 0 "path load" path load "$work/path.csv"
 expect 0 "speed 1.0" speed 1.0
 
 # ---- lost console, lost vehicle ----------------------------------------------------
-# await_line FILE: until FILE has output (the watch got telemetry), bounded
-await_line() { i=0; while [ ! -s "$1" ] && [ $i -lt $((T * 5)) ]; do sleep 0.2; i=$((i + 1)); done; [ -s "$1" ]; }
+# await_line FILE: until the watch writing FILE has shown a telemetry line
+# ("... | seq N"; not just any output: Cyclone's own warnings go there too), bounded
+await_line() {
+    i=0
+    while ! grep -q '| seq [0-9]' "$1" 2>/dev/null && [ $i -lt $((T * 5)) ]; do sleep 0.2; i=$((i + 1)); done
+    grep -q '| seq [0-9]' "$1" 2>/dev/null
+}
 # lost_try: start, a watch killed with -9 while running, then what the vehicle did
 lost_try() {
     con start; srt=$rc
