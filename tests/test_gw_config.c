@@ -63,7 +63,8 @@ static void minimal_config_loads_with_defaults(void **state)
     assert_false(c.autostart);
     assert_int_equal(c.traction, DBW_GW_TRACTION_THROTTLE_BRAKE);
     assert_int_equal(c.hard_miss_limit, 3);
-    assert_int_equal(c.nu, 30);
+    assert_int_equal(c.ctl.nu, 30);
+    assert_int_equal(c.ctl.controller, CTL_LOOP_LGPC);
     assert_false(c.dds_enabled);
     assert_true(c.dds_security); /* off only when said explicitly */
     assert_int_equal(c.lost_console, DBW_GW_LOST_STOP);
@@ -104,7 +105,7 @@ static void bad_files_are_refused_with_file_line_reason(void **state)
     expect_error("[run]\nspeeed_m_s = 1\n", DBW_E_PARSE, "10", "speeed_m_s");
     expect_error("[run]\nspeed_m_s = 9\n", DBW_E_RANGE, "10", "speed_m_s");
     expect_error("[schedule]\nrt = sometimes\n", DBW_E_PARSE, "10", "rt");
-    expect_error("[control]\nnu = 0\n", DBW_E_RANGE, "10", "nu");
+    expect_error("[lgpc]\nnu = 0\n", DBW_E_RANGE, "10", "nu");
     expect_error("[bogus]\nx = 1\n", DBW_E_PARSE, "9", "bogus");
     expect_error("[estimation]\ndatum_lat_deg = 5\n", DBW_E_PARSE, "10", "duplicate");
     expect_error("[estimation]\ngps_timeout_s = -1\n", DBW_E_RANGE, "10", "gps_timeout_s");
@@ -112,7 +113,66 @@ static void bad_files_are_refused_with_file_line_reason(void **state)
     expect_error("[dds]\nenabled = true\n", DBW_E_RANGE, NULL, "needs identity_ca");
     expect_error("[dds]\nlost_console = continue\n", DBW_E_PARSE, NULL, "continue");
     expect_error("[dds]\nlease = 0\n", DBW_E_RANGE, NULL, "lease");
-    expect_error("[control]\nld0_m = 10\n", DBW_E_RANGE, NULL, "ld_min_m <= ld0_m <= ld_max_m");
+    expect_error("[lookahead]\nld0_m = 10\n", DBW_E_RANGE, NULL, "ld0_m = 10 must be <= ld_max_m");
+    expect_error("[pure_pursuit]\nld_min_m = 5\nld_max_m = 4\n", DBW_E_RANGE, NULL,
+                 "[pure_pursuit] ld_min_m = 5 must be <= ld_max_m = 4");
+    expect_error("[stanley]\nk = 0\n", DBW_E_RANGE, "10", "[stanley] k");
+    expect_error("[control]\ncontroller = stanley\ndelay_comp = true\n", DBW_E_RANGE, NULL,
+                 "delay_comp = true needs controller = lgpc (stanley");
+}
+
+/* The controller keys live in the sections dbw-sim uses (config/dbw_cfg_ctl.h);
+ * the flattened [control] names of before are unknown keys, refused with
+ * their line. */
+static void old_flattened_control_keys_are_refused(void **state)
+{
+    (void)state;
+    const char *old[] = {"n2_y = 30",     "n2_theta = 30", "nu = 30",     "q_y = 1",
+                         "q_theta = 1",   "r = 10",        "ld0_m = 2.5", "k_lat = 2",
+                         "ld_min_m = 2.5", "ld_max_m = 6", "essp_n2 = 30", "essp_nu = 30",
+                         "essp_r = 10"};
+    for (size_t i = 0; i < sizeof old / sizeof old[0]; i++) {
+        char extra[64], key[32];
+        snprintf(extra, sizeof extra, "[control]\n%s\n", old[i]);
+        snprintf(key, sizeof key, "[control] %.*s", (int)strcspn(old[i], " "), old[i]);
+        expect_error(extra, DBW_E_PARSE, "10", key);
+        expect_error(extra, DBW_E_PARSE, "10", "unknown");
+    }
+}
+
+/* Every controller of the shared keys builds the daemon; only the LGPC has a
+ * law for J2. */
+static void each_controller_builds_the_daemon(void **state)
+{
+    (void)state;
+    const char *names[] = {"lgpc", "essp", "pure_pursuit", "stanley"};
+    const int ids[] = {CTL_LOOP_LGPC, CTL_LOOP_ESSP, CTL_LOOP_PURE_PURSUIT, CTL_LOOP_STANLEY};
+    for (int i = 0; i < 4; i++) {
+        char extra[128];
+        snprintf(extra, sizeof extra,
+                 "[control]\ncontroller = %s\n[pure_pursuit]\nk_v = 0.2\n[stanley]\nk = 0.7\n",
+                 names[i]);
+        struct dbw_gw_config c;
+        struct dbw_error e;
+        assert_int_equal(dbw_gw_config_load(write_cfg("ctl.ini", extra), &c, &e), DBW_OK);
+        assert_int_equal(c.ctl.controller, ids[i]);
+        assert_true(c.ctl.pp_k_v_s == 0.2);
+        assert_true(c.ctl.st_k == 0.7);
+        struct dbw_gw *g = NULL;
+        if (dbw_gw_create(&g, &c, &e) != DBW_OK)
+            fail_msg("%s: %s", names[i], e.msg);
+        char buf[65536];
+        FILE *f = fmemopen(buf, sizeof buf, "w");
+        dbw_gw_describe(g, f);
+        fclose(f);
+        char want[64];
+        snprintf(want, sizeof want, "# control: %s", names[i]);
+        if (!strstr(buf, want))
+            fail_msg("describe lacks '%s'", want);
+        if (ids[i] == CTL_LOOP_LGPC ? !strstr(buf, "law designed for 1 m/s") : !strstr(buf, "no LGPC law"))
+            fail_msg("%s: law line wrong", names[i]);
+        dbw_gw_destroy(g);
+    }
 }
 
 static void missing_required_key_and_file(void **state)
@@ -202,6 +262,8 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(minimal_config_loads_with_defaults),
         cmocka_unit_test(bad_files_are_refused_with_file_line_reason),
+        cmocka_unit_test(old_flattened_control_keys_are_refused),
+        cmocka_unit_test(each_controller_builds_the_daemon),
         cmocka_unit_test(missing_required_key_and_file),
         cmocka_unit_test(set_overrides_and_rejects),
         cmocka_unit_test(create_refuses_bad_vehicle_path_and_period),

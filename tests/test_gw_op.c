@@ -244,16 +244,16 @@ static void mode_and_config_mapping(void **state)
     assert_int_equal(dbw_gw_op_mode(DBW_GW_SAFE_STOP, DBW_GW_REASON_FAULT), DBW_OP_MODE_FAULT);
     struct dbw_gw_config c;
     memset(&c, 0, sizeof c);
-    c.n2_y = 20;
-    c.n2_theta = 10;
-    c.nu = 5;
-    c.q_y = 1;
-    c.q_theta = 0.5;
-    c.r = 10;
-    c.ld0_m = 2.5;
-    c.k_lat = 2;
-    c.ld_min_m = 2.5;
-    c.ld_max_m = 6;
+    c.ctl.n2_y = 20;
+    c.ctl.n2_theta = 10;
+    c.ctl.nu = 5;
+    c.ctl.q_y = 1;
+    c.ctl.q_theta = 0.5;
+    c.ctl.r = 10;
+    c.ctl.ld0_m = 2.5;
+    c.ctl.k_lat = 2;
+    c.ctl.ld_min_m = 2.5;
+    c.ctl.ld_max_m = 6;
     struct dbw_op_tuning t;
     dbw_gw_op_tuning_from_config(&c, 0.45, 0.5, &t);
     struct dbw_error e;
@@ -264,9 +264,9 @@ static void mode_and_config_mapping(void **state)
     t.nu = 4;
     struct dbw_gw_config c2 = c;
     dbw_gw_op_tuning_to_config(&t, &c2);
-    assert_true(c2.r == 77);
-    assert_int_equal(c2.nu, 4);
-    assert_int_equal(c2.n2_y, 20);
+    assert_true(c2.ctl.r == 77);
+    assert_int_equal(c2.ctl.nu, 4);
+    assert_int_equal(c2.ctl.n2_y, 20);
 }
 
 int main(void)

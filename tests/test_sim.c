@@ -127,7 +127,7 @@ static void set_errors_leave_the_scenario_unchanged(void **state)
     assert_int_equal(dbw_sim_scenario_set(&sc, "control.controller=lgpc", &e), DBW_OK);
     assert_memory_equal(&sc, &before, sizeof sc);
     assert_int_equal(dbw_sim_scenario_set(&sc, "lgpc.r=40", &e), DBW_OK);
-    assert_true(sc.r == 40.0);
+    assert_true(sc.ctl.r == 40.0);
 }
 
 static int run_cli(int argc, char **argv, char *errbuf, size_t cap)

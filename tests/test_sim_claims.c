@@ -54,14 +54,14 @@ static int run(const char *file, struct dbw_sim_metrics *m, ...)
     printf("# %s\n#   %s\n", label, json);
     /* the paper's claim is about its constrained controllers; an
      * unconstrained run's violations are reported, not counted */
-    if (!sc.constrained) {
+    if (!sc.ctl.constrained) {
         if (m->constraint_violations)
             printf("#   (unconstrained run: %ld commands outside the limits)\n",
                    m->constraint_violations);
     } else {
         total_violations += m->constraint_violations;
     }
-    if (sc.constrained && m->constraint_violations)
+    if (sc.ctl.constrained && m->constraint_violations)
         snprintf(violators + strlen(violators), sizeof violators - strlen(violators), " [%s: %ld]",
                  label, m->constraint_violations);
     if (!m->path_completed || m->step_failures) {

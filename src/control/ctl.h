@@ -554,6 +554,102 @@ struct ctl_essp_output {
 dbw_status_t ctl_essp_step(struct ctl_essp *e, const struct ctl_essp_input *in,
                            struct ctl_essp_output *out, struct dbw_error *err);
 
+/* ---- geometric baselines: pure pursuit and Stanley ----------------------- */
+
+/* Pure pursuit (Coulter 1992; PythonRobotics' pure_pursuit.py) on the REAR
+ * axle. With the guiding point (middle of the front axle) at pose p and L =
+ * length_m (the kinematic length, kin_length_m):
+ *   rear  = (p.x - L cos th, p.y - L sin th)
+ *   Ld    = clamp(k_v_s * v + ld0_m, ld_min_m, ld_max_m)
+ *   goal  = the path point at arc length s_rear + Ld (s_rear: projection of
+ *           the rear axle; clamped to the path's end)
+ *   alpha = direction of goal - rear, relative to the body heading
+ *   d     = |goal - rear| (the chord; = Ld on a straight path with no offset)
+ *   delta = atan(2 L sin(alpha) / d), clamped to +-steer_max_rad
+ * i.e. the steering of model (1) whose rear axle drives the circular arc
+ * tangent to the body through the goal point (PythonRobotics divides by Ld
+ * instead of d; the two agree when the rear axle is on a straight path).
+ * Stateless apart from the caller's projection tracker. */
+struct ctl_pursuit_config {
+    double k_v_s;          /* lookahead growth per m/s of speed, s; >= 0 */
+    double ld0_m;          /* lookahead at standstill, m; > 0 */
+    double ld_min_m;       /* lookahead bounds, m; 0 < ld_min_m <= ld_max_m */
+    double ld_max_m;
+    double length_m;       /* L, the kinematic length, m; > 0 */
+    double steer_max_rad;  /* |delta| limit, rad; in (0, 1.2] */
+};
+
+/* PythonRobotics' tuning: k = 0.1 s, Lfc = 2 m; bounds [1, 20] m; length and
+ * steering limit from vp (NULL: 1.5 m, 0.5 rad). */
+void ctl_pursuit_config_default(struct ctl_pursuit_config *cfg,
+                                const struct ctl_vehicle_params *vp);
+/* Every field finite and in the range above; DBW_E_INVALID_ARG (NULL) or
+ * DBW_E_RANGE naming the field ("pure_pursuit ld_min_m = 3 must be <=
+ * ld_max_m = 2"). Pure. */
+dbw_status_t ctl_pursuit_check(const struct ctl_pursuit_config *cfg, struct dbw_error *err);
+
+struct ctl_pursuit_output {
+    double steer_rad;          /* delta, clamped */
+    double steer_unclamped_rad;
+    double lookahead_m;        /* Ld used */
+    double alpha_rad;          /* goal direction relative to the body */
+    double chord_m;            /* d */
+    struct ctl_path_point goal;
+    struct ctl_path_proj rear; /* projection of the rear axle */
+    int saturated;             /* 1: |delta| was clamped */
+    uint64_t flops;
+};
+
+/* One pure-pursuit sample: front = pose of the guiding point, v_m_s >= 0 the
+ * speed, rear_tracker the projection state of the rear axle (updated by
+ * ctl_path_project). cfg is not re-checked (call ctl_pursuit_check once).
+ * Rejects NULLs and non-finite input (DBW_E_INVALID_ARG: nothing changes,
+ * the tracker included), a non-finite result (DBW_E_NUMERIC). Hot: no
+ * allocation. */
+dbw_status_t ctl_pursuit_step(const struct ctl_pursuit_config *cfg, const struct ctl_path *path,
+                              struct ctl_path_tracker *rear_tracker,
+                              const struct ctl_pose *front, double v_m_s,
+                              struct ctl_pursuit_output *out, struct dbw_error *err);
+
+/* Stanley (Thrun et al. 2006; PythonRobotics' stanley_controller.py) on the
+ * FRONT axle (the guiding point). With proj the projection of the guiding
+ * point (e = proj.lateral_m, > 0 left of the path) and
+ * heading_err = wrap(th - path heading at proj) (> 0 turned left of it):
+ *   delta = -k_heading * heading_err - atan2(k * e, v + v0_m_s)
+ * clamped to +-steer_max_rad (a vehicle left of the path, or turned left of
+ * it, steers right). v0_m_s softens the gain at low speed (0: the original
+ * law, atan2 keeps it finite at v = 0). */
+struct ctl_stanley_config {
+    double k;              /* cross-track gain, m/s per m = 1/s; > 0 */
+    double k_heading;      /* heading-error gain, -; > 0 (1 = the original law) */
+    double v0_m_s;         /* softening speed, m/s; >= 0 */
+    double steer_max_rad;  /* |delta| limit, rad; in (0, 1.2] */
+};
+
+/* PythonRobotics' tuning: k = 0.5, k_heading = 1, v0_m_s = 0; steering limit
+ * from vp (NULL: 0.5 rad). */
+void ctl_stanley_config_default(struct ctl_stanley_config *cfg,
+                                const struct ctl_vehicle_params *vp);
+/* As ctl_pursuit_check ("stanley k = -1 must be > 0"). Pure. */
+dbw_status_t ctl_stanley_check(const struct ctl_stanley_config *cfg, struct dbw_error *err);
+
+struct ctl_stanley_output {
+    double steer_rad;          /* delta, clamped */
+    double steer_unclamped_rad;
+    double heading_term_rad;   /* -k_heading * heading_err */
+    double cross_term_rad;     /* -atan2(k e, v + v0) */
+    int saturated;
+    uint64_t flops;
+};
+
+/* One Stanley sample from the pose of the guiding point, its speed
+ * (>= 0) and its projection proj onto the path (ctl_path_project with the
+ * caller's tracker). Rejects NULLs and non-finite input (DBW_E_INVALID_ARG),
+ * a non-finite result (DBW_E_NUMERIC). Pure, hot. */
+dbw_status_t ctl_stanley_step(const struct ctl_stanley_config *cfg, const struct ctl_pose *front,
+                              double v_m_s, const struct ctl_path_proj *proj,
+                              struct ctl_stanley_output *out, struct dbw_error *err);
+
 /* ---- dynamic cascade GPC on [beta; yaw rate] from (22) ------------------- */
 
 /* One input (delta), two outputs [beta; yaw rate], model (22) discretised
@@ -766,6 +862,8 @@ dbw_status_t ctl_speed_step(struct ctl_speed *s, const struct ctl_speed_input *i
 enum ctl_loop_controller {
     CTL_LOOP_LGPC = 0,
     CTL_LOOP_ESSP = 1,
+    CTL_LOOP_PURE_PURSUIT = 2, /* ctl_pursuit_step on the rear axle: no law, no QP */
+    CTL_LOOP_STANLEY = 3,      /* ctl_stanley_step on the front axle: no law, no QP */
 };
 
 struct ctl_loop_config {
@@ -790,6 +888,11 @@ struct ctl_loop_config {
     /* E-SSPC: n2, nu, q_x, q_y, q_theta, r, qp_max_iter are read; sample_s,
      * constrained and the limits are set by the stage. */
     struct ctl_essp_config essp;
+    /* Pure pursuit: k_v_s, ld0_m, ld_min_m, ld_max_m are read; length_m and
+     * steer_max_rad are set by the stage from the vehicle. */
+    struct ctl_pursuit_config pursuit;
+    /* Stanley: k, k_heading, v0_m_s are read; steer_max_rad from the vehicle. */
+    struct ctl_stanley_config stanley;
     /* Dynamic GPC: n2_beta, n2_yaw, nu, q_beta, q_yaw, r, speed_min_m_s,
      * speed_max_m_s, grid_n, fxf_n are read; sample_s = dyn_sample_s,
      * constrained and the limits are set by the stage. */

@@ -21,8 +21,11 @@ bool fin(double v) { return std::isfinite(v); }
 dbw_status_t check_loop_config(const ctl_loop_config *c, const ctl_vehicle_params *vp,
                                dbw_error *err)
 {
-    if (c->controller != CTL_LOOP_LGPC && c->controller != CTL_LOOP_ESSP)
-        return dbw_error_set(err, DBW_E_RANGE, "controller = %d must be lgpc (0) or essp (1)",
+    if (c->controller != CTL_LOOP_LGPC && c->controller != CTL_LOOP_ESSP &&
+        c->controller != CTL_LOOP_PURE_PURSUIT && c->controller != CTL_LOOP_STANLEY)
+        return dbw_error_set(err, DBW_E_RANGE,
+                             "controller = %d must be lgpc (0), essp (1), pure_pursuit (2) or "
+                             "stanley (3)",
                              (int)c->controller);
     if (!fin(c->kin_period_s) || c->kin_period_s <= 0.0 || c->kin_period_s > 1.0)
         return dbw_error_set(err, DBW_E_RANGE, "kin_period_s = %g must be in (0, 1]",
@@ -62,6 +65,12 @@ dbw_status_t check_loop_config(const ctl_loop_config *c, const ctl_vehicle_param
         return dbw_error_set(err, DBW_E_RANGE,
                              "delay_comp = 1 is implemented for controller lgpc only "
                              "(ctl_essp has no steering-drive model)");
+    if (c->delay_comp &&
+        (c->controller == CTL_LOOP_PURE_PURSUIT || c->controller == CTL_LOOP_STANLEY))
+        return dbw_error_set(err, DBW_E_RANGE,
+                             "delay_comp = 1 is implemented for controller lgpc only (%s is a "
+                             "geometric law without a prediction to compensate in)",
+                             c->controller == CTL_LOOP_STANLEY ? "stanley" : "pure_pursuit");
     if (c->delay_comp && c->kin_sample_s > c->kin_period_s * (1.0 + 1e-9) &&
         std::lround(vp->steer_delay_s / c->kin_sample_s) >= 1)
         return dbw_error_set(err, DBW_E_RANGE,
@@ -86,6 +95,9 @@ struct ctl_kin_stage {
     ctl_essp *essp;
     ctl_lgpc_config lcfg;
     ctl_essp_config ecfg;
+    ctl_pursuit_config pcfg;
+    ctl_stanley_config scfg;
+    ctl_path_tracker tr_rear;            // pure pursuit: projection of the rear axle
     int n2;                              // reference points per sample
     double prev_cmd;
     ctl_local_ref ref;
@@ -94,7 +106,18 @@ struct ctl_kin_stage {
     ctl_kin_horizon hz;
     ctl_lgpc_output lout;
     ctl_essp_output eout;
+    ctl_pursuit_output pout;
+    ctl_stanley_output sout;
 };
+
+// Entries of the held-command horizon of the geometric baselines (3 s at the
+// default T = 0.1 s, as the LGPC's N2 = 30).
+constexpr int kGeoHorizon = 30;
+
+static bool is_geometric(const ctl_loop_config &c)
+{
+    return c.controller == CTL_LOOP_PURE_PURSUIT || c.controller == CTL_LOOP_STANLEY;
+}
 
 struct ctl_dyn_stage {
     ctl_loop_config cfg;
@@ -146,6 +169,8 @@ void ctl_loop_config_default(ctl_loop_config *cfg, const ctl_vehicle_params *vp)
     cfg->essp.r = 10.0;
     cfg->essp.sample_s = cfg->kin_sample_s;
     cfg->essp.qp_max_iter = 0;
+    ctl_pursuit_config_default(&cfg->pursuit, vp);
+    ctl_stanley_config_default(&cfg->stanley, vp);
     ctl_dyn_config_default(&cfg->dyn, vp, cfg->dyn_period_s);
     cfg->dyn.n2_beta = 10;
     cfg->dyn.n2_yaw = 10;
@@ -206,6 +231,25 @@ dbw_status_t ctl_kin_stage_create(const ctl_loop_config *cfg, const ctl_vehicle_
             ctl_kin_stage_destroy(k);
             return st;
         }
+    } else if (cfg->controller == CTL_LOOP_PURE_PURSUIT) {
+        k->pcfg = cfg->pursuit;
+        k->pcfg.length_m = vp->kin_length_m;
+        k->pcfg.steer_max_rad = vp->steer_max_rad;
+        k->n2 = kGeoHorizon;
+        st = ctl_pursuit_check(&k->pcfg, err);
+        if (st != DBW_OK) {
+            ctl_kin_stage_destroy(k);
+            return st;
+        }
+    } else if (cfg->controller == CTL_LOOP_STANLEY) {
+        k->scfg = cfg->stanley;
+        k->scfg.steer_max_rad = vp->steer_max_rad;
+        k->n2 = kGeoHorizon;
+        st = ctl_stanley_check(&k->scfg, err);
+        if (st != DBW_OK) {
+            ctl_kin_stage_destroy(k);
+            return st;
+        }
     } else {
         k->ecfg = cfg->essp;
         k->ecfg.sample_s = cfg->kin_sample_s;
@@ -253,11 +297,13 @@ void ctl_kin_stage_set_path(ctl_kin_stage *k, const ctl_path *path)
 {
     k->path = path;
     tracker_at_start(&k->tr);
+    tracker_at_start(&k->tr_rear);
 }
 
 void ctl_kin_stage_reset(ctl_kin_stage *k, double steer_rad)
 {
     tracker_at_start(&k->tr);
+    tracker_at_start(&k->tr_rear);
     if (k->lgpc)
         ctl_lgpc_reset(k->lgpc, steer_rad);
     if (k->essp)
@@ -271,7 +317,7 @@ dbw_status_t ctl_kin_stage_redesign(ctl_kin_stage *k, double vf_m_s, dbw_error *
     if (!k)
         return dbw_error_set(err, DBW_E_INVALID_ARG, "kinematic stage NULL");
     if (!k->law)
-        return DBW_OK; // E-SSPC linearises every sample: nothing to design
+        return DBW_OK; // E-SSPC linearises every sample, the geometric laws have no law
     return ctl_lgpc_law_design(k->law, &k->lcfg, vf_m_s, err);
 }
 
@@ -285,7 +331,7 @@ dbw_status_t ctl_kin_stage_lgpc_config(const ctl_kin_stage *k, ctl_lgpc_config *
     if (!k || !out)
         return dbw_error_set(err, DBW_E_INVALID_ARG, "kinematic stage: NULL argument");
     if (!k->law)
-        return dbw_error_set(err, DBW_E_STATE, "kinematic stage: essp has no law to design");
+        return dbw_error_set(err, DBW_E_STATE, "kinematic stage: the controller (essp, pure_pursuit, stanley) has no law to design");
     *out = k->lcfg;
     return DBW_OK;
 }
@@ -295,7 +341,7 @@ dbw_status_t ctl_kin_stage_set_law(ctl_kin_stage *k, const ctl_lgpc_law *law, db
     if (!k || !law)
         return dbw_error_set(err, DBW_E_INVALID_ARG, "kinematic stage: NULL argument");
     if (!k->law)
-        return dbw_error_set(err, DBW_E_STATE, "kinematic stage: essp has no law");
+        return dbw_error_set(err, DBW_E_STATE, "kinematic stage: the controller (essp, pure_pursuit, stanley) has no law");
     if (!std::isfinite(ctl_lgpc_law_speed(law)))
         return dbw_error_set(err, DBW_E_STATE, "kinematic stage: the law is not designed");
     ctl_lgpc_config c;
@@ -382,12 +428,27 @@ dbw_status_t ctl_kin_stage_step(ctl_kin_stage *k, const ctl_kin_input *in, ctl_k
     // least speed_min so the points are spread even when crawling).
     const double vf = in->vf_m_s;
     const double vf_ref = vf > k->cfg.speed_min_m_s ? vf : k->cfg.speed_min_m_s;
-    dbw_status_t st = ctl_path_reference(k->path, &k->tr, &in->pose, vf_ref, k->cfg.kin_sample_s,
-                                         k->n2, &k->cfg.lookahead, &k->ref);
-    if (st != DBW_OK) {
-        out->horizon = k->hz;
-        return dbw_error_set(err, st, "path reference failed (%s)", dbw_status_name(st));
+    if (is_geometric(k->cfg)) {
+        // the geometric laws need only the projection of the guiding point
+        // (Stanley's input, and the stage's error outputs), not the LGPC's
+        // approach path
+        dbw_status_t pst = ctl_path_project(k->path, &k->tr, in->pose.x_m, in->pose.y_m,
+                                            &k->ref.proj);
+        if (pst != DBW_OK) {
+            out->horizon = k->hz;
+            return dbw_error_set(err, pst, "path projection failed (%s)", dbw_status_name(pst));
+        }
+        k->ref.lookahead_m = 0.0;
+    } else {
+        dbw_status_t rst = ctl_path_reference(k->path, &k->tr, &in->pose, vf_ref,
+                                              k->cfg.kin_sample_s, k->n2, &k->cfg.lookahead,
+                                              &k->ref);
+        if (rst != DBW_OK) {
+            out->horizon = k->hz;
+            return dbw_error_set(err, rst, "path reference failed (%s)", dbw_status_name(rst));
+        }
     }
+    dbw_status_t st = DBW_OK;
     out->lateral_err_m = k->ref.proj.lateral_m;
     out->heading_err_rad = wrap_pi(in->pose.theta_rad - k->ref.proj.pt.heading_rad);
     out->s_m = k->ref.proj.pt.s_m;
@@ -405,7 +466,29 @@ dbw_status_t ctl_kin_stage_step(ctl_kin_stage *k, const ctl_kin_input *in, ctl_k
     }
 
     double cmd;
-    if (k->law) {
+    if (is_geometric(k->cfg)) {
+        if (k->cfg.controller == CTL_LOOP_PURE_PURSUIT) {
+            st = ctl_pursuit_step(&k->pcfg, k->path, &k->tr_rear, &in->pose, vf, &k->pout, err);
+            cmd = k->pout.steer_rad;
+            out->flops = k->pout.flops;
+            out->lookahead_m = k->pout.lookahead_m;
+        } else {
+            st = ctl_stanley_step(&k->scfg, &in->pose, vf, &k->ref.proj, &k->sout, err);
+            cmd = k->sout.steer_rad;
+            out->flops = k->sout.flops;
+        }
+        if (st != DBW_OK) {
+            out->horizon = k->hz;
+            return st;
+        }
+        // no steering-step bound in these laws: the drive's rate limit acts
+        out->unconstrained = 1;
+        // the plan for tau8: the command held over the horizon
+        double plan[CTL_HORIZON_MAX];
+        for (int j = 0; j < k->n2; j++)
+            plan[j] = cmd;
+        predict_horizon(k, in->t_s, vf, plan, k->n2);
+    } else if (k->law) {
         if (!ctl_lgpc_law_valid_for(k->law, vf, k->cfg.redesign_tol_m_s))
             out->needs_redesign = 1;
         ctl_lgpc_input li;

@@ -390,7 +390,7 @@ dbw_status_t dbw_gw_create(struct dbw_gw **out, const struct dbw_gw_config *cfg,
     }
     dbw_gw_config_loop(cfg, &g->vp, period_s(DBW_TASK_TAU1), period_s(DBW_TASK_TAU8),
                        period_s(DBW_TASK_TAU9), &g->lc);
-    double vdesign = fmax(cfg->speed_m_s, cfg->speed_min_m_s);
+    double vdesign = fmax(cfg->speed_m_s, cfg->ctl.speed_min_m_s);
     f64_store(&g->j2_speed_bits, vdesign); /* J2 posted before tau1 flagged one (an operator tuning) */
     st = ctl_kin_stage_create(&g->lc, &g->vp, g->path, vdesign, &g->kin, &e);
     if (st != DBW_OK)
@@ -401,7 +401,7 @@ dbw_status_t dbw_gw_create(struct dbw_gw **out, const struct dbw_gw_config *cfg,
     st = ctl_spd_stage_init(&g->spd, &g->vp, NULL, period_s(DBW_TASK_TAU9), 0.0, &e);
     if (st != DBW_OK)
         FAIL("speed stage: %s", e.msg);
-    if (cfg->controller == CTL_LOOP_LGPC) {
+    if (cfg->ctl.controller == CTL_LOOP_LGPC) {
         struct ctl_lgpc_config lcfg;
         st = ctl_kin_stage_lgpc_config(g->kin, &lcfg, &e);
         if (st == DBW_OK)
@@ -563,11 +563,14 @@ void dbw_gw_describe(const struct dbw_gw *g, FILE *f)
                 ctl_path_has_speed(g->path) ? "with" : "without");
     else
         fprintf(f, "# path: none (start refused until a path is defined)\n");
-    fprintf(f, "# control: %s%s%s%s, law designed for %.3g m/s, traction %s\n",
-            g->cfg.controller == CTL_LOOP_ESSP ? "essp" : "lgpc",
-            g->cfg.cascade ? " + cascade" : "", g->cfg.constrained ? ", constrained" : "",
-            g->cfg.delay_comp ? ", delay compensation" : "",
-            g->has_law ? ctl_kin_stage_design_speed(g->kin) : NAN,
+    char lawd[64];
+    if (g->has_law)
+        snprintf(lawd, sizeof lawd, "law designed for %.3g m/s", ctl_kin_stage_design_speed(g->kin));
+    else
+        snprintf(lawd, sizeof lawd, "no LGPC law (J2 idle)");
+    fprintf(f, "# control: %s%s%s%s, %s, traction %s\n", dbw_cfg_ctl_name(g->cfg.ctl.controller),
+            g->cfg.ctl.cascade ? " + cascade" : "", g->cfg.ctl.constrained ? ", constrained" : "",
+            g->cfg.ctl.delay_comp ? ", delay compensation" : "", lawd,
             g->cfg.traction == DBW_GW_TRACTION_SPEED ? "speed (GW_SPEED_CMD)"
                                                      : "throttle_brake (GW_THROTTLE_BRAKE_CMD)");
     fprintf(f, "\n# schedule table (checked):\n");
@@ -934,7 +937,7 @@ void dbw_gw_tau1_run(struct dbw_gw *g, dbw_time_ns now)
                 lk(g, DBW_RES_HORIZON, false, NULL);
             }
             if (ko.needs_redesign && g->has_law && g->started) {
-                f64_store(&g->j2_speed_bits, fmax(vf, g->cfg.speed_min_m_s));
+                f64_store(&g->j2_speed_bits, fmax(vf, g->cfg.ctl.speed_min_m_s));
                 (void)dbw_sched_post(g->sched, DBW_TASK_J2, NULL); /* AGAIN: already pending */
             }
         } else {
@@ -1297,6 +1300,8 @@ static void j2_body(void *ctx, const struct dbw_sched_activation *a)
 {
     (void)a;
     struct dbw_gw *g = ctx;
+    if (!g->has_law) /* essp, pure_pursuit, stanley: nothing to design */
+        return;
     double v = f64_load(&g->j2_speed_bits);
     struct dbw_error e;
     struct dbw_op_tuning t;
@@ -1468,6 +1473,11 @@ static dbw_status_t op_on_path(void *user, const struct dbw_op_path *p, struct d
 static dbw_status_t op_on_tuning(void *user, const struct dbw_op_tuning *t, struct dbw_error *reason)
 {
     struct dbw_gw *g = user;
+    if (!g->has_law) /* essp, pure_pursuit, stanley: no LGPC law for J2 to design */
+        return dbw_error_set(reason, DBW_E_STATE,
+                             "tuning refused: controller %s has no LGPC law (the tuning's weights "
+                             "and lookahead are the LGPC's)",
+                             dbw_cfg_ctl_name(g->cfg.ctl.controller));
     dbw_status_t st = dbw_gw_op_on_tuning(&g->op, t, reason);
     if (st == DBW_OK)
         (void)dbw_sched_post(g->sched, DBW_TASK_J2, NULL); /* AGAIN: a redesign is pending and takes it */

@@ -10,9 +10,6 @@
 
 typedef struct dbw_gw_config C;
 
-static const struct dbw_cfg_enum_name ctl_names[] = {{"lgpc", CTL_LOOP_LGPC},
-                                                     {"essp", CTL_LOOP_ESSP},
-                                                     {NULL, 0}};
 static const struct dbw_cfg_enum_name traction_names[] = {
     {"throttle_brake", DBW_GW_TRACTION_THROTTLE_BRAKE}, {"speed", DBW_GW_TRACTION_SPEED}, {NULL, 0}};
 static const struct dbw_cfg_enum_name rt_names[] = {{"auto", DBW_SCHED_RT_AUTO},
@@ -38,32 +35,10 @@ static const struct dbw_cfg_key keys[] = {
     KS(run_log, "run", "run_log", 0, "", "J5: run log CSV written when stopped (\"\" = none)"),
     KI(run_log_samples, "run", "run_log_samples", 16, 200000, "12000",
        "run log ring (one sample per tau1 period)"),
-    DBW_CFG_KEY_ENUM(C, controller, "control", "controller", ctl_names, "lgpc", "lgpc | essp"),
-    KB(cascade, "control", "cascade", "false", "tau8 dynamic beta/yaw-rate GPC drives the steering"),
-    KB(constrained, "control", "constrained", "true", "exact QP each sample"),
-    KB(delay_comp, "control", "delay_comp", "false", "steering delay/lag in the prediction (lgpc)"),
+    DBW_CFG_CTL_KEYS(C, ctl),
     DBW_CFG_KEY_ENUM(C, traction, "control", "traction", traction_names, "throttle_brake",
                      "throttle_brake (level-2 speed loop, GW_THROTTLE_BRAKE_CMD) | speed "
                      "(level-1 setpoint, GW_SPEED_CMD)"),
-    KD(kin_sample_s, "control", "kin_sample_s", 0.01, 1.0, "0.1", "kinematic model sample T, s"),
-    KD(dyn_sample_s, "control", "dyn_sample_s", 0, 1, "0",
-       "dynamic GPC sample, s (0 = the tau8 period; else a whole multiple of it)"),
-    KD(redesign_tol_m_s, "control", "redesign_tol_m_s", 1e-3, 10, "0.1",
-       "J2 redesign when the speed moved more, m/s"),
-    KD(speed_min_m_s, "control", "speed_min_m_s", 0.01, 5, "0.2", "below: steering held, m/s"),
-    KI(n2_y, "control", "n2_y", 1, CTL_HORIZON_MAX, "30", "LGPC N2 of yL"),
-    KI(n2_theta, "control", "n2_theta", 0, CTL_HORIZON_MAX, "30", "LGPC N2 of theta"),
-    KI(nu, "control", "nu", 1, CTL_HORIZON_MAX, "30", "LGPC Nu"),
-    KD(q_y, "control", "q_y", 0, 1e6, "1", "LGPC weight of yL"),
-    KD(q_theta, "control", "q_theta", 0, 1e6, "1", "LGPC weight of theta"),
-    KD(r, "control", "r", 1e-6, 1e6, "10", "LGPC weight of d_delta"),
-    KD(ld0_m, "control", "ld0_m", 0.1, 50, "2.5", "lookahead Ld0, m"),
-    KD(k_lat, "control", "k_lat", 0, 100, "2", "lookahead growth per m of lateral error"),
-    KD(ld_min_m, "control", "ld_min_m", 0.1, 50, "2.5", "lookahead lower bound, m"),
-    KD(ld_max_m, "control", "ld_max_m", 0.1, 50, "6", "lookahead upper bound, m"),
-    KI(essp_n2, "control", "essp_n2", 1, CTL_HORIZON_MAX, "30", "E-SSPC N2"),
-    KI(essp_nu, "control", "essp_nu", 1, CTL_HORIZON_MAX, "30", "E-SSPC Nu"),
-    KD(essp_r, "control", "essp_r", 1e-6, 1e6, "10", "E-SSPC weight of the input"),
     DBW_EST_CFG_KEYS(C, est, "estimation"),
     KD(safe_default_s, "supervisor", "safe_default_s", 0.02, 5, "0.1",
        "J6: safe default commands + DISABLE before the ENABLE edge, s"),
@@ -108,12 +83,9 @@ static dbw_status_t check(const void *p, struct dbw_error *err)
     struct dbw_error e;
     if (dbw_est_config_check(&c->est, &e) != DBW_OK)
         return dbw_error_set(err, DBW_E_RANGE, "[estimation] %s", e.msg);
-    if (c->ld_min_m > c->ld0_m || c->ld0_m > c->ld_max_m)
-        return dbw_error_set(err, DBW_E_RANGE,
-                             "[control] lookahead: need ld_min_m <= ld0_m <= ld_max_m (%g, %g, %g)",
-                             c->ld_min_m, c->ld0_m, c->ld_max_m);
-    if (c->nu > (c->n2_y > c->n2_theta ? c->n2_y : c->n2_theta))
-        return dbw_error_set(err, DBW_E_RANGE, "[control] nu = %d exceeds max(n2_y, n2_theta)", c->nu);
+    dbw_status_t cst = dbw_cfg_ctl_check(&c->ctl, err);
+    if (cst != DBW_OK)
+        return cst;
     if (c->dds_enabled && c->dds_security) {
         const char *f[6] = {c->dds_identity_ca, c->dds_identity_cert, c->dds_private_key,
                             c->dds_permissions_ca, c->dds_governance, c->dds_permissions};
@@ -168,30 +140,5 @@ void dbw_gw_config_resolve(const C *c, const char *name, char *out, size_t cap)
 void dbw_gw_config_loop(const C *c, const struct ctl_vehicle_params *vp, double kin_period_s,
                         double dyn_period_s, double speed_period_s, struct ctl_loop_config *lc)
 {
-    ctl_loop_config_default(lc, vp);
-    lc->controller = (enum ctl_loop_controller)c->controller;
-    lc->cascade = c->cascade;
-    lc->constrained = c->constrained;
-    lc->delay_comp = c->delay_comp;
-    lc->kin_period_s = kin_period_s;
-    lc->kin_sample_s = c->kin_sample_s;
-    lc->dyn_period_s = dyn_period_s;
-    lc->speed_period_s = speed_period_s;
-    lc->redesign_tol_m_s = c->redesign_tol_m_s;
-    lc->speed_min_m_s = c->speed_min_m_s;
-    lc->lookahead.ld0_m = c->ld0_m;
-    lc->lookahead.k_lat = c->k_lat;
-    lc->lookahead.ld_min_m = c->ld_min_m;
-    lc->lookahead.ld_max_m = c->ld_max_m;
-    lc->lgpc.n2_y = c->n2_y;
-    lc->lgpc.n2_theta = c->n2_theta;
-    lc->lgpc.nu = c->nu;
-    lc->lgpc.q_y = c->q_y;
-    lc->lgpc.q_theta = c->q_theta;
-    lc->lgpc.r = c->r;
-    lc->essp.n2 = c->essp_n2;
-    lc->essp.nu = c->essp_nu;
-    lc->essp.r = c->essp_r;
-    lc->dyn_sample_s = c->dyn_sample_s;
-    ctl_dyn_config_default(&lc->dyn, vp, c->dyn_sample_s > 0 ? c->dyn_sample_s : dyn_period_s);
+    dbw_cfg_ctl_to_loop(&c->ctl, vp, kin_period_s, dyn_period_s, speed_period_s, lc);
 }

@@ -6,9 +6,12 @@
  *   [vehicle]     file (the vehicle file, required)
  *   [path]        file (CSV x,y[,speed]; optional initial path, "" = none)
  *   [run]         autostart speed_m_s run_log run_log_samples
- *   [control]     controller cascade constrained delay_comp traction kin_sample_s dyn_sample_s
- *                 redesign_tol_m_s speed_min_m_s n2_y n2_theta nu q_y q_theta r
- *                 ld0_m k_lat ld_min_m ld_max_m essp_n2 essp_nu essp_r
+ *   [control]     DBW_CFG_CTL_KEYS (config/dbw_cfg_ctl.h: controller cascade
+ *                 constrained delay_comp kin_sample_s dyn_sample_s redesign_tol_m_s
+ *                 speed_min_m_s) and the daemon's own traction
+ *   [lookahead] [lgpc] [essp] [dynamic] [pure_pursuit] [stanley]
+ *                 DBW_CFG_CTL_KEYS, the same sections and keys as dbw-sim's
+ *                 scenarios (the task periods come from the task table)
  *   [estimation]  DBW_EST_CFG_KEYS (estimation/dbw_est_cfg.h)
  *   [supervisor]  safe_default_s enable_timeout_s stop_timeout_s standstill_m_s
  *                 horizon_timeout_s estimate_timeout_s input_grace_s control_fail_limit
@@ -24,6 +27,7 @@
 
 #include "common/dbw_status.h"
 #include "config/dbw_cfg.h"
+#include "config/dbw_cfg_ctl.h"
 #include "control/ctl.h"
 #include "estimation/dbw_est.h"
 
@@ -41,15 +45,10 @@ struct dbw_gw_config {
     double speed_m_s;
     char run_log[DBW_GW_FILE_MAX];
     int run_log_samples;
-    int controller;               /* enum ctl_loop_controller */
-    bool cascade, constrained, delay_comp;
-    int traction;                 /* enum dbw_gw_traction */
-    double kin_sample_s, dyn_sample_s, redesign_tol_m_s, speed_min_m_s;
-    int n2_y, n2_theta, nu;
-    double q_y, q_theta, r;
-    double ld0_m, k_lat, ld_min_m, ld_max_m;
-    int essp_n2, essp_nu;
-    double essp_r;
+    /* [control] [lookahead] [lgpc] [essp] [dynamic] [pure_pursuit] [stanley]:
+     * the controller keys shared with dbw-sim (config/dbw_cfg_ctl.h) */
+    struct dbw_cfg_ctl ctl;
+    int traction;                 /* [control] traction: enum dbw_gw_traction */
     struct dbw_est_config est;
     double safe_default_s, enable_timeout_s, stop_timeout_s, standstill_m_s;
     double horizon_timeout_s, estimate_timeout_s, input_grace_s;

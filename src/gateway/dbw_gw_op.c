@@ -229,16 +229,16 @@ void dbw_gw_op_tuning_from_config(const struct dbw_gw_config *c, double steer_ma
                                   double steer_rate_max_rad_s, struct dbw_op_tuning *t)
 {
     dbw_op_tuning_defaults(t);
-    t->n2_yl = c->n2_y;
-    t->n2_theta = c->n2_theta;
-    t->nu = c->nu;
-    t->q_y = c->q_y;
-    t->q_theta = c->q_theta;
-    t->r = c->r;
-    t->lookahead_base_m = c->ld0_m;
-    t->lookahead_gain = c->k_lat;
-    t->lookahead_min_m = c->ld_min_m;
-    t->lookahead_max_m = c->ld_max_m;
+    t->n2_yl = c->ctl.n2_y;
+    t->n2_theta = c->ctl.n2_theta;
+    t->nu = c->ctl.nu;
+    t->q_y = c->ctl.q_y;
+    t->q_theta = c->ctl.q_theta;
+    t->r = c->ctl.r;
+    t->lookahead_base_m = c->ctl.ld0_m;
+    t->lookahead_gain = c->ctl.k_lat;
+    t->lookahead_min_m = c->ctl.ld_min_m;
+    t->lookahead_max_m = c->ctl.ld_max_m;
     if (steer_max_rad > 0)
         t->steer_max_rad = steer_max_rad;
     if (steer_rate_max_rad_s > 0)
@@ -249,14 +249,14 @@ void dbw_gw_op_tuning_from_config(const struct dbw_gw_config *c, double steer_ma
 
 void dbw_gw_op_tuning_to_config(const struct dbw_op_tuning *t, struct dbw_gw_config *c)
 {
-    c->n2_y = t->n2_yl;
-    c->n2_theta = t->n2_theta;
-    c->nu = t->nu;
-    c->q_y = t->q_y;
-    c->q_theta = t->q_theta;
-    c->r = t->r;
-    c->ld0_m = t->lookahead_base_m;
-    c->k_lat = t->lookahead_gain;
-    c->ld_min_m = t->lookahead_min_m;
-    c->ld_max_m = t->lookahead_max_m;
+    c->ctl.n2_y = t->n2_yl;
+    c->ctl.n2_theta = t->n2_theta;
+    c->ctl.nu = t->nu;
+    c->ctl.q_y = t->q_y;
+    c->ctl.q_theta = t->q_theta;
+    c->ctl.r = t->r;
+    c->ctl.ld0_m = t->lookahead_base_m;
+    c->ctl.k_lat = t->lookahead_gain;
+    c->ctl.ld_min_m = t->lookahead_min_m;
+    c->ctl.ld_max_m = t->lookahead_max_m;
 }

@@ -106,7 +106,7 @@ int main(int argc, char **argv)
     }
     dbw_gw_drain_logs(g, stderr);
     fprintf(stderr, "<6>dbw-gatewayd: ready on %s (%s, traction %s)\n", cfg.can_interface,
-            cfg.controller ? "essp" : "lgpc", cfg.traction ? "speed" : "throttle_brake");
+            dbw_cfg_ctl_name(cfg.ctl.controller), cfg.traction ? "speed" : "throttle_brake");
     sd_notify(0, "READY=1\nSTATUS=IDLE");
     if (cfg.autostart) {
         /* the first supervisor period publishes IDLE; J6 then starts */

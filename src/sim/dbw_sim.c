@@ -21,8 +21,6 @@ static const struct dbw_cfg_enum_name path_names[] = {{"rounded_rect", DBW_SIM_P
                                                       {"s_path", DBW_SIM_PATH_S},
                                                       {"csv", DBW_SIM_PATH_CSV},
                                                       {NULL, 0}};
-static const struct dbw_cfg_enum_name ctl_names[] = {
-    {"lgpc", CTL_LOOP_LGPC}, {"essp", CTL_LOOP_ESSP}, {NULL, 0}};
 
 #define KD(f, sec, k, lo, hi, def, doc) DBW_CFG_KEY_DOUBLE(S, f, sec, k, lo, hi, def, doc)
 #define KI(f, sec, k, lo, hi, def, doc) DBW_CFG_KEY_INT(S, f, sec, k, lo, hi, def, doc)
@@ -77,51 +75,10 @@ static const struct dbw_cfg_key keys[] = {
 
     KD(setpoint_m_s, "speed", "setpoint_m_s", 0, 60, NULL, "speed setpoint vf, m/s"),
 
-    DBW_CFG_KEY_ENUM(S, controller, "control", "controller", ctl_names, "lgpc",
-                     "kinematic controller: lgpc | essp"),
-    KB(cascade, "control", "cascade", "false", "dynamic beta/yaw-rate GPC (tau8) on"),
-    KB(constrained, "control", "constrained", "true", "exact QP with the steering limits"),
-    KB(delay_comp, "control", "delay_comp", "false", "steering delay/lag compensation (lgpc)"),
+    DBW_CFG_CTL_KEYS(S, ctl),
     KD(kin_period_s, "control", "kin_period_s", 0.001, 1, "0.05", "tau1 period, s"),
-    KD(kin_sample_s, "control", "kin_sample_s", 0.001, 1, "0.1", "kinematic model sample T, s"),
     KD(dyn_period_s, "control", "dyn_period_s", 0.001, 1, "0.01", "tau8 period, s"),
-    KD(dyn_sample_s, "control", "dyn_sample_s", 0, 1, "0",
-       "dynamic GPC sample, a multiple of dyn_period_s (0: = dyn_period_s), s"),
     KD(speed_period_s, "control", "speed_period_s", 0.001, 1, "0.02", "tau9 period, s"),
-    KD(redesign_tol_m_s, "control", "redesign_tol_m_s", 1e-3, 10, "0.1",
-       "LGPC law redesign when the speed moved more, m/s"),
-    KD(speed_min_m_s, "control", "speed_min_m_s", 1e-3, 10, "0.2",
-       "below: kinematic command held, m/s"),
-
-    KD(ld0_m, "lookahead", "ld0_m", 0, 1000, "2.5", "Ld = clamp(ld0 + k_lat |e|, min, max), m"),
-    KD(k_lat, "lookahead", "k_lat", 0, 100, "2.0", "lookahead growth per m of lateral error"),
-    KD(ld_min_m, "lookahead", "ld_min_m", 0.01, 1000, "2.5", "m"),
-    KD(ld_max_m, "lookahead", "ld_max_m", 0.01, 1000, "6.0", "m"),
-
-    KI(n2_y, "lgpc", "n2_y", 1, CTL_HORIZON_MAX, "30", "N2yL"),
-    KI(n2_theta, "lgpc", "n2_theta", 0, CTL_HORIZON_MAX, "30", "N2theta"),
-    KI(nu, "lgpc", "nu", 1, CTL_HORIZON_MAX, "30", "Nu"),
-    KD(q_y, "lgpc", "q_y", 0, 1e6, "1", "Qb weight of yL"),
-    KD(q_theta, "lgpc", "q_theta", 0, 1e6, "1", "Qb weight of theta"),
-    KD(r, "lgpc", "r", 1e-6, 1e8, "10", "Rb weight of d_delta^2"),
-
-    KI(e_n2, "essp", "n2", 1, CTL_HORIZON_MAX, "30", "E-SSPC N2"),
-    KI(e_nu, "essp", "nu", 1, CTL_HORIZON_MAX, "30", "E-SSPC Nu"),
-    KD(e_q_x, "essp", "q_x", 0, 1e6, "1", "Qa weight of x~"),
-    KD(e_q_y, "essp", "q_y", 0, 1e6, "1", "Qa weight of y~"),
-    KD(e_q_theta, "essp", "q_theta", 0, 1e6, "1", "Qa weight of theta~"),
-    KD(e_r, "essp", "r", 1e-6, 1e8, "10", "Ra weight of u~^2"),
-
-    KI(d_n2_beta, "dynamic", "n2_beta", 1, CTL_HORIZON_MAX, "10", "N2beta"),
-    KI(d_n2_yaw, "dynamic", "n2_yaw", 1, CTL_HORIZON_MAX, "10", "N2 yaw rate"),
-    KI(d_nu, "dynamic", "nu", 1, CTL_HORIZON_MAX, "10", "Nu"),
-    KI(d_grid_n, "dynamic", "grid_n", 1, CTL_DYN_GRID_MAX, "16", "speed grid points"),
-    KD(d_q_beta, "dynamic", "q_beta", 0, 1e6, "1", "Q weight of beta"),
-    KD(d_q_yaw, "dynamic", "q_yaw", 0, 1e6, "1", "Q weight of yaw rate"),
-    KD(d_r, "dynamic", "r", 1e-6, 1e8, "0.5", "R weight"),
-    KD(d_speed_min_m_s, "dynamic", "speed_min_m_s", 0.1, 60, "3", "grid bottom, m/s"),
-    KD(d_speed_max_m_s, "dynamic", "speed_max_m_s", -1, 60, "-1",
-       "grid top, m/s (< 0: the vehicle's top speed)"),
 
     KB(obstacle, "obstacle", "enabled", "false", "an obstacle on the path"),
     KD(obstacle_s_m, "obstacle", "s_m", 0, 1e6, "0", "its arc length on the path, m"),
@@ -157,7 +114,7 @@ static dbw_status_t scenario_check(const void *cfg, struct dbw_error *err)
         const char *key;
         double v;
     } per[] = {{"[control] kin_period_s", s->kin_period_s},
-               {"[control] kin_sample_s", s->kin_sample_s},
+               {"[control] kin_sample_s", s->ctl.kin_sample_s},
                {"[control] dyn_period_s", s->dyn_period_s},
                {"[control] speed_period_s", s->speed_period_s},
                {"[metrics] sample_s", s->m_sample_s}};
@@ -165,42 +122,25 @@ static dbw_status_t scenario_check(const void *cfg, struct dbw_error *err)
         if (ticks_of(per[i].v) == 0)
             return dbw_error_set(err, DBW_E_RANGE, "%s = %g must be a whole number of ms",
                                  per[i].key, per[i].v);
-    if (s->dyn_sample_s != 0) {
-        long a = ticks_of(s->dyn_sample_s), b = ticks_of(s->dyn_period_s);
+    if (s->ctl.dyn_sample_s != 0) {
+        long a = ticks_of(s->ctl.dyn_sample_s), b = ticks_of(s->dyn_period_s);
         if (a == 0 || b == 0 || a % b != 0)
             return dbw_error_set(err, DBW_E_RANGE,
                                  "[control] dyn_sample_s = %g must be 0 or a whole multiple of "
                                  "dyn_period_s = %g",
-                                 s->dyn_sample_s, s->dyn_period_s);
+                                 s->ctl.dyn_sample_s, s->dyn_period_s);
     }
-    if (s->kin_sample_s < s->kin_period_s)
+    if (s->ctl.kin_sample_s < s->kin_period_s)
         return dbw_error_set(err, DBW_E_RANGE,
                              "[control] kin_sample_s = %g must be >= kin_period_s = %g",
-                             s->kin_sample_s, s->kin_period_s);
+                             s->ctl.kin_sample_s, s->kin_period_s);
     if (s->dyn_period_s > s->kin_period_s)
         return dbw_error_set(err, DBW_E_RANGE,
                              "[control] dyn_period_s = %g must be <= kin_period_s = %g",
                              s->dyn_period_s, s->kin_period_s);
-    if (s->ld_min_m > s->ld_max_m)
-        return dbw_error_set(err, DBW_E_RANGE,
-                             "[lookahead] ld_min_m = %g must be <= ld_max_m = %g", s->ld_min_m,
-                             s->ld_max_m);
-    if (s->ld0_m > s->ld_max_m)
-        return dbw_error_set(err, DBW_E_RANGE, "[lookahead] ld0_m = %g must be <= ld_max_m = %g",
-                             s->ld0_m, s->ld_max_m);
-    int n2max = s->n2_y > s->n2_theta ? s->n2_y : s->n2_theta;
-    if (s->nu > n2max)
-        return dbw_error_set(err, DBW_E_RANGE, "[lgpc] nu = %d must be <= max(n2_y, n2_theta) = %d",
-                             s->nu, n2max);
-    if (s->e_nu > s->e_n2)
-        return dbw_error_set(err, DBW_E_RANGE, "[essp] nu = %d must be <= n2 = %d", s->e_nu,
-                             s->e_n2);
-    if (s->q_y == 0 && s->q_theta == 0)
-        return dbw_error_set(err, DBW_E_RANGE, "[lgpc] q_y and q_theta are both 0");
-    if (s->delay_comp && s->controller == CTL_LOOP_ESSP)
-        return dbw_error_set(err, DBW_E_RANGE,
-                             "[control] delay_comp = true needs controller = lgpc (E-SSPC has "
-                             "no steering-drive model)");
+    dbw_status_t cst = dbw_cfg_ctl_check(&s->ctl, err);
+    if (cst != DBW_OK)
+        return cst;
     if (s->path_type == DBW_SIM_PATH_CSV && s->path_file[0] == 0)
         return dbw_error_set(err, DBW_E_RANGE, "[path] file: missing (type = csv)");
     if (s->path_type == DBW_SIM_PATH_ROUNDED_RECT &&
@@ -391,44 +331,7 @@ static double wrap(double a)
 static void build_loop_config(const S *sc, const struct ctl_vehicle_params *vp,
                               struct ctl_loop_config *lc)
 {
-    ctl_loop_config_default(lc, vp);
-    lc->controller = (enum ctl_loop_controller)sc->controller;
-    lc->cascade = sc->cascade;
-    lc->constrained = sc->constrained;
-    lc->delay_comp = sc->delay_comp;
-    lc->kin_period_s = sc->kin_period_s;
-    lc->kin_sample_s = sc->kin_sample_s;
-    lc->dyn_period_s = sc->dyn_period_s;
-    lc->dyn_sample_s = sc->dyn_sample_s;
-    lc->speed_period_s = sc->speed_period_s;
-    lc->redesign_tol_m_s = sc->redesign_tol_m_s;
-    lc->speed_min_m_s = sc->speed_min_m_s;
-    lc->lookahead.ld0_m = sc->ld0_m;
-    lc->lookahead.k_lat = sc->k_lat;
-    lc->lookahead.ld_min_m = sc->ld_min_m;
-    lc->lookahead.ld_max_m = sc->ld_max_m;
-    lc->lgpc.n2_y = sc->n2_y;
-    lc->lgpc.n2_theta = sc->n2_theta;
-    lc->lgpc.nu = sc->nu;
-    lc->lgpc.q_y = sc->q_y;
-    lc->lgpc.q_theta = sc->q_theta;
-    lc->lgpc.r = sc->r;
-    lc->essp.n2 = sc->e_n2;
-    lc->essp.nu = sc->e_nu;
-    lc->essp.q_x = sc->e_q_x;
-    lc->essp.q_y = sc->e_q_y;
-    lc->essp.q_theta = sc->e_q_theta;
-    lc->essp.r = sc->e_r;
-    ctl_dyn_config_default(&lc->dyn, vp, sc->dyn_sample_s > 0 ? sc->dyn_sample_s : sc->dyn_period_s);
-    lc->dyn.n2_beta = sc->d_n2_beta;
-    lc->dyn.n2_yaw = sc->d_n2_yaw;
-    lc->dyn.nu = sc->d_nu;
-    lc->dyn.grid_n = sc->d_grid_n;
-    lc->dyn.q_beta = sc->d_q_beta;
-    lc->dyn.q_yaw = sc->d_q_yaw;
-    lc->dyn.r = sc->d_r;
-    lc->dyn.speed_min_m_s = sc->d_speed_min_m_s;
-    lc->dyn.speed_max_m_s = sc->d_speed_max_m_s > 0 ? sc->d_speed_max_m_s : vp->speed_max_m_s;
+    dbw_cfg_ctl_to_loop(&sc->ctl, vp, sc->kin_period_s, sc->dyn_period_s, sc->speed_period_s, lc);
 }
 
 static dbw_status_t setup_vehicle(const S *sc, struct ctl_vehicle_params *vp,
@@ -549,11 +452,11 @@ dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct db
         return dbw_error_set(err, DBW_E_INVALID_ARG, "dbw_sim_run: NULL argument");
     memset(m, 0, sizeof *m);
     snprintf(m->name, sizeof m->name, "%s", sc->name);
-    m->controller = sc->controller == CTL_LOOP_ESSP ? "essp" : "lgpc";
+    m->controller = dbw_cfg_ctl_name(sc->ctl.controller);
     m->plant = sc->plant == CTL_PLANT_KINEMATIC ? "kinematic" : "dynamic";
-    m->cascade = sc->cascade;
-    m->constrained = sc->constrained;
-    m->delay_comp = sc->delay_comp;
+    m->cascade = sc->ctl.cascade;
+    m->constrained = sc->ctl.constrained;
+    m->delay_comp = sc->ctl.delay_comp;
 
     struct dbw_error e;
     struct ctl_vehicle_params vp;
@@ -580,7 +483,7 @@ dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct db
     struct ctl_loop_config lc;
     build_loop_config(sc, &vp, &lc);
     double v0 = sc->v0_m_s >= 0 ? sc->v0_m_s : sc->setpoint_m_s;
-    double vdesign = fmax(fmax(v0, sc->setpoint_m_s), sc->speed_min_m_s);
+    double vdesign = fmax(fmax(v0, sc->setpoint_m_s), sc->ctl.speed_min_m_s);
     SETUP(ctl_kin_stage_create(&lc, &vp, path, vdesign, &kin, &e));
     SETUP(ctl_dyn_stage_create(&lc, &vp, &dyn, &e));
     SETUP(ctl_spd_stage_init(&spd, &vp, NULL, sc->speed_period_s, v0, &e));
@@ -621,7 +524,7 @@ dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct db
     long n_uncon = 0, dyn_active = 0;
     double kin_flops = 0.0, dyn_flops = 0.0;
     const double eps = 1e-9;
-    const double dyn_sample = sc->dyn_sample_s > 0 ? sc->dyn_sample_s : sc->dyn_period_s;
+    const double dyn_sample = sc->ctl.dyn_sample_s > 0 ? sc->ctl.dyn_sample_s : sc->dyn_period_s;
     const double obst_range_m = sc->obstacle_range_m;
 
     if (csv)
@@ -657,7 +560,7 @@ dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct db
                         m->step_failures++;
                 }
             }
-            if (!sc->cascade &&
+            if (!sc->ctl.cascade &&
                 (fabs(kin_cmd) > vp.steer_max_rad + eps ||
                  fabs(kin_cmd - prev_kin_cmd) > vp.steer_rate_max_rad_s * sc->kin_period_s + eps))
                 m->constraint_violations++;
@@ -671,7 +574,7 @@ dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct db
             if (ds != DBW_OK)
                 m->step_failures++;
             act_cmd = dout.steer_cmd_rad;
-            if (sc->cascade) {
+            if (sc->ctl.cascade) {
                 m->dyn_steps++;
                 m->dyn_gpc_steps += dout.stepped;
                 dyn_flops += (double)dout.flops;

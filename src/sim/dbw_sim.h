@@ -44,6 +44,7 @@
 
 #include "common/dbw_status.h"
 #include "config/dbw_cfg.h"
+#include "config/dbw_cfg_ctl.h"
 #include "control/ctl.h"
 
 #ifdef __cplusplus
@@ -84,22 +85,11 @@ struct dbw_sim_scenario {
     double x0_m, y0_m, theta0_rad, v0_m_s;
     /* [speed] */
     double setpoint_m_s;
-    /* [control] */
-    int controller;            /* enum ctl_loop_controller */
-    bool cascade, constrained, delay_comp;
-    double kin_period_s, kin_sample_s, dyn_period_s, dyn_sample_s, speed_period_s;
-    double redesign_tol_m_s, speed_min_m_s;
-    /* [lookahead] */
-    double ld0_m, k_lat, ld_min_m, ld_max_m;
-    /* [lgpc] */
-    int n2_y, n2_theta, nu;
-    double q_y, q_theta, r;
-    /* [essp] */
-    int e_n2, e_nu;
-    double e_q_x, e_q_y, e_q_theta, e_r;
-    /* [dynamic] */
-    int d_n2_beta, d_n2_yaw, d_nu, d_grid_n;
-    double d_q_beta, d_q_yaw, d_r, d_speed_min_m_s, d_speed_max_m_s;
+    /* [control] task periods (the daemon takes them from its task table) */
+    double kin_period_s, dyn_period_s, speed_period_s;
+    /* [control] [lookahead] [lgpc] [essp] [dynamic] [pure_pursuit] [stanley]:
+     * the controller keys shared with dbw-gatewayd (config/dbw_cfg_ctl.h) */
+    struct dbw_cfg_ctl ctl;
     /* [obstacle] */
     bool obstacle;
     double obstacle_s_m, obstacle_range_m;
@@ -113,7 +103,7 @@ struct dbw_sim_scenario {
 
 struct dbw_sim_metrics {
     char name[DBW_SIM_NAME_MAX];
-    const char *controller;    /* "lgpc" | "essp" */
+    const char *controller;    /* dbw_cfg_ctl_name: "lgpc" | "essp" | "pure_pursuit" | "stanley" */
     const char *plant;         /* "kinematic" | "dynamic" */
     int cascade, constrained, delay_comp;
     double speed_m_s;          /* mean measured speed */
