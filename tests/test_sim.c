@@ -318,6 +318,40 @@ static void same_scenario_same_metrics(void **state)
     assert_true(a.kin_steps > 100);
 }
 
+/* control.controller = pure_pursuit | stanley through the shared keys: the
+ * closed loop on exp2 (dynamic plant, the Mini-Baja drive) completes the
+ * path with no failed step and no redesign, the JSON names the controller,
+ * and delay compensation is refused for them with the reason. */
+static void geometric_baselines_run_in_dbw_sim(void **state)
+{
+    (void)state;
+    const char *names[] = {"pure_pursuit", "stanley"};
+    for (int i = 0; i < 2; i++) {
+        struct dbw_sim_scenario sc;
+        struct dbw_error e;
+        assert_int_equal(dbw_sim_scenario_load(EXP2, &sc, &e), DBW_OK);
+        char set[64];
+        snprintf(set, sizeof set, "control.controller=%s", names[i]);
+        assert_int_equal(dbw_sim_scenario_set(&sc, set, &e), DBW_OK);
+        struct dbw_sim_metrics m;
+        int sf;
+        assert_int_equal(dbw_sim_run(&sc, NULL, &m, &sf, &e), DBW_OK);
+        char j[2048];
+        dbw_sim_metrics_json(&m, j, sizeof j);
+        print_message("# %s\n", j);
+        char want[64];
+        snprintf(want, sizeof want, "\"controller\":\"%s\"", names[i]);
+        assert_non_null(strstr(j, want));
+        assert_true(m.path_completed);
+        assert_int_equal(m.step_failures, 0);
+        assert_int_equal(m.redesigns, 0);
+        /* exp2's S within a few tenths of a metre (LGPC: 0.136 m) */
+        assert_true(m.lateral_rms_m < 0.3);
+        assert_int_equal(dbw_sim_scenario_set(&sc, "control.delay_comp=true", &e), DBW_E_RANGE);
+        assert_non_null(strstr(e.msg, names[i]));
+    }
+}
+
 static void obstacle_stops_the_vehicle_before_it(void **state)
 {
     (void)state;
@@ -590,6 +624,7 @@ int main(void)
         cmocka_unit_test(dump_path_writes_the_generated_waypoints),
         cmocka_unit_test(rounded_rect_generator),
         cmocka_unit_test(same_scenario_same_metrics),
+        cmocka_unit_test(geometric_baselines_run_in_dbw_sim),
         cmocka_unit_test(obstacle_stops_the_vehicle_before_it),
         cmocka_unit_test(dyn_stage_subsamples),
         cmocka_unit_test(dyn_stage_pass_through_resets_the_gpc),

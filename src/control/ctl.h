@@ -843,9 +843,12 @@ dbw_status_t ctl_speed_step(struct ctl_speed *s, const struct ctl_speed_input *i
  * Time is a parameter (t_s, seconds on any monotonic base); no stage reads a
  * clock. Each stage's state lives in a handle created at init (allocates);
  * the J2 redesign (ctl_kin_stage_redesign) is O(Nu^3) and allocates a scratch
- * law; the steps never allocate. Controller selection: lgpc | essp, cascade on/off,
- * constrained on/off, delay compensation on/off (lgpc only: ctl_essp has no
- * steering-drive model; ctl_kin_stage_create rejects essp + delay_comp).
+ * law; the steps never allocate. Controller selection: lgpc | essp |
+ * pure_pursuit | stanley, cascade on/off, constrained on/off (lgpc, essp),
+ * delay compensation on/off (lgpc only: the others have no steering-drive
+ * model; ctl_kin_stage_create rejects them with delay_comp). The geometric
+ * baselines have no law (redesign is a no-op) and give tau8 their command
+ * held over 30 samples as the horizon.
  *
  * Sample times: tau1 runs every kin_period_s (the paper: every 50 ms) while
  * the kinematic prediction model is sampled at kin_sample_s (the paper:
@@ -970,9 +973,10 @@ void ctl_kin_stage_set_path(struct ctl_kin_stage *k, const struct ctl_path *path
 void ctl_kin_stage_reset(struct ctl_kin_stage *k, double steer_rad);
 /* J2: redesign the law for speed vf_m_s (> 0) with ctl_lgpc_law_design. Not
  * hot: O(Nu^3), allocates (and frees) a scratch law. DBW_OK without work for
- * essp. */
+ * essp, pure_pursuit and stanley. */
 dbw_status_t ctl_kin_stage_redesign(struct ctl_kin_stage *k, double vf_m_s, struct dbw_error *err);
-/* Designed speed of the current law (NaN for essp, which linearises every sample). */
+/* Designed speed of the current law (NaN for essp, which linearises every
+ * sample, and for the geometric baselines). */
 double ctl_kin_stage_design_speed(const struct ctl_kin_stage *k);
 /* J2 in the background (dbw-gatewayd): the LGPC configuration the stage
  * designs its laws with, so a law designed elsewhere with ctl_lgpc_law_design

@@ -104,7 +104,7 @@ dbw_status_t dbw_gw_op_take_path(struct dbw_gw_op *o, struct dbw_gw_op_path *out
  * e-stop in progress is ESTOP). */
 enum dbw_op_mode dbw_gw_op_mode(int gw_mode, int stop_reason);
 
-/* Tuning <-> daemon config ([control] keys; steer/speed limits from the
+/* Tuning <-> daemon config ([lgpc] and [lookahead] keys of cfg.ctl; steer/speed limits from the
  * vehicle and [run]). */
 void dbw_gw_op_tuning_from_config(const struct dbw_gw_config *c, double steer_max_rad,
                                   double steer_rate_max_rad_s, struct dbw_op_tuning *t);
