@@ -347,6 +347,163 @@ static void obstacle_stops_the_vehicle_before_it(void **state)
     assert_true(v[11] < 20.0 && v[11] > 14.0); /* s: stopped within the sensor range, before it */
 }
 
+/* ---- metrics: rates from every tick, nothing past the end, convergence -- */
+
+/* the CSV rows of a run: t, steering, lateral error (nan past the end) */
+struct csv_rows {
+    double t[20000], steer[20000], lat[20000];
+    int n;
+};
+
+static void read_rows(FILE *csv, struct csv_rows *r)
+{
+    rewind(csv);
+    char line[512];
+    r->n = 0;
+    assert_non_null(fgets(line, sizeof line, csv)); /* header */
+    assert_non_null(strstr(line, "steer_rad") ? line : NULL);
+    while (fgets(line, sizeof line, csv) && r->n < 20000) {
+        double v[12];
+        char *p = line;
+        for (int k = 0; k < 12; k++) {
+            char *end;
+            v[k] = strtod(p, &end); /* strtod reads "nan" */
+            assert_true(end != p);
+            p = *end == ',' ? end + 1 : end;
+        }
+        r->t[r->n] = v[0];
+        r->steer[r->n] = v[6];
+        r->lat[r->n] = v[9];
+        r->n++;
+    }
+}
+
+/* a straight CSV path (0, 0) .. (len, 0) and a scenario on it */
+static void straight_scenario(struct dbw_sim_scenario *sc, int len, const char *extra)
+{
+    char path[4096] = "x,y\n";
+    for (int i = 0; i <= len; i++)
+        snprintf(path + strlen(path), sizeof path - strlen(path), "%d,0\n", i);
+    write_tmp("straight-m.csv", path);
+    char text[2048];
+    snprintf(text, sizeof text,
+             "[scenario]\nname = straight\nvehicle_file = %s/src/control/params/minibaja.ini\n"
+             "duration_max_s = 120\n[path]\ntype = csv\nfile = straight-m.csv\n"
+             "[speed]\nsetpoint_m_s = 1\n%s",
+             getcwd((char[512]){0}, 512), extra);
+    struct dbw_error e;
+    if (dbw_sim_scenario_load(write_tmp("straight-m.ini", text), sc, &e) != DBW_OK)
+        fail_msg("%s", e.msg);
+}
+
+/* An ideal drive (no delay, no lag, 20 rad/s) on exp2: the wheel follows each
+ * 50 ms command within a tick, so a 10 ms sample of its rate sees 0 (measured
+ * before: 0.00000 rad/s, 0 sign changes). The 1 ms rate RMS is bounded below
+ * by the steering's total variation over the run (Cauchy-Schwarz: TV =
+ * sum |r| dt <= sqrt(sum r^2 dt) sqrt(T)), and the CSV's 10 ms samples give a
+ * lower bound of TV. Same bound on the Mini-Baja's own drive. */
+static void moving_wheel_gives_nonzero_steer_rate(void **state)
+{
+    (void)state;
+    static struct csv_rows r;
+    const char *drives[][3] = {{"vehicle.steer_lag_s=0", "vehicle.steer_delay_s=0",
+                                "vehicle.steer_rate_max_rad_s=20"},
+                               {NULL, NULL, NULL}};
+    for (int d = 0; d < 2; d++) {
+        struct dbw_sim_scenario sc;
+        struct dbw_error e;
+        assert_int_equal(dbw_sim_scenario_load(EXP2, &sc, &e), DBW_OK);
+        for (int k = 0; k < 3 && drives[d][k]; k++)
+            assert_int_equal(dbw_sim_scenario_set(&sc, drives[d][k], &e), DBW_OK);
+        FILE *csv = tmpfile();
+        assert_non_null(csv);
+        struct dbw_sim_metrics m;
+        int sf;
+        assert_int_equal(dbw_sim_run(&sc, csv, &m, &sf, &e), DBW_OK);
+        read_rows(csv, &r);
+        fclose(csv);
+        assert_true(r.n > 100);
+        double tv = 0.0;
+        for (int i = 1; i < r.n; i++)
+            tv += fabs(r.steer[i] - r.steer[i - 1]);
+        double span = r.t[r.n - 1] - r.t[0];
+        print_message("# drive %s: TV %.4f rad over %.2f s, rate RMS %.5f (bound %.5f), cmd rate "
+                      "RMS %.5f rad/s, %ld sign changes\n",
+                      d == 0 ? "ideal" : "Mini-Baja", tv, span, m.steer_rate_rms_rad_s, tv / span,
+                      m.steer_cmd_rate_rms_rad_s, m.steer_sign_changes);
+        assert_true(tv > 0.1); /* the wheel moves */
+        assert_true(m.steer_rate_rms_rad_s >= tv / span * (1 - 1e-3));
+        assert_true(m.steer_cmd_rate_rms_rad_s > 0.0);
+        assert_true(m.steer_sign_changes >= 1); /* left bend, then right bend */
+    }
+}
+
+/* The vehicle starts 2 m past the end of a 4 m straight path (0.5 m beside
+ * it; the whole path inside the evaluation projection's first window, which
+ * starts at s = 0): the projection is clamped to the last point, whose
+ * distance (2.06 m) is no lateral error. Nothing is counted; the CSV says nan. */
+static void past_the_end_is_not_counted(void **state)
+{
+    (void)state;
+    static struct csv_rows r;
+    struct dbw_sim_scenario sc;
+    straight_scenario(&sc, 4, "[initial]\nx_m = 6\ny_m = 0.5\n");
+    FILE *csv = tmpfile();
+    assert_non_null(csv);
+    struct dbw_sim_metrics m;
+    int sf;
+    struct dbw_error e;
+    assert_int_equal(dbw_sim_run(&sc, csv, &m, &sf, &e), DBW_OK);
+    read_rows(csv, &r);
+    fclose(csv);
+    assert_int_equal(r.n, 1);
+    assert_true(isnan(r.lat[0]));
+    assert_int_equal(m.lateral_samples, 0);
+    assert_true(m.lateral_max_m == 0.0 && m.lateral_rms_m == 0.0);
+    assert_true(isnan(m.converge_time_s));
+    char js[2048];
+    dbw_sim_metrics_json(&m, js, sizeof js);
+    assert_non_null(strstr(js, "\"converge_time_s\":null"));
+    assert_non_null(strstr(js, "\"lateral_samples\":0,"));
+}
+
+/* From 1.5 m beside a straight path: converge_time_s is the first sample
+ * time from which every |lateral| of the CSV is below 0.2 m; every non-nan
+ * row is a counted sample. */
+static void converge_time_matches_the_csv(void **state)
+{
+    (void)state;
+    static struct csv_rows r;
+    struct dbw_sim_scenario sc;
+    straight_scenario(&sc, 40, "[initial]\ny_m = 1.5\n");
+    FILE *csv = tmpfile();
+    assert_non_null(csv);
+    struct dbw_sim_metrics m;
+    int sf;
+    struct dbw_error e;
+    assert_int_equal(dbw_sim_run(&sc, csv, &m, &sf, &e), DBW_OK);
+    read_rows(csv, &r);
+    fclose(csv);
+    assert_int_equal(m.path_completed, 1);
+    int counted = 0, last_out = -1;
+    double lmax = 0.0;
+    for (int i = 0; i < r.n; i++) {
+        if (isnan(r.lat[i]))
+            continue;
+        counted++;
+        lmax = fmax(lmax, fabs(r.lat[i]));
+        if (fabs(r.lat[i]) >= 0.2)
+            last_out = i;
+    }
+    assert_int_equal(counted, m.lateral_samples);
+    assert_true(fabs(lmax - m.lateral_max_m) < 2e-6);
+    assert_true(last_out >= 0 && last_out + 1 < r.n);
+    print_message("# converge_time_s %.3f, CSV %.3f\n", m.converge_time_s, r.t[last_out + 1]);
+    assert_true(isfinite(m.converge_time_s));
+    assert_true(fabs(m.converge_time_s - r.t[last_out + 1]) < 1e-6);
+    assert_true(m.converge_time_s > 0.0 && m.converge_time_s < m.sim_time_s);
+}
+
 /* tau8 at 10 ms with the dynamic GPC sampled at 50 ms: the GPC runs on every
  * fifth call, the command is held in between; a bad multiple is rejected. */
 static void dyn_stage_subsamples(void **state)
@@ -590,6 +747,9 @@ int main(void)
         cmocka_unit_test(dump_path_writes_the_generated_waypoints),
         cmocka_unit_test(rounded_rect_generator),
         cmocka_unit_test(same_scenario_same_metrics),
+        cmocka_unit_test(moving_wheel_gives_nonzero_steer_rate),
+        cmocka_unit_test(past_the_end_is_not_counted),
+        cmocka_unit_test(converge_time_matches_the_csv),
         cmocka_unit_test(obstacle_stops_the_vehicle_before_it),
         cmocka_unit_test(dyn_stage_subsamples),
         cmocka_unit_test(dyn_stage_pass_through_resets_the_gpc),

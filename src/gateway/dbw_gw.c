@@ -943,9 +943,11 @@ void dbw_gw_tau1_run(struct dbw_gw *g, dbw_time_ns now)
         }
         uint64_t n = atomic_load(&g->ring_n);
         struct sample *s = &g->ring[n % g->ring_cap];
+        /* past the path's end the projection is clamped to the last point: its
+         * distance is no lateral error, logged as NaN (a gap in the plots) */
         *s = (struct sample){ts(g, now), in.est.x_m, in.est.y_m, in.est.theta_rad, in.est.speed_m_s,
-                             ko.steer_cmd_rad, steer_ok ? rs.actual_rad : NAN, ko.lateral_err_m,
-                             ko.heading_err_rad, mode};
+                             ko.steer_cmd_rad, steer_ok ? rs.actual_rad : NAN,
+                             ko.at_end ? NAN : ko.lateral_err_m, ko.heading_err_rad, mode};
         atomic_store(&g->ring_n, n + 1);
         atomic_store(&g->run_log_dirty, 1);
         atomic_store(&g->op_log_dirty, 1);

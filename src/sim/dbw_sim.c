@@ -131,8 +131,10 @@ static const struct dbw_cfg_key keys[] = {
     KD(m_sample_s, "metrics", "sample_s", 0.001, 1, "0.01", "metrics and CSV sample, s"),
     KD(m_corner_curvature_1_m, "metrics", "corner_curvature_1_m", 0, 100, "0.1",
        "corner samples: |path curvature| above, 1/m"),
-    KD(m_rate_deadband_rad_s, "metrics", "rate_deadband_rad_s", 0, 10, "0.02",
-       "steering rate sign taken only above, rad/s"),
+    KD(m_sign_change_deadband_rad_s, "metrics", "sign_change_deadband_rad_s", 0, 10, "0.02",
+       "steer_sign_changes only: the 1 ms steering rate has a sign only above this, rad/s"),
+    KD(m_converge_band_m, "metrics", "converge_band_m", 0.001, 100, "0.2",
+       "converge_time_s: |lateral error| stays below this to the end, m"),
 };
 
 /* ticks of a period, 0 when not a whole number of milliseconds */
@@ -537,6 +539,15 @@ static void acc_add(struct acc *a, double v)
     a->n++;
 }
 static double acc_rms(const struct acc *a) { return a->n ? sqrt(a->sum2 / (double)a->n) : 0.0; }
+/* dst += src, src emptied */
+static void acc_take(struct acc *dst, struct acc *src)
+{
+    dst->sum2 += src->sum2;
+    if (src->max > dst->max)
+        dst->max = src->max;
+    dst->n += src->n;
+    memset(src, 0, sizeof *src);
+}
 
 dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct dbw_sim_metrics *m,
                          int *setup_failed, struct dbw_error *err)
@@ -615,9 +626,23 @@ dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct db
     int prev_dyn_active = 0;
     double kin_s = 0.0;
     int kin_at_end = 0;
-    struct acc lat = {0}, head = {0}, corner = {0}, steer = {0}, rate = {0};
+    struct acc lat = {0}, head = {0}, corner = {0}, steer = {0};
     double speed_sum = 0.0;
+    /* Rates, every 1 ms tick: the actual steering differenced tick to tick
+     * (rate) with its sign changes, and the commanded steering's slope between
+     * its updates (cmd_rate, time-weighted: sum2 of rate^2 * dt, n unused,
+     * cmd_w the time). They wait in *_pend until the next metrics sample, which
+     * counts them, or drops them when it is past the path's end. */
+    struct acc rate = {0}, rate_pend = {0};
+    long sign_pend = 0;
     int rate_sign = 0;
+    double prev_steer = 0.0;
+    double cmd_sum2 = 0.0, cmd_w = 0.0, cmd_sum2_pend = 0.0, cmd_w_pend = 0.0;
+    double prev_cmd = 0.0, prev_cmd_t = 0.0;
+    const long n_dyn_sample = ticks_of(sc->dyn_sample_s > 0 ? sc->dyn_sample_s : sc->dyn_period_s);
+    const double db = sc->m_sign_change_deadband_rad_s;
+    int conv_in = 0; /* the samples since conv_t are all inside the band */
+    double conv_t = 0.0;
     long n_uncon = 0, dyn_active = 0;
     double kin_flops = 0.0, dyn_flops = 0.0;
     const double eps = 1e-9;
@@ -633,6 +658,17 @@ dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct db
         const double t = (double)i * TICK_S;
         struct ctl_plant_state ps;
         ctl_plant_state(plant, &ps);
+        if (i > 0) { /* the tick just integrated */
+            double r = (ps.steer_rad - prev_steer) / TICK_S;
+            acc_add(&rate_pend, r);
+            int sg = r > db ? 1 : r < -db ? -1 : 0;
+            if (sg != 0) {
+                if (rate_sign != 0 && sg != rate_sign)
+                    sign_pend++;
+                rate_sign = sg;
+            }
+        }
+        prev_steer = ps.steer_rad;
 
         if (i % n_kin == 0) {
             struct ctl_kin_input ki = {t, {ps.x_m, ps.y_m, ps.theta_rad}, ps.vf_m_s, 1,
@@ -685,6 +721,17 @@ dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct db
             prev_dyn_active = dout.dynamic_active;
             prev_dyn_cmd = act_cmd;
         }
+        /* the command's update instants: the dynamic GPC's samples while it
+         * drives, else tau1's periods; its slope since the last instant */
+        if (i % ((sc->cascade && prev_dyn_active) ? n_dyn_sample : n_kin) == 0) {
+            if (i > 0) {
+                double dt = t - prev_cmd_t, r = (act_cmd - prev_cmd) / dt;
+                cmd_sum2_pend += r * r * dt;
+                cmd_w_pend += dt;
+            }
+            prev_cmd = act_cmd;
+            prev_cmd_t = t;
+        }
         if (i % n_spd == 0) {
             double obst_d = sc->obstacle_s_m - kin_s;
             int obst = sc->obstacle && obst_d < obst_range_m && obst_d > -1.0;
@@ -698,25 +745,35 @@ dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct db
             struct ctl_path_proj pr;
             if (ctl_path_project(path, &etr, ps.x_m, ps.y_m, &pr) == DBW_OK) {
                 double he = wrap(ps.theta_rad - pr.pt.heading_rad);
-                acc_add(&lat, pr.lateral_m);
-                acc_add(&head, he);
-                if (fabs(pr.pt.curvature_1_m) > sc->m_corner_curvature_1_m)
-                    acc_add(&corner, pr.lateral_m);
-                acc_add(&steer, ps.steer_rad);
-                acc_add(&rate, ps.steer_rate_rad_s);
-                speed_sum += ps.speed_m_s;
-                int sg = ps.steer_rate_rad_s > sc->m_rate_deadband_rad_s    ? 1
-                         : ps.steer_rate_rad_s < -sc->m_rate_deadband_rad_s ? -1
-                                                                            : 0;
-                if (sg != 0) {
-                    if (rate_sign != 0 && sg != rate_sign)
-                        m->steer_sign_changes++;
-                    rate_sign = sg;
+                /* projection clamped to the last point: the distance to it is
+                 * no lateral error; not counted, NaN in the CSV */
+                int past_end = pr.at_end;
+                if (!past_end) {
+                    acc_add(&lat, pr.lateral_m);
+                    acc_add(&head, he);
+                    if (fabs(pr.pt.curvature_1_m) > sc->m_corner_curvature_1_m)
+                        acc_add(&corner, pr.lateral_m);
+                    acc_add(&steer, ps.steer_rad);
+                    speed_sum += ps.speed_m_s;
+                    acc_take(&rate, &rate_pend);
+                    m->steer_sign_changes += sign_pend;
+                    cmd_sum2 += cmd_sum2_pend;
+                    cmd_w += cmd_w_pend;
+                    if (fabs(pr.lateral_m) >= sc->m_converge_band_m) {
+                        conv_in = 0;
+                    } else if (!conv_in) {
+                        conv_in = 1;
+                        conv_t = t;
+                    }
                 }
+                memset(&rate_pend, 0, sizeof rate_pend);
+                sign_pend = 0;
+                cmd_sum2_pend = cmd_w_pend = 0.0;
                 if (csv)
                     fprintf(csv, "%.3f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.4f\n",
                             t, ps.x_m, ps.y_m, ps.theta_rad, ps.speed_m_s, act_cmd, ps.steer_rad,
-                            ps.beta_rad, ps.yaw_rate_rad_s, pr.lateral_m, he, pr.pt.s_m);
+                            ps.beta_rad, ps.yaw_rate_rad_s, past_end ? NAN : pr.lateral_m, he,
+                            pr.pt.s_m);
                 if (pr.pt.s_m >= plen - sc->end_margin_m || pr.at_end)
                     done = 1;
             }
@@ -742,6 +799,9 @@ dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct db
     m->corner_samples = corner.n;
     m->steer_rms_rad = acc_rms(&steer);
     m->steer_rate_rms_rad_s = acc_rms(&rate);
+    m->steer_cmd_rate_rms_rad_s = cmd_w > 0 ? sqrt(cmd_sum2 / cmd_w) : 0.0;
+    m->lateral_samples = lat.n;
+    m->converge_time_s = conv_in ? conv_t : NAN;
     long good = m->kin_steps - m->step_failures;
     m->unconstrained_fraction = m->kin_steps ? (double)n_uncon / (double)m->kin_steps : 0.0;
     m->kin_flops_per_step = good > 0 ? kin_flops / (double)good : 0.0;
@@ -765,12 +825,18 @@ out:
 
 int dbw_sim_metrics_json(const struct dbw_sim_metrics *m, char *buf, size_t cap)
 {
+    char conv[32];
+    if (isfinite(m->converge_time_s))
+        snprintf(conv, sizeof conv, "%.3f", m->converge_time_s);
+    else
+        snprintf(conv, sizeof conv, "null");
     return snprintf(
         buf, cap,
         "{\"name\":\"%s\",\"controller\":\"%s\",\"plant\":\"%s\",\"cascade\":%s,"
         "\"constrained\":%s,\"delay_comp\":%s,\"speed_m_s\":%.4f,\"lateral_rms_m\":%.5f,"
         "\"lateral_max_m\":%.5f,\"heading_rms_rad\":%.5f,\"corner_lateral_rms_m\":%.5f,"
-        "\"corner_samples\":%ld,\"steer_rms_rad\":%.5f,\"steer_rate_rms_rad_s\":%.5f,"
+        "\"corner_samples\":%ld,\"lateral_samples\":%ld,\"converge_time_s\":%s,"
+        "\"steer_rms_rad\":%.5f,\"steer_rate_rms_rad_s\":%.5f,\"steer_cmd_rate_rms_rad_s\":%.5f,"
         "\"steer_sign_changes\":%ld,\"constraint_violations\":%ld,"
         "\"unconstrained_fraction\":%.4f,\"step_us_p50\":%.2f,\"step_us_p99\":%.2f,"
         "\"kin_flops_per_step\":%.0f,\"dyn_flops_per_step\":%.0f,\"dyn_active_fraction\":%.4f,"
@@ -779,9 +845,10 @@ int dbw_sim_metrics_json(const struct dbw_sim_metrics *m, char *buf, size_t cap)
         m->name, m->controller, m->plant, m->cascade ? "true" : "false",
         m->constrained ? "true" : "false", m->delay_comp ? "true" : "false", m->speed_m_s,
         m->lateral_rms_m, m->lateral_max_m, m->heading_rms_rad, m->corner_lateral_rms_m,
-        m->corner_samples, m->steer_rms_rad, m->steer_rate_rms_rad_s, m->steer_sign_changes,
-        m->constraint_violations, m->unconstrained_fraction, m->step_us_p50, m->step_us_p99,
-        m->kin_flops_per_step, m->dyn_flops_per_step, m->dyn_active_fraction, m->kin_steps,
-        m->dyn_steps, m->dyn_gpc_steps, m->redesigns, m->step_failures, m->path_length_m,
+        m->corner_samples, m->lateral_samples, conv, m->steer_rms_rad, m->steer_rate_rms_rad_s,
+        m->steer_cmd_rate_rms_rad_s, m->steer_sign_changes, m->constraint_violations,
+        m->unconstrained_fraction, m->step_us_p50, m->step_us_p99, m->kin_flops_per_step,
+        m->dyn_flops_per_step, m->dyn_active_fraction, m->kin_steps, m->dyn_steps,
+        m->dyn_gpc_steps, m->redesigns, m->step_failures, m->path_length_m,
         m->path_completed ? "true" : "false", m->sim_time_s);
 }

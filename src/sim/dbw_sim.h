@@ -11,17 +11,30 @@
  * step_us_*). The controllers see the plant's true state (no estimator, no
  * sensor noise).
  *
- * Metrics (also the JSON line of dbw-sim; all sampled every
- * [metrics] sample_s of simulated time, from t = 0 to the end of the run):
+ * Metrics (also the JSON line of dbw-sim). Angles and errors are sampled
+ * every [metrics] sample_s of simulated time, rates every 1 ms tick, from
+ * t = 0 to the end of the run; a sample whose projection is clamped to the
+ * path's last point (past the end: the distance to that point is no lateral
+ * error) is not counted, nor are the ticks since the previous sample, and the
+ * CSV's lateral_err_m is nan there:
  *   lateral_*   signed distance of the guiding point (middle of the front
  *               axle) to the path, by a projection of its own (not the
- *               controller's);
+ *               controller's); lateral_samples = samples counted;
+ *   converge_time_s  the first sample time from which |lateral| stays below
+ *               [metrics] converge_band_m (0.2 m) to the end of the run
+ *               (JSON null, NaN in the struct, when the last sample is out);
  *   heading_*   body heading - path heading at that projection;
- *   steer_*     the actual steering angle and rate of the plant's drive;
- *   steer_sign_changes  reversals of the actual steering rate: the rate's
- *               sign is taken only where |rate| > [metrics]
- *               rate_deadband_rad_s, and every change of that sign counts
- *               (a half oscillation each);
+ *   steer_rms_rad  the actual steering angle (per sample);
+ *   steer_rate_rms_rad_s  the actual steering's rate, differenced over every
+ *               1 ms tick (the plant's integration step): the metric of record;
+ *   steer_cmd_rate_rms_rad_s  the commanded steering's slope between its
+ *               update instants (tau1's periods; the dynamic GPC's samples
+ *               while it drives), time-weighted;
+ *   steer_sign_changes  reversals of the 1 ms actual steering rate: a tick's
+ *               rate has a sign only where |rate| > [metrics]
+ *               sign_change_deadband_rad_s (0.02 rad/s; smaller rates neither
+ *               start nor end a reversal), and every change of that sign
+ *               counts (a half oscillation each);
  *   corner_lateral_rms_m  lateral RMS over the samples whose path curvature
  *               at the projection has |kappa| > [metrics] corner_curvature_1_m;
  *   constraint_violations  commands outside the drive's limits: a tau1
@@ -104,7 +117,7 @@ struct dbw_sim_scenario {
     bool obstacle;
     double obstacle_s_m, obstacle_range_m;
     /* [metrics] */
-    double m_sample_s, m_corner_curvature_1_m, m_rate_deadband_rad_s;
+    double m_sample_s, m_corner_curvature_1_m, m_sign_change_deadband_rad_s, m_converge_band_m;
     /* not in the file: directory of the scenario file (relative file names
      * in it are resolved against it), and the file's name for messages */
     char dir[DBW_SIM_FILE_MAX];
@@ -120,7 +133,9 @@ struct dbw_sim_metrics {
     double lateral_rms_m, lateral_max_m, heading_rms_rad;
     double corner_lateral_rms_m;
     long corner_samples;
-    double steer_rms_rad, steer_rate_rms_rad_s;
+    long lateral_samples;      /* metrics samples counted (none past the path's end) */
+    double converge_time_s;    /* NaN: never within [metrics] converge_band_m to the end */
+    double steer_rms_rad, steer_rate_rms_rad_s, steer_cmd_rate_rms_rad_s;
     long steer_sign_changes;
     long constraint_violations;
     double unconstrained_fraction;
