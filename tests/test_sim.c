@@ -747,15 +747,15 @@ int main(void)
         cmocka_unit_test(dump_path_writes_the_generated_waypoints),
         cmocka_unit_test(rounded_rect_generator),
         cmocka_unit_test(same_scenario_same_metrics),
-        cmocka_unit_test(moving_wheel_gives_nonzero_steer_rate),
-        cmocka_unit_test(past_the_end_is_not_counted),
-        cmocka_unit_test(converge_time_matches_the_csv),
         cmocka_unit_test(obstacle_stops_the_vehicle_before_it),
         cmocka_unit_test(dyn_stage_subsamples),
         cmocka_unit_test(dyn_stage_pass_through_resets_the_gpc),
         cmocka_unit_test(stage_steps_do_not_allocate),
         cmocka_unit_test(spd_stage_reset_restarts_after_a_long_idle),
         cmocka_unit_test(kin_stage_lookahead_is_replaced_whole_or_not_at_all),
+        cmocka_unit_test(moving_wheel_gives_nonzero_steer_rate),
+        cmocka_unit_test(past_the_end_is_not_counted),
+        cmocka_unit_test(converge_time_matches_the_csv),
     };
     return cmocka_run_group_tests(tests, setup_dir, teardown_dir);
 }

@@ -639,7 +639,6 @@ dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct db
     double prev_steer = 0.0;
     double cmd_sum2 = 0.0, cmd_w = 0.0, cmd_sum2_pend = 0.0, cmd_w_pend = 0.0;
     double prev_cmd = 0.0, prev_cmd_t = 0.0;
-    const long n_dyn_sample = ticks_of(sc->dyn_sample_s > 0 ? sc->dyn_sample_s : sc->dyn_period_s);
     const double db = sc->m_sign_change_deadband_rad_s;
     int conv_in = 0; /* the samples since conv_t are all inside the band */
     double conv_t = 0.0;
@@ -723,7 +722,7 @@ dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct db
         }
         /* the command's update instants: the dynamic GPC's samples while it
          * drives, else tau1's periods; its slope since the last instant */
-        if (i % ((sc->cascade && prev_dyn_active) ? n_dyn_sample : n_kin) == 0) {
+        if (i % ((m->cascade && prev_dyn_active) ? ticks_of(dyn_sample) : n_kin) == 0) {
             if (i > 0) {
                 double dt = t - prev_cmd_t, r = (act_cmd - prev_cmd) / dt;
                 cmd_sum2_pend += r * r * dt;
