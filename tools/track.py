@@ -211,7 +211,7 @@ def summary(results, controllers):
     for ctl in controllers:
         if ctl in BASELINES or ctl not in have:
             continue
-        won, lost = 0, []
+        won, lost, wins = 0, [], []
         n = 0
         for (p, v) in cases:
             bs = [ok.get((p, v, b)) for b in BASELINES]
@@ -223,12 +223,13 @@ def summary(results, controllers):
             if (m is not None and all(m["lateral_rms_m"] <= b["lateral_rms_m"] for b in bs) and
                     m["steer_rate_rms_rad_s"] <= better["steer_rate_rms_rad_s"]):
                 won += 1
+                wins.append(f"{p}@{v:g}")
             else:
                 lost.append(f"{p}@{v:g}")
-        counts[ctl] = {"won": won, "cases": n, "lost": lost}
+        counts[ctl] = {"won": won, "cases": n, "won_cases": wins, "lost_cases": lost}
         lines.append(f"- {ctl}: {won} of {n} (path, speed) cases at or below both baselines' "
                      f"lateral RMS with no more steering-rate RMS than the better baseline"
-                     + (f"; not: {', '.join(lost)}" if lost else ""))
+                     + (f": {', '.join(wins)}" if wins else ""))
     return lines, counts
 
 
