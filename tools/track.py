@@ -385,7 +385,9 @@ def main(argv):
           f"runs of {a.sim}; dynamic plant, the Mini-Baja (steering 0.04 s delay, 0.25 s lag, "
           f"0.4 rad/s). Bold: the best lateral RMS of a path and speed (completed runs). "
           f"Steering-rate RMS: the actual drive, every 1 ms tick. Converge: the first time from "
-          f"which |lateral error| stays below 0.2 m (offset paths).", ""]
+          f"which |lateral error| stays below 0.2 m (offset paths). Heading: body heading minus "
+          f"the path's heading at the front axle's projection (-delta in a turn followed "
+          f"exactly).", ""]
     md += [f"- {n}" for n in notes]
     if notes:
         md.append("")
