@@ -190,7 +190,7 @@ $(VENV_STAMP): tools/requirements.txt
 	$(Q)touch $@
 
 # ---- top-level targets -------------------------------------------------------
-.PHONY: all deps test unit-test hil-test clang-build bench run track install clean venv
+.PHONY: all deps test unit-test hil-test clang-build bench run install clean venv
 .DEFAULT_GOAL := all
 
 all: $(BINS) $(TEST_BINS) $(BUILD)/security/.complete
@@ -225,15 +225,6 @@ run: deps
 	$(Q)$(MAKE) --no-print-directory -j$(JOBS) all
 	$(Q)BUILD=$(BUILD) hil/run exp2-s-path-r10 --out $(BUILD)/run/exp2
 
-# The tracking suite (issue 12): every controller of hil/track/controllers.tsv on
-# every path of hil/track/suite.tsv at 1 and 2.77 m/s; not part of make test
-# (tests/test_track.sh is its fast subset). TRACK_ARGS: e.g. --split heldout.
-TRACK_ARGS ?=
-track: deps
-	$(Q)$(MAKE) --no-print-directory -j$(JOBS) $(BUILD)/bin/dbw-sim
-	$(Q)$(VENV_PY) tools/track.py --sim $(BUILD)/bin/dbw-sim --suite hil/track/suite.tsv \
-	    --controllers hil/track/controllers.tsv --out $(BUILD)/track $(TRACK_ARGS)
-
 # dbw-gatewayd (issue 5): unit with @PREFIX@/@SYSCONFDIR@ substituted, default
 # config (never overwritten) naming the installed vehicle file, vehicle file, DBC, README.
 SYSCONFDIR ?= /etc
@@ -247,6 +238,16 @@ install: all
 	sed -e 's#@PREFIX@#$(PREFIX)#g' -e 's#@SYSCONFDIR@#$(SYSCONFDIR)#g' src/gateway/dbw-gatewayd.service.in >$(DESTDIR)$(UNITDIR)/dbw-gatewayd.service
 	chmod 0644 $(DESTDIR)$(UNITDIR)/dbw-gatewayd.service
 	[ -e $(DESTDIR)$(SYSCONFDIR)/dbw/dbw-gatewayd.ini ] || { sed -e 's#/usr/local/share/dbw/#$(PREFIX)/share/dbw/#' src/gateway/dbw-gatewayd.ini >$(DESTDIR)$(SYSCONFDIR)/dbw/dbw-gatewayd.ini && chmod 0644 $(DESTDIR)$(SYSCONFDIR)/dbw/dbw-gatewayd.ini; }
+
+# The tracking suite (issue 12): every controller of hil/track/controllers.tsv on
+# every path of hil/track/suite.tsv at 1 and 2.77 m/s; not part of make test
+# (tests/test_track.sh is its fast subset). TRACK_ARGS: e.g. --split heldout.
+.PHONY: track
+TRACK_ARGS ?=
+track: deps
+	$(Q)$(MAKE) --no-print-directory -j$(JOBS) $(BUILD)/bin/dbw-sim
+	$(Q)$(VENV_PY) tools/track.py --sim $(BUILD)/bin/dbw-sim --suite hil/track/suite.tsv \
+	    --controllers hil/track/controllers.tsv --out $(BUILD)/track $(TRACK_ARGS)
 
 clean:
 	rm -rf $(BUILD)

@@ -438,6 +438,30 @@ static void moving_wheel_gives_nonzero_steer_rate(void **state)
     }
 }
 
+/* [metrics] rate_deadband_rad_s, the old name of sign_change_deadband_rad_s,
+ * still loads (scenario files written before the rename) and counts; set
+ * together with a different new value, the run refuses, naming both. */
+static void old_deadband_name_still_counts(void **state)
+{
+    (void)state;
+    struct dbw_sim_scenario sc;
+    struct dbw_error e;
+    struct dbw_sim_metrics a, b;
+    int sf;
+    assert_int_equal(dbw_sim_scenario_load(EXP2, &sc, &e), DBW_OK);
+    assert_int_equal(dbw_sim_run(&sc, NULL, &a, &sf, &e), DBW_OK);
+    assert_true(a.steer_sign_changes >= 1);
+    assert_int_equal(dbw_sim_scenario_set(&sc, "metrics.rate_deadband_rad_s=5", &e), DBW_OK);
+    assert_int_equal(dbw_sim_run(&sc, NULL, &b, &sf, &e), DBW_OK);
+    assert_int_equal(b.steer_sign_changes, 0); /* no tick's rate reaches 5 rad/s */
+    assert_int_equal(dbw_sim_scenario_set(&sc, "metrics.sign_change_deadband_rad_s=0.03", &e),
+                     DBW_OK);
+    assert_int_equal(dbw_sim_run(&sc, NULL, &b, &sf, &e), DBW_E_RANGE);
+    assert_int_equal(sf, 1);
+    assert_non_null(strstr(e.msg, "rate_deadband_rad_s"));
+    assert_non_null(strstr(e.msg, "sign_change_deadband_rad_s"));
+}
+
 /* The vehicle starts 2 m past the end of a 4 m straight path (0.5 m beside
  * it; the whole path inside the evaluation projection's first window, which
  * starts at s = 0): the projection is clamped to the last point, whose
@@ -755,6 +779,7 @@ int main(void)
         cmocka_unit_test(kin_stage_lookahead_is_replaced_whole_or_not_at_all),
         cmocka_unit_test(moving_wheel_gives_nonzero_steer_rate),
         cmocka_unit_test(past_the_end_is_not_counted),
+        cmocka_unit_test(old_deadband_name_still_counts),
         cmocka_unit_test(converge_time_matches_the_csv),
     };
     return cmocka_run_group_tests(tests, setup_dir, teardown_dir);

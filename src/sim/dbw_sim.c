@@ -133,6 +133,8 @@ static const struct dbw_cfg_key keys[] = {
        "corner samples: |path curvature| above, 1/m"),
     KD(m_sign_change_deadband_rad_s, "metrics", "sign_change_deadband_rad_s", 0, 10, "0.02",
        "steer_sign_changes only: the 1 ms steering rate has a sign only above this, rad/s"),
+    KD(m_rate_deadband_rad_s, "metrics", "rate_deadband_rad_s", -1, 10, "-1",
+       "old name of sign_change_deadband_rad_s, so older scenario files load (< 0: unset)"),
     KD(m_converge_band_m, "metrics", "converge_band_m", 0.001, 100, "0.2",
        "converge_time_s: |lateral error| stays below this to the end, m"),
 };
@@ -586,6 +588,14 @@ dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct db
         }                                                                          \
     } while (0)
 
+    if (sc->m_rate_deadband_rad_s >= 0 && sc->m_sign_change_deadband_rad_s != 0.02 &&
+        sc->m_rate_deadband_rad_s != sc->m_sign_change_deadband_rad_s) {
+        st = dbw_error_set(err, DBW_E_RANGE,
+                           "%s: [metrics] rate_deadband_rad_s = %g (the old name) and "
+                           "sign_change_deadband_rad_s = %g disagree: set one",
+                           fname, sc->m_rate_deadband_rad_s, sc->m_sign_change_deadband_rad_s);
+        goto out;
+    }
     SETUP(setup_vehicle(sc, &vp, &e));
     SETUP(setup_path(sc, &path, &e));
     struct ctl_loop_config lc;
@@ -639,7 +649,10 @@ dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct db
     double prev_steer = 0.0;
     double cmd_sum2 = 0.0, cmd_w = 0.0, cmd_sum2_pend = 0.0, cmd_w_pend = 0.0;
     double prev_cmd = 0.0, prev_cmd_t = 0.0;
-    const double db = sc->m_sign_change_deadband_rad_s;
+    /* the old key name counts when the new one is at its default (0.02) */
+    const double db = sc->m_rate_deadband_rad_s >= 0 && sc->m_sign_change_deadband_rad_s == 0.02
+                          ? sc->m_rate_deadband_rad_s
+                          : sc->m_sign_change_deadband_rad_s;
     int conv_in = 0; /* the samples since conv_t are all inside the band */
     double conv_t = 0.0;
     long n_uncon = 0, dyn_active = 0;

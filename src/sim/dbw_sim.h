@@ -32,7 +32,8 @@
  *               while it drives), time-weighted;
  *   steer_sign_changes  reversals of the 1 ms actual steering rate: a tick's
  *               rate has a sign only where |rate| > [metrics]
- *               sign_change_deadband_rad_s (0.02 rad/s; smaller rates neither
+ *               sign_change_deadband_rad_s (0.02 rad/s; old name
+ *               rate_deadband_rad_s still read; smaller rates neither
  *               start nor end a reversal), and every change of that sign
  *               counts (a half oscillation each);
  *   corner_lateral_rms_m  lateral RMS over the samples whose path curvature
@@ -118,6 +119,7 @@ struct dbw_sim_scenario {
     double obstacle_s_m, obstacle_range_m;
     /* [metrics] */
     double m_sample_s, m_corner_curvature_1_m, m_sign_change_deadband_rad_s, m_converge_band_m;
+    double m_rate_deadband_rad_s; /* old name of the above, < 0 unset */
     /* not in the file: directory of the scenario file (relative file names
      * in it are resolved against it), and the file's name for messages */
     char dir[DBW_SIM_FILE_MAX];
