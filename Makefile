@@ -207,6 +207,16 @@ unit-test: all
 hil-test: all
 	$(Q)BUILD=$(BUILD) tools/run-tests.sh hil
 
+# The tracking suite (issue 12): every controller of hil/track/controllers.tsv on
+# every path of hil/track/suite.tsv at 1 and 2.77 m/s; not part of make test
+# (tests/test_track.sh is its fast subset). TRACK_ARGS: e.g. --split heldout.
+.PHONY: track
+TRACK_ARGS ?=
+track: deps
+	$(Q)$(MAKE) --no-print-directory -j$(JOBS) $(BUILD)/bin/dbw-sim
+	$(Q)$(VENV_PY) tools/track.py --sim $(BUILD)/bin/dbw-sim --suite hil/track/suite.tsv \
+	    --controllers hil/track/controllers.tsv --out $(BUILD)/track $(TRACK_ARGS)
+
 # Parallel by default for the top-level jobs (JOBS=1 for a serial build).
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 
@@ -238,16 +248,6 @@ install: all
 	sed -e 's#@PREFIX@#$(PREFIX)#g' -e 's#@SYSCONFDIR@#$(SYSCONFDIR)#g' src/gateway/dbw-gatewayd.service.in >$(DESTDIR)$(UNITDIR)/dbw-gatewayd.service
 	chmod 0644 $(DESTDIR)$(UNITDIR)/dbw-gatewayd.service
 	[ -e $(DESTDIR)$(SYSCONFDIR)/dbw/dbw-gatewayd.ini ] || { sed -e 's#/usr/local/share/dbw/#$(PREFIX)/share/dbw/#' src/gateway/dbw-gatewayd.ini >$(DESTDIR)$(SYSCONFDIR)/dbw/dbw-gatewayd.ini && chmod 0644 $(DESTDIR)$(SYSCONFDIR)/dbw/dbw-gatewayd.ini; }
-
-# The tracking suite (issue 12): every controller of hil/track/controllers.tsv on
-# every path of hil/track/suite.tsv at 1 and 2.77 m/s; not part of make test
-# (tests/test_track.sh is its fast subset). TRACK_ARGS: e.g. --split heldout.
-.PHONY: track
-TRACK_ARGS ?=
-track: deps
-	$(Q)$(MAKE) --no-print-directory -j$(JOBS) $(BUILD)/bin/dbw-sim
-	$(Q)$(VENV_PY) tools/track.py --sim $(BUILD)/bin/dbw-sim --suite hil/track/suite.tsv \
-	    --controllers hil/track/controllers.tsv --out $(BUILD)/track $(TRACK_ARGS)
 
 clean:
 	rm -rf $(BUILD)
