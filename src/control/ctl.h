@@ -911,6 +911,15 @@ struct ctl_loop_config {
  * top speed 2.77 m/s). */
 void ctl_loop_config_default(struct ctl_loop_config *cfg, const struct ctl_vehicle_params *vp);
 
+/* 1 when the kinematic stage of cfg's controller bounds its own command step
+ * per tau1 call to |d delta| <= steer_rate_max_rad_s * kin_period_s (the
+ * paper's constraint of lgpc and essp, in their QP); 0 for controllers that
+ * leave the rate to the steering drive (pure_pursuit, stanley). A simulator
+ * counts a step beyond that bound as a constraint violation only where the
+ * controller declares it. |delta| <= steer_max_rad holds for every
+ * controller. */
+int ctl_loop_bounds_step(const struct ctl_loop_config *cfg);
+
 /* The kinematic horizon written by tau1 and read by tau8 (the paper's shared
  * resource "kinematic control horizon"): the planned delta(k .. k+n-1), one
  * value per kin_sample_s from t_s on, and the local-model prediction (6)

@@ -185,6 +185,11 @@ void ctl_loop_config_default(ctl_loop_config *cfg, const ctl_vehicle_params *vp)
         cfg->dyn.grid_n = 16;
 }
 
+int ctl_loop_bounds_step(const ctl_loop_config *cfg)
+{
+    return cfg && (cfg->controller == CTL_LOOP_LGPC || cfg->controller == CTL_LOOP_ESSP);
+}
+
 dbw_status_t ctl_kin_stage_create(const ctl_loop_config *cfg, const ctl_vehicle_params *vp,
                                   const ctl_path *path, double vf_design_m_s,
                                   ctl_kin_stage **out, dbw_error *err)
@@ -482,6 +487,7 @@ dbw_status_t ctl_kin_stage_step(ctl_kin_stage *k, const ctl_kin_input *in, ctl_k
             return st;
         }
         // no steering-step bound in these laws: the drive's rate limit acts
+        // (ctl_loop_bounds_step = 0)
         out->unconstrained = 1;
         // the plan for tau8: the command held over the horizon
         double plan[CTL_HORIZON_MAX];

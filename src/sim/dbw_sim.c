@@ -503,6 +503,7 @@ dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct db
     SETUP(setup_path(sc, &path, &e));
     struct ctl_loop_config lc;
     build_loop_config(sc, &vp, &lc);
+    const int step_bounded = ctl_loop_bounds_step(&lc); /* the controller's own step bound */
     double v0 = sc->v0_m_s >= 0 ? sc->v0_m_s : sc->setpoint_m_s;
     double vdesign = fmax(fmax(v0, sc->setpoint_m_s), sc->ctl.speed_min_m_s);
     SETUP(ctl_kin_stage_create(&lc, &vp, path, vdesign, &kin, &e));
@@ -610,7 +611,8 @@ dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct db
             }
             if (!sc->ctl.cascade &&
                 (fabs(kin_cmd) > vp.steer_max_rad + eps ||
-                 fabs(kin_cmd - prev_kin_cmd) > vp.steer_rate_max_rad_s * sc->kin_period_s + eps))
+                 (step_bounded &&
+                  fabs(kin_cmd - prev_kin_cmd) > vp.steer_rate_max_rad_s * sc->kin_period_s + eps)))
                 m->constraint_violations++;
             prev_kin_cmd = kin_cmd;
         }

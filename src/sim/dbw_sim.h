@@ -38,11 +38,13 @@
  *               counts (a half oscillation each);
  *   corner_lateral_rms_m  lateral RMS over the samples whose path curvature
  *               at the projection has |kappa| > [metrics] corner_curvature_1_m;
- *   constraint_violations  commands outside the drive's limits: a tau1
- *               (cascade off) or tau8 (cascade on) command with |delta| >
+ *   constraint_violations  commands outside the controller's limits: a
+ *               tau1 (cascade off) or tau8 (cascade on) command with |delta| >
  *               steer_max_rad, or changing by more than steer_rate_max_rad_s
  *               times the task's period (tau8: the GPC's sample), +1e-9 rad
- *               tolerance;
+ *               tolerance; the step bound only where the controller declares
+ *               it (ctl_loop_bounds_step: lgpc, essp; the GPC); pure_pursuit
+ *               and stanley leave the rate to the drive;
  *   unconstrained_fraction  fraction of tau1 samples whose command is the
  *               analytic (unconstrained) solution (1 in unconstrained mode);
  *   step_us_p50/p99  measured wall time of ctl_kin_stage_step (never
