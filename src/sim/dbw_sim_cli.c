@@ -1,6 +1,7 @@
 /* dbw_sim_cli.c: the command line of dbw-sim, callable in-process (tests).
  *   dbw-sim SCENARIO.ini [--set section.key=value ...] [--csv OUT.csv]
  *   dbw-sim --dump-path OUT.csv SCENARIO.ini [--set ...]  (write the path, no run)
+ *   dbw-sim --tune TUNE.ini [--tune-out FILE]  (fit a controller: src/sim/dbw_sim_tune.h)
  * Prints, as the last line of out, one JSON object of metrics. Returns the
  * exit status: 0 done, 1 the run failed (numerics, I/O), 2 bad command line,
  * scenario file or --set (the message on errf names file, key and reason). */
@@ -10,22 +11,78 @@
 #include <string.h>
 
 #include "sim/dbw_sim.h"
+#include "sim/dbw_sim_tune.h"
 
 static void usage(FILE *f)
 {
     fprintf(f, "usage: dbw-sim SCENARIO.ini [--set section.key=value ...] [--csv OUT.csv]\n"
                "       dbw-sim --dump SCENARIO.ini [--set ...]   (print the effective scenario)\n"
-               "       dbw-sim --dump-path OUT.csv SCENARIO.ini [--set ...]   (write its path CSV)\n");
+               "       dbw-sim --dump-path OUT.csv SCENARIO.ini [--set ...]   (write its path CSV)\n"
+               "       dbw-sim --tune TUNE.ini [--tune-out FILE]   (fit a controller on a suite)\n");
+}
+
+/* the command line as one shell-quoted string */
+static void command_of(int argc, char **argv, char *buf, size_t cap)
+{
+    size_t n = 0;
+    buf[0] = 0;
+    for (int i = 0; i < argc && n + 1 < cap; i++) {
+        const char *a = argv[i];
+        int plain = *a != 0;
+        for (const char *c = a; *c; c++)
+            if (!strchr("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_./=:,+@%", *c))
+                plain = 0;
+        int w = snprintf(buf + n, cap - n, plain ? "%s%s" : "%s'%s'", i ? " " : "", a);
+        if (w < 0)
+            break;
+        n += (size_t)w;
+    }
+}
+
+static int tune_cli(const char *tune, const char *tune_out, int argc, char **argv, FILE *out,
+                    FILE *errf)
+{
+    struct dbw_sim_tune *t = NULL;
+    struct dbw_error err;
+    if (dbw_sim_tune_load(tune, &t, &err) != DBW_OK) {
+        fprintf(errf, "dbw-sim: %s\n", err.msg);
+        return 2;
+    }
+    char cmd[1024];
+    command_of(argc, argv, cmd, sizeof cmd);
+    int rc = 0;
+    if (dbw_sim_tune_run(t, errf, &err) != DBW_OK) {
+        fprintf(errf, "dbw-sim: %s\n", err.msg);
+        rc = 1;
+    } else {
+        dbw_sim_tune_report(t, cmd, out);
+        if (tune_out && dbw_sim_tune_write(t, cmd, tune_out, &err) != DBW_OK) {
+            fprintf(errf, "dbw-sim: %s\n", err.msg);
+            rc = 1;
+        }
+    }
+    dbw_sim_tune_free(t);
+    return rc;
 }
 
 int dbw_sim_cli(int argc, char **argv, FILE *out, FILE *errf)
 {
-    const char *scen = NULL, *csv_path = NULL, *path_out = NULL;
+    const char *scen = NULL, *csv_path = NULL, *path_out = NULL, *tune = NULL, *tune_out = NULL;
     int dump = 0;
     const char *sets[256];
     int n_sets = 0;
     for (int i = 1; i < argc; i++) {
-        if (strcmp(argv[i], "--dump-path") == 0) {
+        if (strcmp(argv[i], "--tune") == 0 || strcmp(argv[i], "--tune-out") == 0) {
+            if (i + 1 >= argc) {
+                fprintf(errf, "dbw-sim: %s needs an argument\n", argv[i]);
+                usage(errf);
+                return 2;
+            }
+            if (argv[i][6] == 0)
+                tune = argv[++i];
+            else
+                tune_out = argv[++i];
+        } else if (strcmp(argv[i], "--dump-path") == 0) {
             if (i + 1 >= argc) {
                 fprintf(errf, "dbw-sim: --dump-path needs an argument\n");
                 usage(errf);
@@ -62,6 +119,18 @@ int dbw_sim_cli(int argc, char **argv, FILE *out, FILE *errf)
         } else {
             scen = argv[i];
         }
+    }
+    if (tune_out && !tune) {
+        fprintf(errf, "dbw-sim: --tune-out needs --tune\n");
+        return 2;
+    }
+    if (tune) {
+        if (scen || n_sets || csv_path || path_out || dump) {
+            fprintf(errf, "dbw-sim: --tune takes no scenario, --set, --csv, --dump or "
+                          "--dump-path (the tune file names the suite)\n");
+            return 2;
+        }
+        return tune_cli(tune, tune_out, argc, argv, out, errf);
     }
     if (!scen) {
         usage(errf);
