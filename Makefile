@@ -4,6 +4,7 @@
 #   make deps       install what is missing (apt-get as root), make the venv
 #   make test       unit tests, clang build, HIL tests inside hil/vm
 #   make bench      benchmarks (not part of the tests)
+#   make tune       fit a controller on the tracking suite: TUNE=hil/tune/lgpc.ini (not a test)
 #   make run        exp2 over real SocketCAN with a report
 #   make install    PREFIX/DESTDIR honoured
 #   V=1             show every command
@@ -190,7 +191,7 @@ $(VENV_STAMP): tools/requirements.txt
 	$(Q)touch $@
 
 # ---- top-level targets -------------------------------------------------------
-.PHONY: all deps test unit-test hil-test clang-build bench run install clean venv
+.PHONY: all deps test unit-test hil-test clang-build bench run install clean venv tune
 .DEFAULT_GOAL := all
 
 all: $(BINS) $(TEST_BINS) $(BUILD)/security/.complete
@@ -224,6 +225,19 @@ bench: deps
 run: deps
 	$(Q)$(MAKE) --no-print-directory -j$(JOBS) all
 	$(Q)BUILD=$(BUILD) hil/run exp2-s-path-r10 --out $(BUILD)/run/exp2
+
+# dbw-sim --tune (issue 12): fit the tune file's parameters on the suite's train
+# rows, report shipped vs tuned on the held-out rows (README "Tuning a controller").
+# Writes $(BUILD)/tune/NAME.md (the report) and NAME.tuned.ini (the snippet);
+# never writes into the vehicle's files.
+TUNE     ?= hil/tune/lgpc.ini
+TUNE_DIR := $(BUILD)/tune
+tune: $(BUILD)/bin/dbw-sim
+	@mkdir -p $(TUNE_DIR)
+	$(Q)$(BUILD)/bin/dbw-sim --tune $(TUNE) --tune-out $(TUNE_DIR)/$(basename $(notdir $(TUNE))).tuned.ini \
+	    >$(TUNE_DIR)/$(basename $(notdir $(TUNE))).md
+	$(Q)cat $(TUNE_DIR)/$(basename $(notdir $(TUNE))).md
+	@echo "(report: $(TUNE_DIR)/$(basename $(notdir $(TUNE))).md, snippet: $(TUNE_DIR)/$(basename $(notdir $(TUNE))).tuned.ini)"
 
 # dbw-gatewayd (issue 5): unit with @PREFIX@/@SYSCONFDIR@ substituted, default
 # config (never overwritten) naming the installed vehicle file, vehicle file, DBC, README.

@@ -725,7 +725,7 @@ dbw_status_t dbw_sim_tune_load(const char *path, struct dbw_sim_tune **out, stru
     snprintf(t->file, sizeof t->file, "%s", path);
     t->method = DBW_SIM_TUNE_BOBYQA;
     t->max_evals = 50;
-    t->steer_rate_weight = 0.5;
+    t->steer_rate_weight = 1.0;
     t->incomplete_penalty_m = 1.0;
     t->violation_penalty_m = 1.0;
     t->failure_penalty_m = 10.0;
@@ -1080,8 +1080,21 @@ void dbw_sim_tune_report(const struct dbw_sim_tune *t, const char *command, FILE
     fprintf(out, "| **mean** | | **%.4f** | **%.4f** | **%.4f** | **%.4f** | | |\n\n",
             t->heldout_lat_shipped_m, t->heldout_lat_tuned_m, t->heldout_rate_shipped_rad_s,
             t->heldout_rate_tuned_rad_s);
-    fprintf(out, "Held-out objective J: shipped %.5f, tuned %.5f.\n\n", t->heldout_j_shipped,
-            t->heldout_j_tuned);
+    int lat_better = 0, lat_worse = 0, rate_better = 0, rate_worse = 0;
+    for (int i = 0; i < t->n_cases; i++) {
+        const struct dbw_sim_tune_case *k = &t->cases[i];
+        if (!k->heldout)
+            continue;
+        lat_better += k->tuned.lateral_rms_m < k->shipped.lateral_rms_m;
+        lat_worse += k->tuned.lateral_rms_m > k->shipped.lateral_rms_m;
+        rate_better += k->tuned.steer_rate_rms_rad_s < k->shipped.steer_rate_rms_rad_s;
+        rate_worse += k->tuned.steer_rate_rms_rad_s > k->shipped.steer_rate_rms_rad_s;
+    }
+    fprintf(out, "Held-out objective J: shipped %.5f, tuned %.5f. Tuned vs shipped per held-out "
+                 "case: lateral RMS lower on %d, higher on %d of %d; steering-rate RMS lower on "
+                 "%d, higher on %d.\n\n",
+            t->heldout_j_shipped, t->heldout_j_tuned, lat_better, lat_worse, t->n_heldout,
+            rate_better, rate_worse);
     int differs = 0;
     for (int i = 0; i < t->n_params; i++)
         if (!t->params[i].start_shipped)

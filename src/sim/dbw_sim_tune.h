@@ -12,7 +12,7 @@
  *   method = bobyqa                 ; bobyqa | cobyla | neldermead
  *   max_evals = 60                  ; objective evaluations (each = every training case)
  *   speeds = 1.0 2.77               ; every row at each setpoint, m/s (absent: the scenario's)
- *   steer_rate_weight = 0.1         ; objective m per rad/s of steering-rate RMS
+ *   steer_rate_weight = 1.0         ; objective m per rad/s of steering-rate RMS
  *   incomplete_penalty_m = 1.0      ; added for a case that does not complete its path
  *   violation_penalty_m = 1.0       ; added for a case with constraint violations or step failures
  *   failure_penalty_m = 10.0        ; a case that cannot be set up or run (the whole term)
