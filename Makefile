@@ -4,7 +4,6 @@
 #   make deps       install what is missing (apt-get as root), make the venv
 #   make test       unit tests, clang build, HIL tests inside hil/vm
 #   make bench      benchmarks (not part of the tests)
-#   make tune       fit a controller on the tracking suite: TUNE=hil/tune/lgpc.ini (not a test)
 #   make run        exp2 over real SocketCAN with a report
 #   make install    PREFIX/DESTDIR honoured
 #   V=1             show every command
@@ -191,7 +190,7 @@ $(VENV_STAMP): tools/requirements.txt
 	$(Q)touch $@
 
 # ---- top-level targets -------------------------------------------------------
-.PHONY: all deps test unit-test hil-test clang-build bench run install clean venv tune
+.PHONY: all deps test unit-test hil-test clang-build bench run install clean venv
 .DEFAULT_GOAL := all
 
 all: $(BINS) $(TEST_BINS) $(BUILD)/security/.complete
@@ -232,6 +231,7 @@ run: deps
 # never writes into the vehicle's files.
 TUNE     ?= hil/tune/lgpc.ini
 TUNE_DIR := $(BUILD)/tune
+.PHONY: tune
 tune: $(BUILD)/bin/dbw-sim
 	@mkdir -p $(TUNE_DIR)
 	$(Q)$(BUILD)/bin/dbw-sim --tune $(TUNE) --tune-out $(TUNE_DIR)/$(basename $(notdir $(TUNE))).tuned.ini \
