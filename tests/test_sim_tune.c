@@ -167,6 +167,9 @@ static void suite_and_controller_errors_name_their_file(void **state)
              "[tune]\nsuite = missing-scen.tsv\ncontroller = lgpc\n[params]\nlgpc.r = 1 10 100\n");
     expect_error("s3.ini", text, "missing-scen.tsv:2: s:", "none.ini");
     snprintf(text, sizeof text,
+             "[tune]\nsuite = none.tsv\ncontroller = lgpc\n[params]\nlgpc.r = 1 10 100\n");
+    expect_error("s5.ini", text, "none.tsv: cannot open the suite", NULL);
+    snprintf(text, sizeof text,
              "[tune]\nsuite = suite.tsv\ncontroller = pid\n[params]\nlgpc.r = 1 10 100\n");
     expect_error("s4.ini", text, "controller = pid: no such row", "controllers.tsv");
 }

@@ -768,6 +768,15 @@ dbw_status_t dbw_sim_tune_load(const char *path, struct dbw_sim_tune **out, stru
             goto out;
         }
     }
+    {
+        FILE *sf = fopen(t->suite, "r"); /* the suite's absence named before the table's */
+        if (!sf) {
+            st = dbw_error_set(err, DBW_E_IO, "%s: cannot open the suite: %s", t->suite,
+                               strerror(errno));
+            goto out;
+        }
+        fclose(sf);
+    }
     st = load_controller(t, err);
     if (st == DBW_OK)
         st = load_suite(t, err);
