@@ -225,20 +225,6 @@ run: deps
 	$(Q)$(MAKE) --no-print-directory -j$(JOBS) all
 	$(Q)BUILD=$(BUILD) hil/run exp2-s-path-r10 --out $(BUILD)/run/exp2
 
-# dbw-sim --tune (issue 12): fit the tune file's parameters on the suite's train
-# rows, report shipped vs tuned on the held-out rows (README "Tuning a controller").
-# Writes $(BUILD)/tune/NAME.md (the report) and NAME.tuned.ini (the snippet);
-# never writes into the vehicle's files.
-TUNE     ?= hil/tune/lgpc.ini
-TUNE_DIR := $(BUILD)/tune
-.PHONY: tune
-tune: $(BUILD)/bin/dbw-sim
-	@mkdir -p $(TUNE_DIR)
-	$(Q)$(BUILD)/bin/dbw-sim --tune $(TUNE) --tune-out $(TUNE_DIR)/$(basename $(notdir $(TUNE))).tuned.ini \
-	    >$(TUNE_DIR)/$(basename $(notdir $(TUNE))).md
-	$(Q)cat $(TUNE_DIR)/$(basename $(notdir $(TUNE))).md
-	@echo "(report: $(TUNE_DIR)/$(basename $(notdir $(TUNE))).md, snippet: $(TUNE_DIR)/$(basename $(notdir $(TUNE))).tuned.ini)"
-
 # dbw-gatewayd (issue 5): unit with @PREFIX@/@SYSCONFDIR@ substituted, default
 # config (never overwritten) naming the installed vehicle file, vehicle file, DBC, README.
 SYSCONFDIR ?= /etc
@@ -252,6 +238,20 @@ install: all
 	sed -e 's#@PREFIX@#$(PREFIX)#g' -e 's#@SYSCONFDIR@#$(SYSCONFDIR)#g' src/gateway/dbw-gatewayd.service.in >$(DESTDIR)$(UNITDIR)/dbw-gatewayd.service
 	chmod 0644 $(DESTDIR)$(UNITDIR)/dbw-gatewayd.service
 	[ -e $(DESTDIR)$(SYSCONFDIR)/dbw/dbw-gatewayd.ini ] || { sed -e 's#/usr/local/share/dbw/#$(PREFIX)/share/dbw/#' src/gateway/dbw-gatewayd.ini >$(DESTDIR)$(SYSCONFDIR)/dbw/dbw-gatewayd.ini && chmod 0644 $(DESTDIR)$(SYSCONFDIR)/dbw/dbw-gatewayd.ini; }
+
+# dbw-sim --tune (issue 12): fit the tune file's parameters on the suite's train
+# rows, report shipped vs tuned on the held-out rows (README "Tuning a controller").
+# Writes $(BUILD)/tune/NAME.md (the report) and NAME.tuned.ini (the snippet);
+# never writes into the vehicle's files.
+TUNE     ?= hil/tune/lgpc.ini
+TUNE_DIR := $(BUILD)/tune
+.PHONY: tune
+tune: $(BUILD)/bin/dbw-sim
+	@mkdir -p $(TUNE_DIR)
+	$(Q)$(BUILD)/bin/dbw-sim --tune $(TUNE) --tune-out $(TUNE_DIR)/$(basename $(notdir $(TUNE))).tuned.ini \
+	    >$(TUNE_DIR)/$(basename $(notdir $(TUNE))).md
+	$(Q)cat $(TUNE_DIR)/$(basename $(notdir $(TUNE))).md
+	@echo "(report: $(TUNE_DIR)/$(basename $(notdir $(TUNE))).md, snippet: $(TUNE_DIR)/$(basename $(notdir $(TUNE))).tuned.ini)"
 
 clean:
 	rm -rf $(BUILD)
