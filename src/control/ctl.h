@@ -554,6 +554,115 @@ struct ctl_essp_output {
 dbw_status_t ctl_essp_step(struct ctl_essp *e, const struct ctl_essp_input *in,
                            struct ctl_essp_output *out, struct dbw_error *err);
 
+/* ---- path-frame predictive controller (controller = mpc) --------------- */
+
+/* Not the paper's: a predictive path-tracking controller on the path-frame
+ * error dynamics of model (1) linearised along the reference (as Autoware's
+ * MPC lateral controller), next to the paper's LGPC (which stays untouched).
+ * States of the guiding point (middle of the front axle): lateral error e_y
+ * (> 0 left of the path), heading error e_psi = theta - psi_path(s), the
+ * actual steering angle d_a, and (nominal only) the arc length s:
+ *   e_y'   = v sin(e_psi + d_a)
+ *   s'     = v cos(e_psi + d_a) / (1 - kappa(s) e_y)
+ *   e_psi' = (v / L) sin(d_a) - kappa(s) s'
+ * with the steering drive: the command u acts after the pure delay
+ * steer_delay_s, through the first-order lag steer_lag_s (d_a' = (u - d_a) /
+ * lag). Each step: the state is predicted over the delay from the measured
+ * (or modelled) actual steering through the commands already sent; the model
+ * is discretised at sample T (Euler on e_y, e_psi with the interval's mean
+ * steering, exact lag) and linearised about a nominal trajectory (the
+ * previous plan shifted, rolled out through the nonlinear model), kappa(s)
+ * taken from the path at the nominal s; iterations > 1 re-linearises about
+ * the new plan (sequential QP). Reference: e_y = 0, e_psi = -delta_ff with
+ * the curvature feedforward sin(delta_ff) = L kappa (steady state on a
+ * circle). Cost over n2 steps (u held after nu moves):
+ *   sum q_y e_y^2 + q_psi (e_psi + delta_ff)^2   (x term_factor at the last step)
+ *   + r_ff (u - delta_ff)^2 + r_du (u(k+j) - u(k+j-1))^2
+ * Constraints of the QP (ctl_qp): |u| <= steer_max_rad, |u(k) - u(k-1)| <=
+ * steer_rate_max_rad_s * period_s (the real time between two commands),
+ * |u(k+j) - u(k+j-1)| <= steer_rate_max_rad_s * T after. Horizon: T =
+ * max(sample_s, horizon_m / (n2 v)) when horizon_m > 0 (a horizon of fixed
+ * length in metres at low speed), else sample_s. */
+struct ctl_pmpc_config {
+    int n2;                      /* prediction steps, 1 .. CTL_HORIZON_MAX */
+    int nu;                      /* free moves, 1 .. n2 (u held after) */
+    double sample_s;             /* T (minimum), [period_s, 1] */
+    double horizon_m;            /* >= 0; > 0: stretch T to cover this distance */
+    double q_y;                  /* weight of e_y^2 (1/m^2), >= 0 */
+    double q_psi;                /* weight of (e_psi + delta_ff)^2 (1/rad^2), >= 0 */
+    double term_factor;          /* >= 1: the last step's q_y, q_psi multiplied by it */
+    double r_ff;                 /* weight of (u - delta_ff)^2, >= 0 */
+    double r_du;                 /* weight of the command increments, > 0 */
+    int iterations;              /* linearisations per step, 1 .. 5 */
+    int drive_model;             /* 1: delay and lag in the model; 0: u acts at once */
+    /* vehicle and loop (ctl_pmpc_config_default fills them) */
+    double length_m;             /* L (kin_length_m), > 0 */
+    double steer_max_rad;        /* > 0 */
+    double steer_rate_max_rad_s; /* > 0 */
+    double steer_lag_s;          /* >= 0 */
+    double steer_delay_s;        /* >= 0, <= CTL_DELAY_MAX periods */
+    double period_s;             /* time between two steps (tau1), (0, 1] */
+    int qp_max_iter;             /* 0: default bound */
+};
+
+/* Defaults (the tuning measured in README "mpc") with the vehicle's length,
+ * limits, lag and delay (vp NULL: L = 1.6 m, 0.5 rad, 0.4 rad/s, 0.25 s,
+ * 0.04 s) and period_s. */
+void ctl_pmpc_config_default(struct ctl_pmpc_config *cfg, const struct ctl_vehicle_params *vp,
+                             double period_s);
+/* Check every field; DBW_E_RANGE with the field named ("pmpc: r_du = 0 must
+ * be > 0"), DBW_E_INVALID_ARG for NULL. Pure. */
+dbw_status_t ctl_pmpc_config_check(const struct ctl_pmpc_config *cfg, struct dbw_error *err);
+
+struct ctl_pmpc;
+/* Validate cfg (copied) and allocate the state: every buffer of the step
+ * (fixed sizes) and the QP workspace. *out NULL on failure. */
+dbw_status_t ctl_pmpc_create(const struct ctl_pmpc_config *cfg, struct ctl_pmpc **out,
+                             struct dbw_error *err);
+void ctl_pmpc_destroy(struct ctl_pmpc *c);
+/* Restart at rest with the steering at steer_rad (0 if not finite): the
+ * commands in flight, the modelled actual steering and the plan all at it. */
+void ctl_pmpc_reset(struct ctl_pmpc *c, double steer_rad);
+
+struct ctl_pmpc_input {
+    const struct ctl_path *path; /* the reference (kappa along s) */
+    double s_m;                  /* arc length of the guiding point's projection */
+    double lateral_m;            /* e_y now, > 0 left of the path */
+    double heading_err_rad;      /* e_psi now (wrapped) */
+    double vf_m_s;               /* speed of the guiding point, > 0 */
+    int has_steer_measured;      /* 1: steer_measured_rad is the actual angle now */
+    double steer_measured_rad;
+};
+
+struct ctl_pmpc_output {
+    double steer_rad;                       /* u(k): the command */
+    double steer_ff_rad;                    /* delta_ff at the first predicted step */
+    double sample_s;                        /* T used */
+    int n_plan;                             /* n2 */
+    double steer_plan_rad[CTL_HORIZON_MAX]; /* planned u(k .. k+n2-1), one per T */
+    double steer_act_rad[CTL_HORIZON_MAX];  /* modelled actual steering over each T (mean) */
+    double e_y_m[CTL_HORIZON_MAX];          /* predicted e_y at the end of step j (linear model) */
+    double e_psi_rad[CTL_HORIZON_MAX];      /* predicted e_psi at the end of step j */
+    double delay_s;                         /* the prediction starts this long after now */
+    struct ctl_qp_info qp;                  /* the last iteration's QP */
+    int iterations;                         /* linearisations done */
+    uint64_t flops;
+};
+
+/* One sample. Validates the input whole (NULL path, non-finite values, v <=
+ * 0: DBW_E_INVALID_ARG / DBW_E_RANGE, state unchanged). A failed QP returns
+ * its status with the reason, out->steer_rad = the previous command, state
+ * unchanged. Outputs checked for NaN (DBW_E_NUMERIC). Hot: no allocation. */
+dbw_status_t ctl_pmpc_step(struct ctl_pmpc *c, const struct ctl_pmpc_input *in,
+                           struct ctl_pmpc_output *out, struct dbw_error *err);
+
+/* The path-frame model of one sample T at speed v with kappa held: x = [e_y,
+ * e_psi, d_a] advanced by command u (the discretisation the controller
+ * predicts with, drive lag included when lag_s > 0, no delay). For tests.
+ * Pure. */
+void ctl_pmpc_model_step(double length_m, double lag_s, double v_m_s, double kappa_1_m,
+                         double T_s, const double x[3], double u_rad, double out[3]);
+
 /* ---- dynamic cascade GPC on [beta; yaw rate] from (22) ------------------- */
 
 /* One input (delta), two outputs [beta; yaw rate], model (22) discretised
@@ -766,6 +875,7 @@ dbw_status_t ctl_speed_step(struct ctl_speed *s, const struct ctl_speed_input *i
 enum ctl_loop_controller {
     CTL_LOOP_LGPC = 0,
     CTL_LOOP_ESSP = 1,
+    CTL_LOOP_MPC = 4,   /* ctl_pmpc: path-frame predictive controller (not the paper's) */
 };
 
 struct ctl_loop_config {
@@ -790,6 +900,10 @@ struct ctl_loop_config {
     /* E-SSPC: n2, nu, q_x, q_y, q_theta, r, qp_max_iter are read; sample_s,
      * constrained and the limits are set by the stage. */
     struct ctl_essp_config essp;
+    /* mpc (ctl_pmpc): n2, nu, sample_s, horizon_m, q_y, q_psi, term_factor,
+     * r_ff, r_du, iterations, drive_model, qp_max_iter are read; length_m,
+     * the steering limits, lag, delay and period_s are set by the stage. */
+    struct ctl_pmpc_config pmpc;
     /* Dynamic GPC: n2_beta, n2_yaw, nu, q_beta, q_yaw, r, speed_min_m_s,
      * speed_max_m_s, grid_n, fxf_n are read; sample_s = dyn_sample_s,
      * constrained and the limits are set by the stage. */

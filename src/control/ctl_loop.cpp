@@ -21,8 +21,9 @@ bool fin(double v) { return std::isfinite(v); }
 dbw_status_t check_loop_config(const ctl_loop_config *c, const ctl_vehicle_params *vp,
                                dbw_error *err)
 {
-    if (c->controller != CTL_LOOP_LGPC && c->controller != CTL_LOOP_ESSP)
-        return dbw_error_set(err, DBW_E_RANGE, "controller = %d must be lgpc (0) or essp (1)",
+    if (c->controller != CTL_LOOP_LGPC && c->controller != CTL_LOOP_ESSP &&
+        c->controller != CTL_LOOP_MPC)
+        return dbw_error_set(err, DBW_E_RANGE, "controller = %d must be lgpc (0), essp (1) or mpc (4)",
                              (int)c->controller);
     if (!fin(c->kin_period_s) || c->kin_period_s <= 0.0 || c->kin_period_s > 1.0)
         return dbw_error_set(err, DBW_E_RANGE, "kin_period_s = %g must be in (0, 1]",
@@ -62,6 +63,10 @@ dbw_status_t check_loop_config(const ctl_loop_config *c, const ctl_vehicle_param
         return dbw_error_set(err, DBW_E_RANGE,
                              "delay_comp = 1 is implemented for controller lgpc only "
                              "(ctl_essp has no steering-drive model)");
+    if (c->delay_comp && c->controller == CTL_LOOP_MPC)
+        return dbw_error_set(err, DBW_E_RANGE,
+                             "delay_comp = 1 is for controller lgpc: mpc models the steering "
+                             "drive with its own pmpc.drive_model");
     if (c->delay_comp && c->kin_sample_s > c->kin_period_s * (1.0 + 1e-9) &&
         std::lround(vp->steer_delay_s / c->kin_sample_s) >= 1)
         return dbw_error_set(err, DBW_E_RANGE,
@@ -84,6 +89,7 @@ struct ctl_kin_stage {
     ctl_lgpc_law *law;
     ctl_lgpc *lgpc;
     ctl_essp *essp;
+    ctl_pmpc *pmpc;
     ctl_lgpc_config lcfg;
     ctl_essp_config ecfg;
     int n2;                              // reference points per sample
@@ -94,6 +100,7 @@ struct ctl_kin_stage {
     ctl_kin_horizon hz;
     ctl_lgpc_output lout;
     ctl_essp_output eout;
+    ctl_pmpc_output pout;
 };
 
 struct ctl_dyn_stage {
@@ -146,6 +153,7 @@ void ctl_loop_config_default(ctl_loop_config *cfg, const ctl_vehicle_params *vp)
     cfg->essp.r = 10.0;
     cfg->essp.sample_s = cfg->kin_sample_s;
     cfg->essp.qp_max_iter = 0;
+    ctl_pmpc_config_default(&cfg->pmpc, vp, cfg->kin_period_s);
     ctl_dyn_config_default(&cfg->dyn, vp, cfg->dyn_period_s);
     cfg->dyn.n2_beta = 10;
     cfg->dyn.n2_yaw = 10;
@@ -206,6 +214,20 @@ dbw_status_t ctl_kin_stage_create(const ctl_loop_config *cfg, const ctl_vehicle_
             ctl_kin_stage_destroy(k);
             return st;
         }
+    } else if (cfg->controller == CTL_LOOP_MPC) {
+        ctl_pmpc_config pc = cfg->pmpc;
+        pc.length_m = vp->kin_length_m;
+        pc.steer_max_rad = vp->steer_max_rad;
+        pc.steer_rate_max_rad_s = vp->steer_rate_max_rad_s;
+        pc.steer_lag_s = vp->steer_lag_s;
+        pc.steer_delay_s = vp->steer_delay_s;
+        pc.period_s = cfg->kin_period_s;
+        k->n2 = pc.n2;
+        st = ctl_pmpc_create(&pc, &k->pmpc, err);
+        if (st != DBW_OK) {
+            ctl_kin_stage_destroy(k);
+            return st;
+        }
     } else {
         k->ecfg = cfg->essp;
         k->ecfg.sample_s = cfg->kin_sample_s;
@@ -237,6 +259,7 @@ void ctl_kin_stage_destroy(ctl_kin_stage *k)
     ctl_lgpc_law_destroy(k->law);
     ctl_lgpc_destroy(k->lgpc);
     ctl_essp_destroy(k->essp);
+    ctl_pmpc_destroy(k->pmpc);
     delete k;
 }
 
@@ -262,6 +285,8 @@ void ctl_kin_stage_reset(ctl_kin_stage *k, double steer_rad)
         ctl_lgpc_reset(k->lgpc, steer_rad);
     if (k->essp)
         ctl_essp_reset(k->essp, steer_rad);
+    if (k->pmpc)
+        ctl_pmpc_reset(k->pmpc, steer_rad);
     k->prev_cmd = steer_rad;
     k->hz.valid = 0;
 }
@@ -271,7 +296,7 @@ dbw_status_t ctl_kin_stage_redesign(ctl_kin_stage *k, double vf_m_s, dbw_error *
     if (!k)
         return dbw_error_set(err, DBW_E_INVALID_ARG, "kinematic stage NULL");
     if (!k->law)
-        return DBW_OK; // E-SSPC linearises every sample: nothing to design
+        return DBW_OK; // E-SSPC and mpc linearise every sample: nothing to design
     return ctl_lgpc_law_design(k->law, &k->lcfg, vf_m_s, err);
 }
 
@@ -285,7 +310,8 @@ dbw_status_t ctl_kin_stage_lgpc_config(const ctl_kin_stage *k, ctl_lgpc_config *
     if (!k || !out)
         return dbw_error_set(err, DBW_E_INVALID_ARG, "kinematic stage: NULL argument");
     if (!k->law)
-        return dbw_error_set(err, DBW_E_STATE, "kinematic stage: essp has no law to design");
+        return dbw_error_set(err, DBW_E_STATE, "kinematic stage: %s has no law to design",
+                             k->pmpc ? "mpc" : "essp");
     *out = k->lcfg;
     return DBW_OK;
 }
@@ -295,7 +321,8 @@ dbw_status_t ctl_kin_stage_set_law(ctl_kin_stage *k, const ctl_lgpc_law *law, db
     if (!k || !law)
         return dbw_error_set(err, DBW_E_INVALID_ARG, "kinematic stage: NULL argument");
     if (!k->law)
-        return dbw_error_set(err, DBW_E_STATE, "kinematic stage: essp has no law");
+        return dbw_error_set(err, DBW_E_STATE, "kinematic stage: %s has no law",
+                             k->pmpc ? "mpc" : "essp");
     if (!std::isfinite(ctl_lgpc_law_speed(law)))
         return dbw_error_set(err, DBW_E_STATE, "kinematic stage: the law is not designed");
     ctl_lgpc_config c;
@@ -360,6 +387,85 @@ static void predict_horizon(ctl_kin_stage *k, double t_s, double vf, const doubl
     }
 }
 
+// mpc: the windowed projection of the guiding point (no approach path), the
+// pmpc step on its path-frame errors, the horizon from its plan: steering
+// commands one per model sample, yL / theta by model (1) in the local frame
+// with the modelled actual steering (the measured angle over the delay).
+static dbw_status_t mpc_step(ctl_kin_stage *k, const ctl_kin_input *in, ctl_kin_output *out,
+                             dbw_error *err)
+{
+    ctl_path_proj pr;
+    dbw_status_t st = ctl_path_project(k->path, &k->tr, in->pose.x_m, in->pose.y_m, &pr);
+    if (st != DBW_OK) {
+        out->horizon = k->hz;
+        return dbw_error_set(err, st, "path projection failed (%s)", dbw_status_name(st));
+    }
+    const double vf = in->vf_m_s;
+    out->lateral_err_m = pr.lateral_m;
+    out->heading_err_rad = wrap_pi(in->pose.theta_rad - pr.pt.heading_rad);
+    out->s_m = pr.pt.s_m;
+    out->curvature_1_m = pr.pt.curvature_1_m;
+    out->at_end = pr.at_end;
+    out->lookahead_m = 0.0;
+    if (vf < k->cfg.speed_min_m_s) {
+        out->held = 1;
+        out->unconstrained = 1;
+        double plan[1] = {k->prev_cmd};
+        predict_horizon(k, in->t_s, k->cfg.speed_min_m_s, plan, 1);
+        out->horizon = k->hz;
+        return DBW_OK;
+    }
+    ctl_pmpc_input pi;
+    pi.path = k->path;
+    pi.s_m = pr.pt.s_m;
+    pi.lateral_m = pr.lateral_m;
+    pi.heading_err_rad = out->heading_err_rad;
+    pi.vf_m_s = vf;
+    pi.has_steer_measured = in->has_steer_measured;
+    pi.steer_measured_rad = in->steer_measured_rad;
+    ctl_pmpc_output &po = k->pout;
+    st = ctl_pmpc_step(k->pmpc, &pi, &po, err);
+    out->qp = po.qp;
+    out->flops = po.flops;
+    if (st != DBW_OK) {
+        out->horizon = k->hz;
+        return st;
+    }
+    const double T = po.sample_s;
+    out->lookahead_m = vf * T * po.n_plan; // the horizon's length
+    out->unconstrained = po.qp.unconstrained_feasible;
+    ctl_kin_horizon &h = k->hz;
+    h.valid = 1;
+    h.t_s = in->t_s;
+    h.vf_m_s = vf;
+    h.kin_sample_s = T;
+    h.n = po.n_plan;
+    ctl_pose s = {0.0, 0.0, 0.0};
+    const double da0 = in->has_steer_measured ? in->steer_measured_rad : po.steer_act_rad[0];
+    constexpr int kSub = 4;
+    const double hs = T / kSub;
+    for (int j = 0; j < po.n_plan; j++) {
+        h.steer_rad[j] = po.steer_plan_rad[j];
+        for (int i = 0; i < kSub; i++) {
+            double tau = j * T + (i + 0.5) * hs - po.delay_s; // time into the plan
+            double da = da0;
+            if (tau >= 0.0) {
+                int idx = (int)std::floor(tau / T);
+                da = po.steer_act_rad[idx < po.n_plan ? idx : po.n_plan - 1];
+            }
+            ctl_kin_step(&k->vp, &s, vf, da, hs, &s);
+        }
+        h.yL_m[j] = s.y_m;
+        h.theta_rad[j] = s.theta_rad;
+    }
+    const double cmd = po.steer_rad;
+    out->steer_cmd_rad = cmd;
+    out->steer_step_rad = cmd - k->prev_cmd;
+    k->prev_cmd = cmd;
+    out->horizon = h;
+    return DBW_OK;
+}
+
 dbw_status_t ctl_kin_stage_step(ctl_kin_stage *k, const ctl_kin_input *in, ctl_kin_output *out,
                                 dbw_error *err)
 {
@@ -377,6 +483,9 @@ dbw_status_t ctl_kin_stage_step(ctl_kin_stage *k, const ctl_kin_input *in, ctl_k
     out->needs_redesign = 0;
     out->flops = 0;
     std::memset(&out->qp, 0, sizeof out->qp);
+
+    if (k->pmpc)
+        return mpc_step(k, in, out, err);
 
     // Reference generation at the speed the controller predicts with (at
     // least speed_min so the points are spread even when crawling).

@@ -22,7 +22,7 @@ static const struct dbw_cfg_enum_name path_names[] = {{"rounded_rect", DBW_SIM_P
                                                       {"csv", DBW_SIM_PATH_CSV},
                                                       {NULL, 0}};
 static const struct dbw_cfg_enum_name ctl_names[] = {
-    {"lgpc", CTL_LOOP_LGPC}, {"essp", CTL_LOOP_ESSP}, {NULL, 0}};
+    {"lgpc", CTL_LOOP_LGPC}, {"essp", CTL_LOOP_ESSP}, {"mpc", CTL_LOOP_MPC}, {NULL, 0}};
 
 #define KD(f, sec, k, lo, hi, def, doc) DBW_CFG_KEY_DOUBLE(S, f, sec, k, lo, hi, def, doc)
 #define KI(f, sec, k, lo, hi, def, doc) DBW_CFG_KEY_INT(S, f, sec, k, lo, hi, def, doc)
@@ -78,7 +78,7 @@ static const struct dbw_cfg_key keys[] = {
     KD(setpoint_m_s, "speed", "setpoint_m_s", 0, 60, NULL, "speed setpoint vf, m/s"),
 
     DBW_CFG_KEY_ENUM(S, controller, "control", "controller", ctl_names, "lgpc",
-                     "kinematic controller: lgpc | essp"),
+                     "kinematic controller: lgpc | essp | mpc"),
     KB(cascade, "control", "cascade", "false", "dynamic beta/yaw-rate GPC (tau8) on"),
     KB(constrained, "control", "constrained", "true", "exact QP with the steering limits"),
     KB(delay_comp, "control", "delay_comp", "false", "steering delay/lag compensation (lgpc)"),
@@ -111,6 +111,20 @@ static const struct dbw_cfg_key keys[] = {
     KD(e_q_y, "essp", "q_y", 0, 1e6, "1", "Qa weight of y~"),
     KD(e_q_theta, "essp", "q_theta", 0, 1e6, "1", "Qa weight of theta~"),
     KD(e_r, "essp", "r", 1e-6, 1e8, "10", "Ra weight of u~^2"),
+
+    KI(p_n2, "mpc", "n2", 1, CTL_HORIZON_MAX, "40", "prediction steps"),
+    KI(p_nu, "mpc", "nu", 1, CTL_HORIZON_MAX, "20", "free moves (u held after), <= n2"),
+    KD(p_sample_s, "mpc", "sample_s", 0.001, 1, "0.1",
+       "model sample T (minimum), >= kin_period_s, s"),
+    KD(p_horizon_m, "mpc", "horizon_m", 0, 1000, "0",
+       "> 0: T stretched to max(sample_s, horizon_m / (n2 v)), m"),
+    KD(p_q_y, "mpc", "q_y", 0, 1e6, "1", "weight of e_y^2, 1/m^2"),
+    KD(p_q_psi, "mpc", "q_psi", 0, 1e6, "1", "weight of (e_psi + delta_ff)^2, 1/rad^2"),
+    KD(p_term_factor, "mpc", "term_factor", 1, 1e6, "1", "last step's weights times this"),
+    KD(p_r_ff, "mpc", "r_ff", 0, 1e8, "0.1", "weight of (u - delta_ff)^2"),
+    KD(p_r_du, "mpc", "r_du", 1e-9, 1e8, "10", "weight of command increments^2"),
+    KI(p_iterations, "mpc", "iterations", 1, 5, "1", "linearisations per sample"),
+    KB(p_drive_model, "mpc", "drive_model", "true", "steering delay and lag in the model"),
 
     KI(d_n2_beta, "dynamic", "n2_beta", 1, CTL_HORIZON_MAX, "10", "N2beta"),
     KI(d_n2_yaw, "dynamic", "n2_yaw", 1, CTL_HORIZON_MAX, "10", "N2 yaw rate"),
@@ -197,6 +211,17 @@ static dbw_status_t scenario_check(const void *cfg, struct dbw_error *err)
                              s->e_n2);
     if (s->q_y == 0 && s->q_theta == 0)
         return dbw_error_set(err, DBW_E_RANGE, "[lgpc] q_y and q_theta are both 0");
+    if (s->p_nu > s->p_n2)
+        return dbw_error_set(err, DBW_E_RANGE, "[mpc] nu = %d must be <= n2 = %d", s->p_nu,
+                             s->p_n2);
+    if (s->controller == CTL_LOOP_MPC && s->p_sample_s < s->kin_period_s)
+        return dbw_error_set(err, DBW_E_RANGE,
+                             "[mpc] sample_s = %g must be >= [control] kin_period_s = %g",
+                             s->p_sample_s, s->kin_period_s);
+    if (s->delay_comp && s->controller == CTL_LOOP_MPC)
+        return dbw_error_set(err, DBW_E_RANGE,
+                             "[control] delay_comp = true is for controller = lgpc (mpc models "
+                             "the drive itself: [mpc] drive_model)");
     if (s->delay_comp && s->controller == CTL_LOOP_ESSP)
         return dbw_error_set(err, DBW_E_RANGE,
                              "[control] delay_comp = true needs controller = lgpc (E-SSPC has "
@@ -419,6 +444,17 @@ static void build_loop_config(const S *sc, const struct ctl_vehicle_params *vp,
     lc->essp.q_y = sc->e_q_y;
     lc->essp.q_theta = sc->e_q_theta;
     lc->essp.r = sc->e_r;
+    lc->pmpc.n2 = sc->p_n2;
+    lc->pmpc.nu = sc->p_nu;
+    lc->pmpc.sample_s = sc->p_sample_s;
+    lc->pmpc.horizon_m = sc->p_horizon_m;
+    lc->pmpc.q_y = sc->p_q_y;
+    lc->pmpc.q_psi = sc->p_q_psi;
+    lc->pmpc.term_factor = sc->p_term_factor;
+    lc->pmpc.r_ff = sc->p_r_ff;
+    lc->pmpc.r_du = sc->p_r_du;
+    lc->pmpc.iterations = sc->p_iterations;
+    lc->pmpc.drive_model = sc->p_drive_model;
     ctl_dyn_config_default(&lc->dyn, vp, sc->dyn_sample_s > 0 ? sc->dyn_sample_s : sc->dyn_period_s);
     lc->dyn.n2_beta = sc->d_n2_beta;
     lc->dyn.n2_yaw = sc->d_n2_yaw;
@@ -549,7 +585,9 @@ dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct db
         return dbw_error_set(err, DBW_E_INVALID_ARG, "dbw_sim_run: NULL argument");
     memset(m, 0, sizeof *m);
     snprintf(m->name, sizeof m->name, "%s", sc->name);
-    m->controller = sc->controller == CTL_LOOP_ESSP ? "essp" : "lgpc";
+    m->controller = sc->controller == CTL_LOOP_ESSP  ? "essp"
+                    : sc->controller == CTL_LOOP_MPC ? "mpc"
+                                                     : "lgpc";
     m->plant = sc->plant == CTL_PLANT_KINEMATIC ? "kinematic" : "dynamic";
     m->cascade = sc->cascade;
     m->constrained = sc->constrained;

@@ -97,6 +97,10 @@ struct dbw_sim_scenario {
     /* [essp] */
     int e_n2, e_nu;
     double e_q_x, e_q_y, e_q_theta, e_r;
+    /* [mpc] */
+    int p_n2, p_nu, p_iterations;
+    bool p_drive_model;
+    double p_sample_s, p_horizon_m, p_q_y, p_q_psi, p_term_factor, p_r_ff, p_r_du;
     /* [dynamic] */
     int d_n2_beta, d_n2_yaw, d_nu, d_grid_n;
     double d_q_beta, d_q_yaw, d_r, d_speed_min_m_s, d_speed_max_m_s;
@@ -113,7 +117,7 @@ struct dbw_sim_scenario {
 
 struct dbw_sim_metrics {
     char name[DBW_SIM_NAME_MAX];
-    const char *controller;    /* "lgpc" | "essp" */
+    const char *controller;    /* "lgpc" | "essp" | "mpc" */
     const char *plant;         /* "kinematic" | "dynamic" */
     int cascade, constrained, delay_comp;
     double speed_m_s;          /* mean measured speed */
