@@ -294,7 +294,7 @@ void ctl_pmpc_config_default(ctl_pmpc_config *cfg, const ctl_vehicle_params *vp,
     cfg->q_psi = 1.0;
     cfg->term_factor = 1.0;
     cfg->r_ff = 0.1;
-    cfg->r_du = 10.0;
+    cfg->r_du = 100.0;
     cfg->iterations = 1;
     cfg->drive_model = 1;
     cfg->length_m = vp ? vp->kin_length_m : 1.6;

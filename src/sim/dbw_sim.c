@@ -122,7 +122,7 @@ static const struct dbw_cfg_key keys[] = {
     KD(p_q_psi, "mpc", "q_psi", 0, 1e6, "1", "weight of (e_psi + delta_ff)^2, 1/rad^2"),
     KD(p_term_factor, "mpc", "term_factor", 1, 1e6, "1", "last step's weights times this"),
     KD(p_r_ff, "mpc", "r_ff", 0, 1e8, "0.1", "weight of (u - delta_ff)^2"),
-    KD(p_r_du, "mpc", "r_du", 1e-9, 1e8, "10", "weight of command increments^2"),
+    KD(p_r_du, "mpc", "r_du", 1e-9, 1e8, "100", "weight of command increments^2"),
     KI(p_iterations, "mpc", "iterations", 1, 5, "1", "linearisations per sample"),
     KB(p_drive_model, "mpc", "drive_model", "true", "steering delay and lag in the model"),
 
