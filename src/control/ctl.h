@@ -595,6 +595,9 @@ struct ctl_pmpc_config {
     double r_du;                 /* weight of the command increments, > 0 */
     int iterations;              /* linearisations per step, 1 .. 5 */
     int drive_model;             /* 1: delay and lag in the model; 0: u acts at once */
+    int rate_on_actual;          /* 1 (with drive_model): the rate limit bounds the modelled
+                                  * actual steering, |d_a(j+1) - d_a(j)| <= rate T, not the
+                                  * command's increments (the command may lead the lag) */
     /* vehicle and loop (ctl_pmpc_config_default fills them) */
     double length_m;             /* L (kin_length_m), > 0 */
     double steer_max_rad;        /* > 0 */

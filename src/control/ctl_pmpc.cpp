@@ -108,9 +108,12 @@ struct ctl_pmpc {
     double ubar[NMAX]{}, xbar[NMAX + 1][3]{}, sbar[NMAX + 1]{}, kap[NMAX]{}, uff[NMAX]{};
     double A[NMAX][9]{}, B[NMAX][3]{}, cv[NMAX][3]{};
     double S[3][NMAX]{};         /* d x_j / d du */
+    double S2h[NMAX + 1][NMAX]{}; /* d d_a(j) / d du per step (rate_on_actual) */
+    double f2h[NMAX + 1]{};       /* d_a(j) at du = 0 */
+    double Ad[ctl::MMAX * NMAX]{}; /* dense rows (rate_on_actual) */
     double f[3]{};
     MatN H, J0;
-    double g[NMAX]{}, lb[NMAX]{}, ub[NMAX]{}, lbA[NMAX]{}, ubA[NMAX]{}, du[NMAX]{};
+    double g[NMAX]{}, lb[NMAX]{}, ub[NMAX]{}, lbA[ctl::MMAX]{}, ubA[ctl::MMAX]{}, du[NMAX]{};
 };
 
 namespace {
@@ -205,6 +208,7 @@ dbw_status_t solve_qp(ctl_pmpc *c, double T, const double x0[3], ctl_qp_info *in
     c->f[0] = x0[0];
     c->f[1] = x0[1];
     c->f[2] = x0[2];
+    c->f2h[0] = x0[2];
     const double up = c->u_prev;
     for (int j = 0; j < n2; j++) {
         const double *A = c->A[j], *B = c->B[j];
@@ -221,6 +225,9 @@ dbw_status_t solve_qp(ctl_pmpc *c, double T, const double x0[3], ctl_qp_info *in
         c->f[0] = A[0] * f0 + A[1] * f1 + A[2] * f2 + B[0] * up + c->cv[j][0];
         c->f[1] = A[3] * f0 + A[4] * f1 + A[5] * f2 + B[1] * up + c->cv[j][1];
         c->f[2] = A[6] * f0 + A[7] * f1 + A[8] * f2 + B[2] * up + c->cv[j][2];
+        c->f2h[j + 1] = c->f[2];
+        for (int i = 0; i < nu; i++)
+            c->S2h[j + 1][i] = c->S[2][i];
         const double w = j == n2 - 1 ? g.term_factor : 1.0;
         const double qy = g.q_y * w, qp = g.q_psi * w;
         const double ey = c->f[0], ep = c->f[1] + c->uff[j];
@@ -257,6 +264,31 @@ dbw_status_t solve_qp(ctl_pmpc *c, double T, const double x0[3], ctl_qp_info *in
         c->lbA[i] = -g.steer_max_rad - up;
         c->ubA[i] = g.steer_max_rad - up;
     }
+    int m = nu;
+    ctl::Rows rows = ctl::Rows::Cumsum;
+    if (g.rate_on_actual && g.drive_model) {
+        /* the rate limit on the modelled actual steering: |d_a(j+1) - d_a(j)|
+         * <= rate T (rows nu .. nu + n2 - 1); the command moves freely
+         * within |du| <= 2 steer_max (the box must be finite and two-sided) */
+        rows = ctl::Rows::Dense;
+        m = nu + n2;
+        for (int i = 0; i < nu; i++) {
+            c->lb[i] = -2.0 * g.steer_max_rad;
+            c->ub[i] = 2.0 * g.steer_max_rad;
+            double *row = c->Ad + (size_t)i * (size_t)nu;
+            for (int b = 0; b < nu; b++)
+                row[b] = b <= i ? 1.0 : 0.0;
+        }
+        for (int j = 0; j < n2; j++) {
+            double *row = c->Ad + (size_t)(nu + j) * (size_t)nu;
+            for (int b = 0; b < nu; b++)
+                row[b] = c->S2h[j + 1][b] - c->S2h[j][b];
+            const double f = c->f2h[j + 1] - c->f2h[j];
+            c->lbA[nu + j] = -step - f;
+            c->ubA[nu + j] = step - f;
+        }
+        *fl += (uint64_t)n2 * (uint64_t)nu;
+    }
     if (!ctl::qp_factor(c->H, nu, c->J0, fl)) {
         info->status = DBW_E_NUMERIC;
         info->reason = CTL_QP_NOT_CONVEX;
@@ -267,8 +299,9 @@ dbw_status_t solve_qp(ctl_pmpc *c, double T, const double x0[3], ctl_qp_info *in
     q.g = c->g;
     q.lb = c->lb;
     q.ub = c->ub;
-    q.rows = ctl::Rows::Cumsum;
-    q.m = nu;
+    q.rows = rows;
+    q.m = m;
+    q.A = rows == ctl::Rows::Dense ? c->Ad : nullptr;
     q.lbA = c->lbA;
     q.ubA = c->ubA;
     c->qp.set_max_iter(g.qp_max_iter);
@@ -286,17 +319,18 @@ void ctl_pmpc_config_default(ctl_pmpc_config *cfg, const ctl_vehicle_params *vp,
     if (!cfg)
         return;
     std::memset(cfg, 0, sizeof *cfg);
-    cfg->n2 = 40;
-    cfg->nu = 20;
+    cfg->n2 = 50;
+    cfg->nu = 25;
     cfg->sample_s = 0.1;
     cfg->horizon_m = 0.0;
     cfg->q_y = 1.0;
-    cfg->q_psi = 1.0;
+    cfg->q_psi = 2.0;
     cfg->term_factor = 1.0;
-    cfg->r_ff = 0.1;
-    cfg->r_du = 100.0;
+    cfg->r_ff = 0.3;
+    cfg->r_du = 200.0;
     cfg->iterations = 1;
     cfg->drive_model = 1;
+    cfg->rate_on_actual = 1;
     cfg->length_m = vp ? vp->kin_length_m : 1.6;
     cfg->steer_max_rad = vp ? vp->steer_max_rad : 0.5;
     cfg->steer_rate_max_rad_s = vp ? vp->steer_rate_max_rad_s : 0.4;
@@ -359,6 +393,9 @@ dbw_status_t ctl_pmpc_config_check(const ctl_pmpc_config *c, dbw_error *err)
         return dbw_error_set(err, DBW_E_RANGE,
                              "pmpc: steer_delay_s = %g outside [0, CTL_DELAY_MAX = %d periods]",
                              c->steer_delay_s, CTL_DELAY_MAX);
+    if (c->rate_on_actual != 0 && c->rate_on_actual != 1)
+        return dbw_error_set(err, DBW_E_RANGE, "pmpc: rate_on_actual = %d must be 0 or 1",
+                             c->rate_on_actual);
     if (c->qp_max_iter < 0)
         return dbw_error_set(err, DBW_E_RANGE, "pmpc: qp_max_iter = %d must be >= 0",
                              c->qp_max_iter);

@@ -112,19 +112,21 @@ static const struct dbw_cfg_key keys[] = {
     KD(e_q_theta, "essp", "q_theta", 0, 1e6, "1", "Qa weight of theta~"),
     KD(e_r, "essp", "r", 1e-6, 1e8, "10", "Ra weight of u~^2"),
 
-    KI(p_n2, "mpc", "n2", 1, CTL_HORIZON_MAX, "40", "prediction steps"),
-    KI(p_nu, "mpc", "nu", 1, CTL_HORIZON_MAX, "20", "free moves (u held after), <= n2"),
+    KI(p_n2, "mpc", "n2", 1, CTL_HORIZON_MAX, "50", "prediction steps"),
+    KI(p_nu, "mpc", "nu", 1, CTL_HORIZON_MAX, "25", "free moves (u held after), <= n2"),
     KD(p_sample_s, "mpc", "sample_s", 0.001, 1, "0.1",
        "model sample T (minimum), >= kin_period_s, s"),
     KD(p_horizon_m, "mpc", "horizon_m", 0, 1000, "0",
        "> 0: T stretched to max(sample_s, horizon_m / (n2 v)), m"),
     KD(p_q_y, "mpc", "q_y", 0, 1e6, "1", "weight of e_y^2, 1/m^2"),
-    KD(p_q_psi, "mpc", "q_psi", 0, 1e6, "1", "weight of (e_psi + delta_ff)^2, 1/rad^2"),
+    KD(p_q_psi, "mpc", "q_psi", 0, 1e6, "2", "weight of (e_psi + delta_ff)^2, 1/rad^2"),
     KD(p_term_factor, "mpc", "term_factor", 1, 1e6, "1", "last step's weights times this"),
-    KD(p_r_ff, "mpc", "r_ff", 0, 1e8, "0.1", "weight of (u - delta_ff)^2"),
-    KD(p_r_du, "mpc", "r_du", 1e-9, 1e8, "100", "weight of command increments^2"),
+    KD(p_r_ff, "mpc", "r_ff", 0, 1e8, "0.3", "weight of (u - delta_ff)^2"),
+    KD(p_r_du, "mpc", "r_du", 1e-9, 1e8, "200", "weight of command increments^2"),
     KI(p_iterations, "mpc", "iterations", 1, 5, "1", "linearisations per sample"),
     KB(p_drive_model, "mpc", "drive_model", "true", "steering delay and lag in the model"),
+    KB(p_rate_on_actual, "mpc", "rate_on_actual", "true",
+       "rate limit on the modelled actual steering, not on the command"),
 
     KI(d_n2_beta, "dynamic", "n2_beta", 1, CTL_HORIZON_MAX, "10", "N2beta"),
     KI(d_n2_yaw, "dynamic", "n2_yaw", 1, CTL_HORIZON_MAX, "10", "N2 yaw rate"),
@@ -455,6 +457,7 @@ static void build_loop_config(const S *sc, const struct ctl_vehicle_params *vp,
     lc->pmpc.r_du = sc->p_r_du;
     lc->pmpc.iterations = sc->p_iterations;
     lc->pmpc.drive_model = sc->p_drive_model;
+    lc->pmpc.rate_on_actual = sc->p_rate_on_actual;
     ctl_dyn_config_default(&lc->dyn, vp, sc->dyn_sample_s > 0 ? sc->dyn_sample_s : sc->dyn_period_s);
     lc->dyn.n2_beta = sc->d_n2_beta;
     lc->dyn.n2_yaw = sc->d_n2_yaw;

@@ -99,7 +99,7 @@ struct dbw_sim_scenario {
     double e_q_x, e_q_y, e_q_theta, e_r;
     /* [mpc] */
     int p_n2, p_nu, p_iterations;
-    bool p_drive_model;
+    bool p_drive_model, p_rate_on_actual;
     double p_sample_s, p_horizon_m, p_q_y, p_q_psi, p_term_factor, p_r_ff, p_r_du;
     /* [dynamic] */
     int d_n2_beta, d_n2_yaw, d_nu, d_grid_n;
