@@ -569,8 +569,8 @@ dbw_status_t ctl_essp_step(struct ctl_essp *e, const struct ctl_essp_input *in,
  * steer_delay_s, through the first-order lag steer_lag_s (d_a' = (u - d_a) /
  * lag). Each step: the state is predicted over the delay from the measured
  * (or modelled) actual steering through the commands already sent; the model
- * is discretised at sample T (Euler on e_y, e_psi with the interval's mean
- * steering, exact lag) and linearised about a nominal trajectory (the
+ * is discretised at sample T (midpoint rule on e_y, e_psi, exact lag,
+ * ctl_pmpc_model_step) and linearised about a nominal trajectory (the
  * previous plan shifted, rolled out through the nonlinear model), kappa(s)
  * taken from the path at the nominal s; iterations > 1 re-linearises about
  * the new plan (sequential QP). Reference: e_y = 0, e_psi = -delta_ff with

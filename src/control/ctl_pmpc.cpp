@@ -25,12 +25,16 @@ constexpr double kSubstep_s = 0.01; /* integration step of the delay prediction 
 
 bool fin(double v) { return std::isfinite(v); }
 
-/* The model of one interval of length T at speed v, curvature kappa: state
- * x = [e_y, e_psi, d_a], command u, returns s' * T in *ds. Mean steering
- * over the interval: the exact mean of the first-order lag,
- * d_mean = u + (d_a - u) beta, beta = (lag / T)(1 - a), a = exp(-T / lag). */
+/* The model of one interval of length T at speed v, curvature kappa held:
+ * state x = [e_y, e_psi, d_a], command u (acting over the whole interval).
+ * The steering follows the exact first-order lag, d_a(t) = u + (d_a - u)
+ * exp(-t / lag); e_y, e_psi by the midpoint rule (RK2) with the steering at
+ * the start and at the middle of the interval. *ds receives the arc length
+ * travelled by the projection. */
 struct Disc {
-    double a = 0.0, beta = 0.0; /* lag pole and mean weight */
+    double a = 0.0;      /* lag pole exp(-T / lag) (0: no lag) */
+    double a_half = 0.0; /* exp(-T / (2 lag)) */
+    double beta = 0.0;   /* weight of d_a in the interval's mean steering */
 };
 
 Disc disc_of(double lag_s, double T, int drive_model)
@@ -38,48 +42,69 @@ Disc disc_of(double lag_s, double T, int drive_model)
     Disc d;
     if (drive_model && lag_s > 0.0) {
         d.a = std::exp(-T / lag_s);
+        d.a_half = std::exp(-0.5 * T / lag_s);
         d.beta = lag_s / T * (1.0 - d.a);
     }
     return d;
 }
 
+/* continuous path-frame kinematics: [e_y', e_psi', s'] */
+inline void deriv(double L, double v, double kap, double ey, double ep, double d, double *dy,
+                  double *dp, double *dsdt)
+{
+    double D = 1.0 - kap * ey;
+    if (D < kDmin)
+        D = kDmin;
+    const double phi = ep + d;
+    const double sd = v * std::cos(phi) / D;
+    *dy = v * std::sin(phi);
+    *dp = v * std::sin(d) / L - kap * sd;
+    *dsdt = sd;
+}
+
 void f_step(const Disc &dc, double L, double v, double kap, double T, const double x[3], double u,
             double out[3], double *ds)
 {
-    const double dm = u + (x[2] - u) * dc.beta;
-    const double phi = x[1] + dm;
-    double D = 1.0 - kap * x[0];
-    if (D < kDmin)
-        D = kDmin;
-    const double sp = std::sin(phi), cp = std::cos(phi);
-    out[0] = x[0] + T * v * sp;
-    out[1] = x[1] + T * v * (std::sin(dm) / L - kap * cp / D);
+    const double d0 = dc.a > 0.0 ? x[2] : u;
+    const double dmid = u + (x[2] - u) * dc.a_half;
+    double k1y, k1p, k1s, k2y, k2p, k2s;
+    deriv(L, v, kap, x[0], x[1], d0, &k1y, &k1p, &k1s);
+    deriv(L, v, kap, x[0] + 0.5 * T * k1y, x[1] + 0.5 * T * k1p, dmid, &k2y, &k2p, &k2s);
+    out[0] = x[0] + T * k2y;
+    out[1] = x[1] + T * k2p;
     out[2] = dc.a * x[2] + (1.0 - dc.a) * u;
     if (ds)
-        *ds = T * v * cp / D;
+        *ds = T * k2s;
 }
 
-/* Jacobians of f_step at (x, u): A (3x3 row-major), B (3). */
+/* Jacobians of f_step at (x, u) by central differences: A (3x3 row-major),
+ * B (3). The d_a row is exact (linear). */
 void f_jac(const Disc &dc, double L, double v, double kap, double T, const double x[3], double u,
            double A[9], double B[3])
 {
-    const double c1 = dc.beta, c2 = 1.0 - dc.beta;
-    const double dm = u + (x[2] - u) * dc.beta;
-    const double phi = x[1] + dm;
-    double D = 1.0 - kap * x[0];
-    const bool clamped = D < kDmin;
-    if (clamped)
-        D = kDmin;
-    const double sp = std::sin(phi), cp = std::cos(phi), cd = std::cos(dm);
-    const double Tv = T * v;
-    A[0] = 1.0;
-    A[1] = Tv * cp;
-    A[2] = Tv * cp * c1;
-    B[0] = Tv * cp * c2;
-    A[3] = clamped ? 0.0 : -Tv * kap * kap * cp / (D * D);
-    A[4] = 1.0 + Tv * kap * sp / D;
-    A[5] = Tv * (cd / L + kap * sp / D) * c1;
-    B[1] = Tv * (cd / L + kap * sp / D) * c2;
+    constexpr double h = 1e-6;
+    double xp[3], xm[3], fp[3], fm[3];
+    for (int c = 0; c < 4; c++) {
+        double up = u, um = u;
+        for (int r = 0; r < 3; r++)
+            xp[r] = xm[r] = x[r];
+        if (c < 3) {
+            xp[c] += h;
+            xm[c] -= h;
+        } else {
+            up += h;
+            um -= h;
+        }
+        f_step(dc, L, v, kap, T, xp, up, fp, nullptr);
+        f_step(dc, L, v, kap, T, xm, um, fm, nullptr);
+        for (int r = 0; r < 2; r++) {
+            const double dv = (fp[r] - fm[r]) / (2.0 * h);
+            if (c < 3)
+                A[3 * r + c] = dv;
+            else
+                B[r] = dv;
+        }
+    }
     A[6] = 0.0;
     A[7] = 0.0;
     A[8] = dc.a;
@@ -189,7 +214,7 @@ void linearise(ctl_pmpc *c, const ctl_path *path, double v, double T, const Disc
                           c->B[j][r] * c->ubar[j];
         }
     }
-    *fl += (uint64_t)n2 * 110u;
+    *fl += (uint64_t)n2 * 330u; /* 9 model steps of ~35 operations each */
 }
 
 /* Condense and solve the QP for the current linearisation. x0 = the state at
