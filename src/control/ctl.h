@@ -647,6 +647,7 @@ struct ctl_pmpc_output {
     double e_y_m[CTL_HORIZON_MAX];          /* predicted e_y at the end of step j (linear model) */
     double e_psi_rad[CTL_HORIZON_MAX];      /* predicted e_psi at the end of step j */
     double delay_s;                         /* the prediction starts this long after now */
+    double steer_act0_rad;                  /* modelled actual steering then (start of the plan) */
     struct ctl_qp_info qp;                  /* the last iteration's QP */
     int iterations;                         /* linearisations done */
     uint64_t flops;

@@ -572,6 +572,7 @@ dbw_status_t ctl_pmpc_step(ctl_pmpc *c, const ctl_pmpc_input *in, ctl_pmpc_outpu
     out->sample_s = T;
     out->n_plan = g.n2;
     out->delay_s = g.drive_model ? g.steer_delay_s : 0.0;
+    out->steer_act0_rad = x0[2];
 
     /* commit: the modelled actual steering one period on, the command ring, the plan */
     if (g.drive_model) {
