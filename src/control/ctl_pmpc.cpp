@@ -235,6 +235,11 @@ dbw_status_t solve_qp(ctl_pmpc *c, double T, const double x0[3], ctl_qp_info *in
     c->f[2] = x0[2];
     c->f2h[0] = x0[2];
     const double up = c->u_prev;
+    /* weights per unit time: the configured ones hold at T = sample_s; a
+     * stretched T (horizon_m) scales the state and feedforward terms by
+     * T / sample_s and the increments' by sample_s / T (a cost on the rate) */
+    const double ts = T / g.sample_s;
+    const double rff = g.r_ff * ts, rdu = g.r_du / ts;
     for (int j = 0; j < n2; j++) {
         const double *A = c->A[j], *B = c->B[j];
         const int jj = j < nu ? j : nu - 1;
@@ -254,7 +259,7 @@ dbw_status_t solve_qp(ctl_pmpc *c, double T, const double x0[3], ctl_qp_info *in
         for (int i = 0; i < nu; i++)
             c->S2h[j + 1][i] = c->S[2][i];
         const double w = j == n2 - 1 ? g.term_factor : 1.0;
-        const double qy = g.q_y * w, qp = g.q_psi * w;
+        const double qy = g.q_y * w * ts, qp = g.q_psi * w * ts;
         const double ey = c->f[0], ep = c->f[1] + c->uff[j];
         for (int a = 0; a < nu; a++) {
             const double sa0 = c->S[0][a], sa1 = c->S[1][a];
@@ -264,18 +269,18 @@ dbw_status_t solve_qp(ctl_pmpc *c, double T, const double x0[3], ctl_qp_info *in
                 col[b] += qy * sa0 * c->S[0][b] + qp * sa1 * c->S[1][b];
         }
         /* r_ff (u_j - uff_j)^2, u_j = up + sum_{i <= jj} du_i */
-        if (g.r_ff > 0.0) {
+        if (rff > 0.0) {
             const double e = up - c->uff[j];
             for (int a = 0; a <= jj; a++) {
-                c->g[a] += g.r_ff * e;
+                c->g[a] += rff * e;
                 double *col = Hd + (size_t)a * (size_t)nu;
                 for (int b = a; b <= jj; b++)
-                    col[b] += g.r_ff;
+                    col[b] += rff;
             }
         }
     }
     for (int a = 0; a < nu; a++) {
-        Hd[(size_t)a * (size_t)nu + (size_t)a] += g.r_du;
+        Hd[(size_t)a * (size_t)nu + (size_t)a] += rdu;
         for (int b = a + 1; b < nu; b++) /* mirror the lower triangle into the upper */
             Hd[(size_t)b * (size_t)nu + (size_t)a] = Hd[(size_t)a * (size_t)nu + (size_t)b];
     }
@@ -349,7 +354,7 @@ void ctl_pmpc_config_default(ctl_pmpc_config *cfg, const ctl_vehicle_params *vp,
     cfg->sample_s = 0.1;
     cfg->horizon_m = 0.0;
     cfg->q_y = 1.0;
-    cfg->q_psi = 2.0;
+    cfg->q_psi = 1.5;
     cfg->term_factor = 1.0;
     cfg->r_ff = 0.3;
     cfg->r_du = 200.0;

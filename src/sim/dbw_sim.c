@@ -119,7 +119,7 @@ static const struct dbw_cfg_key keys[] = {
     KD(p_horizon_m, "mpc", "horizon_m", 0, 1000, "0",
        "> 0: T stretched to max(sample_s, horizon_m / (n2 v)), m"),
     KD(p_q_y, "mpc", "q_y", 0, 1e6, "1", "weight of e_y^2, 1/m^2"),
-    KD(p_q_psi, "mpc", "q_psi", 0, 1e6, "2", "weight of (e_psi + delta_ff)^2, 1/rad^2"),
+    KD(p_q_psi, "mpc", "q_psi", 0, 1e6, "1.5", "weight of (e_psi + delta_ff)^2, 1/rad^2"),
     KD(p_term_factor, "mpc", "term_factor", 1, 1e6, "1", "last step's weights times this"),
     KD(p_r_ff, "mpc", "r_ff", 0, 1e8, "0.3", "weight of (u - delta_ff)^2"),
     KD(p_r_du, "mpc", "r_du", 1e-9, 1e8, "200", "weight of command increments^2"),
