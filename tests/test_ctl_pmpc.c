@@ -357,7 +357,7 @@ static void drive_limits_hold_in_closed_loop_on_a_hairpin_from_a_large_offset(vo
         struct ctl_pmpc_config cfg = base_config(0.05);
         cfg.rate_on_actual = mode;
         struct ctl_pose p0 = {0.0, -3.0, 0.4};
-        struct loop_stats s = run_loop(&cfg, path, CTL_PLANT_DYNAMIC, p0, 2.77, 13.0); /* 41 m path */
+        struct loop_stats s = run_loop(&cfg, path, CTL_PLANT_DYNAMIC, p0, 2.77, 12.0); /* from s = 5 m on a 41 m path: 3 m before its end */
         print_message("# rate_on_actual %d: max |u| %.4f, max command step %.4f rad per 50 ms, max "
                       "planned actual rate %.4f rad/s, max |actual| %.4f, final |e| %.3f m\n",
                       mode, s.max_abs_cmd, s.max_cmd_step, s.max_plan_act_rate, s.max_abs_act,
