@@ -418,6 +418,37 @@ static void large_initial_errors_converge_without_oscillation(void **state)
     ctl_path_destroy(path);
 }
 
+static void plan_keeps_the_lateral_acceleration_bound_at_speed(void **state)
+{
+    (void)state;
+    struct ctl_path *path = straight_path(-10, 400);
+    struct ctl_pmpc_config cfg = base_config(0.05);
+    cfg.steer_rate_max_rad_s = 2.0; /* a fast drive: the |u| bound is the one that binds */
+    cfg.steer_lag_s = 0.0;
+    cfg.steer_delay_s = 0.0;
+    struct ctl_pmpc *c = NULL;
+    assert_int_equal(ctl_pmpc_create(&cfg, &c, NULL), DBW_OK);
+    const double v = 15.0, bound = asin(cfg.lat_accel_max_m_s2 * cfg.length_m / (v * v));
+    /* 5 m off: the unconstrained plan would steer hard */
+    struct ctl_pmpc_input in = {path, 10.0, -5.0, 0.0, v, 1, 0.0};
+    struct ctl_pmpc_output out;
+    double worst = 0.0;
+    for (int i = 0; i < 20; i++) {
+        assert_int_equal(ctl_pmpc_step(c, &in, &out, NULL), DBW_OK);
+        for (int j = 0; j < out.n_plan; j++)
+            worst = fmax(worst, fabs(out.steer_plan_rad[j]));
+        in.steer_measured_rad = out.steer_rad;
+    }
+    print_message("# 15 m/s: max |u| in the plans %.5f rad, bound asin(%g L / v^2) = %.5f rad\n", worst,
+                  cfg.lat_accel_max_m_s2, bound);
+    assert_true(worst <= bound + 1e-9);
+    assert_true(worst > 0.9 * bound); /* and it is the binding one */
+    /* at the Mini-Baja's 2.77 m/s the bound is above steer_max_rad: inactive */
+    assert_true(cfg.lat_accel_max_m_s2 * cfg.length_m / (2.77 * 2.77) > sin(cfg.steer_max_rad));
+    ctl_pmpc_destroy(c);
+    ctl_path_destroy(path);
+}
+
 /* ---- refusals ----------------------------------------------------------------- */
 
 static void bad_config_is_refused_naming_the_field(void **state)
@@ -429,7 +460,7 @@ static void bad_config_is_refused_naming_the_field(void **state)
     } cases[] = {
         {"n2", NULL}, {"nu", NULL}, {"sample_s", NULL}, {"q_y and q_psi", NULL},
         {"r_du", NULL}, {"iterations", NULL}, {"steer_delay_s", NULL}, {"term_factor", NULL},
-        {"horizon_m", NULL}, {"r_ff", NULL},
+        {"horizon_m", NULL}, {"r_ff", NULL}, {"lat_accel_max_m_s2", NULL},
     };
     for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
         struct ctl_pmpc_config c = base_config(0.05);
@@ -443,6 +474,7 @@ static void bad_config_is_refused_naming_the_field(void **state)
         case 6: c.steer_delay_s = 10.0; break;
         case 7: c.term_factor = 0.5; break;
         case 8: c.horizon_m = NAN; break;
+        case 10: c.lat_accel_max_m_s2 = -1; break;
         default: c.r_ff = -1; break;
         }
         struct dbw_error err;
@@ -588,6 +620,7 @@ int main(void)
         cmocka_unit_test(drive_limits_hold_in_closed_loop_on_a_hairpin_from_a_large_offset),
         cmocka_unit_test(curvature_feedforward_gives_sin_delta_equal_L_kappa_at_steady_state_on_a_circle),
         cmocka_unit_test(large_initial_errors_converge_without_oscillation),
+        cmocka_unit_test(plan_keeps_the_lateral_acceleration_bound_at_speed),
         cmocka_unit_test(bad_config_is_refused_naming_the_field),
         cmocka_unit_test(bad_input_is_refused_whole_and_leaves_the_state),
         cmocka_unit_test(step_and_the_stage_step_allocate_nothing),

@@ -578,7 +578,8 @@ dbw_status_t ctl_essp_step(struct ctl_essp *e, const struct ctl_essp_input *in,
  * circle). Cost over n2 steps (u held after nu moves):
  *   sum q_y e_y^2 + q_psi (e_psi + delta_ff)^2   (x term_factor at the last step)
  *   + r_ff (u - delta_ff)^2 + r_du (u(k+j) - u(k+j-1))^2
- * Constraints of the QP (ctl_qp): |u| <= steer_max_rad, |u(k) - u(k-1)| <=
+ * Constraints of the QP (ctl_qp): |u| <= min(steer_max_rad, asin(lat_accel_max_m_s2
+ * L / v^2)), |u(k) - u(k-1)| <=
  * steer_rate_max_rad_s * period_s (the real time between two commands),
  * |u(k+j) - u(k+j-1)| <= steer_rate_max_rad_s * T after. Horizon: T =
  * max(sample_s, horizon_m / (n2 v)) when horizon_m > 0 (a horizon of fixed
@@ -598,6 +599,8 @@ struct ctl_pmpc_config {
     int rate_on_actual;          /* 1 (with drive_model): the rate limit bounds the modelled
                                   * actual steering, |d_a(j+1) - d_a(j)| <= rate T, not the
                                   * command's increments (the command may lead the lag) */
+    double lat_accel_max_m_s2;   /* > 0: also |u| <= asin(lat_accel_max L / v^2), the lateral
+                                  * acceleration of model (1) (tire limit); 0: none */
     /* vehicle and loop (ctl_pmpc_config_default fills them) */
     double length_m;             /* L (kin_length_m), > 0 */
     double steer_max_rad;        /* > 0 */

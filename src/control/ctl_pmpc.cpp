@@ -219,8 +219,8 @@ void linearise(ctl_pmpc *c, const ctl_path *path, double v, double T, const Disc
 
 /* Condense and solve the QP for the current linearisation. x0 = the state at
  * the start of the horizon. Fills c->du. */
-dbw_status_t solve_qp(ctl_pmpc *c, double T, const double x0[3], ctl_qp_info *info, uint64_t *fl,
-                      dbw_error *err)
+dbw_status_t solve_qp(ctl_pmpc *c, double T, double v, const double x0[3], ctl_qp_info *info,
+                      uint64_t *fl, dbw_error *err)
 {
     const ctl_pmpc_config &g = c->cfg;
     const int n2 = g.n2, nu = g.nu;
@@ -288,11 +288,23 @@ dbw_status_t solve_qp(ctl_pmpc *c, double T, const double x0[3], ctl_qp_info *in
 
     const double step0 = g.steer_rate_max_rad_s * g.period_s;
     const double step = g.steer_rate_max_rad_s * T;
+    /* |u| bound: the drive's, and the lateral acceleration of model (1),
+     * v^2 sin(u) / L <= lat_accel_max (0: none); a command beyond it now
+     * (the speed grew) is brought back at the rate limit, never refused */
+    double smax = g.steer_max_rad;
+    if (g.lat_accel_max_m_s2 > 0.0) {
+        const double sa = g.lat_accel_max_m_s2 * g.length_m / (v * v);
+        if (sa < 1.0 && std::asin(sa) < smax)
+            smax = std::asin(sa);
+    }
+    double reach = std::fabs(up) < g.steer_max_rad ? std::fabs(up) : g.steer_max_rad;
     for (int i = 0; i < nu; i++) {
         c->lb[i] = -(i == 0 ? step0 : step);
         c->ub[i] = i == 0 ? step0 : step;
-        c->lbA[i] = -g.steer_max_rad - up;
-        c->ubA[i] = g.steer_max_rad - up;
+        reach -= i == 0 ? step0 : step;
+        const double bound = reach > smax ? reach : smax;
+        c->lbA[i] = -bound - up;
+        c->ubA[i] = bound - up;
     }
     int m = nu;
     ctl::Rows rows = ctl::Rows::Cumsum;
@@ -361,6 +373,7 @@ void ctl_pmpc_config_default(ctl_pmpc_config *cfg, const ctl_vehicle_params *vp,
     cfg->iterations = 1;
     cfg->drive_model = 1;
     cfg->rate_on_actual = 1;
+    cfg->lat_accel_max_m_s2 = 5.0;
     cfg->length_m = vp ? vp->kin_length_m : 1.6;
     cfg->steer_max_rad = vp ? vp->steer_max_rad : 0.5;
     cfg->steer_rate_max_rad_s = vp ? vp->steer_rate_max_rad_s : 0.4;
@@ -423,6 +436,10 @@ dbw_status_t ctl_pmpc_config_check(const ctl_pmpc_config *c, dbw_error *err)
         return dbw_error_set(err, DBW_E_RANGE,
                              "pmpc: steer_delay_s = %g outside [0, CTL_DELAY_MAX = %d periods]",
                              c->steer_delay_s, CTL_DELAY_MAX);
+    if (!fin(c->lat_accel_max_m_s2) || c->lat_accel_max_m_s2 < 0.0)
+        return dbw_error_set(err, DBW_E_RANGE,
+                             "pmpc: lat_accel_max_m_s2 = %g must be finite and >= 0 (0: none)",
+                             c->lat_accel_max_m_s2);
     if (c->rate_on_actual != 0 && c->rate_on_actual != 1)
         return dbw_error_set(err, DBW_E_RANGE, "pmpc: rate_on_actual = %d must be 0 or 1",
                              c->rate_on_actual);
@@ -533,7 +550,7 @@ dbw_status_t ctl_pmpc_step(ctl_pmpc *c, const ctl_pmpc_input *in, ctl_pmpc_outpu
     std::memset(&info, 0, sizeof info);
     for (int it = 0; it < g.iterations; it++) {
         linearise(c, in->path, v, T, dc, x0, z[3], &fl);
-        st = solve_qp(c, T, x0, &info, &fl, err);
+        st = solve_qp(c, T, v, x0, &info, &fl, err);
         out->iterations = it + 1;
         if (st != DBW_OK)
             break;

@@ -127,6 +127,8 @@ static const struct dbw_cfg_key keys[] = {
     KB(p_drive_model, "mpc", "drive_model", "true", "steering delay and lag in the model"),
     KB(p_rate_on_actual, "mpc", "rate_on_actual", "true",
        "rate limit on the modelled actual steering, not on the command"),
+    KD(p_lat_accel_max_m_s2, "mpc", "lat_accel_max_m_s2", 0, 100, "5",
+       "|u| <= asin(a L / v^2): lateral acceleration bound of the plan (0: none), m/s^2"),
 
     KI(d_n2_beta, "dynamic", "n2_beta", 1, CTL_HORIZON_MAX, "10", "N2beta"),
     KI(d_n2_yaw, "dynamic", "n2_yaw", 1, CTL_HORIZON_MAX, "10", "N2 yaw rate"),
@@ -458,6 +460,7 @@ static void build_loop_config(const S *sc, const struct ctl_vehicle_params *vp,
     lc->pmpc.iterations = sc->p_iterations;
     lc->pmpc.drive_model = sc->p_drive_model;
     lc->pmpc.rate_on_actual = sc->p_rate_on_actual;
+    lc->pmpc.lat_accel_max_m_s2 = sc->p_lat_accel_max_m_s2;
     ctl_dyn_config_default(&lc->dyn, vp, sc->dyn_sample_s > 0 ? sc->dyn_sample_s : sc->dyn_period_s);
     lc->dyn.n2_beta = sc->d_n2_beta;
     lc->dyn.n2_yaw = sc->d_n2_yaw;

@@ -100,7 +100,8 @@ struct dbw_sim_scenario {
     /* [mpc] */
     int p_n2, p_nu, p_iterations;
     bool p_drive_model, p_rate_on_actual;
-    double p_sample_s, p_horizon_m, p_q_y, p_q_psi, p_term_factor, p_r_ff, p_r_du;
+    double p_sample_s, p_horizon_m, p_q_y, p_q_psi, p_term_factor, p_r_ff, p_r_du,
+        p_lat_accel_max_m_s2;
     /* [dynamic] */
     int d_n2_beta, d_n2_yaw, d_nu, d_grid_n;
     double d_q_beta, d_q_yaw, d_r, d_speed_min_m_s, d_speed_max_m_s;
