@@ -8,6 +8,7 @@ const struct dbw_cfg_enum_name dbw_cfg_ctl_names[] = {
     {"essp", CTL_LOOP_ESSP},
     {"pure_pursuit", CTL_LOOP_PURE_PURSUIT},
     {"stanley", CTL_LOOP_STANLEY},
+    {"mpc", CTL_LOOP_MPC},
     {NULL, 0},
 };
 
@@ -77,6 +78,9 @@ dbw_status_t dbw_cfg_ctl_check(const struct dbw_cfg_ctl *c, struct dbw_error *er
     stanley_of(c, NULL, &s);
     if (ctl_stanley_check(&s, &e) != DBW_OK)
         return dbw_error_set(err, DBW_E_RANGE, "[stanley] %s", e.msg);
+    if (c->p_nu > c->p_n2)
+        return dbw_error_set(err, DBW_E_RANGE, "[mpc] nu = %d must be <= n2 = %d", c->p_nu,
+                             c->p_n2);
     return DBW_OK;
 }
 
@@ -114,6 +118,19 @@ void dbw_cfg_ctl_to_loop(const struct dbw_cfg_ctl *c, const struct ctl_vehicle_p
     lc->essp.r = c->e_r;
     pursuit_of(c, vp, &lc->pursuit);
     stanley_of(c, vp, &lc->stanley);
+    lc->pmpc.n2 = c->p_n2;
+    lc->pmpc.nu = c->p_nu;
+    lc->pmpc.sample_s = c->p_sample_s;
+    lc->pmpc.horizon_m = c->p_horizon_m;
+    lc->pmpc.q_y = c->p_q_y;
+    lc->pmpc.q_psi = c->p_q_psi;
+    lc->pmpc.term_factor = c->p_term_factor;
+    lc->pmpc.r_ff = c->p_r_ff;
+    lc->pmpc.r_du = c->p_r_du;
+    lc->pmpc.iterations = c->p_iterations;
+    lc->pmpc.drive_model = c->p_drive_model;
+    lc->pmpc.rate_on_actual = c->p_rate_on_actual;
+    lc->pmpc.lat_accel_max_m_s2 = c->p_lat_accel_max_m_s2;
     ctl_dyn_config_default(&lc->dyn, vp, c->dyn_sample_s > 0 ? c->dyn_sample_s : dyn_period_s);
     lc->dyn.n2_beta = c->d_n2_beta;
     lc->dyn.n2_yaw = c->d_n2_yaw;

@@ -10,7 +10,8 @@
  * add keys of its own to the same sections, e.g. dbw-sim's task periods or
  * the daemon's [control] traction), and call dbw_cfg_ctl_check(&cfg.m, err)
  * from the schema's check. Sections and keys (defaults = ctl_loop_config_default):
- *   [control]      controller (lgpc | essp | pure_pursuit | stanley) cascade
+ *   [control]      controller (lgpc | essp | pure_pursuit | stanley | mpc)
+ *                  cascade
  *                  constrained delay_comp kin_sample_s dyn_sample_s
  *                  redesign_tol_m_s speed_min_m_s
  *   [lookahead]    ld0_m k_lat ld_min_m ld_max_m         (LGPC / E-SSPC approach)
@@ -18,7 +19,9 @@
  *   [essp]         n2 nu q_x q_y q_theta r
  *   [dynamic]      n2_beta n2_yaw nu grid_n q_beta q_yaw r speed_min_m_s speed_max_m_s
  *   [pure_pursuit] k_v ld0_m ld_min_m ld_max_m
- *   [stanley]      k k_heading v0_m_s */
+ *   [stanley]      k k_heading v0_m_s
+ *   [mpc]          n2 nu sample_s horizon_m q_y q_psi term_factor r_ff r_du
+ *                  iterations drive_model rate_on_actual lat_accel_max_m_s2 */
 #ifndef DBW_CFG_CTL_H
 #define DBW_CFG_CTL_H
 
@@ -52,6 +55,11 @@ struct dbw_cfg_ctl {
     double pp_k_v_s, pp_ld0_m, pp_ld_min_m, pp_ld_max_m;
     /* [stanley] */
     double st_k, st_k_heading, st_v0_m_s;
+    /* [mpc] */
+    int p_n2, p_nu, p_iterations;
+    bool p_drive_model, p_rate_on_actual;
+    double p_sample_s, p_horizon_m, p_q_y, p_q_psi, p_term_factor, p_r_ff, p_r_du,
+        p_lat_accel_max_m_s2;
 };
 
 /* Names of the [control] controller key ({NULL, 0}-terminated). */
@@ -64,7 +72,7 @@ extern const struct dbw_cfg_enum_name dbw_cfg_ctl_names[];
 
 #define DBW_CFG_CTL_KEYS(T, m)                                                                 \
     DBW_CFG_KEY_ENUM(T, m.controller, "control", "controller", dbw_cfg_ctl_names, "lgpc",      \
-                     "kinematic controller: lgpc | essp | pure_pursuit | stanley"),            \
+                     "kinematic controller: lgpc | essp | pure_pursuit | stanley | mpc"),      \
     DBW_CFG_KEY_BOOL(T, m.cascade, "control", "cascade", "false",                             \
                      "dynamic beta/yaw-rate GPC (tau8) drives the steering"),                  \
     DBW_CFG_KEY_BOOL(T, m.constrained, "control", "constrained", "true",                      \
@@ -121,12 +129,37 @@ extern const struct dbw_cfg_enum_name dbw_cfg_ctl_names[];
     DBW_CFG_CTL_D_(T, m, st_k_heading, "stanley", "k_heading", 1e-6, 100, "1",                 \
                    "heading-error gain, -"),                                                   \
     DBW_CFG_CTL_D_(T, m, st_v0_m_s, "stanley", "v0_m_s", 0, 100, "0",                          \
-                   "softening speed of the cross-track term, m/s")
+                   "softening speed of the cross-track term, m/s"),                            \
+    DBW_CFG_CTL_I_(T, m, p_n2, "mpc", "n2", 1, CTL_HORIZON_MAX, "50", "prediction steps"),      \
+    DBW_CFG_CTL_I_(T, m, p_nu, "mpc", "nu", 1, CTL_HORIZON_MAX, "25",                           \
+                   "free moves (u held after), <= n2"),                                        \
+    DBW_CFG_CTL_D_(T, m, p_sample_s, "mpc", "sample_s", 0.001, 1, "0.1",                       \
+                   "model sample T (minimum), >= the tau1 period, s"),                         \
+    DBW_CFG_CTL_D_(T, m, p_horizon_m, "mpc", "horizon_m", 0, 1000, "0",                        \
+                   "> 0: T stretched to max(sample_s, horizon_m / (n2 v)), m"),                \
+    DBW_CFG_CTL_D_(T, m, p_q_y, "mpc", "q_y", 0, 1e6, "1", "weight of e_y^2, 1/m^2"),          \
+    DBW_CFG_CTL_D_(T, m, p_q_psi, "mpc", "q_psi", 0, 1e6, "1.5",                               \
+                   "weight of (e_psi + delta_ff)^2, 1/rad^2"),                                 \
+    DBW_CFG_CTL_D_(T, m, p_term_factor, "mpc", "term_factor", 1, 1e6, "1",                     \
+                   "last step's weights times this"),                                          \
+    DBW_CFG_CTL_D_(T, m, p_r_ff, "mpc", "r_ff", 0, 1e8, "0.3", "weight of (u - delta_ff)^2"),  \
+    DBW_CFG_CTL_D_(T, m, p_r_du, "mpc", "r_du", 1e-9, 1e8, "200",                              \
+                   "weight of command increments^2"),                                          \
+    DBW_CFG_CTL_I_(T, m, p_iterations, "mpc", "iterations", 1, 5, "1",                         \
+                   "linearisations per sample"),                                               \
+    DBW_CFG_KEY_BOOL(T, m.p_drive_model, "mpc", "drive_model", "true",                         \
+                     "steering delay and lag in the model"),                                   \
+    DBW_CFG_KEY_BOOL(T, m.p_rate_on_actual, "mpc", "rate_on_actual", "true",                   \
+                     "rate limit on the modelled actual steering, not on the command"),        \
+    DBW_CFG_CTL_D_(T, m, p_lat_accel_max_m_s2, "mpc", "lat_accel_max_m_s2", 0, 100, "5",       \
+                   "|u| <= asin(a L / v^2): lateral acceleration bound of the plan (0: none), " \
+                   "m/s^2")
 
 /* Consistency across the keys (ranges are the table's): lookahead ld_min_m
  * <= ld_max_m and ld0_m <= ld_max_m, lgpc nu <= max(n2_y, n2_theta) and not
  * both weights 0, essp nu <= n2, delay_comp only with lgpc, the pure-pursuit
- * and Stanley configs (ctl_pursuit_check, ctl_stanley_check). DBW_E_RANGE
+ * and Stanley configs (ctl_pursuit_check, ctl_stanley_check), mpc nu <= n2
+ * (its sample against the tau1 period is checked by ctl_pmpc_create). DBW_E_RANGE
  * with "[section] key ..." reasons. Pure. */
 dbw_status_t dbw_cfg_ctl_check(const struct dbw_cfg_ctl *c, struct dbw_error *err);
 
@@ -138,7 +171,7 @@ void dbw_cfg_ctl_to_loop(const struct dbw_cfg_ctl *c, const struct ctl_vehicle_p
                          struct ctl_loop_config *lc);
 
 /* The config name of a controller ("lgpc", "essp", "pure_pursuit",
- * "stanley"; "?" for another value). */
+ * "stanley", "mpc"; "?" for another value). */
 const char *dbw_cfg_ctl_name(int controller);
 
 #ifdef __cplusplus

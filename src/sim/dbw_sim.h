@@ -120,7 +120,7 @@ struct dbw_sim_scenario {
 
 struct dbw_sim_metrics {
     char name[DBW_SIM_NAME_MAX];
-    const char *controller;    /* dbw_cfg_ctl_name: "lgpc" | "essp" | "pure_pursuit" | "stanley" */
+    const char *controller;    /* dbw_cfg_ctl_name: "lgpc" | "essp" | "pure_pursuit" | "stanley" | "mpc" */
     const char *plant;         /* "kinematic" | "dynamic" */
     int cascade, constrained, delay_comp;
     double speed_m_s;          /* mean measured speed */
