@@ -4,7 +4,7 @@
 #   make deps       install what is missing (apt-get as root), make the venv
 #   make test       unit tests, clang build, HIL tests inside hil/vm
 #   make bench      benchmarks (not part of the tests)
-#   make run        exp2 over real SocketCAN with a report
+#   make run        exp2 over real SocketCAN with a report (the shipped controller, mpc)
 #   make install    PREFIX/DESTDIR honoured
 #   V=1             show every command
 #
@@ -233,7 +233,7 @@ bench: deps
 
 run: deps
 	$(Q)$(MAKE) --no-print-directory -j$(JOBS) all
-	$(Q)BUILD=$(BUILD) hil/run exp2-s-path-r10 --out $(BUILD)/run/exp2
+	$(Q)BUILD=$(BUILD) hil/run exp2-s-path-mpc --out $(BUILD)/run/exp2
 
 # dbw-gatewayd (issue 5): unit with @PREFIX@/@SYSCONFDIR@ substituted, default
 # config (never overwritten) naming the installed vehicle file, vehicle file, DBC, README.

@@ -243,6 +243,7 @@ static void shipped_configs_load(void **state)
     dbw_gw_destroy(g);
     assert_int_equal(dbw_gw_config_load("src/gateway/dbw-gatewayd.ini", &c, &e), DBW_OK);
     assert_false(c.autostart);
+    assert_int_equal(c.ctl.controller, CTL_LOOP_MPC); /* the tracking suite's winner drives */
     assert_true(c.dds_enabled); /* the shipped vehicle config: console over DDS, secure */
     assert_true(c.dds_security);
     assert_string_equal(c.dds_private_key, "dds/vehicle/key.pem"); /* resolved against c.dir at start */

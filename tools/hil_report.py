@@ -352,6 +352,8 @@ def main():
           f"Scenario `{a.hil}` (dbw-sim `{env.get('sim')}`, dbw-plant `{env.get('plant')}`); "
           f"{'inside hil/vm (QEMU TCG, no timing guarantee)' if env.get('in_vm') == '1' else 'native vcan'}; "
           f"run ended by: {env.get('end')} after {env.get('elapsed_s')} s.", "",
+          f"**Controller:** `{sim.get('controller', '?')}`"
+          f"{' + cascade' if sim.get('cascade') else ''} (the sim scenario's [control], given to the daemon).", "",
           f"**Drive:** {metrics['drive_note']}" + (
               f"; run log fetched over DDS: {metrics['run_log_console_samples']} samples (run-console.csv)"
               if metrics['run_log_console_samples'] is not None else "") + ".", "",
