@@ -454,14 +454,10 @@ static void plan_keeps_the_lateral_acceleration_bound_at_speed(void **state)
 static void bad_config_is_refused_naming_the_field(void **state)
 {
     (void)state;
-    struct {
-        const char *field;
-        void (*set)(struct ctl_pmpc_config *);
-    } cases[] = {
-        {"n2", NULL}, {"nu", NULL}, {"sample_s", NULL}, {"q_y and q_psi", NULL},
-        {"r_du", NULL}, {"iterations", NULL}, {"steer_delay_s", NULL}, {"term_factor", NULL},
-        {"horizon_m", NULL}, {"r_ff", NULL}, {"lat_accel_max_m_s2", NULL},
-    };
+    /* the field each case breaks (set in the switch below), named in the reason */
+    const char *cases[] = {"n2",        "nu",           "sample_s",      "q_y and q_psi",
+                           "r_du",      "iterations",   "steer_delay_s", "term_factor",
+                           "horizon_m", "r_ff",         "lat_accel_max_m_s2"};
     for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
         struct ctl_pmpc_config c = base_config(0.05);
         switch (k) {
@@ -479,12 +475,12 @@ static void bad_config_is_refused_naming_the_field(void **state)
         }
         struct dbw_error err;
         memset(&err, 0, sizeof err);
-        struct ctl_pmpc *p = (struct ctl_pmpc *)&err; /* must be set to NULL */
+        struct ctl_pmpc *p = (struct ctl_pmpc *)&err; /* not NULL: create must clear it */
         assert_int_equal(ctl_pmpc_create(&c, &p, &err), DBW_E_RANGE);
         assert_null(p);
-        if (!strstr(err.msg, cases[k].field))
-            print_message("# reason '%s' does not name '%s'\n", err.msg, cases[k].field);
-        assert_non_null(strstr(err.msg, cases[k].field));
+        if (!strstr(err.msg, cases[k]))
+            print_message("# reason '%s' does not name '%s'\n", err.msg, cases[k]);
+        assert_non_null(strstr(err.msg, cases[k]));
     }
     /* and through the stage: the loop config's pmpc section */
     struct ctl_loop_config lc;
