@@ -4,6 +4,7 @@
 #   make deps       install what is missing (apt-get as root), make the venv
 #   make test       unit tests, clang build, HIL tests inside hil/vm
 #   make bench      benchmarks (not part of the tests)
+#   make mutate     mutation testing of the core on the unit tests (not part of the tests)
 #   make run        exp2 over real SocketCAN with a report
 #   make install    PREFIX/DESTDIR honoured
 #   V=1             show every command
@@ -190,7 +191,7 @@ $(VENV_STAMP): tools/requirements.txt
 	$(Q)touch $@
 
 # ---- top-level targets -------------------------------------------------------
-.PHONY: all deps test unit-test hil-test clang-build bench run install clean venv
+.PHONY: all deps test unit-test hil-test clang-build bench run install clean venv mutate
 .DEFAULT_GOAL := all
 
 all: $(BINS) $(TEST_BINS) $(BUILD)/security/.complete
@@ -224,6 +225,26 @@ bench: deps
 run: deps
 	$(Q)$(MAKE) --no-print-directory -j$(JOBS) all
 	$(Q)BUILD=$(BUILD) hil/run exp2-s-path-r10 --out $(BUILD)/run/exp2
+
+# ---- mutation testing (issue 11), not part of make test ------------------------
+# tools/mutate.py with universalmutator in its own venv (make test's is unchanged).
+# Options: MUTATE_MODULES=a,b (default all) MUTATE_MAX=40 (built mutants per module)
+# MUTATE_SEED=1 MUTATE_JOBS=1; python3 tools/mutate.py --list names the modules.
+MUTATE_VENV    := $(BUILD)/venv-mutate
+MUTATE_STAMP   := $(MUTATE_VENV)/.stamp-$(shell cksum < tools/requirements-mutate.txt | cut -d' ' -f1)
+MUTATE_MODULES ?= all
+MUTATE_MAX     ?= 40
+MUTATE_SEED    ?= 1
+MUTATE_JOBS    ?= 1
+$(MUTATE_STAMP): tools/requirements-mutate.txt
+	$(call msg,VENV,$(MUTATE_VENV))
+	$(Q)rm -rf $(MUTATE_VENV) && $(PYTHON) -m venv $(MUTATE_VENV)
+	$(Q)$(MUTATE_VENV)/bin/pip install -q --disable-pip-version-check -r tools/requirements-mutate.txt
+	$(Q)touch $@
+
+mutate: $(VENV_STAMP) $(MUTATE_STAMP)
+	$(Q)$(PYTHON) tools/mutate.py --build $(BUILD) --modules $(MUTATE_MODULES) --max $(MUTATE_MAX) \
+	    --seed $(MUTATE_SEED) --jobs $(MUTATE_JOBS)
 
 # dbw-gatewayd (issue 5): unit with @PREFIX@/@SYSCONFDIR@ substituted, default
 # config (never overwritten) naming the installed vehicle file, vehicle file, DBC, README.

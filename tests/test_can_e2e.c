@@ -4,6 +4,7 @@
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <stdio.h>
 #include <string.h>
 
 #include <cmocka.h>
@@ -170,6 +171,70 @@ static void skipped_counter_is_rejected_then_resynchronises(void **state)
     assert_int_equal(why, DBW_CAN_REJ_NONE);
 }
 
+/* dbw_can_e2e.h: delta >= 2 means delta - 1 frames skipped and is rejected.
+ * Every jump from 2 (exactly one lost frame, the smallest skip) to 15 (one
+ * behind: 14 lost), each from a fresh reference, across the wrap too. */
+static void every_counter_jump_from_2_to_15_is_a_rejected_skip(void **state)
+{
+    (void)state;
+    const struct dbw_can_msg_desc *d = steer_cmd();
+    for (unsigned ref = 0; ref < 16; ref += 5) {
+        for (unsigned delta = 2; delta <= 15; delta++) {
+            struct dbw_can_e2e_rx rx;
+            struct dbw_error e;
+            dbw_can_e2e_rx_init(&rx);
+            uint8_t f[6];
+            steer_frame(f, (uint8_t)ref);
+            assert_int_equal(dbw_can_e2e_check(d, &rx, f, 6, 0, NULL, NULL), DBW_OK);
+            uint8_t c = (uint8_t)((ref + delta) & 0x0F);
+            steer_frame(f, c);
+            enum dbw_can_reject why = DBW_CAN_REJ_NONE;
+            assert_int_equal(dbw_can_e2e_check(d, &rx, f, 6, 20 * MS, &why, &e), DBW_E_COUNTER);
+            assert_int_equal(why, DBW_CAN_REJ_COUNTER_SKIPPED);
+            assert_int_equal(rx.lost, delta - 1);
+            assert_int_equal(rx.rejected[DBW_CAN_REJ_COUNTER_SKIPPED], 1);
+            assert_int_equal(rx.rejected[DBW_CAN_REJ_COUNTER_REPEATED], 0);
+            assert_int_equal(rx.resyncs, 1); /* a skip is not a resynchronisation */
+            assert_int_equal(rx.ref_counter, c);
+            char want[64];
+            snprintf(want, sizeof want, "%u frame(s) skipped", delta - 1);
+            assert_non_null(strstr(e.msg, want));
+            /* the next in-sequence frame passes again */
+            steer_frame(f, (uint8_t)((c + 1) & 0x0F));
+            assert_int_equal(dbw_can_e2e_check(d, &rx, f, 6, 40 * MS, &why, NULL), DBW_OK);
+            assert_int_equal(why, DBW_CAN_REJ_NONE);
+        }
+    }
+}
+
+/* One lost frame in a running stream (the case of a single dropped frame on
+ * the bus): 3, 4, [5 lost], 6 -> 6 rejected, 7 accepted. */
+static void one_lost_frame_in_a_stream_rejects_the_next_frame(void **state)
+{
+    (void)state;
+    const struct dbw_can_msg_desc *d = steer_cmd();
+    struct dbw_can_e2e_rx rx;
+    dbw_can_e2e_rx_init(&rx);
+    uint8_t f[6];
+    static const uint8_t seq[] = {3, 4, 6, 7};
+    static const dbw_status_t want[] = {DBW_OK, DBW_OK, DBW_E_COUNTER, DBW_OK};
+    int delivered = 0;
+    for (int i = 0; i < 4; i++) {
+        steer_frame(f, seq[i]);
+        dbw_time_ns t = (dbw_time_ns)(i + (i >= 2)) * 20 * MS; /* every 20 ms, frame 5 missing */
+        dbw_status_t st = dbw_can_e2e_check(d, &rx, f, 6, t, NULL, NULL);
+        assert_int_equal(st, want[i]);
+        if (st == DBW_OK) {
+            dbw_can_e2e_deliver(&rx, t);
+            delivered++;
+        }
+    }
+    assert_int_equal(delivered, 3);
+    assert_int_equal(rx.accepted, 3);
+    assert_int_equal(rx.lost, 1);
+    assert_int_equal(rx.rejected[DBW_CAN_REJ_COUNTER_SKIPPED], 1);
+}
+
 static void wrong_crc_is_rejected_and_leaves_the_counter_state(void **state)
 {
     (void)state;
@@ -312,6 +377,8 @@ int main(void)
         cmocka_unit_test(in_sequence_frames_pass_across_the_wrap),
         cmocka_unit_test(repeated_counter_is_rejected_and_keeps_the_reference),
         cmocka_unit_test(skipped_counter_is_rejected_then_resynchronises),
+        cmocka_unit_test(every_counter_jump_from_2_to_15_is_a_rejected_skip),
+        cmocka_unit_test(one_lost_frame_in_a_stream_rejects_the_next_frame),
         cmocka_unit_test(wrong_crc_is_rejected_and_leaves_the_counter_state),
         cmocka_unit_test(wrong_dlc_is_rejected_before_the_crc),
         cmocka_unit_test(a_gap_longer_than_the_timeout_resynchronises),
