@@ -223,6 +223,103 @@ static void projection_gives_signed_lateral_distance(void **state)
     ctl_path_destroy(p);
 }
 
+/* The last dense segment belongs to every search: the global one (fresh
+ * tracker) and a window that reaches the path's end. A query beyond the end
+ * projects onto the end point itself with at_end set; a query on the last
+ * segment projects onto it (not onto the sample before it). */
+static void projection_reaches_the_last_segment_and_the_end_point(void **state)
+{
+    (void)state;
+    struct ctl_path *p = make_line(0, 10); /* dense samples every 0.05 m */
+    const double L = ctl_path_length_m(p);
+    assert_true(fabs(L - 10.0) < 1e-9);
+    struct ctl_path_tracker tr;
+    struct ctl_path_proj pr;
+    /* global search (fresh tracker), beyond the end and left of the axis */
+    ctl_path_tracker_reset(&tr);
+    assert_int_equal(ctl_path_project(p, &tr, 12.0, 0.5, &pr), DBW_OK);
+    assert_true(fabs(pr.pt.s_m - L) < 1e-9);
+    assert_true(fabs(pr.pt.x_m - 10.0) < 1e-9 && fabs(pr.pt.y_m) < 1e-9);
+    assert_true(fabs(pr.dist_m - hypot(2.0, 0.5)) < 1e-9);
+    assert_int_equal(pr.at_end, 1);
+    /* global search, on the last segment [9.95, 10] */
+    ctl_path_tracker_reset(&tr);
+    assert_int_equal(ctl_path_project(p, &tr, 9.99, 0.3, &pr), DBW_OK);
+    assert_true(fabs(pr.pt.s_m - 9.99) < 1e-9);
+    assert_true(fabs(pr.lateral_m - 0.3) < 1e-9);
+    assert_int_equal(pr.at_end, 0);
+    /* windowed search (tracker at s = 8: the window reaches the end) */
+    ctl_path_tracker_reset(&tr);
+    assert_int_equal(ctl_path_project(p, &tr, 8.0, 0.0, &pr), DBW_OK);
+    assert_true(tr.initialised && fabs(tr.s_m - 8.0) < 1e-9);
+    assert_int_equal(ctl_path_project(p, &tr, 9.98, -0.2, &pr), DBW_OK);
+    assert_true(fabs(pr.pt.s_m - 9.98) < 1e-9);
+    assert_true(fabs(pr.lateral_m + 0.2) < 1e-9);
+    assert_int_equal(pr.at_end, 0);
+    assert_int_equal(ctl_path_project(p, &tr, 10.5, -0.2, &pr), DBW_OK);
+    assert_true(fabs(pr.pt.s_m - L) < 1e-9);
+    assert_int_equal(pr.at_end, 1);
+    ctl_path_destroy(p);
+}
+
+/* In the middle of a path the window [s - back, s + fwd] ends inside a dense
+ * segment: that segment is searched too. window_fwd_m = 6.025 puts the window's
+ * end in the middle of the segment [26.00, 26.05] when the tracker is at 20. */
+static void projection_searches_the_last_segment_of_its_window(void **state)
+{
+    (void)state;
+    struct ctl_waypoint wp[2] = {{0.0, 0.0, 0.0}, {100.0, 0.0, 0.0}};
+    struct ctl_path_config cfg;
+    ctl_path_config_default(&cfg);
+    cfg.window_fwd_m = 6.025;
+    struct ctl_path *p = NULL;
+    struct dbw_error e;
+    assert_int_equal(ctl_path_create(wp, 2, 0, &cfg, &p, &e), DBW_OK);
+    struct ctl_path_tracker tr;
+    struct ctl_path_proj pr;
+    ctl_path_tracker_reset(&tr);
+    assert_int_equal(ctl_path_project(p, &tr, 20.0, 0.0, &pr), DBW_OK);
+    assert_int_equal(ctl_path_project(p, &tr, 26.04, 0.4, &pr), DBW_OK);
+    assert_true(fabs(pr.pt.s_m - 26.04) < 1e-9);
+    assert_true(fabs(pr.dist_m - 0.4) < 1e-9);
+    /* beyond the window: the window's far end, not a point outside it */
+    ctl_path_tracker_reset(&tr);
+    assert_int_equal(ctl_path_project(p, &tr, 20.0, 0.0, &pr), DBW_OK);
+    assert_int_equal(ctl_path_project(p, &tr, 30.0, 0.0, &pr), DBW_OK);
+    assert_true(pr.pt.s_m >= 26.0 - 1e-9 && pr.pt.s_m <= 26.05 + 1e-9);
+    ctl_path_destroy(p);
+}
+
+/* Path completion: pure pursuit on the kinematic model from 0.5 m off a 20 m
+ * line reaches the path's end (at_end, s = L) in bounded time, as the
+ * closed loop's stop at the end needs. 1 m/s, T = 0.1 s: about 200 samples. */
+static void pure_pursuit_reaches_the_end_of_the_path(void **state)
+{
+    (void)state;
+    struct ctl_path *p = make_line(0, 20);
+    const double L = ctl_path_length_m(p);
+    struct ctl_path_tracker tr;
+    ctl_path_tracker_reset(&tr);
+    struct ctl_lookahead la = {2.5, 2.0, 2.5, 6.0};
+    struct ctl_pose v = {0.0, 0.5, 0.0};
+    static struct ctl_local_ref ref;
+    int k = 0, reached = -1;
+    for (; k < 400 && reached < 0; k++) {
+        assert_int_equal(ctl_path_reference(p, &tr, &v, 1.0, 0.1, 30, &la, &ref), DBW_OK);
+        if (ref.proj.at_end)
+            reached = k;
+        double d = atan(veh.kin_length_m * ref.arc_curvature_1_m);
+        d = fmax(-veh.steer_max_rad, fmin(veh.steer_max_rad, d));
+        ctl_kin_step(&veh, &v, 1.0, d, 0.1, &v);
+    }
+    printf("# pure pursuit on a 20 m line from 0.5 m off: at_end after %d samples, x = %.3f m\n",
+           reached, v.x_m);
+    assert_true(reached >= 199 && reached < 230); /* 20 m at 0.1 m per sample, plus the approach */
+    assert_true(fabs(ref.proj.pt.s_m - L) < 1e-9);
+    assert_true(v.x_m >= 20.0 - 0.1);
+    ctl_path_destroy(p);
+}
+
 static void abs2local_known_values_and_round_trip(void **state)
 {
     (void)state;
@@ -401,6 +498,9 @@ int main(void)
         cmocka_unit_test(projection_stays_on_the_near_branch_at_a_figure_eight_crossing),
         cmocka_unit_test(pure_pursuit_drives_through_the_figure_eight_crossing_without_jumps),
         cmocka_unit_test(projection_gives_signed_lateral_distance),
+        cmocka_unit_test(projection_reaches_the_last_segment_and_the_end_point),
+        cmocka_unit_test(projection_searches_the_last_segment_of_its_window),
+        cmocka_unit_test(pure_pursuit_reaches_the_end_of_the_path),
         cmocka_unit_test(abs2local_known_values_and_round_trip),
         cmocka_unit_test(pure_pursuit_points_on_an_offset_straight_path_converge_toward_it),
         cmocka_unit_test(adaptive_lookahead_follows_its_bounded_law),
