@@ -1,0 +1,198 @@
+/* test_ctl_loop.c: the kinematic stage (tau1's core, ctl_kin_stage_*) keeps
+ * the steering rate limit: its step bound is steer_rate_max_rad_s times the
+ * tau1 period (kin_period_s, the real time between two commands, ctl.h), not
+ * times the model sample kin_sample_s; the bound reaches the QP (the applied
+ * step and every move of the planned horizon respect it, and it binds when
+ * the unconstrained law would step further), for both controllers. */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "ctl_test_support.h"
+
+static struct ctl_vehicle_params veh;
+
+static int setup(void **state)
+{
+    (void)state;
+    return ctl_test_load_minibaja(&veh);
+}
+
+/* A straight 105 m path along x from (-5, 0). */
+static struct ctl_path *make_line(void)
+{
+    struct ctl_waypoint wp[2] = {{-5.0, 0.0, 0.0}, {100.0, 0.0, 0.0}};
+    struct ctl_path *p = NULL;
+    struct dbw_error e;
+    assert_int_equal(ctl_path_create(wp, 2, 0, NULL, &p, &e), DBW_OK);
+    return p;
+}
+
+static struct ctl_kin_stage *make_stage(const struct ctl_path *p, enum ctl_loop_controller c,
+                                        int constrained, double period_s, double sample_s)
+{
+    struct ctl_loop_config cfg;
+    ctl_loop_config_default(&cfg, &veh);
+    cfg.controller = c;
+    cfg.constrained = constrained;
+    cfg.kin_period_s = period_s;
+    cfg.kin_sample_s = sample_s;
+    cfg.dyn_period_s = period_s < 0.01 ? period_s : 0.01;
+    struct ctl_kin_stage *k = NULL;
+    struct dbw_error e;
+    dbw_status_t st = ctl_kin_stage_create(&cfg, &veh, p, 2.0, &k, &e);
+    if (st != DBW_OK)
+        fail_msg("ctl_kin_stage_create: %s", e.msg);
+    return k;
+}
+
+/* The Mini-Baja's drive: steer_rate_max_rad_s = 0.4 (minibaja.ini). By hand:
+ * tau1 every 50 ms -> 0.4 * 0.05 = 0.02 rad per command; every 20 ms -> 0.008
+ * rad; the model sample (0.1 s) would give 0.04 rad, twice the drive's rate. */
+static void the_law_is_designed_with_rate_times_the_tau1_period(void **state)
+{
+    (void)state;
+    assert_true(fabs(veh.steer_rate_max_rad_s - 0.4) < 1e-12);
+    static const struct {
+        double period_s, sample_s, step_rad;
+    } c[] = {{0.05, 0.1, 0.02}, {0.02, 0.1, 0.008}, {0.05, 0.05, 0.02}, {0.1, 0.2, 0.04}};
+    struct ctl_path *p = make_line();
+    for (size_t i = 0; i < sizeof c / sizeof c[0]; i++) {
+        struct ctl_kin_stage *k = make_stage(p, CTL_LOOP_LGPC, 1, c[i].period_s, c[i].sample_s);
+        struct ctl_lgpc_config lc;
+        assert_int_equal(ctl_kin_stage_lgpc_config(k, &lc, NULL), DBW_OK);
+        assert_true(fabs(lc.steer_step_max_rad - c[i].step_rad) < 1e-12);
+        assert_true(fabs(lc.sample_s - c[i].sample_s) < 1e-12);
+        assert_true(fabs(lc.steer_max_rad - veh.steer_max_rad) < 1e-12);
+        assert_int_equal(lc.constrained, 1);
+        ctl_kin_stage_destroy(k);
+    }
+    ctl_path_destroy(p);
+}
+
+struct run_stats {
+    double first_step_rad;    /* steer_step_rad of the first call */
+    double max_step_rad;      /* max |steer_step_rad| over the run */
+    double max_plan_move_rad; /* max |plan[j+1] - plan[j]| and |plan[0] - previous command| */
+    double max_cmd_rad;
+    int at_bound;             /* calls whose step is at the bound */
+    int first_active;         /* active constraints of the first call's QP */
+    int first_unconstrained;  /* out.unconstrained of the first call */
+    double final_lateral_m;
+};
+
+/* Closed loop on the kinematic model: 2 m from the path, heading along it,
+ * 2 m/s; tau1 every period_s for n calls, the command held for one period. */
+static struct run_stats run(enum ctl_loop_controller c, int constrained, double period_s,
+                            double sample_s, int n)
+{
+    struct ctl_path *p = make_line();
+    struct ctl_kin_stage *k = make_stage(p, c, constrained, period_s, sample_s);
+    struct ctl_pose pose = {0.0, 2.0, 0.0};
+    struct run_stats r = {0};
+    const double bound = veh.steer_rate_max_rad_s * period_s;
+    static struct ctl_kin_output out;
+    double prev = 0.0;
+    for (int i = 0; i < n; i++) {
+        struct ctl_kin_input in = {i * period_s, pose, 2.0, 0, 0.0};
+        struct dbw_error e;
+        dbw_status_t st = ctl_kin_stage_step(k, &in, &out, &e);
+        if (st != DBW_OK)
+            fail_msg("call %d: %s", i, e.msg);
+        assert_false(out.held);
+        assert_true(fabs(out.steer_step_rad - (out.steer_cmd_rad - prev)) < 1e-12);
+        if (i == 0) {
+            r.first_step_rad = out.steer_step_rad;
+            r.first_active = out.qp.active_set_size;
+            r.first_unconstrained = out.unconstrained;
+        }
+        r.max_step_rad = fmax(r.max_step_rad, fabs(out.steer_step_rad));
+        r.max_cmd_rad = fmax(r.max_cmd_rad, fabs(out.steer_cmd_rad));
+        if (fabs(fabs(out.steer_step_rad) - bound) < 1e-9)
+            r.at_bound++;
+        if (c == CTL_LOOP_LGPC) { /* the LGPC's whole plan is the QP's solution */
+            assert_true(out.horizon.valid && out.horizon.n >= 2);
+            double mv = fabs(out.horizon.steer_rad[0] - prev);
+            for (int j = 0; j + 1 < out.horizon.n; j++)
+                mv = fmax(mv, fabs(out.horizon.steer_rad[j + 1] - out.horizon.steer_rad[j]));
+            r.max_plan_move_rad = fmax(r.max_plan_move_rad, mv);
+        }
+        prev = out.steer_cmd_rad;
+        ctl_kin_step(&veh, &pose, 2.0, out.steer_cmd_rad, period_s, &pose);
+    }
+    r.final_lateral_m = out.lateral_err_m;
+    ctl_kin_stage_destroy(k);
+    ctl_path_destroy(p);
+    return r;
+}
+
+static void check_rate_limited(const char *what, struct run_stats r, double bound)
+{
+    printf("# %s: bound %.4f rad, first step %.5f rad (QP active set %d), max step %.5f rad, "
+           "max plan move %.5f rad, %d calls at the bound, |delta| max %.3f rad, e(end) %.3f m\n",
+           what, bound, r.first_step_rad, r.first_active, r.max_step_rad, r.max_plan_move_rad,
+           r.at_bound, r.max_cmd_rad, r.final_lateral_m);
+    assert_true(r.max_step_rad <= bound + 1e-9);
+    assert_true(r.max_cmd_rad <= veh.steer_max_rad + 1e-9);
+    /* 2 m off the path the law wants more: the first step is at the bound, toward the path
+     * (right, delta < 0), and the QP says it held a constraint */
+    assert_true(fabs(r.first_step_rad + bound) < 1e-9);
+    assert_true(r.first_active >= 1);
+    assert_int_equal(r.first_unconstrained, 0);
+    /* and the loop still converges */
+    assert_true(fabs(r.final_lateral_m) < 0.1);
+}
+
+static void lgpc_step_per_call_is_at_most_rate_times_period(void **state)
+{
+    (void)state;
+    struct run_stats r = run(CTL_LOOP_LGPC, 1, 0.05, 0.1, 400); /* 20 s */
+    check_rate_limited("lgpc, tau1 50 ms, T 0.1 s", r, 0.02);
+    /* the QP's plan respects the bound on every move (conservative on the
+     * model's later samples, ctl.h) */
+    assert_true(r.max_plan_move_rad <= 0.02 + 1e-9);
+}
+
+static void lgpc_step_bound_follows_a_shorter_tau1_period(void **state)
+{
+    (void)state;
+    struct run_stats r = run(CTL_LOOP_LGPC, 1, 0.02, 0.1, 1000); /* 20 s */
+    check_rate_limited("lgpc, tau1 20 ms, T 0.1 s", r, 0.008);
+    assert_true(r.max_plan_move_rad <= 0.008 + 1e-9);
+}
+
+static void essp_step_per_call_is_at_most_rate_times_period(void **state)
+{
+    (void)state;
+    struct run_stats r = run(CTL_LOOP_ESSP, 1, 0.05, 0.1, 400);
+    check_rate_limited("essp, tau1 50 ms, T 0.1 s", r, 0.02);
+}
+
+/* The case above is one where the limit matters: without the constrained
+ * QP the same first call steps by more than the bound. */
+static void unconstrained_stage_steps_past_the_bound_in_the_same_case(void **state)
+{
+    (void)state;
+    struct run_stats r = run(CTL_LOOP_LGPC, 0, 0.05, 0.1, 1);
+    printf("# lgpc unconstrained, same start: first step %.4f rad (bound 0.02)\n", r.first_step_rad);
+    assert_true(fabs(r.first_step_rad) > 0.02 + 1e-6);
+    assert_int_equal(r.first_unconstrained, 1);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(the_law_is_designed_with_rate_times_the_tau1_period),
+        cmocka_unit_test(lgpc_step_per_call_is_at_most_rate_times_period),
+        cmocka_unit_test(lgpc_step_bound_follows_a_shorter_tau1_period),
+        cmocka_unit_test(essp_step_per_call_is_at_most_rate_times_period),
+        cmocka_unit_test(unconstrained_stage_steps_past_the_bound_in_the_same_case),
+    };
+    return cmocka_run_group_tests(tests, setup, NULL);
+}
