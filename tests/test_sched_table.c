@@ -25,12 +25,6 @@ static int prio_of(const char *name)
     return T->tasks[i].priority;
 }
 
-static int max3(int a, int b, int c)
-{
-    int m = a > b ? a : b;
-    return m > c ? m : c;
-}
-
 static void shipped_table_has_the_paper_task_set(void **state)
 {
     (void)state;
@@ -70,26 +64,81 @@ static void shipped_table_is_schedulable_and_valid(void **state)
     assert_true(T->utilisation_ppm < 1000000);
 }
 
+/* Expected values derived by hand from src/sched/tasks.tbl (re-derive them
+ * when the table changes), not recomputed with the code under test:
+ *   priorities: auto_top 45, deadline monotonic, ties hard before soft:
+ *     canrx D 1 ms -> 45, cantx D 5 ms -> 44, tau8 D 10 ms -> 43,
+ *     tau9 D 20 ms hard -> 42, tau4 D 20 ms soft -> 41, tau1 D 50 ms -> 40,
+ *     supervisor D 100 ms -> 39; J2..J7 run in the server at priority 1.
+ *   ceilings = max priority of the users (the "uses" column):
+ *     model   tau8 43, tau9 42, tau1 40, J2 1 -> 43
+ *     integ   tau4 41, tau1 40              -> 41
+ *     horizon tau8 43, tau1 40              -> 43 */
 static void ceilings_are_the_max_priority_of_the_users(void **state)
 {
     (void)state;
-    /* the paper's users: model read by tau1, tau8, tau9 and written by J2;
-     * integrating memory: tau1, tau4; horizon: tau1, tau8 */
-    int m = max3(prio_of("tau1"), prio_of("tau8"), prio_of("tau9"));
-    if (prio_of("J2") > m)
-        m = prio_of("J2");
-    assert_int_equal(T->resources[DBW_RES_MODEL].ceiling, m);
-    assert_int_equal(T->resources[DBW_RES_INTEG].ceiling, max3(prio_of("tau1"), prio_of("tau4"), 0));
-    assert_int_equal(T->resources[DBW_RES_HORIZON].ceiling, max3(prio_of("tau1"), prio_of("tau8"), 0));
-    for (unsigned r = 0; r < T->n_resources; r++) {
-        int c = 0;
-        for (unsigned i = 0; i < T->n_tasks; i++)
-            for (unsigned u = 0; u < T->tasks[i].n_uses; u++)
-                if (T->tasks[i].uses[u].res == r && T->tasks[i].priority > c)
-                    c = T->tasks[i].priority;
-        assert_int_equal(T->resources[r].ceiling, c);
-        assert_int_equal(dbw_sched_table_ceiling(T, r), c);
-    }
+    static const struct {
+        const char *name;
+        int prio;
+    } want[] = {{"canrx", 45}, {"cantx", 44}, {"tau8", 43}, {"tau9", 42}, {"tau4", 41},
+                {"tau1", 40}, {"supervisor", 39}, {"J2", 1}, {"J3", 1}, {"J5", 1},
+                {"J6", 1}, {"J7", 1}};
+    assert_int_equal(T->n_tasks, sizeof want / sizeof want[0]);
+    for (unsigned i = 0; i < sizeof want / sizeof want[0]; i++)
+        assert_int_equal(prio_of(want[i].name), want[i].prio);
+    assert_int_equal(T->server_priority, 1);
+    assert_int_equal(T->n_resources, 3);
+    assert_int_equal(T->resources[DBW_RES_MODEL].ceiling, 43);
+    assert_int_equal(T->resources[DBW_RES_INTEG].ceiling, 41);
+    assert_int_equal(T->resources[DBW_RES_HORIZON].ceiling, 43);
+    assert_int_equal(dbw_sched_table_ceiling(T, DBW_RES_MODEL), 43);
+    assert_int_equal(dbw_sched_table_ceiling(T, DBW_RES_INTEG), 41);
+    assert_int_equal(dbw_sched_table_ceiling(T, DBW_RES_HORIZON), 43);
+    assert_int_equal(dbw_sched_table_ceiling(T, DBW_RES_COUNT), 0); /* out of range */
+    assert_int_equal(dbw_sched_table_ceiling(NULL, 0), 0);
+}
+
+/* dbw_sched_table_ceiling on a small hand-written table: r0 used by the
+ * priority-30 and priority-10 tasks -> 30 (the highest user, not the first
+ * or the last); r1 used only by the aperiodic job -> the server's 2; r2 used
+ * by nobody -> 0 (and validate refuses it); the highest user holding r3 as
+ * its second use -> 20. */
+static void ceiling_of_a_hand_written_table(void **state)
+{
+    (void)state;
+    static const struct dbw_res_desc res[4] = {
+        {"r0", "", 30}, {"r1", "", 2}, {"r2", "", 0}, {"r3", "", 20}};
+    static const struct dbw_task_desc tasks[4] = {
+        {.name = "lo", .kind = DBW_TASK_PERIODIC, .period_ns = 20000000, .deadline_ns = 20000000,
+         .priority = 10, .budget_ns = 1000000, .n_uses = 1, .uses = {{0, 100000}}},
+        {.name = "hi", .kind = DBW_TASK_PERIODIC, .period_ns = 7000000, .deadline_ns = 7000000,
+         .priority = 30, .budget_ns = 1000000, .n_uses = 1, .uses = {{0, 100000}}},
+        {.name = "mid", .kind = DBW_TASK_PERIODIC, .period_ns = 12000000, .deadline_ns = 12000000,
+         .priority = 20, .budget_ns = 1000000, .n_uses = 2, .uses = {{0, 100000}, {3, 100000}}},
+        {.name = "job", .kind = DBW_TASK_APERIODIC, .priority = 2, .budget_ns = 1000000,
+         .n_uses = 1, .uses = {{1, 100000}}},
+    };
+    struct dbw_task_table t = {tasks, 4, res, 4, 2, 0};
+    assert_int_equal(dbw_sched_table_ceiling(&t, 0), 30);
+    assert_int_equal(dbw_sched_table_ceiling(&t, 1), 2);
+    assert_int_equal(dbw_sched_table_ceiling(&t, 2), 0);
+    assert_int_equal(dbw_sched_table_ceiling(&t, 3), 20);
+    assert_int_equal(dbw_sched_table_ceiling(&t, 4), 0);
+    struct dbw_error e = {0};
+    assert_int_equal(dbw_sched_table_validate(&t, &e), DBW_E_INVALID_ARG);
+    assert_non_null(strstr(e.msg, "r2 has no user"));
+    /* without r2 and r3 (mid keeps only its use of r0): valid */
+    struct dbw_task_desc tk[4];
+    memcpy(tk, tasks, sizeof tk);
+    tk[2].n_uses = 1;
+    t.tasks = tk;
+    t.n_resources = 2;
+    assert_int_equal(dbw_sched_table_validate(&t, &e), DBW_OK);
+    /* a stored ceiling one below the users' maximum is refused like one above */
+    struct dbw_res_desc low[2] = {{"r0", "", 29}, {"r1", "", 2}};
+    t.resources = low;
+    assert_int_equal(dbw_sched_table_validate(&t, &e), DBW_E_INVALID_ARG);
+    assert_non_null(strstr(e.msg, "r0: stored ceiling 29, but its users give 30"));
 }
 
 static void validate_rejects_a_hand_written_ceiling(void **state)
@@ -312,6 +361,7 @@ int main(void)
         cmocka_unit_test(shipped_table_has_the_paper_task_set),
         cmocka_unit_test(shipped_table_is_schedulable_and_valid),
         cmocka_unit_test(ceilings_are_the_max_priority_of_the_users),
+        cmocka_unit_test(ceiling_of_a_hand_written_table),
         cmocka_unit_test(validate_rejects_a_hand_written_ceiling),
         cmocka_unit_test(validate_rejects_a_response_beyond_the_deadline),
         cmocka_unit_test(embedded_report_and_printout),
