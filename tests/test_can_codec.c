@@ -255,6 +255,8 @@ static void encode_rejects_an_out_of_range_signal_and_touches_nothing(void **sta
     assert_int_equal(dbw_can_encode(d, &m, &tx, &f, &e), DBW_E_RANGE);
     assert_non_null(strstr(e.msg, "ANGLE"));
     assert_non_null(strstr(e.msg, "GW_STEERING_CMD"));
+    /* the reason gives the physical value (raw 6001 * 0.0001) and the DBC range */
+    assert_non_null(strstr(e.msg, "0.6001 rad outside [-0.6, 0.6]"));
     assert_memory_equal(&f, &before, sizeof f);
     assert_int_equal(tx.msg[d->index].next_counter, 0);
     m.angle = 6000;
@@ -264,6 +266,43 @@ static void encode_rejects_an_out_of_range_signal_and_touches_nothing(void **sta
     struct dbw_can_msg_desc copy = *d;
     assert_int_equal(dbw_can_encode(&copy, &m, &tx, &f, NULL), DBW_E_INVALID_ARG);
     assert_int_equal(dbw_can_encode(d, NULL, &tx, &f, NULL), DBW_E_INVALID_ARG);
+}
+
+/* The value-table check, on a copy of STEERING_REPORT whose DISENGAGE_REASON
+ * table leaves out raw 4 (the shipped DBC has no gaps in its tables, so only a
+ * hand-made descriptor reaches this branch): 4 is refused as not in the table
+ * (with bad_signal NULL too, as dbw_can_encode calls it), 3 and 5 pass. */
+static void range_check_refuses_a_raw_value_missing_from_the_value_table(void **state)
+{
+    (void)state;
+    const struct dbw_can_msg_desc *d = idx(MINIBAJA_IDX_STEERING_REPORT);
+    int k = dbw_can_signal_index(d, "DISENGAGE_REASON");
+    assert_true(k >= 0);
+    struct dbw_can_signal_desc sig[32];
+    assert_true(d->n_signals <= 32);
+    memcpy(sig, d->signals, d->n_signals * sizeof sig[0]);
+    static const int64_t gap[] = {0, 1, 2, 3, 5, 6, 7, 8, 9};
+    sig[k].choices = gap;
+    sig[k].n_choices = 9;
+    struct dbw_can_msg_desc copy = *d;
+    copy.signals = sig;
+    struct minibaja_steering_report_t m;
+    fill_valid(d, &m);
+    struct dbw_error e;
+    int bad = 99;
+    m.disengage_reason = 3;
+    assert_int_equal(dbw_can_check_ranges(&copy, &m, &bad, &e), DBW_OK);
+    assert_int_equal(bad, -1);
+    m.disengage_reason = 4;
+    assert_int_equal(dbw_can_check_ranges(&copy, &m, &bad, &e), DBW_E_RANGE);
+    assert_int_equal(bad, k);
+    assert_non_null(strstr(e.msg, "DISENGAGE_REASON: raw 4 is not in its value table"));
+    assert_int_equal(dbw_can_check_ranges(&copy, &m, NULL, &e), DBW_E_RANGE);
+    m.disengage_reason = 5;
+    assert_int_equal(dbw_can_check_ranges(&copy, &m, NULL, NULL), DBW_OK);
+    /* the shipped descriptor accepts 4 */
+    m.disengage_reason = 4;
+    assert_int_equal(dbw_can_check_ranges(d, &m, &bad, NULL), DBW_OK);
 }
 
 static void counters_advance_per_message_and_wrap(void **state)
@@ -359,7 +398,12 @@ static void every_rejection_has_its_code_counts_and_leaves_the_struct(void **sta
     assert_rejected(&rx, &f, 10 * MS, &(struct reject_case){"extended", DBW_E_UNKNOWN_ID, DBW_CAN_REJ_UNKNOWN_ID});
     f.can_id = d->id | CAN_RTR_FLAG;
     assert_rejected(&rx, &f, 10 * MS, &(struct reject_case){"remote", DBW_E_UNKNOWN_ID, DBW_CAN_REJ_UNKNOWN_ID});
-    assert_int_equal(dbw_can_rejects(&rx, NULL, DBW_CAN_REJ_UNKNOWN_ID), 3);
+    /* an error frame whose class bits equal a contract ID is not that message */
+    f = raw_frame(d, &m, 6);
+    f.can_id = d->id | CAN_ERR_FLAG;
+    assert_rejected(&rx, &f, 10 * MS, &(struct reject_case){"error frame", DBW_E_UNKNOWN_ID, DBW_CAN_REJ_UNKNOWN_ID});
+    assert_int_equal(dbw_can_rejects(&rx, NULL, DBW_CAN_REJ_UNKNOWN_ID), 4);
+    assert_int_equal(rx.msg[d->index].accepted, 1);
 
     f = raw_frame(d, &m, 6);
     f.len = 7;
@@ -473,6 +517,7 @@ int main(void)
         cmocka_unit_test(raw_limits_agree_with_the_physical_range),
         cmocka_unit_test(signal_set_rejects_nan_and_values_beyond_half_an_lsb),
         cmocka_unit_test(encode_rejects_an_out_of_range_signal_and_touches_nothing),
+        cmocka_unit_test(range_check_refuses_a_raw_value_missing_from_the_value_table),
         cmocka_unit_test(counters_advance_per_message_and_wrap),
         cmocka_unit_test(every_rejection_has_its_code_counts_and_leaves_the_struct),
         cmocka_unit_test(decode_refuses_a_too_small_buffer_without_counting),

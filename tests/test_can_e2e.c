@@ -101,6 +101,33 @@ static void protect_rejects_a_wrong_length_and_changes_nothing(void **state)
     for (int i = 0; i < 8; i++)
         assert_int_equal(f[i], 0);
     assert_int_equal(dbw_can_e2e_protect(NULL, &tx, f, 6, NULL), DBW_E_INVALID_ARG);
+    assert_int_equal(dbw_can_e2e_protect(steer_cmd(), NULL, f, 6, &e), DBW_E_INVALID_ARG);
+    assert_non_null(strstr(e.msg, "NULL"));
+    assert_int_equal(dbw_can_e2e_protect(steer_cmd(), &tx, NULL, 6, NULL), DBW_E_INVALID_ARG);
+    assert_int_equal(tx.next_counter, 0);
+}
+
+/* dbw_can_e2e_count_reject counts only real reasons: NONE, an out-of-range
+ * reason and a NULL state change nothing (not a byte of the state). */
+static void count_reject_ignores_none_out_of_range_and_null(void **state)
+{
+    (void)state;
+    struct {
+        struct dbw_can_e2e_rx rx;
+        uint32_t guard[4];
+    } w, before;
+    memset(&w, 0xA5, sizeof w);
+    dbw_can_e2e_rx_init(&w.rx);
+    memcpy(&before, &w, sizeof w);
+    dbw_can_e2e_count_reject(&w.rx, DBW_CAN_REJ_NONE);
+    dbw_can_e2e_count_reject(&w.rx, DBW_CAN_REJ_COUNT);
+    dbw_can_e2e_count_reject(&w.rx, (enum dbw_can_reject)(DBW_CAN_REJ_COUNT + 3));
+    dbw_can_e2e_count_reject(NULL, DBW_CAN_REJ_CRC);
+    assert_memory_equal(&w, &before, sizeof w);
+    dbw_can_e2e_count_reject(&w.rx, DBW_CAN_REJ_RANGE);
+    assert_int_equal(w.rx.rejected[DBW_CAN_REJ_RANGE], 1);
+    w.rx.rejected[DBW_CAN_REJ_RANGE] = 0;
+    assert_memory_equal(&w, &before, sizeof w);
 }
 
 static void first_frame_is_accepted_whatever_its_counter(void **state)
@@ -373,6 +400,7 @@ int main(void)
         cmocka_unit_test(e2e_crc_covers_id_big_endian_then_payload),
         cmocka_unit_test(protect_sets_counter_and_crc_and_wraps_after_15),
         cmocka_unit_test(protect_rejects_a_wrong_length_and_changes_nothing),
+        cmocka_unit_test(count_reject_ignores_none_out_of_range_and_null),
         cmocka_unit_test(first_frame_is_accepted_whatever_its_counter),
         cmocka_unit_test(in_sequence_frames_pass_across_the_wrap),
         cmocka_unit_test(repeated_counter_is_rejected_and_keeps_the_reference),

@@ -517,6 +517,19 @@ static void infeasible_and_nan_inputs_give_status_reason_and_no_nan(void **state
     assert_true(strstr(err.msg, "y_ref_m[7]") != NULL);
     assert_false(isnan(out.steer_rad));
     yr[7] = 0;
+    /* the heading reference (n2_theta entries) is checked the same way, to its last entry */
+    assert_true(cfg.n2_theta >= 1);
+    tr[cfg.n2_theta - 1] = NAN;
+    assert_int_equal(ctl_lgpc_step(c, law, &in, &out, &err), DBW_E_INVALID_ARG);
+    char want[64];
+    snprintf(want, sizeof want, "theta_ref_rad[%d]", cfg.n2_theta - 1);
+    assert_true(strstr(err.msg, want) != NULL);
+    tr[cfg.n2_theta - 1] = 0;
+    in.has_steer_measured = 1;
+    in.steer_measured_rad = NAN;
+    assert_int_equal(ctl_lgpc_step(c, law, &in, &out, &err), DBW_E_INVALID_ARG);
+    assert_true(strstr(err.msg, "steer_measured_rad") != NULL);
+    in.has_steer_measured = 0;
     in.theta_rad = INFINITY;
     assert_int_equal(ctl_lgpc_step(c, law, &in, &out, &err), DBW_E_INVALID_ARG);
     in.theta_rad = 0;

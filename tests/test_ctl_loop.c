@@ -185,6 +185,166 @@ static void unconstrained_stage_steps_past_the_bound_in_the_same_case(void **sta
     assert_int_equal(r.first_unconstrained, 1);
 }
 
+/* The stage reports where it is: on a 20 m line along x from the origin,
+ * driven from (0, 0.3) heading 0.05 rad at 2 m/s, s_m = x, |lateral error| =
+ * |y| with its sign, heading error = theta, zero curvature, a lookahead
+ * within the law's bounds, and at_end exactly once the projection reaches
+ * the path's end (x >= 20), never before. */
+static void stage_reports_projection_errors_and_the_path_end(void **state)
+{
+    (void)state;
+    struct ctl_waypoint wp[2] = {{0.0, 0.0, 0.0}, {20.0, 0.0, 0.0}};
+    struct ctl_path *p = NULL;
+    struct dbw_error e;
+    assert_int_equal(ctl_path_create(wp, 2, 0, NULL, &p, &e), DBW_OK);
+    struct ctl_kin_stage *k = make_stage(p, CTL_LOOP_LGPC, 1, 0.05, 0.1);
+    struct ctl_kin_output out;
+    struct ctl_pose pose = {0.0, 0.3, 0.05};
+    int first_end = -1, i = 0;
+    for (; i < 400; i++) {
+        struct ctl_kin_input in = {i * 0.05, pose, 2.0, 0, 0.0};
+        assert_int_equal(ctl_kin_stage_step(k, &in, &out, &e), DBW_OK);
+        if (pose.x_m < 20.0) {
+            assert_int_equal(out.at_end, 0);
+            assert_true(fabs(out.s_m - pose.x_m) < 1e-6);
+            assert_true(fabs(fabs(out.lateral_err_m) - fabs(pose.y_m)) < 1e-6);
+            if (fabs(pose.y_m) > 1e-6)
+                assert_true((out.lateral_err_m > 0) == (pose.y_m > 0));
+        } else {
+            assert_int_equal(out.at_end, 1);
+            assert_true(fabs(out.s_m - 20.0) < 1e-9);
+            if (first_end < 0)
+                first_end = i;
+        }
+        assert_true(fabs(out.heading_err_rad - pose.theta_rad) < 1e-9);
+        assert_true(fabs(out.curvature_1_m) < 1e-9);
+        assert_true(out.lookahead_m >= 2.5 - 1e-12 && out.lookahead_m <= 6.0 + 1e-12);
+        ctl_kin_step(&veh, &pose, 2.0, out.steer_cmd_rad, 0.05, &pose);
+        if (first_end >= 0 && i > first_end + 5)
+            break;
+    }
+    printf("# stage at_end first at call %d (x = 20 m at 2 m/s: about 200)\n", first_end);
+    assert_true(first_end >= 199 && first_end < 230);
+    ctl_kin_stage_destroy(k);
+    ctl_path_destroy(p);
+}
+
+/* A failed controller step holds: the previous command 0.8 rad is beyond
+ * |delta| <= 0.5 and one step of 0.02 cannot bring it back, so the QP is
+ * infeasible; the stage returns that status, repeats 0.8 with a zero step
+ * and leaves the horizon as it was (invalid after the reset). */
+static void infeasible_step_holds_the_previous_command(void **state)
+{
+    (void)state;
+    struct ctl_path *p = make_line();
+    struct ctl_kin_stage *k = make_stage(p, CTL_LOOP_LGPC, 1, 0.05, 0.1);
+    ctl_kin_stage_reset(k, 0.8);
+    struct ctl_kin_input in = {0.0, {0.0, 2.0, 0.0}, 2.0, 0, 0.0};
+    struct ctl_kin_output out;
+    memset(&out, 0x5A, sizeof out);
+    struct dbw_error e = {0};
+    assert_int_equal(ctl_kin_stage_step(k, &in, &out, &e), DBW_E_INFEASIBLE);
+    assert_true(strlen(e.msg) > 0);
+    assert_true(out.steer_cmd_rad == 0.8);
+    assert_true(out.steer_step_rad == 0.0);
+    assert_int_equal(out.horizon.valid, 0);
+    assert_int_equal(out.qp.reason, CTL_QP_INFEASIBLE);
+    /* NULL arguments and non-finite input are refused, nothing written */
+    assert_int_equal(ctl_kin_stage_step(k, &in, NULL, &e), DBW_E_INVALID_ARG);
+    assert_int_equal(ctl_kin_stage_step(k, NULL, &out, &e), DBW_E_INVALID_ARG);
+    in.pose.x_m = NAN;
+    assert_int_equal(ctl_kin_stage_step(k, &in, &out, &e), DBW_E_INVALID_ARG);
+    in.pose.x_m = 0.0;
+    in.vf_m_s = -1.0;
+    assert_int_equal(ctl_kin_stage_step(k, &in, &out, &e), DBW_E_INVALID_ARG);
+    ctl_kin_stage_destroy(k);
+    ctl_path_destroy(p);
+}
+
+/* A lateral-only LGPC (n2_theta = 0) is a valid stage: it converges to the path. */
+static void lateral_only_lgpc_stage_has_the_lateral_horizon(void **state)
+{
+    (void)state;
+    struct ctl_path *p = make_line();
+    struct ctl_loop_config cfg;
+    ctl_loop_config_default(&cfg, &veh);
+    cfg.lgpc.n2_theta = 0;
+    struct ctl_kin_stage *k = NULL;
+    struct dbw_error e;
+    if (ctl_kin_stage_create(&cfg, &veh, p, 2.0, &k, &e) != DBW_OK)
+        fail_msg("%s", e.msg);
+    struct ctl_pose pose = {0.0, 1.0, 0.0};
+    struct ctl_kin_output out;
+    for (int i = 0; i < 400; i++) {
+        struct ctl_kin_input in = {i * 0.05, pose, 2.0, 0, 0.0};
+        assert_int_equal(ctl_kin_stage_step(k, &in, &out, &e), DBW_OK);
+        assert_true(fabs(out.steer_step_rad) <= 0.02 + 1e-9);
+        ctl_kin_step(&veh, &pose, 2.0, out.steer_cmd_rad, 0.05, &pose);
+    }
+    printf("# lateral-only LGPC (N2y 30, N2theta 0): |e| after 20 s %.4f m\n", fabs(out.lateral_err_m));
+    assert_true(fabs(out.lateral_err_m) < 0.1);
+    ctl_kin_stage_destroy(k);
+    ctl_path_destroy(p);
+}
+
+/* Every bad loop configuration is refused with the field named, no stage made. */
+static void bad_loop_configurations_are_refused_naming_the_field(void **state)
+{
+    (void)state;
+    struct ctl_path *p = make_line();
+    static const char *const field[] = {
+        "controller", "kin_period_s", "kin_period_s", "kin_sample_s", "kin_sample_s",
+        "dyn_period_s", "dyn_period_s", "dyn_sample_s", "speed_period_s", "redesign_tol_m_s",
+        "speed_min_m_s", "speed_min_m_s", "lookahead", "delay_comp", "cascade", "vf_design_m_s"};
+    for (int c = 0; c < (int)(sizeof field / sizeof field[0]); c++) {
+        struct ctl_loop_config cfg;
+        ctl_loop_config_default(&cfg, &veh);
+        double vf = 2.0;
+        switch (c) {
+        case 0: cfg.controller = (enum ctl_loop_controller)2; break;
+        case 1: cfg.kin_period_s = 0.0; break;
+        case 2: cfg.kin_period_s = 1.5; break;
+        case 3: cfg.kin_sample_s = 0.04; break; /* below the 50 ms period */
+        case 4: cfg.kin_sample_s = NAN; break;
+        case 5: cfg.dyn_period_s = 0.0; break;
+        case 6: cfg.dyn_period_s = 0.06; break; /* above the 50 ms period */
+        case 7: cfg.dyn_sample_s = 0.015; break; /* not a multiple of 10 ms */
+        case 8: cfg.speed_period_s = 0.0; break;
+        case 9: cfg.redesign_tol_m_s = 0.0; break;
+        case 10: cfg.speed_min_m_s = 0.0; break;
+        case 11: cfg.speed_min_m_s = INFINITY; break;
+        case 12: cfg.lookahead.ld_min_m = 0.0; break;
+        case 13: cfg.controller = CTL_LOOP_ESSP; cfg.delay_comp = 1; break;
+        case 14: cfg.cascade = 2; break;
+        case 15: vf = 0.0; break;
+        }
+        struct ctl_kin_stage *k = (struct ctl_kin_stage *)p; /* overwritten with NULL on error */
+        struct dbw_error e = {0};
+        dbw_status_t st = ctl_kin_stage_create(&cfg, &veh, p, vf, &k, &e);
+        if (st == DBW_OK || !strstr(e.msg, field[c]))
+            fail_msg("case %d (%s): %s, '%s'", c, field[c], dbw_status_name(st), e.msg);
+        assert_int_equal(st, DBW_E_RANGE);
+        assert_null(k);
+    }
+    /* and the defaults are accepted */
+    struct ctl_loop_config cfg;
+    ctl_loop_config_default(&cfg, &veh);
+    struct ctl_kin_stage *k = NULL;
+    assert_int_equal(ctl_kin_stage_create(&cfg, &veh, p, 2.0, &k, NULL), DBW_OK);
+    /* an operator's lookahead: checked first, nothing changes on error */
+    struct ctl_lookahead bad = {2.0, -1.0, 2.0, 6.0}, good = {3.0, 1.0, 3.0, 5.0};
+    struct dbw_error e;
+    assert_int_equal(ctl_kin_stage_set_lookahead(k, &bad, &e), DBW_E_RANGE);
+    assert_non_null(strstr(e.msg, "k_lat"));
+    assert_int_equal(ctl_kin_stage_set_lookahead(k, &good, &e), DBW_OK);
+    struct ctl_kin_input in = {0.0, {0.0, 0.0, 0.0}, 2.0, 0, 0.0};
+    struct ctl_kin_output out;
+    assert_int_equal(ctl_kin_stage_step(k, &in, &out, &e), DBW_OK);
+    assert_true(fabs(out.lookahead_m - 3.0) < 1e-12); /* clamp(3 + 1 * 0, 3, 5) */
+    ctl_kin_stage_destroy(k);
+    ctl_path_destroy(p);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -193,6 +353,10 @@ int main(void)
         cmocka_unit_test(lgpc_step_bound_follows_a_shorter_tau1_period),
         cmocka_unit_test(essp_step_per_call_is_at_most_rate_times_period),
         cmocka_unit_test(unconstrained_stage_steps_past_the_bound_in_the_same_case),
+        cmocka_unit_test(stage_reports_projection_errors_and_the_path_end),
+        cmocka_unit_test(infeasible_step_holds_the_previous_command),
+        cmocka_unit_test(lateral_only_lgpc_stage_has_the_lateral_horizon),
+        cmocka_unit_test(bad_loop_configurations_are_refused_naming_the_field),
     };
     return cmocka_run_group_tests(tests, setup, NULL);
 }

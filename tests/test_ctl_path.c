@@ -320,6 +320,65 @@ static void pure_pursuit_reaches_the_end_of_the_path(void **state)
     ctl_path_destroy(p);
 }
 
+/* The global search (fresh tracker) covers exactly the path's segments: the
+ * first one (a query next to the start projects onto it, not onto the
+ * second sample) and nothing past the last (a point below a line y = 5 whose
+ * nearest path point is straight above it). */
+static void global_projection_covers_the_first_segment_and_nothing_past_the_last(void **state)
+{
+    (void)state;
+    struct ctl_path *p = make_line(0, 10);
+    struct ctl_path_tracker tr;
+    struct ctl_path_proj pr;
+    ctl_path_tracker_reset(&tr);
+    assert_int_equal(ctl_path_project(p, &tr, 0.02, 0.3, &pr), DBW_OK); /* on [0, 0.05] */
+    assert_true(fabs(pr.pt.s_m - 0.02) < 1e-9);
+    assert_true(fabs(pr.dist_m - 0.3) < 1e-9);
+    ctl_path_tracker_reset(&tr);
+    assert_int_equal(ctl_path_project(p, &tr, -1.0, 0.0, &pr), DBW_OK); /* before the start */
+    assert_true(fabs(pr.pt.s_m) < 1e-12 && fabs(pr.dist_m - 1.0) < 1e-9);
+    ctl_path_destroy(p);
+
+    struct ctl_waypoint wp[2] = {{0.0, 5.0, 0.0}, {10.0, 5.0, 0.0}};
+    struct dbw_error e;
+    assert_int_equal(ctl_path_create(wp, 2, 0, NULL, &p, &e), DBW_OK);
+    for (double x = 0.5; x < 10.0; x += 0.5) {
+        ctl_path_tracker_reset(&tr);
+        assert_int_equal(ctl_path_project(p, &tr, x, 5.0 - 0.5 * x, &pr), DBW_OK);
+        assert_true(fabs(pr.pt.s_m - x) < 1e-9);
+        assert_true(fabs(pr.pt.y_m - 5.0) < 1e-9);
+        assert_true(fabs(pr.lateral_m + 0.5 * x) < 1e-9);
+        assert_int_equal(pr.at_end, 0);
+    }
+    ctl_path_destroy(p);
+}
+
+/* A path with speeds: the speed is linear in the chord parameter between
+ * waypoints, so on a straight line 1 m/s at x = 0, 3 m/s at x = 10 and
+ * 3 m/s at x = 20 gives 1 + 0.2 x on the first leg, 3 on the second. */
+static void path_speed_is_interpolated_between_waypoints(void **state)
+{
+    (void)state;
+    struct ctl_waypoint wp[3] = {{0.0, 0.0, 1.0}, {10.0, 0.0, 3.0}, {20.0, 0.0, 3.0}};
+    struct ctl_path *p = NULL;
+    struct dbw_error e;
+    assert_int_equal(ctl_path_create(wp, 3, 1, NULL, &p, &e), DBW_OK);
+    assert_int_equal(ctl_path_has_speed(p), 1);
+    for (double s = 0.0; s <= 20.0; s += 0.37) {
+        struct ctl_path_point q;
+        ctl_path_point_at(p, s, &q);
+        double want = s < 10.0 ? 1.0 + 0.2 * s : 3.0;
+        assert_true(fabs(q.speed_m_s - want) < 1e-6);
+        assert_true(fabs(q.x_m - s) < 1e-6);
+    }
+    struct ctl_path_tracker tr;
+    struct ctl_path_proj pr;
+    ctl_path_tracker_reset(&tr);
+    assert_int_equal(ctl_path_project(p, &tr, 2.5, 1.0, &pr), DBW_OK);
+    assert_true(fabs(pr.pt.speed_m_s - 1.5) < 1e-6);
+    ctl_path_destroy(p);
+}
+
 static void abs2local_known_values_and_round_trip(void **state)
 {
     (void)state;
@@ -500,6 +559,8 @@ int main(void)
         cmocka_unit_test(projection_gives_signed_lateral_distance),
         cmocka_unit_test(projection_reaches_the_last_segment_and_the_end_point),
         cmocka_unit_test(projection_searches_the_last_segment_of_its_window),
+        cmocka_unit_test(global_projection_covers_the_first_segment_and_nothing_past_the_last),
+        cmocka_unit_test(path_speed_is_interpolated_between_waypoints),
         cmocka_unit_test(pure_pursuit_reaches_the_end_of_the_path),
         cmocka_unit_test(abs2local_known_values_and_round_trip),
         cmocka_unit_test(pure_pursuit_points_on_an_offset_straight_path_converge_toward_it),

@@ -314,6 +314,113 @@ static void nan_and_bad_bounds_are_rejected_with_reason(void **state)
     ctl_qp_destroy(qp);
 }
 
+/* Each malformed problem is refused whole with the reason naming it, x
+ * zeroed: sizes outside [1, NMAX] / [0, MMAX], rows without their arrays,
+ * a box with one side, H not symmetric or not finite, A not finite, an
+ * empty row interval; and a positive definite H whose Cholesky factor has a
+ * diagonal ratio below 1e-7 (condition beyond ~1e14) is refused as not
+ * convex (H = diag(1, 1e-15): factor diagonal 1 and 3.2e-8). */
+static void malformed_problems_are_refused_with_their_reason(void **state)
+{
+    (void)state;
+    struct ctl_qp *qp = ctl_qp_create();
+    static double A[(MM + 1) * 2], lbA[MM + 1], ubA[MM + 1];
+    for (int j = 0; j < MM + 1; j++) {
+        A[2 * j] = 1.0;
+        A[2 * j + 1] = 0.0;
+        lbA[j] = -1.0;
+        ubA[j] = 1.0;
+    }
+    double H[4] = {2, 0, 0, 2}, g[2] = {1, 1}, lb[2] = {-1, -1}, ub[2] = {1, 1};
+    double x[2];
+    struct ctl_qp_info info;
+    struct dbw_error err = {0};
+    struct ctl_qp_problem ok = {2, 1, H, g, lb, ub, A, lbA, ubA}, p;
+    assert_int_equal(ctl_qp_solve(qp, &ok, x, NULL, NULL, &info, &err), DBW_OK);
+    assert_true(fabs(x[0] + 0.5) < 1e-12 && fabs(x[1] + 0.5) < 1e-12);
+    static const struct {
+        const char *what, *msg;
+        dbw_status_t st;
+    } want[] = {
+        {"m above MMAX", "m = ", DBW_E_INVALID_ARG},     {"m negative", "m = -1", DBW_E_INVALID_ARG},
+        {"n zero", "n = 0", DBW_E_INVALID_ARG},          {"one row, A NULL", "NULL H, g, A", DBW_E_INVALID_ARG},
+        {"one row, lbA NULL", "NULL H, g, A", DBW_E_INVALID_ARG},
+        {"lb without ub", "NULL H, g, A", DBW_E_INVALID_ARG},
+        {"H not symmetric", "not symmetric", DBW_E_INVALID_ARG},
+        {"H not finite", "H[1][1] not finite", DBW_E_INVALID_ARG},
+        {"A not finite", "A[0][1] not finite", DBW_E_INVALID_ARG},
+        {"empty row interval", "row 0", DBW_E_RANGE},
+        {"ill-conditioned H", "not positive definite", DBW_E_NUMERIC},
+    };
+    for (size_t c = 0; c < sizeof want / sizeof want[0]; c++) {
+        double Hc[4] = {2, 0, 0, 2}, Ac[2] = {1, 0}, lbc[1] = {-1}, ubc[1] = {1};
+        p = ok;
+        p.H = Hc;
+        p.A = Ac;
+        p.lbA = lbc;
+        p.ubA = ubc;
+        switch (c) {
+        case 0: p.m = MM + 1; p.A = A; p.lbA = lbA; p.ubA = ubA; break;
+        case 1: p.m = -1; break;
+        case 2: p.n = 0; break;
+        case 3: p.A = NULL; break;
+        case 4: p.lbA = NULL; break;
+        case 5: p.ub = NULL; break;
+        case 6: Hc[1] = 0.5; break;
+        case 7: Hc[3] = INFINITY; break;
+        case 8: Ac[1] = NAN; break;
+        case 9: lbc[0] = 1; break;
+        case 10: Hc[0] = 1; Hc[3] = 1e-15; break;
+        }
+        x[0] = x[1] = NAN;
+        err.msg[0] = 0;
+        dbw_status_t st = ctl_qp_solve(qp, &p, x, NULL, NULL, &info, &err);
+        if (st != want[c].st || !strstr(err.msg, want[c].msg))
+            fail_msg("%s: %s (%s)", want[c].what, dbw_status_name(st), err.msg);
+        /* info.status is the return status except for DBW_E_RANGE, where it stays
+         * DBW_E_INVALID_ARG (as set before the checks): not asserted equal here */
+        assert_int_not_equal(info.status, DBW_OK);
+        assert_int_equal(info.reason, st == DBW_E_NUMERIC ? CTL_QP_NOT_CONVEX : CTL_QP_BAD_INPUT);
+        if (p.n >= 1)
+            assert_true(x[0] == 0.0 && x[1] == 0.0);
+    }
+    /* the same ill-conditioned H scaled to a condition of 1e12 is solved */
+    double Hw[4] = {1, 0, 0, 1e-12};
+    p = ok;
+    p.H = Hw;
+    p.m = 0;
+    p.lb = p.ub = NULL;
+    assert_int_equal(ctl_qp_solve(qp, &p, x, NULL, NULL, &info, &err), DBW_OK);
+    assert_true(fabs(x[0] + 1.0) < 1e-9);
+    ctl_qp_destroy(qp);
+}
+
+/* One-sided boxes: lb = -inf keeps the finite upper side, ub = +inf the
+ * finite lower side. min (x - 2)^2 + (y + 2)^2 with x <= 1 (lb -inf) and
+ * y >= -1 (ub +inf): x = 1, y = -1, both sides active with multiplier 2. */
+static void one_sided_boxes_keep_their_finite_side(void **state)
+{
+    (void)state;
+    struct ctl_qp *qp = ctl_qp_create();
+    double H[4] = {2, 0, 0, 2}, g[2] = {-4, 4}, lb[2] = {-HUGE_VAL, -1}, ub[2] = {1, HUGE_VAL};
+    struct ctl_qp_problem p = {2, 0, H, g, lb, ub, NULL, NULL, NULL};
+    double x[2], lam[2];
+    struct ctl_qp_info info;
+    struct dbw_error err = {0};
+    assert_int_equal(ctl_qp_solve(qp, &p, x, lam, NULL, &info, &err), DBW_OK);
+    assert_true(fabs(x[0] - 1.0) < 1e-12 && fabs(x[1] + 1.0) < 1e-12);
+    assert_int_equal(info.active_set_size, 2);
+    assert_int_equal(info.unconstrained_feasible, 0);
+    assert_true(fabs(fabs(lam[0]) - 2.0) < 1e-9 && fabs(fabs(lam[1]) - 2.0) < 1e-9);
+    /* the open sides never bind: the minimiser inside them is returned as is */
+    g[0] = 4;
+    g[1] = -4; /* minimiser (-2, 2): x <= 1 and y >= -1 hold */
+    assert_int_equal(ctl_qp_solve(qp, &p, x, lam, NULL, &info, &err), DBW_OK);
+    assert_true(fabs(x[0] + 2.0) < 1e-12 && fabs(x[1] - 2.0) < 1e-12);
+    assert_int_equal(info.unconstrained_feasible, 1);
+    ctl_qp_destroy(qp);
+}
+
 static void iteration_bound_stops_with_reason(void **state)
 {
     (void)state;
@@ -355,6 +462,8 @@ int main(void)
         cmocka_unit_test(feasible_unconstrained_minimiser_is_returned_and_flagged),
         cmocka_unit_test(infeasible_constraints_give_status_reason_and_no_nan),
         cmocka_unit_test(nan_and_bad_bounds_are_rejected_with_reason),
+        cmocka_unit_test(malformed_problems_are_refused_with_their_reason),
+        cmocka_unit_test(one_sided_boxes_keep_their_finite_side),
         cmocka_unit_test(iteration_bound_stops_with_reason),
         cmocka_unit_test(solve_does_not_allocate),
     };
