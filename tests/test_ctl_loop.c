@@ -287,6 +287,88 @@ static void lateral_only_lgpc_stage_has_the_lateral_horizon(void **state)
     ctl_path_destroy(p);
 }
 
+/* Below speed_min_m_s (0.2 m/s) the stage holds its command and runs no
+ * MPC step (held, no QP, no operations), its one-entry horizon being the
+ * held command at this sample, planned at speed_min for the spread of the
+ * reference points; at speed again it steps from the held command. */
+static void below_speed_min_the_command_is_held_without_a_step(void **state)
+{
+    (void)state;
+    struct ctl_path *p = make_line();
+    struct ctl_kin_stage *k = make_stage(p, CTL_LOOP_LGPC, 1, 0.05, 0.1);
+    ctl_kin_stage_reset(k, 0.1);
+    struct ctl_kin_input in = {3.25, {0.0, 2.0, 0.0}, 0.1, 0, 0.0};
+    struct ctl_kin_output out;
+    memset(&out, 0x5A, sizeof out);
+    struct dbw_error e;
+    assert_int_equal(ctl_kin_stage_step(k, &in, &out, &e), DBW_OK);
+    assert_int_equal(out.held, 1);
+    assert_true(out.steer_cmd_rad == 0.1 && out.steer_step_rad == 0.0);
+    assert_int_equal(out.qp.active_set_size, 0);
+    assert_int_equal(out.qp.iterations, 0);
+    assert_true(out.flops == 0);
+    assert_int_equal(out.horizon.valid, 1);
+    assert_int_equal(out.horizon.n, 1);
+    assert_true(out.horizon.t_s == 3.25);
+    assert_true(fabs(out.horizon.vf_m_s - 0.2) < 1e-12);
+    assert_true(out.horizon.steer_rad[0] == 0.1);
+    /* 2 m left of the path: the errors are still reported while held */
+    assert_true(fabs(out.lateral_err_m - 2.0) < 1e-9);
+    in.t_s += 0.05;
+    in.vf_m_s = 2.0;
+    assert_int_equal(ctl_kin_stage_step(k, &in, &out, &e), DBW_OK);
+    assert_int_equal(out.held, 0);
+    assert_true(fabs(out.steer_step_rad + 0.02) < 1e-9); /* toward the path, from 0.1 */
+    assert_true(fabs(out.steer_cmd_rad - 0.08) < 1e-9);
+    ctl_kin_stage_destroy(k);
+    ctl_path_destroy(p);
+}
+
+/* The law designed for 2 m/s with redesign_tol_m_s 0.1: a step at 2.05 m/s
+ * keeps it, one at 2.5 m/s asks J2 for a redesign (and still steps); after
+ * ctl_kin_stage_redesign(2.5) it is valid again. */
+static void speed_outside_the_law_tolerance_asks_for_a_redesign(void **state)
+{
+    (void)state;
+    struct ctl_path *p = make_line();
+    struct ctl_kin_stage *k = make_stage(p, CTL_LOOP_LGPC, 1, 0.05, 0.1);
+    assert_true(fabs(ctl_kin_stage_design_speed(k) - 2.0) < 1e-12);
+    struct ctl_kin_input in = {0.0, {0.0, 0.5, 0.0}, 2.05, 0, 0.0};
+    struct ctl_kin_output out;
+    struct dbw_error e;
+    assert_int_equal(ctl_kin_stage_step(k, &in, &out, &e), DBW_OK);
+    assert_int_equal(out.needs_redesign, 0);
+    in.vf_m_s = 2.5;
+    in.t_s = 0.05;
+    assert_int_equal(ctl_kin_stage_step(k, &in, &out, &e), DBW_OK);
+    assert_int_equal(out.needs_redesign, 1);
+    assert_int_equal(out.held, 0);
+    assert_int_equal(ctl_kin_stage_redesign(k, 2.5, &e), DBW_OK);
+    assert_true(fabs(ctl_kin_stage_design_speed(k) - 2.5) < 1e-12);
+    in.t_s = 0.1;
+    assert_int_equal(ctl_kin_stage_step(k, &in, &out, &e), DBW_OK);
+    assert_int_equal(out.needs_redesign, 0);
+    ctl_kin_stage_destroy(k);
+    ctl_path_destroy(p);
+}
+
+/* The E-SSPC's failed step holds too (same infeasible start as above). */
+static void essp_infeasible_step_holds_the_previous_command(void **state)
+{
+    (void)state;
+    struct ctl_path *p = make_line();
+    struct ctl_kin_stage *k = make_stage(p, CTL_LOOP_ESSP, 1, 0.05, 0.1);
+    ctl_kin_stage_reset(k, 0.8);
+    struct ctl_kin_input in = {0.0, {0.0, 2.0, 0.0}, 2.0, 0, 0.0};
+    struct ctl_kin_output out;
+    struct dbw_error e = {0};
+    assert_int_equal(ctl_kin_stage_step(k, &in, &out, &e), DBW_E_INFEASIBLE);
+    assert_true(out.steer_cmd_rad == 0.8 && out.steer_step_rad == 0.0);
+    assert_int_equal(out.horizon.valid, 0);
+    ctl_kin_stage_destroy(k);
+    ctl_path_destroy(p);
+}
+
 /* Every bad loop configuration is refused with the field named, no stage made. */
 static void bad_loop_configurations_are_refused_naming_the_field(void **state)
 {
@@ -356,6 +438,9 @@ int main(void)
         cmocka_unit_test(stage_reports_projection_errors_and_the_path_end),
         cmocka_unit_test(infeasible_step_holds_the_previous_command),
         cmocka_unit_test(lateral_only_lgpc_stage_has_the_lateral_horizon),
+        cmocka_unit_test(below_speed_min_the_command_is_held_without_a_step),
+        cmocka_unit_test(speed_outside_the_law_tolerance_asks_for_a_redesign),
+        cmocka_unit_test(essp_infeasible_step_holds_the_previous_command),
         cmocka_unit_test(bad_loop_configurations_are_refused_naming_the_field),
     };
     return cmocka_run_group_tests(tests, setup, NULL);
