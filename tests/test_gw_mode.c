@@ -141,6 +141,7 @@ static void enable_timeout_is_a_fault(void **state)
     assert_int_equal(m.fault, DBW_GW_FAULT_ENABLE_TIMEOUT);
     assert_non_null(strstr(m.why, "traction disabled"));
     assert_non_null(strstr(m.why, "3 edges"));
+    assert_non_null(strstr(m.why, "not enabled within 500 ms"));
 }
 
 static void plc_events_give_safe_stop_with_reason(void **state)
@@ -246,6 +247,218 @@ static void faults_in_idle_change_nothing(void **state)
         assert_string_not_equal(dbw_gw_fault_name((enum dbw_gw_fault)i), "?");
 }
 
+/* IDLE -> STARTING -> RUNNING starting at t0 (not at 0: a time base that
+ * does not start at zero, as the daemon's monotonic clock); returns the time. */
+static dbw_time_ns to_running_at(struct dbw_gw_modem *m, dbw_time_ns t0)
+{
+    struct dbw_gw_mode_output o;
+    struct dbw_error e;
+    dbw_gw_mode_init(m, NULL, t0);
+    assert_int_equal(dbw_gw_mode_start(m, t0, true, &e), DBW_OK);
+    struct dbw_gw_mode_input in = plc(t0, false, 0);
+    dbw_gw_mode_step(m, &in, &o);
+    in.now = t0 + 100 * MS;
+    dbw_gw_mode_step(m, &in, &o);
+    in = plc(t0 + 200 * MS, true, 0);
+    dbw_gw_mode_step(m, &in, &o);
+    assert_int_equal(o.mode, DBW_GW_RUNNING);
+    return t0 + 200 * MS;
+}
+
+/* The documented defaults, and the check names each field that is not > 0
+ * (and finite). */
+static void defaults_and_config_check_name_each_field(void **state)
+{
+    (void)state;
+    struct dbw_gw_mode_config c;
+    struct dbw_error e;
+    dbw_gw_mode_config_default(&c);
+    assert_int_equal(c.safe_default_ns, 100 * MS);
+    assert_int_equal(c.enable_timeout_ns, 500 * MS);
+    assert_int_equal(c.stop_timeout_ns, 20 * DBW_NS_PER_S);
+    assert_true(c.standstill_m_s == 0.05);
+    assert_int_equal(dbw_gw_mode_config_check(NULL, &e), DBW_E_INVALID_ARG);
+    static const char *const field[] = {"safe_default", "enable_timeout", "stop_timeout",
+                                        "standstill_m_s"};
+    for (int f = 0; f < 4; f++) {
+        for (int v = 0; v < 2; v++) { /* 0 and a negative value (NaN for the speed) */
+            dbw_gw_mode_config_default(&c);
+            int64_t bad = v == 0 ? 0 : -1;
+            switch (f) {
+            case 0: c.safe_default_ns = bad; break;
+            case 1: c.enable_timeout_ns = bad; break;
+            case 2: c.stop_timeout_ns = bad; break;
+            case 3: c.standstill_m_s = v == 0 ? 0.0 : NAN; break;
+            }
+            e.msg[0] = 0;
+            assert_int_equal(dbw_gw_mode_config_check(&c, &e), DBW_E_RANGE);
+            assert_non_null(strstr(e.msg, field[f]));
+        }
+    }
+}
+
+/* init gives a clean IDLE whatever the memory held before. */
+static void init_is_idle_with_nothing_pending(void **state)
+{
+    (void)state;
+    struct dbw_gw_modem m;
+    memset(&m, 0xFF, sizeof m);
+    dbw_gw_mode_init(&m, NULL, 7 * DBW_NS_PER_S);
+    assert_int_equal(m.mode, DBW_GW_IDLE);
+    assert_int_equal(m.phase, 0);
+    assert_int_equal(m.fault, DBW_GW_FAULT_NONE);
+    assert_int_equal(m.stop_reason, DBW_GW_REASON_NONE);
+    assert_int_equal(m.enable_seq, 0);
+    assert_int_equal(m.enable_tries, 0);
+    assert_int_equal(m.changes, 0);
+    assert_int_equal(m.t_enter, 7 * DBW_NS_PER_S);
+    assert_string_equal(m.why, "init");
+    assert_int_equal(m.cfg.enable_timeout_ns, 500 * MS);
+    struct dbw_gw_mode_output o;
+    memset(&o, 0xFF, sizeof o);
+    struct dbw_gw_mode_input in = plc(8 * DBW_NS_PER_S, false, 0);
+    assert_false(dbw_gw_mode_step(&m, &in, &o));
+    assert_int_equal(o.mode, DBW_GW_IDLE);
+    assert_int_equal(o.request, DBW_GW_REQ_NONE);
+    assert_int_equal(o.reason, DBW_GW_REASON_NONE);
+    assert_int_equal(o.hb_state, 1);
+    assert_false(o.actuate || o.follow || o.stop);
+}
+
+/* STARTING keeps the safe defaults and DISABLE (reason STARTUP) for exactly
+ * safe_default_ns, then one ENABLE edge with reason OPERATOR; the heartbeat
+ * says STANDBY (1) until RUNNING, ENGAGED (2) while RUNNING and STOPPING. */
+static void starting_holds_the_safe_default_for_exactly_its_time(void **state)
+{
+    (void)state;
+    const dbw_time_ns t0 = 5 * DBW_NS_PER_S;
+    struct dbw_gw_modem m;
+    struct dbw_gw_mode_output o;
+    struct dbw_error e;
+    dbw_gw_mode_init(&m, NULL, t0);
+    assert_int_equal(dbw_gw_mode_start(&m, t0, true, &e), DBW_OK);
+    struct dbw_gw_mode_input in = plc(t0, false, 0);
+    dbw_gw_mode_step(&m, &in, &o);
+    uint32_t seq = o.enable_seq;
+    in.now = t0 + 100 * MS - 1;
+    assert_false(dbw_gw_mode_step(&m, &in, &o));
+    assert_int_equal(o.mode, DBW_GW_STARTING);
+    assert_int_equal(o.request, DBW_GW_REQ_DISABLE);
+    assert_int_equal(o.reason, DBW_GW_REASON_STARTUP);
+    assert_int_equal(o.hb_state, 1);
+    assert_int_equal(o.enable_seq, seq);
+    in.now = t0 + 100 * MS;
+    dbw_gw_mode_step(&m, &in, &o);
+    assert_int_equal(o.request, DBW_GW_REQ_ENABLE);
+    assert_int_equal(o.reason, DBW_GW_REASON_OPERATOR);
+    assert_int_equal(o.hb_state, 1);
+    assert_int_equal(o.enable_seq, seq + 1);
+    in = plc(t0 + 150 * MS, true, 0);
+    assert_true(dbw_gw_mode_step(&m, &in, &o));
+    assert_int_equal(o.mode, DBW_GW_RUNNING);
+    assert_int_equal(o.hb_state, 2);
+    assert_int_equal(dbw_gw_mode_stop(&m, t0 + 200 * MS, DBW_GW_REASON_OPERATOR, "test", &e), DBW_OK);
+    in = plc(t0 + 300 * MS, true, 1.0);
+    dbw_gw_mode_step(&m, &in, &o);
+    assert_int_equal(o.mode, DBW_GW_STOPPING);
+    assert_int_equal(o.hb_state, 2);
+}
+
+/* A controlled stop that never reaches standstill (1 m/s, the path end
+ * still seen every period) ends after stop_timeout_ns (20 s) counted from
+ * entering STOPPING, not before, with DISABLE and the stop's reason; the
+ * steps in between change nothing. */
+static void stopping_ends_after_the_stop_timeout_even_at_the_path_end(void **state)
+{
+    (void)state;
+    struct dbw_gw_modem m;
+    struct dbw_gw_mode_output o;
+    dbw_time_ns t = to_running_at(&m, 30 * DBW_NS_PER_S);
+    struct dbw_gw_mode_input in = plc(t + 100 * MS, true, 1.0);
+    in.at_end = true;
+    assert_true(dbw_gw_mode_step(&m, &in, &o));
+    assert_int_equal(o.mode, DBW_GW_STOPPING);
+    const dbw_time_ns t_stop = in.now;
+    uint32_t changes = m.changes;
+    for (dbw_time_ns now = t_stop + 100 * MS; now < t_stop + 20 * DBW_NS_PER_S; now += 100 * MS) {
+        in.now = now;
+        assert_false(dbw_gw_mode_step(&m, &in, &o));
+        assert_int_equal(o.mode, DBW_GW_STOPPING);
+    }
+    assert_int_equal(m.changes, changes);
+    in.now = t_stop + 20 * DBW_NS_PER_S - 1;
+    assert_false(dbw_gw_mode_step(&m, &in, &o));
+    in.now = t_stop + 20 * DBW_NS_PER_S;
+    assert_true(dbw_gw_mode_step(&m, &in, &o));
+    assert_int_equal(o.mode, DBW_GW_IDLE);
+    assert_int_equal(o.request, DBW_GW_REQ_DISABLE);
+    assert_int_equal(o.reason, DBW_GW_REASON_PATH_COMPLETE);
+    assert_non_null(strstr(m.why, "stop timeout"));
+}
+
+/* SAFE_STOP: phase 0 brakes (actuate, stop, no follow, no request, reason
+ * FAULT, heartbeat FAULT); once complete, DISABLE and no actuation, and the
+ * later steps change nothing. A SAFE_STOP still braking cannot be reset,
+ * nor can any other mode. */
+static void completed_safe_stop_is_latched_and_only_it_can_be_reset(void **state)
+{
+    (void)state;
+    struct dbw_gw_modem m;
+    struct dbw_gw_mode_output o;
+    struct dbw_error e;
+    dbw_time_ns t = to_running_at(&m, 3 * DBW_NS_PER_S);
+    assert_int_equal(dbw_gw_mode_reset(&m, t, &e), DBW_E_STATE); /* RUNNING */
+    assert_true(dbw_gw_mode_fault(&m, t, DBW_GW_FAULT_DEADLINE, "tau1 missed 3"));
+    struct dbw_gw_mode_input in = plc(t + 100 * MS, true, 2.0);
+    assert_false(dbw_gw_mode_step(&m, &in, &o));
+    assert_int_equal(o.mode, DBW_GW_SAFE_STOP);
+    assert_true(o.actuate && o.stop && !o.follow);
+    assert_int_equal(o.request, DBW_GW_REQ_NONE);
+    assert_int_equal(o.reason, DBW_GW_REASON_FAULT);
+    assert_int_equal(o.hb_state, 3);
+    assert_int_equal(dbw_gw_mode_reset(&m, t, &e), DBW_E_STATE); /* still braking */
+    in = plc(t + 2000 * MS, false, 0.0);
+    assert_true(dbw_gw_mode_step(&m, &in, &o));
+    assert_int_equal(m.phase, 1);
+    assert_false(o.actuate || o.stop || o.follow);
+    assert_int_equal(o.request, DBW_GW_REQ_DISABLE);
+    assert_int_equal(o.hb_state, 3);
+    uint32_t changes = m.changes;
+    for (int i = 1; i <= 10; i++) {
+        in.now = t + 2000 * MS + i * 100 * MS;
+        assert_false(dbw_gw_mode_step(&m, &in, &o));
+        assert_int_equal(o.request, DBW_GW_REQ_DISABLE);
+    }
+    assert_int_equal(m.changes, changes);
+    assert_int_equal(dbw_gw_mode_reset(&m, in.now, &e), DBW_OK);
+    assert_int_equal(m.mode, DBW_GW_IDLE);
+    /* STARTING's waiting phase is phase 1 too: not a SAFE_STOP, no reset */
+    assert_int_equal(dbw_gw_mode_start(&m, in.now, true, &e), DBW_OK);
+    in.now += 100 * MS;
+    dbw_gw_mode_step(&m, &in, &o);
+    assert_int_equal(m.phase, 1);
+    assert_int_equal(dbw_gw_mode_reset(&m, in.now, &e), DBW_E_STATE);
+    assert_non_null(strstr(e.msg, "STARTING"));
+}
+
+/* The names used in logs and telemetry, one per value, "?" outside. */
+static void mode_and_fault_names_are_the_documented_ones(void **state)
+{
+    (void)state;
+    static const char *const modes[] = {"IDLE", "STARTING", "RUNNING", "STOPPING", "SAFE_STOP"};
+    for (int i = 0; i < DBW_GW_MODE_COUNT; i++)
+        assert_string_equal(dbw_gw_mode_name((enum dbw_gw_mode)i), modes[i]);
+    static const char *const faults[] = {"none", "sensor_timeout", "gps_lost", "estimate",
+                                         "plc_disengaged", "plc_override", "plc_fault",
+                                         "plc_report", "deadline_miss", "bus_off",
+                                         "enable_timeout", "control", "internal"};
+    assert_int_equal(DBW_GW_FAULT_COUNT, sizeof faults / sizeof faults[0]);
+    for (int i = 0; i < DBW_GW_FAULT_COUNT; i++)
+        assert_string_equal(dbw_gw_fault_name((enum dbw_gw_fault)i), faults[i]);
+    assert_string_equal(dbw_gw_mode_name(DBW_GW_MODE_COUNT), "?");
+    assert_string_equal(dbw_gw_fault_name(DBW_GW_FAULT_COUNT), "?");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -257,6 +470,12 @@ int main(void)
         cmocka_unit_test(daemon_fault_then_stop_then_disable_latched),
         cmocka_unit_test(safe_stop_with_unknown_speed_disables_at_once),
         cmocka_unit_test(faults_in_idle_change_nothing),
+        cmocka_unit_test(defaults_and_config_check_name_each_field),
+        cmocka_unit_test(init_is_idle_with_nothing_pending),
+        cmocka_unit_test(starting_holds_the_safe_default_for_exactly_its_time),
+        cmocka_unit_test(stopping_ends_after_the_stop_timeout_even_at_the_path_end),
+        cmocka_unit_test(completed_safe_stop_is_latched_and_only_it_can_be_reset),
+        cmocka_unit_test(mode_and_fault_names_are_the_documented_ones),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -11,8 +11,10 @@ and writes each mutant there. Per mutant: the mutated file is written into the
 tree, `make` rebuilds only what depends on it (the object, its library, the
 module's unit test binaries), and the module's test binaries run one after the
 other, each with a timeout. Outcome:
-  invalid   the mutant does not build (-Wall -Wextra -Werror included)
-  killed    a test binary exits non-zero, dies of a signal or times out
+  invalid   the mutant does not compile (-Wall -Wextra -Werror included; a Python
+            mutant: does not byte-compile)
+  killed    a test binary exits non-zero, dies of a signal or times out (or, for a
+            Python mutant that byte-compiles, the build that runs it fails)
   survived  every test binary of the module exits 0
 score = killed / (killed + survived). The original is restored after each
 mutant; an interrupted run leaves at most one mutant in a tree copy, which the
@@ -96,6 +98,11 @@ MODULES = [
 ]
 
 print_lock = threading.Lock()
+
+# One mutant's rebuild (an object, a library, a few test binaries; for schedgen.py the
+# generated table too). Generous for a loaded 2-core machine; a Python mutant that hangs
+# the generator is killed by it.
+BUILD_TIMEOUT_S = 240
 
 
 def log(msg):
@@ -196,17 +203,23 @@ class Tree:
     def __init__(self, path, venv):
         self.path, self.venv = path, venv
 
-    def make(self, targets, jobs=1, timeout=900):
+    def make(self, targets, jobs=1, timeout=BUILD_TIMEOUT_S):
+        """(ok, why). On a timeout the whole process group (make, compilers, a generator a
+        Python mutant made loop) is killed."""
         cmd = ["nice", "-n", "10", "make", "-C", self.path, "--no-print-directory", f"-j{jobs}",
                "BUILD=build", f"VENV={self.venv}"] + targets
+        p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                             errors="replace", start_new_session=True)
         try:
-            r = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+            out, errs = p.communicate(timeout=timeout)
         except subprocess.TimeoutExpired:
-            return False, "build timeout"
-        if r.returncode == 0:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.communicate()
+            return False, f"build timeout ({timeout:.0f} s)"
+        if p.returncode == 0:
             return True, ""
-        err = [l for l in (r.stderr + r.stdout).split("\n") if "error" in l.lower()]
-        return False, (err[0] if err else (r.stderr or r.stdout).strip().split("\n")[-1])[:300]
+        err = [l for l in (errs + out).split("\n") if "error" in l.lower()]
+        return False, (err[0] if err else (errs or out).strip().split("\n")[-1])[:300]
 
     def run_test(self, name, timeout):
         """(ok, why, seconds, output): ok when the binary exits 0 within timeout."""
@@ -302,9 +315,21 @@ def run_mutant(tree, mod, cand, timeouts, keep_output=False):
     try:
         with open(dst, "w", encoding="utf-8") as f:
             f.write(cand["text"])
-        ok, why = tree.make(test_targets(mod))
         outputs = []
-        if not ok:
+        syntax_ok = True
+        if cand["file"].endswith(".py"):  # a Python mutant "compiles" when it byte-compiles
+            try:
+                compile(cand["text"], cand["file"], "exec")
+            except (SyntaxError, ValueError) as ex:
+                syntax_ok, why = False, f"SyntaxError: {ex}"
+        if syntax_ok:
+            ok, why = tree.make(test_targets(mod))
+        if not syntax_ok:
+            res = ("invalid", why)
+        elif not ok and cand["file"].endswith(".py"):
+            # it byte-compiles but the build, which runs it (schedgen checks the table), fails
+            res = ("killed", "build: " + why)
+        elif not ok:
             res = ("invalid", why)
         else:
             res = ("survived", "")
@@ -455,7 +480,7 @@ def main(argv):
     targets = sorted({t for m in mods for t in test_targets(m)})
     log(f"mutate: building {len(trees)} tree cop{'y' if len(trees) == 1 else 'ies'} under {work}")
     for tr in trees:
-        ok, why = tr.make(targets, jobs=2, timeout=1800)
+        ok, why = tr.make(targets, jobs=2, timeout=3600)
         if not ok:
             die(f"the unmutated tree {tr.path} does not build: {why}")
     # baseline: every test binary passes unmutated; its time sets the per-mutant timeout
