@@ -362,6 +362,134 @@ static void trac_conflict_refuses_enable(void **state)
     assert_int_equal(t.plc.last_refuse, DBW_PLANT_REFUSE_FAULT);
 }
 
+/* The override latch can only be cleared once the driver let go: a
+ * CLEAR_OVERRIDE while the override is still active leaves it latched (and
+ * the enable refused); after the release the same request clears it. */
+static void override_clear_is_ignored_while_the_override_is_active(void **state)
+{
+    (void)state;
+    struct dbw_plant_steer s;
+    steer_new(&s);
+    assert_int_equal(steer_engage(&s, 0, 0.0), 1);
+    dbw_plant_steer_override(&s, true);
+    dbw_plant_steer_on_system(&s, MS(40), DBW_PLANT_REQ_CLEAR_OVERRIDE, 0);
+    assert_true(s.plc.override_latched);
+    assert_int_equal(steer_engage(&s, 60, 0.0), 0);
+    assert_int_equal(s.plc.last_refuse, DBW_PLANT_REFUSE_OVERRIDE);
+    dbw_plant_steer_override(&s, false);
+    assert_true(s.plc.override_latched); /* releasing alone does not clear it */
+    dbw_plant_steer_on_system(&s, MS(100), DBW_PLANT_REQ_CLEAR_OVERRIDE, 0);
+    assert_false(s.plc.override_latched);
+    assert_int_equal(steer_engage(&s, 120, 0.0), 1);
+}
+
+/* A fault seen while never engaged is reported (E2E_ERROR after a rejected
+ * frame), and a later DISABLE does not overwrite it with COMMANDED. */
+static void a_fault_before_the_first_engagement_is_reported(void **state)
+{
+    (void)state;
+    struct dbw_plant_steer s;
+    steer_new(&s);
+    dbw_plant_steer_on_reject(&s, DBW_PLANT_REJ_CRC);
+    assert_false(s.plc.enabled);
+    assert_int_equal(s.plc.reason, DBW_PLANT_DIS_E2E_ERROR);
+    assert_int_equal(s.plc.rejected[DBW_PLANT_REJ_CRC], 1);
+    assert_int_equal(s.plc.disengagements, 0);
+    struct dbw_plant_steer_report r;
+    dbw_plant_steer_report(&s, MS(0), &r);
+    assert_int_equal(r.disengage_reason, DBW_PLANT_DIS_E2E_ERROR);
+    dbw_plant_steer_on_system(&s, MS(20), DBW_PLANT_REQ_DISABLE, 0);
+    assert_int_equal(s.plc.reason, DBW_PLANT_DIS_E2E_ERROR);
+    /* a fresh PLC that only sees a DISABLE keeps NONE */
+    steer_new(&s);
+    dbw_plant_steer_on_system(&s, MS(0), DBW_PLANT_REQ_DISABLE, 0);
+    assert_int_equal(s.plc.reason, DBW_PLANT_DIS_NONE);
+}
+
+/* The traction PLC engages only on a fresh command of exactly one kind:
+ * none at all, or one older than its 100 ms timeout, is refused as stale. */
+static void trac_refuses_enable_without_a_fresh_command(void **state)
+{
+    (void)state;
+    struct dbw_plant_trac t;
+    trac_new(&t, 0.0);
+    dbw_plant_trac_on_heartbeat(&t, MS(0));
+    dbw_plant_trac_on_system(&t, MS(0), DBW_PLANT_REQ_DISABLE, 0);
+    assert_int_equal(dbw_plant_trac_ready(&t, MS(20)), DBW_PLANT_REFUSE_STALE_CMD);
+    assert_int_equal(dbw_plant_trac_on_system(&t, MS(20), DBW_PLANT_REQ_ENABLE, 0), 0);
+    assert_false(t.plc.enabled);
+    assert_int_equal(t.plc.last_refuse, DBW_PLANT_REFUSE_STALE_CMD);
+    /* a throttle/brake command, then 100 ms without one: stale again */
+    dbw_plant_trac_on_tb_cmd(&t, MS(40), 0.0, 0.2);
+    assert_int_equal(dbw_plant_trac_ready(&t, MS(139)), DBW_PLANT_REFUSE_NONE);
+    assert_int_equal(dbw_plant_trac_ready(&t, MS(140)), DBW_PLANT_REFUSE_STALE_CMD);
+    dbw_plant_trac_on_heartbeat(&t, MS(140));
+    dbw_plant_trac_on_system(&t, MS(140), DBW_PLANT_REQ_DISABLE, 0);
+    assert_int_equal(dbw_plant_trac_on_system(&t, MS(160), DBW_PLANT_REQ_ENABLE, 0), 0);
+    assert_int_equal(t.plc.last_refuse, DBW_PLANT_REFUSE_STALE_CMD);
+}
+
+/* FAULT_CMD_CONFLICT is set exactly while both command kinds are fresh, and
+ * each hardware fault bit reports only its own fault. */
+static void trac_report_bits_follow_their_own_cause(void **state)
+{
+    (void)state;
+    struct dbw_plant_trac t;
+    struct dbw_plant_trac_report r;
+    double th, br;
+    trac_new(&t, 0.0);
+    dbw_plant_trac_on_tb_cmd(&t, MS(0), 0.0, 0.2);
+    dbw_plant_trac_step(&t, MS(10), 1e-3, 0.0, &th, &br);
+    dbw_plant_trac_report(&t, MS(10), th, br, &r);
+    assert_false(r.fault_cmd_conflict);
+    dbw_plant_trac_on_speed_cmd(&t, MS(20), 1.0, 0.0, 0.0);
+    dbw_plant_trac_step(&t, MS(30), 1e-3, 0.0, &th, &br);
+    dbw_plant_trac_report(&t, MS(30), th, br, &r);
+    assert_true(r.fault_cmd_conflict);
+    dbw_plant_trac_step(&t, MS(110), 1e-3, 0.0, &th, &br); /* tb stale, speed fresh */
+    dbw_plant_trac_report(&t, MS(110), th, br, &r);
+    assert_false(r.fault_cmd_conflict);
+    static const struct {
+        unsigned f;
+        bool thr, brk, sensor;
+    } c[] = {{DBW_PLANT_TRAC_FAULT_THROTTLE, true, false, false},
+             {DBW_PLANT_TRAC_FAULT_BRAKE, false, true, false},
+             {DBW_PLANT_TRAC_FAULT_SPEED_SENSOR, false, false, true},
+             {0, false, false, false}};
+    for (size_t i = 0; i < sizeof c / sizeof c[0]; i++) {
+        dbw_plant_trac_set_faults(&t, c[i].f);
+        dbw_plant_trac_report(&t, MS(120), 0.0, 0.0, &r);
+        assert_int_equal(r.fault_throttle, c[i].thr);
+        assert_int_equal(r.fault_brake, c[i].brk);
+        assert_int_equal(r.fault_speed_sensor, c[i].sensor);
+    }
+}
+
+/* Engaging in speed mode while rolling is bumpless: the ramp starts at the
+ * measured speed (2 m/s), so a 2 m/s command neither brakes nor leaves the
+ * rolling-resistance throttle (100 N / 800 N = 0.125), even after the
+ * disabled PLC's own stop ramp had brought its reference down. */
+static void trac_engages_in_speed_mode_from_the_measured_speed(void **state)
+{
+    (void)state;
+    struct dbw_plant_trac t;
+    double th, br;
+    trac_new(&t, 2.0);
+    for (int k = 0; k < 1000; k++) /* disabled, the car coasting at 2 m/s: ref ramps down */
+        dbw_plant_trac_step(&t, MS(k), 1e-3, 2.0, &th, &br);
+    assert_true(t.v_ref_m_s < 1.0);
+    dbw_plant_trac_on_heartbeat(&t, MS(1000));
+    dbw_plant_trac_on_speed_cmd(&t, MS(1000), 2.0, 0.0, 0.0);
+    dbw_plant_trac_on_system(&t, MS(1000), DBW_PLANT_REQ_DISABLE, 0);
+    dbw_plant_trac_step(&t, MS(1010), 1e-3, 2.0, &th, &br);
+    dbw_plant_trac_on_speed_cmd(&t, MS(1020), 2.0, 0.0, 0.0);
+    assert_int_equal(dbw_plant_trac_on_system(&t, MS(1020), DBW_PLANT_REQ_ENABLE, 0), 1);
+    dbw_plant_trac_step(&t, MS(1021), 1e-3, 2.0, &th, &br);
+    assert_float_equal(br, 0.0, 1e-12);
+    assert_float_equal(th, 100.0 / 800.0, 1e-9);
+    assert_float_equal(t.v_ref_m_s, 2.0, 1e-12);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -377,6 +505,11 @@ int main(void)
         cmocka_unit_test(trac_throttle_brake_mode_and_stop_on_timeout),
         cmocka_unit_test(trac_speed_mode_tracks_setpoint),
         cmocka_unit_test(trac_conflict_refuses_enable),
+        cmocka_unit_test(override_clear_is_ignored_while_the_override_is_active),
+        cmocka_unit_test(a_fault_before_the_first_engagement_is_reported),
+        cmocka_unit_test(trac_refuses_enable_without_a_fresh_command),
+        cmocka_unit_test(trac_report_bits_follow_their_own_cause),
+        cmocka_unit_test(trac_engages_in_speed_mode_from_the_measured_speed),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
