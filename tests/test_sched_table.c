@@ -301,6 +301,30 @@ static void rta_matches_hand_computed_textbook_values(void **state)
     assert_non_null(strstr(out, "verdict: SCHEDULABLE"));
 }
 
+/* auto priorities skip an explicit one and break deadline ties hard before
+ * soft. By hand: auto_top 30 is taken by a (explicit 30), so b (D 12 ms)
+ * gets 29, then the two D = 20 ms tasks: d (hard) 28 before c (soft) 27,
+ * although c comes first in the table. */
+static void auto_priorities_skip_explicit_ones_and_order_ties(void **state)
+{
+    (void)state;
+    static const char tbl[] =
+        "auto_top 30\n"
+        "task a periodic 7ms  0ms = 30   1ms hard any -\n"
+        "task b periodic 12ms 0ms = auto 1ms hard any -\n"
+        "task c periodic 20ms 0ms = auto 1ms soft any -\n"
+        "task d periodic 20ms 0ms = auto 1ms hard any -\n";
+    char path[128], args[256];
+    static char out[16384];
+    write_table("auto.tbl", tbl, path, sizeof path);
+    snprintf(args, sizeof args, "--table %s --check --machine", path);
+    assert_int_equal(run_schedgen(args, out, sizeof out), 0);
+    assert_non_null(strstr(out, "\ntask a prio=30 "));
+    assert_non_null(strstr(out, "\ntask b prio=29 "));
+    assert_non_null(strstr(out, "\ntask d prio=28 "));
+    assert_non_null(strstr(out, "\ntask c prio=27 "));
+}
+
 static void unschedulable_table_is_rejected_with_its_report(void **state)
 {
     (void)state;
@@ -367,6 +391,8 @@ int main(void)
         cmocka_unit_test(embedded_report_and_printout),
         cmocka_unit_test_setup_teardown(checker_accepts_the_shipped_table, setup_tmp, teardown_tmp),
         cmocka_unit_test_setup_teardown(rta_matches_hand_computed_textbook_values, setup_tmp, teardown_tmp),
+        cmocka_unit_test_setup_teardown(auto_priorities_skip_explicit_ones_and_order_ties, setup_tmp,
+                                        teardown_tmp),
         cmocka_unit_test_setup_teardown(unschedulable_table_is_rejected_with_its_report, setup_tmp,
                                         teardown_tmp),
         cmocka_unit_test_setup_teardown(malformed_table_is_refused_with_file_line, setup_tmp, teardown_tmp),

@@ -102,7 +102,7 @@ print_lock = threading.Lock()
 # One mutant's rebuild (an object, a library, a few test binaries; for schedgen.py the
 # generated table too). Generous for a loaded 2-core machine; a Python mutant that hangs
 # the generator is killed by it.
-BUILD_TIMEOUT_S = 240
+BUILD_TIMEOUT_S = 120
 
 
 def log(msg):
