@@ -102,13 +102,15 @@ static void ceilings_are_the_max_priority_of_the_users(void **state)
  * priority-30 and priority-10 tasks -> 30 (the highest user, not the first
  * or the last); r1 used only by the aperiodic job -> the server's 2; r2 used
  * by nobody -> 0 (and validate refuses it); the highest user holding r3 as
- * its second use -> 20. */
+ * its second use -> 20; an entry past n_tasks is no user. */
 static void ceiling_of_a_hand_written_table(void **state)
 {
     (void)state;
     static const struct dbw_res_desc res[4] = {
         {"r0", "", 30}, {"r1", "", 2}, {"r2", "", 0}, {"r3", "", 20}};
-    static const struct dbw_task_desc tasks[4] = {
+    /* five entries, but the table holds the first four: the fifth (a
+     * priority-45 user of r0) is not a user */
+    static const struct dbw_task_desc tasks[5] = {
         {.name = "lo", .kind = DBW_TASK_PERIODIC, .period_ns = 20000000, .deadline_ns = 20000000,
          .priority = 10, .budget_ns = 1000000, .n_uses = 1, .uses = {{0, 100000}}},
         {.name = "hi", .kind = DBW_TASK_PERIODIC, .period_ns = 7000000, .deadline_ns = 7000000,
@@ -117,6 +119,8 @@ static void ceiling_of_a_hand_written_table(void **state)
          .priority = 20, .budget_ns = 1000000, .n_uses = 2, .uses = {{0, 100000}, {3, 100000}}},
         {.name = "job", .kind = DBW_TASK_APERIODIC, .priority = 2, .budget_ns = 1000000,
          .n_uses = 1, .uses = {{1, 100000}}},
+        {.name = "ghost", .kind = DBW_TASK_PERIODIC, .period_ns = 5000000, .deadline_ns = 5000000,
+         .priority = 45, .budget_ns = 1000000, .n_uses = 1, .uses = {{0, 100000}}},
     };
     struct dbw_task_table t = {tasks, 4, res, 4, 2, 0};
     assert_int_equal(dbw_sched_table_ceiling(&t, 0), 30);
@@ -128,7 +132,7 @@ static void ceiling_of_a_hand_written_table(void **state)
     assert_int_equal(dbw_sched_table_validate(&t, &e), DBW_E_INVALID_ARG);
     assert_non_null(strstr(e.msg, "r2 has no user"));
     /* without r2 and r3 (mid keeps only its use of r0): valid */
-    struct dbw_task_desc tk[4];
+    struct dbw_task_desc tk[5];
     memcpy(tk, tasks, sizeof tk);
     tk[2].n_uses = 1;
     t.tasks = tk;
