@@ -138,6 +138,11 @@ static void ceiling_of_a_hand_written_table(void **state)
     t.tasks = tk;
     t.n_resources = 2;
     assert_int_equal(dbw_sched_table_validate(&t, &e), DBW_OK);
+    /* a zero budget is refused */
+    tk[0].budget_ns = 0;
+    assert_int_equal(dbw_sched_table_validate(&t, &e), DBW_E_RANGE);
+    assert_non_null(strstr(e.msg, "task lo: budget must be > 0"));
+    tk[0].budget_ns = 1000000;
     /* a stored ceiling one below the users' maximum is refused like one above */
     struct dbw_res_desc low[2] = {{"r0", "", 29}, {"r1", "", 2}};
     t.resources = low;
@@ -170,6 +175,8 @@ static void validate_rejects_a_response_beyond_the_deadline(void **state)
     struct dbw_error e = { 0 };
     assert_int_equal(dbw_sched_table_validate(&bad, &e), DBW_E_UNSCHEDULABLE);
     assert_non_null(strstr(e.msg, "tau8"));
+    /* tau8: D = 10 ms, R = D + 1 ns, both printed in us */
+    assert_non_null(strstr(e.msg, "response bound 10000 us beyond its deadline 10000 us"));
 }
 
 static void embedded_report_and_printout(void **state)
