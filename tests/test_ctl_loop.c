@@ -248,6 +248,8 @@ static void infeasible_step_holds_the_previous_command(void **state)
     assert_true(out.steer_cmd_rad == 0.8);
     assert_true(out.steer_step_rad == 0.0);
     assert_int_equal(out.horizon.valid, 0);
+    assert_int_equal(out.unconstrained, 0); /* nothing was applied */
+    assert_int_equal(out.held, 0);
     assert_int_equal(out.qp.reason, CTL_QP_INFEASIBLE);
     /* NULL arguments and non-finite input are refused, nothing written */
     assert_int_equal(ctl_kin_stage_step(k, &in, NULL, &e), DBW_E_INVALID_ARG);
@@ -403,7 +405,8 @@ static void bad_loop_configurations_are_refused_naming_the_field(void **state)
         struct ctl_kin_stage *k = (struct ctl_kin_stage *)p; /* overwritten with NULL on error */
         struct dbw_error e = {0};
         dbw_status_t st = ctl_kin_stage_create(&cfg, &veh, p, vf, &k, &e);
-        if (st == DBW_OK || !strstr(e.msg, field[c]))
+        /* the reason starts with the offending field (not merely mentions it) */
+        if (st == DBW_OK || strncmp(e.msg, field[c], strlen(field[c])) != 0)
             fail_msg("case %d (%s): %s, '%s'", c, field[c], dbw_status_name(st), e.msg);
         assert_int_equal(st, DBW_E_RANGE);
         assert_null(k);

@@ -433,6 +433,8 @@ def main(argv):
     ap.add_argument("--seed", default="1", help="sampling seed (default 1)")
     ap.add_argument("--jobs", type=int, default=1, help="mutants in parallel, one tree copy each (default 1)")
     ap.add_argument("--build", default="build", help="build directory of the worktree (default build)")
+    ap.add_argument("--work", default=None,
+                    help="where the tree copies and results go (default BUILD/mutate)")
     ap.add_argument("--list", action="store_true", help="list the modules, files and tests, and exit")
     ap.add_argument("--mutant", action="append", default=[], metavar="FILE:OLD=>NEW",
                     help="run one hand-written mutant instead of a sample (repeatable; OLD must "
@@ -462,7 +464,7 @@ def main(argv):
         die(f"{venv} missing: run make venv (or make mutate)")
     if not os.access(mutate_bin, os.X_OK):
         die(f"{mutate_bin} missing: run make mutate (installs tools/requirements-mutate.txt)")
-    work = os.path.join(build, "mutate")
+    work = os.path.abspath(a.work) if a.work else os.path.join(build, "mutate")
     os.makedirs(work, exist_ok=True)
     t_start = time.monotonic()
 
