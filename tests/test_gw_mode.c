@@ -441,6 +441,33 @@ static void completed_safe_stop_is_latched_and_only_it_can_be_reset(void **state
     assert_non_null(strstr(e.msg, "STARTING"));
 }
 
+/* A safe stop that never reaches standstill (2 m/s, speed known) completes
+ * after stop_timeout_ns (20 s) counted from the fault, from a non-zero time
+ * base: braking until then, DISABLE at the timeout with "(timeout)". */
+static void safe_stop_completes_after_the_stop_timeout(void **state)
+{
+    (void)state;
+    struct dbw_gw_modem m;
+    struct dbw_gw_mode_output o;
+    dbw_time_ns t = to_running_at(&m, 40 * DBW_NS_PER_S);
+    assert_true(dbw_gw_mode_fault(&m, t, DBW_GW_FAULT_ESTIMATE, "no fix"));
+    struct dbw_gw_mode_input in = plc(t, true, 2.0);
+    for (dbw_time_ns now = t + 100 * MS; now < t + 20 * DBW_NS_PER_S; now += 100 * MS) {
+        in.now = now;
+        assert_false(dbw_gw_mode_step(&m, &in, &o));
+        assert_int_equal(m.phase, 0);
+        assert_true(o.actuate && o.stop);
+    }
+    in.now = t + 20 * DBW_NS_PER_S - 1;
+    assert_false(dbw_gw_mode_step(&m, &in, &o));
+    in.now = t + 20 * DBW_NS_PER_S;
+    assert_true(dbw_gw_mode_step(&m, &in, &o));
+    assert_int_equal(m.phase, 1);
+    assert_int_equal(o.request, DBW_GW_REQ_DISABLE);
+    assert_false(o.actuate);
+    assert_non_null(strstr(m.why, "safe stop (estimate) complete (timeout)"));
+}
+
 /* The names used in logs and telemetry, one per value, "?" outside. */
 static void mode_and_fault_names_are_the_documented_ones(void **state)
 {
@@ -475,6 +502,7 @@ int main(void)
         cmocka_unit_test(starting_holds_the_safe_default_for_exactly_its_time),
         cmocka_unit_test(stopping_ends_after_the_stop_timeout_even_at_the_path_end),
         cmocka_unit_test(completed_safe_stop_is_latched_and_only_it_can_be_reset),
+        cmocka_unit_test(safe_stop_completes_after_the_stop_timeout),
         cmocka_unit_test(mode_and_fault_names_are_the_documented_ones),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -490,6 +490,63 @@ static void trac_engages_in_speed_mode_from_the_measured_speed(void **state)
     assert_float_equal(t.v_ref_m_s, 2.0, 1e-12);
 }
 
+/* Speed mode ramps its reference at the configured limits: up at
+ * accel_max 1.0 m/s^2, down at decel_max 2.5 m/s^2 (by hand: 0 -> 0.5 m/s
+ * in 0.5 s, then 0.5 -> 0.25 m/s in 0.1 s). */
+static void trac_speed_reference_ramps_at_the_accel_and_decel_limits(void **state)
+{
+    (void)state;
+    struct dbw_plant_trac t;
+    double th, br;
+    trac_new(&t, 0.0);
+    dbw_plant_trac_on_heartbeat(&t, MS(0));
+    dbw_plant_trac_on_speed_cmd(&t, MS(0), 2.0, 0.0, 0.0);
+    dbw_plant_trac_on_system(&t, MS(0), DBW_PLANT_REQ_DISABLE, 0);
+    assert_int_equal(dbw_plant_trac_on_system(&t, MS(20), DBW_PLANT_REQ_ENABLE, 0), 1);
+    for (int k = 21; k <= 520; k++) { /* 500 steps of 1 ms */
+        if (k % 20 == 0) {
+            dbw_plant_trac_on_speed_cmd(&t, MS(k), 2.0, 0.0, 0.0);
+            dbw_plant_trac_on_heartbeat(&t, MS(k));
+        }
+        dbw_plant_trac_step(&t, MS(k), 1e-3, 0.0, &th, &br);
+    }
+    assert_true(t.plc.enabled);
+    assert_float_equal(t.v_ref_m_s, 0.5, 1e-9);
+    /* then a 0 m/s command: down at 2.5 m/s^2, 0.5 -> 0.25 m/s in 0.1 s */
+    dbw_plant_trac_on_speed_cmd(&t, MS(520), 0.0, 0.0, 0.0);
+    for (int k = 521; k <= 620; k++) {
+        if (k % 20 == 0) {
+            dbw_plant_trac_on_speed_cmd(&t, MS(k), 0.0, 0.0, 0.0);
+            dbw_plant_trac_on_heartbeat(&t, MS(k));
+        }
+        dbw_plant_trac_step(&t, MS(k), 1e-3, 0.5, &th, &br);
+    }
+    assert_true(t.plc.enabled);
+    assert_float_equal(t.v_ref_m_s, 0.5 - 2.5 * 0.1, 1e-9);
+}
+
+/* The diagnostic names, one per value, "?" outside. */
+static void plant_reason_names_are_distinct_and_bounded(void **state)
+{
+    (void)state;
+    static const char *const dis[] = {"none", "commanded", "override", "cmd_timeout",
+                                      "heartbeat_timeout", "e2e_error", "actuator_fault",
+                                      "sensor_fault", "estop", "power"};
+    for (int i = 0; i < 10; i++)
+        assert_string_equal(dbw_plant_disengage_name(i), dis[i]);
+    static const char *const ref[] = {"none", "no_edge", "override", "fault", "heartbeat",
+                                      "stale_cmd", "conflict"};
+    assert_int_equal(DBW_PLANT_REFUSE_COUNT, 7);
+    for (int i = 0; i < DBW_PLANT_REFUSE_COUNT; i++)
+        assert_string_equal(dbw_plant_refuse_name(i), ref[i]);
+    static const char *const rej[] = {"crc", "counter", "dlc", "range"};
+    for (int i = 0; i < 4; i++)
+        assert_string_equal(dbw_plant_reject_name(i), rej[i]);
+    assert_string_equal(dbw_plant_disengage_name(10), "?");
+    assert_string_equal(dbw_plant_refuse_name(DBW_PLANT_REFUSE_COUNT), "?");
+    assert_string_equal(dbw_plant_reject_name(-1), "?");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -510,6 +567,8 @@ int main(void)
         cmocka_unit_test(trac_refuses_enable_without_a_fresh_command),
         cmocka_unit_test(trac_report_bits_follow_their_own_cause),
         cmocka_unit_test(trac_engages_in_speed_mode_from_the_measured_speed),
+        cmocka_unit_test(trac_speed_reference_ramps_at_the_accel_and_decel_limits),
+        cmocka_unit_test(plant_reason_names_are_distinct_and_bounded),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
