@@ -138,6 +138,19 @@ static void ceiling_of_a_hand_written_table(void **state)
     t.tasks = tk;
     t.n_resources = 2;
     assert_int_equal(dbw_sched_table_validate(&t, &e), DBW_OK);
+    /* a periodic task not above the background server's priority is refused */
+    t.server_priority = 15; /* lo (10) is below it */
+    tk[3].priority = 15;
+    assert_int_equal(dbw_sched_table_validate(&t, &e), DBW_E_INVALID_ARG);
+    assert_non_null(strstr(e.msg, "task lo: priority 10 not above the background server's 15"));
+    t.server_priority = 2;
+    tk[3].priority = 2;
+    assert_int_equal(dbw_sched_table_validate(&t, &e), DBW_OK);
+    /* more tasks than DBW_SCHED_MAX_TASKS is refused before anything is read */
+    struct dbw_task_table big = t;
+    big.n_tasks = DBW_SCHED_MAX_TASKS + 1;
+    assert_int_equal(dbw_sched_table_validate(&big, &e), DBW_E_RANGE);
+    assert_non_null(strstr(e.msg, "33 tasks, at most 32"));
     /* a zero budget is refused */
     tk[0].budget_ns = 0;
     assert_int_equal(dbw_sched_table_validate(&t, &e), DBW_E_RANGE);
