@@ -417,7 +417,7 @@ def run_hand_mutants(tree, mod, specs, targets):
             print(f"  {t}: {'passed' if passed else 'FAILED'}")
             if not passed:
                 for l in out.split("\n"):
-                    if l.startswith("not ok") or "rror" in l or "Failure" in l or "failure" in l:
+                    if l.startswith("not ok") or (l.startswith("#") and ("error" in l or "rror:" in l)):
                         print(f"    {l.rstrip()}")
         print(f"  => {res.upper()}" + (f": {why}" if why else "") + f" ({dt:.1f} s)")
         all_killed = all_killed and res == "killed"
