@@ -5,9 +5,16 @@
 #                on the host (checks of what the HIL tests recorded)
 #   hil-inside   (used by hil): the HIL scripts, run where vcan exists
 #   all          unit + clang build + hil
-# Every test reports TAP lines ("ok N - name", "not ok N - name"); a line with
-# "# TODO" is an expected failure (a paper claim measured not to hold, with
-# its numbers), "# SKIP" a skip. The last line is "N passed, N failed[, N skipped]".
+# Every test reports TAP lines ("ok N - name", "not ok N - name"); the runner
+# is strict (tools/tap-count.awk): a "not ok" is a failure unless it is a
+# "# SKIP" or a "# TODO" listed in tests/expected-failures.txt (source, exact
+# name, measured numbers, why); an unlisted TODO fails, and so does a listed
+# one that now passes or no longer appears (mend the list). A test source's
+# non-zero exit status, death by signal or HIL timeout is a failure whatever
+# it printed; its TAP plans "1..N" must match its results (cmocka binaries
+# must print one). HIL skips beyond HIL_SKIP_BUDGET (default 3) fail the run;
+# "# RETRY" lines are counted and listed. The last line is
+# "N passed, N failed[, N skipped]" (CI reads it).
 set -u
 BUILD=${BUILD:-build}
 mode=${1:-all}
@@ -16,49 +23,70 @@ cd "$top"
 log=$BUILD/test-logs
 mkdir -p "$log"
 
-pass=0 fail=0 skip=0 xfail=0
-failed_names=""
+pass=0 fail=0 skip=0 xfail=0 retry=0 hil_skip=0
+failed_names="" retried_names="" notes=""
+XFAIL_LIST=${XFAIL_LIST:-tests/expected-failures.txt}
+# HIL_SKIP_BUDGET: the most HIL skips (in the VM's log and the host-side
+# check_* scripts together) a run may have before it fails; each skip must
+# name a measured VM stall tied to that check (see README, Testing).
+HIL_SKIP_BUDGET=${HIL_SKIP_BUDGET:-3}
+[ -f "$XFAIL_LIST" ] || { echo "run-tests.sh: no expected-failure list $XFAIL_LIST" >&2; exit 2; }
 
-# count LOGFILE: add the TAP results in LOGFILE to the totals.
+# count LOGFILE SOURCE NEED_PLAN: add the TAP results in LOGFILE to the totals
+# (tools/tap-count.awk: plans, TODOs against $XFAIL_LIST, skips, retries,
+# the runner's own "# runner: not ok:" lines). Sets $c_skip to its skips.
 count() {
-    # cmocka prints a skipped test as "not ok N # SKIP name"
-    p=$(grep -cE '^ok [0-9]+' "$1" | tr -d ' ')
-    s=$(grep -E '^(not )?ok [0-9]+' "$1" | grep -ci '# skip' | tr -d ' ')
-    s_ok=$(grep -E '^ok [0-9]+' "$1" | grep -ci '# skip' | tr -d ' ')
-    x=$(grep -E '^not ok [0-9]+' "$1" | grep -vi '# skip' | grep -ci '# todo' | tr -d ' ')
-    f=$(grep -E '^not ok [0-9]+' "$1" | grep -vi '# todo' | grep -vci '# skip' | tr -d ' ')
-    pass=$((pass + p - s_ok)); skip=$((skip + s)); xfail=$((xfail + x)); fail=$((fail + f))
-    if [ "$f" -gt 0 ]; then
-        failed_names="$failed_names
-$(grep -E '^not ok [0-9]+' "$1" | grep -vi '# todo' | grep -vi '# skip' | sed "s|^|  $(basename "$1" .log): |")"
-    fi
+    r=$(awk -v src="$2" -v need_plan="$3" -v list="$XFAIL_LIST" -f tools/tap-count.awk "$1")
+    set -- $(printf '%s\n' "$r" | sed -n 's/^COUNT //p')
+    pass=$((pass + $1)); fail=$((fail + $2)); skip=$((skip + $3)); xfail=$((xfail + $4)); retry=$((retry + $5))
+    c_skip=$3
+    f=$(printf '%s\n' "$r" | sed -n 's/^FAIL /  /p')
+    [ -n "$f" ] && failed_names="$failed_names
+$f"
+    f=$(printf '%s\n' "$r" | sed -n 's/^RETRY /  /p')
+    [ -n "$f" ] && retried_names="$retried_names
+$f"
+    f=$(printf '%s\n' "$r" | sed -n 's/^NOTE /  /p')
+    [ -n "$f" ] && notes="$notes
+$f"
+    return 0
 }
 
-# one NAME EXPECTED_RC CMD...: run CMD as a single test; a crash or an exit
-# status without TAP lines is a failure of its own.
+# exit_line RC: the runner's line for a non-zero exit status RC of a test
+exit_line() {
+    if [ "$1" -eq 124 ]; then echo "timed out (exit 124 of timeout)"
+    elif [ "$1" -gt 128 ] && [ "$1" -lt 160 ]; then echo "killed by signal $(($1 - 128)) ($(kill -l $(($1 - 128)) 2>/dev/null || echo '?'), exit $1)"
+    else echo "exited $1"; fi
+}
+
+# run_tap NAME NEED_PLAN CMD...: run CMD as one test source: its TAP lines
+# count, and a non-zero exit status or death by signal is a failure of its
+# own whatever it printed (so is printing no results at all).
 run_tap() {
-    name=$1; shift
+    name=$1 need_plan=$2; shift 2
     out=$log/$name.log
     "$@" >"$out" 2>&1
     rc=$?
     if ! grep -qE '^(not )?ok [0-9]+' "$out"; then
-        echo "not ok 1 - $name produced no results (exit $rc)" >>"$out"
-    elif [ $rc -ne 0 ] && ! grep -qE '^not ok [0-9]+' "$out"; then
-        echo "not ok 999 - $name exited $rc" >>"$out"
+        echo "# runner: not ok: $name produced no TAP results ($(exit_line $rc))" >>"$out"
     fi
-    count "$out"
-    printf '  %-34s %s\n' "$name" "$(grep -cE '^ok ' "$out") ok, $(grep -cE '^not ok ' "$out") not ok"
+    if [ $rc -ne 0 ]; then
+        echo "# runner: not ok: $name $(exit_line $rc)" >>"$out"
+    fi
+    count "$out" "$name" "$need_plan"
+    printf '  %-34s %s\n' "$name" "$(grep -cE '^ok ' "$out") ok, $(grep -cE '^not ok ' "$out") not ok$( [ $rc -ne 0 ] && echo ", $(exit_line $rc)")"
 }
 
 unit() {
     echo "== unit tests"
     for t in "$BUILD"/tests/test_*; do
         [ -x "$t" ] || continue
-        CMOCKA_MESSAGE_OUTPUT=TAP run_tap "$(basename "$t")" "$t"
+        # cmocka prints a plan; test_sim_claims prints its own
+        CMOCKA_MESSAGE_OUTPUT=TAP run_tap "$(basename "$t")" 1 "$t"
     done
     for t in tests/test_*.sh; do
         [ -f "$t" ] || continue
-        BUILD=$BUILD run_tap "$(basename "$t" .sh)" sh "$t"
+        BUILD=$BUILD run_tap "$(basename "$t" .sh)" 0 sh "$t"
     done
 }
 
@@ -70,36 +98,64 @@ clang_build() {
     else
         echo "not ok 1 - the tree builds with clang -Wall -Wextra -Werror" >>"$out"
     fi
-    count "$out"
+    count "$out" clang-build 0
     printf '  %-34s %s\n' clang-build "$(tail -n 1 "$out")"
 }
 
+# hil_inside (in the VM): every HIL script under `timeout $HIL_TIMEOUT_S`; its
+# TAP lines go through (other lines indented), then one "# ---- NAME took"
+# line; a non-zero exit status or the timeout is a "# runner: not ok:" line
+# naming the script (its remaining checks are lost: that is a failure).
+HIL_TIMEOUT_S=${HIL_TIMEOUT_S:-600}
 hil_inside() {
     for t in tests/hil/test_*.sh; do
         [ -f "$t" ] || continue
         name=$(basename "$t" .sh)
         echo "# ---- $name"
         s0=$(date +%s)
-        BUILD=$BUILD timeout 600 sh "$t" 2>&1 | sed 's/^/    /; s/^    \(\(not \)\{0,1\}ok [0-9]\)/\1/'
-        echo "# ---- $name took $(($(date +%s) - s0)) s"
+        rcf=$(mktemp)
+        { BUILD=$BUILD timeout "$HIL_TIMEOUT_S" sh "$t" 2>&1; echo $? >"$rcf"; } |
+            sed 's/^/    /; s/^    \(\(not \)\{0,1\}ok [0-9]\)/\1/; s/^    \(1\.\.[0-9]\)/\1/'
+        rc=$(cat "$rcf"); rm -f "$rcf"
+        if [ "${rc:-1}" -eq 124 ]; then
+            echo "# runner: not ok: $t timed out after $HIL_TIMEOUT_S s (timeout exit 124): its remaining checks did not run"
+        elif [ "${rc:-1}" -ne 0 ]; then
+            echo "# runner: not ok: $t $(exit_line "${rc:-1}") (timed out: no)"
+        fi
+        echo "# ---- $name took $(($(date +%s) - s0)) s (exit ${rc:-?})"
     done
 }
 
 hil() {
     echo "== HIL tests (hil/vm)"
     out=$log/hil.log
-    hil/vm -- env BUILD="$BUILD" tools/run-tests.sh hil-inside >"$out" 2>&1
+    hil/vm -- env BUILD="$BUILD" HIL_TIMEOUT_S="$HIL_TIMEOUT_S" tools/run-tests.sh hil-inside >"$out" 2>&1
     rc=$?
     if ! grep -qE '^(not )?ok [0-9]+' "$out"; then
-        echo "not ok 1 - hil/vm produced no results (exit $rc)" >>"$out"
+        echo "# runner: not ok: hil/vm produced no results ($(exit_line $rc))" >>"$out"
+    elif [ $rc -ne 0 ]; then
+        echo "# runner: not ok: hil/vm $(exit_line $rc)" >>"$out"
     fi
-    count "$out"
-    printf '  %-34s %s\n' hil "$(grep -cE '^ok ' "$out") ok, $(grep -cE '^not ok ' "$out") not ok (log: $out)"
+    # every HIL script must have run to its end line (a VM that died midway loses the rest)
+    for t in tests/hil/test_*.sh; do
+        [ -f "$t" ] || continue
+        grep -q "^# ---- $(basename "$t" .sh) took " "$out" ||
+            echo "# runner: not ok: $t did not run to its end in the VM (no '# ---- $(basename "$t" .sh) took' line)" >>"$out"
+    done
+    count "$out" hil 0
+    hil_skip=$((hil_skip + c_skip))
+    printf '  %-34s %s\n' hil "$(grep -cE '^ok ' "$out") ok, $(grep -cE '^not ok |^# runner: not ok' "$out") not ok, $c_skip skipped (log: $out)"
     # host-side checks of what the HIL tests recorded (decoding, plots, ...)
     for t in tests/hil/check_*.sh; do
         [ -f "$t" ] || continue
-        BUILD=$BUILD run_tap "$(basename "$t" .sh)" sh "$t"
+        BUILD=$BUILD run_tap "$(basename "$t" .sh)" 0 sh "$t"
+        hil_skip=$((hil_skip + c_skip))
     done
+    if [ "$hil_skip" -gt "$HIL_SKIP_BUDGET" ]; then
+        out=$log/hil-skip-budget.log
+        echo "# runner: not ok: $hil_skip HIL skips exceed the budget HIL_SKIP_BUDGET=$HIL_SKIP_BUDGET (each names its stall: see the SKIP lines)" >"$out"
+        count "$out" hil-skip-budget 0
+    fi
 }
 
 case $mode in
@@ -113,7 +169,10 @@ esac
 if [ -n "$failed_names" ]; then
     echo "failed:$failed_names"
 fi
-[ "$xfail" -gt 0 ] && echo "expected failures (measured, see logs in $log): $xfail"
+[ -n "$notes" ] && echo "expected failures measured with other numbers than $XFAIL_LIST says (re-measure and mend it):$notes"
+[ "$xfail" -gt 0 ] && echo "expected failures (listed in $XFAIL_LIST, logs in $log): $xfail"
+case $mode in hil|all) echo "HIL skips: $hil_skip (budget HIL_SKIP_BUDGET=$HIL_SKIP_BUDGET)" ;; esac
+if [ "$retry" -gt 0 ]; then echo "retries: $retry$retried_names"; fi
 if [ "$skip" -gt 0 ]; then
     echo "$pass passed, $fail failed, $skip skipped"
 else

@@ -19,7 +19,7 @@ n=0
 tap() { n=$((n + 1)); if [ "$1" -eq 0 ]; then echo "ok $n - $2"; else echo "not ok $n - $2"; fi; }
 hil/run no-such-scenario --no-report >/dev/null 2>"$ART/nosuch.err"; rc=$?
 [ $rc -eq 2 ] && grep -q "HIL scenarios:" "$ART/nosuch.err"; tap $? "an unknown scenario is refused with the list (exit $rc)"
-hil/run sim-9ms-cascade --no-report >/dev/null 2>"$ART/offline.err"; rc=$?
+hil/run sim-9ms-fastdrive-cascade --no-report >/dev/null 2>"$ART/offline.err"; rc=$?
 [ $rc -eq 2 ] && grep -q "offline" "$ART/offline.err"; tap $? "a 9 m/s sim scenario is refused as offline-only (exit $rc)"
 for s in $SCNS; do
     d=$ART/$s; rm -rf "$d"; mkdir -p "$d"
