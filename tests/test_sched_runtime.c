@@ -2,9 +2,11 @@
  * ceilings, lock faults, statistics and the hard-miss policy.
  *
  * Timing on the test machine is noisy: no absolute time is asserted. Release
- * counts are checked with tolerant bounds, and properties that hold by
- * construction (a job never starts before its release, releases lie on the
- * t0 + offset + k*period grid) are checked exactly. Tests that need RT
+ * counts are checked against the periods elapsed on the test's own clock with
+ * a stated slack (RELEASE_SLACK), every release is accounted for exactly (run
+ * or counted as skipped), and properties that hold by construction (a job
+ * never starts before its release, releases lie on the t0 + offset + k*period
+ * grid) are checked exactly. Tests that need RT
  * scheduling report a cmocka skip when it is not permitted. */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -227,6 +229,21 @@ static struct dbw_sched *start_test(enum dbw_sched_rt rt, unsigned hard_limit)
 /* Releases of r: at most those due before t_after (when stop returned); in
  * RT mode at least half of those due before t_before (when stop was called);
  * in degraded mode (SCHED_OTHER, no guarantee) at least one. */
+/* The releases of a periodic task between start and stop, from the test's
+ * own clock (CLOCK_MONOTONIC read before and after dbw_sched_stop), without
+ * asserting any absolute time:
+ *  - the first job is release 0 (t0 + offset), every job lies on the grid
+ *    t0 + offset + k * period, in increasing k, and never starts early;
+ *  - none is lost silently: every release from the first to the last job's
+ *    is either run or counted as skipped (jobs + skipped == k_last + 1),
+ *    and every skipped one is a deadline miss;
+ *  - the releases accounted for (run or skipped) reach the ones due when the
+ *    test asked to stop, within a slack of RELEASE_SLACK periods in RT mode
+ *    (the release a thread is waking for when stop is requested, plus one
+ *    of wake-up latency) and RELEASE_SLACK plus 100 ms of periods in
+ *    degraded mode (SCHED_OTHER threads on a loaded machine wake late);
+ *  - never more releases than were due when stop returned. */
+#define RELEASE_SLACK 2
 static void check_releases(struct dbw_sched *s, const struct rec *r, const struct dbw_task_desc *d,
                            int64_t t_before, int64_t t_after)
 {
@@ -234,12 +251,23 @@ static void check_releases(struct dbw_sched *s, const struct rec *r, const struc
     int64_t t0 = dbw_sched_t0(s);
     int64_t due_lo = (t_before - t0 - d->offset_ns) / d->period_ns + 1;
     int64_t due_hi = (t_after - t0 - d->offset_ns) / d->period_ns + 1;
-    print_message("# %s: %u releases, %lld due when stopping (%s)\n", d->name, n, (long long)due_lo,
-                  dbw_sched_is_rt(s) ? "RT" : "degraded");
+    struct dbw_task_stats_summary sum;
+    assert_int_equal(dbw_sched_stats_read(s, (unsigned)(d - test_tasks), &sum, NULL), DBW_OK);
     assert_true(n >= 1);
-    assert_true((int64_t)n <= due_hi);
-    if (dbw_sched_is_rt(s))
-        assert_true((int64_t)n * 2 >= due_lo); /* tolerant: a loaded machine may delay some */
+    assert_true(n <= MAXREC);
+    int64_t k_last = (r->release[n - 1] - t0 - d->offset_ns) / d->period_ns;
+    int64_t accounted = (int64_t)n + (int64_t)sum.skipped;
+    int64_t slack = RELEASE_SLACK + (dbw_sched_is_rt(s) ? 0 : 100 * MS / d->period_ns);
+    print_message("# %s: %u run + %llu skipped = %lld releases accounted, last k %lld; %lld due when "
+                  "stopping, %lld when stopped (slack %lld, %s)\n",
+                  d->name, n, (unsigned long long)sum.skipped, (long long)accounted, (long long)k_last,
+                  (long long)due_lo, (long long)due_hi, (long long)slack,
+                  dbw_sched_is_rt(s) ? "RT" : "degraded");
+    assert_int_equal(r->release[0], t0 + d->offset_ns); /* release 0 is the first job */
+    assert_int_equal(accounted, k_last + 1);           /* none lost silently */
+    assert_true(sum.misses >= sum.skipped);             /* a skipped release is a miss */
+    assert_true(accounted >= due_lo - slack);
+    assert_true(accounted <= due_hi);
     for (unsigned i = 0; i < n && i < MAXREC; i++) {
         int64_t k = (r->release[i] - t0 - d->offset_ns) / d->period_ns;
         assert_int_equal(r->release[i], t0 + d->offset_ns + k * d->period_ns); /* on the grid */
@@ -247,8 +275,6 @@ static void check_releases(struct dbw_sched *s, const struct rec *r, const struc
         if (i > 0)
             assert_true(r->release[i] > r->release[i - 1]);
     }
-    struct dbw_task_stats_summary sum;
-    assert_int_equal(dbw_sched_stats_read(s, (unsigned)(d - test_tasks), &sum, NULL), DBW_OK);
     assert_int_equal(sum.jobs, n);
     assert_true(sum.resp_max_ns >= sum.resp_p99_ns && sum.resp_p99_ns >= sum.resp_p50_ns);
     assert_true(sum.resp_p50_ns > 0);

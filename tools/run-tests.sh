@@ -107,9 +107,14 @@ clang_build() {
 # line; a non-zero exit status or the timeout is a "# runner: not ok:" line
 # naming the script (its remaining checks are lost: that is a failure).
 HIL_TIMEOUT_S=${HIL_TIMEOUT_S:-600}
+# HIL_TESTS: the HIL scripts to run, by name (test_* in the VM, check_* on the
+# host), e.g. HIL_TESTS="test_sched"; default: all of them.
+HIL_TESTS=${HIL_TESTS:-}
+selected() { [ -z "$HIL_TESTS" ] && return 0; case " $HIL_TESTS " in *" $1 "*) return 0 ;; esac; return 1; }
 hil_inside() {
     for t in tests/hil/test_*.sh; do
         [ -f "$t" ] || continue
+        selected "$(basename "$t" .sh)" || continue
         name=$(basename "$t" .sh)
         echo "# ---- $name"
         s0=$(date +%s)
@@ -129,7 +134,7 @@ hil_inside() {
 hil() {
     echo "== HIL tests (hil/vm)"
     out=$log/hil.log
-    hil/vm -- env BUILD="$BUILD" HIL_TIMEOUT_S="$HIL_TIMEOUT_S" tools/run-tests.sh hil-inside >"$out" 2>&1
+    hil/vm -- env BUILD="$BUILD" HIL_TIMEOUT_S="$HIL_TIMEOUT_S" HIL_TESTS="$HIL_TESTS" tools/run-tests.sh hil-inside >"$out" 2>&1
     rc=$?
     if ! grep -qE '^(not )?ok [0-9]+' "$out"; then
         echo "# runner: not ok: hil/vm produced no results ($(exit_line $rc))" >>"$out"
@@ -139,6 +144,7 @@ hil() {
     # every HIL script must have run to its end line (a VM that died midway loses the rest)
     for t in tests/hil/test_*.sh; do
         [ -f "$t" ] || continue
+        selected "$(basename "$t" .sh)" || continue
         grep -q "^# ---- $(basename "$t" .sh) took " "$out" ||
             echo "# runner: not ok: $t did not run to its end in the VM (no '# ---- $(basename "$t" .sh) took' line)" >>"$out"
     done
@@ -148,6 +154,7 @@ hil() {
     # host-side checks of what the HIL tests recorded (decoding, plots, ...)
     for t in tests/hil/check_*.sh; do
         [ -f "$t" ] || continue
+        selected "$(basename "$t" .sh)" || continue
         BUILD=$BUILD run_tap "$(basename "$t" .sh)" 0 sh "$t"
         hil_skip=$((hil_skip + c_skip))
     done

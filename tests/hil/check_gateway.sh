@@ -6,7 +6,7 @@
 # (minus exp2's end_margin_m = 0.5 m), and compared with dbw-sim's
 # lateral_rms_m for the same scenario started like the HIL run: at rest
 # (--set initial.speed_m_s=0; the PLCs engage at standstill). The issue's
-# claim: within 20%. The HIL loop adds what dbw-sim leaves out (sensor noise,
+# claim: within 20% (past it: not ok). The HIL loop adds what dbw-sim leaves out (sensor noise,
 # GPS latency, the estimator, CAN, real threads on a TCG VM).
 set -u
 BUILD=${BUILD:-build}
@@ -20,9 +20,10 @@ fi
 m=$("$BUILD/bin/dbw-truth-metrics" --path hil/paths/exp2-s-path.csv --truth "$art/truth.csv" --end-margin 0.5)
 val() { printf '%s\n' "$m" | sed -n "s/^$1=//p"; }
 hil=$(val lateral_rms_m); hmax=$(val lateral_max_m); done_=$(val completed); ns=$(val samples)
-if [ -f "$art/disturbed" ] && [ "$done_" != 1 ]; then
-    # test_gateway.sh measured a VM stall above the PLC watchdog in every attempt
-    echo "ok 1 - HIL exp2 vs dbw-sim # SKIP the VM stalled in every attempt (see test_gateway.sh)"
+if [ -s "$art/disturbed" ] && [ "$done_" != 1 ]; then
+    # test_gateway.sh tied the last attempt's failure to a VM stall (the gap and
+    # the failure window are in the file: tests/hil/stall.sh)
+    echo "ok 1 - HIL exp2 vs dbw-sim # SKIP the last attempt's failure was tied to a VM stall: $(head -n 1 "$art/disturbed")"
     exit 0
 fi
 [ "$done_" = 1 ]; tap $? "HIL exp2 reached the end of the path ($ns truth samples, lateral max $hmax m)"
@@ -38,5 +39,5 @@ if [ "$done_" != 1 ]; then
 elif awk -v a="$hil" -v b="$sim" 'BEGIN { d = a - b; if (d < 0) d = -d; exit !(b > 0 && d <= 0.2 * b) }'; then
     tap 0 "$line within 20%"
 else
-    n=$((n + 1)); echo "not ok $n - $line beyond 20% # TODO measured HIL $hil m, sim $sim m"
+    n=$((n + 1)); echo "not ok $n - $line beyond 20% of dbw-sim's"
 fi

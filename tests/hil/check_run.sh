@@ -15,21 +15,17 @@ ART=$BUILD/hil-artifacts/run
 PY=$BUILD/venv/bin/python
 n=0
 tap() { n=$((n + 1)); if [ "$1" -eq 0 ]; then echo "ok $n - $2"; else echo "not ok $n - $2"; fi; }
-# stall_ms BUSLOG: longest gap between two STEERING_REPORTs (10 ms cycle), in ms,
-# by the kernel's receive clock. dbw-plant runs at SCHED_FIFO on its own CPU,
-# so a gap above the PLCs' 100 ms watchdog means the whole VM stalled: a
-# failing end state of such a run measured the host, and is reported as a skip
-# with that number (a run with no such stall that fails is a failure).
-stall_ms() {
-    awk '$3 ~ /^200#/ { t = substr($1, 2, length($1) - 2) + 0; if (p) { g = t - p; if (g > m) m = g }; p = t }
-         END { printf "%d\n", m * 1000 }' "$1" 2>/dev/null || echo 0
-}
-tap_or_stall() { # tap_or_stall RC BUSLOG TEXT
+. tests/hil/stall.sh
+# tap_or_stall RC BUSLOG TEXT: a failing end state is a skip only when a VM
+# stall is tied to that failure in that attempt's capture (stall_tied: a
+# STEERING_REPORT gap longer than the tripped watchdog inside the window of
+# the first timeout-type fault); the skip line gives the gap and the window.
+# Any other failing end state is a failure (with stall_tied's reason).
+tap_or_stall() {
     n=$((n + 1))
     if [ "$1" -eq 0 ]; then echo "ok $n - $3"; return; fi
-    st=$(stall_ms "$2")
-    if [ "$st" -gt 100 ]; then echo "ok $n - $3 # SKIP the VM stalled $st ms (PLC watchdog 100 ms)"
-    else echo "not ok $n - $3"; fi
+    if why=$(stall_tied "$2"); then echo "ok $n - $3 # SKIP the VM stalled: $why"
+    else echo "not ok $n - $3"; echo "# no stall tied to it: $why"; fi
 }
 ls "$ART"/*/run.env >/dev/null 2>&1 || { echo "not ok 1 - no hil/run artifacts in $ART (did test_run.sh run?)"; exit 0; }
 for env in "$ART"/*/run.env; do
@@ -49,13 +45,13 @@ if [ -s "$d/metrics.json" ]; then
     r=$("$PY" -c 'import json,sys; m=json.load(open(sys.argv[1])); print(m["hil"]["lateral_rms_m"], m["sim"]["lateral_rms_m"], m["hil"]["path_completed"])' "$d/metrics.json")
     set -- $r
     line="exp2 lateral RMS through hil/run: HIL $1 m vs dbw-sim $2 m from rest (path completed $3)"
-    if [ "$3" = 1 ] && awk -v a="$1" -v b="$2" 'BEGIN { d = a - b; if (d < 0) d = -d; exit !(b > 0 && d <= 0.2 * b) }'; then
-        tap 0 "$line: within 20%"
-    elif [ "$3" != 1 ] && [ "$(stall_ms "$d/bus.log")" -gt 100 ]; then
-        n=$((n + 1)); echo "ok $n - $line # SKIP not completed: the VM stalled $(stall_ms "$d/bus.log") ms"
+    if [ "$3" != 1 ] && why=$(stall_tied "$d/bus.log"); then
+        n=$((n + 1)); echo "ok $n - $line # SKIP not completed, the VM stalled: $why"
     elif [ "$3" != 1 ]; then
-        n=$((n + 1)); echo "not ok $n - $line: the HIL run did not complete the path"
+        n=$((n + 1)); echo "not ok $n - $line: the HIL run did not complete the path ($why)"
+    elif awk -v a="$1" -v b="$2" 'BEGIN { d = a - b; if (d < 0) d = -d; exit !(b > 0 && d <= 0.2 * b) }'; then
+        tap 0 "$line: within 20%"
     else
-        n=$((n + 1)); echo "not ok $n - $line: beyond 20% # TODO measured HIL $1 m, sim $2 m"
+        n=$((n + 1)); echo "not ok $n - $line: beyond 20% of dbw-sim's"
     fi
 fi

@@ -33,28 +33,42 @@ if [ "${DBW_IN_VM:-0}" = 1 ]; then T=30 TN=10 LEASE=3; else T=5 TN=3 LEASE=1; fi
 n=0
 pids=""
 
-ok() { n=$((n + 1)); echo "ok $n - $*"; }
-# A failure while the vehicle is latched in a SAFE_STOP that a stall of the
-# whole TCG VM caused (see disturbed) is a skip with the numbers, not a pass.
+. tests/hil/stall.sh
+# Each check's time window runs from the previous TAP line to its own: at
+# every TAP line chk_from is set to the length of the vehicle's bus capture.
+# (chk_hold set: several checks of one attempt share its window.)
+mark() { [ -n "${chk_hold:-}" ] && return 0; chk_from=0; [ -n "${busl:-}" ] && [ -f "$busl" ] && chk_from=$(wc -l <"$busl" | tr -d ' '); return 0; }
+chk_from=0
+ok() { n=$((n + 1)); echo "ok $n - $*"; mark; }
+# A failing check is a skip only when the vehicle is in a timeout-type
+# SAFE_STOP whose first timeout fault on the bus lies inside THIS check's
+# window and a VM stall is tied to it (see disturbed); every other failure,
+# a later check's included, is a failure.
 nok() {
     n=$((n + 1))
-    if disturbed; then echo "ok $n - $* # SKIP $stall"; else echo "not ok $n - $*"; fi
+    if disturbed; then echo "ok $n - $* # SKIP $stall"; else echo "not ok $n - $*"; [ -n "${nostall:-}" ] && echo "# $nostall"; fi
+    mark
 }
 # disturbed: true when the daemon (PEER=gateway) is in a SAFE_STOP with a
-# timeout-type reason and dbw-plant's STEERING_REPORT (every 10 ms, SCHED_FIFO
-# on CPU 0) shows a gap longer than the PLC watchdog (100 ms) on the bus: the
+# timeout-type reason, the first timeout-type fault on the bus came after the
+# start of this check (line $chk_from of the capture), and a STEERING_REPORT
+# gap (dbw-plant: every 10 ms, SCHED_FIFO on CPU 0) longer than the tripped
+# watchdog overlaps that fault's window (stall_tied, tests/hil/stall.sh): the
 # whole VM stalled, the PLCs disengaged through no fault of the daemon. Sets
-# $stall to the numbers.
+# $stall to the numbers, or $nostall to why not.
 disturbed() {
+    nostall=""
     [ "$PEER" = gateway ] && [ -n "${glog:-}" ] || return 1
     f=$(grep -o 'mode SAFE_STOP: fault [a-z_]*' "$glog" | tail -n 1 | awk '{ print $4 }')
     case $f in plc_disengaged|plc_report|sensor_timeout|enable_timeout|gps_lost) ;; *) return 1 ;; esac
-    gap=$(awk '$3 ~ /^200#/ { t = substr($1, 2, length($1) - 2) + 0; if (p && t - p > g) g = t - p; p = t }
-               END { printf "%d", g * 1000 }' "$busl" 2>/dev/null)
-    [ "${gap:-0}" -gt 100 ] || return 1
-    stall="the vehicle is in SAFE_STOP $f after a stall of the TCG VM (STEERING_REPORT gap $gap ms on the bus > PLC watchdog 100 ms)"
+    if why=$(stall_tied "$busl" "$chk_from"); then
+        stall="the vehicle is in SAFE_STOP $f after a stall of the TCG VM in this check: $why"
+        return 0
+    fi
+    nostall="the vehicle is in SAFE_STOP $f, no stall tied to this check: $why"
+    return 1
 }
-skip() { n=$((n + 1)); echo "ok $n - $1 # SKIP $2"; }
+skip() { n=$((n + 1)); echo "ok $n - $1 # SKIP $2"; mark; }
 diag() { echo "# $*"; }
 
 keep=$BUILD/test-logs/operator
@@ -108,7 +122,7 @@ stop_peer() { kill "$1" 2>/dev/null; wait "$1" 2>/dev/null; }
 # --set says dds.security=false.
 start_gateway() {
     glog=$work/$1.log; gname=$1; nsx=""; [ -n "$2" ] && nsx="ip netns exec $2 env CYCLONEDDS_URI=$NSURI"; shift 2
-    busl=$work/$gname.bus
+    busl=$work/$gname.bus; chk_from=0
     $nsx candump -L vcan0 >"$busl" 2>/dev/null &
     cd_pid=$!
     pids="$pids $cd_pid"

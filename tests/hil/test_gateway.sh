@@ -15,8 +15,14 @@
 #
 # The VM is QEMU TCG on a shared host: a stall of the whole VM longer than a
 # PLC watchdog (100 ms) disengages the PLCs through no fault of the daemon. A
-# run that ends in a SAFE_STOP it was not meant to is therefore repeated (at
-# most twice more) and the attempts are reported.
+# case whose attempt failed is repeated (at most twice more) only when a stall
+# is measured to be tied to THAT failure in THAT attempt (tests/hil/stall.sh:
+# a STEERING_REPORT gap longer than the tripped watchdog inside the window of
+# the first timeout-type fault on the bus); each retry is a "# RETRY" line
+# with the gap and the window (tools/run-tests.sh counts them). A failure
+# without such a stall is reported at once. When the last attempt's failure is
+# tied to a stall, the case's stall-sensitive checks (tap_s) are skips with
+# that line; its other checks (exit status, statistics, CRC counts) stay strict.
 set -u
 ATT_MAX=${DBW_GW_ATTEMPTS:-3}   # attempts per closed-loop case
 BUILD=${BUILD:-build}
@@ -32,27 +38,36 @@ rm -rf "$ART"; mkdir -p "$ART"
 PLANT_RT=""
 if chrt -f 60 true 2>/dev/null && taskset -c 0 true 2>/dev/null; then PLANT_RT="chrt -f 60 taskset -c 0"; fi
 n=0
-# SKIPNOTE set: a failing check of the current case is reported as a skip with
-# that note (every attempt of the case was measured to be disturbed by a VM
-# stall, see stall_ms); a passing check is reported as passing.
+. tests/hil/stall.sh
+# SKIPNOTE set: a failing stall-sensitive check (tap_s) of the current case is
+# reported as a skip with that note (the last attempt's failure was tied to a
+# VM stall: stall_tied); tap is always strict.
 SKIPNOTE=""
-tap() {
+tap() { n=$((n + 1)); if [ "$1" -eq 0 ]; then echo "ok $n - $2"; else echo "not ok $n - $2"; fi; }
+tap_s() {
     n=$((n + 1))
     if [ "$1" -eq 0 ]; then echo "ok $n - $2"
     elif [ -n "$SKIPNOTE" ]; then echo "ok $n - $2 # SKIP $SKIPNOTE"
     else echo "not ok $n - $2"; fi
 }
-# stall_ms DIR: the longest gap between two STEERING_REPORTs (10 ms cycle) on
-# the bus, in ms, by the kernel's receive clock. dbw-plant runs at SCHED_FIFO
-# on its own CPU, so a gap above the PLCs' 100 ms watchdog means the whole VM
-# stalled: that attempt measured the host, not the daemon.
-stall_ms() {
-    awk '$3 ~ /^200#/ { t = substr($1, 2, length($1) - 2) + 0; if (p) { g = t - p; if (g > m) m = g }; p = t }
-         END { printf "%d\n", m * 1000 }' "$1/candump.log" 2>/dev/null || echo 0
+# failed_attempt CASE ATT BUSLOG [TO_T]: the attempt ATT of CASE failed: when
+# a stall is tied to it, print the RETRY line (when another attempt follows),
+# set $tied and return 0 (try again); else print why not, clear $tied, return 1.
+failed_attempt() {
+    if why=$(stall_tied "$3" 0 "${4:-0}"); then
+        tied="attempt $2 of $ATT_MAX: $why"
+        [ "$2" -lt "$ATT_MAX" ] && echo "# RETRY $1: attempt $2 failed, tied to a VM stall: $why"
+        return 0
+    fi
+    tied=""
+    echo "# $1: attempt $2 failed, no stall tied to it ($why): not retried"
+    return 1
 }
-# disturbed_case NAME ATTEMPTS STALLS: set SKIPNOTE when every attempt stalled.
-disturbed_note() {
-    SKIPNOTE="VM stalled in every attempt (longest report gaps ms: $1; PLC watchdog 100 ms)"
+# case_end CASE GOOD: set SKIPNOTE when the case failed and its last attempt's failure was tied
+case_end() {
+    SKIPNOTE=""
+    [ "$2" -ne 0 ] && [ -n "$tied" ] && SKIPNOTE="the VM stalled, tied to the failure of the $tied"
+    return 0
 }
 PIDS=""
 trap 'for p in $PIDS; do kill -9 $p 2>/dev/null; done' EXIT
@@ -63,7 +78,7 @@ trap 'for p in $PIDS; do kill -9 $p 2>/dev/null; done' EXIT
 run() {
     name=$1; scn=$2; secs=$3; until=$4; shift 4
     d=$ART/$name; rm -rf "$d"; mkdir -p "$d"
-    candump -L "$IF,100:7FF,200:7FF,210:7FF" >"$d/candump.log" 2>/dev/null &
+    candump -L "$IF,100:7FF,200:7FF,210:7FF,700:7FF" >"$d/candump.log" 2>/dev/null &
     cd_pid=$!
     $PLANT_RT $BIN/dbw-plant --can $IF --vehicle $VEH --scenario "$scn" --truth "$d/truth.csv" \
         >"$d/plant.out" 2>"$d/plant.err" &
@@ -108,19 +123,20 @@ $BIN/dbw-gatewayd --config $CFG --set can.interface=vcan9 2>"$ART/nodev.err"; rc
 rm -rf "$tmpd"
 
 # ---- 2. exp2 closed loop ----------------------------------------------------------
-att=0; good=1; stalls=""; all_stalled=1
+att=0; good=1; tied=""
 while [ $att -lt $ATT_MAX ]; do
     att=$((att + 1))
     run exp2 hil/gateway/plant-exp2.ini 75 "mode IDLE|SAFE_STOP"
     if grep -q "mode IDLE: stopped" "$ART/exp2/gw.err" && ! grep -q SAFE_STOP "$ART/exp2/gw.err"; then good=0; break; fi
-    st=$(stall_ms "$ART/exp2"); stalls="$stalls $st"; [ "$st" -gt 100 ] || all_stalled=0
     cp "$ART/exp2/gw.err" "$ART/exp2-attempt$att.err"
+    failed_attempt exp2 $att "$ART/exp2/candump.log" || break
 done
-if [ $good -ne 0 ] && [ $all_stalled -eq 1 ]; then disturbed_note "$stalls"; touch "$ART/exp2/disturbed"; fi
+case_end exp2 $good
+[ -n "$SKIPNOTE" ] && echo "$tied" >"$ART/exp2/disturbed"
 echo "$att" >"$ART/exp2/attempts"
-tap $good "exp2: handshake, path driven to its end, controlled stop to IDLE (attempt $att of $ATT_MAX$( [ $good -ne 0 ] && echo ": $(grep -m1 SAFE_STOP "$ART/exp2/gw.err")"))"
-grep -q "mode RUNNING: both PLCs enabled" "$ART/exp2/gw.err"; tap $? "exp2: both PLCs engaged through the enable handshake"
-grep -q "end of the path" "$ART/exp2/gw.err"; tap $? "exp2: the end of the path brings the controlled stop"
+tap_s $good "exp2: handshake, path driven to its end, controlled stop to IDLE (attempt $att of $ATT_MAX$( [ $good -ne 0 ] && echo ": $(grep -m1 SAFE_STOP "$ART/exp2/gw.err")"))"
+grep -q "mode RUNNING: both PLCs enabled" "$ART/exp2/gw.err"; tap_s $? "exp2: both PLCs engaged through the enable handshake"
+grep -q "end of the path" "$ART/exp2/gw.err"; tap_s $? "exp2: the end of the path brings the controlled stop"
 grep -q "task statistics" "$ART/exp2/gw.err" && [ "$(cat "$ART/exp2/gw.rc")" = 0 ]
 tap $? "exp2: SIGTERM exits 0 with the per-task statistics"
 [ -s "$ART/exp2/run.csv" ] && [ "$(wc -l <"$ART/exp2/run.csv")" -gt 100 ]; tap $? "exp2: J5 wrote the run log ($(wc -l <"$ART/exp2/run.csv" 2>/dev/null) lines)"
@@ -128,49 +144,49 @@ grep "dbw-gatewayd:   " "$ART/exp2/gw.err" | sed 's/^<6>dbw-gatewayd: */# /'
 
 # ---- 3. obstacle ------------------------------------------------------------------
 SKIPNOTE=""
-att=0; good=1; stalls=""; all_stalled=1
+att=0; good=1; tied=""
 while [ $att -lt $ATT_MAX ]; do
     att=$((att + 1))
     run obstacle hil/gateway/plant-exp2-obstacle.ini 16 "SAFE_STOP"
     t=$ART/obstacle/truth.csv
     vmax=$(tmax "$t" speed_m_s); vfin=$(tcol "$t" speed_m_s); dmin=$(tmin "$t" obstacle_dist_m)
     if ! grep -q SAFE_STOP "$ART/obstacle/gw.err"; then good=0; break; fi
-    st=$(stall_ms "$ART/obstacle"); stalls="$stalls $st"; [ "$st" -gt 100 ] || all_stalled=0
+    failed_attempt obstacle $att "$ART/obstacle/candump.log" || break
 done
-if [ $good -ne 0 ] && [ $all_stalled -eq 1 ]; then disturbed_note "$stalls"; fi
+case_end obstacle $good
 awk -v a="$vmax" -v b="$vfin" -v d="$dmin" 'BEGIN { exit !(a > 0.5 && b < 0.05 && d > 0.3) }' && [ $good -eq 0 ]
-tap $? "an obstacle on the path brings a stop before it without a fault (max speed $vmax, final $vfin m/s, closest $dmin m; attempt $att)"
+tap_s $? "an obstacle on the path brings a stop before it without a fault (max speed $vmax, final $vfin m/s, closest $dmin m; attempt $att)"
 grep -q "mode RUNNING" "$ART/obstacle/gw.err" && ! grep -q "SAFE_STOP" "$ART/obstacle/gw.err" &&
     ! sed -n "/SIGTERM/q;p" "$ART/obstacle/gw.err" | grep -q "mode STOPPING\|mode IDLE"
-tap $? "obstacle: the daemon stays RUNNING (the stop is the speed loop's, not a fault)"
+tap_s $? "obstacle: the daemon stays RUNNING (the stop is the speed loop's, not a fault)"
 
 # ---- 4. GPS dropout ---------------------------------------------------------------
 SKIPNOTE=""
-att=0; good=1; stalls=""; all_stalled=1
+att=0; good=1; tied=""
 while [ $att -lt $ATT_MAX ]; do
     att=$((att + 1))
     run gps hil/gateway/plant-exp2-gps.ini 30 "safe stop \(gps_lost\) complete|mode IDLE"
     grep -q "fault gps_lost" "$ART/gps/gw.err" && { good=0; break; }
-    st=$(stall_ms "$ART/gps"); stalls="$stalls $st"; [ "$st" -gt 100 ] || all_stalled=0
+    failed_attempt gps $att "$ART/gps/candump.log" || break
 done
-if [ $good -ne 0 ] && [ $all_stalled -eq 1 ]; then disturbed_note "$stalls"; fi
+case_end gps $good
 g=$ART/gps/gw.err
-grep -q "dead reckoning" "$g"; tap $? "GPS dropout: the daemon dead-reckons ($(grep -m1 'dead reckoning' "$g" | sed 's/^<[0-9]>dbw-gatewayd: //'))"
-grep -q "mode SAFE_STOP: fault gps_lost" "$g"; tap $? "GPS dropout beyond the bound: SAFE_STOP with reason gps_lost ($(grep -m1 'fault gps_lost' "$g" | sed 's/^<[0-9]>dbw-gatewayd: //' | head -c 120); attempt $att)"
+grep -q "dead reckoning" "$g"; tap_s $? "GPS dropout: the daemon dead-reckons ($(grep -m1 'dead reckoning' "$g" | sed 's/^<[0-9]>dbw-gatewayd: //'))"
+grep -q "mode SAFE_STOP: fault gps_lost" "$g"; tap_s $? "GPS dropout beyond the bound: SAFE_STOP with reason gps_lost ($(grep -m1 'fault gps_lost' "$g" | sed 's/^<[0-9]>dbw-gatewayd: //' | head -c 120); attempt $att)"
 vfin=$(tcol "$ART/gps/truth.csv" speed_m_s); vmax=$(tmax "$ART/gps/truth.csv" speed_m_s)
 grep -q "safe stop (gps_lost) complete" "$g" && awk -v b="$vfin" -v a="$vmax" 'BEGIN { exit !(a > 0.5 && b < 0.05) }'
-tap $? "GPS dropout: the car brakes to a stop, then the PLCs are disabled (max $vmax, final $vfin m/s)"
+tap_s $? "GPS dropout: the car brakes to a stop, then the PLCs are disabled (max $vmax, final $vfin m/s)"
 # the scenario also corrupts the CRC of 5 compass frames at 5 s
 rl=$(grep -m1 'CAN rx rejected:' "$g" | sed 's/^<[0-9]>dbw-gatewayd: //')
 echo "$rl" | grep -q 'crc 5 '; tap $? "5 compass frames with a bad CRC are rejected and counted by reason (${rl:-no CAN rx rejected line})"
 
 # ---- 5. kill -9 -------------------------------------------------------------------
 SKIPNOTE=""
-katt=0; stalls=""; all_stalled=1
+katt=0; tied=""
 while [ $katt -lt $ATT_MAX ]; do
 katt=$((katt + 1))
 d=$ART/kill; rm -rf "$d"; mkdir -p "$d"
-candump -L "$IF,100:7FF,200:7FF,210:7FF" >"$d/candump.log" 2>/dev/null &
+candump -L "$IF,100:7FF,200:7FF,210:7FF,700:7FF" >"$d/candump.log" 2>/dev/null &
 cd_pid=$!
 $PLANT_RT $BIN/dbw-plant --can $IF --vehicle $VEH --scenario hil/gateway/plant-exp2.ini --truth "$d/truth.csv" >/dev/null 2>"$d/plant.err" &
 pl_pid=$!
@@ -205,11 +221,16 @@ awk '
   END { if (last == "" || s == "" || r == "" || es != 1 || et != 1) { print "none"; exit }
         printf "%.3f %.3f %d %d\n", s - last, r - last, sr, rr }' "$d/candump.log" "$d/candump.log" >"$d/disengage.txt"
 read ds dt sr tr <"$d/disengage.txt"
-grep -q "mode RUNNING" "$d/gw.err" && [ "$ds" != none ] && break
-st=$(stall_ms "$d"); stalls="$stalls $st"; [ "$st" -gt 100 ] || all_stalled=0
-done
-if ! { grep -q "mode RUNNING" "$d/gw.err" && [ "$ds" != none ]; } && [ $all_stalled -eq 1 ]; then disturbed_note "$stalls"; fi
+kgood=1
 grep -q "mode RUNNING" "$d/gw.err" && [ "$ds" != none ] &&
     awk -v a="$ds" -v b="$dt" 'BEGIN { exit !(a > 0 && b > 0 && a <= 0.32 && b <= 0.32) }' &&
-    [ "$sr" -eq 3 -o "$sr" -eq 4 ] && [ "$tr" -eq 3 -o "$tr" -eq 4 ]
-tap $? "kill -9 of the daemon while RUNNING: steering PLC disengaged ${ds} s, traction ${dt} s after the last command (watchdogs 0.1 s command, 0.3 s heartbeat; reasons $sr/$tr = CMD_TIMEOUT 3 | HEARTBEAT_TIMEOUT 4; attempt $katt)"
+    [ "$sr" -eq 3 -o "$sr" -eq 4 ] && [ "$tr" -eq 3 -o "$tr" -eq 4 ] && { kgood=0; break; }
+# the failure: the PLCs were already disengaged before the last command (a
+# fault before it), or the disengagement after the kill came late (the first
+# timeout fault is then the kill's own)
+lastcmd=0; [ "$ds" = none ] && lastcmd=$(awk '$3 ~ /^100#/ { t = substr($1, 2, length($1) - 2) } END { print (t == "" ? 0 : t) }' "$d/candump.log")
+failed_attempt kill $katt "$d/candump.log" "$lastcmd" || break
+done
+case_end kill $kgood
+[ $kgood -eq 0 ]
+tap_s $? "kill -9 of the daemon while RUNNING: steering PLC disengaged ${ds} s, traction ${dt} s after the last command (watchdogs 0.1 s command, 0.3 s heartbeat; reasons $sr/$tr = CMD_TIMEOUT 3 | HEARTBEAT_TIMEOUT 4; attempt $katt)"

@@ -98,7 +98,7 @@ attempt() {
             skipnote="VM disturbed in all $att attempts (last: driver stall ${stall} ms, plant catch-up ${catch} steps)"
             break
         fi
-        echo "# $name: attempt $att failed in a disturbed run (driver stall ${stall} ms, plant catch-up ${catch} steps), retrying"
+        echo "# RETRY $name: attempt $att failed in a disturbed run (driver stall ${stall} ms, plant catch-up ${catch} steps), retrying"
         att=$((att + 1))
     done
     while IFS='|' read -r rc text; do

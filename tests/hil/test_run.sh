@@ -29,6 +29,7 @@ for s in $SCNS; do
     ok=1
     [ $rc -eq 0 ] && [ -s "$d/bus.log" ] && [ -s "$d/truth.csv" ] && [ -s "$d/gw.err" ] && [ -s "$d/run.env" ] && ok=0
     end=$(sed -n 's/^end=//p' "$d/run.env" 2>/dev/null); att=$(sed -n 's/^attempts=//p' "$d/run.env" 2>/dev/null)
+    grep '^# RETRY ' "$d/hil-run.out" # hil/run's retries, each tied to a measured stall (counted by tools/run-tests.sh)
     tap $ok "hil/run $s: phase 1 wrote bus.log, truth.csv, gw.err, run.env (exit $rc, ended by ${end:-?}, attempt ${att:-?}, $((t1 - t0)) s)"
 done
 d=$ART/exp2-s-path-r10

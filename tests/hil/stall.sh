@@ -1,0 +1,82 @@
+# tests/hil/stall.sh: sourced by the HIL scripts, check_run.sh and hil/run
+# (POSIX sh + POSIX awk: it runs in the VM's busybox as well as on the host).
+#
+# A HIL check may skip, and a HIL case may retry, only for a measured cause
+# tied to THAT failure: a stall of the whole TCG VM, seen on the bus as a gap
+# between two STEERING_REPORTs (dbw-plant sends one every 10 ms at SCHED_FIFO
+# on its own CPU: a gap means the whole guest stopped) longer than the
+# watchdog that tripped, inside the failure's time window.
+#
+# stall_tied BUSLOG [FROM_LINE [TO_T]]: BUSLOG is a `candump -L` capture
+# holding at least IDs 0x200, 0x210 and 0x700 of that attempt. The failure's
+# time t_f is the first timeout-type fault on the bus:
+#   - a PLC report turning ENABLED 1 -> 0 with DISENGAGE_REASON CMD_TIMEOUT
+#     (watchdog 100 ms: DbwTimeoutMs of the GW_*_CMD frames) or
+#     HEARTBEAT_TIMEOUT (300 ms: DbwTimeoutMs of GW_HEARTBEAT);
+#   - the gateway's GW_FAULT turning active with CODE TIMEOUT, the watchdog
+#     by SOURCE (hil/gateway-vcan.ini: DBC timeout + input_grace_s 0.25 s):
+#     STEERING_PLC 300 ms, TRACTION_PLC 350, GPS 2000 (gps_timeout_s, the
+#     dead-reckoning bound), COMPASS 550, WHEEL_SPEED 550, CRASH_SENSOR 350,
+#     GATEWAY 1000 (enable_timeout_s).
+# Only the first such fault counts (later ones follow from it), and only when
+# it lies after line FROM_LINE of BUSLOG (default 0: the whole capture; the
+# op tests pass the capture's length at the start of the check) and before
+# bus time TO_T (epoch s, default: no bound). The window is
+# [t_f - watchdog - 0.5 s, t_f] (0.5 s: detection latency of the PLC, its
+# report cycle and the gateway's supervisor on the TCG VM); the stall is tied
+# when a STEERING_REPORT gap longer than the watchdog overlaps the window.
+# Prints one line and returns 0 when tied:
+#   STEERING_REPORT gap G ms (A-B s) > WHAT watchdog W ms, inside the failure window X-Y s (first timeout fault at T s: WHAT)
+# else returns 1 and prints why not ("no timeout-type fault on the bus", "the
+# longest STEERING_REPORT gap in the window is G ms <= W ms", ...). Times are
+# seconds from the capture's first frame.
+stall_tied() {
+    [ -s "$1" ] || { echo "no bus capture $1"; return 1; }
+    awk -v from="${2:-0}" -v to="${3:-0}" '
+    function hex(h,   i, v) { v = 0; h = toupper(h); for (i = 1; i <= length(h); i++) v = v * 16 + index("0123456789ABCDEF", substr(h, i, 1)) - 1; return v }
+    function byte(d, k) { return hex(substr(d, 2 * k + 1, 2)) }
+    function fault(t, w, what) { if (tf == "" && NR > from + 0 && (to + 0 == 0 || t <= to + 0)) { tf = t; tw = w; twhat = what } else if (tf == "") late = 1 }
+    BEGIN { split("300 350 2000 550 550 350", gw_w, " "); split("STEERING_PLC TRACTION_PLC GPS COMPASS WHEEL_SPEED CRASH_SENSOR", gw_n, " ") }
+    {
+        t = substr($1, 2, length($1) - 2) + 0
+        if (t0 == "") t0 = t
+        split($3, p, "#"); id = p[1]; d = p[2]
+        if (id == "200") {
+            ng++; gs[ng] = pt; ge[ng] = t; if (pt == "") gs[ng] = t; pt = t
+            en = byte(d, 4) % 2; rs = byte(d, 5) % 16
+            if (se == 1 && en == 0 && rs == 3) fault(t, 100, "steering PLC CMD_TIMEOUT")
+            if (se == 1 && en == 0 && rs == 4) fault(t, 300, "steering PLC HEARTBEAT_TIMEOUT")
+            se = en
+        } else if (id == "210") {
+            en = int(byte(d, 0) / 4) % 2; rs = int(byte(d, 3) / 16)
+            if (te == 1 && en == 0 && rs == 3) fault(t, 100, "traction PLC CMD_TIMEOUT")
+            if (te == 1 && en == 0 && rs == 4) fault(t, 300, "traction PLC HEARTBEAT_TIMEOUT")
+            te = en
+        } else if (id == "700") {
+            src = byte(d, 0) % 16; code = byte(d, 1); act = byte(d, 2)
+            if (act > 0 && code == 1 && !fa) {
+                if (src == 0) fault(t, 1000, "GW_FAULT TIMEOUT of GATEWAY (enable)")
+                else if (src <= 6) fault(t, gw_w[src], "GW_FAULT TIMEOUT of " gw_n[src])
+            }
+            fa = (act > 0 && code == 1)
+        }
+    }
+    END {
+        if (tf == "") {
+            if (late) print "no timeout-type fault on the bus inside this check'"'"'s window (the first one came before it or after the bound)"
+            else print "no timeout-type fault on the bus (the failure is not a watchdog trip)"
+            exit 1
+        }
+        w0 = tf - tw / 1000 - 0.5; best = 0
+        for (i = 1; i <= ng; i++) {
+            g = ge[i] - gs[i]
+            if (ge[i] >= w0 && gs[i] <= tf && g > best) { best = g; b0 = gs[i]; b1 = ge[i] }
+        }
+        if (best * 1000 > tw) {
+            printf "STEERING_REPORT gap %d ms (%.3f-%.3f s) > %s watchdog %d ms, inside the failure window %.3f-%.3f s (first timeout fault at %.3f s: %s)\n", best * 1000, b0 - t0, b1 - t0, twhat, tw, w0 - t0, tf - t0, tf - t0, twhat
+            exit 0
+        }
+        printf "the longest STEERING_REPORT gap in the failure window %.3f-%.3f s is %d ms <= the %s watchdog %d ms (first timeout fault at %.3f s)\n", w0 - t0, tf - t0, best * 1000, twhat, tw, tf - t0
+        exit 1
+    }' "$1"
+}
