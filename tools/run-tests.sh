@@ -150,7 +150,7 @@ hil() {
     done
     count "$out" hil 0
     hil_skip=$((hil_skip + c_skip))
-    printf '  %-34s %s\n' hil "$(grep -cE '^ok ' "$out") ok, $(grep -cE '^not ok |^# runner: not ok' "$out") not ok, $c_skip skipped (log: $out)"
+    printf '  %-34s %s\n' hil "$(grep -E '^ok ' "$out" | grep -vci '# skip') ok, $(grep -cE '^not ok |^# runner: not ok' "$out") not ok, $c_skip skipped (log: $out)"
     # host-side checks of what the HIL tests recorded (decoding, plots, ...)
     for t in tests/hil/check_*.sh; do
         [ -f "$t" ] || continue
