@@ -37,7 +37,9 @@ HIL_SKIP_BUDGET=${HIL_SKIP_BUDGET:-3}
 # the runner's own "# runner: not ok:" lines). Sets $c_skip to its skips.
 count() {
     r=$(awk -v src="$2" -v need_plan="$3" -v list="$XFAIL_LIST" -f tools/tap-count.awk "$1")
-    set -- $(printf '%s\n' "$r" | sed -n 's/^COUNT //p')
+    c=$(printf '%s\n' "$r" | sed -n 's/^COUNT //p')
+    [ -n "$c" ] || { c="0 1 0 0 0"; r="FAIL $2: tools/tap-count.awk could not read $1"; }
+    set -- $c
     pass=$((pass + $1)); fail=$((fail + $2)); skip=$((skip + $3)); xfail=$((xfail + $4)); retry=$((retry + $5))
     c_skip=$3
     f=$(printf '%s\n' "$r" | sed -n 's/^FAIL /  /p')
@@ -119,11 +121,13 @@ hil_inside() {
         echo "# ---- $name"
         s0=$(date +%s)
         rcf=$(mktemp)
-        { BUILD=$BUILD timeout "$HIL_TIMEOUT_S" sh "$t" 2>&1; echo $? >"$rcf"; } |
+        { BUILD=$BUILD timeout -k 10 "$HIL_TIMEOUT_S" sh "$t" 2>&1; echo $? >"$rcf"; } |
             sed 's/^/    /; s/^    \(\(not \)\{0,1\}ok [0-9]\)/\1/; s/^    \(1\.\.[0-9]\)/\1/'
         rc=$(cat "$rcf"); rm -f "$rcf"
         if [ "${rc:-1}" -eq 124 ]; then
             echo "# runner: not ok: $t timed out after $HIL_TIMEOUT_S s (timeout exit 124): its remaining checks did not run"
+        elif [ "${rc:-1}" -eq 137 ]; then
+            echo "# runner: not ok: $t killed by signal 9 (timed out after $HIL_TIMEOUT_S s and killed 10 s after timeout's TERM, or killed otherwise): its remaining checks did not run"
         elif [ "${rc:-1}" -ne 0 ]; then
             echo "# runner: not ok: $t $(exit_line "${rc:-1}") (timed out: no)"
         fi

@@ -34,11 +34,14 @@ n=0
 pids=""
 
 . tests/hil/stall.sh
-# Each check's time window runs from the previous TAP line to its own: at
-# every TAP line chk_from is set to the length of the vehicle's bus capture.
+# Each check's time window runs from the previous TAP line, or from the start
+# of the console call whose output it reads (the last one) when that is
+# earlier, to its own line: at every TAP line chk_from, and at every console
+# call con_from, is set to the size in bytes of the vehicle's bus capture.
 # (chk_hold set: several checks of one attempt share its window.)
-mark() { [ -n "${chk_hold:-}" ] && return 0; chk_from=0; [ -n "${busl:-}" ] && [ -f "$busl" ] && chk_from=$(wc -l <"$busl" | tr -d ' '); return 0; }
-chk_from=0
+busz() { z=0; [ -n "${busl:-}" ] && [ -f "$busl" ] && z=$(stat -c %s "$busl" 2>/dev/null || echo 0); echo "$z"; }
+mark() { [ -n "${chk_hold:-}" ] && return 0; chk_from=$(busz); return 0; }
+chk_from=0 con_from=0
 ok() { n=$((n + 1)); echo "ok $n - $*"; mark; }
 # A failing check is a skip only when the vehicle is in a timeout-type
 # SAFE_STOP whose first timeout fault on the bus lies inside THIS check's
@@ -51,7 +54,7 @@ nok() {
 }
 # disturbed: true when the daemon (PEER=gateway) is in a SAFE_STOP with a
 # timeout-type reason, the first timeout-type fault on the bus came after the
-# start of this check (line $chk_from of the capture), and a STEERING_REPORT
+# start of this check's window (byte $chk_from or $con_from of the capture), and a STEERING_REPORT
 # gap (dbw-plant: every 10 ms, SCHED_FIFO on CPU 0) longer than the tripped
 # watchdog overlaps that fault's window (stall_tied, tests/hil/stall.sh): the
 # whole VM stalled, the PLCs disengaged through no fault of the daemon. Sets
@@ -61,12 +64,24 @@ disturbed() {
     [ "$PEER" = gateway ] && [ -n "${glog:-}" ] || return 1
     f=$(grep -o 'mode SAFE_STOP: fault [a-z_]*' "$glog" | tail -n 1 | awk '{ print $4 }')
     case $f in plc_disengaged|plc_report|sensor_timeout|enable_timeout|gps_lost) ;; *) return 1 ;; esac
-    if why=$(stall_tied "$busl" "$chk_from"); then
-        stall="the vehicle is in SAFE_STOP $f after a stall of the TCG VM in this check: $why"
-        return 0
+    from=$chk_from; [ "$con_from" -lt "$from" ] && from=$con_from
+    # the latched SAFE_STOP's first fault does not move: measured once per
+    # capture and fault (the capture is large, the TCG VM slow)
+    if [ "${st_key:-}" != "$busl:$f" ]; then
+        st_key="$busl:$f"
+        STALL_POS_FILE=$work/stall.pos stall_tied "$busl" 0 >"$work/stall.txt"; st_rc=$?
+        st_why=$(cat "$work/stall.txt"); st_pos=$(cat "$work/stall.pos" 2>/dev/null || echo -1)
+        [ "$st_pos" -lt 0 ] && st_key="" # not on the bus yet (candump's buffer): measure again next time
     fi
-    nostall="the vehicle is in SAFE_STOP $f, no stall tied to this check: $why"
-    return 1
+    if [ "$st_pos" -lt 0 ]; then
+        nostall="the vehicle is in SAFE_STOP $f, no stall tied to it: $st_why"; return 1
+    elif [ "$st_pos" -lt "$from" ]; then
+        nostall="the vehicle is in SAFE_STOP $f, whose first timeout fault on the bus came before this check's window (byte $st_pos < $from of the capture): not this check's failure"; return 1
+    elif [ "$st_rc" -ne 0 ]; then
+        nostall="the vehicle is in SAFE_STOP $f, no stall tied to this check: $st_why"; return 1
+    fi
+    stall="the vehicle is in SAFE_STOP $f after a stall of the TCG VM in this check: $st_why"
+    return 0
 }
 skip() { n=$((n + 1)); echo "ok $n - $1 # SKIP $2"; mark; }
 diag() { echo "# $*"; }
@@ -76,14 +91,18 @@ mkdir -p "$keep"
 cleanup() {
     for p in $pids; do kill -CONT "$p" 2>/dev/null; kill "$p" 2>/dev/null; done
     wait 2>/dev/null
-    for f in "$work"/*.log "$work"/*.err; do [ -f "$f" ] && cp "$f" "$keep/$(basename "$0" .sh).$(basename "$f")"; done
+    for f in "$work"/*.log "$work"/*.err "$work"/*.bus; do [ -f "$f" ] && cp "$f" "$keep/$(basename "$0" .sh).$(basename "$f")"; done
     for ns in dbwop_a dbwop_b; do ip netns del "$ns" 2>/dev/null; done
     rm -rf "$work"
 }
-trap cleanup EXIT INT TERM
+# a TERM (the runner's timeout) or INT ends the script (the EXIT trap cleans up)
+trap cleanup EXIT
+trap 'exit 143' TERM
+trap 'exit 130' INT
 
 # con ARGS...: run the console (secure, identity console); output in $work/out, status in $rc
 con() {
+    con_from=$(busz)
     "$CON" --domain "$DOM" --timeout $T --lease $LEASE --sec-dir "$SEC" "$@" >"$work/out" 2>&1
     rc=$?
 }
@@ -122,7 +141,7 @@ stop_peer() { kill "$1" 2>/dev/null; wait "$1" 2>/dev/null; }
 # --set says dds.security=false.
 start_gateway() {
     glog=$work/$1.log; gname=$1; nsx=""; [ -n "$2" ] && nsx="ip netns exec $2 env CYCLONEDDS_URI=$NSURI"; shift 2
-    busl=$work/$gname.bus; chk_from=0
+    busl=$work/$gname.bus; chk_from=0 con_from=0
     $nsx candump -L vcan0 >"$busl" 2>/dev/null &
     cd_pid=$!
     pids="$pids $cd_pid"

@@ -7,7 +7,7 @@
 # on its own CPU: a gap means the whole guest stopped) longer than the
 # watchdog that tripped, inside the failure's time window.
 #
-# stall_tied BUSLOG [FROM_LINE [TO_T]]: BUSLOG is a `candump -L` capture
+# stall_tied BUSLOG [FROM_BYTE [TO_T]]: BUSLOG is a `candump -L` capture
 # holding at least IDs 0x200, 0x210 and 0x700 of that attempt. The failure's
 # time t_f is the first timeout-type fault on the bus:
 #   - a PLC report turning ENABLED 1 -> 0 with DISENGAGE_REASON CMD_TIMEOUT
@@ -19,9 +19,11 @@
 #     dead-reckoning bound), COMPASS 550, WHEEL_SPEED 550, CRASH_SENSOR 350,
 #     GATEWAY 1000 (enable_timeout_s).
 # Only the first such fault counts (later ones follow from it), and only when
-# it lies after line FROM_LINE of BUSLOG (default 0: the whole capture; the
-# op tests pass the capture's length at the start of the check) and before
-# bus time TO_T (epoch s, default: no bound). The window is
+# it lies after byte FROM_BYTE of BUSLOG (default 0: the whole capture; the
+# op tests pass the capture's size at the start of the check) and before bus
+# time TO_T (epoch s, default: no bound). With STALL_POS_FILE set, the byte
+# offset of that fault's line (or -1: none) is written there. The capture is
+# read up to the first STEERING_REPORT after the fault (nothing later counts). The window is
 # [t_f - watchdog - 0.5 s, t_f] (0.5 s: detection latency of the PLC, its
 # report cycle and the gateway's supervisor on the TCG VM); the stall is tied
 # when a STEERING_REPORT gap longer than the watchdog overlaps the window.
@@ -32,16 +34,22 @@
 # seconds from the capture's first frame.
 stall_tied() {
     [ -s "$1" ] || { echo "no bus capture $1"; return 1; }
-    awk -v from="${2:-0}" -v to="${3:-0}" '
+    awk -v from="${2:-0}" -v to="${3:-0}" -v posfile="${STALL_POS_FILE:-}" '
     function hex(h,   i, v) { v = 0; h = toupper(h); for (i = 1; i <= length(h); i++) v = v * 16 + index("0123456789ABCDEF", substr(h, i, 1)) - 1; return v }
     function byte(d, k) { return hex(substr(d, 2 * k + 1, 2)) }
-    function fault(t, w, what) { if (tf == "" && NR > from + 0 && (to + 0 == 0 || t <= to + 0)) { tf = t; tw = w; twhat = what } else if (tf == "") late = 1 }
+    function fault(t, w, what) {
+        if (tf != "" || first != "") return
+        first = pos; tdone = t
+        if (pos >= from + 0 && (to + 0 == 0 || t <= to + 0)) { tf = t; tw = w; twhat = what } else late = 1
+    }
     BEGIN { split("300 350 2000 550 550 350", gw_w, " "); split("STEERING_PLC TRACTION_PLC GPS COMPASS WHEEL_SPEED CRASH_SENSOR", gw_n, " ") }
     {
+        pos = bytes; bytes += length($0) + 1
         t = substr($1, 2, length($1) - 2) + 0
         if (t0 == "") t0 = t
         split($3, p, "#"); id = p[1]; d = p[2]
         if (id == "200") {
+            if (first != "" && t > tdone) { ng++; gs[ng] = pt; ge[ng] = t; exit }
             ng++; gs[ng] = pt; ge[ng] = t; if (pt == "") gs[ng] = t; pt = t
             en = byte(d, 4) % 2; rs = byte(d, 5) % 16
             if (se == 1 && en == 0 && rs == 3) fault(t, 100, "steering PLC CMD_TIMEOUT")
@@ -62,6 +70,7 @@ stall_tied() {
         }
     }
     END {
+        if (posfile != "") print (first == "" ? -1 : first) > posfile
         if (tf == "") {
             if (late) print "no timeout-type fault on the bus inside this check'"'"'s window (the first one came before it or after the bound)"
             else print "no timeout-type fault on the bus (the failure is not a watchdog trip)"
