@@ -172,12 +172,16 @@ if [ "$PEER" = gateway ]; then
 else
     diag "vehicle stand-in: dbw-op-peer (FAKE vehicle); domain $DOM; Cyclone config $CYCLONEDDS_URI"
 fi
-# wait_mode MODE: poll status until the vehicle reports MODE (a stop takes the braking time)
+# wait_mode MODE: poll status until the vehicle reports MODE (a stop takes the
+# braking time); a latched SAFE_STOP (left only by a restart) ends the wait at
+# once when MODE is another one (40 polls of a console in the TCG VM took the
+# op test past the runner's 600 s timeout)
 wait_mode() {
     i=0
     while [ $i -lt 40 ]; do
         con status
         has "mode: $1" && return 0
+        [ "$1" != SAFE_STOP ] && has "mode: SAFE_STOP" && return 1
         i=$((i + 1)); sleep 1
     done
     return 1
