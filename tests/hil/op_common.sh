@@ -33,28 +33,57 @@ if [ "${DBW_IN_VM:-0}" = 1 ]; then T=30 TN=10 LEASE=3; else T=5 TN=3 LEASE=1; fi
 n=0
 pids=""
 
-ok() { n=$((n + 1)); echo "ok $n - $*"; }
-# A failure while the vehicle is latched in a SAFE_STOP that a stall of the
-# whole TCG VM caused (see disturbed) is a skip with the numbers, not a pass.
+. tests/hil/stall.sh
+# Each check's time window runs from the previous TAP line, or from the start
+# of the console call whose output it reads (the last one) when that is
+# earlier, to its own line: at every TAP line chk_from, and at every console
+# call con_from, is set to the size in bytes of the vehicle's bus capture.
+# (chk_hold set: several checks of one attempt share its window.)
+busz() { z=0; [ -n "${busl:-}" ] && [ -f "$busl" ] && z=$(stat -c %s "$busl" 2>/dev/null || echo 0); echo "$z"; }
+mark() { [ -n "${chk_hold:-}" ] && return 0; chk_from=$(busz); return 0; }
+chk_from=0 con_from=0
+ok() { n=$((n + 1)); echo "ok $n - $*"; mark; }
+# A failing check is a skip only when the vehicle is in a timeout-type
+# SAFE_STOP whose first timeout fault on the bus lies inside THIS check's
+# window and a VM stall is tied to it (see disturbed); every other failure,
+# a later check's included, is a failure.
 nok() {
     n=$((n + 1))
-    if disturbed; then echo "ok $n - $* # SKIP $stall"; else echo "not ok $n - $*"; fi
+    if disturbed; then echo "ok $n - $* # SKIP $stall"; else echo "not ok $n - $*"; [ -n "${nostall:-}" ] && echo "# $nostall"; fi
+    mark
 }
 # disturbed: true when the daemon (PEER=gateway) is in a SAFE_STOP with a
-# timeout-type reason and dbw-plant's STEERING_REPORT (every 10 ms, SCHED_FIFO
-# on CPU 0) shows a gap longer than the PLC watchdog (100 ms) on the bus: the
+# timeout-type reason, the first timeout-type fault on the bus came after the
+# start of this check's window (byte $chk_from or $con_from of the capture), and a STEERING_REPORT
+# gap (dbw-plant: every 10 ms, SCHED_FIFO on CPU 0) longer than the tripped
+# watchdog overlaps that fault's window (stall_tied, tests/hil/stall.sh): the
 # whole VM stalled, the PLCs disengaged through no fault of the daemon. Sets
-# $stall to the numbers.
+# $stall to the numbers, or $nostall to why not.
 disturbed() {
+    nostall=""
     [ "$PEER" = gateway ] && [ -n "${glog:-}" ] || return 1
     f=$(grep -o 'mode SAFE_STOP: fault [a-z_]*' "$glog" | tail -n 1 | awk '{ print $4 }')
     case $f in plc_disengaged|plc_report|sensor_timeout|enable_timeout|gps_lost) ;; *) return 1 ;; esac
-    gap=$(awk '$3 ~ /^200#/ { t = substr($1, 2, length($1) - 2) + 0; if (p && t - p > g) g = t - p; p = t }
-               END { printf "%d", g * 1000 }' "$busl" 2>/dev/null)
-    [ "${gap:-0}" -gt 100 ] || return 1
-    stall="the vehicle is in SAFE_STOP $f after a stall of the TCG VM (STEERING_REPORT gap $gap ms on the bus > PLC watchdog 100 ms)"
+    from=$chk_from; [ "$con_from" -lt "$from" ] && from=$con_from
+    # the latched SAFE_STOP's first fault does not move: measured once per
+    # capture and fault (the capture is large, the TCG VM slow)
+    if [ "${st_key:-}" != "$busl:$f" ]; then
+        st_key="$busl:$f"
+        STALL_POS_FILE=$work/stall.pos stall_tied "$busl" 0 >"$work/stall.txt"; st_rc=$?
+        st_why=$(cat "$work/stall.txt"); st_pos=$(cat "$work/stall.pos" 2>/dev/null || echo -1)
+        [ "$st_pos" -lt 0 ] && st_key="" # not on the bus yet (candump's buffer): measure again next time
+    fi
+    if [ "$st_pos" -lt 0 ]; then
+        nostall="the vehicle is in SAFE_STOP $f, no stall tied to it: $st_why"; return 1
+    elif [ "$st_pos" -lt "$from" ]; then
+        nostall="the vehicle is in SAFE_STOP $f, whose first timeout fault on the bus came before this check's window (byte $st_pos < $from of the capture): not this check's failure"; return 1
+    elif [ "$st_rc" -ne 0 ]; then
+        nostall="the vehicle is in SAFE_STOP $f, no stall tied to this check: $st_why"; return 1
+    fi
+    stall="the vehicle is in SAFE_STOP $f after a stall of the TCG VM in this check: $st_why"
+    return 0
 }
-skip() { n=$((n + 1)); echo "ok $n - $1 # SKIP $2"; }
+skip() { n=$((n + 1)); echo "ok $n - $1 # SKIP $2"; mark; }
 diag() { echo "# $*"; }
 
 keep=$BUILD/test-logs/operator
@@ -62,14 +91,18 @@ mkdir -p "$keep"
 cleanup() {
     for p in $pids; do kill -CONT "$p" 2>/dev/null; kill "$p" 2>/dev/null; done
     wait 2>/dev/null
-    for f in "$work"/*.log "$work"/*.err; do [ -f "$f" ] && cp "$f" "$keep/$(basename "$0" .sh).$(basename "$f")"; done
+    for f in "$work"/*.log "$work"/*.err "$work"/*.bus; do [ -f "$f" ] && cp "$f" "$keep/$(basename "$0" .sh).$(basename "$f")"; done
     for ns in dbwop_a dbwop_b; do ip netns del "$ns" 2>/dev/null; done
     rm -rf "$work"
 }
-trap cleanup EXIT INT TERM
+# a TERM (the runner's timeout) or INT ends the script (the EXIT trap cleans up)
+trap cleanup EXIT
+trap 'exit 143' TERM
+trap 'exit 130' INT
 
 # con ARGS...: run the console (secure, identity console); output in $work/out, status in $rc
 con() {
+    con_from=$(busz)
     "$CON" --domain "$DOM" --timeout $T --lease $LEASE --sec-dir "$SEC" "$@" >"$work/out" 2>&1
     rc=$?
 }
@@ -108,7 +141,7 @@ stop_peer() { kill "$1" 2>/dev/null; wait "$1" 2>/dev/null; }
 # --set says dds.security=false.
 start_gateway() {
     glog=$work/$1.log; gname=$1; nsx=""; [ -n "$2" ] && nsx="ip netns exec $2 env CYCLONEDDS_URI=$NSURI"; shift 2
-    busl=$work/$gname.bus
+    busl=$work/$gname.bus; chk_from=0 con_from=0
     $nsx candump -L vcan0 >"$busl" 2>/dev/null &
     cd_pid=$!
     pids="$pids $cd_pid"
@@ -139,12 +172,16 @@ if [ "$PEER" = gateway ]; then
 else
     diag "vehicle stand-in: dbw-op-peer (FAKE vehicle); domain $DOM; Cyclone config $CYCLONEDDS_URI"
 fi
-# wait_mode MODE: poll status until the vehicle reports MODE (a stop takes the braking time)
+# wait_mode MODE: poll status until the vehicle reports MODE (a stop takes the
+# braking time); a latched SAFE_STOP (left only by a restart) ends the wait at
+# once when MODE is another one (40 polls of a console in the TCG VM took the
+# op test past the runner's 600 s timeout)
 wait_mode() {
     i=0
     while [ $i -lt 40 ]; do
         con status
         has "mode: $1" && return 0
+        [ "$1" != SAFE_STOP ] && has "mode: SAFE_STOP" && return 1
         i=$((i + 1)); sleep 1
     done
     return 1

@@ -19,7 +19,7 @@ n=0
 tap() { n=$((n + 1)); if [ "$1" -eq 0 ]; then echo "ok $n - $2"; else echo "not ok $n - $2"; fi; }
 hil/run no-such-scenario --no-report >/dev/null 2>"$ART/nosuch.err"; rc=$?
 [ $rc -eq 2 ] && grep -q "HIL scenarios:" "$ART/nosuch.err"; tap $? "an unknown scenario is refused with the list (exit $rc)"
-hil/run sim-9ms-cascade --no-report >/dev/null 2>"$ART/offline.err"; rc=$?
+hil/run sim-9ms-fastdrive-cascade --no-report >/dev/null 2>"$ART/offline.err"; rc=$?
 [ $rc -eq 2 ] && grep -q "offline" "$ART/offline.err"; tap $? "a 9 m/s sim scenario is refused as offline-only (exit $rc)"
 for s in $SCNS; do
     d=$ART/$s; rm -rf "$d"; mkdir -p "$d"
@@ -29,6 +29,7 @@ for s in $SCNS; do
     ok=1
     [ $rc -eq 0 ] && [ -s "$d/bus.log" ] && [ -s "$d/truth.csv" ] && [ -s "$d/gw.err" ] && [ -s "$d/run.env" ] && ok=0
     end=$(sed -n 's/^end=//p' "$d/run.env" 2>/dev/null); att=$(sed -n 's/^attempts=//p' "$d/run.env" 2>/dev/null)
+    grep '^# RETRY ' "$d/hil-run.out" # hil/run's retries, each tied to a measured stall (counted by tools/run-tests.sh)
     tap $ok "hil/run $s: phase 1 wrote bus.log, truth.csv, gw.err, run.env (exit $rc, ended by ${end:-?}, attempt ${att:-?}, $((t1 - t0)) s)"
 done
 d=$ART/exp2-s-path-r10
