@@ -5,7 +5,7 @@
 # against the scenario's documented one ([hil] expect_*); every frame of its
 # candump decodes with cantools and passes its CRC and counter checks
 # (tests/hil/check_bus.py; the flood's ID 0x050 is the second sender's, not
-# the DBC's). exp2: the HIL lateral RMS against dbw-sim's from rest within
+# the DBC's). exp2 (the LGPC and the shipped mpc): the HIL lateral RMS against dbw-sim's from rest within
 # 20 % (the tolerance of check_gateway.sh; the HIL loop adds sensor noise,
 # GPS latency, the estimator, CAN and real threads on a TCG VM).
 set -u
@@ -40,11 +40,12 @@ for env in "$ART"/*/run.env; do
     b=$("$PY" tests/hil/check_bus.py "$d/bus.log" can_dbc/minibaja.dbc --foreign "$foreign" --drops "$d/candump.err"); rc=$?
     tap $rc "$s: every frame decodes with cantools, CRC and counters pass: $b"
 done
-d=$ART/exp2-s-path-r10
+for e in exp2-s-path-r10 exp2-s-path-mpc; do
+d=$ART/$e
 if [ -s "$d/metrics.json" ]; then
     r=$("$PY" -c 'import json,sys; m=json.load(open(sys.argv[1])); print(m["hil"]["lateral_rms_m"], m["sim"]["lateral_rms_m"], m["hil"]["path_completed"])' "$d/metrics.json")
     set -- $r
-    line="exp2 lateral RMS through hil/run: HIL $1 m vs dbw-sim $2 m from rest (path completed $3)"
+    line="$e lateral RMS through hil/run: HIL $1 m vs dbw-sim $2 m from rest (path completed $3)"
     if [ "$3" != 1 ] && why=$(stall_tied "$d/bus.log"); then
         n=$((n + 1)); echo "ok $n - $line # SKIP not completed, the VM stalled: $why"
     elif [ "$3" != 1 ]; then
@@ -55,3 +56,4 @@ if [ -s "$d/metrics.json" ]; then
         n=$((n + 1)); echo "not ok $n - $line: beyond 20% of dbw-sim's"
     fi
 fi
+done

@@ -1,6 +1,7 @@
 #!/bin/sh
 # tests/hil/test_run.sh: hil/run's phase 1 end to end (inside hil/vm), TAP.
-# Each HIL scenario of $DBW_RUN_SCENARIOS (default: exp2 R = 10 and the fault
+# Each HIL scenario of $DBW_RUN_SCENARIOS (default: exp2 with the paper's LGPC R = 10
+# and with the shipped controller mpc, and the fault
 # scenarios override and actuator; crash, obstacle and GPS dropout are covered
 # by tests/hil/test_gateway.sh, so they are left out here to keep the VM time
 # small; "all" runs every one, flood included) is run by `hil/run NAME --no-report`
@@ -12,8 +13,8 @@ BUILD=${BUILD:-build}
 export BUILD
 ART=$BUILD/hil-artifacts/run
 mkdir -p "$ART"
-ALL="exp2-s-path-r10 fault-crash fault-override fault-actuator fault-obstacle fault-gps-dropout fault-flood"
-SCNS=${DBW_RUN_SCENARIOS:-"exp2-s-path-r10 fault-override fault-actuator"}
+ALL="exp2-s-path-r10 exp2-s-path-mpc fault-crash fault-override fault-actuator fault-obstacle fault-gps-dropout fault-flood"
+SCNS=${DBW_RUN_SCENARIOS:-"exp2-s-path-r10 exp2-s-path-mpc fault-override fault-actuator"}
 [ "$SCNS" = all ] && SCNS=$ALL
 n=0
 tap() { n=$((n + 1)); if [ "$1" -eq 0 ]; then echo "ok $n - $2"; else echo "not ok $n - $2"; fi; }
