@@ -20,7 +20,7 @@
 #include "gateway/dbw_gw_mode.h"
 #include "sched/dbw_sched.h"
 
-#define MAX_SETS 64
+#define MAX_SETS DBW_CFG_KEYS_MAX /* every key of the schema once (hil/run passes every controller key) */
 
 static void usage(FILE *f)
 {

@@ -33,10 +33,14 @@ for s in $SCNS; do
     grep '^# RETRY ' "$d/hil-run.out" # hil/run's retries, each tied to a measured stall (counted by tools/run-tests.sh)
     tap $ok "hil/run $s: phase 1 wrote bus.log, truth.csv, gw.err, run.env (exit $rc, ended by ${end:-?}, attempt ${att:-?}, $((t1 - t0)) s)"
 done
+for e in exp2-s-path-r10 exp2-s-path-mpc; do
+    d=$ART/$e
+    [ -d "$d" ] || continue
+    grep -q '^hil/run: drive: dbw-console' "$d/hil-run.out"
+    tap $? "hil/run $e: drives the run through dbw-console and says so ($(grep -m1 '^hil/run: drive: ' "$d/hil-run.out" | cut -c1-100))"
+done
 d=$ART/exp2-s-path-r10
 if [ -d "$d" ]; then
-    grep -q '^hil/run: drive: dbw-console' "$d/hil-run.out"
-    tap $? "hil/run drives the run through dbw-console and says so ($(grep -m1 '^hil/run: drive: ' "$d/hil-run.out" | cut -c1-100))"
     # the console's own words: path accepted, start accepted, the run log fetched over DDS
     samples=$(($(wc -l <"$d/run-console.csv" 2>/dev/null || echo 1) - 1))
     grep -q '^path (.* points): accepted' "$d/console.log" && grep -q '^start: accepted' "$d/console.log" && [ "$samples" -ge 100 ]
