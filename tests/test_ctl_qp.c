@@ -309,13 +309,16 @@ static void nan_and_bad_bounds_are_rejected_with_reason(void **state)
     H[3] = -1; /* not positive definite */
     assert_int_equal(ctl_qp_solve(qp, &p, x, NULL, NULL, &info, &err), DBW_E_NUMERIC);
     assert_int_equal(info.reason, CTL_QP_NOT_CONVEX);
+    /* n out of range: refused before anything is written (x holds 2, not 51) */
     p.n = CTL_HORIZON_MAX + 1;
+    x[0] = x[1] = 7.0;
     assert_int_equal(ctl_qp_solve(qp, &p, x, NULL, NULL, &info, &err), DBW_E_INVALID_ARG);
+    assert_true(x[0] == 7.0 && x[1] == 7.0);
     ctl_qp_destroy(qp);
 }
 
 /* Each malformed problem is refused whole with the reason naming it, x
- * zeroed: sizes outside [1, NMAX] / [0, MMAX], rows without their arrays,
+ * zeroed (with n in range): sizes outside [1, NMAX] / [0, MMAX], rows without their arrays,
  * a box with one side, H not symmetric or not finite, A not finite, an
  * empty row interval; and a positive definite H whose Cholesky factor has a
  * diagonal ratio below 1e-7 (condition beyond ~1e14) is refused as not

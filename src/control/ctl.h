@@ -366,7 +366,8 @@ void ctl_qp_set_max_iter(struct ctl_qp *qp, int max_iter);
 /* Solve p (factorises H, then the dual active set from the unconstrained
  * minimiser). x (n) receives the solution; lam_box (n) and lam_A (m) the
  * multipliers (either may be NULL). info may be NULL. Hot: no allocation.
- * On failure x is all zeros and the status/reason/err say why. */
+ * On failure x is all zeros (nothing is written when n itself is out of
+ * [1, CTL_HORIZON_MAX]) and the status/reason/err say why. */
 dbw_status_t ctl_qp_solve(struct ctl_qp *qp, const struct ctl_qp_problem *p, double *x,
                           double *lam_box, double *lam_A, struct ctl_qp_info *info,
                           struct dbw_error *err);

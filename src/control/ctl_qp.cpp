@@ -594,10 +594,13 @@ extern "C" dbw_status_t ctl_qp_solve(struct ctl_qp *qp, const struct ctl_qp_prob
     if (!qp || !p || !x)
         return dbw_error_set(err, DBW_E_INVALID_ARG, "qp: NULL argument");
     const int n = p->n, m = p->m;
-    for (int i = 0; i < n && i < ctl::NMAX; i++)
-        x[i] = 0.0;
+    // n is checked before x is written: a caller's n out of range says
+    // nothing about the size of its buffer (ASan: 50 writes before n = 51
+    // was refused)
     if (n < 1 || n > ctl::NMAX)
         return dbw_error_set(err, DBW_E_INVALID_ARG, "qp: n = %d outside [1, %d]", n, ctl::NMAX);
+    for (int i = 0; i < n; i++)
+        x[i] = 0.0;
     if (m < 0 || m > ctl::MMAX)
         return dbw_error_set(err, DBW_E_INVALID_ARG, "qp: m = %d outside [0, %d]", m, ctl::MMAX);
     if (!p->H || !p->g || ((p->lb == nullptr) != (p->ub == nullptr)) ||
