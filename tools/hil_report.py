@@ -404,6 +404,7 @@ def main():
     print(f"| deadline misses (all tasks) | {sum(misses.values())} | - |")
     print(f"end state: {got['mode']} (reason {got['reason']}): {'as documented' if end_ok else 'NOT as documented'}")
     print(f"drive: {env.get('drive')}")
+    print(f"controller: {sim.get('controller', '?')}{' + cascade' if sim.get('cascade') else ''}")
     print(f"report: {os.path.join(out, 'report.md')}")
     return 0 if end_ok else 1
 
