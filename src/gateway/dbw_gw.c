@@ -1475,7 +1475,7 @@ static dbw_status_t op_on_path(void *user, const struct dbw_op_path *p, struct d
 static dbw_status_t op_on_tuning(void *user, const struct dbw_op_tuning *t, struct dbw_error *reason)
 {
     struct dbw_gw *g = user;
-    if (!g->has_law) /* essp, pure_pursuit, stanley: no LGPC law for J2 to design */
+    if (!g->has_law) /* essp, pure_pursuit, stanley, mpc: no LGPC law for J2 to design */
         return dbw_error_set(reason, DBW_E_STATE,
                              "tuning refused: controller %s has no LGPC law (the tuning's weights "
                              "and lookahead are the LGPC's)",
