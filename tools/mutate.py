@@ -76,7 +76,8 @@ MODULES = [
            [Src("src/control/ctl_loop.cpp",
                 ["check_loop_config", "ctl_kin_stage_create", "ctl_kin_stage_step",
                  "predict_horizon", "ctl_lookahead_check", "ctl_kin_stage_set_lookahead"])],
-           ["test_ctl_loop", "test_sim"]),
+           # the stage's controller branches are also exercised by each controller's tests
+           ["test_ctl_loop", "test_sim", "test_ctl_pursuit", "test_ctl_stanley", "test_ctl_pmpc"]),
     Module("sched_ceilings", "schedule ceilings (table check and schedgen.py's analysis)",
            [Src("src/sched/dbw_sched_table.c",
                 ["dbw_sched_table_ceiling", "dbw_sched_table_validate"]),
