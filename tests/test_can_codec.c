@@ -9,6 +9,8 @@
 
 #include <cmocka.h>
 
+#include "dbw_test_assert.h"
+
 #include "can/dbw_can_codec.h"
 
 #define MS DBW_NS_PER_MS
@@ -129,12 +131,12 @@ static void round_trip_one(const struct dbw_can_msg_desc *d, size_t k, double v,
     dbw_can_any_msg in, out;
     struct dbw_error e;
     fill_valid(d, &in);
-    assert_int_equal(s->set(&in, v), DBW_OK);
+    assert_status(s->set(&in, v), DBW_OK);
     struct can_frame f;
     dbw_status_t st = dbw_can_encode(d, &in, tx, &f, &e);
     if (st != DBW_OK)
         print_error("%s.%s = %g: %s\n", d->name, s->name, v, e.msg);
-    assert_int_equal(st, DBW_OK);
+    assert_status(st, DBW_OK);
     assert_int_equal(f.can_id, d->id);
     assert_int_equal(f.len, d->dlc);
     /* the bytes hold the rounded raw value where the DBC says */
@@ -144,11 +146,11 @@ static void round_trip_one(const struct dbw_can_msg_desc *d, size_t k, double v,
     st = dbw_can_decode(rx, &f, *t, &out, sizeof out, NULL, &e);
     if (st != DBW_OK)
         print_error("%s.%s = %g: %s\n", d->name, s->name, v, e.msg);
-    assert_int_equal(st, DBW_OK);
+    assert_status(st, DBW_OK);
     double got = s->get(&out);
     if (!(fabs(got - v) <= 0.5 * s->scale * (1 + 1e-9) + 1e-12))
         print_error("%s.%s: sent %.10g got %.10g (LSB %g)\n", d->name, s->name, v, got, s->scale);
-    assert_true(fabs(got - v) <= 0.5 * s->scale * (1 + 1e-9) + 1e-12);
+    assert_near(got, v, 0.5 * s->scale * (1 + 1e-9) + 1e-12);
     for (size_t j = 0; j < d->n_signals; j++)
         if ((int)j != d->counter_sig && (int)j != d->crc_sig)
             assert_int_equal(d->signals[j].get_raw(&out), d->signals[j].get_raw(&in));
@@ -201,8 +203,8 @@ static void raw_limits_agree_with_the_physical_range(void **state)
         const struct dbw_can_msg_desc *d = dbw_can_msg_at(i);
         for (size_t k = 0; k < d->n_signals; k++) {
             const struct dbw_can_signal_desc *s = &d->signals[k];
-            assert_true(fabs((double)s->raw_min * s->scale + s->offset - s->min) < 1e-6 * s->scale + 1e-12);
-            assert_true(fabs((double)s->raw_max * s->scale + s->offset - s->max) < 1e-6 * s->scale + 1e-12);
+            assert_near_lt((double)s->raw_min * s->scale + s->offset, s->min, 1e-6 * s->scale + 1e-12);
+            assert_near_lt((double)s->raw_max * s->scale + s->offset, s->max, 1e-6 * s->scale + 1e-12);
             assert_true(s->raw_min < s->raw_max);
         }
     }
@@ -215,27 +217,27 @@ static void signal_set_rejects_nan_and_values_beyond_half_an_lsb(void **state)
     const struct dbw_can_signal_desc *a = &d->signals[dbw_can_signal_index(d, "ANGLE")];
     struct minibaja_gw_steering_cmd_t m;
     fill_valid(d, &m);
-    assert_int_equal(a->set(&m, 0.25), DBW_OK);
+    assert_status(a->set(&m, 0.25), DBW_OK);
     assert_int_equal(m.angle, 2500);
-    assert_int_equal(a->set(&m, NAN), DBW_E_RANGE);
-    assert_int_equal(a->set(&m, 0.6 + 2 * a->scale), DBW_E_RANGE);
-    assert_int_equal(a->set(&m, -1e9), DBW_E_RANGE);
-    assert_int_equal(a->set(&m, INFINITY), DBW_E_RANGE);
+    assert_status(a->set(&m, NAN), DBW_E_RANGE);
+    assert_status(a->set(&m, 0.6 + 2 * a->scale), DBW_E_RANGE);
+    assert_status(a->set(&m, -1e9), DBW_E_RANGE);
+    assert_status(a->set(&m, INFINITY), DBW_E_RANGE);
     assert_int_equal(m.angle, 2500); /* untouched by every rejection */
-    assert_int_equal(a->set(&m, 0.6 + 0.4 * a->scale), DBW_OK);
+    assert_status(a->set(&m, 0.6 + 0.4 * a->scale), DBW_OK);
     assert_int_equal(m.angle, 6000);
-    assert_int_equal(a->set(&m, -0.12344), DBW_OK); /* rounds to nearest */
+    assert_status(a->set(&m, -0.12344), DBW_OK); /* rounds to nearest */
     assert_int_equal(m.angle, -1234);
-    assert_int_equal(a->set(&m, -0.12346), DBW_OK);
+    assert_status(a->set(&m, -0.12346), DBW_OK);
     assert_int_equal(m.angle, -1235);
     /* an 8-bit field at its top: 255.4 rounds to 255, 255.6 is refused */
     const struct dbw_can_msg_desc *g = idx(MINIBAJA_IDX_GW_CAN_DIAG);
     const struct dbw_can_signal_desc *r = &g->signals[dbw_can_signal_index(g, "REJ_CRC")];
     struct minibaja_gw_can_diag_t diag;
     fill_valid(g, &diag);
-    assert_int_equal(r->set(&diag, 255.4), DBW_OK);
+    assert_status(r->set(&diag, 255.4), DBW_OK);
     assert_int_equal(diag.rej_crc, 255);
-    assert_int_equal(r->set(&diag, 255.6), DBW_E_RANGE);
+    assert_status(r->set(&diag, 255.6), DBW_E_RANGE);
     assert_int_equal(diag.rej_crc, 255);
 }
 
@@ -252,7 +254,7 @@ static void encode_rejects_an_out_of_range_signal_and_touches_nothing(void **sta
     struct can_frame f, before;
     memset(&f, 0xA5, sizeof f);
     before = f;
-    assert_int_equal(dbw_can_encode(d, &m, &tx, &f, &e), DBW_E_RANGE);
+    assert_status_err(dbw_can_encode(d, &m, &tx, &f, &e), DBW_E_RANGE, &e);
     assert_non_null(strstr(e.msg, "ANGLE"));
     assert_non_null(strstr(e.msg, "GW_STEERING_CMD"));
     /* the reason gives the physical value (raw 6001 * 0.0001) and the DBC range */
@@ -260,12 +262,12 @@ static void encode_rejects_an_out_of_range_signal_and_touches_nothing(void **sta
     assert_memory_equal(&f, &before, sizeof f);
     assert_int_equal(tx.msg[d->index].next_counter, 0);
     m.angle = 6000;
-    assert_int_equal(dbw_can_encode(d, &m, &tx, &f, &e), DBW_OK);
+    assert_status_err(dbw_can_encode(d, &m, &tx, &f, &e), DBW_OK, &e);
     assert_int_equal(tx.msg[d->index].next_counter, 1);
     /* a descriptor that is not from the table is refused */
     struct dbw_can_msg_desc copy = *d;
-    assert_int_equal(dbw_can_encode(&copy, &m, &tx, &f, NULL), DBW_E_INVALID_ARG);
-    assert_int_equal(dbw_can_encode(d, NULL, &tx, &f, NULL), DBW_E_INVALID_ARG);
+    assert_status(dbw_can_encode(&copy, &m, &tx, &f, NULL), DBW_E_INVALID_ARG);
+    assert_status(dbw_can_encode(d, NULL, &tx, &f, NULL), DBW_E_INVALID_ARG);
 }
 
 /* The value-table check, on a copy of STEERING_REPORT whose DISENGAGE_REASON
@@ -291,18 +293,18 @@ static void range_check_refuses_a_raw_value_missing_from_the_value_table(void **
     struct dbw_error e;
     int bad = 99;
     m.disengage_reason = 3;
-    assert_int_equal(dbw_can_check_ranges(&copy, &m, &bad, &e), DBW_OK);
+    assert_status_err(dbw_can_check_ranges(&copy, &m, &bad, &e), DBW_OK, &e);
     assert_int_equal(bad, -1);
     m.disengage_reason = 4;
-    assert_int_equal(dbw_can_check_ranges(&copy, &m, &bad, &e), DBW_E_RANGE);
+    assert_status_err(dbw_can_check_ranges(&copy, &m, &bad, &e), DBW_E_RANGE, &e);
     assert_int_equal(bad, k);
     assert_non_null(strstr(e.msg, "DISENGAGE_REASON: raw 4 is not in its value table"));
-    assert_int_equal(dbw_can_check_ranges(&copy, &m, NULL, &e), DBW_E_RANGE);
+    assert_status_err(dbw_can_check_ranges(&copy, &m, NULL, &e), DBW_E_RANGE, &e);
     m.disengage_reason = 5;
-    assert_int_equal(dbw_can_check_ranges(&copy, &m, NULL, NULL), DBW_OK);
+    assert_status(dbw_can_check_ranges(&copy, &m, NULL, NULL), DBW_OK);
     /* the shipped descriptor accepts 4 */
     m.disengage_reason = 4;
-    assert_int_equal(dbw_can_check_ranges(d, &m, &bad, NULL), DBW_OK);
+    assert_status(dbw_can_check_ranges(d, &m, &bad, NULL), DBW_OK);
 }
 
 static void counters_advance_per_message_and_wrap(void **state)
@@ -319,11 +321,11 @@ static void counters_advance_per_message_and_wrap(void **state)
     fill_valid(v, &mv);
     struct can_frame f;
     for (int i = 0; i < 40; i++) {
-        assert_int_equal(dbw_can_encode(s, &ms, &tx, &f, NULL), DBW_OK);
+        assert_status(dbw_can_encode(s, &ms, &tx, &f, NULL), DBW_OK);
         assert_int_equal(dbw_can_e2e_counter_of(s, f.data), i % 16);
-        assert_int_equal(dbw_can_decode(&rx, &f, i * 20 * MS, &out, sizeof out, NULL, NULL), DBW_OK);
+        assert_status(dbw_can_decode(&rx, &f, i * 20 * MS, &out, sizeof out, NULL, NULL), DBW_OK);
         if (i % 2 == 0) {
-            assert_int_equal(dbw_can_encode(v, &mv, &tx, &f, NULL), DBW_OK);
+            assert_status(dbw_can_encode(v, &mv, &tx, &f, NULL), DBW_OK);
             assert_int_equal(dbw_can_e2e_counter_of(v, f.data), (i / 2) % 16);
         }
     }
@@ -340,7 +342,7 @@ static struct can_frame raw_frame(const struct dbw_can_msg_desc *d, const void *
     f.len = d->dlc;
     assert_int_equal(d->pack(f.data, msg, sizeof f.data), d->dlc);
     struct dbw_can_e2e_tx tx = {.next_counter = c};
-    assert_int_equal(dbw_can_e2e_protect(d, &tx, f.data, d->dlc, NULL), DBW_OK);
+    assert_status(dbw_can_e2e_protect(d, &tx, f.data, d->dlc, NULL), DBW_OK);
     return f;
 }
 
@@ -388,7 +390,7 @@ static void every_rejection_has_its_code_counts_and_leaves_the_struct(void **sta
     dbw_can_any_msg out;
 
     struct can_frame ok = raw_frame(d, &m, 5);
-    assert_int_equal(dbw_can_decode(&rx, &ok, 0, &out, sizeof out, NULL, NULL), DBW_OK);
+    assert_status(dbw_can_decode(&rx, &ok, 0, &out, sizeof out, NULL, NULL), DBW_OK);
     assert_int_equal(out.steering_report.angle_actual, 1000);
 
     struct can_frame f = raw_frame(d, &m, 6);
@@ -423,7 +425,7 @@ static void every_rejection_has_its_code_counts_and_leaves_the_struct(void **sta
 
     /* in sequence again after the skip (resynchronised to 8) */
     f = raw_frame(d, &m, 9);
-    assert_int_equal(dbw_can_decode(&rx, &f, 30 * MS, &out, sizeof out, NULL, NULL), DBW_OK);
+    assert_status(dbw_can_decode(&rx, &f, 30 * MS, &out, sizeof out, NULL, NULL), DBW_OK);
 
     /* authentic and in sequence, but ANGLE_ACTUAL 0.75 rad > 0.7 */
     m.angle_actual = 7500;
@@ -431,18 +433,18 @@ static void every_rejection_has_its_code_counts_and_leaves_the_struct(void **sta
     struct dbw_can_rx_info info;
     assert_rejected(&rx, &f, 40 * MS, &(struct reject_case){"range", DBW_E_RANGE, DBW_CAN_REJ_RANGE});
     memset(&out, 0, sizeof out);
-    assert_int_equal(dbw_can_decode(&rx, &f, 40 * MS, &out, sizeof out, &info, NULL), DBW_E_COUNTER);
+    assert_status(dbw_can_decode(&rx, &f, 40 * MS, &out, sizeof out, &info, NULL), DBW_E_COUNTER);
     /* the range rejection still advanced the counter: 11 is in sequence */
     m.angle_actual = 1000;
     f = raw_frame(d, &m, 11);
-    assert_int_equal(dbw_can_decode(&rx, &f, 50 * MS, &out, sizeof out, &info, NULL), DBW_OK);
+    assert_status(dbw_can_decode(&rx, &f, 50 * MS, &out, sizeof out, &info, NULL), DBW_OK);
     assert_ptr_equal(info.desc, d);
     assert_int_equal(info.reject, DBW_CAN_REJ_NONE);
 
-    /* an enum past its value table (DISENGAGE_REASON 10 > 9) */
-    m.disengage_reason = 10;
+    /* an enum past its value table (DISENGAGE_REASON 11 > 10) */
+    m.disengage_reason = 11;
     f = raw_frame(d, &m, 12);
-    assert_int_equal(dbw_can_decode(&rx, &f, 60 * MS, &out, sizeof out, &info, NULL), DBW_E_RANGE);
+    assert_status(dbw_can_decode(&rx, &f, 60 * MS, &out, sizeof out, &info, NULL), DBW_E_RANGE);
     assert_int_equal(info.signal, dbw_can_signal_index(d, "DISENGAGE_REASON"));
 
     assert_int_equal(dbw_can_rejects(&rx, d, DBW_CAN_REJ_DLC), 2);
@@ -469,13 +471,13 @@ static void decode_refuses_a_too_small_buffer_without_counting(void **state)
     dbw_can_any_msg in;
     fill_valid(d, &in);
     struct can_frame f;
-    assert_int_equal(dbw_can_encode(d, &in, &tx, &f, NULL), DBW_OK);
+    assert_status(dbw_can_encode(d, &in, &tx, &f, NULL), DBW_OK);
     uint8_t small[2] = {0x11, 0x22};
-    assert_int_equal(dbw_can_decode(&rx, &f, 0, small, sizeof small, NULL, NULL), DBW_E_INVALID_ARG);
+    assert_status(dbw_can_decode(&rx, &f, 0, small, sizeof small, NULL, NULL), DBW_E_INVALID_ARG);
     assert_int_equal(small[0], 0x11);
     for (int r = 0; r < DBW_CAN_REJ_COUNT; r++)
         assert_int_equal(rx.msg[d->index].rejected[r], 0);
-    assert_int_equal(dbw_can_decode(NULL, &f, 0, &in, sizeof in, NULL, NULL), DBW_E_INVALID_ARG);
+    assert_status(dbw_can_decode(NULL, &f, 0, &in, sizeof in, NULL, NULL), DBW_E_INVALID_ARG);
 }
 
 static void freshness_follows_the_dbc_timeout_of_delivered_frames(void **state)
@@ -492,9 +494,9 @@ static void freshness_follows_the_dbc_timeout_of_delivered_frames(void **state)
     assert_false(dbw_can_fresh(&rx, d, 0));
     assert_false(dbw_can_last_valid(&rx, d, &when));
     struct can_frame f;
-    assert_int_equal(dbw_can_encode(d, &m, &tx, &f, NULL), DBW_OK);
+    assert_status(dbw_can_encode(d, &m, &tx, &f, NULL), DBW_OK);
     dbw_time_ns t0 = 5 * DBW_NS_PER_S;
-    assert_int_equal(dbw_can_decode(&rx, &f, t0, &out, sizeof out, NULL, NULL), DBW_OK);
+    assert_status(dbw_can_decode(&rx, &f, t0, &out, sizeof out, NULL, NULL), DBW_OK);
     assert_true(dbw_can_last_valid(&rx, d, &when));
     assert_int_equal(when, t0);
     assert_true(dbw_can_fresh(&rx, d, t0));
@@ -502,15 +504,44 @@ static void freshness_follows_the_dbc_timeout_of_delivered_frames(void **state)
     assert_true(dbw_can_fresh(&rx, d, t0 + 350 * MS));
     assert_false(dbw_can_fresh(&rx, d, t0 + 350 * MS + 1));
     /* a rejected frame (repeat) does not refresh */
-    assert_int_equal(dbw_can_decode(&rx, &f, t0 + 300 * MS, &out, sizeof out, NULL, NULL), DBW_E_COUNTER);
+    assert_status(dbw_can_decode(&rx, &f, t0 + 300 * MS, &out, sizeof out, NULL, NULL), DBW_E_COUNTER);
     assert_false(dbw_can_fresh(&rx, d, t0 + 351 * MS));
     /* other messages stay stale */
     assert_false(dbw_can_fresh(&rx, idx(MINIBAJA_IDX_GPS_LATITUDE), t0));
 }
 
+/* decode reports the receiver's alarm in info: BURST on the 4th invalid
+ * STEERING_REPORT in a row (range rejections count), none before; a valid
+ * frame after it reports none. */
+static void decode_reports_the_burst_alarm_in_info(void **state)
+{
+    (void)state;
+    const struct dbw_can_msg_desc *d = &minibaja_table[MINIBAJA_IDX_STEERING_REPORT];
+    struct dbw_can_rx rx;
+    dbw_can_rx_init(&rx);
+    struct minibaja_steering_report_t m;
+    memset(&m, 0, sizeof m);
+    dbw_can_any_msg out;
+    struct dbw_can_rx_info info;
+    struct can_frame f = raw_frame(d, &m, 0);
+    assert_status(dbw_can_decode(&rx, &f, 0, &out, sizeof out, &info, NULL), DBW_OK);
+    assert_int_equal(info.alarm, DBW_CAN_E2E_ALARM_NONE);
+    for (int k = 1; k <= 4; k++) {
+        m.angle_actual = 7500; /* 0.75 rad > 0.7: a range rejection */
+        f = raw_frame(d, &m, (uint8_t)k);
+        assert_status(dbw_can_decode(&rx, &f, k * 10 * MS, &out, sizeof out, &info, NULL), DBW_E_RANGE);
+        assert_int_equal(info.alarm, k < 4 ? DBW_CAN_E2E_ALARM_NONE : DBW_CAN_E2E_ALARM_BURST);
+    }
+    m.angle_actual = 0;
+    f = raw_frame(d, &m, 5);
+    assert_status(dbw_can_decode(&rx, &f, 50 * MS, &out, sizeof out, &info, NULL), DBW_OK);
+    assert_int_equal(info.alarm, DBW_CAN_E2E_ALARM_NONE);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(decode_reports_the_burst_alarm_in_info),
         cmocka_unit_test(table_lists_every_message_sorted_and_found_by_id_and_name),
         cmocka_unit_test(table_carries_the_contract_rates_timeouts_and_bands),
         cmocka_unit_test(every_signal_round_trips_at_min_mid_and_max_within_half_an_lsb),

@@ -1,5 +1,7 @@
 /* test_can_e2e.c: CRC-8 SAE J1850 vectors, counter and CRC on transmit, the
- * receive policy (repeat, skip, wrap, resynchronisation after a gap). */
+ * receive policy (repeat, skip, wrap, resynchronisation after a gap), the
+ * bad-frame alarms (strike score BURST, sequence CONFLICT) with frames
+ * injected. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -8,6 +10,8 @@
 #include <string.h>
 
 #include <cmocka.h>
+
+#include "dbw_test_assert.h"
 
 #include "can/dbw_can_codec.h"
 #include "can/dbw_can_e2e.h"
@@ -80,7 +84,7 @@ static void protect_sets_counter_and_crc_and_wraps_after_15(void **state)
     dbw_can_e2e_tx_init(&tx);
     for (int i = 0; i < 40; i++) {
         uint8_t f[6] = {0x11, 0x22, 0x33, 0x44, 0xF0, 0x00}; /* high nibble of byte 4 is not COUNTER */
-        assert_int_equal(dbw_can_e2e_protect(d, &tx, f, 6, NULL), DBW_OK);
+        assert_status(dbw_can_e2e_protect(d, &tx, f, 6, NULL), DBW_OK);
         assert_int_equal(dbw_can_e2e_counter_of(d, f), i % 16);
         assert_int_equal(f[4] & 0xF0, 0xF0);
         assert_int_equal(f[5], dbw_can_e2e_crc(0x100, f, 5));
@@ -95,15 +99,15 @@ static void protect_rejects_a_wrong_length_and_changes_nothing(void **state)
     struct dbw_error e;
     dbw_can_e2e_tx_init(&tx);
     uint8_t f[8] = {0};
-    assert_int_equal(dbw_can_e2e_protect(steer_cmd(), &tx, f, 8, &e), DBW_E_INVALID_ARG);
+    assert_status_err(dbw_can_e2e_protect(steer_cmd(), &tx, f, 8, &e), DBW_E_INVALID_ARG, &e);
     assert_non_null(strstr(e.msg, "GW_STEERING_CMD"));
     assert_int_equal(tx.next_counter, 0);
     for (int i = 0; i < 8; i++)
         assert_int_equal(f[i], 0);
-    assert_int_equal(dbw_can_e2e_protect(NULL, &tx, f, 6, NULL), DBW_E_INVALID_ARG);
-    assert_int_equal(dbw_can_e2e_protect(steer_cmd(), NULL, f, 6, &e), DBW_E_INVALID_ARG);
+    assert_status(dbw_can_e2e_protect(NULL, &tx, f, 6, NULL), DBW_E_INVALID_ARG);
+    assert_status_err(dbw_can_e2e_protect(steer_cmd(), NULL, f, 6, &e), DBW_E_INVALID_ARG, &e);
     assert_non_null(strstr(e.msg, "NULL"));
-    assert_int_equal(dbw_can_e2e_protect(steer_cmd(), &tx, NULL, 6, NULL), DBW_E_INVALID_ARG);
+    assert_status(dbw_can_e2e_protect(steer_cmd(), &tx, NULL, 6, NULL), DBW_E_INVALID_ARG);
     assert_int_equal(tx.next_counter, 0);
 }
 
@@ -126,7 +130,9 @@ static void count_reject_ignores_none_out_of_range_and_null(void **state)
     assert_memory_equal(&w, &before, sizeof w);
     dbw_can_e2e_count_reject(&w.rx, DBW_CAN_REJ_RANGE);
     assert_int_equal(w.rx.rejected[DBW_CAN_REJ_RANGE], 1);
+    assert_int_equal(w.rx.strikes, 1); /* a range rejection is a strike too */
     w.rx.rejected[DBW_CAN_REJ_RANGE] = 0;
+    w.rx.strikes = 0;
     assert_memory_equal(&w, &before, sizeof w);
 }
 
@@ -138,7 +144,7 @@ static void first_frame_is_accepted_whatever_its_counter(void **state)
     uint8_t f[6];
     steer_frame(f, 9);
     enum dbw_can_reject why = DBW_CAN_REJ_COUNT;
-    assert_int_equal(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, 1000 * MS, &why, NULL), DBW_OK);
+    assert_status(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, 1000 * MS, &why, NULL), DBW_OK);
     assert_int_equal(why, DBW_CAN_REJ_NONE);
     assert_int_equal(rx.resyncs, 1);
     assert_int_equal(rx.ref_counter, 9);
@@ -152,7 +158,7 @@ static void in_sequence_frames_pass_across_the_wrap(void **state)
     uint8_t f[6];
     for (int i = 0; i < 50; i++) {
         steer_frame(f, (uint8_t)((12 + i) & 0x0F));
-        assert_int_equal(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, i * 20 * MS, NULL, NULL), DBW_OK);
+        assert_status(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, i * 20 * MS, NULL, NULL), DBW_OK);
     }
     assert_int_equal(rx.resyncs, 1);
     for (int r = 0; r < DBW_CAN_REJ_COUNT; r++)
@@ -167,16 +173,16 @@ static void repeated_counter_is_rejected_and_keeps_the_reference(void **state)
     dbw_can_e2e_rx_init(&rx);
     uint8_t f[6];
     steer_frame(f, 4);
-    assert_int_equal(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, 0, NULL, NULL), DBW_OK);
+    assert_status(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, 0, NULL, NULL), DBW_OK);
     enum dbw_can_reject why;
-    assert_int_equal(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, 20 * MS, &why, &e), DBW_E_COUNTER);
+    assert_status_err(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, 20 * MS, &why, &e), DBW_E_COUNTER, &e);
     assert_int_equal(why, DBW_CAN_REJ_COUNTER_REPEATED);
     assert_non_null(strstr(e.msg, "repeated"));
     assert_int_equal(rx.rejected[DBW_CAN_REJ_COUNTER_REPEATED], 1);
     assert_int_equal(rx.rejected[DBW_CAN_REJ_COUNTER_SKIPPED], 0);
     assert_int_equal(rx.ref_counter, 4);
     steer_frame(f, 5);
-    assert_int_equal(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, 40 * MS, NULL, NULL), DBW_OK);
+    assert_status(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, 40 * MS, NULL, NULL), DBW_OK);
 }
 
 static void skipped_counter_is_rejected_then_resynchronises(void **state)
@@ -186,15 +192,15 @@ static void skipped_counter_is_rejected_then_resynchronises(void **state)
     dbw_can_e2e_rx_init(&rx);
     uint8_t f[6];
     steer_frame(f, 14);
-    assert_int_equal(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, 0, NULL, NULL), DBW_OK);
+    assert_status(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, 0, NULL, NULL), DBW_OK);
     steer_frame(f, 2); /* 15, 0, 1 lost: delta 4 across the wrap */
     enum dbw_can_reject why;
-    assert_int_equal(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, 80 * MS, &why, NULL), DBW_E_COUNTER);
+    assert_status(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, 80 * MS, &why, NULL), DBW_E_COUNTER);
     assert_int_equal(why, DBW_CAN_REJ_COUNTER_SKIPPED);
     assert_int_equal(rx.rejected[DBW_CAN_REJ_COUNTER_SKIPPED], 1);
     assert_int_equal(rx.lost, 3);
     steer_frame(f, 3);
-    assert_int_equal(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, 100 * MS, &why, NULL), DBW_OK);
+    assert_status(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, 100 * MS, &why, NULL), DBW_OK);
     assert_int_equal(why, DBW_CAN_REJ_NONE);
 }
 
@@ -212,24 +218,28 @@ static void every_counter_jump_from_2_to_15_is_a_rejected_skip(void **state)
             dbw_can_e2e_rx_init(&rx);
             uint8_t f[6];
             steer_frame(f, (uint8_t)ref);
-            assert_int_equal(dbw_can_e2e_check(d, &rx, f, 6, 0, NULL, NULL), DBW_OK);
+            assert_status(dbw_can_e2e_check(d, &rx, f, 6, 0, NULL, NULL), DBW_OK);
             uint8_t c = (uint8_t)((ref + delta) & 0x0F);
             steer_frame(f, c);
             enum dbw_can_reject why = DBW_CAN_REJ_NONE;
-            assert_int_equal(dbw_can_e2e_check(d, &rx, f, 6, 20 * MS, &why, &e), DBW_E_COUNTER);
+            assert_status_err(dbw_can_e2e_check(d, &rx, f, 6, 20 * MS, &why, &e), DBW_E_COUNTER, &e);
             assert_int_equal(why, DBW_CAN_REJ_COUNTER_SKIPPED);
             assert_int_equal(rx.lost, delta - 1);
             assert_int_equal(rx.rejected[DBW_CAN_REJ_COUNTER_SKIPPED], 1);
             assert_int_equal(rx.rejected[DBW_CAN_REJ_COUNTER_REPEATED], 0);
             assert_int_equal(rx.resyncs, 1); /* a skip is not a resynchronisation */
-            assert_int_equal(rx.ref_counter, c);
+            assert_int_equal(rx.ref_counter, ref); /* the reference stays ... */
+            assert_true(rx.cand);
+            assert_int_equal(rx.cand_counter, c); /* ... the skipped frame is the candidate */
             char want[64];
             snprintf(want, sizeof want, "%u frame(s) skipped", delta - 1);
             assert_non_null(strstr(e.msg, want));
-            /* the next in-sequence frame passes again */
+            /* the candidate's successor passes (a real loss costs one frame) */
             steer_frame(f, (uint8_t)((c + 1) & 0x0F));
-            assert_int_equal(dbw_can_e2e_check(d, &rx, f, 6, 40 * MS, &why, NULL), DBW_OK);
+            assert_status(dbw_can_e2e_check(d, &rx, f, 6, 40 * MS, &why, NULL), DBW_OK);
             assert_int_equal(why, DBW_CAN_REJ_NONE);
+            assert_int_equal(rx.ref_counter, (c + 1) & 0x0F);
+            assert_int_equal(rx.switches, 1);
         }
     }
 }
@@ -270,18 +280,18 @@ static void wrong_crc_is_rejected_and_leaves_the_counter_state(void **state)
     dbw_can_e2e_rx_init(&rx);
     uint8_t f[6];
     steer_frame(f, 1);
-    assert_int_equal(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, 0, NULL, NULL), DBW_OK);
+    assert_status(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, 0, NULL, NULL), DBW_OK);
     steer_frame(f, 2);
     f[1] ^= 0x10; /* one flipped payload bit */
     enum dbw_can_reject why;
-    assert_int_equal(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, 20 * MS, &why, &e), DBW_E_CRC);
+    assert_status_err(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, 20 * MS, &why, &e), DBW_E_CRC, &e);
     assert_int_equal(why, DBW_CAN_REJ_CRC);
     assert_non_null(strstr(e.msg, "0x100"));
     assert_int_equal(rx.rejected[DBW_CAN_REJ_CRC], 1);
     assert_int_equal(rx.ref_counter, 1);
     assert_int_equal(rx.last_seen_ns, 0);
     steer_frame(f, 2);
-    assert_int_equal(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, 40 * MS, NULL, NULL), DBW_OK);
+    assert_status(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, 40 * MS, NULL, NULL), DBW_OK);
 }
 
 static void wrong_dlc_is_rejected_before_the_crc(void **state)
@@ -292,9 +302,9 @@ static void wrong_dlc_is_rejected_before_the_crc(void **state)
     uint8_t f[8] = {0};
     steer_frame(f, 0);
     enum dbw_can_reject why;
-    assert_int_equal(dbw_can_e2e_check(steer_cmd(), &rx, f, 5, 0, &why, NULL), DBW_E_DLC);
+    assert_status(dbw_can_e2e_check(steer_cmd(), &rx, f, 5, 0, &why, NULL), DBW_E_DLC);
     assert_int_equal(why, DBW_CAN_REJ_DLC);
-    assert_int_equal(dbw_can_e2e_check(steer_cmd(), &rx, f, 8, 0, &why, NULL), DBW_E_DLC);
+    assert_status(dbw_can_e2e_check(steer_cmd(), &rx, f, 8, 0, &why, NULL), DBW_E_DLC);
     assert_int_equal(rx.rejected[DBW_CAN_REJ_DLC], 2);
     assert_int_equal(rx.rejected[DBW_CAN_REJ_CRC], 0);
     assert_false(rx.seen);
@@ -308,16 +318,16 @@ static void a_gap_longer_than_the_timeout_resynchronises(void **state)
     dbw_can_e2e_rx_init(&rx);
     uint8_t f[6];
     steer_frame(f, 7);
-    assert_int_equal(dbw_can_e2e_check(d, &rx, f, 6, 0, NULL, NULL), DBW_OK);
+    assert_status(dbw_can_e2e_check(d, &rx, f, 6, 0, NULL, NULL), DBW_OK);
     /* exactly the timeout later: still synchronised, the repeat is caught */
-    assert_int_equal(dbw_can_e2e_check(d, &rx, f, 6, 100 * MS, NULL, NULL), DBW_E_COUNTER);
+    assert_status(dbw_can_e2e_check(d, &rx, f, 6, 100 * MS, NULL, NULL), DBW_E_COUNTER);
     /* the repeat was authentic: the gap counts from it. Just over 100 ms
      * later, the same counter is accepted as a resynchronisation. */
-    assert_int_equal(dbw_can_e2e_check(d, &rx, f, 6, 200 * MS + 1, NULL, NULL), DBW_OK);
+    assert_status(dbw_can_e2e_check(d, &rx, f, 6, 200 * MS + 1, NULL, NULL), DBW_OK);
     assert_int_equal(rx.resyncs, 2);
     /* and a jump after another gap is not a skip either */
     steer_frame(f, 1);
-    assert_int_equal(dbw_can_e2e_check(d, &rx, f, 6, 400 * MS, NULL, NULL), DBW_OK);
+    assert_status(dbw_can_e2e_check(d, &rx, f, 6, 400 * MS, NULL, NULL), DBW_OK);
     assert_int_equal(rx.resyncs, 3);
     assert_int_equal(rx.rejected[DBW_CAN_REJ_COUNTER_SKIPPED], 0);
 }
@@ -330,9 +340,9 @@ static void a_sender_stuck_on_one_counter_never_resynchronises(void **state)
     dbw_can_e2e_rx_init(&rx);
     uint8_t f[6];
     steer_frame(f, 3);
-    assert_int_equal(dbw_can_e2e_check(d, &rx, f, 6, 0, NULL, NULL), DBW_OK);
+    assert_status(dbw_can_e2e_check(d, &rx, f, 6, 0, NULL, NULL), DBW_OK);
     for (int i = 1; i <= 100; i++) /* 2 s of the same frame every 20 ms */
-        assert_int_equal(dbw_can_e2e_check(d, &rx, f, 6, i * 20 * MS, NULL, NULL), DBW_E_COUNTER);
+        assert_status(dbw_can_e2e_check(d, &rx, f, 6, i * 20 * MS, NULL, NULL), DBW_E_COUNTER);
     assert_int_equal(rx.rejected[DBW_CAN_REJ_COUNTER_REPEATED], 100);
     assert_int_equal(rx.resyncs, 1);
 }
@@ -345,14 +355,14 @@ static void corrupt_frames_do_not_hold_off_the_resynchronisation(void **state)
     dbw_can_e2e_rx_init(&rx);
     uint8_t f[6];
     steer_frame(f, 3);
-    assert_int_equal(dbw_can_e2e_check(d, &rx, f, 6, 0, NULL, NULL), DBW_OK);
+    assert_status(dbw_can_e2e_check(d, &rx, f, 6, 0, NULL, NULL), DBW_OK);
     uint8_t bad[6];
     steer_frame(bad, 4);
     bad[5] ^= 1;
     for (int i = 1; i <= 10; i++)
-        assert_int_equal(dbw_can_e2e_check(d, &rx, bad, 6, i * 20 * MS, NULL, NULL), DBW_E_CRC);
+        assert_status(dbw_can_e2e_check(d, &rx, bad, 6, i * 20 * MS, NULL, NULL), DBW_E_CRC);
     steer_frame(f, 12); /* 220 ms after the last authentic frame */
-    assert_int_equal(dbw_can_e2e_check(d, &rx, f, 6, 220 * MS, NULL, NULL), DBW_OK);
+    assert_status(dbw_can_e2e_check(d, &rx, f, 6, 220 * MS, NULL, NULL), DBW_OK);
 }
 
 static void messages_without_e2e_only_check_the_dlc(void **state)
@@ -367,11 +377,11 @@ static void messages_without_e2e_only_check_the_dlc(void **state)
     dbw_can_e2e_rx_init(&rx);
     dbw_can_e2e_tx_init(&tx);
     uint8_t f[8] = {1, 2, 3, 4, 5, 6, 7, 8};
-    assert_int_equal(dbw_can_e2e_protect(d, &tx, f, 8, NULL), DBW_OK);
+    assert_status(dbw_can_e2e_protect(d, &tx, f, 8, NULL), DBW_OK);
     assert_int_equal(f[7], 8); /* untouched */
     for (int i = 0; i < 3; i++) /* identical frames are fine */
-        assert_int_equal(dbw_can_e2e_check(d, &rx, f, 8, i * 1000 * MS, NULL, NULL), DBW_OK);
-    assert_int_equal(dbw_can_e2e_check(d, &rx, f, 7, 0, NULL, NULL), DBW_E_DLC);
+        assert_status(dbw_can_e2e_check(d, &rx, f, 8, i * 1000 * MS, NULL, NULL), DBW_OK);
+    assert_status(dbw_can_e2e_check(d, &rx, f, 7, 0, NULL, NULL), DBW_E_DLC);
     assert_int_equal(dbw_can_e2e_counter_of(d, f), -1);
 }
 
@@ -382,14 +392,420 @@ static void every_reject_reason_has_its_own_name_and_code(void **state)
         for (int j = 0; j < i; j++)
             assert_string_not_equal(dbw_can_reject_name((enum dbw_can_reject)i),
                                     dbw_can_reject_name((enum dbw_can_reject)j));
-    assert_int_equal(dbw_can_reject_status(DBW_CAN_REJ_NONE), DBW_OK);
-    assert_int_equal(dbw_can_reject_status(DBW_CAN_REJ_UNKNOWN_ID), DBW_E_UNKNOWN_ID);
-    assert_int_equal(dbw_can_reject_status(DBW_CAN_REJ_DLC), DBW_E_DLC);
-    assert_int_equal(dbw_can_reject_status(DBW_CAN_REJ_CRC), DBW_E_CRC);
-    assert_int_equal(dbw_can_reject_status(DBW_CAN_REJ_COUNTER_REPEATED), DBW_E_COUNTER);
-    assert_int_equal(dbw_can_reject_status(DBW_CAN_REJ_COUNTER_SKIPPED), DBW_E_COUNTER);
-    assert_int_equal(dbw_can_reject_status(DBW_CAN_REJ_RANGE), DBW_E_RANGE);
+    assert_status(dbw_can_reject_status(DBW_CAN_REJ_NONE), DBW_OK);
+    assert_status(dbw_can_reject_status(DBW_CAN_REJ_UNKNOWN_ID), DBW_E_UNKNOWN_ID);
+    assert_status(dbw_can_reject_status(DBW_CAN_REJ_DLC), DBW_E_DLC);
+    assert_status(dbw_can_reject_status(DBW_CAN_REJ_CRC), DBW_E_CRC);
+    assert_status(dbw_can_reject_status(DBW_CAN_REJ_COUNTER_REPEATED), DBW_E_COUNTER);
+    assert_status(dbw_can_reject_status(DBW_CAN_REJ_COUNTER_SKIPPED), DBW_E_COUNTER);
+    assert_status(dbw_can_reject_status(DBW_CAN_REJ_RANGE), DBW_E_RANGE);
     assert_string_equal(dbw_can_reject_name(DBW_CAN_REJ_COUNT), "unknown-reject");
+}
+
+/* ---- bad-frame alarms (strike score, sequence conflicts) ------------------------ */
+
+/* check one frame at t, deliver it when accepted (as the codec does) */
+static dbw_status_t feed(struct dbw_can_e2e_rx *rx, const uint8_t *f, dbw_time_ns t)
+{
+    dbw_status_t st = dbw_can_e2e_check(steer_cmd(), rx, f, 6, t, NULL, NULL);
+    if (st == DBW_OK)
+        dbw_can_e2e_deliver(rx, t);
+    return st;
+}
+
+static void bad_crc_frame(uint8_t *f, uint8_t c)
+{
+    steer_frame(f, c);
+    f[5] ^= 0x5a;
+}
+
+/* One invalid frame is a strike, no alarm; the sender's next frame passes. */
+static void one_invalid_frame_is_a_strike_not_an_alarm(void **state)
+{
+    (void)state;
+    struct dbw_can_e2e_rx rx;
+    dbw_can_e2e_rx_init(&rx);
+    uint8_t f[6];
+    for (int i = 0; i < 10; i++) {
+        steer_frame(f, (uint8_t)i);
+        assert_status(feed(&rx, f, i * 20 * MS), DBW_OK);
+    }
+    bad_crc_frame(f, 10);
+    assert_status(feed(&rx, f, 200 * MS), DBW_E_CRC);
+    assert_int_equal(rx.strikes, 1);
+    assert_int_equal(dbw_can_e2e_alarm(&rx), DBW_CAN_E2E_ALARM_NONE);
+    steer_frame(f, 10); /* the genuine frame (its corrupted copy was 10 too) */
+    assert_status(feed(&rx, f, 210 * MS), DBW_OK);
+    assert_int_equal(rx.strikes, 0);
+    assert_int_equal(dbw_can_e2e_alarm(&rx), DBW_CAN_E2E_ALARM_NONE);
+}
+
+/* DBW_CAN_E2E_STRIKE_LIMIT (4) invalid frames in a row raise BURST on the
+ * fourth, 3 do not; every reason counts (DLC, CRC, counter, range). */
+static void four_invalid_frames_in_a_row_raise_burst_three_do_not(void **state)
+{
+    (void)state;
+    assert_int_equal(DBW_CAN_E2E_STRIKE_LIMIT, 4);
+    for (int kind = 0; kind < 4; kind++) {
+        struct dbw_can_e2e_rx rx;
+        dbw_can_e2e_rx_init(&rx);
+        uint8_t f[6];
+        steer_frame(f, 0);
+        assert_status(feed(&rx, f, 0), DBW_OK);
+        for (int k = 1; k <= 4; k++) {
+            dbw_time_ns t = k * 5 * MS;
+            if (kind == 0) {
+                bad_crc_frame(f, (uint8_t)k);
+                assert_status(feed(&rx, f, t), DBW_E_CRC);
+            } else if (kind == 1) {
+                steer_frame(f, 0); /* the first frame replayed */
+                assert_status(feed(&rx, f, t), DBW_E_COUNTER);
+            } else if (kind == 2) {
+                assert_status(dbw_can_e2e_check(steer_cmd(), &rx, f, 5, t, NULL, NULL), DBW_E_DLC);
+            } else {
+                /* passes the checks, the caller's range check refuses it */
+                steer_frame(f, (uint8_t)k);
+                assert_status(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, t, NULL, NULL), DBW_OK);
+                dbw_can_e2e_count_reject(&rx, DBW_CAN_REJ_RANGE);
+            }
+            assert_int_equal(rx.strikes, k);
+            assert_int_equal(dbw_can_e2e_alarm(&rx), k < 4 ? DBW_CAN_E2E_ALARM_NONE : DBW_CAN_E2E_ALARM_BURST);
+        }
+        assert_int_equal(rx.bursts, 1);
+    }
+}
+
+/* Valid frames forgive strikes one for one: invalid frames interleaved with
+ * as many valid ones (50 % invalid) never raise BURST. */
+static void valid_frames_forgive_strikes(void **state)
+{
+    (void)state;
+    struct dbw_can_e2e_rx rx;
+    dbw_can_e2e_rx_init(&rx);
+    uint8_t f[6];
+    dbw_time_ns t = 0;
+    for (int i = 0; i < 500; i++, t += 10 * MS) {
+        if (i % 2) {
+            bad_crc_frame(f, 0);
+            assert_status(feed(&rx, f, t), DBW_E_CRC);
+        } else {
+            steer_frame(f, (uint8_t)((i / 2) & 0x0F));
+            assert_status(feed(&rx, f, t), DBW_OK);
+        }
+        assert_int_equal(dbw_can_e2e_alarm(&rx), DBW_CAN_E2E_ALARM_NONE);
+        assert_true(rx.strikes <= 1);
+    }
+    assert_int_equal(rx.bursts, 0);
+}
+
+/* A message timeout (100 ms for GW_STEERING_CMD) without a rejection forgets
+ * the score: 3 strikes, a quiet 101 ms, then 3 more do not reach the limit. */
+static void a_quiet_timeout_forgets_the_strikes(void **state)
+{
+    (void)state;
+    struct dbw_can_e2e_rx rx;
+    dbw_can_e2e_rx_init(&rx);
+    uint8_t f[6];
+    bad_crc_frame(f, 0);
+    for (int k = 0; k < 3; k++)
+        assert_status(feed(&rx, f, k * MS), DBW_E_CRC);
+    assert_int_equal(rx.strikes, 3);
+    for (int k = 0; k < 3; k++)
+        assert_status(feed(&rx, f, (103 + k) * MS), DBW_E_CRC);
+    assert_int_equal(rx.strikes, 3);
+    assert_int_equal(rx.bursts, 0);
+    /* within the timeout they add up */
+    assert_status(feed(&rx, f, 200 * MS), DBW_E_CRC);
+    assert_int_equal(dbw_can_e2e_alarm(&rx), DBW_CAN_E2E_ALARM_BURST);
+}
+
+/* A frame that passes the CRC by chance with a wrong counter (a random
+ * frame, a replayed old one) costs the genuine sender nothing: its next frame
+ * is in sequence with the reference. (Before: the reference jumped to the
+ * chance frame and the genuine frame after it was rejected.) */
+static void a_chance_crc_frame_does_not_lock_out_the_genuine_sender(void **state)
+{
+    (void)state;
+    for (unsigned off = 2; off <= 15; off++) {
+        struct dbw_can_e2e_rx rx;
+        dbw_can_e2e_rx_init(&rx);
+        uint8_t f[6];
+        int delivered = 0;
+        for (int i = 0; i < 40; i++) {
+            steer_frame(f, (uint8_t)(i & 0x0F));
+            assert_status(feed(&rx, f, i * 20 * MS), DBW_OK);
+            delivered++;
+            if (i == 20) {
+                /* the foreign frame: counter off ahead of the expected one */
+                steer_frame(f, (uint8_t)((i + off) & 0x0F));
+                assert_status(feed(&rx, f, i * 20 * MS + 10 * MS), DBW_E_COUNTER);
+            }
+        }
+        assert_int_equal(delivered, 40);
+        assert_int_equal(rx.ref_counter, 39 & 0x0F);
+        assert_int_equal(dbw_can_e2e_alarm(&rx), DBW_CAN_E2E_ALARM_NONE);
+    }
+}
+
+/* A random-data flood (the issue's finding: about 1 frame in 256 passes the
+ * 8-bit CRC). xorshift32 payloads, deterministic. */
+static uint32_t xs32(uint32_t *s)
+{
+    *s ^= *s << 13;
+    *s ^= *s >> 17;
+    *s ^= *s << 5;
+    return *s;
+}
+
+static void random_frame(uint8_t *f, uint32_t *s)
+{
+    for (int i = 0; i < 6; i++)
+        f[i] = (uint8_t)(xs32(s) >> 24);
+}
+
+/* Random frames at half the genuine rate: no genuine frame is lost except
+ * the one right after a random frame that passed CRC and counter (1 in
+ * 4096), no BURST ever. */
+static void a_slow_random_flood_never_locks_out_the_genuine_sender(void **state)
+{
+    (void)state;
+    struct dbw_can_e2e_rx rx;
+    dbw_can_e2e_rx_init(&rx);
+    uint32_t seed = 12345;
+    uint8_t f[6];
+    int genuine_ok = 0, genuine_rej = 0, random_ok = 0, chance_crc = 0;
+    const int n = 20000;
+    for (int i = 0; i < n; i++) {
+        dbw_time_ns t = (dbw_time_ns)i * 20 * MS;
+        steer_frame(f, (uint8_t)(i & 0x0F));
+        bool prev_random_ok = false;
+        if (i % 2) {
+            uint8_t r[6];
+            random_frame(r, &seed);
+            dbw_status_t st = feed(&rx, r, t - 10 * MS);
+            chance_crc += st != DBW_E_CRC;
+            random_ok += st == DBW_OK;
+            prev_random_ok = st == DBW_OK;
+            assert_int_not_equal(dbw_can_e2e_alarm(&rx), DBW_CAN_E2E_ALARM_BURST);
+        }
+        dbw_status_t st = feed(&rx, f, t);
+        if (st == DBW_OK)
+            genuine_ok++;
+        else {
+            genuine_rej++;
+            assert_true(prev_random_ok); /* only after an accepted random frame */
+        }
+        assert_int_not_equal(dbw_can_e2e_alarm(&rx), DBW_CAN_E2E_ALARM_BURST);
+    }
+    /* the numbers: 10000 random frames, ~39 pass the CRC, ~2-3 also the counter */
+    assert_true(chance_crc > 15 && chance_crc < 80);
+    assert_int_equal(genuine_rej, random_ok);
+    assert_int_equal(genuine_ok + genuine_rej, n);
+    print_message("# slow random flood: %d random frames, %d passed the CRC, %d passed both; genuine "
+                  "%d accepted, %d rejected\n", n / 2, chance_crc, random_ok, genuine_ok, genuine_rej);
+}
+
+/* Random frames faster than the genuine sender (3 per genuine frame) raise
+ * BURST within a few genuine periods. */
+static void a_fast_random_flood_raises_burst(void **state)
+{
+    (void)state;
+    struct dbw_can_e2e_rx rx;
+    dbw_can_e2e_rx_init(&rx);
+    uint32_t seed = 777;
+    uint8_t f[6];
+    int frames = 0;
+    bool burst = false;
+    for (int i = 0; i < 100 && !burst; i++) {
+        steer_frame(f, (uint8_t)(i & 0x0F));
+        feed(&rx, f, i * 20 * MS);
+        frames++;
+        for (int k = 1; k <= 3 && !burst; k++) {
+            uint8_t r[6];
+            random_frame(r, &seed);
+            feed(&rx, r, i * 20 * MS + k * 5 * MS);
+            frames++;
+            burst = dbw_can_e2e_alarm(&rx) == DBW_CAN_E2E_ALARM_BURST;
+        }
+    }
+    assert_true(burst);
+    assert_true(frames <= 9); /* 1 genuine + 3 random strikes: net +2 per period */
+}
+
+/* A second sender on the ID at the genuine rate, its own counter sequence,
+ * frames interleaved: CONFLICT within a few frames, before any BURST, and
+ * none of its frames accepted. Every phase offset between the two sequences. */
+static void an_interleaved_second_sender_raises_conflict(void **state)
+{
+    (void)state;
+    for (unsigned off = 2; off < 16; off++) {
+        struct dbw_can_e2e_rx rx;
+        dbw_can_e2e_rx_init(&rx);
+        uint8_t f[6];
+        int frames = 0, second_ok = 0;
+        enum dbw_can_e2e_alarm a = DBW_CAN_E2E_ALARM_NONE;
+        for (int i = 0; i < 50 && a == DBW_CAN_E2E_ALARM_NONE; i++) {
+            steer_frame(f, (uint8_t)(i & 0x0F));
+            feed(&rx, f, i * 20 * MS);
+            frames++;
+            a = dbw_can_e2e_alarm(&rx);
+            if (a != DBW_CAN_E2E_ALARM_NONE || i < 5)
+                continue; /* the second sender starts 100 ms in */
+            steer_frame(f, (uint8_t)((i + off) & 0x0F));
+            second_ok += feed(&rx, f, i * 20 * MS + 10 * MS) == DBW_OK;
+            frames++;
+            a = dbw_can_e2e_alarm(&rx);
+        }
+        assert_int_equal(a, DBW_CAN_E2E_ALARM_CONFLICT);
+        assert_true(frames - 6 <= 6); /* within 3 frames of each sender: <= 60 ms */
+        assert_int_equal(second_ok, 0); /* the second sender was never followed */
+        assert_int_equal(rx.bursts, 0);
+    }
+}
+
+/* A second sender in phase (the same counter values, right after the genuine
+ * frames: a replayer, or a sender that copies the counter): every frame of it
+ * is a repeat right after an in-sequence frame: CONFLICT on its third. */
+static void an_in_phase_second_sender_raises_conflict(void **state)
+{
+    (void)state;
+    struct dbw_can_e2e_rx rx;
+    dbw_can_e2e_rx_init(&rx);
+    uint8_t f[6];
+    int second = 0;
+    enum dbw_can_e2e_alarm a = DBW_CAN_E2E_ALARM_NONE;
+    for (int i = 0; i < 20 && a == DBW_CAN_E2E_ALARM_NONE; i++) {
+        steer_frame(f, (uint8_t)(i & 0x0F));
+        assert_status(feed(&rx, f, i * 20 * MS), DBW_OK);
+        f[0] ^= 0x40; /* other content, the same counter, a valid CRC */
+        f[5] = dbw_can_e2e_crc(0x100, f, 5);
+        assert_status(feed(&rx, f, i * 20 * MS + 1 * MS), DBW_E_COUNTER);
+        second++;
+        a = dbw_can_e2e_alarm(&rx);
+    }
+    assert_int_equal(a, DBW_CAN_E2E_ALARM_CONFLICT);
+    assert_int_equal(second, DBW_CAN_E2E_CONFLICT_EVENTS);
+}
+
+/* A single sender that loses frames (every 5th frame, 10 per second) and a
+ * sender stuck on one counter value are not second senders: no CONFLICT;
+ * the stuck one raises BURST. */
+static void lost_frames_and_a_stuck_counter_are_not_a_conflict(void **state)
+{
+    (void)state;
+    struct dbw_can_e2e_rx rx;
+    dbw_can_e2e_rx_init(&rx);
+    uint8_t f[6];
+    int ok = 0;
+    for (int i = 0; i < 500; i++) {
+        if (i % 5 == 4)
+            continue; /* lost on the bus */
+        steer_frame(f, (uint8_t)(i & 0x0F));
+        ok += feed(&rx, f, i * 20 * MS) == DBW_OK;
+        assert_int_equal(dbw_can_e2e_alarm(&rx), DBW_CAN_E2E_ALARM_NONE);
+    }
+    assert_int_equal(ok, 301); /* 400 received; the one after each of the 99 followed losses rejected */
+    assert_int_equal(rx.conflict_events, 0);
+    assert_int_equal(rx.switches, 99);
+
+    dbw_can_e2e_rx_init(&rx);
+    steer_frame(f, 3);
+    enum dbw_can_e2e_alarm a = DBW_CAN_E2E_ALARM_NONE;
+    int n = 0;
+    for (; n < 20 && a == DBW_CAN_E2E_ALARM_NONE; n++) {
+        feed(&rx, f, n * 20 * MS);
+        a = dbw_can_e2e_alarm(&rx);
+    }
+    assert_int_equal(a, DBW_CAN_E2E_ALARM_BURST);
+    assert_int_equal(n, 1 + DBW_CAN_E2E_STRIKE_LIMIT);
+    assert_int_equal(rx.conflict_events, 1); /* the first repeat only */
+}
+
+/* A replayer injecting pairs of old consecutive frames takes turns with the
+ * genuine sequence (two switches 1 cycle apart, event (d)): CONFLICT. */
+static void a_replayer_of_frame_pairs_raises_conflict(void **state)
+{
+    (void)state;
+    struct dbw_can_e2e_rx rx;
+    dbw_can_e2e_rx_init(&rx);
+    uint8_t f[6];
+    enum dbw_can_e2e_alarm a = DBW_CAN_E2E_ALARM_NONE;
+    int c = 0, pairs = 0;
+    for (int round = 0; round < 10 && a == DBW_CAN_E2E_ALARM_NONE; round++) {
+        for (int k = 0; k < 10; k++, c++) {
+            steer_frame(f, (uint8_t)(c & 0x0F));
+            feed(&rx, f, (dbw_time_ns)c * 20 * MS);
+        }
+        /* replay two frames of 8 cycles ago, back to back */
+        steer_frame(f, (uint8_t)((c - 8) & 0x0F));
+        feed(&rx, f, (dbw_time_ns)c * 20 * MS - 15 * MS);
+        steer_frame(f, (uint8_t)((c - 7) & 0x0F));
+        feed(&rx, f, (dbw_time_ns)c * 20 * MS - 14 * MS);
+        pairs++;
+        /* the genuine sequence goes on: it is followed again at its second frame */
+        for (int k = 0; k < 2 && a == DBW_CAN_E2E_ALARM_NONE; k++, c++) {
+            steer_frame(f, (uint8_t)(c & 0x0F));
+            feed(&rx, f, (dbw_time_ns)c * 20 * MS);
+            a = dbw_can_e2e_alarm(&rx);
+        }
+    }
+    assert_int_equal(a, DBW_CAN_E2E_ALARM_CONFLICT);
+    assert_true(pairs <= 3);
+}
+
+/* Skipped counters are lost frames, not bad data: a stream that loses every
+ * other frame (an overloaded receiver) is rejected frame after frame but never
+ * raises BURST (it goes stale: the receiver's timeout names it). Seen in the
+ * HIL under VM stalls: STEERING_REPORT counter-skipped 24 times, BURST 5
+ * times before this rule. */
+static void skipped_counters_are_not_strikes(void **state)
+{
+    (void)state;
+    struct dbw_can_e2e_rx rx;
+    dbw_can_e2e_rx_init(&rx);
+    uint8_t f[6];
+    steer_frame(f, 0);
+    assert_status(feed(&rx, f, 0), DBW_OK);
+    for (int i = 1; i < 40; i++) {
+        steer_frame(f, (uint8_t)((2 * i) & 0x0F));
+        assert_status(feed(&rx, f, i * 40 * MS), DBW_E_COUNTER);
+        assert_int_equal(dbw_can_e2e_alarm(&rx), DBW_CAN_E2E_ALARM_NONE);
+    }
+    assert_int_equal(rx.strikes, 0);
+    assert_int_equal(rx.rejected[DBW_CAN_REJ_COUNTER_SKIPPED], 39);
+    assert_int_equal(rx.conflict_events, 0); /* the reference follows the stream: never ref + 1 by wrap */
+    assert_int_equal(rx.bursts, 0);
+}
+
+/* Conflict events further apart than the 1 s window do not add up. */
+static void conflict_events_outside_the_window_do_not_add_up(void **state)
+{
+    (void)state;
+    struct dbw_can_e2e_rx rx;
+    dbw_can_e2e_rx_init(&rx);
+    uint8_t f[6];
+    int c = 0;
+    for (int ev = 0; ev < 6; ev++) {
+        dbw_time_ns t0 = (dbw_time_ns)ev * 600 * MS; /* an event every 600 ms */
+        for (int k = 0; k < 3; k++, c++) {
+            steer_frame(f, (uint8_t)(c & 0x0F));
+            assert_status(feed(&rx, f, t0 + k * 20 * MS), DBW_OK);
+        }
+        feed(&rx, f, t0 + 50 * MS); /* the last frame again: event (b) */
+        assert_int_equal(dbw_can_e2e_alarm(&rx), DBW_CAN_E2E_ALARM_NONE);
+    }
+    assert_int_equal(rx.conflict_events, 6);
+    assert_int_equal(rx.conflicts, 0);
+}
+
+static void alarm_names_are_distinct(void **state)
+{
+    (void)state;
+    assert_string_equal(dbw_can_e2e_alarm_name(DBW_CAN_E2E_ALARM_NONE), "none");
+    assert_string_equal(dbw_can_e2e_alarm_name(DBW_CAN_E2E_ALARM_BURST), "burst");
+    assert_string_equal(dbw_can_e2e_alarm_name(DBW_CAN_E2E_ALARM_CONFLICT), "conflict");
+    assert_string_equal(dbw_can_e2e_alarm_name((enum dbw_can_e2e_alarm)7), "unknown-alarm");
+    assert_int_equal(dbw_can_e2e_alarm(NULL), DBW_CAN_E2E_ALARM_NONE);
 }
 
 int main(void)
@@ -414,6 +830,20 @@ int main(void)
         cmocka_unit_test(corrupt_frames_do_not_hold_off_the_resynchronisation),
         cmocka_unit_test(messages_without_e2e_only_check_the_dlc),
         cmocka_unit_test(every_reject_reason_has_its_own_name_and_code),
+        cmocka_unit_test(one_invalid_frame_is_a_strike_not_an_alarm),
+        cmocka_unit_test(four_invalid_frames_in_a_row_raise_burst_three_do_not),
+        cmocka_unit_test(valid_frames_forgive_strikes),
+        cmocka_unit_test(a_quiet_timeout_forgets_the_strikes),
+        cmocka_unit_test(a_chance_crc_frame_does_not_lock_out_the_genuine_sender),
+        cmocka_unit_test(a_slow_random_flood_never_locks_out_the_genuine_sender),
+        cmocka_unit_test(a_fast_random_flood_raises_burst),
+        cmocka_unit_test(an_interleaved_second_sender_raises_conflict),
+        cmocka_unit_test(an_in_phase_second_sender_raises_conflict),
+        cmocka_unit_test(lost_frames_and_a_stuck_counter_are_not_a_conflict),
+        cmocka_unit_test(conflict_events_outside_the_window_do_not_add_up),
+        cmocka_unit_test(a_replayer_of_frame_pairs_raises_conflict),
+        cmocka_unit_test(skipped_counters_are_not_strikes),
+        cmocka_unit_test(alarm_names_are_distinct),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

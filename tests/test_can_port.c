@@ -8,6 +8,8 @@
 #include <string.h>
 
 #include <cmocka.h>
+
+#include "dbw_test_assert.h"
 #include <linux/can/error.h>
 
 #include "can/dbw_can_port.h"
@@ -18,7 +20,7 @@ static void open_missing_interface_names_it(void **state)
     struct dbw_can_port p;
     struct dbw_error e;
     uint32_t ids[] = {0x100};
-    assert_int_equal(dbw_can_port_open(&p, "nocan7", ids, 1, &e), DBW_E_NO_DEVICE);
+    assert_status_err(dbw_can_port_open(&p, "nocan7", ids, 1, &e), DBW_E_NO_DEVICE, &e);
     assert_non_null(strstr(e.msg, "'nocan7' does not exist"));
     assert_int_equal(p.fd, -1);
 }
@@ -29,9 +31,9 @@ static void open_rejects_extended_ids_and_bad_names(void **state)
     struct dbw_can_port p;
     struct dbw_error e;
     uint32_t ids[] = {0x800};
-    assert_int_equal(dbw_can_port_open(&p, "lo", ids, 1, &e), DBW_E_INVALID_ARG);
+    assert_status_err(dbw_can_port_open(&p, "lo", ids, 1, &e), DBW_E_INVALID_ARG, &e);
     assert_non_null(strstr(e.msg, "0x800"));
-    assert_int_equal(dbw_can_port_open(&p, "", ids, 0, &e), DBW_E_INVALID_ARG);
+    assert_status_err(dbw_can_port_open(&p, "", ids, 0, &e), DBW_E_INVALID_ARG, &e);
     assert_int_equal(dbw_can_port_open(&p, "a-name-far-too-long-for-ifnamsiz", ids, 0, &e),
                      DBW_E_INVALID_ARG);
     uint32_t many[DBW_CAN_PORT_MAX_IDS + 1] = {0};

@@ -1,6 +1,8 @@
 /* test_plant_core.c: the emulator core (hil/plant/dbw_plant.c) fed with
- * frames encoded by the real codec (injected, no socket): E2E rejections
- * reach the PLC and never the actuator, reports carry the state, runs are
+ * frames encoded by the real codec (injected, no socket): the bad-frame
+ * policy (one bad frame dropped and counted, the car keeps driving; a burst
+ * disengages with E2E_ERROR, a second sender with SENDER_CONFLICT; nothing
+ * rejected reaches the actuator), reports carry the state, runs are
  * deterministic for a seed, the open-loop vehicle turns as the bicycle model
  * says; and the scenario file's errors name file, line and key. */
 #include <math.h>
@@ -15,6 +17,8 @@
 #include <unistd.h>
 
 #include <cmocka.h>
+
+#include "dbw_test_assert.h"
 
 #include "can/dbw_can_codec.h"
 #include "plant/dbw_plant.h"
@@ -52,7 +56,7 @@ static void gw_set(const struct dbw_can_msg_desc *d, void *m, const char *name, 
 {
     int i = dbw_can_signal_index(d, name);
     assert_true(i >= 0);
-    assert_int_equal(d->signals[i].set(m, v), DBW_OK);
+    assert_status(d->signals[i].set(m, v), DBW_OK);
 }
 
 static struct can_frame gw_frame(struct gw *g, size_t idx, const char *n1, double v1,
@@ -66,7 +70,7 @@ static struct can_frame gw_frame(struct gw *g, size_t idx, const char *n1, doubl
     if (n2)
         gw_set(d, &m, n2, v2);
     struct can_frame f;
-    assert_int_equal(dbw_can_encode(d, &m, &g->tx, &f, NULL), DBW_OK);
+    assert_status(dbw_can_encode(d, &m, &g->tx, &f, NULL), DBW_OK);
     return f;
 }
 
@@ -89,7 +93,7 @@ static void gw_ms(struct gw *g, struct dbw_plant *p, int t, int req, double angl
             dbw_plant_on_frame(p, &f);
         }
     }
-    assert_int_equal(dbw_plant_tick(p), DBW_OK);
+    assert_status(dbw_plant_tick(p), DBW_OK);
     if (g->keep_tx)
         return;
     struct dbw_plant_tx tx;
@@ -118,7 +122,7 @@ static struct dbw_plant *new_plant(uint64_t seed, struct dbw_plant_scenario *scn
         *scn_out = scn;
     struct dbw_plant *p = NULL;
     struct dbw_error err;
-    assert_int_equal(dbw_plant_create(&v, &scn, seed, &p, &err), DBW_OK);
+    assert_status_err(dbw_plant_create(&v, &scn, seed, &p, &err), DBW_OK, &err);
     return p;
 }
 
@@ -153,7 +157,23 @@ static void frames_engage_and_report(void **state)
 
 enum bad { BAD_CRC, BAD_REPEAT, BAD_DLC, BAD_RANGE };
 
-static void bad_frames_rejected_actuator_still(void **state)
+/* tick once without gateway frames and take the newest truth row */
+static struct dbw_plant_truth tick_truth(struct gw *g, struct dbw_plant *p)
+{
+    assert_status(dbw_plant_tick(p), DBW_OK);
+    struct dbw_plant_tx tx;
+    while (dbw_plant_tx_pop(p, &tx)) {
+    }
+    struct dbw_plant_truth r;
+    while (dbw_plant_truth_pop(p, &r))
+        g->truth = r;
+    return g->truth;
+}
+
+/* One bad steering frame (CRC, repeat, DLC, range) in a running stream: never
+ * acted on, counted, FAULT_CMD_E2E reported, and the PLC stays engaged: the
+ * car keeps driving on the next genuine frame. */
+static void one_bad_frame_is_dropped_and_the_car_keeps_driving(void **state)
 {
     (void)state;
     for (int kind = BAD_CRC; kind <= BAD_RANGE; kind++) {
@@ -162,7 +182,7 @@ static void bad_frames_rejected_actuator_still(void **state)
         struct dbw_plant *p = new_plant(7, NULL);
         int t = 0;
         engage(&g, p, &t, 0.1);
-        for (; t < 1500; t++)
+        for (; t < 1510; t++)
             gw_ms(&g, p, t, DBW_PLANT_REQ_NONE, 0.1, 0.0, 1);
         struct dbw_plant_truth before = g.truth;
         struct can_frame f = gw_frame(&g, MINIBAJA_IDX_GW_STEERING_CMD, "ANGLE", -0.3, NULL, 0);
@@ -180,23 +200,138 @@ static void bad_frames_rejected_actuator_still(void **state)
             f.data[f.can_dlc - 1] =
                 dbw_can_e2e_crc(f.can_id, f.data, (size_t)f.can_dlc - 1);
         }
+        if (kind == BAD_REPEAT) {
+            f.data[0] ^= 0x01; /* other content, the same counter (CRC fixed) */
+            f.data[f.can_dlc - 1] = dbw_can_e2e_crc(f.can_id, f.data, (size_t)f.can_dlc - 1);
+        }
         dbw_plant_on_frame(p, &f); /* ... and the repeat is rejected */
+        struct dbw_plant_truth now = tick_truth(&g, p);
+        t++;
+        assert_float_equal(now.steer_cmd_rad, before.steer_cmd_rad, 1e-12); /* not acted on */
+        assert_int_equal(now.steer_enabled, 1);
         for (int k = 0; k < 500; k++, t++)
-            gw_ms(&g, p, t, DBW_PLANT_REQ_NONE, 0.1, 0.0, 0);
+            gw_ms(&g, p, t, DBW_PLANT_REQ_NONE, 0.1, 0.0, 1);
         struct dbw_plant_stats st;
         dbw_plant_stats(p, &st);
         static const int want[] = {DBW_PLANT_REJ_CRC, DBW_PLANT_REJ_COUNTER, DBW_PLANT_REJ_DLC,
                                    DBW_PLANT_REJ_RANGE};
         assert_int_equal(st.rej_steer[want[kind]], 1);
+        assert_int_equal(st.bursts_steer + st.conflicts_steer, 0);
         struct dbw_plant_truth after = g.truth;
-        assert_int_equal(g.steer_rep.enabled, 0);
+        assert_int_equal(g.steer_rep.enabled, 1);
         assert_int_equal(g.steer_rep.fault_cmd_e2_e, 1);
-        assert_int_equal(g.steer_rep.disengage_reason, DBW_PLANT_DIS_E2E_ERROR);
-        assert_int_equal(after.steer_enabled, 0);
-        assert_int_equal(after.steer_reason, DBW_PLANT_DIS_E2E_ERROR);
-        assert_float_equal(after.steer_cmd_rad, before.steer_cmd_rad, 1e-12);
-        /* held where it was (the drive had settled at 0.1) */
-        assert_float_equal(after.steer_rad, before.steer_rad, 1e-4);
+        assert_int_equal(g.steer_rep.disengage_reason, DBW_PLANT_DIS_NONE);
+        assert_int_equal(after.steer_enabled, 1);
+        assert_int_equal(after.trac_enabled, 1);
+        assert_float_equal(after.steer_cmd_rad, 0.1, 1e-12);
+        assert_float_equal(after.steer_rad, 0.1, 2e-3);
+        dbw_plant_destroy(p);
+    }
+}
+
+/* A burst of invalid steering frames: 4 bad-CRC frames 1 ms apart between two
+ * genuine ones disengage the steering PLC at the 4th with E2E_ERROR (not 100 ms
+ * later on the watchdog); 3 do not. The traction PLC is not concerned. */
+static void a_burst_of_invalid_frames_disengages_at_once_with_e2e_error(void **state)
+{
+    (void)state;
+    for (int n = 3; n <= 4; n++) {
+        struct gw g;
+        gw_init(&g);
+        struct dbw_plant *p = new_plant(7, NULL);
+        int t = 0;
+        engage(&g, p, &t, 0.1);
+        for (; t < 1510; t++)
+            gw_ms(&g, p, t, DBW_PLANT_REQ_NONE, 0.1, 0.0, 1);
+        struct can_frame f = gw_frame(&g, MINIBAJA_IDX_GW_STEERING_CMD, "ANGLE", -0.3, NULL, 0);
+        f.data[f.can_dlc - 1] ^= 0x5a;
+        for (int k = 0; k < n; k++) {
+            dbw_plant_on_frame(p, &f);
+            struct dbw_plant_truth r = tick_truth(&g, p);
+            t++;
+            assert_int_equal(r.steer_enabled, k < 3);
+        }
+        assert_int_equal(g.truth.trac_enabled, 1);
+        assert_int_equal(g.truth.steer_reason, n == 4 ? DBW_PLANT_DIS_E2E_ERROR : 0);
+        struct dbw_plant_stats st;
+        dbw_plant_stats(p, &st);
+        assert_int_equal(st.bursts_steer, n == 4);
+        assert_int_equal(st.rej_steer[DBW_PLANT_REJ_CRC], n);
+        dbw_plant_destroy(p);
+    }
+}
+
+/* The genuine stream itself goes bad (every steering frame corrupted): the
+ * 4th corrupted frame, 80 ms after the last valid one, disengages with
+ * E2E_ERROR before the 100 ms watchdog would. */
+static void a_corrupted_stream_is_named_e2e_error_before_the_watchdog(void **state)
+{
+    (void)state;
+    struct gw g;
+    gw_init(&g);
+    struct dbw_plant *p = new_plant(7, NULL);
+    int t = 0;
+    engage(&g, p, &t, 0.1);
+    for (; t < 1500; t++)
+        gw_ms(&g, p, t, DBW_PLANT_REQ_NONE, 0.1, 0.0, 1);
+    /* last valid steering command at t = 1480 */
+    int off = -1;
+    for (; t < 1700 && off < 0; t++) {
+        if (t % 20 == 0) {
+            struct can_frame f = gw_frame(&g, MINIBAJA_IDX_GW_SYSTEM_CMD, "REQUEST", 0, NULL, 0);
+            dbw_plant_on_frame(p, &f);
+            f = gw_frame(&g, MINIBAJA_IDX_GW_STEERING_CMD, "ANGLE", 0.1, NULL, 0);
+            f.data[1] ^= 0x20;
+            dbw_plant_on_frame(p, &f);
+            f = gw_frame(&g, MINIBAJA_IDX_GW_THROTTLE_BRAKE_CMD, "THROTTLE", 0.0, "BRAKE", 0.0);
+            dbw_plant_on_frame(p, &f);
+        }
+        if (t % 100 == 0) {
+            struct can_frame f = gw_frame(&g, MINIBAJA_IDX_GW_HEARTBEAT, "STATE", 2, "CONTROL_MODE", 2);
+            dbw_plant_on_frame(p, &f);
+        }
+        struct dbw_plant_truth r = tick_truth(&g, p);
+        if (!r.steer_enabled)
+            off = t;
+    }
+    assert_int_equal(off, 1480 + 80);
+    assert_int_equal(g.truth.steer_reason, DBW_PLANT_DIS_E2E_ERROR);
+    dbw_plant_destroy(p);
+}
+
+/* A second sender on GW_STEERING_CMD (its own codec, own counter sequence,
+ * valid CRC, 10 ms after each genuine frame): SENDER_CONFLICT within 140 ms,
+ * for several phase offsets between the two counters. */
+static void a_second_sender_on_the_steering_command_is_a_sender_conflict(void **state)
+{
+    (void)state;
+    for (int off = 3; off < 16; off += 4) {
+        struct gw g, g2;
+        gw_init(&g);
+        gw_init(&g2);
+        g2.tx.msg[MINIBAJA_IDX_GW_STEERING_CMD].next_counter = (uint8_t)off;
+        struct dbw_plant *p = new_plant(7, NULL);
+        int t = 0;
+        engage(&g, p, &t, 0.1);
+        for (; t < 1500; t++)
+            gw_ms(&g, p, t, DBW_PLANT_REQ_NONE, 0.1, 0.0, 1);
+        int off_at = -1;
+        for (; t < 1800 && off_at < 0; t++) {
+            if (t % 20 == 10) {
+                struct can_frame f = gw_frame(&g2, MINIBAJA_IDX_GW_STEERING_CMD, "ANGLE", -0.2, NULL, 0);
+                dbw_plant_on_frame(p, &f);
+            }
+            gw_ms(&g, p, t, DBW_PLANT_REQ_NONE, 0.1, 0.0, 1);
+            assert_float_equal(g.truth.steer_cmd_rad, 0.1, 1e-12); /* -0.2 never followed */
+            if (!g.truth.steer_enabled)
+                off_at = t;
+        }
+        assert_true(off_at >= 1510 && off_at <= 1510 + 60);
+        assert_int_equal(g.truth.steer_reason, DBW_PLANT_DIS_SENDER_CONFLICT);
+        struct dbw_plant_stats st;
+        dbw_plant_stats(p, &st);
+        assert_int_equal(st.conflicts_steer, 1);
+        assert_int_equal(st.bursts_steer, 0);
         dbw_plant_destroy(p);
     }
 }
@@ -254,7 +389,7 @@ static void open_loop_kinematic_turn(void **state)
     scn.model = 0;
     scn.speed0_m_s = 0.0;
     struct dbw_plant *p = NULL;
-    assert_int_equal(dbw_plant_create(&v, &scn, 1, &p, NULL), DBW_OK);
+    assert_status(dbw_plant_create(&v, &scn, 1, &p, NULL), DBW_OK);
     struct gw g;
     gw_init(&g);
     int t = 0;
@@ -297,7 +432,7 @@ static void scenario_errors_name_file_line_key(void **state)
     f = fopen(path, "w");
     fprintf(f, "[gps]\nnoise_m = 0.5\n[event1]\ntype = flood\nid = 0x123\nrate_hz = 2000\n");
     fclose(f);
-    assert_int_equal(dbw_plant_scn_load(path, &s, &err), DBW_OK);
+    assert_status_err(dbw_plant_scn_load(path, &s, &err), DBW_OK, &err);
     assert_int_equal(s.ev[0].type, DBW_PLANT_EV_FLOOD);
     assert_int_equal(s.ev[0].id, 0x123);
     assert_float_equal(s.gps_noise_m, 0.5, 0);
@@ -325,7 +460,7 @@ static void events_take_effect(void **state)
     scn.ev[5] = (struct dbw_plant_event){.type = DBW_PLANT_EV_FLOOD, .at_s = 0.2,
                                          .duration_s = 0.1, .id = 0x055, .rate_hz = 4000};
     struct dbw_plant *p = NULL;
-    assert_int_equal(dbw_plant_create(&v, &scn, 3, &p, NULL), DBW_OK);
+    assert_status(dbw_plant_create(&v, &scn, 3, &p, NULL), DBW_OK);
     struct gw g;
     gw_init(&g);
     g.keep_tx = 1;
@@ -388,7 +523,10 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(frames_engage_and_report),
-        cmocka_unit_test(bad_frames_rejected_actuator_still),
+        cmocka_unit_test(one_bad_frame_is_dropped_and_the_car_keeps_driving),
+        cmocka_unit_test(a_burst_of_invalid_frames_disengages_at_once_with_e2e_error),
+        cmocka_unit_test(a_corrupted_stream_is_named_e2e_error_before_the_watchdog),
+        cmocka_unit_test(a_second_sender_on_the_steering_command_is_a_sender_conflict),
         cmocka_unit_test(same_seed_same_run_other_seed_other_noise),
         cmocka_unit_test(open_loop_kinematic_turn),
         cmocka_unit_test(scenario_errors_name_file_line_key),

@@ -157,7 +157,9 @@ static void watchdog_disengages_at_100_ms_and_holds(void **state)
     assert_false(r.fault_cmd_timeout);
 }
 
-static void rejected_command_disengages_and_never_moves_setpoint(void **state)
+/* The bad-frame policy: a rejected command (any reason) is counted and
+ * latches FAULT_CMD_E2E, but never disengages and never reaches the setpoint. */
+static void a_rejected_command_is_counted_and_the_plc_keeps_driving(void **state)
 {
     (void)state;
     static const enum dbw_plant_reject why[] = {DBW_PLANT_REJ_CRC, DBW_PLANT_REJ_COUNTER,
@@ -173,14 +175,88 @@ static void rejected_command_disengages_and_never_moves_setpoint(void **state)
         double sp = steer_run(&s, 20, 400);
         assert_float_equal(sp, 0.05, 1e-9);
         dbw_plant_steer_on_reject(&s, why[k]);
-        assert_false(s.plc.enabled);
-        assert_int_equal(s.plc.reason, DBW_PLANT_DIS_E2E_ERROR);
+        assert_true(s.plc.enabled);
+        assert_int_equal(s.plc.reason, DBW_PLANT_DIS_NONE);
         assert_int_equal(s.plc.rejected[why[k]], 1);
         struct dbw_plant_steer_report r;
         dbw_plant_steer_report(&s, MS(400), &r);
         assert_true(r.fault_cmd_e2e);
+        assert_true(r.enabled);
+        for (int t = 400; t < 600; t += 20)
+            dbw_plant_steer_on_cmd(&s, MS(t), 0.05, 0.0);
         assert_float_equal(steer_run(&s, 400, 600), 0.05, 1e-12);
+        assert_true(s.plc.enabled);
+        /* the E2E bit clears at the next enable */
+        dbw_plant_steer_on_system(&s, MS(600), DBW_PLANT_REQ_DISABLE, 0);
+        dbw_plant_steer_on_heartbeat(&s, MS(610));
+        dbw_plant_steer_on_cmd(&s, MS(610), 0.05, 0.0);
+        assert_int_equal(dbw_plant_steer_on_system(&s, MS(620), DBW_PLANT_REQ_ENABLE, 0), 1);
+        dbw_plant_steer_report(&s, MS(620), &r);
+        assert_false(r.fault_cmd_e2e);
     }
+}
+
+/* Invalid frames are not commands: the watchdog disengages 100 ms after the
+ * last VALID command however many rejected ones arrived since. */
+static void the_watchdog_counts_from_the_last_valid_command(void **state)
+{
+    (void)state;
+    struct dbw_plant_steer s;
+    steer_new(&s);
+    assert_int_equal(steer_engage(&s, 0, 0.05), 1);
+    for (int t = 40; t <= 200; t += 20) {
+        dbw_plant_steer_on_cmd(&s, MS(t), 0.05, 0.0);
+        dbw_plant_steer_on_heartbeat(&s, MS(t));
+    }
+    steer_run(&s, 20, 201);
+    for (int t = 210; t < 400; t += 20)
+        dbw_plant_steer_on_reject(&s, DBW_PLANT_REJ_CRC); /* the stream goes bad */
+    int off = -1;
+    for (int t = 201; t < 400 && off < 0; t++) {
+        dbw_plant_steer_step(&s, MS(t), 1e-3, 0.05);
+        if (!s.plc.enabled)
+            off = t;
+    }
+    assert_int_equal(off, 300); /* last valid command at 200 ms */
+    assert_int_equal(s.plc.reason, DBW_PLANT_DIS_CMD_TIMEOUT);
+}
+
+/* The receiver's alarms disengage at once: BURST with E2E_ERROR (FAULT_CMD_E2E
+ * set), CONFLICT with SENDER_CONFLICT; the setpoint is held; both PLCs. */
+static void burst_and_conflict_alarms_disengage_with_their_reason(void **state)
+{
+    (void)state;
+    for (int k = 0; k < 2; k++) {
+        struct dbw_plant_steer s;
+        steer_new(&s);
+        assert_int_equal(steer_engage(&s, 0, 0.05), 1);
+        steer_run(&s, 20, 100);
+        if (k == 0)
+            dbw_plant_plc_burst(&s.plc);
+        else
+            dbw_plant_plc_conflict(&s.plc);
+        assert_false(s.plc.enabled);
+        int want = k == 0 ? DBW_PLANT_DIS_E2E_ERROR : DBW_PLANT_DIS_SENDER_CONFLICT;
+        assert_int_equal(s.plc.reason, want);
+        assert_int_equal(k == 0 ? s.plc.bursts : s.plc.conflicts, 1);
+        struct dbw_plant_steer_report r;
+        dbw_plant_steer_report(&s, MS(100), &r);
+        assert_int_equal(r.disengage_reason, want);
+        assert_int_equal(r.fault_cmd_e2e, k == 0);
+        dbw_plant_steer_on_cmd(&s, MS(100), 0.3, 0.0); /* a later command moves nothing */
+        assert_float_equal(steer_run(&s, 100, 300), 0.05, 1e-9);
+    }
+    struct dbw_plant_trac t;
+    struct dbw_plant_trac_cfg c = {.tm = TM, .cmd_timeout_ns = MS(100), .mass_kg = 200,
+                                   .drive_force_max_n = 500, .brake_force_max_n = 1500,
+                                   .accel_max_m_s2 = 1, .decel_max_m_s2 = 2, .stop_decel_m_s2 = 1,
+                                   .kp_1_s = 1, .ki_1_s2 = 0.1, .integ_max_m_s2 = 1, .hold_brake = 0.3,
+                                   .standstill_m_s = 0.05};
+    dbw_plant_trac_init(&t, &c, 0.0);
+    t.plc.enabled = true; /* engaged (the handshake is tested above) */
+    dbw_plant_plc_conflict(&t.plc);
+    assert_false(t.plc.enabled);
+    assert_int_equal(t.plc.reason, DBW_PLANT_DIS_SENDER_CONFLICT);
 }
 
 static void position_loop_follows_command_and_rate_limit(void **state)
@@ -383,17 +459,20 @@ static void override_clear_is_ignored_while_the_override_is_active(void **state)
     assert_int_equal(steer_engage(&s, 120, 0.0), 1);
 }
 
-/* A fault seen while never engaged is reported (E2E_ERROR after a rejected
- * frame), and a later DISABLE does not overwrite it with COMMANDED. */
+/* A fault seen while never engaged is reported (E2E_ERROR after a burst of
+ * rejected frames; a single rejected frame is only counted), and a later
+ * DISABLE does not overwrite it with COMMANDED. */
 static void a_fault_before_the_first_engagement_is_reported(void **state)
 {
     (void)state;
     struct dbw_plant_steer s;
     steer_new(&s);
     dbw_plant_steer_on_reject(&s, DBW_PLANT_REJ_CRC);
+    assert_int_equal(s.plc.reason, DBW_PLANT_DIS_NONE);
+    assert_int_equal(s.plc.rejected[DBW_PLANT_REJ_CRC], 1);
+    dbw_plant_plc_burst(&s.plc);
     assert_false(s.plc.enabled);
     assert_int_equal(s.plc.reason, DBW_PLANT_DIS_E2E_ERROR);
-    assert_int_equal(s.plc.rejected[DBW_PLANT_REJ_CRC], 1);
     assert_int_equal(s.plc.disengagements, 0);
     struct dbw_plant_steer_report r;
     dbw_plant_steer_report(&s, MS(0), &r);
@@ -531,8 +610,8 @@ static void plant_reason_names_are_distinct_and_bounded(void **state)
     (void)state;
     static const char *const dis[] = {"none", "commanded", "override", "cmd_timeout",
                                       "heartbeat_timeout", "e2e_error", "actuator_fault",
-                                      "sensor_fault", "estop", "power"};
-    for (int i = 0; i < 10; i++)
+                                      "sensor_fault", "estop", "power", "sender_conflict"};
+    for (int i = 0; i < 11; i++)
         assert_string_equal(dbw_plant_disengage_name(i), dis[i]);
     static const char *const ref[] = {"none", "no_edge", "override", "fault", "heartbeat",
                                       "stale_cmd", "conflict"};
@@ -542,7 +621,7 @@ static void plant_reason_names_are_distinct_and_bounded(void **state)
     static const char *const rej[] = {"crc", "counter", "dlc", "range"};
     for (int i = 0; i < 4; i++)
         assert_string_equal(dbw_plant_reject_name(i), rej[i]);
-    assert_string_equal(dbw_plant_disengage_name(10), "?");
+    assert_string_equal(dbw_plant_disengage_name(11), "?");
     assert_string_equal(dbw_plant_refuse_name(DBW_PLANT_REFUSE_COUNT), "?");
     assert_string_equal(dbw_plant_reject_name(-1), "?");
 }
@@ -555,7 +634,9 @@ int main(void)
         cmocka_unit_test(refuses_enable_with_fault),
         cmocka_unit_test(refuses_enable_with_stale_command),
         cmocka_unit_test(watchdog_disengages_at_100_ms_and_holds),
-        cmocka_unit_test(rejected_command_disengages_and_never_moves_setpoint),
+        cmocka_unit_test(a_rejected_command_is_counted_and_the_plc_keeps_driving),
+        cmocka_unit_test(the_watchdog_counts_from_the_last_valid_command),
+        cmocka_unit_test(burst_and_conflict_alarms_disengage_with_their_reason),
         cmocka_unit_test(position_loop_follows_command_and_rate_limit),
         cmocka_unit_test(override_latches_until_cleared),
         cmocka_unit_test(disable_and_estop_reasons),

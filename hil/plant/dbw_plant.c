@@ -185,6 +185,10 @@ void dbw_plant_stats(const struct dbw_plant *p, struct dbw_plant_stats *out)
     }
     out->engaged_steer = p->steer.plc.engagements;
     out->engaged_trac = p->trac.plc.engagements;
+    out->bursts_steer = p->steer.plc.bursts;
+    out->bursts_trac = p->trac.plc.bursts;
+    out->conflicts_steer = p->steer.plc.conflicts;
+    out->conflicts_trac = p->trac.plc.conflicts;
 }
 
 /* ---- receive ----------------------------------------------------------------- */
@@ -218,16 +222,30 @@ void dbw_plant_on_frame(struct dbw_plant *p, const struct can_frame *f)
     }
     const struct dbw_can_msg_desc *d = info.desc;
     size_t idx = d->index;
+    /* which PLCs receive this message */
+    bool to_steer = idx == MINIBAJA_IDX_GW_SYSTEM_CMD || idx == MINIBAJA_IDX_GW_HEARTBEAT ||
+                    idx == MINIBAJA_IDX_GW_STEERING_CMD;
+    bool to_trac = idx == MINIBAJA_IDX_GW_SYSTEM_CMD || idx == MINIBAJA_IDX_GW_HEARTBEAT ||
+                   idx == MINIBAJA_IDX_GW_SPEED_CMD || idx == MINIBAJA_IDX_GW_THROTTLE_BRAKE_CMD;
+    /* the bad-frame policy (dbw_plant_plc.h): a rejected frame is counted and
+     * dropped; only the receiver's alarms disengage, before any content is used */
+    if (info.alarm == DBW_CAN_E2E_ALARM_BURST) {
+        if (to_steer)
+            dbw_plant_plc_burst(&p->steer.plc);
+        if (to_trac)
+            dbw_plant_plc_burst(&p->trac.plc);
+    } else if (info.alarm == DBW_CAN_E2E_ALARM_CONFLICT) {
+        if (to_steer)
+            dbw_plant_plc_conflict(&p->steer.plc);
+        if (to_trac)
+            dbw_plant_plc_conflict(&p->trac.plc);
+    }
     if (st != DBW_OK) {
         enum dbw_plant_reject why = map_reject(info.reject);
-        if (idx == MINIBAJA_IDX_GW_SYSTEM_CMD || idx == MINIBAJA_IDX_GW_HEARTBEAT) {
+        if (to_steer)
             dbw_plant_steer_on_reject(&p->steer, why);
+        if (to_trac)
             dbw_plant_trac_on_reject(&p->trac, why);
-        } else if (idx == MINIBAJA_IDX_GW_STEERING_CMD) {
-            dbw_plant_steer_on_reject(&p->steer, why);
-        } else if (idx == MINIBAJA_IDX_GW_SPEED_CMD || idx == MINIBAJA_IDX_GW_THROTTLE_BRAKE_CMD) {
-            dbw_plant_trac_on_reject(&p->trac, why);
-        }
         return;
     }
     switch (idx) {

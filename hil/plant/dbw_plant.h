@@ -65,6 +65,8 @@ struct dbw_plant_stats {
     uint32_t rej_steer[4], rej_trac[4]; /* indexed by enum dbw_plant_reject */
     uint32_t refused_steer[8], refused_trac[8];
     uint32_t engaged_steer, engaged_trac;
+    uint32_t bursts_steer, bursts_trac;       /* E2E BURST alarms (disengage E2E_ERROR) */
+    uint32_t conflicts_steer, conflicts_trac; /* E2E CONFLICT alarms (SENDER_CONFLICT) */
     uint64_t tx_queued, tx_ring_full, tx_dropped_event, tx_corrupted_event, flood_queued;
     uint64_t truth_ring_full;
 };
@@ -85,7 +87,9 @@ dbw_time_ns dbw_plant_now(const struct dbw_plant *p);
 
 /* A received data frame, applied at the current plant time: decoded and
  * checked by the codec (DLC, CRC, counter, ranges); accepted commands go to
- * their PLC, rejected ones are counted and reported by it. Hot. */
+ * their PLC, rejected ones are counted (FAULT_CMD_E2E) and dropped; the
+ * receiver's BURST / CONFLICT alarm disengages the PLCs of that message
+ * (E2E_ERROR / SENDER_CONFLICT, dbw_plant_plc.h). Hot. */
 void dbw_plant_on_frame(struct dbw_plant *p, const struct can_frame *f);
 
 /* Advance by exactly one 1 ms step. DBW_E_NUMERIC if the plant state went

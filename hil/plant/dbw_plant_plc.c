@@ -93,7 +93,19 @@ void dbw_plant_plc_reject(struct dbw_plant_plc *c, enum dbw_plant_reject why)
     if ((int)why >= 0 && why < DBW_PLANT_REJ_COUNT)
         c->rejected[why]++;
     c->fault_e2e = true;
+}
+
+void dbw_plant_plc_burst(struct dbw_plant_plc *c)
+{
+    c->bursts++;
+    c->fault_e2e = true;
     dbw_plant_plc_disengage(c, DBW_PLANT_DIS_E2E_ERROR);
+}
+
+void dbw_plant_plc_conflict(struct dbw_plant_plc *c)
+{
+    c->conflicts++;
+    dbw_plant_plc_disengage(c, DBW_PLANT_DIS_SENDER_CONFLICT);
 }
 
 void dbw_plant_plc_override(struct dbw_plant_plc *c, bool active)
@@ -122,7 +134,8 @@ const char *dbw_plant_disengage_name(int r)
 {
     static const char *const n[] = {"none",           "commanded",    "override",
                                     "cmd_timeout",    "heartbeat_timeout", "e2e_error",
-                                    "actuator_fault", "sensor_fault", "estop", "power"};
+                                    "actuator_fault", "sensor_fault", "estop", "power",
+                                    "sender_conflict"};
     return (r >= 0 && r < (int)(sizeof n / sizeof n[0])) ? n[r] : "?";
 }
 

@@ -11,7 +11,14 @@
  *   last two through its own check (see dbw_plant_plc_request).
  * - Disengage with a reason (the DBC's DISENGAGE_REASON values) on DISABLE
  *   (COMMANDED, or ESTOP when the REASON is ESTOP), on a command or heartbeat
- *   timeout, on a rejected (E2E) command, on an override, on a fault.
+ *   timeout, on a burst of rejected commands (E2E_ERROR), on two senders on
+ *   one command ID (SENDER_CONFLICT), on an override, on a fault.
+ * - Bad-frame policy: a rejected command frame (CRC, counter, DLC, range) is
+ *   dropped, counted and latches FAULT_CMD_E2E, nothing more: the command
+ *   watchdog still counts from the last accepted command. The receiver's E2E
+ *   alarms (src/can/dbw_can_e2e.h: BURST = strike score 4, CONFLICT = 3
+ *   sequence conflicts within 1 s) disengage at once
+ *   (dbw_plant_plc_burst / dbw_plant_plc_conflict).
  * - The override is latched until a CLEAR_OVERRIDE request while the driver is
  *   no longer acting. The E2E and timeout fault bits latch until the next
  *   successful enable. */
@@ -44,6 +51,7 @@ enum dbw_plant_disengage {
     DBW_PLANT_DIS_SENSOR_FAULT = 7,
     DBW_PLANT_DIS_ESTOP = 8,
     DBW_PLANT_DIS_POWER = 9,
+    DBW_PLANT_DIS_SENDER_CONFLICT = 10,
 };
 
 /* Why an enable request was refused (emulator diagnostics: truth log, exit
@@ -93,6 +101,8 @@ struct dbw_plant_plc {
     uint32_t rejected[DBW_PLANT_REJ_COUNT];
     uint32_t engagements;
     uint32_t disengagements;
+    uint32_t bursts;              /* BURST alarms of its commands */
+    uint32_t conflicts;           /* CONFLICT alarms of its commands */
 };
 
 /* Start disabled, no override, reason NONE. */
@@ -112,9 +122,17 @@ int dbw_plant_plc_request(struct dbw_plant_plc *c, dbw_time_ns now, int request,
 /* An accepted GW_HEARTBEAT at now. */
 void dbw_plant_plc_heartbeat(struct dbw_plant_plc *c, dbw_time_ns now);
 
-/* A rejected command (CRC, counter, DLC, range) at now: counted, E2E bit
- * latched, disengage with E2E_ERROR when enabled. */
+/* A rejected command frame (CRC, counter, DLC, range): counted, E2E bit
+ * latched; never a disengage by itself (the policy above). */
 void dbw_plant_plc_reject(struct dbw_plant_plc *c, enum dbw_plant_reject why);
+
+/* The receiver raised BURST on one of this PLC's commands: counted,
+ * disengage with E2E_ERROR (when disabled, reported if the reason is NONE). */
+void dbw_plant_plc_burst(struct dbw_plant_plc *c);
+
+/* The receiver raised CONFLICT (a second sender) on one of this PLC's
+ * commands: counted, disengage with SENDER_CONFLICT. */
+void dbw_plant_plc_conflict(struct dbw_plant_plc *c);
 
 /* Driver override (scenario): active = the driver acts now. Rising: latch and
  * disengage with OVERRIDE. */

@@ -81,7 +81,7 @@ static const struct dbw_cfg_key base_keys[] = {
 #define N_KEYS (N_BASE + DBW_PLANT_EVENTS_MAX * N_EV_KEYS)
 
 static struct dbw_cfg_key keys[N_KEYS];
-static char sec_names[DBW_PLANT_EVENTS_MAX][12];
+static char sec_names[DBW_PLANT_EVENTS_MAX][sizeof "event-2147483648"]; /* any int fits */
 static struct dbw_cfg_schema schema;
 
 static size_t ev_off(int i, size_t field)
@@ -178,7 +178,8 @@ const struct dbw_cfg_schema *dbw_plant_scn_schema(void)
         keys[n++] = EVE(kind, "kind", kind_names, "none", "actuator fault kind");
         keys[n++] = EVD(probability, "probability", 0.0, 1.0, "0", "per-frame chance (corrupt, drop)");
         keys[n++] = EVI(count, "count", 0, 100000, "0", "one-shot: next count frames (corrupt, drop)");
-        keys[n++] = EVI(id, "id", 0, 0x7FF, "0x7FF", "flood frame ID");
+        keys[n++] = EVI(id, "id", 0, 0x7FF, "0x7FF", "flood frame ID, hex (0x050)");
+        keys[n - 1].type = DBW_CFG_CAN_ID;
         keys[n++] = EVD(rate_hz, "rate_hz", 0.0, 20000.0, "4000", "flood frames per second");
     }
     schema.name = "scenario file";

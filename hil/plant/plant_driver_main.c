@@ -17,7 +17,14 @@
  *   watchdog      DISABLE < 100, ENABLE after; steering 0.1 rad until 1200 then
  *                 silent: reports when the PLC disengages and why
  *   crc|repeat|dlc|range   engaged at 0.1 rad; at 1200 one bad steering frame
- *                 asking for -0.3 rad: reports whether it moved anything
+ *                 asking for -0.3 rad: reports whether it moved anything and
+ *                 whether the PLC stayed engaged (it must: one bad frame is
+ *                 only counted)
+ *   burst         engaged at 0.1 rad; at 1200 four bad-CRC steering frames back
+ *                 to back (-0.3 rad): disengage (E2E_ERROR) and how soon
+ *   second        engaged at 0.1 rad; from 1210 a second sender (own counter
+ *                 sequence, valid CRC, -0.3 rad) every 20 ms between the
+ *                 genuine frames: disengage (SENDER_CONFLICT) and how soon
  *   noedge        ENABLE from the start (never DISABLE) until 1000; then a
  *                 proper DISABLE -> ENABLE (control: it engages)
  *   fault         DISABLE -> ENABLE with fresh commands (the scenario holds a fault)
@@ -42,6 +49,7 @@
 
 #include "can/dbw_can_codec.h"
 #include "can/dbw_can_port.h"
+#include "common/dbw_version.h"
 #include "config/dbw_cfg_vehicle.h"
 #include "control/ctl.h"
 #include "plant/dbw_plant_plc.h"
@@ -53,16 +61,21 @@ static dbw_time_ns mono_now(void)
     return (dbw_time_ns)ts.tv_sec * DBW_NS_PER_S + ts.tv_nsec;
 }
 
-enum script { S_WATCHDOG, S_CRC, S_REPEAT, S_DLC, S_RANGE, S_NOEDGE, S_FAULT, S_STALE, S_STEP };
+enum script { S_WATCHDOG, S_CRC, S_REPEAT, S_DLC, S_RANGE, S_NOEDGE, S_FAULT, S_STALE, S_STEP,
+              S_BURST, S_SECOND };
 static const char *const script_names[] = {"watchdog", "crc",   "repeat", "dlc", "range",
-                                           "noedge",   "fault", "stale",  "step"};
+                                           "noedge",   "fault", "stale",  "step", "burst",
+                                           "second"};
 
 struct drv {
     enum script sc;
     struct dbw_can_port port;
     struct dbw_can_tx tx;
+    struct dbw_can_tx tx2;       /* the second sender (script second) */
     struct dbw_can_rx rx;
     dbw_time_ns t0;
+    dbw_time_ns event_tx_ns;     /* when the script's bad frame(s) went out */
+    int e2e_bit_last;            /* FAULT_CMD_E2E of the last report */
     /* results */
     uint64_t reports, report_rejects, steer_reports;
     dbw_time_ns last_steer_tx_ns;
@@ -121,7 +134,8 @@ static int encode(struct drv *dv, size_t idx, const char *n1, double v1, const c
 static int t_event(const struct drv *dv)
 {
     switch (dv->sc) {
-    case S_WATCHDOG: case S_CRC: case S_REPEAT: case S_DLC: case S_RANGE: return 1200;
+    case S_WATCHDOG: case S_CRC: case S_REPEAT: case S_DLC: case S_RANGE: case S_BURST:
+    case S_SECOND: return 1200;
     case S_STEP: return 600;
     default: return 1000;
     }
@@ -144,6 +158,17 @@ static void schedule(struct drv *dv, int t)
     if (t % 100 == 0 && encode(dv, MINIBAJA_IDX_GW_HEARTBEAT, "STATE", 2, "CONTROL_MODE",
                                sc == S_STEP ? 1 : 2, &f) == 0)
         send_frame(dv, &f);
+    if (sc == S_SECOND && t >= 1200 && t % 20 == 10) {
+        /* a second sender on GW_STEERING_CMD: its own counter sequence, valid CRC */
+        struct dbw_can_tx mine = dv->tx;
+        dv->tx = dv->tx2;
+        if (encode(dv, MINIBAJA_IDX_GW_STEERING_CMD, "ANGLE", -0.3, NULL, 0, &f) == 0)
+            send_frame(dv, &f);
+        dv->tx2 = dv->tx;
+        dv->tx = mine;
+        if (t == 1210)
+            dv->event_tx_ns = mono_now();
+    }
     if (t % 20 != 0)
         return;
     int req;
@@ -164,7 +189,18 @@ static void schedule(struct drv *dv, int t)
         steer_on = 0;
     if (sc == S_STEP)
         angle = t < 600 ? 0.0 : 0.3;
+    if (sc == S_BURST && t == 1200) {
+        /* 4 bad-CRC steering frames back to back (the strike limit) */
+        for (int k = 0; k < 4; k++)
+            if (encode(dv, MINIBAJA_IDX_GW_STEERING_CMD, "ANGLE", -0.3, NULL, 0, &f) == 0) {
+                f.data[f.can_dlc - 1] ^= 0x5a;
+                send_frame(dv, &f);
+            }
+        dv->event_tx_ns = mono_now();
+    }
     int bad = (sc == S_CRC || sc == S_REPEAT || sc == S_DLC || sc == S_RANGE) && t == 1200;
+    if (bad)
+        dv->event_tx_ns = mono_now();
     if (steer_on) {
         if (bad) {
             struct dbw_can_tx saved = dv->tx;
@@ -253,6 +289,7 @@ static void on_report(struct drv *dv, const struct can_frame *f, dbw_time_ns ts)
     }
     dv->angle_cmd_after = minibaja_steering_report_angle_cmd_decode(r->angle_cmd);
     dv->enabled_after = r->enabled;
+    dv->e2e_bit_last = r->fault_cmd_e2_e;
 }
 
 static int run_script(const char *ifname, enum script sc)
@@ -261,6 +298,8 @@ static int run_script(const char *ifname, enum script sc)
     memset(&dv, 0, sizeof dv);
     dv.sc = sc;
     dbw_can_tx_init(&dv.tx);
+    dbw_can_tx_init(&dv.tx2);
+    dv.tx2.msg[MINIBAJA_IDX_GW_STEERING_CMD].next_counter = 8; /* out of phase with the genuine one */
     dbw_can_rx_init(&dv.rx);
     uint32_t ids[] = {MINIBAJA_STEERING_REPORT_FRAME_ID, MINIBAJA_TRACTION_REPORT_FRAME_ID};
     struct dbw_error err;
@@ -335,6 +374,9 @@ static int run_script(const char *ifname, enum script sc)
     if (dv.disengage_ns && dv.last_steer_sent)
         printf("disengage_after_last_cmd_ms=%.3f\n",
                (double)(dv.disengage_ns - dv.last_steer_tx_ns) / 1e6);
+    if (dv.disengage_ns && dv.event_tx_ns)
+        printf("disengage_after_event_ms=%.3f\n", (double)(dv.disengage_ns - dv.event_tx_ns) / 1e6);
+    printf("e2e_bit_last=%d\n", dv.e2e_bit_last);
     printf("reason=%d\nreason_name=%s\ntimeout_bit=%d\ne2e_bit=%d\nfault_sensor_bit=%d\n",
            dv.reason_after, dbw_plant_disengage_name(dv.reason_after), dv.timeout_bit, dv.e2e_bit,
            dv.fault_sensor_bit);
@@ -622,6 +664,8 @@ static int analyze_step(int argc, char **argv)
 
 int main(int argc, char **argv)
 {
+    if (dbw_version_arg(argc, argv, "dbw-plant-driver"))
+        return 0;
     if (argc >= 2 && !strcmp(argv[1], "replay"))
         return replay(argc, argv);
     if (argc >= 2 && !strcmp(argv[1], "analyze-step"))
@@ -629,7 +673,7 @@ int main(int argc, char **argv)
     if (argc != 4 || strcmp(argv[1], "--can")) {
         fprintf(stderr, "usage: dbw-plant-driver --can IFACE SCRIPT\n"
                         "       dbw-plant-driver replay --vehicle FILE --truth FILE [--model M]\n"
-                        "scripts: watchdog crc repeat dlc range noedge fault stale step\n");
+                        "scripts: watchdog crc repeat dlc range burst second noedge fault stale step\n");
         return 2;
     }
     for (size_t i = 0; i < sizeof script_names / sizeof script_names[0]; i++)

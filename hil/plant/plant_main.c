@@ -31,6 +31,7 @@
 #include <unistd.h>
 
 #include "can/dbw_can_port.h"
+#include "common/dbw_version.h"
 #include "config/dbw_cfg_vehicle.h"
 #include "plant/dbw_plant.h"
 
@@ -173,6 +174,8 @@ static int rx_all(struct run *r, dbw_time_ns t0, dbw_time_ns end_ns)
 
 int main(int argc, char **argv)
 {
+    if (dbw_version_arg(argc, argv, "dbw-plant"))
+        return 0;
     const char *ifname = NULL, *vehicle = NULL, *scenario = NULL, *truth = NULL;
     uint64_t seed = 1;
     double duration_s = 0.0;
@@ -400,6 +403,10 @@ int main(int argc, char **argv)
             st.engaged_trac, st.rej_trac[0], st.rej_trac[1], st.rej_trac[2], st.rej_trac[3],
             st.refused_trac[1], st.refused_trac[2], st.refused_trac[3], st.refused_trac[4],
             st.refused_trac[5], st.refused_trac[6]);
+    fprintf(stderr,
+            "dbw-plant: e2e alarms: steering burst %u sender_conflict %u, traction burst %u "
+            "sender_conflict %u\n",
+            st.bursts_steer, st.conflicts_steer, st.bursts_trac, st.conflicts_trac);
     if (have_writer) {
         atomic_store_explicit(&r.q->stop, 1, memory_order_release);
         pthread_join(writer, NULL);

@@ -24,6 +24,7 @@
 
 #include "can/dbw_can_codec.h"
 #include "can/dbw_can_port.h"
+#include "common/dbw_version.h"
 
 static _Noreturn void usage(void)
 {
@@ -237,6 +238,8 @@ static int do_raw(struct dbw_can_port *port, const char *id_s, const char *data_
 
 int main(int argc, char **argv)
 {
+    if (dbw_version_arg(argc, argv, "dbw-canprobe"))
+        return 0;
     if (argc < 2)
         usage();
     const char *mode = argv[1];

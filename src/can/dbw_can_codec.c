@@ -152,6 +152,7 @@ dbw_status_t dbw_can_decode(struct dbw_can_rx *rx, const struct can_frame *in, d
         info->desc = NULL;
         info->reject = DBW_CAN_REJ_NONE;
         info->signal = -1;
+        info->alarm = DBW_CAN_E2E_ALARM_NONE;
     }
     if (!rx || !in || !msg_out)
         return dbw_error_set(err, DBW_E_INVALID_ARG, "decode: NULL argument");
@@ -174,8 +175,10 @@ dbw_status_t dbw_can_decode(struct dbw_can_rx *rx, const struct can_frame *in, d
     enum dbw_can_reject why = DBW_CAN_REJ_NONE;
     dbw_status_t s = dbw_can_e2e_check(desc, st, in->data, dlc, rx_ns, &why, err);
     if (s != DBW_OK) {
-        if (info)
+        if (info) {
             info->reject = why;
+            info->alarm = dbw_can_e2e_alarm(st);
+        }
         return s;
     }
     dbw_can_any_msg tmp;
@@ -183,8 +186,10 @@ dbw_status_t dbw_can_decode(struct dbw_can_rx *rx, const struct can_frame *in, d
     if (desc->unpack(&tmp, in->data, dlc) != 0) {
         /* cannot happen after the DLC check; count it as a DLC problem */
         dbw_can_e2e_count_reject(st, DBW_CAN_REJ_DLC);
-        if (info)
+        if (info) {
             info->reject = DBW_CAN_REJ_DLC;
+            info->alarm = dbw_can_e2e_alarm(st);
+        }
         return dbw_error_set(err, DBW_E_DLC, "%s (0x%03x): unpack refused %zu bytes", desc->name,
                              (unsigned)desc->id, dlc);
     }
@@ -195,11 +200,14 @@ dbw_status_t dbw_can_decode(struct dbw_can_rx *rx, const struct can_frame *in, d
         if (info) {
             info->reject = DBW_CAN_REJ_RANGE;
             info->signal = bad;
+            info->alarm = dbw_can_e2e_alarm(st);
         }
         return s;
     }
     memcpy(msg_out, &tmp, desc->struct_size);
     dbw_can_e2e_deliver(st, rx_ns);
+    if (info)
+        info->alarm = dbw_can_e2e_alarm(st); /* CONFLICT can come with a delivered frame */
     return DBW_OK;
 }
 

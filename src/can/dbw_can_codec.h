@@ -50,6 +50,8 @@ struct dbw_can_rx_info {
     const struct dbw_can_msg_desc *desc; /* NULL for an unknown ID */
     enum dbw_can_reject reject;          /* DBW_CAN_REJ_NONE when delivered */
     int signal;                          /* index of the out-of-range signal, or -1 */
+    enum dbw_can_e2e_alarm alarm;        /* the E2E alarm this frame raised (dbw_can_e2e.h):
+                                          * BURST or CONFLICT, on delivery or rejection */
 };
 
 /* Number of messages in the contract, and the i-th (sorted by ID; NULL if
@@ -96,7 +98,9 @@ dbw_status_t dbw_can_encode(const struct dbw_can_msg_desc *desc, const void *msg
  *   DBW_E_COUNTER     alive counter repeated or skipped (info->reject tells which)
  *   DBW_E_RANGE       a signal outside its DBC [min, max] or value table
  * DBW_E_INVALID_ARG (NULL, msg_out too small) is not counted.
- * info (if not NULL) tells which message and why. */
+ * info (if not NULL) tells which message and why, and the bad-frame alarm the
+ * frame raised (info->alarm: the receiver acts on BURST / CONFLICT, never on
+ * a single rejected frame). */
 dbw_status_t dbw_can_decode(struct dbw_can_rx *rx, const struct can_frame *in, dbw_time_ns rx_ns,
                             void *msg_out, size_t msg_out_size, struct dbw_can_rx_info *info,
                             struct dbw_error *err);

@@ -20,6 +20,16 @@ const char *dbw_can_reject_name(enum dbw_can_reject r)
     return reject_names[r];
 }
 
+const char *dbw_can_e2e_alarm_name(enum dbw_can_e2e_alarm a)
+{
+    switch (a) {
+    case DBW_CAN_E2E_ALARM_NONE: return "none";
+    case DBW_CAN_E2E_ALARM_BURST: return "burst";
+    case DBW_CAN_E2E_ALARM_CONFLICT: return "conflict";
+    }
+    return "unknown-alarm";
+}
+
 dbw_status_t dbw_can_reject_status(enum dbw_can_reject r)
 {
     switch (r) {
@@ -121,6 +131,25 @@ static dbw_status_t reject(struct dbw_can_e2e_rx *rx, enum dbw_can_reject r,
     return dbw_can_reject_status(r);
 }
 
+/* A conflict event at t: CONFLICT when the last DBW_CAN_E2E_CONFLICT_EVENTS
+ * events (this one included) lie within the window. */
+static void conflict_event(struct dbw_can_e2e_rx *rx, dbw_time_ns t)
+{
+    rx->conflict_events++;
+    rx->conflict_head = (uint8_t)((rx->conflict_head + 1u) % DBW_CAN_E2E_CONFLICT_EVENTS);
+    rx->conflict_ns[rx->conflict_head] = t;
+    if (rx->conflict_n < DBW_CAN_E2E_CONFLICT_EVENTS)
+        rx->conflict_n++;
+    if (rx->conflict_n < DBW_CAN_E2E_CONFLICT_EVENTS)
+        return;
+    /* the oldest kept event is the one after the newest in the ring */
+    dbw_time_ns oldest = rx->conflict_ns[(rx->conflict_head + 1u) % DBW_CAN_E2E_CONFLICT_EVENTS];
+    if (t - oldest <= (dbw_time_ns)DBW_CAN_E2E_CONFLICT_WINDOW_MS * DBW_NS_PER_MS) {
+        rx->alarm = DBW_CAN_E2E_ALARM_CONFLICT;
+        rx->conflicts++;
+    }
+}
+
 dbw_status_t dbw_can_e2e_check(const struct dbw_can_msg_desc *desc, struct dbw_can_e2e_rx *rx,
                                const uint8_t *data, size_t dlc, dbw_time_ns rx_ns,
                                enum dbw_can_reject *why, struct dbw_error *err)
@@ -129,6 +158,11 @@ dbw_status_t dbw_can_e2e_check(const struct dbw_can_msg_desc *desc, struct dbw_c
         *why = DBW_CAN_REJ_NONE;
     if (!desc || !rx || (!data && dlc > 0))
         return dbw_error_set(err, DBW_E_INVALID_ARG, "e2e check: NULL argument");
+    dbw_time_ns timeout_ns = (dbw_time_ns)desc->timeout_ms * DBW_NS_PER_MS;
+    rx->alarm = DBW_CAN_E2E_ALARM_NONE;
+    rx->last_check_ns = rx_ns;
+    if (rx->strikes && rx_ns - rx->last_strike_ns > timeout_ns)
+        rx->strikes = 0; /* a quiet timeout forgets the score */
     if (dlc != desc->dlc) {
         dbw_error_set(err, DBW_E_DLC, "%s (0x%03x): DLC %zu, the contract says %u", desc->name,
                       (unsigned)desc->id, dlc, (unsigned)desc->dlc);
@@ -146,30 +180,71 @@ dbw_status_t dbw_can_e2e_check(const struct dbw_can_msg_desc *desc, struct dbw_c
         return reject(rx, DBW_CAN_REJ_CRC, why);
     }
     uint8_t c = (uint8_t)dbw_can_e2e_counter_of(desc, data);
-    dbw_time_ns timeout_ns = (dbw_time_ns)desc->timeout_ms * DBW_NS_PER_MS;
     bool gap = rx->seen && rx_ns - rx->last_seen_ns > timeout_ns;
     rx->seen = true;
     rx->last_seen_ns = rx_ns;
+    bool prev_in_seq = rx->last_in_seq, prev_skip = rx->last_skip;
+    rx->last_in_seq = false;
+    rx->last_skip = false;
     if (!rx->synced || gap) {
         rx->synced = true;
         rx->ref_counter = c;
+        rx->cand = false;
+        rx->cand_contested = false;
+        rx->last_in_seq = true;
         rx->resyncs++;
         return DBW_OK;
     }
     uint8_t delta = (uint8_t)((c - rx->ref_counter) & 0x0F);
     if (delta == 1) {
         rx->ref_counter = c;
+        rx->last_in_seq = true;
+        if (rx->cand)
+            rx->cand_contested = true; /* the reference goes on: the candidate is another sender's */
+        if (prev_skip)
+            conflict_event(rx, rx_ns); /* (a): another sequence between two of ours */
+        return DBW_OK;
+    }
+    if (rx->cand && ((c - rx->cand_counter) & 0x0F) == 1) {
+        if (rx->cand_contested) {
+            /* (c): the other sequence goes on too: never followed, a conflict */
+            dbw_error_set(err, DBW_E_COUNTER,
+                          "%s (0x%03x): counter %u continues a second sequence (after %u) while %u goes on",
+                          desc->name, (unsigned)desc->id, c, rx->cand_counter, rx->ref_counter);
+            rx->cand_counter = c;
+            rx->cand_contested = false;
+            rx->last_skip = true;
+            conflict_event(rx, rx_ns);
+            return reject(rx, DBW_CAN_REJ_COUNTER_SKIPPED, why);
+        }
+        /* (d): switching twice within 2 cycles is two sequences taking turns
+         * (single lost frames put 3 cycles at least between two switches) */
+        if (rx->switches && rx_ns - rx->last_switch_ns <= 2 * (dbw_time_ns)desc->cycle_ms * DBW_NS_PER_MS)
+            conflict_event(rx, rx_ns);
+        rx->ref_counter = c;
+        rx->cand = false;
+        rx->switches++;
+        rx->last_switch_ns = rx_ns;
+        rx->last_in_seq = true;
         return DBW_OK;
     }
     if (delta == 0) {
         dbw_error_set(err, DBW_E_COUNTER, "%s (0x%03x): counter %u repeated", desc->name,
                       (unsigned)desc->id, c);
+        if (prev_in_seq)
+            conflict_event(rx, rx_ns); /* (b): two frames with one counter value */
         return reject(rx, DBW_CAN_REJ_COUNTER_REPEATED, why);
     }
     dbw_error_set(err, DBW_E_COUNTER, "%s (0x%03x): counter %u after %u, %u frame(s) skipped",
                   desc->name, (unsigned)desc->id, c, rx->ref_counter, (unsigned)(delta - 1));
     rx->lost += (uint32_t)(delta - 1);
-    rx->ref_counter = c; /* resynchronise: the next in-sequence frame passes */
+    if (rx->cand && !rx->cand_contested)
+        rx->ref_counter = rx->cand_counter; /* two skips in a row: the reference went quiet, follow
+                                             * the stream (it never wraps onto ref or ref + 1) */
+    rx->cand = true;
+    rx->cand_contested = false;
+    rx->cand_counter = c; /* its successor is accepted: a real loss costs one frame */
+    rx->last_skip = true;
     return reject(rx, DBW_CAN_REJ_COUNTER_SKIPPED, why);
 }
 
@@ -180,10 +255,28 @@ void dbw_can_e2e_deliver(struct dbw_can_e2e_rx *rx, dbw_time_ns rx_ns)
     rx->valid = true;
     rx->last_valid_ns = rx_ns;
     rx->accepted++;
+    if (rx->strikes)
+        rx->strikes--;
 }
 
 void dbw_can_e2e_count_reject(struct dbw_can_e2e_rx *rx, enum dbw_can_reject r)
 {
-    if (rx && (unsigned)r < DBW_CAN_REJ_COUNT && r != DBW_CAN_REJ_NONE)
-        rx->rejected[r]++;
+    if (!rx || (unsigned)r >= DBW_CAN_REJ_COUNT || r == DBW_CAN_REJ_NONE)
+        return;
+    rx->rejected[r]++;
+    /* a skipped counter is evidence of lost frames (an overloaded receiver
+     * or bus), not of bad data: counted, no strike (staleness covers it) */
+    if (r == DBW_CAN_REJ_UNKNOWN_ID || r == DBW_CAN_REJ_COUNTER_SKIPPED)
+        return;
+    if (rx->strikes < DBW_CAN_E2E_STRIKE_LIMIT && ++rx->strikes == DBW_CAN_E2E_STRIKE_LIMIT)
+        rx->bursts++; /* counted once per climb to the limit */
+    rx->last_strike_ns = rx->last_check_ns;
+    /* every rejection at the limit raises it (a receiver engaged again meanwhile sees it) */
+    if (rx->strikes >= DBW_CAN_E2E_STRIKE_LIMIT && rx->alarm == DBW_CAN_E2E_ALARM_NONE)
+        rx->alarm = DBW_CAN_E2E_ALARM_BURST;
+}
+
+enum dbw_can_e2e_alarm dbw_can_e2e_alarm(const struct dbw_can_e2e_rx *rx)
+{
+    return rx ? rx->alarm : DBW_CAN_E2E_ALARM_NONE;
 }

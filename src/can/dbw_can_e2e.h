@@ -10,15 +10,27 @@
  * Receive policy, per message (struct dbw_can_e2e_rx), checks in this order:
  *   1. DLC must equal the DBC length           -> DBW_E_DLC     (DBW_CAN_REJ_DLC)
  *   2. CRC must match                          -> DBW_E_CRC     (DBW_CAN_REJ_CRC)
- *   3. counter, unless the receiver is unsynchronised (see below):
- *      delta = (received - reference) mod 16
- *        delta == 1: in sequence, accepted;
- *        delta == 0: repeated -> DBW_E_COUNTER (DBW_CAN_REJ_COUNTER_REPEATED),
- *                    the reference stays;
- *        delta >= 2: delta-1 frames skipped -> DBW_E_COUNTER
- *                    (DBW_CAN_REJ_COUNTER_SKIPPED), the frame is rejected but
- *                    the reference resynchronises to the received value, so
- *                    the next in-sequence frame is accepted again.
+ *   3. counter, unless the receiver is unsynchronised (see below), against the
+ *      reference (the sequence being followed) and a candidate (the counter of
+ *      the last out-of-sequence frame that passed the CRC, if any):
+ *        (received - reference) mod 16 == 1: in sequence, accepted;
+ *        (received - candidate) mod 16 == 1: the candidate's sequence goes on
+ *            (e.g. after a lost frame): accepted, it becomes the reference
+ *            (counted in switches), unless a frame in sequence with the
+ *            reference came after the candidate (two sequences go on side by
+ *            side: rejected as skipped, a conflict event, never followed);
+ *        == 0: repeated -> DBW_E_COUNTER (DBW_CAN_REJ_COUNTER_REPEATED), the
+ *            reference stays;
+ *        otherwise: skipped -> DBW_E_COUNTER (DBW_CAN_REJ_COUNTER_SKIPPED), the
+ *            frame is rejected and becomes the candidate; the reference stays,
+ *            unless the previous frame was an uncontested candidate too (two
+ *            skips in a row, the reference quiet: it moves to that candidate,
+ *            so a stream that keeps skipping is rejected as skips, never
+ *            wraps onto the reference by chance).
+ *      So a frame that passes the CRC by chance (1 in 256 random frames)
+ *      costs the genuine sender nothing: its next frame is still in sequence
+ *      with the reference. After a real loss the frame after the skip is
+ *      accepted (one frame lost to the check, as before).
  * The receiver is unsynchronised at start and whenever the last frame that
  * passed the CRC check (any counter, repeats included) is older than the
  * message's DbwTimeoutMs: the first frame with a valid DLC and CRC is then
@@ -28,6 +40,40 @@
  * The generator guarantees timeout < 15 cycles, so a loss long enough to wrap
  * the counter always counts as a timeout, never as a plausible delta.
  * Messages without E2E only get the DLC check.
+ *
+ * Bad-frame alarms (what a receiver acts on instead of a single bad frame;
+ * dbw_can_e2e_alarm() reports the verdict of the frame checked last):
+ *   BURST: a strike score like panda's: +1 per rejected frame (DLC, CRC,
+ *     repeated counter, range; a skipped counter is not a strike: it says
+ *     frames were lost, e.g. by an overloaded receiver, not that this one is
+ *     bad, and a stream that only skips goes stale instead), -1 per
+ *     delivered frame, clamped to [0, LIMIT], and
+ *     forgotten (0) when no frame was rejected for the message's DbwTimeoutMs.
+ *     A rejected frame that brings it to DBW_CAN_E2E_STRIKE_LIMIT (4) raises
+ *     BURST. Why 4: 4 invalid frames in a row replacing a 20 ms stream span
+ *     80 ms, so the burst is named before the 100 ms command watchdog fires
+ *     (5 would tie with it); with 1 % of the frames invalid at random, 4 net
+ *     strikes need about 4 invalid frames in a row (p ~ 1e-8 per frame: one
+ *     false alarm in ~23 days of a 50 Hz stream), while 3 would give one
+ *     every ~6 h. A flood of invalid frames faster than the genuine stream
+ *     raises it within 4 of its frames.
+ *   CONFLICT: two senders on one ID (a second sender, a replayer). Conflict
+ *     events: (a) a frame in sequence with the reference right after a
+ *     skipped one (a lost frame gives a switch, not this); (b) a repeated
+ *     counter right after an in-sequence frame (two frames claim one counter
+ *     value; a sender stuck on one value gives one event, then only repeats,
+ *     i.e. strikes); (c) a frame continuing the candidate's sequence after
+ *     the reference went on (refused); (d) a second switch within 2 cycles
+ *     of the previous one (two sequences taking turns; single lost frames
+ *     put at least 3 cycles between two switches).
+ *     DBW_CAN_E2E_CONFLICT_EVENTS (3) events within
+ *     DBW_CAN_E2E_CONFLICT_WINDOW_MS (1000) raise CONFLICT on the third. One
+ *     sender never makes 3 in 1 s (it would take 3 duplicated receptions or
+ *     double losses, or 3 chance-CRC frames among ~770 random ones); a
+ *     second sender interleaved at the genuine 50 Hz makes about one event
+ *     per frame (CONFLICT about 40 ms after it starts) and none of its frames
+ *     is followed while the genuine sequence goes on. A random flood raises
+ *     BURST first.
  *
  * Time is a parameter (kernel receive timestamp), no clock is read. No
  * allocation; all functions run in time bounded by the DLC. */
@@ -60,6 +106,21 @@ const char *dbw_can_reject_name(enum dbw_can_reject r);
 /* Status code of a rejection reason (DBW_OK for DBW_CAN_REJ_NONE). */
 dbw_status_t dbw_can_reject_status(enum dbw_can_reject r);
 
+/* The alarm policy's numbers (see the policy above). */
+#define DBW_CAN_E2E_STRIKE_LIMIT 4
+#define DBW_CAN_E2E_CONFLICT_EVENTS 3
+#define DBW_CAN_E2E_CONFLICT_WINDOW_MS 1000
+
+/* Verdict of the frame checked last (dbw_can_e2e_alarm). */
+enum dbw_can_e2e_alarm {
+    DBW_CAN_E2E_ALARM_NONE = 0,
+    DBW_CAN_E2E_ALARM_BURST,     /* the strike score reached its limit */
+    DBW_CAN_E2E_ALARM_CONFLICT,  /* a second sequence (sender) on the ID */
+};
+
+/* "none", "burst", "conflict"; never NULL. */
+const char *dbw_can_e2e_alarm_name(enum dbw_can_e2e_alarm a);
+
 /* Transmit state of one message: the counter the next frame carries. */
 struct dbw_can_e2e_tx {
     uint8_t next_counter; /* 0..15 */
@@ -70,6 +131,12 @@ struct dbw_can_e2e_tx {
 struct dbw_can_e2e_rx {
     bool synced;              /* a counter reference exists */
     uint8_t ref_counter;      /* last counter accepted or resynchronised to */
+    bool cand;                /* an out-of-sequence counter was seen */
+    uint8_t cand_counter;     /* the last one (its successor is accepted) */
+    bool cand_contested;      /* the reference went on after it: its successor is refused */
+    dbw_time_ns last_switch_ns;/* the last switch to a candidate */
+    bool last_in_seq;         /* the last counter-checked frame passed */
+    bool last_skip;           /* the last counter-checked frame was a skip */
     bool seen;                /* a frame passed DLC+CRC at least once */
     dbw_time_ns last_seen_ns; /* last frame that passed DLC+CRC */
     bool valid;               /* a frame was delivered to the application */
@@ -78,6 +145,17 @@ struct dbw_can_e2e_rx {
     uint32_t resyncs;         /* accepted whatever the counter (start, gap) */
     uint32_t lost;            /* frames missing according to skipped counters */
     uint32_t rejected[DBW_CAN_REJ_COUNT]; /* per reason */
+    uint32_t switches;        /* accepted in sequence with the candidate */
+    /* alarms */
+    dbw_time_ns last_check_ns;   /* the frame checked last */
+    uint8_t strikes;             /* 0 .. DBW_CAN_E2E_STRIKE_LIMIT */
+    dbw_time_ns last_strike_ns;  /* the last rejection */
+    uint8_t conflict_n;          /* events kept in conflict_ns (ring, newest at conflict_head) */
+    uint8_t conflict_head;
+    dbw_time_ns conflict_ns[DBW_CAN_E2E_CONFLICT_EVENTS];
+    uint32_t conflict_events;    /* conflict events so far */
+    enum dbw_can_e2e_alarm alarm;/* verdict of the frame checked last */
+    uint32_t bursts, conflicts;  /* alarms raised so far */
 };
 
 /* CRC-8 SAE J1850 of data[0..len-1] (init 0xFF, xorout 0xFF). data may be
@@ -110,11 +188,16 @@ dbw_status_t dbw_can_e2e_check(const struct dbw_can_msg_desc *desc, struct dbw_c
                                enum dbw_can_reject *why, struct dbw_error *err);
 
 /* Record that the frame checked last was delivered to the application at
- * rx_ns (updates last_valid_ns and accepted). */
+ * rx_ns (updates last_valid_ns and accepted; forgives one strike). */
 void dbw_can_e2e_deliver(struct dbw_can_e2e_rx *rx, dbw_time_ns rx_ns);
 
-/* Count a rejection the caller decided on (e.g. DBW_CAN_REJ_RANGE). */
+/* Count a rejection the caller decided on (e.g. DBW_CAN_REJ_RANGE) of the
+ * frame checked last: a strike (may raise BURST, see the policy). */
 void dbw_can_e2e_count_reject(struct dbw_can_e2e_rx *rx, enum dbw_can_reject r);
+
+/* Verdict of the frame checked last (dbw_can_e2e_check, then
+ * dbw_can_e2e_count_reject): NONE, BURST or CONFLICT. NONE for NULL. */
+enum dbw_can_e2e_alarm dbw_can_e2e_alarm(const struct dbw_can_e2e_rx *rx);
 
 /* Counter of desc in data (0..15), -1 if desc has no E2E counter. */
 int dbw_can_e2e_counter_of(const struct dbw_can_msg_desc *desc, const uint8_t *data);
