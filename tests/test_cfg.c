@@ -10,6 +10,8 @@
 
 #include <cmocka.h>
 
+#include "dbw_test_assert.h"
+
 #include "config/dbw_cfg.h"
 #include "config/dbw_cfg_vehicle.h"
 #include "control/ctl.h"
@@ -93,7 +95,7 @@ static void fill_pattern(struct tcfg *c)
 static const char *good_text = "; a comment\n"
                                "[ctl]\n"
                                "gain = 2.25   ; inline comment\n"
-                               "count = 0x20\n"
+                               "count = 32\n"
                                "enabled = Yes\n"
                                "mode = esspc\n"
                                "\n"
@@ -110,7 +112,7 @@ static void valid_file_loads_with_defaults(void **state)
     fill_pattern(&c);
     struct dbw_error e = {DBW_OK, ""};
     const char *path = write_file(good_text);
-    assert_int_equal(dbw_cfg_load(path, &tschema, &c, &e), DBW_OK);
+    assert_status_err(dbw_cfg_load(path, &tschema, &c, &e), DBW_OK, &e);
     assert_true(c.gain == 2.25);
     assert_int_equal(c.count, 32);
     assert_true(c.enabled);
@@ -192,13 +194,95 @@ static void each_error_names_file_line_and_reason(void **state)
     struct tcfg c;
     fill_pattern(&c);
     struct dbw_error e;
-    assert_int_equal(dbw_cfg_load(write_file(longline), &tschema, &c, &e), DBW_E_PARSE);
+    assert_status_err(dbw_cfg_load(write_file(longline), &tschema, &c, &e), DBW_E_PARSE, &e);
     assert_non_null(strstr(e.msg, ":4: line longer than"));
     /* a long comment line is fine, and the line count stays right */
     char longcomment[700];
     snprintf(longcomment, sizeof longcomment, "; %0500d\n[sched]\nperiod_s = 0.1\nlo_m = x\n", 7);
-    assert_int_equal(dbw_cfg_load(write_file(longcomment), &tschema, &c, &e), DBW_E_PARSE);
+    assert_status_err(dbw_cfg_load(write_file(longcomment), &tschema, &c, &e), DBW_E_PARSE, &e);
     assert_non_null(strstr(e.msg, ":4: [sched] lo_m: 'x' is not a number"));
+}
+
+/* Numbers are decimal: hex integers, hex floats, inf and nan are refused
+ * naming key and value (strtod/strtol alone read 0x10 as 16); the decimal
+ * forms around them still load. */
+static void numbers_are_decimal_only(void **state)
+{
+    (void)state;
+    expect_error("[sched]\nperiod_s = 0.1\n[ctl]\ngain = 0x10\n", DBW_E_PARSE,
+                 "%s:4: [ctl] gain: '0x10' is not a decimal number");
+    expect_error("[sched]\nperiod_s = 0.1\n[ctl]\ngain = 0x1p2\n", DBW_E_PARSE,
+                 "%s:4: [ctl] gain: '0x1p2' is not a decimal number");
+    expect_error("[sched]\nperiod_s = 0.1\n[ctl]\ngain = -0X1\n", DBW_E_PARSE,
+                 "%s:4: [ctl] gain: '-0X1' is not a decimal number");
+    expect_error("[sched]\nperiod_s = 0.1\n[ctl]\ngain = infinity\n", DBW_E_PARSE,
+                 "%s:4: [ctl] gain: 'infinity' is not a finite number");
+    expect_error("[sched]\nperiod_s = 0.1\n[ctl]\ncount = 0x10\n", DBW_E_PARSE,
+                 "%s:4: [ctl] count: '0x10' is not a decimal integer");
+    expect_error("[sched]\nperiod_s = 0.1\n[ctl]\ncount = 1e1\n", DBW_E_PARSE,
+                 "%s:4: [ctl] count: '1e1' is not an integer");
+    expect_error("[sched]\nperiod_s = .\n", DBW_E_PARSE,
+                 "%s:2: [sched] period_s: '.' is not a number");
+    expect_error("[sched]\nperiod_s = 1e\n", DBW_E_PARSE,
+                 "%s:2: [sched] period_s: '1e' is not a number");
+    const char *ok = "[sched]\nperiod_s = 5e-2\nlo_m = -.5\nhi_m = +2.\n[ctl]\ncount = +07\n"
+                     "gain = 1E-400\n";
+    struct tcfg c;
+    fill_pattern(&c);
+    struct dbw_error e = {DBW_OK, ""};
+    assert_status_err(dbw_cfg_load(write_file(ok), &tschema, &c, &e), DBW_OK, &e);
+    assert_true(c.period_s == 0.05 && c.lo_m == -0.5 && c.hi_m == 2.0);
+    assert_int_equal(c.count, 7);
+    assert_true(c.gain == 0.0); /* below the smallest double: rounds as strtod does */
+    double v = -1;
+    assert_true(dbw_cfg_decimal("12.5e1", &v) && v == 125.0);
+    assert_false(dbw_cfg_decimal(" 1", &v));
+    assert_false(dbw_cfg_decimal("1 ", &v));
+    assert_false(dbw_cfg_decimal("", &v));
+    assert_false(dbw_cfg_decimal("nan", &v));
+    assert_false(dbw_cfg_decimal("1e400", &v));
+    assert_false(dbw_cfg_decimal("1.2.3", &v));
+    assert_false(dbw_cfg_decimal("+", &v));
+}
+
+/* A CAN identifier is hex (the DBC's notation); decimal is refused. */
+struct idcfg {
+    int id;
+};
+static const struct dbw_cfg_key idkeys[] = {
+    DBW_CFG_KEY_CAN_ID(struct idcfg, id, "flood", "id", 0, 0x7FF, "0x7FF", "frame ID"),
+};
+static const struct dbw_cfg_schema idschema = {"id file", idkeys, 1, sizeof(struct idcfg), NULL};
+
+static void can_ids_are_hex(void **state)
+{
+    (void)state;
+    struct idcfg c = {0};
+    struct dbw_error e = {DBW_OK, ""};
+    assert_status_err(dbw_cfg_load(write_file("[flood]\nid = 0x050\n"), &idschema, &c, &e), DBW_OK, &e);
+    assert_int_equal(c.id, 0x50);
+    assert_status_err(dbw_cfg_load(write_file("[flood]\nid = 80\n"), &idschema, &c, &e), DBW_E_PARSE, &e);
+    assert_non_null(strstr(e.msg, "[flood] id: '80' is not a CAN ID in hex (0x050)"));
+    assert_status_err(dbw_cfg_load(write_file("[flood]\nid = 0x800\n"), &idschema, &c, &e), DBW_E_RANGE, &e);
+    assert_non_null(strstr(e.msg, "0x800 out of range [0x000, 0x7FF]"));
+    assert_status_err(dbw_cfg_load(write_file("[flood]\nid = 0x\n"), &idschema, &c, &e), DBW_E_PARSE, &e);
+    assert_int_equal(c.id, 0x50);
+}
+
+/* fopen opens a directory and its reads fail: named as a directory, not as
+ * "FILE:0: read error". */
+static void directory_is_reported_as_such(void **state)
+{
+    (void)state;
+    struct tcfg c, before;
+    fill_pattern(&c);
+    before = c;
+    struct dbw_error e = {DBW_OK, ""};
+    assert_status_err(dbw_cfg_load(tmpdir, &tschema, &c, &e), DBW_E_IO, &e);
+    char want[200];
+    snprintf(want, sizeof want, "%s: is a directory, not a test file", tmpdir);
+    assert_string_equal(e.msg, want);
+    assert_memory_equal(&c, &before, sizeof c);
 }
 
 static void missing_file_is_io_error(void **state)
@@ -206,7 +290,7 @@ static void missing_file_is_io_error(void **state)
     (void)state;
     struct tcfg c;
     struct dbw_error e;
-    assert_int_equal(dbw_cfg_load("/nonexistent/x.ini", &tschema, &c, &e), DBW_E_IO);
+    assert_status_err(dbw_cfg_load("/nonexistent/x.ini", &tschema, &c, &e), DBW_E_IO, &e);
     assert_non_null(strstr(e.msg, "/nonexistent/x.ini: cannot open test file"));
 }
 
@@ -216,12 +300,12 @@ static void set_override_and_rejections(void **state)
     struct tcfg c;
     fill_pattern(&c);
     struct dbw_error e = {DBW_OK, ""};
-    assert_int_equal(dbw_cfg_load(write_file(good_text), &tschema, &c, &e), DBW_OK);
-    assert_int_equal(dbw_cfg_apply_set("ctl.gain=7.5", &tschema, &c, &e), DBW_OK);
+    assert_status_err(dbw_cfg_load(write_file(good_text), &tschema, &c, &e), DBW_OK, &e);
+    assert_status_err(dbw_cfg_apply_set("ctl.gain=7.5", &tschema, &c, &e), DBW_OK, &e);
     assert_true(c.gain == 7.5);
-    assert_int_equal(dbw_cfg_apply_set(" can.iface = vcan3 ", &tschema, &c, &e), DBW_OK);
+    assert_status_err(dbw_cfg_apply_set(" can.iface = vcan3 ", &tschema, &c, &e), DBW_OK, &e);
     assert_string_equal(c.iface, "vcan3");
-    assert_int_equal(dbw_cfg_apply_set("ctl.mode=lgpc", &tschema, &c, &e), DBW_OK);
+    assert_status_err(dbw_cfg_apply_set("ctl.mode=lgpc", &tschema, &c, &e), DBW_OK, &e);
     assert_int_equal(c.mode, 1);
 
     struct tcfg before = c;
@@ -253,13 +337,13 @@ static void dump_reads_back_identically(void **state)
     struct tcfg c, d;
     fill_pattern(&c);
     struct dbw_error e = {DBW_OK, ""};
-    assert_int_equal(dbw_cfg_load(write_file(good_text), &tschema, &c, &e), DBW_OK);
-    assert_int_equal(dbw_cfg_apply_set("ctl.gain=0.1", &tschema, &c, &e), DBW_OK);
+    assert_status_err(dbw_cfg_load(write_file(good_text), &tschema, &c, &e), DBW_OK, &e);
+    assert_status_err(dbw_cfg_apply_set("ctl.gain=0.1", &tschema, &c, &e), DBW_OK, &e);
     char path[128];
     snprintf(path, sizeof path, "%s/dump.ini", tmpdir);
     FILE *f = fopen(path, "w");
     assert_non_null(f);
-    assert_int_equal(dbw_cfg_dump(f, &tschema, &c), DBW_OK);
+    assert_status(dbw_cfg_dump(f, &tschema, &c), DBW_OK);
     fclose(f);
     memset(&d, 0, sizeof d);
     if (dbw_cfg_load(path, &tschema, &d, &e) != DBW_OK)
@@ -286,15 +370,15 @@ static void bad_schema_is_internal_error(void **state)
     };
     const struct dbw_cfg_schema s = {"x", k, 1, sizeof(struct tcfg), NULL};
     struct dbw_error e;
-    assert_int_equal(dbw_cfg_schema_check(&s, &e), DBW_E_INTERNAL);
+    assert_status_err(dbw_cfg_schema_check(&s, &e), DBW_E_INTERNAL, &e);
     assert_non_null(strstr(e.msg, "[ctl] gain: default"));
     static const struct dbw_cfg_key k2[] = {
         {"ctl", "gain", DBW_CFG_INT, 0, 1, NULL, offsetof(struct tcfg, gain), sizeof(double), NULL,
          "int into a double field"},
     };
     const struct dbw_cfg_schema s2 = {"x", k2, 1, sizeof(struct tcfg), NULL};
-    assert_int_equal(dbw_cfg_schema_check(&s2, &e), DBW_E_INTERNAL);
-    assert_int_equal(dbw_cfg_schema_check(&tschema, &e), DBW_OK);
+    assert_status_err(dbw_cfg_schema_check(&s2, &e), DBW_E_INTERNAL, &e);
+    assert_status_err(dbw_cfg_schema_check(&tschema, &e), DBW_OK, &e);
 }
 
 /* ---- the vehicle file ----------------------------------------------------------- */
@@ -308,11 +392,11 @@ static void shipped_vehicle_file_loads(void **state)
     if (dbw_cfg_vehicle_load(VEHICLE_FILE, &v, &e) != DBW_OK)
         fail_msg("%s", e.msg);
     assert_true(v.mass_kg > 0 && v.cg_to_front_m > 0 && v.cornering_rear_n_rad > 0);
-    assert_int_equal(ctl_vehicle_validate(&v, &e), DBW_OK);
+    assert_status_err(ctl_vehicle_validate(&v, &e), DBW_OK, &e);
     /* the table covers every field of the struct (all doubles) */
     const struct dbw_cfg_schema *s = dbw_cfg_vehicle_schema();
     assert_int_equal(s->n_keys * sizeof(double), sizeof(struct ctl_vehicle_params));
-    assert_int_equal(dbw_cfg_schema_check(s, &e), DBW_OK);
+    assert_status_err(dbw_cfg_schema_check(s, &e), DBW_OK, &e);
     for (size_t i = 0; i < s->n_keys; i++)
         assert_null(s->keys[i].def); /* every vehicle key is required */
 }
@@ -373,7 +457,7 @@ static void bad_vehicle_files_rejected_unchanged(void **state)
 
     /* --set on the vehicle schema runs the validator too */
     struct ctl_vehicle_params ok;
-    assert_int_equal(dbw_cfg_vehicle_load(VEHICLE_FILE, &ok, &e), DBW_OK);
+    assert_status_err(dbw_cfg_vehicle_load(VEHICLE_FILE, &ok, &e), DBW_OK, &e);
     struct ctl_vehicle_params ok_before = ok;
     assert_int_equal(dbw_cfg_apply_set("geometry.kin_length_m=50", dbw_cfg_vehicle_schema(), &ok,
                                        &e),
@@ -391,6 +475,9 @@ int main(void)
         cmocka_unit_test(valid_file_loads_with_defaults),
         cmocka_unit_test(each_error_names_file_line_and_reason),
         cmocka_unit_test(missing_file_is_io_error),
+        cmocka_unit_test(numbers_are_decimal_only),
+        cmocka_unit_test(can_ids_are_hex),
+        cmocka_unit_test(directory_is_reported_as_such),
         cmocka_unit_test(set_override_and_rejections),
         cmocka_unit_test(dump_reads_back_identically),
         cmocka_unit_test(bad_schema_is_internal_error),

@@ -12,6 +12,8 @@
 
 #include <cmocka.h>
 
+#include "dbw_test_assert.h"
+
 #include "ctl_alloc_count.h"
 #include "ctl_test_support.h"
 
@@ -28,7 +30,7 @@ static struct ctl_path *make_line(double x0, double x1)
     struct ctl_waypoint wp[2] = {{x0, 0.0, 0.0}, {x1, 0.0, 0.0}};
     struct ctl_path *p = NULL;
     struct dbw_error e;
-    assert_int_equal(ctl_path_create(wp, 2, 0, NULL, &p, &e), DBW_OK);
+    assert_status_err(ctl_path_create(wp, 2, 0, NULL, &p, &e), DBW_OK, &e);
     return p;
 }
 
@@ -38,14 +40,14 @@ static void straight_line_has_its_length_zero_curvature_and_heading(void **state
     struct ctl_waypoint wp[3] = {{0, 0, 0}, {3, 4, 0}, {6, 8, 0}};
     struct ctl_path *p = NULL;
     struct dbw_error e;
-    assert_int_equal(ctl_path_create(wp, 3, 0, NULL, &p, &e), DBW_OK);
-    assert_true(fabs(ctl_path_length_m(p) - 10.0) < 1e-9);
+    assert_status_err(ctl_path_create(wp, 3, 0, NULL, &p, &e), DBW_OK, &e);
+    assert_near_lt(ctl_path_length_m(p), 10.0, 1e-9);
     for (double s = 0; s <= 10.0; s += 0.37) {
         struct ctl_path_point q;
         ctl_path_point_at(p, s, &q);
         assert_true(fabs(q.x_m - 0.6 * s) < 1e-9 && fabs(q.y_m - 0.8 * s) < 1e-9);
-        assert_true(fabs(q.heading_rad - atan2(4, 3)) < 1e-9);
-        assert_true(fabs(q.curvature_1_m) < 1e-9);
+        assert_near_lt(q.heading_rad, atan2(4, 3), 1e-9);
+        assert_near_lt(q.curvature_1_m, 0.0, 1e-9);
     }
     ctl_path_destroy(p);
 }
@@ -63,7 +65,7 @@ static void circle_arc_length_and_curvature_is_one_over_r(void **state)
     }
     struct ctl_path *p = NULL;
     struct dbw_error e;
-    assert_int_equal(ctl_path_create(wp, 28, 1, NULL, &p, &e), DBW_OK);
+    assert_status_err(ctl_path_create(wp, 28, 1, NULL, &p, &e), DBW_OK, &e);
     double L = ctl_path_length_m(p), Lref = R * 270.0 * M_PI / 180.0;
     printf("# circle R=10, 270 deg: length %.5f m (exact %.5f)\n", L, Lref);
     assert_true(fabs(L - Lref) / Lref < 1e-3);
@@ -73,8 +75,8 @@ static void circle_arc_length_and_curvature_is_one_over_r(void **state)
         ctl_path_point_at(p, s, &q);
         kmin = fmin(kmin, q.curvature_1_m);
         kmax = fmax(kmax, q.curvature_1_m);
-        assert_true(fabs(hypot(q.x_m, q.y_m - R) - R) < 2e-3);   /* on the circle */
-        assert_true(fabs(q.heading_rad - s / R) < 5e-3);          /* unwrapped tangent */
+        assert_near_lt(hypot(q.x_m, q.y_m - R), R, 2e-3);   /* on the circle */
+        assert_near_lt(q.heading_rad, s / R, 5e-3);          /* unwrapped tangent */
     }
     printf("# curvature in the middle 70%%: [%.5f, %.5f] 1/m (1/R = 0.1)\n", kmin, kmax);
     assert_true(fabs(kmin - 0.1) < 0.002 && fabs(kmax - 0.1) < 0.002);
@@ -91,33 +93,33 @@ static void bad_paths_are_rejected_with_a_reason(void **state)
     struct ctl_path *p = (struct ctl_path *)1;
     struct dbw_error e;
     struct ctl_waypoint one[1] = {{0, 0, 0}};
-    assert_int_equal(ctl_path_create(one, 1, 0, NULL, &p, &e), DBW_E_INVALID_ARG);
+    assert_status_err(ctl_path_create(one, 1, 0, NULL, &p, &e), DBW_E_INVALID_ARG, &e);
     assert_null(p);
     assert_non_null(strstr(e.msg, "at least 2"));
     struct ctl_waypoint wp[5] = {{0, 0, 1}, {1, 0, 1}, {2, 0, 1}, {3, 0, 1}, {4, 0, 1}};
     wp[2].y_m = NAN;
-    assert_int_equal(ctl_path_create(wp, 5, 0, NULL, &p, &e), DBW_E_RANGE);
+    assert_status_err(ctl_path_create(wp, 5, 0, NULL, &p, &e), DBW_E_RANGE, &e);
     assert_non_null(strstr(e.msg, "waypoint 2"));
     wp[2].y_m = 0;
     wp[4].x_m = INFINITY;
-    assert_int_equal(ctl_path_create(wp, 5, 0, NULL, &p, &e), DBW_E_RANGE);
+    assert_status_err(ctl_path_create(wp, 5, 0, NULL, &p, &e), DBW_E_RANGE, &e);
     assert_non_null(strstr(e.msg, "waypoint 4"));
     wp[4].x_m = 4;
     wp[3] = wp[2];
-    assert_int_equal(ctl_path_create(wp, 5, 0, NULL, &p, &e), DBW_E_RANGE);
+    assert_status_err(ctl_path_create(wp, 5, 0, NULL, &p, &e), DBW_E_RANGE, &e);
     assert_non_null(strstr(e.msg, "waypoint 3 repeats waypoint 2"));
     wp[3].x_m = 3;
     wp[1].speed_m_s = -1;
-    assert_int_equal(ctl_path_create(wp, 5, 1, NULL, &p, &e), DBW_E_RANGE);
+    assert_status_err(ctl_path_create(wp, 5, 1, NULL, &p, &e), DBW_E_RANGE, &e);
     assert_non_null(strstr(e.msg, "waypoint 1"));
-    assert_int_equal(ctl_path_create(wp, 5, 0, NULL, &p, &e), DBW_OK); /* speed not read */
+    assert_status_err(ctl_path_create(wp, 5, 0, NULL, &p, &e), DBW_OK, &e); /* speed not read */
     ctl_path_destroy(p);
     struct ctl_path_config cfg;
     ctl_path_config_default(&cfg);
     cfg.ds_m = 0;
-    assert_int_equal(ctl_path_create(wp, 5, 0, &cfg, &p, &e), DBW_E_RANGE);
+    assert_status_err(ctl_path_create(wp, 5, 0, &cfg, &p, &e), DBW_E_RANGE, &e);
     assert_non_null(strstr(e.msg, "ds_m"));
-    assert_int_equal(ctl_path_create(NULL, 5, 0, NULL, &p, &e), DBW_E_INVALID_ARG);
+    assert_status_err(ctl_path_create(NULL, 5, 0, NULL, &p, &e), DBW_E_INVALID_ARG, &e);
 }
 
 /* Lemniscate of Gerono x = a sin t, y = a sin t cos t, t in
@@ -134,7 +136,7 @@ static struct ctl_path *make_figure_eight(double a)
     }
     struct ctl_path *p = NULL;
     struct dbw_error e;
-    assert_int_equal(ctl_path_create(wp, FIG8_N, 0, NULL, &p, &e), DBW_OK);
+    assert_status_err(ctl_path_create(wp, FIG8_N, 0, NULL, &p, &e), DBW_OK, &e);
     return p;
 }
 
@@ -153,12 +155,12 @@ static void projection_stays_on_the_near_branch_at_a_figure_eight_crossing(void 
         ctl_path_point_at(p, s, &q);
         double x = q.x_m - 0.3 * sin(q.heading_rad), y = q.y_m + 0.3 * cos(q.heading_rad);
         struct ctl_path_proj pr, pg;
-        assert_int_equal(ctl_path_project(p, &tr, x, y, &pr), DBW_OK);
+        assert_status(ctl_path_project(p, &tr, x, y, &pr), DBW_OK);
         worst = fmax(worst, fabs(pr.pt.s_m - s));
-        assert_true(fabs(pr.lateral_m - 0.3) < 0.01);
+        assert_near_lt(pr.lateral_m, 0.3, 0.01);
         struct ctl_path_tracker fresh;
         ctl_path_tracker_reset(&fresh);
-        assert_int_equal(ctl_path_project(p, &fresh, x, y, &pg), DBW_OK);
+        assert_status(ctl_path_project(p, &fresh, x, y, &pg), DBW_OK);
         if (hypot(q.x_m, q.y_m) < 0.5)
             crossings_seen++;
         worst_global = fmax(worst_global, fabs(pg.pt.s_m - s));
@@ -188,7 +190,7 @@ static void pure_pursuit_drives_through_the_figure_eight_crossing_without_jumps(
     double s_prev = -1, emax = 0, ds_max = 0;
     int k = 0;
     for (; k < 2000 && tr.s_m < L - 3.0; k++) { /* 1 m/s, T = 0.1 s */
-        assert_int_equal(ctl_path_reference(p, &tr, &v, 1.0, 0.1, 30, &la, &ref), DBW_OK);
+        assert_status(ctl_path_reference(p, &tr, &v, 1.0, 0.1, 30, &la, &ref), DBW_OK);
         if (s_prev >= 0) {
             double ds = ref.proj.pt.s_m - s_prev;
             assert_true(ds > -1e-9 && ds < 0.2); /* never a jump to the other branch */
@@ -215,11 +217,11 @@ static void projection_gives_signed_lateral_distance(void **state)
     struct ctl_path_tracker tr;
     ctl_path_tracker_reset(&tr);
     struct ctl_path_proj pr;
-    assert_int_equal(ctl_path_project(p, &tr, 2.0, 1.5, &pr), DBW_OK);
+    assert_status(ctl_path_project(p, &tr, 2.0, 1.5, &pr), DBW_OK);
     assert_true(fabs(pr.lateral_m - 1.5) < 1e-9 && fabs(pr.pt.s_m - 12.0) < 1e-9);
-    assert_int_equal(ctl_path_project(p, &tr, 2.5, -0.5, &pr), DBW_OK);
+    assert_status(ctl_path_project(p, &tr, 2.5, -0.5, &pr), DBW_OK);
     assert_true(fabs(pr.lateral_m + 0.5) < 1e-9 && fabs(pr.dist_m - 0.5) < 1e-9);
-    assert_int_equal(ctl_path_project(p, &tr, NAN, 0, &pr), DBW_E_INVALID_ARG);
+    assert_status(ctl_path_project(p, &tr, NAN, 0, &pr), DBW_E_INVALID_ARG);
     ctl_path_destroy(p);
 }
 
@@ -232,32 +234,32 @@ static void projection_reaches_the_last_segment_and_the_end_point(void **state)
     (void)state;
     struct ctl_path *p = make_line(0, 10); /* dense samples every 0.05 m */
     const double L = ctl_path_length_m(p);
-    assert_true(fabs(L - 10.0) < 1e-9);
+    assert_near_lt(L, 10.0, 1e-9);
     struct ctl_path_tracker tr;
     struct ctl_path_proj pr;
     /* global search (fresh tracker), beyond the end and left of the axis */
     ctl_path_tracker_reset(&tr);
-    assert_int_equal(ctl_path_project(p, &tr, 12.0, 0.5, &pr), DBW_OK);
-    assert_true(fabs(pr.pt.s_m - L) < 1e-9);
+    assert_status(ctl_path_project(p, &tr, 12.0, 0.5, &pr), DBW_OK);
+    assert_near_lt(pr.pt.s_m, L, 1e-9);
     assert_true(fabs(pr.pt.x_m - 10.0) < 1e-9 && fabs(pr.pt.y_m) < 1e-9);
-    assert_true(fabs(pr.dist_m - hypot(2.0, 0.5)) < 1e-9);
+    assert_near_lt(pr.dist_m, hypot(2.0, 0.5), 1e-9);
     assert_int_equal(pr.at_end, 1);
     /* global search, on the last segment [9.95, 10] */
     ctl_path_tracker_reset(&tr);
-    assert_int_equal(ctl_path_project(p, &tr, 9.99, 0.3, &pr), DBW_OK);
-    assert_true(fabs(pr.pt.s_m - 9.99) < 1e-9);
-    assert_true(fabs(pr.lateral_m - 0.3) < 1e-9);
+    assert_status(ctl_path_project(p, &tr, 9.99, 0.3, &pr), DBW_OK);
+    assert_near_lt(pr.pt.s_m, 9.99, 1e-9);
+    assert_near_lt(pr.lateral_m, 0.3, 1e-9);
     assert_int_equal(pr.at_end, 0);
     /* windowed search (tracker at s = 8: the window reaches the end) */
     ctl_path_tracker_reset(&tr);
-    assert_int_equal(ctl_path_project(p, &tr, 8.0, 0.0, &pr), DBW_OK);
+    assert_status(ctl_path_project(p, &tr, 8.0, 0.0, &pr), DBW_OK);
     assert_true(tr.initialised && fabs(tr.s_m - 8.0) < 1e-9);
-    assert_int_equal(ctl_path_project(p, &tr, 9.98, -0.2, &pr), DBW_OK);
-    assert_true(fabs(pr.pt.s_m - 9.98) < 1e-9);
+    assert_status(ctl_path_project(p, &tr, 9.98, -0.2, &pr), DBW_OK);
+    assert_near_lt(pr.pt.s_m, 9.98, 1e-9);
     assert_true(fabs(pr.lateral_m + 0.2) < 1e-9);
     assert_int_equal(pr.at_end, 0);
-    assert_int_equal(ctl_path_project(p, &tr, 10.5, -0.2, &pr), DBW_OK);
-    assert_true(fabs(pr.pt.s_m - L) < 1e-9);
+    assert_status(ctl_path_project(p, &tr, 10.5, -0.2, &pr), DBW_OK);
+    assert_near_lt(pr.pt.s_m, L, 1e-9);
     assert_int_equal(pr.at_end, 1);
     ctl_path_destroy(p);
 }
@@ -274,18 +276,18 @@ static void projection_searches_the_last_segment_of_its_window(void **state)
     cfg.window_fwd_m = 6.025;
     struct ctl_path *p = NULL;
     struct dbw_error e;
-    assert_int_equal(ctl_path_create(wp, 2, 0, &cfg, &p, &e), DBW_OK);
+    assert_status_err(ctl_path_create(wp, 2, 0, &cfg, &p, &e), DBW_OK, &e);
     struct ctl_path_tracker tr;
     struct ctl_path_proj pr;
     ctl_path_tracker_reset(&tr);
-    assert_int_equal(ctl_path_project(p, &tr, 20.0, 0.0, &pr), DBW_OK);
-    assert_int_equal(ctl_path_project(p, &tr, 26.04, 0.4, &pr), DBW_OK);
-    assert_true(fabs(pr.pt.s_m - 26.04) < 1e-9);
-    assert_true(fabs(pr.dist_m - 0.4) < 1e-9);
+    assert_status(ctl_path_project(p, &tr, 20.0, 0.0, &pr), DBW_OK);
+    assert_status(ctl_path_project(p, &tr, 26.04, 0.4, &pr), DBW_OK);
+    assert_near_lt(pr.pt.s_m, 26.04, 1e-9);
+    assert_near_lt(pr.dist_m, 0.4, 1e-9);
     /* beyond the window: the window's far end, not a point outside it */
     ctl_path_tracker_reset(&tr);
-    assert_int_equal(ctl_path_project(p, &tr, 20.0, 0.0, &pr), DBW_OK);
-    assert_int_equal(ctl_path_project(p, &tr, 30.0, 0.0, &pr), DBW_OK);
+    assert_status(ctl_path_project(p, &tr, 20.0, 0.0, &pr), DBW_OK);
+    assert_status(ctl_path_project(p, &tr, 30.0, 0.0, &pr), DBW_OK);
     assert_true(pr.pt.s_m >= 26.0 - 1e-9 && pr.pt.s_m <= 26.05 + 1e-9);
     ctl_path_destroy(p);
 }
@@ -305,7 +307,7 @@ static void pure_pursuit_reaches_the_end_of_the_path(void **state)
     static struct ctl_local_ref ref;
     int k = 0, reached = -1;
     for (; k < 400 && reached < 0; k++) {
-        assert_int_equal(ctl_path_reference(p, &tr, &v, 1.0, 0.1, 30, &la, &ref), DBW_OK);
+        assert_status(ctl_path_reference(p, &tr, &v, 1.0, 0.1, 30, &la, &ref), DBW_OK);
         if (ref.proj.at_end)
             reached = k;
         double d = atan(veh.kin_length_m * ref.arc_curvature_1_m);
@@ -315,7 +317,7 @@ static void pure_pursuit_reaches_the_end_of_the_path(void **state)
     printf("# pure pursuit on a 20 m line from 0.5 m off: at_end after %d samples, x = %.3f m\n",
            reached, v.x_m);
     assert_true(reached >= 199 && reached < 230); /* 20 m at 0.1 m per sample, plus the approach */
-    assert_true(fabs(ref.proj.pt.s_m - L) < 1e-9);
+    assert_near_lt(ref.proj.pt.s_m, L, 1e-9);
     assert_true(v.x_m >= 20.0 - 0.1);
     ctl_path_destroy(p);
 }
@@ -331,22 +333,22 @@ static void global_projection_covers_the_first_segment_and_nothing_past_the_last
     struct ctl_path_tracker tr;
     struct ctl_path_proj pr;
     ctl_path_tracker_reset(&tr);
-    assert_int_equal(ctl_path_project(p, &tr, 0.02, 0.3, &pr), DBW_OK); /* on [0, 0.05] */
-    assert_true(fabs(pr.pt.s_m - 0.02) < 1e-9);
-    assert_true(fabs(pr.dist_m - 0.3) < 1e-9);
+    assert_status(ctl_path_project(p, &tr, 0.02, 0.3, &pr), DBW_OK); /* on [0, 0.05] */
+    assert_near_lt(pr.pt.s_m, 0.02, 1e-9);
+    assert_near_lt(pr.dist_m, 0.3, 1e-9);
     ctl_path_tracker_reset(&tr);
-    assert_int_equal(ctl_path_project(p, &tr, -1.0, 0.0, &pr), DBW_OK); /* before the start */
+    assert_status(ctl_path_project(p, &tr, -1.0, 0.0, &pr), DBW_OK); /* before the start */
     assert_true(fabs(pr.pt.s_m) < 1e-12 && fabs(pr.dist_m - 1.0) < 1e-9);
     ctl_path_destroy(p);
 
     struct ctl_waypoint wp[2] = {{0.0, 5.0, 0.0}, {10.0, 5.0, 0.0}};
     struct dbw_error e;
-    assert_int_equal(ctl_path_create(wp, 2, 0, NULL, &p, &e), DBW_OK);
+    assert_status_err(ctl_path_create(wp, 2, 0, NULL, &p, &e), DBW_OK, &e);
     for (double x = 0.5; x < 10.0; x += 0.5) {
         ctl_path_tracker_reset(&tr);
-        assert_int_equal(ctl_path_project(p, &tr, x, 5.0 - 0.5 * x, &pr), DBW_OK);
-        assert_true(fabs(pr.pt.s_m - x) < 1e-9);
-        assert_true(fabs(pr.pt.y_m - 5.0) < 1e-9);
+        assert_status(ctl_path_project(p, &tr, x, 5.0 - 0.5 * x, &pr), DBW_OK);
+        assert_near_lt(pr.pt.s_m, x, 1e-9);
+        assert_near_lt(pr.pt.y_m, 5.0, 1e-9);
         assert_true(fabs(pr.lateral_m + 0.5 * x) < 1e-9);
         assert_int_equal(pr.at_end, 0);
     }
@@ -362,20 +364,20 @@ static void path_speed_is_interpolated_between_waypoints(void **state)
     struct ctl_waypoint wp[3] = {{0.0, 0.0, 1.0}, {10.0, 0.0, 3.0}, {20.0, 0.0, 3.0}};
     struct ctl_path *p = NULL;
     struct dbw_error e;
-    assert_int_equal(ctl_path_create(wp, 3, 1, NULL, &p, &e), DBW_OK);
+    assert_status_err(ctl_path_create(wp, 3, 1, NULL, &p, &e), DBW_OK, &e);
     assert_int_equal(ctl_path_has_speed(p), 1);
     for (double s = 0.0; s <= 20.0; s += 0.37) {
         struct ctl_path_point q;
         ctl_path_point_at(p, s, &q);
         double want = s < 10.0 ? 1.0 + 0.2 * s : 3.0;
-        assert_true(fabs(q.speed_m_s - want) < 1e-6);
-        assert_true(fabs(q.x_m - s) < 1e-6);
+        assert_near_lt(q.speed_m_s, want, 1e-6);
+        assert_near_lt(q.x_m, s, 1e-6);
     }
     struct ctl_path_tracker tr;
     struct ctl_path_proj pr;
     ctl_path_tracker_reset(&tr);
-    assert_int_equal(ctl_path_project(p, &tr, 2.5, 1.0, &pr), DBW_OK);
-    assert_true(fabs(pr.pt.speed_m_s - 1.5) < 1e-6);
+    assert_status(ctl_path_project(p, &tr, 2.5, 1.0, &pr), DBW_OK);
+    assert_near_lt(pr.pt.speed_m_s, 1.5, 1e-6);
     ctl_path_destroy(p);
 }
 
@@ -389,14 +391,14 @@ static void abs2local_known_values_and_round_trip(void **state)
     w = (struct ctl_pose){0.0, 2.0, M_PI};
     ctl_abs2local(&veh_pose, &w, &l);
     assert_true(fabs(l.x_m) < 1e-12 && fabs(l.y_m - 1.0) < 1e-12);
-    assert_true(fabs(l.theta_rad - M_PI / 2) < 1e-12);
+    assert_near_lt(l.theta_rad, M_PI / 2, 1e-12);
     w = (struct ctl_pose){4.0, -3.0, -3.0};
     ctl_abs2local(&veh_pose, &w, &l);
     assert_true(fabs(l.x_m + 5.0) < 1e-12 && fabs(l.y_m + 3.0) < 1e-12);
     assert_true(l.theta_rad > -M_PI && l.theta_rad <= M_PI);
     ctl_local2abs(&veh_pose, &l, &back);
     assert_true(fabs(back.x_m - w.x_m) < 1e-12 && fabs(back.y_m - w.y_m) < 1e-12);
-    assert_true(fabs(remainder(back.theta_rad - w.theta_rad, 2 * M_PI)) < 1e-12);
+    assert_near_lt(remainder(back.theta_rad - w.theta_rad, 2 * M_PI), 0.0, 1e-12);
 }
 
 static void pure_pursuit_points_on_an_offset_straight_path_converge_toward_it(void **state)
@@ -408,17 +410,17 @@ static void pure_pursuit_points_on_an_offset_straight_path_converge_toward_it(vo
     struct ctl_lookahead la = {5.0, 0.0, 5.0, 5.0}; /* fixed 5 m (exp1) */
     struct ctl_pose v = {0.0, 1.0, 0.0};
     static struct ctl_local_ref ref;
-    assert_int_equal(ctl_path_reference(p, &tr, &v, 1.0, 0.1, 30, &la, &ref), DBW_OK);
+    assert_status(ctl_path_reference(p, &tr, &v, 1.0, 0.1, 30, &la, &ref), DBW_OK);
     assert_int_equal(ref.n, 30);
-    assert_true(fabs(ref.lookahead_m - 5.0) < 1e-12);
+    assert_near_lt(ref.lookahead_m, 5.0, 1e-12);
     assert_true(fabs(ref.look_local.y_m + 1.0) < 1e-9);
-    assert_true(fabs(hypot(ref.look_local.x_m, ref.look_local.y_m) - 5.0) < 1e-6);
+    assert_near_lt(hypot(ref.look_local.x_m, ref.look_local.y_m), 5.0, 1e-6);
     assert_true(fabs(ref.arc_curvature_1_m - 2.0 * -1.0 / 25.0) < 1e-6);
     double prev_y = 0.0;
     for (int j = 0; j < 30; j++) {
         /* points spaced vf T = 0.1 m along the arc, heading toward the path */
         double dx = ref.xL_m[j] - (j ? ref.xL_m[j - 1] : 0), dy = ref.yL_m[j] - prev_y;
-        assert_true(fabs(hypot(dx, dy) - 0.1) < 1e-3);
+        assert_near_lt(hypot(dx, dy), 0.1, 1e-3);
         assert_true(ref.yL_m[j] < prev_y && ref.yL_m[j] >= -1.0 - 1e-9);
         assert_true(ref.theta_rad[j] < 0.0);
         prev_y = ref.yL_m[j];
@@ -427,7 +429,7 @@ static void pure_pursuit_points_on_an_offset_straight_path_converge_toward_it(vo
      * (delta = atan(L kappa), |delta| <= steer_max) converges to the path. */
     double e_prev = 1.0;
     for (int k = 0; k < 400; k++) { /* 40 s at 1 m/s */
-        assert_int_equal(ctl_path_reference(p, &tr, &v, 1.0, 0.1, 30, &la, &ref), DBW_OK);
+        assert_status(ctl_path_reference(p, &tr, &v, 1.0, 0.1, 30, &la, &ref), DBW_OK);
         double d = atan(veh.kin_length_m * ref.arc_curvature_1_m);
         d = fmax(-veh.steer_max_rad, fmin(veh.steer_max_rad, d));
         ctl_kin_step(&veh, &v, 1.0, d, 0.1, &v);
@@ -438,7 +440,7 @@ static void pure_pursuit_points_on_an_offset_straight_path_converge_toward_it(vo
         }
     }
     printf("# pure pursuit, 1 m offset, Ld = 5 m: |e| after 40 m = %.4f m\n", fabs(v.y_m));
-    assert_true(fabs(v.y_m) < 0.02);
+    assert_near_lt(v.y_m, 0.0, 0.02);
     ctl_path_destroy(p);
 }
 
@@ -454,21 +456,21 @@ static void adaptive_lookahead_follows_its_bounded_law(void **state)
         struct ctl_path_tracker tr;
         ctl_path_tracker_reset(&tr);
         struct ctl_pose v = {0.0, offs[i], 0.0};
-        assert_int_equal(ctl_path_reference(p, &tr, &v, 1.0, 0.1, 10, &la, &ref), DBW_OK);
-        assert_true(fabs(ref.lookahead_m - want[i]) < 1e-12);
+        assert_status(ctl_path_reference(p, &tr, &v, 1.0, 0.1, 10, &la, &ref), DBW_OK);
+        assert_near_lt(ref.lookahead_m, want[i], 1e-12);
         if (offs[i] < want[i])
-            assert_true(fabs(hypot(ref.look_local.x_m, ref.look_local.y_m) - want[i]) < 1e-6);
+            assert_near_lt(hypot(ref.look_local.x_m, ref.look_local.y_m), want[i], 1e-6);
     }
     struct ctl_path_tracker tr;
     ctl_path_tracker_reset(&tr);
     struct ctl_pose v = {0, 0, 0};
     la.ld_min_m = 0.0;
-    assert_int_equal(ctl_path_reference(p, &tr, &v, 1.0, 0.1, 10, &la, &ref), DBW_E_RANGE);
+    assert_status(ctl_path_reference(p, &tr, &v, 1.0, 0.1, 10, &la, &ref), DBW_E_RANGE);
     la.ld_min_m = 2.5;
     assert_int_equal(ctl_path_reference(p, &tr, &v, 1.0, 0.1, CTL_HORIZON_MAX + 1, &la, &ref),
                      DBW_E_RANGE);
     v.theta_rad = NAN;
-    assert_int_equal(ctl_path_reference(p, &tr, &v, 1.0, 0.1, 10, &la, &ref), DBW_E_INVALID_ARG);
+    assert_status(ctl_path_reference(p, &tr, &v, 1.0, 0.1, 10, &la, &ref), DBW_E_INVALID_ARG);
     ctl_path_destroy(p);
 }
 
@@ -481,12 +483,12 @@ static void reference_beyond_the_path_end_extends_straight(void **state)
     struct ctl_lookahead la = {3.0, 0.0, 3.0, 3.0};
     struct ctl_pose v = {9.0, 0.0, 0.0};
     static struct ctl_local_ref ref;
-    assert_int_equal(ctl_path_reference(p, &tr, &v, 1.0, 0.1, 50, &la, &ref), DBW_OK);
+    assert_status(ctl_path_reference(p, &tr, &v, 1.0, 0.1, 50, &la, &ref), DBW_OK);
     assert_int_equal(ref.past_end, 1);
-    assert_true(fabs(ref.look_local.x_m - 3.0) < 1e-6);
+    assert_near_lt(ref.look_local.x_m, 3.0, 1e-6);
     for (int j = 0; j < 50; j++) {
         assert_true(fabs(ref.yL_m[j]) < 1e-9 && fabs(ref.theta_rad[j]) < 1e-9);
-        assert_true(fabs(ref.xL_m[j] - 0.1 * (j + 1)) < 1e-9);
+        assert_near_lt(ref.xL_m[j], 0.1 * (j + 1), 1e-9);
     }
     ctl_path_destroy(p);
 }
@@ -507,16 +509,16 @@ static void reference_on_a_curve_is_continuous_in_heading(void **state)
         wp[n] = (struct ctl_waypoint){-1.0 * i, 8.0, 0};
     struct ctl_path *p = NULL;
     struct dbw_error e;
-    assert_int_equal(ctl_path_create(wp, (size_t)n, 0, NULL, &p, &e), DBW_OK);
+    assert_status_err(ctl_path_create(wp, (size_t)n, 0, NULL, &p, &e), DBW_OK, &e);
     struct ctl_path_tracker tr;
     ctl_path_tracker_reset(&tr);
     struct ctl_lookahead la = {2.0, 1.0, 2.0, 6.0};
     struct ctl_pose v = {-2.0, 0.1, 0.0};
     static struct ctl_local_ref ref;
-    assert_int_equal(ctl_path_reference(p, &tr, &v, 1.0, 0.4, 50, &la, &ref), DBW_OK);
+    assert_status(ctl_path_reference(p, &tr, &v, 1.0, 0.4, 50, &la, &ref), DBW_OK);
     for (int j = 1; j < 50; j++)
-        assert_true(fabs(ref.theta_rad[j] - ref.theta_rad[j - 1]) < 0.4);
-    assert_true(fabs(ref.theta_rad[49] - M_PI) < 0.05); /* 20 m along: on the return leg */
+        assert_near_lt(ref.theta_rad[j], ref.theta_rad[j - 1], 0.4);
+    assert_near_lt(ref.theta_rad[49], M_PI, 0.05); /* 20 m along: on the return leg */
     ctl_path_destroy(p);
 }
 

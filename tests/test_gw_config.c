@@ -11,6 +11,8 @@
 
 #include <cmocka.h>
 
+#include "dbw_test_assert.h"
+
 #include "gateway/dbw_gw.h"
 #include "gateway/dbw_gw_config.h"
 
@@ -58,7 +60,7 @@ static void minimal_config_loads_with_defaults(void **state)
     (void)state;
     struct dbw_gw_config c;
     struct dbw_error e;
-    assert_int_equal(dbw_gw_config_load(write_cfg("ok.ini", ""), &c, &e), DBW_OK);
+    assert_status_err(dbw_gw_config_load(write_cfg("ok.ini", ""), &c, &e), DBW_OK, &e);
     assert_string_equal(c.can_interface, "vcan0");
     assert_false(c.autostart);
     assert_int_equal(c.traction, DBW_GW_TRACTION_THROTTLE_BRAKE);
@@ -71,7 +73,7 @@ static void minimal_config_loads_with_defaults(void **state)
     assert_true(c.dds_lease_s == 1.0);
     /* and the daemon builds from it (vehicle, stages, law, estimator) */
     struct dbw_gw *g = NULL;
-    assert_int_equal(dbw_gw_create(&g, &c, &e), DBW_OK);
+    assert_status_err(dbw_gw_create(&g, &c, &e), DBW_OK, &e);
     char buf[65536];
     FILE *f = fmemopen(buf, sizeof buf, "w");
     dbw_gw_describe(g, f);
@@ -154,7 +156,7 @@ static void each_controller_builds_the_daemon(void **state)
                  names[i]);
         struct dbw_gw_config c;
         struct dbw_error e;
-        assert_int_equal(dbw_gw_config_load(write_cfg("ctl.ini", extra), &c, &e), DBW_OK);
+        assert_status_err(dbw_gw_config_load(write_cfg("ctl.ini", extra), &c, &e), DBW_OK, &e);
         assert_int_equal(c.ctl.controller, ids[i]);
         assert_true(c.ctl.pp_k_v_s == 0.2);
         assert_true(c.ctl.st_k == 0.7);
@@ -185,10 +187,10 @@ static void missing_required_key_and_file(void **state)
     FILE *f = fopen(p, "w");
     fputs("[estimation]\ndatum_lat_deg = 1\ndatum_lon_deg = 2\n", f);
     fclose(f);
-    assert_int_equal(dbw_gw_config_load(p, &c, &e), DBW_E_PARSE);
+    assert_status_err(dbw_gw_config_load(p, &c, &e), DBW_E_PARSE, &e);
     assert_non_null(strstr(e.msg, "[vehicle] file"));
     assert_non_null(strstr(e.msg, "missing"));
-    assert_int_equal(dbw_gw_config_load("/nonexistent/x.ini", &c, &e), DBW_E_IO);
+    assert_status_err(dbw_gw_config_load("/nonexistent/x.ini", &c, &e), DBW_E_IO, &e);
 }
 
 static void set_overrides_and_rejects(void **state)
@@ -196,12 +198,12 @@ static void set_overrides_and_rejects(void **state)
     (void)state;
     struct dbw_gw_config c;
     struct dbw_error e;
-    assert_int_equal(dbw_gw_config_load(write_cfg("set.ini", ""), &c, &e), DBW_OK);
-    assert_int_equal(dbw_gw_config_set(&c, "control.traction=speed", &e), DBW_OK);
+    assert_status_err(dbw_gw_config_load(write_cfg("set.ini", ""), &c, &e), DBW_OK, &e);
+    assert_status_err(dbw_gw_config_set(&c, "control.traction=speed", &e), DBW_OK, &e);
     assert_int_equal(c.traction, DBW_GW_TRACTION_SPEED);
-    assert_int_equal(dbw_gw_config_set(&c, "run.speed_m_s=99", &e), DBW_E_RANGE);
+    assert_status_err(dbw_gw_config_set(&c, "run.speed_m_s=99", &e), DBW_E_RANGE, &e);
     assert_non_null(strstr(e.msg, "--set run.speed_m_s"));
-    assert_int_equal(dbw_gw_config_set(&c, "run.nope=1", &e), DBW_E_PARSE);
+    assert_status_err(dbw_gw_config_set(&c, "run.nope=1", &e), DBW_E_PARSE, &e);
 }
 
 static void create_refuses_bad_vehicle_path_and_period(void **state)
@@ -215,9 +217,9 @@ static void create_refuses_bad_vehicle_path_and_period(void **state)
     assert_int_not_equal(dbw_gw_create(&g, &c, &e), DBW_OK);
     assert_non_null(strstr(e.msg, "[path] file"));
     assert_non_null(strstr(e.msg, "nothere.csv"));
-    assert_int_equal(dbw_gw_config_load(write_cfg("c.ini", "[control]\n"), &c, &e), DBW_OK);
+    assert_status_err(dbw_gw_config_load(write_cfg("c.ini", "[control]\n"), &c, &e), DBW_OK, &e);
     c.est.period_s = 0.01;
-    assert_int_equal(dbw_gw_create(&g, &c, &e), DBW_E_RANGE);
+    assert_status_err(dbw_gw_create(&g, &c, &e), DBW_E_RANGE, &e);
     assert_non_null(strstr(e.msg, "tau4 period"));
     /* a bad CSV line is named with its line */
     char p[256];
@@ -225,7 +227,7 @@ static void create_refuses_bad_vehicle_path_and_period(void **state)
     FILE *f = fopen(p, "w");
     fputs("x,y\n0,0\n1,zz\n", f);
     fclose(f);
-    assert_int_equal(dbw_gw_config_load(write_cfg("c.ini", "[path]\nfile = bad.csv\n"), &c, &e), DBW_OK);
+    assert_status_err(dbw_gw_config_load(write_cfg("c.ini", "[path]\nfile = bad.csv\n"), &c, &e), DBW_OK, &e);
     assert_int_not_equal(dbw_gw_create(&g, &c, &e), DBW_OK);
     assert_non_null(strstr(e.msg, "bad.csv:3"));
 }
@@ -235,27 +237,83 @@ static void shipped_configs_load(void **state)
     (void)state;
     struct dbw_gw_config c;
     struct dbw_error e;
-    assert_int_equal(dbw_gw_config_load("hil/gateway-vcan.ini", &c, &e), DBW_OK);
+    assert_status_err(dbw_gw_config_load("hil/gateway-vcan.ini", &c, &e), DBW_OK, &e);
     assert_true(c.autostart);
     assert_string_equal(c.can_interface, "vcan0");
     struct dbw_gw *g = NULL;
-    assert_int_equal(dbw_gw_create(&g, &c, &e), DBW_OK);
+    assert_status_err(dbw_gw_create(&g, &c, &e), DBW_OK, &e);
     dbw_gw_destroy(g);
-    assert_int_equal(dbw_gw_config_load("src/gateway/dbw-gatewayd.ini", &c, &e), DBW_OK);
+    assert_status_err(dbw_gw_config_load("src/gateway/dbw-gatewayd.ini", &c, &e), DBW_OK, &e);
     assert_false(c.autostart);
     assert_int_equal(c.ctl.controller, CTL_LOOP_MPC); /* the tracking suite's winner drives */
     assert_true(c.dds_enabled); /* the shipped vehicle config: console over DDS, secure */
     assert_true(c.dds_security);
-    assert_string_equal(c.dds_private_key, "dds/vehicle/key.pem"); /* resolved against c.dir at start */
+    /* systemd credentials (the unit's LoadCredential=vehicle-key.pem:...) */
+    assert_string_equal(c.dds_private_key, "cred:vehicle-key.pem");
     /* the installed vehicle file path is substituted by make install; here the tree's */
     snprintf(c.vehicle_file, sizeof c.vehicle_file, "%s/src/control/params/minibaja.ini", cwd);
-    /* no credentials next to the file here: refused, naming the key and the file */
+    /* outside systemd: refused, naming the key, the credential and the variable */
+    unsetenv("CREDENTIALS_DIRECTORY");
     assert_int_not_equal(dbw_gw_create(&g, &c, &e), DBW_OK);
-    assert_non_null(strstr(e.msg, "[dds] identity_ca = "));
-    assert_non_null(strstr(e.msg, "src/gateway/dds/ca.pem: No such file or directory"));
-    c.dds_enabled = false;
-    assert_int_equal(dbw_gw_create(&g, &c, &e), DBW_OK);
+    assert_non_null(strstr(e.msg, "[dds] identity_ca = cred:ca.pem: $CREDENTIALS_DIRECTORY is not set"));
+    assert_null(strstr(e.msg, "security = false"));
+    /* an empty credentials directory: the missing file is named */
+    setenv("CREDENTIALS_DIRECTORY", dir, 1);
+    assert_int_not_equal(dbw_gw_create(&g, &c, &e), DBW_OK);
+    char want[256];
+    snprintf(want, sizeof want, "[dds] identity_ca = cred:ca.pem -> %s/ca.pem: No such file or directory", dir);
+    assert_non_null(strstr(e.msg, want));
+    unsetenv("CREDENTIALS_DIRECTORY");
+    /* security off: the credential names are not needed */
+    c.dds_security = false;
+    assert_status_err(dbw_gw_create(&g, &c, &e), DBW_OK, &e);
     dbw_gw_destroy(g);
+    c.dds_security = true;
+    c.dds_enabled = false;
+    assert_status_err(dbw_gw_create(&g, &c, &e), DBW_OK, &e);
+    dbw_gw_destroy(g);
+}
+
+static void credential_names_resolve_in_the_credentials_directory(void **state)
+{
+    (void)state;
+    struct dbw_gw_config c;
+    struct dbw_error e;
+    char out[64];
+    memset(&c, 0, sizeof c);
+    snprintf(c.dir, sizeof c.dir, "/etc/dbw");
+    /* cred:NAME -> $CREDENTIALS_DIRECTORY/NAME */
+    assert_int_equal(dbw_gw_config_resolve_cred(&c, "identity_ca", "cred:ca.pem", "/run/credentials/x.service", out,
+                                                sizeof out, &e),
+                     DBW_OK);
+    assert_string_equal(out, "/run/credentials/x.service/ca.pem");
+    /* other values: relative to the config's directory, absolute as they are */
+    assert_int_equal(dbw_gw_config_resolve_cred(&c, "identity_ca", "dds/ca.pem", "/run/c", out, sizeof out, &e),
+                     DBW_OK);
+    assert_string_equal(out, "/etc/dbw/dds/ca.pem");
+    assert_status_err(dbw_gw_config_resolve_cred(&c, "identity_ca", "/k/ca.pem", NULL, out, sizeof out, &e), DBW_OK, &e);
+    assert_string_equal(out, "/k/ca.pem");
+    /* refused, naming the key and the value */
+    assert_int_equal(dbw_gw_config_resolve_cred(&c, "governance", "cred:g.p7s", NULL, out, sizeof out, &e),
+                     DBW_E_RANGE);
+    assert_non_null(strstr(e.msg, "[dds] governance = cred:g.p7s: $CREDENTIALS_DIRECTORY is not set"));
+    assert_string_equal(out, "");
+    assert_int_equal(dbw_gw_config_resolve_cred(&c, "governance", "cred:g.p7s", "", out, sizeof out, &e),
+                     DBW_E_RANGE);
+    assert_int_equal(dbw_gw_config_resolve_cred(&c, "governance", "cred:g.p7s", "run/c", out, sizeof out, &e),
+                     DBW_E_RANGE);
+    assert_non_null(strstr(e.msg, "not an absolute path"));
+    assert_int_equal(dbw_gw_config_resolve_cred(&c, "permissions", "cred:", "/run/c", out, sizeof out, &e),
+                     DBW_E_RANGE);
+    assert_non_null(strstr(e.msg, "[dds] permissions = cred:: a credential name is one file name"));
+    assert_int_equal(dbw_gw_config_resolve_cred(&c, "permissions", "cred:a/b.p7s", "/run/c", out, sizeof out, &e),
+                     DBW_E_RANGE);
+    /* too long for the buffer: refused, not cut */
+    assert_int_equal(dbw_gw_config_resolve_cred(&c, "private_key", "cred:key.pem", "/run/credentials/a-long-unit-name",
+                                                out, 40, &e),
+                     DBW_E_RANGE);
+    assert_non_null(strstr(e.msg, "longer than 39 bytes"));
+    assert_string_equal(out, "");
 }
 
 int main(void)
@@ -269,6 +327,7 @@ int main(void)
         cmocka_unit_test(set_overrides_and_rejects),
         cmocka_unit_test(create_refuses_bad_vehicle_path_and_period),
         cmocka_unit_test(shipped_configs_load),
+        cmocka_unit_test(credential_names_resolve_in_the_credentials_directory),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

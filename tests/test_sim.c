@@ -10,6 +10,8 @@
 
 #include <cmocka.h>
 
+#include "dbw_test_assert.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -110,7 +112,7 @@ static void set_errors_leave_the_scenario_unchanged(void **state)
     (void)state;
     struct dbw_sim_scenario sc, before;
     struct dbw_error e;
-    assert_int_equal(dbw_sim_scenario_load(EXP2, &sc, &e), DBW_OK);
+    assert_status_err(dbw_sim_scenario_load(EXP2, &sc, &e), DBW_OK, &e);
     before = sc;
     assert_int_not_equal(dbw_sim_scenario_set(&sc, "control.nope=1", &e), DBW_OK);
     assert_non_null(strstr(e.msg, "control.nope"));
@@ -121,12 +123,12 @@ static void set_errors_leave_the_scenario_unchanged(void **state)
     assert_int_not_equal(dbw_sim_scenario_set(&sc, "control.controller=nmpc", &e), DBW_OK);
     assert_non_null(strstr(e.msg, "controller"));
     assert_int_not_equal(dbw_sim_scenario_set(&sc, "control.delay_comp=maybe", &e), DBW_OK);
-    assert_int_equal(dbw_sim_scenario_set(&sc, "control.controller=essp", &e), DBW_OK);
+    assert_status_err(dbw_sim_scenario_set(&sc, "control.controller=essp", &e), DBW_OK, &e);
     assert_int_not_equal(dbw_sim_scenario_set(&sc, "control.delay_comp=yes", &e), DBW_OK);
     assert_non_null(strstr(e.msg, "delay_comp"));
-    assert_int_equal(dbw_sim_scenario_set(&sc, "control.controller=lgpc", &e), DBW_OK);
+    assert_status_err(dbw_sim_scenario_set(&sc, "control.controller=lgpc", &e), DBW_OK, &e);
     assert_memory_equal(&sc, &before, sizeof sc);
-    assert_int_equal(dbw_sim_scenario_set(&sc, "lgpc.r=40", &e), DBW_OK);
+    assert_status_err(dbw_sim_scenario_set(&sc, "lgpc.r=40", &e), DBW_OK, &e);
     assert_true(sc.ctl.r == 40.0);
 }
 
@@ -189,22 +191,22 @@ static void path_csv_parser(void **state)
     assert_int_equal(n, 3);
     assert_int_equal(hs, 1);
     assert_true(wp[1].x_m == 1.0 && wp[1].speed_m_s == 1.5);
-    assert_int_equal(dbw_cfg_path_parse("0,0\n1,0\n", "p.csv", wp, 16, &n, &hs, &e), DBW_OK);
+    assert_status_err(dbw_cfg_path_parse("0,0\n1,0\n", "p.csv", wp, 16, &n, &hs, &e), DBW_OK, &e);
     assert_int_equal(hs, 0);
     static const struct {
         const char *text, *want;
     } bad[] = {
-        {"0,0\n1,nan\n", "p.csv:2: y is not finite"},
-        {"0,0\ninf,1\n", "p.csv:2: x is not finite"},
+        {"0,0\n1,nan\n", "p.csv:2: y 'nan' is not a finite number"},
+        {"0,0\ninf,1\n", "p.csv:2: x 'inf' is not a finite number"},
         {"0,0\n", "p.csv: 1 point(s)"},
         {"x,y\n", "p.csv: 0 point(s)"},
-        {"0,0\n1,1\n1,1\n", "p.csv:3: point (1, 1) repeats"},
+        {"0,0\n1,1\n1,1\n", "p.csv:3: (1, 1) repeats the previous point"},
         {"0,0,1\n1,1\n", "p.csv:2: 2 fields where"},
         {"0,0\n1,1,1,1\n", "p.csv:2: too many fields"},
-        {"0,0,1\n1,1,-2\n", "p.csv:2: speed -2 is negative"},
-        {"0,0\n1,x\n", "p.csv:2: y is not a number"},
+        {"0,0,1\n1,1,-2\n", "p.csv:2: speed -2 m/s is negative"},
+        {"0,0\n1,x\n", "p.csv:2: y 'x' is not a number"},
         {"0,0\n5\n", "p.csv:2: too few fields"},
-        {"x,y\n0,0\nx,y\n", "p.csv:3: x is not a number"},
+        {"x,y\n0,0\nx,y\n", "p.csv:3: x 'x' is not a number"},
     };
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
         assert_int_not_equal(dbw_cfg_path_parse(bad[i].text, "p.csv", wp, 16, &n, &hs, &e), DBW_OK);
@@ -214,7 +216,7 @@ static void path_csv_parser(void **state)
     }
     assert_int_not_equal(dbw_cfg_path_parse("0,0\n1,0\n2,0\n", "p.csv", wp, 2, &n, &hs, &e), DBW_OK);
     assert_non_null(strstr(e.msg, "p.csv:3: more than 2 points"));
-    assert_int_equal(dbw_cfg_path_load("/nonexistent/p.csv", wp, 16, &n, &hs, &e), DBW_E_IO);
+    assert_status_err(dbw_cfg_path_load("/nonexistent/p.csv", wp, 16, &n, &hs, &e), DBW_E_IO, &e);
     assert_non_null(strstr(e.msg, "/nonexistent/p.csv"));
 }
 
@@ -234,7 +236,7 @@ static void csv_path_scenario_runs(void **state)
              getcwd((char[512]){0}, 512));
     struct dbw_sim_scenario sc;
     struct dbw_error e;
-    assert_int_equal(dbw_sim_scenario_load(write_tmp("csv.ini", text), &sc, &e), DBW_OK);
+    assert_status_err(dbw_sim_scenario_load(write_tmp("csv.ini", text), &sc, &e), DBW_OK, &e);
     struct dbw_sim_metrics m;
     int sf;
     dbw_status_t st = dbw_sim_run(&sc, NULL, &m, &sf, &e);
@@ -255,7 +257,7 @@ static void dump_path_writes_the_generated_waypoints(void **state)
     int hs = -1;
     struct dbw_error e;
     struct dbw_sim_scenario sc;
-    assert_int_equal(dbw_sim_scenario_load(EXP2, &sc, &e), DBW_OK);
+    assert_status_err(dbw_sim_scenario_load(EXP2, &sc, &e), DBW_OK, &e);
     assert_int_equal(dbw_sim_path_s(sc.path_x0_m, sc.path_y0_m, sc.path_heading_rad, sc.s_amplitude_m,
                                     sc.s_length_m, sc.s_lead_in_m, sc.s_lead_out_m, sc.spacing_m, gen,
                                     4000, &ng, &e),
@@ -264,7 +266,7 @@ static void dump_path_writes_the_generated_waypoints(void **state)
     char buf[1024];
     char *a[] = {"dbw-sim", "--dump-path", (char *)out, EXP2, NULL};
     assert_int_equal(run_cli(4, a, buf, sizeof buf), 0);
-    assert_int_equal(dbw_cfg_path_load(out, back, 4000, &nb, &hs, &e), DBW_OK);
+    assert_status_err(dbw_cfg_path_load(out, back, 4000, &nb, &hs, &e), DBW_OK, &e);
     assert_int_equal(nb, ng);
     assert_int_equal(hs, 0);
     for (size_t i = 0; i < ng; i++)
@@ -280,13 +282,13 @@ static void rounded_rect_generator(void **state)
     size_t n;
     struct dbw_error e;
     double w = 24, h = 14, rc = 4;
-    assert_int_equal(dbw_sim_path_rounded_rect(1, 1, 0, w, h, rc, 0.25, wp, 4000, &n, &e), DBW_OK);
+    assert_status_err(dbw_sim_path_rounded_rect(1, 1, 0, w, h, rc, 0.25, wp, 4000, &n, &e), DBW_OK, &e);
     assert_true(n > 100);
     assert_true(fabs(wp[n - 1].x_m - 1) < 1e-9 && fabs(wp[n - 1].y_m - 1) < 1e-9); /* closed */
     double len = 0, want = 2 * (w - 2 * rc) + 2 * (h - 2 * rc) + 2 * M_PI * rc;
     for (size_t i = 1; i < n; i++)
         len += hypot(wp[i].x_m - wp[i - 1].x_m, wp[i].y_m - wp[i - 1].y_m);
-    assert_true(fabs(len - want) < 0.01 * want);
+    assert_near_lt(len, want, 0.01 * want);
     for (size_t i = 0; i < n; i++) /* inside the bounding box */
         assert_true(wp[i].x_m > 1 - rc - 1e-9 && wp[i].x_m < 1 + w - rc + 1e-9 &&
                     wp[i].y_m > 1 - 1e-9 && wp[i].y_m < 1 + h + 1e-9);
@@ -295,8 +297,38 @@ static void rounded_rect_generator(void **state)
     assert_int_not_equal(dbw_sim_path_rounded_rect(0, 0, 0, 400, 400, 3, 0.25, wp, 100, &n, &e),
                          DBW_OK);
     /* S-path: shifts by the amplitude, zero slope at the ends */
-    assert_int_equal(dbw_sim_path_s(1, 1, 0, 8, 24, 4, 10, 0.25, wp, 4000, &n, &e), DBW_OK);
+    assert_status_err(dbw_sim_path_s(1, 1, 0, 8, 24, 4, 10, 0.25, wp, 4000, &n, &e), DBW_OK, &e);
     assert_true(fabs(wp[n - 1].y_m - 9) < 1e-9 && fabs(wp[n - 1].x_m - 39) < 1e-9);
+}
+
+/* Found by tests/fuzz/fuzz_sim_scenario (the scenario's largest S-path took
+ * 0.2 s natively to be refused, generating 4.6 million points past the cap)
+ * and by reading it: a count beyond int was cast to int (undefined; on x86 the
+ * S was skipped and a 1-point "path" returned DBW_OK). */
+static void generators_refuse_too_many_points_before_generating(void **state)
+{
+    (void)state;
+    static struct ctl_waypoint wp[100];
+    size_t n = 7;
+    struct dbw_error e;
+    /* the scenario schema's extremes: 1 + 1e6 + 2.6e6 + 1e6 points */
+    assert_status_err(dbw_sim_path_s(0, 0, 0, -1e4, 1e4, 1e4, 1e4, 0.01, wp, 100, &n, &e), DBW_E_RANGE, &e);
+    assert_int_equal(n, 0);
+    assert_non_null(strstr(e.msg, "s_path: 4600001 waypoints at spacing 0.01 m, more than 100"));
+    /* 1e13 points: more than an int counts */
+    assert_status_err(dbw_sim_path_s(0, 0, 0, 1, 1e4, 0, 0, 1e-9, wp, 100, &n, &e), DBW_E_RANGE, &e);
+    assert_non_null(strstr(e.msg, "more than 100"));
+    /* the start, 2 straights of 1e4 m at 0.01 m (1e6 each), 2 of 0, 4 quarter arcs of r = 1 m (158 each) */
+    assert_int_equal(dbw_sim_path_rounded_rect(0, 0, 0, 1e4 + 2, 2, 1, 0.01, wp, 100, &n, &e),
+                     DBW_E_RANGE);
+    assert_non_null(strstr(e.msg, "rounded_rect: 2000633 waypoints at spacing 0.01 m, more than 100"));
+    assert_int_equal(dbw_sim_path_rounded_rect(0, 0, 0, INFINITY, INFINITY, 1, 0.25, wp, 100, &n, &e),
+                     DBW_E_RANGE);
+    assert_int_equal(n, 0);
+    /* exactly cap points still fit: 1 + 4 arcs of 4 (w = h = 2 rc, no straights) */
+    assert_status_err(dbw_sim_path_rounded_rect(0, 0, 0, 2, 2, 1, 1, wp, 17, &n, &e), DBW_OK, &e);
+    assert_int_equal(n, 17);
+    assert_status_err(dbw_sim_path_rounded_rect(0, 0, 0, 2, 2, 1, 1, wp, 16, &n, &e), DBW_E_RANGE, &e);
 }
 
 static void same_scenario_same_metrics(void **state)
@@ -304,11 +336,11 @@ static void same_scenario_same_metrics(void **state)
     (void)state;
     struct dbw_sim_scenario sc;
     struct dbw_error e;
-    assert_int_equal(dbw_sim_scenario_load(EXP2, &sc, &e), DBW_OK);
+    assert_status_err(dbw_sim_scenario_load(EXP2, &sc, &e), DBW_OK, &e);
     struct dbw_sim_metrics a, b;
     int sf;
-    assert_int_equal(dbw_sim_run(&sc, NULL, &a, &sf, &e), DBW_OK);
-    assert_int_equal(dbw_sim_run(&sc, NULL, &b, &sf, &e), DBW_OK);
+    assert_status_err(dbw_sim_run(&sc, NULL, &a, &sf, &e), DBW_OK, &e);
+    assert_status_err(dbw_sim_run(&sc, NULL, &b, &sf, &e), DBW_OK, &e);
     a.step_us_p50 = b.step_us_p50 = a.step_us_p99 = b.step_us_p99 = 0; /* wall time */
     char ja[2048], jb[2048];
     dbw_sim_metrics_json(&a, ja, sizeof ja);
@@ -329,13 +361,13 @@ static void geometric_baselines_run_in_dbw_sim(void **state)
     for (int i = 0; i < 2; i++) {
         struct dbw_sim_scenario sc;
         struct dbw_error e;
-        assert_int_equal(dbw_sim_scenario_load(EXP2, &sc, &e), DBW_OK);
+        assert_status_err(dbw_sim_scenario_load(EXP2, &sc, &e), DBW_OK, &e);
         char set[64];
         snprintf(set, sizeof set, "control.controller=%s", names[i]);
-        assert_int_equal(dbw_sim_scenario_set(&sc, set, &e), DBW_OK);
+        assert_status_err(dbw_sim_scenario_set(&sc, set, &e), DBW_OK, &e);
         struct dbw_sim_metrics m;
         int sf;
-        assert_int_equal(dbw_sim_run(&sc, NULL, &m, &sf, &e), DBW_OK);
+        assert_status_err(dbw_sim_run(&sc, NULL, &m, &sf, &e), DBW_OK, &e);
         char j[2048];
         dbw_sim_metrics_json(&m, j, sizeof j);
         print_message("# %s\n", j);
@@ -347,7 +379,7 @@ static void geometric_baselines_run_in_dbw_sim(void **state)
         assert_int_equal(m.redesigns, 0);
         /* exp2's S within a few tenths of a metre (LGPC: 0.136 m) */
         assert_true(m.lateral_rms_m < 0.3);
-        assert_int_equal(dbw_sim_scenario_set(&sc, "control.delay_comp=true", &e), DBW_E_RANGE);
+        assert_status_err(dbw_sim_scenario_set(&sc, "control.delay_comp=true", &e), DBW_E_RANGE, &e);
         assert_non_null(strstr(e.msg, names[i]));
     }
 }
@@ -357,15 +389,15 @@ static void obstacle_stops_the_vehicle_before_it(void **state)
     (void)state;
     struct dbw_sim_scenario sc;
     struct dbw_error e;
-    assert_int_equal(dbw_sim_scenario_load(EXP2, &sc, &e), DBW_OK);
-    assert_int_equal(dbw_sim_scenario_set(&sc, "obstacle.enabled=true", &e), DBW_OK);
-    assert_int_equal(dbw_sim_scenario_set(&sc, "obstacle.s_m=20", &e), DBW_OK);
-    assert_int_equal(dbw_sim_scenario_set(&sc, "scenario.duration_max_s=40", &e), DBW_OK);
+    assert_status_err(dbw_sim_scenario_load(EXP2, &sc, &e), DBW_OK, &e);
+    assert_status_err(dbw_sim_scenario_set(&sc, "obstacle.enabled=true", &e), DBW_OK, &e);
+    assert_status_err(dbw_sim_scenario_set(&sc, "obstacle.s_m=20", &e), DBW_OK, &e);
+    assert_status_err(dbw_sim_scenario_set(&sc, "scenario.duration_max_s=40", &e), DBW_OK, &e);
     FILE *csv = tmpfile();
     assert_non_null(csv);
     struct dbw_sim_metrics m;
     int sf;
-    assert_int_equal(dbw_sim_run(&sc, csv, &m, &sf, &e), DBW_OK);
+    assert_status_err(dbw_sim_run(&sc, csv, &m, &sf, &e), DBW_OK, &e);
     assert_int_equal(m.path_completed, 0);
     /* the last CSV row: standing still, before the obstacle */
     rewind(csv);
@@ -446,14 +478,14 @@ static void moving_wheel_gives_nonzero_steer_rate(void **state)
     for (int d = 0; d < 2; d++) {
         struct dbw_sim_scenario sc;
         struct dbw_error e;
-        assert_int_equal(dbw_sim_scenario_load(EXP2, &sc, &e), DBW_OK);
+        assert_status_err(dbw_sim_scenario_load(EXP2, &sc, &e), DBW_OK, &e);
         for (int k = 0; k < 3 && drives[d][k]; k++)
-            assert_int_equal(dbw_sim_scenario_set(&sc, drives[d][k], &e), DBW_OK);
+            assert_status_err(dbw_sim_scenario_set(&sc, drives[d][k], &e), DBW_OK, &e);
         FILE *csv = tmpfile();
         assert_non_null(csv);
         struct dbw_sim_metrics m;
         int sf;
-        assert_int_equal(dbw_sim_run(&sc, csv, &m, &sf, &e), DBW_OK);
+        assert_status_err(dbw_sim_run(&sc, csv, &m, &sf, &e), DBW_OK, &e);
         read_rows(csv, &r);
         fclose(csv);
         assert_true(r.n > 100);
@@ -482,15 +514,15 @@ static void old_deadband_name_still_counts(void **state)
     struct dbw_error e;
     struct dbw_sim_metrics a, b;
     int sf;
-    assert_int_equal(dbw_sim_scenario_load(EXP2, &sc, &e), DBW_OK);
-    assert_int_equal(dbw_sim_run(&sc, NULL, &a, &sf, &e), DBW_OK);
+    assert_status_err(dbw_sim_scenario_load(EXP2, &sc, &e), DBW_OK, &e);
+    assert_status_err(dbw_sim_run(&sc, NULL, &a, &sf, &e), DBW_OK, &e);
     assert_true(a.steer_sign_changes >= 1);
-    assert_int_equal(dbw_sim_scenario_set(&sc, "metrics.rate_deadband_rad_s=5", &e), DBW_OK);
-    assert_int_equal(dbw_sim_run(&sc, NULL, &b, &sf, &e), DBW_OK);
+    assert_status_err(dbw_sim_scenario_set(&sc, "metrics.rate_deadband_rad_s=5", &e), DBW_OK, &e);
+    assert_status_err(dbw_sim_run(&sc, NULL, &b, &sf, &e), DBW_OK, &e);
     assert_int_equal(b.steer_sign_changes, 0); /* no tick's rate reaches 5 rad/s */
     assert_int_equal(dbw_sim_scenario_set(&sc, "metrics.sign_change_deadband_rad_s=0.03", &e),
                      DBW_OK);
-    assert_int_equal(dbw_sim_run(&sc, NULL, &b, &sf, &e), DBW_E_RANGE);
+    assert_status_err(dbw_sim_run(&sc, NULL, &b, &sf, &e), DBW_E_RANGE, &e);
     assert_int_equal(sf, 1);
     assert_non_null(strstr(e.msg, "rate_deadband_rad_s"));
     assert_non_null(strstr(e.msg, "sign_change_deadband_rad_s"));
@@ -511,7 +543,7 @@ static void past_the_end_is_not_counted(void **state)
     struct dbw_sim_metrics m;
     int sf;
     struct dbw_error e;
-    assert_int_equal(dbw_sim_run(&sc, csv, &m, &sf, &e), DBW_OK);
+    assert_status_err(dbw_sim_run(&sc, csv, &m, &sf, &e), DBW_OK, &e);
     read_rows(csv, &r);
     fclose(csv);
     assert_int_equal(r.n, 1);
@@ -539,7 +571,7 @@ static void converge_time_matches_the_csv(void **state)
     struct dbw_sim_metrics m;
     int sf;
     struct dbw_error e;
-    assert_int_equal(dbw_sim_run(&sc, csv, &m, &sf, &e), DBW_OK);
+    assert_status_err(dbw_sim_run(&sc, csv, &m, &sf, &e), DBW_OK, &e);
     read_rows(csv, &r);
     fclose(csv);
     assert_int_equal(m.path_completed, 1);
@@ -554,11 +586,11 @@ static void converge_time_matches_the_csv(void **state)
             last_out = i;
     }
     assert_int_equal(counted, m.lateral_samples);
-    assert_true(fabs(lmax - m.lateral_max_m) < 2e-6);
+    assert_near_lt(lmax, m.lateral_max_m, 2e-6);
     assert_true(last_out >= 0 && last_out + 1 < r.n);
     print_message("# converge_time_s %.3f, CSV %.3f\n", m.converge_time_s, r.t[last_out + 1]);
     assert_true(isfinite(m.converge_time_s));
-    assert_true(fabs(m.converge_time_s - r.t[last_out + 1]) < 1e-6);
+    assert_near_lt(m.converge_time_s, r.t[last_out + 1], 1e-6);
     assert_true(m.converge_time_s > 0.0 && m.converge_time_s < m.sim_time_s);
 }
 
@@ -583,7 +615,7 @@ static void dyn_stage_subsamples(void **state)
     assert_int_not_equal(ctl_dyn_stage_create(&lc, &vp, &d, &e), DBW_OK);
     assert_non_null(strstr(e.msg, "dyn_sample_s"));
     lc.dyn_sample_s = 0.05;
-    assert_int_equal(ctl_dyn_stage_create(&lc, &vp, &d, &e), DBW_OK);
+    assert_status_err(ctl_dyn_stage_create(&lc, &vp, &d, &e), DBW_OK, &e);
     struct ctl_kin_horizon h;
     memset(&h, 0, sizeof h);
     h.valid = 1;
@@ -597,7 +629,7 @@ static void dyn_stage_subsamples(void **state)
     for (int i = 0; i < 20; i++) {
         struct ctl_dyn_stage_input di = {0.01 * i, 8.0, 0.0, 0.1, &h, 0.02};
         struct ctl_dyn_stage_output o;
-        assert_int_equal(ctl_dyn_stage_step(d, &di, &o, &e), DBW_OK);
+        assert_status_err(ctl_dyn_stage_step(d, &di, &o, &e), DBW_OK, &e);
         assert_int_equal(o.dynamic_active, 1);
         assert_int_equal(o.stepped, i % 5 == 0);
         if (o.stepped) {
@@ -626,8 +658,8 @@ static void dyn_stage_pass_through_resets_the_gpc(void **state)
     ctl_loop_config_default(&lc, &vp);
     lc.cascade = 1;
     struct ctl_dyn_stage *a, *b;
-    assert_int_equal(ctl_dyn_stage_create(&lc, &vp, &a, &e), DBW_OK);
-    assert_int_equal(ctl_dyn_stage_create(&lc, &vp, &b, &e), DBW_OK);
+    assert_status_err(ctl_dyn_stage_create(&lc, &vp, &a, &e), DBW_OK, &e);
+    assert_status_err(ctl_dyn_stage_create(&lc, &vp, &b, &e), DBW_OK, &e);
     struct ctl_kin_horizon h, none;
     memset(&h, 0, sizeof h);
     h.valid = 1;
@@ -643,22 +675,22 @@ static void dyn_stage_pass_through_resets_the_gpc(void **state)
     int i = 0;
     for (; i < 10; i++) { /* the GPC follows the plan: its state is not x */
         struct ctl_dyn_stage_input di = {T * i, 8.0, 0.0, 0.0, &h, 0.02};
-        assert_int_equal(ctl_dyn_stage_step(a, &di, &o, &e), DBW_OK);
+        assert_status_err(ctl_dyn_stage_step(a, &di, &o, &e), DBW_OK, &e);
         assert_int_equal(o.stepped, 1);
     }
     assert_true(fabs(o.steer_cmd_rad - x) > 1e-3);
     for (; i < 13; i++) { /* horizon gone: kinematic pass-through */
         struct ctl_dyn_stage_input di = {T * i, 8.0, 0.0, 0.0, &none, x};
-        assert_int_equal(ctl_dyn_stage_step(a, &di, &o, &e), DBW_OK);
+        assert_status_err(ctl_dyn_stage_step(a, &di, &o, &e), DBW_OK, &e);
         assert_int_equal(o.dynamic_active, 0);
         assert_true(o.steer_cmd_rad == x);
     }
     h.t_s = T * i;
     struct ctl_dyn_stage_input di = {T * i, 8.0, 0.0, 0.0, &h, x};
     struct ctl_dyn_stage_output oa, ob;
-    assert_int_equal(ctl_dyn_stage_step(a, &di, &oa, &e), DBW_OK);
+    assert_status_err(ctl_dyn_stage_step(a, &di, &oa, &e), DBW_OK, &e);
     ctl_dyn_stage_reset(b, x);
-    assert_int_equal(ctl_dyn_stage_step(b, &di, &ob, &e), DBW_OK);
+    assert_status_err(ctl_dyn_stage_step(b, &di, &ob, &e), DBW_OK, &e);
     assert_int_equal(oa.stepped, 1);
     assert_int_equal(ob.stepped, 1);
     printf("# first GPC command after the pass-through: %.6f rad, fresh stage reset to %.3f: %.6f rad\n",
@@ -683,9 +715,9 @@ static void stage_steps_do_not_allocate(void **state)
     vp.speed_max_m_s = 16;
     static struct ctl_waypoint wp[4000];
     size_t n;
-    assert_int_equal(dbw_sim_path_rounded_rect(0, 0, 0, 60, 40, 10, 0.5, wp, 4000, &n, &e), DBW_OK);
+    assert_status_err(dbw_sim_path_rounded_rect(0, 0, 0, 60, 40, 10, 0.5, wp, 4000, &n, &e), DBW_OK, &e);
     struct ctl_path *path;
-    assert_int_equal(ctl_path_create(wp, n, 0, NULL, &path, &e), DBW_OK);
+    assert_status_err(ctl_path_create(wp, n, 0, NULL, &path, &e), DBW_OK, &e);
     for (int sel = 0; sel < 6; sel++) {
         struct ctl_loop_config lc;
         ctl_loop_config_default(&lc, &vp);
@@ -701,7 +733,7 @@ static void stage_steps_do_not_allocate(void **state)
             fail_msg("selection %d: %s", sel, e.msg);
         if (ctl_dyn_stage_create(&lc, &vp, &d, &e) != DBW_OK)
             fail_msg("selection %d: %s", sel, e.msg);
-        assert_int_equal(ctl_spd_stage_init(&s, &vp, NULL, 0.02, v, &e), DBW_OK);
+        assert_status_err(ctl_spd_stage_init(&s, &vp, NULL, 0.02, v, &e), DBW_OK, &e);
         struct ctl_kin_output ko;
         struct ctl_dyn_stage_output dout;
         struct ctl_speed_output so;
@@ -709,14 +741,14 @@ static void stage_steps_do_not_allocate(void **state)
         for (int i = 0; i < 40; i++) {
             double t = 0.05 * i;
             struct ctl_kin_input ki = {t, {v * t, 0.3, 0.01}, v, 1, 0.0};
-            assert_int_equal(ctl_kin_stage_step(k, &ki, &ko, &e), DBW_OK);
+            assert_status_err(ctl_kin_stage_step(k, &ki, &ko, &e), DBW_OK, &e);
             for (int j = 0; j < 5; j++) {
                 struct ctl_dyn_stage_input di = {t + 0.01 * j, v, 0.0, 0.0, &ko.horizon,
                                                  ko.steer_cmd_rad};
-                assert_int_equal(ctl_dyn_stage_step(d, &di, &dout, &e), DBW_OK);
+                assert_status_err(ctl_dyn_stage_step(d, &di, &dout, &e), DBW_OK, &e);
             }
             struct ctl_spd_stage_input si = {t, v, v, path, ko.s_m, 0, 0, 0};
-            assert_int_equal(ctl_spd_stage_step(&s, &si, &so, &e), DBW_OK);
+            assert_status_err(ctl_spd_stage_step(&s, &si, &so, &e), DBW_OK, &e);
         }
         assert_int_equal(ctl_alloc_count() - a0, 0);
         if (lc.cascade)
@@ -739,27 +771,27 @@ static void kin_stage_lookahead_is_replaced_whole_or_not_at_all(void **state)
     for (int i = 0; i < 400; i++)
         wp[i] = (struct ctl_waypoint){0.25 * i, 0.0, 0.0};
     struct ctl_path *path;
-    assert_int_equal(ctl_path_create(wp, 400, 0, NULL, &path, &e), DBW_OK);
+    assert_status_err(ctl_path_create(wp, 400, 0, NULL, &path, &e), DBW_OK, &e);
     struct ctl_loop_config lc;
     ctl_loop_config_default(&lc, &vp);
     struct ctl_kin_stage *k;
-    assert_int_equal(ctl_kin_stage_create(&lc, &vp, path, 1.0, &k, &e), DBW_OK);
+    assert_status_err(ctl_kin_stage_create(&lc, &vp, path, 1.0, &k, &e), DBW_OK, &e);
     struct ctl_kin_output ko;
     struct ctl_kin_input ki = {0.0, {0.5, 0.0, 0.0}, 1.0, 1, 0.0}; /* on the path: Ld = ld0 = 2.5 */
-    assert_int_equal(ctl_kin_stage_step(k, &ki, &ko, &e), DBW_OK);
+    assert_status_err(ctl_kin_stage_step(k, &ki, &ko, &e), DBW_OK, &e);
     print_message("# lookahead %.6f m, lateral %.6f m\n", ko.lookahead_m, ko.lateral_err_m);
-    assert_true(fabs(ko.lookahead_m - 2.5) < 1e-9);
+    assert_near_lt(ko.lookahead_m, 2.5, 1e-9);
     struct ctl_lookahead bad = {4.0, 1.0, 5.0, 3.0}; /* min > max */
-    assert_int_equal(ctl_kin_stage_set_lookahead(k, &bad, &e), DBW_E_RANGE);
+    assert_status_err(ctl_kin_stage_set_lookahead(k, &bad, &e), DBW_E_RANGE, &e);
     assert_non_null(strstr(e.msg, "ld_min_m <= ld_max_m"));
     ki.t_s = 0.05;
-    assert_int_equal(ctl_kin_stage_step(k, &ki, &ko, &e), DBW_OK);
-    assert_true(fabs(ko.lookahead_m - 2.5) < 1e-9); /* unchanged */
+    assert_status_err(ctl_kin_stage_step(k, &ki, &ko, &e), DBW_OK, &e);
+    assert_near_lt(ko.lookahead_m, 2.5, 1e-9); /* unchanged */
     struct ctl_lookahead good = {4.0, 0.0, 3.0, 8.0};
-    assert_int_equal(ctl_kin_stage_set_lookahead(k, &good, &e), DBW_OK);
+    assert_status_err(ctl_kin_stage_set_lookahead(k, &good, &e), DBW_OK, &e);
     ki.t_s = 0.10;
-    assert_int_equal(ctl_kin_stage_step(k, &ki, &ko, &e), DBW_OK);
-    assert_true(fabs(ko.lookahead_m - 4.0) < 1e-9);
+    assert_status_err(ctl_kin_stage_step(k, &ki, &ko, &e), DBW_OK, &e);
+    assert_near_lt(ko.lookahead_m, 4.0, 1e-9);
     ctl_kin_stage_destroy(k);
     ctl_path_destroy(path);
 }
@@ -776,20 +808,20 @@ static void spd_stage_reset_restarts_after_a_long_idle(void **state)
     assert_int_equal(ctl_test_load_minibaja(&vp), 0);
     struct ctl_spd_stage s;
     struct ctl_speed_output so;
-    assert_int_equal(ctl_spd_stage_init(&s, &vp, NULL, 0.02, 0.0, &e), DBW_OK);
+    assert_status_err(ctl_spd_stage_init(&s, &vp, NULL, 0.02, 0.0, &e), DBW_OK, &e);
     struct ctl_spd_stage_input si = {10.0, 1.0, 0.0, NULL, 0.0, 0, 0, 0};
     for (int i = 0; i < 50; i++) {
         si.t_s = 10.0 + 0.02 * i;
-        assert_int_equal(ctl_spd_stage_step(&s, &si, &so, &e), DBW_OK);
+        assert_status_err(ctl_spd_stage_step(&s, &si, &so, &e), DBW_OK, &e);
     }
     si.t_s = 25.0; /* stopped, idle for 14 s, started again */
-    assert_int_equal(ctl_spd_stage_step(&s, &si, &so, &e), DBW_E_RANGE);
+    assert_status_err(ctl_spd_stage_step(&s, &si, &so, &e), DBW_E_RANGE, &e);
     assert_non_null(strstr(e.msg, "dt = "));
     ctl_spd_stage_reset(&s, 0.0);
-    assert_int_equal(ctl_spd_stage_step(&s, &si, &so, &e), DBW_OK);
+    assert_status_err(ctl_spd_stage_step(&s, &si, &so, &e), DBW_OK, &e);
     assert_true(so.throttle >= 0.0 && so.brake >= 0.0);
     si.t_s += 0.02;
-    assert_int_equal(ctl_spd_stage_step(&s, &si, &so, &e), DBW_OK);
+    assert_status_err(ctl_spd_stage_step(&s, &si, &so, &e), DBW_OK, &e);
 }
 
 int main(void)
@@ -804,6 +836,7 @@ int main(void)
         cmocka_unit_test(csv_path_scenario_runs),
         cmocka_unit_test(dump_path_writes_the_generated_waypoints),
         cmocka_unit_test(rounded_rect_generator),
+        cmocka_unit_test(generators_refuse_too_many_points_before_generating),
         cmocka_unit_test(same_scenario_same_metrics),
         cmocka_unit_test(geometric_baselines_run_in_dbw_sim),
         cmocka_unit_test(obstacle_stops_the_vehicle_before_it),

@@ -14,6 +14,8 @@
 
 #include <cmocka.h>
 
+#include "dbw_test_assert.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -219,13 +221,13 @@ static double start_objective(const struct dbw_sim_tune *t)
     struct dbw_error e;
     char p[200];
     snprintf(p, sizeof p, "%s/short-s.ini", tmpdir);
-    assert_int_equal(dbw_sim_scenario_load(p, &sc, &e), DBW_OK);
+    assert_status_err(dbw_sim_scenario_load(p, &sc, &e), DBW_OK, &e);
     const char *sets[] = {"control.controller=lgpc", "lgpc.q_y=1", "lgpc.q_theta=1", "lgpc.r=10",
                           "lookahead.ld0_m=2.5", "lookahead.k_lat=2"};
     for (size_t i = 0; i < sizeof sets / sizeof sets[0]; i++)
-        assert_int_equal(dbw_sim_scenario_set(&sc, sets[i], &e), DBW_OK);
+        assert_status_err(dbw_sim_scenario_set(&sc, sets[i], &e), DBW_OK, &e);
     struct dbw_sim_metrics m;
-    assert_int_equal(dbw_sim_run(&sc, NULL, &m, NULL, &e), DBW_OK);
+    assert_status_err(dbw_sim_run(&sc, NULL, &m, NULL, &e), DBW_OK, &e);
     assert_true(m.path_completed);
     assert_int_equal(m.constraint_violations, 0);
     (void)t;
@@ -244,12 +246,12 @@ static void tuned_objective_never_above_start_for_each_method(void **state)
         assert_true(t->x_start[0] == 10.0);
         assert_true(t->x_start[1] == 2.5);
         struct dbw_error e;
-        assert_int_equal(dbw_sim_tune_run(t, NULL, &e), DBW_OK);
+        assert_status_err(dbw_sim_tune_run(t, NULL, &e), DBW_OK, &e);
         assert_true(t->done);
         assert_true(t->evals >= 2 && t->evals <= 7);
         assert_true(t->j_best <= t->j_start);
         assert_true(isfinite(t->j_start) && t->j_start > 0);
-        assert_true(fabs(t->j_start - start_objective(t)) < 1e-12);
+        assert_near_lt(t->j_start, start_objective(t), 1e-12);
         for (int i = 0; i < t->n_params; i++)
             assert_true(t->x_best[i] >= t->params[i].lo && t->x_best[i] <= t->params[i].hi);
         dbw_sim_tune_free(t);
@@ -263,7 +265,7 @@ static void heldout_runs_only_after_the_fit_twice(void **state)
     assert_int_equal(t->n_train, 1);
     assert_int_equal(t->n_heldout, 1);
     struct dbw_error e;
-    assert_int_equal(dbw_sim_tune_run(t, NULL, &e), DBW_OK);
+    assert_status_err(dbw_sim_tune_run(t, NULL, &e), DBW_OK, &e);
     for (int i = 0; i < t->n_cases; i++) {
         if (t->cases[i].heldout) {
             assert_string_equal(t->cases[i].row, "rr");
@@ -291,8 +293,8 @@ static void heldout_rows_do_not_change_the_fit(void **state)
     struct dbw_sim_tune *a = load_ok("h1.ini", fit_text("bobyqa"));
     struct dbw_sim_tune *b = load_ok("h2.ini", text);
     struct dbw_error e;
-    assert_int_equal(dbw_sim_tune_run(a, NULL, &e), DBW_OK);
-    assert_int_equal(dbw_sim_tune_run(b, NULL, &e), DBW_OK);
+    assert_status_err(dbw_sim_tune_run(a, NULL, &e), DBW_OK, &e);
+    assert_status_err(dbw_sim_tune_run(b, NULL, &e), DBW_OK, &e);
     assert_int_equal(a->evals, b->evals);
     assert_true(a->j_best == b->j_best);
     for (int i = 0; i < a->n_params; i++)
@@ -306,7 +308,7 @@ static void snippet_reproduces_the_tuned_heldout_numbers(void **state)
     (void)state;
     struct dbw_sim_tune *t = load_ok("snip.ini", fit_text("bobyqa"));
     struct dbw_error e;
-    assert_int_equal(dbw_sim_tune_run(t, NULL, &e), DBW_OK);
+    assert_status_err(dbw_sim_tune_run(t, NULL, &e), DBW_OK, &e);
     char buf[1024] = {0};
     FILE *f = fmemopen(buf, sizeof buf - 1, "w");
     dbw_sim_tune_snippet(t, f);
@@ -315,22 +317,22 @@ static void snippet_reproduces_the_tuned_heldout_numbers(void **state)
     struct dbw_sim_scenario sc;
     char p[200];
     snprintf(p, sizeof p, "%s/small-rr.ini", tmpdir);
-    assert_int_equal(dbw_sim_scenario_load(p, &sc, &e), DBW_OK);
+    assert_status_err(dbw_sim_scenario_load(p, &sc, &e), DBW_OK, &e);
     const char *sets[] = {"control.controller=lgpc", "lgpc.q_y=1", "lgpc.q_theta=1", "lgpc.r=10",
                           "lookahead.ld0_m=2.5", "lookahead.k_lat=2"};
     for (size_t i = 0; i < sizeof sets / sizeof sets[0]; i++)
-        assert_int_equal(dbw_sim_scenario_set(&sc, sets[i], &e), DBW_OK);
+        assert_status_err(dbw_sim_scenario_set(&sc, sets[i], &e), DBW_OK, &e);
     int lines = 0;
     for (char *sv, *ln = strtok_r(buf, "\n", &sv); ln; ln = strtok_r(NULL, "\n", &sv)) {
         char a[256], k[128], v[64];
         assert_int_equal(sscanf(ln, "%127s = %63s", k, v), 2);
         snprintf(a, sizeof a, "%s=%s", k, v);
-        assert_int_equal(dbw_sim_scenario_set(&sc, a, &e), DBW_OK);
+        assert_status_err(dbw_sim_scenario_set(&sc, a, &e), DBW_OK, &e);
         lines++;
     }
     assert_int_equal(lines, 2);
     struct dbw_sim_metrics m;
-    assert_int_equal(dbw_sim_run(&sc, NULL, &m, NULL, &e), DBW_OK);
+    assert_status_err(dbw_sim_run(&sc, NULL, &m, NULL, &e), DBW_OK, &e);
     const struct dbw_sim_tune_case *h = NULL;
     for (int i = 0; i < t->n_cases; i++)
         if (t->cases[i].heldout)

@@ -10,6 +10,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
+#include <sys/stat.h>
 
 #include <ini.h>
 
@@ -23,6 +24,7 @@ static const char *type_name(enum dbw_cfg_type t)
     case DBW_CFG_BOOL: return "bool";
     case DBW_CFG_STRING: return "string";
     case DBW_CFG_ENUM: return "enum";
+    case DBW_CFG_CAN_ID: return "can_id";
     }
     return "?";
 }
@@ -40,6 +42,59 @@ static size_t enum_list(const struct dbw_cfg_key *k, char *buf, size_t len)
     return used;
 }
 
+bool dbw_cfg_decimal(const char *text, double *out)
+{
+    if (!text || !out)
+        return false;
+    const char *p = text;
+    if (*p == '+' || *p == '-')
+        p++;
+    size_t digits = 0;
+    while (isdigit((unsigned char)*p)) {
+        p++;
+        digits++;
+    }
+    if (*p == '.') {
+        p++;
+        while (isdigit((unsigned char)*p)) {
+            p++;
+            digits++;
+        }
+    }
+    if (digits == 0)
+        return false;
+    if (*p == 'e' || *p == 'E') {
+        p++;
+        if (*p == '+' || *p == '-')
+            p++;
+        if (!isdigit((unsigned char)*p))
+            return false;
+        while (isdigit((unsigned char)*p))
+            p++;
+    }
+    if (*p)
+        return false;
+    /* the text is plain decimal now: strtod reads all of it the same way in
+     * the C locale (the programs never call setlocale) */
+    char *end;
+    double v = strtod(text, &end);
+    if (*end || !isfinite(v)) /* 1e400 overflows to inf */
+        return false;
+    *out = v;
+    return true;
+}
+
+const char *dbw_cfg_number_why(const char *text)
+{
+    char *end;
+    double v = strtod(text, &end);
+    if (end == text || *end)
+        return "not a number";
+    if (!isfinite(v)) /* nan, inf, and overflow (strtod gives inf) */
+        return "not a finite number";
+    return "not a decimal number"; /* hex integer or hex float */
+}
+
 /* Parse text as the value of k into dst (k->size bytes). On failure writes a
  * reason into why and returns DBW_E_PARSE or DBW_E_RANGE; dst may then hold
  * garbage (callers parse into scratch memory only). */
@@ -48,19 +103,13 @@ static dbw_status_t parse_value(const struct dbw_cfg_key *k, const char *text, v
 {
     switch (k->type) {
     case DBW_CFG_DOUBLE: {
-        char *end;
         if (!*text) {
             snprintf(why, why_len, "empty value (expected a number)");
             return DBW_E_PARSE;
         }
-        errno = 0;
-        double v = strtod(text, &end);
-        if (end == text || *end) {
-            snprintf(why, why_len, "'%s' is not a number", text);
-            return DBW_E_PARSE;
-        }
-        if (!isfinite(v)) { /* nan, inf, and overflow (strtod gives inf) */
-            snprintf(why, why_len, "'%s' is not a finite number", text);
+        double v;
+        if (!dbw_cfg_decimal(text, &v)) {
+            snprintf(why, why_len, "'%s' is %s", text, dbw_cfg_number_why(text));
             return DBW_E_PARSE;
         }
         if (v < k->min || v > k->max) {
@@ -72,20 +121,21 @@ static dbw_status_t parse_value(const struct dbw_cfg_key *k, const char *text, v
     }
     case DBW_CFG_INT: {
         const char *p = text;
-        int base = 10;
         char *end;
         if (*p == '+' || *p == '-')
             p++;
-        if (p[0] == '0' && (p[1] == 'x' || p[1] == 'X'))
-            base = 16;
-        if (!*text || !(isdigit((unsigned char)*p))) {
-            snprintf(why, why_len, "'%s' is not an integer", text);
+        for (const char *q = p; *q; q++)
+            if (!isdigit((unsigned char)*q))
+                p = ""; /* not all digits: 0x10, 1e3, 1.5, junk */
+        if (!*p) {
+            bool hex = strpbrk(text, "xX") && strchr(text, '0');
+            snprintf(why, why_len, "'%s' is not %s", text, hex ? "a decimal integer" : "an integer");
             return DBW_E_PARSE;
         }
         errno = 0;
-        long long v = strtoll(text, &end, base);
+        long long v = strtoll(text, &end, 10);
         if (*end) {
-            snprintf(why, why_len, "'%s' is not an integer", text);
+            snprintf(why, why_len, "'%s' is not a decimal integer", text);
             return DBW_E_PARSE;
         }
         if (errno == ERANGE || (double)v < k->min || (double)v > k->max) {
@@ -93,6 +143,27 @@ static dbw_status_t parse_value(const struct dbw_cfg_key *k, const char *text, v
             return DBW_E_RANGE;
         }
         int iv = (int)v; /* in [min, max], which the schema check keeps in int */
+        memcpy(dst, &iv, sizeof iv);
+        return DBW_OK;
+    }
+    case DBW_CFG_CAN_ID: {
+        const char *p = text + 2;
+        if (text[0] != '0' || (text[1] != 'x' && text[1] != 'X') || !*p || strlen(p) > 8) {
+            snprintf(why, why_len, "'%s' is not a CAN ID in hex (0x050)", text);
+            return DBW_E_PARSE;
+        }
+        for (const char *q = p; *q; q++)
+            if (!isxdigit((unsigned char)*q)) {
+                snprintf(why, why_len, "'%s' is not a CAN ID in hex (0x050)", text);
+                return DBW_E_PARSE;
+            }
+        long long v = strtoll(p, NULL, 16);
+        if ((double)v < k->min || (double)v > k->max) {
+            snprintf(why, why_len, "%s out of range [0x%03llX, 0x%03llX]", text,
+                     (long long)k->min, (long long)k->max);
+            return DBW_E_RANGE;
+        }
+        int iv = (int)v;
         memcpy(dst, &iv, sizeof iv);
         return DBW_OK;
     }
@@ -170,6 +241,7 @@ dbw_status_t dbw_cfg_schema_check(const struct dbw_cfg_schema *s, struct dbw_err
         case DBW_CFG_INT: want = sizeof(int); break;
         case DBW_CFG_BOOL: want = sizeof(bool); break;
         case DBW_CFG_ENUM: want = sizeof(int); break;
+        case DBW_CFG_CAN_ID: want = sizeof(int); break;
         case DBW_CFG_STRING: want = k->size ? k->size : 1; break;
         default:
             return dbw_error_set(err, DBW_E_INTERNAL, "%s schema: [%s] %s: bad type", what,
@@ -179,11 +251,12 @@ dbw_status_t dbw_cfg_schema_check(const struct dbw_cfg_schema *s, struct dbw_err
             return dbw_error_set(err, DBW_E_INTERNAL,
                                  "%s schema: [%s] %s: field size %zu/offset %zu wrong for %s", what,
                                  k->section, k->key, k->size, k->offset, type_name(k->type));
-        if ((k->type == DBW_CFG_DOUBLE || k->type == DBW_CFG_INT) &&
+        if ((k->type == DBW_CFG_DOUBLE || k->type == DBW_CFG_INT || k->type == DBW_CFG_CAN_ID) &&
             (isnan(k->min) || isnan(k->max) || k->min > k->max))
             return dbw_error_set(err, DBW_E_INTERNAL, "%s schema: [%s] %s: min > max", what,
                                  k->section, k->key);
-        if (k->type == DBW_CFG_INT && (k->min < INT_MIN || k->max > INT_MAX))
+        if ((k->type == DBW_CFG_INT && (k->min < INT_MIN || k->max > INT_MAX)) ||
+            (k->type == DBW_CFG_CAN_ID && (k->min < 0 || k->max > 0x1FFFFFFF)))
             return dbw_error_set(err, DBW_E_INTERNAL, "%s schema: [%s] %s: range exceeds int",
                                  what, k->section, k->key);
         if (k->type == DBW_CFG_ENUM && (!k->names || !k->names[0].name))
@@ -306,8 +379,13 @@ static char *reader(char *str, int num, void *stream)
         int ch;
         while ((ch = fgetc(c->f)) != EOF && ch != '\n')
             ;
-        if (comment)
+        if (comment) {
+            /* end it with the newline the parser looks for: inih from r56
+             * on would otherwise discard the next line as the rest of
+             * this one (we have consumed the rest ourselves) */
+            str[n - 1] = '\n';
             return str;
+        }
         add_error(c, c->line, DBW_E_PARSE, "line longer than %d characters", num - 2);
         str[0] = '\n';
         str[1] = 0;
@@ -401,6 +479,13 @@ dbw_status_t dbw_cfg_load(const char *path, const struct dbw_cfg_schema *s, void
     if (!c->f) {
         st = dbw_error_set(err, DBW_E_IO, "%s: cannot open %s: %s",
                            path, s->name ? s->name : "config file", strerror(errno));
+        goto out;
+    }
+    struct stat sb;
+    if (fstat(fileno(c->f), &sb) == 0 && S_ISDIR(sb.st_mode)) { /* fopen opens a directory */
+        fclose(c->f);
+        st = dbw_error_set(err, DBW_E_IO, "%s: is a directory, not a %s", path,
+                           s->name ? s->name : "config file");
         goto out;
     }
     c->s = s;
@@ -559,6 +644,12 @@ dbw_status_t dbw_cfg_dump(FILE *f, const struct dbw_cfg_schema *s, const void *c
                 snprintf(val, sizeof val, "%d", v);
                 break;
             }
+            case DBW_CFG_CAN_ID: {
+                int v;
+                memcpy(&v, p, sizeof v);
+                snprintf(val, sizeof val, "0x%03X", (unsigned)v);
+                break;
+            }
             case DBW_CFG_BOOL: {
                 bool b;
                 memcpy(&b, p, sizeof b);
@@ -580,8 +671,14 @@ dbw_status_t dbw_cfg_dump(FILE *f, const struct dbw_cfg_schema *s, const void *c
                 break;
             }
             }
-            if (k->doc)
+            /* a key's doc goes on the key's line unless that line would pass
+             * the reader's limit (160 is below inih's 200): then above it as a
+             * comment line (the reader takes long comments), so the dump of an
+             * accepted file always loads back (found by fuzz_sim_scenario) */
+            if (k->doc && strlen(k->key) + strlen(val) + strlen(k->doc) + 6 <= 160)
                 fprintf(f, "%s = %s ; %s\n", k->key, val, k->doc);
+            else if (k->doc)
+                fprintf(f, "; %s\n%s = %s\n", k->doc, k->key, val);
             else
                 fprintf(f, "%s = %s\n", k->key, val);
         }

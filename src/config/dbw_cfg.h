@@ -12,12 +12,17 @@
  * caller's struct. Start-up code only (allocates the scratch copy, does I/O).
  *
  * Value syntax (after inih strips blanks and "  ; comment" tails):
- *   double  strtod, the whole text must be consumed; NaN and inf rejected
- *   int     decimal or 0x hex, whole text consumed, stored in an int field
+ *   double  a decimal number (dbw_cfg_decimal): hex, hex floats, NaN and inf
+ *           are refused naming key and value ("'0x10' is not a decimal number")
+ *   int     decimal digits with an optional sign (no 0x hex, no exponent),
+ *           stored in an int field
+ *   can_id  a CAN identifier, written in hex as the DBC and candump write it
+ *           ("0x050"; decimal is refused so that 050 cannot mean 0x32),
+ *           stored in an int field
  *   bool    true/false, yes/no, on/off, 1/0 (any case), stored in a bool field
  *   string  stored NUL-terminated in a char[N] field; longer than N-1 is an error
  *   enum    one of the schema's names, stored as its int value in an int field
- * min/max are inclusive bounds for double and int; for string, min is the
+ * min/max are inclusive bounds for double, int and can_id; for string, min is the
  * minimum length (max ignored); unused for bool and enum. */
 #ifndef DBW_CFG_H
 #define DBW_CFG_H
@@ -44,6 +49,7 @@ enum dbw_cfg_type {
     DBW_CFG_BOOL,
     DBW_CFG_STRING,
     DBW_CFG_ENUM,
+    DBW_CFG_CAN_ID,
 };
 
 /* One name of an enum key; an array of them ends with {NULL, 0}. */
@@ -74,6 +80,8 @@ struct dbw_cfg_key {
     { sec, k, DBW_CFG_DOUBLE, lo, hi, def, offsetof(T, f), DBW_CFG_FIELD_SIZE(T, f), NULL, doc }
 #define DBW_CFG_KEY_INT(T, f, sec, k, lo, hi, def, doc) \
     { sec, k, DBW_CFG_INT, lo, hi, def, offsetof(T, f), DBW_CFG_FIELD_SIZE(T, f), NULL, doc }
+#define DBW_CFG_KEY_CAN_ID(T, f, sec, k, lo, hi, def, doc) \
+    { sec, k, DBW_CFG_CAN_ID, lo, hi, def, offsetof(T, f), DBW_CFG_FIELD_SIZE(T, f), NULL, doc }
 #define DBW_CFG_KEY_BOOL(T, f, sec, k, def, doc) \
     { sec, k, DBW_CFG_BOOL, 0, 1, def, offsetof(T, f), DBW_CFG_FIELD_SIZE(T, f), NULL, doc }
 #define DBW_CFG_KEY_STRING(T, f, sec, k, minlen, def, doc) \
@@ -131,6 +139,20 @@ dbw_status_t dbw_cfg_apply_set(const char *assignment, const struct dbw_cfg_sche
  * exactly), each key followed by "; doc" when doc is set. Returns DBW_OK or
  * DBW_E_IO if writing failed. */
 dbw_status_t dbw_cfg_dump(FILE *f, const struct dbw_cfg_schema *s, const void *cfg);
+
+/* The number syntax of every config and path file (INI values, path CSV
+ * fields): the whole of text is an optional sign, decimal digits with an
+ * optional '.' (at least one digit), and an optional exponent (e or E, an
+ * optional sign, digits). Refused: empty text, blanks, hex integers and hex
+ * floats (0x10, 0x1p4), inf, nan, trailing characters, and a magnitude beyond
+ * the double range (1e400). A value below the smallest double rounds as
+ * strtod rounds it (1e-400 is 0). Returns true and *out on success. */
+bool dbw_cfg_decimal(const char *text, double *out);
+
+/* Why dbw_cfg_decimal refused text, for messages ("'%s' is %s"): "not a
+ * number", "not a finite number" (nan, inf, 1e400) or "not a decimal number"
+ * (0x10, 0x1p4: hex that strtod alone would take). */
+const char *dbw_cfg_number_why(const char *text);
 
 /* Find the key [section] key in s; NULL if absent. */
 const struct dbw_cfg_key *dbw_cfg_find(const struct dbw_cfg_schema *s, const char *section,

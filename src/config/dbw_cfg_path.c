@@ -1,4 +1,4 @@
-/* dbw_cfg_path.c: the path CSV parser (see dbw_cfg_path.h). */
+/* dbw_cfg_path.c: the path CSV parser and the path rules (see dbw_cfg_path.h). */
 #include "config/dbw_cfg_path.h"
 
 #include <errno.h>
@@ -6,12 +6,118 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
-/* Parse one field [b, e) as a finite double; 1 on success. */
+#include "config/dbw_cfg.h"
+
+/* the sample count bound must hold for every path within the other limits
+ * (see CTL_PATH_SAMPLES_MAX): length / 0.05 m + 1 + one per segment (an
+ * integer constant expression: a floating constant may only be cast) */
+_Static_assert((long)DBW_CFG_PATH_LENGTH_MAX_M * 20 + 1 + DBW_CFG_PATH_POINTS_MAX <= CTL_PATH_SAMPLES_MAX,
+               "CTL_PATH_SAMPLES_MAX too small for the length and point limits");
+
+/* ---- the rules ---------------------------------------------------------------- */
+
+void dbw_cfg_path_begin(struct dbw_cfg_path_acc *a)
+{
+    memset(a, 0, sizeof *a);
+}
+
+dbw_status_t dbw_cfg_path_add(struct dbw_cfg_path_acc *a, double x_m, double y_m, int has_speed,
+                              double speed_m_s, struct dbw_error *err)
+{
+    if (a->ds_m == 0.0) { /* zeroed: the ctl_path default step */
+        struct ctl_path_config pc;
+        ctl_path_config_default(&pc);
+        a->ds_m = pc.ds_m;
+    }
+    if (a->n >= DBW_CFG_PATH_POINTS_MAX)
+        return dbw_error_set(err, DBW_E_RANGE, "more than %d points (the limit)",
+                             DBW_CFG_PATH_POINTS_MAX);
+    if (!isfinite(x_m) || !isfinite(y_m))
+        return dbw_error_set(err, DBW_E_NUMERIC, "coordinate is not finite (x=%g y=%g)", x_m, y_m);
+    if (fabs(x_m) > DBW_CFG_PATH_COORD_MAX_M || fabs(y_m) > DBW_CFG_PATH_COORD_MAX_M)
+        return dbw_error_set(err, DBW_E_RANGE, "(%g, %g) m beyond +-%g m", x_m, y_m,
+                             DBW_CFG_PATH_COORD_MAX_M);
+    if (has_speed) {
+        if (!isfinite(speed_m_s))
+            return dbw_error_set(err, DBW_E_NUMERIC, "speed is not finite");
+        if (speed_m_s < 0.0)
+            return dbw_error_set(err, DBW_E_RANGE, "speed %g m/s is negative", speed_m_s);
+    }
+    if (a->n > 0) {
+        /* the same arithmetic as ctl_path_create's chord parameter */
+        double d = hypot(x_m - a->x_m, y_m - a->y_m);
+        if (d < DBW_CFG_PATH_MIN_SPACING_M)
+            return dbw_error_set(err, DBW_E_RANGE,
+                                 "(%g, %g) repeats the previous point (%.3g m apart, the minimum "
+                                 "is %g m)",
+                                 x_m, y_m, d, DBW_CFG_PATH_MIN_SPACING_M);
+        double tn = a->t_m + d;
+        double m = ceil((tn - a->t_m) / a->ds_m);
+        a->samples += m < 1.0 ? 1.0 : m;
+        a->t_m = tn;
+    } else {
+        a->samples = 1.0;
+    }
+    a->x_m = x_m;
+    a->y_m = y_m;
+    a->n++;
+    return DBW_OK;
+}
+
+dbw_status_t dbw_cfg_path_end(const struct dbw_cfg_path_acc *a, struct dbw_error *err)
+{
+    if (a->n < 2)
+        return dbw_error_set(err, DBW_E_RANGE, "%zu point(s), a path needs at least 2", a->n);
+    if (a->t_m > DBW_CFG_PATH_LENGTH_MAX_M)
+        return dbw_error_set(err, DBW_E_RANGE, "path is %.6g m long: the limit is %g m", a->t_m,
+                             DBW_CFG_PATH_LENGTH_MAX_M);
+    if (a->samples > (double)CTL_PATH_SAMPLES_MAX)
+        return dbw_error_set(err, DBW_E_RANGE, "path resamples to %.0f samples: the limit is %d",
+                             a->samples, CTL_PATH_SAMPLES_MAX);
+    return DBW_OK;
+}
+
+dbw_status_t dbw_cfg_path_check(const struct ctl_waypoint *wp, size_t n, int has_speed,
+                                struct dbw_error *err)
+{
+    if (!wp && n > 0)
+        return dbw_error_set(err, DBW_E_INVALID_ARG, "path: waypoints NULL");
+    struct dbw_cfg_path_acc a;
+    dbw_cfg_path_begin(&a);
+    struct dbw_error e;
+    for (size_t i = 0; i < n; i++) {
+        dbw_status_t st = dbw_cfg_path_add(&a, wp[i].x_m, wp[i].y_m, has_speed, wp[i].speed_m_s, &e);
+        if (st != DBW_OK)
+            return dbw_error_set(err, st, "path point %zu: %s", i, e.msg);
+    }
+    dbw_status_t st = dbw_cfg_path_end(&a, &e);
+    if (st != DBW_OK)
+        return dbw_error_set(err, st, "path: %s", e.msg);
+    return DBW_OK;
+}
+
+dbw_status_t dbw_cfg_path_build(const struct ctl_waypoint *wp, size_t n, int has_speed,
+                                struct ctl_path **out, struct dbw_error *err)
+{
+    if (!out)
+        return dbw_error_set(err, DBW_E_INVALID_ARG, "path: out is NULL");
+    *out = NULL;
+    dbw_status_t st = dbw_cfg_path_check(wp, n, has_speed, err);
+    if (st != DBW_OK)
+        return st;
+    return ctl_path_create(wp, n, has_speed, NULL, out, err);
+}
+
+/* ---- CSV ---------------------------------------------------------------------- */
+
+/* Parse one field [b, e) as a decimal number; 1 on success. */
 static int parse_num(const char *b, const char *e, double *v)
 {
-    while (b < e && (*b == ' ' || *b == '\t'))
-        b++;
+    b += strspn(b, " \t"); /* stops at the ',' or '\n' ending the field at the latest */
+    if (b > e)
+        b = e;
     while (e > b && (e[-1] == ' ' || e[-1] == '\t' || e[-1] == '\r'))
         e--;
     if (b == e || e - b >= 64)
@@ -19,10 +125,24 @@ static int parse_num(const char *b, const char *e, double *v)
     char buf[64];
     memcpy(buf, b, (size_t)(e - b));
     buf[e - b] = 0;
-    char *end;
-    errno = 0;
-    *v = strtod(buf, &end);
-    return *end == 0 && end != buf;
+    return dbw_cfg_decimal(buf, v);
+}
+
+/* Why field [b, e) is not a number (for the message). */
+static const char *num_why(const char *b, const char *e)
+{
+    while (b < e && (*b == ' ' || *b == '\t'))
+        b++;
+    while (e > b && (e[-1] == ' ' || e[-1] == '\t' || e[-1] == '\r'))
+        e--;
+    if (b == e)
+        return "not a number (empty)";
+    if (e - b >= 64)
+        return "not a number (longer than 63 characters)";
+    char buf[64];
+    memcpy(buf, b, (size_t)(e - b));
+    buf[e - b] = 0;
+    return dbw_cfg_number_why(buf);
 }
 
 dbw_status_t dbw_cfg_path_parse(const char *text, const char *fname, struct ctl_waypoint *out,
@@ -38,23 +158,24 @@ dbw_status_t dbw_cfg_path_parse(const char *text, const char *fname, struct ctl_
     int fields_seen = 0; /* fields of the first data line */
     int first = 1;       /* the header may only be the first non-comment line */
     int lineno = 0;
+    struct dbw_cfg_path_acc acc;
+    dbw_cfg_path_begin(&acc);
+    struct dbw_error e;
     const char *p = text;
     while (*p) {
         lineno++;
         const char *eol = strchr(p, '\n');
         if (!eol)
             eol = p + strlen(p);
-        if (eol - p > DBW_CFG_PATH_LINE_MAX)
-            return dbw_error_set(err, DBW_E_PARSE, "%s:%d: line longer than %d characters",
-                                 fname, lineno, DBW_CFG_PATH_LINE_MAX);
-        const char *b = p;
-        while (b < eol && (*b == ' ' || *b == '\t' || *b == '\r'))
-            b++;
+        const char *b = p + strspn(p, " \t\r"); /* stops at '\n' or NUL at the latest */
         const char *next = *eol ? eol + 1 : eol;
         if (b == eol || *b == '#') {
             p = next;
             continue;
         }
+        if (eol - p > DBW_CFG_PATH_LINE_MAX)
+            return dbw_error_set(err, DBW_E_PARSE, "%s:%d: line longer than %d characters",
+                                 fname, lineno, DBW_CFG_PATH_LINE_MAX);
         /* split on ',' */
         const char *fb[4], *fe[4];
         int nf = 0;
@@ -70,7 +191,7 @@ dbw_status_t dbw_cfg_path_parse(const char *text, const char *fname, struct ctl_
                 break;
             q = c + 1;
         }
-        if (nf > 3 || (nf == 4))
+        if (nf > 3)
             return dbw_error_set(err, DBW_E_PARSE,
                                  "%s:%d: too many fields (expected x,y or x,y,speed)", fname,
                                  lineno);
@@ -89,42 +210,33 @@ dbw_status_t dbw_cfg_path_parse(const char *text, const char *fname, struct ctl_
                                  "%s:%d: too few fields (expected x,y or x,y,speed)", fname,
                                  lineno);
         static const char *const names[3] = {"x", "y", "speed"};
-        for (int i = 0; i < nf; i++) {
-            if (!okf[i])
-                return dbw_error_set(err, DBW_E_PARSE, "%s:%d: %s is not a number", fname,
-                                     lineno, names[i]);
-            if (!isfinite(v[i]))
-                return dbw_error_set(err, DBW_E_RANGE, "%s:%d: %s is not finite (%g)", fname,
-                                     lineno, names[i], v[i]);
-        }
+        for (int i = 0; i < nf; i++)
+            if (!okf[i]) {
+                int len = (int)(fe[i] - fb[i] > 40 ? 40 : fe[i] - fb[i]);
+                return dbw_error_set(err, DBW_E_PARSE, "%s:%d: %s '%.*s' is %s", fname, lineno,
+                                     names[i], len, fb[i], num_why(fb[i], fe[i]));
+            }
         if (fields_seen == 0)
             fields_seen = nf;
         else if (nf != fields_seen)
             return dbw_error_set(err, DBW_E_PARSE,
                                  "%s:%d: %d fields where the first point had %d", fname, lineno,
                                  nf, fields_seen);
-        if (nf == 3 && v[2] < 0.0)
-            return dbw_error_set(err, DBW_E_RANGE, "%s:%d: speed %g is negative", fname, lineno,
-                                 v[2]);
-        if (count > 0) {
-            double dx = v[0] - out[count - 1].x_m, dy = v[1] - out[count - 1].y_m;
-            if (sqrt(dx * dx + dy * dy) < DBW_CFG_PATH_MIN_SPACING_M)
-                return dbw_error_set(err, DBW_E_RANGE,
-                                     "%s:%d: point (%g, %g) repeats the previous point", fname,
-                                     lineno, v[0], v[1]);
-        }
         if (count >= cap)
             return dbw_error_set(err, DBW_E_RANGE, "%s:%d: more than %zu points", fname, lineno,
                                  cap);
+        dbw_status_t st = dbw_cfg_path_add(&acc, v[0], v[1], nf == 3, v[2], &e);
+        if (st != DBW_OK)
+            return dbw_error_set(err, st, "%s:%d: %s", fname, lineno, e.msg);
         out[count].x_m = v[0];
         out[count].y_m = v[1];
         out[count].speed_m_s = nf == 3 ? v[2] : 0.0;
         count++;
         p = next;
     }
-    if (count < 2)
-        return dbw_error_set(err, DBW_E_RANGE, "%s: %zu point(s), a path needs at least 2", fname,
-                             count);
+    dbw_status_t st = dbw_cfg_path_end(&acc, &e);
+    if (st != DBW_OK)
+        return dbw_error_set(err, st, "%s: %s", fname, e.msg);
     *n = count;
     *has_speed = fields_seen == 3;
     return DBW_OK;
@@ -140,6 +252,17 @@ dbw_status_t dbw_cfg_path_load(const char *path, struct ctl_waypoint *out, size_
     FILE *f = fopen(path, "rb");
     if (!f)
         return dbw_error_set(err, DBW_E_IO, "%s: cannot open: %s", path, strerror(errno));
+    struct stat sb;
+    if (fstat(fileno(f), &sb) == 0 && S_ISDIR(sb.st_mode)) {
+        fclose(f);
+        return dbw_error_set(err, DBW_E_IO, "%s: is a directory, not a path file", path);
+    }
+    if (fstat(fileno(f), &sb) == 0 && S_ISREG(sb.st_mode) &&
+        (unsigned long long)sb.st_size > DBW_CFG_PATH_FILE_MAX) {
+        fclose(f);
+        return dbw_error_set(err, DBW_E_RANGE, "%s: %llu bytes: the limit is %zu", path,
+                             (unsigned long long)sb.st_size, DBW_CFG_PATH_FILE_MAX);
+    }
     size_t len = 0, room = 4096;
     char *buf = malloc(room);
     dbw_status_t st = DBW_OK;
@@ -149,10 +272,6 @@ dbw_status_t dbw_cfg_path_load(const char *path, struct ctl_waypoint *out, size_
     }
     for (;;) {
         if (len + 1 >= room) {
-            if (room > (64u << 20)) {
-                st = dbw_error_set(err, DBW_E_RANGE, "%s: file larger than 64 MiB", path);
-                break;
-            }
             char *nb = realloc(buf, room * 2);
             if (!nb) {
                 st = dbw_error_set(err, DBW_E_NOMEM, "%s: out of memory", path);
@@ -163,6 +282,11 @@ dbw_status_t dbw_cfg_path_load(const char *path, struct ctl_waypoint *out, size_
         }
         size_t got = fread(buf + len, 1, room - 1 - len, f);
         len += got;
+        if (len > DBW_CFG_PATH_FILE_MAX) { /* a pipe or a growing file */
+            st = dbw_error_set(err, DBW_E_RANGE, "%s: longer than %zu bytes (the limit)", path,
+                               DBW_CFG_PATH_FILE_MAX);
+            break;
+        }
         if (got == 0) {
             if (ferror(f))
                 st = dbw_error_set(err, DBW_E_IO, "%s: read error: %s", path, strerror(errno));

@@ -183,11 +183,19 @@ struct ctl_path_config {
 /* Defaults above. */
 void ctl_path_config_default(struct ctl_path_config *cfg);
 
+/* Most dense samples of one path: 1000 m at the default 0.05 m step is 20001
+ * samples, plus one per waypoint for the rounding up of each segment (4096
+ * waypoints); about 1.2 MB of samples. */
+#define CTL_PATH_SAMPLES_MAX 25000
+
 /* Build a path from n waypoints. Rejects (whole, with the index in err->msg):
  * wp NULL or n < 2 (DBW_E_INVALID_ARG), a non-finite coordinate or speed, a
  * negative speed, two consecutive points closer than 1e-6 m (DBW_E_RANGE),
- * a bad cfg (DBW_E_RANGE), more than 2e6 dense samples (DBW_E_RANGE).
- * cfg NULL = defaults. Allocates; *out is NULL on failure. */
+ * a bad cfg (DBW_E_RANGE), more than CTL_PATH_SAMPLES_MAX dense samples
+ * (DBW_E_RANGE, counted before anything is allocated: "path resamples to N
+ * samples: the limit is M"). cfg NULL = defaults. Allocates; *out is NULL on
+ * failure. The entry points build paths through dbw_cfg_path_build
+ * (src/config/dbw_cfg_path.h), which adds the length and point limits. */
 dbw_status_t ctl_path_create(const struct ctl_waypoint *wp, size_t n, int has_speed,
                              const struct ctl_path_config *cfg, struct ctl_path **out,
                              struct dbw_error *err);

@@ -5,6 +5,8 @@
 #define DBW_CTL_INTERNAL_HPP
 
 #include <cmath>
+#include <cstring>
+#include <type_traits>
 
 namespace ctl_detail {
 
@@ -12,6 +14,19 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr double kGravity_m_s2 = 9.80665;
 
 inline bool is_fin(double v) { return std::isfinite(v); }
+
+// The integer a C caller stored in an enum object (a struct field or a by-value
+// argument). C lets any int in (a test passes 99); in C++ loading an enum
+// outside its value range is undefined (UBSan: "load of value 99, which is not
+// a valid value for type 'ctl_loop_controller'"), so validation reads the
+// object's bytes as its underlying integer before it compares.
+template <typename E> inline long long enum_raw(const E &e)
+{
+    static_assert(std::is_enum<E>::value, "enum_raw: not an enum");
+    std::underlying_type_t<E> v;
+    std::memcpy(&v, &e, sizeof v);
+    return static_cast<long long>(v);
+}
 
 inline double clamp(double v, double lo, double hi) { return v < lo ? lo : (v > hi ? hi : v); }
 

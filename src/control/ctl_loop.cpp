@@ -21,13 +21,13 @@ bool fin(double v) { return std::isfinite(v); }
 dbw_status_t check_loop_config(const ctl_loop_config *c, const ctl_vehicle_params *vp,
                                dbw_error *err)
 {
-    if (c->controller != CTL_LOOP_LGPC && c->controller != CTL_LOOP_ESSP &&
-        c->controller != CTL_LOOP_PURE_PURSUIT && c->controller != CTL_LOOP_STANLEY &&
-        c->controller != CTL_LOOP_MPC)
+    const long long ctl = ctl_detail::enum_raw(c->controller); // any int from C
+    if (ctl != CTL_LOOP_LGPC && ctl != CTL_LOOP_ESSP && ctl != CTL_LOOP_PURE_PURSUIT &&
+        ctl != CTL_LOOP_STANLEY && ctl != CTL_LOOP_MPC)
         return dbw_error_set(err, DBW_E_RANGE,
-                             "controller = %d must be lgpc (0), essp (1), pure_pursuit (2), "
+                             "controller = %lld must be lgpc (0), essp (1), pure_pursuit (2), "
                              "stanley (3) or mpc (4)",
-                             (int)c->controller);
+                             ctl);
     if (!fin(c->kin_period_s) || c->kin_period_s <= 0.0 || c->kin_period_s > 1.0)
         return dbw_error_set(err, DBW_E_RANGE, "kin_period_s = %g must be in (0, 1]",
                              c->kin_period_s);

@@ -24,7 +24,7 @@ struct ctl_path {
 
 namespace {
 
-constexpr size_t kMaxDense = 2000000;
+constexpr size_t kMaxDense = CTL_PATH_SAMPLES_MAX;
 constexpr double kMinChord_m = 1e-6;
 
 // Natural cubic spline second derivatives M for values f at knots t (n >= 3).
@@ -160,6 +160,21 @@ extern "C" dbw_status_t ctl_path_create(const struct ctl_waypoint *wp, size_t n,
                                  wp[i].x_m, wp[i].y_m);
     }
 
+    // The dense sample count, before anything is allocated: the chord
+    // parameter t and the segment counts exactly as the sampling below has them.
+    {
+        double tc = 0.0, total_d = 1.0;
+        for (size_t i = 0; i + 1 < n; i++) {
+            double tn = tc + std::hypot(wp[i + 1].x_m - wp[i].x_m, wp[i + 1].y_m - wp[i].y_m);
+            double m = std::ceil((tn - tc) / cfg.ds_m);
+            total_d += m < 1.0 ? 1.0 : m;
+            tc = tn;
+        }
+        if (!(total_d <= (double)kMaxDense))
+            return dbw_error_set(err, DBW_E_RANGE, "path resamples to %.0f samples: the limit is %zu",
+                                 total_d, kMaxDense);
+    }
+
     // Chord parameter, spline of x(t) and y(t).
     double *tmp = static_cast<double *>(std::malloc(sizeof(double) * n * 7));
     if (!tmp)
@@ -179,14 +194,14 @@ extern "C" dbw_status_t ctl_path_create(const struct ctl_waypoint *wp, size_t n,
     size_t total = 1;
     for (size_t i = 0; i + 1 < n; i++) {
         double m = std::ceil((t[i + 1] - t[i]) / cfg.ds_m);
-        if (m > (double)kMaxDense) {
+        if (m > (double)kMaxDense) { // counted above: cannot happen
             std::free(tmp);
-            return dbw_error_set(err, DBW_E_RANGE, "path: more than %zu dense samples", kMaxDense);
+            return dbw_error_set(err, DBW_E_INTERNAL, "path: more than %zu dense samples", kMaxDense);
         }
         total += m < 1.0 ? 1 : (size_t)m;
         if (total > kMaxDense) {
             std::free(tmp);
-            return dbw_error_set(err, DBW_E_RANGE, "path: more than %zu dense samples", kMaxDense);
+            return dbw_error_set(err, DBW_E_INTERNAL, "path: more than %zu dense samples", kMaxDense);
         }
     }
     ctl_path *p = static_cast<ctl_path *>(std::calloc(1, sizeof(ctl_path)));
@@ -220,8 +235,20 @@ extern "C" dbw_status_t ctl_path_create(const struct ctl_waypoint *wp, size_t n,
         *speed_out = has_speed ? wp[i].speed_m_s + (wp[i + 1].speed_m_s - wp[i].speed_m_s) * u : 0.0;
     };
 
+    // |r'(t)| alone (the Simpson nodes): the same arithmetic as eval's ds_dt,
+    // without the heading, curvature and speed eval also computes.
+    auto speed_at = [&](size_t i, double tt) {
+        double h = t[i + 1] - t[i];
+        double a = (t[i + 1] - tt) / h, b = (tt - t[i]) / h;
+        double xd = (fx[i + 1] - fx[i]) / h +
+                    (-(3.0 * a * a - 1.0) * Mx[i] + (3.0 * b * b - 1.0) * Mx[i + 1]) * h / 6.0;
+        double yd = (fy[i + 1] - fy[i]) / h +
+                    (-(3.0 * a * a - 1.0) * My[i] + (3.0 * b * b - 1.0) * My[i + 1]) * h / 6.0;
+        return std::sqrt(xd * xd + yd * yd);
+    };
+
     size_t j = 0;
-    double sacc = 0.0, hprev = 0.0;
+    double sacc = 0.0, hprev = 0.0, sd_prev = 0.0;
     dbw_status_t st = DBW_OK;
     for (size_t i = 0; i + 1 < n && st == DBW_OK; i++) {
         double hseg = t[i + 1] - t[i];
@@ -236,14 +263,16 @@ extern "C" dbw_status_t ctl_path_create(const struct ctl_waypoint *wp, size_t n,
             eval(i, tt, &X, &Y, &H, &K, &V, &sd);
             if (j > 0) {
                 // Arc length of the sub-interval by Simpson's rule on |r'(t)|.
+                // Inside a segment its start node is the previous sample's
+                // (the same t on the same spline piece: the same value).
                 double ta = t[i] + hseg * (double)(q - 1) / (double)m;
-                double d0, dm, d1, dummy[5];
-                eval(i, ta, &dummy[0], &dummy[1], &dummy[2], &dummy[3], &dummy[4], &d0);
-                eval(i, 0.5 * (ta + tt), &dummy[0], &dummy[1], &dummy[2], &dummy[3], &dummy[4], &dm);
-                d1 = sd;
+                double d0 = q >= 2 ? sd_prev : speed_at(i, ta);
+                double dm = speed_at(i, 0.5 * (ta + tt));
+                double d1 = sd;
                 sacc += (tt - ta) / 6.0 * (d0 + 4.0 * dm + d1);
                 H = hprev + wrap_pi(H - hprev); // unwrap
             }
+            sd_prev = sd;
             if (!is_fin(X) || !is_fin(Y) || !is_fin(H) || !is_fin(K) || !is_fin(sacc)) {
                 st = dbw_error_set(err, DBW_E_NUMERIC, "path: non-finite sample near waypoint %zu", i);
                 break;

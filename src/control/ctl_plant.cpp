@@ -219,8 +219,9 @@ extern "C" dbw_status_t ctl_plant_create(const struct ctl_vehicle_params *p,
     dbw_status_t st = ctl_vehicle_validate(p, err);
     if (st != DBW_OK)
         return st;
-    if (kind != CTL_PLANT_KINEMATIC && kind != CTL_PLANT_DYNAMIC)
-        return dbw_error_set(err, DBW_E_INVALID_ARG, "plant: unknown kind %d", (int)kind);
+    const long long k = ctl_detail::enum_raw(kind); // any int from C
+    if (k != CTL_PLANT_KINEMATIC && k != CTL_PLANT_DYNAMIC)
+        return dbw_error_set(err, DBW_E_INVALID_ARG, "plant: unknown kind %lld", k);
     void *mem = std::malloc(sizeof(ctl_plant));
     double *dl = static_cast<double *>(std::malloc(sizeof(double) * 2 * kDelaySlots));
     if (!mem || !dl) {

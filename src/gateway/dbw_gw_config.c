@@ -94,7 +94,10 @@ static dbw_status_t check(const void *p, struct dbw_error *err)
         for (int i = 0; i < 6; i++)
             if (!f[i][0])
                 return dbw_error_set(err, DBW_E_RANGE,
-                                     "[dds] security = true needs %s (or set security = false explicitly)", k[i]);
+                                     "[dds] security = true needs %s (the DDS identity: the unit loads it "
+                                     "from /etc/dbw/dds with LoadCredential=, named cred:NAME here; "
+                                     "README \"DDS credentials\")",
+                                     k[i]);
     }
     if (c->autostart && !c->path_file[0])
         return dbw_error_set(err, DBW_E_RANGE, "[run] autostart = true needs [path] file");
@@ -135,6 +138,37 @@ void dbw_gw_config_resolve(const C *c, const char *name, char *out, size_t cap)
         snprintf(out, cap, "%s", name);
     else
         snprintf(out, cap, "%s/%s", c->dir, name);
+}
+
+dbw_status_t dbw_gw_config_resolve_cred(const C *c, const char *key, const char *value, const char *cred_dir,
+                                        char *out, size_t cap, struct dbw_error *err)
+{
+    static const char pfx[] = "cred:";
+    out[0] = '\0';
+    if (strncmp(value, pfx, sizeof pfx - 1) != 0) {
+        dbw_gw_config_resolve(c, value, out, cap);
+        return DBW_OK;
+    }
+    const char *name = value + sizeof pfx - 1;
+    if (!name[0] || strchr(name, '/'))
+        return dbw_error_set(err, DBW_E_RANGE, "[dds] %s = %s: a credential name is one file name, without '/'",
+                             key, value);
+    if (!cred_dir || !cred_dir[0])
+        return dbw_error_set(err, DBW_E_RANGE,
+                             "[dds] %s = %s: $CREDENTIALS_DIRECTORY is not set (a cred: name is a systemd "
+                             "credential: dbw-gatewayd.service loads it with LoadCredential=%s:FILE; outside "
+                             "systemd name the file itself)",
+                             key, value, name);
+    if (cred_dir[0] != '/')
+        return dbw_error_set(err, DBW_E_RANGE, "[dds] %s = %s: $CREDENTIALS_DIRECTORY = %s is not an absolute path",
+                             key, value, cred_dir);
+    int n = snprintf(out, cap, "%s/%s", cred_dir, name);
+    if (n < 0 || (size_t)n >= cap) {
+        out[0] = '\0';
+        return dbw_error_set(err, DBW_E_RANGE, "[dds] %s = %s: $CREDENTIALS_DIRECTORY/%s is longer than %zu bytes",
+                             key, value, name, cap - 1);
+    }
+    return DBW_OK;
 }
 
 void dbw_gw_config_loop(const C *c, const struct ctl_vehicle_params *vp, double kin_period_s,

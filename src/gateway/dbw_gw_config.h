@@ -18,7 +18,9 @@
  *   [schedule]    rt (auto|off|require) cpu hard_miss_limit
  *   [dds]         enabled domain config security identity_ca identity_cert private_key
  *                 permissions_ca governance permissions lost_console (ignore|stop|estop) lease
- * Relative file names are resolved against the config file's directory.
+ * Relative file names are resolved against the config file's directory. A [dds]
+ * file value "cred:NAME" names the systemd credential NAME (the unit's
+ * LoadCredential=NAME:/etc/dbw/dds/...): the file $CREDENTIALS_DIRECTORY/NAME.
  * Unknown sections/keys, bad or out-of-range values: FILE:LINE reasons. */
 #ifndef DBW_GW_CONFIG_H
 #define DBW_GW_CONFIG_H
@@ -77,6 +79,13 @@ dbw_status_t dbw_gw_config_set(struct dbw_gw_config *c, const char *assignment,
                                struct dbw_error *err);
 /* name resolved against c->dir when relative (out gets cap bytes). */
 void dbw_gw_config_resolve(const struct dbw_gw_config *c, const char *name, char *out, size_t cap);
+/* A [dds] credential file value of key `key`: "cred:NAME" -> cred_dir/NAME
+ * (cred_dir: $CREDENTIALS_DIRECTORY as systemd sets it; NULL or "" = unset);
+ * anything else as dbw_gw_config_resolve. DBW_E_RANGE naming the key and the
+ * value when NAME is empty or holds '/', when cred_dir is unset or relative,
+ * or when the result does not fit in cap bytes; out is then "". */
+dbw_status_t dbw_gw_config_resolve_cred(const struct dbw_gw_config *c, const char *key, const char *value,
+                                        const char *cred_dir, char *out, size_t cap, struct dbw_error *err);
 /* The loop configuration for vehicle vp with the task periods of the table
  * (kin_period_s = tau1's, dyn = tau8's, speed = tau9's). */
 void dbw_gw_config_loop(const struct dbw_gw_config *c, const struct ctl_vehicle_params *vp,

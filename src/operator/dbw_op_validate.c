@@ -1,6 +1,9 @@
 /* dbw_op_validate.c: validation of the operator's requests (pure). */
 #include "operator/dbw_op_validate.h"
 
+#include "config/dbw_cfg.h"
+#include "config/dbw_cfg_path.h"
+
 #include <errno.h>
 #include <math.h>
 #include <stdlib.h>
@@ -33,8 +36,6 @@ void dbw_op_limits_default(struct dbw_op_limits *lim)
 {
     lim->speed_max_m_s = 2.77;
     lim->path_max_points = DBW_OP_PATH_MAX_POINTS;
-    lim->path_min_spacing_m = 1e-3;
-    lim->coord_max_abs_m = 1e5;
 }
 
 const struct dbw_op_tune_key *dbw_op_tune_keys(size_t *n)
@@ -183,16 +184,18 @@ static dbw_status_t tuning_kv(struct dbw_op_tuning *t, const char *kv, bool chec
     const char *val = eq + 1;
     char *end = NULL;
     errno = 0;
-    double v;
+    double v = 0.0;
+    bool ok;
     if (k->is_int) {
         long l = strtol(val, &end, 10);
         v = (double)l;
+        ok = *val != 0 && end != val && *end == 0 && errno != ERANGE;
     } else {
-        v = strtod(val, &end);
+        ok = dbw_cfg_decimal(val, &v); /* the number rule of the config files */
     }
-    if (*val == 0 || end == val || *end != 0 || errno == ERANGE)
-        return dbw_error_set(err, DBW_E_PARSE, "tuning key %s: '%s' is not %s", k->key, val,
-                             k->is_int ? "an integer" : "a number");
+    if (!ok)
+        return dbw_error_set(err, DBW_E_PARSE, "tuning key %s: '%s' is %s", k->key, val,
+                             k->is_int ? "not an integer" : dbw_cfg_number_why(val));
     if (check && !isfinite(v))
         return dbw_error_set(err, DBW_E_NUMERIC, "tuning key %s is not finite", k->key);
     if (check && (v < k->min || v > k->max))
@@ -217,29 +220,23 @@ dbw_status_t dbw_op_validate_path(const struct dbw_op_waypoint *pts, size_t n,
         return dbw_error_set(err, DBW_E_RANGE, "path: %zu points, at most %zu allowed", n, max);
     if (!pts)
         return dbw_error_set(err, DBW_E_INVALID_ARG, "path: no points");
+    /* the rules of every path (src/config/dbw_cfg_path.h), then this
+     * vehicle's speed limit */
+    struct dbw_cfg_path_acc acc;
+    dbw_cfg_path_begin(&acc);
+    struct dbw_error e;
     for (size_t i = 0; i < n; i++) {
         const struct dbw_op_waypoint *p = &pts[i];
-        if (!isfinite(p->x_m) || !isfinite(p->y_m))
-            return dbw_error_set(err, DBW_E_NUMERIC, "path point %zu: coordinate is not finite (x=%g y=%g)", i,
-                                 p->x_m, p->y_m);
-        if (fabs(p->x_m) > lim->coord_max_abs_m || fabs(p->y_m) > lim->coord_max_abs_m)
-            return dbw_error_set(err, DBW_E_RANGE, "path point %zu: (%g, %g) m beyond +-%g m", i, p->x_m,
-                                 p->y_m, lim->coord_max_abs_m);
-        if (p->has_speed) {
-            if (!isfinite(p->speed_m_s))
-                return dbw_error_set(err, DBW_E_NUMERIC, "path point %zu: speed is not finite", i);
-            if (p->speed_m_s < 0.0 || p->speed_m_s > lim->speed_max_m_s)
-                return dbw_error_set(err, DBW_E_RANGE, "path point %zu: speed %g m/s outside [0, %g]", i,
-                                     p->speed_m_s, lim->speed_max_m_s);
-        }
-        if (i > 0) {
-            double d = hypot(p->x_m - pts[i - 1].x_m, p->y_m - pts[i - 1].y_m);
-            if (d < lim->path_min_spacing_m)
-                return dbw_error_set(err, DBW_E_INVALID_ARG,
-                                     "path point %zu repeats point %zu (%.6g m apart, minimum %g m)", i, i - 1,
-                                     d, lim->path_min_spacing_m);
-        }
+        dbw_status_t st = dbw_cfg_path_add(&acc, p->x_m, p->y_m, p->has_speed, p->speed_m_s, &e);
+        if (st != DBW_OK)
+            return dbw_error_set(err, st, "path point %zu: %s", i, e.msg);
+        if (p->has_speed && p->speed_m_s > lim->speed_max_m_s)
+            return dbw_error_set(err, DBW_E_RANGE, "path point %zu: speed %g m/s outside [0, %g]", i,
+                                 p->speed_m_s, lim->speed_max_m_s);
     }
+    dbw_status_t st = dbw_cfg_path_end(&acc, &e);
+    if (st != DBW_OK)
+        return dbw_error_set(err, st, "path: %s", e.msg);
     return DBW_OK;
 }
 
@@ -272,86 +269,6 @@ dbw_status_t dbw_op_validate_command(const struct dbw_op_command *c, const struc
     default:
         return dbw_error_set(err, DBW_E_INVALID_ARG, "command: unknown kind %u", (unsigned)c->kind);
     }
-}
-
-/* ---- path CSV -------------------------------------------------------------- */
-
-/* Parse one number field [s, e) whole; returns false if malformed. */
-static bool parse_num(const char *s, const char *e, double *v)
-{
-    while (s < e && (*s == ' ' || *s == '\t'))
-        s++;
-    while (e > s && (e[-1] == ' ' || e[-1] == '\t' || e[-1] == '\r'))
-        e--;
-    if (s == e || e - s > 63)
-        return false;
-    char buf[64];
-    memcpy(buf, s, (size_t)(e - s));
-    buf[e - s] = 0;
-    char *end = NULL;
-    errno = 0;
-    *v = strtod(buf, &end);
-    return *end == 0 && errno != ERANGE;
-}
-
-dbw_status_t dbw_op_path_parse_csv(const char *text, const char *fname, struct dbw_op_waypoint *out,
-                                   size_t cap, size_t *n, struct dbw_error *err)
-{
-    *n = 0;
-    if (!fname)
-        fname = "<path>";
-    unsigned line = 0;
-    bool first_content = true;
-    const char *p = text;
-    while (*p) {
-        const char *eol = strchr(p, '\n');
-        if (!eol)
-            eol = p + strlen(p);
-        line++;
-        const char *s = p;
-        p = *eol ? eol + 1 : eol;
-        while (s < eol && (*s == ' ' || *s == '\t' || *s == '\r'))
-            s++;
-        if (s == eol || *s == '#')
-            continue;
-        const char *f[4];
-        const char *fe[4];
-        int nf = 0;
-        const char *q = s;
-        for (;;) {
-            const char *c = memchr(q, ',', (size_t)(eol - q));
-            if (nf == 3)
-                return dbw_error_set(err, DBW_E_PARSE, "%s:%u: more than 3 fields (x,y[,speed])", fname, line);
-            f[nf] = q;
-            fe[nf] = c ? c : eol;
-            nf++;
-            if (!c)
-                break;
-            q = c + 1;
-        }
-        double v[3] = {0, 0, 0};
-        bool ok0 = parse_num(f[0], fe[0], &v[0]);
-        if (first_content && !ok0) { /* a header line */
-            first_content = false;
-            continue;
-        }
-        first_content = false;
-        if (nf < 2)
-            return dbw_error_set(err, DBW_E_PARSE, "%s:%u: expected x,y[,speed], got %d field", fname, line, nf);
-        static const char *const names[3] = {"x", "y", "speed"};
-        for (int i = 0; i < nf; i++)
-            if (!parse_num(f[i], fe[i], &v[i]))
-                return dbw_error_set(err, DBW_E_PARSE, "%s:%u: field %s '%.*s' is not a number", fname, line,
-                                     names[i], (int)(fe[i] - f[i] > 40 ? 40 : fe[i] - f[i]), f[i]);
-        if (*n >= cap)
-            return dbw_error_set(err, DBW_E_RANGE, "%s:%u: more than %zu points", fname, line, cap);
-        struct dbw_op_waypoint *w = &out[(*n)++];
-        w->x_m = v[0];
-        w->y_m = v[1];
-        w->has_speed = nf == 3;
-        w->speed_m_s = nf == 3 ? v[2] : 0.0;
-    }
-    return DBW_OK;
 }
 
 dbw_status_t dbw_op_tuning_set_kv(struct dbw_op_tuning *t, const char *kv, struct dbw_error *err)

@@ -7,7 +7,8 @@
  *
  * Used by the daemon-side bridge (dbw_op_bridge.c) before a request reaches
  * the daemon's callbacks, by dbw-console before sending (early, friendlier
- * errors), and by the test peer. */
+ * errors), and by the test peer. A path file is read by the one path parser
+ * of every entry point, dbw_cfg_path_load (src/config/dbw_cfg_path.h). */
 #ifndef DBW_OP_VALIDATE_H
 #define DBW_OP_VALIDATE_H
 
@@ -108,18 +109,19 @@ struct dbw_op_tune_key {
 struct dbw_op_limits {
     double speed_max_m_s;      /* commands and path speeds: [0, speed_max_m_s] */
     size_t path_max_points;    /* <= DBW_OP_PATH_MAX_POINTS */
-    double path_min_spacing_m; /* consecutive points closer than this are "repeated" */
-    double coord_max_abs_m;    /* |x|, |y| bound of a local-frame point */
 };
 
-/* Defaults: Mini-Baja top speed 2.77 m/s (10 km/h), 4096 points, 1 mm, 100 km. */
+/* Defaults: Mini-Baja top speed 2.77 m/s (10 km/h), 4096 points. */
 void dbw_op_limits_default(struct dbw_op_limits *lim);
 
-/* Validate a path: lim->path_max_points >= n >= 2, every coordinate and given
- * speed finite, |x|,|y| <= coord_max_abs_m, speeds within [0, speed_max_m_s],
- * no two consecutive points within path_min_spacing_m. Returns DBW_OK or
- * DBW_E_NUMERIC / DBW_E_RANGE / DBW_E_INVALID_ARG with a reason naming the
- * point index (0-based, "point 7"). */
+/* Validate a path: lim->path_max_points >= n >= 2, the rules every path of
+ * every entry point obeys (src/config/dbw_cfg_path.h: finite coordinates
+ * within +-100 km, finite speeds >= 0, consecutive points at least 1 mm
+ * apart, at most 1000 m long and 25000 samples once resampled: "path: path is
+ * 99999 m long: the limit is 1000 m"), and given speeds within
+ * [0, speed_max_m_s]. Returns DBW_OK or DBW_E_NUMERIC / DBW_E_RANGE /
+ * DBW_E_INVALID_ARG with a reason naming the point index (0-based, "path
+ * point 7: ..."). Allocates nothing. */
 dbw_status_t dbw_op_validate_path(const struct dbw_op_waypoint *pts, size_t n,
                                   const struct dbw_op_limits *lim, struct dbw_error *err);
 
@@ -164,14 +166,5 @@ dbw_status_t dbw_op_validate_command(const struct dbw_op_command *c, const struc
 
 /* Stable lower-case name of a command kind ("start", ...; "unknown"). */
 const char *dbw_op_cmd_name(unsigned kind);
-
-/* Parse a path CSV text (one point per line: x,y[,speed]; an optional header
- * line whose first field is not a number; blank lines and lines starting with
- * '#' skipped). fname names the file in reasons ("p.csv:7: ..."). Fills
- * out[0..*n-1] (cap entries at most). Syntax is checked here; the geometry is
- * checked by dbw_op_validate_path() (so "nan" and "inf" parse here and are
- * rejected there, by the vehicle, naming the point). */
-dbw_status_t dbw_op_path_parse_csv(const char *text, const char *fname, struct dbw_op_waypoint *out,
-                                   size_t cap, size_t *n, struct dbw_error *err);
 
 #endif

@@ -1,6 +1,7 @@
 /* dbw_sim.c: scenario schema, path generators, the closed loop, metrics. */
 #include "sim/dbw_sim.h"
 
+#include <limits.h>
 #include <math.h>
 #include <stddef.h>
 #include <stdlib.h>
@@ -222,22 +223,32 @@ static void put(struct pw *w, double lx, double ly)
     w->n++;
 }
 
+/* Points of a straight of length len, and of a quarter arc of radius r, at
+ * spacing sp (the start point excluded). Doubles: counted (and refused by
+ * too_many) before any loop runs, so a huge count is never cast to int. */
+static double seg_points(double len, double sp) { return ceil(len / sp); }
+static double arc_points(double r, double sp) { return fmax(4.0, ceil(r * PI / 2 / sp)); }
+
+/* The generators' count check, before generating: more than cap (or than an
+ * int loop counter holds) points, or a count that is not a number. */
+static int too_many(double count, size_t cap)
+{
+    return !(count <= (double)cap && count <= (double)INT_MAX);
+}
+
 /* straight from (ax, ay) to (bx, by), excluding the start point */
 static void seg(struct pw *w, double ax, double ay, double bx, double by, double sp)
 {
-    double len = hypot(bx - ax, by - ay);
-    int k = (int)ceil(len / sp);
-    for (int i = 1; i <= k; i++)
+    int k = (int)seg_points(hypot(bx - ax, by - ay), sp);
+    for (int i = 1; i <= k && !w->overflow; i++)
         put(w, ax + (bx - ax) * i / k, ay + (by - ay) * i / k);
 }
 
 /* left arc of radius r around (cx, cy) from angle a0 over +pi/2, excluding the start */
 static void arc(struct pw *w, double cx, double cy, double r, double a0, double sp)
 {
-    int k = (int)ceil(r * PI / 2 / sp);
-    if (k < 4)
-        k = 4;
-    for (int i = 1; i <= k; i++) {
+    int k = (int)arc_points(r, sp);
+    for (int i = 1; i <= k && !w->overflow; i++) {
         double a = a0 + PI / 2 * i / k;
         put(w, cx + r * cos(a), cy + r * sin(a));
     }
@@ -254,8 +265,14 @@ dbw_status_t dbw_sim_path_rounded_rect(double x0, double y0, double heading, dou
                              "rounded_rect: need width, height > 0, 0 < corner radius <= "
                              "min/2, spacing > 0 (w %g h %g rc %g sp %g)",
                              w, h, rc, spacing_m);
-    struct pw p = {out, cap, 0, x0, y0, cos(heading), sin(heading), 0};
     double sx = w - 2 * rc, sy = h - 2 * rc;
+    double count = 1 + 2 * seg_points(sx, spacing_m) + 2 * seg_points(sy, spacing_m) +
+                   4 * arc_points(rc, spacing_m);
+    if (too_many(count, cap))
+        return dbw_error_set(err, DBW_E_RANGE,
+                             "rounded_rect: %.0f waypoints at spacing %g m, more than %zu", count,
+                             spacing_m, cap);
+    struct pw p = {out, cap, 0, x0, y0, cos(heading), sin(heading), 0};
     put(&p, 0, 0);
     seg(&p, 0, 0, sx, 0, spacing_m);
     arc(&p, sx, rc, rc, -PI / 2, spacing_m);
@@ -281,14 +298,19 @@ dbw_status_t dbw_sim_path_s(double x0, double y0, double heading, double a, doub
         !isfinite(x0 + y0 + heading))
         return dbw_error_set(err, DBW_E_RANGE,
                              "s_path: need length > 0, lead_in, lead_out >= 0, spacing > 0");
+    /* the S by arc-length-ish steps: sample u finely enough */
+    double arc_len = l + fabs(a) * 1.6; /* upper bound of the S's length */
+    double count = 1 + (lead_in > 0 ? seg_points(lead_in, spacing_m) : 0) +
+                   ceil(arc_len / spacing_m) + (lead_out > 0 ? seg_points(lead_out, spacing_m) : 0);
+    if (too_many(count, cap))
+        return dbw_error_set(err, DBW_E_RANGE, "s_path: %.0f waypoints at spacing %g m, more than %zu",
+                             count, spacing_m, cap);
     struct pw p = {out, cap, 0, x0, y0, cos(heading), sin(heading), 0};
     put(&p, 0, 0);
     if (lead_in > 0)
         seg(&p, 0, 0, lead_in, 0, spacing_m);
-    /* the S by arc-length-ish steps: sample u finely enough */
-    double arc_len = l + fabs(a) * 1.6; /* upper bound of the S's length */
     int k = (int)ceil(arc_len / spacing_m);
-    for (int i = 1; i <= k; i++) {
+    for (int i = 1; i <= k && !p.overflow; i++) {
         double u = (double)i / k;
         put(&p, lead_in + l * u, a * (1 - cos(PI * u)) / 2);
     }
@@ -402,7 +424,7 @@ static dbw_status_t setup_path(const S *sc, struct ctl_path **path, struct dbw_e
     int has_speed = 0;
     dbw_status_t st = gen_waypoints(sc, wp, &n, &has_speed, err);
     if (st == DBW_OK)
-        st = ctl_path_create(wp, n, has_speed, NULL, path, err);
+        st = dbw_cfg_path_build(wp, n, has_speed, path, err);
     free(wp);
     return st;
 }

@@ -161,7 +161,9 @@ dbw_status_t dbw_sim_scenario_set(struct dbw_sim_scenario *sc, const char *assig
  * u = 0 .. 1 over length l along the heading (an S that shifts the path
  * sideways by a with zero slope at both ends), then lead_out straight.
  * Points every spacing_m (arcs: at most spacing_m of arc). DBW_E_RANGE for
- * bad dimensions or too many points. */
+ * bad dimensions or too many points: more than cap are refused before any is
+ * generated, the reason naming the count ("s_path: 4600001 waypoints at
+ * spacing 0.01 m, more than 20000"), so the time is bounded by cap. */
 dbw_status_t dbw_sim_path_rounded_rect(double x0, double y0, double heading, double w, double h,
                                        double rc, double spacing_m, struct ctl_waypoint *out,
                                        size_t cap, size_t *n, struct dbw_error *err);

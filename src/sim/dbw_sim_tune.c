@@ -16,17 +16,10 @@ typedef struct dbw_sim_tune T;
 
 /* ---- small text helpers --------------------------------------------------- */
 
+/* the number rule of every config file (decimal: no hex, no inf/nan) */
 static int parse_double(const char *s, double *v)
 {
-    if (!s || !*s)
-        return 0;
-    char *end;
-    errno = 0;
-    double d = strtod(s, &end);
-    if (end == s || *end || errno == ERANGE || !isfinite(d))
-        return 0;
-    *v = d;
-    return 1;
+    return s && dbw_cfg_decimal(s, v);
 }
 
 static int parse_int(const char *s, int *v)
