@@ -1,5 +1,6 @@
 /* op_peer_main.c: dbw-op-peer, a TEST STAND-IN for dbw-gatewayd on the DDS
- * side, until the daemon exists.
+ * side, for hosts without SocketCAN (the operator tests run against the real
+ * daemon inside hil/vm).
  *
  * It runs the real bridge (src/operator/dbw_op_bridge) with the real
  * validation, and behind it a tiny in-memory "vehicle": IDLE/RUNNING/ESTOP,
@@ -21,6 +22,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "common/dbw_version.h"
 #include "operator/dbw_op_bridge.h"
 
 #define RUN_MAX 16384
@@ -217,6 +219,8 @@ static void usage(void)
 
 int main(int argc, char **argv)
 {
+    if (dbw_version_arg(argc, argv, "dbw-op-peer"))
+        return 0;
     static struct peer p;
     struct dbw_op_bridge_config cfg;
     dbw_op_bridge_config_default(&cfg);

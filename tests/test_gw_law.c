@@ -12,6 +12,8 @@
 
 #include <cmocka.h>
 
+#include "dbw_test_assert.h"
+
 #include "config/dbw_cfg_vehicle.h"
 #include "control/ctl.h"
 #include "gateway/dbw_gw_law.h"
@@ -40,15 +42,15 @@ static void make(struct fixture *f)
 {
     struct dbw_error e;
     memset(f, 0, sizeof *f);
-    assert_int_equal(dbw_cfg_vehicle_load("src/control/params/minibaja.ini", &f->vp, &e), DBW_OK);
+    assert_status_err(dbw_cfg_vehicle_load("src/control/params/minibaja.ini", &f->vp, &e), DBW_OK, &e);
     struct ctl_waypoint wp[3] = {{0, 0, 0}, {10, 0, 0}, {20, 2, 0}};
-    assert_int_equal(ctl_path_create(wp, 3, 0, NULL, &f->path, &e), DBW_OK);
+    assert_status_err(ctl_path_create(wp, 3, 0, NULL, &f->path, &e), DBW_OK, &e);
     struct ctl_loop_config lc;
     ctl_loop_config_default(&lc, &f->vp);
-    assert_int_equal(ctl_kin_stage_create(&lc, &f->vp, f->path, 1.0, &f->kin, &e), DBW_OK);
+    assert_status_err(ctl_kin_stage_create(&lc, &f->vp, f->path, 1.0, &f->kin, &e), DBW_OK, &e);
     struct ctl_lgpc_config cfg;
-    assert_int_equal(ctl_kin_stage_lgpc_config(f->kin, &cfg, &e), DBW_OK);
-    assert_int_equal(dbw_gw_law_init(&f->law, &cfg, 1.0, lock_cb, NULL, &e), DBW_OK);
+    assert_status_err(ctl_kin_stage_lgpc_config(f->kin, &cfg, &e), DBW_OK, &e);
+    assert_status_err(dbw_gw_law_init(&f->law, &cfg, 1.0, lock_cb, NULL, &e), DBW_OK, &e);
 }
 
 static void unmake(struct fixture *f)
@@ -91,7 +93,7 @@ static void *reader(void *arg)
                 f->torn++;
         }
         /* and a raw copy checked against the stamp it was published with */
-        assert_int_equal(dbw_gw_law_copy_active(&f->law, mine, &stamp, &e), DBW_OK);
+        assert_status_err(dbw_gw_law_copy_active(&f->law, mine, &stamp, &e), DBW_OK, &e);
         if (ctl_lgpc_law_speed(mine) != stamp.speed_m_s ||
             dbw_gw_law_checksum(mine) != stamp.checksum)
             f->torn++;
@@ -123,9 +125,9 @@ static void concurrent_redesign_never_tears(void **state)
     bool copied;
     struct dbw_gw_law_slot st;
     struct dbw_error e;
-    assert_int_equal(dbw_gw_law_fetch(&f.law, f.kin, &seen, &copied, &st, &e), DBW_OK);
+    assert_status_err(dbw_gw_law_fetch(&f.law, f.kin, &seen, &copied, &st, &e), DBW_OK, &e);
     assert_true(copied);
-    assert_true(fabs(ctl_kin_stage_design_speed(f.kin) - (0.3 + 0.02 * ((DESIGNS - 1) % 100))) < 1e-12);
+    assert_near_lt(ctl_kin_stage_design_speed(f.kin), (0.3 + 0.02 * ((DESIGNS - 1) % 100)), 1e-12);
     unmake(&f);
 }
 
@@ -140,10 +142,10 @@ static void control_check_detects_a_torn_copy(void **state)
     struct ctl_lgpc_law *a = ctl_lgpc_law_create();
     struct ctl_lgpc_config cfg;
     ctl_kin_stage_lgpc_config(f.kin, &cfg, &e);
-    assert_int_equal(ctl_lgpc_law_design(a, &cfg, 2.0, &e), DBW_OK);
+    assert_status_err(ctl_lgpc_law_design(a, &cfg, 2.0, &e), DBW_OK, &e);
     struct dbw_gw_law_slot stamp;
     struct ctl_lgpc_law *b = ctl_lgpc_law_create();
-    assert_int_equal(dbw_gw_law_copy_active(&f.law, b, &stamp, &e), DBW_OK);
+    assert_status_err(dbw_gw_law_copy_active(&f.law, b, &stamp, &e), DBW_OK, &e);
     assert_true(dbw_gw_law_checksum(a) != stamp.checksum);
     assert_true(dbw_gw_law_checksum(b) == stamp.checksum);
     ctl_lgpc_law_destroy(a);
@@ -164,7 +166,7 @@ static void failed_design_publishes_nothing(void **state)
     assert_int_equal(f.law.failures, 1);
     uint64_t seen = v0;
     bool copied = true;
-    assert_int_equal(dbw_gw_law_fetch(&f.law, f.kin, &seen, &copied, NULL, &e), DBW_OK);
+    assert_status_err(dbw_gw_law_fetch(&f.law, f.kin, &seen, &copied, NULL, &e), DBW_OK, &e);
     assert_false(copied);
     unmake(&f);
 }

@@ -4,10 +4,14 @@
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <stdio.h>
 #include <string.h>
 
 #include <cmocka.h>
 
+#include "dbw_test_assert.h"
+
+#include "can/dbw_can_codec.h"
 #include "gateway/dbw_gw_mode.h"
 
 #define MS DBW_NS_PER_MS
@@ -30,7 +34,7 @@ static dbw_time_ns to_running(struct dbw_gw_modem *m)
     struct dbw_gw_mode_output o;
     struct dbw_error e;
     dbw_gw_mode_init(m, NULL, 0);
-    assert_int_equal(dbw_gw_mode_start(m, 0, true, &e), DBW_OK);
+    assert_status_err(dbw_gw_mode_start(m, 0, true, &e), DBW_OK, &e);
     dbw_gw_mode_step(m, &(struct dbw_gw_mode_input){.now = 0}, &o);
     /* safe default phase: DISABLE with safe commands, no following */
     assert_int_equal(o.mode, DBW_GW_STARTING);
@@ -58,11 +62,11 @@ static void start_refused_without_path_or_when_not_idle(void **state)
     struct dbw_gw_modem m;
     struct dbw_error e;
     dbw_gw_mode_init(&m, NULL, 0);
-    assert_int_equal(dbw_gw_mode_start(&m, 0, false, &e), DBW_E_STATE);
+    assert_status_err(dbw_gw_mode_start(&m, 0, false, &e), DBW_E_STATE, &e);
     assert_non_null(strstr(e.msg, "no path"));
     assert_int_equal(m.mode, DBW_GW_IDLE);
     to_running(&m);
-    assert_int_equal(dbw_gw_mode_start(&m, 0, true, &e), DBW_E_STATE);
+    assert_status_err(dbw_gw_mode_start(&m, 0, true, &e), DBW_E_STATE, &e);
     assert_non_null(strstr(e.msg, "RUNNING"));
 }
 
@@ -73,7 +77,7 @@ static void handshake_then_stop_to_idle_with_disable(void **state)
     struct dbw_gw_mode_output o;
     struct dbw_error e;
     dbw_time_ns t = to_running(&m);
-    assert_int_equal(dbw_gw_mode_stop(&m, t, DBW_GW_REASON_OPERATOR, "operator", &e), DBW_OK);
+    assert_status_err(dbw_gw_mode_stop(&m, t, DBW_GW_REASON_OPERATOR, "operator", &e), DBW_OK, &e);
     assert_non_null(strstr(m.why, "stop requested by operator (reason 1)"));
     struct dbw_gw_mode_input in = plc(t + 100 * MS, true, 0.8);
     dbw_gw_mode_step(&m, &in, &o);
@@ -87,7 +91,7 @@ static void handshake_then_stop_to_idle_with_disable(void **state)
     assert_int_equal(o.reason, DBW_GW_REASON_OPERATOR);
     assert_false(o.actuate);
     /* idle again: nothing to stop */
-    assert_int_equal(dbw_gw_mode_stop(&m, t, DBW_GW_REASON_OPERATOR, NULL, &e), DBW_E_STATE);
+    assert_status_err(dbw_gw_mode_stop(&m, t, DBW_GW_REASON_OPERATOR, NULL, &e), DBW_E_STATE, &e);
 }
 
 static void path_end_brings_a_controlled_stop(void **state)
@@ -181,6 +185,68 @@ static void plc_events_give_safe_stop_with_reason(void **state)
     }
 }
 
+/* The PLC's DISENGAGE_REASON names the fault: E2E_ERROR -> e2e_error,
+ * SENDER_CONFLICT -> sender_conflict, any other -> plc_disengaged; the text
+ * names the PLC and its reason (the log, the event and the telemetry's mode). */
+static void plc_disengage_reason_names_the_fault_and_the_text(void **state)
+{
+    (void)state;
+    struct {
+        bool steer;
+        int reason;
+        enum dbw_gw_fault want;
+        const char *text;
+    } cases[] = {
+        {true, DBW_GW_PLC_E2E_ERROR, DBW_GW_FAULT_E2E, "steering PLC disengaged: E2E_ERROR"},
+        {false, DBW_GW_PLC_E2E_ERROR, DBW_GW_FAULT_E2E, "traction PLC disengaged: E2E_ERROR"},
+        {true, DBW_GW_PLC_SENDER_CONFLICT, DBW_GW_FAULT_SENDER_CONFLICT,
+         "steering PLC disengaged: SENDER_CONFLICT (two counter sequences"},
+        {true, DBW_GW_PLC_CMD_TIMEOUT, DBW_GW_FAULT_PLC_DISENGAGED, "steering PLC disengaged: CMD_TIMEOUT"},
+        {false, DBW_GW_PLC_HEARTBEAT_TIMEOUT, DBW_GW_FAULT_PLC_DISENGAGED,
+         "traction PLC disengaged: HEARTBEAT_TIMEOUT"},
+        {true, 15, DBW_GW_FAULT_PLC_DISENGAGED, "steering PLC disengaged: ?"},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        struct dbw_gw_modem m;
+        struct dbw_gw_mode_output o;
+        dbw_time_ns t = to_running(&m);
+        struct dbw_gw_mode_input in = plc(t + 100 * MS, true, 1.0);
+        if (cases[i].steer) {
+            in.steer_enabled = false;
+            in.steer_reason = cases[i].reason;
+            in.trac_reason = DBW_GW_PLC_CMD_TIMEOUT; /* the other's reason is not used */
+        } else {
+            in.trac_enabled = false;
+            in.trac_reason = cases[i].reason;
+        }
+        assert_true(dbw_gw_mode_step(&m, &in, &o));
+        assert_int_equal(o.mode, DBW_GW_SAFE_STOP);
+        assert_int_equal(m.fault, cases[i].want);
+        assert_non_null(strstr(m.why, cases[i].text));
+        char want[64];
+        snprintf(want, sizeof want, "fault %s: ", dbw_gw_fault_name(cases[i].want));
+        assert_non_null(strstr(m.why, want));
+    }
+}
+
+/* The reason names are the DBC's value table of DISENGAGE_REASON (the
+ * generated descriptor table is the independent reference). */
+static void plc_reason_names_are_the_dbc_value_table(void **state)
+{
+    (void)state;
+    const struct dbw_can_msg_desc *d = &minibaja_table[MINIBAJA_IDX_STEERING_REPORT];
+    int k = dbw_can_signal_index(d, "DISENGAGE_REASON");
+    assert_true(k >= 0);
+    const struct dbw_can_signal_desc *sg = &d->signals[k];
+    assert_int_equal(sg->n_choices, DBW_GW_PLC_REASON_COUNT);
+    for (size_t i = 0; i < sg->n_choices; i++) {
+        assert_int_equal(sg->choices[i], (int64_t)i);
+        assert_string_equal(dbw_gw_plc_reason_name((int)i), sg->choice_names[i]);
+    }
+    assert_string_equal(dbw_gw_plc_reason_name(-1), "?");
+    assert_string_equal(dbw_gw_plc_reason_name(DBW_GW_PLC_REASON_COUNT), "?");
+}
+
 static void daemon_fault_then_stop_then_disable_latched(void **state)
 {
     (void)state;
@@ -194,7 +260,7 @@ static void daemon_fault_then_stop_then_disable_latched(void **state)
     /* a second fault keeps the first reason */
     assert_false(dbw_gw_mode_fault(&m, t, DBW_GW_FAULT_BUS_OFF, "x"));
     assert_int_equal(m.fault, DBW_GW_FAULT_GPS_LOST);
-    assert_int_equal(dbw_gw_mode_reset(&m, t, &e), DBW_E_STATE); /* still moving */
+    assert_status_err(dbw_gw_mode_reset(&m, t, &e), DBW_E_STATE, &e); /* still moving */
     struct dbw_gw_mode_input in = plc(t + 100 * MS, false, 0.5);
     dbw_gw_mode_step(&m, &in, &o);
     assert_int_equal(o.mode, DBW_GW_SAFE_STOP);
@@ -205,10 +271,10 @@ static void daemon_fault_then_stop_then_disable_latched(void **state)
     assert_int_equal(o.request, DBW_GW_REQ_DISABLE);
     assert_int_equal(o.reason, DBW_GW_REASON_FAULT);
     /* latched until reset; start refused meanwhile */
-    assert_int_equal(dbw_gw_mode_start(&m, t, true, &e), DBW_E_STATE);
-    assert_int_equal(dbw_gw_mode_reset(&m, t, &e), DBW_OK);
+    assert_status_err(dbw_gw_mode_start(&m, t, true, &e), DBW_E_STATE, &e);
+    assert_status_err(dbw_gw_mode_reset(&m, t, &e), DBW_OK, &e);
     assert_int_equal(m.mode, DBW_GW_IDLE);
-    assert_int_equal(dbw_gw_mode_start(&m, t, true, &e), DBW_OK);
+    assert_status_err(dbw_gw_mode_start(&m, t, true, &e), DBW_OK, &e);
 }
 
 static void safe_stop_with_unknown_speed_disables_at_once(void **state)
@@ -237,9 +303,9 @@ static void faults_in_idle_change_nothing(void **state)
     struct dbw_gw_mode_config c;
     struct dbw_error e;
     dbw_gw_mode_config_default(&c);
-    assert_int_equal(dbw_gw_mode_config_check(&c, &e), DBW_OK);
+    assert_status_err(dbw_gw_mode_config_check(&c, &e), DBW_OK, &e);
     c.enable_timeout_ns = 0;
-    assert_int_equal(dbw_gw_mode_config_check(&c, &e), DBW_E_RANGE);
+    assert_status_err(dbw_gw_mode_config_check(&c, &e), DBW_E_RANGE, &e);
     assert_non_null(strstr(e.msg, "enable_timeout"));
     for (int i = 0; i < DBW_GW_MODE_COUNT; i++)
         assert_string_not_equal(dbw_gw_mode_name((enum dbw_gw_mode)i), "?");
@@ -254,7 +320,7 @@ static dbw_time_ns to_running_at(struct dbw_gw_modem *m, dbw_time_ns t0)
     struct dbw_gw_mode_output o;
     struct dbw_error e;
     dbw_gw_mode_init(m, NULL, t0);
-    assert_int_equal(dbw_gw_mode_start(m, t0, true, &e), DBW_OK);
+    assert_status_err(dbw_gw_mode_start(m, t0, true, &e), DBW_OK, &e);
     struct dbw_gw_mode_input in = plc(t0, false, 0);
     dbw_gw_mode_step(m, &in, &o);
     in.now = t0 + 100 * MS;
@@ -277,7 +343,7 @@ static void defaults_and_config_check_name_each_field(void **state)
     assert_int_equal(c.enable_timeout_ns, 500 * MS);
     assert_int_equal(c.stop_timeout_ns, 20 * DBW_NS_PER_S);
     assert_true(c.standstill_m_s == 0.05);
-    assert_int_equal(dbw_gw_mode_config_check(NULL, &e), DBW_E_INVALID_ARG);
+    assert_status_err(dbw_gw_mode_config_check(NULL, &e), DBW_E_INVALID_ARG, &e);
     static const char *const field[] = {"safe_default", "enable_timeout", "stop_timeout",
                                         "standstill_m_s"};
     for (int f = 0; f < 4; f++) {
@@ -291,7 +357,7 @@ static void defaults_and_config_check_name_each_field(void **state)
             case 3: c.standstill_m_s = v == 0 ? 0.0 : NAN; break;
             }
             e.msg[0] = 0;
-            assert_int_equal(dbw_gw_mode_config_check(&c, &e), DBW_E_RANGE);
+            assert_status_err(dbw_gw_mode_config_check(&c, &e), DBW_E_RANGE, &e);
             assert_non_null(strstr(e.msg, field[f]));
         }
     }
@@ -336,7 +402,7 @@ static void starting_holds_the_safe_default_for_exactly_its_time(void **state)
     struct dbw_gw_mode_output o;
     struct dbw_error e;
     dbw_gw_mode_init(&m, NULL, t0);
-    assert_int_equal(dbw_gw_mode_start(&m, t0, true, &e), DBW_OK);
+    assert_status_err(dbw_gw_mode_start(&m, t0, true, &e), DBW_OK, &e);
     struct dbw_gw_mode_input in = plc(t0, false, 0);
     dbw_gw_mode_step(&m, &in, &o);
     uint32_t seq = o.enable_seq;
@@ -357,7 +423,7 @@ static void starting_holds_the_safe_default_for_exactly_its_time(void **state)
     assert_true(dbw_gw_mode_step(&m, &in, &o));
     assert_int_equal(o.mode, DBW_GW_RUNNING);
     assert_int_equal(o.hb_state, 2);
-    assert_int_equal(dbw_gw_mode_stop(&m, t0 + 200 * MS, DBW_GW_REASON_OPERATOR, "test", &e), DBW_OK);
+    assert_status_err(dbw_gw_mode_stop(&m, t0 + 200 * MS, DBW_GW_REASON_OPERATOR, "test", &e), DBW_OK, &e);
     in = plc(t0 + 300 * MS, true, 1.0);
     dbw_gw_mode_step(&m, &in, &o);
     assert_int_equal(o.mode, DBW_GW_STOPPING);
@@ -407,7 +473,7 @@ static void completed_safe_stop_is_latched_and_only_it_can_be_reset(void **state
     struct dbw_gw_mode_output o;
     struct dbw_error e;
     dbw_time_ns t = to_running_at(&m, 3 * DBW_NS_PER_S);
-    assert_int_equal(dbw_gw_mode_reset(&m, t, &e), DBW_E_STATE); /* RUNNING */
+    assert_status_err(dbw_gw_mode_reset(&m, t, &e), DBW_E_STATE, &e); /* RUNNING */
     assert_true(dbw_gw_mode_fault(&m, t, DBW_GW_FAULT_DEADLINE, "tau1 missed 3"));
     struct dbw_gw_mode_input in = plc(t + 100 * MS, true, 2.0);
     assert_false(dbw_gw_mode_step(&m, &in, &o));
@@ -416,7 +482,7 @@ static void completed_safe_stop_is_latched_and_only_it_can_be_reset(void **state
     assert_int_equal(o.request, DBW_GW_REQ_NONE);
     assert_int_equal(o.reason, DBW_GW_REASON_FAULT);
     assert_int_equal(o.hb_state, 3);
-    assert_int_equal(dbw_gw_mode_reset(&m, t, &e), DBW_E_STATE); /* still braking */
+    assert_status_err(dbw_gw_mode_reset(&m, t, &e), DBW_E_STATE, &e); /* still braking */
     in = plc(t + 2000 * MS, false, 0.0);
     assert_true(dbw_gw_mode_step(&m, &in, &o));
     assert_int_equal(m.phase, 1);
@@ -430,14 +496,14 @@ static void completed_safe_stop_is_latched_and_only_it_can_be_reset(void **state
         assert_int_equal(o.request, DBW_GW_REQ_DISABLE);
     }
     assert_int_equal(m.changes, changes);
-    assert_int_equal(dbw_gw_mode_reset(&m, in.now, &e), DBW_OK);
+    assert_status_err(dbw_gw_mode_reset(&m, in.now, &e), DBW_OK, &e);
     assert_int_equal(m.mode, DBW_GW_IDLE);
     /* STARTING's waiting phase is phase 1 too: not a SAFE_STOP, no reset */
-    assert_int_equal(dbw_gw_mode_start(&m, in.now, true, &e), DBW_OK);
+    assert_status_err(dbw_gw_mode_start(&m, in.now, true, &e), DBW_OK, &e);
     in.now += 100 * MS;
     dbw_gw_mode_step(&m, &in, &o);
     assert_int_equal(m.phase, 1);
-    assert_int_equal(dbw_gw_mode_reset(&m, in.now, &e), DBW_E_STATE);
+    assert_status_err(dbw_gw_mode_reset(&m, in.now, &e), DBW_E_STATE, &e);
     assert_non_null(strstr(e.msg, "STARTING"));
 }
 
@@ -478,7 +544,8 @@ static void mode_and_fault_names_are_the_documented_ones(void **state)
     static const char *const faults[] = {"none", "sensor_timeout", "gps_lost", "estimate",
                                          "plc_disengaged", "plc_override", "plc_fault",
                                          "plc_report", "deadline_miss", "bus_off",
-                                         "enable_timeout", "control", "internal"};
+                                         "enable_timeout", "control", "internal",
+                                         "e2e_error", "sender_conflict"};
     assert_int_equal(DBW_GW_FAULT_COUNT, sizeof faults / sizeof faults[0]);
     for (int i = 0; i < DBW_GW_FAULT_COUNT; i++)
         assert_string_equal(dbw_gw_fault_name((enum dbw_gw_fault)i), faults[i]);
@@ -504,6 +571,8 @@ int main(void)
         cmocka_unit_test(completed_safe_stop_is_latched_and_only_it_can_be_reset),
         cmocka_unit_test(safe_stop_completes_after_the_stop_timeout),
         cmocka_unit_test(mode_and_fault_names_are_the_documented_ones),
+        cmocka_unit_test(plc_disengage_reason_names_the_fault_and_the_text),
+        cmocka_unit_test(plc_reason_names_are_the_dbc_value_table),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -18,6 +18,7 @@
 
 #include "operator/dbw_op_bridge.h"
 #include "operator/dbw_op_dds.h"
+#include "dbw_test_assert.h"
 
 #define LOOPBACK_ONLY                                                                                      \
     "<CycloneDDS><Domain Id=\"any\"><General><Interfaces><NetworkInterface name=\"lo\"/></Interfaces>" \
@@ -148,7 +149,7 @@ static void command_valid_reaches_callback_and_is_acked(void **state)
     unsigned before = f->rec.commands;
     assert_true(await_ack(f, send_cmd(f, 11, DBW_OP_CMD_SET_SPEED, 1.25), &a));
     assert_true(a.accepted);
-    assert_int_equal(a.reason_code, DBW_OK);
+    assert_status(a.reason_code, DBW_OK);
     assert_string_equal(a.issuer, "test");
     assert_int_equal(a.topic, dbw_msgs_msg_dds__ACK_COMMAND);
     assert_int_equal(f->rec.commands, before + 1);
@@ -164,7 +165,7 @@ static void command_invalid_rejected_before_callback(void **state)
     uint32_t rej = dbw_op_bridge_rejected_count(f->b);
     assert_true(await_ack(f, send_cmd(f, 12, DBW_OP_CMD_SET_SPEED, 99.0), &a));
     assert_false(a.accepted);
-    assert_int_equal(a.reason_code, DBW_E_RANGE);
+    assert_status(a.reason_code, DBW_E_RANGE);
     assert_non_null(strstr(a.reason, "99 m/s outside"));
     assert_true(await_ack(f, send_cmd(f, 13, 77, 0), &a));
     assert_false(a.accepted);
@@ -181,7 +182,7 @@ static void command_refused_by_daemon_carries_its_reason(void **state)
     assert_true(await_ack(f, send_cmd(f, 14, DBW_OP_CMD_START, 0), &a));
     f->rec.refuse_start = false;
     assert_false(a.accepted);
-    assert_int_equal(a.reason_code, DBW_E_STATE);
+    assert_status(a.reason_code, DBW_E_STATE);
     assert_string_equal(a.reason, "start: no path loaded (test)");
 }
 
@@ -276,7 +277,7 @@ static void telemetry_published_with_source(void **state)
     dbw_msgs_msg_dds__Telemetry_ m;
     bool got = false;
     for (int i = 0; i < 300 && !got; i++) {
-        assert_int_equal(dbw_op_bridge_publish_telemetry(f->b, &t), DBW_OK);
+        assert_status(dbw_op_bridge_publish_telemetry(f->b, &t), DBW_OK);
         nap();
         void *ptr = &m;
         dds_sample_info_t si;
@@ -290,6 +291,34 @@ static void telemetry_published_with_source(void **state)
     assert_true(m.commands_rejected >= 2); /* the bridge adds its own rejections */
 }
 
+/* Telemetry_.stamp (builtin_interfaces/Time) is the wall-clock time of the
+ * sample's monotonic stamp_ns: a sample 2 s old carries the wall time of 2 s
+ * ago (measured against this process's own pair of clock reads). */
+static void telemetry_stamp_is_wall_time_of_sample(void **state)
+{
+    struct fx *f = *state;
+    struct timespec rt0, mo0;
+    clock_gettime(CLOCK_REALTIME, &rt0);
+    clock_gettime(CLOCK_MONOTONIC, &mo0);
+    const int64_t age_ns = 2000000000;
+    struct dbw_op_telemetry t = {.seq = 8, .stamp_ns = (int64_t)mo0.tv_sec * 1000000000 + mo0.tv_nsec - age_ns};
+    dbw_msgs_msg_dds__Telemetry_ m;
+    bool got = false;
+    for (int i = 0; i < 300 && !got; i++) {
+        assert_status(dbw_op_bridge_publish_telemetry(f->b, &t), DBW_OK);
+        nap();
+        void *ptr = &m;
+        dds_sample_info_t si;
+        got = dds_take(f->r_tel, &ptr, &si, 1, 1) > 0 && si.valid_data && m.seq == 8;
+    }
+    assert_true(got);
+    assert_true(m.stamp.nanosec < 1000000000u);
+    double stamp_s = (double)m.stamp.sec + 1e-9 * m.stamp.nanosec;
+    double want_s = (double)rt0.tv_sec + 1e-9 * rt0.tv_nsec - 1e-9 * age_ns;
+    /* the clock offset between the two reads and the bridge's: microseconds */
+    assert_near(stamp_s, want_s, 1e-3);
+}
+
 static void config_errors_named(void **state)
 {
     (void)state;
@@ -297,24 +326,24 @@ static void config_errors_named(void **state)
     struct dbw_op_bridge *b = NULL;
     struct dbw_error e = {0};
     dbw_op_bridge_config_default(&c);
-    assert_int_equal(dbw_op_bridge_create(&c, &b, &e), DBW_E_INVALID_ARG); /* no callbacks */
+    assert_status_err(dbw_op_bridge_create(&c, &b, &e), DBW_E_INVALID_ARG, &e); /* no callbacks */
     assert_non_null(strstr(e.msg, "on_command"));
     c.on_command = on_command;
     c.on_path = on_path;
     c.on_tuning = on_tuning;
     c.liveliness_lease_s = 0;
-    assert_int_equal(dbw_op_bridge_create(&c, &b, &e), DBW_E_RANGE);
+    assert_status_err(dbw_op_bridge_create(&c, &b, &e), DBW_E_RANGE, &e);
     assert_non_null(strstr(e.msg, "liveliness_lease_s"));
     c.liveliness_lease_s = 1;
     c.domain_id = 231;
     c.identity_ca = "/nonexistent/ca.pem"; /* security on by default: files are checked */
-    assert_int_equal(dbw_op_bridge_create(&c, &b, &e), DBW_E_IO);
+    assert_status_err(dbw_op_bridge_create(&c, &b, &e), DBW_E_IO, &e);
     assert_non_null(strstr(e.msg, "/nonexistent/ca.pem"));
     assert_null(b);
     enum dbw_op_lost_policy p;
-    assert_int_equal(dbw_op_lost_policy_parse("estop", &p, &e), DBW_OK);
+    assert_status_err(dbw_op_lost_policy_parse("estop", &p, &e), DBW_OK, &e);
     assert_int_equal(p, DBW_OP_LOST_ESTOP);
-    assert_int_equal(dbw_op_lost_policy_parse("panic", &p, &e), DBW_E_INVALID_ARG);
+    assert_status_err(dbw_op_lost_policy_parse("panic", &p, &e), DBW_E_INVALID_ARG, &e);
     assert_non_null(strstr(e.msg, "'panic'"));
 }
 
@@ -328,6 +357,7 @@ int main(void)
         cmocka_unit_test(tuning_partial_update_validated),
         cmocka_unit_test(poll_budget_bounds_the_work),
         cmocka_unit_test(telemetry_published_with_source),
+        cmocka_unit_test(telemetry_stamp_is_wall_time_of_sample),
     };
     const struct CMUnitTest plain[] = {
         cmocka_unit_test(config_errors_named),

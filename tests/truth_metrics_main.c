@@ -17,6 +17,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "common/dbw_version.h"
 #include "config/dbw_cfg_path.h"
 #include "control/ctl.h"
 
@@ -50,6 +51,8 @@ static double wrap(double a)
 
 int main(int argc, char **argv)
 {
+    if (dbw_version_arg(argc, argv, "dbw-truth-metrics"))
+        return 0;
     const char *pathf = NULL, *truthf = NULL;
     double margin = 0.5;
     for (int i = 1; i + 1 < argc; i += 2) {

@@ -54,9 +54,17 @@ cp "$here/governance.xml" "$out/governance.xml"
 sign "$out/governance.xml" "$out/governance.p7s"
 
 # --- identities and permissions ----------------------------------------------------
-topics() { for t in "$@"; do printf '          <topic>rt/dbw/%s</topic>\n' "$t"; done; }
+# topics NAME...: rt/dbw/NAME, except names with a '/' or ROS 2's
+# ros_discovery_info, which are taken as they are
+topics() {
+    for t in "$@"; do
+        case $t in */* | ros_discovery_info) printf '          <topic>%s</topic>\n' "$t" ;;
+                    *) printf '          <topic>rt/dbw/%s</topic>\n' "$t" ;; esac
+    done
+}
 permissions() { # NAME "PUB TOPICS" "SUB TOPICS"
     name=$1
+    set -f # the topics' wildcards are for DDS, not the shell
     {
         cat <<X
 <?xml version="1.0" encoding="UTF-8"?>
@@ -87,15 +95,26 @@ X
 </dds>
 X
     } > "$out/$name/permissions.xml"
+    set +f
     sign "$out/$name/permissions.xml" "$out/$name/permissions.p7s"
 }
 
 VEHICLE_PUB="telemetry task_stats event run_log command_ack path_active tuning_active"
 CONSOLE_PUB="command path tuning"
+# What every SROS2-enabled ROS 2 node needs (issue 14), so a ROS 2 node holding
+# the console's or the observer's identity (e.g. `ros2 topic echo
+# /dbw/telemetry` in an enclave made of these files) can run: the graph
+# (ros_discovery_info), its log (rt/rosout), parameter events, and the
+# services of its own parameters and type descriptions (requests rq/NODE/..,
+# replies rr/NODE/..; any node name).
+ROS_SRV="describe_parameters get_parameter_types get_parameters list_parameters set_parameters
+         set_parameters_atomically get_type_description"
+ROS_PUB="ros_discovery_info rt/rosout rt/parameter_events $(for s in $ROS_SRV; do printf 'rr/*/%sReply ' "$s"; done)"
+ROS_SUB="ros_discovery_info rt/parameter_events $(for s in $ROS_SRV; do printf 'rq/*/%sRequest ' "$s"; done)"
 for n in vehicle console observer; do identity "$n" "$out/ca.pem" "$out/ca.key" "$out/$n"; done
 permissions vehicle "$VEHICLE_PUB" "$CONSOLE_PUB"
-permissions console "$CONSOLE_PUB" "$VEHICLE_PUB"
-permissions observer "" "telemetry task_stats event"
+permissions console "$CONSOLE_PUB $ROS_PUB" "$VEHICLE_PUB $ROS_SUB"
+permissions observer "$ROS_PUB" "telemetry task_stats event $ROS_SUB"
 
 # --- a rogue identity: valid-looking files from another CA --------------------------
 mkdir -p "$out/rogue-ca"

@@ -28,7 +28,7 @@
 #include "operator/dbw_op_bridge.h"
 #include "sched/dbw_sched.h"
 
-#define WAYPOINTS_MAX 20000
+#define WAYPOINTS_MAX DBW_CFG_PATH_POINTS_MAX
 #define LOG_FIFO_LEN 256
 #define TX_PERIOD_NS (20 * DBW_NS_PER_MS)
 #define STEER_CMD_MAX_AGE_NS (50 * DBW_NS_PER_MS)
@@ -143,6 +143,11 @@ struct dbw_gw {
     _Atomic int bus_off;
     /* frames canrx rejected, per reason (written by canrx only, read by anyone) */
     _Atomic uint32_t rx_rej[DBW_CAN_REJ_COUNT];
+    /* the receiver's E2E alarms (dbw_can_e2e.h): canrx stores the first one not
+     * yet taken, (alarm << 8) | message index, the supervisor takes it */
+    _Atomic uint32_t rx_alarm;
+    _Atomic uint32_t rx_bursts, rx_conflicts;
+    int sup_steer_reason, sup_trac_reason; /* supervisor: DISENGAGE_REASON of the fresh reports */
     _Atomic int adopt_fail[2]; /* canrx/cantx could not adopt their priority: main logs it */
     char adopt_msg[2][300];
     /* mailboxes */
@@ -298,7 +303,7 @@ static dbw_status_t load_path(struct dbw_gw *g, const char *file, struct ctl_pat
     dbw_status_t st = dbw_cfg_path_load(file, wp, WAYPOINTS_MAX, &n, &has_speed, err);
     if (st == DBW_OK) {
         struct dbw_error e;
-        st = ctl_path_create(wp, n, has_speed, NULL, out, &e);
+        st = dbw_cfg_path_build(wp, n, has_speed, out, &e);
         if (st != DBW_OK)
             dbw_error_set(err, st, "%s: %s", file, e.msg);
     }
@@ -384,7 +389,7 @@ dbw_status_t dbw_gw_create(struct dbw_gw **out, const struct dbw_gw_config *cfg,
         /* the stage needs a path to exist: a 2-point placeholder, never driven
          * (start is refused without a defined path) */
         struct ctl_waypoint wp[2] = {{0, 0, 0}, {1, 0, 0}};
-        st = ctl_path_create(wp, 2, 0, NULL, &g->path, &e);
+        st = dbw_cfg_path_build(wp, 2, 0, &g->path, &e);
         if (st != DBW_OK)
             FAIL("placeholder path: %s", e.msg);
     }
@@ -467,13 +472,23 @@ dbw_status_t dbw_gw_create(struct dbw_gw **out, const struct dbw_gw_config *cfg,
                                           "permissions_ca", "governance", "permissions"};
         for (int i = 0; i < 6; i++)
             if (f[i][0]) {
-                dbw_gw_config_resolve(cfg, f[i], g->dds_file[i], sizeof g->dds_file[i]);
+                /* "cred:NAME": the unit's LoadCredential= copy in $CREDENTIALS_DIRECTORY */
+                st = dbw_gw_config_resolve_cred(cfg, fk[i], f[i], getenv("CREDENTIALS_DIRECTORY"), g->dds_file[i],
+                                                sizeof g->dds_file[i], &e);
+                if (st != DBW_OK) {
+                    if (cfg->dds_security)
+                        FAIL("%s", e.msg);
+                    st = DBW_OK; /* security off: the files are not used */
+                    continue;
+                }
                 /* a missing credential is a configuration error, named here, not
                  * a DDS failure at start */
                 if (cfg->dds_security && access(g->dds_file[i], R_OK) != 0) {
                     st = DBW_E_IO;
-                    FAIL("[dds] %s = %s: %s (a test PKI: hil/security/make-pki.sh DIR; or set security = false "
-                         "explicitly)", fk[i], g->dds_file[i], strerror(errno));
+                    FAIL("[dds] %s = %s%s%s: %s (the DDS identity: README \"DDS credentials\"; a test PKI: "
+                         "sudo hil/security/make-pki.sh /etc/dbw/dds, which the unit loads with LoadCredential=)",
+                         fk[i], f[i], strcmp(f[i], g->dds_file[i]) ? " -> " : "",
+                         strcmp(f[i], g->dds_file[i]) ? g->dds_file[i] : "", strerror(errno));
                 }
             }
         snprintf(g->dds_cfg, sizeof g->dds_cfg, "%s", cfg->dds_config);
@@ -573,6 +588,12 @@ void dbw_gw_describe(const struct dbw_gw *g, FILE *f)
             g->cfg.ctl.delay_comp ? ", delay compensation" : "", lawd,
             g->cfg.traction == DBW_GW_TRACTION_SPEED ? "speed (GW_SPEED_CMD)"
                                                      : "throttle_brake (GW_THROTTLE_BRAKE_CMD)");
+    if (g->op_on && g->cfg.dds_security) {
+        static const char *const fk[6] = {"identity_ca", "identity_cert", "private_key",
+                                          "permissions_ca", "governance", "permissions"};
+        for (int i = 0; i < 6; i++)
+            fprintf(f, "# [dds] %s: %s readable\n", fk[i], g->dds_file[i]);
+    }
     fprintf(f, "\n# schedule table (checked):\n");
     dbw_sched_table_print(&dbw_task_table, f);
     fprintf(f, "\n%s", dbw_task_table_report);
@@ -588,7 +609,18 @@ static void rx_frame(struct dbw_gw *g, const struct can_frame *fr, dbw_time_ns t
 {
     dbw_can_any_msg m;
     struct dbw_can_rx_info info;
-    if (dbw_can_decode(&g->rx, fr, t, &m, sizeof m, &info, NULL) != DBW_OK) {
+    dbw_status_t dst = dbw_can_decode(&g->rx, fr, t, &m, sizeof m, &info, NULL);
+    if (info.alarm != DBW_CAN_E2E_ALARM_NONE && info.desc) {
+        /* a burst of invalid frames or a second sender on an input: the
+         * supervisor stops the car with the reason (a single bad frame is
+         * only counted) */
+        atomic_fetch_add_explicit(info.alarm == DBW_CAN_E2E_ALARM_BURST ? &g->rx_bursts : &g->rx_conflicts, 1,
+                                  memory_order_relaxed);
+        uint32_t none = 0;
+        atomic_compare_exchange_strong(&g->rx_alarm, &none,
+                                       ((uint32_t)info.alarm << 8) | (uint32_t)(info.desc->index & 0xFF));
+    }
+    if (dst != DBW_OK) {
         /* counted per message and reason by the codec; totals for telemetry and the log */
         if (info.reject > DBW_CAN_REJ_NONE && info.reject < DBW_CAN_REJ_COUNT)
             atomic_fetch_add_explicit(&g->rx_rej[info.reject], 1, memory_order_relaxed);
@@ -704,6 +736,8 @@ static int fault_code(int f)
     case DBW_GW_FAULT_PLC_DISENGAGED: return 6;
     case DBW_GW_FAULT_BUS_OFF: return 9;
     case DBW_GW_FAULT_DEADLINE: return 11;
+    case DBW_GW_FAULT_E2E: return 2;             /* E2E_CRC: invalid frames (CRC, counter, DLC, range) */
+    case DBW_GW_FAULT_SENDER_CONFLICT: return 3; /* E2E_COUNTER: two counter sequences */
     default: return f ? 12 : 0;
     }
 }
@@ -840,7 +874,7 @@ void dbw_gw_tau4_run(struct dbw_gw *g, dbw_time_ns now)
     dbw_status_t st = dbw_est_step(&g->est, now, &p.out, &e);
     p.status = st;
     if (st != DBW_OK)
-        snprintf(p.msg, sizeof p.msg, "%s", e.msg);
+        snprintf(p.msg, sizeof p.msg, "%.159s", e.msg);
     if (lk(g, DBW_RES_INTEG, true, NULL) == DBW_OK) {
         g->integ.est = p.out;
         g->integ.status = st;
@@ -891,7 +925,7 @@ void dbw_gw_tau1_run(struct dbw_gw *g, dbw_time_ns now)
              * invariant, reported through tau1's failure channel with its reason */
             if (ctl_kin_stage_set_lookahead(g->kin, &la, &e) != DBW_OK) {
                 kp.fails_consec = ++g->kin_fails;
-                snprintf(kp.fail_msg, sizeof kp.fail_msg, "%s", e.msg);
+                snprintf(kp.fail_msg, sizeof kp.fail_msg, "%.159s", e.msg);
             }
         }
     }
@@ -942,7 +976,7 @@ void dbw_gw_tau1_run(struct dbw_gw *g, dbw_time_ns now)
             }
         } else {
             kp.fails_consec = ++g->kin_fails;
-            snprintf(kp.fail_msg, sizeof kp.fail_msg, "%s", e.msg);
+            snprintf(kp.fail_msg, sizeof kp.fail_msg, "%.159s", e.msg);
         }
         uint64_t n = atomic_load(&g->ring_n);
         struct sample *s = &g->ring[n % g->ring_cap];
@@ -1144,6 +1178,8 @@ static void sup_publish_op(struct dbw_gw *g, dbw_time_ns now, int quiet, bool ep
     t.path_id = atomic_load(&g->path_id);
     t.path_points = atomic_load(&g->op_path_points);
     t.tuning_id = atomic_load(&g->tuning_id);
+    t.steer_disengage_reason = (uint8_t)g->sup_steer_reason;
+    t.trac_disengage_reason = (uint8_t)g->sup_trac_reason;
     (void)dbw_mbox_latest_write(&g->mb_tele, &t, now);
 }
 
@@ -1246,6 +1282,37 @@ void dbw_gw_supervisor_run(struct dbw_gw *g, dbw_time_ns now)
             }
         }
     }
+    uint32_t al = atomic_exchange(&g->rx_alarm, 0);
+    /* a burst on a sensor is counted and logged: its timeout and the estimator
+     * (dead reckoning, compass bounds) decide, as for a loss; a burst on a PLC
+     * report, and a second sender on any input, stop the car */
+    const struct dbw_can_msg_desc *al_d = al ? dbw_can_msg_at(al & 0xFF) : NULL;
+    bool al_stop = al_d && ((al >> 8) == DBW_CAN_E2E_ALARM_CONFLICT || al_d == g->d_steer || al_d == g->d_trac);
+    if (al && active && !al_stop) {
+        logq(&g->log_sup, 4, "CAN: a burst of invalid frames on %s (0x%03x): counted; its timeout decides",
+             al_d ? al_d->name : "?", al_d ? (unsigned)al_d->id : 0u);
+    } else if (al && active) {
+        const struct dbw_can_msg_desc *ad = dbw_can_msg_at(al & 0xFF);
+        /* (canrx owns g->rx: only the descriptor is read here) */
+        if (ad && (al >> 8) == DBW_CAN_E2E_ALARM_BURST)
+            snprintf(why, sizeof why,
+                     "a burst of invalid frames on %s (0x%03x): strike score %d (+1 per rejected frame, "
+                     "-1 per valid one)",
+                     ad->name, (unsigned)ad->id, DBW_CAN_E2E_STRIKE_LIMIT);
+        else if (ad)
+            snprintf(why, sizeof why, "a second sender on %s (0x%03x): %d counter-sequence conflicts within %d ms",
+                     ad->name, (unsigned)ad->id, DBW_CAN_E2E_CONFLICT_EVENTS, DBW_CAN_E2E_CONFLICT_WINDOW_MS);
+        if (ad)
+            sup_fault(g, now,
+                      (al >> 8) == DBW_CAN_E2E_ALARM_BURST ? DBW_GW_FAULT_E2E : DBW_GW_FAULT_SENDER_CONFLICT,
+                      why);
+    } else if (al) {
+        logq(&g->log_sup, 4, "CAN: %s alarm on %s while not driving (counted)",
+             dbw_can_e2e_alarm_name((enum dbw_can_e2e_alarm)(al >> 8)),
+             dbw_can_msg_at(al & 0xFF) ? dbw_can_msg_at(al & 0xFF)->name : "?");
+    }
+    g->sup_steer_reason = s_ok ? rs.reason : 0;
+    g->sup_trac_reason = t_ok ? rt.reason : 0;
     struct dbw_gw_mode_input mi = {now,
                                    s_ok && t_ok,
                                    s_ok && rs.enabled,
@@ -1256,7 +1323,9 @@ void dbw_gw_supervisor_run(struct dbw_gw *g, dbw_time_ns now)
                                    t_ok && rt.fault,
                                    t_ok,
                                    t_ok ? rt.speed_m_s : NAN,
-                                   kp_ok && kp.valid && kp.at_end};
+                                   kp_ok && kp.valid && kp.at_end,
+                                   g->sup_steer_reason,
+                                   g->sup_trac_reason};
     struct mode_pub mp;
     if (dbw_gw_mode_step(&g->modem, &mi, &mp.out))
         log_change(g);
@@ -1355,7 +1424,7 @@ static void j3_body(void *ctx, const struct dbw_sched_activation *a)
             has_speed &= op->points[i].has_speed;
         }
         struct ctl_path *p = NULL;
-        if (ctl_path_create(g->j3_wp, op->n, has_speed, NULL, &p, &e0) != DBW_OK) {
+        if (dbw_cfg_path_build(g->j3_wp, op->n, has_speed, &p, &e0) != DBW_OK) {
             logq(&g->log_srv, 3, "J3: operator path %llu refused, the old one stays: %s",
                  (unsigned long long)op->command_id, e0.msg);
             return;
@@ -1797,6 +1866,8 @@ void dbw_gw_stop(struct dbw_gw *g, FILE *f)
                "unknown-id %u\n",
             rx_rej(g, DBW_CAN_REJ_CRC), rx_rej(g, DBW_CAN_REJ_COUNTER_REPEATED), rx_rej(g, DBW_CAN_REJ_COUNTER_SKIPPED),
             rx_rej(g, DBW_CAN_REJ_DLC), rx_rej(g, DBW_CAN_REJ_RANGE), rx_rej(g, DBW_CAN_REJ_UNKNOWN_ID));
+    fprintf(f, "<6>dbw-gatewayd: CAN rx E2E alarms: burst %u sender-conflict %u\n",
+            atomic_load(&g->rx_bursts), atomic_load(&g->rx_conflicts));
     fprintf(f, "<6>dbw-gatewayd: CAN: rx %llu frames, tx %llu frames, tx dropped %llu, bus-off %llu; "
                "law redesigns %llu (failures %llu); estimate: %u fixes accepted\n",
             (unsigned long long)ps.rx_frames, (unsigned long long)ps.tx_frames,

@@ -190,9 +190,17 @@ bool dbw_gw_mode_step(struct dbw_gw_modem *m, const struct dbw_gw_mode_input *in
                      in->steer_fault ? "steering" : "traction");
             dbw_gw_mode_fault(m, now, DBW_GW_FAULT_PLC_FAULT, why);
         } else if (!in->steer_enabled || !in->trac_enabled) {
-            snprintf(why, sizeof why, "the %s PLC disengaged",
-                     !in->steer_enabled ? "steering" : "traction");
-            dbw_gw_mode_fault(m, now, DBW_GW_FAULT_PLC_DISENGAGED, why);
+            int r = !in->steer_enabled ? in->steer_reason : in->trac_reason;
+            enum dbw_gw_fault f = r == DBW_GW_PLC_E2E_ERROR        ? DBW_GW_FAULT_E2E
+                                  : r == DBW_GW_PLC_SENDER_CONFLICT ? DBW_GW_FAULT_SENDER_CONFLICT
+                                                                    : DBW_GW_FAULT_PLC_DISENGAGED;
+            snprintf(why, sizeof why, "the %s PLC disengaged: %s%s",
+                     !in->steer_enabled ? "steering" : "traction", dbw_gw_plc_reason_name(r),
+                     r == DBW_GW_PLC_E2E_ERROR ? " (a burst of invalid command frames)"
+                     : r == DBW_GW_PLC_SENDER_CONFLICT
+                         ? " (two counter sequences on one command ID: a second sender)"
+                         : "");
+            dbw_gw_mode_fault(m, now, f, why);
         } else if (m->mode == DBW_GW_RUNNING && in->at_end) {
             m->stop_reason = DBW_GW_REASON_PATH_COMPLETE;
             enter(m, DBW_GW_STOPPING, now, "end of the path: controlled stop");
@@ -237,6 +245,14 @@ const char *dbw_gw_fault_name(enum dbw_gw_fault f)
                                     "estimate",      "plc_disengaged", "plc_override",
                                     "plc_fault",     "plc_report",     "deadline_miss",
                                     "bus_off",       "enable_timeout", "control",
-                                    "internal"};
+                                    "internal",      "e2e_error",      "sender_conflict"};
     return (unsigned)f < DBW_GW_FAULT_COUNT ? n[f] : "?";
+}
+
+const char *dbw_gw_plc_reason_name(int r)
+{
+    static const char *const n[DBW_GW_PLC_REASON_COUNT] = {
+        "NONE",         "COMMANDED",      "OVERRIDE",      "CMD_TIMEOUT", "HEARTBEAT_TIMEOUT", "E2E_ERROR",
+        "ACTUATOR_FAULT", "SENSOR_FAULT", "ESTOP",         "POWER",       "SENDER_CONFLICT"};
+    return r >= 0 && r < DBW_GW_PLC_REASON_COUNT ? n[r] : "?";
 }

@@ -15,7 +15,10 @@
  * SAFE_STOP(ENABLE_TIMEOUT).
  * While RUNNING, a PLC that reports disabled, override or a fault, and any
  * fault the daemon raises (dbw_gw_mode_fault), give SAFE_STOP with that
- * reason. An obstacle is not a fault (the speed stage stops for it).
+ * reason; a PLC disengaged with DISENGAGE_REASON E2E_ERROR gives the fault
+ * e2e_error, with SENDER_CONFLICT sender_conflict, any other plc_disengaged,
+ * and the text names the PLC's reason ("the steering PLC disengaged:
+ * CMD_TIMEOUT"). An obstacle is not a fault (the speed stage stops for it).
  * Single writer (the supervisor); the output is a plain value to publish. */
 #ifndef DBW_GW_MODE_H
 #define DBW_GW_MODE_H
@@ -49,6 +52,8 @@ enum dbw_gw_fault {
     DBW_GW_FAULT_ENABLE_TIMEOUT,   /* the PLCs did not engage in time */
     DBW_GW_FAULT_CONTROL,          /* the controller failed repeatedly */
     DBW_GW_FAULT_INTERNAL,         /* lock failure, a broken invariant */
+    DBW_GW_FAULT_E2E,              /* a burst of invalid frames: a PLC's E2E_ERROR or our receiver's */
+    DBW_GW_FAULT_SENDER_CONFLICT,  /* a second sender on an ID: a PLC's SENDER_CONFLICT or ours */
     DBW_GW_FAULT_COUNT
 };
 
@@ -92,7 +97,27 @@ struct dbw_gw_mode_input {
     bool speed_known;           /* speed_m_s is from a fresh report */
     double speed_m_s;
     bool at_end;                /* the kinematic stage reached the path end */
+    int steer_reason, trac_reason; /* DISENGAGE_REASON of the fresh reports (0 otherwise) */
 };
+
+/* STEERING_REPORT / TRACTION_REPORT DISENGAGE_REASON values (can_dbc/minibaja.dbc). */
+enum dbw_gw_plc_reason {
+    DBW_GW_PLC_NONE = 0,
+    DBW_GW_PLC_COMMANDED = 1,
+    DBW_GW_PLC_OVERRIDE = 2,
+    DBW_GW_PLC_CMD_TIMEOUT = 3,
+    DBW_GW_PLC_HEARTBEAT_TIMEOUT = 4,
+    DBW_GW_PLC_E2E_ERROR = 5,
+    DBW_GW_PLC_ACTUATOR_FAULT = 6,
+    DBW_GW_PLC_SENSOR_FAULT = 7,
+    DBW_GW_PLC_ESTOP = 8,
+    DBW_GW_PLC_POWER = 9,
+    DBW_GW_PLC_SENDER_CONFLICT = 10,
+    DBW_GW_PLC_REASON_COUNT
+};
+
+/* The DBC's name of a DISENGAGE_REASON value ("E2E_ERROR"), "?" outside it. */
+const char *dbw_gw_plc_reason_name(int r);
 
 /* What the daemon does in this mode. */
 struct dbw_gw_mode_output {

@@ -16,6 +16,7 @@
 #include <systemd/sd-daemon.h>
 #include <unistd.h>
 
+#include "common/dbw_version.h"
 #include "gateway/dbw_gw.h"
 #include "gateway/dbw_gw_mode.h"
 #include "sched/dbw_sched.h"
@@ -33,6 +34,8 @@ static void usage(FILE *f)
 
 int main(int argc, char **argv)
 {
+    if (dbw_version_arg(argc, argv, "dbw-gatewayd"))
+        return 0;
     const char *config = NULL;
     const char *sets[MAX_SETS];
     int nsets = 0, check = 0;

@@ -7,7 +7,7 @@
  * Exit status (also in `dbw-console --help`):
  *   0 done (accepted; for tune: accepted and applied)
  *   1 local input error (CSV file:line, KEY=VALUE syntax, output file)
- *   2 usage
+ *   2 usage (also a --lease shorter than the vehicle's: both values named)
  *   3 refused by the vehicle: the message is the CommandAck's reason
  *   4 no vehicle / no answer within --timeout
  *   5 vehicle lost: its liveliness lease expired or telemetry missed its deadline
@@ -25,6 +25,8 @@
 #include <unistd.h>
 
 #include "common/dbw_time.h"
+#include "config/dbw_cfg_path.h"
+#include "common/dbw_version.h"
 #include "operator/dbw_op_dds.h"
 #include "operator/dbw_op_validate.h"
 
@@ -255,47 +257,35 @@ static int cmd_command(struct console *c, uint8_t kind, double value)
     return wait_ack(c, r_ack, m.command_id, what);
 }
 
-static char *read_file(const char *fname, size_t max, int *rc)
+/* The path of `path load`, read before joining the domain by the one path
+ * parser of every entry point (src/config/dbw_cfg_path.h: the same syntax,
+ * number rules and path limits as the vehicle's files and its validation). */
+static struct ctl_waypoint path_pts[DBW_OP_PATH_MAX_POINTS];
+static size_t path_n;
+static int path_has_speed;
+
+static int read_path(const char *fname)
 {
-    FILE *f = fopen(fname, "r");
-    if (!f) {
-        *rc = fail(EX_INPUT, "%s: %s", fname, strerror(errno));
-        return NULL;
-    }
-    char *buf = malloc(max + 1);
-    size_t n = buf ? fread(buf, 1, max + 1, f) : 0;
-    fclose(f);
-    if (!buf || n > max) {
-        free(buf);
-        *rc = fail(EX_INPUT, "%s: larger than %zu bytes", fname, max);
-        return NULL;
-    }
-    buf[n] = 0;
-    return buf;
+    struct dbw_error e = {0};
+    if (dbw_cfg_path_load(fname, path_pts, DBW_OP_PATH_MAX_POINTS, &path_n, &path_has_speed, &e) != DBW_OK)
+        return fail(EX_INPUT, "%s", e.msg);
+    return 0;
 }
 
-static int cmd_path_load(struct console *c, const char *fname)
+static int cmd_path_load(struct console *c)
 {
-    int rc = 0;
-    char *text = read_file(fname, 4u << 20, &rc);
-    if (!text)
-        return rc;
-    static struct dbw_op_waypoint pts[DBW_OP_PATH_MAX_POINTS];
-    size_t n = 0;
-    struct dbw_error e = {0};
-    dbw_status_t s = dbw_op_path_parse_csv(text, fname, pts, DBW_OP_PATH_MAX_POINTS, &n, &e);
-    free(text);
-    if (s != DBW_OK)
-        return fail(EX_INPUT, "%s", e.msg);
-    /* geometry (NaN, repeats, speeds, count) is the vehicle's to judge */
+    int rc;
+    /* this vehicle's speed limit is the vehicle's to judge */
     dds_entity_t w, r_ack;
     if ((rc = make_writer(c, DBW_OP_T_PATH, &w)) || (rc = make_reader(c, DBW_OP_T_ACK, &r_ack)))
         return rc;
     if ((rc = wait_matched(c, w, r_ack, "path")))
         return rc;
     static dbw_msgs_msg_dds__Waypoint_ wp[DBW_OP_PATH_MAX_POINTS];
+    size_t n = path_n;
     for (size_t i = 0; i < n; i++)
-        wp[i] = (dbw_msgs_msg_dds__Waypoint_){pts[i].x_m, pts[i].y_m, pts[i].speed_m_s, pts[i].has_speed};
+        wp[i] = (dbw_msgs_msg_dds__Waypoint_){path_pts[i].x_m, path_pts[i].y_m, path_pts[i].speed_m_s,
+                                              path_has_speed != 0};
     dbw_msgs_msg_dds__Path_ m = {.command_id = new_command_id()};
     dbw_op_strlcpy(m.issuer, c->issuer, sizeof m.issuer);
     m.points._buffer = wp;
@@ -368,14 +358,60 @@ static int cmd_tune(struct console *c, int argc, char **argv)
     }
 }
 
+/* The vehicle's telemetry writer offers a deadline (= its dds.lease); our
+ * reader requests --lease. An offer longer than the request is incompatible:
+ * DDS never matches the two and no sample arrives. Our reader sees it as a
+ * requested-incompatible-QoS (DEADLINE) status; the vehicle's offer is in
+ * discovery (DCPSPublication). Returns EX_USAGEX naming both values, or 0. */
+static int check_lease_mismatch(struct console *c)
+{
+    dds_requested_incompatible_qos_status_t st;
+    dds_subscription_matched_status_t sm;
+    if (dds_get_requested_incompatible_qos_status(c->r_tel, &st) != DDS_RETCODE_OK || st.total_count == 0 ||
+        st.last_policy_id != DDS_DEADLINE_QOS_POLICY_ID)
+        return 0;
+    if (dds_get_subscription_matched_status(c->r_tel, &sm) == DDS_RETCODE_OK && sm.current_count > 0)
+        return 0; /* another vehicle's telemetry matches: wait for it */
+    double offered_s = -1;
+    dds_entity_t rd = dds_create_reader(c->pp, DDS_BUILTIN_TOPIC_DCPSPUBLICATION, NULL, NULL);
+    if (rd > 0) {
+        void *buf[16] = {NULL};
+        dds_sample_info_t si[16];
+        int n = dds_read(rd, buf, si, 16, 16);
+        for (int i = 0; i < n; i++) {
+            const dds_builtintopic_endpoint_t *ep = buf[i];
+            dds_duration_t d;
+            if (si[i].valid_data && ep->topic_name &&
+                !strcmp(ep->topic_name, dbw_op_dds_topic_name(DBW_OP_T_TELEMETRY)) && ep->qos &&
+                dds_qget_deadline(ep->qos, &d) && d != DDS_INFINITY && 1e-9 * (double)d > offered_s)
+                offered_s = 1e-9 * (double)d;
+        }
+        if (n > 0)
+            dds_return_loan(rd, buf, n);
+        dds_delete(rd);
+    }
+    if (offered_s > 0)
+        return fail(EX_USAGEX,
+                    "no telemetry: this console's --lease %.2f s is shorter than the vehicle's lease %.2f s "
+                    "(its telemetry deadline), so DDS does not match them; give --lease %.2f or more",
+                    c->dds.deadline_s, offered_s, offered_s);
+    return fail(EX_USAGEX,
+                "no telemetry: a vehicle's telemetry offers a longer deadline than this console's --lease %.2f s "
+                "(DDS does not match them); give --lease as long as the vehicle's dds.lease",
+                c->dds.deadline_s);
+}
+
 static int wait_telemetry(struct console *c)
 {
     double t_end = now_s() + c->timeout_s;
     while (!c->have_tel) {
+        int rc = check_lease_mismatch(c);
+        if (rc)
+            return rc;
         if (now_s() > t_end)
             return fail(EX_NO_VEHICLE, "no telemetry from a vehicle on domain %u within %.1f s",
                         (unsigned)c->dds.domain_id, c->timeout_s);
-        int rc = step(c);
+        rc = step(c);
         if (rc)
             return rc;
     }
@@ -410,6 +446,8 @@ static int cmd_status(struct console *c)
     printf("rejected frames: crc %u counter %u dlc %u unknown-id %u stale %u other %u; requests rejected %u\n",
            (unsigned)t->rej_crc, (unsigned)t->rej_counter, (unsigned)t->rej_dlc, (unsigned)t->rej_unknown_id,
            (unsigned)t->rej_stale, (unsigned)t->rej_other, (unsigned)t->commands_rejected);
+    printf("PLC disengage reason: steering %u, traction %u (DBC DISENGAGE_REASON; 5 E2E_ERROR, 10 SENDER_CONFLICT)\n",
+           (unsigned)t->steer_disengage_reason, (unsigned)t->trac_disengage_reason);
     printf("path: id %" PRIu64 ", %u points\n", t->path_id, (unsigned)t->path_points);
     printf("tuning in use: id %" PRIu64 "\n", t->tuning_id);
     /* the full tuning, if this identity may read it */
@@ -663,7 +701,8 @@ static void usage(FILE *f)
             "  --no-security          join without DDS Security (the vehicle must allow it)\n"
             "  --timeout S            wait for the vehicle/answers (default 5)\n"
             "  --lease S              liveliness lease and telemetry deadline (default 1; a lost vehicle\n"
-            "                         is reported within it; use the vehicle's value)\n"
+            "                         is reported within it; at least the vehicle's dds.lease: a shorter\n"
+            "                         one is named, exit 2)\n"
             "  --issuer NAME          name in commands (default console-HOST-PID)\n"
             "  --count N  --follow    see watch / events\n"
             "exit: 0 done, 1 input error, 2 usage, 3 refused by the vehicle (its reason), 4 no vehicle or no\n"
@@ -672,6 +711,8 @@ static void usage(FILE *f)
 
 int main(int argc, char **argv)
 {
+    if (dbw_version_arg(argc, argv, "dbw-console"))
+        return 0;
     static struct console c;
     c.dds.liveliness_lease_s = 1.0;
     c.dds.deadline_s = 1.0;
@@ -785,6 +826,8 @@ int main(int argc, char **argv)
     } else if (!strcmp(cmd, "path")) {
         if (!(nargs == 2 && !strcmp(args[0], "load")) && !(nargs == 1 && !strcmp(args[0], "show")))
             return fail(EX_USAGEX, "path: 'path load FILE.csv' or 'path show'");
+        if (!strcmp(args[0], "load") && read_path(args[1])) /* a bad file, before joining */
+            return EX_INPUT;
     } else if (!strcmp(cmd, "log")) {
         if (nargs != 2 || strcmp(args[0], "fetch"))
             return fail(EX_USAGEX, "log: 'log fetch OUT.csv'");
@@ -819,7 +862,7 @@ int main(int argc, char **argv)
     else if (!strcmp(cmd, "speed"))
         rc = cmd_command(&c, DBW_OP_CMD_SET_SPEED, speed);
     else if (!strcmp(cmd, "path"))
-        rc = !strcmp(args[0], "load") ? cmd_path_load(&c, args[1]) : cmd_path_show(&c);
+        rc = !strcmp(args[0], "load") ? cmd_path_load(&c) : cmd_path_show(&c);
     else if (!strcmp(cmd, "tune"))
         rc = cmd_tune(&c, nargs, args);
     else if (!strcmp(cmd, "log"))

@@ -402,11 +402,28 @@ dbw_status_t dbw_op_bridge_poll(struct dbw_op_bridge *b, unsigned max_requests, 
     return rc < 0 ? DBW_E_IO : DBW_OK;
 }
 
+/* The wall-clock time (CLOCK_REALTIME) of the monotonic instant mono_stamp,
+ * as a ROS 2 builtin_interfaces/Time (the stamp of a ROS 2 header): now's
+ * wall time less the age of the sample. */
+static void wall_stamp(dbw_time_ns mono_stamp, builtin_interfaces_msg_dds__Time_ *out)
+{
+    struct timespec rt, mo;
+    clock_gettime(CLOCK_REALTIME, &rt);
+    clock_gettime(CLOCK_MONOTONIC, &mo);
+    dbw_time_ns age = (dbw_time_ns)mo.tv_sec * DBW_NS_PER_S + mo.tv_nsec - mono_stamp;
+    dbw_time_ns wall = (dbw_time_ns)rt.tv_sec * DBW_NS_PER_S + rt.tv_nsec - age;
+    if (wall < 0)
+        wall = 0;
+    out->sec = (int32_t)(wall / DBW_NS_PER_S);
+    out->nanosec = (uint32_t)(wall % DBW_NS_PER_S);
+}
+
 dbw_status_t dbw_op_bridge_publish_telemetry(struct dbw_op_bridge *b, const struct dbw_op_telemetry *t)
 {
     dbw_msgs_msg_dds__Telemetry_ m;
     memset(&m, 0, sizeof m);
     m.stamp_ns = t->stamp_ns;
+    wall_stamp(t->stamp_ns, &m.stamp);
     m.seq = t->seq;
     m.mode = t->mode;
     m.x_m = t->x_m;
@@ -429,6 +446,8 @@ dbw_status_t dbw_op_bridge_publish_telemetry(struct dbw_op_bridge *b, const stru
     m.path_id = t->path_id;
     m.path_points = t->path_points;
     m.tuning_id = t->tuning_id;
+    m.steer_disengage_reason = t->steer_disengage_reason;
+    m.trac_disengage_reason = t->trac_disengage_reason;
     dbw_op_strlcpy(m.source, b->cfg.source ? b->cfg.source : "", sizeof m.source);
     dds_return_t rc = dds_write(b->w_telemetry, &m);
     return rc < 0 ? dbw_op_dds_status(rc) : DBW_OK;

@@ -1,6 +1,7 @@
 /* dbw_op_bridge.h: the daemon side of the operator interface over DDS.
  *
- * What the daemon (dbw-gatewayd) includes; it never sees a DDS type. The
+ * What the daemon (dbw-gatewayd) includes; it never uses a DDS type (it
+ * takes the interface's constants from the IDL's generated header). The
  * bridge is driven by ONE normal-priority (non-RT) thread of the daemon, which
  * calls every function below (the bridge is not thread-safe by itself):
  *
@@ -40,26 +41,31 @@
 #include "common/dbw_time.h"
 #include "operator/dbw_op_validate.h"
 
-/* Vehicle modes (= IDL MODE_*). */
+/* The interface's constants come from the IDL (src/operator/dbw_msgs.idl,
+ * compiled by idlc into build/gen/dbw_msgs.h): a client in any language reads
+ * them from the interface. This header uses only those constants, no DDS type. */
+#include "dbw_msgs.h"
+
+/* Vehicle modes (Telemetry_.mode, IDL MODE_*). */
 enum dbw_op_mode {
-    DBW_OP_MODE_IDLE = 0,
-    DBW_OP_MODE_RUNNING = 1,
-    DBW_OP_MODE_STOPPING = 2,
-    DBW_OP_MODE_ESTOP = 3,
-    DBW_OP_MODE_FAULT = 4,
+    DBW_OP_MODE_IDLE = dbw_msgs_msg_dds__MODE_IDLE,
+    DBW_OP_MODE_RUNNING = dbw_msgs_msg_dds__MODE_RUNNING,
+    DBW_OP_MODE_STOPPING = dbw_msgs_msg_dds__MODE_STOPPING,
+    DBW_OP_MODE_ESTOP = dbw_msgs_msg_dds__MODE_ESTOP,
+    DBW_OP_MODE_FAULT = dbw_msgs_msg_dds__MODE_FAULT,
 };
 
-/* Sensor health bits of dbw_op_telemetry.sensor_health (1 = healthy). */
-#define DBW_OP_HEALTH_GPS (1u << 0)
-#define DBW_OP_HEALTH_COMPASS (1u << 1)
-#define DBW_OP_HEALTH_WHEEL_SPEED (1u << 2)
-#define DBW_OP_HEALTH_CRASH_SENSOR (1u << 3)
-#define DBW_OP_HEALTH_STEER_DRIVE (1u << 4)
-#define DBW_OP_HEALTH_THROTTLE (1u << 5)
-#define DBW_OP_HEALTH_BRAKE (1u << 6)
+/* Sensor health bits of dbw_op_telemetry.sensor_health (1 = healthy; IDL HEALTH_*). */
+#define DBW_OP_HEALTH_GPS ((uint32_t)dbw_msgs_msg_dds__HEALTH_GPS)
+#define DBW_OP_HEALTH_COMPASS ((uint32_t)dbw_msgs_msg_dds__HEALTH_COMPASS)
+#define DBW_OP_HEALTH_WHEEL_SPEED ((uint32_t)dbw_msgs_msg_dds__HEALTH_WHEEL_SPEED)
+#define DBW_OP_HEALTH_CRASH_SENSOR ((uint32_t)dbw_msgs_msg_dds__HEALTH_CRASH_SENSOR)
+#define DBW_OP_HEALTH_STEER_DRIVE ((uint32_t)dbw_msgs_msg_dds__HEALTH_STEER_DRIVE)
+#define DBW_OP_HEALTH_THROTTLE ((uint32_t)dbw_msgs_msg_dds__HEALTH_THROTTLE)
+#define DBW_OP_HEALTH_BRAKE ((uint32_t)dbw_msgs_msg_dds__HEALTH_BRAKE)
 
 struct dbw_op_telemetry {
-    dbw_time_ns stamp_ns;
+    dbw_time_ns stamp_ns;         /* vehicle monotonic time; the bridge adds the wall-clock stamp */
     uint32_t seq;
     uint8_t mode;                 /* enum dbw_op_mode */
     double x_m, y_m, theta_rad;
@@ -72,6 +78,8 @@ struct dbw_op_telemetry {
     uint64_t path_id;             /* command id of the active path, 0: none */
     uint32_t path_points;
     uint64_t tuning_id;           /* command id of the tuning in the law in use, 0: defaults */
+    uint8_t steer_disengage_reason; /* STEERING_REPORT DISENGAGE_REASON (DBC value, 0 = none) */
+    uint8_t trac_disengage_reason;  /* TRACTION_REPORT DISENGAGE_REASON */
 };
 
 struct dbw_op_task_stat {
@@ -85,16 +93,21 @@ struct dbw_op_task_stat {
 #define DBW_OP_TASKS_MAX 16
 #define DBW_OP_RUNLOG_CHUNK 256 /* samples per RunLog_ chunk (= IDL RUNLOG_CHUNK_MAX) */
 
-/* Event kinds (Event_.kind). */
+/* Event kinds (Event_.kind, IDL EV_*). */
 enum dbw_op_event_kind {
-    DBW_OP_EV_MODE = 1,          /* mode change */
-    DBW_OP_EV_FAULT = 2,         /* a fault with its reason */
-    DBW_OP_EV_REJECTED = 3,      /* a request was rejected (the bridge emits these) */
-    DBW_OP_EV_CONSOLE_LOST = 4,  /* a console's liveliness expired (the bridge emits these) */
-    DBW_OP_EV_SECURITY = 5,      /* security configuration (e.g. turned off) */
-    DBW_OP_EV_INFO = 6,
+    DBW_OP_EV_MODE = dbw_msgs_msg_dds__EV_MODE,                 /* mode change */
+    DBW_OP_EV_FAULT = dbw_msgs_msg_dds__EV_FAULT,               /* a fault with its reason */
+    DBW_OP_EV_REJECTED = dbw_msgs_msg_dds__EV_REJECTED,         /* a request was rejected (the bridge emits these) */
+    DBW_OP_EV_CONSOLE_LOST = dbw_msgs_msg_dds__EV_CONSOLE_LOST, /* a console's liveliness expired (the bridge emits these) */
+    DBW_OP_EV_SECURITY = dbw_msgs_msg_dds__EV_SECURITY,         /* security configuration (e.g. turned off) */
+    DBW_OP_EV_INFO = dbw_msgs_msg_dds__EV_INFO,
 };
-enum dbw_op_severity { DBW_OP_SEV_INFO = 0, DBW_OP_SEV_WARNING = 1, DBW_OP_SEV_ERROR = 2 };
+/* Event_.severity (IDL SEV_*). */
+enum dbw_op_severity {
+    DBW_OP_SEV_INFO = dbw_msgs_msg_dds__SEV_INFO,
+    DBW_OP_SEV_WARNING = dbw_msgs_msg_dds__SEV_WARNING,
+    DBW_OP_SEV_ERROR = dbw_msgs_msg_dds__SEV_ERROR,
+};
 
 struct dbw_op_event {
     dbw_time_ns stamp_ns;        /* vehicle monotonic time */

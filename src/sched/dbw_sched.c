@@ -524,11 +524,27 @@ static int create_thread(struct dbw_sched *s, struct thread_slot *sl, void *(*fn
     return rc;
 }
 
+/* ThreadSanitizer keeps its per-thread state in static TLS (about 800 KiB with
+ * gcc 12), which glibc carves out of a stack given by pthread_attr_setstack:
+ * a TSan build maps that much more per thread, so the configured stack_bytes
+ * stay usable (without it pthread_create fails with EINVAL: "Sanitizer:
+ * pre-allocated stack size is insufficient"). 0 in every other build. */
+#if defined(__SANITIZE_THREAD__)
+#define DBW_SCHED_STACK_SAN_EXTRA ((size_t)1 << 20)
+#elif defined(__has_feature)
+#if __has_feature(thread_sanitizer)
+#define DBW_SCHED_STACK_SAN_EXTRA ((size_t)1 << 20)
+#endif
+#endif
+#ifndef DBW_SCHED_STACK_SAN_EXTRA
+#define DBW_SCHED_STACK_SAN_EXTRA ((size_t)0)
+#endif
+
 /* Map a fixed-size stack with a guard page below it and touch every page. */
 static dbw_status_t map_stack(struct dbw_sched *s, struct thread_slot *sl, struct dbw_error *err)
 {
     size_t page = (size_t)sysconf(_SC_PAGESIZE);
-    size_t len = (s->cfg.stack_bytes + page - 1) / page * page + page;
+    size_t len = (s->cfg.stack_bytes + DBW_SCHED_STACK_SAN_EXTRA + page - 1) / page * page + page;
     void *p = mmap(NULL, len, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS | MAP_STACK, -1, 0);
     if (p == MAP_FAILED)
         return dbw_error_set(err, DBW_E_NOMEM, "sched: stack of %zu bytes: mmap: %s", len, strerror(errno));
@@ -625,8 +641,9 @@ dbw_status_t dbw_sched_start(struct dbw_sched *s, struct dbw_error *err)
             s->mem_locked = false;
             return dbw_error_set(err, DBW_E_PERM, "sched start: RT required but %s", why);
         }
+        /* why is cut to 100 characters so the consequences always fit */
         snprintf(s->reason, sizeof s->reason,
-                 "degraded: %s; running SCHED_OTHER threads with the same release times, "
+                 "degraded: %.100s; running SCHED_OTHER threads with the same release times, "
                  "PTHREAD_PRIO_NONE mutexes, memory not locked, no timing guarantee",
                  why);
     } else {

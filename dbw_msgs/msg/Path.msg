@@ -1,0 +1,6 @@
+# Path.msg: dbw_msgs::msg::dds_::Path_ of src/operator/dbw_msgs.idl (see there for units and meaning).
+uint32 PATH_MAX_POINTS = 4096
+
+uint64 command_id
+string<=31 issuer
+Waypoint[<=4096] points
