@@ -2,6 +2,14 @@
  * (not a test: timings on this machine are noisy and never asserted).
  *
  *   dbw-bench-ctl [--reps N] [--json FILE] [--only lgpc-unc|lgpc-con|essp-unc|essp-con|dyn]
+ *   dbw-bench-ctl --j3 DIR [--reps N]
+ *
+ * --j3: J3's work at the path limits (src/config/dbw_cfg_path.h): the worst
+ * path files are written into DIR, then each is read and built as J3 does on
+ * a SIGHUP (dbw_cfg_path_load + dbw_cfg_path_build + the old path's free),
+ * CPU time per job (CLOCK_THREAD_CPUTIME_ID, what the daemon's job statistics
+ * count against the budget), median and max over N jobs, and the ratio of the
+ * max to J3's budget in src/sched/tasks.tbl.
  *
  * Run from the repo root (tools/bench.sh does): the vehicle is the shipped
  * src/control/params/minibaja.ini (tests/ctl_test_support.h).
@@ -17,8 +25,11 @@
 #include <string.h>
 #include <time.h>
 
+#include "config/dbw_cfg_path.h"
+#include "common/dbw_version.h"
 #include "control/ctl.h"
 #include "ctl_test_support.h"
+#include "dbw_task_table.h"
 
 static double now_ns(void)
 {
@@ -135,10 +146,124 @@ static int run_only(const char *name, int reps, const struct ctl_vehicle_params 
     return 2;
 }
 
+static double cpu_ns(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
+}
+
+/* One worst-case path file: n points over len_m metres (a gentle S, speeds
+ * given), each data line padded with blanks to pad characters. */
+static int j3_write(const char *file, size_t n, double len_m, int pad)
+{
+    FILE *f = fopen(file, "w");
+    if (!f)
+        return -1;
+    fprintf(f, "# dbw-bench-ctl --j3: %zu points, %.0f m\nx,y,speed\n", n, len_m);
+    if (pad < 0) { /* the file limit filled with comment lines after the points */
+        long room = (long)DBW_CFG_PATH_FILE_MAX - 48L * (long)n - 64;
+        for (; room > 1024; room -= 1024)
+            fprintf(f, "#%1022d\n", 0);
+        pad = 0;
+    }
+    /* along x with a 2 m sine: the polyline is a little longer than x, so x
+     * stops short of len_m by the factor measured on the first pass */
+    double scale = 1.0;
+    for (int pass = 0; pass < 2; pass++) {
+        double L = 0, px = 0, py = 0;
+        for (size_t i = 0; i < n; i++) {
+            double x = scale * len_m * (double)i / (double)(n - 1), y = 2.0 * sin(x / 15.0);
+            if (i > 0)
+                L += hypot(x - px, y - py);
+            px = x;
+            py = y;
+            if (pass == 1) {
+                char line[DBW_CFG_PATH_LINE_MAX + 1];
+                int w = snprintf(line, sizeof line, "%.6f,%.6f,%.6f", x, y, 1.0 + 0.5 * sin(x / 40.0));
+                fprintf(f, "%*s%s\n", pad > w ? pad - w : 0, "", line);
+            }
+        }
+        scale *= (len_m - 1e-6) / L;
+    }
+    return fclose(f);
+}
+
+static int run_j3(const char *dir, int reps)
+{
+    static struct ctl_waypoint wp[DBW_CFG_PATH_POINTS_MAX];
+    const double budget_ns = (double)dbw_task_table.tasks[DBW_TASK_J3].budget_ns;
+    const struct {
+        const char *name;
+        size_t n;
+        double len_m;
+        int pad;
+    } cases[] = {
+        {"2 points, 1000 m (length limit)", 2, DBW_CFG_PATH_LENGTH_MAX_M, 0},
+        {"4096 points, 1000 m (point and length limits)", DBW_CFG_PATH_POINTS_MAX,
+         DBW_CFG_PATH_LENGTH_MAX_M, 0},
+        {"4096 points, 1000 m, lines of 128 characters", DBW_CFG_PATH_POINTS_MAX,
+         DBW_CFG_PATH_LENGTH_MAX_M, DBW_CFG_PATH_LINE_MAX},
+        {"4096 points, 1000 m, 1 MiB with comments", DBW_CFG_PATH_POINTS_MAX,
+         DBW_CFG_PATH_LENGTH_MAX_M, -1},
+        {"146 m track (mixed_a: 584 points)", 584, 146.0, 0},
+    };
+    printf("# J3 at the path limits: CPU time of one job (load + build + free), %d jobs;"
+           " J3 budget %.1f ms\n", reps, budget_ns / 1e6);
+    printf("| %-48s | %8s | %10s | %10s | %9s |\n", "path file", "samples", "median ms", "max ms",
+           "max/budget");
+    for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
+        char file[512];
+        snprintf(file, sizeof file, "%s/j3-%zu.csv", dir, c);
+        if (j3_write(file, cases[c].n, cases[c].len_m, cases[c].pad) != 0) {
+            fprintf(stderr, "dbw-bench-ctl: cannot write %s\n", file);
+            return 1;
+        }
+        double *t = malloc(sizeof(double) * (size_t)reps);
+        if (!t)
+            return 1;
+        double samples = 0;
+        struct ctl_path *old = NULL;
+        for (int r = 0; r < reps; r++) {
+            struct dbw_error e;
+            size_t n = 0;
+            int hs = 0;
+            struct ctl_path *p = NULL;
+            double t0 = cpu_ns();
+            dbw_status_t st = dbw_cfg_path_load(file, wp, DBW_CFG_PATH_POINTS_MAX, &n, &hs, &e);
+            if (st == DBW_OK)
+                st = dbw_cfg_path_build(wp, n, hs, &p, &e);
+            ctl_path_destroy(old); /* J3 frees the path tau1 retired */
+            t[r] = cpu_ns() - t0;
+            if (st != DBW_OK) {
+                fprintf(stderr, "dbw-bench-ctl: %s\n", e.msg);
+                free(t);
+                return 1;
+            }
+            old = p;
+            if (r == 0) {
+                struct dbw_cfg_path_acc a;
+                dbw_cfg_path_begin(&a);
+                for (size_t i = 0; i < n; i++)
+                    dbw_cfg_path_add(&a, wp[i].x_m, wp[i].y_m, hs, wp[i].speed_m_s, &e);
+                samples = a.samples;
+            }
+        }
+        ctl_path_destroy(old);
+        qsort(t, (size_t)reps, sizeof *t, cmp_d);
+        printf("| %-48s | %8.0f | %10.3f | %10.3f | %9.2f |\n", cases[c].name, samples,
+               t[reps / 2] / 1e6, t[reps - 1] / 1e6, t[reps - 1] / budget_ns);
+        free(t);
+    }
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
+    if (dbw_version_arg(argc, argv, "dbw-bench-ctl"))
+        return 0;
     int reps = 20000;
-    const char *json = NULL, *only = NULL;
+    const char *json = NULL, *only = NULL, *j3 = NULL;
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--reps") && i + 1 < argc)
             reps = atoi(argv[++i]);
@@ -146,12 +271,16 @@ int main(int argc, char **argv)
             json = argv[++i];
         else if (!strcmp(argv[i], "--only") && i + 1 < argc)
             only = argv[++i];
+        else if (!strcmp(argv[i], "--j3") && i + 1 < argc)
+            j3 = argv[++i];
         else {
             fprintf(stderr, "usage: dbw-bench-ctl [--reps N] [--json FILE] "
-                            "[--only lgpc-unc|lgpc-con|essp-unc|essp-con|dyn]\n");
+                            "[--only lgpc-unc|lgpc-con|essp-unc|essp-con|dyn] | --j3 DIR [--reps N]\n");
             return 2;
         }
     }
+    if (j3)
+        return run_j3(j3, reps < 5 ? 5 : reps > 1000 ? 1000 : reps);
     if (reps < 100)
         reps = 100;
     double *t = malloc(sizeof(double) * (size_t)reps);

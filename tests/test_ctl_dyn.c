@@ -13,6 +13,8 @@
 
 #include <cmocka.h>
 
+#include "dbw_test_assert.h"
+
 #include "control/ctl.h"
 #include "ctl_alloc_count.h"
 #include "ctl_test_support.h"
@@ -59,7 +61,7 @@ static void zoh_step_response_equals_integrated_bicycle_model(void **state)
         double v = cfg.speed_min_m_s + (cfg.speed_max_m_s - cfg.speed_min_m_s) * idx[k] / (cfg.grid_n - 1);
         assert_int_equal(ctl_dyn_schedule_index(s, v), idx[k]);
         double gb[10], gy[10];
-        assert_int_equal(ctl_dyn_schedule_step_response(s, idx[k], gb, gy, 10), DBW_OK);
+        assert_status(ctl_dyn_schedule_step_response(s, idx[k], gb, gy, 10), DBW_OK);
         double beta = 0, r = 0, worst = 0, scale = 0;
         for (int j = 0; j < 10; j++) {
             integrate(&vp, v, 0.02, 1.0, &beta, &r);
@@ -79,7 +81,7 @@ static void closed_loop_tracks_consistent_references_without_offset(void **state
     struct ctl_dyn_config cfg;
     ctl_dyn_config_default(&cfg, &vp, 0.02);
     struct ctl_dyn_schedule *s = ctl_dyn_schedule_create();
-    assert_int_equal(ctl_dyn_schedule_design(s, &cfg, &vp, NULL), DBW_OK);
+    assert_status(ctl_dyn_schedule_design(s, &cfg, &vp, NULL), DBW_OK);
     double speeds[2] = {5.0, 9.0};
     for (int k = 0; k < 2; k++) {
         double v = speeds[k], d0 = 0.05;
@@ -99,14 +101,14 @@ static void closed_loop_tracks_consistent_references_without_offset(void **state
         for (int t = 0; t < 300; t++) {
             struct ctl_dyn_input in = {.speed_m_s = v, .beta_rad = beta, .yaw_rate_rad_s = r,
                                        .beta_ref_rad = br, .yaw_ref_rad_s = yr};
-            assert_int_equal(ctl_dyn_step(d, s, &in, &out, NULL), DBW_OK);
+            assert_status(ctl_dyn_step(d, s, &in, &out, NULL), DBW_OK);
             assert_int_equal(out.grid_index, ctl_dyn_schedule_index(s, v));
             integrate(&vp, v, 0.02, out.steer_rad, &beta, &r);
         }
         printf("# v = %g m/s: delta %.5f (steady state %.5f), beta %.5f/%.5f, yaw rate %.5f/%.5f\n", v,
                out.steer_rad, d0, beta, bss, r, rss);
-        assert_true(fabs(out.steer_rad - d0) < 1e-4);
-        assert_true(fabs(r - rss) < 1e-4 * fmax(1.0, fabs(rss)));
+        assert_near_lt(out.steer_rad, d0, 1e-4);
+        assert_near_lt(r, rss, 1e-4 * fmax(1.0, fabs(rss)));
         ctl_dyn_destroy(d);
     }
     ctl_dyn_schedule_destroy(s);
@@ -124,23 +126,23 @@ static void low_speed_gives_status_with_reason_and_the_previous_command(void **s
     struct ctl_dyn_input in = {.speed_m_s = 0.3, .beta_ref_rad = br, .yaw_ref_rad_s = yr};
     struct ctl_dyn_output out;
     struct dbw_error err = {0};
-    assert_int_equal(ctl_dyn_step(d, s, &in, &out, &err), DBW_E_STATE);
-    assert_int_equal(ctl_dyn_schedule_design(s, &cfg, &vp, NULL), DBW_OK);
+    assert_status_err(ctl_dyn_step(d, s, &in, &out, &err), DBW_E_STATE, &err);
+    assert_status(ctl_dyn_schedule_design(s, &cfg, &vp, NULL), DBW_OK);
     ctl_dyn_reset(d, 0.1, 0, 0);
     assert_int_equal(ctl_dyn_schedule_index(s, 0.3), -1);
-    assert_int_equal(ctl_dyn_step(d, s, &in, &out, &err), DBW_E_RANGE);
+    assert_status_err(ctl_dyn_step(d, s, &in, &out, &err), DBW_E_RANGE, &err);
     assert_true(strstr(err.msg, "kinematic") != NULL);
     assert_true(out.steer_rad == 0.1);
     assert_int_equal(out.grid_index, -1);
     in.speed_m_s = 100.0; /* above the grid: its top point */
-    assert_int_equal(ctl_dyn_step(d, s, &in, &out, &err), DBW_OK);
+    assert_status_err(ctl_dyn_step(d, s, &in, &out, &err), DBW_OK, &err);
     assert_int_equal(out.grid_index, cfg.grid_n - 1);
     br[3] = NAN;
-    assert_int_equal(ctl_dyn_step(d, s, &in, &out, &err), DBW_E_INVALID_ARG);
+    assert_status_err(ctl_dyn_step(d, s, &in, &out, &err), DBW_E_INVALID_ARG, &err);
     assert_true(strstr(err.msg, "beta_ref_rad[3]") != NULL);
     assert_false(isnan(out.steer_rad));
     cfg.grid_n = 0;
-    assert_int_equal(ctl_dyn_schedule_design(s, &cfg, &vp, &err), DBW_E_RANGE);
+    assert_status_err(ctl_dyn_schedule_design(s, &cfg, &vp, &err), DBW_E_RANGE, &err);
     assert_true(strstr(err.msg, "grid_n") != NULL);
     ctl_dyn_destroy(d);
     ctl_dyn_schedule_destroy(s);
@@ -152,12 +154,12 @@ static void references_from_the_kinematic_plan(void **state)
     struct ctl_vehicle_params vp = veh;
     double plan[3] = {0.1, 0.2, -0.1}, br[10], yr[10];
     /* kinematic T = 0.1 s, dynamic T = 0.05 s: each plan value covers two */
-    assert_int_equal(ctl_dyn_refs_from_plan(&vp, 2.0, plan, 3, 0.1, 0.05, br, 10, yr, 10), DBW_OK);
+    assert_status(ctl_dyn_refs_from_plan(&vp, 2.0, plan, 3, 0.1, 0.05, br, 10, yr, 10), DBW_OK);
     int map[10] = {0, 0, 1, 1, 2, 2, 2, 2, 2, 2};
     for (int j = 0; j < 10; j++) {
         double dl = plan[map[j]];
-        assert_true(fabs(br[j] - atan(0.7 * tan(dl) / 1.6)) < 1e-15);
-        assert_true(fabs(yr[j] - 2.0 / 1.6 * sin(dl)) < 1e-15);
+        assert_near_lt(br[j], atan(0.7 * tan(dl) / 1.6), 1e-15);
+        assert_near_lt(yr[j], 2.0 / 1.6 * sin(dl), 1e-15);
     }
 }
 
@@ -168,10 +170,10 @@ static void no_allocation_in_step_or_schedule_copy(void **state)
     struct ctl_dyn_config cfg;
     ctl_dyn_config_default(&cfg, &vp, 0.02);
     struct ctl_dyn_schedule *s = ctl_dyn_schedule_create(), *slot = ctl_dyn_schedule_create();
-    assert_int_equal(ctl_dyn_schedule_design(s, &cfg, &vp, NULL), DBW_OK);
+    assert_status(ctl_dyn_schedule_design(s, &cfg, &vp, NULL), DBW_OK);
     cfg.constrained = 1;
     struct ctl_dyn_schedule *sc = ctl_dyn_schedule_create();
-    assert_int_equal(ctl_dyn_schedule_design(sc, &cfg, &vp, NULL), DBW_OK);
+    assert_status(ctl_dyn_schedule_design(sc, &cfg, &vp, NULL), DBW_OK);
     struct ctl_dyn *d = ctl_dyn_create(), *dc = ctl_dyn_create();
     double br[10], yr[10];
     for (int j = 0; j < 10; j++) {
@@ -183,9 +185,9 @@ static void no_allocation_in_step_or_schedule_copy(void **state)
     for (int t = 0; t < 50; t++) {
         struct ctl_dyn_input in = {.speed_m_s = 3.0 + 0.1 * t, .beta_rad = 0.0, .yaw_rate_rad_s = 0.01 * t,
                                    .beta_ref_rad = br, .yaw_ref_rad_s = yr};
-        assert_int_equal(ctl_dyn_step(d, s, &in, &out, NULL), DBW_OK);
-        assert_int_equal(ctl_dyn_step(dc, sc, &in, &out, NULL), DBW_OK);
-        assert_true(fabs(out.steer_rad) <= cfg.steer_max_rad + 1e-12);
+        assert_status(ctl_dyn_step(d, s, &in, &out, NULL), DBW_OK);
+        assert_status(ctl_dyn_step(dc, sc, &in, &out, NULL), DBW_OK);
+        assert_near(out.steer_rad, 0.0, cfg.steer_max_rad + 1e-12);
     }
     ctl_dyn_schedule_copy(slot, s);
     assert_int_equal(ctl_alloc_count() - a0, 0);

@@ -13,6 +13,8 @@
 
 #include <cmocka.h>
 
+#include "dbw_test_assert.h"
+
 #include "control/ctl.h"
 #include "ctl_alloc_count.h"
 #include "ctl_test_support.h"
@@ -118,15 +120,15 @@ static void unconstrained_step_equals_brute_force_least_squares(void **state)
         struct ctl_essp_config c = {.n2 = sizes[s][0], .nu = sizes[s][1], .q_x = 1, .q_y = 1,
                                     .q_theta = 0.5, .r = 2, .sample_s = 0.1};
         struct ctl_essp *e;
-        assert_int_equal(ctl_essp_create(&c, &vp, &e, NULL), DBW_OK);
+        assert_status(ctl_essp_create(&c, &vp, &e, NULL), DBW_OK);
         circle_ref(8.0, 1.5, 0.1, c.n2, ref, dr, 1.6);
         struct ctl_essp_input in = {.vf_m_s = 1.5, .vehicle = {0.2, -0.3, 0.05}, .ref = ref, .ref_steer_rad = dr};
         struct ctl_essp_output out;
-        assert_int_equal(ctl_essp_step(e, &in, &out, NULL), DBW_OK);
+        assert_status(ctl_essp_step(e, &in, &out, NULL), DBW_OK);
         double x0[3] = {0.2, -0.3, 0.05}, u[HM];
         brute_force(&vp, &c, 1.5, ref, dr, x0, u);
-        assert_true(fabs(out.steer_err_rad - u[0]) < 1e-10);
-        assert_true(fabs(out.steer_rad - (dr[0] + u[0])) < 1e-10);
+        assert_near_lt(out.steer_err_rad, u[0], 1e-10);
+        assert_near_lt(out.steer_rad, (dr[0] + u[0]), 1e-10);
         ctl_essp_destroy(e);
     }
 }
@@ -137,13 +139,13 @@ static void zero_error_gives_the_reference_input(void **state)
     struct ctl_vehicle_params vp = veh;
     struct ctl_essp_config c = {.n2 = 20, .nu = 20, .q_x = 1, .q_y = 1, .q_theta = 1, .r = 1, .sample_s = 0.1};
     struct ctl_essp *e;
-    assert_int_equal(ctl_essp_create(&c, &vp, &e, NULL), DBW_OK);
+    assert_status(ctl_essp_create(&c, &vp, &e, NULL), DBW_OK);
     circle_ref(5.0, 1.0, 0.1, 20, ref, dr, 1.6);
     struct ctl_essp_input in = {.vf_m_s = 1.0, .vehicle = ref[0], .ref = ref, .ref_steer_rad = dr};
     struct ctl_essp_output out;
-    assert_int_equal(ctl_essp_step(e, &in, &out, NULL), DBW_OK);
-    assert_true(fabs(out.steer_err_rad) < 1e-14);
-    assert_true(fabs(out.steer_rad - dr[0]) < 1e-14);
+    assert_status(ctl_essp_step(e, &in, &out, NULL), DBW_OK);
+    assert_near_lt(out.steer_err_rad, 0.0, 1e-14);
+    assert_near_lt(out.steer_rad, dr[0], 1e-14);
     ctl_essp_destroy(e);
 }
 
@@ -154,9 +156,9 @@ static void constrained_step_meets_steering_and_rate_bounds(void **state)
     struct ctl_essp_config c = {.n2 = 30, .nu = 30, .q_x = 1, .q_y = 1, .q_theta = 1, .r = 1, .sample_s = 0.1,
                                 .constrained = 1, .steer_max_rad = 0.3, .steer_step_max_rad = 0.02};
     struct ctl_essp *e, *eu;
-    assert_int_equal(ctl_essp_create(&c, &vp, &e, NULL), DBW_OK);
+    assert_status(ctl_essp_create(&c, &vp, &e, NULL), DBW_OK);
     c.constrained = 0;
-    assert_int_equal(ctl_essp_create(&c, &vp, &eu, NULL), DBW_OK);
+    assert_status(ctl_essp_create(&c, &vp, &eu, NULL), DBW_OK);
     circle_ref(6.0, 1.0, 0.1, 30, ref, dr, 1.6);
     double prev = 0.0;
     int active = 0;
@@ -166,9 +168,9 @@ static void constrained_step_meets_steering_and_rate_bounds(void **state)
         struct dbw_error err = {0};
         if (ctl_essp_step(e, &in, &out, &err) != DBW_OK)
             fail_msg("%s", err.msg);
-        assert_int_equal(ctl_essp_step(eu, &in, &ou, NULL), DBW_OK);
-        assert_true(fabs(out.steer_rad) <= 0.3 + 1e-12);
-        assert_true(fabs(out.steer_rad - prev) <= 0.02 + 1e-12);
+        assert_status(ctl_essp_step(eu, &in, &ou, NULL), DBW_OK);
+        assert_near(out.steer_rad, 0.0, 0.3 + 1e-12);
+        assert_near(out.steer_rad, prev, 0.02 + 1e-12);
         if (!out.qp.unconstrained_feasible) {
             active++;
             assert_true(fabs(ou.steer_rad - prev) > 0.02 || fabs(ou.steer_rad) > 0.3 ||
@@ -189,21 +191,21 @@ static void bad_input_is_rejected_with_reason_and_no_nan(void **state)
     struct ctl_essp *e;
     struct dbw_error err = {0};
     c.nu = 11;
-    assert_int_equal(ctl_essp_create(&c, &vp, &e, &err), DBW_E_RANGE);
+    assert_status_err(ctl_essp_create(&c, &vp, &e, &err), DBW_E_RANGE, &err);
     assert_null(e);
     assert_true(strstr(err.msg, "nu = 11") != NULL);
     c.nu = 10;
-    assert_int_equal(ctl_essp_create(&c, &vp, &e, NULL), DBW_OK);
+    assert_status(ctl_essp_create(&c, &vp, &e, NULL), DBW_OK);
     circle_ref(5.0, 1.0, 0.1, 10, ref, dr, 1.6);
     ref[4].theta_rad = NAN;
     struct ctl_essp_input in = {.vf_m_s = 1.0, .vehicle = {0, 0, 0}, .ref = ref, .ref_steer_rad = dr};
     struct ctl_essp_output out;
-    assert_int_equal(ctl_essp_step(e, &in, &out, &err), DBW_E_INVALID_ARG);
+    assert_status_err(ctl_essp_step(e, &in, &out, &err), DBW_E_INVALID_ARG, &err);
     assert_true(strstr(err.msg, "ref[4]") != NULL);
     assert_false(isnan(out.steer_rad));
     ref[4].theta_rad = 0;
     in.vf_m_s = 0;
-    assert_int_equal(ctl_essp_step(e, &in, &out, &err), DBW_E_RANGE);
+    assert_status_err(ctl_essp_step(e, &in, &out, &err), DBW_E_RANGE, &err);
     ctl_essp_destroy(e);
 }
 
@@ -219,12 +221,12 @@ static void essp_costs_more_operations_per_step_than_lgpc(void **state)
                                         .sample_s = 0.1, .constrained = cons, .steer_max_rad = 0.5,
                                         .steer_step_max_rad = 0.04};
             struct ctl_essp *e;
-            assert_int_equal(ctl_essp_create(&c, &vp, &e, NULL), DBW_OK);
+            assert_status(ctl_essp_create(&c, &vp, &e, NULL), DBW_OK);
             circle_ref(6.0, 1.0, 0.1, n2, ref, dr, 1.6);
             struct ctl_essp_input in = {.vf_m_s = 1.0, .vehicle = {0.1, -0.2, 0.0}, .ref = ref,
                                         .ref_steer_rad = dr};
             struct ctl_essp_output eo;
-            assert_int_equal(ctl_essp_step(e, &in, &eo, NULL), DBW_OK);
+            assert_status(ctl_essp_step(e, &in, &eo, NULL), DBW_OK);
 
             struct ctl_lgpc_config lc;
             ctl_lgpc_config_default(&lc, &vp, 0.1);
@@ -235,7 +237,7 @@ static void essp_costs_more_operations_per_step_than_lgpc(void **state)
             lc.steer_max_rad = 0.5;
             lc.steer_step_max_rad = 0.04;
             struct ctl_lgpc_law *law = ctl_lgpc_law_create();
-            assert_int_equal(ctl_lgpc_law_design(law, &lc, 1.0, NULL), DBW_OK);
+            assert_status(ctl_lgpc_law_design(law, &lc, 1.0, NULL), DBW_OK);
             struct ctl_lgpc *l = ctl_lgpc_create();
             double yr[HM], tr[HM];
             for (int j = 0; j < n2; j++) {
@@ -244,7 +246,7 @@ static void essp_costs_more_operations_per_step_than_lgpc(void **state)
             }
             struct ctl_lgpc_input li = {.y_ref_m = yr, .theta_ref_rad = tr};
             struct ctl_lgpc_output lo;
-            assert_int_equal(ctl_lgpc_step(l, law, &li, &lo, NULL), DBW_OK);
+            assert_status(ctl_lgpc_step(l, law, &li, &lo, NULL), DBW_OK);
             printf("# N2 = %d, Nu = %d, %s: E-SSPC %llu flops, LGPC %llu flops per step (ratio %.1f)\n", n2, nu,
                    cons ? "constrained" : "unconstrained", (unsigned long long)eo.flops,
                    (unsigned long long)lo.flops, (double)eo.flops / (double)lo.flops);
@@ -263,13 +265,13 @@ static void no_allocation_in_the_step(void **state)
     struct ctl_essp_config c = {.n2 = 30, .nu = 30, .q_x = 1, .q_y = 1, .q_theta = 1, .r = 1, .sample_s = 0.1,
                                 .constrained = 1, .steer_max_rad = 0.3, .steer_step_max_rad = 0.02};
     struct ctl_essp *e;
-    assert_int_equal(ctl_essp_create(&c, &vp, &e, NULL), DBW_OK);
+    assert_status(ctl_essp_create(&c, &vp, &e, NULL), DBW_OK);
     circle_ref(6.0, 1.0, 0.1, 30, ref, dr, 1.6);
     struct ctl_essp_input in = {.vf_m_s = 1.0, .vehicle = {0.0, -1.5, 0.0}, .ref = ref, .ref_steer_rad = dr};
     struct ctl_essp_output out;
     size_t a0 = ctl_alloc_count();
     for (int k = 0; k < 20; k++)
-        assert_int_equal(ctl_essp_step(e, &in, &out, NULL), DBW_OK);
+        assert_status(ctl_essp_step(e, &in, &out, NULL), DBW_OK);
     assert_int_equal(ctl_alloc_count() - a0, 0);
     ctl_essp_destroy(e);
 }

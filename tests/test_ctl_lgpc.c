@@ -12,6 +12,8 @@
 #include <stdio.h>
 
 #include <cmocka.h>
+
+#include "dbw_test_assert.h"
 #include <nlopt.h>
 
 #include "control/ctl.h"
@@ -54,9 +56,9 @@ static void step_matrix_equals_simulated_step_response_of_model_6(void **state)
     cfg.nu = 20;
     struct ctl_lgpc_law *law = ctl_lgpc_law_create();
     const double vf = 1.3;
-    assert_int_equal(ctl_lgpc_law_design(law, &cfg, vf, NULL), DBW_OK);
+    assert_status(ctl_lgpc_law_design(law, &cfg, vf, NULL), DBW_OK);
     int rows, cols;
-    assert_int_equal(ctl_lgpc_law_step_matrix(law, G, sizeof G / sizeof G[0], &rows, &cols), DBW_OK);
+    assert_status(ctl_lgpc_law_step_matrix(law, G, sizeof G / sizeof G[0], &rows, &cols), DBW_OK);
     assert_int_equal(rows, 55);
     assert_int_equal(cols, 20);
     /* Column c: a unit step of delta applied at k + c (d_delta(k+c) = 1),
@@ -88,13 +90,13 @@ static void delay_compensated_step_matrix_equals_simulated_delayed_lagged_model(
     cfg.steer_lag_s = 0.25;
     cfg.steer_delay_s = 0.15; /* 3 samples */
     struct ctl_lgpc_law *law = ctl_lgpc_law_create();
-    assert_int_equal(ctl_lgpc_law_design(law, &cfg, 1.0, NULL), DBW_OK);
+    assert_status(ctl_lgpc_law_design(law, &cfg, 1.0, NULL), DBW_OK);
     int rows, cols;
-    assert_int_equal(ctl_lgpc_law_step_matrix(law, G, sizeof G / sizeof G[0], &rows, &cols), DBW_OK);
+    assert_status(ctl_lgpc_law_step_matrix(law, G, sizeof G / sizeof G[0], &rows, &cols), DBW_OK);
     double worst = 0.0;
     for (int c = 0; c < cols; c++) {
         struct ctl_steer_model m;
-        assert_int_equal(ctl_steer_model_init(&m, 0.05, 0.25, 0.15, 0.0, NULL), DBW_OK);
+        assert_status(ctl_steer_model_init(&m, 0.05, 0.25, 0.15, 0.0, NULL), DBW_OK);
         assert_int_equal(m.delay_n, 3);
         struct ctl_pose s = {0, 0, 0};
         for (int j = 0; j < 20; j++) {
@@ -177,11 +179,11 @@ static void gain_row_equals_brute_force_least_squares_of_20(void **state)
         cfg.constrained = 0;
         double vf = 0.5 + 9.0 * urand();
         struct ctl_lgpc_law *law = ctl_lgpc_law_create();
-        assert_int_equal(ctl_lgpc_law_design(law, &cfg, vf, NULL), DBW_OK);
+        assert_status(ctl_lgpc_law_design(law, &cfg, vf, NULL), DBW_OK);
         int rows, cols, nk;
         double k[YM], q[YM], e[YM], du[HM];
-        assert_int_equal(ctl_lgpc_law_step_matrix(law, G, sizeof G / sizeof G[0], &rows, &cols), DBW_OK);
-        assert_int_equal(ctl_lgpc_law_gain(law, k, YM, &nk), DBW_OK);
+        assert_status(ctl_lgpc_law_step_matrix(law, G, sizeof G / sizeof G[0], &rows, &cols), DBW_OK);
+        assert_status(ctl_lgpc_law_gain(law, k, YM, &nk), DBW_OK);
         assert_int_equal(nk, rows);
         for (int j = 0; j < rows; j++)
             q[j] = (j < cfg.n2_y) ? cfg.q_y : cfg.q_theta;
@@ -210,7 +212,7 @@ static void unconstrained_step_is_gain_row_times_error_to_free_response(void **s
     ctl_lgpc_config_default(&cfg, &vp, 0.1);
     cfg.constrained = 0;
     struct ctl_lgpc_law *law = ctl_lgpc_law_create();
-    assert_int_equal(ctl_lgpc_law_design(law, &cfg, 1.0, NULL), DBW_OK);
+    assert_status(ctl_lgpc_law_design(law, &cfg, 1.0, NULL), DBW_OK);
     struct ctl_lgpc *c = ctl_lgpc_create();
     double k[YM], yr[HM], tr[HM];
     int nk;
@@ -223,15 +225,15 @@ static void unconstrained_step_is_gain_row_times_error_to_free_response(void **s
     }
     struct ctl_lgpc_input in = {.y_m = 0.1, .theta_rad = -0.05, .y_ref_m = yr, .theta_ref_rad = tr};
     struct ctl_lgpc_output out;
-    assert_int_equal(ctl_lgpc_step(c, law, &in, &out, NULL), DBW_OK);
+    assert_status(ctl_lgpc_step(c, law, &in, &out, NULL), DBW_OK);
     struct ctl_pose s = {0, 0.1, -0.05};
     double expect = 0.0;
     for (int j = 0; j < 30; j++) {
         ctl_local_step(&vp, &s, 1.0, u_prev, 0.1, &s);
         expect += k[j] * (yr[j] - s.y_m) + k[30 + j] * (tr[j] - s.theta_rad);
     }
-    assert_true(fabs(out.steer_step_rad - expect) < 1e-12);
-    assert_true(fabs(out.steer_rad - (u_prev + expect)) < 1e-12);
+    assert_near_lt(out.steer_step_rad, expect, 1e-12);
+    assert_near_lt(out.steer_rad, (u_prev + expect), 1e-12);
     assert_int_equal(out.flops, ctl_lgpc_flops_unconstrained(&cfg));
     assert_int_equal(out.n_plan, 0);
     ctl_lgpc_destroy(c);
@@ -361,7 +363,7 @@ static void constrained_step_satisfies_kkt_and_equals_nlopt_on_random_problems(v
         cfg.steer_max_rad = 0.1 + 0.3 * urand();
         cfg.steer_step_max_rad = 0.005 + 0.03 * urand();
         double vf = 0.5 + 3.0 * urand();
-        assert_int_equal(ctl_lgpc_law_design(law, &cfg, vf, NULL), DBW_OK);
+        assert_status(ctl_lgpc_law_design(law, &cfg, vf, NULL), DBW_OK);
         double u0 = cfg.steer_max_rad * 0.9 * srand1();
         ctl_lgpc_reset(c, u0);
         double yr[HM], tr[HM], off = 2.0 * srand1(), curv = 0.3 * srand1();
@@ -371,7 +373,7 @@ static void constrained_step_satisfies_kkt_and_equals_nlopt_on_random_problems(v
             tr[j] = atan(off * exp(-xj) + curv * xj);
         }
         struct ctl_lgpc_input in = {.y_ref_m = yr, .theta_ref_rad = tr};
-        assert_int_equal(ctl_lgpc_qp(c, law, &in, &qb, &qp_p, NULL), DBW_OK);
+        assert_status(ctl_lgpc_qp(c, law, &in, &qb, &qp_p, NULL), DBW_OK);
         struct ctl_lgpc_output out;
         struct dbw_error err = {0};
         if (ctl_lgpc_step(c, law, &in, &out, &err) != DBW_OK)
@@ -383,7 +385,7 @@ static void constrained_step_satisfies_kkt_and_equals_nlopt_on_random_problems(v
         for (int i = 0; i < cfg.nu; i++)
             du[i] = out.steer_plan_rad[i] - (i ? out.steer_plan_rad[i - 1] : u0);
         struct ctl_qp_info info;
-        assert_int_equal(ctl_qp_solve(qp, &qp_p, x, lbx, la, &info, NULL), DBW_OK);
+        assert_status(ctl_qp_solve(qp, &qp_p, x, lbx, la, &info, NULL), DBW_OK);
         double dd = 0.0;
         for (int i = 0; i < cfg.nu; i++)
             dd = fmax(dd, fabs(du[i] - x[i]));
@@ -423,9 +425,9 @@ static void feasible_unconstrained_case_returns_the_analytic_law(void **state)
     struct ctl_lgpc_config cfg;
     ctl_lgpc_config_default(&cfg, &vp, 0.1);
     struct ctl_lgpc_law *lc = ctl_lgpc_law_create(), *lu = ctl_lgpc_law_create();
-    assert_int_equal(ctl_lgpc_law_design(lc, &cfg, 1.0, NULL), DBW_OK);
+    assert_status(ctl_lgpc_law_design(lc, &cfg, 1.0, NULL), DBW_OK);
     cfg.constrained = 0;
-    assert_int_equal(ctl_lgpc_law_design(lu, &cfg, 1.0, NULL), DBW_OK);
+    assert_status(ctl_lgpc_law_design(lu, &cfg, 1.0, NULL), DBW_OK);
     struct ctl_lgpc *a = ctl_lgpc_create(), *b = ctl_lgpc_create();
     double yr[HM], tr[HM];
     for (int j = 0; j < 30; j++) {
@@ -435,14 +437,14 @@ static void feasible_unconstrained_case_returns_the_analytic_law(void **state)
     struct ctl_lgpc_input in = {.y_ref_m = yr, .theta_ref_rad = tr, .want_plan = 1};
     struct ctl_lgpc_output oc, ou;
     for (int k = 0; k < 5; k++) {
-        assert_int_equal(ctl_lgpc_step(a, lc, &in, &oc, NULL), DBW_OK);
-        assert_int_equal(ctl_lgpc_step(b, lu, &in, &ou, NULL), DBW_OK);
+        assert_status(ctl_lgpc_step(a, lc, &in, &oc, NULL), DBW_OK);
+        assert_status(ctl_lgpc_step(b, lu, &in, &ou, NULL), DBW_OK);
         assert_true(oc.qp.unconstrained_feasible);
         assert_int_equal(oc.qp.active_set_size, 0);
         assert_int_equal(oc.qp.iterations, 0);
-        assert_true(fabs(oc.steer_rad - ou.steer_rad) < 1e-15);
+        assert_near_lt(oc.steer_rad, ou.steer_rad, 1e-15);
         for (int i = 0; i < 30; i++)
-            assert_true(fabs(oc.steer_plan_rad[i] - ou.steer_plan_rad[i]) < 1e-14);
+            assert_near_lt(oc.steer_plan_rad[i], ou.steer_plan_rad[i], 1e-14);
     }
     ctl_lgpc_destroy(a);
     ctl_lgpc_destroy(b);
@@ -459,7 +461,7 @@ static void tight_limits_are_met_exactly_not_by_clipping(void **state)
     cfg.steer_max_rad = 0.1;
     cfg.steer_step_max_rad = 0.01;
     struct ctl_lgpc_law *law = ctl_lgpc_law_create();
-    assert_int_equal(ctl_lgpc_law_design(law, &cfg, 1.0, NULL), DBW_OK);
+    assert_status(ctl_lgpc_law_design(law, &cfg, 1.0, NULL), DBW_OK);
     struct ctl_lgpc *c = ctl_lgpc_create();
     double yr[HM], tr[HM];
     for (int j = 0; j < 30; j++) {
@@ -471,12 +473,12 @@ static void tight_limits_are_met_exactly_not_by_clipping(void **state)
     double prev = 0.0;
     int active = 0;
     for (int k = 0; k < 40; k++) {
-        assert_int_equal(ctl_lgpc_step(c, law, &in, &out, NULL), DBW_OK);
-        assert_true(fabs(out.steer_rad) <= 0.1 + 1e-12);
-        assert_true(fabs(out.steer_rad - prev) <= 0.01 + 1e-12);
+        assert_status(ctl_lgpc_step(c, law, &in, &out, NULL), DBW_OK);
+        assert_near(out.steer_rad, 0.0, 0.1 + 1e-12);
+        assert_near(out.steer_rad, prev, 0.01 + 1e-12);
         for (int i = 0; i < out.n_plan; i++) {
-            assert_true(fabs(out.steer_plan_rad[i]) <= 0.1 + 1e-12);
-            assert_true(fabs(out.steer_plan_rad[i] - (i ? out.steer_plan_rad[i - 1] : prev)) <= 0.01 + 1e-12);
+            assert_near(out.steer_plan_rad[i], 0.0, 0.1 + 1e-12);
+            assert_near(out.steer_plan_rad[i], (i ? out.steer_plan_rad[i - 1] : prev), 0.01 + 1e-12);
         }
         active += !out.qp.unconstrained_feasible;
         prev = out.steer_rad;
@@ -501,54 +503,54 @@ static void infeasible_and_nan_inputs_give_status_reason_and_no_nan(void **state
     struct ctl_lgpc_input in = {.y_ref_m = yr, .theta_ref_rad = tr};
     struct ctl_lgpc_output out;
     /* no law yet */
-    assert_int_equal(ctl_lgpc_step(c, law, &in, &out, &err), DBW_E_STATE);
-    assert_int_equal(ctl_lgpc_law_design(law, &cfg, 1.0, NULL), DBW_OK);
+    assert_status_err(ctl_lgpc_step(c, law, &in, &out, &err), DBW_E_STATE, &err);
+    assert_status(ctl_lgpc_law_design(law, &cfg, 1.0, NULL), DBW_OK);
     /* the last command 0.3 rad is outside |delta| <= 0.1 and cannot come back
      * within one step of 0.01: no feasible plan */
     ctl_lgpc_reset(c, 0.3);
-    assert_int_equal(ctl_lgpc_step(c, law, &in, &out, &err), DBW_E_INFEASIBLE);
+    assert_status_err(ctl_lgpc_step(c, law, &in, &out, &err), DBW_E_INFEASIBLE, &err);
     assert_int_equal(out.qp.reason, CTL_QP_INFEASIBLE);
     assert_true(strstr(err.msg, "infeasible") != NULL);
     assert_true(out.steer_rad == 0.3 && out.steer_step_rad == 0.0);
     /* NaN reference: rejected whole, state unchanged */
     ctl_lgpc_reset(c, 0.0);
     yr[7] = NAN;
-    assert_int_equal(ctl_lgpc_step(c, law, &in, &out, &err), DBW_E_INVALID_ARG);
+    assert_status_err(ctl_lgpc_step(c, law, &in, &out, &err), DBW_E_INVALID_ARG, &err);
     assert_true(strstr(err.msg, "y_ref_m[7]") != NULL);
     assert_false(isnan(out.steer_rad));
     yr[7] = 0;
     /* the heading reference (n2_theta entries) is checked the same way, to its last entry */
     assert_true(cfg.n2_theta >= 1);
     tr[cfg.n2_theta - 1] = NAN;
-    assert_int_equal(ctl_lgpc_step(c, law, &in, &out, &err), DBW_E_INVALID_ARG);
+    assert_status_err(ctl_lgpc_step(c, law, &in, &out, &err), DBW_E_INVALID_ARG, &err);
     char want[64];
     snprintf(want, sizeof want, "theta_ref_rad[%d]", cfg.n2_theta - 1);
     assert_true(strstr(err.msg, want) != NULL);
     tr[cfg.n2_theta - 1] = 0;
     in.has_steer_measured = 1;
     in.steer_measured_rad = NAN;
-    assert_int_equal(ctl_lgpc_step(c, law, &in, &out, &err), DBW_E_INVALID_ARG);
+    assert_status_err(ctl_lgpc_step(c, law, &in, &out, &err), DBW_E_INVALID_ARG, &err);
     assert_true(strstr(err.msg, "steer_measured_rad") != NULL);
     in.has_steer_measured = 0;
     in.theta_rad = INFINITY;
-    assert_int_equal(ctl_lgpc_step(c, law, &in, &out, &err), DBW_E_INVALID_ARG);
+    assert_status_err(ctl_lgpc_step(c, law, &in, &out, &err), DBW_E_INVALID_ARG, &err);
     in.theta_rad = 0;
-    assert_int_equal(ctl_lgpc_step(c, law, &in, &out, &err), DBW_OK);
+    assert_status_err(ctl_lgpc_step(c, law, &in, &out, &err), DBW_OK, &err);
     assert_true(out.steer_rad == 0.0);
     /* bad designs are rejected with the field named, law unchanged */
     cfg.r = 0;
-    assert_int_equal(ctl_lgpc_law_design(law, &cfg, 2.0, &err), DBW_E_RANGE);
+    assert_status_err(ctl_lgpc_law_design(law, &cfg, 2.0, &err), DBW_E_RANGE, &err);
     assert_true(strstr(err.msg, "r = 0") != NULL);
     assert_true(ctl_lgpc_law_speed(law) == 1.0);
     cfg.r = 1;
     cfg.nu = 31;
-    assert_int_equal(ctl_lgpc_law_design(law, &cfg, 2.0, &err), DBW_E_RANGE);
+    assert_status_err(ctl_lgpc_law_design(law, &cfg, 2.0, &err), DBW_E_RANGE, &err);
     assert_true(strstr(err.msg, "nu = 31") != NULL);
     cfg.nu = 30;
-    assert_int_equal(ctl_lgpc_law_design(law, &cfg, NAN, &err), DBW_E_RANGE);
+    assert_status_err(ctl_lgpc_law_design(law, &cfg, NAN, &err), DBW_E_RANGE, &err);
     cfg.delay_comp = 1;
     cfg.steer_delay_s = 10.0;
-    assert_int_equal(ctl_lgpc_law_design(law, &cfg, 1.0, &err), DBW_E_RANGE);
+    assert_status_err(ctl_lgpc_law_design(law, &cfg, 1.0, &err), DBW_E_RANGE, &err);
     assert_true(strstr(err.msg, "CTL_DELAY_MAX") != NULL);
     ctl_lgpc_destroy(c);
     ctl_lgpc_law_destroy(law);
@@ -563,7 +565,7 @@ static void law_copy_and_speed_validity(void **state)
     struct ctl_lgpc_law *a = ctl_lgpc_law_create(), *b = ctl_lgpc_law_create();
     assert_false(ctl_lgpc_law_valid_for(a, 1.0, 0.1));
     assert_true(isnan(ctl_lgpc_law_speed(a)));
-    assert_int_equal(ctl_lgpc_law_design(a, &cfg, 1.0, NULL), DBW_OK);
+    assert_status(ctl_lgpc_law_design(a, &cfg, 1.0, NULL), DBW_OK);
     assert_true(ctl_lgpc_law_valid_for(a, 1.05, 0.1));
     assert_false(ctl_lgpc_law_valid_for(a, 1.2, 0.1));
     size_t a0 = ctl_alloc_count();
@@ -577,7 +579,7 @@ static void law_copy_and_speed_validity(void **state)
     assert_int_equal(na, nb);
     assert_memory_equal(ka, kb, sizeof(double) * (size_t)na);
     /* a law designed at another speed has another gain */
-    assert_int_equal(ctl_lgpc_law_design(a, &cfg, 3.0, NULL), DBW_OK);
+    assert_status(ctl_lgpc_law_design(a, &cfg, 3.0, NULL), DBW_OK);
     ctl_lgpc_law_gain(a, ka, YM, &na);
     assert_true(fabs(ka[0] - kb[0]) > 1e-6);
     ctl_lgpc_law_destroy(a);
@@ -600,7 +602,7 @@ static double lane_change_step(struct ctl_lgpc *c, const struct ctl_lgpc_law *la
     struct ctl_lgpc_input in = {.y_ref_m = yr, .theta_ref_rad = tr, .has_steer_measured = 1,
                                 .steer_measured_rad = steer_measured_rad};
     struct ctl_lgpc_output out;
-    assert_int_equal(ctl_lgpc_step(c, law, &in, &out, NULL), DBW_OK);
+    assert_status(ctl_lgpc_step(c, law, &in, &out, NULL), DBW_OK);
     return out.steer_rad;
 }
 
@@ -628,7 +630,7 @@ static void run_lane_change(int delay_comp, double *overshoot, double *iae)
     cfg.steer_lag_s = 0.4;
     cfg.steer_delay_s = 0.2;
     struct ctl_lgpc_law *law = ctl_lgpc_law_create();
-    assert_int_equal(ctl_lgpc_law_design(law, &cfg, 1.0, NULL), DBW_OK);
+    assert_status(ctl_lgpc_law_design(law, &cfg, 1.0, NULL), DBW_OK);
     struct ctl_lgpc *c = ctl_lgpc_create();
     struct ctl_steer_model drive;
     ctl_steer_model_init(&drive, 0.1, 0.4, 0.2, 0.0, NULL);
@@ -672,14 +674,14 @@ static void run_lane_change_plant(int delay_comp, double *overshoot, double *iae
     cfg.r = 10;
     cfg.delay_comp = delay_comp;
     struct ctl_lgpc_law *law = ctl_lgpc_law_create();
-    assert_int_equal(ctl_lgpc_law_design(law, &cfg, 1.0, NULL), DBW_OK);
+    assert_status(ctl_lgpc_law_design(law, &cfg, 1.0, NULL), DBW_OK);
     struct ctl_lgpc *c = ctl_lgpc_create();
     struct ctl_plant *pl;
     struct dbw_error err = {0};
     if (ctl_plant_create(&vp, CTL_PLANT_KINEMATIC, &pl, &err) != DBW_OK)
         fail_msg("%s", err.msg);
     struct ctl_pose start = {0, 0, 0};
-    assert_int_equal(ctl_plant_reset(pl, &start, 1.0), DBW_OK);
+    assert_status(ctl_plant_reset(pl, &start, 1.0), DBW_OK);
     double throttle = vp.rolling_resist_n / vp.drive_force_max_n;
     *overshoot = 0.0;
     *iae = 0.0;
@@ -688,7 +690,7 @@ static void run_lane_change_plant(int delay_comp, double *overshoot, double *iae
         ctl_plant_state(pl, &ps);
         struct ctl_pose s = {ps.x_m, ps.y_m, ps.theta_rad};
         double cmd = lane_change_step(c, law, &s, ps.steer_rad);
-        assert_int_equal(ctl_plant_step(pl, cmd, throttle, 0.0, 0.1), DBW_OK);
+        assert_status(ctl_plant_step(pl, cmd, throttle, 0.0, 0.1), DBW_OK);
         lane_change_score(ps.y_m, overshoot, iae);
     }
     ctl_plant_destroy(pl);
@@ -720,7 +722,7 @@ static void largest_horizon_with_200_constraints_is_solved_exactly(void **state)
     cfg.steer_max_rad = 0.15;
     cfg.steer_step_max_rad = 0.01;
     struct ctl_lgpc_law *law = ctl_lgpc_law_create();
-    assert_int_equal(ctl_lgpc_law_design(law, &cfg, 1.0, NULL), DBW_OK);
+    assert_status(ctl_lgpc_law_design(law, &cfg, 1.0, NULL), DBW_OK);
     struct ctl_lgpc *c = ctl_lgpc_create();
     struct ctl_qp *qp = ctl_qp_create();
     double yr[HM], tr[HM];
@@ -731,12 +733,12 @@ static void largest_horizon_with_200_constraints_is_solved_exactly(void **state)
     }
     struct ctl_lgpc_input in = {.y_ref_m = yr, .theta_ref_rad = tr};
     for (int k = 0; k < 10; k++) {
-        assert_int_equal(ctl_lgpc_qp(c, law, &in, &qb, &qp_p, NULL), DBW_OK);
+        assert_status(ctl_lgpc_qp(c, law, &in, &qb, &qp_p, NULL), DBW_OK);
         double prev_plan0;
         struct ctl_lgpc_output out;
         double x[HM], lbx[HM], la[HM];
         struct ctl_qp_info info;
-        assert_int_equal(ctl_qp_solve(qp, &qp_p, x, lbx, la, &info, NULL), DBW_OK);
+        assert_status(ctl_qp_solve(qp, &qp_p, x, lbx, la, &info, NULL), DBW_OK);
         double k_res = kkt(&qp_p, x, lbx, la);
         assert_true(k_res < 1e-8);
         struct dbw_error err = {0};
@@ -745,7 +747,7 @@ static void largest_horizon_with_200_constraints_is_solved_exactly(void **state)
         prev_plan0 = out.steer_plan_rad[0] - out.steer_step_rad;
         for (int i = 0; i < HM; i++) {
             double du = out.steer_plan_rad[i] - (i ? out.steer_plan_rad[i - 1] : prev_plan0);
-            assert_true(fabs(du - x[i]) < 1e-10);
+            assert_near_lt(du, x[i], 1e-10);
         }
         if (k == 0)
             printf("# N = 50: %d active of 200, %d iterations, %llu flops\n", out.qp.active_set_size,
@@ -767,12 +769,12 @@ static void no_allocation_in_any_step_after_design(void **state)
     cfg.steer_step_max_rad = 0.01;
     struct ctl_lgpc_law *lc = ctl_lgpc_law_create(), *lu = ctl_lgpc_law_create(),
                         *ld = ctl_lgpc_law_create(), *slot = ctl_lgpc_law_create();
-    assert_int_equal(ctl_lgpc_law_design(lc, &cfg, 1.0, NULL), DBW_OK);
+    assert_status(ctl_lgpc_law_design(lc, &cfg, 1.0, NULL), DBW_OK);
     cfg.delay_comp = 1;
-    assert_int_equal(ctl_lgpc_law_design(ld, &cfg, 1.0, NULL), DBW_OK);
+    assert_status(ctl_lgpc_law_design(ld, &cfg, 1.0, NULL), DBW_OK);
     cfg.constrained = 0;
     cfg.delay_comp = 0;
-    assert_int_equal(ctl_lgpc_law_design(lu, &cfg, 1.0, NULL), DBW_OK);
+    assert_status(ctl_lgpc_law_design(lu, &cfg, 1.0, NULL), DBW_OK);
     struct ctl_lgpc *c = ctl_lgpc_create(), *cu = ctl_lgpc_create(), *cd = ctl_lgpc_create();
     double yr[HM], tr[HM];
     for (int j = 0; j < 30; j++) {
@@ -785,15 +787,15 @@ static void no_allocation_in_any_step_after_design(void **state)
     int active = 0;
     size_t a0 = ctl_alloc_count();
     for (int k = 0; k < 50; k++) {
-        assert_int_equal(ctl_lgpc_step(c, lc, &in, &out, &err), DBW_OK);
+        assert_status_err(ctl_lgpc_step(c, lc, &in, &out, &err), DBW_OK, &err);
         active += out.qp.active_set_size > 0;
-        assert_int_equal(ctl_lgpc_step(cu, lu, &in, &out, &err), DBW_OK);
-        assert_int_equal(ctl_lgpc_step(cd, ld, &in, &out, &err), DBW_OK);
+        assert_status_err(ctl_lgpc_step(cu, lu, &in, &out, &err), DBW_OK, &err);
+        assert_status_err(ctl_lgpc_step(cd, ld, &in, &out, &err), DBW_OK, &err);
         ctl_lgpc_law_copy(slot, (k & 1) ? lc : ld);
         assert_true(ctl_lgpc_law_valid_for(slot, 1.0, 0.1));
     }
     yr[0] = NAN; /* the error path formats a reason: still no allocation */
-    assert_int_equal(ctl_lgpc_step(c, lc, &in, &out, &err), DBW_E_INVALID_ARG);
+    assert_status_err(ctl_lgpc_step(c, lc, &in, &out, &err), DBW_E_INVALID_ARG, &err);
     assert_int_equal(ctl_alloc_count() - a0, 0);
     assert_true(active > 0);
     ctl_lgpc_destroy(c);

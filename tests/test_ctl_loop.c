@@ -14,6 +14,8 @@
 
 #include <cmocka.h>
 
+#include "dbw_test_assert.h"
+
 #include "ctl_test_support.h"
 
 static struct ctl_vehicle_params veh;
@@ -30,7 +32,7 @@ static struct ctl_path *make_line(void)
     struct ctl_waypoint wp[2] = {{-5.0, 0.0, 0.0}, {100.0, 0.0, 0.0}};
     struct ctl_path *p = NULL;
     struct dbw_error e;
-    assert_int_equal(ctl_path_create(wp, 2, 0, NULL, &p, &e), DBW_OK);
+    assert_status_err(ctl_path_create(wp, 2, 0, NULL, &p, &e), DBW_OK, &e);
     return p;
 }
 
@@ -58,7 +60,7 @@ static struct ctl_kin_stage *make_stage(const struct ctl_path *p, enum ctl_loop_
 static void the_law_is_designed_with_rate_times_the_tau1_period(void **state)
 {
     (void)state;
-    assert_true(fabs(veh.steer_rate_max_rad_s - 0.4) < 1e-12);
+    assert_near_lt(veh.steer_rate_max_rad_s, 0.4, 1e-12);
     static const struct {
         double period_s, sample_s, step_rad;
     } c[] = {{0.05, 0.1, 0.02}, {0.02, 0.1, 0.008}, {0.05, 0.05, 0.02}, {0.1, 0.2, 0.04}};
@@ -66,10 +68,10 @@ static void the_law_is_designed_with_rate_times_the_tau1_period(void **state)
     for (size_t i = 0; i < sizeof c / sizeof c[0]; i++) {
         struct ctl_kin_stage *k = make_stage(p, CTL_LOOP_LGPC, 1, c[i].period_s, c[i].sample_s);
         struct ctl_lgpc_config lc;
-        assert_int_equal(ctl_kin_stage_lgpc_config(k, &lc, NULL), DBW_OK);
-        assert_true(fabs(lc.steer_step_max_rad - c[i].step_rad) < 1e-12);
-        assert_true(fabs(lc.sample_s - c[i].sample_s) < 1e-12);
-        assert_true(fabs(lc.steer_max_rad - veh.steer_max_rad) < 1e-12);
+        assert_status(ctl_kin_stage_lgpc_config(k, &lc, NULL), DBW_OK);
+        assert_near_lt(lc.steer_step_max_rad, c[i].step_rad, 1e-12);
+        assert_near_lt(lc.sample_s, c[i].sample_s, 1e-12);
+        assert_near_lt(lc.steer_max_rad, veh.steer_max_rad, 1e-12);
         assert_int_equal(lc.constrained, 1);
         ctl_kin_stage_destroy(k);
     }
@@ -106,7 +108,7 @@ static struct run_stats run(enum ctl_loop_controller c, int constrained, double 
         if (st != DBW_OK)
             fail_msg("call %d: %s", i, e.msg);
         assert_false(out.held);
-        assert_true(fabs(out.steer_step_rad - (out.steer_cmd_rad - prev)) < 1e-12);
+        assert_near_lt(out.steer_step_rad, (out.steer_cmd_rad - prev), 1e-12);
         if (i == 0) {
             r.first_step_rad = out.steer_step_rad;
             r.first_active = out.qp.active_set_size;
@@ -146,7 +148,7 @@ static void check_rate_limited(const char *what, struct run_stats r, double boun
     assert_true(r.first_active >= 1);
     assert_int_equal(r.first_unconstrained, 0);
     /* and the loop still converges */
-    assert_true(fabs(r.final_lateral_m) < 0.1);
+    assert_near_lt(r.final_lateral_m, 0.0, 0.1);
 }
 
 static void lgpc_step_per_call_is_at_most_rate_times_period(void **state)
@@ -196,28 +198,28 @@ static void stage_reports_projection_errors_and_the_path_end(void **state)
     struct ctl_waypoint wp[2] = {{0.0, 0.0, 0.0}, {20.0, 0.0, 0.0}};
     struct ctl_path *p = NULL;
     struct dbw_error e;
-    assert_int_equal(ctl_path_create(wp, 2, 0, NULL, &p, &e), DBW_OK);
+    assert_status_err(ctl_path_create(wp, 2, 0, NULL, &p, &e), DBW_OK, &e);
     struct ctl_kin_stage *k = make_stage(p, CTL_LOOP_LGPC, 1, 0.05, 0.1);
     struct ctl_kin_output out;
     struct ctl_pose pose = {0.0, 0.3, 0.05};
     int first_end = -1, i = 0;
     for (; i < 400; i++) {
         struct ctl_kin_input in = {i * 0.05, pose, 2.0, 0, 0.0};
-        assert_int_equal(ctl_kin_stage_step(k, &in, &out, &e), DBW_OK);
+        assert_status_err(ctl_kin_stage_step(k, &in, &out, &e), DBW_OK, &e);
         if (pose.x_m < 20.0) {
             assert_int_equal(out.at_end, 0);
-            assert_true(fabs(out.s_m - pose.x_m) < 1e-6);
-            assert_true(fabs(fabs(out.lateral_err_m) - fabs(pose.y_m)) < 1e-6);
+            assert_near_lt(out.s_m, pose.x_m, 1e-6);
+            assert_near_lt(fabs(out.lateral_err_m), fabs(pose.y_m), 1e-6);
             if (fabs(pose.y_m) > 1e-6)
                 assert_true((out.lateral_err_m > 0) == (pose.y_m > 0));
         } else {
             assert_int_equal(out.at_end, 1);
-            assert_true(fabs(out.s_m - 20.0) < 1e-9);
+            assert_near_lt(out.s_m, 20.0, 1e-9);
             if (first_end < 0)
                 first_end = i;
         }
-        assert_true(fabs(out.heading_err_rad - pose.theta_rad) < 1e-9);
-        assert_true(fabs(out.curvature_1_m) < 1e-9);
+        assert_near_lt(out.heading_err_rad, pose.theta_rad, 1e-9);
+        assert_near_lt(out.curvature_1_m, 0.0, 1e-9);
         assert_true(out.lookahead_m >= 2.5 - 1e-12 && out.lookahead_m <= 6.0 + 1e-12);
         ctl_kin_step(&veh, &pose, 2.0, out.steer_cmd_rad, 0.05, &pose);
         if (first_end >= 0 && i > first_end + 5)
@@ -243,7 +245,7 @@ static void infeasible_step_holds_the_previous_command(void **state)
     struct ctl_kin_output out;
     memset(&out, 0x5A, sizeof out);
     struct dbw_error e = {0};
-    assert_int_equal(ctl_kin_stage_step(k, &in, &out, &e), DBW_E_INFEASIBLE);
+    assert_status_err(ctl_kin_stage_step(k, &in, &out, &e), DBW_E_INFEASIBLE, &e);
     assert_true(strlen(e.msg) > 0);
     assert_true(out.steer_cmd_rad == 0.8);
     assert_true(out.steer_step_rad == 0.0);
@@ -252,13 +254,13 @@ static void infeasible_step_holds_the_previous_command(void **state)
     assert_int_equal(out.held, 0);
     assert_int_equal(out.qp.reason, CTL_QP_INFEASIBLE);
     /* NULL arguments and non-finite input are refused, nothing written */
-    assert_int_equal(ctl_kin_stage_step(k, &in, NULL, &e), DBW_E_INVALID_ARG);
-    assert_int_equal(ctl_kin_stage_step(k, NULL, &out, &e), DBW_E_INVALID_ARG);
+    assert_status_err(ctl_kin_stage_step(k, &in, NULL, &e), DBW_E_INVALID_ARG, &e);
+    assert_status_err(ctl_kin_stage_step(k, NULL, &out, &e), DBW_E_INVALID_ARG, &e);
     in.pose.x_m = NAN;
-    assert_int_equal(ctl_kin_stage_step(k, &in, &out, &e), DBW_E_INVALID_ARG);
+    assert_status_err(ctl_kin_stage_step(k, &in, &out, &e), DBW_E_INVALID_ARG, &e);
     in.pose.x_m = 0.0;
     in.vf_m_s = -1.0;
-    assert_int_equal(ctl_kin_stage_step(k, &in, &out, &e), DBW_E_INVALID_ARG);
+    assert_status_err(ctl_kin_stage_step(k, &in, &out, &e), DBW_E_INVALID_ARG, &e);
     ctl_kin_stage_destroy(k);
     ctl_path_destroy(p);
 }
@@ -279,12 +281,12 @@ static void lateral_only_lgpc_stage_has_the_lateral_horizon(void **state)
     struct ctl_kin_output out;
     for (int i = 0; i < 400; i++) {
         struct ctl_kin_input in = {i * 0.05, pose, 2.0, 0, 0.0};
-        assert_int_equal(ctl_kin_stage_step(k, &in, &out, &e), DBW_OK);
-        assert_true(fabs(out.steer_step_rad) <= 0.02 + 1e-9);
+        assert_status_err(ctl_kin_stage_step(k, &in, &out, &e), DBW_OK, &e);
+        assert_near(out.steer_step_rad, 0.0, 0.02 + 1e-9);
         ctl_kin_step(&veh, &pose, 2.0, out.steer_cmd_rad, 0.05, &pose);
     }
     printf("# lateral-only LGPC (N2y 30, N2theta 0): |e| after 20 s %.4f m\n", fabs(out.lateral_err_m));
-    assert_true(fabs(out.lateral_err_m) < 0.1);
+    assert_near_lt(out.lateral_err_m, 0.0, 0.1);
     ctl_kin_stage_destroy(k);
     ctl_path_destroy(p);
 }
@@ -303,7 +305,7 @@ static void below_speed_min_the_command_is_held_without_a_step(void **state)
     struct ctl_kin_output out;
     memset(&out, 0x5A, sizeof out);
     struct dbw_error e;
-    assert_int_equal(ctl_kin_stage_step(k, &in, &out, &e), DBW_OK);
+    assert_status_err(ctl_kin_stage_step(k, &in, &out, &e), DBW_OK, &e);
     assert_int_equal(out.held, 1);
     assert_true(out.steer_cmd_rad == 0.1 && out.steer_step_rad == 0.0);
     assert_int_equal(out.qp.active_set_size, 0);
@@ -312,16 +314,16 @@ static void below_speed_min_the_command_is_held_without_a_step(void **state)
     assert_int_equal(out.horizon.valid, 1);
     assert_int_equal(out.horizon.n, 1);
     assert_true(out.horizon.t_s == 3.25);
-    assert_true(fabs(out.horizon.vf_m_s - 0.2) < 1e-12);
+    assert_near_lt(out.horizon.vf_m_s, 0.2, 1e-12);
     assert_true(out.horizon.steer_rad[0] == 0.1);
     /* 2 m left of the path: the errors are still reported while held */
-    assert_true(fabs(out.lateral_err_m - 2.0) < 1e-9);
+    assert_near_lt(out.lateral_err_m, 2.0, 1e-9);
     in.t_s += 0.05;
     in.vf_m_s = 2.0;
-    assert_int_equal(ctl_kin_stage_step(k, &in, &out, &e), DBW_OK);
+    assert_status_err(ctl_kin_stage_step(k, &in, &out, &e), DBW_OK, &e);
     assert_int_equal(out.held, 0);
     assert_true(fabs(out.steer_step_rad + 0.02) < 1e-9); /* toward the path, from 0.1 */
-    assert_true(fabs(out.steer_cmd_rad - 0.08) < 1e-9);
+    assert_near_lt(out.steer_cmd_rad, 0.08, 1e-9);
     ctl_kin_stage_destroy(k);
     ctl_path_destroy(p);
 }
@@ -334,21 +336,21 @@ static void speed_outside_the_law_tolerance_asks_for_a_redesign(void **state)
     (void)state;
     struct ctl_path *p = make_line();
     struct ctl_kin_stage *k = make_stage(p, CTL_LOOP_LGPC, 1, 0.05, 0.1);
-    assert_true(fabs(ctl_kin_stage_design_speed(k) - 2.0) < 1e-12);
+    assert_near_lt(ctl_kin_stage_design_speed(k), 2.0, 1e-12);
     struct ctl_kin_input in = {0.0, {0.0, 0.5, 0.0}, 2.05, 0, 0.0};
     struct ctl_kin_output out;
     struct dbw_error e;
-    assert_int_equal(ctl_kin_stage_step(k, &in, &out, &e), DBW_OK);
+    assert_status_err(ctl_kin_stage_step(k, &in, &out, &e), DBW_OK, &e);
     assert_int_equal(out.needs_redesign, 0);
     in.vf_m_s = 2.5;
     in.t_s = 0.05;
-    assert_int_equal(ctl_kin_stage_step(k, &in, &out, &e), DBW_OK);
+    assert_status_err(ctl_kin_stage_step(k, &in, &out, &e), DBW_OK, &e);
     assert_int_equal(out.needs_redesign, 1);
     assert_int_equal(out.held, 0);
-    assert_int_equal(ctl_kin_stage_redesign(k, 2.5, &e), DBW_OK);
-    assert_true(fabs(ctl_kin_stage_design_speed(k) - 2.5) < 1e-12);
+    assert_status_err(ctl_kin_stage_redesign(k, 2.5, &e), DBW_OK, &e);
+    assert_near_lt(ctl_kin_stage_design_speed(k), 2.5, 1e-12);
     in.t_s = 0.1;
-    assert_int_equal(ctl_kin_stage_step(k, &in, &out, &e), DBW_OK);
+    assert_status_err(ctl_kin_stage_step(k, &in, &out, &e), DBW_OK, &e);
     assert_int_equal(out.needs_redesign, 0);
     ctl_kin_stage_destroy(k);
     ctl_path_destroy(p);
@@ -364,7 +366,7 @@ static void essp_infeasible_step_holds_the_previous_command(void **state)
     struct ctl_kin_input in = {0.0, {0.0, 2.0, 0.0}, 2.0, 0, 0.0};
     struct ctl_kin_output out;
     struct dbw_error e = {0};
-    assert_int_equal(ctl_kin_stage_step(k, &in, &out, &e), DBW_E_INFEASIBLE);
+    assert_status_err(ctl_kin_stage_step(k, &in, &out, &e), DBW_E_INFEASIBLE, &e);
     assert_true(out.steer_cmd_rad == 0.8 && out.steer_step_rad == 0.0);
     assert_int_equal(out.horizon.valid, 0);
     ctl_kin_stage_destroy(k);
@@ -408,24 +410,24 @@ static void bad_loop_configurations_are_refused_naming_the_field(void **state)
         /* the reason starts with the offending field (not merely mentions it) */
         if (st == DBW_OK || strncmp(e.msg, field[c], strlen(field[c])) != 0)
             fail_msg("case %d (%s): %s, '%s'", c, field[c], dbw_status_name(st), e.msg);
-        assert_int_equal(st, DBW_E_RANGE);
+        assert_status(st, DBW_E_RANGE);
         assert_null(k);
     }
     /* and the defaults are accepted */
     struct ctl_loop_config cfg;
     ctl_loop_config_default(&cfg, &veh);
     struct ctl_kin_stage *k = NULL;
-    assert_int_equal(ctl_kin_stage_create(&cfg, &veh, p, 2.0, &k, NULL), DBW_OK);
+    assert_status(ctl_kin_stage_create(&cfg, &veh, p, 2.0, &k, NULL), DBW_OK);
     /* an operator's lookahead: checked first, nothing changes on error */
     struct ctl_lookahead bad = {2.0, -1.0, 2.0, 6.0}, good = {3.0, 1.0, 3.0, 5.0};
     struct dbw_error e;
-    assert_int_equal(ctl_kin_stage_set_lookahead(k, &bad, &e), DBW_E_RANGE);
+    assert_status_err(ctl_kin_stage_set_lookahead(k, &bad, &e), DBW_E_RANGE, &e);
     assert_non_null(strstr(e.msg, "k_lat"));
-    assert_int_equal(ctl_kin_stage_set_lookahead(k, &good, &e), DBW_OK);
+    assert_status_err(ctl_kin_stage_set_lookahead(k, &good, &e), DBW_OK, &e);
     struct ctl_kin_input in = {0.0, {0.0, 0.0, 0.0}, 2.0, 0, 0.0};
     struct ctl_kin_output out;
-    assert_int_equal(ctl_kin_stage_step(k, &in, &out, &e), DBW_OK);
-    assert_true(fabs(out.lookahead_m - 3.0) < 1e-12); /* clamp(3 + 1 * 0, 3, 5) */
+    assert_status_err(ctl_kin_stage_step(k, &in, &out, &e), DBW_OK, &e);
+    assert_near_lt(out.lookahead_m, 3.0, 1e-12); /* clamp(3 + 1 * 0, 3, 5) */
     ctl_kin_stage_destroy(k);
     ctl_path_destroy(p);
 }

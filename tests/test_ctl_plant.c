@@ -13,6 +13,8 @@
 
 #include <cmocka.h>
 
+#include "dbw_test_assert.h"
+
 #include "ctl_alloc_count.h"
 #include "ctl_test_support.h"
 
@@ -28,7 +30,7 @@ static struct ctl_plant *mk(const struct ctl_vehicle_params *p, enum ctl_plant_k
 {
     struct ctl_plant *pl = NULL;
     struct dbw_error e;
-    assert_int_equal(ctl_plant_create(p, k, &pl, &e), DBW_OK);
+    assert_status_err(ctl_plant_create(p, k, &pl, &e), DBW_OK, &e);
     return pl;
 }
 
@@ -66,7 +68,7 @@ static void steering_drive_step_matches_delay_rate_limit_and_lag(void **state)
         const double c = 0.45, dt = 0.001;
         double worst = 0, max_rate = 0;
         for (int i = 1; i <= 4000; i++) {
-            assert_int_equal(ctl_plant_step(pl, c, 0.0, 1.0, dt), DBW_OK);
+            assert_status(ctl_plant_step(pl, c, 0.0, 1.0, dt), DBW_OK);
             struct ctl_plant_state s;
             ctl_plant_state(pl, &s);
             worst = fmax(worst, fabs(s.steer_rad - steer_analytic(i * dt, c)));
@@ -81,7 +83,7 @@ static void steering_drive_step_matches_delay_rate_limit_and_lag(void **state)
             ctl_plant_step(pl, 2.0, 0.0, 1.0, 0.001);
         struct ctl_plant_state s;
         ctl_plant_state(pl, &s);
-        assert_true(fabs(s.steer_rad - veh.steer_max_rad) < 1e-6);
+        assert_near_lt(s.steer_rad, veh.steer_max_rad, 1e-6);
         assert_true(s.steer_rad <= veh.steer_max_rad);
         ctl_plant_destroy(pl);
     }
@@ -98,11 +100,11 @@ static void steering_delay_holds_with_coarse_steps(void **state)
     for (int i = 0; i < 4; i++) { /* 40 ms = the delay */
         ctl_plant_step(pl, 0.3, 0, 1, 0.01);
         ctl_plant_state(pl, &s);
-        assert_true(fabs(s.steer_rad) < 1e-12);
+        assert_near_lt(s.steer_rad, 0.0, 1e-12);
     }
     ctl_plant_step(pl, 0.3, 0, 1, 0.01);
     ctl_plant_state(pl, &s);
-    assert_true(fabs(s.steer_rad - veh.steer_rate_max_rad_s * 0.01) < 1e-9);
+    assert_near_lt(s.steer_rad, veh.steer_rate_max_rad_s * 0.01, 1e-9);
     ctl_plant_destroy(pl);
 }
 
@@ -144,7 +146,7 @@ static void kinematic_plant_front_point_moves_on_the_model_1_circle(void **state
            worst, worst_traj, s.speed_m_s);
     assert_true(worst < 1e-9);
     assert_true(worst_traj < 1e-4);
-    assert_true(fabs(s.speed_m_s - 1.5) < 0.02);
+    assert_near_lt(s.speed_m_s, 1.5, 0.02);
     ctl_plant_destroy(pl);
 }
 
@@ -170,7 +172,7 @@ static void dynamic_plant_at_low_speed_agrees_with_the_kinematic_model(void **st
     }
     printf("# dynamic plant at 0.25 m/s vs model (1): max |p - p_kin| = %.2e m over %.1f m\n",
            worst, 0.25 * 60);
-    assert_true(fabs(s.speed_m_s - 0.25) < 0.01);
+    assert_near_lt(s.speed_m_s, 0.25, 0.01);
     assert_true(worst < 5e-3);
     /* and through the blend region to 1 m/s and back to rest, no NaN, no reversing */
     for (int i = 0; i < 20000; i++) {
@@ -251,7 +253,7 @@ static double steady_beta(double v, double d)
             sb += s.beta_rad;
         }
     }
-    assert_true(fabs(s.speed_m_s - v) < 0.01 * v);
+    assert_near_lt(s.speed_m_s, v, 0.01 * v);
     ctl_plant_destroy(pl);
     return sb / 1000;
 }
@@ -270,7 +272,7 @@ static void side_slip_sign_follows_ks_beta_around_vmax(void **state)
             assert_true(b > 0.0);
         else
             assert_true(b < 0.0);
-        assert_true(fabs(b / d - ks) < 0.05 * fabs(ctl_ks_beta(&veh, 0)));
+        assert_near_lt(b / d, ks, 0.05 * fabs(ctl_ks_beta(&veh, 0)));
     }
 }
 
@@ -340,7 +342,7 @@ static void traction_brakes_to_rest_without_reversing(void **state)
     struct ctl_plant_state s;
     double prev_x = -1;
     for (int i = 0; i < 10000; i++) {
-        assert_int_equal(ctl_plant_step(pl, 0.0, 0.0, 1.0, 0.001), DBW_OK);
+        assert_status(ctl_plant_step(pl, 0.0, 0.0, 1.0, 0.001), DBW_OK);
         ctl_plant_state(pl, &s);
         assert_true(s.speed_m_s >= 0.0);
         assert_true(s.cg_x_m >= prev_x - 1e-12);
@@ -358,7 +360,7 @@ static void traction_brakes_to_rest_without_reversing(void **state)
         ctl_plant_step(pl, 0.0, 1.0, 0.0, 0.001);
     ctl_plant_state(pl, &s);
     double a_exp = (veh.drive_force_max_n - veh.rolling_resist_n) / veh.mass_kg;
-    assert_true(fabs(s.accel_m_s2 - a_exp) < 0.01 * a_exp);
+    assert_near_lt(s.accel_m_s2, a_exp, 0.01 * a_exp);
     ctl_plant_destroy(pl);
 }
 
@@ -391,22 +393,34 @@ static void bad_plant_input_is_rejected_whole(void **state)
     ctl_plant_step(pl, 0.1, 0.2, 0.0, 0.01);
     struct ctl_plant_state s0, s1;
     ctl_plant_state(pl, &s0);
-    assert_int_equal(ctl_plant_step(pl, NAN, 0.2, 0.0, 0.01), DBW_E_INVALID_ARG);
-    assert_int_equal(ctl_plant_step(pl, 0.1, 1.5, 0.0, 0.01), DBW_E_RANGE);
-    assert_int_equal(ctl_plant_step(pl, 0.1, 0.2, -0.1, 0.01), DBW_E_RANGE);
-    assert_int_equal(ctl_plant_step(pl, 0.1, 0.2, 0.0, 0.0), DBW_E_RANGE);
-    assert_int_equal(ctl_plant_step(pl, 0.1, 0.2, 0.0, INFINITY), DBW_E_INVALID_ARG);
+    assert_status(ctl_plant_step(pl, NAN, 0.2, 0.0, 0.01), DBW_E_INVALID_ARG);
+    assert_status(ctl_plant_step(pl, 0.1, 1.5, 0.0, 0.01), DBW_E_RANGE);
+    assert_status(ctl_plant_step(pl, 0.1, 0.2, -0.1, 0.01), DBW_E_RANGE);
+    assert_status(ctl_plant_step(pl, 0.1, 0.2, 0.0, 0.0), DBW_E_RANGE);
+    assert_status(ctl_plant_step(pl, 0.1, 0.2, 0.0, INFINITY), DBW_E_INVALID_ARG);
     ctl_plant_state(pl, &s1);
     assert_memory_equal(&s0, &s1, sizeof s0);
-    assert_int_equal(ctl_plant_reset(pl, &z, -1.0), DBW_E_RANGE);
+    assert_status(ctl_plant_reset(pl, &z, -1.0), DBW_E_RANGE);
     ctl_plant_destroy(pl);
     struct ctl_vehicle_params bad = veh;
     bad.tire_mu = 0;
     struct ctl_plant *p2 = (struct ctl_plant *)1;
     struct dbw_error e;
-    assert_int_equal(ctl_plant_create(&bad, CTL_PLANT_DYNAMIC, &p2, &e), DBW_E_RANGE);
+    assert_status_err(ctl_plant_create(&bad, CTL_PLANT_DYNAMIC, &p2, &e), DBW_E_RANGE, &e);
     assert_null(p2);
     assert_non_null(strstr(e.msg, "tire_mu"));
+}
+
+/* A C caller may pass any int as the kind; it is refused by its number
+ * (read as an integer: no out-of-range enum load, clean under UBSan). */
+static void unknown_plant_kind_is_refused_by_its_number(void **state)
+{
+    (void)state;
+    struct ctl_plant *p = (struct ctl_plant *)1;
+    struct dbw_error e = {0};
+    assert_int_equal(ctl_plant_create(&veh, (enum ctl_plant_kind)99, &p, &e), DBW_E_INVALID_ARG);
+    assert_null(p);
+    assert_non_null(strstr(e.msg, "unknown kind 99"));
 }
 
 static void plant_step_does_not_allocate(void **state)
@@ -444,6 +458,7 @@ int main(void)
         cmocka_unit_test(traction_brakes_to_rest_without_reversing),
         cmocka_unit_test(plant_is_deterministic),
         cmocka_unit_test(bad_plant_input_is_rejected_whole),
+        cmocka_unit_test(unknown_plant_kind_is_refused_by_its_number),
         cmocka_unit_test(plant_step_does_not_allocate),
     };
     return cmocka_run_group_tests(tests, setup, NULL);

@@ -13,6 +13,8 @@
 #include <stdio.h>
 
 #include <cmocka.h>
+
+#include "dbw_test_assert.h"
 #include <nlopt.h>
 
 #include "control/ctl.h"
@@ -40,7 +42,7 @@ static struct ctl_path *straight_path(double x0, double x1)
     for (double x = x0; x <= x1 + 1e-9; x += 0.25)
         wp[n++] = (struct ctl_waypoint){x, 0.0, 0.0};
     struct ctl_path *p = NULL;
-    assert_int_equal(ctl_path_create(wp, n, 0, NULL, &p, NULL), DBW_OK);
+    assert_status(ctl_path_create(wp, n, 0, NULL, &p, NULL), DBW_OK);
     return p;
 }
 
@@ -55,7 +57,7 @@ static struct ctl_path *circle_path(double r, double turns)
         wp[n++] = (struct ctl_waypoint){r * cos(a), r + r * sin(a), 0.0};
     }
     struct ctl_path *p = NULL;
-    assert_int_equal(ctl_path_create(wp, n, 0, NULL, &p, NULL), DBW_OK);
+    assert_status(ctl_path_create(wp, n, 0, NULL, &p, NULL), DBW_OK);
     return p;
 }
 
@@ -74,7 +76,7 @@ static struct ctl_path *hairpin_path(double r)
     for (double x = 9.75; x > -5.0; x -= 0.25)
         wp[n++] = (struct ctl_waypoint){x, 2 * r, 0.0};
     struct ctl_path *p = NULL;
-    assert_int_equal(ctl_path_create(wp, n, 0, NULL, &p, NULL), DBW_OK);
+    assert_status(ctl_path_create(wp, n, 0, NULL, &p, NULL), DBW_OK);
     return p;
 }
 
@@ -218,13 +220,13 @@ static void unconstrained_step_on_a_straight_path_equals_nlopt_on_the_nonlinear_
     cfg.iterations = 5;          /* sequential QP to convergence */
     cfg.term_factor = 3.0;
     struct ctl_pmpc *c = NULL;
-    assert_int_equal(ctl_pmpc_create(&cfg, &c, NULL), DBW_OK);
+    assert_status(ctl_pmpc_create(&cfg, &c, NULL), DBW_OK);
     const double e_y = 0.3, e_psi = -0.05, d_a = 0.02;
     ctl_pmpc_reset(c, d_a);
     struct ctl_pmpc_input in = {path, 10.0, e_y, e_psi, 1.5, 1, d_a};
     struct ctl_pmpc_output out;
     struct dbw_error err;
-    assert_int_equal(ctl_pmpc_step(c, &in, &out, &err), DBW_OK);
+    assert_status_err(ctl_pmpc_step(c, &in, &out, &err), DBW_OK, &err);
     assert_int_equal(out.qp.unconstrained_feasible, 1);
     assert_int_equal(out.iterations, 5);
 
@@ -247,7 +249,7 @@ static void unconstrained_step_on_a_straight_path_equals_nlopt_on_the_nonlinear_
     print_message("# NLopt cost %.9g, plan difference %.2e rad (first move %.6f vs %.6f)\n", f, worst,
                   out.steer_rad, d_a + du[0]);
     assert_true(worst < 1e-5);
-    assert_true(fabs(out.steer_rad - (d_a + du[0])) < 1e-5);
+    assert_near_lt(out.steer_rad, (d_a + du[0]), 1e-5);
     ctl_pmpc_destroy(c);
     ctl_path_destroy(path);
 }
@@ -273,12 +275,12 @@ static struct loop_stats run_loop(const struct ctl_pmpc_config *cfg, const struc
     struct loop_stats st;
     memset(&st, 0, sizeof st);
     struct ctl_pmpc *c = NULL;
-    assert_int_equal(ctl_pmpc_create(cfg, &c, NULL), DBW_OK);
+    assert_status(ctl_pmpc_create(cfg, &c, NULL), DBW_OK);
     struct ctl_plant *pl = NULL;
-    assert_int_equal(ctl_plant_create(&veh, kind, &pl, NULL), DBW_OK);
-    assert_int_equal(ctl_plant_reset(pl, &p0, v), DBW_OK);
+    assert_status(ctl_plant_create(&veh, kind, &pl, NULL), DBW_OK);
+    assert_status(ctl_plant_reset(pl, &p0, v), DBW_OK);
     struct ctl_spd_stage spd;
-    assert_int_equal(ctl_spd_stage_init(&spd, &veh, NULL, 0.02, v, NULL), DBW_OK);
+    assert_status(ctl_spd_stage_init(&spd, &veh, NULL, 0.02, v, NULL), DBW_OK);
     struct ctl_path_tracker tr = {0.0, 0};
     struct ctl_speed_output so;
     memset(&so, 0, sizeof so);
@@ -292,7 +294,7 @@ static struct loop_stats run_loop(const struct ctl_pmpc_config *cfg, const struc
         ctl_plant_state(pl, &ps);
         if (i % nk == 0) {
             struct ctl_path_proj pr;
-            assert_int_equal(ctl_path_project(path, &tr, ps.x_m, ps.y_m, &pr), DBW_OK);
+            assert_status(ctl_path_project(path, &tr, ps.x_m, ps.y_m, &pr), DBW_OK);
             double he = ps.theta_rad - pr.pt.heading_rad;
             he = atan2(sin(he), cos(he));
             struct ctl_pmpc_input in = {path, pr.pt.s_m, pr.lateral_m, he, ps.vf_m_s, 1, ps.steer_rad};
@@ -334,10 +336,10 @@ static struct loop_stats run_loop(const struct ctl_pmpc_config *cfg, const struc
         }
         if (i % 20 == 0) {
             struct ctl_spd_stage_input si = {i * 0.001, v, ps.speed_m_s, NULL, 0.0, 0, 0, 0.0};
-            assert_int_equal(ctl_spd_stage_step(&spd, &si, &so, NULL), DBW_OK);
+            assert_status(ctl_spd_stage_step(&spd, &si, &so, NULL), DBW_OK);
         }
         st.max_abs_act = fmax(st.max_abs_act, fabs(ps.steer_rad));
-        assert_int_equal(ctl_plant_step(pl, cmd, so.throttle, so.brake, 0.001), DBW_OK);
+        assert_status(ctl_plant_step(pl, cmd, so.throttle, so.brake, 0.001), DBW_OK);
     }
     st.allocs = ctl_alloc_count() - a0;
     if (ss_n > 0) {
@@ -387,9 +389,9 @@ static void curvature_feedforward_gives_sin_delta_equal_L_kappa_at_steady_state_
                   "feedforward %.5f vs asin(L kappa) = %.5f, mean e %.2e m\n",
                   R, s.ss_steer, sin(s.ss_steer), L / R, s.ff, asin(L / R), s.ss_e);
     assert_int_equal(s.failures, 0);
-    assert_true(fabs(sin(s.ss_steer) - L / R) < 1e-3);
-    assert_true(fabs(s.ff - asin(L / R)) < 1e-3);
-    assert_true(fabs(s.ss_e) < 2e-3);
+    assert_near_lt(sin(s.ss_steer), L / R, 1e-3);
+    assert_near_lt(s.ff, asin(L / R), 1e-3);
+    assert_near_lt(s.ss_e, 0.0, 2e-3);
     ctl_path_destroy(path);
 }
 
@@ -427,14 +429,14 @@ static void plan_keeps_the_lateral_acceleration_bound_at_speed(void **state)
     cfg.steer_lag_s = 0.0;
     cfg.steer_delay_s = 0.0;
     struct ctl_pmpc *c = NULL;
-    assert_int_equal(ctl_pmpc_create(&cfg, &c, NULL), DBW_OK);
+    assert_status(ctl_pmpc_create(&cfg, &c, NULL), DBW_OK);
     const double v = 15.0, bound = asin(cfg.lat_accel_max_m_s2 * cfg.length_m / (v * v));
     /* 5 m off: the unconstrained plan would steer hard */
     struct ctl_pmpc_input in = {path, 10.0, -5.0, 0.0, v, 1, 0.0};
     struct ctl_pmpc_output out;
     double worst = 0.0;
     for (int i = 0; i < 20; i++) {
-        assert_int_equal(ctl_pmpc_step(c, &in, &out, NULL), DBW_OK);
+        assert_status(ctl_pmpc_step(c, &in, &out, NULL), DBW_OK);
         for (int j = 0; j < out.n_plan; j++)
             worst = fmax(worst, fabs(out.steer_plan_rad[j]));
         in.steer_measured_rad = out.steer_rad;
@@ -476,7 +478,7 @@ static void bad_config_is_refused_naming_the_field(void **state)
         struct dbw_error err;
         memset(&err, 0, sizeof err);
         struct ctl_pmpc *p = (struct ctl_pmpc *)&err; /* not NULL: create must clear it */
-        assert_int_equal(ctl_pmpc_create(&c, &p, &err), DBW_E_RANGE);
+        assert_status_err(ctl_pmpc_create(&c, &p, &err), DBW_E_RANGE, &err);
         assert_null(p);
         if (!strstr(err.msg, cases[k]))
             print_message("# reason '%s' does not name '%s'\n", err.msg, cases[k]);
@@ -490,12 +492,12 @@ static void bad_config_is_refused_naming_the_field(void **state)
     struct ctl_path *path = straight_path(0, 20);
     struct ctl_kin_stage *k = NULL;
     struct dbw_error err;
-    assert_int_equal(ctl_kin_stage_create(&lc, &veh, path, 1.0, &k, &err), DBW_E_RANGE);
+    assert_status_err(ctl_kin_stage_create(&lc, &veh, path, 1.0, &k, &err), DBW_E_RANGE, &err);
     assert_null(k);
     assert_non_null(strstr(err.msg, "r_du"));
     lc.pmpc.r_du = 100;
     lc.delay_comp = 1;
-    assert_int_equal(ctl_kin_stage_create(&lc, &veh, path, 1.0, &k, &err), DBW_E_RANGE);
+    assert_status_err(ctl_kin_stage_create(&lc, &veh, path, 1.0, &k, &err), DBW_E_RANGE, &err);
     assert_non_null(strstr(err.msg, "delay_comp"));
     ctl_path_destroy(path);
 }
@@ -506,26 +508,26 @@ static void bad_input_is_refused_whole_and_leaves_the_state(void **state)
     struct ctl_path *path = straight_path(-10, 60);
     struct ctl_pmpc_config cfg = base_config(0.05);
     struct ctl_pmpc *a = NULL, *b = NULL;
-    assert_int_equal(ctl_pmpc_create(&cfg, &a, NULL), DBW_OK);
-    assert_int_equal(ctl_pmpc_create(&cfg, &b, NULL), DBW_OK);
+    assert_status(ctl_pmpc_create(&cfg, &a, NULL), DBW_OK);
+    assert_status(ctl_pmpc_create(&cfg, &b, NULL), DBW_OK);
     struct ctl_pmpc_input in = {path, 5.0, 0.4, 0.1, 1.0, 1, 0.0};
     struct ctl_pmpc_output oa, ob;
     struct dbw_error err;
     struct ctl_pmpc_input bad = in;
     bad.lateral_m = NAN;
-    assert_int_equal(ctl_pmpc_step(a, &bad, &oa, &err), DBW_E_INVALID_ARG);
+    assert_status_err(ctl_pmpc_step(a, &bad, &oa, &err), DBW_E_INVALID_ARG, &err);
     assert_non_null(strstr(err.msg, "non-finite"));
     bad = in;
     bad.vf_m_s = 0.0;
-    assert_int_equal(ctl_pmpc_step(a, &bad, &oa, &err), DBW_E_RANGE);
+    assert_status_err(ctl_pmpc_step(a, &bad, &oa, &err), DBW_E_RANGE, &err);
     assert_non_null(strstr(err.msg, "vf_m_s"));
     bad = in;
     bad.path = NULL;
-    assert_int_equal(ctl_pmpc_step(a, &bad, &oa, &err), DBW_E_INVALID_ARG);
+    assert_status_err(ctl_pmpc_step(a, &bad, &oa, &err), DBW_E_INVALID_ARG, &err);
     /* a refused input changed nothing: a and a fresh b give the same commands */
     for (int i = 0; i < 5; i++) {
-        assert_int_equal(ctl_pmpc_step(a, &in, &oa, NULL), DBW_OK);
-        assert_int_equal(ctl_pmpc_step(b, &in, &ob, NULL), DBW_OK);
+        assert_status(ctl_pmpc_step(a, &in, &oa, NULL), DBW_OK);
+        assert_status(ctl_pmpc_step(b, &in, &ob, NULL), DBW_OK);
         assert_true(oa.steer_rad == ob.steer_rad);
     }
     ctl_pmpc_destroy(a);
@@ -551,12 +553,12 @@ static void step_and_the_stage_step_allocate_nothing(void **state)
     ctl_loop_config_default(&lc, &veh);
     lc.controller = CTL_LOOP_MPC;
     struct ctl_kin_stage *k = NULL;
-    assert_int_equal(ctl_kin_stage_create(&lc, &veh, path, 2.0, &k, NULL), DBW_OK);
+    assert_status(ctl_kin_stage_create(&lc, &veh, path, 2.0, &k, NULL), DBW_OK);
     struct ctl_kin_output ko;
     size_t a0 = ctl_alloc_count();
     for (int i = 0; i < 100; i++) {
         struct ctl_kin_input ki = {i * 0.05, {0.1 * i, 0.3, 0.05}, 2.0, 1, 0.01};
-        assert_int_equal(ctl_kin_stage_step(k, &ki, &ko, NULL), DBW_OK);
+        assert_status(ctl_kin_stage_step(k, &ki, &ko, NULL), DBW_OK);
     }
     assert_int_equal(ctl_alloc_count() - a0, 0);
     ctl_kin_stage_destroy(k);
@@ -573,12 +575,12 @@ static void stage_fills_the_horizon_and_has_no_law_like_essp(void **state)
     ctl_loop_config_default(&lc, &veh);
     lc.controller = CTL_LOOP_MPC;
     struct ctl_kin_stage *k = NULL;
-    assert_int_equal(ctl_kin_stage_create(&lc, &veh, path, 2.0, &k, NULL), DBW_OK);
+    assert_status(ctl_kin_stage_create(&lc, &veh, path, 2.0, &k, NULL), DBW_OK);
     struct dbw_error err;
-    assert_int_equal(ctl_kin_stage_redesign(k, 2.5, &err), DBW_OK); /* J2: nothing to design */
+    assert_status_err(ctl_kin_stage_redesign(k, 2.5, &err), DBW_OK, &err); /* J2: nothing to design */
     assert_true(isnan(ctl_kin_stage_design_speed(k)));
     struct ctl_lgpc_config lcfg;
-    assert_int_equal(ctl_kin_stage_lgpc_config(k, &lcfg, &err), DBW_E_STATE);
+    assert_status_err(ctl_kin_stage_lgpc_config(k, &lcfg, &err), DBW_E_STATE, &err);
     assert_non_null(strstr(err.msg, "mpc"));
     /* on the circle, heading along it with the steady steering: the plan
      * stays near asin(L / R) and the predicted pose follows the arc */
@@ -586,11 +588,11 @@ static void stage_fills_the_horizon_and_has_no_law_like_essp(void **state)
     struct ctl_kin_input ki = {0.0, {0.0, 0.0, -d_ss}, 2.0, 1, d_ss};
     ctl_kin_stage_reset(k, d_ss);
     struct ctl_kin_output ko;
-    assert_int_equal(ctl_kin_stage_step(k, &ki, &ko, &err), DBW_OK);
+    assert_status_err(ctl_kin_stage_step(k, &ki, &ko, &err), DBW_OK, &err);
     assert_int_equal(ko.needs_redesign, 0);
     assert_int_equal(ko.horizon.valid, 1);
     assert_int_equal(ko.horizon.n, lc.pmpc.n2);
-    assert_true(fabs(ko.horizon.kin_sample_s - lc.pmpc.sample_s) < 1e-12);
+    assert_near_lt(ko.horizon.kin_sample_s, lc.pmpc.sample_s, 1e-12);
     double worst = 0.0;
     for (int j = 0; j < ko.horizon.n; j++)
         worst = fmax(worst, fabs(ko.horizon.steer_rad[j] - d_ss));
@@ -603,7 +605,7 @@ static void stage_fills_the_horizon_and_has_no_law_like_essp(void **state)
     print_message("# predicted heading change %.3f rad (arc: %.3f)\n", ko.horizon.theta_rad[n - 1],
                   2.0 * lc.pmpc.sample_s * n / 8.0);
     assert_true(ko.horizon.yL_m[n - 1] > ko.horizon.yL_m[n / 2]);
-    assert_true(fabs(ko.horizon.theta_rad[n - 1] - 2.0 * lc.pmpc.sample_s * n / 8.0) < 0.1);
+    assert_near_lt(ko.horizon.theta_rad[n - 1], 2.0 * lc.pmpc.sample_s * n / 8.0, 0.1);
     ctl_kin_stage_destroy(k);
     ctl_path_destroy(path);
 }

@@ -14,6 +14,8 @@
 
 #include <cmocka.h>
 
+#include "dbw_test_assert.h"
+
 #include "ctl_alloc_count.h"
 #include "ctl_test_support.h"
 
@@ -36,7 +38,7 @@ static struct ctl_path *make_line(double x0, double x1)
         wp[n++] = (struct ctl_waypoint){x, 0.0, 0.0};
     struct ctl_path *p = NULL;
     struct dbw_error e;
-    assert_int_equal(ctl_path_create(wp, (size_t)n, 0, NULL, &p, &e), DBW_OK);
+    assert_status_err(ctl_path_create(wp, (size_t)n, 0, NULL, &p, &e), DBW_OK, &e);
     return p;
 }
 
@@ -51,7 +53,7 @@ static struct ctl_path *make_circle(double r, double turns)
     }
     struct ctl_path *p = NULL;
     struct dbw_error e;
-    assert_int_equal(ctl_path_create(wp, (size_t)n + 1, 0, NULL, &p, &e), DBW_OK);
+    assert_status_err(ctl_path_create(wp, (size_t)n + 1, 0, NULL, &p, &e), DBW_OK, &e);
     return p;
 }
 
@@ -69,7 +71,7 @@ static void defaults_are_python_robotics_and_the_vehicle(void **state)
     assert_true(c.k_v_s == 0.1 && c.ld0_m == 2.0);
     assert_true(c.length_m == veh.kin_length_m && c.steer_max_rad == veh.steer_max_rad);
     struct dbw_error e;
-    assert_int_equal(ctl_pursuit_check(&c, &e), DBW_OK);
+    assert_status_err(ctl_pursuit_check(&c, &e), DBW_OK, &e);
 }
 
 /* Rear axle at (0, e) heading along the path: Ld = k v + ld0, the goal is
@@ -89,7 +91,7 @@ static void straight_offset_command_is_the_formula_with_its_sign(void **state)
         struct ctl_pose front = {L, e, 0.0}; /* rear at (0, e) */
         struct ctl_pursuit_output o;
         struct dbw_error err;
-        assert_int_equal(ctl_pursuit_step(&c, p, &t, &front, v, &o, &err), DBW_OK);
+        assert_status_err(ctl_pursuit_step(&c, p, &t, &front, v, &o, &err), DBW_OK, &err);
         double ld = 0.1 * v + 2.0;
         double alpha = atan2(-e, ld), d = hypot(ld, e);
         double want = atan(2 * L * sin(alpha) / d);
@@ -128,7 +130,7 @@ static void circle_steady_state_is_the_arc_through_the_goal(void **state)
             ctl_path_tracker_reset(&t);
             struct ctl_pursuit_output o;
             struct dbw_error e;
-            assert_int_equal(ctl_pursuit_step(&c, p, &t, &front, 1.0, &o, &e), DBW_OK);
+            assert_status_err(ctl_pursuit_step(&c, p, &t, &front, 1.0, &o, &e), DBW_OK, &e);
             /* goal on the circle, Ld of arc ahead of the rear axle */
             assert_float_equal(hypot(o.goal.x_m, o.goal.y_m - R), R, 2e-3);
             double ga = atan2(o.goal.x_m, R - o.goal.y_m);
@@ -161,7 +163,7 @@ static void lookahead_law_and_its_bounds(void **state)
         struct ctl_pose front = {c.length_m, 0.2, 0.0};
         struct ctl_pursuit_output o;
         struct dbw_error e;
-        assert_int_equal(ctl_pursuit_step(&c, p, &t, &front, v[i], &o, &e), DBW_OK);
+        assert_status_err(ctl_pursuit_step(&c, p, &t, &front, v[i], &o, &e), DBW_OK, &e);
         assert_float_equal(o.lookahead_m, want[i], 1e-12);
     }
     ctl_path_destroy(p);
@@ -180,7 +182,7 @@ static void command_is_clamped_to_the_steering_limit(void **state)
         struct ctl_pose front = {0.0, 3.0 * sign[i], 1.0 * sign[i]};
         struct ctl_pursuit_output o;
         struct dbw_error e;
-        assert_int_equal(ctl_pursuit_step(&c, p, &t, &front, 1.0, &o, &e), DBW_OK);
+        assert_status_err(ctl_pursuit_step(&c, p, &t, &front, 1.0, &o, &e), DBW_OK, &e);
         assert_true(fabs(o.steer_unclamped_rad) > c.steer_max_rad);
         assert_float_equal(o.steer_rad, -sign[i] * c.steer_max_rad, 0.0);
         assert_true(o.saturated);
@@ -191,7 +193,7 @@ static void command_is_clamped_to_the_steering_limit(void **state)
 static void expect_bad(struct ctl_pursuit_config c, const char *field)
 {
     struct dbw_error e;
-    assert_int_equal(ctl_pursuit_check(&c, &e), DBW_E_RANGE);
+    assert_status_err(ctl_pursuit_check(&c, &e), DBW_E_RANGE, &e);
     if (!strstr(e.msg, field))
         fail_msg("'%s' does not name %s", e.msg, field);
 }
@@ -219,7 +221,7 @@ static void bad_config_is_refused_with_the_field_named(void **state)
     c.steer_max_rad = 1.5;
     expect_bad(c, "steer_max_rad");
     struct dbw_error e;
-    assert_int_equal(ctl_pursuit_check(NULL, &e), DBW_E_INVALID_ARG);
+    assert_status_err(ctl_pursuit_check(NULL, &e), DBW_E_INVALID_ARG, &e);
 }
 
 static void non_finite_input_is_refused_and_the_tracker_kept(void **state)
@@ -232,16 +234,16 @@ static void non_finite_input_is_refused_and_the_tracker_kept(void **state)
     struct dbw_error e;
     struct ctl_pose bad[] = {{NAN, 0, 0}, {0, INFINITY, 0}, {0, 0, NAN}};
     for (int i = 0; i < 3; i++) {
-        assert_int_equal(ctl_pursuit_step(&c, p, &t, &bad[i], 1.0, &o, &e), DBW_E_INVALID_ARG);
+        assert_status_err(ctl_pursuit_step(&c, p, &t, &bad[i], 1.0, &o, &e), DBW_E_INVALID_ARG, &e);
         assert_true(t.s_m == 12.5 && t.initialised == 1);
     }
     struct ctl_pose ok = {14, 0, 0};
-    assert_int_equal(ctl_pursuit_step(&c, p, &t, &ok, NAN, &o, &e), DBW_E_INVALID_ARG);
-    assert_int_equal(ctl_pursuit_step(&c, p, &t, &ok, -1.0, &o, &e), DBW_E_INVALID_ARG);
-    assert_int_equal(ctl_pursuit_step(&c, NULL, &t, &ok, 1.0, &o, &e), DBW_E_INVALID_ARG);
+    assert_status_err(ctl_pursuit_step(&c, p, &t, &ok, NAN, &o, &e), DBW_E_INVALID_ARG, &e);
+    assert_status_err(ctl_pursuit_step(&c, p, &t, &ok, -1.0, &o, &e), DBW_E_INVALID_ARG, &e);
+    assert_status_err(ctl_pursuit_step(&c, NULL, &t, &ok, 1.0, &o, &e), DBW_E_INVALID_ARG, &e);
     assert_true(t.s_m == 12.5);
     size_t before = ctl_alloc_count();
-    assert_int_equal(ctl_pursuit_step(&c, p, &t, &ok, 1.0, &o, &e), DBW_OK);
+    assert_status_err(ctl_pursuit_step(&c, p, &t, &ok, 1.0, &o, &e), DBW_OK, &e);
     assert_int_equal(ctl_alloc_count(), before);
     ctl_path_destroy(p);
 }
@@ -258,22 +260,22 @@ static void stage_converges_from_an_offset_on_a_straight(void **state)
     lc.controller = CTL_LOOP_PURE_PURSUIT;
     struct ctl_kin_stage *k = NULL;
     struct dbw_error e;
-    assert_int_equal(ctl_kin_stage_create(&lc, &veh, p, 1.0, &k, &e), DBW_OK);
-    assert_int_equal(ctl_kin_stage_redesign(k, 2.0, &e), DBW_OK);
+    assert_status_err(ctl_kin_stage_create(&lc, &veh, p, 1.0, &k, &e), DBW_OK, &e);
+    assert_status_err(ctl_kin_stage_redesign(k, 2.0, &e), DBW_OK, &e);
     assert_true(isnan(ctl_kin_stage_design_speed(k)));
     struct ctl_lgpc_config lg;
-    assert_int_equal(ctl_kin_stage_lgpc_config(k, &lg, &e), DBW_E_STATE);
+    assert_status_err(ctl_kin_stage_lgpc_config(k, &lg, &e), DBW_E_STATE, &e);
     struct ctl_pose s = {0.0, 3.0, 0.0};
     double steer = 0.0, max_late = 0.0;
     const double dt = lc.kin_period_s, v = 1.0;
     for (int i = 0; i < 1200; i++) { /* 60 s, 60 m */
         struct ctl_kin_input in = {i * dt, s, v, 1, steer};
         struct ctl_kin_output o;
-        assert_int_equal(ctl_kin_stage_step(k, &in, &o, &e), DBW_OK);
+        assert_status_err(ctl_kin_stage_step(k, &in, &o, &e), DBW_OK, &e);
         assert_true(o.horizon.valid && o.horizon.n == 30);
         for (int j = 0; j < o.horizon.n; j++)
             assert_true(o.horizon.steer_rad[j] == o.steer_cmd_rad);
-        assert_true(fabs(o.steer_cmd_rad) <= veh.steer_max_rad);
+        assert_near(o.steer_cmd_rad, 0.0, veh.steer_max_rad);
         double step = veh.steer_rate_max_rad_s * dt;
         double d = o.steer_cmd_rad - steer;
         steer += d > step ? step : (d < -step ? -step : d);
@@ -283,17 +285,17 @@ static void stage_converges_from_an_offset_on_a_straight(void **state)
     }
     print_message("# pure pursuit from 3 m: final y %.4f m, max |e| after 20 s %.4f m\n", s.y_m,
                   max_late);
-    assert_true(fabs(s.y_m) < 0.05);
+    assert_near_lt(s.y_m, 0.0, 0.05);
     assert_true(max_late < 0.05);
     ctl_kin_stage_destroy(k);
     /* delay compensation is the LGPC's: refused with the reason */
     lc.delay_comp = 1;
-    assert_int_equal(ctl_kin_stage_create(&lc, &veh, p, 1.0, &k, &e), DBW_E_RANGE);
+    assert_status_err(ctl_kin_stage_create(&lc, &veh, p, 1.0, &k, &e), DBW_E_RANGE, &e);
     assert_non_null(strstr(e.msg, "pure_pursuit"));
     /* a bad pure-pursuit config is refused by the stage with the field */
     lc.delay_comp = 0;
     lc.pursuit.ld_max_m = 0.5;
-    assert_int_equal(ctl_kin_stage_create(&lc, &veh, p, 1.0, &k, &e), DBW_E_RANGE);
+    assert_status_err(ctl_kin_stage_create(&lc, &veh, p, 1.0, &k, &e), DBW_E_RANGE, &e);
     assert_non_null(strstr(e.msg, "ld_max_m"));
     ctl_path_destroy(p);
 }

@@ -8,8 +8,12 @@
 #include <string.h>
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
+#include <malloc.h>
 
 #include <cmocka.h>
+
+#include "dbw_test_assert.h"
 #include <nlopt.h>
 
 #include "control/ctl.h"
@@ -256,7 +260,7 @@ static void feasible_unconstrained_minimiser_is_returned_and_flagged(void **stat
     }
     double x[NM], lbx[NM], la[MM];
     struct ctl_qp_info info;
-    assert_int_equal(ctl_qp_solve(qp, &P.p, x, lbx, la, &info, NULL), DBW_OK);
+    assert_status(ctl_qp_solve(qp, &P.p, x, lbx, la, &info, NULL), DBW_OK);
     assert_true(info.unconstrained_feasible);
     assert_int_equal(info.active_set_size, 0);
     assert_int_equal(info.iterations, 0);
@@ -265,7 +269,7 @@ static void feasible_unconstrained_minimiser_is_returned_and_flagged(void **stat
         double s = P.g[i];
         for (int j = 0; j < 12; j++)
             s += P.H[i * 12 + j] * x[j];
-        assert_true(fabs(s) < 1e-10);
+        assert_near_lt(s, 0.0, 1e-10);
         assert_true(lbx[i] == 0.0);
     }
     ctl_qp_destroy(qp);
@@ -281,7 +285,7 @@ static void infeasible_constraints_give_status_reason_and_no_nan(void **state)
     double x[2] = {NAN, NAN};
     struct ctl_qp_info info;
     struct dbw_error err = {0};
-    assert_int_equal(ctl_qp_solve(qp, &p, x, NULL, NULL, &info, &err), DBW_E_INFEASIBLE);
+    assert_status_err(ctl_qp_solve(qp, &p, x, NULL, NULL, &info, &err), DBW_E_INFEASIBLE, &err);
     assert_int_equal(info.reason, CTL_QP_INFEASIBLE);
     assert_true(strstr(err.msg, "infeasible") != NULL);
     assert_true(x[0] == 0.0 && x[1] == 0.0);
@@ -297,22 +301,22 @@ static void nan_and_bad_bounds_are_rejected_with_reason(void **state)
     double x[2] = {NAN, NAN};
     struct ctl_qp_info info;
     struct dbw_error err = {0};
-    assert_int_equal(ctl_qp_solve(qp, &p, x, NULL, NULL, &info, &err), DBW_E_INVALID_ARG);
+    assert_status_err(ctl_qp_solve(qp, &p, x, NULL, NULL, &info, &err), DBW_E_INVALID_ARG, &err);
     assert_int_equal(info.reason, CTL_QP_BAD_INPUT);
     assert_true(strstr(err.msg, "g[0]") != NULL);
     assert_false(isnan(x[0]) || isnan(x[1]));
     g[0] = 0;
     lb[1] = 2;
-    assert_int_equal(ctl_qp_solve(qp, &p, x, NULL, NULL, &info, &err), DBW_E_RANGE);
+    assert_status_err(ctl_qp_solve(qp, &p, x, NULL, NULL, &info, &err), DBW_E_RANGE, &err);
     assert_true(strstr(err.msg, "box 1") != NULL);
     lb[1] = 0;
     H[3] = -1; /* not positive definite */
-    assert_int_equal(ctl_qp_solve(qp, &p, x, NULL, NULL, &info, &err), DBW_E_NUMERIC);
+    assert_status_err(ctl_qp_solve(qp, &p, x, NULL, NULL, &info, &err), DBW_E_NUMERIC, &err);
     assert_int_equal(info.reason, CTL_QP_NOT_CONVEX);
     /* n out of range: refused before anything is written (x holds 2, not 51) */
     p.n = CTL_HORIZON_MAX + 1;
     x[0] = x[1] = 7.0;
-    assert_int_equal(ctl_qp_solve(qp, &p, x, NULL, NULL, &info, &err), DBW_E_INVALID_ARG);
+    assert_status_err(ctl_qp_solve(qp, &p, x, NULL, NULL, &info, &err), DBW_E_INVALID_ARG, &err);
     assert_true(x[0] == 7.0 && x[1] == 7.0);
     ctl_qp_destroy(qp);
 }
@@ -339,7 +343,7 @@ static void malformed_problems_are_refused_with_their_reason(void **state)
     struct ctl_qp_info info;
     struct dbw_error err = {0};
     struct ctl_qp_problem ok = {2, 1, H, g, lb, ub, A, lbA, ubA}, p;
-    assert_int_equal(ctl_qp_solve(qp, &ok, x, NULL, NULL, &info, &err), DBW_OK);
+    assert_status_err(ctl_qp_solve(qp, &ok, x, NULL, NULL, &info, &err), DBW_OK, &err);
     assert_true(fabs(x[0] + 0.5) < 1e-12 && fabs(x[1] + 0.5) < 1e-12);
     static const struct {
         const char *what, *msg;
@@ -393,7 +397,7 @@ static void malformed_problems_are_refused_with_their_reason(void **state)
     p.H = Hw;
     p.m = 0;
     p.lb = p.ub = NULL;
-    assert_int_equal(ctl_qp_solve(qp, &p, x, NULL, NULL, &info, &err), DBW_OK);
+    assert_status_err(ctl_qp_solve(qp, &p, x, NULL, NULL, &info, &err), DBW_OK, &err);
     assert_true(fabs(x[0] + 1.0) < 1e-9);
     ctl_qp_destroy(qp);
 }
@@ -410,7 +414,7 @@ static void one_sided_boxes_keep_their_finite_side(void **state)
     double x[2], lam[2];
     struct ctl_qp_info info;
     struct dbw_error err = {0};
-    assert_int_equal(ctl_qp_solve(qp, &p, x, lam, NULL, &info, &err), DBW_OK);
+    assert_status_err(ctl_qp_solve(qp, &p, x, lam, NULL, &info, &err), DBW_OK, &err);
     assert_true(fabs(x[0] - 1.0) < 1e-12 && fabs(x[1] + 1.0) < 1e-12);
     assert_int_equal(info.active_set_size, 2);
     assert_int_equal(info.unconstrained_feasible, 0);
@@ -418,7 +422,7 @@ static void one_sided_boxes_keep_their_finite_side(void **state)
     /* the open sides never bind: the minimiser inside them is returned as is */
     g[0] = 4;
     g[1] = -4; /* minimiser (-2, 2): x <= 1 and y >= -1 hold */
-    assert_int_equal(ctl_qp_solve(qp, &p, x, lam, NULL, &info, &err), DBW_OK);
+    assert_status_err(ctl_qp_solve(qp, &p, x, lam, NULL, &info, &err), DBW_OK, &err);
     assert_true(fabs(x[0] + 2.0) < 1e-12 && fabs(x[1] - 2.0) < 1e-12);
     assert_int_equal(info.unconstrained_feasible, 1);
     ctl_qp_destroy(qp);
@@ -431,16 +435,52 @@ static void iteration_bound_stops_with_reason(void **state)
     make_random(&P, 20, 10, 3.0);
     double x[NM];
     struct ctl_qp_info info;
-    assert_int_equal(ctl_qp_solve(qp, &P.p, x, NULL, NULL, &info, NULL), DBW_OK);
+    assert_status(ctl_qp_solve(qp, &P.p, x, NULL, NULL, &info, NULL), DBW_OK);
     assert_true(info.iterations > 1);
     ctl_qp_set_max_iter(qp, 1);
     struct dbw_error err = {0};
-    assert_int_equal(ctl_qp_solve(qp, &P.p, x, NULL, NULL, &info, &err), DBW_E_NUMERIC);
+    assert_status_err(ctl_qp_solve(qp, &P.p, x, NULL, NULL, &info, &err), DBW_E_NUMERIC, &err);
     assert_int_equal(info.reason, CTL_QP_MAX_ITER);
     assert_true(strstr(err.msg, "iteration") != NULL);
     for (int i = 0; i < 20; i++)
         assert_true(x[i] == 0.0);
     ctl_qp_destroy(qp);
+}
+
+/* The counter itself (tests/ctl_alloc_count.h: a malloc override, or under
+ * ASan/TSan the sanitizer allocator's hook) sees every allocation form of
+ * this build, so the "does not allocate" tests cannot pass vacuously. */
+static void alloc_counter_sees_every_allocation_form(void **state)
+{
+    (void)state;
+    size_t a0 = ctl_alloc_count();
+    void *volatile p = malloc(24);
+    assert_non_null(p);
+    assert_int_equal(ctl_alloc_count() - a0, 1);
+    void *volatile q = calloc(3, 8);
+    assert_non_null(q);
+    assert_int_equal(ctl_alloc_count() - a0, 2);
+    p = realloc(p, 4096);
+    assert_non_null(p);
+    assert_int_equal(ctl_alloc_count() - a0, 3);
+    void *r = NULL;
+    assert_int_equal(posix_memalign(&r, 64, 128), 0);
+    assert_int_equal(ctl_alloc_count() - a0, 4);
+    void *volatile s = aligned_alloc(64, 128);
+    assert_non_null(s);
+    assert_int_equal(ctl_alloc_count() - a0, 5);
+    void *volatile m = memalign(64, 128);
+    assert_non_null(m);
+    assert_int_equal(ctl_alloc_count() - a0, 6);
+    struct ctl_qp *qp = ctl_qp_create(); /* operator new inside the C++ library */
+    assert_non_null(qp);
+    assert_true(ctl_alloc_count() - a0 > 6);
+    ctl_qp_destroy(qp);
+    free(m);
+    free(s);
+    free(r);
+    free(q);
+    free(p);
 }
 
 static void solve_does_not_allocate(void **state)
@@ -452,7 +492,7 @@ static void solve_does_not_allocate(void **state)
     struct ctl_qp_info info;
     size_t a0 = ctl_alloc_count();
     for (int r = 0; r < 20; r++)
-        assert_int_equal(ctl_qp_solve(qp, &P.p, x, lbx, la, &info, NULL), DBW_OK);
+        assert_status(ctl_qp_solve(qp, &P.p, x, lbx, la, &info, NULL), DBW_OK);
     assert_int_equal(ctl_alloc_count() - a0, 0);
     assert_true(info.active_set_size > 0);
     ctl_qp_destroy(qp);
@@ -468,6 +508,7 @@ int main(void)
         cmocka_unit_test(malformed_problems_are_refused_with_their_reason),
         cmocka_unit_test(one_sided_boxes_keep_their_finite_side),
         cmocka_unit_test(iteration_bound_stops_with_reason),
+        cmocka_unit_test(alloc_counter_sees_every_allocation_form),
         cmocka_unit_test(solve_does_not_allocate),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -8,6 +8,8 @@
 
 #include <cmocka.h>
 
+#include "dbw_test_assert.h"
+
 #include <stdio.h>
 #include <stdlib.h>
 #include <unistd.h>
@@ -96,7 +98,7 @@ static void sim_init(struct sim *s, struct dbw_est_config *cfg, double v, double
     s->gps = true;
     s->antenna_fwd_m = cfg->antenna_fwd_m;
     s->ell_m = 1.6;
-    assert_int_equal(dbw_est_geo_datum(&s->datum, LAT0, LON0, 0.0, NULL), DBW_OK);
+    assert_status(dbw_est_geo_datum(&s->datum, LAT0, LON0, 0.0, NULL), DBW_OK);
     struct dbw_error e;
     if (dbw_est_init(&s->est, cfg, s->ell_m, &e) != DBW_OK)
         fail_msg("%s", e.msg);
@@ -124,7 +126,7 @@ static struct dbw_est_gps_fix make_fix(struct sim *s, dbw_time_ns t_meas)
         y += s->fix_noise_m * gauss(s);
     }
     s->fix_dx_m = 0.0;
-    assert_int_equal(dbw_est_geo_from_local(&s->datum, x, y, &lat, &lon), DBW_OK);
+    assert_status(dbw_est_geo_from_local(&s->datum, x, y, &lat, &lon), DBW_OK);
     struct dbw_est_gps_fix f = {lat, lon, 1.0, 1, t_meas + s->lat_steps * PERIOD_NS};
     return f;
 }
@@ -142,7 +144,7 @@ static dbw_status_t run(struct sim *s, long n, struct dbw_est_out *out, struct d
                                          dbw_est_theta_to_compass(th) + s->compass_err_deg + noise,
                                          t),
                          DBW_OK);
-        assert_int_equal(dbw_est_wheel_speed(&s->est, s->v_m_s, t), DBW_OK);
+        assert_status(dbw_est_wheel_speed(&s->est, s->v_m_s, t), DBW_OK);
         st = dbw_est_step(&s->est, t, out, err);
         /* a fix measured LATENCY ago at a 5 Hz grid arrives now */
         long km = s->k - s->lat_steps;
@@ -175,15 +177,15 @@ static void dead_reckoning_straight_line_exact(void **state)
     run(&s, 11, &o, &e); /* the first fix (measured at t0) initialises */
     assert_true(o.initialised);
     s.gps = false;
-    assert_int_equal(run(&s, 2000, &o, &e), DBW_OK); /* 20 s, 40 m */
+    assert_status_err(run(&s, 2000, &o, &e), DBW_OK, &e); /* 20 s, 40 m */
     assert_true(o.dead_reckoning);
     double x, y, th;
     guide(&s, o.t_ns, &x, &y, &th);
     if (!(pos_err(&s, &o) < 1e-9))
         fail_msg("straight line: error %.3g m", pos_err(&s, &o));
-    assert_true(fabs(o.theta_rad - dbw_est_compass_to_theta(30.0)) < 1e-12);
-    assert_true(fabs(o.speed_m_s - 2.0) < 1e-12);
-    assert_true(fabs(o.yaw_rate_rad_s) < 1e-9);
+    assert_near_lt(o.theta_rad, dbw_est_compass_to_theta(30.0), 1e-12);
+    assert_near_lt(o.speed_m_s, 2.0, 1e-12);
+    assert_near_lt(o.yaw_rate_rad_s, 0.0, 1e-9);
     /* uncertainty grew with the distance since the fix: R (0.5^2 per axis),
      * then cross 0.1^2 and along 0.05^2 per metre */
     double dist = 2.0 * (double)(o.t_ns - s.t0) / 1e9;
@@ -206,7 +208,7 @@ static void dead_reckoning_circle_exact(void **state)
     s.gps = false;
     /* 40 s at 1.5 m/s on R = 6 m: 1.6 turns, through the +-pi wrap */
     for (int lap = 0; lap < 8; lap++) {
-        assert_int_equal(run(&s, 500, &o, &e), DBW_OK);
+        assert_status_err(run(&s, 500, &o, &e), DBW_OK, &e);
         if (!(pos_err(&s, &o) < 1e-8))
             fail_msg("circle after %d s: error %.3g m", 5 * (lap + 1), pos_err(&s, &o));
     }
@@ -230,9 +232,9 @@ static void guiding_point_matches_kinematic_model(void **state)
     c.gps_timeout_s = 30.0;
     struct dbw_est est;
     struct dbw_error e;
-    assert_int_equal(dbw_est_init(&est, &c, p.kin_length_m, &e), DBW_OK);
+    assert_status_err(dbw_est_init(&est, &c, p.kin_length_m, &e), DBW_OK, &e);
     struct dbw_est_geo_datum d;
-    assert_int_equal(dbw_est_geo_datum(&d, LAT0, LON0, 0.0, NULL), DBW_OK);
+    assert_status(dbw_est_geo_datum(&d, LAT0, LON0, 0.0, NULL), DBW_OK);
     struct ctl_pose f = {3.0, 4.0, 0.3};
     const double vf = 2.0, delta = 0.2, dt = 0.01;
     dbw_time_ns t = 0;
@@ -244,11 +246,11 @@ static void guiding_point_matches_kinematic_model(void **state)
         dbw_status_t st = dbw_est_step(&est, t, &o, &e);
         if (k == 0) {
             double lat, lon;
-            assert_int_equal(dbw_est_geo_from_local(&d, f.x_m, f.y_m, &lat, &lon), DBW_OK);
+            assert_status(dbw_est_geo_from_local(&d, f.x_m, f.y_m, &lat, &lon), DBW_OK);
             struct dbw_est_gps_fix fix = {lat, lon, 1.0, 1, t + LATENCY_NS};
-            assert_int_equal(dbw_est_gps(&est, &fix, t + LATENCY_NS, &e), DBW_OK);
+            assert_status_err(dbw_est_gps(&est, &fix, t + LATENCY_NS, &e), DBW_OK, &e);
         } else {
-            assert_int_equal(st, DBW_OK);
+            assert_status(st, DBW_OK);
             if (!(hypot(o.x_m - f.x_m, o.y_m - f.y_m) < 1e-6))
                 fail_msg("step %d: estimate (%.6f, %.6f), model (%.6f, %.6f)", k, o.x_m, o.y_m,
                          f.x_m, f.y_m);
@@ -256,7 +258,7 @@ static void guiding_point_matches_kinematic_model(void **state)
         ctl_kin_step(&p, &f, vf, delta, dt, &f);
     }
     /* 20 s at 2 m/s on a radius L / tan(delta) = 7.9 m: several laps */
-    assert_true(fabs(o.yaw_rate_rad_s - vf * sin(delta) / p.kin_length_m) < 1e-9);
+    assert_near_lt(o.yaw_rate_rad_s, vf * sin(delta) / p.kin_length_m, 1e-9);
 }
 
 static void gps_fixes_with_latency_keep_exact_pose(void **state)
@@ -272,8 +274,8 @@ static void gps_fixes_with_latency_keep_exact_pose(void **state)
     struct dbw_est_out o;
     struct dbw_error e;
     for (int i = 0; i < 10; i++) {
-        assert_int_equal(run(&s, 100, &o, &e), DBW_OK);
-        assert_int_equal(s.last_fix_status, DBW_OK);
+        assert_status_err(run(&s, 100, &o, &e), DBW_OK, &e);
+        assert_status(s.last_fix_status, DBW_OK);
         if (!(s.est.last_innovation_m < 1e-6))
             fail_msg("innovation %.3g m", s.est.last_innovation_m);
         assert_true(pos_err(&s, &o) < 1e-6);
@@ -306,12 +308,12 @@ static void late_fix_shifts_every_later_pose(void **state)
     s.every = 10;
     struct dbw_est_out o;
     struct dbw_error e;
-    assert_int_equal(run(&s, 400, &o, &e), DBW_OK);
+    assert_status_err(run(&s, 400, &o, &e), DBW_OK, &e);
     /* one fix 1 m east of the truth, the following ones exact */
     long to_fix = (s.every - (s.k - s.lat_steps) % s.every) % s.every + 1;
     s.fix_dx_m = 1.0;
     run(&s, to_fix, &o, &e);
-    assert_int_equal(s.last_fix_status, DBW_OK);
+    assert_status(s.last_fix_status, DBW_OK);
     double x, y, th;
     guide(&s, o.t_ns, &x, &y, &th);
     double shift = hypot(o.x_m - x, o.y_m - y);
@@ -320,7 +322,7 @@ static void late_fix_shifts_every_later_pose(void **state)
     /* the next fix was measured 0.15 s before the correction arrived: it sees
      * the same shift in the pose at its time */
     run(&s, s.every, &o, &e);
-    assert_int_equal(s.last_fix_status, DBW_OK);
+    assert_status(s.last_fix_status, DBW_OK);
     if (!(fabs(s.est.last_innovation_m - shift) < 1e-3))
         fail_msg("next innovation %.6f m, shift of the pose %.6f m", s.est.last_innovation_m,
                  shift);
@@ -347,7 +349,7 @@ static void gps_corrects_integrated_drift(void **state)
     print_message("# 3 deg compass error over 30 m: dead reckoning %.3f m, with GPS %.3f m\n",
                   drift, corrected);
     double dist = (double)(oa.t_ns - a.t0) / 1e9;
-    assert_true(fabs(drift - dist * 2.0 * sin(1.5 * M_PI / 180.0)) < 1e-6);
+    assert_near_lt(drift, dist * 2.0 * sin(1.5 * M_PI / 180.0), 1e-6);
     assert_true(corrected < 0.3);
     assert_true(corrected < drift / 5.0);
 
@@ -355,7 +357,7 @@ static void gps_corrects_integrated_drift(void **state)
     a.gps = true;
     double before = drift;
     run(&a, 20, &oa, &e);
-    assert_int_equal(a.last_fix_status, DBW_OK);
+    assert_status(a.last_fix_status, DBW_OK);
     double after = pos_err(&a, &oa);
     print_message("# one fix after the drift: %.3f m -> %.3f m\n", before, after);
     assert_true(after < 0.7 * before);
@@ -378,11 +380,11 @@ static void noisy_fixes_filtered_without_false_rejections(void **state)
     s.rng = 12345;
     struct dbw_est_out o;
     struct dbw_error e;
-    assert_int_equal(run(&s, 500, &o, &e), DBW_OK); /* settle */
+    assert_status_err(run(&s, 500, &o, &e), DBW_OK, &e); /* settle */
     double sum2 = 0.0, max = 0.0;
     long n = 0;
     for (int i = 0; i < 12000; i++) {
-        assert_int_equal(run(&s, 1, &o, &e), DBW_OK);
+        assert_status_err(run(&s, 1, &o, &e), DBW_OK, &e);
         double err = pos_err(&s, &o);
         sum2 += err * err;
         max = fmax(max, err);
@@ -407,32 +409,32 @@ static void outlier_fix_rejected_and_counted(void **state)
     struct dbw_est_out o;
     struct dbw_error e;
     run(&s, 200, &o, &e);
-    assert_int_equal(s.last_fix_status, DBW_OK);
+    assert_status(s.last_fix_status, DBW_OK);
     uint32_t acc = o.fixes_accepted;
 
     /* the next fix is 15 m off (multipath): gated out, pose untouched */
     s.fix_dx_m = 15.0;
     long to_fix = (s.every - (s.k - s.lat_steps) % s.every) % s.every + 1;
     run(&s, to_fix, &o, &e);
-    assert_int_equal(s.last_fix_status, DBW_E_RANGE);
+    assert_status(s.last_fix_status, DBW_E_RANGE);
     assert_non_null(strstr(s.last_fix_err.msg, "gps fix rejected (gate)"));
     assert_int_equal(s.est.rejected[DBW_EST_REJ_GATE], 1);
     assert_int_equal(o.rejected[DBW_EST_REJ_GATE], 1);
     assert_int_equal(o.consecutive_rejects, 1);
     assert_int_equal(o.fixes_accepted, acc);
     assert_true(pos_err(&s, &o) < 1e-6);
-    assert_true(fabs(s.est.last_innovation_m - 15.0) < 1e-6);
+    assert_near_lt(s.est.last_innovation_m, 15.0, 1e-6);
 
     /* the following good fixes are accepted again */
     run(&s, GPS_EVERY, &o, &e);
-    assert_int_equal(s.last_fix_status, DBW_OK);
+    assert_status(s.last_fix_status, DBW_OK);
     assert_int_equal(o.consecutive_rejects, 0);
     assert_int_equal(o.rejected[DBW_EST_REJ_GATE], 1);
 
     /* a 1 m error is within the gate and pulls the pose partly */
     s.fix_dx_m = 1.0;
     run(&s, GPS_EVERY, &o, &e);
-    assert_int_equal(s.last_fix_status, DBW_OK);
+    assert_status(s.last_fix_status, DBW_OK);
     double x, y, th;
     guide(&s, o.t_ns, &x, &y, &th);
     assert_true(o.x_m - x > 0.0 && o.x_m - x < 1.0);
@@ -454,28 +456,28 @@ static void other_rejections_counted(void **state)
     struct dbw_est_gps_fix g = f;
 
     g.quality = 0;
-    assert_int_equal(dbw_est_gps(&s.est, &g, now, &e), DBW_E_RANGE);
+    assert_status_err(dbw_est_gps(&s.est, &g, now, &e), DBW_E_RANGE, &e);
     assert_int_equal(s.est.rejected[DBW_EST_REJ_NO_FIX], 1);
     g = f;
     g.hdop = 6.0;
-    assert_int_equal(dbw_est_gps(&s.est, &g, now, &e), DBW_E_RANGE);
+    assert_status_err(dbw_est_gps(&s.est, &g, now, &e), DBW_E_RANGE, &e);
     assert_int_equal(s.est.rejected[DBW_EST_REJ_HDOP], 1);
     g = f;
     g.lat_deg = NAN;
-    assert_int_equal(dbw_est_gps(&s.est, &g, now, &e), DBW_E_RANGE);
+    assert_status_err(dbw_est_gps(&s.est, &g, now, &e), DBW_E_RANGE, &e);
     assert_int_equal(s.est.rejected[DBW_EST_REJ_INVALID], 1);
     g = f;
     g.t_rx_ns = now + 200 * MS;
-    assert_int_equal(dbw_est_gps(&s.est, &g, now, &e), DBW_E_STATE);
+    assert_status_err(dbw_est_gps(&s.est, &g, now, &e), DBW_E_STATE, &e);
     assert_int_equal(s.est.rejected[DBW_EST_REJ_FUTURE], 1);
     g = f;
     g.t_rx_ns = s.t0 - 5000 * MS;
-    assert_int_equal(dbw_est_gps(&s.est, &g, now, &e), DBW_E_STATE);
+    assert_status_err(dbw_est_gps(&s.est, &g, now, &e), DBW_E_STATE, &e);
     /* older than the last accepted fix: order (checked before the history) */
     assert_int_equal(s.est.rejected[DBW_EST_REJ_ORDER], 1);
     /* the good one, then the same again */
-    assert_int_equal(dbw_est_gps(&s.est, &f, now, &e), DBW_OK);
-    assert_int_equal(dbw_est_gps(&s.est, &f, now, &e), DBW_E_STATE);
+    assert_status_err(dbw_est_gps(&s.est, &f, now, &e), DBW_OK, &e);
+    assert_status_err(dbw_est_gps(&s.est, &f, now, &e), DBW_E_STATE, &e);
     assert_int_equal(s.est.rejected[DBW_EST_REJ_ORDER], 2);
     assert_non_null(strstr(e.msg, "(order)"));
     for (int r = 0; r < DBW_EST_REJ_COUNT; r++)
@@ -489,7 +491,7 @@ static void other_rejections_counted(void **state)
     now = t.t0 + (t.k - 1) * PERIOD_NS;
     f = make_fix(&t, now - 3000 * MS);
     f.t_rx_ns = now - 3000 * MS + LATENCY_NS;
-    assert_int_equal(dbw_est_gps(&t.est, &f, now, &e), DBW_E_STATE);
+    assert_status_err(dbw_est_gps(&t.est, &f, now, &e), DBW_E_STATE, &e);
     assert_int_equal(t.est.rejected[DBW_EST_REJ_TOO_OLD], 1);
     assert_false(t.est.initialised);
 }
@@ -503,7 +505,7 @@ static void gps_loss_dead_reckons_then_times_out(void **state)
     sim_init(&s, &c, 1.0, 10.0, 45.0);
     struct dbw_est_out o;
     struct dbw_error e;
-    assert_int_equal(run(&s, 300, &o, &e), DBW_OK);
+    assert_status_err(run(&s, 300, &o, &e), DBW_OK, &e);
     assert_false(o.dead_reckoning);
     s.gps = false;
     dbw_status_t st = DBW_OK;
@@ -516,7 +518,7 @@ static void gps_loss_dead_reckons_then_times_out(void **state)
         assert_true(pos_err(&s, &o) < 1e-6); /* exact inputs: dead reckoning is exact */
     }
     assert_true(saw_dr);
-    assert_int_equal(st, DBW_E_TIMEOUT);
+    assert_status(st, DBW_E_TIMEOUT);
     assert_true(o.gps_lost);
     assert_true(o.gps_age_s > 2.0 && o.gps_age_s <= 2.0 + 0.01 + 1e-9);
     assert_non_null(strstr(e.msg, "gps lost for 2.0"));
@@ -524,7 +526,7 @@ static void gps_loss_dead_reckons_then_times_out(void **state)
     /* fixes again: recovered */
     s.gps = true;
     run(&s, 40, &o, &e);
-    assert_int_equal(run(&s, 1, &o, &e), DBW_OK);
+    assert_status_err(run(&s, 1, &o, &e), DBW_OK, &e);
     assert_false(o.gps_lost);
 }
 
@@ -536,24 +538,24 @@ static void stale_inputs_reported(void **state)
     struct dbw_est est;
     struct dbw_est_out o;
     struct dbw_error e;
-    assert_int_equal(dbw_est_init(&est, &c, 1.6, &e), DBW_OK);
+    assert_status_err(dbw_est_init(&est, &c, 1.6, &e), DBW_OK, &e);
     dbw_time_ns t = 5000 * MS;
-    assert_int_equal(dbw_est_step(&est, t, &o, &e), DBW_E_TIMEOUT);
+    assert_status_err(dbw_est_step(&est, t, &o, &e), DBW_E_TIMEOUT, &e);
     assert_string_equal(e.msg, "no compass reading yet");
-    assert_int_equal(dbw_est_compass(&est, 90.0, t), DBW_OK);
-    assert_int_equal(dbw_est_step(&est, t, &o, &e), DBW_E_TIMEOUT);
+    assert_status(dbw_est_compass(&est, 90.0, t), DBW_OK);
+    assert_status_err(dbw_est_step(&est, t, &o, &e), DBW_E_TIMEOUT, &e);
     assert_string_equal(e.msg, "no wheel speed reading yet");
-    assert_int_equal(dbw_est_wheel_speed(&est, 1.0, t), DBW_OK);
-    assert_int_equal(dbw_est_step(&est, t, &o, &e), DBW_E_STATE);
+    assert_status(dbw_est_wheel_speed(&est, 1.0, t), DBW_OK);
+    assert_status_err(dbw_est_step(&est, t, &o, &e), DBW_E_STATE, &e);
     assert_non_null(strstr(e.msg, "no accepted gps fix yet"));
     assert_false(o.initialised);
-    assert_int_equal(dbw_est_compass(&est, NAN, t), DBW_E_INVALID_ARG);
-    assert_int_equal(dbw_est_wheel_speed(&est, INFINITY, t), DBW_E_INVALID_ARG);
+    assert_status(dbw_est_compass(&est, NAN, t), DBW_E_INVALID_ARG);
+    assert_status(dbw_est_wheel_speed(&est, INFINITY, t), DBW_E_INVALID_ARG);
 
     /* initialise, then let the compass go quiet while the speed keeps coming */
     struct sim s;
     sim_init(&s, &c, 1.0, 0.0, 90.0);
-    assert_int_equal(run(&s, 100, &o, &e), DBW_OK);
+    assert_status_err(run(&s, 100, &o, &e), DBW_OK, &e);
     dbw_time_ns last_compass = s.est.compass_t_ns;
     dbw_status_t st = DBW_OK;
     for (int i = 1; i <= 40 && st == DBW_OK; i++) {
@@ -561,14 +563,14 @@ static void stale_inputs_reported(void **state)
         dbw_est_wheel_speed(&s.est, 1.0, t);
         st = dbw_est_step(&s.est, t, &o, &e);
     }
-    assert_int_equal(st, DBW_E_TIMEOUT);
+    assert_status(st, DBW_E_TIMEOUT);
     assert_true(o.compass_stale && !o.speed_stale);
     assert_true(o.compass_age_s > 0.3 && o.compass_age_s <= 0.31 + 1e-9);
     assert_non_null(strstr(e.msg, "compass stale for 0.31"));
 
     /* and the wheel speed */
     sim_init(&s, &c, 1.0, 0.0, 90.0);
-    assert_int_equal(run(&s, 100, &o, &e), DBW_OK);
+    assert_status_err(run(&s, 100, &o, &e), DBW_OK, &e);
     dbw_time_ns last_speed = s.est.speed_t_ns;
     st = DBW_OK;
     for (int i = 1; i <= 40 && st == DBW_OK; i++) {
@@ -576,7 +578,7 @@ static void stale_inputs_reported(void **state)
         dbw_est_compass(&s.est, 0.0, t);
         st = dbw_est_step(&s.est, t, &o, &e);
     }
-    assert_int_equal(st, DBW_E_TIMEOUT);
+    assert_status(st, DBW_E_TIMEOUT);
     assert_true(o.speed_stale && !o.compass_stale);
     assert_non_null(strstr(e.msg, "wheel speed stale for 0.31"));
 }
@@ -589,22 +591,22 @@ static void config_checked(void **state)
     struct dbw_error e;
     config(&c);
     c.gps_latency_s = 3.0; /* more than 256 steps of 10 ms */
-    assert_int_equal(dbw_est_init(&est, &c, 1.6, &e), DBW_E_RANGE);
+    assert_status_err(dbw_est_init(&est, &c, 1.6, &e), DBW_E_RANGE, &e);
     assert_non_null(strstr(e.msg, "history"));
     config(&c);
     c.gps_sigma_m = NAN;
-    assert_int_equal(dbw_est_init(&est, &c, 1.6, &e), DBW_E_RANGE);
+    assert_status_err(dbw_est_init(&est, &c, 1.6, &e), DBW_E_RANGE, &e);
     assert_non_null(strstr(e.msg, "gps_sigma_m"));
     config(&c);
     c.datum_lat_deg = 91.0;
-    assert_int_equal(dbw_est_init(&est, &c, 1.6, &e), DBW_E_RANGE);
+    assert_status_err(dbw_est_init(&est, &c, 1.6, &e), DBW_E_RANGE, &e);
     config(&c);
     c.period_s = 0.05; /* 12.7 s of history at 50 ms */
     c.gps_latency_s = 3.0;
-    assert_int_equal(dbw_est_init(&est, &c, 1.6, &e), DBW_OK);
-    assert_int_equal(dbw_est_init(&est, &c, -0.1, &e), DBW_E_RANGE);
+    assert_status_err(dbw_est_init(&est, &c, 1.6, &e), DBW_OK, &e);
+    assert_status_err(dbw_est_init(&est, &c, -0.1, &e), DBW_E_RANGE, &e);
     assert_non_null(strstr(e.msg, "rear_to_guide_m"));
-    assert_int_equal(dbw_est_init(&est, &c, NAN, &e), DBW_E_RANGE);
+    assert_status_err(dbw_est_init(&est, &c, NAN, &e), DBW_E_RANGE, &e);
 }
 
 static void estimation_keys_match_defaults(void **state)
@@ -618,7 +620,7 @@ static void estimation_keys_match_defaults(void **state)
     fclose(f);
     const struct dbw_cfg_schema *s = dbw_est_cfg_schema();
     struct dbw_error e;
-    assert_int_equal(dbw_cfg_schema_check(s, &e), DBW_OK);
+    assert_status_err(dbw_cfg_schema_check(s, &e), DBW_OK, &e);
     struct dbw_est_config got, want;
     memset(&got, 0, sizeof got);
     if (dbw_cfg_load(path, s, &got, &e) != DBW_OK)
@@ -631,7 +633,7 @@ static void estimation_keys_match_defaults(void **state)
     assert_int_equal(s->n_keys, 20);
     /* the cross-key check runs: a latency the history cannot hold */
     struct dbw_est_config before = got;
-    assert_int_equal(dbw_cfg_apply_set("estimation.gps_latency_s=4", s, &got, &e), DBW_E_RANGE);
+    assert_status_err(dbw_cfg_apply_set("estimation.gps_latency_s=4", s, &got, &e), DBW_E_RANGE, &e);
     assert_non_null(strstr(e.msg, "--set estimation.gps_latency_s: estimator: gps_latency_s"));
     assert_memory_equal(&got, &before, sizeof got);
     unlink(path);

@@ -6,6 +6,8 @@
 #include <string.h>
 
 #include <cmocka.h>
+
+#include "dbw_test_assert.h"
 #include <pthread.h>
 #include <stdatomic.h>
 #include <stdbool.h>
@@ -40,32 +42,32 @@ static void latest_roundtrip_and_empty(void **state)
     (void)state;
     struct dbw_mbox_latest mb;
     struct dbw_error e;
-    assert_int_equal(dbw_mbox_latest_init(&mb, 0, &e), DBW_E_INVALID_ARG);
-    assert_int_equal(dbw_mbox_latest_init(&mb, 61, &e), DBW_OK);
+    assert_status_err(dbw_mbox_latest_init(&mb, 0, &e), DBW_E_INVALID_ARG, &e);
+    assert_status_err(dbw_mbox_latest_init(&mb, 61, &e), DBW_OK, &e);
     struct payload in, out;
     dbw_time_ns st = -1;
     uint32_t ver = 99;
-    assert_int_equal(dbw_mbox_latest_read(&mb, &out, &st, &ver), DBW_E_AGAIN);
+    assert_status(dbw_mbox_latest_read(&mb, &out, &st, &ver), DBW_E_AGAIN);
     fill(&in, 42);
     assert_int_equal(decode(&in), 42);
-    assert_int_equal(dbw_mbox_latest_write(&mb, &in, 1234), DBW_OK);
+    assert_status(dbw_mbox_latest_write(&mb, &in, 1234), DBW_OK);
     memset(&out, 0, sizeof out);
-    assert_int_equal(dbw_mbox_latest_read(&mb, &out, &st, &ver), DBW_OK);
+    assert_status(dbw_mbox_latest_read(&mb, &out, &st, &ver), DBW_OK);
     assert_int_equal(decode(&out), 42);
     assert_int_equal(st, 1234);
     assert_int_equal(ver, 1);
     fill(&in, 43);
-    assert_int_equal(dbw_mbox_latest_write(&mb, &in, 1300), DBW_OK);
-    assert_int_equal(dbw_mbox_latest_read(&mb, &out, &st, &ver), DBW_OK);
+    assert_status(dbw_mbox_latest_write(&mb, &in, 1300), DBW_OK);
+    assert_status(dbw_mbox_latest_read(&mb, &out, &st, &ver), DBW_OK);
     assert_int_equal(decode(&out), 43);
     assert_int_equal(ver, 2);
     /* a write while another is in progress (odd sequence) is refused */
     atomic_fetch_add(&mb.seq, 1);
-    assert_int_equal(dbw_mbox_latest_write(&mb, &in, 1), DBW_E_INTERNAL);
+    assert_status(dbw_mbox_latest_write(&mb, &in, 1), DBW_E_INTERNAL);
     /* and readers give up after the bounded retries instead of spinning */
-    assert_int_equal(dbw_mbox_latest_read(&mb, &out, &st, &ver), DBW_E_AGAIN);
+    assert_status(dbw_mbox_latest_read(&mb, &out, &st, &ver), DBW_E_AGAIN);
     atomic_fetch_add(&mb.seq, 1);
-    assert_int_equal(dbw_mbox_latest_read(&mb, &out, &st, &ver), DBW_OK);
+    assert_status(dbw_mbox_latest_read(&mb, &out, &st, &ver), DBW_OK);
     dbw_mbox_latest_destroy(&mb);
 }
 
@@ -98,7 +100,7 @@ static void seqlock_never_returns_a_torn_value(void **state)
 {
     (void)state;
     struct race r;
-    assert_int_equal(dbw_mbox_latest_init(&r.mb, 61, NULL), DBW_OK);
+    assert_status(dbw_mbox_latest_init(&r.mb, 61, NULL), DBW_OK);
     atomic_init(&r.done, false);
     pthread_t w;
     assert_int_equal(pthread_create(&w, NULL, writer_main, &r), 0);
@@ -133,7 +135,7 @@ static void seqlock_never_returns_a_torn_value(void **state)
     assert_true(ok > 1000); /* many complete reads were checked */
     /* after the writer finished, the last value is what a reader gets */
     struct payload out;
-    assert_int_equal(dbw_mbox_latest_read(&r.mb, &out, NULL, NULL), DBW_OK);
+    assert_status(dbw_mbox_latest_read(&r.mb, &out, NULL, NULL), DBW_OK);
     assert_int_equal(decode(&out), WRITES);
     dbw_mbox_latest_destroy(&r.mb);
 }
@@ -143,23 +145,23 @@ static void fifo_full_returns_error_and_keeps_order(void **state)
     (void)state;
     struct dbw_mbox_fifo q;
     struct dbw_error e;
-    assert_int_equal(dbw_mbox_fifo_init(&q, 0, 4, &e), DBW_E_INVALID_ARG);
-    assert_int_equal(dbw_mbox_fifo_init(&q, sizeof(uint32_t), 0, &e), DBW_E_INVALID_ARG);
-    assert_int_equal(dbw_mbox_fifo_init(&q, sizeof(uint32_t), 4, &e), DBW_OK);
+    assert_status_err(dbw_mbox_fifo_init(&q, 0, 4, &e), DBW_E_INVALID_ARG, &e);
+    assert_status_err(dbw_mbox_fifo_init(&q, sizeof(uint32_t), 0, &e), DBW_E_INVALID_ARG, &e);
+    assert_status_err(dbw_mbox_fifo_init(&q, sizeof(uint32_t), 4, &e), DBW_OK, &e);
     uint32_t v, out;
-    assert_int_equal(dbw_mbox_fifo_pop(&q, &out), DBW_E_AGAIN);
+    assert_status(dbw_mbox_fifo_pop(&q, &out), DBW_E_AGAIN);
     for (uint32_t round = 0; round < 3; round++) { /* wraps around the ring */
         for (v = 0; v < 4; v++)
-            assert_int_equal(dbw_mbox_fifo_push(&q, &(uint32_t){ round * 10 + v }), DBW_OK);
+            assert_status(dbw_mbox_fifo_push(&q, &(uint32_t){ round * 10 + v }), DBW_OK);
         assert_int_equal(dbw_mbox_fifo_count(&q), 4);
         v = 99;
-        assert_int_equal(dbw_mbox_fifo_push(&q, &v), DBW_E_NOBUFS);
+        assert_status(dbw_mbox_fifo_push(&q, &v), DBW_E_NOBUFS);
         assert_int_equal(dbw_mbox_fifo_count(&q), 4);
         for (v = 0; v < 4; v++) {
-            assert_int_equal(dbw_mbox_fifo_pop(&q, &out), DBW_OK);
+            assert_status(dbw_mbox_fifo_pop(&q, &out), DBW_OK);
             assert_int_equal(out, round * 10 + v);
         }
-        assert_int_equal(dbw_mbox_fifo_pop(&q, &out), DBW_E_AGAIN);
+        assert_status(dbw_mbox_fifo_pop(&q, &out), DBW_E_AGAIN);
     }
     assert_int_equal(atomic_load(&q.rejected_full), 3);
     dbw_mbox_fifo_destroy(&q);
@@ -184,7 +186,7 @@ static void fifo_spsc_concurrent_in_order(void **state)
 {
     (void)state;
     struct dbw_mbox_fifo q;
-    assert_int_equal(dbw_mbox_fifo_init(&q, sizeof(uint32_t), 16, NULL), DBW_OK);
+    assert_status(dbw_mbox_fifo_init(&q, sizeof(uint32_t), 16, NULL), DBW_OK);
     pthread_t p;
     assert_int_equal(pthread_create(&p, NULL, producer_main, &q), 0);
     uint32_t expect = 0, out, bad = 0;
@@ -200,7 +202,7 @@ static void fifo_spsc_concurrent_in_order(void **state)
     print_message("# fifo: %u items in order, producer saw full %llu times\n", expect,
                   (unsigned long long)(uintptr_t)full);
     assert_int_equal(bad, 0);
-    assert_int_equal(dbw_mbox_fifo_pop(&q, &out), DBW_E_AGAIN);
+    assert_status(dbw_mbox_fifo_pop(&q, &out), DBW_E_AGAIN);
     assert_int_equal(atomic_load(&q.rejected_full), (uint64_t)(uintptr_t)full);
     dbw_mbox_fifo_destroy(&q);
 }

@@ -14,6 +14,8 @@
 #include <stdint.h>
 
 #include <cmocka.h>
+
+#include "dbw_test_assert.h"
 #include <pthread.h>
 #include <sched.h>
 #include <stdatomic.h>
@@ -209,13 +211,13 @@ static struct dbw_sched *start_test(enum dbw_sched_rt rt, unsigned hard_limit)
     cfg.fault_ctx = &C;
     struct dbw_error e = { 0 };
     struct dbw_sched *s = NULL;
-    assert_int_equal(dbw_sched_create(&s, &cfg, &e), DBW_OK);
+    assert_status_err(dbw_sched_create(&s, &cfg, &e), DBW_OK, &e);
     C.s = s;
-    assert_int_equal(dbw_sched_bind(s, T_FAST, fast_body, &C, &e), DBW_OK);
-    assert_int_equal(dbw_sched_bind(s, T_SLOW, slow_body, &C, &e), DBW_OK);
-    assert_int_equal(dbw_sched_bind(s, T_JOB, job_body, &C, &e), DBW_OK);
-    assert_int_equal(dbw_sched_bind(s, T_STOPJOB, stopjob_body, &C, &e), DBW_OK);
-    assert_int_equal(dbw_sched_bind(s, T_SPOR, fast_body, &C, &e), DBW_E_INVALID_ARG);
+    assert_status_err(dbw_sched_bind(s, T_FAST, fast_body, &C, &e), DBW_OK, &e);
+    assert_status_err(dbw_sched_bind(s, T_SLOW, slow_body, &C, &e), DBW_OK, &e);
+    assert_status_err(dbw_sched_bind(s, T_JOB, job_body, &C, &e), DBW_OK, &e);
+    assert_status_err(dbw_sched_bind(s, T_STOPJOB, stopjob_body, &C, &e), DBW_OK, &e);
+    assert_status_err(dbw_sched_bind(s, T_SPOR, fast_body, &C, &e), DBW_E_INVALID_ARG, &e);
     dbw_status_t st = dbw_sched_start(s, &e);
     if (st != DBW_OK)
         fail_msg("start: %s", e.msg);
@@ -252,7 +254,7 @@ static void check_releases(struct dbw_sched *s, const struct rec *r, const struc
     int64_t due_lo = (t_before - t0 - d->offset_ns) / d->period_ns + 1;
     int64_t due_hi = (t_after - t0 - d->offset_ns) / d->period_ns + 1;
     struct dbw_task_stats_summary sum;
-    assert_int_equal(dbw_sched_stats_read(s, (unsigned)(d - test_tasks), &sum, NULL), DBW_OK);
+    assert_status(dbw_sched_stats_read(s, (unsigned)(d - test_tasks), &sum, NULL), DBW_OK);
     assert_true(n >= 1);
     assert_true(n <= MAXREC);
     int64_t k_last = (r->release[n - 1] - t0 - d->offset_ns) / d->period_ns;
@@ -280,7 +282,7 @@ static void check_releases(struct dbw_sched *s, const struct rec *r, const struc
     assert_true(sum.resp_p50_ns > 0);
     /* the response histogram (read after stop) holds every job, its max the summary's */
     struct dbw_hist h;
-    assert_int_equal(dbw_sched_resp_hist(s, (unsigned)(d - test_tasks), &h, NULL), DBW_OK);
+    assert_status(dbw_sched_resp_hist(s, (unsigned)(d - test_tasks), &h, NULL), DBW_OK);
     assert_int_equal(h.count, n);
     uint64_t in_bins = 0;
     for (unsigned b = 0; b < DBW_HIST_BINS; b++)
@@ -295,7 +297,7 @@ static void periodic_threads_release_on_schedule(void **state)
     struct dbw_sched *s = start_test(DBW_SCHED_RT_AUTO, 3);
     sleep_ms(210);
     struct dbw_hist h; /* the writers run: no copy of a histogram being written */
-    assert_int_equal(dbw_sched_resp_hist(s, T_FAST, &h, NULL), DBW_E_STATE);
+    assert_status(dbw_sched_resp_hist(s, T_FAST, &h, NULL), DBW_E_STATE);
     int64_t t_before = dbw_sched_now();
     dbw_sched_stop(s);
     int64_t t_after = dbw_sched_now();
@@ -326,7 +328,7 @@ static void degraded_mode_says_so_and_keeps_releasing(void **state)
     int64_t t_after = dbw_sched_now();
     check_releases(s, &C.fast, &test_tasks[T_FAST], t_before, t_after);
     assert_true(atomic_load(&C.pp_done));
-    assert_int_equal(atomic_load(&C.lock_st), DBW_OK);
+    assert_status(atomic_load(&C.lock_st), DBW_OK);
     assert_int_equal(atomic_load(&C.held_prio), 0);
     assert_int_equal(C.fast.policy[0], SCHED_OTHER);
     dbw_sched_destroy(s);
@@ -344,12 +346,12 @@ static void pp_mutex_holder_runs_at_its_ceiling(void **state)
     atomic_store(&C.do_pp, true);
     atomic_store(&C.job_hold, false);
     struct dbw_error e;
-    assert_int_equal(dbw_sched_post(s, T_JOB, &e), DBW_OK);
+    assert_status_err(dbw_sched_post(s, T_JOB, &e), DBW_OK, &e);
     for (int i = 0; i < 400 && (!atomic_load(&C.pp_done) || atomic_load(&C.job_runs) == 0); i++)
         sleep_ms(5);
     dbw_sched_stop(s);
     assert_true(atomic_load(&C.pp_done));
-    assert_int_equal(atomic_load(&C.lock_st), DBW_OK);
+    assert_status(atomic_load(&C.lock_st), DBW_OK);
     print_message("# slow: base %d, holding ra %d (pthread_getschedparam %d), after %d; job holding %d\n",
                   atomic_load(&C.base_prio), atomic_load(&C.held_prio), atomic_load(&C.pthread_prio_held),
                   atomic_load(&C.after_prio), atomic_load(&C.job_held_prio));
@@ -371,27 +373,31 @@ static void lock_errors_are_reported(void **state)
     struct dbw_sched *s = start_test(DBW_SCHED_RT_AUTO, 3);
     struct dbw_error e = { 0 };
     /* from this (untagged) thread: refused, counted, latched */
-    assert_int_equal(dbw_sched_lock(s, R_A, &e), DBW_E_PERM);
+    assert_status_err(dbw_sched_lock(s, R_A, &e), DBW_E_PERM, &e);
     assert_non_null(strstr(e.msg, "not a scheduler thread"));
     print_message("# %s\n", e.msg);
     atomic_store(&C.do_errors, true);
     for (int i = 0; i < 400 && !atomic_load(&C.errors_done); i++)
         sleep_ms(5);
     assert_true(atomic_load(&C.errors_done));
-    assert_int_equal(atomic_load(&C.undeclared_st), DBW_E_PERM);
-    assert_int_equal(atomic_load(&C.relock_st), DBW_E_STATE);
+    assert_status(atomic_load(&C.undeclared_st), DBW_E_PERM);
+    assert_status(atomic_load(&C.relock_st), DBW_E_STATE);
     unsigned expect_faults = 2;
     if (dbw_sched_is_rt(s)) {
-        assert_int_equal(atomic_load(&C.above_st), DBW_E_INVALID_ARG);
+        assert_status(atomic_load(&C.above_st), DBW_E_INVALID_ARG);
         expect_faults = 3;
     }
     dbw_sched_stop(s); /* fast has published the job that saw the errors */
     struct dbw_task_stats_summary sum;
-    assert_int_equal(dbw_sched_stats_read(s, T_FAST, &sum, NULL), DBW_OK);
+    assert_status(dbw_sched_stats_read(s, T_FAST, &sum, NULL), DBW_OK);
     assert_int_equal(sum.lock_faults, expect_faults);
     /* the untagged caller has no task: its fault is latched but its callback is
-     * not called (no tag); every task fault called on_fault */
-    assert_int_equal(atomic_load(&C.faults), (int)expect_faults);
+     * not called (no tag); every task lock fault called on_fault (other faults,
+     * deadline misses of a slowed run such as a TSan build's, are not these) */
+    if (atomic_load(&C.faults) != atomic_load(&C.lock_faults))
+        print_message("# %d faults besides the lock faults, the last: %s\n",
+                      atomic_load(&C.faults) - atomic_load(&C.lock_faults), C.last_fault.msg);
+    assert_int_equal(atomic_load(&C.lock_faults), (int)expect_faults);
     struct dbw_sched_fault f;
     assert_true(dbw_sched_fault(s, &f));
     assert_int_equal(f.kind, DBW_SCHED_FAULT_LOCK);
@@ -406,19 +412,19 @@ static void server_coalesces_gates_and_is_preempted(void **state)
     struct dbw_sched *s = start_test(DBW_SCHED_RT_AUTO, 3);
     struct dbw_error e;
     atomic_store(&C.job_hold, true);
-    assert_int_equal(dbw_sched_post(s, T_JOB, &e), DBW_OK);
+    assert_status_err(dbw_sched_post(s, T_JOB, &e), DBW_OK, &e);
     for (int i = 0; i < 200 && C.job_start == 0; i++)
         sleep_ms(1);
     /* running: a post queues one more instance; further posts coalesce */
-    assert_int_equal(dbw_sched_post(s, T_JOB, &e), DBW_OK);
-    assert_int_equal(dbw_sched_post(s, T_JOB, &e), DBW_E_AGAIN);
+    assert_status_err(dbw_sched_post(s, T_JOB, &e), DBW_OK, &e);
+    assert_status_err(dbw_sched_post(s, T_JOB, &e), DBW_E_AGAIN, &e);
     assert_non_null(strstr(e.msg, "already pending"));
     /* stopped-only job */
     dbw_sched_set_stopped(s, false);
-    assert_int_equal(dbw_sched_post(s, T_STOPJOB, &e), DBW_E_STATE);
+    assert_status_err(dbw_sched_post(s, T_STOPJOB, &e), DBW_E_STATE, &e);
     dbw_sched_set_stopped(s, true);
-    assert_int_equal(dbw_sched_post(s, T_STOPJOB, &e), DBW_OK);
-    assert_int_equal(dbw_sched_post(s, T_FAST, &e), DBW_E_INVALID_ARG);
+    assert_status_err(dbw_sched_post(s, T_STOPJOB, &e), DBW_OK, &e);
+    assert_status_err(dbw_sched_post(s, T_FAST, &e), DBW_E_INVALID_ARG, &e);
     /* second run burns 40 ms of CPU: periodic tasks must run in between */
     C.job_busy_ns = 40 * MS;
     atomic_store(&C.job_busy, true);
@@ -437,9 +443,9 @@ static void server_coalesces_gates_and_is_preempted(void **state)
     if (dbw_sched_is_rt(s))
         assert_true(inside >= 2); /* preempted: 40 ms of job, fast every 5 ms */
     struct dbw_task_stats_summary sum;
-    assert_int_equal(dbw_sched_stats_read(s, T_JOB, &sum, NULL), DBW_OK);
+    assert_status(dbw_sched_stats_read(s, T_JOB, &sum, NULL), DBW_OK);
     assert_int_equal(sum.jobs, 2);
-    assert_int_equal(dbw_sched_stats_read(s, T_STOPJOB, &sum, NULL), DBW_OK);
+    assert_status(dbw_sched_stats_read(s, T_STOPJOB, &sum, NULL), DBW_OK);
     assert_int_equal(sum.refused, 1);
     dbw_sched_destroy(s);
 }
@@ -500,7 +506,7 @@ static void hard_miss_policy_trips_after_n_consecutive_misses(void **state)
     cfg.on_fault = on_fault;
     cfg.fault_ctx = &C;
     struct dbw_sched *s = NULL;
-    assert_int_equal(dbw_sched_create(&s, &cfg, NULL), DBW_OK);
+    assert_status(dbw_sched_create(&s, &cfg, NULL), DBW_OK);
     const int64_t D = test_tasks[T_FAST].deadline_ns, B = test_tasks[T_FAST].budget_ns;
     int64_t r = 1000 * MS;
     /* injected: miss, miss, met (resets), then three misses trip once */
@@ -531,7 +537,7 @@ static void hard_miss_policy_trips_after_n_consecutive_misses(void **state)
     assert_int_equal(lf.kind, DBW_SCHED_FAULT_HARD_MISS);
     print_message("# %s\n", lf.msg);
     struct dbw_task_stats_summary sum;
-    assert_int_equal(dbw_sched_stats_read(s, T_FAST, &sum, NULL), DBW_OK);
+    assert_status(dbw_sched_stats_read(s, T_FAST, &sum, NULL), DBW_OK);
     assert_int_equal(sum.jobs, 7);
     assert_int_equal(sum.misses, 6);
     assert_int_equal(sum.overruns, 1);
@@ -573,16 +579,16 @@ static void bad_tables_and_calls_are_refused(void **state)
     cfg.table = &bad;
     struct dbw_sched *s = NULL;
     struct dbw_error e = { 0 };
-    assert_int_equal(dbw_sched_create(&s, &cfg, &e), DBW_E_INVALID_ARG);
+    assert_status_err(dbw_sched_create(&s, &cfg, &e), DBW_E_INVALID_ARG, &e);
     assert_non_null(strstr(e.msg, "ra"));
     assert_null(s);
     /* a periodic task without a body: refused at start */
     cfg.table = &test_table;
-    assert_int_equal(dbw_sched_create(&s, &cfg, &e), DBW_OK);
-    assert_int_equal(dbw_sched_start(s, &e), DBW_E_STATE);
+    assert_status_err(dbw_sched_create(&s, &cfg, &e), DBW_OK, &e);
+    assert_status_err(dbw_sched_start(s, &e), DBW_E_STATE, &e);
     assert_non_null(strstr(e.msg, "fast"));
-    assert_int_equal(dbw_sched_post(s, T_JOB, &e), DBW_E_STATE);
-    assert_int_equal(dbw_sched_lock(s, R_A, &e), DBW_E_STATE);
+    assert_status_err(dbw_sched_post(s, T_JOB, &e), DBW_E_STATE, &e);
+    assert_status_err(dbw_sched_lock(s, R_A, &e), DBW_E_STATE, &e);
     dbw_sched_destroy(s);
 }
 
@@ -622,23 +628,23 @@ static void shipped_table_runs(void **state)
     cfg.allow_unbound = true;
     struct dbw_sched *s = NULL;
     struct dbw_error e = { 0 };
-    assert_int_equal(dbw_sched_create(&s, &cfg, &e), DBW_OK);
+    assert_status_err(dbw_sched_create(&s, &cfg, &e), DBW_OK, &e);
     unsigned periodic = 0;
     for (unsigned i = 0; i < DBW_TASK_COUNT; i++)
         if (dbw_task_table.tasks[i].kind == DBW_TASK_PERIODIC) {
-            assert_int_equal(dbw_sched_bind(s, i, noop_body, NULL, &e), DBW_OK);
+            assert_status_err(dbw_sched_bind(s, i, noop_body, NULL, &e), DBW_OK, &e);
             periodic++;
         }
     assert_true(periodic >= 4);
     atomic_store(&noop_runs, 0);
-    assert_int_equal(dbw_sched_start(s, &e), DBW_OK);
+    assert_status_err(dbw_sched_start(s, &e), DBW_OK, &e);
     print_message("# shipped table: %s\n", dbw_sched_is_rt(s) ? "RT" : dbw_sched_degraded_reason(s));
     struct adopt_result ar = { .s = s };
     pthread_t th;
     assert_int_equal(pthread_create(&th, NULL, adopted_main, &ar), 0);
     pthread_join(th, NULL);
-    assert_int_equal(ar.adopt, DBW_OK);
-    assert_int_equal(ar.lock, DBW_E_PERM);
+    assert_status(ar.adopt, DBW_OK);
+    assert_status(ar.lock, DBW_E_PERM);
     if (dbw_sched_is_rt(s)) {
         assert_int_equal(ar.policy, SCHED_FIFO);
         assert_int_equal(ar.prio, dbw_task_table.tasks[DBW_TASK_CANRX].priority);
@@ -661,7 +667,7 @@ static void shipped_table_runs(void **state)
         struct dbw_task_stats_summary sum;
         if (dbw_task_table.tasks[i].kind != DBW_TASK_PERIODIC)
             continue;
-        assert_int_equal(dbw_sched_stats_read(s, i, &sum, &e), DBW_OK);
+        assert_status_err(dbw_sched_stats_read(s, i, &sum, &e), DBW_OK, &e);
         print_message("# %-10s jobs %3llu  exec p50 %6lld ns max %7lld ns  resp p99 %7lld ns  misses %llu\n",
                       dbw_task_table.tasks[i].name, (unsigned long long)sum.jobs, (long long)sum.exec_p50_ns,
                       (long long)sum.exec_max_ns, (long long)sum.resp_p99_ns, (unsigned long long)sum.misses);
@@ -713,7 +719,7 @@ static void each_shipped_mutex_holder_runs_at_its_ceiling(void **state)
     cfg.allow_unbound = true;
     struct dbw_sched *s = NULL;
     struct dbw_error e = { 0 };
-    assert_int_equal(dbw_sched_create(&s, &cfg, &e), DBW_OK);
+    assert_status_err(dbw_sched_create(&s, &cfg, &e), DBW_OK, &e);
     static struct holder h[DBW_SCHED_MAX_TASKS];
     memset(h, 0, sizeof h);
     for (unsigned i = 0; i < t->n_tasks; i++) {
@@ -736,17 +742,17 @@ static void each_shipped_mutex_holder_runs_at_its_ceiling(void **state)
     h[DBW_TASK_J2].res[h[DBW_TASK_J2].n++] = DBW_RES_MODEL;
     for (unsigned i = 0; i < t->n_tasks; i++) {
         if (h[i].n > 0)
-            assert_int_equal(dbw_sched_bind(s, i, holder_body, &h[i], &e), DBW_OK);
+            assert_status_err(dbw_sched_bind(s, i, holder_body, &h[i], &e), DBW_OK, &e);
         else if (t->tasks[i].kind == DBW_TASK_PERIODIC)
-            assert_int_equal(dbw_sched_bind(s, i, noop_body, NULL, &e), DBW_OK);
+            assert_status_err(dbw_sched_bind(s, i, noop_body, NULL, &e), DBW_OK, &e);
     }
-    assert_int_equal(dbw_sched_start(s, &e), DBW_OK);
+    assert_status_err(dbw_sched_start(s, &e), DBW_OK, &e);
     if (!dbw_sched_is_rt(s)) {
         print_message("# SKIP: %s\n", dbw_sched_degraded_reason(s));
         dbw_sched_destroy(s);
         skip();
     }
-    assert_int_equal(dbw_sched_post(s, DBW_TASK_J2, &e), DBW_OK);
+    assert_status_err(dbw_sched_post(s, DBW_TASK_J2, &e), DBW_OK, &e);
     for (int k = 0; k < 400; k++) {
         bool all = true;
         for (unsigned i = 0; i < t->n_tasks; i++)
@@ -768,7 +774,7 @@ static void each_shipped_mutex_holder_runs_at_its_ceiling(void **state)
             print_message("# %-5s holding %-8s: priority %d -> %d (ceiling %d) -> %d\n", d->name,
                           t->resources[h[i].res[k]].name, atomic_load(&h[i].base), atomic_load(&h[i].held[k]),
                           ceiling, atomic_load(&h[i].after[k]));
-            assert_int_equal(atomic_load(&h[i].st[k]), DBW_OK);
+            assert_status(atomic_load(&h[i].st[k]), DBW_OK);
             assert_int_equal(atomic_load(&h[i].held[k]), ceiling);
             assert_int_equal(atomic_load(&h[i].after[k]), d->priority);
             checked++;

@@ -6,6 +6,8 @@
 #include <stdint.h>
 
 #include <cmocka.h>
+
+#include "dbw_test_assert.h"
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -51,7 +53,7 @@ static void shipped_table_is_schedulable_and_valid(void **state)
 {
     (void)state;
     struct dbw_error e = { 0 };
-    assert_int_equal(dbw_sched_table_validate(T, &e), DBW_OK);
+    assert_status_err(dbw_sched_table_validate(T, &e), DBW_OK, &e);
     for (unsigned i = 0; i < T->n_tasks; i++) {
         const struct dbw_task_desc *d = &T->tasks[i];
         assert_true(d->priority >= 1 && d->priority <= 49);
@@ -129,7 +131,7 @@ static void ceiling_of_a_hand_written_table(void **state)
     assert_int_equal(dbw_sched_table_ceiling(&t, 3), 20);
     assert_int_equal(dbw_sched_table_ceiling(&t, 4), 0);
     struct dbw_error e = {0};
-    assert_int_equal(dbw_sched_table_validate(&t, &e), DBW_E_INVALID_ARG);
+    assert_status_err(dbw_sched_table_validate(&t, &e), DBW_E_INVALID_ARG, &e);
     assert_non_null(strstr(e.msg, "r2 has no user"));
     /* without r2 and r3 (mid keeps only its use of r0): valid */
     struct dbw_task_desc tk[5];
@@ -137,29 +139,29 @@ static void ceiling_of_a_hand_written_table(void **state)
     tk[2].n_uses = 1;
     t.tasks = tk;
     t.n_resources = 2;
-    assert_int_equal(dbw_sched_table_validate(&t, &e), DBW_OK);
+    assert_status_err(dbw_sched_table_validate(&t, &e), DBW_OK, &e);
     /* a periodic task not above the background server's priority is refused */
     t.server_priority = 15; /* lo (10) is below it */
     tk[3].priority = 15;
-    assert_int_equal(dbw_sched_table_validate(&t, &e), DBW_E_INVALID_ARG);
+    assert_status_err(dbw_sched_table_validate(&t, &e), DBW_E_INVALID_ARG, &e);
     assert_non_null(strstr(e.msg, "task lo: priority 10 not above the background server's 15"));
     t.server_priority = 2;
     tk[3].priority = 2;
-    assert_int_equal(dbw_sched_table_validate(&t, &e), DBW_OK);
+    assert_status_err(dbw_sched_table_validate(&t, &e), DBW_OK, &e);
     /* more tasks than DBW_SCHED_MAX_TASKS is refused before anything is read */
     struct dbw_task_table big = t;
     big.n_tasks = DBW_SCHED_MAX_TASKS + 1;
-    assert_int_equal(dbw_sched_table_validate(&big, &e), DBW_E_RANGE);
+    assert_status_err(dbw_sched_table_validate(&big, &e), DBW_E_RANGE, &e);
     assert_non_null(strstr(e.msg, "33 tasks, at most 32"));
     /* a zero budget is refused */
     tk[0].budget_ns = 0;
-    assert_int_equal(dbw_sched_table_validate(&t, &e), DBW_E_RANGE);
+    assert_status_err(dbw_sched_table_validate(&t, &e), DBW_E_RANGE, &e);
     assert_non_null(strstr(e.msg, "task lo: budget must be > 0"));
     tk[0].budget_ns = 1000000;
     /* a stored ceiling one below the users' maximum is refused like one above */
     struct dbw_res_desc low[2] = {{"r0", "", 29}, {"r1", "", 2}};
     t.resources = low;
-    assert_int_equal(dbw_sched_table_validate(&t, &e), DBW_E_INVALID_ARG);
+    assert_status_err(dbw_sched_table_validate(&t, &e), DBW_E_INVALID_ARG, &e);
     assert_non_null(strstr(e.msg, "r0: stored ceiling 29, but its users give 30"));
 }
 
@@ -172,7 +174,7 @@ static void validate_rejects_a_hand_written_ceiling(void **state)
     struct dbw_task_table bad = *T;
     bad.resources = res;
     struct dbw_error e = { 0 };
-    assert_int_equal(dbw_sched_table_validate(&bad, &e), DBW_E_INVALID_ARG);
+    assert_status_err(dbw_sched_table_validate(&bad, &e), DBW_E_INVALID_ARG, &e);
     assert_non_null(strstr(e.msg, "integ"));
     print_message("# rejected: %s\n", e.msg);
 }
@@ -186,7 +188,7 @@ static void validate_rejects_a_response_beyond_the_deadline(void **state)
     struct dbw_task_table bad = *T;
     bad.tasks = tasks;
     struct dbw_error e = { 0 };
-    assert_int_equal(dbw_sched_table_validate(&bad, &e), DBW_E_UNSCHEDULABLE);
+    assert_status_err(dbw_sched_table_validate(&bad, &e), DBW_E_UNSCHEDULABLE, &e);
     assert_non_null(strstr(e.msg, "tau8"));
     /* tau8: D = 10 ms, R = D + 1 ns, both printed in us */
     assert_non_null(strstr(e.msg, "response bound 10000 us beyond its deadline 10000 us"));

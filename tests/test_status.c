@@ -7,6 +7,8 @@
 
 #include <cmocka.h>
 
+#include "dbw_test_assert.h"
+
 #include "common/dbw_status.h"
 
 static void every_status_has_a_distinct_name(void **state)
@@ -25,10 +27,10 @@ static void error_set_formats_reason_and_returns_status(void **state)
 {
     (void)state;
     struct dbw_error e;
-    assert_int_equal(dbw_error_set(&e, DBW_E_CRC, "frame 0x%03x", 0x101), DBW_E_CRC);
-    assert_int_equal(e.status, DBW_E_CRC);
+    assert_status(dbw_error_set(&e, DBW_E_CRC, "frame 0x%03x", 0x101), DBW_E_CRC);
+    assert_status(e.status, DBW_E_CRC);
     assert_string_equal(e.msg, "frame 0x101");
-    assert_int_equal(dbw_error_set(NULL, DBW_E_RANGE, "x"), DBW_E_RANGE);
+    assert_status(dbw_error_set(NULL, DBW_E_RANGE, "x"), DBW_E_RANGE);
 }
 
 static void error_set_truncates_long_reasons(void **state)
