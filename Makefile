@@ -5,12 +5,71 @@
 #   make test       unit tests, clang build, HIL tests inside hil/vm
 #   make bench      benchmarks (not part of the tests)
 #   make mutate     mutation testing of the core on the unit tests (not part of the tests)
+#   make soak       fault soak: random faults in back-to-back HIL runs (minutes; not a test)
 #   make run        exp2 over real SocketCAN with a report (the shipped controller, mpc)
-#   make install    PREFIX/DESTDIR honoured
+#   make install    PREFIX/DESTDIR/SYSCONFDIR/CAN_IF honoured (make install-hil: HIL programs too)
+#   make help       every target in one line each
 #   V=1             show every command
 #
 # Layout: one static library per folder under src/ (and hil/plant); files named
 # *_main.c / *_main.cpp are program entry points and stay out of the libraries.
+
+# ---- cross builds (issue 17; README "Cross builds") ----------------------------
+# make CROSS=aarch64-linux-gnu-  /  make CROSS=powerpc-linux-gnu-: the
+# self-contained parts (libraries common can config control sched, their unit
+# tests, dbw-ctl-xcheck) with Debian's cross toolchain into build/cross-<arch>
+# (CROSS_BUILD); codec, descriptor table and task table are generated on the
+# host (host venv); cmocka, inih and nlopt are built for the target from
+# Debian's source packages by tools/cross-deps.sh (no 32-bit PowerPC packages
+# in Debian 12); Eigen is header-only. make test-cross: both targets' tests
+# under qemu-user (tools/run-tests.sh cross; part of make test).
+# make can-vectors: rewrite tests/vectors/can_frames.tsv from the x86-64 build.
+BUILD    ?= build
+CROSS    ?=
+CROSS_TESTS := test_can_codec test_can_e2e test_can_vectors test_status test_cfg \
+               test_sched_table $(basename $(notdir $(wildcard tests/test_ctl_*.c)))
+ifneq ($(CROSS),)
+CROSS_T      := $(patsubst %-,%,$(CROSS))
+CROSS_ARCH   := $(firstword $(subst -, ,$(CROSS_T)))
+CROSS_HOST   := $(BUILD)
+CROSS_BUILD  ?= $(CROSS_HOST)/cross-$(CROSS_ARCH)
+CROSS_DEPS   := $(CROSS_BUILD)/deps
+override BUILD := $(CROSS_BUILD)
+override CC  := $(CROSS)gcc
+override CXX := $(CROSS)g++
+override VENV := $(CROSS_HOST)/venv
+override PKG_CFLAGS := $(shell pkg-config --cflags eigen3) -I$(CROSS_DEPS)/include
+override PKG_LIBS   := -L$(CROSS_DEPS)/lib -lnlopt -lcmocka -linih
+override LIBDIRS    := src/common src/config src/can src/control src/sched
+override LINK_ORDER := sched config control can common
+override EXISTING_PROGRAMS :=
+override TEST_SRCS  := $(foreach t,$(CROSS_TESTS),$(wildcard tests/$(t).c))
+$(CROSS_DEPS)/.complete:
+	$(call msg,DEPS,$(CROSS_DEPS))
+	$(Q)tools/cross-deps.sh $(CROSS_T) $(CROSS_DEPS) $(CROSS_HOST)/cross-src
+$(BUILD)/gen/minibaja.h $(BUILD)/gen/dbw_task_table.h: | $(CROSS_DEPS)/.complete
+# qemu-ppc's sysroot: Debian's, with libm's ISA 3.0 mffs forms read as mffs
+# (what a pre-POWER9 CPU does; qemu 7.2 traps them): tools/cross/ppc-sysroot.py
+ifeq ($(CROSS_ARCH),powerpc)
+$(BUILD)/sysroot/.complete: tools/cross/ppc-sysroot.py
+	$(call msg,SYSROOT,$(BUILD)/sysroot)
+	$(Q)$(PYTHON) tools/cross/ppc-sysroot.py /usr/$(CROSS_T) $(BUILD)/sysroot >$(BUILD)/sysroot.log
+	$(Q)touch $@
+all: $(BUILD)/sysroot/.complete
+endif
+endif
+XCHECK_LIBS := $(foreach l,config control common,$(BUILD)/lib/libdbw_$(l).a)
+$(BUILD)/bin/dbw-ctl-xcheck: $(BUILD)/obj/tests/ctl_xcheck_main.o $(XCHECK_LIBS)
+	$(call msg,LINK,$@)
+	@mkdir -p $(dir $@)
+	$(Q)$(CXX) $(LDFLAGS) -o $@ $< $(XCHECK_LIBS) $(LIBS)
+all: $(BUILD)/bin/dbw-ctl-xcheck
+.PHONY: test-cross can-vectors
+test-cross:
+	$(Q)BUILD=$(BUILD) tools/run-tests.sh cross
+can-vectors: $(BUILD)/tests/test_can_vectors
+	$(Q)$(BUILD)/tests/test_can_vectors --write tests/vectors/can_frames.tsv
+# ---- end cross builds ---------------------------------------------------------
 
 BUILD    ?= build
 PREFIX   ?= /usr/local
@@ -21,6 +80,38 @@ CFLAGS   ?= -O2 -g
 CXXFLAGS ?= -O2 -g
 LDFLAGS  ?=
 PYTHON   ?= python3
+
+# ---- sanitizer builds (issue 13) ----------------------------------------------
+# SAN=address,undefined or SAN=thread (any -fsanitize= list): the whole tree in
+# its own directory $(BUILD)/san-<list with - for ,> (build/san-address-undefined),
+# -O1 -g -fno-omit-frame-pointer, every finding fatal (-fno-sanitize-recover=all:
+# a UBSan report fails its test). `make test SAN=..` runs the unit and HIL stages there
+# (see the test target); the venv is the normal build's. The runtime options
+# below are exported to every recipe (only a sanitizer runtime reads them);
+# TSan's suppressions (a race inside a dependency, never ours) are tests/tsan.supp.
+SAN ?=
+comma := ,
+ifneq ($(strip $(SAN)),)
+SAN_NAME  := $(subst $(comma),-,$(strip $(SAN)))
+SAN_BASE  := $(BUILD)
+ifeq ($(findstring /san-$(SAN_NAME),/$(BUILD)),)
+override BUILD := $(BUILD)/san-$(SAN_NAME)
+else
+SAN_BASE  := $(patsubst /%,%,$(firstword $(subst /san-$(SAN_NAME), ,/$(BUILD))))
+endif
+SAN_FLAGS := -fsanitize=$(strip $(SAN)) -fno-sanitize-recover=all -fno-omit-frame-pointer -O1 -g
+override CFLAGS   += $(SAN_FLAGS)
+override CXXFLAGS += $(SAN_FLAGS)
+override LDFLAGS  += -fsanitize=$(strip $(SAN))
+endif
+export ASAN_OPTIONS  ?= detect_leaks=1:detect_stack_use_after_return=1:strict_string_checks=1:check_initialization_order=1
+# LeakSanitizer's suppressions (an allocation inside libddsc at exit, tests/lsan.supp says why)
+export LSAN_OPTIONS  ?= suppressions=$(CURDIR)/tests/lsan.supp:print_suppressions=0
+export UBSAN_OPTIONS ?= print_stacktrace=1:halt_on_error=1
+ifeq ($(findstring tests/tsan.supp,$(TSAN_OPTIONS)),)
+export TSAN_OPTIONS := suppressions=$(CURDIR)/tests/tsan.supp:second_deadlock_stack=1$(if $(TSAN_OPTIONS),:$(TSAN_OPTIONS))
+endif
+# ---- end sanitizer builds ----------------------------------------------------------
 
 ifeq ($(origin CC),default)
 CC := cc
@@ -50,7 +141,7 @@ ALL_CXXFLAGS = -std=c++17 -D_GNU_SOURCE $(WARN) $(DEPFLAGS) $(INCS) $(PKG_CFLAGS
                -fno-exceptions -fno-rtti $(CXXFLAGS)
 LIBS         = $(PKG_LIBS) -lpthread -lm
 
-VENV      := $(BUILD)/venv
+VENV      := $(if $(SAN_BASE),$(SAN_BASE),$(BUILD))/venv
 VENV_PY   := $(VENV)/bin/python
 VENV_STAMP := $(VENV)/.stamp-$(shell cksum < tools/requirements.txt | cut -d' ' -f1)
 CANTOOLS  := $(VENV)/bin/cantools
@@ -152,6 +243,25 @@ $(foreach d,$(LIBDIRS),$(call objs_of,$(d))) $(patsubst tests/%.c,$(BUILD)/obj/t
   $(foreach p,$(EXISTING_PROGRAMS),$(BUILD)/obj/$(basename $(call prog_main,$(p))).o): | $(GEN)/dbw_task_table.h
 # ---- end sched -----------------------------------------------------------------
 
+# ---- IDL constants (issue 14): operator/dbw_op_bridge.h takes its constants
+# from the generated $(GEN)/dbw_msgs.h, and the gateway's headers include it:
+# every object waits for it (order-only; -MMD records the real dependencies).
+$(foreach d,$(LIBDIRS),$(call objs_of,$(d))) $(patsubst tests/%.c,$(BUILD)/obj/tests/%.o,$(TEST_SRCS)) \
+  $(foreach p,$(EXISTING_PROGRAMS),$(BUILD)/obj/$(basename $(call prog_main,$(p))).o): | $(GEN)/dbw_msgs.h
+# ---- end IDL constants -----------------------------------------------------------
+# ---- version (issue 14): every program's --version (src/common/dbw_version.c) --
+# `git describe` of the tree at build time, "unknown" outside a git checkout;
+# $(GEN)/dbw_version_gen.h is rewritten only when the string changes.
+DBW_VERSION := $(or $(shell git describe --tags --always --dirty 2>/dev/null),unknown)
+$(GEN)/dbw_version_gen.h: FORCE
+	@mkdir -p $(GEN)
+	@printf '#define DBW_VERSION "%s"\n' '$(DBW_VERSION)' >$@.tmp
+	@cmp -s $@.tmp $@ && rm -f $@.tmp || { mv $@.tmp $@; printf '  %-6s %s\n' GEN '$@ ($(DBW_VERSION))'; }
+$(BUILD)/obj/src/common/dbw_version.o: $(GEN)/dbw_version_gen.h
+.PHONY: FORCE
+FORCE:
+# ---- end version -----------------------------------------------------------------
+
 # ---- generic compile rules ---------------------------------------------------
 $(BUILD)/obj/%.o: %.c $(GEN)/minibaja.h $(GEN)/minibaja_table.h
 	$(call msg,CC,$<)
@@ -187,7 +297,8 @@ $(GEN)/minibaja_table.c $(GEN)/minibaja_table.h &: $(DBC) tools/gen_can_table.py
 $(VENV_STAMP): tools/requirements.txt
 	$(call msg,VENV,$(VENV))
 	$(Q)rm -rf $(VENV) && $(PYTHON) -m venv $(VENV)
-	$(Q)$(VENV)/bin/pip install -q --disable-pip-version-check -r tools/requirements.txt
+	$(Q)tools/cyclonedds-home.sh $(VENV)/cyclonedds-home # the Python cyclonedds builds against the system's libddsc (DDS Security)
+	$(Q)CYCLONEDDS_HOME=$(abspath $(VENV))/cyclonedds-home $(VENV)/bin/pip install -q --disable-pip-version-check -r tools/requirements.txt
 	$(Q)touch $@
 
 # ---- top-level targets -------------------------------------------------------
@@ -224,9 +335,12 @@ JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 clang-build:
 	$(Q)$(MAKE) --no-print-directory -j$(JOBS) BUILD=$(BUILD)/clang CC=clang CXX=clang++ all
 
+# make test SAN=...: the unit and HIL stages on the sanitizer tree (no clang
+# build, no second sanitizer pass); plain make test includes the ASan+UBSan
+# unit pass (run-tests.sh's san stage).
 test: deps
 	$(Q)$(MAKE) --no-print-directory -j$(JOBS) all
-	$(Q)BUILD=$(BUILD) tools/run-tests.sh all
+	$(Q)BUILD=$(BUILD) JOBS=$(JOBS) tools/run-tests.sh $(if $(strip $(SAN)),sanitized,all)
 
 bench: deps
 	$(Q)$(MAKE) --no-print-directory -j$(JOBS) all
@@ -256,19 +370,84 @@ mutate: $(VENV_STAMP) $(MUTATE_STAMP)
 	$(Q)$(PYTHON) tools/mutate.py --build $(BUILD) --modules $(MUTATE_MODULES) --max $(MUTATE_MAX) \
 	    --seed $(MUTATE_SEED) --jobs $(MUTATE_JOBS)
 
-# dbw-gatewayd (issue 5): unit with @PREFIX@/@SYSCONFDIR@ substituted, default
-# config (never overwritten) naming the installed vehicle file, vehicle file, DBC, README.
+# ---- fuzzing (issue 13): tests/fuzz/fuzz_*.c, libFuzzer; README "Fuzzing" -------
+# Built by clang with -fsanitize=fuzzer,address,undefined in a build of its own
+# (BUILD=$(BUILD)/fuzz: its objects and libraries; the venv is the main one's).
+#   make fuzz FUZZ_S=300   each target for FUZZ_S s, one after another, niced
+#                          (tools/fuzz.sh; corpus growth and crash files in
+#                          $(BUILD)/fuzz/, never in the repo; FUZZ_TARGETS="fuzz_can ...")
+#   make fuzz-build        the targets only ($(BUILD)/fuzz/fuzzers/)
+# make test runs each for 20 s (tests/test_fuzz.sh), or counts one skip
+# naming the missing libFuzzer runtime (libclang-rt-14-dev, make deps).
+.PHONY: fuzz fuzz-build
+FUZZ_S       ?= 300
+FUZZ_NAMES   := $(basename $(notdir $(wildcard tests/fuzz/fuzz_*.c)))
+FUZZ_SAN     := -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer
+FUZZ_MAKE     = $(MAKE) --no-print-directory -j$(JOBS) BUILD=$(BUILD)/fuzz VENV=$(VENV) CC=clang CXX=clang++ \
+                CFLAGS="-O1 -g $(FUZZ_SAN) -fsanitize=fuzzer-no-link" \
+                CXXFLAGS="-O1 -g $(FUZZ_SAN) -fsanitize=fuzzer-no-link" LDFLAGS="$(FUZZ_SAN)"
+$(BUILD)/fuzzers/fuzz_%: $(BUILD)/obj/tests/fuzz/fuzz_%.o $(ALL_LIBS)
+	$(call msg,LINK,$@)
+	@mkdir -p $(dir $@)
+	$(Q)$(CXX) $(LDFLAGS) -fsanitize=fuzzer -o $@ $< $(ALL_LIBS) $(LIBS)
+$(patsubst %,$(BUILD)/obj/tests/fuzz/%.o,$(FUZZ_NAMES)): | $(GEN)/dbw_task_table.h $(GEN)/dbw_msgs.h
+# (fuzz-bins: the targets, made inside the fuzz build's own make)
+.PHONY: fuzz-bins
+fuzz-bins: $(patsubst %,$(BUILD)/fuzzers/%,$(FUZZ_NAMES))
+	@:
+fuzz-build: $(VENV_STAMP)
+	$(Q)$(FUZZ_MAKE) fuzz-bins
+fuzz: fuzz-build
+	$(Q)BUILD=$(BUILD) FUZZ_S=$(FUZZ_S) tools/fuzz.sh
+# ---- end fuzzing -----------------------------------------------------------------
+
+# ---- fault soak (issue 13 item 5), not part of make test ------------------------
+# tools/soak.py in ONE hil/vm boot: back-to-back HIL runs, each with a random fault of
+# hil/soak/faults.ini (README "Fault soak"). SOAK_S=600 (seconds of runs), SOAK_SEED
+# (default: drawn and printed), SOAK_FAULTS=a,b (only these). Writes $(BUILD)/soak/.
+.PHONY: soak
+SOAK_S      ?= 600
+SOAK_SEED   ?=
+SOAK_FAULTS ?=
+soak: deps
+	$(Q)$(MAKE) --no-print-directory -j$(JOBS) all
+	$(Q)BUILD=$(BUILD) SOAK_S=$(SOAK_S) SOAK_SEED=$(SOAK_SEED) SOAK_FAULTS=$(SOAK_FAULTS) \
+	    hil/vm -- $(PYTHON) tools/soak.py
+
+# ---- install (issues 5, 14) ----------------------------------------------------
+# make install: the vehicle's programs (daemon, console, bus probe), the unit
+# (@PREFIX@ @SYSCONFDIR@ @CAN_IF@ substituted), the systemd-networkd file of
+# the CAN link, the default config (never overwritten) naming the installed
+# vehicle file and CAN_IF, the vehicle file, the DBC, the docs.
+# make install-hil: the HIL programs (dbw-plant and the stand-ins) besides.
 SYSCONFDIR ?= /etc
 UNITDIR    ?= $(PREFIX)/lib/systemd/system
-install: all
+NETWORKDIR ?= $(PREFIX)/lib/systemd/network
+CAN_IF     ?= can0
+INSTALL_BINS     := dbw-gatewayd dbw-console dbw-canprobe
+INSTALL_HIL_BINS := dbw-plant dbw-plant-driver dbw-op-peer dbw-sim dbw-truth-metrics dbw-bench-ctl
+subst_install = sed -e 's|@PREFIX@|$(PREFIX)|g' -e 's|@SYSCONFDIR@|$(SYSCONFDIR)|g' -e 's|@CAN_IF@|$(CAN_IF)|g'
+.PHONY: install-hil
+# (only what it installs is built: not the tests)
+install: $(addprefix $(BUILD)/bin/,$(INSTALL_BINS)) $(GEN_CODEC)
 	install -d $(DESTDIR)$(PREFIX)/bin
-	$(foreach b,$(filter-out %/dbw-canprobe %/dbw-truth-metrics,$(BINS)),install -m 0755 $(b) $(DESTDIR)$(PREFIX)/bin/ &&) true
-	install -d $(DESTDIR)$(PREFIX)/share/dbw $(DESTDIR)$(PREFIX)/share/doc/dbw $(DESTDIR)$(UNITDIR) $(DESTDIR)$(SYSCONFDIR)/dbw
+	install -m 0755 $(addprefix $(BUILD)/bin/,$(INSTALL_BINS)) $(DESTDIR)$(PREFIX)/bin/
+	install -d $(DESTDIR)$(PREFIX)/share/dbw $(DESTDIR)$(PREFIX)/share/doc/dbw $(DESTDIR)$(UNITDIR) \
+	    $(DESTDIR)$(NETWORKDIR) $(DESTDIR)$(SYSCONFDIR)/dbw
 	install -m 0644 $(DBC) src/control/params/minibaja.ini $(DESTDIR)$(PREFIX)/share/dbw/
 	install -m 0644 README.md $(DESTDIR)$(PREFIX)/share/doc/dbw/
-	sed -e 's#@PREFIX@#$(PREFIX)#g' -e 's#@SYSCONFDIR@#$(SYSCONFDIR)#g' src/gateway/dbw-gatewayd.service.in >$(DESTDIR)$(UNITDIR)/dbw-gatewayd.service
+	install -m 0644 src/operator/README.md $(DESTDIR)$(PREFIX)/share/doc/dbw/README-operator.md
+	$(subst_install) src/gateway/dbw-gatewayd.service.in >$(DESTDIR)$(UNITDIR)/dbw-gatewayd.service
 	chmod 0644 $(DESTDIR)$(UNITDIR)/dbw-gatewayd.service
-	[ -e $(DESTDIR)$(SYSCONFDIR)/dbw/dbw-gatewayd.ini ] || { sed -e 's#/usr/local/share/dbw/#$(PREFIX)/share/dbw/#' src/gateway/dbw-gatewayd.ini >$(DESTDIR)$(SYSCONFDIR)/dbw/dbw-gatewayd.ini && chmod 0644 $(DESTDIR)$(SYSCONFDIR)/dbw/dbw-gatewayd.ini; }
+	$(subst_install) src/gateway/80-dbw-can.network.in >$(DESTDIR)$(NETWORKDIR)/80-dbw-$(CAN_IF).network
+	chmod 0644 $(DESTDIR)$(NETWORKDIR)/80-dbw-$(CAN_IF).network
+	[ -e $(DESTDIR)$(SYSCONFDIR)/dbw/dbw-gatewayd.ini ] || { sed -e 's#/usr/local/share/dbw/#$(PREFIX)/share/dbw/#' \
+	    -e 's#^interface = can0$$#interface = $(CAN_IF)#' src/gateway/dbw-gatewayd.ini \
+	    >$(DESTDIR)$(SYSCONFDIR)/dbw/dbw-gatewayd.ini && chmod 0644 $(DESTDIR)$(SYSCONFDIR)/dbw/dbw-gatewayd.ini; }
+
+install-hil: install $(addprefix $(BUILD)/bin/,$(INSTALL_HIL_BINS))
+	install -m 0755 $(addprefix $(BUILD)/bin/,$(INSTALL_HIL_BINS)) $(DESTDIR)$(PREFIX)/bin/
+# ---- end install -----------------------------------------------------------------
 
 # dbw-sim --tune (issue 12): fit the tune file's parameters on the suite's train
 # rows, report shipped vs tuned on the held-out rows (README "Tuning a controller").
@@ -283,6 +462,50 @@ tune: $(BUILD)/bin/dbw-sim
 	    >$(TUNE_DIR)/$(basename $(notdir $(TUNE))).md
 	$(Q)cat $(TUNE_DIR)/$(basename $(notdir $(TUNE))).md
 	@echo "(report: $(TUNE_DIR)/$(basename $(notdir $(TUNE))).md, snippet: $(TUNE_DIR)/$(basename $(notdir $(TUNE))).tuned.ini)"
+
+# ---- habits (issue 14): help, compile_commands.json, format, README TOC --------
+# `make format` rewrites src/ tests/ hil/ with .clang-format; `make
+# format-check` only reports (clang-format --dry-run -Werror). Not yet part
+# of make test: the tree is reformatted once, after the merges.
+FORMAT_FILES = $(shell find src tests hil \( -name '*.c' -o -name '*.h' -o -name '*.cpp' -o -name '*.hpp' \) | sort)
+.PHONY: help format format-check compile_commands.json readme-toc
+help:
+	@echo 'dbw: make TARGET [BUILD=dir] [V=1] [JOBS=n] (README.md says more)'
+	@echo '  all (default)   every library, program and test binary into $$(BUILD) (build/)'
+	@echo '  deps            install what is missing (apt-get as root) and the Python venv'
+	@echo '  test            deps, build, unit tests, clang build, HIL tests in hil/vm (~20 min)'
+	@echo '  unit-test       the unit tests and host test scripts only'
+	@echo '  hil-test        the HIL tests only (HIL_TESTS="test_x ..." to pick)'
+	@echo '  clang-build     the tree with clang -Wall -Wextra -Werror into $$(BUILD)/clang'
+	@echo '  run             exp2 over real SocketCAN with a report (build/run/exp2)'
+	@echo '  bench           benchmarks (not part of the tests)'
+	@echo '  track           the tracking suite (TRACK_ARGS=...)'
+	@echo '  tune            dbw-sim --tune with TUNE=hil/tune/NAME.ini'
+	@echo '  mutate          mutation testing (MUTATE_MODULES, MUTATE_MAX, ...)'
+	@echo '  install         PREFIX, DESTDIR, SYSCONFDIR honoured'
+	@echo '  compile_commands.json  the clang tooling database (clangd, clang-tidy)'
+	@echo '  format          reformat src/ tests/ hil/ with .clang-format'
+	@echo '  format-check    list the files .clang-format would change (fails if any)'
+	@echo '  readme-toc      rewrite the table of contents of README.md'
+	@echo '  venv            the Python venv only (build/venv)'
+	@echo '  clean           remove $$(BUILD)'
+
+# from the compile commands make really runs (make -Bn; nothing is built); the
+# generated sources must exist for clangd to follow them: after `make`.
+compile_commands.json:
+	$(Q)MAKE="$(MAKE)" $(PYTHON) tools/compile-commands.py BUILD=$(BUILD) >$@.tmp && mv $@.tmp $@
+
+format:
+	$(Q)clang-format -i $(FORMAT_FILES)
+
+format-check:
+	$(Q)mkdir -p $(BUILD); clang-format --dry-run -Werror $(FORMAT_FILES) 2>$(BUILD)/format-check.log; rc=$$?; \
+	  n=$$(grep -o '^[^:]*:[0-9]*:[0-9]*: error' $(BUILD)/format-check.log | cut -d: -f1 | sort -u | wc -l); \
+	  echo "format-check: $$n of $(words $(FORMAT_FILES)) files differ from .clang-format (details: $(BUILD)/format-check.log)"; exit $$rc
+
+readme-toc:
+	$(Q)$(PYTHON) tools/readme-toc.py README.md
+# ---- end habits -------------------------------------------------------------------
 
 clean:
 	rm -rf $(BUILD)

@@ -37,8 +37,37 @@ for env in "$ART"/*/run.env; do
     att=$(sed -n 's/^attempts=//p' "$env"); retried=$(sed -n 's/^retried_faults=//p' "$env")
     [ $rc -eq 0 ]; tap_or_stall $? "$d/bus.log" "$s ends in its documented state: $line (attempt $att${retried:+, earlier: $retried})"
     foreign=""; grep -q '^action=flood' "$env" && foreign=050
-    b=$("$PY" tests/hil/check_bus.py "$d/bus.log" can_dbc/minibaja.dbc --foreign "$foreign" --drops "$d/candump.err"); rc=$?
+    act=$(sed -n 's/^action=//p' "$env")
+    extra=""
+    case $act in
+        corrupt1) extra="--injected 100:1" ;;
+        corrupt_burst) extra="--injected 100:8" ;;
+        second_sender) extra="--second-sender 100" ;;
+    esac
+    b=$("$PY" tests/hil/check_bus.py "$d/bus.log" can_dbc/minibaja.dbc --foreign "$foreign" $extra --drops "$d/candump.err"); rc=$?
     tap $rc "$s: every frame decodes with cantools, CRC and counters pass: $b"
+    # the bad-frame policy (src/can/dbw_can_e2e.h), timed on the bus capture:
+    # one bad frame: no disengage for it; a burst (strike 4 at the 4th frame,
+    # +10 ms report) and a second sender (3 conflicts, ~40-60 ms, +10 ms report):
+    # the steering PLC disengages with its reason within 80 / 150 ms (60 ms of VM
+    # slack as for the watchdog), the daemon's SAFE_STOP (GW_HEARTBEAT STATE
+    # FAULT: 100 ms supervisor + 100 ms heartbeat period) within 400 ms
+    case $act in
+        corrupt1|corrupt_burst|second_sender)
+            kind=single; want=""; bound=0
+            [ "$act" = corrupt_burst ] && kind=burst want=5 bound=80
+            [ "$act" = second_sender ] && kind=second want=10 bound=150
+            j=$("$PY" tests/hil/e2e_timing.py "$d/bus.log" can_dbc/minibaja.dbc --id 100 --kind $kind)
+            rj=$(sed -n 's/.*steering engaged [0-9]*, rejected crc \([0-9]*\).*/\1/p' "$d/plant.err")
+            if [ $kind = single ]; then
+                "$PY" -c 'import json,sys; m=json.loads(sys.argv[1]); sys.exit(not ("error" not in m and (m.get("plc_off_ms") is None or m["plc_off_ms"] > 1000 or m.get("plc_reason") == 1)))' "$j"
+                r=$?; [ "${rj:-0}" = 1 ] || r=1
+                tap $r "$s: one corrupted GW_STEERING_CMD: rejected and counted by the steering PLC (crc $rj), no disengage for it, the car kept driving: $j"
+            else
+                "$PY" -c 'import json,sys; m=json.loads(sys.argv[1]); w=int(sys.argv[2]); b=float(sys.argv[3]); sys.exit(not (m.get("plc_reason") == w and m.get("plc_off_ms", 1e9) <= b and m.get("safe_stop_ms", 1e9) <= 400 and "rest_ms" in m))' "$j" $want $bound
+                tap_or_stall $? "$d/bus.log" "$s: the steering PLC disengaged with DISENGAGE_REASON $want within $bound ms, the daemon in SAFE_STOP within 400 ms, then at rest: $j"
+            fi ;;
+    esac
 done
 for e in exp2-s-path-r10 exp2-s-path-mpc; do
 d=$ART/$e

@@ -226,6 +226,7 @@ else
     skip "Cyclone threads SCHED_OTHER under an RT process" "chrt -f not permitted here"
 fi
 
-# long enough (about 450 m) that no run reaches its end during a test, even in a slow VM
-printf 'x,y,speed\n0,0\n100,0\n200,20,1.2\n300,60\n400,120\n' >"$work/path.csv"
+# long enough (about 430 m) that no run reaches its end during a test, even in a
+# slow VM; every point has its speed (a file mixing 2 and 3 fields is refused)
+printf 'x,y,speed\n0,0,1\n100,0,1\n200,20,1.2\n300,60,1\n400,120,1\n' >"$work/path.csv"
 

@@ -55,13 +55,25 @@ unchanged() {
     if [ -n "$now" ] && [ "$now" = "$before" ]; then ok "$1: nothing changed ($now)"
     else nok "$1: nothing changed"; diag "before: $before"; diag "after:  $now"; fi
 }
+# the console reads a path file with the vehicle's own parser and rules
+# (src/config/dbw_cfg_path.h): a bad file is refused before it is sent (exit 1,
+# FILE:LINE); the vehicle's validation of the same rules is
+# tests/test_op_validate.c's. The vehicle's speed limit is the vehicle's.
+local_rej() { # WHAT REASON_PATTERN ARGS...
+    what=$1 pat=$2; shift 2
+    con "$@"
+    if [ "$rc" -eq 1 ] && has "$pat"; then ok "$what: refused by the console with its reason (exit 1)"
+    else nok "$what: refused by the console with its reason (exit $rc, want 1 and '$pat')"; sed 's/^/#   /' "$work/out"; fi
+}
 printf '0,0\n1,0\nnan,2\n3,3\n' >"$work/nan.csv"
-rej "path with NaN" "path point 2: coordinate is not finite" path load "$work/nan.csv"
+local_rej "path with NaN" "nan.csv:3: x 'nan' is not a finite number" path load "$work/nan.csv"
 printf '0,0\n' >"$work/one.csv"
-rej "path with one point" "at least 2" path load "$work/one.csv"
+local_rej "path with one point" "a path needs at least 2" path load "$work/one.csv"
 printf '0,0\n1,0\n1,0\n2,0\n' >"$work/rep.csv"
-rej "path with a repeated point" "point 2 repeats point 1" path load "$work/rep.csv"
-printf '0,0\n1,0,1\n2,0,9\n' >"$work/fast.csv"
+local_rej "path with a repeated point" "rep.csv:3: (1, 0) repeats the previous point" path load "$work/rep.csv"
+printf '0,0\n99999,0\n' >"$work/long.csv"
+local_rej "path 99,999 m long" "path is 99999 m long: the limit is 1000 m" path load "$work/long.csv"
+printf '0,0,1\n1,0,1\n2,0,9\n' >"$work/fast.csv"
 rej "path with a speed over vmax" "path point 2: speed 9 m/s outside" path load "$work/fast.csv"
 unchanged "the rejected paths"
 rej "tune r out of bounds" "tuning key r = 4e+07 outside" tune r=4e7

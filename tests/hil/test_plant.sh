@@ -127,14 +127,15 @@ check_watchdog() {
 }
 attempt watchdog "$SCN/test-ideal.ini" watchdog check_watchdog
 
-# ---- E2E rejections ---------------------------------------------------------
+# ---- E2E rejections: the bad-frame policy (src/can/dbw_can_e2e.h) -----------
+# one bad frame is dropped and counted: the PLC stays engaged, never acts on it
 check_e2e() {
     d=$OUT/e2e-$k.drv
     case $k in crc) col=crc ;; repeat) col=counter ;; dlc) col=dlc ;; range) col=range ;; esac
     cnt=$(sed -n "s/.*steering engaged [0-9]*, rejected .*$col \([0-9]*\).*/\1/p" "$OUT/e2e-$k.plant.log")
     [ "$(val enabled_before_event "$d")" = 1 ] && [ "${cnt:-0}" -ge 1 ] &&
-        [ "$(val reason "$d")" = 5 ] && [ "$(val e2e_bit "$d")" = 1 ]
-    res $? "e2e $k: rejected and counted ($col $cnt), reported as E2E_ERROR with FAULT_CMD_E2E (reason $(val reason_name "$d"))"
+        [ "$(val enabled_last "$d")" = 1 ] && [ "$(val reason "$d")" = 0 ] && [ "$(val e2e_bit_last "$d")" = 1 ]
+    res $? "e2e $k: one bad frame rejected and counted ($col $cnt), FAULT_CMD_E2E set, the PLC stays engaged (enabled at the end $(val enabled_last "$d"), disengage reason $(val reason_name "$d"))"
     chk "$(val max_dev_after "$d")" "x < 0.002" && chk "$(val angle_cmd_after "$d")" "x > 0.099 && x < 0.101"
     res $? "e2e $k: the actuator did not act on it (ANGLE_CMD $(val angle_cmd_after "$d"), max deviation $(val max_dev_after "$d") rad)"
     [ "$(val report_rejects "$d")" = 0 ]
@@ -142,6 +143,23 @@ check_e2e() {
 }
 for k in crc repeat dlc range; do
     attempt "e2e-$k" "$SCN/test-ideal.ini" "$k" check_e2e
+done
+# a burst (4 bad frames back to back) disengages at once with E2E_ERROR; a
+# second sender with SENDER_CONFLICT (bounds: detection + the 10 ms report
+# period, + 60 ms VM slack as for the watchdog)
+check_alarm() {
+    d=$OUT/e2e-$k.drv
+    case $k in burst) want=5 bound=80 ;; second) want=10 bound=210 ;; esac
+    lat=$(val disengage_after_event_ms "$d")
+    [ "$(val enabled_before_event "$d")" = 1 ] && [ "$(val reason "$d")" = $want ]
+    res $? "e2e $k: disengages with DISENGAGE_REASON $want ($(val reason_name "$d"))"
+    chk "${lat:-999}" "x >= 0 && x <= $bound"
+    res $? "e2e $k: reported $lat ms after the event (bound $bound ms)"
+    chk "$(val max_dev_after "$d")" "x < 0.002"
+    res $? "e2e $k: steering held, the -0.3 rad frames never acted on (max deviation $(val max_dev_after "$d") rad)"
+}
+for k in burst second; do
+    attempt "e2e-$k" "$SCN/test-ideal.ini" "$k" check_alarm
 done
 
 # ---- enable refusals ---------------------------------------------------------

@@ -1,8 +1,8 @@
 #!/bin/sh
 # tests/hil/test_run.sh: hil/run's phase 1 end to end (inside hil/vm), TAP.
 # Each HIL scenario of $DBW_RUN_SCENARIOS (default: exp2 with the paper's LGPC R = 10
-# and with the shipped controller mpc, and the fault
-# scenarios override and actuator; crash, obstacle and GPS dropout are covered
+# and with the shipped controller mpc (with one corrupted command frame), and the fault
+# scenarios override, actuator, e2e-burst and second-sender (the bad-frame policy); crash, obstacle and GPS dropout are covered
 # by tests/hil/test_gateway.sh, so they are left out here to keep the VM time
 # small; "all" runs every one, flood included) is run by `hil/run NAME --no-report`
 # into $BUILD/hil-artifacts/run/NAME: candump, dbw-plant, dbw-gatewayd, the
@@ -13,8 +13,8 @@ BUILD=${BUILD:-build}
 export BUILD
 ART=$BUILD/hil-artifacts/run
 mkdir -p "$ART"
-ALL="exp2-s-path-r10 exp2-s-path-mpc fault-crash fault-override fault-actuator fault-obstacle fault-gps-dropout fault-flood"
-SCNS=${DBW_RUN_SCENARIOS:-"exp2-s-path-r10 exp2-s-path-mpc fault-override fault-actuator"}
+ALL="exp2-s-path-r10 exp2-s-path-mpc fault-crash fault-override fault-actuator fault-obstacle fault-gps-dropout fault-flood fault-e2e-burst fault-second-sender"
+SCNS=${DBW_RUN_SCENARIOS:-"exp2-s-path-r10 exp2-s-path-mpc fault-override fault-actuator fault-second-sender"}
 [ "$SCNS" = all ] && SCNS=$ALL
 n=0
 tap() { n=$((n + 1)); if [ "$1" -eq 0 ]; then echo "ok $n - $2"; else echo "not ok $n - $2"; fi; }
@@ -47,4 +47,9 @@ if [ -d "$d" ]; then
     tap $? "dbw-console loaded the path, started the run and fetched its run log over DDS ($samples samples; $(grep -c '^\$ dbw-console' "$d/console.log" 2>/dev/null) console calls)"
     grep -q 'hil/run: .* s  mode RUNNING' "$d/hil-run.out"
     tap $? "hil/run printed a progress line with elapsed time, mode and s ($(tr '\r' '\n' <"$d/hil-run.out" | grep 'mode RUNNING' | tail -1 | sed 's/  */ /g'))"
+    # its output is a file here: progress comes as separate lines (not one
+    # line of carriage returns), a new one every few seconds
+    pl=$(grep -c '^hil/run: .* s  mode ' "$d/hil-run.out")
+    [ "$pl" -ge 2 ] && ! grep -q 'hil/run: .* s  mode .*hil/run: .* s  mode ' "$d/hil-run.out"
+    tap $? "hil/run's progress into a file comes as $pl separate lines (one progress per line)"
 fi
