@@ -556,6 +556,40 @@ static void infeasible_and_nan_inputs_give_status_reason_and_no_nan(void **state
     ctl_lgpc_law_destroy(law);
 }
 
+/* J2 redesigns the law on the daemon's aperiodic server, a real-time
+ * thread: a redesign (and a refused one) allocates nothing once the handle
+ * exists, and a failed design leaves the published law as it was. */
+static void law_redesign_allocates_nothing_and_keeps_law_on_failure(void **state)
+{
+    (void)state;
+    struct ctl_vehicle_params vp = veh;
+    struct ctl_lgpc_config cfg;
+    ctl_lgpc_config_default(&cfg, &vp, 0.1);
+    cfg.delay_comp = 1;
+    struct ctl_lgpc_law *law = ctl_lgpc_law_create();
+    assert_non_null(law);
+    assert_status(ctl_lgpc_law_design(law, &cfg, 1.0, NULL), DBW_OK);
+    double k1[YM];
+    int n1 = 0;
+    assert_status(ctl_lgpc_law_gain(law, k1, YM, &n1), DBW_OK);
+    size_t a0 = ctl_alloc_count();
+    for (int i = 1; i <= 20; i++)
+        assert_status(ctl_lgpc_law_design(law, &cfg, 0.2 * i, NULL), DBW_OK);
+    struct ctl_lgpc_config bad = cfg;
+    bad.r = -1.0;
+    struct dbw_error err;
+    assert_true(ctl_lgpc_law_design(law, &bad, 1.0, &err) != DBW_OK);
+    assert_int_equal(ctl_alloc_count() - a0, 0);
+    assert_near(ctl_lgpc_law_speed(law), 4.0, 0.0);
+    assert_status(ctl_lgpc_law_design(law, &cfg, 1.0, NULL), DBW_OK);
+    double k2[YM];
+    int n2 = 0;
+    assert_status(ctl_lgpc_law_gain(law, k2, YM, &n2), DBW_OK);
+    assert_int_equal(n1, n2);
+    assert_memory_equal(k1, k2, sizeof(double) * (size_t)n1);
+    ctl_lgpc_law_destroy(law);
+}
+
 static void law_copy_and_speed_validity(void **state)
 {
     (void)state;
@@ -811,6 +845,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(step_matrix_equals_simulated_step_response_of_model_6),
+        cmocka_unit_test(law_redesign_allocates_nothing_and_keeps_law_on_failure),
         cmocka_unit_test(delay_compensated_step_matrix_equals_simulated_delayed_lagged_model),
         cmocka_unit_test(gain_row_equals_brute_force_least_squares_of_20),
         cmocka_unit_test(unconstrained_step_is_gain_row_times_error_to_free_response),

@@ -427,9 +427,9 @@ struct ctl_lgpc_law *ctl_lgpc_law_create(void); /* empty law; NULL on allocation
 void ctl_lgpc_law_destroy(struct ctl_lgpc_law *law);
 
 /* J2: design law for cfg at speed vf_m_s (> 0, finite). Rejects a bad cfg
- * whole with the field named (law unchanged). Builds into a scratch law that
- * it allocates and frees (law is written only on success; DBW_E_NOMEM when
- * the scratch cannot be had) and is O(Nu^3 + Nu^2 Ny): not for the hot path. */
+ * whole with the field named (law unchanged). Builds into the scratch law that
+ * ctl_lgpc_law_create made with the handle (law is written only on success),
+ * allocates nothing, and is O(Nu^3 + Nu^2 Ny): not for the hot path. */
 dbw_status_t ctl_lgpc_law_design(struct ctl_lgpc_law *law, const struct ctl_lgpc_config *cfg,
                                  double vf_m_s, struct dbw_error *err);
 /* Copy a designed (or empty) law into a preallocated one. Hot-safe: no
@@ -1113,7 +1113,7 @@ void ctl_kin_stage_set_path(struct ctl_kin_stage *k, const struct ctl_path *path
  * path's start, horizon invalid. */
 void ctl_kin_stage_reset(struct ctl_kin_stage *k, double steer_rad);
 /* J2: redesign the law for speed vf_m_s (> 0) with ctl_lgpc_law_design. Not
- * hot: O(Nu^3), allocates (and frees) a scratch law. DBW_OK without work for
+ * hot: O(Nu^3); allocates nothing. DBW_OK without work for
  * essp, pure_pursuit and stanley. */
 dbw_status_t ctl_kin_stage_redesign(struct ctl_kin_stage *k, double vf_m_s, struct dbw_error *err);
 /* Designed speed of the current law (NaN for essp, which linearises every

@@ -41,6 +41,9 @@ struct ctl_lgpc_law {
     double lag_a = 0;         /* steering lag pole (delay_comp) */
     int delay_n = 0;          /* steering delay in samples (delay_comp) */
     GpcCore core;
+    /* Where ctl_lgpc_law_design builds before it publishes (allocated with
+     * the handle, so a redesign allocates nothing); NULL in a scratch. */
+    ctl_lgpc_law *scratch = nullptr;
 };
 
 struct ctl_lgpc {
@@ -205,10 +208,24 @@ extern "C" void ctl_lgpc_config_default(struct ctl_lgpc_config *cfg,
 
 extern "C" struct ctl_lgpc_law *ctl_lgpc_law_create(void)
 {
-    return new (std::nothrow) ctl_lgpc_law();
+    ctl_lgpc_law *law = new (std::nothrow) ctl_lgpc_law();
+    if (!law)
+        return nullptr;
+    law->scratch = new (std::nothrow) ctl_lgpc_law();
+    if (!law->scratch) {
+        delete law;
+        return nullptr;
+    }
+    return law;
 }
 
-extern "C" void ctl_lgpc_law_destroy(struct ctl_lgpc_law *law) { delete law; }
+extern "C" void ctl_lgpc_law_destroy(struct ctl_lgpc_law *law)
+{
+    if (!law)
+        return;
+    delete law->scratch;
+    delete law;
+}
 
 extern "C" dbw_status_t ctl_lgpc_law_design(struct ctl_lgpc_law *law,
                                             const struct ctl_lgpc_config *cfg, double vf_m_s,
@@ -249,11 +266,13 @@ extern "C" dbw_status_t ctl_lgpc_law_design(struct ctl_lgpc_law *law,
         }
         S[i + 1] = S[i] + h;
     }
-    /* Build in a scratch law, publish only on success. */
+    /* Build in the handle's scratch law (made with it: no allocation
+     * here), publish only on success. */
     static_assert(sizeof(double) == 8, "double");
-    ctl_lgpc_law *tmp = new (std::nothrow) ctl_lgpc_law();
+    ctl_lgpc_law *tmp = law->scratch;
     if (!tmp)
-        return dbw_error_set(err, DBW_E_NOMEM, "lgpc: no memory for the design");
+        return dbw_error_set(err, DBW_E_INTERNAL, "lgpc: law handle without scratch");
+    tmp->designed = 0;
     GpcCore &core = tmp->core;
     core.ny = ny;
     core.nu = nu;
@@ -270,7 +289,6 @@ extern "C" dbw_status_t ctl_lgpc_law_design(struct ctl_lgpc_law *law,
             core.G(n2y + j, c) = b_t * S[j + 1 - c];
     }
     if (!core.design(q, cfg->r)) {
-        delete tmp;
         return dbw_error_set(err, DBW_E_NUMERIC,
                              "lgpc: G' Qb G + Rb not positive definite at %g m/s (r = %g)", vf_m_s,
                              cfg->r);
@@ -283,7 +301,6 @@ extern "C" dbw_status_t ctl_lgpc_law_design(struct ctl_lgpc_law *law,
     tmp->delay_n = d;
     tmp->designed = 1;
     ctl_lgpc_law_copy(law, tmp);
-    delete tmp;
     return DBW_OK;
 }
 

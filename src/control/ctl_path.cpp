@@ -58,13 +58,21 @@ void spline_second_derivs(const double *t, const double *f, size_t n, double *M,
 
 // Evaluate spline segment [t0, t1] with values f0, f1 and second derivatives
 // M0, M1 at t: value, first and second derivative.
+// First derivative of the spline piece [t0, t1] at t (spline_eval's fd).
+double spline_deriv(double t0, double t1, double f0, double f1, double M0, double M1, double t)
+{
+    double h = t1 - t0;
+    double a = (t1 - t) / h, b = (t - t0) / h;
+    return (f1 - f0) / h + (-(3.0 * a * a - 1.0) * M0 + (3.0 * b * b - 1.0) * M1) * h / 6.0;
+}
+
 void spline_eval(double t0, double t1, double f0, double f1, double M0, double M1, double t,
                  double *f, double *fd, double *fdd)
 {
     double h = t1 - t0;
     double a = (t1 - t) / h, b = (t - t0) / h;
     *f = a * f0 + b * f1 + ((a * a * a - a) * M0 + (b * b * b - b) * M1) * h * h / 6.0;
-    *fd = (f1 - f0) / h + (-(3.0 * a * a - 1.0) * M0 + (3.0 * b * b - 1.0) * M1) * h / 6.0;
+    *fd = spline_deriv(t0, t1, f0, f1, M0, M1, t);
     *fdd = a * M0 + b * M1;
 }
 
@@ -191,18 +199,11 @@ extern "C" dbw_status_t ctl_path_create(const struct ctl_waypoint *wp, size_t n,
     spline_second_derivs(t, fx, n, Mx, wc, wd);
     spline_second_derivs(t, fy, n, My, wc, wd);
 
+    // The count checked above (same chords, same arithmetic): <= kMaxDense.
     size_t total = 1;
     for (size_t i = 0; i + 1 < n; i++) {
         double m = std::ceil((t[i + 1] - t[i]) / cfg.ds_m);
-        if (m > (double)kMaxDense) { // counted above: cannot happen
-            std::free(tmp);
-            return dbw_error_set(err, DBW_E_INTERNAL, "path: more than %zu dense samples", kMaxDense);
-        }
         total += m < 1.0 ? 1 : (size_t)m;
-        if (total > kMaxDense) {
-            std::free(tmp);
-            return dbw_error_set(err, DBW_E_INTERNAL, "path: more than %zu dense samples", kMaxDense);
-        }
     }
     ctl_path *p = static_cast<ctl_path *>(std::calloc(1, sizeof(ctl_path)));
     double *blk = static_cast<double *>(std::malloc(sizeof(double) * total * 6));
@@ -235,15 +236,11 @@ extern "C" dbw_status_t ctl_path_create(const struct ctl_waypoint *wp, size_t n,
         *speed_out = has_speed ? wp[i].speed_m_s + (wp[i + 1].speed_m_s - wp[i].speed_m_s) * u : 0.0;
     };
 
-    // |r'(t)| alone (the Simpson nodes): the same arithmetic as eval's ds_dt,
+    // |r'(t)| alone (the Simpson nodes): eval's ds_dt (the same spline_deriv),
     // without the heading, curvature and speed eval also computes.
     auto speed_at = [&](size_t i, double tt) {
-        double h = t[i + 1] - t[i];
-        double a = (t[i + 1] - tt) / h, b = (tt - t[i]) / h;
-        double xd = (fx[i + 1] - fx[i]) / h +
-                    (-(3.0 * a * a - 1.0) * Mx[i] + (3.0 * b * b - 1.0) * Mx[i + 1]) * h / 6.0;
-        double yd = (fy[i + 1] - fy[i]) / h +
-                    (-(3.0 * a * a - 1.0) * My[i] + (3.0 * b * b - 1.0) * My[i + 1]) * h / 6.0;
+        double xd = spline_deriv(t[i], t[i + 1], fx[i], fx[i + 1], Mx[i], Mx[i + 1], tt);
+        double yd = spline_deriv(t[i], t[i + 1], fy[i], fy[i + 1], My[i], My[i + 1], tt);
         return std::sqrt(xd * xd + yd * yd);
     };
 
