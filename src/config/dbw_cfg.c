@@ -672,10 +672,11 @@ dbw_status_t dbw_cfg_dump(FILE *f, const struct dbw_cfg_schema *s, const void *c
             }
             }
             /* a key's doc goes on the key's line unless that line would pass
-             * the reader's limit (160 is below inih's 200): then above it as a
-             * comment line (the reader takes long comments), so the dump of an
-             * accepted file always loads back (found by fuzz_sim_scenario) */
-            if (k->doc && strlen(k->key) + strlen(val) + strlen(k->doc) + 6 <= 160)
+             * the reader's limit (INI_MAX_LINE - 2 characters, reader() above;
+             * kept 40 below it): then above it as a comment line (the reader
+             * takes long comments), so the dump of an accepted file always
+             * loads back (found by fuzz_sim_scenario) */
+            if (k->doc && strlen(k->key) + strlen(val) + strlen(k->doc) + 6 <= INI_MAX_LINE - 40)
                 fprintf(f, "%s = %s ; %s\n", k->key, val, k->doc);
             else if (k->doc)
                 fprintf(f, "; %s\n%s = %s\n", k->doc, k->key, val);
