@@ -175,13 +175,14 @@ fi
 # wait_mode MODE: poll status until the vehicle reports MODE (a stop takes the
 # braking time); a latched SAFE_STOP (left only by a restart) ends the wait at
 # once when MODE is another one (40 polls of a console in the TCG VM took the
-# op test past the runner's 600 s timeout)
+# op test past the runner's 600 s timeout). The console names the daemon's
+# SAFE_STOP "FAULT" (dbw_msgs.idl's modes): both end the wait.
 wait_mode() {
     i=0
     while [ $i -lt 40 ]; do
         con status
         has "mode: $1" && return 0
-        [ "$1" != SAFE_STOP ] && has "mode: SAFE_STOP" && return 1
+        [ "$1" != SAFE_STOP ] && [ "$1" != FAULT ] && { has "mode: SAFE_STOP" || has "mode: FAULT"; } && return 1
         i=$((i + 1)); sleep 1
     done
     return 1

@@ -11,95 +11,123 @@
 . "$(dirname "$0")/op_common.sh"
 
 # ---- the run: path, speed, start, tune, watch, stop, log --------------------------
-expect 0 "path load accepted" path load "$work/path.csv"
-expect 0 "path show returns the active path" path show
-if has "5 points" && has "^200,20,1.2$"; then ok "active path is the loaded one (5 points, speeds kept)"; else nok "active path is the loaded one"; sed 's/^/#   /' "$work/out"; fi
-expect 0 "speed 1.0 accepted" speed 1.0
-expect 0 "start accepted" start
-con status
-if has "mode: RUNNING"; then ok "status shows RUNNING"; else nok "status shows RUNNING"; sed 's/^/#   /' "$work/out"; fi
-expect 0 "tasks shows the task statistics" tasks
-if has "^fake_tau1 " || has "^tau1 "; then ok "task statistics list the vehicle's tasks"; else nok "task statistics list the vehicle's tasks"; sed 's/^/#   /' "$work/out"; fi
-expect 0 "tune r=40 lookahead_max_m=5 accepted and applied" tune r=40 lookahead_max_m=5
-if has "applied: " && has " r=40 " && has "lookahead_max_m=5"; then ok "applied tuning has r=40 and lookahead_max_m=5"; else nok "applied tuning has r=40 and lookahead_max_m=5"; sed 's/^/#   /' "$work/out"; fi
-tid=$(sed -n 's/^applied: tuning id \([0-9]*\).*/\1/p' "$work/out")
-con status
-if [ -n "$tid" ] && has "tuning in use: id $tid"; then ok "telemetry reports the applied tuning id $tid"; else nok "telemetry reports the applied tuning id ($tid)"; sed 's/^/#   /' "$work/out"; fi
-expect 0 "watch shows 3 refreshed lines" --count 3 watch
-if [ "$(tr '\r' '\n' <"$work/out" | grep -c 'RUNNING')" -ge 3 ]; then ok "watch lines show RUNNING"; else nok "watch lines show RUNNING"; fi
-diag "watch screen: $(tr '\r' '\n' <"$work/out" | grep RUNNING | tail -n 1)"
-sleep 1
-expect 0 "stop accepted" stop
-if wait_mode IDLE; then ok "status shows IDLE after stop"; else nok "status shows IDLE after stop"; sed 's/^/#   /' "$work/out"; fi
-[ "$PEER" = gateway ] && sleep 1 # the run log goes out on the next operator poll once quiet
-expect 0 "log fetch writes the run log" log fetch "$work/run.csv"
-lines=$(($(wc -l <"$work/run.csv" 2>/dev/null || echo 1) - 1))
-if head -n 1 "$work/run.csv" 2>/dev/null | grep -q '^t_s,x_m,y_m,theta_rad,speed_m_s,steer_cmd_rad,steer_act_rad,lateral_err_m$' && [ "$lines" -ge 5 ]; then
-    ok "run log CSV has its header and $lines samples"
-else
-    nok "run log CSV has its header and samples ($lines)"
-fi
+# op_run: the run and every rejection against one daemon. When a check of it
+# is a skip because a stall of the whole TCG VM disengaged the PLCs
+# (disturbed, op_common.sh: the stall measured on the bus and tied to that
+# check's window), the daemon's SAFE_STOP is latched and every later check of
+# the run would fail for it: the daemon is restarted and the run repeated once,
+# as a "# RETRY" line with the measured stall; the first attempt's lines stay
+# in the log as comments.
+op_run() {
+    expect 0 "path load accepted" path load "$work/path.csv"
+    expect 0 "path show returns the active path" path show
+    if has "5 points" && has "^200,20,1.2$"; then ok "active path is the loaded one (5 points, speeds kept)"; else nok "active path is the loaded one"; sed 's/^/#   /' "$work/out"; fi
+    expect 0 "speed 1.0 accepted" speed 1.0
+    expect 0 "start accepted" start
+    con status
+    if has "mode: RUNNING"; then ok "status shows RUNNING"; else nok "status shows RUNNING"; sed 's/^/#   /' "$work/out"; fi
+    expect 0 "tasks shows the task statistics" tasks
+    if has "^fake_tau1 " || has "^tau1 "; then ok "task statistics list the vehicle's tasks"; else nok "task statistics list the vehicle's tasks"; sed 's/^/#   /' "$work/out"; fi
+    expect 0 "tune r=40 lookahead_max_m=5 accepted and applied" tune r=40 lookahead_max_m=5
+    if has "applied: " && has " r=40 " && has "lookahead_max_m=5"; then ok "applied tuning has r=40 and lookahead_max_m=5"; else nok "applied tuning has r=40 and lookahead_max_m=5"; sed 's/^/#   /' "$work/out"; fi
+    tid=$(sed -n 's/^applied: tuning id \([0-9]*\).*/\1/p' "$work/out")
+    con status
+    if [ -n "$tid" ] && has "tuning in use: id $tid"; then ok "telemetry reports the applied tuning id $tid"; else nok "telemetry reports the applied tuning id ($tid)"; sed 's/^/#   /' "$work/out"; fi
+    expect 0 "watch shows 3 refreshed lines" --count 3 watch
+    if [ "$(tr '\r' '\n' <"$work/out" | grep -c 'RUNNING')" -ge 3 ]; then ok "watch lines show RUNNING"; else nok "watch lines show RUNNING"; fi
+    diag "watch screen: $(tr '\r' '\n' <"$work/out" | grep RUNNING | tail -n 1)"
+    sleep 1
+    expect 0 "stop accepted" stop
+    if wait_mode IDLE; then ok "status shows IDLE after stop"; else nok "status shows IDLE after stop"; sed 's/^/#   /' "$work/out"; fi
+    [ "$PEER" = gateway ] && sleep 1 # the run log goes out on the next operator poll once quiet
+    expect 0 "log fetch writes the run log" log fetch "$work/run.csv"
+    lines=$(($(wc -l <"$work/run.csv" 2>/dev/null || echo 1) - 1))
+    if head -n 1 "$work/run.csv" 2>/dev/null | grep -q '^t_s,x_m,y_m,theta_rad,speed_m_s,steer_cmd_rad,steer_act_rad,lateral_err_m$' && [ "$lines" -ge 5 ]; then
+        ok "run log CSV has its header and $lines samples"
+    else
+        nok "run log CSV has its header and samples ($lines)"
+    fi
 
-# ---- rejections: each returns its reason and changes nothing ----------------------
-before=$(state)
-rej() { # WHAT REASON_PATTERN ARGS...
-    what=$1 pat=$2; shift 2
-    con "$@"
-    if [ "$rc" -eq 3 ] && has "$pat"; then ok "$what: refused with its reason"
-    else nok "$what: refused with its reason (exit $rc, want 3 and '$pat')"; sed 's/^/#   /' "$work/out"; fi
+    # ---- rejections: each returns its reason and changes nothing ----------------------
+    before=$(state)
+    rej() { # WHAT REASON_PATTERN ARGS...
+        what=$1 pat=$2; shift 2
+        con "$@"
+        if [ "$rc" -eq 3 ] && has "$pat"; then ok "$what: refused with its reason"
+        else nok "$what: refused with its reason (exit $rc, want 3 and '$pat')"; sed 's/^/#   /' "$work/out"; fi
+    }
+    # unchanged WHAT: the vehicle's mode, path id and tuning id are what they were
+    # before the group of rejections WHAT (one status call per group: the VM is slow)
+    unchanged() {
+        now=$(state)
+        if [ -n "$now" ] && [ "$now" = "$before" ]; then ok "$1: nothing changed ($now)"
+        else nok "$1: nothing changed"; diag "before: $before"; diag "after:  $now"; fi
+    }
+    # the console reads a path file with the vehicle's own parser and rules
+    # (src/config/dbw_cfg_path.h): a bad file is refused before it is sent (exit 1,
+    # FILE:LINE); the vehicle's validation of the same rules is
+    # tests/test_op_validate.c's. The vehicle's speed limit is the vehicle's.
+    local_rej() { # WHAT REASON_PATTERN ARGS...
+        what=$1 pat=$2; shift 2
+        con "$@"
+        if [ "$rc" -eq 1 ] && has "$pat"; then ok "$what: refused by the console with its reason (exit 1)"
+        else nok "$what: refused by the console with its reason (exit $rc, want 1 and '$pat')"; sed 's/^/#   /' "$work/out"; fi
+    }
+    printf '0,0\n1,0\nnan,2\n3,3\n' >"$work/nan.csv"
+    local_rej "path with NaN" "nan.csv:3: x 'nan' is not a finite number" path load "$work/nan.csv"
+    printf '0,0\n' >"$work/one.csv"
+    local_rej "path with one point" "a path needs at least 2" path load "$work/one.csv"
+    printf '0,0\n1,0\n1,0\n2,0\n' >"$work/rep.csv"
+    local_rej "path with a repeated point" "rep.csv:3: (1, 0) repeats the previous point" path load "$work/rep.csv"
+    printf '0,0\n99999,0\n' >"$work/long.csv"
+    local_rej "path 99,999 m long" "path is 99999 m long: the limit is 1000 m" path load "$work/long.csv"
+    printf '0,0,1\n1,0,1\n2,0,9\n' >"$work/fast.csv"
+    rej "path with a speed over vmax" "path point 2: speed 9 m/s outside" path load "$work/fast.csv"
+    unchanged "the rejected paths"
+    rej "tune r out of bounds" "tuning key r = 4e+07 outside" tune r=4e7
+    rej "tune nu out of bounds" "tuning key nu = 60 outside" tune nu=60
+    rej "tune lookahead min above max" "lookahead_min_m" tune lookahead_min_m=20
+    if [ "$PEER" = gateway ]; then
+        rej "tune a key this vehicle does not apply (horizon)" "tuning key nu is not applied by this vehicle" tune nu=20
+    fi
+    unchanged "the rejected tunings"
+    rej "speed over vmax" "command speed: 9 m/s outside" speed 9
+    unchanged "the rejected speeds"
+    expect 0 "start again" start
+    before=$(state)
+    rej "start while running" "already running" start
+    rej "path while running" "only accepted while stopped" path load "$work/path.csv"
+    unchanged "the rejected start and path while running"
+    expect 0 "stop again" stop
+    wait_mode IDLE >/dev/null
+    before=$(state)
+    printf 'x,y\n0,0\n1,zz\n' >"$work/bad.csv"
+    con path load "$work/bad.csv"
+    if [ "$rc" -eq 1 ] && has "bad.csv:3:"; then ok "CSV syntax error names file:line (exit 1)"; else nok "CSV syntax error names file:line (exit $rc)"; sed 's/^/#   /' "$work/out"; fi
+    con tune bogus=1
+    if [ "$rc" -eq 1 ] && has "unknown key 'bogus'"; then ok "unknown tuning key refused locally (exit 1)"; else nok "unknown tuning key refused locally (exit $rc)"; fi
+    con events
+    if has "rejected (out-of-range): tuning key r = 4e+07" && has "start .* rejected (state)"; then ok "rejections are in the vehicle's events"; else nok "rejections are in the vehicle's events"; sed 's/^/#   /' "$work/out" | tail -n 5; fi
 }
-# unchanged WHAT: the vehicle's mode, path id and tuning id are what they were
-# before the group of rejections WHAT (one status call per group: the VM is slow)
-unchanged() {
-    now=$(state)
-    if [ -n "$now" ] && [ "$now" = "$before" ]; then ok "$1: nothing changed ($now)"
-    else nok "$1: nothing changed"; diag "before: $before"; diag "after:  $now"; fi
-}
-# the console reads a path file with the vehicle's own parser and rules
-# (src/config/dbw_cfg_path.h): a bad file is refused before it is sent (exit 1,
-# FILE:LINE); the vehicle's validation of the same rules is
-# tests/test_op_validate.c's. The vehicle's speed limit is the vehicle's.
-local_rej() { # WHAT REASON_PATTERN ARGS...
-    what=$1 pat=$2; shift 2
-    con "$@"
-    if [ "$rc" -eq 1 ] && has "$pat"; then ok "$what: refused by the console with its reason (exit 1)"
-    else nok "$what: refused by the console with its reason (exit $rc, want 1 and '$pat')"; sed 's/^/#   /' "$work/out"; fi
-}
-printf '0,0\n1,0\nnan,2\n3,3\n' >"$work/nan.csv"
-local_rej "path with NaN" "nan.csv:3: x 'nan' is not a finite number" path load "$work/nan.csv"
-printf '0,0\n' >"$work/one.csv"
-local_rej "path with one point" "a path needs at least 2" path load "$work/one.csv"
-printf '0,0\n1,0\n1,0\n2,0\n' >"$work/rep.csv"
-local_rej "path with a repeated point" "rep.csv:3: (1, 0) repeats the previous point" path load "$work/rep.csv"
-printf '0,0\n99999,0\n' >"$work/long.csv"
-local_rej "path 99,999 m long" "path is 99999 m long: the limit is 1000 m" path load "$work/long.csv"
-printf '0,0,1\n1,0,1\n2,0,9\n' >"$work/fast.csv"
-rej "path with a speed over vmax" "path point 2: speed 9 m/s outside" path load "$work/fast.csv"
-unchanged "the rejected paths"
-rej "tune r out of bounds" "tuning key r = 4e+07 outside" tune r=4e7
-rej "tune nu out of bounds" "tuning key nu = 60 outside" tune nu=60
-rej "tune lookahead min above max" "lookahead_min_m" tune lookahead_min_m=20
-if [ "$PEER" = gateway ]; then
-    rej "tune a key this vehicle does not apply (horizon)" "tuning key nu is not applied by this vehicle" tune nu=20
-fi
-unchanged "the rejected tunings"
-rej "speed over vmax" "command speed: 9 m/s outside" speed 9
-unchanged "the rejected speeds"
-expect 0 "start again" start
-before=$(state)
-rej "start while running" "already running" start
-rej "path while running" "only accepted while stopped" path load "$work/path.csv"
-unchanged "the rejected start and path while running"
-expect 0 "stop again" stop
-wait_mode IDLE >/dev/null
-before=$(state)
-printf 'x,y\n0,0\n1,zz\n' >"$work/bad.csv"
-con path load "$work/bad.csv"
-if [ "$rc" -eq 1 ] && has "bad.csv:3:"; then ok "CSV syntax error names file:line (exit 1)"; else nok "CSV syntax error names file:line (exit $rc)"; sed 's/^/#   /' "$work/out"; fi
-con tune bogus=1
-if [ "$rc" -eq 1 ] && has "unknown key 'bogus'"; then ok "unknown tuning key refused locally (exit 1)"; else nok "unknown tuning key refused locally (exit $rc)"; fi
-con events
-if has "rejected (out-of-range): tuning key r = 4e+07" && has "start .* rejected (state)"; then ok "rejections are in the vehicle's events"; else nok "rejections are in the vehicle's events"; sed 's/^/#   /' "$work/out" | tail -n 5; fi
+n0=$n attempt=1
+while :; do
+    n=$n0
+    op_run >"$work/run$attempt.tap" 2>&1
+    why=$(sed -n 's/^ok [0-9]* - .* # SKIP \(the vehicle is in SAFE_STOP .* after a stall of the TCG VM .*\)$/\1/p' "$work/run$attempt.tap" | head -n 1)
+    if [ -n "$why" ] && [ $attempt -lt 2 ]; then
+        echo "# RETRY operator-run: attempt $attempt: $why; the daemon restarted, the run and its rejections repeated"
+        sed "s/^/#   attempt $attempt: /" "$work/run$attempt.tap"
+        stop_gateway
+        st_key=""
+        start_gateway "peer-a$((attempt + 1))" ""
+        log=$glog
+        wait_peer --sec-dir "$SEC" || diag "the restarted vehicle does not answer yet"
+        attempt=$((attempt + 1))
+        continue
+    fi
+    cat "$work/run$attempt.tap"
+    break
+done
 
 # ---- security ---------------------------------------------------------------------
 before=$(state)
