@@ -248,6 +248,11 @@ hil_inside() {
         fi
         echo "# ---- $name took $(($(date +%s) - s0)) s (exit ${rc:-?})"
     done
+    # what the guest kernel said about scheduling during the scripts (RT
+    # throttling, soft lockups, RCU stalls, hung tasks): the evidence for or
+    # against a stall inside the guest when a check names a VM stall
+    echo "# ---- guest kernel: sched_rt_runtime_us $(cat /proc/sys/kernel/sched_rt_runtime_us 2>/dev/null)/$(cat /proc/sys/kernel/sched_rt_period_us 2>/dev/null)"
+    dmesg 2>/dev/null | grep -iE 'throttl|lockup|rcu.*stall|hung task|blocked for more' | head -n 20 | sed 's/^/# guest kernel: /'
 }
 
 # hil_watch_once LOG: one line for each HIL script that has ended in LOG
