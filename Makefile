@@ -105,7 +105,7 @@ override CXXFLAGS += $(SAN_FLAGS)
 override LDFLAGS  += -fsanitize=$(strip $(SAN))
 endif
 export ASAN_OPTIONS  ?= detect_leaks=1:detect_stack_use_after_return=1:strict_string_checks=1:check_initialization_order=1
-# LeakSanitizer's suppressions (an allocation inside libddsc at exit, tests/lsan.supp says why)
+# LeakSanitizer's suppressions (tests/lsan.supp: none today; a leak of ours is fixed, never suppressed)
 export LSAN_OPTIONS  ?= suppressions=$(CURDIR)/tests/lsan.supp:print_suppressions=0
 export UBSAN_OPTIONS ?= print_stacktrace=1:halt_on_error=1
 ifeq ($(findstring tests/tsan.supp,$(TSAN_OPTIONS)),)

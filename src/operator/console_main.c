@@ -142,7 +142,11 @@ static int open_session(struct console *c)
     struct dbw_error e = {0};
     if (dbw_op_dds_open(&c->dds, &c->pp, &e) != DBW_OK)
         return dds_fail(&e);
-    c->r_tel = dbw_op_dds_reader(c->pp, DBW_OP_T_TELEMETRY, &c->dds, dbw_op_dds_liveness_listener(&c->veh), &e);
+    /* the reader keeps a copy of the listener (Cyclone copies it on create):
+     * ours is deleted here (LeakSanitizer found the 216-byte object) */
+    dds_listener_t *l = dbw_op_dds_liveness_listener(&c->veh);
+    c->r_tel = dbw_op_dds_reader(c->pp, DBW_OP_T_TELEMETRY, &c->dds, l, &e);
+    dds_delete_listener(l);
     if (c->r_tel < 0)
         return dds_fail(&e);
     return 0;

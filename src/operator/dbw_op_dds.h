@@ -88,7 +88,9 @@ struct dbw_op_liveness {
     _Atomic uint32_t matched;   /* writers ever seen alive */
 };
 
-/* A listener updating lv (liveliness changed, requested deadline missed). */
+/* A listener updating lv (liveliness changed, requested deadline missed). The
+ * caller deletes it (dds_delete_listener) once the entities using it exist:
+ * Cyclone copies a listener into each entity created with it. */
 dds_listener_t *dbw_op_dds_liveness_listener(struct dbw_op_liveness *lv);
 
 /* Map a negative dds_return_t to a dbw status (DDS_RETCODE_NOT_ALLOWED_BY_SECURITY -> DBW_E_PERM). */
