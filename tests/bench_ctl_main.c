@@ -57,8 +57,8 @@ static struct stat stats(double *t, int n)
 
 static void row(const char *what, struct stat s, uint64_t flops, const char *note)
 {
-    printf("| %-52s | %10.3f | %10.3f | %9llu | %s\n", what, s.med_us, s.p99_us, (unsigned long long)flops,
-           note);
+    printf("| %-52s | %10.3f | %10.3f | %9llu | %s\n", what, s.med_us, s.p99_us,
+           (unsigned long long)flops, note);
 }
 
 static void die(const char *what, const struct dbw_error *e)
@@ -72,8 +72,8 @@ static struct ctl_qp_buffers qb;
 /* --only NAME: run one kind of step reps times with nothing else, for an
  * instruction count under callgrind (tools/bench.sh divides Ir by reps;
  * the design calls are outside the collected function). */
-static int run_only(const char *name, int reps, const struct ctl_vehicle_params *vp, const double *yr,
-                    const double *tr)
+static int run_only(const char *name, int reps, const struct ctl_vehicle_params *vp,
+                    const double *yr, const double *tr)
 {
     struct dbw_error err = {0};
     const int N = 30;
@@ -106,13 +106,21 @@ static int run_only(const char *name, int reps, const struct ctl_vehicle_params 
             if (i < N)
                 drf[i] = atan(1.6 / 6.0);
         }
-        struct ctl_essp_config ec = {.n2 = N, .nu = N, .q_x = 1, .q_y = 1, .q_theta = 1, .r = 10,
-                                     .sample_s = 0.1, .constrained = !strcmp(name, "essp-con"),
-                                     .steer_max_rad = 0.3, .steer_step_max_rad = 0.01};
+        struct ctl_essp_config ec = {.n2 = N,
+                                     .nu = N,
+                                     .q_x = 1,
+                                     .q_y = 1,
+                                     .q_theta = 1,
+                                     .r = 10,
+                                     .sample_s = 0.1,
+                                     .constrained = !strcmp(name, "essp-con"),
+                                     .steer_max_rad = 0.3,
+                                     .steer_step_max_rad = 0.01};
         struct ctl_essp *e;
         if (ctl_essp_create(&ec, vp, &e, &err) != DBW_OK)
             die("essp", &err);
-        struct ctl_essp_input ei = {.vf_m_s = 1.0, .vehicle = {0.0, -1.0, 0.0}, .ref = ref, .ref_steer_rad = drf};
+        struct ctl_essp_input ei = {
+            .vf_m_s = 1.0, .vehicle = {0.0, -1.0, 0.0}, .ref = ref, .ref_steer_rad = drf};
         struct ctl_essp_output eo;
         for (int r = 0; r < reps; r++) {
             ctl_essp_reset(e, 0.0);
@@ -134,7 +142,8 @@ static int run_only(const char *name, int reps, const struct ctl_vehicle_params 
             br[j] = 0.01;
             yw[j] = 0.3;
         }
-        struct ctl_dyn_input di = {.speed_m_s = 9.0, .yaw_rate_rad_s = 0.1, .beta_ref_rad = br, .yaw_ref_rad_s = yw};
+        struct ctl_dyn_input di = {
+            .speed_m_s = 9.0, .yaw_rate_rad_s = 0.1, .beta_ref_rad = br, .yaw_ref_rad_s = yw};
         struct ctl_dyn_output dout;
         for (int r = 0; r < reps; r++)
             if (ctl_dyn_step(dy, ds, &di, &dout, &err) != DBW_OK)
@@ -180,7 +189,8 @@ static int j3_write(const char *file, size_t n, double len_m, int pad)
             py = y;
             if (pass == 1) {
                 char line[DBW_CFG_PATH_LINE_MAX + 1];
-                int w = snprintf(line, sizeof line, "%.6f,%.6f,%.6f", x, y, 1.0 + 0.5 * sin(x / 40.0));
+                int w =
+                    snprintf(line, sizeof line, "%.6f,%.6f,%.6f", x, y, 1.0 + 0.5 * sin(x / 40.0));
                 fprintf(f, "%*s%s\n", pad > w ? pad - w : 0, "", line);
             }
         }
@@ -209,7 +219,8 @@ static int run_j3(const char *dir, int reps)
         {"146 m track (mixed_a: 584 points)", 584, 146.0, 0},
     };
     printf("# J3 at the path limits: CPU time of one job (load + build + free), %d jobs;"
-           " J3 budget %.1f ms\n", reps, budget_ns / 1e6);
+           " J3 budget %.1f ms\n",
+           reps, budget_ns / 1e6);
     printf("| %-48s | %8s | %10s | %10s | %9s |\n", "path file", "samples", "median ms", "max ms",
            "max/budget");
     for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
@@ -274,8 +285,9 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--j3") && i + 1 < argc)
             j3 = argv[++i];
         else {
-            fprintf(stderr, "usage: dbw-bench-ctl [--reps N] [--json FILE] "
-                            "[--only lgpc-unc|lgpc-con|essp-unc|essp-con|dyn] | --j3 DIR [--reps N]\n");
+            fprintf(stderr,
+                    "usage: dbw-bench-ctl [--reps N] [--json FILE] "
+                    "[--only lgpc-unc|lgpc-con|essp-unc|essp-con|dyn] | --j3 DIR [--reps N]\n");
             return 2;
         }
     }
@@ -302,9 +314,11 @@ int main(int argc, char **argv)
     }
     if (only)
         return run_only(only, reps, &vp, yr, tr);
-    printf("# dbw-bench-ctl: %d repetitions per row, N2 = Nu = %d unless stated (times in us)\n", reps, N);
+    printf("# dbw-bench-ctl: %d repetitions per row, N2 = Nu = %d unless stated (times in us)\n",
+           reps, N);
     printf("| %-52s | %10s | %10s | %9s | %s\n", "step", "median", "p99", "flops", "note");
-    printf("|%s|------------|------------|-----------|------\n", "------------------------------------------------------");
+    printf("|%s|------------|------------|-----------|------\n",
+           "------------------------------------------------------");
 
     /* LGPC unconstrained */
     struct ctl_lgpc_config cfg;
@@ -346,8 +360,8 @@ int main(int argc, char **argv)
     }
     struct stat s_con = stats(t, reps);
     char note[128];
-    snprintf(note, sizeof note, "|delta|<=0.1, |d_delta|<=0.01: %d active, %d iterations%s", active, iters,
-             out.qp.unconstrained_feasible ? " (unconstrained feasible!)" : "");
+    snprintf(note, sizeof note, "|delta|<=0.1, |d_delta|<=0.01: %d active, %d iterations%s", active,
+             iters, out.qp.unconstrained_feasible ? " (unconstrained feasible!)" : "");
     row("LGPC constrained (exact QP, dual active set)", s_con, out.flops, note);
     double ours_x[CTL_HORIZON_MAX];
     for (int i = 0; i < N; i++)
@@ -386,7 +400,8 @@ int main(int argc, char **argv)
         if (st != DBW_OK)
             die("lgpc delay step", &err);
     }
-    row("LGPC constrained + delay compensation", stats(t, reps), out.flops, "delay 2 samples, lag 0.25 s");
+    row("LGPC constrained + delay compensation", stats(t, reps), out.flops,
+        "delay 2 samples, lag 0.25 s");
 
     /* E-SSPC */
     struct ctl_pose ref[CTL_HORIZON_MAX + 1];
@@ -398,13 +413,21 @@ int main(int argc, char **argv)
             drf[i] = atan(1.6 / 6.0);
     }
     for (int cons = 0; cons < 2; cons++) {
-        struct ctl_essp_config ec = {.n2 = N, .nu = N, .q_x = 1, .q_y = 1, .q_theta = 1, .r = 10,
-                                     .sample_s = 0.1, .constrained = cons, .steer_max_rad = 0.3,
+        struct ctl_essp_config ec = {.n2 = N,
+                                     .nu = N,
+                                     .q_x = 1,
+                                     .q_y = 1,
+                                     .q_theta = 1,
+                                     .r = 10,
+                                     .sample_s = 0.1,
+                                     .constrained = cons,
+                                     .steer_max_rad = 0.3,
                                      .steer_step_max_rad = 0.01};
         struct ctl_essp *e;
         if (ctl_essp_create(&ec, &vp, &e, &err) != DBW_OK)
             die("essp", &err);
-        struct ctl_essp_input ei = {.vf_m_s = 1.0, .vehicle = {0.0, -1.0, 0.0}, .ref = ref, .ref_steer_rad = drf};
+        struct ctl_essp_input ei = {
+            .vf_m_s = 1.0, .vehicle = {0.0, -1.0, 0.0}, .ref = ref, .ref_steer_rad = drf};
         struct ctl_essp_output eo;
         for (int r = 0; r < reps; r++) {
             ctl_essp_reset(e, 0.0);
@@ -414,8 +437,10 @@ int main(int argc, char **argv)
             if (st != DBW_OK)
                 die("essp step", &err);
         }
-        snprintf(note, sizeof note, "relinearised each sample%s", cons ? ", |d_delta|<=0.01 active" : "");
-        row(cons ? "E-SSPC constrained" : "E-SSPC unconstrained (14)", stats(t, reps), eo.flops, note);
+        snprintf(note, sizeof note, "relinearised each sample%s",
+                 cons ? ", |d_delta|<=0.01 active" : "");
+        row(cons ? "E-SSPC constrained" : "E-SSPC unconstrained (14)", stats(t, reps), eo.flops,
+            note);
         ctl_essp_destroy(e);
     }
 
@@ -431,7 +456,10 @@ int main(int argc, char **argv)
         br[j] = 0.01;
         yw[j] = 0.3;
     }
-    struct ctl_dyn_input di = {.speed_m_s = 9.0, .beta_rad = 0.0, .yaw_rate_rad_s = 0.1, .beta_ref_rad = br,
+    struct ctl_dyn_input di = {.speed_m_s = 9.0,
+                               .beta_rad = 0.0,
+                               .yaw_rate_rad_s = 0.1,
+                               .beta_ref_rad = br,
                                .yaw_ref_rad_s = yw};
     struct ctl_dyn_output dout;
     for (int r = 0; r < reps; r++) {
@@ -441,7 +469,8 @@ int main(int argc, char **argv)
         if (st != DBW_OK)
             die("dyn step", &err);
     }
-    row("dynamic GPC [beta; yaw rate], N2 = [10 10], Nu = 10", stats(t, reps), dout.flops, "9 m/s grid point");
+    row("dynamic GPC [beta; yaw rate], N2 = [10 10], Nu = 10", stats(t, reps), dout.flops,
+        "9 m/s grid point");
 
     /* J2 designs */
     int dreps = reps / 20 < 50 ? 50 : reps / 20;
@@ -471,7 +500,8 @@ int main(int argc, char **argv)
         ctl_lgpc_law_copy(lw, lc);
         t[r] = now_ns() - t0;
     }
-    row("law publication: ctl_lgpc_law_copy (N = 30)", stats(t, reps), 0, "into a preallocated slot");
+    row("law publication: ctl_lgpc_law_copy (N = 30)", stats(t, reps), 0,
+        "into a preallocated slot");
 
     if (json) {
         FILE *f = fopen(json, "w");
@@ -481,16 +511,17 @@ int main(int argc, char **argv)
         }
         int n = p.n, m = p.m;
         fprintf(f, "{\n \"n\": %d, \"m\": %d,\n", n, m);
-        fprintf(f, " \"ours_step_median_us\": %.6f, \"ours_step_p99_us\": %.6f,\n", s_con.med_us, s_con.p99_us);
+        fprintf(f, " \"ours_step_median_us\": %.6f, \"ours_step_p99_us\": %.6f,\n", s_con.med_us,
+                s_con.p99_us);
         fprintf(f, " \"ours_qp_solve_median_us\": %.6f,\n", s_qp.med_us);
         fprintf(f, " \"ours_unconstrained_median_us\": %.6f,\n", s_unc.med_us);
         fprintf(f, " \"active\": %d,\n", active);
-#define ARR(name, ptr, len)                                                                                \
-    do {                                                                                                   \
-        fprintf(f, " \"%s\": [", name);                                                                    \
-        for (int i_ = 0; i_ < (len); i_++)                                                                 \
-            fprintf(f, "%s%.17g", i_ ? ", " : "", (ptr)[i_]);                                              \
-        fprintf(f, "],\n");                                                                                \
+#define ARR(name, ptr, len)                                                                        \
+    do {                                                                                           \
+        fprintf(f, " \"%s\": [", name);                                                            \
+        for (int i_ = 0; i_ < (len); i_++)                                                         \
+            fprintf(f, "%s%.17g", i_ ? ", " : "", (ptr)[i_]);                                      \
+        fprintf(f, "],\n");                                                                        \
     } while (0)
         ARR("H", p.H, n * n);
         ARR("g", p.g, n);

@@ -24,7 +24,7 @@
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
 #define CTL_ALLOC_COUNT_HOOK 1
 #elif defined(__has_feature)
-#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer) || \
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer) ||                         \
     __has_feature(memory_sanitizer) || __has_feature(leak_sanitizer)
 #define CTL_ALLOC_COUNT_HOOK 1
 #endif
@@ -32,7 +32,10 @@
 
 static size_t ctl_alloc_n;
 
-static inline void ctl_alloc_count_one(void) { __atomic_add_fetch(&ctl_alloc_n, 1, __ATOMIC_RELAXED); }
+static inline void ctl_alloc_count_one(void)
+{
+    __atomic_add_fetch(&ctl_alloc_n, 1, __ATOMIC_RELAXED);
+}
 
 #ifdef CTL_ALLOC_COUNT_HOOK
 #include <stdio.h>
@@ -40,7 +43,8 @@ static inline void ctl_alloc_count_one(void) { __atomic_add_fetch(&ctl_alloc_n, 
 
 /* sanitizer_common's interface (sanitizer/allocator_interface.h in LLVM;
  * gcc 12 ships the runtime symbol without that header). */
-extern int __sanitizer_install_malloc_and_free_hooks(void (*malloc_hook)(const volatile void *p, size_t n),
+extern int __sanitizer_install_malloc_and_free_hooks(void (*malloc_hook)(const volatile void *p,
+                                                                         size_t n),
                                                      void (*free_hook)(const volatile void *p));
 
 static void ctl_alloc_hook_malloc(const volatile void *p, size_t n)
@@ -49,7 +53,10 @@ static void ctl_alloc_hook_malloc(const volatile void *p, size_t n)
     (void)n;
     ctl_alloc_count_one();
 }
-static void ctl_alloc_hook_free(const volatile void *p) { (void)p; }
+static void ctl_alloc_hook_free(const volatile void *p)
+{
+    (void)p;
+}
 
 #if defined(__SANITIZE_THREAD__)
 #define CTL_ALLOC_COUNT_TSAN 1
@@ -114,7 +121,10 @@ void *realloc(void *p, size_t n)
     ctl_alloc_count_one();
     return __libc_realloc(p, n);
 }
-void free(void *p) { __libc_free(p); }
+void free(void *p)
+{
+    __libc_free(p);
+}
 void *memalign(size_t a, size_t n)
 {
     ctl_alloc_count_one();
@@ -137,6 +147,9 @@ int posix_memalign(void **out, size_t a, size_t n)
 #endif
 
 /* Allocations so far in the whole program (every thread); only grows. */
-static inline size_t ctl_alloc_count(void) { return __atomic_load_n(&ctl_alloc_n, __ATOMIC_RELAXED); }
+static inline size_t ctl_alloc_count(void)
+{
+    return __atomic_load_n(&ctl_alloc_n, __ATOMIC_RELAXED);
+}
 
 #endif

@@ -83,8 +83,15 @@ static struct ctl_lgpc_law *lgpc_law(const struct ctl_vehicle_params *vp, int co
 
 static struct ctl_essp *essp(const struct ctl_vehicle_params *vp, int constrained)
 {
-    struct ctl_essp_config ec = {.n2 = N, .nu = N, .q_x = 1, .q_y = 1, .q_theta = 1, .r = 10,
-                                 .sample_s = 0.1, .constrained = constrained, .steer_max_rad = 0.3,
+    struct ctl_essp_config ec = {.n2 = N,
+                                 .nu = N,
+                                 .q_x = 1,
+                                 .q_y = 1,
+                                 .q_theta = 1,
+                                 .r = 10,
+                                 .sample_s = 0.1,
+                                 .constrained = constrained,
+                                 .steer_max_rad = 0.3,
                                  .steer_step_max_rad = 0.01};
     struct ctl_essp *e = NULL;
     struct dbw_error err = {0};
@@ -112,7 +119,8 @@ static int count_only(const struct ctl_vehicle_params *vp, const char *kind, lon
         ctl_lgpc_law_destroy(law);
     } else if (!strcmp(kind, "essp-unc") || !strcmp(kind, "essp-con")) {
         struct ctl_essp *e = essp(vp, !strcmp(kind, "essp-con"));
-        struct ctl_essp_input ei = {.vf_m_s = 1.0, .vehicle = {0.0, -1.0, 0.0}, .ref = ref, .ref_steer_rad = drf};
+        struct ctl_essp_input ei = {
+            .vf_m_s = 1.0, .vehicle = {0.0, -1.0, 0.0}, .ref = ref, .ref_steer_rad = drf};
         struct ctl_essp_output eo;
         for (long r = 0; r < reps; r++) {
             ctl_essp_reset(e, 0.0);
@@ -122,7 +130,8 @@ static int count_only(const struct ctl_vehicle_params *vp, const char *kind, lon
         }
         ctl_essp_destroy(e);
     } else {
-        fprintf(stderr, "dbw-ctl-xcheck: unknown kind %s (lgpc-unc, lgpc-con, essp-unc, essp-con)\n", kind);
+        fprintf(stderr,
+                "dbw-ctl-xcheck: unknown kind %s (lgpc-unc, lgpc-con, essp-unc, essp-con)\n", kind);
         return 2;
     }
     printf("%s %ld steps, sum of commands %.17g\n", kind, reps, sink);
@@ -131,7 +140,8 @@ static int count_only(const struct ctl_vehicle_params *vp, const char *kind, lon
 
 /* Closed loop of the kinematic stage on an S-shaped path: 300 tau1 calls of
  * 50 ms at 1 m/s, the command held for one period (exact kinematic step). */
-static void closed_loop(const struct ctl_vehicle_params *vp, enum ctl_loop_controller ctl, const char *name)
+static void closed_loop(const struct ctl_vehicle_params *vp, enum ctl_loop_controller ctl,
+                        const char *name)
 {
     struct ctl_waypoint wp[64];
     int n = 0;
@@ -194,7 +204,8 @@ int main(int argc, char **argv)
     if (argc == 4 && !strcmp(argv[1], "--count"))
         return count_only(&vp, argv[2], atol(argv[3]));
     if (argc != 1) {
-        fprintf(stderr, "usage: dbw-ctl-xcheck [--count lgpc-unc|lgpc-con|essp-unc|essp-con REPS]\n");
+        fprintf(stderr,
+                "usage: dbw-ctl-xcheck [--count lgpc-unc|lgpc-con|essp-unc|essp-con REPS]\n");
         return 2;
     }
     struct dbw_error err = {0};
@@ -228,7 +239,8 @@ int main(int argc, char **argv)
     /* E-SSPC: one step, unconstrained and constrained */
     for (int cons = 0; cons < 2; cons++) {
         struct ctl_essp *e = essp(&vp, cons);
-        struct ctl_essp_input ei = {.vf_m_s = 1.0, .vehicle = {0.0, -1.0, 0.0}, .ref = ref, .ref_steer_rad = drf};
+        struct ctl_essp_input ei = {
+            .vf_m_s = 1.0, .vehicle = {0.0, -1.0, 0.0}, .ref = ref, .ref_steer_rad = drf};
         struct ctl_essp_output eo;
         if (ctl_essp_step(e, &ei, &eo, &err) != DBW_OK)
             die("essp step", &err);
@@ -249,7 +261,8 @@ int main(int argc, char **argv)
         br[j] = 0.01;
         yw[j] = 0.3;
     }
-    struct ctl_dyn_input di = {.speed_m_s = 9.0, .yaw_rate_rad_s = 0.1, .beta_ref_rad = br, .yaw_ref_rad_s = yw};
+    struct ctl_dyn_input di = {
+        .speed_m_s = 9.0, .yaw_rate_rad_s = 0.1, .beta_ref_rad = br, .yaw_ref_rad_s = yw};
     struct ctl_dyn_output dout;
     if (ctl_dyn_step(dy, ds, &di, &dout, &err) != DBW_OK)
         die("dyn step", &err);

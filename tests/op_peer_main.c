@@ -32,10 +32,10 @@ struct peer {
     struct dbw_op_waypoint path[DBW_OP_PATH_MAX_POINTS];
     size_t path_n;
     uint64_t path_id;
-    struct dbw_op_tuning tuning;      /* the full tuning in "the law" */
-    bool tuning_dirty;                /* accepted, not yet "designed" (J2 stand-in) */
+    struct dbw_op_tuning tuning; /* the full tuning in "the law" */
+    bool tuning_dirty;           /* accepted, not yet "designed" (J2 stand-in) */
     double speed_set_m_s;
-    double s_m;                       /* distance travelled along the path */
+    double s_m; /* distance travelled along the path */
     uint32_t seq;
     uint64_t run_id;
     struct dbw_op_run_sample run[RUN_MAX];
@@ -75,10 +75,12 @@ static void set_mode(struct peer *p, enum dbw_op_mode m, const char *why)
 {
     if (p->mode == m)
         return;
-    struct dbw_op_event ev = {.stamp_ns = now_ns(), .severity = m == DBW_OP_MODE_ESTOP ? DBW_OP_SEV_WARNING
-                                                                                         : DBW_OP_SEV_INFO,
+    struct dbw_op_event ev = {.stamp_ns = now_ns(),
+                              .severity =
+                                  m == DBW_OP_MODE_ESTOP ? DBW_OP_SEV_WARNING : DBW_OP_SEV_INFO,
                               .kind = DBW_OP_EV_MODE};
-    snprintf(ev.reason, sizeof ev.reason, "mode %s -> %s: %.200s", mode_name(p->mode), mode_name(m), why);
+    snprintf(ev.reason, sizeof ev.reason, "mode %s -> %s: %.200s", mode_name(p->mode), mode_name(m),
+             why);
     p->mode = m;
     dbw_op_bridge_publish_event(p->bridge, &ev);
     fprintf(stderr, "dbw-op-peer: %s\n", ev.reason);
@@ -103,34 +105,32 @@ static dbw_status_t on_command(void *user, const struct dbw_op_command *c, struc
         if (p->mode == DBW_OP_MODE_RUNNING)
             return dbw_error_set(reason, DBW_E_STATE, "start: already running");
         if (p->mode == DBW_OP_MODE_ESTOP)
-            return dbw_error_set(reason, DBW_E_STATE, "start: emergency stop latched (send stop to reset)");
+            return dbw_error_set(reason, DBW_E_STATE,
+                                 "start: emergency stop latched (send stop to reset)");
         if (p->path_n < 2)
             return dbw_error_set(reason, DBW_E_STATE, "start: no path loaded");
         if (p->speed_set_m_s <= 0.0)
-            return dbw_error_set(reason, DBW_E_STATE, "start: set speed is 0 m/s (send speed V first)");
+            return dbw_error_set(reason, DBW_E_STATE,
+                                 "start: set speed is 0 m/s (send speed V first)");
         p->s_m = 0.0;
         p->run_n = 0;
         p->run_id++;
         set_mode(p, DBW_OP_MODE_RUNNING, why);
         return DBW_OK;
-    case DBW_OP_CMD_STOP:
-        end_run(p, DBW_OP_MODE_IDLE, why);
-        return DBW_OK;
-    case DBW_OP_CMD_ESTOP:
-        end_run(p, DBW_OP_MODE_ESTOP, why);
-        return DBW_OK;
-    case DBW_OP_CMD_SET_SPEED:
-        p->speed_set_m_s = c->value;
-        return DBW_OK;
+    case DBW_OP_CMD_STOP: end_run(p, DBW_OP_MODE_IDLE, why); return DBW_OK;
+    case DBW_OP_CMD_ESTOP: end_run(p, DBW_OP_MODE_ESTOP, why); return DBW_OK;
+    case DBW_OP_CMD_SET_SPEED: p->speed_set_m_s = c->value; return DBW_OK;
     }
-    return dbw_error_set(reason, DBW_E_INTERNAL, "command kind %u passed validation", (unsigned)c->kind);
+    return dbw_error_set(reason, DBW_E_INTERNAL, "command kind %u passed validation",
+                         (unsigned)c->kind);
 }
 
 static dbw_status_t on_path(void *user, const struct dbw_op_path *path, struct dbw_error *reason)
 {
     struct peer *p = user;
     if (p->mode != DBW_OP_MODE_IDLE)
-        return dbw_error_set(reason, DBW_E_STATE, "path: only accepted while stopped (mode %s)", mode_name(p->mode));
+        return dbw_error_set(reason, DBW_E_STATE, "path: only accepted while stopped (mode %s)",
+                             mode_name(p->mode));
     memcpy(p->path, path->points, path->n * sizeof path->points[0]);
     p->path_n = path->n;
     p->path_id = path->command_id;
@@ -172,12 +172,14 @@ static void fake_step(struct peer *p, double dt, struct dbw_op_telemetry *t)
     if (p->path_n >= 2) {
         size_t i = 0;
         for (; i + 1 < p->path_n; i++) {
-            double seg = hypot(p->path[i + 1].x_m - p->path[i].x_m, p->path[i + 1].y_m - p->path[i].y_m);
+            double seg =
+                hypot(p->path[i + 1].x_m - p->path[i].x_m, p->path[i + 1].y_m - p->path[i].y_m);
             if (s <= seg || i + 2 == p->path_n) {
                 double f = seg > 0 ? fmin(s / seg, 1.0) : 0.0;
                 x = p->path[i].x_m + f * (p->path[i + 1].x_m - p->path[i].x_m);
                 y = p->path[i].y_m + f * (p->path[i + 1].y_m - p->path[i].y_m);
-                th = atan2(p->path[i + 1].y_m - p->path[i].y_m, p->path[i + 1].x_m - p->path[i].x_m);
+                th =
+                    atan2(p->path[i + 1].y_m - p->path[i].y_m, p->path[i + 1].x_m - p->path[i].x_m);
                 if (f >= 1.0 && i + 2 == p->path_n && p->mode == DBW_OP_MODE_RUNNING)
                     end_run(p, DBW_OP_MODE_IDLE, "end of path reached");
                 break;
@@ -195,26 +197,28 @@ static void fake_step(struct peer *p, double dt, struct dbw_op_telemetry *t)
     t->speed_m_s = speed;
     t->speed_set_m_s = p->speed_set_m_s;
     /* made-up numbers, a function of the tuning so a change is visible */
-    t->steer_cmd_rad = speed > 0 ? 0.05 * sin(1e-9 * (double)t->stamp_ns) / (1.0 + 0.01 * p->tuning.r) : 0.0;
+    t->steer_cmd_rad =
+        speed > 0 ? 0.05 * sin(1e-9 * (double)t->stamp_ns) / (1.0 + 0.01 * p->tuning.r) : 0.0;
     t->steer_act_rad = 0.9 * t->steer_cmd_rad;
     t->lateral_err_m = speed > 0 ? 0.02 / (1.0 + 0.01 * p->tuning.r) : 0.0;
     t->heading_err_rad = 0.5 * t->lateral_err_m;
     t->sensor_health = DBW_OP_HEALTH_GPS | DBW_OP_HEALTH_COMPASS | DBW_OP_HEALTH_WHEEL_SPEED |
-                       DBW_OP_HEALTH_CRASH_SENSOR | DBW_OP_HEALTH_STEER_DRIVE | DBW_OP_HEALTH_THROTTLE |
-                       DBW_OP_HEALTH_BRAKE;
+                       DBW_OP_HEALTH_CRASH_SENSOR | DBW_OP_HEALTH_STEER_DRIVE |
+                       DBW_OP_HEALTH_THROTTLE | DBW_OP_HEALTH_BRAKE;
     t->path_id = p->path_id;
     t->path_points = (uint32_t)p->path_n;
     t->tuning_id = p->tuning.command_id;
     if (p->mode == DBW_OP_MODE_RUNNING && p->run_n < RUN_MAX)
-        p->run[p->run_n++] = (struct dbw_op_run_sample){t->stamp_ns, x, y, th, speed, t->steer_cmd_rad,
-                                                         t->steer_act_rad, t->lateral_err_m};
+        p->run[p->run_n++] = (struct dbw_op_run_sample){
+            t->stamp_ns, x, y, th, speed, t->steer_cmd_rad, t->steer_act_rad, t->lateral_err_m};
 }
 
 static void usage(void)
 {
-    fprintf(stderr, "usage: dbw-op-peer [--domain N] [--config URI] [--no-security | --sec-dir DIR "
-                    "[--identity NAME]] [--lost-console ignore|stop|estop] [--lease S] [--period-ms MS] "
-                    "[--vmax M_S] [--path-max N]\n");
+    fprintf(stderr,
+            "usage: dbw-op-peer [--domain N] [--config URI] [--no-security | --sec-dir DIR "
+            "[--identity NAME]] [--lost-console ignore|stop|estop] [--lease S] [--period-ms MS] "
+            "[--vmax M_S] [--path-max N]\n");
 }
 
 int main(int argc, char **argv)
@@ -273,8 +277,10 @@ int main(int argc, char **argv)
     static char f[6][4096];
     if (cfg.security) {
         if (!sec_dir) {
-            fprintf(stderr, "dbw-op-peer: security is on: give --sec-dir DIR (from hil/security/make-pki.sh) "
-                            "or --no-security\n");
+            fprintf(
+                stderr,
+                "dbw-op-peer: security is on: give --sec-dir DIR (from hil/security/make-pki.sh) "
+                "or --no-security\n");
             return 2;
         }
         snprintf(f[0], sizeof f[0], "%s/ca.pem", sec_dir);
@@ -305,8 +311,10 @@ int main(int argc, char **argv)
     signal(SIGINT, on_signal);
     signal(SIGTERM, on_signal);
     dbw_op_bridge_publish_tuning_applied(p.bridge, &p.tuning);
-    fprintf(stderr, "dbw-op-peer: up on domain %u, security %s, lost-console policy %s (FAKE vehicle)\n",
-            (unsigned)cfg.domain_id, cfg.security ? "on" : "OFF", dbw_op_lost_policy_name(cfg.lost_console));
+    fprintf(stderr,
+            "dbw-op-peer: up on domain %u, security %s, lost-console policy %s (FAKE vehicle)\n",
+            (unsigned)cfg.domain_id, cfg.security ? "on" : "OFF",
+            dbw_op_lost_policy_name(cfg.lost_console));
     dbw_time_ns last = now_ns();
     unsigned tick = 0;
     while (!stop_flag) {
@@ -330,9 +338,9 @@ int main(int argc, char **argv)
                     (unsigned long long)p.run_id, p.run_n, dbw_status_name(s));
         }
         if (++tick % 10 == 0) {
-            struct dbw_op_task_stat st[2] = {{.name = "peer_loop", .period_us = (uint32_t)(period_ms * 1000),
-                                              .releases = tick},
-                                             {.name = "fake_tau1", .period_us = 50000, .releases = tick * 2}};
+            struct dbw_op_task_stat st[2] = {
+                {.name = "peer_loop", .period_us = (uint32_t)(period_ms * 1000), .releases = tick},
+                {.name = "fake_tau1", .period_us = 50000, .releases = tick * 2}};
             dbw_op_bridge_publish_task_stats(p.bridge, st, 2, now);
         }
     }

@@ -36,8 +36,9 @@ static void fill_valid(const struct dbw_can_msg_desc *d, void *msg)
     memset(msg, 0, d->struct_size);
     for (size_t i = 0; i < d->n_signals; i++) {
         const struct dbw_can_signal_desc *s = &d->signals[i];
-        int64_t raw = s->n_choices ? s->choices[0]
-                      : (s->raw_min <= 0 && 0 <= s->raw_max) ? 0 : s->raw_min;
+        int64_t raw = s->n_choices                           ? s->choices[0]
+                      : (s->raw_min <= 0 && 0 <= s->raw_max) ? 0
+                                                             : s->raw_min;
         s->set_raw(msg, raw);
     }
 }
@@ -203,8 +204,10 @@ static void raw_limits_agree_with_the_physical_range(void **state)
         const struct dbw_can_msg_desc *d = dbw_can_msg_at(i);
         for (size_t k = 0; k < d->n_signals; k++) {
             const struct dbw_can_signal_desc *s = &d->signals[k];
-            assert_near_lt((double)s->raw_min * s->scale + s->offset, s->min, 1e-6 * s->scale + 1e-12);
-            assert_near_lt((double)s->raw_max * s->scale + s->offset, s->max, 1e-6 * s->scale + 1e-12);
+            assert_near_lt((double)s->raw_min * s->scale + s->offset, s->min,
+                           1e-6 * s->scale + 1e-12);
+            assert_near_lt((double)s->raw_max * s->scale + s->offset, s->max,
+                           1e-6 * s->scale + 1e-12);
             assert_true(s->raw_min < s->raw_max);
         }
     }
@@ -362,7 +365,8 @@ static void assert_rejected(struct dbw_can_rx *rx, const struct can_frame *f, db
     struct dbw_error e;
     const struct dbw_can_msg_desc *d = dbw_can_msg_by_id(f->can_id & CAN_SFF_MASK);
     uint32_t n_before = d && !(f->can_id & (CAN_EFF_FLAG | CAN_RTR_FLAG | CAN_ERR_FLAG))
-                        ? rx->msg[d->index].rejected[c->why] : rx->unknown_id;
+                            ? rx->msg[d->index].rejected[c->why]
+                            : rx->unknown_id;
     uint32_t acc_before = d ? rx->msg[d->index].accepted : 0;
     dbw_status_t st = dbw_can_decode(rx, f, t, &out, sizeof out, &info, &e);
     if (st != c->status)
@@ -372,7 +376,8 @@ static void assert_rejected(struct dbw_can_rx *rx, const struct can_frame *f, db
     assert_true(strlen(e.msg) > 0);
     assert_memory_equal(&out, &before, sizeof out);
     uint32_t n_after = d && !(f->can_id & (CAN_EFF_FLAG | CAN_RTR_FLAG | CAN_ERR_FLAG))
-                       ? rx->msg[d->index].rejected[c->why] : rx->unknown_id;
+                           ? rx->msg[d->index].rejected[c->why]
+                           : rx->unknown_id;
     assert_int_equal(n_after, n_before + 1);
     if (d)
         assert_int_equal(rx->msg[d->index].accepted, acc_before);
@@ -395,15 +400,19 @@ static void every_rejection_has_its_code_counts_and_leaves_the_struct(void **sta
 
     struct can_frame f = raw_frame(d, &m, 6);
     f.can_id = 0x555;
-    assert_rejected(&rx, &f, 10 * MS, &(struct reject_case){"unknown id", DBW_E_UNKNOWN_ID, DBW_CAN_REJ_UNKNOWN_ID});
+    assert_rejected(&rx, &f, 10 * MS,
+                    &(struct reject_case){"unknown id", DBW_E_UNKNOWN_ID, DBW_CAN_REJ_UNKNOWN_ID});
     f.can_id = d->id | CAN_EFF_FLAG;
-    assert_rejected(&rx, &f, 10 * MS, &(struct reject_case){"extended", DBW_E_UNKNOWN_ID, DBW_CAN_REJ_UNKNOWN_ID});
+    assert_rejected(&rx, &f, 10 * MS,
+                    &(struct reject_case){"extended", DBW_E_UNKNOWN_ID, DBW_CAN_REJ_UNKNOWN_ID});
     f.can_id = d->id | CAN_RTR_FLAG;
-    assert_rejected(&rx, &f, 10 * MS, &(struct reject_case){"remote", DBW_E_UNKNOWN_ID, DBW_CAN_REJ_UNKNOWN_ID});
+    assert_rejected(&rx, &f, 10 * MS,
+                    &(struct reject_case){"remote", DBW_E_UNKNOWN_ID, DBW_CAN_REJ_UNKNOWN_ID});
     /* an error frame whose class bits equal a contract ID is not that message */
     f = raw_frame(d, &m, 6);
     f.can_id = d->id | CAN_ERR_FLAG;
-    assert_rejected(&rx, &f, 10 * MS, &(struct reject_case){"error frame", DBW_E_UNKNOWN_ID, DBW_CAN_REJ_UNKNOWN_ID});
+    assert_rejected(&rx, &f, 10 * MS,
+                    &(struct reject_case){"error frame", DBW_E_UNKNOWN_ID, DBW_CAN_REJ_UNKNOWN_ID});
     assert_int_equal(dbw_can_rejects(&rx, NULL, DBW_CAN_REJ_UNKNOWN_ID), 4);
     assert_int_equal(rx.msg[d->index].accepted, 1);
 
@@ -418,10 +427,12 @@ static void every_rejection_has_its_code_counts_and_leaves_the_struct(void **sta
     assert_rejected(&rx, &f, 10 * MS, &(struct reject_case){"crc", DBW_E_CRC, DBW_CAN_REJ_CRC});
 
     f = raw_frame(d, &m, 5);
-    assert_rejected(&rx, &f, 10 * MS, &(struct reject_case){"repeat", DBW_E_COUNTER, DBW_CAN_REJ_COUNTER_REPEATED});
+    assert_rejected(&rx, &f, 10 * MS,
+                    &(struct reject_case){"repeat", DBW_E_COUNTER, DBW_CAN_REJ_COUNTER_REPEATED});
 
     f = raw_frame(d, &m, 8);
-    assert_rejected(&rx, &f, 20 * MS, &(struct reject_case){"skip", DBW_E_COUNTER, DBW_CAN_REJ_COUNTER_SKIPPED});
+    assert_rejected(&rx, &f, 20 * MS,
+                    &(struct reject_case){"skip", DBW_E_COUNTER, DBW_CAN_REJ_COUNTER_SKIPPED});
 
     /* in sequence again after the skip (resynchronised to 8) */
     f = raw_frame(d, &m, 9);
@@ -431,7 +442,8 @@ static void every_rejection_has_its_code_counts_and_leaves_the_struct(void **sta
     m.angle_actual = 7500;
     f = raw_frame(d, &m, 10);
     struct dbw_can_rx_info info;
-    assert_rejected(&rx, &f, 40 * MS, &(struct reject_case){"range", DBW_E_RANGE, DBW_CAN_REJ_RANGE});
+    assert_rejected(&rx, &f, 40 * MS,
+                    &(struct reject_case){"range", DBW_E_RANGE, DBW_CAN_REJ_RANGE});
     memset(&out, 0, sizeof out);
     assert_status(dbw_can_decode(&rx, &f, 40 * MS, &out, sizeof out, &info, NULL), DBW_E_COUNTER);
     /* the range rejection still advanced the counter: 11 is in sequence */
@@ -504,7 +516,8 @@ static void freshness_follows_the_dbc_timeout_of_delivered_frames(void **state)
     assert_true(dbw_can_fresh(&rx, d, t0 + 350 * MS));
     assert_false(dbw_can_fresh(&rx, d, t0 + 350 * MS + 1));
     /* a rejected frame (repeat) does not refresh */
-    assert_status(dbw_can_decode(&rx, &f, t0 + 300 * MS, &out, sizeof out, NULL, NULL), DBW_E_COUNTER);
+    assert_status(dbw_can_decode(&rx, &f, t0 + 300 * MS, &out, sizeof out, NULL, NULL),
+                  DBW_E_COUNTER);
     assert_false(dbw_can_fresh(&rx, d, t0 + 351 * MS));
     /* other messages stay stale */
     assert_false(dbw_can_fresh(&rx, idx(MINIBAJA_IDX_GPS_LATITUDE), t0));
@@ -529,7 +542,8 @@ static void decode_reports_the_burst_alarm_in_info(void **state)
     for (int k = 1; k <= 4; k++) {
         m.angle_actual = 7500; /* 0.75 rad > 0.7: a range rejection */
         f = raw_frame(d, &m, (uint8_t)k);
-        assert_status(dbw_can_decode(&rx, &f, k * 10 * MS, &out, sizeof out, &info, NULL), DBW_E_RANGE);
+        assert_status(dbw_can_decode(&rx, &f, k * 10 * MS, &out, sizeof out, &info, NULL),
+                      DBW_E_RANGE);
         assert_int_equal(info.alarm, k < 4 ? DBW_CAN_E2E_ALARM_NONE : DBW_CAN_E2E_ALARM_BURST);
     }
     m.angle_actual = 0;

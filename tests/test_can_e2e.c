@@ -83,7 +83,8 @@ static void protect_sets_counter_and_crc_and_wraps_after_15(void **state)
     struct dbw_can_e2e_tx tx;
     dbw_can_e2e_tx_init(&tx);
     for (int i = 0; i < 40; i++) {
-        uint8_t f[6] = {0x11, 0x22, 0x33, 0x44, 0xF0, 0x00}; /* high nibble of byte 4 is not COUNTER */
+        uint8_t f[6] = {0x11, 0x22, 0x33,
+                        0x44, 0xF0, 0x00}; /* high nibble of byte 4 is not COUNTER */
         assert_status(dbw_can_e2e_protect(d, &tx, f, 6, NULL), DBW_OK);
         assert_int_equal(dbw_can_e2e_counter_of(d, f), i % 16);
         assert_int_equal(f[4] & 0xF0, 0xF0);
@@ -175,7 +176,8 @@ static void repeated_counter_is_rejected_and_keeps_the_reference(void **state)
     steer_frame(f, 4);
     assert_status(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, 0, NULL, NULL), DBW_OK);
     enum dbw_can_reject why;
-    assert_status_err(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, 20 * MS, &why, &e), DBW_E_COUNTER, &e);
+    assert_status_err(dbw_can_e2e_check(steer_cmd(), &rx, f, 6, 20 * MS, &why, &e), DBW_E_COUNTER,
+                      &e);
     assert_int_equal(why, DBW_CAN_REJ_COUNTER_REPEATED);
     assert_non_null(strstr(e.msg, "repeated"));
     assert_int_equal(rx.rejected[DBW_CAN_REJ_COUNTER_REPEATED], 1);
@@ -222,12 +224,13 @@ static void every_counter_jump_from_2_to_15_is_a_rejected_skip(void **state)
             uint8_t c = (uint8_t)((ref + delta) & 0x0F);
             steer_frame(f, c);
             enum dbw_can_reject why = DBW_CAN_REJ_NONE;
-            assert_status_err(dbw_can_e2e_check(d, &rx, f, 6, 20 * MS, &why, &e), DBW_E_COUNTER, &e);
+            assert_status_err(dbw_can_e2e_check(d, &rx, f, 6, 20 * MS, &why, &e), DBW_E_COUNTER,
+                              &e);
             assert_int_equal(why, DBW_CAN_REJ_COUNTER_SKIPPED);
             assert_int_equal(rx.lost, delta - 1);
             assert_int_equal(rx.rejected[DBW_CAN_REJ_COUNTER_SKIPPED], 1);
             assert_int_equal(rx.rejected[DBW_CAN_REJ_COUNTER_REPEATED], 0);
-            assert_int_equal(rx.resyncs, 1); /* a skip is not a resynchronisation */
+            assert_int_equal(rx.resyncs, 1);       /* a skip is not a resynchronisation */
             assert_int_equal(rx.ref_counter, ref); /* the reference stays ... */
             assert_true(rx.cand);
             assert_int_equal(rx.cand_counter, c); /* ... the skipped frame is the candidate */
@@ -378,7 +381,7 @@ static void messages_without_e2e_only_check_the_dlc(void **state)
     dbw_can_e2e_tx_init(&tx);
     uint8_t f[8] = {1, 2, 3, 4, 5, 6, 7, 8};
     assert_status(dbw_can_e2e_protect(d, &tx, f, 8, NULL), DBW_OK);
-    assert_int_equal(f[7], 8); /* untouched */
+    assert_int_equal(f[7], 8);  /* untouched */
     for (int i = 0; i < 3; i++) /* identical frames are fine */
         assert_status(dbw_can_e2e_check(d, &rx, f, 8, i * 1000 * MS, NULL, NULL), DBW_OK);
     assert_status(dbw_can_e2e_check(d, &rx, f, 7, 0, NULL, NULL), DBW_E_DLC);
@@ -469,7 +472,8 @@ static void four_invalid_frames_in_a_row_raise_burst_three_do_not(void **state)
                 dbw_can_e2e_count_reject(&rx, DBW_CAN_REJ_RANGE);
             }
             assert_int_equal(rx.strikes, k);
-            assert_int_equal(dbw_can_e2e_alarm(&rx), k < 4 ? DBW_CAN_E2E_ALARM_NONE : DBW_CAN_E2E_ALARM_BURST);
+            assert_int_equal(dbw_can_e2e_alarm(&rx),
+                             k < 4 ? DBW_CAN_E2E_ALARM_NONE : DBW_CAN_E2E_ALARM_BURST);
         }
         assert_int_equal(rx.bursts, 1);
     }
@@ -601,8 +605,10 @@ static void a_slow_random_flood_never_locks_out_the_genuine_sender(void **state)
     assert_true(chance_crc > 15 && chance_crc < 80);
     assert_int_equal(genuine_rej, random_ok);
     assert_int_equal(genuine_ok + genuine_rej, n);
-    print_message("# slow random flood: %d random frames, %d passed the CRC, %d passed both; genuine "
-                  "%d accepted, %d rejected\n", n / 2, chance_crc, random_ok, genuine_ok, genuine_rej);
+    print_message(
+        "# slow random flood: %d random frames, %d passed the CRC, %d passed both; genuine "
+        "%d accepted, %d rejected\n",
+        n / 2, chance_crc, random_ok, genuine_ok, genuine_rej);
 }
 
 /* Random frames faster than the genuine sender (3 per genuine frame) raise
@@ -657,7 +663,7 @@ static void an_interleaved_second_sender_raises_conflict(void **state)
             a = dbw_can_e2e_alarm(&rx);
         }
         assert_int_equal(a, DBW_CAN_E2E_ALARM_CONFLICT);
-        assert_true(frames - 6 <= 6); /* within 3 frames of each sender: <= 60 ms */
+        assert_true(frames - 6 <= 6);   /* within 3 frames of each sender: <= 60 ms */
         assert_int_equal(second_ok, 0); /* the second sender was never followed */
         assert_int_equal(rx.bursts, 0);
     }
@@ -704,7 +710,8 @@ static void lost_frames_and_a_stuck_counter_are_not_a_conflict(void **state)
         ok += feed(&rx, f, i * 20 * MS) == DBW_OK;
         assert_int_equal(dbw_can_e2e_alarm(&rx), DBW_CAN_E2E_ALARM_NONE);
     }
-    assert_int_equal(ok, 301); /* 400 received; the one after each of the 99 followed losses rejected */
+    assert_int_equal(ok,
+                     301); /* 400 received; the one after each of the 99 followed losses rejected */
     assert_int_equal(rx.conflict_events, 0);
     assert_int_equal(rx.switches, 99);
 
@@ -773,7 +780,8 @@ static void skipped_counters_are_not_strikes(void **state)
     }
     assert_int_equal(rx.strikes, 0);
     assert_int_equal(rx.rejected[DBW_CAN_REJ_COUNTER_SKIPPED], 39);
-    assert_int_equal(rx.conflict_events, 0); /* the reference follows the stream: never ref + 1 by wrap */
+    assert_int_equal(rx.conflict_events,
+                     0); /* the reference follows the stream: never ref + 1 by wrap */
     assert_int_equal(rx.bursts, 0);
 }
 

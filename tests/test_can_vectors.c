@@ -90,8 +90,9 @@ static int write_vectors(const char *path)
         perror(path);
         return 1;
     }
-    fprintf(f, "# tests/vectors/can_frames.tsv: written by `make can-vectors` on x86-64 "
-               "(build/tests/test_can_vectors --write); read by test_can_vectors on every target.\n");
+    fprintf(f,
+            "# tests/vectors/can_frames.tsv: written by `make can-vectors` on x86-64 "
+            "(build/tests/test_can_vectors --write); read by test_can_vectors on every target.\n");
     fprintf(f, "# message\tid\trow\traw\tdlc\tbytes\tphysical\n");
     for (size_t i = 0; i < dbw_can_msg_count(); i++) {
         const struct dbw_can_msg_desc *d = dbw_can_msg_at(i);
@@ -116,7 +117,8 @@ static int write_vectors(const char *path)
             dbw_can_rx_init(&rx);
             dbw_can_any_msg out;
             if (dbw_can_decode(&rx, &fr, 0, &out, sizeof out, NULL, &e) != DBW_OK) {
-                fprintf(stderr, "test_can_vectors: %s row %d decodes with: %s\n", d->name, k, e.msg);
+                fprintf(stderr, "test_can_vectors: %s row %d decodes with: %s\n", d->name, k,
+                        e.msg);
                 fclose(f);
                 return 1;
             }
@@ -125,7 +127,8 @@ static int write_vectors(const char *path)
             for (size_t j = 0; j < d->n_signals; j++) {
                 if (is_e2e_sig(d, j))
                     continue;
-                fprintf(f, "%s%s=%" PRId64, first ? "" : ",", d->signals[j].name, d->signals[j].get_raw(&m));
+                fprintf(f, "%s%s=%" PRId64, first ? "" : ",", d->signals[j].name,
+                        d->signals[j].get_raw(&m));
                 first = 0;
             }
             fprintf(f, "\t%u\t", (unsigned)fr.can_dlc);
@@ -170,7 +173,8 @@ static int load(void **state)
     (void)state;
     FILE *f = fopen(VECTORS_FILE, "r");
     if (!f) {
-        fprintf(stderr, "test_can_vectors: cannot open %s (run from the repository root)\n", VECTORS_FILE);
+        fprintf(stderr, "test_can_vectors: cannot open %s (run from the repository root)\n",
+                VECTORS_FILE);
         return -1;
     }
     char line[2048];
@@ -202,14 +206,16 @@ static int load(void **state)
         memset(r, 0, sizeof *r);
         r->d = dbw_can_msg_by_name(col[0]);
         if (!r->d || r->d->id != (uint32_t)strtoul(col[1], NULL, 16)) {
-            fprintf(stderr, "%s:%d: unknown message %s / id %s\n", VECTORS_FILE, ln, col[0], col[1]);
+            fprintf(stderr, "%s:%d: unknown message %s / id %s\n", VECTORS_FILE, ln, col[0],
+                    col[1]);
             fclose(f);
             return -1;
         }
         r->index = atoi(col[2]);
         r->dlc = (uint8_t)atoi(col[4]);
         size_t nb = strlen(col[5]);
-        if (nb != 2u * r->dlc || r->dlc > 8 || parse_list(r, col[3], 1) || parse_list(r, col[6], 0)) {
+        if (nb != 2u * r->dlc || r->dlc > 8 || parse_list(r, col[3], 1) ||
+            parse_list(r, col[6], 0)) {
             fprintf(stderr, "%s:%d: bad row\n", VECTORS_FILE, ln);
             fclose(f);
             return -1;
@@ -272,8 +278,8 @@ static void every_row_encodes_to_the_committed_bytes(void **state)
         assert_int_equal(f.can_dlc, r->dlc);
         for (int b = 0; b < r->dlc; b++)
             if (f.data[b] != r->data[b])
-                fail_msg("%s row %d byte %d: 0x%02X here, 0x%02X in %s", d->name, r->index, b, f.data[b],
-                         r->data[b], VECTORS_FILE);
+                fail_msg("%s row %d byte %d: 0x%02X here, 0x%02X in %s", d->name, r->index, b,
+                         f.data[b], r->data[b], VECTORS_FILE);
     }
 }
 
@@ -303,11 +309,12 @@ static void every_committed_frame_decodes_to_its_values(void **state)
             if (r->has_raw[j])
                 assert_int_equal(d->signals[j].get_raw(&out), r->raw[j]);
             if (!r->has_phys[j])
-                fail_msg("%s row %d: no physical value of %s", d->name, r->index, d->signals[j].name);
+                fail_msg("%s row %d: no physical value of %s", d->name, r->index,
+                         d->signals[j].name);
             double v = d->signals[j].get(&out);
             if (memcmp(&v, &r->phys[j], sizeof v) != 0)
-                fail_msg("%s row %d %s: %.17g here, %.17g in %s", d->name, r->index, d->signals[j].name, v,
-                         r->phys[j], VECTORS_FILE);
+                fail_msg("%s row %d %s: %.17g here, %.17g in %s", d->name, r->index,
+                         d->signals[j].name, v, r->phys[j], VECTORS_FILE);
         }
         if (d->e2e)
             assert_int_equal(d->signals[d->counter_sig].get_raw(&out), r->index % 16);

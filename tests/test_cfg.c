@@ -259,13 +259,17 @@ static void can_ids_are_hex(void **state)
     (void)state;
     struct idcfg c = {0};
     struct dbw_error e = {DBW_OK, ""};
-    assert_status_err(dbw_cfg_load(write_file("[flood]\nid = 0x050\n"), &idschema, &c, &e), DBW_OK, &e);
+    assert_status_err(dbw_cfg_load(write_file("[flood]\nid = 0x050\n"), &idschema, &c, &e), DBW_OK,
+                      &e);
     assert_int_equal(c.id, 0x50);
-    assert_status_err(dbw_cfg_load(write_file("[flood]\nid = 80\n"), &idschema, &c, &e), DBW_E_PARSE, &e);
+    assert_status_err(dbw_cfg_load(write_file("[flood]\nid = 80\n"), &idschema, &c, &e),
+                      DBW_E_PARSE, &e);
     assert_non_null(strstr(e.msg, "[flood] id: '80' is not a CAN ID in hex (0x050)"));
-    assert_status_err(dbw_cfg_load(write_file("[flood]\nid = 0x800\n"), &idschema, &c, &e), DBW_E_RANGE, &e);
+    assert_status_err(dbw_cfg_load(write_file("[flood]\nid = 0x800\n"), &idschema, &c, &e),
+                      DBW_E_RANGE, &e);
     assert_non_null(strstr(e.msg, "0x800 out of range [0x000, 0x7FF]"));
-    assert_status_err(dbw_cfg_load(write_file("[flood]\nid = 0x\n"), &idschema, &c, &e), DBW_E_PARSE, &e);
+    assert_status_err(dbw_cfg_load(write_file("[flood]\nid = 0x\n"), &idschema, &c, &e),
+                      DBW_E_PARSE, &e);
     assert_int_equal(c.id, 0x50);
 }
 
@@ -433,9 +437,9 @@ static void bad_vehicle_files_rejected_unchanged(void **state)
     char path[128], want[300];
 
     /* a unit slip (grams) is out of the key's range: file:line */
-    assert_int_equal(load_modified_vehicle("mass_kg", "mass_kg = 250000 ; grams?\n", &v, &e, path,
-                                           sizeof path),
-                     DBW_E_RANGE);
+    assert_int_equal(
+        load_modified_vehicle("mass_kg", "mass_kg = 250000 ; grams?\n", &v, &e, path, sizeof path),
+        DBW_E_RANGE);
     assert_non_null(strstr(e.msg, "[mass] mass_kg: 250000 out of range [1, 100000]"));
     snprintf(want, sizeof want, "%s:", path);
     assert_true(!strncmp(e.msg, want, strlen(want)));
@@ -459,9 +463,9 @@ static void bad_vehicle_files_rejected_unchanged(void **state)
     struct ctl_vehicle_params ok;
     assert_status_err(dbw_cfg_vehicle_load(VEHICLE_FILE, &ok, &e), DBW_OK, &e);
     struct ctl_vehicle_params ok_before = ok;
-    assert_int_equal(dbw_cfg_apply_set("geometry.kin_length_m=50", dbw_cfg_vehicle_schema(), &ok,
-                                       &e),
-                     DBW_E_RANGE);
+    assert_int_equal(
+        dbw_cfg_apply_set("geometry.kin_length_m=50", dbw_cfg_vehicle_schema(), &ok, &e),
+        DBW_E_RANGE);
     assert_non_null(strstr(e.msg, "--set geometry.kin_length_m: kin_length_m = 50"));
     assert_memory_equal(&ok, &ok_before, sizeof ok);
     assert_int_equal(dbw_cfg_apply_set("tires.tire_mu=0.5", dbw_cfg_vehicle_schema(), &ok, &e),

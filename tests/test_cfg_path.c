@@ -49,7 +49,10 @@ static const char *write_bytes(const char *text, size_t len)
     return p;
 }
 
-static const char *write_text(const char *text) { return write_bytes(text, strlen(text)); }
+static const char *write_text(const char *text)
+{
+    return write_bytes(text, strlen(text));
+}
 
 static struct ctl_waypoint wp[DBW_CFG_PATH_POINTS_MAX + 8];
 
@@ -135,7 +138,8 @@ static void more_points_than_the_limit_are_refused(void **state)
         len += (size_t)snprintf(text + len, cap - len, "%.1f,0\n", 0.1 * (double)i);
     size_t got;
     int hs;
-    assert_status_err(dbw_cfg_path_parse(text, "big.csv", wp, n + 4, &got, &hs, &e), DBW_E_RANGE, &e);
+    assert_status_err(dbw_cfg_path_parse(text, "big.csv", wp, n + 4, &got, &hs, &e), DBW_E_RANGE,
+                      &e);
     assert_string_equal(e.msg, "big.csv:4097: more than 4096 points (the limit)");
     free(text);
 }
@@ -195,7 +199,8 @@ static void numbers_are_decimal_only(void **state)
             fail_msg("case %zu: '%s' lacks '%s'", i, e.msg, bad[i].want);
     }
     /* underflow rounds (1e-400 is 0), as in the INI files */
-    assert_status_err(dbw_cfg_path_parse("1e-400,0\n1,+2.5E0\n", "p.csv", wp, 16, &n, &hs, &e), DBW_OK, &e);
+    assert_status_err(dbw_cfg_path_parse("1e-400,0\n1,+2.5E0\n", "p.csv", wp, 16, &n, &hs, &e),
+                      DBW_OK, &e);
     assert_true(wp[0].x_m == 0.0 && wp[1].y_m == 2.5);
 }
 
@@ -215,7 +220,8 @@ static void path_rules_name_the_line(void **state)
         {"0,0\n1,1,1\n", DBW_E_PARSE, "p.csv:2: 3 fields where the first point had 2"},
         {"0,0,1\n1,1\n", DBW_E_PARSE, "p.csv:2: 2 fields where the first point had 3"},
         {"0,0\n0.0005,0\n", DBW_E_RANGE,
-         "p.csv:2: (0.0005, 0) repeats the previous point (0.0005 m apart, the minimum is 0.001 m)"},
+         "p.csv:2: (0.0005, 0) repeats the previous point (0.0005 m apart, the minimum is 0.001 "
+         "m)"},
         {"0,0\n100001,0\n", DBW_E_RANGE, "p.csv:2: (100001, 0) m beyond +-100000 m"},
         {"0,0,1\n1,0,-0.5\n", DBW_E_RANGE, "p.csv:2: speed -0.5 m/s is negative"},
         {"0,0\n", DBW_E_RANGE, "p.csv: 1 point(s), a path needs at least 2"},
@@ -228,7 +234,8 @@ static void path_rules_name_the_line(void **state)
         assert_int_equal(n, 0);
     }
     /* 1 mm apart is allowed */
-    assert_status_err(dbw_cfg_path_parse("0,0\n0.001,0\n", "p.csv", wp, 16, &n, &hs, &e), DBW_OK, &e);
+    assert_status_err(dbw_cfg_path_parse("0,0\n0.001,0\n", "p.csv", wp, 16, &n, &hs, &e), DBW_OK,
+                      &e);
     /* a data line of 129 characters is refused, a comment line of 600 is not */
     char text[800];
     snprintf(text, sizeof text, "0,0\n%*s1,0\n", 126, "");
@@ -267,8 +274,10 @@ static void shipped_paths_are_within_the_limits(void **state)
 {
     (void)state;
     static const char *const files[] = {
-        "hil/paths/exp2-s-path.csv", "hil/track/paths/mixed_a.csv",
-        "hil/track/paths/figure_eight.csv", "hil/track/paths/hairpin_r3p5.csv",
+        "hil/paths/exp2-s-path.csv",
+        "hil/track/paths/mixed_a.csv",
+        "hil/track/paths/figure_eight.csv",
+        "hil/track/paths/hairpin_r3p5.csv",
     };
     for (size_t i = 0; i < sizeof files / sizeof files[0]; i++) {
         size_t n;

@@ -30,8 +30,8 @@ static int setup(void **state)
 }
 
 /* (7)/(8) integrated by RK4 with fine sub-steps over T, delta held. */
-static void integrate(const struct ctl_vehicle_params *vp, double v, double T, double delta, double *beta,
-                      double *r)
+static void integrate(const struct ctl_vehicle_params *vp, double v, double T, double delta,
+                      double *beta, double *r)
 {
     const int sub = 2000;
     double h = T / sub;
@@ -58,7 +58,8 @@ static void zoh_step_response_equals_integrated_bicycle_model(void **state)
         fail_msg("%s", err.msg);
     int idx[3] = {0, 16, 30};
     for (int k = 0; k < 3; k++) {
-        double v = cfg.speed_min_m_s + (cfg.speed_max_m_s - cfg.speed_min_m_s) * idx[k] / (cfg.grid_n - 1);
+        double v =
+            cfg.speed_min_m_s + (cfg.speed_max_m_s - cfg.speed_min_m_s) * idx[k] / (cfg.grid_n - 1);
         assert_int_equal(ctl_dyn_schedule_index(s, v), idx[k]);
         double gb[10], gy[10];
         assert_status(ctl_dyn_schedule_step_response(s, idx[k], gb, gy, 10), DBW_OK);
@@ -99,14 +100,17 @@ static void closed_loop_tracks_consistent_references_without_offset(void **state
         double beta = 0, r = 0;
         struct ctl_dyn_output out;
         for (int t = 0; t < 300; t++) {
-            struct ctl_dyn_input in = {.speed_m_s = v, .beta_rad = beta, .yaw_rate_rad_s = r,
-                                       .beta_ref_rad = br, .yaw_ref_rad_s = yr};
+            struct ctl_dyn_input in = {.speed_m_s = v,
+                                       .beta_rad = beta,
+                                       .yaw_rate_rad_s = r,
+                                       .beta_ref_rad = br,
+                                       .yaw_ref_rad_s = yr};
             assert_status(ctl_dyn_step(d, s, &in, &out, NULL), DBW_OK);
             assert_int_equal(out.grid_index, ctl_dyn_schedule_index(s, v));
             integrate(&vp, v, 0.02, out.steer_rad, &beta, &r);
         }
-        printf("# v = %g m/s: delta %.5f (steady state %.5f), beta %.5f/%.5f, yaw rate %.5f/%.5f\n", v,
-               out.steer_rad, d0, beta, bss, r, rss);
+        printf("# v = %g m/s: delta %.5f (steady state %.5f), beta %.5f/%.5f, yaw rate %.5f/%.5f\n",
+               v, out.steer_rad, d0, beta, bss, r, rss);
         assert_near_lt(out.steer_rad, d0, 1e-4);
         assert_near_lt(r, rss, 1e-4 * fmax(1.0, fabs(rss)));
         ctl_dyn_destroy(d);
@@ -183,8 +187,11 @@ static void no_allocation_in_step_or_schedule_copy(void **state)
     struct ctl_dyn_output out;
     size_t a0 = ctl_alloc_count();
     for (int t = 0; t < 50; t++) {
-        struct ctl_dyn_input in = {.speed_m_s = 3.0 + 0.1 * t, .beta_rad = 0.0, .yaw_rate_rad_s = 0.01 * t,
-                                   .beta_ref_rad = br, .yaw_ref_rad_s = yr};
+        struct ctl_dyn_input in = {.speed_m_s = 3.0 + 0.1 * t,
+                                   .beta_rad = 0.0,
+                                   .yaw_rate_rad_s = 0.01 * t,
+                                   .beta_ref_rad = br,
+                                   .yaw_ref_rad_s = yr};
         assert_status(ctl_dyn_step(d, s, &in, &out, NULL), DBW_OK);
         assert_status(ctl_dyn_step(dc, sc, &in, &out, NULL), DBW_OK);
         assert_near(out.steer_rad, 0.0, cfg.steer_max_rad + 1e-12);

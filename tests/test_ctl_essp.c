@@ -32,7 +32,8 @@ static int setup(void **state)
 }
 
 /* a reference robot on a circle of radius R at speed vf, sample T */
-static void circle_ref(double R, double vf, double T, int n2, struct ctl_pose *ref, double *dr, double L)
+static void circle_ref(double R, double vf, double T, int n2, struct ctl_pose *ref, double *dr,
+                       double L)
 {
     double w = vf / R;
     for (int i = 0; i <= n2; i++) {
@@ -46,8 +47,9 @@ static void circle_ref(double R, double vf, double T, int n2, struct ctl_pose *r
 /* min sum_i x^(i)' Qa x^(i) + r |u|^2, x^ from simulating the linearised
  * model (ctl_error_model) column by column; normal equations solved by
  * Gaussian elimination with partial pivoting (test-only). */
-static void brute_force(const struct ctl_vehicle_params *vp, const struct ctl_essp_config *c, double vf,
-                        const struct ctl_pose *ref, const double *dr, const double *x0, double *u)
+static void brute_force(const struct ctl_vehicle_params *vp, const struct ctl_essp_config *c,
+                        double vf, const struct ctl_pose *ref, const double *dr, const double *x0,
+                        double *u)
 {
     static double Hx[3 * HM][HM], w[3 * HM], M[HM][HM + 1];
     int n2 = c->n2, nu = c->nu;
@@ -117,12 +119,18 @@ static void unconstrained_step_equals_brute_force_least_squares(void **state)
     struct ctl_vehicle_params vp = veh;
     int sizes[3][2] = {{30, 30}, {20, 8}, {10, 1}};
     for (int s = 0; s < 3; s++) {
-        struct ctl_essp_config c = {.n2 = sizes[s][0], .nu = sizes[s][1], .q_x = 1, .q_y = 1,
-                                    .q_theta = 0.5, .r = 2, .sample_s = 0.1};
+        struct ctl_essp_config c = {.n2 = sizes[s][0],
+                                    .nu = sizes[s][1],
+                                    .q_x = 1,
+                                    .q_y = 1,
+                                    .q_theta = 0.5,
+                                    .r = 2,
+                                    .sample_s = 0.1};
         struct ctl_essp *e;
         assert_status(ctl_essp_create(&c, &vp, &e, NULL), DBW_OK);
         circle_ref(8.0, 1.5, 0.1, c.n2, ref, dr, 1.6);
-        struct ctl_essp_input in = {.vf_m_s = 1.5, .vehicle = {0.2, -0.3, 0.05}, .ref = ref, .ref_steer_rad = dr};
+        struct ctl_essp_input in = {
+            .vf_m_s = 1.5, .vehicle = {0.2, -0.3, 0.05}, .ref = ref, .ref_steer_rad = dr};
         struct ctl_essp_output out;
         assert_status(ctl_essp_step(e, &in, &out, NULL), DBW_OK);
         double x0[3] = {0.2, -0.3, 0.05}, u[HM];
@@ -137,7 +145,8 @@ static void zero_error_gives_the_reference_input(void **state)
 {
     (void)state;
     struct ctl_vehicle_params vp = veh;
-    struct ctl_essp_config c = {.n2 = 20, .nu = 20, .q_x = 1, .q_y = 1, .q_theta = 1, .r = 1, .sample_s = 0.1};
+    struct ctl_essp_config c = {
+        .n2 = 20, .nu = 20, .q_x = 1, .q_y = 1, .q_theta = 1, .r = 1, .sample_s = 0.1};
     struct ctl_essp *e;
     assert_status(ctl_essp_create(&c, &vp, &e, NULL), DBW_OK);
     circle_ref(5.0, 1.0, 0.1, 20, ref, dr, 1.6);
@@ -153,8 +162,16 @@ static void constrained_step_meets_steering_and_rate_bounds(void **state)
 {
     (void)state;
     struct ctl_vehicle_params vp = veh;
-    struct ctl_essp_config c = {.n2 = 30, .nu = 30, .q_x = 1, .q_y = 1, .q_theta = 1, .r = 1, .sample_s = 0.1,
-                                .constrained = 1, .steer_max_rad = 0.3, .steer_step_max_rad = 0.02};
+    struct ctl_essp_config c = {.n2 = 30,
+                                .nu = 30,
+                                .q_x = 1,
+                                .q_y = 1,
+                                .q_theta = 1,
+                                .r = 1,
+                                .sample_s = 0.1,
+                                .constrained = 1,
+                                .steer_max_rad = 0.3,
+                                .steer_step_max_rad = 0.02};
     struct ctl_essp *e, *eu;
     assert_status(ctl_essp_create(&c, &vp, &e, NULL), DBW_OK);
     c.constrained = 0;
@@ -163,7 +180,8 @@ static void constrained_step_meets_steering_and_rate_bounds(void **state)
     double prev = 0.0;
     int active = 0;
     for (int k = 0; k < 20; k++) {
-        struct ctl_essp_input in = {.vf_m_s = 1.0, .vehicle = {0.0, -1.5, 0.0}, .ref = ref, .ref_steer_rad = dr};
+        struct ctl_essp_input in = {
+            .vf_m_s = 1.0, .vehicle = {0.0, -1.5, 0.0}, .ref = ref, .ref_steer_rad = dr};
         struct ctl_essp_output out, ou;
         struct dbw_error err = {0};
         if (ctl_essp_step(e, &in, &out, &err) != DBW_OK)
@@ -187,7 +205,8 @@ static void bad_input_is_rejected_with_reason_and_no_nan(void **state)
 {
     (void)state;
     struct ctl_vehicle_params vp = veh;
-    struct ctl_essp_config c = {.n2 = 10, .nu = 10, .q_x = 1, .q_y = 1, .q_theta = 1, .r = 1, .sample_s = 0.1};
+    struct ctl_essp_config c = {
+        .n2 = 10, .nu = 10, .q_x = 1, .q_y = 1, .q_theta = 1, .r = 1, .sample_s = 0.1};
     struct ctl_essp *e;
     struct dbw_error err = {0};
     c.nu = 11;
@@ -198,7 +217,8 @@ static void bad_input_is_rejected_with_reason_and_no_nan(void **state)
     assert_status(ctl_essp_create(&c, &vp, &e, NULL), DBW_OK);
     circle_ref(5.0, 1.0, 0.1, 10, ref, dr, 1.6);
     ref[4].theta_rad = NAN;
-    struct ctl_essp_input in = {.vf_m_s = 1.0, .vehicle = {0, 0, 0}, .ref = ref, .ref_steer_rad = dr};
+    struct ctl_essp_input in = {
+        .vf_m_s = 1.0, .vehicle = {0, 0, 0}, .ref = ref, .ref_steer_rad = dr};
     struct ctl_essp_output out;
     assert_status_err(ctl_essp_step(e, &in, &out, &err), DBW_E_INVALID_ARG, &err);
     assert_true(strstr(err.msg, "ref[4]") != NULL);
@@ -217,14 +237,21 @@ static void essp_costs_more_operations_per_step_than_lgpc(void **state)
     for (int h = 0; h < 4; h++) {
         for (int cons = 0; cons < 2; cons++) {
             int n2 = hs[h][0], nu = hs[h][1];
-            struct ctl_essp_config c = {.n2 = n2, .nu = nu, .q_x = 1, .q_y = 1, .q_theta = 1, .r = 5,
-                                        .sample_s = 0.1, .constrained = cons, .steer_max_rad = 0.5,
+            struct ctl_essp_config c = {.n2 = n2,
+                                        .nu = nu,
+                                        .q_x = 1,
+                                        .q_y = 1,
+                                        .q_theta = 1,
+                                        .r = 5,
+                                        .sample_s = 0.1,
+                                        .constrained = cons,
+                                        .steer_max_rad = 0.5,
                                         .steer_step_max_rad = 0.04};
             struct ctl_essp *e;
             assert_status(ctl_essp_create(&c, &vp, &e, NULL), DBW_OK);
             circle_ref(6.0, 1.0, 0.1, n2, ref, dr, 1.6);
-            struct ctl_essp_input in = {.vf_m_s = 1.0, .vehicle = {0.1, -0.2, 0.0}, .ref = ref,
-                                        .ref_steer_rad = dr};
+            struct ctl_essp_input in = {
+                .vf_m_s = 1.0, .vehicle = {0.1, -0.2, 0.0}, .ref = ref, .ref_steer_rad = dr};
             struct ctl_essp_output eo;
             assert_status(ctl_essp_step(e, &in, &eo, NULL), DBW_OK);
 
@@ -247,8 +274,9 @@ static void essp_costs_more_operations_per_step_than_lgpc(void **state)
             struct ctl_lgpc_input li = {.y_ref_m = yr, .theta_ref_rad = tr};
             struct ctl_lgpc_output lo;
             assert_status(ctl_lgpc_step(l, law, &li, &lo, NULL), DBW_OK);
-            printf("# N2 = %d, Nu = %d, %s: E-SSPC %llu flops, LGPC %llu flops per step (ratio %.1f)\n", n2, nu,
-                   cons ? "constrained" : "unconstrained", (unsigned long long)eo.flops,
+            printf("# N2 = %d, Nu = %d, %s: E-SSPC %llu flops, LGPC %llu flops per step (ratio "
+                   "%.1f)\n",
+                   n2, nu, cons ? "constrained" : "unconstrained", (unsigned long long)eo.flops,
                    (unsigned long long)lo.flops, (double)eo.flops / (double)lo.flops);
             assert_true(eo.flops > lo.flops);
             ctl_lgpc_destroy(l);
@@ -262,12 +290,21 @@ static void no_allocation_in_the_step(void **state)
 {
     (void)state;
     struct ctl_vehicle_params vp = veh;
-    struct ctl_essp_config c = {.n2 = 30, .nu = 30, .q_x = 1, .q_y = 1, .q_theta = 1, .r = 1, .sample_s = 0.1,
-                                .constrained = 1, .steer_max_rad = 0.3, .steer_step_max_rad = 0.02};
+    struct ctl_essp_config c = {.n2 = 30,
+                                .nu = 30,
+                                .q_x = 1,
+                                .q_y = 1,
+                                .q_theta = 1,
+                                .r = 1,
+                                .sample_s = 0.1,
+                                .constrained = 1,
+                                .steer_max_rad = 0.3,
+                                .steer_step_max_rad = 0.02};
     struct ctl_essp *e;
     assert_status(ctl_essp_create(&c, &vp, &e, NULL), DBW_OK);
     circle_ref(6.0, 1.0, 0.1, 30, ref, dr, 1.6);
-    struct ctl_essp_input in = {.vf_m_s = 1.0, .vehicle = {0.0, -1.5, 0.0}, .ref = ref, .ref_steer_rad = dr};
+    struct ctl_essp_input in = {
+        .vf_m_s = 1.0, .vehicle = {0.0, -1.5, 0.0}, .ref = ref, .ref_steer_rad = dr};
     struct ctl_essp_output out;
     size_t a0 = ctl_alloc_count();
     for (int k = 0; k < 20; k++)

@@ -31,7 +31,10 @@ static double urand(void)
     rng_state ^= rng_state << 17;
     return (double)(rng_state >> 11) * (1.0 / 9007199254740992.0);
 }
-static double srand1(void) { return 2.0 * urand() - 1.0; }
+static double srand1(void)
+{
+    return 2.0 * urand() - 1.0;
+}
 
 /* The Mini-Baja of src/control/params/minibaja.ini, loaded once by setup();
  * each test takes its own copy. */
@@ -122,7 +125,8 @@ static void stacked_ls(const double *Gm, int ny, int nu, const double *q, double
     int rows = ny + nu;
     for (int i = 0; i < rows; i++) {
         for (int c = 0; c < nu; c++)
-            M[i * nu + c] = (i < ny) ? sqrt(q[i]) * Gm[i * nu + c] : ((i - ny == c) ? sqrt(r) : 0.0);
+            M[i * nu + c] =
+                (i < ny) ? sqrt(q[i]) * Gm[i * nu + c] : ((i - ny == c) ? sqrt(r) : 0.0);
         b[i] = (i < ny) ? sqrt(q[i]) * e[i] : 0.0;
     }
     for (int c = 0; c < nu; c++) {
@@ -182,7 +186,8 @@ static void gain_row_equals_brute_force_least_squares_of_20(void **state)
         assert_status(ctl_lgpc_law_design(law, &cfg, vf, NULL), DBW_OK);
         int rows, cols, nk;
         double k[YM], q[YM], e[YM], du[HM];
-        assert_status(ctl_lgpc_law_step_matrix(law, G, sizeof G / sizeof G[0], &rows, &cols), DBW_OK);
+        assert_status(ctl_lgpc_law_step_matrix(law, G, sizeof G / sizeof G[0], &rows, &cols),
+                      DBW_OK);
         assert_status(ctl_lgpc_law_gain(law, k, YM, &nk), DBW_OK);
         assert_int_equal(nk, rows);
         for (int j = 0; j < rows; j++)
@@ -313,7 +318,8 @@ static int slsqp(const struct ctl_qp_problem *p, double *x)
     return r > 0 || r == NLOPT_ROUNDOFF_LIMITED;
 }
 
-static double kkt(const struct ctl_qp_problem *p, const double *x, const double *lb_, const double *la)
+static double kkt(const struct ctl_qp_problem *p, const double *x, const double *lb_,
+                  const double *la)
 {
     int n = p->n;
     double w = 0.0;
@@ -323,14 +329,18 @@ static double kkt(const struct ctl_qp_problem *p, const double *x, const double 
             s += p->H[i * n + j] * x[j] + p->A[j * n + i] * la[j];
         w = fmax(w, fabs(s));
         w = fmax(w, fmax(p->lb[i] - x[i], x[i] - p->ub[i]));
-        if (lb_[i] > 0) w = fmax(w, fabs(lb_[i] * (p->ub[i] - x[i])));
-        if (lb_[i] < 0) w = fmax(w, fabs(lb_[i] * (x[i] - p->lb[i])));
+        if (lb_[i] > 0)
+            w = fmax(w, fabs(lb_[i] * (p->ub[i] - x[i])));
+        if (lb_[i] < 0)
+            w = fmax(w, fabs(lb_[i] * (x[i] - p->lb[i])));
         double ax = 0.0;
         for (int j = 0; j < n; j++)
             ax += p->A[i * n + j] * x[j];
         w = fmax(w, fmax(p->lbA[i] - ax, ax - p->ubA[i]));
-        if (la[i] > 0) w = fmax(w, fabs(la[i] * (p->ubA[i] - ax)));
-        if (la[i] < 0) w = fmax(w, fabs(la[i] * (ax - p->lbA[i])));
+        if (la[i] > 0)
+            w = fmax(w, fabs(la[i] * (p->ubA[i] - ax)));
+        if (la[i] < 0)
+            w = fmax(w, fabs(la[i] * (ax - p->lbA[i])));
     }
     return w;
 }
@@ -403,14 +413,16 @@ static void constrained_step_satisfies_kkt_and_equals_nlopt_on_random_problems(v
             agree++;
             worst_d = fmax(worst_d, d);
         } else if (!(fgap > 0.0)) /* a disagreement must be SLSQP stopping short */
-            fail_msg("trial %d: SLSQP differs by %.3g with an objective not above ours (%.3g)", t, d, fgap);
+            fail_msg("trial %d: SLSQP differs by %.3g with an objective not above ours (%.3g)", t,
+                     d, fgap);
         else
             printf("# trial %d (nu %d, active %d): |du - du_slsqp| = %.2e, f_slsqp - f = %.2e\n", t,
-                   cfg.nu, out.qp.active_set_size, d, qp_obj((unsigned)cfg.nu, xr, &qp_p) -
-                   qp_obj((unsigned)cfg.nu, du, &qp_p));
+                   cfg.nu, out.qp.active_set_size, d,
+                   qp_obj((unsigned)cfg.nu, xr, &qp_p) - qp_obj((unsigned)cfg.nu, du, &qp_p));
     }
     printf("# %d LGPC problems, %d with active constraints, KKT max %.2e, %d agree with SLSQP to "
-           "1e-6 (max diff among them %.2e)\n", total, n_active, worst_k, agree, worst_d);
+           "1e-6 (max diff among them %.2e)\n",
+           total, n_active, worst_k, agree, worst_d);
     assert_true(n_active >= 50);
     assert_true(agree >= 50);
     ctl_qp_destroy(qp);
@@ -478,7 +490,8 @@ static void tight_limits_are_met_exactly_not_by_clipping(void **state)
         assert_near(out.steer_rad, prev, 0.01 + 1e-12);
         for (int i = 0; i < out.n_plan; i++) {
             assert_near(out.steer_plan_rad[i], 0.0, 0.1 + 1e-12);
-            assert_near(out.steer_plan_rad[i], (i ? out.steer_plan_rad[i - 1] : prev), 0.01 + 1e-12);
+            assert_near(out.steer_plan_rad[i], (i ? out.steer_plan_rad[i - 1] : prev),
+                        0.01 + 1e-12);
         }
         active += !out.qp.unconstrained_feasible;
         prev = out.steer_rad;
@@ -623,8 +636,8 @@ static void law_copy_and_speed_validity(void **state)
 /* One LGPC sample of the lane-change tests: the reference is the straight
  * line y = 1 seen from the pose s (30 points 0.1 m apart, local frame), the
  * measured steering angle is fed back; returns the commanded angle. */
-static double lane_change_step(struct ctl_lgpc *c, const struct ctl_lgpc_law *law, const struct ctl_pose *s,
-                               double steer_measured_rad)
+static double lane_change_step(struct ctl_lgpc *c, const struct ctl_lgpc_law *law,
+                               const struct ctl_pose *s, double steer_measured_rad)
 {
     double yr[HM], tr[HM];
     for (int j = 0; j < 30; j++) {
@@ -633,7 +646,9 @@ static double lane_change_step(struct ctl_lgpc *c, const struct ctl_lgpc_law *la
         yr[j] = l.y_m;
         tr[j] = l.theta_rad;
     }
-    struct ctl_lgpc_input in = {.y_ref_m = yr, .theta_ref_rad = tr, .has_steer_measured = 1,
+    struct ctl_lgpc_input in = {.y_ref_m = yr,
+                                .theta_ref_rad = tr,
+                                .has_steer_measured = 1,
                                 .steer_measured_rad = steer_measured_rad};
     struct ctl_lgpc_output out;
     assert_status(ctl_lgpc_step(c, law, &in, &out, NULL), DBW_OK);
@@ -688,7 +703,8 @@ static void delay_compensation_reduces_overshoot_with_a_slow_steering_drive(void
     run_lane_change(0, &os0, &iae0);
     run_lane_change(1, &os1, &iae1);
     printf("# lane change 1 m, drive delay 0.2 s + lag 0.4 s: overshoot %.3f m -> %.3f m, "
-           "IAE %.3f -> %.3f m s (without -> with delay compensation)\n", os0, os1, iae0, iae1);
+           "IAE %.3f -> %.3f m s (without -> with delay compensation)\n",
+           os0, os1, iae0, iae1);
     assert_true(os1 < os0);
     assert_true(iae1 < iae0);
 }
@@ -738,8 +754,10 @@ static void delay_compensation_helps_against_the_nonlinear_plant_drive(void **st
     double os0, iae0, os1, iae1;
     run_lane_change_plant(0, &os0, &iae0);
     run_lane_change_plant(1, &os1, &iae1);
-    printf("# ctl_plant lane change 1 m, drive delay 0.2 s + lag 0.4 s + 0.4 rad/s: overshoot %.3f m -> "
-           "%.3f m, IAE %.3f -> %.3f m s (without -> with delay compensation)\n", os0, os1, iae0, iae1);
+    printf("# ctl_plant lane change 1 m, drive delay 0.2 s + lag 0.4 s + 0.4 rad/s: overshoot %.3f "
+           "m -> "
+           "%.3f m, IAE %.3f -> %.3f m s (without -> with delay compensation)\n",
+           os0, os1, iae0, iae1);
     assert_true(os1 < os0);
     assert_true(iae1 < iae0);
 }
@@ -784,8 +802,8 @@ static void largest_horizon_with_200_constraints_is_solved_exactly(void **state)
             assert_near_lt(du, x[i], 1e-10);
         }
         if (k == 0)
-            printf("# N = 50: %d active of 200, %d iterations, %llu flops\n", out.qp.active_set_size,
-                   out.qp.iterations, (unsigned long long)out.flops);
+            printf("# N = 50: %d active of 200, %d iterations, %llu flops\n",
+                   out.qp.active_set_size, out.qp.iterations, (unsigned long long)out.flops);
         assert_true(k > 0 || out.qp.active_set_size > 0);
     }
     ctl_qp_destroy(qp);

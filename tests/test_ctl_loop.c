@@ -83,9 +83,9 @@ struct run_stats {
     double max_step_rad;      /* max |steer_step_rad| over the run */
     double max_plan_move_rad; /* max |plan[j+1] - plan[j]| and |plan[0] - previous command| */
     double max_cmd_rad;
-    int at_bound;             /* calls whose step is at the bound */
-    int first_active;         /* active constraints of the first call's QP */
-    int first_unconstrained;  /* out.unconstrained of the first call */
+    int at_bound;            /* calls whose step is at the bound */
+    int first_active;        /* active constraints of the first call's QP */
+    int first_unconstrained; /* out.unconstrained of the first call */
     double final_lateral_m;
 };
 
@@ -182,7 +182,8 @@ static void unconstrained_stage_steps_past_the_bound_in_the_same_case(void **sta
 {
     (void)state;
     struct run_stats r = run(CTL_LOOP_LGPC, 0, 0.05, 0.1, 1);
-    printf("# lgpc unconstrained, same start: first step %.4f rad (bound 0.02)\n", r.first_step_rad);
+    printf("# lgpc unconstrained, same start: first step %.4f rad (bound 0.02)\n",
+           r.first_step_rad);
     assert_true(fabs(r.first_step_rad) > 0.02 + 1e-6);
     assert_int_equal(r.first_unconstrained, 1);
 }
@@ -285,7 +286,8 @@ static void lateral_only_lgpc_stage_has_the_lateral_horizon(void **state)
         assert_near(out.steer_step_rad, 0.0, 0.02 + 1e-9);
         ctl_kin_step(&veh, &pose, 2.0, out.steer_cmd_rad, 0.05, &pose);
     }
-    printf("# lateral-only LGPC (N2y 30, N2theta 0): |e| after 20 s %.4f m\n", fabs(out.lateral_err_m));
+    printf("# lateral-only LGPC (N2y 30, N2theta 0): |e| after 20 s %.4f m\n",
+           fabs(out.lateral_err_m));
     assert_near_lt(out.lateral_err_m, 0.0, 0.1);
     ctl_kin_stage_destroy(k);
     ctl_path_destroy(p);
@@ -379,9 +381,10 @@ static void bad_loop_configurations_are_refused_naming_the_field(void **state)
     (void)state;
     struct ctl_path *p = make_line();
     static const char *const field[] = {
-        "controller", "kin_period_s", "kin_period_s", "kin_sample_s", "kin_sample_s",
-        "dyn_period_s", "dyn_period_s", "dyn_sample_s", "speed_period_s", "redesign_tol_m_s",
-        "speed_min_m_s", "speed_min_m_s", "lookahead", "delay_comp", "cascade", "vf_design_m_s"};
+        "controller",     "kin_period_s",     "kin_period_s",  "kin_sample_s",
+        "kin_sample_s",   "dyn_period_s",     "dyn_period_s",  "dyn_sample_s",
+        "speed_period_s", "redesign_tol_m_s", "speed_min_m_s", "speed_min_m_s",
+        "lookahead",      "delay_comp",       "cascade",       "vf_design_m_s"};
     for (int c = 0; c < (int)(sizeof field / sizeof field[0]); c++) {
         struct ctl_loop_config cfg;
         ctl_loop_config_default(&cfg, &veh);
@@ -393,14 +396,17 @@ static void bad_loop_configurations_are_refused_naming_the_field(void **state)
         case 3: cfg.kin_sample_s = 0.04; break; /* below the 50 ms period */
         case 4: cfg.kin_sample_s = NAN; break;
         case 5: cfg.dyn_period_s = 0.0; break;
-        case 6: cfg.dyn_period_s = 0.06; break; /* above the 50 ms period */
+        case 6: cfg.dyn_period_s = 0.06; break;  /* above the 50 ms period */
         case 7: cfg.dyn_sample_s = 0.015; break; /* not a multiple of 10 ms */
         case 8: cfg.speed_period_s = 0.0; break;
         case 9: cfg.redesign_tol_m_s = 0.0; break;
         case 10: cfg.speed_min_m_s = 0.0; break;
         case 11: cfg.speed_min_m_s = INFINITY; break;
         case 12: cfg.lookahead.ld_min_m = 0.0; break;
-        case 13: cfg.controller = CTL_LOOP_ESSP; cfg.delay_comp = 1; break;
+        case 13:
+            cfg.controller = CTL_LOOP_ESSP;
+            cfg.delay_comp = 1;
+            break;
         case 14: cfg.cascade = 2; break;
         case 15: vf = 0.0; break;
         }

@@ -160,8 +160,11 @@ static void local_models_5_and_6_agree_to_first_order(void **state)
          * frame: the difference is second order in delta and T */
         ctl_kin_step(&veh, &z, vf, d, T, &ex);
         assert_near(ex.x_m, s6.x_m, vf * T * d * d + 1e-12);
-        assert_near(ex.y_m, s6.y_m, 0.5 * vf * T * vf * T / veh.kin_length_m * fabs(d) + fabs(d * d * d) * vf * T + 1e-12);
-        assert_near(ex.theta_rad, s6.theta_rad, vf * T / veh.kin_length_m * fabs(d) * d * d + 1e-12);
+        assert_near(ex.y_m, s6.y_m,
+                    0.5 * vf * T * vf * T / veh.kin_length_m * fabs(d) + fabs(d * d * d) * vf * T +
+                        1e-12);
+        assert_near(ex.theta_rad, s6.theta_rad,
+                    vf * T / veh.kin_length_m * fabs(d) * d * d + 1e-12);
     }
 }
 
@@ -211,8 +214,9 @@ static void dyn_deriv_equals_the_written_out_equations_7_and_8(void **state)
         assert_status(ctl_dyn_deriv(&veh, v, fxf, beta, r, d, &bd, &rd), DBW_OK);
         double bd7 = r * ((cr * dr - cf * df) / (m * v * v) - 1) - beta * (cr + cf) / (m * v) +
                      fxf * d / (m * v) + cf * d / (m * v);
-        double rd8 = beta * (cr * dr - cf * df) / jz - r * (cr * dr * dr + cf * df * df) / (jz * v) +
-                     cf * df * d / jz + fxf * df * d / jz;
+        double rd8 = beta * (cr * dr - cf * df) / jz -
+                     r * (cr * dr * dr + cf * df * df) / (jz * v) + cf * df * d / jz +
+                     fxf * df * d / jz;
         assert_near_lt(bd, bd7, 1e-9 * (1 + fabs(bd7)));
         assert_near_lt(rd, rd8, 1e-9 * (1 + fabs(rd8)));
     }

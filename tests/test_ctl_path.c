@@ -75,8 +75,8 @@ static void circle_arc_length_and_curvature_is_one_over_r(void **state)
         ctl_path_point_at(p, s, &q);
         kmin = fmin(kmin, q.curvature_1_m);
         kmax = fmax(kmax, q.curvature_1_m);
-        assert_near_lt(hypot(q.x_m, q.y_m - R), R, 2e-3);   /* on the circle */
-        assert_near_lt(q.heading_rad, s / R, 5e-3);          /* unwrapped tangent */
+        assert_near_lt(hypot(q.x_m, q.y_m - R), R, 2e-3); /* on the circle */
+        assert_near_lt(q.heading_rad, s / R, 5e-3);       /* unwrapped tangent */
     }
     printf("# curvature in the middle 70%%: [%.5f, %.5f] 1/m (1/R = 0.1)\n", kmin, kmax);
     assert_true(fabs(kmin - 0.1) < 0.002 && fabs(kmax - 0.1) < 0.002);
@@ -166,7 +166,8 @@ static void projection_stays_on_the_near_branch_at_a_figure_eight_crossing(void 
         worst_global = fmax(worst_global, fabs(pg.pt.s_m - s));
     }
     printf("# figure eight L=%.1f m: windowed |s err| max %.3f m, global search max %.1f m, "
-           "samples near the crossing %d\n", L, worst, worst_global, crossings_seen);
+           "samples near the crossing %d\n",
+           L, worst, worst_global, crossings_seen);
     assert_true(crossings_seen >= 4);
     assert_true(worst < 0.1);
     /* the hazard is real: a global search jumps to the other branch there */
@@ -204,7 +205,8 @@ static void pure_pursuit_drives_through_the_figure_eight_crossing_without_jumps(
         ctl_kin_step(&veh, &v, 1.0, d, 0.1, &v);
     }
     printf("# pure pursuit on the figure eight (L %.1f m): %d samples, |e| max %.3f m after 5 m, "
-           "ds per sample max %.3f m\n", L, k, emax, ds_max);
+           "ds per sample max %.3f m\n",
+           L, k, emax, ds_max);
     assert_true(tr.s_m >= L - 3.0);
     assert_true(emax < 1.0);
     ctl_path_destroy(p);

@@ -142,7 +142,8 @@ static void kinematic_plant_front_point_moves_on_the_model_1_circle(void **state
         ctl_kin_step(&veh, &kin, 0.5 * (vf0 + s.vf_m_s), d, 0.001, &kin);
         worst_traj = fmax(worst_traj, hypot(s.x_m - kin.x_m, s.y_m - kin.y_m));
     }
-    printf("# kinematic plant: |radius - L/sin(delta)| max %.2e m, |p - ctl_kin_step| max %.2e m, v %.3f\n",
+    printf("# kinematic plant: |radius - L/sin(delta)| max %.2e m, |p - ctl_kin_step| max %.2e m, "
+           "v %.3f\n",
            worst, worst_traj, s.speed_m_s);
     assert_true(worst < 1e-9);
     assert_true(worst_traj < 1e-4);
@@ -232,7 +233,8 @@ static void steady_circle_yaw_rate_is_speed_over_radius(void **state)
     steady_circle(2.0, 0.2, &R, &V, &r, &b);
     double R_kin = (veh.cg_to_front_m + veh.cg_to_rear_m) / tan(0.2);
     printf("# steady circle at 2 m/s, delta 0.2: R_cg = %.3f m (kinematic rear-axle %.3f), "
-           "yaw rate %.5f, V/R %.5f rad/s, beta %.4f rad\n", R, R_kin, r, V / R, b);
+           "yaw rate %.5f, V/R %.5f rad/s, beta %.4f rad\n",
+           R, R_kin, r, V / R, b);
     assert_true(fabs(r - V / R) / (V / R) < 1e-3);
     assert_true(R > 0.9 * R_kin && R < 1.2 * R_kin);
 }
@@ -307,13 +309,15 @@ static void dynamic_plant_small_steps_follow_the_linear_model_7_8(void **state)
         rmax = fmax(rmax, fabs(r));
     }
     printf("# 0.02 rad step at 5 m/s: |beta - (7)| max %.2e of %.2e rad, |r - (8)| max %.2e of "
-           "%.2e rad/s\n", worst_b, bmax, worst_r, rmax);
+           "%.2e rad/s\n",
+           worst_b, bmax, worst_r, rmax);
     assert_true(worst_b < 0.03 * bmax);
     assert_true(worst_r < 0.03 * rmax);
     ctl_plant_destroy(pl);
 }
 
-static void saturating_tires_bound_lateral_accel_and_push_side_slip_off_the_linear_model(void **state)
+static void
+saturating_tires_bound_lateral_accel_and_push_side_slip_off_the_linear_model(void **state)
 {
     (void)state;
     /* 9 m/s with 0.15 rad: far beyond the 4 m/s^2 of the linear model; the
@@ -326,8 +330,8 @@ static void saturating_tires_bound_lateral_accel_and_push_side_slip_off_the_line
     ctl_tf22_compute(&veh, 9.0, 0.0, &tf);
     double r_lin = tf.num_yaw[1] / tf.den[2] * 0.15;
     printf("# 9 m/s, delta 0.15: ay %.2f m/s^2 (mu g = %.2f), yaw rate %.3f (linear %.3f), "
-           "beta %.4f (linear %.4f)\n", ay, veh.tire_mu * 9.80665, r, r_lin, b,
-           ctl_ks_beta(&veh, 9.0) * 0.15);
+           "beta %.4f (linear %.4f)\n",
+           ay, veh.tire_mu * 9.80665, r, r_lin, b, ctl_ks_beta(&veh, 9.0) * 0.15);
     assert_true(ay < veh.tire_mu * 9.80665 * 1.001);
     assert_true(r < r_lin);
     assert_true(fabs(b) > fabs(ctl_ks_beta(&veh, 9.0) * 0.15));
@@ -454,7 +458,8 @@ int main(void)
         cmocka_unit_test(steady_circle_yaw_rate_is_speed_over_radius),
         cmocka_unit_test(side_slip_sign_follows_ks_beta_around_vmax),
         cmocka_unit_test(dynamic_plant_small_steps_follow_the_linear_model_7_8),
-        cmocka_unit_test(saturating_tires_bound_lateral_accel_and_push_side_slip_off_the_linear_model),
+        cmocka_unit_test(
+            saturating_tires_bound_lateral_accel_and_push_side_slip_off_the_linear_model),
         cmocka_unit_test(traction_brakes_to_rest_without_reversing),
         cmocka_unit_test(plant_is_deterministic),
         cmocka_unit_test(bad_plant_input_is_rejected_whole),

@@ -92,8 +92,8 @@ static struct ctl_pmpc_config base_config(double period_s)
 /* World model (1) with the drive's lag (exact first-order response of the
  * steering to a command held over T), integrated in 400 sub-steps per T by
  * ctl_kin_step (exact arcs): the reference the path-frame model must match. */
-static void world_step(const struct ctl_vehicle_params *p, struct ctl_pose *s, double *d,
-                       double v, double u, double T)
+static void world_step(const struct ctl_vehicle_params *p, struct ctl_pose *s, double *d, double v,
+                       double u, double T)
 {
     const int n = 400;
     const double h = T / n;
@@ -214,10 +214,10 @@ static void unconstrained_step_on_a_straight_path_equals_nlopt_on_the_nonlinear_
     cfg.n2 = 20;
     cfg.nu = 8;
     cfg.sample_s = 0.1;
-    cfg.steer_delay_s = 0.0;     /* the prediction starts now: same x0 as below */
-    cfg.steer_max_rad = 1.5;     /* limits far away: the unconstrained optimum */
+    cfg.steer_delay_s = 0.0; /* the prediction starts now: same x0 as below */
+    cfg.steer_max_rad = 1.5; /* limits far away: the unconstrained optimum */
     cfg.steer_rate_max_rad_s = 100.0;
-    cfg.iterations = 5;          /* sequential QP to convergence */
+    cfg.iterations = 5; /* sequential QP to convergence */
     cfg.term_factor = 3.0;
     struct ctl_pmpc *c = NULL;
     assert_status(ctl_pmpc_create(&cfg, &c, NULL), DBW_OK);
@@ -246,8 +246,8 @@ static void unconstrained_step_on_a_straight_path_equals_nlopt_on_the_nonlinear_
         u += du[j];
         worst = fmax(worst, fabs(u - out.steer_plan_rad[j]));
     }
-    print_message("# NLopt cost %.9g, plan difference %.2e rad (first move %.6f vs %.6f)\n", f, worst,
-                  out.steer_rad, d_a + du[0]);
+    print_message("# NLopt cost %.9g, plan difference %.2e rad (first move %.6f vs %.6f)\n", f,
+                  worst, out.steer_rad, d_a + du[0]);
     assert_true(worst < 1e-5);
     assert_near_lt(out.steer_rad, (d_a + du[0]), 1e-5);
     ctl_pmpc_destroy(c);
@@ -297,7 +297,8 @@ static struct loop_stats run_loop(const struct ctl_pmpc_config *cfg, const struc
             assert_status(ctl_path_project(path, &tr, ps.x_m, ps.y_m, &pr), DBW_OK);
             double he = ps.theta_rad - pr.pt.heading_rad;
             he = atan2(sin(he), cos(he));
-            struct ctl_pmpc_input in = {path, pr.pt.s_m, pr.lateral_m, he, ps.vf_m_s, 1, ps.steer_rad};
+            struct ctl_pmpc_input in = {path,      pr.pt.s_m, pr.lateral_m, he,
+                                        ps.vf_m_s, 1,         ps.steer_rad};
             if (ctl_pmpc_step(c, &in, &out, NULL) != DBW_OK) {
                 st.failures++;
             } else {
@@ -359,7 +360,8 @@ static void drive_limits_hold_in_closed_loop_on_a_hairpin_from_a_large_offset(vo
         struct ctl_pmpc_config cfg = base_config(0.05);
         cfg.rate_on_actual = mode;
         struct ctl_pose p0 = {0.0, -3.0, 0.4};
-        struct loop_stats s = run_loop(&cfg, path, CTL_PLANT_DYNAMIC, p0, 2.77, 12.0); /* from s = 5 m on a 41 m path: 3 m before its end */
+        struct loop_stats s = run_loop(&cfg, path, CTL_PLANT_DYNAMIC, p0, 2.77,
+                                       12.0); /* from s = 5 m on a 41 m path: 3 m before its end */
         print_message("# rate_on_actual %d: max |u| %.4f, max command step %.4f rad per 50 ms, max "
                       "planned actual rate %.4f rad/s, max |actual| %.4f, final |e| %.3f m\n",
                       mode, s.max_abs_cmd, s.max_cmd_step, s.max_plan_act_rate, s.max_abs_act,
@@ -377,7 +379,8 @@ static void drive_limits_hold_in_closed_loop_on_a_hairpin_from_a_large_offset(vo
     ctl_path_destroy(path);
 }
 
-static void curvature_feedforward_gives_sin_delta_equal_L_kappa_at_steady_state_on_a_circle(void **state)
+static void
+curvature_feedforward_gives_sin_delta_equal_L_kappa_at_steady_state_on_a_circle(void **state)
 {
     (void)state;
     const double R = 6.0, L = veh.kin_length_m;
@@ -441,8 +444,8 @@ static void plan_keeps_the_lateral_acceleration_bound_at_speed(void **state)
             worst = fmax(worst, fabs(out.steer_plan_rad[j]));
         in.steer_measured_rad = out.steer_rad;
     }
-    print_message("# 15 m/s: max |u| in the plans %.5f rad, bound asin(%g L / v^2) = %.5f rad\n", worst,
-                  cfg.lat_accel_max_m_s2, bound);
+    print_message("# 15 m/s: max |u| in the plans %.5f rad, bound asin(%g L / v^2) = %.5f rad\n",
+                  worst, cfg.lat_accel_max_m_s2, bound);
     assert_true(worst <= bound + 1e-9);
     assert_true(worst > 0.9 * bound); /* and it is the binding one */
     /* at the Mini-Baja's 2.77 m/s the bound is above steer_max_rad: inactive */
@@ -457,16 +460,19 @@ static void bad_config_is_refused_naming_the_field(void **state)
 {
     (void)state;
     /* the field each case breaks (set in the switch below), named in the reason */
-    const char *cases[] = {"n2",        "nu",           "sample_s",      "q_y and q_psi",
-                           "r_du",      "iterations",   "steer_delay_s", "term_factor",
-                           "horizon_m", "r_ff",         "lat_accel_max_m_s2"};
+    const char *cases[] = {"n2",        "nu",         "sample_s",          "q_y and q_psi",
+                           "r_du",      "iterations", "steer_delay_s",     "term_factor",
+                           "horizon_m", "r_ff",       "lat_accel_max_m_s2"};
     for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
         struct ctl_pmpc_config c = base_config(0.05);
         switch (k) {
         case 0: c.n2 = 0; break;
         case 1: c.nu = c.n2 + 1; break;
         case 2: c.sample_s = 0.01; break;
-        case 3: c.q_y = 0; c.q_psi = 0; break;
+        case 3:
+            c.q_y = 0;
+            c.q_psi = 0;
+            break;
         case 4: c.r_du = 0; break;
         case 5: c.iterations = 9; break;
         case 6: c.steer_delay_s = 10.0; break;
@@ -577,7 +583,8 @@ static void stage_fills_the_horizon_and_has_no_law_like_essp(void **state)
     struct ctl_kin_stage *k = NULL;
     assert_status(ctl_kin_stage_create(&lc, &veh, path, 2.0, &k, NULL), DBW_OK);
     struct dbw_error err;
-    assert_status_err(ctl_kin_stage_redesign(k, 2.5, &err), DBW_OK, &err); /* J2: nothing to design */
+    assert_status_err(ctl_kin_stage_redesign(k, 2.5, &err), DBW_OK,
+                      &err); /* J2: nothing to design */
     assert_true(isnan(ctl_kin_stage_design_speed(k)));
     struct ctl_lgpc_config lcfg;
     assert_status_err(ctl_kin_stage_lgpc_config(k, &lcfg, &err), DBW_E_STATE, &err);
@@ -613,10 +620,12 @@ static void stage_fills_the_horizon_and_has_no_law_like_essp(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(prediction_model_matches_nonlinear_model_1_with_the_drive_for_small_errors),
+        cmocka_unit_test(
+            prediction_model_matches_nonlinear_model_1_with_the_drive_for_small_errors),
         cmocka_unit_test(unconstrained_step_on_a_straight_path_equals_nlopt_on_the_nonlinear_model),
         cmocka_unit_test(drive_limits_hold_in_closed_loop_on_a_hairpin_from_a_large_offset),
-        cmocka_unit_test(curvature_feedforward_gives_sin_delta_equal_L_kappa_at_steady_state_on_a_circle),
+        cmocka_unit_test(
+            curvature_feedforward_gives_sin_delta_equal_L_kappa_at_steady_state_on_a_circle),
         cmocka_unit_test(large_initial_errors_converge_without_oscillation),
         cmocka_unit_test(plan_keeps_the_lateral_acceleration_bound_at_speed),
         cmocka_unit_test(bad_config_is_refused_naming_the_field),

@@ -30,7 +30,10 @@ static double urand(void) /* [0, 1) */
     rng_state ^= rng_state << 17;
     return (double)(rng_state >> 11) * (1.0 / 9007199254740992.0);
 }
-static double srand1(void) { return 2.0 * urand() - 1.0; }
+static double srand1(void)
+{
+    return 2.0 * urand() - 1.0;
+}
 
 struct prob {
     int n, m;
@@ -202,8 +205,8 @@ static void random_problems_satisfy_kkt_and_match_nlopt_slsqp(void **state)
     const int total = 70;
     double worst_kkt = 0.0, worst_agree = 0.0;
     for (int t = 0; t < total; t++) {
-        int n = 3 + (int)(urand() * 28);          /* 3 .. 30 */
-        int m = (int)(urand() * (n + 1));         /* 0 .. n   */
+        int n = 3 + (int)(urand() * 28);  /* 3 .. 30 */
+        int m = (int)(urand() * (n + 1)); /* 0 .. n   */
         make_random(&P, n, m, 0.3 + 1.5 * urand());
         double x[NM], xr[NM], lbx[NM], la[MM];
         struct ctl_qp_info info;
@@ -228,11 +231,13 @@ static void random_problems_satisfy_kkt_and_match_nlopt_slsqp(void **state)
             worst_agree = fmax(worst_agree, d);
         } else {
             printf("# problem %d (n=%d m=%d active=%d): |x - x_slsqp| = %.2e, f_slsqp - f = %.2e, "
-                   "slsqp infeasibility %.1e\n", t, n, m, info.active_set_size, d, fr - f, infeas(&P, xr));
+                   "slsqp infeasibility %.1e\n",
+                   t, n, m, info.active_set_size, d, fr - f, infeas(&P, xr));
             /* A disagreement is SLSQP's only if its point is no better
              * feasible point than ours: higher objective, or infeasible. */
             if (!(fr > f || infeas(&P, xr) > 1e-12))
-                fail_msg("problem %d: SLSQP differs by %.3g with a feasible objective %.17g <= ours %.17g",
+                fail_msg("problem %d: SLSQP differs by %.3g with a feasible objective %.17g <= "
+                         "ours %.17g",
                          t, d, fr, f);
         }
     }
@@ -349,8 +354,10 @@ static void malformed_problems_are_refused_with_their_reason(void **state)
         const char *what, *msg;
         dbw_status_t st;
     } want[] = {
-        {"m above MMAX", "m = ", DBW_E_INVALID_ARG},     {"m negative", "m = -1", DBW_E_INVALID_ARG},
-        {"n zero", "n = 0", DBW_E_INVALID_ARG},          {"one row, A NULL", "NULL H, g, A", DBW_E_INVALID_ARG},
+        {"m above MMAX", "m = ", DBW_E_INVALID_ARG},
+        {"m negative", "m = -1", DBW_E_INVALID_ARG},
+        {"n zero", "n = 0", DBW_E_INVALID_ARG},
+        {"one row, A NULL", "NULL H, g, A", DBW_E_INVALID_ARG},
         {"one row, lbA NULL", "NULL H, g, A", DBW_E_INVALID_ARG},
         {"lb without ub", "NULL H, g, A", DBW_E_INVALID_ARG},
         {"H not symmetric", "not symmetric", DBW_E_INVALID_ARG},
@@ -367,7 +374,12 @@ static void malformed_problems_are_refused_with_their_reason(void **state)
         p.lbA = lbc;
         p.ubA = ubc;
         switch (c) {
-        case 0: p.m = MM + 1; p.A = A; p.lbA = lbA; p.ubA = ubA; break;
+        case 0:
+            p.m = MM + 1;
+            p.A = A;
+            p.lbA = lbA;
+            p.ubA = ubA;
+            break;
         case 1: p.m = -1; break;
         case 2: p.n = 0; break;
         case 3: p.A = NULL; break;
@@ -377,7 +389,10 @@ static void malformed_problems_are_refused_with_their_reason(void **state)
         case 7: Hc[3] = INFINITY; break;
         case 8: Ac[1] = NAN; break;
         case 9: lbc[0] = 1; break;
-        case 10: Hc[0] = 1; Hc[3] = 1e-15; break;
+        case 10:
+            Hc[0] = 1;
+            Hc[3] = 1e-15;
+            break;
         }
         x[0] = x[1] = NAN;
         err.msg[0] = 0;

@@ -51,8 +51,8 @@ static void reference_respects_acceleration_and_jerk_limits(void **state)
             assert_near_lt(out.v_ref_m_s, 1.0, 1e-9);
     }
     printf("# reference: a in [%.3f, %.3f] m/s^2 (limits -%.2f, %.2f), |jerk| max %.4f m/s^3 "
-           "(limit %.2f), v_ref max %.4f\n", amin, amax, veh.decel_max_m_s2, veh.accel_max_m_s2,
-           jmax, veh.jerk_max_m_s3, vmax_ref);
+           "(limit %.2f), v_ref max %.4f\n",
+           amin, amax, veh.decel_max_m_s2, veh.accel_max_m_s2, jmax, veh.jerk_max_m_s3, vmax_ref);
     assert_true(amax <= veh.accel_max_m_s2 + 1e-12);
     assert_true(amin >= -veh.decel_max_m_s2 - 1e-12);
     assert_true(jmax <= veh.jerk_max_m_s3 * (1 + 1e-9));
@@ -113,8 +113,10 @@ static void closed_loop_reaches_the_setpoint_within_the_limits(void **state)
     assert_status_err(ctl_speed_init(&sp, &veh, NULL, &e), DBW_OK, &e);
     struct loop_stats st;
     closed_loop(pl, &sp, 20.0, 2.77, 0, 0, &st);
-    printf("# 0 -> 2.77 m/s on the plant: v_end %.4f, overshoot %.4f m/s, plant accel [%.3f, %.3f], "
-           "late |err| %.4f\n", st.v_end, st.overshoot, st.a_min, st.a_max, st.max_err_late);
+    printf(
+        "# 0 -> 2.77 m/s on the plant: v_end %.4f, overshoot %.4f m/s, plant accel [%.3f, %.3f], "
+        "late |err| %.4f\n",
+        st.v_end, st.overshoot, st.a_min, st.a_max, st.max_err_late);
     assert_near_lt(st.v_end, 2.77, 0.01);
     assert_true(st.max_err_late < 0.02);
     assert_true(st.overshoot < 0.05 * 2.77);
@@ -151,8 +153,8 @@ static void obstacle_stops_the_car_before_it_at_bounded_deceleration(void **stat
         double d = dists[i] > 0 ? dists[i] : 8.0;
         closed_loop(pl, &sp, 15.0, 2.77, 1, dists[i] > 0 ? d : -1e9, &st);
         printf("# obstacle at %s%.0f m from 2.77 m/s: stopped after %.3f m, plant decel max "
-               "%.3f m/s^2 (decel_max %.2f)\n", dists[i] > 0 ? "" : "unknown distance, ", d,
-               st.dist, -st.a_min, veh.decel_max_m_s2);
+               "%.3f m/s^2 (decel_max %.2f)\n",
+               dists[i] > 0 ? "" : "unknown distance, ", d, st.dist, -st.a_min, veh.decel_max_m_s2);
         assert_true(st.v_end == 0.0);
         if (dists[i] > 0)
             assert_true(st.dist < d);
@@ -199,7 +201,8 @@ static void integral_does_not_wind_up_while_throttle_saturates(void **state)
         assert_true(out.brake == 0.0);
         /* the force bound: the actuator, or the one that keeps the car's
          * acceleration <= accel_max (drive - roll <= m accel_max) */
-        double f_hi = fmin(veh.drive_force_max_n, veh.mass_kg * veh.accel_max_m_s2 + veh.rolling_resist_n);
+        double f_hi =
+            fmin(veh.drive_force_max_n, veh.mass_kg * veh.accel_max_m_s2 + veh.rolling_resist_n);
         if (out.force_cmd_n >= f_hi - 1e-9 && !sat) {
             sat = 1;
             integ_at_sat = sp.integ_m_s2;

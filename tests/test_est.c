@@ -24,7 +24,7 @@
 #define LAT0 (-27.6)
 #define LON0 (-48.52)
 #define PERIOD_NS (10 * MS)
-#define GPS_EVERY 20   /* steps: 5 Hz */
+#define GPS_EVERY 20 /* steps: 5 Hz */
 #define LATENCY_NS (100 * MS)
 
 /* A vehicle on a straight line (radius 0) or a circle, with exact or biased
@@ -35,7 +35,7 @@ struct sim {
     double v_m_s, radius_m, th0_rad, x0_m, y0_m;
     double compass_err_deg;
     double antenna_fwd_m;
-    double ell_m;       /* rear axle to guiding point */
+    double ell_m; /* rear axle to guiding point */
     dbw_time_ns t0;
     long lat_steps;     /* fix latency in steps */
     long every;         /* steps between fixes */
@@ -140,10 +140,9 @@ static dbw_status_t run(struct sim *s, long n, struct dbw_est_out *out, struct d
         double x, y, th;
         truth(s, t, &x, &y, &th);
         double noise = s->compass_noise_deg > 0.0 ? s->compass_noise_deg * gauss(s) : 0.0;
-        assert_int_equal(dbw_est_compass(&s->est,
-                                         dbw_est_theta_to_compass(th) + s->compass_err_deg + noise,
-                                         t),
-                         DBW_OK);
+        assert_int_equal(
+            dbw_est_compass(&s->est, dbw_est_theta_to_compass(th) + s->compass_err_deg + noise, t),
+            DBW_OK);
         assert_status(dbw_est_wheel_speed(&s->est, s->v_m_s, t), DBW_OK);
         st = dbw_est_step(&s->est, t, out, err);
         /* a fix measured LATENCY ago at a 5 Hz grid arrives now */
@@ -633,7 +632,8 @@ static void estimation_keys_match_defaults(void **state)
     assert_int_equal(s->n_keys, 20);
     /* the cross-key check runs: a latency the history cannot hold */
     struct dbw_est_config before = got;
-    assert_status_err(dbw_cfg_apply_set("estimation.gps_latency_s=4", s, &got, &e), DBW_E_RANGE, &e);
+    assert_status_err(dbw_cfg_apply_set("estimation.gps_latency_s=4", s, &got, &e), DBW_E_RANGE,
+                      &e);
     assert_non_null(strstr(e.msg, "--set estimation.gps_latency_s: estimator: gps_latency_s"));
     assert_memory_equal(&got, &before, sizeof got);
     unlink(path);

@@ -129,9 +129,9 @@ static void bad_files_are_refused_with_file_line_reason(void **state)
 static void old_flattened_control_keys_are_refused(void **state)
 {
     (void)state;
-    const char *old[] = {"n2_y = 30",     "n2_theta = 30", "nu = 30",     "q_y = 1",
-                         "q_theta = 1",   "r = 10",        "ld0_m = 2.5", "k_lat = 2",
-                         "ld_min_m = 2.5", "ld_max_m = 6", "essp_n2 = 30", "essp_nu = 30",
+    const char *old[] = {"n2_y = 30",      "n2_theta = 30", "nu = 30",      "q_y = 1",
+                         "q_theta = 1",    "r = 10",        "ld0_m = 2.5",  "k_lat = 2",
+                         "ld_min_m = 2.5", "ld_max_m = 6",  "essp_n2 = 30", "essp_nu = 30",
                          "essp_r = 10"};
     for (size_t i = 0; i < sizeof old / sizeof old[0]; i++) {
         char extra[64], key[32];
@@ -171,7 +171,8 @@ static void each_controller_builds_the_daemon(void **state)
         snprintf(want, sizeof want, "# control: %s", names[i]);
         if (!strstr(buf, want))
             fail_msg("describe lacks '%s'", want);
-        if (ids[i] == CTL_LOOP_LGPC ? !strstr(buf, "law designed for 1 m/s") : !strstr(buf, "no LGPC law"))
+        if (ids[i] == CTL_LOOP_LGPC ? !strstr(buf, "law designed for 1 m/s")
+                                    : !strstr(buf, "no LGPC law"))
             fail_msg("%s: law line wrong", names[i]);
         dbw_gw_destroy(g);
     }
@@ -227,7 +228,8 @@ static void create_refuses_bad_vehicle_path_and_period(void **state)
     FILE *f = fopen(p, "w");
     fputs("x,y\n0,0\n1,zz\n", f);
     fclose(f);
-    assert_status_err(dbw_gw_config_load(write_cfg("c.ini", "[path]\nfile = bad.csv\n"), &c, &e), DBW_OK, &e);
+    assert_status_err(dbw_gw_config_load(write_cfg("c.ini", "[path]\nfile = bad.csv\n"), &c, &e),
+                      DBW_OK, &e);
     assert_int_not_equal(dbw_gw_create(&g, &c, &e), DBW_OK);
     assert_non_null(strstr(e.msg, "bad.csv:3"));
 }
@@ -255,13 +257,15 @@ static void shipped_configs_load(void **state)
     /* outside systemd: refused, naming the key, the credential and the variable */
     unsetenv("CREDENTIALS_DIRECTORY");
     assert_int_not_equal(dbw_gw_create(&g, &c, &e), DBW_OK);
-    assert_non_null(strstr(e.msg, "[dds] identity_ca = cred:ca.pem: $CREDENTIALS_DIRECTORY is not set"));
+    assert_non_null(
+        strstr(e.msg, "[dds] identity_ca = cred:ca.pem: $CREDENTIALS_DIRECTORY is not set"));
     assert_null(strstr(e.msg, "security = false"));
     /* an empty credentials directory: the missing file is named */
     setenv("CREDENTIALS_DIRECTORY", dir, 1);
     assert_int_not_equal(dbw_gw_create(&g, &c, &e), DBW_OK);
     char want[256];
-    snprintf(want, sizeof want, "[dds] identity_ca = cred:ca.pem -> %s/ca.pem: No such file or directory", dir);
+    snprintf(want, sizeof want,
+             "[dds] identity_ca = cred:ca.pem -> %s/ca.pem: No such file or directory", dir);
     assert_non_null(strstr(e.msg, want));
     unsetenv("CREDENTIALS_DIRECTORY");
     /* security off: the credential names are not needed */
@@ -283,34 +287,43 @@ static void credential_names_resolve_in_the_credentials_directory(void **state)
     memset(&c, 0, sizeof c);
     snprintf(c.dir, sizeof c.dir, "/etc/dbw");
     /* cred:NAME -> $CREDENTIALS_DIRECTORY/NAME */
-    assert_int_equal(dbw_gw_config_resolve_cred(&c, "identity_ca", "cred:ca.pem", "/run/credentials/x.service", out,
-                                                sizeof out, &e),
+    assert_int_equal(dbw_gw_config_resolve_cred(&c, "identity_ca", "cred:ca.pem",
+                                                "/run/credentials/x.service", out, sizeof out, &e),
                      DBW_OK);
     assert_string_equal(out, "/run/credentials/x.service/ca.pem");
     /* other values: relative to the config's directory, absolute as they are */
-    assert_int_equal(dbw_gw_config_resolve_cred(&c, "identity_ca", "dds/ca.pem", "/run/c", out, sizeof out, &e),
-                     DBW_OK);
+    assert_int_equal(
+        dbw_gw_config_resolve_cred(&c, "identity_ca", "dds/ca.pem", "/run/c", out, sizeof out, &e),
+        DBW_OK);
     assert_string_equal(out, "/etc/dbw/dds/ca.pem");
-    assert_status_err(dbw_gw_config_resolve_cred(&c, "identity_ca", "/k/ca.pem", NULL, out, sizeof out, &e), DBW_OK, &e);
+    assert_status_err(
+        dbw_gw_config_resolve_cred(&c, "identity_ca", "/k/ca.pem", NULL, out, sizeof out, &e),
+        DBW_OK, &e);
     assert_string_equal(out, "/k/ca.pem");
     /* refused, naming the key and the value */
-    assert_int_equal(dbw_gw_config_resolve_cred(&c, "governance", "cred:g.p7s", NULL, out, sizeof out, &e),
-                     DBW_E_RANGE);
-    assert_non_null(strstr(e.msg, "[dds] governance = cred:g.p7s: $CREDENTIALS_DIRECTORY is not set"));
+    assert_int_equal(
+        dbw_gw_config_resolve_cred(&c, "governance", "cred:g.p7s", NULL, out, sizeof out, &e),
+        DBW_E_RANGE);
+    assert_non_null(
+        strstr(e.msg, "[dds] governance = cred:g.p7s: $CREDENTIALS_DIRECTORY is not set"));
     assert_string_equal(out, "");
-    assert_int_equal(dbw_gw_config_resolve_cred(&c, "governance", "cred:g.p7s", "", out, sizeof out, &e),
-                     DBW_E_RANGE);
-    assert_int_equal(dbw_gw_config_resolve_cred(&c, "governance", "cred:g.p7s", "run/c", out, sizeof out, &e),
-                     DBW_E_RANGE);
+    assert_int_equal(
+        dbw_gw_config_resolve_cred(&c, "governance", "cred:g.p7s", "", out, sizeof out, &e),
+        DBW_E_RANGE);
+    assert_int_equal(
+        dbw_gw_config_resolve_cred(&c, "governance", "cred:g.p7s", "run/c", out, sizeof out, &e),
+        DBW_E_RANGE);
     assert_non_null(strstr(e.msg, "not an absolute path"));
-    assert_int_equal(dbw_gw_config_resolve_cred(&c, "permissions", "cred:", "/run/c", out, sizeof out, &e),
-                     DBW_E_RANGE);
+    assert_int_equal(
+        dbw_gw_config_resolve_cred(&c, "permissions", "cred:", "/run/c", out, sizeof out, &e),
+        DBW_E_RANGE);
     assert_non_null(strstr(e.msg, "[dds] permissions = cred:: a credential name is one file name"));
-    assert_int_equal(dbw_gw_config_resolve_cred(&c, "permissions", "cred:a/b.p7s", "/run/c", out, sizeof out, &e),
+    assert_int_equal(dbw_gw_config_resolve_cred(&c, "permissions", "cred:a/b.p7s", "/run/c", out,
+                                                sizeof out, &e),
                      DBW_E_RANGE);
     /* too long for the buffer: refused, not cut */
-    assert_int_equal(dbw_gw_config_resolve_cred(&c, "private_key", "cred:key.pem", "/run/credentials/a-long-unit-name",
-                                                out, 40, &e),
+    assert_int_equal(dbw_gw_config_resolve_cred(&c, "private_key", "cred:key.pem",
+                                                "/run/credentials/a-long-unit-name", out, 40, &e),
                      DBW_E_RANGE);
     assert_non_null(strstr(e.msg, "longer than 39 bytes"));
     assert_string_equal(out, "");

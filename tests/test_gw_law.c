@@ -26,7 +26,8 @@ static dbw_status_t lock_cb(void *ctx, bool lock, struct dbw_error *err)
     (void)ctx;
     (void)err;
     atomic_fetch_add(&lock_calls, 1);
-    return (lock ? pthread_mutex_lock(&mtx) : pthread_mutex_unlock(&mtx)) == 0 ? DBW_OK : DBW_E_INTERNAL;
+    return (lock ? pthread_mutex_lock(&mtx) : pthread_mutex_unlock(&mtx)) == 0 ? DBW_OK
+                                                                               : DBW_E_INTERNAL;
 }
 
 struct fixture {
@@ -42,7 +43,8 @@ static void make(struct fixture *f)
 {
     struct dbw_error e;
     memset(f, 0, sizeof *f);
-    assert_status_err(dbw_cfg_vehicle_load("src/control/params/minibaja.ini", &f->vp, &e), DBW_OK, &e);
+    assert_status_err(dbw_cfg_vehicle_load("src/control/params/minibaja.ini", &f->vp, &e), DBW_OK,
+                      &e);
     struct ctl_waypoint wp[3] = {{0, 0, 0}, {10, 0, 0}, {20, 2, 0}};
     assert_status_err(ctl_path_create(wp, 3, 0, NULL, &f->path, &e), DBW_OK, &e);
     struct ctl_loop_config lc;

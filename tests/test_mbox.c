@@ -152,7 +152,7 @@ static void fifo_full_returns_error_and_keeps_order(void **state)
     assert_status(dbw_mbox_fifo_pop(&q, &out), DBW_E_AGAIN);
     for (uint32_t round = 0; round < 3; round++) { /* wraps around the ring */
         for (v = 0; v < 4; v++)
-            assert_status(dbw_mbox_fifo_push(&q, &(uint32_t){ round * 10 + v }), DBW_OK);
+            assert_status(dbw_mbox_fifo_push(&q, &(uint32_t){round * 10 + v}), DBW_OK);
         assert_int_equal(dbw_mbox_fifo_count(&q), 4);
         v = 99;
         assert_status(dbw_mbox_fifo_push(&q, &v), DBW_E_NOBUFS);

@@ -20,9 +20,11 @@
 #include "operator/dbw_op_dds.h"
 #include "dbw_test_assert.h"
 
-#define LOOPBACK_ONLY                                                                                      \
-    "<CycloneDDS><Domain Id=\"any\"><General><Interfaces><NetworkInterface name=\"lo\"/></Interfaces>" \
-    "<AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>none</ParticipantIndex>" \
+#define LOOPBACK_ONLY                                                                              \
+    "<CycloneDDS><Domain Id=\"any\"><General><Interfaces><NetworkInterface "                       \
+    "name=\"lo\"/></Interfaces>"                                                                   \
+    "<AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>none</"          \
+    "ParticipantIndex>"                                                                            \
     "</Discovery><Tracing><Verbosity>severe</Verbosity></Tracing></Domain></CycloneDDS>"
 
 struct rec {
@@ -95,7 +97,8 @@ static int setup(void **state)
         fprintf(stderr, "bridge: %s\n", e.msg);
         return -1;
     }
-    f.dds = (struct dbw_op_dds_config){.domain_id = c.domain_id, .liveliness_lease_s = 1.0, .deadline_s = 1.0};
+    f.dds = (struct dbw_op_dds_config){
+        .domain_id = c.domain_id, .liveliness_lease_s = 1.0, .deadline_s = 1.0};
     f.pp = dds_create_participant(c.domain_id, NULL, NULL); /* joins the bridge's domain */
     if (f.pp < 0)
         return -1;
@@ -105,7 +108,8 @@ static int setup(void **state)
     f.r_ack = dbw_op_dds_reader(f.pp, DBW_OP_T_ACK, &f.dds, NULL, &e);
     f.r_path_active = dbw_op_dds_reader(f.pp, DBW_OP_T_PATH_ACTIVE, &f.dds, NULL, &e);
     f.r_tel = dbw_op_dds_reader(f.pp, DBW_OP_T_TELEMETRY, &f.dds, NULL, &e);
-    if (f.w_cmd < 0 || f.w_path < 0 || f.w_tuning < 0 || f.r_ack < 0 || f.r_path_active < 0 || f.r_tel < 0)
+    if (f.w_cmd < 0 || f.w_path < 0 || f.w_tuning < 0 || f.r_ack < 0 || f.r_path_active < 0 ||
+        f.r_tel < 0)
         return -1;
     *state = &f;
     return 0;
@@ -218,7 +222,8 @@ static void path_validated_acked_and_republished(void **state)
     for (int i = 0; i < 300 && !got; i++) {
         void *ptr = &back;
         dds_sample_info_t si;
-        got = dds_take(f->r_path_active, &ptr, &si, 1, 1) > 0 && si.valid_data && back.command_id == 22;
+        got = dds_take(f->r_path_active, &ptr, &si, 1, 1) > 0 && si.valid_data &&
+              back.command_id == 22;
         if (!got)
             nap();
     }
@@ -301,7 +306,8 @@ static void telemetry_stamp_is_wall_time_of_sample(void **state)
     clock_gettime(CLOCK_REALTIME, &rt0);
     clock_gettime(CLOCK_MONOTONIC, &mo0);
     const int64_t age_ns = 2000000000;
-    struct dbw_op_telemetry t = {.seq = 8, .stamp_ns = (int64_t)mo0.tv_sec * 1000000000 + mo0.tv_nsec - age_ns};
+    struct dbw_op_telemetry t = {
+        .seq = 8, .stamp_ns = (int64_t)mo0.tv_sec * 1000000000 + mo0.tv_nsec - age_ns};
     dbw_msgs_msg_dds__Telemetry_ m;
     bool got = false;
     for (int i = 0; i < 300 && !got; i++) {

@@ -26,23 +26,36 @@
 
 static struct ctl_vehicle_params minibaja(void)
 {
-    struct ctl_vehicle_params v = {
-        .mass_kg = 250, .yaw_inertia_kg_m2 = 100, .cg_to_front_m = 0.9, .cg_to_rear_m = 0.7,
-        .cornering_front_n_rad = 12000, .cornering_rear_n_rad = 17902, .kin_length_m = 1.6,
-        .tire_mu = 0.8, .steer_max_rad = 0.5, .steer_rate_max_rad_s = 0.4, .steer_lag_s = 0.25,
-        .steer_delay_s = 0.04, .speed_max_m_s = 2.77, .accel_max_m_s2 = 1.0,
-        .decel_max_m_s2 = 2.5, .jerk_max_m_s3 = 2.0, .drive_force_max_n = 800,
-        .brake_force_max_n = 1800, .traction_lag_s = 0.3, .rolling_resist_n = 100};
+    struct ctl_vehicle_params v = {.mass_kg = 250,
+                                   .yaw_inertia_kg_m2 = 100,
+                                   .cg_to_front_m = 0.9,
+                                   .cg_to_rear_m = 0.7,
+                                   .cornering_front_n_rad = 12000,
+                                   .cornering_rear_n_rad = 17902,
+                                   .kin_length_m = 1.6,
+                                   .tire_mu = 0.8,
+                                   .steer_max_rad = 0.5,
+                                   .steer_rate_max_rad_s = 0.4,
+                                   .steer_lag_s = 0.25,
+                                   .steer_delay_s = 0.04,
+                                   .speed_max_m_s = 2.77,
+                                   .accel_max_m_s2 = 1.0,
+                                   .decel_max_m_s2 = 2.5,
+                                   .jerk_max_m_s3 = 2.0,
+                                   .drive_force_max_n = 800,
+                                   .brake_force_max_n = 1800,
+                                   .traction_lag_s = 0.3,
+                                   .rolling_resist_n = 100};
     return v;
 }
 
 struct gw {
     struct dbw_can_tx tx;
-    struct dbw_can_rx rx;           /* decodes the plant's reports */
-    struct dbw_plant_truth truth;   /* last truth row */
+    struct dbw_can_rx rx;         /* decodes the plant's reports */
+    struct dbw_plant_truth truth; /* last truth row */
     struct minibaja_steering_report_t steer_rep;
     int have_steer_rep;
-    int keep_tx;                    /* leave frames queued (determinism test) */
+    int keep_tx; /* leave frames queued (determinism test) */
 };
 
 static void gw_init(struct gw *g)
@@ -197,8 +210,7 @@ static void one_bad_frame_is_dropped_and_the_car_keeps_driving(void **state)
             /* ANGLE raw beyond the DBC's 0.6 rad, CRC made valid by hand */
             int16_t raw = 7000;
             memcpy(f.data, &raw, 2);
-            f.data[f.can_dlc - 1] =
-                dbw_can_e2e_crc(f.can_id, f.data, (size_t)f.can_dlc - 1);
+            f.data[f.can_dlc - 1] = dbw_can_e2e_crc(f.can_id, f.data, (size_t)f.can_dlc - 1);
         }
         if (kind == BAD_REPEAT) {
             f.data[0] ^= 0x01; /* other content, the same counter (CRC fixed) */
@@ -287,7 +299,8 @@ static void a_corrupted_stream_is_named_e2e_error_before_the_watchdog(void **sta
             dbw_plant_on_frame(p, &f);
         }
         if (t % 100 == 0) {
-            struct can_frame f = gw_frame(&g, MINIBAJA_IDX_GW_HEARTBEAT, "STATE", 2, "CONTROL_MODE", 2);
+            struct can_frame f =
+                gw_frame(&g, MINIBAJA_IDX_GW_HEARTBEAT, "STATE", 2, "CONTROL_MODE", 2);
             dbw_plant_on_frame(p, &f);
         }
         struct dbw_plant_truth r = tick_truth(&g, p);
@@ -318,7 +331,8 @@ static void a_second_sender_on_the_steering_command_is_a_sender_conflict(void **
         int off_at = -1;
         for (; t < 1800 && off_at < 0; t++) {
             if (t % 20 == 10) {
-                struct can_frame f = gw_frame(&g2, MINIBAJA_IDX_GW_STEERING_CMD, "ANGLE", -0.2, NULL, 0);
+                struct can_frame f =
+                    gw_frame(&g2, MINIBAJA_IDX_GW_STEERING_CMD, "ANGLE", -0.2, NULL, 0);
                 dbw_plant_on_frame(p, &f);
             }
             gw_ms(&g, p, t, DBW_PLANT_REQ_NONE, 0.1, 0.0, 1);
@@ -448,17 +462,19 @@ static void events_take_effect(void **state)
     struct dbw_plant_scenario scn;
     dbw_plant_scn_defaults(&scn);
     scn.ev[0] = (struct dbw_plant_event){.type = DBW_PLANT_EV_OBSTACLE, .x_m = 8.0, .y_m = 0.5};
-    scn.ev[1] = (struct dbw_plant_event){.type = DBW_PLANT_EV_GPS_DROPOUT, .at_s = 1.0,
-                                         .duration_s = 0.5};
-    scn.ev[2] = (struct dbw_plant_event){.type = DBW_PLANT_EV_OVERRIDE, .at_s = 1.5,
-                                         .node = DBW_PLANT_NODE_STEERING};
-    scn.ev[3] = (struct dbw_plant_event){.type = DBW_PLANT_EV_CORRUPT, .at_s = 0.5,
-                                         .node = DBW_PLANT_NODE_COMPASS, .count = 1};
-    scn.ev[4] = (struct dbw_plant_event){.type = DBW_PLANT_EV_DROP, .at_s = 0.0,
-                                         .duration_s = 0.5, .node = DBW_PLANT_NODE_CRASH,
+    scn.ev[1] =
+        (struct dbw_plant_event){.type = DBW_PLANT_EV_GPS_DROPOUT, .at_s = 1.0, .duration_s = 0.5};
+    scn.ev[2] = (struct dbw_plant_event){
+        .type = DBW_PLANT_EV_OVERRIDE, .at_s = 1.5, .node = DBW_PLANT_NODE_STEERING};
+    scn.ev[3] = (struct dbw_plant_event){
+        .type = DBW_PLANT_EV_CORRUPT, .at_s = 0.5, .node = DBW_PLANT_NODE_COMPASS, .count = 1};
+    scn.ev[4] = (struct dbw_plant_event){.type = DBW_PLANT_EV_DROP,
+                                         .at_s = 0.0,
+                                         .duration_s = 0.5,
+                                         .node = DBW_PLANT_NODE_CRASH,
                                          .probability = 1.0};
-    scn.ev[5] = (struct dbw_plant_event){.type = DBW_PLANT_EV_FLOOD, .at_s = 0.2,
-                                         .duration_s = 0.1, .id = 0x055, .rate_hz = 4000};
+    scn.ev[5] = (struct dbw_plant_event){
+        .type = DBW_PLANT_EV_FLOOD, .at_s = 0.2, .duration_s = 0.1, .id = 0x055, .rate_hz = 4000};
     struct dbw_plant *p = NULL;
     assert_status(dbw_plant_create(&v, &scn, 3, &p, NULL), DBW_OK);
     struct gw g;
@@ -501,15 +517,14 @@ static void events_take_effect(void **state)
         while (dbw_plant_truth_pop(p, &r))
             g.truth = r;
     }
-    assert_int_equal(flood, 400);          /* 4000 /s for 0.1 s */
-    assert_int_equal(crash_before, 0);     /* dropped while the drop event is on */
+    assert_int_equal(flood, 400);      /* 4000 /s for 0.1 s */
+    assert_int_equal(crash_before, 0); /* dropped while the drop event is on */
     assert_true(crash_after > 50);
-    assert_float_equal(dist, 8.0, 1e-3);   /* along the heading (x), not the 8.02 m range */
+    assert_float_equal(dist, 8.0, 1e-3); /* along the heading (x), not the 8.02 m range */
     /* one-shot corruption: one CRC failure (the receiver then also rejects the
      * next frame as a skipped counter, its policy, and resynchronises) */
-    assert_int_equal(dbw_can_rejects(&rx, dbw_can_msg_at(MINIBAJA_IDX_COMPASS_HEADING),
-                                     DBW_CAN_REJ_CRC),
-                     1);
+    assert_int_equal(
+        dbw_can_rejects(&rx, dbw_can_msg_at(MINIBAJA_IDX_COMPASS_HEADING), DBW_CAN_REJ_CRC), 1);
     assert_true(compass_bad >= 1 && compass_bad <= 2);
     assert_true(compass_ok > 30);
     assert_int_equal(nofix_in, 5);

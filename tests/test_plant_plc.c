@@ -15,14 +15,14 @@
 #include "plant/dbw_plant_steer.h"
 #include "plant/dbw_plant_trac.h"
 
-#define MS(x) ((dbw_time_ns)(x) * DBW_NS_PER_MS)
+#define MS(x) ((dbw_time_ns)(x)*DBW_NS_PER_MS)
 
 static const struct dbw_plant_plc_timing TM = {.sys_timeout_ns = MS(100), .hb_timeout_ns = MS(300)};
 
 static void steer_new(struct dbw_plant_steer *s)
 {
-    struct dbw_plant_steer_cfg c = {.tm = TM, .cmd_timeout_ns = MS(100), .angle_max_rad = 0.5,
-                                    .rate_max_rad_s = 0.4};
+    struct dbw_plant_steer_cfg c = {
+        .tm = TM, .cmd_timeout_ns = MS(100), .angle_max_rad = 0.5, .rate_max_rad_s = 0.4};
     dbw_plant_steer_init(s, &c, 0.0);
 }
 
@@ -247,10 +247,18 @@ static void burst_and_conflict_alarms_disengage_with_their_reason(void **state)
         assert_float_equal(steer_run(&s, 100, 300), 0.05, 1e-9);
     }
     struct dbw_plant_trac t;
-    struct dbw_plant_trac_cfg c = {.tm = TM, .cmd_timeout_ns = MS(100), .mass_kg = 200,
-                                   .drive_force_max_n = 500, .brake_force_max_n = 1500,
-                                   .accel_max_m_s2 = 1, .decel_max_m_s2 = 2, .stop_decel_m_s2 = 1,
-                                   .kp_1_s = 1, .ki_1_s2 = 0.1, .integ_max_m_s2 = 1, .hold_brake = 0.3,
+    struct dbw_plant_trac_cfg c = {.tm = TM,
+                                   .cmd_timeout_ns = MS(100),
+                                   .mass_kg = 200,
+                                   .drive_force_max_n = 500,
+                                   .brake_force_max_n = 1500,
+                                   .accel_max_m_s2 = 1,
+                                   .decel_max_m_s2 = 2,
+                                   .stop_decel_m_s2 = 1,
+                                   .kp_1_s = 1,
+                                   .ki_1_s2 = 0.1,
+                                   .integ_max_m_s2 = 1,
+                                   .hold_brake = 0.3,
                                    .standstill_m_s = 0.05};
     dbw_plant_trac_init(&t, &c, 0.0);
     t.plc.enabled = true; /* engaged (the handshake is tested above) */
@@ -334,11 +342,20 @@ static void disable_and_estop_reasons(void **state)
 
 static void trac_new(struct dbw_plant_trac *t, double v)
 {
-    struct dbw_plant_trac_cfg c = {
-        .tm = TM, .cmd_timeout_ns = MS(100), .mass_kg = 250, .drive_force_max_n = 800,
-        .brake_force_max_n = 1800, .rolling_resist_n = 100, .accel_max_m_s2 = 1.0,
-        .decel_max_m_s2 = 2.5, .stop_decel_m_s2 = 1.5, .kp_1_s = 1.5, .ki_1_s2 = 0.5,
-        .integ_max_m_s2 = 1.0, .hold_brake = 0.3, .standstill_m_s = 0.05};
+    struct dbw_plant_trac_cfg c = {.tm = TM,
+                                   .cmd_timeout_ns = MS(100),
+                                   .mass_kg = 250,
+                                   .drive_force_max_n = 800,
+                                   .brake_force_max_n = 1800,
+                                   .rolling_resist_n = 100,
+                                   .accel_max_m_s2 = 1.0,
+                                   .decel_max_m_s2 = 2.5,
+                                   .stop_decel_m_s2 = 1.5,
+                                   .kp_1_s = 1.5,
+                                   .ki_1_s2 = 0.5,
+                                   .integ_max_m_s2 = 1.0,
+                                   .hold_brake = 0.3,
+                                   .standstill_m_s = 0.05};
     dbw_plant_trac_init(t, &c, v);
 }
 
@@ -608,13 +625,14 @@ static void trac_speed_reference_ramps_at_the_accel_and_decel_limits(void **stat
 static void plant_reason_names_are_distinct_and_bounded(void **state)
 {
     (void)state;
-    static const char *const dis[] = {"none", "commanded", "override", "cmd_timeout",
-                                      "heartbeat_timeout", "e2e_error", "actuator_fault",
-                                      "sensor_fault", "estop", "power", "sender_conflict"};
+    static const char *const dis[] = {"none",           "commanded",         "override",
+                                      "cmd_timeout",    "heartbeat_timeout", "e2e_error",
+                                      "actuator_fault", "sensor_fault",      "estop",
+                                      "power",          "sender_conflict"};
     for (int i = 0; i < 11; i++)
         assert_string_equal(dbw_plant_disengage_name(i), dis[i]);
-    static const char *const ref[] = {"none", "no_edge", "override", "fault", "heartbeat",
-                                      "stale_cmd", "conflict"};
+    static const char *const ref[] = {"none",      "no_edge",   "override", "fault",
+                                      "heartbeat", "stale_cmd", "conflict"};
     assert_int_equal(DBW_PLANT_REFUSE_COUNT, 7);
     for (int i = 0; i < DBW_PLANT_REFUSE_COUNT; i++)
         assert_string_equal(dbw_plant_refuse_name(i), ref[i]);

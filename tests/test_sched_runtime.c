@@ -34,26 +34,58 @@
 enum { T_FAST, T_SLOW, T_SPOR, T_JOB, T_STOPJOB, T_N };
 enum { R_A, R_B, R_N };
 static const struct dbw_res_desc test_res[R_N] = {
-    { .name = "ra", .description = "used by fast, slow, job", .ceiling = 30 },
-    { .name = "rb", .description = "used by slow only", .ceiling = 20 },
+    {.name = "ra", .description = "used by fast, slow, job", .ceiling = 30},
+    {.name = "rb", .description = "used by slow only", .ceiling = 20},
 };
 static const struct dbw_task_desc test_tasks[T_N] = {
-    [T_FAST] = { .name = "fast", .kind = DBW_TASK_PERIODIC, .period_ns = 5 * MS, .offset_ns = 1 * MS,
-                 .deadline_ns = 5 * MS, .priority = 30, .budget_ns = 1 * MS, .hard = true, .n_uses = 1,
-                 .uses = { { R_A, 200000 } } },
-    [T_SLOW] = { .name = "slow", .kind = DBW_TASK_PERIODIC, .period_ns = 20 * MS, .offset_ns = 0,
-                 .deadline_ns = 20 * MS, .priority = 20, .budget_ns = 2 * MS, .hard = false, .n_uses = 2,
-                 .uses = { { R_A, 200000 }, { R_B, 200000 } } },
-    [T_SPOR] = { .name = "spor", .kind = DBW_TASK_SPORADIC, .period_ns = 10 * MS, .deadline_ns = 10 * MS,
-                 .priority = 40, .budget_ns = 1 * MS, .hard = true },
-    [T_JOB] = { .name = "job", .kind = DBW_TASK_APERIODIC, .deadline_ns = 500 * MS, .priority = 1,
-                .budget_ns = 50 * MS, .n_uses = 1, .uses = { { R_A, 200000 } } },
-    [T_STOPJOB] = { .name = "stopjob", .kind = DBW_TASK_APERIODIC, .deadline_ns = 500 * MS, .priority = 1,
-                    .budget_ns = 1 * MS, .stopped_only = true },
+    [T_FAST] = {.name = "fast",
+                .kind = DBW_TASK_PERIODIC,
+                .period_ns = 5 * MS,
+                .offset_ns = 1 * MS,
+                .deadline_ns = 5 * MS,
+                .priority = 30,
+                .budget_ns = 1 * MS,
+                .hard = true,
+                .n_uses = 1,
+                .uses = {{R_A, 200000}}},
+    [T_SLOW] = {.name = "slow",
+                .kind = DBW_TASK_PERIODIC,
+                .period_ns = 20 * MS,
+                .offset_ns = 0,
+                .deadline_ns = 20 * MS,
+                .priority = 20,
+                .budget_ns = 2 * MS,
+                .hard = false,
+                .n_uses = 2,
+                .uses = {{R_A, 200000}, {R_B, 200000}}},
+    [T_SPOR] = {.name = "spor",
+                .kind = DBW_TASK_SPORADIC,
+                .period_ns = 10 * MS,
+                .deadline_ns = 10 * MS,
+                .priority = 40,
+                .budget_ns = 1 * MS,
+                .hard = true},
+    [T_JOB] = {.name = "job",
+               .kind = DBW_TASK_APERIODIC,
+               .deadline_ns = 500 * MS,
+               .priority = 1,
+               .budget_ns = 50 * MS,
+               .n_uses = 1,
+               .uses = {{R_A, 200000}}},
+    [T_STOPJOB] = {.name = "stopjob",
+                   .kind = DBW_TASK_APERIODIC,
+                   .deadline_ns = 500 * MS,
+                   .priority = 1,
+                   .budget_ns = 1 * MS,
+                   .stopped_only = true},
 };
 static const struct dbw_task_table test_table = {
-    .tasks = test_tasks, .n_tasks = T_N, .resources = test_res, .n_resources = R_N,
-    .server_priority = 1, .utilisation_ppm = 0,
+    .tasks = test_tasks,
+    .n_tasks = T_N,
+    .resources = test_res,
+    .n_resources = R_N,
+    .server_priority = 1,
+    .utilisation_ppm = 0,
 };
 
 #define MAXREC 512
@@ -72,8 +104,8 @@ struct ctx {
     atomic_bool do_pp, do_errors, errors_done, pp_done;
     /* aperiodic */
     atomic_int job_runs, stopjob_runs;
-    atomic_bool job_hold;   /* job spins while set */
-    atomic_bool job_busy;   /* job burns CPU for job_busy_ns */
+    atomic_bool job_hold; /* job spins while set */
+    atomic_bool job_busy; /* job burns CPU for job_busy_ns */
     int64_t job_busy_ns;
     _Atomic int64_t job_start, job_end;
     atomic_int faults;
@@ -114,7 +146,7 @@ static void fast_body(void *p, const struct dbw_sched_activation *a)
         }
         /* a caller above the ceiling (30): glibc refuses with EINVAL in RT mode */
         if (dbw_sched_is_rt(c->s)) {
-            struct sched_param sp = { .sched_priority = 35 };
+            struct sched_param sp = {.sched_priority = 35};
             pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
             dbw_status_t st = dbw_sched_lock(c->s, R_A, &e);
             if (st == DBW_OK)
@@ -160,7 +192,7 @@ static void job_body(void *p, const struct dbw_sched_activation *a)
     }
     c->job_start = dbw_sched_now();
     while (atomic_load(&c->job_hold)) {
-        struct timespec ts = { 0, 200000 };
+        struct timespec ts = {0, 200000};
         nanosleep(&ts, NULL);
     }
     if (atomic_load(&c->job_busy)) {
@@ -193,7 +225,7 @@ static struct ctx C;
 
 static void sleep_ms(int ms)
 {
-    struct timespec ts = { ms / 1000, (long)(ms % 1000) * 1000000L };
+    struct timespec ts = {ms / 1000, (long)(ms % 1000) * 1000000L};
     while (nanosleep(&ts, &ts) != 0) {
     }
 }
@@ -209,7 +241,7 @@ static struct dbw_sched *start_test(enum dbw_sched_rt rt, unsigned hard_limit)
     cfg.hard_miss_limit = hard_limit;
     cfg.on_fault = on_fault;
     cfg.fault_ctx = &C;
-    struct dbw_error e = { 0 };
+    struct dbw_error e = {0};
     struct dbw_sched *s = NULL;
     assert_status_err(dbw_sched_create(&s, &cfg, &e), DBW_OK, &e);
     C.s = s;
@@ -260,13 +292,14 @@ static void check_releases(struct dbw_sched *s, const struct rec *r, const struc
     int64_t k_last = (r->release[n - 1] - t0 - d->offset_ns) / d->period_ns;
     int64_t accounted = (int64_t)n + (int64_t)sum.skipped;
     int64_t slack = RELEASE_SLACK + (dbw_sched_is_rt(s) ? 0 : 100 * MS / d->period_ns);
-    print_message("# %s: %u run + %llu skipped = %lld releases accounted, last k %lld; %lld due when "
-                  "stopping, %lld when stopped (slack %lld, %s)\n",
-                  d->name, n, (unsigned long long)sum.skipped, (long long)accounted, (long long)k_last,
-                  (long long)due_lo, (long long)due_hi, (long long)slack,
-                  dbw_sched_is_rt(s) ? "RT" : "degraded");
+    print_message(
+        "# %s: %u run + %llu skipped = %lld releases accounted, last k %lld; %lld due when "
+        "stopping, %lld when stopped (slack %lld, %s)\n",
+        d->name, n, (unsigned long long)sum.skipped, (long long)accounted, (long long)k_last,
+        (long long)due_lo, (long long)due_hi, (long long)slack,
+        dbw_sched_is_rt(s) ? "RT" : "degraded");
     assert_int_equal(r->release[0], t0 + d->offset_ns); /* release 0 is the first job */
-    assert_int_equal(accounted, k_last + 1);           /* none lost silently */
+    assert_int_equal(accounted, k_last + 1);            /* none lost silently */
     assert_true(sum.misses >= sum.skipped);             /* a skipped release is a miss */
     assert_true(accounted >= due_lo - slack);
     assert_true(accounted <= due_hi);
@@ -352,9 +385,10 @@ static void pp_mutex_holder_runs_at_its_ceiling(void **state)
     dbw_sched_stop(s);
     assert_true(atomic_load(&C.pp_done));
     assert_status(atomic_load(&C.lock_st), DBW_OK);
-    print_message("# slow: base %d, holding ra %d (pthread_getschedparam %d), after %d; job holding %d\n",
-                  atomic_load(&C.base_prio), atomic_load(&C.held_prio), atomic_load(&C.pthread_prio_held),
-                  atomic_load(&C.after_prio), atomic_load(&C.job_held_prio));
+    print_message(
+        "# slow: base %d, holding ra %d (pthread_getschedparam %d), after %d; job holding %d\n",
+        atomic_load(&C.base_prio), atomic_load(&C.held_prio), atomic_load(&C.pthread_prio_held),
+        atomic_load(&C.after_prio), atomic_load(&C.job_held_prio));
     assert_int_equal(atomic_load(&C.base_prio), test_tasks[T_SLOW].priority);
     assert_int_equal(atomic_load(&C.held_prio), test_res[R_A].ceiling);
     assert_int_equal(atomic_load(&C.after_prio), test_tasks[T_SLOW].priority);
@@ -371,7 +405,7 @@ static void lock_errors_are_reported(void **state)
 {
     (void)state;
     struct dbw_sched *s = start_test(DBW_SCHED_RT_AUTO, 3);
-    struct dbw_error e = { 0 };
+    struct dbw_error e = {0};
     /* from this (untagged) thread: refused, counted, latched */
     assert_status_err(dbw_sched_lock(s, R_A, &e), DBW_E_PERM, &e);
     assert_non_null(strstr(e.msg, "not a scheduler thread"));
@@ -429,7 +463,8 @@ static void server_coalesces_gates_and_is_preempted(void **state)
     C.job_busy_ns = 40 * MS;
     atomic_store(&C.job_busy, true);
     atomic_store(&C.job_hold, false);
-    for (int i = 0; i < 400 && (atomic_load(&C.job_runs) < 2 || atomic_load(&C.stopjob_runs) < 1); i++)
+    for (int i = 0; i < 400 && (atomic_load(&C.job_runs) < 2 || atomic_load(&C.stopjob_runs) < 1);
+         i++)
         sleep_ms(2);
     dbw_sched_stop(s);
     assert_int_equal(atomic_load(&C.job_runs), 2);
@@ -439,7 +474,8 @@ static void server_coalesces_gates_and_is_preempted(void **state)
         if (C.fast.start[i] > C.job_start && C.fast.end[i] < C.job_end)
             inside++;
     print_message("# fast ran %u times inside the last %lld ms job (%s)\n", inside,
-                  (long long)((C.job_end - C.job_start) / MS), dbw_sched_is_rt(s) ? "RT" : "degraded");
+                  (long long)((C.job_end - C.job_start) / MS),
+                  dbw_sched_is_rt(s) ? "RT" : "degraded");
     if (dbw_sched_is_rt(s))
         assert_true(inside >= 2); /* preempted: 40 ms of job, fast every 5 ms */
     struct dbw_task_stats_summary sum;
@@ -475,7 +511,8 @@ static void stats_percentiles_on_synthetic_samples(void **state)
     assert_int_equal(h.max_ns, 1000000);
     assert_int_equal(h.min_ns, 1000);
     int64_t p50 = dbw_hist_quantile(&h, 0.50), p99 = dbw_hist_quantile(&h, 0.99);
-    print_message("# p50 %lld ns (true 500000), p99 %lld ns (true 990000)\n", (long long)p50, (long long)p99);
+    print_message("# p50 %lld ns (true 500000), p99 %lld ns (true 990000)\n", (long long)p50,
+                  (long long)p99);
     assert_true(p50 >= 500000 && p50 <= 500000 + 500000 / 16);
     assert_true(p99 >= 990000 && p99 <= 990000 + 990000 / 16);
     assert_int_equal(dbw_hist_quantile(&h, 1.0), 1000000);
@@ -578,7 +615,7 @@ static void bad_tables_and_calls_are_refused(void **state)
     dbw_sched_config_default(&cfg);
     cfg.table = &bad;
     struct dbw_sched *s = NULL;
-    struct dbw_error e = { 0 };
+    struct dbw_error e = {0};
     assert_status_err(dbw_sched_create(&s, &cfg, &e), DBW_E_INVALID_ARG, &e);
     assert_non_null(strstr(e.msg, "ra"));
     assert_null(s);
@@ -627,7 +664,7 @@ static void shipped_table_runs(void **state)
     dbw_sched_config_default(&cfg);
     cfg.allow_unbound = true;
     struct dbw_sched *s = NULL;
-    struct dbw_error e = { 0 };
+    struct dbw_error e = {0};
     assert_status_err(dbw_sched_create(&s, &cfg, &e), DBW_OK, &e);
     unsigned periodic = 0;
     for (unsigned i = 0; i < DBW_TASK_COUNT; i++)
@@ -638,8 +675,9 @@ static void shipped_table_runs(void **state)
     assert_true(periodic >= 4);
     atomic_store(&noop_runs, 0);
     assert_status_err(dbw_sched_start(s, &e), DBW_OK, &e);
-    print_message("# shipped table: %s\n", dbw_sched_is_rt(s) ? "RT" : dbw_sched_degraded_reason(s));
-    struct adopt_result ar = { .s = s };
+    print_message("# shipped table: %s\n",
+                  dbw_sched_is_rt(s) ? "RT" : dbw_sched_degraded_reason(s));
+    struct adopt_result ar = {.s = s};
     pthread_t th;
     assert_int_equal(pthread_create(&th, NULL, adopted_main, &ar), 0);
     pthread_join(th, NULL);
@@ -650,11 +688,13 @@ static void shipped_table_runs(void **state)
         assert_int_equal(ar.prio, dbw_task_table.tasks[DBW_TASK_CANRX].priority);
     }
     sleep_ms(150);
-    for (int k = 0; k < 200; k++) { /* every periodic task ran at least once (loaded machines: wait) */
+    for (int k = 0; k < 200;
+         k++) { /* every periodic task ran at least once (loaded machines: wait) */
         unsigned ran = 0;
         for (unsigned i = 0; i < DBW_TASK_COUNT; i++) {
             struct dbw_task_stats_summary sum;
-            if (dbw_task_table.tasks[i].kind == DBW_TASK_PERIODIC && dbw_sched_stats_read(s, i, &sum, NULL) == DBW_OK)
+            if (dbw_task_table.tasks[i].kind == DBW_TASK_PERIODIC &&
+                dbw_sched_stats_read(s, i, &sum, NULL) == DBW_OK)
                 ran++;
         }
         if (ran == periodic)
@@ -668,9 +708,10 @@ static void shipped_table_runs(void **state)
         if (dbw_task_table.tasks[i].kind != DBW_TASK_PERIODIC)
             continue;
         assert_status_err(dbw_sched_stats_read(s, i, &sum, &e), DBW_OK, &e);
-        print_message("# %-10s jobs %3llu  exec p50 %6lld ns max %7lld ns  resp p99 %7lld ns  misses %llu\n",
-                      dbw_task_table.tasks[i].name, (unsigned long long)sum.jobs, (long long)sum.exec_p50_ns,
-                      (long long)sum.exec_max_ns, (long long)sum.resp_p99_ns, (unsigned long long)sum.misses);
+        print_message(
+            "# %-10s jobs %3llu  exec p50 %6lld ns max %7lld ns  resp p99 %7lld ns  misses %llu\n",
+            dbw_task_table.tasks[i].name, (unsigned long long)sum.jobs, (long long)sum.exec_p50_ns,
+            (long long)sum.exec_max_ns, (long long)sum.resp_p99_ns, (unsigned long long)sum.misses);
         assert_true(sum.jobs >= 1);
     }
     dbw_sched_destroy(s);
@@ -718,7 +759,7 @@ static void each_shipped_mutex_holder_runs_at_its_ceiling(void **state)
     dbw_sched_config_default(&cfg);
     cfg.allow_unbound = true;
     struct dbw_sched *s = NULL;
-    struct dbw_error e = { 0 };
+    struct dbw_error e = {0};
     assert_status_err(dbw_sched_create(&s, &cfg, &e), DBW_OK, &e);
     static struct holder h[DBW_SCHED_MAX_TASKS];
     memset(h, 0, sizeof h);
@@ -733,7 +774,8 @@ static void each_shipped_mutex_holder_runs_at_its_ceiling(void **state)
             if (t->tasks[i].kind != DBW_TASK_PERIODIC)
                 continue;
             for (unsigned u = 0; u < t->tasks[i].n_uses; u++)
-                if (t->tasks[i].uses[u].res == r && (best < 0 || t->tasks[i].priority < t->tasks[best].priority))
+                if (t->tasks[i].uses[u].res == r &&
+                    (best < 0 || t->tasks[i].priority < t->tasks[best].priority))
                     best = (int)i;
         }
         assert_true(best >= 0);
@@ -772,8 +814,8 @@ static void each_shipped_mutex_holder_runs_at_its_ceiling(void **state)
         for (unsigned k = 0; k < h[i].n; k++) {
             int ceiling = t->resources[h[i].res[k]].ceiling;
             print_message("# %-5s holding %-8s: priority %d -> %d (ceiling %d) -> %d\n", d->name,
-                          t->resources[h[i].res[k]].name, atomic_load(&h[i].base), atomic_load(&h[i].held[k]),
-                          ceiling, atomic_load(&h[i].after[k]));
+                          t->resources[h[i].res[k]].name, atomic_load(&h[i].base),
+                          atomic_load(&h[i].held[k]), ceiling, atomic_load(&h[i].after[k]));
             assert_status(atomic_load(&h[i].st[k]), DBW_OK);
             assert_int_equal(atomic_load(&h[i].held[k]), ceiling);
             assert_int_equal(atomic_load(&h[i].after[k]), d->priority);

@@ -30,7 +30,8 @@ static int prio_of(const char *name)
 static void shipped_table_has_the_paper_task_set(void **state)
 {
     (void)state;
-    static const char *const paper[] = { "tau1", "J2", "J3", "tau4", "J5", "J6", "J7", "tau8", "tau9" };
+    static const char *const paper[] = {"tau1", "J2", "J3",   "tau4", "J5",
+                                        "J6",   "J7", "tau8", "tau9"};
     for (unsigned i = 0; i < 9; i++)
         assert_true(dbw_sched_table_find(T, paper[i]) >= 0);
     const struct dbw_task_desc *d;
@@ -52,7 +53,7 @@ static void shipped_table_has_the_paper_task_set(void **state)
 static void shipped_table_is_schedulable_and_valid(void **state)
 {
     (void)state;
-    struct dbw_error e = { 0 };
+    struct dbw_error e = {0};
     assert_status_err(dbw_sched_table_validate(T, &e), DBW_OK, &e);
     for (unsigned i = 0; i < T->n_tasks; i++) {
         const struct dbw_task_desc *d = &T->tasks[i];
@@ -82,9 +83,9 @@ static void ceilings_are_the_max_priority_of_the_users(void **state)
     static const struct {
         const char *name;
         int prio;
-    } want[] = {{"canrx", 45}, {"cantx", 44}, {"tau8", 43}, {"tau9", 42}, {"tau4", 41},
-                {"tau1", 40}, {"supervisor", 39}, {"J2", 1}, {"J3", 1}, {"J5", 1},
-                {"J6", 1}, {"J7", 1}};
+    } want[] = {{"canrx", 45}, {"cantx", 44}, {"tau8", 43},       {"tau9", 42},
+                {"tau4", 41},  {"tau1", 40},  {"supervisor", 39}, {"J2", 1},
+                {"J3", 1},     {"J5", 1},     {"J6", 1},          {"J7", 1}};
     assert_int_equal(T->n_tasks, sizeof want / sizeof want[0]);
     for (unsigned i = 0; i < sizeof want / sizeof want[0]; i++)
         assert_int_equal(prio_of(want[i].name), want[i].prio);
@@ -113,16 +114,44 @@ static void ceiling_of_a_hand_written_table(void **state)
     /* five entries, but the table holds the first four: the fifth (a
      * priority-45 user of r0) is not a user */
     static const struct dbw_task_desc tasks[5] = {
-        {.name = "lo", .kind = DBW_TASK_PERIODIC, .period_ns = 20000000, .deadline_ns = 20000000,
-         .priority = 10, .budget_ns = 1000000, .n_uses = 1, .uses = {{0, 100000}}},
-        {.name = "hi", .kind = DBW_TASK_PERIODIC, .period_ns = 7000000, .deadline_ns = 7000000,
-         .priority = 30, .budget_ns = 1000000, .n_uses = 1, .uses = {{0, 100000}}},
-        {.name = "mid", .kind = DBW_TASK_PERIODIC, .period_ns = 12000000, .deadline_ns = 12000000,
-         .priority = 20, .budget_ns = 1000000, .n_uses = 2, .uses = {{0, 100000}, {3, 100000}}},
-        {.name = "job", .kind = DBW_TASK_APERIODIC, .priority = 2, .budget_ns = 1000000,
-         .n_uses = 1, .uses = {{1, 100000}}},
-        {.name = "ghost", .kind = DBW_TASK_PERIODIC, .period_ns = 5000000, .deadline_ns = 5000000,
-         .priority = 45, .budget_ns = 1000000, .n_uses = 1, .uses = {{0, 100000}}},
+        {.name = "lo",
+         .kind = DBW_TASK_PERIODIC,
+         .period_ns = 20000000,
+         .deadline_ns = 20000000,
+         .priority = 10,
+         .budget_ns = 1000000,
+         .n_uses = 1,
+         .uses = {{0, 100000}}},
+        {.name = "hi",
+         .kind = DBW_TASK_PERIODIC,
+         .period_ns = 7000000,
+         .deadline_ns = 7000000,
+         .priority = 30,
+         .budget_ns = 1000000,
+         .n_uses = 1,
+         .uses = {{0, 100000}}},
+        {.name = "mid",
+         .kind = DBW_TASK_PERIODIC,
+         .period_ns = 12000000,
+         .deadline_ns = 12000000,
+         .priority = 20,
+         .budget_ns = 1000000,
+         .n_uses = 2,
+         .uses = {{0, 100000}, {3, 100000}}},
+        {.name = "job",
+         .kind = DBW_TASK_APERIODIC,
+         .priority = 2,
+         .budget_ns = 1000000,
+         .n_uses = 1,
+         .uses = {{1, 100000}}},
+        {.name = "ghost",
+         .kind = DBW_TASK_PERIODIC,
+         .period_ns = 5000000,
+         .deadline_ns = 5000000,
+         .priority = 45,
+         .budget_ns = 1000000,
+         .n_uses = 1,
+         .uses = {{0, 100000}}},
     };
     struct dbw_task_table t = {tasks, 4, res, 4, 2, 0};
     assert_int_equal(dbw_sched_table_ceiling(&t, 0), 30);
@@ -173,7 +202,7 @@ static void validate_rejects_a_hand_written_ceiling(void **state)
     res[DBW_RES_INTEG].ceiling += 1;
     struct dbw_task_table bad = *T;
     bad.resources = res;
-    struct dbw_error e = { 0 };
+    struct dbw_error e = {0};
     assert_status_err(dbw_sched_table_validate(&bad, &e), DBW_E_INVALID_ARG, &e);
     assert_non_null(strstr(e.msg, "integ"));
     print_message("# rejected: %s\n", e.msg);
@@ -187,7 +216,7 @@ static void validate_rejects_a_response_beyond_the_deadline(void **state)
     tasks[DBW_TASK_TAU8].response_bound_ns = tasks[DBW_TASK_TAU8].deadline_ns + 1;
     struct dbw_task_table bad = *T;
     bad.tasks = tasks;
-    struct dbw_error e = { 0 };
+    struct dbw_error e = {0};
     assert_status_err(dbw_sched_table_validate(&bad, &e), DBW_E_UNSCHEDULABLE, &e);
     assert_non_null(strstr(e.msg, "tau8"));
     /* tau8: D = 10 ms, R = D + 1 ns, both printed in us */
@@ -207,7 +236,8 @@ static void embedded_report_and_printout(void **state)
     fclose(f);
     assert_non_null(strstr(buf, "tau8"));
     char want[64];
-    snprintf(want, sizeof want, "resource model    ceiling %2d", T->resources[DBW_RES_MODEL].ceiling);
+    snprintf(want, sizeof want, "resource model    ceiling %2d",
+             T->resources[DBW_RES_MODEL].ceiling);
     assert_non_null(strstr(buf, want));
     free(buf);
 }
@@ -295,13 +325,12 @@ static void checker_accepts_the_shipped_table(void **state)
  * R_a = 3 + 2 = 5; R_b = 3 + 2 + ceil(11/7)*3 = 11; R_c = 5 + ceil(20/7)*3 +
  * ceil(20/12)*3 = 20 (= D). Background job: W = 4, R = 4 + ceil(95/7)*3 +
  * ceil(95/12)*3 + ceil(95/20)*5 = 4 + 42 + 24 + 25 = 95. */
-static const char textbook[] =
-    "resource s \"shared\"\n"
-    "server bg background 1\n"
-    "task a periodic 7ms  0ms = 30 3ms hard any s:1ms\n"
-    "task b periodic 12ms 0ms = 20 3ms hard any -\n"
-    "task c periodic 20ms 0ms = 10 5ms hard any s:2ms\n"
-    "task j aperiodic - - 100ms - 4ms soft any -\n";
+static const char textbook[] = "resource s \"shared\"\n"
+                               "server bg background 1\n"
+                               "task a periodic 7ms  0ms = 30 3ms hard any s:1ms\n"
+                               "task b periodic 12ms 0ms = 20 3ms hard any -\n"
+                               "task c periodic 20ms 0ms = 10 5ms hard any s:2ms\n"
+                               "task j aperiodic - - 100ms - 4ms soft any -\n";
 
 static void rta_matches_hand_computed_textbook_values(void **state)
 {
@@ -334,12 +363,11 @@ static void rta_matches_hand_computed_textbook_values(void **state)
 static void auto_priorities_skip_explicit_ones_and_order_ties(void **state)
 {
     (void)state;
-    static const char tbl[] =
-        "auto_top 30\n"
-        "task a periodic 7ms  0ms = 30   1ms hard any -\n"
-        "task b periodic 12ms 0ms = auto 1ms hard any -\n"
-        "task c periodic 20ms 0ms = auto 1ms soft any -\n"
-        "task d periodic 20ms 0ms = auto 1ms hard any -\n";
+    static const char tbl[] = "auto_top 30\n"
+                              "task a periodic 7ms  0ms = 30   1ms hard any -\n"
+                              "task b periodic 12ms 0ms = auto 1ms hard any -\n"
+                              "task c periodic 20ms 0ms = auto 1ms soft any -\n"
+                              "task d periodic 20ms 0ms = auto 1ms hard any -\n";
     char path[128], args[256];
     static char out[16384];
     write_table("auto.tbl", tbl, path, sizeof path);
@@ -355,11 +383,10 @@ static void unschedulable_table_is_rejected_with_its_report(void **state)
 {
     (void)state;
     /* c needs 6 ms: R_c = 6 + ceil(21/7)*3 + ceil(21/12)*3 = 21 > 20 */
-    static const char bad[] =
-        "resource s \"shared\"\n"
-        "task a periodic 7ms  0ms = 30 3ms hard any s:1ms\n"
-        "task b periodic 12ms 0ms = 20 3ms hard any -\n"
-        "task c periodic 20ms 0ms = 10 6ms hard any s:2ms\n";
+    static const char bad[] = "resource s \"shared\"\n"
+                              "task a periodic 7ms  0ms = 30 3ms hard any s:1ms\n"
+                              "task b periodic 12ms 0ms = 20 3ms hard any -\n"
+                              "task c periodic 20ms 0ms = 10 6ms hard any s:2ms\n";
     char path[128], args[1024], outc[160], outh[160], rep[160];
     static char out[16384];
     write_table("bad.tbl", bad, path, sizeof path);
@@ -373,7 +400,8 @@ static void unschedulable_table_is_rejected_with_its_report(void **state)
     snprintf(outc, sizeof outc, "%s/gen.c", tmpdir);
     snprintf(outh, sizeof outh, "%s/gen.h", tmpdir);
     snprintf(rep, sizeof rep, "%s/report.txt", tmpdir);
-    snprintf(args, sizeof args, "--table %s --out-c %s --out-h %s --report %s", path, outc, outh, rep);
+    snprintf(args, sizeof args, "--table %s --out-c %s --out-h %s --report %s", path, outc, outh,
+             rep);
     assert_int_equal(run_schedgen(args, out, sizeof out), 1);
     assert_non_null(strstr(out, "UNSCHEDULABLE"));
     struct stat sb;
@@ -386,9 +414,8 @@ static void unschedulable_table_is_rejected_with_its_report(void **state)
 static void malformed_table_is_refused_with_file_line(void **state)
 {
     (void)state;
-    static const char bad[] =
-        "# a comment\n"
-        "task a periodic 7ms 0ms = 30 3ms hard any nosuch:1ms\n";
+    static const char bad[] = "# a comment\n"
+                              "task a periodic 7ms 0ms = 30 3ms hard any nosuch:1ms\n";
     char path[128], args[256], want[192];
     static char out[4096];
     write_table("malformed.tbl", bad, path, sizeof path);
@@ -396,9 +423,8 @@ static void malformed_table_is_refused_with_file_line(void **state)
     assert_int_equal(run_schedgen(args, out, sizeof out), 2);
     snprintf(want, sizeof want, "%s:2: a: resource 'nosuch' is not declared", path);
     assert_non_null(strstr(out, want));
-    static const char dup[] =
-        "task a periodic 7ms 0ms = 30 3ms hard any -\n"
-        "task b periodic 9ms 0ms = 30 3ms hard any -\n";
+    static const char dup[] = "task a periodic 7ms 0ms = 30 3ms hard any -\n"
+                              "task b periodic 9ms 0ms = 30 3ms hard any -\n";
     write_table("dup.tbl", dup, path, sizeof path);
     snprintf(args, sizeof args, "--table %s --check", path);
     assert_int_equal(run_schedgen(args, out, sizeof out), 2);
@@ -416,12 +442,14 @@ int main(void)
         cmocka_unit_test(validate_rejects_a_response_beyond_the_deadline),
         cmocka_unit_test(embedded_report_and_printout),
         cmocka_unit_test_setup_teardown(checker_accepts_the_shipped_table, setup_tmp, teardown_tmp),
-        cmocka_unit_test_setup_teardown(rta_matches_hand_computed_textbook_values, setup_tmp, teardown_tmp),
-        cmocka_unit_test_setup_teardown(auto_priorities_skip_explicit_ones_and_order_ties, setup_tmp,
+        cmocka_unit_test_setup_teardown(rta_matches_hand_computed_textbook_values, setup_tmp,
                                         teardown_tmp),
+        cmocka_unit_test_setup_teardown(auto_priorities_skip_explicit_ones_and_order_ties,
+                                        setup_tmp, teardown_tmp),
         cmocka_unit_test_setup_teardown(unschedulable_table_is_rejected_with_its_report, setup_tmp,
                                         teardown_tmp),
-        cmocka_unit_test_setup_teardown(malformed_table_is_refused_with_file_line, setup_tmp, teardown_tmp),
+        cmocka_unit_test_setup_teardown(malformed_table_is_refused_with_file_line, setup_tmp,
+                                        teardown_tmp),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

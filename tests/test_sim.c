@@ -171,8 +171,9 @@ static void cli_exit_status_2_with_file_key_reason(void **state)
     char *a5[] = {"dbw-sim", EXP2, "--bogus", NULL};
     assert_int_equal(run_cli(3, a5, buf, sizeof buf), 2);
     /* delay compensation on a multi-rate loop whose delay spans a model sample */
-    char *a6[] = {"dbw-sim", EXP2, "--set", "control.delay_comp=true", "--set",
-                  "vehicle.steer_delay_s=0.2", NULL};
+    char *a6[] = {
+        "dbw-sim", EXP2, "--set", "control.delay_comp=true", "--set", "vehicle.steer_delay_s=0.2",
+        NULL};
     assert_int_equal(run_cli(6, a6, buf, sizeof buf), 2);
     assert_non_null(strstr(buf, "delay_comp"));
     assert_non_null(strstr(buf, EXP2));
@@ -185,8 +186,8 @@ static void path_csv_parser(void **state)
     size_t n;
     int hs;
     struct dbw_error e;
-    assert_int_equal(dbw_cfg_path_parse("# c\nx,y,speed\n0,0,1\n\n 1 , 0 ,1.5\n2,1,0\n", "p.csv", wp,
-                                        16, &n, &hs, &e),
+    assert_int_equal(dbw_cfg_path_parse("# c\nx,y,speed\n0,0,1\n\n 1 , 0 ,1.5\n2,1,0\n", "p.csv",
+                                        wp, 16, &n, &hs, &e),
                      DBW_OK);
     assert_int_equal(n, 3);
     assert_int_equal(hs, 1);
@@ -214,7 +215,8 @@ static void path_csv_parser(void **state)
             fail_msg("case %zu: '%s' lacks '%s'", i, e.msg, bad[i].want);
         assert_int_equal(n, 0);
     }
-    assert_int_not_equal(dbw_cfg_path_parse("0,0\n1,0\n2,0\n", "p.csv", wp, 2, &n, &hs, &e), DBW_OK);
+    assert_int_not_equal(dbw_cfg_path_parse("0,0\n1,0\n2,0\n", "p.csv", wp, 2, &n, &hs, &e),
+                         DBW_OK);
     assert_non_null(strstr(e.msg, "p.csv:3: more than 2 points"));
     assert_status_err(dbw_cfg_path_load("/nonexistent/p.csv", wp, 16, &n, &hs, &e), DBW_E_IO, &e);
     assert_non_null(strstr(e.msg, "/nonexistent/p.csv"));
@@ -258,9 +260,9 @@ static void dump_path_writes_the_generated_waypoints(void **state)
     struct dbw_error e;
     struct dbw_sim_scenario sc;
     assert_status_err(dbw_sim_scenario_load(EXP2, &sc, &e), DBW_OK, &e);
-    assert_int_equal(dbw_sim_path_s(sc.path_x0_m, sc.path_y0_m, sc.path_heading_rad, sc.s_amplitude_m,
-                                    sc.s_length_m, sc.s_lead_in_m, sc.s_lead_out_m, sc.spacing_m, gen,
-                                    4000, &ng, &e),
+    assert_int_equal(dbw_sim_path_s(sc.path_x0_m, sc.path_y0_m, sc.path_heading_rad,
+                                    sc.s_amplitude_m, sc.s_length_m, sc.s_lead_in_m,
+                                    sc.s_lead_out_m, sc.spacing_m, gen, 4000, &ng, &e),
                      DBW_OK);
     const char *out = write_tmp("dumped-path.csv", "");
     char buf[1024];
@@ -282,7 +284,8 @@ static void rounded_rect_generator(void **state)
     size_t n;
     struct dbw_error e;
     double w = 24, h = 14, rc = 4;
-    assert_status_err(dbw_sim_path_rounded_rect(1, 1, 0, w, h, rc, 0.25, wp, 4000, &n, &e), DBW_OK, &e);
+    assert_status_err(dbw_sim_path_rounded_rect(1, 1, 0, w, h, rc, 0.25, wp, 4000, &n, &e), DBW_OK,
+                      &e);
     assert_true(n > 100);
     assert_true(fabs(wp[n - 1].x_m - 1) < 1e-9 && fabs(wp[n - 1].y_m - 1) < 1e-9); /* closed */
     double len = 0, want = 2 * (w - 2 * rc) + 2 * (h - 2 * rc) + 2 * M_PI * rc;
@@ -312,23 +315,29 @@ static void generators_refuse_too_many_points_before_generating(void **state)
     size_t n = 7;
     struct dbw_error e;
     /* the scenario schema's extremes: 1 + 1e6 + 2.6e6 + 1e6 points */
-    assert_status_err(dbw_sim_path_s(0, 0, 0, -1e4, 1e4, 1e4, 1e4, 0.01, wp, 100, &n, &e), DBW_E_RANGE, &e);
+    assert_status_err(dbw_sim_path_s(0, 0, 0, -1e4, 1e4, 1e4, 1e4, 0.01, wp, 100, &n, &e),
+                      DBW_E_RANGE, &e);
     assert_int_equal(n, 0);
     assert_non_null(strstr(e.msg, "s_path: 4600001 waypoints at spacing 0.01 m, more than 100"));
     /* 1e13 points: more than an int counts */
-    assert_status_err(dbw_sim_path_s(0, 0, 0, 1, 1e4, 0, 0, 1e-9, wp, 100, &n, &e), DBW_E_RANGE, &e);
+    assert_status_err(dbw_sim_path_s(0, 0, 0, 1, 1e4, 0, 0, 1e-9, wp, 100, &n, &e), DBW_E_RANGE,
+                      &e);
     assert_non_null(strstr(e.msg, "more than 100"));
-    /* the start, 2 straights of 1e4 m at 0.01 m (1e6 each), 2 of 0, 4 quarter arcs of r = 1 m (158 each) */
+    /* the start, 2 straights of 1e4 m at 0.01 m (1e6 each), 2 of 0, 4 quarter arcs of r = 1 m (158
+     * each) */
     assert_int_equal(dbw_sim_path_rounded_rect(0, 0, 0, 1e4 + 2, 2, 1, 0.01, wp, 100, &n, &e),
                      DBW_E_RANGE);
-    assert_non_null(strstr(e.msg, "rounded_rect: 2000633 waypoints at spacing 0.01 m, more than 100"));
-    assert_int_equal(dbw_sim_path_rounded_rect(0, 0, 0, INFINITY, INFINITY, 1, 0.25, wp, 100, &n, &e),
-                     DBW_E_RANGE);
+    assert_non_null(
+        strstr(e.msg, "rounded_rect: 2000633 waypoints at spacing 0.01 m, more than 100"));
+    assert_int_equal(
+        dbw_sim_path_rounded_rect(0, 0, 0, INFINITY, INFINITY, 1, 0.25, wp, 100, &n, &e),
+        DBW_E_RANGE);
     assert_int_equal(n, 0);
     /* exactly cap points still fit: 1 + 4 arcs of 4 (w = h = 2 rc, no straights) */
     assert_status_err(dbw_sim_path_rounded_rect(0, 0, 0, 2, 2, 1, 1, wp, 17, &n, &e), DBW_OK, &e);
     assert_int_equal(n, 17);
-    assert_status_err(dbw_sim_path_rounded_rect(0, 0, 0, 2, 2, 1, 1, wp, 16, &n, &e), DBW_E_RANGE, &e);
+    assert_status_err(dbw_sim_path_rounded_rect(0, 0, 0, 2, 2, 1, 1, wp, 16, &n, &e), DBW_E_RANGE,
+                      &e);
 }
 
 static void same_scenario_same_metrics(void **state)
@@ -379,7 +388,8 @@ static void geometric_baselines_run_in_dbw_sim(void **state)
         assert_int_equal(m.redesigns, 0);
         /* exp2's S within a few tenths of a metre (LGPC: 0.136 m) */
         assert_true(m.lateral_rms_m < 0.3);
-        assert_status_err(dbw_sim_scenario_set(&sc, "control.delay_comp=true", &e), DBW_E_RANGE, &e);
+        assert_status_err(dbw_sim_scenario_set(&sc, "control.delay_comp=true", &e), DBW_E_RANGE,
+                          &e);
         assert_non_null(strstr(e.msg, names[i]));
     }
 }
@@ -409,7 +419,7 @@ static void obstacle_stops_the_vehicle_before_it(void **state)
     assert_int_equal(sscanf(last, "%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf", &v[0], &v[1],
                             &v[2], &v[3], &v[4], &v[5], &v[6], &v[7], &v[8], &v[9], &v[10], &v[11]),
                      12);
-    assert_true(v[4] < 0.05);               /* speed */
+    assert_true(v[4] < 0.05);                  /* speed */
     assert_true(v[11] < 20.0 && v[11] > 14.0); /* s: stopped within the sensor range, before it */
 }
 
@@ -472,9 +482,9 @@ static void moving_wheel_gives_nonzero_steer_rate(void **state)
 {
     (void)state;
     static struct csv_rows r;
-    const char *drives[][3] = {{"vehicle.steer_lag_s=0", "vehicle.steer_delay_s=0",
-                                "vehicle.steer_rate_max_rad_s=20"},
-                               {NULL, NULL, NULL}};
+    const char *drives[][3] = {
+        {"vehicle.steer_lag_s=0", "vehicle.steer_delay_s=0", "vehicle.steer_rate_max_rad_s=20"},
+        {NULL, NULL, NULL}};
     for (int d = 0; d < 2; d++) {
         struct dbw_sim_scenario sc;
         struct dbw_error e;
@@ -693,7 +703,8 @@ static void dyn_stage_pass_through_resets_the_gpc(void **state)
     assert_status_err(ctl_dyn_stage_step(b, &di, &ob, &e), DBW_OK, &e);
     assert_int_equal(oa.stepped, 1);
     assert_int_equal(ob.stepped, 1);
-    printf("# first GPC command after the pass-through: %.6f rad, fresh stage reset to %.3f: %.6f rad\n",
+    printf("# first GPC command after the pass-through: %.6f rad, fresh stage reset to %.3f: %.6f "
+           "rad\n",
            oa.steer_cmd_rad, x, ob.steer_cmd_rad);
     assert_true(oa.steer_cmd_rad == ob.steer_cmd_rad);
     ctl_dyn_stage_destroy(a);
@@ -715,7 +726,8 @@ static void stage_steps_do_not_allocate(void **state)
     vp.speed_max_m_s = 16;
     static struct ctl_waypoint wp[4000];
     size_t n;
-    assert_status_err(dbw_sim_path_rounded_rect(0, 0, 0, 60, 40, 10, 0.5, wp, 4000, &n, &e), DBW_OK, &e);
+    assert_status_err(dbw_sim_path_rounded_rect(0, 0, 0, 60, 40, 10, 0.5, wp, 4000, &n, &e), DBW_OK,
+                      &e);
     struct ctl_path *path;
     assert_status_err(ctl_path_create(wp, n, 0, NULL, &path, &e), DBW_OK, &e);
     for (int sel = 0; sel < 6; sel++) {
@@ -743,8 +755,8 @@ static void stage_steps_do_not_allocate(void **state)
             struct ctl_kin_input ki = {t, {v * t, 0.3, 0.01}, v, 1, 0.0};
             assert_status_err(ctl_kin_stage_step(k, &ki, &ko, &e), DBW_OK, &e);
             for (int j = 0; j < 5; j++) {
-                struct ctl_dyn_stage_input di = {t + 0.01 * j, v, 0.0, 0.0, &ko.horizon,
-                                                 ko.steer_cmd_rad};
+                struct ctl_dyn_stage_input di = {t + 0.01 * j, v,           0.0,
+                                                 0.0,          &ko.horizon, ko.steer_cmd_rad};
                 assert_status_err(ctl_dyn_stage_step(d, &di, &dout, &e), DBW_OK, &e);
             }
             struct ctl_spd_stage_input si = {t, v, v, path, ko.s_m, 0, 0, 0};

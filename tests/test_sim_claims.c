@@ -111,18 +111,18 @@ static void check(int holds, const char *what, const char *detail)
 /* The steering drives the 9 and 15 m/s claims run on (--set overrides of the
  * fastdrive scenario files; -1 keeps the vehicle file's value). */
 #define N_DRIVES 3
-static const char *const drive_name[N_DRIVES] = { "fast lag-free drive (fastdrive files)",
-                                                  "fast drive, lag 0.05 s, delay 0.01 s",
-                                                  "the Mini-Baja's own steering drive" };
+static const char *const drive_name[N_DRIVES] = {"fast lag-free drive (fastdrive files)",
+                                                 "fast drive, lag 0.05 s, delay 0.01 s",
+                                                 "the Mini-Baja's own steering drive"};
 static const char *const drive_set[N_DRIVES][3] = {
-    { NULL, NULL, NULL },
-    { "vehicle.steer_lag_s=0.05", "vehicle.steer_delay_s=0.01", NULL },
-    { "vehicle.steer_rate_max_rad_s=-1", "vehicle.steer_lag_s=-1", "vehicle.steer_delay_s=-1" },
+    {NULL, NULL, NULL},
+    {"vehicle.steer_lag_s=0.05", "vehicle.steer_delay_s=0.01", NULL},
+    {"vehicle.steer_rate_max_rad_s=-1", "vehicle.steer_lag_s=-1", "vehicle.steer_delay_s=-1"},
 };
 
 static int run_drive(const char *file, int d, struct dbw_sim_metrics *m, const char *extra)
 {
-    const char *a[5] = { NULL, NULL, NULL, NULL, NULL };
+    const char *a[5] = {NULL, NULL, NULL, NULL, NULL};
     int n = 0;
     for (int i = 0; i < 3; i++)
         if (drive_set[d][i])
@@ -193,20 +193,22 @@ int main(void)
           "no constraint violation (steering, rate, speed limits) in any constrained run", viol);
     claim(r10.lateral_rms_m < r40.lateral_rms_m, "exp2: R = 10 has lower lateral RMS than R = 40",
           "R10 %.4f m, R40 %.4f m", r10.lateral_rms_m, r40.lateral_rms_m);
-    claim(r40d.steer_sign_changes < r10d.steer_sign_changes,
-          "exp2: R = 40 has fewer steering oscillations (steering-rate sign changes, deadband 10% "
-          "of the smaller rate RMS) than R = 10",
-          "R10 %ld, R40 %ld (deadband %.3g rad/s; steer rate RMS R10 %.4f, R40 %.4f rad/s; with the "
-          "scenarios' 0.02 rad/s deadband R10 %ld, R40 %ld)",
-          r10d.steer_sign_changes, r40d.steer_sign_changes, db, r10.steer_rate_rms_rad_s,
-          r40.steer_rate_rms_rad_s, r10.steer_sign_changes, r40.steer_sign_changes);
+    claim(
+        r40d.steer_sign_changes < r10d.steer_sign_changes,
+        "exp2: R = 40 has fewer steering oscillations (steering-rate sign changes, deadband 10% "
+        "of the smaller rate RMS) than R = 10",
+        "R10 %ld, R40 %ld (deadband %.3g rad/s; steer rate RMS R10 %.4f, R40 %.4f rad/s; with the "
+        "scenarios' 0.02 rad/s deadband R10 %ld, R40 %ld)",
+        r10d.steer_sign_changes, r40d.steer_sign_changes, db, r10.steer_rate_rms_rad_s,
+        r40.steer_rate_rms_rad_s, r10.steer_sign_changes, r40.steer_sign_changes);
     claim(e1a.corner_lateral_rms_m < e1f.corner_lateral_rms_m,
           "exp1: adaptive lookahead beats the fixed 5 m one in the corners (|kappa| > 0.1 1/m)",
           "corner lateral RMS adaptive %.4f m, fixed %.4f m (%ld samples)",
           e1a.corner_lateral_rms_m, e1f.corner_lateral_rms_m, e1f.corner_samples);
     for (int d = 0; d < N_DRIVES; d++) {
         char what[256];
-        snprintf(what, sizeof what, "15 m/s, %s: the cascade has lower lateral RMS than kinematic-only",
+        snprintf(what, sizeof what,
+                 "15 m/s, %s: the cascade has lower lateral RMS than kinematic-only",
                  drive_name[d]);
         claim(c15[d].lateral_rms_m < k15[d].lateral_rms_m, what,
               "cascade %.4f m, kinematic %.4f m (steering-rate RMS %.4f / %.4f rad/s, sign changes "
@@ -224,9 +226,10 @@ int main(void)
          * its steering rings is not alike */
         lo = fmin(c9[d].steer_rate_rms_rad_s, k9[d].steer_rate_rms_rad_s);
         hi = fmax(c9[d].steer_rate_rms_rad_s, k9[d].steer_rate_rms_rad_s);
-        snprintf(what, sizeof what,
-                 "9 m/s, %s: cascade and kinematic-only steering-rate RMS within 20%% of each other",
-                 drive_name[d]);
+        snprintf(
+            what, sizeof what,
+            "9 m/s, %s: cascade and kinematic-only steering-rate RMS within 20%% of each other",
+            drive_name[d]);
         claim(hi <= 1.2 * lo, what,
               "cascade %.4f rad/s, kinematic %.4f rad/s, ratio %.3f (sign changes %ld / %ld)",
               c9[d].steer_rate_rms_rad_s, k9[d].steer_rate_rms_rad_s, lo > 0 ? hi / lo : INFINITY,

@@ -222,8 +222,9 @@ static double start_objective(const struct dbw_sim_tune *t)
     char p[200];
     snprintf(p, sizeof p, "%s/short-s.ini", tmpdir);
     assert_status_err(dbw_sim_scenario_load(p, &sc, &e), DBW_OK, &e);
-    const char *sets[] = {"control.controller=lgpc", "lgpc.q_y=1", "lgpc.q_theta=1", "lgpc.r=10",
-                          "lookahead.ld0_m=2.5", "lookahead.k_lat=2"};
+    const char *sets[] = {"control.controller=lgpc", "lgpc.q_y=1",
+                          "lgpc.q_theta=1",          "lgpc.r=10",
+                          "lookahead.ld0_m=2.5",     "lookahead.k_lat=2"};
     for (size_t i = 0; i < sizeof sets / sizeof sets[0]; i++)
         assert_status_err(dbw_sim_scenario_set(&sc, sets[i], &e), DBW_OK, &e);
     struct dbw_sim_metrics m;
@@ -318,8 +319,9 @@ static void snippet_reproduces_the_tuned_heldout_numbers(void **state)
     char p[200];
     snprintf(p, sizeof p, "%s/small-rr.ini", tmpdir);
     assert_status_err(dbw_sim_scenario_load(p, &sc, &e), DBW_OK, &e);
-    const char *sets[] = {"control.controller=lgpc", "lgpc.q_y=1", "lgpc.q_theta=1", "lgpc.r=10",
-                          "lookahead.ld0_m=2.5", "lookahead.k_lat=2"};
+    const char *sets[] = {"control.controller=lgpc", "lgpc.q_y=1",
+                          "lgpc.q_theta=1",          "lgpc.r=10",
+                          "lookahead.ld0_m=2.5",     "lookahead.k_lat=2"};
     for (size_t i = 0; i < sizeof sets / sizeof sets[0]; i++)
         assert_status_err(dbw_sim_scenario_set(&sc, sets[i], &e), DBW_OK, &e);
     int lines = 0;

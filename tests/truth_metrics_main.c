@@ -68,7 +68,8 @@ int main(int argc, char **argv)
         }
     }
     if (!pathf || !truthf) {
-        fprintf(stderr, "usage: dbw-truth-metrics --path PATH.csv --truth TRUTH.csv [--end-margin M]\n");
+        fprintf(stderr,
+                "usage: dbw-truth-metrics --path PATH.csv --truth TRUTH.csv [--end-margin M]\n");
         return 2;
     }
     static struct ctl_waypoint wp[20000];
@@ -97,20 +98,23 @@ int main(int argc, char **argv)
         cth = col(names, nc, "theta_rad"), cv = col(names, nc, "speed_m_s"),
         cse = col(names, nc, "steer_enabled"), cte = col(names, nc, "trac_enabled"),
         csr = col(names, nc, "steer_reason"), ctr = col(names, nc, "trac_reason");
-    if (ct < 0 || cx < 0 || cy < 0 || cth < 0 || cv < 0 || cse < 0 || cte < 0 || csr < 0 || ctr < 0) {
+    if (ct < 0 || cx < 0 || cy < 0 || cth < 0 || cv < 0 || cse < 0 || cte < 0 || csr < 0 ||
+        ctr < 0) {
         fprintf(stderr, "dbw-truth-metrics: %s: missing columns\n", truthf);
         return 2;
     }
     const double plen = ctl_path_length_m(path);
     struct ctl_path_tracker tr = {0.0, 1};
-    double sum2 = 0, maxl = 0, h2 = 0, vsum = 0, t_eng = -1, t_end = -1, t_dis = -1, vfin = 0, vmax = 0;
+    double sum2 = 0, maxl = 0, h2 = 0, vsum = 0, t_eng = -1, t_end = -1, t_dis = -1, vfin = 0,
+           vmax = 0;
     long ns = 0;
     int engaged = 0, done = 0, completed = 0, sr = 0, trr = 0;
     while (fgets(line, sizeof line, f)) {
         char *v[MAXCOL];
         if (split(line, v, MAXCOL) < nc)
             continue;
-        double t = atof(v[ct]), x = atof(v[cx]), y = atof(v[cy]), th = atof(v[cth]), sp = atof(v[cv]);
+        double t = atof(v[ct]), x = atof(v[cx]), y = atof(v[cy]), th = atof(v[cth]),
+               sp = atof(v[cv]);
         int en = atoi(v[cse]) && atoi(v[cte]);
         sr = atoi(v[csr]);
         trr = atoi(v[ctr]);
@@ -146,12 +150,13 @@ int main(int argc, char **argv)
         ns++;
     }
     fclose(f);
-    printf("lateral_rms_m=%.4f\nlateral_max_m=%.4f\nheading_rms_rad=%.4f\nsamples=%ld\ncompleted=%d\n"
-           "t_engaged_s=%.3f\nt_end_s=%.3f\nspeed_mean_m_s=%.4f\nspeed_final_m_s=%.4f\n"
-           "speed_max_m_s=%.4f\nt_disengaged_s=%.3f\nsteer_reason_final=%d\ntrac_reason_final=%d\n"
-           "path_length_m=%.3f\n",
-           ns ? sqrt(sum2 / ns) : 0.0, maxl, ns ? sqrt(h2 / ns) : 0.0, ns, completed, t_eng, t_end,
-           ns ? vsum / ns : 0.0, vfin, vmax, t_dis, sr, trr, plen);
+    printf(
+        "lateral_rms_m=%.4f\nlateral_max_m=%.4f\nheading_rms_rad=%.4f\nsamples=%ld\ncompleted=%d\n"
+        "t_engaged_s=%.3f\nt_end_s=%.3f\nspeed_mean_m_s=%.4f\nspeed_final_m_s=%.4f\n"
+        "speed_max_m_s=%.4f\nt_disengaged_s=%.3f\nsteer_reason_final=%d\ntrac_reason_final=%d\n"
+        "path_length_m=%.3f\n",
+        ns ? sqrt(sum2 / ns) : 0.0, maxl, ns ? sqrt(h2 / ns) : 0.0, ns, completed, t_eng, t_end,
+        ns ? vsum / ns : 0.0, vfin, vmax, t_dis, sr, trr, plen);
     ctl_path_destroy(path);
     return 0;
 }

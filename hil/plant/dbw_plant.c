@@ -22,8 +22,8 @@ struct ev_state {
     int fired;
     dbw_time_ns start_ns;
     int active;
-    int remaining;           /* one-shot frames left (corrupt / drop) */
-    double flood_acc;        /* fractional frames owed (flood) */
+    int remaining;    /* one-shot frames left (corrupt / drop) */
+    double flood_acc; /* fractional frames owed (flood) */
 };
 
 struct dbw_plant {
@@ -36,7 +36,7 @@ struct dbw_plant {
     struct dbw_can_rx rx;
     struct dbw_can_tx tx;
     struct dbw_plant_rng rng_gps, rng_compass, rng_wheel, rng_event;
-    uint64_t tick;           /* steps done; plant time = tick ms */
+    uint64_t tick; /* steps done; plant time = tick ms */
     double steer_setpoint, throttle, brake;
     struct ev_state ev[DBW_PLANT_EVENTS_MAX];
     struct hist hist[HIST_N];
@@ -57,10 +57,9 @@ struct dbw_plant {
     struct dbw_plant_stats st;
 };
 
-static const uint32_t rx_ids[] = {
-    MINIBAJA_GW_SYSTEM_CMD_FRAME_ID, MINIBAJA_GW_HEARTBEAT_FRAME_ID,
-    MINIBAJA_GW_STEERING_CMD_FRAME_ID, MINIBAJA_GW_SPEED_CMD_FRAME_ID,
-    MINIBAJA_GW_THROTTLE_BRAKE_CMD_FRAME_ID};
+static const uint32_t rx_ids[] = {MINIBAJA_GW_SYSTEM_CMD_FRAME_ID, MINIBAJA_GW_HEARTBEAT_FRAME_ID,
+                                  MINIBAJA_GW_STEERING_CMD_FRAME_ID, MINIBAJA_GW_SPEED_CMD_FRAME_ID,
+                                  MINIBAJA_GW_THROTTLE_BRAKE_CMD_FRAME_ID};
 
 size_t dbw_plant_rx_ids(uint32_t *ids, size_t max)
 {
@@ -95,8 +94,8 @@ dbw_status_t dbw_plant_create(const struct ctl_vehicle_params *veh,
         free(p);
         return st;
     }
-    st = ctl_plant_create(veh, scn->model ? CTL_PLANT_DYNAMIC : CTL_PLANT_KINEMATIC, &p->plant,
-                          err);
+    st =
+        ctl_plant_create(veh, scn->model ? CTL_PLANT_DYNAMIC : CTL_PLANT_KINEMATIC, &p->plant, err);
     if (st != DBW_OK) {
         free(p);
         return st;
@@ -264,14 +263,13 @@ void dbw_plant_on_frame(struct dbw_plant *p, const struct can_frame *f)
         dbw_plant_steer_on_cmd(&p->steer, now, get(d, &m, "ANGLE"), get(d, &m, "RATE_LIMIT"));
         break;
     case MINIBAJA_IDX_GW_SPEED_CMD:
-        dbw_plant_trac_on_speed_cmd(&p->trac, now, get(d, &m, "SPEED"),
-                                    get(d, &m, "ACCEL_LIMIT"), get(d, &m, "DECEL_LIMIT"));
+        dbw_plant_trac_on_speed_cmd(&p->trac, now, get(d, &m, "SPEED"), get(d, &m, "ACCEL_LIMIT"),
+                                    get(d, &m, "DECEL_LIMIT"));
         break;
     case MINIBAJA_IDX_GW_THROTTLE_BRAKE_CMD:
         dbw_plant_trac_on_tb_cmd(&p->trac, now, get(d, &m, "THROTTLE"), get(d, &m, "BRAKE"));
         break;
-    default:
-        break;
+    default: break;
     }
 }
 
@@ -567,8 +565,8 @@ static void update_events(struct dbw_plant *p, dbw_time_ns now, const struct ctl
         }
     }
     if (stuck && !p->compass_stuck_on)
-        p->compass_stuck_deg = wrap360(dbw_est_theta_to_compass(s->theta_rad) +
-                                       p->scn.compass_bias_deg);
+        p->compass_stuck_deg =
+            wrap360(dbw_est_theta_to_compass(s->theta_rad) + p->scn.compass_bias_deg);
     p->compass_stuck_on = stuck;
     p->gps_dropout = dropout;
     p->obstacle_dist_m = best;
@@ -696,7 +694,7 @@ int dbw_plant_truth_format(const struct dbw_plant_truth *r, char *buf, size_t n)
                     r->t_s, r->x_m, r->y_m, r->theta_rad, r->speed_m_s, r->steer_rad,
                     r->steer_setpoint_rad, r->steer_cmd_rad, r->beta_rad, r->yaw_rate_rad_s,
                     r->throttle, r->brake, r->drive_force_n, r->brake_force_n, r->steer_enabled,
-                    r->trac_enabled, r->trac_mode, r->steer_reason, r->trac_reason,
-                    r->steer_faults, r->trac_faults, r->steer_refuse, r->trac_refuse, r->rejected,
+                    r->trac_enabled, r->trac_mode, r->steer_reason, r->trac_reason, r->steer_faults,
+                    r->trac_faults, r->steer_refuse, r->trac_refuse, r->rejected,
                     r->obstacle_dist_m);
 }

@@ -42,13 +42,13 @@ struct dbw_plant_tx {
  * inputs the drive and pedals got during that step. */
 struct dbw_plant_truth {
     double t_s;
-    double x_m, y_m, theta_rad;         /* guiding point, body heading */
-    double speed_m_s;                   /* longitudinal body speed u */
-    double steer_rad;                   /* actual steering angle */
-    double steer_setpoint_rad;          /* STEERING_PLC -> drive (ctl_plant input) */
-    double steer_cmd_rad;               /* last accepted GW_STEERING_CMD ANGLE */
+    double x_m, y_m, theta_rad; /* guiding point, body heading */
+    double speed_m_s;           /* longitudinal body speed u */
+    double steer_rad;           /* actual steering angle */
+    double steer_setpoint_rad;  /* STEERING_PLC -> drive (ctl_plant input) */
+    double steer_cmd_rad;       /* last accepted GW_STEERING_CMD ANGLE */
     double beta_rad, yaw_rate_rad_s;
-    double throttle, brake;             /* TRACTION_PLC -> pedals (ctl_plant inputs) */
+    double throttle, brake; /* TRACTION_PLC -> pedals (ctl_plant inputs) */
     double drive_force_n, brake_force_n;
     int steer_enabled, trac_enabled, trac_mode;
     int steer_reason, trac_reason;      /* DISENGAGE_REASON values */

@@ -72,8 +72,7 @@ int dbw_plant_plc_request(struct dbw_plant_plc *c, dbw_time_ns now, int request,
         if (c->override_latched && !c->override_active)
             c->override_latched = false;
         break;
-    default:
-        break;
+    default: break;
     }
     c->last_request = (uint8_t)request;
     c->have_sys = true;
@@ -132,10 +131,10 @@ void dbw_plant_plc_check(struct dbw_plant_plc *c, dbw_time_ns now)
 
 const char *dbw_plant_disengage_name(int r)
 {
-    static const char *const n[] = {"none",           "commanded",    "override",
+    static const char *const n[] = {"none",           "commanded",         "override",
                                     "cmd_timeout",    "heartbeat_timeout", "e2e_error",
-                                    "actuator_fault", "sensor_fault", "estop", "power",
-                                    "sender_conflict"};
+                                    "actuator_fault", "sensor_fault",      "estop",
+                                    "power",          "sender_conflict"};
     return (r >= 0 && r < (int)(sizeof n / sizeof n[0])) ? n[r] : "?";
 }
 

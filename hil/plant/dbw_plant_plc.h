@@ -58,12 +58,12 @@ enum dbw_plant_disengage {
  * summary; the DBC has no field for it, the gateway sees ENABLED = 0). */
 enum dbw_plant_refuse {
     DBW_PLANT_REFUSE_NONE = 0,
-    DBW_PLANT_REFUSE_NO_EDGE,     /* ENABLE not preceded by DISABLE */
-    DBW_PLANT_REFUSE_OVERRIDE,    /* override latched */
-    DBW_PLANT_REFUSE_FAULT,       /* a hardware fault bit is set */
-    DBW_PLANT_REFUSE_HEARTBEAT,   /* GW_HEARTBEAT missing or stale */
-    DBW_PLANT_REFUSE_STALE_CMD,   /* node command missing or stale */
-    DBW_PLANT_REFUSE_CONFLICT,    /* traction: both traction commands fresh */
+    DBW_PLANT_REFUSE_NO_EDGE,   /* ENABLE not preceded by DISABLE */
+    DBW_PLANT_REFUSE_OVERRIDE,  /* override latched */
+    DBW_PLANT_REFUSE_FAULT,     /* a hardware fault bit is set */
+    DBW_PLANT_REFUSE_HEARTBEAT, /* GW_HEARTBEAT missing or stale */
+    DBW_PLANT_REFUSE_STALE_CMD, /* node command missing or stale */
+    DBW_PLANT_REFUSE_CONFLICT,  /* traction: both traction commands fresh */
     DBW_PLANT_REFUSE_COUNT
 };
 
@@ -77,32 +77,32 @@ enum dbw_plant_reject {
 };
 
 struct dbw_plant_plc_timing {
-    dbw_time_ns sys_timeout_ns;   /* GW_SYSTEM_CMD DbwTimeoutMs (100 ms) */
-    dbw_time_ns hb_timeout_ns;    /* GW_HEARTBEAT DbwTimeoutMs (300 ms) */
+    dbw_time_ns sys_timeout_ns; /* GW_SYSTEM_CMD DbwTimeoutMs (100 ms) */
+    dbw_time_ns hb_timeout_ns;  /* GW_HEARTBEAT DbwTimeoutMs (300 ms) */
 };
 
 struct dbw_plant_plc {
     struct dbw_plant_plc_timing tm;
     bool enabled;
     bool override_latched;
-    bool override_active;         /* the driver is acting now (scenario) */
-    bool fault_e2e;               /* latched: a command failed its rx check */
-    bool fault_timeout;           /* latched: command watchdog fired */
-    bool fault_heartbeat;         /* live: heartbeat missing or stale */
-    uint8_t reason;               /* enum dbw_plant_disengage: last disengage */
-    uint8_t last_request;         /* REQUEST of the last accepted system command */
+    bool override_active; /* the driver is acting now (scenario) */
+    bool fault_e2e;       /* latched: a command failed its rx check */
+    bool fault_timeout;   /* latched: command watchdog fired */
+    bool fault_heartbeat; /* live: heartbeat missing or stale */
+    uint8_t reason;       /* enum dbw_plant_disengage: last disengage */
+    uint8_t last_request; /* REQUEST of the last accepted system command */
     bool have_sys;
-    dbw_time_ns sys_ns;           /* time of the last accepted system command */
+    dbw_time_ns sys_ns; /* time of the last accepted system command */
     bool have_hb;
-    dbw_time_ns hb_ns;            /* time of the last accepted heartbeat */
-    bool hold_pending;            /* disengaged since the last step: latch the hold */
+    dbw_time_ns hb_ns; /* time of the last accepted heartbeat */
+    bool hold_pending; /* disengaged since the last step: latch the hold */
     enum dbw_plant_refuse last_refuse;
     uint32_t refused[DBW_PLANT_REFUSE_COUNT];
     uint32_t rejected[DBW_PLANT_REJ_COUNT];
     uint32_t engagements;
     uint32_t disengagements;
-    uint32_t bursts;              /* BURST alarms of its commands */
-    uint32_t conflicts;           /* CONFLICT alarms of its commands */
+    uint32_t bursts;    /* BURST alarms of its commands */
+    uint32_t conflicts; /* CONFLICT alarms of its commands */
 };
 
 /* Start disabled, no override, reason NONE. */

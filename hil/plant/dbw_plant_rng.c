@@ -25,8 +25,8 @@ uint32_t dbw_plant_rng_u32(struct dbw_plant_rng *r)
 
 double dbw_plant_rng_uniform(struct dbw_plant_rng *r)
 {
-    uint64_t hi = dbw_plant_rng_u32(r) >> 5;   /* 27 bits */
-    uint64_t lo = dbw_plant_rng_u32(r) >> 6;   /* 26 bits */
+    uint64_t hi = dbw_plant_rng_u32(r) >> 5; /* 27 bits */
+    uint64_t lo = dbw_plant_rng_u32(r) >> 6; /* 26 bits */
     return (double)((hi << 26) | lo) * (1.0 / 9007199254740992.0);
 }
 

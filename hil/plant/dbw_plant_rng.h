@@ -9,8 +9,8 @@
 
 struct dbw_plant_rng {
     uint64_t state;
-    uint64_t inc;        /* odd: selects the stream */
-    int have_spare;      /* Box-Muller produces two normals per pair of draws */
+    uint64_t inc;   /* odd: selects the stream */
+    int have_spare; /* Box-Muller produces two normals per pair of draws */
     double spare;
 };
 

@@ -9,8 +9,7 @@
 #define D(f, sec, k, lo, hi, def, doc) DBW_CFG_KEY_DOUBLE(S, f, sec, k, lo, hi, def, doc)
 #define I(f, sec, k, lo, hi, def, doc) DBW_CFG_KEY_INT(S, f, sec, k, lo, hi, def, doc)
 
-static const struct dbw_cfg_enum_name model_names[] = {
-    {"kinematic", 0}, {"dynamic", 1}, {NULL, 0}};
+static const struct dbw_cfg_enum_name model_names[] = {{"kinematic", 0}, {"dynamic", 1}, {NULL, 0}};
 static const struct dbw_cfg_enum_name type_names[] = {
     {"none", DBW_PLANT_EV_NONE},
     {"obstacle", DBW_PLANT_EV_OBSTACLE},
@@ -25,23 +24,18 @@ static const struct dbw_cfg_enum_name type_names[] = {
 static const struct dbw_cfg_enum_name trigger_names[] = {
     {"time", DBW_PLANT_TRIG_TIME}, {"position", DBW_PLANT_TRIG_POSITION}, {NULL, 0}};
 static const struct dbw_cfg_enum_name node_names[] = {
-    {"none", DBW_PLANT_NODE_NONE},
-    {"steering", DBW_PLANT_NODE_STEERING},
-    {"traction", DBW_PLANT_NODE_TRACTION},
-    {"gps", DBW_PLANT_NODE_GPS},
-    {"compass", DBW_PLANT_NODE_COMPASS},
-    {"wheel_speed", DBW_PLANT_NODE_WHEEL_SPEED},
-    {"crash", DBW_PLANT_NODE_CRASH},
-    {NULL, 0}};
-static const struct dbw_cfg_enum_name kind_names[] = {
-    {"none", DBW_PLANT_FK_NONE},
-    {"drive", DBW_PLANT_FK_DRIVE},
-    {"sensor", DBW_PLANT_FK_SENSOR},
-    {"power", DBW_PLANT_FK_POWER},
-    {"throttle", DBW_PLANT_FK_THROTTLE},
-    {"brake", DBW_PLANT_FK_BRAKE},
-    {"speed_sensor", DBW_PLANT_FK_SPEED_SENSOR},
-    {NULL, 0}};
+    {"none", DBW_PLANT_NODE_NONE},         {"steering", DBW_PLANT_NODE_STEERING},
+    {"traction", DBW_PLANT_NODE_TRACTION}, {"gps", DBW_PLANT_NODE_GPS},
+    {"compass", DBW_PLANT_NODE_COMPASS},   {"wheel_speed", DBW_PLANT_NODE_WHEEL_SPEED},
+    {"crash", DBW_PLANT_NODE_CRASH},       {NULL, 0}};
+static const struct dbw_cfg_enum_name kind_names[] = {{"none", DBW_PLANT_FK_NONE},
+                                                      {"drive", DBW_PLANT_FK_DRIVE},
+                                                      {"sensor", DBW_PLANT_FK_SENSOR},
+                                                      {"power", DBW_PLANT_FK_POWER},
+                                                      {"throttle", DBW_PLANT_FK_THROTTLE},
+                                                      {"brake", DBW_PLANT_FK_BRAKE},
+                                                      {"speed_sensor", DBW_PLANT_FK_SPEED_SENSOR},
+                                                      {NULL, 0}};
 
 static const struct dbw_cfg_key base_keys[] = {
     D(x0_m, "initial", "x_m", -1e5, 1e5, "0", "initial x of the guiding point (east), m"),
@@ -62,11 +56,14 @@ static const struct dbw_cfg_key base_keys[] = {
     D(gps_hdop, "gps", "hdop", 0.0, 25.5, "0.8", "HDOP sent"),
     D(compass_noise_deg, "compass", "noise_deg", 0.0, 45.0, "0.3", "heading noise, 1 sigma, deg"),
     D(compass_bias_deg, "compass", "bias_deg", -180.0, 180.0, "0", "constant heading bias, deg"),
-    D(wheel_noise_m_s, "wheel_speed", "noise_m_s", 0.0, 5.0, "0.005", "wheel speed noise, 1 sigma, m/s"),
+    D(wheel_noise_m_s, "wheel_speed", "noise_m_s", 0.0, 5.0, "0.005",
+      "wheel speed noise, 1 sigma, m/s"),
     D(track_m, "wheel_speed", "track_m", 0.3, 3.0, "1.2", "rear track width, m"),
     D(crash_range_m, "crash", "range_m", 0.5, 20.0, "20", "sensor range (DISTANCE when clear), m"),
-    D(crash_half_cone_deg, "crash", "half_cone_deg", 1.0, 89.0, "15", "half opening of the cone, deg"),
-    D(crash_stop_zone_m, "crash", "stop_zone_m", 0.0, 20.0, "5", "OBSTACLE = 1 within this distance, m"),
+    D(crash_half_cone_deg, "crash", "half_cone_deg", 1.0, 89.0, "15",
+      "half opening of the cone, deg"),
+    D(crash_stop_zone_m, "crash", "stop_zone_m", 0.0, 20.0, "5",
+      "OBSTACLE = 1 within this distance, m"),
     D(trac_kp_1_s, "traction", "kp_1_s", 0.0, 20.0, "1.5", "speed loop P gain, (m/s^2)/(m/s)"),
     D(trac_ki_1_s2, "traction", "ki_1_s2", 0.0, 20.0, "0.5", "speed loop I gain, (m/s^2)/m"),
     D(trac_stop_decel_m_s2, "traction", "stop_decel_m_s2", 0.1, 10.0, "1.5",
@@ -89,18 +86,24 @@ static size_t ev_off(int i, size_t field)
     return offsetof(S, ev) + (size_t)i * sizeof(struct dbw_plant_event) + field;
 }
 
-#define EVD(f, k, lo, hi, def, doc)                                                  \
-    (struct dbw_cfg_key) { sec, k, DBW_CFG_DOUBLE, lo, hi, def,                      \
-                           ev_off(i, offsetof(struct dbw_plant_event, f)), sizeof(double), \
-                           NULL, doc }
-#define EVI(f, k, lo, hi, def, doc)                                                  \
-    (struct dbw_cfg_key) { sec, k, DBW_CFG_INT, lo, hi, def,                         \
-                           ev_off(i, offsetof(struct dbw_plant_event, f)), sizeof(int), NULL, \
-                           doc }
-#define EVE(f, k, names, def, doc)                                                   \
-    (struct dbw_cfg_key) { sec, k, DBW_CFG_ENUM, 0, 0, def,                          \
-                           ev_off(i, offsetof(struct dbw_plant_event, f)), sizeof(int), names, \
-                           doc }
+#define EVD(f, k, lo, hi, def, doc)                                                                \
+    (struct dbw_cfg_key)                                                                           \
+    {                                                                                              \
+        sec, k, DBW_CFG_DOUBLE, lo, hi, def, ev_off(i, offsetof(struct dbw_plant_event, f)),       \
+            sizeof(double), NULL, doc                                                              \
+    }
+#define EVI(f, k, lo, hi, def, doc)                                                                \
+    (struct dbw_cfg_key)                                                                           \
+    {                                                                                              \
+        sec, k, DBW_CFG_INT, lo, hi, def, ev_off(i, offsetof(struct dbw_plant_event, f)),          \
+            sizeof(int), NULL, doc                                                                 \
+    }
+#define EVE(f, k, names, def, doc)                                                                 \
+    (struct dbw_cfg_key)                                                                           \
+    {                                                                                              \
+        sec, k, DBW_CFG_ENUM, 0, 0, def, ev_off(i, offsetof(struct dbw_plant_event, f)),           \
+            sizeof(int), names, doc                                                                \
+    }
 
 static dbw_status_t scn_check(const void *cfg, struct dbw_error *err)
 {
@@ -113,32 +116,36 @@ static dbw_status_t scn_check(const void *cfg, struct dbw_error *err)
             if (e->node == DBW_PLANT_NODE_STEERING) {
                 if (e->kind != DBW_PLANT_FK_DRIVE && e->kind != DBW_PLANT_FK_SENSOR &&
                     e->kind != DBW_PLANT_FK_POWER)
-                    return dbw_error_set(err, DBW_E_RANGE,
-                                         "[%s] kind: '%s' is not a steering fault (drive, sensor, power)",
-                                         sec, dbw_plant_fault_kind_name(e->kind));
+                    return dbw_error_set(
+                        err, DBW_E_RANGE,
+                        "[%s] kind: '%s' is not a steering fault (drive, sensor, power)", sec,
+                        dbw_plant_fault_kind_name(e->kind));
             } else if (e->node == DBW_PLANT_NODE_TRACTION) {
                 if (e->kind != DBW_PLANT_FK_THROTTLE && e->kind != DBW_PLANT_FK_BRAKE &&
                     e->kind != DBW_PLANT_FK_SPEED_SENSOR)
-                    return dbw_error_set(err, DBW_E_RANGE,
-                                         "[%s] kind: '%s' is not a traction fault (throttle, brake, speed_sensor)",
-                                         sec, dbw_plant_fault_kind_name(e->kind));
+                    return dbw_error_set(
+                        err, DBW_E_RANGE,
+                        "[%s] kind: '%s' is not a traction fault (throttle, brake, speed_sensor)",
+                        sec, dbw_plant_fault_kind_name(e->kind));
             } else {
-                return dbw_error_set(err, DBW_E_RANGE,
-                                     "[%s] node: actuator_fault needs node = steering or traction, got '%s'",
-                                     sec, dbw_plant_node_name(e->node));
+                return dbw_error_set(
+                    err, DBW_E_RANGE,
+                    "[%s] node: actuator_fault needs node = steering or traction, got '%s'", sec,
+                    dbw_plant_node_name(e->node));
             }
             break;
         case DBW_PLANT_EV_OVERRIDE:
             if (e->node != DBW_PLANT_NODE_STEERING && e->node != DBW_PLANT_NODE_TRACTION)
-                return dbw_error_set(err, DBW_E_RANGE,
-                                     "[%s] node: override needs node = steering or traction, got '%s'",
-                                     sec, dbw_plant_node_name(e->node));
+                return dbw_error_set(
+                    err, DBW_E_RANGE,
+                    "[%s] node: override needs node = steering or traction, got '%s'", sec,
+                    dbw_plant_node_name(e->node));
             break;
         case DBW_PLANT_EV_CORRUPT:
         case DBW_PLANT_EV_DROP:
             if (e->node == DBW_PLANT_NODE_NONE)
-                return dbw_error_set(err, DBW_E_RANGE, "[%s] node: %s needs the sending node",
-                                     sec, dbw_plant_ev_type_name(e->type));
+                return dbw_error_set(err, DBW_E_RANGE, "[%s] node: %s needs the sending node", sec,
+                                     dbw_plant_ev_type_name(e->type));
             if (e->count == 0 && e->probability <= 0.0)
                 return dbw_error_set(err, DBW_E_RANGE,
                                      "[%s] probability: %s needs probability > 0 or count > 0", sec,
@@ -149,8 +156,7 @@ static dbw_status_t scn_check(const void *cfg, struct dbw_error *err)
                 return dbw_error_set(err, DBW_E_RANGE, "[%s] rate_hz: flood needs rate_hz > 0",
                                      sec);
             break;
-        default:
-            break;
+        default: break;
         }
     }
     return DBW_OK;
@@ -176,8 +182,10 @@ const struct dbw_cfg_schema *dbw_plant_scn_schema(void)
         keys[n++] = EVD(y_m, "y_m", -1e5, 1e5, "0", "obstacle y, m");
         keys[n++] = EVE(node, "node", node_names, "none", "node concerned");
         keys[n++] = EVE(kind, "kind", kind_names, "none", "actuator fault kind");
-        keys[n++] = EVD(probability, "probability", 0.0, 1.0, "0", "per-frame chance (corrupt, drop)");
-        keys[n++] = EVI(count, "count", 0, 100000, "0", "one-shot: next count frames (corrupt, drop)");
+        keys[n++] =
+            EVD(probability, "probability", 0.0, 1.0, "0", "per-frame chance (corrupt, drop)");
+        keys[n++] =
+            EVI(count, "count", 0, 100000, "0", "one-shot: next count frames (corrupt, drop)");
         keys[n++] = EVI(id, "id", 0, 0x7FF, "0x7FF", "flood frame ID, hex (0x050)");
         keys[n - 1].type = DBW_CFG_CAN_ID;
         keys[n++] = EVD(rate_hz, "rate_hz", 0.0, 20000.0, "4000", "flood frames per second");

@@ -73,14 +73,14 @@ enum dbw_plant_trigger {
 };
 
 struct dbw_plant_event {
-    int type;           /* enum dbw_plant_ev_type */
-    int trigger;        /* enum dbw_plant_trigger */
+    int type;    /* enum dbw_plant_ev_type */
+    int trigger; /* enum dbw_plant_trigger */
     double at_s;
     double at_x_m, at_y_m;
     double duration_s;
     double x_m, y_m;
-    int node;           /* enum dbw_plant_node */
-    int kind;           /* enum dbw_plant_fault_kind */
+    int node; /* enum dbw_plant_node */
+    int kind; /* enum dbw_plant_fault_kind */
     double probability;
     int count;
     int id;
@@ -90,7 +90,7 @@ struct dbw_plant_event {
 struct dbw_plant_scenario {
     double x0_m, y0_m, theta0_rad, speed0_m_s;
     double lat0_deg, lon0_deg, alt0_m;
-    int model;                  /* 0 kinematic, 1 dynamic (enum ctl_plant_kind) */
+    int model; /* 0 kinematic, 1 dynamic (enum ctl_plant_kind) */
     double truth_rate_hz;
     double gps_noise_m, gps_latency_s;
     int gps_fix_quality, gps_satellites;

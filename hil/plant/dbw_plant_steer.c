@@ -33,8 +33,7 @@ enum dbw_plant_refuse dbw_plant_steer_ready(const struct dbw_plant_steer *s, dbw
     return DBW_PLANT_REFUSE_NONE;
 }
 
-int dbw_plant_steer_on_system(struct dbw_plant_steer *s, dbw_time_ns now, int request,
-                              int reason)
+int dbw_plant_steer_on_system(struct dbw_plant_steer *s, dbw_time_ns now, int request, int reason)
 {
     int engaged =
         dbw_plant_plc_request(&s->plc, now, request, reason, dbw_plant_steer_ready(s, now));

@@ -5,12 +5,11 @@
  * GW_STEERING_CMD ANGLE (clamped to the drive's angle limit); when the
  * command's RATE_LIMIT is below the drive's own rate limit the setpoint ramps
  * toward it at RATE_LIMIT instead (0 = the drive's maximum). The drive itself
- * (ctl_plant: delay, lag, rate limit, clamp) follows the setpoint. Disabled: the setpoint is held at the angle measured
- * at the first step after the disengage ("steering held").
- * Watchdog: enabled and the last accepted command is cmd_timeout_ns old:
- * disengage with CMD_TIMEOUT, FAULT_CMD_TIMEOUT set. A rejected command never
- * reaches the setpoint. Hardware faults (scenario): drive, sensor, power;
- * each disengages with its reason and blocks an enable while present; a drive
+ * (ctl_plant: delay, lag, rate limit, clamp) follows the setpoint. Disabled: the setpoint is held
+ * at the angle measured at the first step after the disengage ("steering held"). Watchdog: enabled
+ * and the last accepted command is cmd_timeout_ns old: disengage with CMD_TIMEOUT,
+ * FAULT_CMD_TIMEOUT set. A rejected command never reaches the setpoint. Hardware faults (scenario):
+ * drive, sensor, power; each disengages with its reason and blocks an enable while present; a drive
  * fault also freezes the setpoint (the motor no longer moves). */
 #ifndef DBW_PLANT_STEER_H
 #define DBW_PLANT_STEER_H
@@ -26,22 +25,22 @@
 
 struct dbw_plant_steer_cfg {
     struct dbw_plant_plc_timing tm;
-    dbw_time_ns cmd_timeout_ns;   /* GW_STEERING_CMD DbwTimeoutMs (100 ms) */
-    double angle_max_rad;         /* drive angle limit (vehicle steer_max_rad) */
-    double rate_max_rad_s;        /* drive rate limit (vehicle steer_rate_max_rad_s) */
+    dbw_time_ns cmd_timeout_ns; /* GW_STEERING_CMD DbwTimeoutMs (100 ms) */
+    double angle_max_rad;       /* drive angle limit (vehicle steer_max_rad) */
+    double rate_max_rad_s;      /* drive rate limit (vehicle steer_rate_max_rad_s) */
 };
 
 struct dbw_plant_steer {
     struct dbw_plant_steer_cfg cfg;
     struct dbw_plant_plc plc;
-    unsigned hw_faults;           /* DBW_PLANT_STEER_FAULT_* present now */
+    unsigned hw_faults; /* DBW_PLANT_STEER_FAULT_* present now */
     bool have_cmd;
-    dbw_time_ns cmd_ns;           /* receive time of the last accepted command */
-    double cmd_angle_rad;         /* last accepted ANGLE */
-    double cmd_rate_rad_s;        /* last accepted RATE_LIMIT */
-    double setpoint_rad;          /* what the PLC asks the drive for */
-    double angle_meas_rad;        /* angle seen at the last step */
-    unsigned long accepted;       /* accepted GW_STEERING_CMD frames */
+    dbw_time_ns cmd_ns;     /* receive time of the last accepted command */
+    double cmd_angle_rad;   /* last accepted ANGLE */
+    double cmd_rate_rad_s;  /* last accepted RATE_LIMIT */
+    double setpoint_rad;    /* what the PLC asks the drive for */
+    double angle_meas_rad;  /* angle seen at the last step */
+    unsigned long accepted; /* accepted GW_STEERING_CMD frames */
 };
 
 /* What STEERING_REPORT carries. */
@@ -60,8 +59,7 @@ void dbw_plant_steer_init(struct dbw_plant_steer *s, const struct dbw_plant_stee
 void dbw_plant_steer_on_cmd(struct dbw_plant_steer *s, dbw_time_ns now, double angle_rad,
                             double rate_limit_rad_s);
 /* An accepted GW_SYSTEM_CMD at now. Returns 1 when it engaged the PLC. */
-int dbw_plant_steer_on_system(struct dbw_plant_steer *s, dbw_time_ns now, int request,
-                              int reason);
+int dbw_plant_steer_on_system(struct dbw_plant_steer *s, dbw_time_ns now, int request, int reason);
 /* An accepted GW_HEARTBEAT at now. */
 void dbw_plant_steer_on_heartbeat(struct dbw_plant_steer *s, dbw_time_ns now);
 /* A GW_STEERING_CMD or GW_SYSTEM_CMD rejected by its rx check. */

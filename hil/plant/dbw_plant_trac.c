@@ -103,8 +103,8 @@ void dbw_plant_trac_override(struct dbw_plant_trac *t, bool active)
 }
 
 /* The level-1 speed loop toward target with ramp limits acc / dec (> 0). */
-static void speed_loop(struct dbw_plant_trac *t, double target, double acc, double dec,
-                       double dt, double v, double *thr, double *brk)
+static void speed_loop(struct dbw_plant_trac *t, double target, double acc, double dec, double dt,
+                       double v, double *thr, double *brk)
 {
     const struct dbw_plant_trac_cfg *c = &t->cfg;
     double d = target - t->v_ref_m_s;
@@ -188,9 +188,8 @@ void dbw_plant_trac_step(struct dbw_plant_trac *t, dbw_time_ns now, double dt_s,
     *brake = br;
 }
 
-void dbw_plant_trac_report(const struct dbw_plant_trac *t, dbw_time_ns now,
-                           double actual_throttle, double actual_brake,
-                           struct dbw_plant_trac_report *out)
+void dbw_plant_trac_report(const struct dbw_plant_trac *t, dbw_time_ns now, double actual_throttle,
+                           double actual_brake, struct dbw_plant_trac_report *out)
 {
     const struct dbw_plant_plc *c = &t->plc;
     memset(out, 0, sizeof *out);

@@ -34,19 +34,19 @@ enum dbw_plant_trac_mode {
 
 struct dbw_plant_trac_cfg {
     struct dbw_plant_plc_timing tm;
-    dbw_time_ns cmd_timeout_ns;   /* GW_SPEED_CMD / GW_THROTTLE_BRAKE_CMD DbwTimeoutMs */
+    dbw_time_ns cmd_timeout_ns; /* GW_SPEED_CMD / GW_THROTTLE_BRAKE_CMD DbwTimeoutMs */
     double mass_kg;
     double drive_force_max_n;
     double brake_force_max_n;
     double rolling_resist_n;
-    double accel_max_m_s2;        /* speed-mode ramp limits when the command says 0 */
+    double accel_max_m_s2; /* speed-mode ramp limits when the command says 0 */
     double decel_max_m_s2;
-    double stop_decel_m_s2;       /* controlled deceleration of the stop on disengage */
-    double kp_1_s;                /* PI gains of the level-1 speed loop */
+    double stop_decel_m_s2; /* controlled deceleration of the stop on disengage */
+    double kp_1_s;          /* PI gains of the level-1 speed loop */
     double ki_1_s2;
     double integ_max_m_s2;
-    double hold_brake;            /* brake held at standstill when disabled, [0, 1] */
-    double standstill_m_s;        /* below this with the ramp at 0: hold */
+    double hold_brake;     /* brake held at standstill when disabled, [0, 1] */
+    double standstill_m_s; /* below this with the ramp at 0: hold */
 };
 
 struct dbw_plant_trac {
@@ -60,12 +60,12 @@ struct dbw_plant_trac {
     bool have_tb;
     dbw_time_ns tb_ns;
     double throttle_cmd, brake_cmd;
-    bool conflict;                /* live: both commands fresh */
-    bool stopping;                /* the loop runs toward 0 (disabled) */
-    double v_ref_m_s;             /* ramped setpoint of the speed loop */
+    bool conflict;    /* live: both commands fresh */
+    bool stopping;    /* the loop runs toward 0 (disabled) */
+    double v_ref_m_s; /* ramped setpoint of the speed loop */
     double integ_m_s2;
     double v_meas_m_s;
-    double throttle, brake;       /* last outputs */
+    double throttle, brake; /* last outputs */
     unsigned long accepted;
 };
 
@@ -95,8 +95,7 @@ enum dbw_plant_refuse dbw_plant_trac_ready(const struct dbw_plant_trac *t, dbw_t
 void dbw_plant_trac_step(struct dbw_plant_trac *t, dbw_time_ns now, double dt_s, double v_meas_m_s,
                          double *throttle, double *brake);
 /* actual_throttle / actual_brake: the lagged actuator positions (plant). */
-void dbw_plant_trac_report(const struct dbw_plant_trac *t, dbw_time_ns now,
-                           double actual_throttle, double actual_brake,
-                           struct dbw_plant_trac_report *out);
+void dbw_plant_trac_report(const struct dbw_plant_trac *t, dbw_time_ns now, double actual_throttle,
+                           double actual_brake, struct dbw_plant_trac_report *out);
 
 #endif

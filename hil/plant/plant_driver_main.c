@@ -61,28 +61,39 @@ static dbw_time_ns mono_now(void)
     return (dbw_time_ns)ts.tv_sec * DBW_NS_PER_S + ts.tv_nsec;
 }
 
-enum script { S_WATCHDOG, S_CRC, S_REPEAT, S_DLC, S_RANGE, S_NOEDGE, S_FAULT, S_STALE, S_STEP,
-              S_BURST, S_SECOND };
-static const char *const script_names[] = {"watchdog", "crc",   "repeat", "dlc", "range",
-                                           "noedge",   "fault", "stale",  "step", "burst",
-                                           "second"};
+enum script {
+    S_WATCHDOG,
+    S_CRC,
+    S_REPEAT,
+    S_DLC,
+    S_RANGE,
+    S_NOEDGE,
+    S_FAULT,
+    S_STALE,
+    S_STEP,
+    S_BURST,
+    S_SECOND
+};
+static const char *const script_names[] = {"watchdog", "crc",    "repeat", "dlc",
+                                           "range",    "noedge", "fault",  "stale",
+                                           "step",     "burst",  "second"};
 
 struct drv {
     enum script sc;
     struct dbw_can_port port;
     struct dbw_can_tx tx;
-    struct dbw_can_tx tx2;       /* the second sender (script second) */
+    struct dbw_can_tx tx2; /* the second sender (script second) */
     struct dbw_can_rx rx;
     dbw_time_ns t0;
-    dbw_time_ns event_tx_ns;     /* when the script's bad frame(s) went out */
-    int e2e_bit_last;            /* FAULT_CMD_E2E of the last report */
+    dbw_time_ns event_tx_ns; /* when the script's bad frame(s) went out */
+    int e2e_bit_last;        /* FAULT_CMD_E2E of the last report */
     /* results */
     uint64_t reports, report_rejects, steer_reports;
     dbw_time_ns last_steer_tx_ns;
-    int last_steer_sent;         /* any steering command sent */
-    int engaged_seen;            /* ENABLED = 1 seen (before the event) */
-    int enabled_before_event;    /* enabled in the last report before the event */
-    dbw_time_ns disengage_ns;    /* first report with ENABLED = 0 after the event */
+    int last_steer_sent;      /* any steering command sent */
+    int engaged_seen;         /* ENABLED = 1 seen (before the event) */
+    int enabled_before_event; /* enabled in the last report before the event */
+    dbw_time_ns disengage_ns; /* first report with ENABLED = 0 after the event */
     int reason_after;
     int timeout_bit, e2e_bit, fault_sensor_bit, fault_any_bit;
     double angle_before_sum;
@@ -90,7 +101,7 @@ struct drv {
     double angle_ref;
     double max_dev_after;
     double angle_cmd_after;
-    int enabled_after;           /* last report */
+    int enabled_after; /* last report */
     int enabled_ever_phase1, enabled_ever_phase2;
     double last_angle, last_speed;
     uint64_t send_fail;
@@ -134,7 +145,12 @@ static int encode(struct drv *dv, size_t idx, const char *n1, double v1, const c
 static int t_event(const struct drv *dv)
 {
     switch (dv->sc) {
-    case S_WATCHDOG: case S_CRC: case S_REPEAT: case S_DLC: case S_RANGE: case S_BURST:
+    case S_WATCHDOG:
+    case S_CRC:
+    case S_REPEAT:
+    case S_DLC:
+    case S_RANGE:
+    case S_BURST:
     case S_SECOND: return 1200;
     case S_STEP: return 600;
     default: return 1000;
@@ -145,7 +161,8 @@ static int t_end(const struct drv *dv)
 {
     switch (dv->sc) {
     case S_STEP: return 2300;
-    case S_NOEDGE: case S_STALE: return 1800;
+    case S_NOEDGE:
+    case S_STALE: return 1800;
     default: return 1800;
     }
 }
@@ -173,10 +190,17 @@ static void schedule(struct drv *dv, int t)
         return;
     int req;
     switch (sc) {
-    case S_NOEDGE: req = t < 1000 ? DBW_PLANT_REQ_ENABLE : t < 1300 ? DBW_PLANT_REQ_DISABLE
-                                                                     : DBW_PLANT_REQ_ENABLE; break;
-    case S_STALE: req = t < 800 ? DBW_PLANT_REQ_DISABLE : t < 1000 ? DBW_PLANT_REQ_ENABLE
-                        : t < 1300 ? DBW_PLANT_REQ_DISABLE : DBW_PLANT_REQ_ENABLE; break;
+    case S_NOEDGE:
+        req = t < 1000   ? DBW_PLANT_REQ_ENABLE
+              : t < 1300 ? DBW_PLANT_REQ_DISABLE
+                         : DBW_PLANT_REQ_ENABLE;
+        break;
+    case S_STALE:
+        req = t < 800    ? DBW_PLANT_REQ_DISABLE
+              : t < 1000 ? DBW_PLANT_REQ_ENABLE
+              : t < 1300 ? DBW_PLANT_REQ_DISABLE
+                         : DBW_PLANT_REQ_ENABLE;
+        break;
     default: req = t < 100 ? DBW_PLANT_REQ_DISABLE : DBW_PLANT_REQ_ENABLE; break;
     }
     if (encode(dv, MINIBAJA_IDX_GW_SYSTEM_CMD, "REQUEST", req, "REASON", 1, &f) == 0)
@@ -209,8 +233,8 @@ static void schedule(struct drv *dv, int t)
                 size_t i = MINIBAJA_IDX_GW_STEERING_CMD;
                 dv->tx.msg[i].next_counter = (uint8_t)((dv->tx.msg[i].next_counter + 15) % 16);
             }
-            if (encode(dv, MINIBAJA_IDX_GW_STEERING_CMD, "ANGLE", sc == S_RANGE ? 0.6 : -0.3,
-                       NULL, 0, &f) == 0) {
+            if (encode(dv, MINIBAJA_IDX_GW_STEERING_CMD, "ANGLE", sc == S_RANGE ? 0.6 : -0.3, NULL,
+                       0, &f) == 0) {
                 if (sc == S_CRC) {
                     f.data[f.can_dlc - 1] ^= 0x5a;
                 } else if (sc == S_DLC) {
@@ -235,8 +259,8 @@ static void schedule(struct drv *dv, int t)
     if (sc == S_STEP) {
         if (encode(dv, MINIBAJA_IDX_GW_SPEED_CMD, "SPEED", 2.0, NULL, 0, &f) == 0)
             send_frame(dv, &f);
-    } else if (encode(dv, MINIBAJA_IDX_GW_THROTTLE_BRAKE_CMD, "THROTTLE", 0.0, "BRAKE", 0.2,
-                      &f) == 0) {
+    } else if (encode(dv, MINIBAJA_IDX_GW_THROTTLE_BRAKE_CMD, "THROTTLE", 0.0, "BRAKE", 0.2, &f) ==
+               0) {
         send_frame(dv, &f);
     }
 }
@@ -279,7 +303,8 @@ static void on_report(struct drv *dv, const struct can_frame *f, dbw_time_ns ts)
     }
     if (r->enabled)
         dv->enabled_ever_phase2 = 1;
-    if (dv->angle_before_n && dv->max_dev_after < fabs(angle - dv->angle_before_sum / dv->angle_before_n))
+    if (dv->angle_before_n &&
+        dv->max_dev_after < fabs(angle - dv->angle_before_sum / dv->angle_before_n))
         dv->max_dev_after = fabs(angle - dv->angle_before_sum / dv->angle_before_n);
     if (!r->enabled && dv->disengage_ns == 0) {
         dv->disengage_ns = ts;
@@ -299,7 +324,8 @@ static int run_script(const char *ifname, enum script sc)
     dv.sc = sc;
     dbw_can_tx_init(&dv.tx);
     dbw_can_tx_init(&dv.tx2);
-    dv.tx2.msg[MINIBAJA_IDX_GW_STEERING_CMD].next_counter = 8; /* out of phase with the genuine one */
+    dv.tx2.msg[MINIBAJA_IDX_GW_STEERING_CMD].next_counter =
+        8; /* out of phase with the genuine one */
     dbw_can_rx_init(&dv.rx);
     uint32_t ids[] = {MINIBAJA_STEERING_REPORT_FRAME_ID, MINIBAJA_TRACTION_REPORT_FRAME_ID};
     struct dbw_error err;
@@ -327,7 +353,8 @@ static int run_script(const char *ifname, enum script sc)
         }
     }
     if (!up) {
-        fprintf(stderr, "dbw-plant-driver: no report from the emulator on %s within 20 s\n", ifname);
+        fprintf(stderr, "dbw-plant-driver: no report from the emulator on %s within 20 s\n",
+                ifname);
         dbw_can_port_close(&dv.port);
         close(tfd);
         return 1;
@@ -671,9 +698,10 @@ int main(int argc, char **argv)
     if (argc >= 2 && !strcmp(argv[1], "analyze-step"))
         return analyze_step(argc, argv);
     if (argc != 4 || strcmp(argv[1], "--can")) {
-        fprintf(stderr, "usage: dbw-plant-driver --can IFACE SCRIPT\n"
-                        "       dbw-plant-driver replay --vehicle FILE --truth FILE [--model M]\n"
-                        "scripts: watchdog crc repeat dlc range burst second noedge fault stale step\n");
+        fprintf(stderr,
+                "usage: dbw-plant-driver --can IFACE SCRIPT\n"
+                "       dbw-plant-driver replay --vehicle FILE --truth FILE [--model M]\n"
+                "scripts: watchdog crc repeat dlc range burst second noedge fault stale step\n");
         return 2;
     }
     for (size_t i = 0; i < sizeof script_names / sizeof script_names[0]; i++)

@@ -52,10 +52,10 @@ static dbw_time_ns mono_now(void)
 
 struct truth_q {
     struct dbw_plant_truth rows[TRUTH_Q];
-    _Atomic size_t head;   /* written by the loop */
-    _Atomic size_t tail;   /* written by the writer thread */
+    _Atomic size_t head; /* written by the loop */
+    _Atomic size_t tail; /* written by the writer thread */
     _Atomic int stop;
-    uint64_t dropped;      /* loop only */
+    uint64_t dropped; /* loop only */
     FILE *f;
     int write_error;
 };
@@ -216,7 +216,8 @@ int main(int argc, char **argv)
             char *end;
             duration_s = strtod(v, &end);
             if (*end || !*v || !(duration_s > 0.0) || duration_s > 1e6) {
-                fprintf(stderr, "dbw-plant: --duration '%s': must be a number of seconds in (0, 1e6]\n", v);
+                fprintf(stderr,
+                        "dbw-plant: --duration '%s': must be a number of seconds in (0, 1e6]\n", v);
                 return 2;
             }
         } else {
@@ -264,7 +265,8 @@ int main(int argc, char **argv)
      * default ~200 frames overflow in a stall and show as skipped counters);
      * SO_RCVBUFFORCE needs CAP_NET_ADMIN, plain SO_RCVBUF is capped by rmem_max */
     int rcvbuf = 4 << 20;
-    if (setsockopt(dbw_can_port_fd(&r.port), SOL_SOCKET, SO_RCVBUFFORCE, &rcvbuf, sizeof rcvbuf) < 0)
+    if (setsockopt(dbw_can_port_fd(&r.port), SOL_SOCKET, SO_RCVBUFFORCE, &rcvbuf, sizeof rcvbuf) <
+        0)
         (void)setsockopt(dbw_can_port_fd(&r.port), SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof rcvbuf);
     for (int i = 0; i < DBW_PLANT_EVENTS_MAX; i++)
         if (scn.ev[i].type == DBW_PLANT_EV_FLOOD)
@@ -382,7 +384,8 @@ int main(int argc, char **argv)
     fprintf(stderr,
             "dbw-plant: t = %.3f s, %" PRIu64 " steps (largest catch-up %" PRIu64
             ", late wake-ups %" PRIu64 "), rx %" PRIu64 ", tx %" PRIu64 " (failed %" PRIu64
-            ", dropped by events %" PRIu64 ", corrupted by events %" PRIu64 ", flood %" PRIu64 ")\n",
+            ", dropped by events %" PRIu64 ", corrupted by events %" PRIu64 ", flood %" PRIu64
+            ")\n",
             (double)dbw_plant_now(r.plant) * 1e-9, st.ticks, r.max_catchup, r.late_wakeups,
             st.frames_rx, st.tx_queued, r.tx_fail, st.tx_dropped_event, st.tx_corrupted_event,
             st.flood_queued);

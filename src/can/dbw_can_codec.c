@@ -96,8 +96,9 @@ dbw_status_t dbw_can_check_ranges(const struct dbw_can_msg_desc *desc, const voi
         if (ok && s->n_choices > 0 && !raw_in_choices(s, raw)) {
             if (bad_signal)
                 *bad_signal = (int)i;
-            return dbw_error_set(err, DBW_E_RANGE, "%s (0x%03x) %s: raw %lld is not in its value table",
-                                 desc->name, (unsigned)desc->id, s->name, (long long)raw);
+            return dbw_error_set(err, DBW_E_RANGE,
+                                 "%s (0x%03x) %s: raw %lld is not in its value table", desc->name,
+                                 (unsigned)desc->id, s->name, (long long)raw);
         }
         if (!ok) {
             if (bad_signal)
@@ -122,8 +123,9 @@ dbw_status_t dbw_can_encode(const struct dbw_can_msg_desc *desc, const void *msg
     uint8_t data[CAN_MAX_DLEN] = {0};
     int n = desc->pack(data, msg, sizeof data);
     if (n != (int)desc->dlc)
-        return dbw_error_set(err, DBW_E_INTERNAL, "encode: %s (0x%03x): pack returned %d, DLC is %u",
-                             desc->name, (unsigned)desc->id, n, (unsigned)desc->dlc);
+        return dbw_error_set(err, DBW_E_INTERNAL,
+                             "encode: %s (0x%03x): pack returned %d, DLC is %u", desc->name,
+                             (unsigned)desc->id, n, (unsigned)desc->dlc);
     st = dbw_can_e2e_protect(desc, &tx->msg[desc->index], data, desc->dlc, err);
     if (st != DBW_OK)
         return st;
@@ -211,8 +213,7 @@ dbw_status_t dbw_can_decode(struct dbw_can_rx *rx, const struct can_frame *in, d
     return DBW_OK;
 }
 
-bool dbw_can_fresh(const struct dbw_can_rx *rx, const struct dbw_can_msg_desc *desc,
-                   dbw_time_ns t)
+bool dbw_can_fresh(const struct dbw_can_rx *rx, const struct dbw_can_msg_desc *desc, dbw_time_ns t)
 {
     if (!rx || !desc_ok(desc))
         return false;

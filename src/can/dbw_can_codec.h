@@ -42,7 +42,7 @@ struct dbw_can_tx {
 /* Receive state of a node: E2E state, counters and freshness per message. */
 struct dbw_can_rx {
     struct dbw_can_e2e_rx msg[DBW_CAN_N_MESSAGES];
-    uint32_t unknown_id;    /* frames with an ID not in the contract */
+    uint32_t unknown_id; /* frames with an ID not in the contract */
 };
 
 /* What dbw_can_decode() saw, filled on success and on rejection. */
@@ -107,8 +107,7 @@ dbw_status_t dbw_can_decode(struct dbw_can_rx *rx, const struct can_frame *in, d
 
 /* True when a frame of desc has been delivered and the last one is no older
  * than desc->timeout_ms at time t (a delivery time after t counts as fresh). */
-bool dbw_can_fresh(const struct dbw_can_rx *rx, const struct dbw_can_msg_desc *desc,
-                   dbw_time_ns t);
+bool dbw_can_fresh(const struct dbw_can_rx *rx, const struct dbw_can_msg_desc *desc, dbw_time_ns t);
 
 /* Receive time of the last delivered frame of desc; false if none yet. */
 bool dbw_can_last_valid(const struct dbw_can_rx *rx, const struct dbw_can_msg_desc *desc,

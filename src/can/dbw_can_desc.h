@@ -22,15 +22,15 @@
 #include "common/dbw_status.h"
 
 struct dbw_can_signal_desc {
-    const char *name;      /* DBC name, e.g. "ANGLE" */
-    const char *unit;      /* DBC unit, "" if none */
-    uint16_t start_bit;    /* DBC start bit (Intel) */
-    uint8_t length;        /* bits */
+    const char *name;   /* DBC name, e.g. "ANGLE" */
+    const char *unit;   /* DBC unit, "" if none */
+    uint16_t start_bit; /* DBC start bit (Intel) */
+    uint8_t length;     /* bits */
     bool is_signed;
-    double scale, offset;  /* physical = raw * scale + offset */
-    double min, max;       /* DBC physical range */
-    int64_t raw_min, raw_max; /* the same range in raw units (rounded inwards) */
-    const int64_t *choices;   /* raw values of the value table, ascending; NULL if none */
+    double scale, offset;            /* physical = raw * scale + offset */
+    double min, max;                 /* DBC physical range */
+    int64_t raw_min, raw_max;        /* the same range in raw units (rounded inwards) */
+    const int64_t *choices;          /* raw values of the value table, ascending; NULL if none */
     const char *const *choice_names; /* names of choices[i] */
     size_t n_choices;
     /* Physical value of this signal in the generated struct msg. */
@@ -46,21 +46,21 @@ struct dbw_can_signal_desc {
 };
 
 struct dbw_can_msg_desc {
-    size_t index;          /* position in minibaja_table[] (sorted by id) */
-    uint32_t id;           /* 11-bit frame ID */
-    const char *name;      /* DBC name, e.g. "GW_STEERING_CMD" */
-    uint8_t dlc;           /* the only accepted data length */
-    const char *sender;    /* DBC transmitter node */
-    uint32_t cycle_ms;     /* GenMsgCycleTime */
-    uint32_t timeout_ms;   /* DbwTimeoutMs: receiver's staleness limit */
-    bool e2e;              /* DbwE2E: counter + CRC-8 protected */
-    int counter_sig;       /* index into signals of COUNTER, -1 if none */
-    int crc_sig;           /* index into signals of CRC, -1 if none */
+    size_t index;        /* position in minibaja_table[] (sorted by id) */
+    uint32_t id;         /* 11-bit frame ID */
+    const char *name;    /* DBC name, e.g. "GW_STEERING_CMD" */
+    uint8_t dlc;         /* the only accepted data length */
+    const char *sender;  /* DBC transmitter node */
+    uint32_t cycle_ms;   /* GenMsgCycleTime */
+    uint32_t timeout_ms; /* DbwTimeoutMs: receiver's staleness limit */
+    bool e2e;            /* DbwE2E: counter + CRC-8 protected */
+    int counter_sig;     /* index into signals of COUNTER, -1 if none */
+    int crc_sig;         /* index into signals of CRC, -1 if none */
     /* cantools pack into dst[0..size-1]: returns the DLC or a negative errno. */
     int (*pack)(uint8_t *dst, const void *msg, size_t size);
     /* cantools unpack from src[0..size-1]: 0 or a negative errno. */
     int (*unpack)(void *msg, const uint8_t *src, size_t size);
-    size_t struct_size;    /* sizeof(struct minibaja_<msg>_t) */
+    size_t struct_size; /* sizeof(struct minibaja_<msg>_t) */
     const struct dbw_can_signal_desc *signals;
     size_t n_signals;
 };

@@ -200,7 +200,8 @@ dbw_status_t dbw_can_e2e_check(const struct dbw_can_msg_desc *desc, struct dbw_c
         rx->ref_counter = c;
         rx->last_in_seq = true;
         if (rx->cand)
-            rx->cand_contested = true; /* the reference goes on: the candidate is another sender's */
+            rx->cand_contested =
+                true; /* the reference goes on: the candidate is another sender's */
         if (prev_skip)
             conflict_event(rx, rx_ns); /* (a): another sequence between two of ours */
         return DBW_OK;
@@ -208,9 +209,10 @@ dbw_status_t dbw_can_e2e_check(const struct dbw_can_msg_desc *desc, struct dbw_c
     if (rx->cand && ((c - rx->cand_counter) & 0x0F) == 1) {
         if (rx->cand_contested) {
             /* (c): the other sequence goes on too: never followed, a conflict */
-            dbw_error_set(err, DBW_E_COUNTER,
-                          "%s (0x%03x): counter %u continues a second sequence (after %u) while %u goes on",
-                          desc->name, (unsigned)desc->id, c, rx->cand_counter, rx->ref_counter);
+            dbw_error_set(
+                err, DBW_E_COUNTER,
+                "%s (0x%03x): counter %u continues a second sequence (after %u) while %u goes on",
+                desc->name, (unsigned)desc->id, c, rx->cand_counter, rx->ref_counter);
             rx->cand_counter = c;
             rx->cand_contested = false;
             rx->last_skip = true;
@@ -219,7 +221,8 @@ dbw_status_t dbw_can_e2e_check(const struct dbw_can_msg_desc *desc, struct dbw_c
         }
         /* (d): switching twice within 2 cycles is two sequences taking turns
          * (single lost frames put 3 cycles at least between two switches) */
-        if (rx->switches && rx_ns - rx->last_switch_ns <= 2 * (dbw_time_ns)desc->cycle_ms * DBW_NS_PER_MS)
+        if (rx->switches &&
+            rx_ns - rx->last_switch_ns <= 2 * (dbw_time_ns)desc->cycle_ms * DBW_NS_PER_MS)
             conflict_event(rx, rx_ns);
         rx->ref_counter = c;
         rx->cand = false;

@@ -91,12 +91,12 @@
 /* Why a received frame was rejected; the per-message counters index by it. */
 enum dbw_can_reject {
     DBW_CAN_REJ_NONE = 0,
-    DBW_CAN_REJ_UNKNOWN_ID,        /* DBW_E_UNKNOWN_ID (counted per rx set) */
-    DBW_CAN_REJ_DLC,               /* DBW_E_DLC */
-    DBW_CAN_REJ_CRC,               /* DBW_E_CRC */
-    DBW_CAN_REJ_COUNTER_REPEATED,  /* DBW_E_COUNTER */
-    DBW_CAN_REJ_COUNTER_SKIPPED,   /* DBW_E_COUNTER */
-    DBW_CAN_REJ_RANGE,             /* DBW_E_RANGE */
+    DBW_CAN_REJ_UNKNOWN_ID,       /* DBW_E_UNKNOWN_ID (counted per rx set) */
+    DBW_CAN_REJ_DLC,              /* DBW_E_DLC */
+    DBW_CAN_REJ_CRC,              /* DBW_E_CRC */
+    DBW_CAN_REJ_COUNTER_REPEATED, /* DBW_E_COUNTER */
+    DBW_CAN_REJ_COUNTER_SKIPPED,  /* DBW_E_COUNTER */
+    DBW_CAN_REJ_RANGE,            /* DBW_E_RANGE */
     DBW_CAN_REJ_COUNT
 };
 
@@ -114,8 +114,8 @@ dbw_status_t dbw_can_reject_status(enum dbw_can_reject r);
 /* Verdict of the frame checked last (dbw_can_e2e_alarm). */
 enum dbw_can_e2e_alarm {
     DBW_CAN_E2E_ALARM_NONE = 0,
-    DBW_CAN_E2E_ALARM_BURST,     /* the strike score reached its limit */
-    DBW_CAN_E2E_ALARM_CONFLICT,  /* a second sequence (sender) on the ID */
+    DBW_CAN_E2E_ALARM_BURST,    /* the strike score reached its limit */
+    DBW_CAN_E2E_ALARM_CONFLICT, /* a second sequence (sender) on the ID */
 };
 
 /* "none", "burst", "conflict"; never NULL. */
@@ -129,33 +129,33 @@ struct dbw_can_e2e_tx {
 /* Receive state of one message. Zero-initialised = unsynchronised, nothing
  * received (dbw_can_e2e_rx_init does exactly that). */
 struct dbw_can_e2e_rx {
-    bool synced;              /* a counter reference exists */
-    uint8_t ref_counter;      /* last counter accepted or resynchronised to */
-    bool cand;                /* an out-of-sequence counter was seen */
-    uint8_t cand_counter;     /* the last one (its successor is accepted) */
-    bool cand_contested;      /* the reference went on after it: its successor is refused */
-    dbw_time_ns last_switch_ns;/* the last switch to a candidate */
-    bool last_in_seq;         /* the last counter-checked frame passed */
-    bool last_skip;           /* the last counter-checked frame was a skip */
-    bool seen;                /* a frame passed DLC+CRC at least once */
-    dbw_time_ns last_seen_ns; /* last frame that passed DLC+CRC */
-    bool valid;               /* a frame was delivered to the application */
-    dbw_time_ns last_valid_ns;/* last frame delivered to the application */
-    uint32_t accepted;        /* frames delivered */
-    uint32_t resyncs;         /* accepted whatever the counter (start, gap) */
-    uint32_t lost;            /* frames missing according to skipped counters */
+    bool synced;                /* a counter reference exists */
+    uint8_t ref_counter;        /* last counter accepted or resynchronised to */
+    bool cand;                  /* an out-of-sequence counter was seen */
+    uint8_t cand_counter;       /* the last one (its successor is accepted) */
+    bool cand_contested;        /* the reference went on after it: its successor is refused */
+    dbw_time_ns last_switch_ns; /* the last switch to a candidate */
+    bool last_in_seq;           /* the last counter-checked frame passed */
+    bool last_skip;             /* the last counter-checked frame was a skip */
+    bool seen;                  /* a frame passed DLC+CRC at least once */
+    dbw_time_ns last_seen_ns;   /* last frame that passed DLC+CRC */
+    bool valid;                 /* a frame was delivered to the application */
+    dbw_time_ns last_valid_ns;  /* last frame delivered to the application */
+    uint32_t accepted;          /* frames delivered */
+    uint32_t resyncs;           /* accepted whatever the counter (start, gap) */
+    uint32_t lost;              /* frames missing according to skipped counters */
     uint32_t rejected[DBW_CAN_REJ_COUNT]; /* per reason */
-    uint32_t switches;        /* accepted in sequence with the candidate */
+    uint32_t switches;                    /* accepted in sequence with the candidate */
     /* alarms */
-    dbw_time_ns last_check_ns;   /* the frame checked last */
-    uint8_t strikes;             /* 0 .. DBW_CAN_E2E_STRIKE_LIMIT */
-    dbw_time_ns last_strike_ns;  /* the last rejection */
-    uint8_t conflict_n;          /* events kept in conflict_ns (ring, newest at conflict_head) */
+    dbw_time_ns last_check_ns;  /* the frame checked last */
+    uint8_t strikes;            /* 0 .. DBW_CAN_E2E_STRIKE_LIMIT */
+    dbw_time_ns last_strike_ns; /* the last rejection */
+    uint8_t conflict_n;         /* events kept in conflict_ns (ring, newest at conflict_head) */
     uint8_t conflict_head;
     dbw_time_ns conflict_ns[DBW_CAN_E2E_CONFLICT_EVENTS];
-    uint32_t conflict_events;    /* conflict events so far */
-    enum dbw_can_e2e_alarm alarm;/* verdict of the frame checked last */
-    uint32_t bursts, conflicts;  /* alarms raised so far */
+    uint32_t conflict_events;     /* conflict events so far */
+    enum dbw_can_e2e_alarm alarm; /* verdict of the frame checked last */
+    uint32_t bursts, conflicts;   /* alarms raised so far */
 };
 
 /* CRC-8 SAE J1850 of data[0..len-1] (init 0xFF, xorout 0xFF). data may be

@@ -206,8 +206,9 @@ dbw_status_t dbw_can_port_send(struct dbw_can_port *port, const struct can_frame
     }
     if (n < 0 && (errno == ENOBUFS || errno == EAGAIN || errno == EWOULDBLOCK)) {
         port->stats.tx_nobufs++;
-        return dbw_error_set(err, DBW_E_NOBUFS, "CAN %s: transmit queue full (frame 0x%03x dropped)",
-                             port->ifname, (unsigned)(frame->can_id & CAN_SFF_MASK));
+        return dbw_error_set(err, DBW_E_NOBUFS,
+                             "CAN %s: transmit queue full (frame 0x%03x dropped)", port->ifname,
+                             (unsigned)(frame->can_id & CAN_SFF_MASK));
     }
     port->stats.tx_errors++;
     return dbw_error_set(err, DBW_E_IO, "CAN %s: send 0x%03x: %s", port->ifname,
@@ -218,14 +219,10 @@ dbw_status_t dbw_can_port_send(struct dbw_can_port *port, const struct can_frame
 const char *dbw_can_bus_state_name(enum dbw_can_bus_state s)
 {
     switch (s) {
-    case DBW_CAN_BUS_ACTIVE:
-        return "error-active";
-    case DBW_CAN_BUS_WARNING:
-        return "error-warning";
-    case DBW_CAN_BUS_PASSIVE:
-        return "error-passive";
-    case DBW_CAN_BUS_OFF:
-        return "bus-off";
+    case DBW_CAN_BUS_ACTIVE: return "error-active";
+    case DBW_CAN_BUS_WARNING: return "error-warning";
+    case DBW_CAN_BUS_PASSIVE: return "error-passive";
+    case DBW_CAN_BUS_OFF: return "bus-off";
     }
     return "unknown";
 }

@@ -22,30 +22,30 @@
 
 /* Controller state as seen through error frames. */
 enum dbw_can_bus_state {
-    DBW_CAN_BUS_ACTIVE = 0,  /* error-active: normal */
-    DBW_CAN_BUS_WARNING,     /* error counters above the warning level */
-    DBW_CAN_BUS_PASSIVE,     /* error-passive */
-    DBW_CAN_BUS_OFF,         /* bus-off: the controller no longer transmits */
+    DBW_CAN_BUS_ACTIVE = 0, /* error-active: normal */
+    DBW_CAN_BUS_WARNING,    /* error counters above the warning level */
+    DBW_CAN_BUS_PASSIVE,    /* error-passive */
+    DBW_CAN_BUS_OFF,        /* bus-off: the controller no longer transmits */
 };
 
 /* Counters of one port; monotonic since open. */
 struct dbw_can_port_stats {
-    uint64_t rx_frames;          /* data frames received (after kernel filter) */
-    uint64_t rx_error_frames;    /* error frames received */
-    uint64_t rx_dropped_kernel;  /* frames the kernel dropped for this socket (SO_RXQ_OVFL) */
-    uint64_t tx_frames;          /* frames handed to the kernel */
-    uint64_t tx_nobufs;          /* sends refused: transmit queue full (ENOBUFS/EAGAIN) */
-    uint64_t tx_errors;          /* other send failures (ENETDOWN, ...) */
-    uint64_t bus_off;            /* bus-off events */
-    uint64_t error_passive;      /* transitions to error-passive */
-    uint64_t error_warning;      /* transitions to error-warning */
-    uint64_t restarts;           /* controller restarts after bus-off */
+    uint64_t rx_frames;         /* data frames received (after kernel filter) */
+    uint64_t rx_error_frames;   /* error frames received */
+    uint64_t rx_dropped_kernel; /* frames the kernel dropped for this socket (SO_RXQ_OVFL) */
+    uint64_t tx_frames;         /* frames handed to the kernel */
+    uint64_t tx_nobufs;         /* sends refused: transmit queue full (ENOBUFS/EAGAIN) */
+    uint64_t tx_errors;         /* other send failures (ENETDOWN, ...) */
+    uint64_t bus_off;           /* bus-off events */
+    uint64_t error_passive;     /* transitions to error-passive */
+    uint64_t error_warning;     /* transitions to error-warning */
+    uint64_t restarts;          /* controller restarts after bus-off */
 };
 
 struct dbw_can_port {
-    int fd;                               /* -1 when closed */
-    char ifname[16];                      /* interface name (IFNAMSIZ) */
-    enum dbw_can_bus_state bus_state;     /* last state reported by error frames */
+    int fd;                           /* -1 when closed */
+    char ifname[16];                  /* interface name (IFNAMSIZ) */
+    enum dbw_can_bus_state bus_state; /* last state reported by error frames */
     struct dbw_can_port_stats stats;
 };
 

@@ -51,14 +51,15 @@ void dbw_mbox_latest_destroy(struct dbw_mbox_latest *mb)
     mb->size = mb->n_words = 0;
 }
 
-dbw_status_t dbw_mbox_latest_write(struct dbw_mbox_latest *mb, const void *value, dbw_time_ns stamp_ns)
+dbw_status_t dbw_mbox_latest_write(struct dbw_mbox_latest *mb, const void *value,
+                                   dbw_time_ns stamp_ns)
 {
     if (!mb || !mb->words || !value)
         return DBW_E_INVALID_ARG;
     uint32_t s = atomic_load_explicit(&mb->seq, memory_order_relaxed);
     /* single writer: an odd sequence or a lost exchange means another writer */
-    if ((s & 1u) || !atomic_compare_exchange_strong_explicit(&mb->seq, &s, s + 1, memory_order_relaxed,
-                                                             memory_order_relaxed))
+    if ((s & 1u) || !atomic_compare_exchange_strong_explicit(
+                        &mb->seq, &s, s + 1, memory_order_relaxed, memory_order_relaxed))
         return DBW_E_INTERNAL;
     atomic_thread_fence(memory_order_release);
     const unsigned char *src = value;
@@ -78,8 +79,8 @@ dbw_status_t dbw_mbox_latest_write(struct dbw_mbox_latest *mb, const void *value
     return DBW_OK;
 }
 
-dbw_status_t dbw_mbox_latest_read(const struct dbw_mbox_latest *mb, void *out, dbw_time_ns *stamp_ns,
-                                  uint32_t *version)
+dbw_status_t dbw_mbox_latest_read(const struct dbw_mbox_latest *mb, void *out,
+                                  dbw_time_ns *stamp_ns, uint32_t *version)
 {
     if (!mb || !mb->words || !out)
         return DBW_E_INVALID_ARG;
@@ -126,12 +127,13 @@ dbw_status_t dbw_mbox_fifo_init(struct dbw_mbox_fifo *q, size_t elem_size, size_
         return dbw_error_set(err, DBW_E_INVALID_ARG, "fifo: element size %zu outside 1..65536",
                              elem_size);
     if (capacity == 0 || capacity > 65536)
-        return dbw_error_set(err, DBW_E_INVALID_ARG, "fifo: capacity %zu outside 1..65536", capacity);
+        return dbw_error_set(err, DBW_E_INVALID_ARG, "fifo: capacity %zu outside 1..65536",
+                             capacity);
     /* one spare slot distinguishes full from empty */
     unsigned char *s = calloc(capacity + 1, elem_size);
     if (!s)
-        return dbw_error_set(err, DBW_E_NOMEM, "fifo: cannot allocate %zu x %zu bytes", capacity + 1,
-                             elem_size);
+        return dbw_error_set(err, DBW_E_NOMEM, "fifo: cannot allocate %zu x %zu bytes",
+                             capacity + 1, elem_size);
     atomic_init(&q->head, 0);
     atomic_init(&q->tail, 0);
     atomic_init(&q->rejected_full, 0);

@@ -29,10 +29,10 @@
 #define DBW_MBOX_READ_RETRIES 64
 
 struct dbw_mbox_latest {
-    _Atomic uint32_t seq;      /* even: stable; odd: write in progress */
-    _Atomic int64_t stamp_ns;  /* timestamp of the value (inside the seqlock) */
-    _Atomic uint64_t *words;   /* payload, as words so copies are race-free */
-    size_t size;               /* payload bytes */
+    _Atomic uint32_t seq;     /* even: stable; odd: write in progress */
+    _Atomic int64_t stamp_ns; /* timestamp of the value (inside the seqlock) */
+    _Atomic uint64_t *words;  /* payload, as words so copies are race-free */
+    size_t size;              /* payload bytes */
     size_t n_words;
     unsigned max_retries;
 };
@@ -48,22 +48,23 @@ void dbw_mbox_latest_destroy(struct dbw_mbox_latest *mb);
 /* Publish value (mb->size bytes) with timestamp stamp_ns. Only one thread may
  * write a given mailbox; a second writer caught in the act is refused with
  * DBW_E_INTERNAL (nothing written). Never blocks; O(size). */
-dbw_status_t dbw_mbox_latest_write(struct dbw_mbox_latest *mb, const void *value, dbw_time_ns stamp_ns);
+dbw_status_t dbw_mbox_latest_write(struct dbw_mbox_latest *mb, const void *value,
+                                   dbw_time_ns stamp_ns);
 
 /* Copy the last complete value into out (mb->size bytes) and its timestamp
  * into *stamp_ns (may be NULL); *version (may be NULL) gets a counter that
  * grows with every write (so a reader can tell a new value from an old one).
  * Returns DBW_E_AGAIN when nothing was written yet or when max_retries reads
  * were all overlapped by a write (out is then unspecified). Never blocks. */
-dbw_status_t dbw_mbox_latest_read(const struct dbw_mbox_latest *mb, void *out, dbw_time_ns *stamp_ns,
-                                  uint32_t *version);
+dbw_status_t dbw_mbox_latest_read(const struct dbw_mbox_latest *mb, void *out,
+                                  dbw_time_ns *stamp_ns, uint32_t *version);
 
 struct dbw_mbox_fifo {
-    _Atomic size_t head;   /* next slot to write (producer owns) */
-    _Atomic size_t tail;   /* next slot to read (consumer owns) */
+    _Atomic size_t head; /* next slot to write (producer owns) */
+    _Atomic size_t tail; /* next slot to read (consumer owns) */
     unsigned char *slots;
     size_t elem_size;
-    size_t capacity;       /* elements */
+    size_t capacity;                /* elements */
     _Atomic uint64_t rejected_full; /* pushes refused because full */
 };
 

@@ -6,7 +6,10 @@
 
 #include "dbw_version_gen.h" /* $(GEN): #define DBW_VERSION "..." */
 
-const char *dbw_version(void) { return DBW_VERSION; }
+const char *dbw_version(void)
+{
+    return DBW_VERSION;
+}
 
 bool dbw_version_arg(int argc, char **argv, const char *prog)
 {

@@ -98,8 +98,8 @@ const char *dbw_cfg_number_why(const char *text)
 /* Parse text as the value of k into dst (k->size bytes). On failure writes a
  * reason into why and returns DBW_E_PARSE or DBW_E_RANGE; dst may then hold
  * garbage (callers parse into scratch memory only). */
-static dbw_status_t parse_value(const struct dbw_cfg_key *k, const char *text, void *dst,
-                                char *why, size_t why_len)
+static dbw_status_t parse_value(const struct dbw_cfg_key *k, const char *text, void *dst, char *why,
+                                size_t why_len)
 {
     switch (k->type) {
     case DBW_CFG_DOUBLE: {
@@ -129,7 +129,8 @@ static dbw_status_t parse_value(const struct dbw_cfg_key *k, const char *text, v
                 p = ""; /* not all digits: 0x10, 1e3, 1.5, junk */
         if (!*p) {
             bool hex = strpbrk(text, "xX") && strchr(text, '0');
-            snprintf(why, why_len, "'%s' is not %s", text, hex ? "a decimal integer" : "an integer");
+            snprintf(why, why_len, "'%s' is not %s", text,
+                     hex ? "a decimal integer" : "an integer");
             return DBW_E_PARSE;
         }
         errno = 0;
@@ -159,8 +160,8 @@ static dbw_status_t parse_value(const struct dbw_cfg_key *k, const char *text, v
             }
         long long v = strtoll(p, NULL, 16);
         if ((double)v < k->min || (double)v > k->max) {
-            snprintf(why, why_len, "%s out of range [0x%03llX, 0x%03llX]", text,
-                     (long long)k->min, (long long)k->max);
+            snprintf(why, why_len, "%s out of range [0x%03llX, 0x%03llX]", text, (long long)k->min,
+                     (long long)k->max);
             return DBW_E_RANGE;
         }
         int iv = (int)v;
@@ -227,8 +228,7 @@ dbw_status_t dbw_cfg_schema_check(const struct dbw_cfg_schema *s, struct dbw_err
                              DBW_CFG_KEYS_MAX);
     for (size_t i = 0; i < s->n_keys; i++) {
         const struct dbw_cfg_key *k = &s->keys[i];
-        if (!name_ok(k->section) || !name_ok(k->key) || strchr(k->key, '.') ||
-            strchr(k->key, '='))
+        if (!name_ok(k->section) || !name_ok(k->key) || strchr(k->key, '.') || strchr(k->key, '='))
             return dbw_error_set(err, DBW_E_INTERNAL, "%s schema: entry %zu: bad section/key name",
                                  what, i);
         for (size_t j = 0; j < i; j++)
@@ -257,8 +257,8 @@ dbw_status_t dbw_cfg_schema_check(const struct dbw_cfg_schema *s, struct dbw_err
                                  k->section, k->key);
         if ((k->type == DBW_CFG_INT && (k->min < INT_MIN || k->max > INT_MAX)) ||
             (k->type == DBW_CFG_CAN_ID && (k->min < 0 || k->max > 0x1FFFFFFF)))
-            return dbw_error_set(err, DBW_E_INTERNAL, "%s schema: [%s] %s: range exceeds int",
-                                 what, k->section, k->key);
+            return dbw_error_set(err, DBW_E_INTERNAL, "%s schema: [%s] %s: range exceeds int", what,
+                                 k->section, k->key);
         if (k->type == DBW_CFG_ENUM && (!k->names || !k->names[0].name))
             return dbw_error_set(err, DBW_E_INTERNAL, "%s schema: [%s] %s: enum without names",
                                  what, k->section, k->key);
@@ -328,15 +328,15 @@ struct load_ctx {
     unsigned char *scratch;
     const char *path;
     FILE *f;
-    int line;                    /* number of the line last read */
-    bool indented;               /* that line starts with a blank */
+    int line;      /* number of the line last read */
+    bool indented; /* that line starts with a blank */
     int seen_line[DBW_CFG_KEYS_MAX];
     char bad_section[DBW_CFG_NAME_MAX + 2]; /* unknown section already reported */
     bool have_prev;
     char prev_section[DBW_CFG_NAME_MAX + 2];
     char prev_key[DBW_CFG_NAME_MAX + 2];
     int n_errors;
-    int first_line;              /* line of the first error (INT_MAX: no line) */
+    int first_line; /* line of the first error (INT_MAX: no line) */
     struct dbw_error first;
 };
 
@@ -424,8 +424,8 @@ static int handler(void *user, const char *section, const char *key, const char 
     snprintf(c->prev_key, sizeof c->prev_key, "%s", key);
     c->have_prev = true;
     if (continuation) {
-        add_error(c, c->line, DBW_E_PARSE, "[%s] %s: continuation lines are not supported",
-                  section, key);
+        add_error(c, c->line, DBW_E_PARSE, "[%s] %s: continuation lines are not supported", section,
+                  key);
         return 1;
     }
     if (!*section) {
@@ -444,8 +444,8 @@ static int handler(void *user, const char *section, const char *key, const char 
     }
     size_t i = (size_t)(k - s->keys);
     if (c->seen_line[i]) {
-        add_error(c, c->line, DBW_E_PARSE, "[%s] %s: duplicate key (first set at line %d)",
-                  section, key, c->seen_line[i]);
+        add_error(c, c->line, DBW_E_PARSE, "[%s] %s: duplicate key (first set at line %d)", section,
+                  key, c->seen_line[i]);
         return 1;
     }
     c->seen_line[i] = c->line;
@@ -477,8 +477,8 @@ dbw_status_t dbw_cfg_load(const char *path, const struct dbw_cfg_schema *s, void
         goto out;
     c->f = fopen(path, "r");
     if (!c->f) {
-        st = dbw_error_set(err, DBW_E_IO, "%s: cannot open %s: %s",
-                           path, s->name ? s->name : "config file", strerror(errno));
+        st = dbw_error_set(err, DBW_E_IO, "%s: cannot open %s: %s", path,
+                           s->name ? s->name : "config file", strerror(errno));
         goto out;
     }
     struct stat sb;
@@ -533,8 +533,8 @@ out:
 
 /* ---- --set -------------------------------------------------------------------- */
 
-dbw_status_t dbw_cfg_apply_set(const char *assignment, const struct dbw_cfg_schema *s,
-                               void *cfg, struct dbw_error *err)
+dbw_status_t dbw_cfg_apply_set(const char *assignment, const struct dbw_cfg_schema *s, void *cfg,
+                               struct dbw_error *err)
 {
     if (!assignment || !cfg)
         return dbw_error_set(err, DBW_E_INVALID_ARG, "--set: NULL argument");
@@ -543,8 +543,7 @@ dbw_status_t dbw_cfg_apply_set(const char *assignment, const struct dbw_cfg_sche
         return st;
     const char *eq = strchr(assignment, '=');
     if (!eq)
-        return dbw_error_set(err, DBW_E_PARSE, "--set %s: expected section.key=value",
-                             assignment);
+        return dbw_error_set(err, DBW_E_PARSE, "--set %s: expected section.key=value", assignment);
     /* name = assignment[0, eq) without trailing blanks */
     const char *ne = eq;
     while (ne > assignment && isspace((unsigned char)ne[-1]))

@@ -76,18 +76,31 @@ struct dbw_cfg_key {
 
 /* Table entry helpers: T is the caller's struct type, f the field. */
 #define DBW_CFG_FIELD_SIZE(T, f) sizeof(((T *)0)->f)
-#define DBW_CFG_KEY_DOUBLE(T, f, sec, k, lo, hi, def, doc) \
-    { sec, k, DBW_CFG_DOUBLE, lo, hi, def, offsetof(T, f), DBW_CFG_FIELD_SIZE(T, f), NULL, doc }
-#define DBW_CFG_KEY_INT(T, f, sec, k, lo, hi, def, doc) \
-    { sec, k, DBW_CFG_INT, lo, hi, def, offsetof(T, f), DBW_CFG_FIELD_SIZE(T, f), NULL, doc }
-#define DBW_CFG_KEY_CAN_ID(T, f, sec, k, lo, hi, def, doc) \
-    { sec, k, DBW_CFG_CAN_ID, lo, hi, def, offsetof(T, f), DBW_CFG_FIELD_SIZE(T, f), NULL, doc }
-#define DBW_CFG_KEY_BOOL(T, f, sec, k, def, doc) \
-    { sec, k, DBW_CFG_BOOL, 0, 1, def, offsetof(T, f), DBW_CFG_FIELD_SIZE(T, f), NULL, doc }
-#define DBW_CFG_KEY_STRING(T, f, sec, k, minlen, def, doc) \
-    { sec, k, DBW_CFG_STRING, minlen, 0, def, offsetof(T, f), DBW_CFG_FIELD_SIZE(T, f), NULL, doc }
-#define DBW_CFG_KEY_ENUM(T, f, sec, k, names, def, doc) \
-    { sec, k, DBW_CFG_ENUM, 0, 0, def, offsetof(T, f), DBW_CFG_FIELD_SIZE(T, f), names, doc }
+#define DBW_CFG_KEY_DOUBLE(T, f, sec, k, lo, hi, def, doc)                                         \
+    {                                                                                              \
+        sec, k, DBW_CFG_DOUBLE, lo, hi, def, offsetof(T, f), DBW_CFG_FIELD_SIZE(T, f), NULL, doc   \
+    }
+#define DBW_CFG_KEY_INT(T, f, sec, k, lo, hi, def, doc)                                            \
+    {                                                                                              \
+        sec, k, DBW_CFG_INT, lo, hi, def, offsetof(T, f), DBW_CFG_FIELD_SIZE(T, f), NULL, doc      \
+    }
+#define DBW_CFG_KEY_CAN_ID(T, f, sec, k, lo, hi, def, doc)                                         \
+    {                                                                                              \
+        sec, k, DBW_CFG_CAN_ID, lo, hi, def, offsetof(T, f), DBW_CFG_FIELD_SIZE(T, f), NULL, doc   \
+    }
+#define DBW_CFG_KEY_BOOL(T, f, sec, k, def, doc)                                                   \
+    {                                                                                              \
+        sec, k, DBW_CFG_BOOL, 0, 1, def, offsetof(T, f), DBW_CFG_FIELD_SIZE(T, f), NULL, doc       \
+    }
+#define DBW_CFG_KEY_STRING(T, f, sec, k, minlen, def, doc)                                         \
+    {                                                                                              \
+        sec, k, DBW_CFG_STRING, minlen, 0, def, offsetof(T, f), DBW_CFG_FIELD_SIZE(T, f), NULL,    \
+            doc                                                                                    \
+    }
+#define DBW_CFG_KEY_ENUM(T, f, sec, k, names, def, doc)                                            \
+    {                                                                                              \
+        sec, k, DBW_CFG_ENUM, 0, 0, def, offsetof(T, f), DBW_CFG_FIELD_SIZE(T, f), names, doc      \
+    }
 
 /* A file format: its keys, the size of the struct they fill, and an optional
  * whole-struct check (physical consistency across keys) that runs on the
@@ -131,8 +144,8 @@ dbw_status_t dbw_cfg_load(const char *path, const struct dbw_cfg_schema *s, void
  * schema check runs on the result. The section is everything before the last
  * '.' of the name. On failure cfg is unchanged and err says
  * "--set section.key: reason". */
-dbw_status_t dbw_cfg_apply_set(const char *assignment, const struct dbw_cfg_schema *s,
-                               void *cfg, struct dbw_error *err);
+dbw_status_t dbw_cfg_apply_set(const char *assignment, const struct dbw_cfg_schema *s, void *cfg,
+                               struct dbw_error *err);
 
 /* Print the effective values of cfg to f as a valid INI file of the schema
  * (sections in table order, doubles in the shortest text that reads back

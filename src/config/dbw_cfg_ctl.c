@@ -4,12 +4,8 @@
 #include <stddef.h>
 
 const struct dbw_cfg_enum_name dbw_cfg_ctl_names[] = {
-    {"lgpc", CTL_LOOP_LGPC},
-    {"essp", CTL_LOOP_ESSP},
-    {"pure_pursuit", CTL_LOOP_PURE_PURSUIT},
-    {"stanley", CTL_LOOP_STANLEY},
-    {"mpc", CTL_LOOP_MPC},
-    {NULL, 0},
+    {"lgpc", CTL_LOOP_LGPC},       {"essp", CTL_LOOP_ESSP}, {"pure_pursuit", CTL_LOOP_PURE_PURSUIT},
+    {"stanley", CTL_LOOP_STANLEY}, {"mpc", CTL_LOOP_MPC},   {NULL, 0},
 };
 
 const char *dbw_cfg_ctl_name(int controller)
@@ -44,9 +40,8 @@ dbw_status_t dbw_cfg_ctl_check(const struct dbw_cfg_ctl *c, struct dbw_error *er
     if (!c)
         return dbw_error_set(err, DBW_E_INVALID_ARG, "controller keys: NULL");
     if (c->ld_min_m > c->ld_max_m)
-        return dbw_error_set(err, DBW_E_RANGE,
-                             "[lookahead] ld_min_m = %g must be <= ld_max_m = %g", c->ld_min_m,
-                             c->ld_max_m);
+        return dbw_error_set(err, DBW_E_RANGE, "[lookahead] ld_min_m = %g must be <= ld_max_m = %g",
+                             c->ld_min_m, c->ld_max_m);
     if (c->ld0_m > c->ld_max_m)
         return dbw_error_set(err, DBW_E_RANGE, "[lookahead] ld0_m = %g must be <= ld_max_m = %g",
                              c->ld0_m, c->ld_max_m);

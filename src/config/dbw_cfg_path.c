@@ -13,7 +13,8 @@
 /* the sample count bound must hold for every path within the other limits
  * (see CTL_PATH_SAMPLES_MAX): length / 0.05 m + 1 + one per segment (an
  * integer constant expression: a floating constant may only be cast) */
-_Static_assert((long)DBW_CFG_PATH_LENGTH_MAX_M * 20 + 1 + DBW_CFG_PATH_POINTS_MAX <= CTL_PATH_SAMPLES_MAX,
+_Static_assert((long)DBW_CFG_PATH_LENGTH_MAX_M * 20 + 1 + DBW_CFG_PATH_POINTS_MAX <=
+                   CTL_PATH_SAMPLES_MAX,
                "CTL_PATH_SAMPLES_MAX too small for the length and point limits");
 
 /* ---- the rules ---------------------------------------------------------------- */
@@ -88,7 +89,8 @@ dbw_status_t dbw_cfg_path_check(const struct ctl_waypoint *wp, size_t n, int has
     dbw_cfg_path_begin(&a);
     struct dbw_error e;
     for (size_t i = 0; i < n; i++) {
-        dbw_status_t st = dbw_cfg_path_add(&a, wp[i].x_m, wp[i].y_m, has_speed, wp[i].speed_m_s, &e);
+        dbw_status_t st =
+            dbw_cfg_path_add(&a, wp[i].x_m, wp[i].y_m, has_speed, wp[i].speed_m_s, &e);
         if (st != DBW_OK)
             return dbw_error_set(err, st, "path point %zu: %s", i, e.msg);
     }
@@ -174,8 +176,8 @@ dbw_status_t dbw_cfg_path_parse(const char *text, const char *fname, struct ctl_
             continue;
         }
         if (eol - p > DBW_CFG_PATH_LINE_MAX)
-            return dbw_error_set(err, DBW_E_PARSE, "%s:%d: line longer than %d characters",
-                                 fname, lineno, DBW_CFG_PATH_LINE_MAX);
+            return dbw_error_set(err, DBW_E_PARSE, "%s:%d: line longer than %d characters", fname,
+                                 lineno, DBW_CFG_PATH_LINE_MAX);
         /* split on ',' */
         const char *fb[4], *fe[4];
         int nf = 0;
@@ -219,9 +221,8 @@ dbw_status_t dbw_cfg_path_parse(const char *text, const char *fname, struct ctl_
         if (fields_seen == 0)
             fields_seen = nf;
         else if (nf != fields_seen)
-            return dbw_error_set(err, DBW_E_PARSE,
-                                 "%s:%d: %d fields where the first point had %d", fname, lineno,
-                                 nf, fields_seen);
+            return dbw_error_set(err, DBW_E_PARSE, "%s:%d: %d fields where the first point had %d",
+                                 fname, lineno, nf, fields_seen);
         if (count >= cap)
             return dbw_error_set(err, DBW_E_RANGE, "%s:%d: more than %zu points", fname, lineno,
                                  cap);
@@ -242,8 +243,8 @@ dbw_status_t dbw_cfg_path_parse(const char *text, const char *fname, struct ctl_
     return DBW_OK;
 }
 
-dbw_status_t dbw_cfg_path_load(const char *path, struct ctl_waypoint *out, size_t cap,
-                               size_t *n, int *has_speed, struct dbw_error *err)
+dbw_status_t dbw_cfg_path_load(const char *path, struct ctl_waypoint *out, size_t cap, size_t *n,
+                               int *has_speed, struct dbw_error *err)
 {
     if (n)
         *n = 0;
@@ -297,8 +298,7 @@ dbw_status_t dbw_cfg_path_load(const char *path, struct ctl_waypoint *out, size_
     if (st == DBW_OK) {
         buf[len] = 0;
         if (memchr(buf, 0, len))
-            st = dbw_error_set(err, DBW_E_PARSE, "%s: contains a NUL byte (not a text file)",
-                               path);
+            st = dbw_error_set(err, DBW_E_PARSE, "%s: contains a NUL byte (not a text file)", path);
         else
             st = dbw_cfg_path_parse(buf, path, out, cap, n, has_speed, err);
     }

@@ -63,11 +63,11 @@ extern "C" {
 /* The running check of a path, point by point (no allocation): zero it
  * (or dbw_cfg_path_begin), dbw_cfg_path_add each point, dbw_cfg_path_end. */
 struct dbw_cfg_path_acc {
-    size_t n;          /* points added */
-    double x_m, y_m;   /* the last point */
-    double t_m;        /* length so far along the waypoints */
-    double samples;    /* resampled samples so far (ctl_path_create's count) */
-    double ds_m;       /* resampling step (the ctl_path default) */
+    size_t n;        /* points added */
+    double x_m, y_m; /* the last point */
+    double t_m;      /* length so far along the waypoints */
+    double samples;  /* resampled samples so far (ctl_path_create's count) */
+    double ds_m;     /* resampling step (the ctl_path default) */
 };
 
 void dbw_cfg_path_begin(struct dbw_cfg_path_acc *a);
@@ -108,8 +108,8 @@ dbw_status_t dbw_cfg_path_parse(const char *text, const char *fname, struct ctl_
 /* Read the file at path and parse it as above: DBW_E_IO naming the file and
  * errno when it cannot be read, "FILE: is a directory", DBW_E_RANGE for a
  * file longer than DBW_CFG_PATH_FILE_MAX, DBW_E_PARSE for a NUL byte. */
-dbw_status_t dbw_cfg_path_load(const char *path, struct ctl_waypoint *out, size_t cap,
-                               size_t *n, int *has_speed, struct dbw_error *err);
+dbw_status_t dbw_cfg_path_load(const char *path, struct ctl_waypoint *out, size_t cap, size_t *n,
+                               int *has_speed, struct dbw_error *err);
 
 #ifdef __cplusplus
 }

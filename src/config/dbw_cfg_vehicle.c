@@ -3,7 +3,7 @@
 
 #include <stddef.h>
 
-#define V(f, sec, lo, hi, doc) \
+#define V(f, sec, lo, hi, doc)                                                                     \
     DBW_CFG_KEY_DOUBLE(struct ctl_vehicle_params, f, sec, #f, lo, hi, NULL, doc)
 
 static const struct dbw_cfg_key vehicle_keys[] = {

@@ -31,26 +31,26 @@ extern "C" {
  * src/config/dbw_cfg_vehicle and checked by ctl_vehicle_validate(). Symbols of
  * the paper in brackets. */
 struct ctl_vehicle_params {
-    double mass_kg;                 /* [m] */
-    double yaw_inertia_kg_m2;       /* [Jz] */
-    double cg_to_front_m;           /* [df] CM to front axle */
-    double cg_to_rear_m;            /* [dr] CM to rear axle */
-    double cornering_front_n_rad;   /* [cf] front axle cornering stiffness */
-    double cornering_rear_n_rad;    /* [cr] rear axle cornering stiffness */
-    double kin_length_m;            /* length L in theta' = (vf / L) sin(delta), see below */
-    double tire_mu;                 /* road friction: lateral force saturates at mu * Fz */
-    double steer_max_rad;           /* |delta| limit of the steering drive */
-    double steer_rate_max_rad_s;    /* steering drive rate limit */
-    double steer_lag_s;             /* first-order time constant of the steering drive */
-    double steer_delay_s;           /* pure input delay of the steering drive */
-    double speed_max_m_s;           /* top speed */
-    double accel_max_m_s2;          /* comfortable acceleration limit (speed loop) */
-    double decel_max_m_s2;          /* bounded deceleration, also for obstacle stops */
-    double jerk_max_m_s3;           /* jerk limit (speed loop) */
-    double drive_force_max_n;       /* traction force at full throttle */
-    double brake_force_max_n;       /* braking force at full brake */
-    double traction_lag_s;          /* first-order lag of throttle and brake */
-    double rolling_resist_n;        /* constant rolling resistance while moving */
+    double mass_kg;               /* [m] */
+    double yaw_inertia_kg_m2;     /* [Jz] */
+    double cg_to_front_m;         /* [df] CM to front axle */
+    double cg_to_rear_m;          /* [dr] CM to rear axle */
+    double cornering_front_n_rad; /* [cf] front axle cornering stiffness */
+    double cornering_rear_n_rad;  /* [cr] rear axle cornering stiffness */
+    double kin_length_m;          /* length L in theta' = (vf / L) sin(delta), see below */
+    double tire_mu;               /* road friction: lateral force saturates at mu * Fz */
+    double steer_max_rad;         /* |delta| limit of the steering drive */
+    double steer_rate_max_rad_s;  /* steering drive rate limit */
+    double steer_lag_s;           /* first-order time constant of the steering drive */
+    double steer_delay_s;         /* pure input delay of the steering drive */
+    double speed_max_m_s;         /* top speed */
+    double accel_max_m_s2;        /* comfortable acceleration limit (speed loop) */
+    double decel_max_m_s2;        /* bounded deceleration, also for obstacle stops */
+    double jerk_max_m_s3;         /* jerk limit (speed loop) */
+    double drive_force_max_n;     /* traction force at full throttle */
+    double brake_force_max_n;     /* braking force at full brake */
+    double traction_lag_s;        /* first-order lag of throttle and brake */
+    double rolling_resist_n;      /* constant rolling resistance while moving */
 };
 
 /* Choice of kin_length_m (the length L in theta' = (vf / L) sin(delta) of (1),
@@ -96,18 +96,18 @@ double ctl_ks_beta(const struct ctl_vehicle_params *p, double v_m_s);
 
 /* (1) kinematic model, continuous: writes [x', y', theta'] of the guiding
  * point for front-point speed vf and steering delta. Hot, pure. */
-void ctl_kin_deriv(const struct ctl_vehicle_params *p, const struct ctl_pose *s,
-                   double vf_m_s, double delta_rad, struct ctl_pose *dot);
+void ctl_kin_deriv(const struct ctl_vehicle_params *p, const struct ctl_pose *s, double vf_m_s,
+                   double delta_rad, struct ctl_pose *dot);
 
 /* (1) integrated exactly over dt_s with vf and delta held constant (circular
  * arc; straight line when theta' is ~0). Hot, pure; out may alias s. */
-void ctl_kin_step(const struct ctl_vehicle_params *p, const struct ctl_pose *s,
-                  double vf_m_s, double delta_rad, double dt_s, struct ctl_pose *out);
+void ctl_kin_step(const struct ctl_vehicle_params *p, const struct ctl_pose *s, double vf_m_s,
+                  double delta_rad, double dt_s, struct ctl_pose *out);
 
 /* (1) one classical RK4 step of ctl_kin_deriv (for comparison with the exact
  * step and for tests). Hot, pure; out may alias s. */
-void ctl_kin_step_rk4(const struct ctl_vehicle_params *p, const struct ctl_pose *s,
-                      double vf_m_s, double delta_rad, double dt_s, struct ctl_pose *out);
+void ctl_kin_step_rk4(const struct ctl_vehicle_params *p, const struct ctl_pose *s, double vf_m_s,
+                      double delta_rad, double dt_s, struct ctl_pose *out);
 
 /* (5) local model: [xL', yL', theta'] = [vf cos(delta), vf sin(delta),
  * (vf / L) sin(delta)] (independent of the local state). Hot, pure. */
@@ -117,8 +117,8 @@ void ctl_local_deriv(const struct ctl_vehicle_params *p, double vf_m_s, double d
 /* (6) small-angle Euler step of the local model over the sample T_s:
  * xL += vf T, yL += vf T delta, theta += (vf T / L) delta. Hot, pure; out may
  * alias s. */
-void ctl_local_step(const struct ctl_vehicle_params *p, const struct ctl_pose *s,
-                    double vf_m_s, double delta_rad, double T_s, struct ctl_pose *out);
+void ctl_local_step(const struct ctl_vehicle_params *p, const struct ctl_pose *s, double vf_m_s,
+                    double delta_rad, double T_s, struct ctl_pose *out);
 
 /* (15)/(16) error model x~(k+1) = A(k) x~(k) + B(k) u~(k) about the reference
  * (theta_r, delta_r) at speed vf and sample T. A is 3x3 row-major, B is 3x1.
@@ -175,9 +175,9 @@ struct ctl_waypoint {
 };
 
 struct ctl_path_config {
-    double ds_m;            /* dense resampling step, (0, 1]; default 0.05 */
-    double window_back_m;   /* projection window behind the previous s; default 2 */
-    double window_fwd_m;    /* projection window ahead of the previous s; default 6 */
+    double ds_m;          /* dense resampling step, (0, 1]; default 0.05 */
+    double window_back_m; /* projection window behind the previous s; default 2 */
+    double window_fwd_m;  /* projection window ahead of the previous s; default 6 */
 };
 
 /* Defaults above. */
@@ -211,9 +211,9 @@ struct ctl_path_point {
     double s_m;
     double x_m;
     double y_m;
-    double heading_rad;     /* direction of travel, unwrapped along s */
-    double curvature_1_m;   /* signed, > 0 turning left */
-    double speed_m_s;       /* interpolated waypoint speed, 0 without speeds */
+    double heading_rad;   /* direction of travel, unwrapped along s */
+    double curvature_1_m; /* signed, > 0 turning left */
+    double speed_m_s;     /* interpolated waypoint speed, 0 without speeds */
 };
 
 /* Point at s (clamped to [0, length]). Hot, pure. */
@@ -230,10 +230,10 @@ void ctl_path_tracker_reset(struct ctl_path_tracker *t);
 
 /* Result of a projection. */
 struct ctl_path_proj {
-    struct ctl_path_point pt;  /* nearest point on the path */
-    double lateral_m;          /* signed distance, > 0 when the query is left of the path */
-    double dist_m;             /* |lateral_m| (Euclidean distance to pt) */
-    int at_end;                /* 1 when pt is the path's last point */
+    struct ctl_path_point pt; /* nearest point on the path */
+    double lateral_m;         /* signed distance, > 0 when the query is left of the path */
+    double dist_m;            /* |lateral_m| (Euclidean distance to pt) */
+    int at_end;               /* 1 when pt is the path's last point */
 };
 
 /* Nearest point of (x, y). Initialised tracker: search only s in
@@ -241,8 +241,8 @@ struct ctl_path_proj {
  * never makes the projection jump to the other branch; otherwise a global
  * search. Updates t. Hot (bounded: window / ds samples), no allocation.
  * DBW_E_INVALID_ARG on NULL or non-finite input. */
-dbw_status_t ctl_path_project(const struct ctl_path *path, struct ctl_path_tracker *t,
-                              double x_m, double y_m, struct ctl_path_proj *out);
+dbw_status_t ctl_path_project(const struct ctl_path *path, struct ctl_path_tracker *t, double x_m,
+                              double y_m, struct ctl_path_proj *out);
 
 /* abs2Local: express world pose w in the local frame of the vehicle pose veh
  * (origin at veh, x_L along the body heading veh->theta_rad). theta of the
@@ -271,12 +271,12 @@ struct ctl_local_ref {
     double xL_m[CTL_HORIZON_MAX];
     double yL_m[CTL_HORIZON_MAX];
     double theta_rad[CTL_HORIZON_MAX];
-    struct ctl_path_proj proj;      /* projection of the vehicle (guiding point) */
-    double lookahead_m;             /* Ld used */
-    struct ctl_pose look_local;     /* lookahead point in the local frame */
-    double arc_curvature_1_m;       /* pure-pursuit arc 2 yL / Ld^2 */
-    double arc_length_m;            /* length of the arc from the vehicle to the lookahead point */
-    int past_end;                   /* 1 when points beyond the path end were extrapolated */
+    struct ctl_path_proj proj;  /* projection of the vehicle (guiding point) */
+    double lookahead_m;         /* Ld used */
+    struct ctl_pose look_local; /* lookahead point in the local frame */
+    double arc_curvature_1_m;   /* pure-pursuit arc 2 yL / Ld^2 */
+    double arc_length_m;        /* length of the arc from the vehicle to the lookahead point */
+    int past_end;               /* 1 when points beyond the path end were extrapolated */
 };
 
 /* Reference Trajectory Generator of one sample (tau1): project the vehicle
@@ -344,13 +344,13 @@ struct ctl_qp_problem {
 };
 
 enum ctl_qp_reason {
-    CTL_QP_SOLVED = 0,       /* optimal; unconstrained_feasible tells which kind */
-    CTL_QP_BAD_INPUT,        /* sizes, NULLs, NaN, lb >= ub (DBW_E_INVALID_ARG/RANGE) */
-    CTL_QP_NOT_CONVEX,       /* H not positive definite (DBW_E_NUMERIC) */
-    CTL_QP_INFEASIBLE,       /* the constraints admit no x (DBW_E_INFEASIBLE) */
-    CTL_QP_MAX_ITER,         /* iteration bound reached (DBW_E_NUMERIC) */
-    CTL_QP_DEPENDENT,        /* numerically dependent active constraints (DBW_E_NUMERIC) */
-    CTL_QP_NAN,              /* a NaN appeared in the iterates (DBW_E_NUMERIC) */
+    CTL_QP_SOLVED = 0, /* optimal; unconstrained_feasible tells which kind */
+    CTL_QP_BAD_INPUT,  /* sizes, NULLs, NaN, lb >= ub (DBW_E_INVALID_ARG/RANGE) */
+    CTL_QP_NOT_CONVEX, /* H not positive definite (DBW_E_NUMERIC) */
+    CTL_QP_INFEASIBLE, /* the constraints admit no x (DBW_E_INFEASIBLE) */
+    CTL_QP_MAX_ITER,   /* iteration bound reached (DBW_E_NUMERIC) */
+    CTL_QP_DEPENDENT,  /* numerically dependent active constraints (DBW_E_NUMERIC) */
+    CTL_QP_NAN,        /* a NaN appeared in the iterates (DBW_E_NUMERIC) */
 };
 
 /* What one solve did. */
@@ -365,7 +365,7 @@ struct ctl_qp_info {
 
 /* Workspace of fixed maximum size (no allocation after create). */
 struct ctl_qp;
-struct ctl_qp *ctl_qp_create(void);      /* NULL on allocation failure */
+struct ctl_qp *ctl_qp_create(void); /* NULL on allocation failure */
 void ctl_qp_destroy(struct ctl_qp *qp);
 /* Iteration bound (additions + removals); <= 0 restores the default
  * 4 * (n + 2 m) + 10. */
@@ -394,21 +394,21 @@ dbw_status_t ctl_qp_solve(struct ctl_qp *qp, const struct ctl_qp_problem *p, dou
  * acted on (a ring of the last d commands) and the actual steering (measured
  * or modelled). delay_comp = 0 is the paper's model (6) exactly. */
 struct ctl_lgpc_config {
-    int n2_y;                   /* N2yL, 1 .. CTL_HORIZON_MAX */
-    int n2_theta;               /* N2theta, 0 .. CTL_HORIZON_MAX */
-    int nu;                     /* Nu, 1 .. min(CTL_HORIZON_MAX, max(n2_y, n2_theta)) */
-    double q_y;                 /* Qb weight of yL, >= 0 */
-    double q_theta;             /* Qb weight of theta, >= 0 (not both 0) */
-    double r;                   /* Rb (scalar weight of d_delta^2), > 0 */
-    double sample_s;            /* T, (0, 1] */
-    double length_m;            /* L of theta' = (vf / L) sin(delta): vehicle kin_length_m */
-    int constrained;            /* 1: exact QP every sample; 0: analytic law (21) only */
-    double steer_max_rad;       /* delta_max (> 0), used when constrained */
-    double steer_step_max_rad;  /* d_delta_max per sample (> 0), used when constrained */
-    int delay_comp;             /* 1: model the steering delay and lag (see above) */
-    double steer_lag_s;         /* first-order lag time constant, >= 0 (delay_comp) */
-    double steer_delay_s;       /* pure delay, >= 0, <= CTL_DELAY_MAX samples (delay_comp) */
-    int qp_max_iter;            /* 0: default bound */
+    int n2_y;                  /* N2yL, 1 .. CTL_HORIZON_MAX */
+    int n2_theta;              /* N2theta, 0 .. CTL_HORIZON_MAX */
+    int nu;                    /* Nu, 1 .. min(CTL_HORIZON_MAX, max(n2_y, n2_theta)) */
+    double q_y;                /* Qb weight of yL, >= 0 */
+    double q_theta;            /* Qb weight of theta, >= 0 (not both 0) */
+    double r;                  /* Rb (scalar weight of d_delta^2), > 0 */
+    double sample_s;           /* T, (0, 1] */
+    double length_m;           /* L of theta' = (vf / L) sin(delta): vehicle kin_length_m */
+    int constrained;           /* 1: exact QP every sample; 0: analytic law (21) only */
+    double steer_max_rad;      /* delta_max (> 0), used when constrained */
+    double steer_step_max_rad; /* d_delta_max per sample (> 0), used when constrained */
+    int delay_comp;            /* 1: model the steering delay and lag (see above) */
+    double steer_lag_s;        /* first-order lag time constant, >= 0 (delay_comp) */
+    double steer_delay_s;      /* pure delay, >= 0, <= CTL_DELAY_MAX samples (delay_comp) */
+    int qp_max_iter;           /* 0: default bound */
 };
 
 /* Defaults from the paper's experiment 2 (N2 = [30 30], Nu = 30, Q = I,
@@ -454,7 +454,7 @@ dbw_status_t ctl_lgpc_law_step_matrix(const struct ctl_lgpc_law *law, double *G,
 /* Per-loop LGPC state: the previous command u(k-1), the ring of commands not
  * yet acted on, the modelled actual steering, QP workspace. */
 struct ctl_lgpc;
-struct ctl_lgpc *ctl_lgpc_create(void);   /* NULL on allocation failure */
+struct ctl_lgpc *ctl_lgpc_create(void); /* NULL on allocation failure */
 void ctl_lgpc_destroy(struct ctl_lgpc *c);
 /* Restart with the steering at rest at steer_rad: u(k-1), the delay ring
  * and the modelled actual steering all set to it. */
@@ -464,22 +464,23 @@ void ctl_lgpc_reset(struct ctl_lgpc *c, double steer_rad);
  * the vehicle is at its origin, so y_m = theta_rad = 0 unless the caller
  * uses another frame). */
 struct ctl_lgpc_input {
-    double y_m;                   /* yL(k) */
-    double theta_rad;             /* theta(k) */
-    const double *y_ref_m;        /* yr(k+1 .. k+n2_y): n2_y values (ctl_local_ref.yL_m) */
-    const double *theta_ref_rad;  /* thetar(k+1 .. k+n2_theta) (ctl_local_ref.theta_rad); NULL if n2_theta = 0 */
-    int has_steer_measured;       /* delay_comp: 1 when steer_measured_rad is valid */
-    double steer_measured_rad;    /* actual steering angle now (else the model's estimate is used) */
-    int want_plan;                /* 1: fill steer_plan_rad also when unconstrained */
+    double y_m;                  /* yL(k) */
+    double theta_rad;            /* theta(k) */
+    const double *y_ref_m;       /* yr(k+1 .. k+n2_y): n2_y values (ctl_local_ref.yL_m) */
+    const double *theta_ref_rad; /* thetar(k+1 .. k+n2_theta) (ctl_local_ref.theta_rad); NULL if
+                                    n2_theta = 0 */
+    int has_steer_measured;      /* delay_comp: 1 when steer_measured_rad is valid */
+    double steer_measured_rad;   /* actual steering angle now (else the model's estimate is used) */
+    int want_plan;               /* 1: fill steer_plan_rad also when unconstrained */
 };
 
 struct ctl_lgpc_output {
-    double steer_rad;             /* delta(k) = delta(k-1) + d_delta(k): the command */
-    double steer_step_rad;        /* d_delta(k) */
-    struct ctl_qp_info qp;        /* constrained: the QP; unconstrained: status only */
-    int n_plan;                   /* entries in steer_plan_rad (nu), 0 if not computed */
+    double steer_rad;                       /* delta(k) = delta(k-1) + d_delta(k): the command */
+    double steer_step_rad;                  /* d_delta(k) */
+    struct ctl_qp_info qp;                  /* constrained: the QP; unconstrained: status only */
+    int n_plan;                             /* entries in steer_plan_rad (nu), 0 if not computed */
     double steer_plan_rad[CTL_HORIZON_MAX]; /* planned delta(k .. k+nu-1): the kinematic horizon */
-    uint64_t flops;               /* floating-point operations of this step (QP included) */
+    uint64_t flops; /* floating-point operations of this step (QP included) */
 };
 
 /* tau1: one LGPC sample with law: free response f from the (delay-
@@ -525,22 +526,21 @@ uint64_t ctl_lgpc_flops_unconstrained(const struct ctl_lgpc_config *cfg);
  * |delta_r + u~| <= steer_max_rad and |delta(k+i) - delta(k+i-1)| <=
  * steer_step_max_rad. */
 struct ctl_essp_config {
-    int n2;                     /* 1 .. CTL_HORIZON_MAX */
-    int nu;                     /* 1 .. n2 */
-    double q_x, q_y, q_theta;   /* Qa diagonal, >= 0, not all 0 */
-    double r;                   /* Ra, > 0 */
-    double sample_s;            /* T */
+    int n2;                   /* 1 .. CTL_HORIZON_MAX */
+    int nu;                   /* 1 .. n2 */
+    double q_x, q_y, q_theta; /* Qa diagonal, >= 0, not all 0 */
+    double r;                 /* Ra, > 0 */
+    double sample_s;          /* T */
     int constrained;
     double steer_max_rad;
     double steer_step_max_rad;
-    int qp_max_iter;            /* 0: default */
+    int qp_max_iter; /* 0: default */
 };
 
 struct ctl_essp;
 /* Validate cfg and vp (copied) and allocate the state (fixed sizes). */
-dbw_status_t ctl_essp_create(const struct ctl_essp_config *cfg,
-                             const struct ctl_vehicle_params *vp, struct ctl_essp **out,
-                             struct dbw_error *err);
+dbw_status_t ctl_essp_create(const struct ctl_essp_config *cfg, const struct ctl_vehicle_params *vp,
+                             struct ctl_essp **out, struct dbw_error *err);
 void ctl_essp_destroy(struct ctl_essp *e);
 /* Restart with the previous command delta(k-1) = steer_rad (0 if not finite). */
 void ctl_essp_reset(struct ctl_essp *e, double steer_rad);
@@ -553,8 +553,8 @@ struct ctl_essp_input {
 };
 
 struct ctl_essp_output {
-    double steer_rad;            /* delta(k) = delta_r(k) + u~(k) */
-    double steer_err_rad;        /* u~(k) */
+    double steer_rad;     /* delta(k) = delta_r(k) + u~(k) */
+    double steer_err_rad; /* u~(k) */
     struct ctl_qp_info qp;
     uint64_t flops;
 };
@@ -580,12 +580,12 @@ dbw_status_t ctl_essp_step(struct ctl_essp *e, const struct ctl_essp_input *in,
  * instead of d; the two agree when the rear axle is on a straight path).
  * Stateless apart from the caller's projection tracker. */
 struct ctl_pursuit_config {
-    double k_v_s;          /* lookahead growth per m/s of speed, s; >= 0 */
-    double ld0_m;          /* lookahead at standstill, m; > 0 */
-    double ld_min_m;       /* lookahead bounds, m; 0 < ld_min_m <= ld_max_m */
+    double k_v_s;    /* lookahead growth per m/s of speed, s; >= 0 */
+    double ld0_m;    /* lookahead at standstill, m; > 0 */
+    double ld_min_m; /* lookahead bounds, m; 0 < ld_min_m <= ld_max_m */
     double ld_max_m;
-    double length_m;       /* L, the kinematic length, m; > 0 */
-    double steer_max_rad;  /* |delta| limit, rad; in (0, 1.2] */
+    double length_m;      /* L, the kinematic length, m; > 0 */
+    double steer_max_rad; /* |delta| limit, rad; in (0, 1.2] */
 };
 
 /* PythonRobotics' tuning: k = 0.1 s, Lfc = 2 m; bounds [1, 20] m; length and
@@ -598,11 +598,11 @@ void ctl_pursuit_config_default(struct ctl_pursuit_config *cfg,
 dbw_status_t ctl_pursuit_check(const struct ctl_pursuit_config *cfg, struct dbw_error *err);
 
 struct ctl_pursuit_output {
-    double steer_rad;          /* delta, clamped */
+    double steer_rad; /* delta, clamped */
     double steer_unclamped_rad;
-    double lookahead_m;        /* Ld used */
-    double alpha_rad;          /* goal direction relative to the body */
-    double chord_m;            /* d */
+    double lookahead_m; /* Ld used */
+    double alpha_rad;   /* goal direction relative to the body */
+    double chord_m;     /* d */
     struct ctl_path_point goal;
     struct ctl_path_proj rear; /* projection of the rear axle */
     int saturated;             /* 1: |delta| was clamped */
@@ -616,9 +616,8 @@ struct ctl_pursuit_output {
  * the tracker included), a non-finite result (DBW_E_NUMERIC). Hot: no
  * allocation. */
 dbw_status_t ctl_pursuit_step(const struct ctl_pursuit_config *cfg, const struct ctl_path *path,
-                              struct ctl_path_tracker *rear_tracker,
-                              const struct ctl_pose *front, double v_m_s,
-                              struct ctl_pursuit_output *out, struct dbw_error *err);
+                              struct ctl_path_tracker *rear_tracker, const struct ctl_pose *front,
+                              double v_m_s, struct ctl_pursuit_output *out, struct dbw_error *err);
 
 /* Stanley (Thrun et al. 2006; PythonRobotics' stanley_controller.py) on the
  * FRONT axle (the guiding point). With proj the projection of the guiding
@@ -629,10 +628,10 @@ dbw_status_t ctl_pursuit_step(const struct ctl_pursuit_config *cfg, const struct
  * it, steers right). v0_m_s softens the gain at low speed (0: the original
  * law, atan2 keeps it finite at v = 0). */
 struct ctl_stanley_config {
-    double k;              /* cross-track gain, m/s per m = 1/s; > 0 */
-    double k_heading;      /* heading-error gain, -; > 0 (1 = the original law) */
-    double v0_m_s;         /* softening speed, m/s; >= 0 */
-    double steer_max_rad;  /* |delta| limit, rad; in (0, 1.2] */
+    double k;             /* cross-track gain, m/s per m = 1/s; > 0 */
+    double k_heading;     /* heading-error gain, -; > 0 (1 = the original law) */
+    double v0_m_s;        /* softening speed, m/s; >= 0 */
+    double steer_max_rad; /* |delta| limit, rad; in (0, 1.2] */
 };
 
 /* PythonRobotics' tuning: k = 0.5, k_heading = 1, v0_m_s = 0; steering limit
@@ -643,10 +642,10 @@ void ctl_stanley_config_default(struct ctl_stanley_config *cfg,
 dbw_status_t ctl_stanley_check(const struct ctl_stanley_config *cfg, struct dbw_error *err);
 
 struct ctl_stanley_output {
-    double steer_rad;          /* delta, clamped */
+    double steer_rad; /* delta, clamped */
     double steer_unclamped_rad;
-    double heading_term_rad;   /* -k_heading * heading_err */
-    double cross_term_rad;     /* -atan2(k e, v + v0) */
+    double heading_term_rad; /* -k_heading * heading_err */
+    double cross_term_rad;   /* -atan2(k e, v + v0) */
     int saturated;
     uint64_t flops;
 };
@@ -689,22 +688,22 @@ dbw_status_t ctl_stanley_step(const struct ctl_stanley_config *cfg, const struct
  * max(sample_s, horizon_m / (n2 v)) when horizon_m > 0 (a horizon of fixed
  * length in metres at low speed), else sample_s. */
 struct ctl_pmpc_config {
-    int n2;                      /* prediction steps, 1 .. CTL_HORIZON_MAX */
-    int nu;                      /* free moves, 1 .. n2 (u held after) */
-    double sample_s;             /* T (minimum), [period_s, 1] */
-    double horizon_m;            /* >= 0; > 0: stretch T to cover this distance */
-    double q_y;                  /* weight of e_y^2 (1/m^2), >= 0 */
-    double q_psi;                /* weight of (e_psi + delta_ff)^2 (1/rad^2), >= 0 */
-    double term_factor;          /* >= 1: the last step's q_y, q_psi multiplied by it */
-    double r_ff;                 /* weight of (u - delta_ff)^2, >= 0 */
-    double r_du;                 /* weight of the command increments, > 0 */
-    int iterations;              /* linearisations per step, 1 .. 5 */
-    int drive_model;             /* 1: delay and lag in the model; 0: u acts at once */
-    int rate_on_actual;          /* 1 (with drive_model): the rate limit bounds the modelled
-                                  * actual steering, |d_a(j+1) - d_a(j)| <= rate T, not the
-                                  * command's increments (the command may lead the lag) */
-    double lat_accel_max_m_s2;   /* > 0: also |u| <= asin(lat_accel_max L / v^2), the lateral
-                                  * acceleration of model (1) (tire limit); 0: none */
+    int n2;                    /* prediction steps, 1 .. CTL_HORIZON_MAX */
+    int nu;                    /* free moves, 1 .. n2 (u held after) */
+    double sample_s;           /* T (minimum), [period_s, 1] */
+    double horizon_m;          /* >= 0; > 0: stretch T to cover this distance */
+    double q_y;                /* weight of e_y^2 (1/m^2), >= 0 */
+    double q_psi;              /* weight of (e_psi + delta_ff)^2 (1/rad^2), >= 0 */
+    double term_factor;        /* >= 1: the last step's q_y, q_psi multiplied by it */
+    double r_ff;               /* weight of (u - delta_ff)^2, >= 0 */
+    double r_du;               /* weight of the command increments, > 0 */
+    int iterations;            /* linearisations per step, 1 .. 5 */
+    int drive_model;           /* 1: delay and lag in the model; 0: u acts at once */
+    int rate_on_actual;        /* 1 (with drive_model): the rate limit bounds the modelled
+                                * actual steering, |d_a(j+1) - d_a(j)| <= rate T, not the
+                                * command's increments (the command may lead the lag) */
+    double lat_accel_max_m_s2; /* > 0: also |u| <= asin(lat_accel_max L / v^2), the lateral
+                                * acceleration of model (1) (tire limit); 0: none */
     /* vehicle and loop (ctl_pmpc_config_default fills them) */
     double length_m;             /* L (kin_length_m), > 0 */
     double steer_max_rad;        /* > 0 */
@@ -771,8 +770,8 @@ dbw_status_t ctl_pmpc_step(struct ctl_pmpc *c, const struct ctl_pmpc_input *in,
  * e_psi, d_a] advanced by command u (the discretisation the controller
  * predicts with, drive lag included when lag_s > 0, no delay). For tests.
  * Pure. */
-void ctl_pmpc_model_step(double length_m, double lag_s, double v_m_s, double kappa_1_m,
-                         double T_s, const double x[3], double u_rad, double out[3]);
+void ctl_pmpc_model_step(double length_m, double lag_s, double v_m_s, double kappa_1_m, double T_s,
+                         const double x[3], double u_rad, double out[3]);
 
 /* ---- dynamic cascade GPC on [beta; yaw rate] from (22) ------------------- */
 
@@ -782,17 +781,17 @@ void ctl_pmpc_model_step(double length_m, double lag_s, double v_m_s, double kap
  * point of a uniform speed grid [speed_min, speed_max] (gain schedule, J2);
  * the step uses the grid point nearest to the current speed. */
 struct ctl_dyn_config {
-    int n2_beta;                /* paper: 10 */
-    int n2_yaw;                 /* paper: 10 */
-    int nu;                     /* paper: 10 */
-    double q_beta, q_yaw;       /* paper: Q = I */
-    double r;                   /* paper: 0.5 */
-    double sample_s;            /* dynamic sample time */
-    double speed_min_m_s;       /* below: no dynamic law (DBW_E_RANGE, use kinematic only) */
-    double speed_max_m_s;       /* top of the grid */
-    int grid_n;                 /* 1 .. CTL_DYN_GRID_MAX points */
-    double fxf_n;               /* front traction force Fxf in (22) (0: rear drive) */
-    double steer_max_rad;       /* |delta| bound used by the step's QP when constrained */
+    int n2_beta;          /* paper: 10 */
+    int n2_yaw;           /* paper: 10 */
+    int nu;               /* paper: 10 */
+    double q_beta, q_yaw; /* paper: Q = I */
+    double r;             /* paper: 0.5 */
+    double sample_s;      /* dynamic sample time */
+    double speed_min_m_s; /* below: no dynamic law (DBW_E_RANGE, use kinematic only) */
+    double speed_max_m_s; /* top of the grid */
+    int grid_n;           /* 1 .. CTL_DYN_GRID_MAX points */
+    double fxf_n;         /* front traction force Fxf in (22) (0: rear drive) */
+    double steer_max_rad; /* |delta| bound used by the step's QP when constrained */
     double steer_step_max_rad;
     int constrained;
 };
@@ -816,8 +815,8 @@ void ctl_dyn_schedule_copy(struct ctl_dyn_schedule *dst, const struct ctl_dyn_sc
 int ctl_dyn_schedule_index(const struct ctl_dyn_schedule *s, double v_m_s);
 /* Step response (of the discretised model) at grid point i: g_beta[j],
  * g_yaw[j] = output j + 1 samples after a unit step of delta, j < n. */
-dbw_status_t ctl_dyn_schedule_step_response(const struct ctl_dyn_schedule *s, int i,
-                                            double *g_beta, double *g_yaw, int n);
+dbw_status_t ctl_dyn_schedule_step_response(const struct ctl_dyn_schedule *s, int i, double *g_beta,
+                                            double *g_yaw, int n);
 
 struct ctl_dyn;
 struct ctl_dyn *ctl_dyn_create(void); /* NULL on allocation failure */
@@ -867,11 +866,11 @@ dbw_status_t ctl_dyn_refs_from_plan(const struct ctl_vehicle_params *vp, double 
  * A fixed ring of the last CTL_DELAY_MAX commands. Public struct (no
  * allocation); used inside ctl_lgpc and usable on its own. */
 struct ctl_steer_model {
-    int delay_n;                      /* d */
-    double lag_a;                     /* a in [0, 1) */
-    double steer_rad;                 /* modelled actual steering s(k-1) */
-    int head;                         /* ring position of the oldest command */
-    double ring[CTL_DELAY_MAX];       /* u(k-d) .. u(k-1) from head on */
+    int delay_n;                /* d */
+    double lag_a;               /* a in [0, 1) */
+    double steer_rad;           /* modelled actual steering s(k-1) */
+    int head;                   /* ring position of the oldest command */
+    double ring[CTL_DELAY_MAX]; /* u(k-d) .. u(k-1) from head on */
 };
 /* Set up for sample T, lag, delay (rounded to samples): DBW_E_RANGE when the
  * delay exceeds CTL_DELAY_MAX samples or an argument is not finite/positive. */
@@ -917,9 +916,9 @@ struct ctl_speed {
     struct ctl_speed_params prm;
     double mass_kg, accel_max_m_s2, decel_max_m_s2, jerk_max_m_s3, speed_max_m_s;
     double drive_force_max_n, brake_force_max_n, rolling_resist_n, traction_lag_s;
-    double v_ref_m_s;       /* internal reference speed */
-    double a_ref_m_s2;      /* internal reference acceleration */
-    double integ_m_s2;      /* integral term */
+    double v_ref_m_s;  /* internal reference speed */
+    double a_ref_m_s2; /* internal reference acceleration */
+    double integ_m_s2; /* integral term */
 };
 
 struct ctl_speed_input {
@@ -930,11 +929,11 @@ struct ctl_speed_input {
 };
 
 struct ctl_speed_output {
-    double throttle;        /* [0, 1] */
-    double brake;           /* [0, 1]; throttle and brake are never both > 0 */
+    double throttle; /* [0, 1] */
+    double brake;    /* [0, 1]; throttle and brake are never both > 0 */
     double v_ref_m_s;
     double a_ref_m_s2;
-    double force_cmd_n;     /* signed force wanted before the pedal split */
+    double force_cmd_n; /* signed force wanted before the pedal split */
 };
 
 /* Initialise s from the vehicle (mass, limits, forces) and prm (NULL =
@@ -991,22 +990,23 @@ enum ctl_loop_controller {
     CTL_LOOP_ESSP = 1,
     CTL_LOOP_PURE_PURSUIT = 2, /* ctl_pursuit_step on the rear axle: no law, no QP */
     CTL_LOOP_STANLEY = 3,      /* ctl_stanley_step on the front axle: no law, no QP */
-    CTL_LOOP_MPC = 4,   /* ctl_pmpc: path-frame predictive controller (not the paper's) */
+    CTL_LOOP_MPC = 4,          /* ctl_pmpc: path-frame predictive controller (not the paper's) */
 };
 
 struct ctl_loop_config {
     enum ctl_loop_controller controller;
-    int cascade;                /* 1: tau8's dynamic GPC drives the steering */
-    int constrained;            /* 1: exact QP each sample (|delta|, |d_delta| bounds) */
-    int delay_comp;             /* 1: steering delay + lag in the prediction (lgpc only) */
-    double kin_period_s;        /* tau1 period, (0, 1] */
-    double kin_sample_s;        /* T of the kinematic model, [kin_period_s, 1] */
-    double dyn_period_s;        /* tau8 period, (0, kin_period_s] */
-    double dyn_sample_s;        /* dynamic GPC sample: a whole multiple of dyn_period_s (0: = dyn_period_s);
-                                 * between its samples tau8 holds the GPC's last command */
-    double speed_period_s;      /* tau9 period, (0, 1] */
-    double redesign_tol_m_s;    /* LGPC law redesigned when |vf - designed| exceeds it (> 0) */
-    double speed_min_m_s;       /* below: the kinematic stage holds its command (> 0) */
+    int cascade;         /* 1: tau8's dynamic GPC drives the steering */
+    int constrained;     /* 1: exact QP each sample (|delta|, |d_delta| bounds) */
+    int delay_comp;      /* 1: steering delay + lag in the prediction (lgpc only) */
+    double kin_period_s; /* tau1 period, (0, 1] */
+    double kin_sample_s; /* T of the kinematic model, [kin_period_s, 1] */
+    double dyn_period_s; /* tau8 period, (0, kin_period_s] */
+    double
+        dyn_sample_s;        /* dynamic GPC sample: a whole multiple of dyn_period_s (0: =
+                              * dyn_period_s);     between its samples tau8 holds the GPC's last command */
+    double speed_period_s;   /* tau9 period, (0, 1] */
+    double redesign_tol_m_s; /* LGPC law redesigned when |vf - designed| exceeds it (> 0) */
+    double speed_min_m_s;    /* below: the kinematic stage holds its command (> 0) */
     struct ctl_lookahead lookahead;
     /* LGPC: n2_y, n2_theta, nu, q_y, q_theta, r, qp_max_iter are read; sample_s,
      * length_m, constrained, steer_max_rad, steer_step_max_rad, delay_comp,
@@ -1059,41 +1059,41 @@ int ctl_loop_bounds_step(const struct ctl_loop_config *cfg);
  * k+1 .. k+n, in the local frame of the vehicle at t_s. A plain value: copy it
  * under the resource's mutex. */
 struct ctl_kin_horizon {
-    int valid;                          /* 0 until the first successful step */
-    double t_s;                         /* time of the sample that made it */
-    double vf_m_s;                      /* speed it was planned for */
-    double kin_sample_s;                /* spacing of the entries */
-    int n;                              /* entries, <= CTL_HORIZON_MAX */
-    double steer_rad[CTL_HORIZON_MAX];  /* planned delta(k + j) */
-    double yL_m[CTL_HORIZON_MAX];       /* predicted yL(k + j + 1) */
-    double theta_rad[CTL_HORIZON_MAX];  /* predicted theta(k + j + 1) */
+    int valid;                         /* 0 until the first successful step */
+    double t_s;                        /* time of the sample that made it */
+    double vf_m_s;                     /* speed it was planned for */
+    double kin_sample_s;               /* spacing of the entries */
+    int n;                             /* entries, <= CTL_HORIZON_MAX */
+    double steer_rad[CTL_HORIZON_MAX]; /* planned delta(k + j) */
+    double yL_m[CTL_HORIZON_MAX];      /* predicted yL(k + j + 1) */
+    double theta_rad[CTL_HORIZON_MAX]; /* predicted theta(k + j + 1) */
 };
 
 struct ctl_kin_stage;
 
 struct ctl_kin_input {
-    double t_s;                         /* time of this sample */
-    struct ctl_pose pose;               /* estimated pose of the guiding point */
-    double vf_m_s;                      /* estimated speed of the guiding point, >= 0 */
-    int has_steer_measured;             /* 1: steer_measured_rad is the actual angle */
+    double t_s;             /* time of this sample */
+    struct ctl_pose pose;   /* estimated pose of the guiding point */
+    double vf_m_s;          /* estimated speed of the guiding point, >= 0 */
+    int has_steer_measured; /* 1: steer_measured_rad is the actual angle */
     double steer_measured_rad;
 };
 
 struct ctl_kin_output {
-    double steer_cmd_rad;               /* kinematic delta command */
-    double steer_step_rad;              /* its change since the previous sample */
-    double lateral_err_m;               /* signed, > 0 vehicle left of the path */
-    double heading_err_rad;             /* body heading - path heading, wrapped */
-    double s_m;                         /* arc length of the projection */
-    double curvature_1_m;               /* path curvature at the projection */
-    double lookahead_m;                 /* Ld used */
-    int at_end;                         /* projection at the path's end */
-    int held;                           /* 1: below speed_min, command held, no MPC step */
-    int unconstrained;                  /* 1: the analytic (unconstrained) solution was applied */
-    int needs_redesign;                 /* 1: speed out of the law's tolerance: call ctl_kin_stage_redesign (J2) */
-    struct ctl_qp_info qp;              /* the step's QP (constrained) */
-    uint64_t flops;                     /* operations of the controller step (reference generation excluded) */
-    struct ctl_kin_horizon horizon;     /* the plan for tau8 */
+    double steer_cmd_rad;   /* kinematic delta command */
+    double steer_step_rad;  /* its change since the previous sample */
+    double lateral_err_m;   /* signed, > 0 vehicle left of the path */
+    double heading_err_rad; /* body heading - path heading, wrapped */
+    double s_m;             /* arc length of the projection */
+    double curvature_1_m;   /* path curvature at the projection */
+    double lookahead_m;     /* Ld used */
+    int at_end;             /* projection at the path's end */
+    int held;               /* 1: below speed_min, command held, no MPC step */
+    int unconstrained;      /* 1: the analytic (unconstrained) solution was applied */
+    int needs_redesign; /* 1: speed out of the law's tolerance: call ctl_kin_stage_redesign (J2) */
+    struct ctl_qp_info qp; /* the step's QP (constrained) */
+    uint64_t flops;        /* operations of the controller step (reference generation excluded) */
+    struct ctl_kin_horizon horizon; /* the plan for tau8 */
 };
 
 /* Validate cfg against vp (copied) and build the stage: the controller state,
@@ -1101,9 +1101,9 @@ struct ctl_kin_output {
  * scratch. The path is borrowed (must outlive the stage; replace it with
  * ctl_kin_stage_set_path). Allocates. Reasons name the offending field. */
 dbw_status_t ctl_kin_stage_create(const struct ctl_loop_config *cfg,
-                                  const struct ctl_vehicle_params *vp,
-                                  const struct ctl_path *path, double vf_design_m_s,
-                                  struct ctl_kin_stage **out, struct dbw_error *err);
+                                  const struct ctl_vehicle_params *vp, const struct ctl_path *path,
+                                  double vf_design_m_s, struct ctl_kin_stage **out,
+                                  struct dbw_error *err);
 void ctl_kin_stage_destroy(struct ctl_kin_stage *k);
 /* New path (J3, vehicle stopped). path not NULL. The projection restarts at
  * the path's beginning (windowed around s = 0, so a closed path whose end
@@ -1142,19 +1142,19 @@ dbw_status_t ctl_kin_stage_step(struct ctl_kin_stage *k, const struct ctl_kin_in
 struct ctl_dyn_stage;
 
 struct ctl_dyn_stage_input {
-    double t_s;                          /* time of this sample */
-    double speed_m_s;                    /* speed at the CM */
-    double beta_rad;                     /* side slip (measured or estimated) */
+    double t_s;       /* time of this sample */
+    double speed_m_s; /* speed at the CM */
+    double beta_rad;  /* side slip (measured or estimated) */
     double yaw_rate_rad_s;
     const struct ctl_kin_horizon *horizon; /* latest kinematic horizon (may be invalid) */
-    double kin_steer_cmd_rad;            /* latest kinematic command */
+    double kin_steer_cmd_rad;              /* latest kinematic command */
 };
 
 struct ctl_dyn_stage_output {
-    double steer_cmd_rad;                /* to the steering actuator */
-    int dynamic_active;                  /* 1: the dynamic GPC made it; 0: kinematic pass-through */
-    int grid_index;                      /* schedule point used (-1: none) */
-    int stepped;                         /* 1: the GPC ran this call (0: held or pass-through) */
+    double steer_cmd_rad; /* to the steering actuator */
+    int dynamic_active;   /* 1: the dynamic GPC made it; 0: kinematic pass-through */
+    int grid_index;       /* schedule point used (-1: none) */
+    int stepped;          /* 1: the GPC ran this call (0: held or pass-through) */
     struct ctl_qp_info qp;
     uint64_t flops;
 };
@@ -1162,8 +1162,8 @@ struct ctl_dyn_stage_output {
 /* Build the dynamic stage; with cfg->cascade the schedule is designed here
  * (J2; allocates). Reasons name the field. */
 dbw_status_t ctl_dyn_stage_create(const struct ctl_loop_config *cfg,
-                                  const struct ctl_vehicle_params *vp,
-                                  struct ctl_dyn_stage **out, struct dbw_error *err);
+                                  const struct ctl_vehicle_params *vp, struct ctl_dyn_stage **out,
+                                  struct dbw_error *err);
 void ctl_dyn_stage_destroy(struct ctl_dyn_stage *d);
 void ctl_dyn_stage_reset(struct ctl_dyn_stage *d, double steer_rad);
 
@@ -1179,27 +1179,27 @@ dbw_status_t ctl_dyn_stage_step(struct ctl_dyn_stage *d, const struct ctl_dyn_st
                                 struct ctl_dyn_stage_output *out, struct dbw_error *err);
 
 struct ctl_spd_stage {
-    struct ctl_speed speed;              /* the ACC loop */
-    double period_s;                     /* dt of the first step */
+    struct ctl_speed speed; /* the ACC loop */
+    double period_s;        /* dt of the first step */
     double last_t_s;
     int started;
 };
 
 struct ctl_spd_stage_input {
     double t_s;
-    double setpoint_m_s;                 /* operator / scenario speed */
-    double measured_m_s;                 /* longitudinal speed */
-    const struct ctl_path *path;         /* may be NULL; with speeds, they cap the setpoint */
-    double s_m;                          /* projection on path (from tau1) */
-    int at_end;                          /* 1: path end reached: stop */
-    int obstacle;                        /* crash/obstacle sensor */
+    double setpoint_m_s;         /* operator / scenario speed */
+    double measured_m_s;         /* longitudinal speed */
+    const struct ctl_path *path; /* may be NULL; with speeds, they cap the setpoint */
+    double s_m;                  /* projection on path (from tau1) */
+    int at_end;                  /* 1: path end reached: stop */
+    int obstacle;                /* crash/obstacle sensor */
     double obstacle_dist_m;
 };
 
 /* Initialise from the vehicle and prm (NULL: defaults) with the tau9 period. */
 dbw_status_t ctl_spd_stage_init(struct ctl_spd_stage *s, const struct ctl_vehicle_params *vp,
-                                const struct ctl_speed_params *prm, double period_s,
-                                double v0_m_s, struct dbw_error *err);
+                                const struct ctl_speed_params *prm, double period_s, double v0_m_s,
+                                struct dbw_error *err);
 /* 0 < ld_min_m <= ld_max_m, k_lat >= 0, all finite (the check of the loop
  * config); DBW_E_RANGE with the values otherwise. Pure. */
 dbw_status_t ctl_lookahead_check(const struct ctl_lookahead *la, struct dbw_error *err);
@@ -1258,13 +1258,13 @@ struct ctl_plant_state {
     double lat_vel_m_s;         /* lateral velocity vy at the CM */
     double beta_rad;            /* side slip at the CM, atan2(vy, u); 0 at rest */
     double yaw_rate_rad_s;
-    double accel_m_s2;          /* longitudinal acceleration u' (last sub-step) */
-    double lat_accel_m_s2;      /* lateral acceleration at the CM (last sub-step) */
-    double steer_rad;           /* actual steering angle */
-    double steer_rate_rad_s;    /* its rate (last sub-step) */
+    double accel_m_s2;            /* longitudinal acceleration u' (last sub-step) */
+    double lat_accel_m_s2;        /* lateral acceleration at the CM (last sub-step) */
+    double steer_rad;             /* actual steering angle */
+    double steer_rate_rad_s;      /* its rate (last sub-step) */
     double steer_cmd_delayed_rad; /* command now acting after the delay (clamped) */
-    double drive_force_n;       /* lagged traction force */
-    double brake_force_n;       /* lagged brake force */
+    double drive_force_n;         /* lagged traction force */
+    double brake_force_n;         /* lagged brake force */
 };
 
 /* Allocate a plant for valid params (copied) of the given kind, at rest at

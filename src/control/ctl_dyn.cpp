@@ -14,12 +14,13 @@
 
 #include "control/ctl_qp.hpp"
 
-namespace {
+namespace
+{
 
 struct dyn_point {
     double v = 0;
-    double a1 = 0, a2 = 0;     /* A(z^-1) */
-    double b[2][2] = {};       /* B of beta, yaw: b1, b2 */
+    double a1 = 0, a2 = 0; /* A(z^-1) */
+    double b[2][2] = {};   /* B of beta, yaw: b1, b2 */
     ctl::GpcCore core;
 };
 
@@ -48,8 +49,9 @@ void expm3(const double M[9], double E[9])
     for (int k = 1; k <= 18; k++) {
         for (int r = 0; r < 3; r++)
             for (int c = 0; c < 3; c++)
-                tmp[3 * r + c] = (term[3 * r] * A[c] + term[3 * r + 1] * A[3 + c] +
-                                  term[3 * r + 2] * A[6 + c]) / k;
+                tmp[3 * r + c] =
+                    (term[3 * r] * A[c] + term[3 * r + 1] * A[3 + c] + term[3 * r + 2] * A[6 + c]) /
+                    k;
         for (int i = 0; i < 9; i++) {
             term[i] = tmp[i];
             E[i] += term[i];
@@ -58,7 +60,8 @@ void expm3(const double M[9], double E[9])
     for (int s = 0; s < sq; s++) {
         for (int r = 0; r < 3; r++)
             for (int c = 0; c < 3; c++)
-                tmp[3 * r + c] = E[3 * r] * E[c] + E[3 * r + 1] * E[3 + c] + E[3 * r + 2] * E[6 + c];
+                tmp[3 * r + c] =
+                    E[3 * r] * E[c] + E[3 * r + 1] * E[3 + c] + E[3 * r + 2] * E[6 + c];
         std::memcpy(E, tmp, sizeof tmp);
     }
 }
@@ -74,7 +77,7 @@ struct ctl_dyn_schedule {
 
 struct ctl_dyn {
     double u_prev = 0.0, du_prev = 0.0;
-    double y[2][3] = {};       /* [beta, yaw][y(k), y(k-1), y(k-2)] */
+    double y[2][3] = {}; /* [beta, yaw][y(k), y(k-1), y(k-2)] */
     ctl::QpSolver qp;
     double e[ctl::YMAX];
     double xunc[ctl::NMAX], lb[ctl::NMAX], ub[ctl::NMAX], lbA[ctl::NMAX], ubA[ctl::NMAX],
@@ -85,36 +88,41 @@ static dbw_status_t check_cfg(const ctl_dyn_config *c, dbw_error *err)
 {
     if (!c)
         return dbw_error_set(err, DBW_E_INVALID_ARG, "dyn: NULL config");
-    if (c->n2_beta < 0 || c->n2_beta > CTL_HORIZON_MAX || c->n2_yaw < 0 || c->n2_yaw > CTL_HORIZON_MAX ||
-        c->n2_beta + c->n2_yaw < 1)
-        return dbw_error_set(err, DBW_E_RANGE, "dyn: horizons n2_beta = %d, n2_yaw = %d outside [0, %d]",
-                             c->n2_beta, c->n2_yaw, CTL_HORIZON_MAX);
+    if (c->n2_beta < 0 || c->n2_beta > CTL_HORIZON_MAX || c->n2_yaw < 0 ||
+        c->n2_yaw > CTL_HORIZON_MAX || c->n2_beta + c->n2_yaw < 1)
+        return dbw_error_set(err, DBW_E_RANGE,
+                             "dyn: horizons n2_beta = %d, n2_yaw = %d outside [0, %d]", c->n2_beta,
+                             c->n2_yaw, CTL_HORIZON_MAX);
     int n2max = c->n2_beta > c->n2_yaw ? c->n2_beta : c->n2_yaw;
     if (c->nu < 1 || c->nu > n2max)
         return dbw_error_set(err, DBW_E_RANGE, "dyn: nu = %d outside [1, %d]", c->nu, n2max);
     if (!std::isfinite(c->q_beta) || c->q_beta < 0 || !std::isfinite(c->q_yaw) || c->q_yaw < 0)
-        return dbw_error_set(err, DBW_E_RANGE, "dyn: q_beta = %g, q_yaw = %g must be >= 0", c->q_beta, c->q_yaw);
+        return dbw_error_set(err, DBW_E_RANGE, "dyn: q_beta = %g, q_yaw = %g must be >= 0",
+                             c->q_beta, c->q_yaw);
     if (!std::isfinite(c->r) || !(c->r > 0))
         return dbw_error_set(err, DBW_E_RANGE, "dyn: r = %g must be > 0", c->r);
     if (!std::isfinite(c->sample_s) || !(c->sample_s > 0) || c->sample_s > 1)
         return dbw_error_set(err, DBW_E_RANGE, "dyn: sample_s = %g outside (0, 1]", c->sample_s);
     if (!std::isfinite(c->speed_min_m_s) || !(c->speed_min_m_s > 0))
-        return dbw_error_set(err, DBW_E_RANGE, "dyn: speed_min_m_s = %g must be > 0", c->speed_min_m_s);
+        return dbw_error_set(err, DBW_E_RANGE, "dyn: speed_min_m_s = %g must be > 0",
+                             c->speed_min_m_s);
     if (!std::isfinite(c->speed_max_m_s) || c->speed_max_m_s < c->speed_min_m_s)
         return dbw_error_set(err, DBW_E_RANGE, "dyn: speed_max_m_s = %g must be >= speed_min_m_s",
                              c->speed_max_m_s);
     if (c->grid_n < 1 || c->grid_n > CTL_DYN_GRID_MAX)
-        return dbw_error_set(err, DBW_E_RANGE, "dyn: grid_n = %d outside [1, %d]", c->grid_n, CTL_DYN_GRID_MAX);
+        return dbw_error_set(err, DBW_E_RANGE, "dyn: grid_n = %d outside [1, %d]", c->grid_n,
+                             CTL_DYN_GRID_MAX);
     if (!std::isfinite(c->fxf_n))
         return dbw_error_set(err, DBW_E_RANGE, "dyn: fxf_n not finite");
-    if (c->constrained && (!(c->steer_max_rad > 0) || !(c->steer_step_max_rad > 0) ||
-                           !std::isfinite(c->steer_max_rad) || !std::isfinite(c->steer_step_max_rad)))
+    if (c->constrained &&
+        (!(c->steer_max_rad > 0) || !(c->steer_step_max_rad > 0) ||
+         !std::isfinite(c->steer_max_rad) || !std::isfinite(c->steer_step_max_rad)))
         return dbw_error_set(err, DBW_E_RANGE, "dyn: steering limits must be > 0 when constrained");
     return DBW_OK;
 }
 
-extern "C" void ctl_dyn_config_default(struct ctl_dyn_config *cfg, const struct ctl_vehicle_params *vp,
-                                       double sample_s)
+extern "C" void ctl_dyn_config_default(struct ctl_dyn_config *cfg,
+                                       const struct ctl_vehicle_params *vp, double sample_s)
 {
     if (!cfg)
         return;
@@ -140,10 +148,13 @@ extern "C" struct ctl_dyn_schedule *ctl_dyn_schedule_create(void)
     return new (std::nothrow) ctl_dyn_schedule();
 }
 
-extern "C" void ctl_dyn_schedule_destroy(struct ctl_dyn_schedule *s) { delete s; }
+extern "C" void ctl_dyn_schedule_destroy(struct ctl_dyn_schedule *s)
+{
+    delete s;
+}
 
-static bool design_point(dyn_point &p, const ctl_dyn_config &c, const ctl_vehicle_params *vp, double v,
-                         dbw_error *err)
+static bool design_point(dyn_point &p, const ctl_dyn_config &c, const ctl_vehicle_params *vp,
+                         double v, dbw_error *err)
 {
     double Ac[4], Bc[2];
     if (ctl_dyn_matrices(vp, v, c.fxf_n, Ac, Bc) != DBW_OK) {
@@ -197,8 +208,10 @@ static bool design_point(dyn_point &p, const ctl_dyn_config &c, const ctl_vehicl
     return true;
 }
 
-extern "C" dbw_status_t ctl_dyn_schedule_design(struct ctl_dyn_schedule *s, const struct ctl_dyn_config *cfg,
-                                                const struct ctl_vehicle_params *vp, struct dbw_error *err)
+extern "C" dbw_status_t ctl_dyn_schedule_design(struct ctl_dyn_schedule *s,
+                                                const struct ctl_dyn_config *cfg,
+                                                const struct ctl_vehicle_params *vp,
+                                                struct dbw_error *err)
 {
     if (!s || !vp)
         return dbw_error_set(err, DBW_E_INVALID_ARG, "dyn: NULL schedule or vehicle");
@@ -214,9 +227,10 @@ extern "C" dbw_status_t ctl_dyn_schedule_design(struct ctl_dyn_schedule *s, cons
     tmp->cfg = *cfg;
     tmp->n = cfg->grid_n;
     for (int i = 0; i < cfg->grid_n; i++) {
-        double v = cfg->grid_n == 1 ? cfg->speed_min_m_s
-                                    : cfg->speed_min_m_s + (cfg->speed_max_m_s - cfg->speed_min_m_s) * i /
-                                                                (cfg->grid_n - 1);
+        double v = cfg->grid_n == 1
+                       ? cfg->speed_min_m_s
+                       : cfg->speed_min_m_s +
+                             (cfg->speed_max_m_s - cfg->speed_min_m_s) * i / (cfg->grid_n - 1);
         if (!design_point(tmp->pt[i], *cfg, vp, v, err)) {
             delete tmp;
             return err ? err->status : DBW_E_NUMERIC;
@@ -228,7 +242,8 @@ extern "C" dbw_status_t ctl_dyn_schedule_design(struct ctl_dyn_schedule *s, cons
     return DBW_OK;
 }
 
-extern "C" void ctl_dyn_schedule_copy(struct ctl_dyn_schedule *dst, const struct ctl_dyn_schedule *src)
+extern "C" void ctl_dyn_schedule_copy(struct ctl_dyn_schedule *dst,
+                                      const struct ctl_dyn_schedule *src)
 {
     if (!dst || !src || dst == src)
         return;
@@ -258,8 +273,8 @@ extern "C" int ctl_dyn_schedule_index(const struct ctl_dyn_schedule *s, double v
     return i < 0 ? 0 : (i >= s->n ? s->n - 1 : i);
 }
 
-extern "C" dbw_status_t ctl_dyn_schedule_step_response(const struct ctl_dyn_schedule *s, int i, double *g_beta,
-                                                      double *g_yaw, int n)
+extern "C" dbw_status_t ctl_dyn_schedule_step_response(const struct ctl_dyn_schedule *s, int i,
+                                                       double *g_beta, double *g_yaw, int n)
 {
     if (!s || !g_beta || !g_yaw)
         return DBW_E_INVALID_ARG;
@@ -280,9 +295,13 @@ extern "C" struct ctl_dyn *ctl_dyn_create(void)
     return new (std::nothrow) ctl_dyn();
 }
 
-extern "C" void ctl_dyn_destroy(struct ctl_dyn *d) { delete d; }
+extern "C" void ctl_dyn_destroy(struct ctl_dyn *d)
+{
+    delete d;
+}
 
-extern "C" void ctl_dyn_reset(struct ctl_dyn *d, double steer_rad, double beta_rad, double yaw_rate_rad_s)
+extern "C" void ctl_dyn_reset(struct ctl_dyn *d, double steer_rad, double beta_rad,
+                              double yaw_rate_rad_s)
 {
     if (!d)
         return;
@@ -308,7 +327,8 @@ extern "C" dbw_status_t ctl_dyn_step(struct ctl_dyn *d, const struct ctl_dyn_sch
     if (!s->designed)
         return dbw_error_set(err, DBW_E_STATE, "dyn: schedule not designed");
     const ctl_dyn_config &c = s->cfg;
-    if (!std::isfinite(in->speed_m_s) || !std::isfinite(in->beta_rad) || !std::isfinite(in->yaw_rate_rad_s))
+    if (!std::isfinite(in->speed_m_s) || !std::isfinite(in->beta_rad) ||
+        !std::isfinite(in->yaw_rate_rad_s))
         return dbw_error_set(err, DBW_E_INVALID_ARG, "dyn: speed/beta/yaw rate not finite");
     if ((c.n2_beta > 0 && !in->beta_ref_rad) || (c.n2_yaw > 0 && !in->yaw_ref_rad_s))
         return dbw_error_set(err, DBW_E_INVALID_ARG, "dyn: NULL reference");
@@ -329,9 +349,10 @@ extern "C" dbw_status_t ctl_dyn_step(struct ctl_dyn *d, const struct ctl_dyn_sch
     if (idx < 0) {
         out->qp.status = DBW_E_RANGE;
         d->du_prev = 0.0;
-        return dbw_error_set(err, DBW_E_RANGE,
-                             "dyn: speed %.3g m/s below the dynamic minimum %.3g m/s: use the kinematic loop only",
-                             in->speed_m_s, c.speed_min_m_s);
+        return dbw_error_set(
+            err, DBW_E_RANGE,
+            "dyn: speed %.3g m/s below the dynamic minimum %.3g m/s: use the kinematic loop only",
+            in->speed_m_s, c.speed_min_m_s);
     }
     const dyn_point &p = s->pt[idx];
     const ctl::GpcCore &core = p.core;
@@ -415,10 +436,11 @@ extern "C" dbw_status_t ctl_dyn_refs_from_plan(const struct ctl_vehicle_params *
                                                double dyn_sample_s, double *beta_ref, int n_beta,
                                                double *yaw_ref, int n_yaw)
 {
-    if (!vp || !plan || n_plan < 1 || (n_beta > 0 && !beta_ref) || (n_yaw > 0 && !yaw_ref) || n_beta < 0 ||
-        n_yaw < 0)
+    if (!vp || !plan || n_plan < 1 || (n_beta > 0 && !beta_ref) || (n_yaw > 0 && !yaw_ref) ||
+        n_beta < 0 || n_yaw < 0)
         return DBW_E_INVALID_ARG;
-    if (!std::isfinite(vf_m_s) || !(kin_sample_s > 0) || !(dyn_sample_s > 0) || !(vp->kin_length_m > 0))
+    if (!std::isfinite(vf_m_s) || !(kin_sample_s > 0) || !(dyn_sample_s > 0) ||
+        !(vp->kin_length_m > 0))
         return DBW_E_RANGE;
     const double L = vp->kin_length_m, dr = vp->cg_to_rear_m;
     int n = n_beta > n_yaw ? n_beta : n_yaw;

@@ -17,9 +17,11 @@
 #include "control/ctl_internal.hpp"
 #include "control/ctl_qp.hpp"
 
-namespace {
+namespace
+{
 constexpr int XMAX = 3 * CTL_HORIZON_MAX;
-using MatXN = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor, XMAX, ctl::NMAX>;
+using MatXN =
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor, XMAX, ctl::NMAX>;
 
 using ctl_detail::wrap_pi;
 } // namespace
@@ -30,7 +32,7 @@ struct ctl_essp {
     double u_prev = 0.0;
     ctl::QpSolver qp;
     MatXN Hx;
-    double w[XMAX];              /* Px x~(k): free prediction */
+    double w[XMAX]; /* Px x~(k): free prediction */
     ctl::MatN H, J0;
     double g[ctl::NMAX], u[ctl::NMAX], lb[ctl::NMAX], ub[ctl::NMAX], lbA[ctl::NMAX], ubA[ctl::NMAX];
 };
@@ -40,14 +42,16 @@ static dbw_status_t check_cfg(const ctl_essp_config *c, dbw_error *err)
     if (!c)
         return dbw_error_set(err, DBW_E_INVALID_ARG, "essp: NULL config");
     if (c->n2 < 1 || c->n2 > CTL_HORIZON_MAX)
-        return dbw_error_set(err, DBW_E_RANGE, "essp: n2 = %d outside [1, %d]", c->n2, CTL_HORIZON_MAX);
+        return dbw_error_set(err, DBW_E_RANGE, "essp: n2 = %d outside [1, %d]", c->n2,
+                             CTL_HORIZON_MAX);
     if (c->nu < 1 || c->nu > c->n2)
         return dbw_error_set(err, DBW_E_RANGE, "essp: nu = %d outside [1, n2 = %d]", c->nu, c->n2);
     const double q[3] = {c->q_x, c->q_y, c->q_theta};
     const char *qn[3] = {"q_x", "q_y", "q_theta"};
     for (int i = 0; i < 3; i++)
         if (!std::isfinite(q[i]) || q[i] < 0)
-            return dbw_error_set(err, DBW_E_RANGE, "essp: %s = %g must be finite and >= 0", qn[i], q[i]);
+            return dbw_error_set(err, DBW_E_RANGE, "essp: %s = %g must be finite and >= 0", qn[i],
+                                 q[i]);
     if (q[0] + q[1] + q[2] <= 0)
         return dbw_error_set(err, DBW_E_RANGE, "essp: Qa is zero");
     if (!std::isfinite(c->r) || !(c->r > 0))
@@ -56,7 +60,8 @@ static dbw_status_t check_cfg(const ctl_essp_config *c, dbw_error *err)
         return dbw_error_set(err, DBW_E_RANGE, "essp: sample_s = %g outside (0, 1]", c->sample_s);
     if (c->constrained) {
         if (!std::isfinite(c->steer_max_rad) || !(c->steer_max_rad > 0))
-            return dbw_error_set(err, DBW_E_RANGE, "essp: steer_max_rad = %g must be > 0", c->steer_max_rad);
+            return dbw_error_set(err, DBW_E_RANGE, "essp: steer_max_rad = %g must be > 0",
+                                 c->steer_max_rad);
         if (!std::isfinite(c->steer_step_max_rad) || !(c->steer_step_max_rad > 0))
             return dbw_error_set(err, DBW_E_RANGE, "essp: steer_step_max_rad = %g must be > 0",
                                  c->steer_step_max_rad);
@@ -89,7 +94,10 @@ extern "C" dbw_status_t ctl_essp_create(const struct ctl_essp_config *cfg,
     return DBW_OK;
 }
 
-extern "C" void ctl_essp_destroy(struct ctl_essp *e) { delete e; }
+extern "C" void ctl_essp_destroy(struct ctl_essp *e)
+{
+    delete e;
+}
 
 extern "C" void ctl_essp_reset(struct ctl_essp *e, double steer_rad)
 {
@@ -139,7 +147,8 @@ extern "C" dbw_status_t ctl_essp_step(struct ctl_essp *e, const struct ctl_essp_
             Hr[r][j] = 0.0;
     for (int i = 0; i < n2; i++) {
         double A[9], B[3];
-        ctl_error_model(&e->vp, in->vf_m_s, c.sample_s, in->ref[i].theta_rad, in->ref_steer_rad[i], A, B);
+        ctl_error_model(&e->vp, in->vf_m_s, c.sample_s, in->ref[i].theta_rad, in->ref_steer_rad[i],
+                        A, B);
         fl += 12; /* sin, cos (x2), products of (15)/(16) */
         double Pn[9];
         for (int r = 0; r < 3; r++)
@@ -178,8 +187,10 @@ extern "C" dbw_status_t ctl_essp_step(struct ctl_essp *e, const struct ctl_essp_
         for (int b = a; b < nu; b++) {
             double s = 0.0;
             for (int t = 3 * b; t < rows; t++)
-                s += Hxd[(size_t)(a) * (size_t)rows + (size_t)(t)] * q[t % 3] * Hxd[(size_t)(b) * (size_t)rows + (size_t)(t)];
-            Hd[(size_t)(b) * (size_t)nu + (size_t)(a)] = Hd[(size_t)(a) * (size_t)nu + (size_t)(b)] = s + (a == b ? c.r : 0.0);
+                s += Hxd[(size_t)(a) * (size_t)rows + (size_t)(t)] * q[t % 3] *
+                     Hxd[(size_t)(b) * (size_t)rows + (size_t)(t)];
+            Hd[(size_t)(b) * (size_t)nu + (size_t)(a)] =
+                Hd[(size_t)(a) * (size_t)nu + (size_t)(b)] = s + (a == b ? c.r : 0.0);
             fl += 3u * (uint64_t)(rows - 3 * b) + (a == b);
         }
     }

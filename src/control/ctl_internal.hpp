@@ -8,12 +8,16 @@
 #include <cstring>
 #include <type_traits>
 
-namespace ctl_detail {
+namespace ctl_detail
+{
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kGravity_m_s2 = 9.80665;
 
-inline bool is_fin(double v) { return std::isfinite(v); }
+inline bool is_fin(double v)
+{
+    return std::isfinite(v);
+}
 
 // The integer a C caller stored in an enum object (a struct field or a by-value
 // argument). C lets any int in (a test passes 99); in C++ loading an enum
@@ -28,7 +32,10 @@ template <typename E> inline long long enum_raw(const E &e)
     return static_cast<long long>(v);
 }
 
-inline double clamp(double v, double lo, double hi) { return v < lo ? lo : (v > hi ? hi : v); }
+inline double clamp(double v, double lo, double hi)
+{
+    return v < lo ? lo : (v > hi ? hi : v);
+}
 
 // Wrap to (-pi, pi].
 inline double wrap_pi(double a)

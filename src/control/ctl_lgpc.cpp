@@ -21,7 +21,8 @@
 
 #include "control/ctl_qp.hpp"
 
-namespace {
+namespace
+{
 
 using ctl::GpcCore;
 using ctl::NMAX;
@@ -37,9 +38,9 @@ struct ctl_lgpc_law {
     int designed = 0;
     ctl_lgpc_config cfg{};
     double vf = NAN;
-    double b_y = 0, b_t = 0;  /* vf T, vf T / L */
-    double lag_a = 0;         /* steering lag pole (delay_comp) */
-    int delay_n = 0;          /* steering delay in samples (delay_comp) */
+    double b_y = 0, b_t = 0; /* vf T, vf T / L */
+    double lag_a = 0;        /* steering lag pole (delay_comp) */
+    int delay_n = 0;         /* steering delay in samples (delay_comp) */
     GpcCore core;
     /* Where ctl_lgpc_law_design builds before it publishes (allocated with
      * the handle, so a redesign allocates nothing); NULL in a scratch. */
@@ -47,34 +48,38 @@ struct ctl_lgpc_law {
 };
 
 struct ctl_lgpc {
-    double u_prev = 0.0;      /* delta(k-1): the last command */
-    ctl_steer_model sm{};     /* commands not yet acted on + modelled actual steering */
+    double u_prev = 0.0;  /* delta(k-1): the last command */
+    ctl_steer_model sm{}; /* commands not yet acted on + modelled actual steering */
     ctl::QpSolver qp;
     double e[YMAX];
     double xunc[NMAX], lb[NMAX], ub[NMAX], lbA[NMAX], ubA[NMAX], du[NMAX];
 };
 
-namespace {
+namespace
+{
 
 dbw_status_t check_cfg(const ctl_lgpc_config *c, dbw_error *err)
 {
     if (!c)
         return dbw_error_set(err, DBW_E_INVALID_ARG, "lgpc: NULL config");
     if (c->n2_y < 1 || c->n2_y > CTL_HORIZON_MAX)
-        return dbw_error_set(err, DBW_E_RANGE, "lgpc: n2_y = %d outside [1, %d]", c->n2_y, CTL_HORIZON_MAX);
+        return dbw_error_set(err, DBW_E_RANGE, "lgpc: n2_y = %d outside [1, %d]", c->n2_y,
+                             CTL_HORIZON_MAX);
     if (c->n2_theta < 0 || c->n2_theta > CTL_HORIZON_MAX)
         return dbw_error_set(err, DBW_E_RANGE, "lgpc: n2_theta = %d outside [0, %d]", c->n2_theta,
                              CTL_HORIZON_MAX);
     int n2max = c->n2_y > c->n2_theta ? c->n2_y : c->n2_theta;
     if (c->nu < 1 || c->nu > n2max)
-        return dbw_error_set(err, DBW_E_RANGE, "lgpc: nu = %d outside [1, max(n2_y, n2_theta) = %d]",
-                             c->nu, n2max);
+        return dbw_error_set(err, DBW_E_RANGE,
+                             "lgpc: nu = %d outside [1, max(n2_y, n2_theta) = %d]", c->nu, n2max);
     if (!std::isfinite(c->q_y) || c->q_y < 0)
         return dbw_error_set(err, DBW_E_RANGE, "lgpc: q_y = %g must be finite and >= 0", c->q_y);
     if (!std::isfinite(c->q_theta) || c->q_theta < 0)
-        return dbw_error_set(err, DBW_E_RANGE, "lgpc: q_theta = %g must be finite and >= 0", c->q_theta);
+        return dbw_error_set(err, DBW_E_RANGE, "lgpc: q_theta = %g must be finite and >= 0",
+                             c->q_theta);
     if (c->q_y == 0 && (c->q_theta == 0 || c->n2_theta == 0))
-        return dbw_error_set(err, DBW_E_RANGE, "lgpc: no output is weighted (q_y = 0 and no theta term)");
+        return dbw_error_set(err, DBW_E_RANGE,
+                             "lgpc: no output is weighted (q_y = 0 and no theta term)");
     if (!std::isfinite(c->r) || !(c->r > 0))
         return dbw_error_set(err, DBW_E_RANGE, "lgpc: r = %g must be > 0", c->r);
     if (!std::isfinite(c->sample_s) || !(c->sample_s > 0) || c->sample_s > 1.0)
@@ -83,7 +88,8 @@ dbw_status_t check_cfg(const ctl_lgpc_config *c, dbw_error *err)
         return dbw_error_set(err, DBW_E_RANGE, "lgpc: length_m = %g must be > 0", c->length_m);
     if (c->constrained) {
         if (!std::isfinite(c->steer_max_rad) || !(c->steer_max_rad > 0))
-            return dbw_error_set(err, DBW_E_RANGE, "lgpc: steer_max_rad = %g must be > 0", c->steer_max_rad);
+            return dbw_error_set(err, DBW_E_RANGE, "lgpc: steer_max_rad = %g must be > 0",
+                                 c->steer_max_rad);
         if (!std::isfinite(c->steer_step_max_rad) || !(c->steer_step_max_rad > 0))
             return dbw_error_set(err, DBW_E_RANGE, "lgpc: steer_step_max_rad = %g must be > 0",
                                  c->steer_step_max_rad);
@@ -91,7 +97,8 @@ dbw_status_t check_cfg(const ctl_lgpc_config *c, dbw_error *err)
     if (c->delay_comp) {
         ctl_steer_model m;
         dbw_error e2;
-        if (ctl_steer_model_init(&m, c->sample_s, c->steer_lag_s, c->steer_delay_s, 0.0, &e2) != DBW_OK)
+        if (ctl_steer_model_init(&m, c->sample_s, c->steer_lag_s, c->steer_delay_s, 0.0, &e2) !=
+            DBW_OK)
             return dbw_error_set(err, DBW_E_RANGE, "lgpc: %s", e2.msg);
     }
     return DBW_OK;
@@ -148,8 +155,9 @@ dbw_status_t check_input(const ctl_lgpc_law *law, const ctl_lgpc_input *in, dbw_
     if (!in)
         return dbw_error_set(err, DBW_E_INVALID_ARG, "lgpc: NULL input");
     if (!std::isfinite(in->y_m) || !std::isfinite(in->theta_rad))
-        return dbw_error_set(err, DBW_E_INVALID_ARG, "lgpc: local state (y %g, theta %g) not finite",
-                             in->y_m, in->theta_rad);
+        return dbw_error_set(err, DBW_E_INVALID_ARG,
+                             "lgpc: local state (y %g, theta %g) not finite", in->y_m,
+                             in->theta_rad);
     if (!in->y_ref_m)
         return dbw_error_set(err, DBW_E_INVALID_ARG, "lgpc: NULL y_ref_m");
     if (law->cfg.n2_theta > 0 && !in->theta_ref_rad)
@@ -342,7 +350,8 @@ extern "C" void ctl_lgpc_law_config(const struct ctl_lgpc_law *law, struct ctl_l
         *cfg = law->cfg;
 }
 
-extern "C" dbw_status_t ctl_lgpc_law_gain(const struct ctl_lgpc_law *law, double *k, size_t cap, int *n)
+extern "C" dbw_status_t ctl_lgpc_law_gain(const struct ctl_lgpc_law *law, double *k, size_t cap,
+                                          int *n)
 {
     if (!law || !k || !n)
         return DBW_E_INVALID_ARG;
@@ -357,8 +366,8 @@ extern "C" dbw_status_t ctl_lgpc_law_gain(const struct ctl_lgpc_law *law, double
     return DBW_OK;
 }
 
-extern "C" dbw_status_t ctl_lgpc_law_step_matrix(const struct ctl_lgpc_law *law, double *G, size_t cap,
-                                                 int *rows, int *cols)
+extern "C" dbw_status_t ctl_lgpc_law_step_matrix(const struct ctl_lgpc_law *law, double *G,
+                                                 size_t cap, int *rows, int *cols)
 {
     if (!law || !G || !rows || !cols)
         return DBW_E_INVALID_ARG;
@@ -390,7 +399,10 @@ extern "C" struct ctl_lgpc *ctl_lgpc_create(void)
     return c;
 }
 
-extern "C" void ctl_lgpc_destroy(struct ctl_lgpc *c) { delete c; }
+extern "C" void ctl_lgpc_destroy(struct ctl_lgpc *c)
+{
+    delete c;
+}
 
 extern "C" void ctl_lgpc_reset(struct ctl_lgpc *c, double steer_rad)
 {

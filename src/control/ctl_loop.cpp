@@ -8,7 +8,8 @@
 #include "control/ctl.h"
 #include "control/ctl_internal.hpp"
 
-namespace {
+namespace
+{
 
 using ctl_detail::wrap_pi;
 
@@ -16,7 +17,10 @@ using ctl_detail::wrap_pi;
 // time elapsed since the horizon was made plus the dynamic horizon.
 constexpr int kDynRefMax = 4 * CTL_HORIZON_MAX;
 
-bool fin(double v) { return std::isfinite(v); }
+bool fin(double v)
+{
+    return std::isfinite(v);
+}
 
 dbw_status_t check_loop_config(const ctl_loop_config *c, const ctl_vehicle_params *vp,
                                dbw_error *err)
@@ -34,13 +38,13 @@ dbw_status_t check_loop_config(const ctl_loop_config *c, const ctl_vehicle_param
     if (!fin(c->kin_sample_s) || c->kin_sample_s < c->kin_period_s * (1.0 - 1e-9) ||
         c->kin_sample_s > 1.0)
         return dbw_error_set(err, DBW_E_RANGE,
-                             "kin_sample_s = %g must be in [kin_period_s = %g, 1]",
-                             c->kin_sample_s, c->kin_period_s);
+                             "kin_sample_s = %g must be in [kin_period_s = %g, 1]", c->kin_sample_s,
+                             c->kin_period_s);
     if (!fin(c->dyn_period_s) || c->dyn_period_s <= 0.0 ||
         c->dyn_period_s > c->kin_period_s * (1.0 + 1e-9))
         return dbw_error_set(err, DBW_E_RANGE,
-                             "dyn_period_s = %g must be in (0, kin_period_s = %g]",
-                             c->dyn_period_s, c->kin_period_s);
+                             "dyn_period_s = %g must be in (0, kin_period_s = %g]", c->dyn_period_s,
+                             c->kin_period_s);
     if (c->dyn_sample_s != 0.0) {
         double q = c->dyn_sample_s / c->dyn_period_s;
         if (!fin(c->dyn_sample_s) || c->dyn_sample_s < 0.0 || q < 1.0 - 1e-9 ||
@@ -57,8 +61,7 @@ dbw_status_t check_loop_config(const ctl_loop_config *c, const ctl_vehicle_param
         return dbw_error_set(err, DBW_E_RANGE, "redesign_tol_m_s = %g must be > 0",
                              c->redesign_tol_m_s);
     if (!fin(c->speed_min_m_s) || c->speed_min_m_s <= 0.0)
-        return dbw_error_set(err, DBW_E_RANGE, "speed_min_m_s = %g must be > 0",
-                             c->speed_min_m_s);
+        return dbw_error_set(err, DBW_E_RANGE, "speed_min_m_s = %g must be > 0", c->speed_min_m_s);
     dbw_status_t lst = ctl_lookahead_check(&c->lookahead, err);
     if (lst != DBW_OK)
         return lst;
@@ -103,8 +106,8 @@ struct ctl_kin_stage {
     ctl_essp_config ecfg;
     ctl_pursuit_config pcfg;
     ctl_stanley_config scfg;
-    ctl_path_tracker tr_rear;            // pure pursuit: projection of the rear axle
-    int n2;                              // reference points per sample
+    ctl_path_tracker tr_rear; // pure pursuit: projection of the rear axle
+    int n2;                   // reference points per sample
     double prev_cmd;
     ctl_local_ref ref;
     ctl_pose ess_ref[CTL_HORIZON_MAX + 1];
@@ -145,9 +148,9 @@ struct ctl_dyn_stage {
     ctl_dyn_schedule *sched;
     ctl_dyn *dyn;
     int n2max;
-    double sample_s;                     // GPC sample
-    int active;                          // the GPC made the previous command
-    double last_t;                       // time of its last step
+    double sample_s; // GPC sample
+    int active;      // the GPC made the previous command
+    double last_t;   // time of its last step
     double held_cmd;
     double beta_buf[kDynRefMax];
     double yaw_buf[kDynRefMax];
@@ -215,8 +218,8 @@ int ctl_loop_bounds_step(const ctl_loop_config *cfg)
 }
 
 dbw_status_t ctl_kin_stage_create(const ctl_loop_config *cfg, const ctl_vehicle_params *vp,
-                                  const ctl_path *path, double vf_design_m_s,
-                                  ctl_kin_stage **out, dbw_error *err)
+                                  const ctl_path *path, double vf_design_m_s, ctl_kin_stage **out,
+                                  dbw_error *err)
 {
     if (!out)
         return dbw_error_set(err, DBW_E_INVALID_ARG, "kinematic stage: out is NULL");
@@ -399,7 +402,8 @@ dbw_status_t ctl_kin_stage_set_law(ctl_kin_stage *k, const ctl_lgpc_law *law, db
         c.constrained != k->lcfg.constrained)
         return dbw_error_set(err, DBW_E_RANGE,
                              "kinematic stage: law designed for another configuration "
-                             "(N2 %d/%d Nu %d T %g)", c.n2_y, c.n2_theta, c.nu, c.sample_s);
+                             "(N2 %d/%d Nu %d T %g)",
+                             c.n2_y, c.n2_theta, c.nu, c.sample_s);
     ctl_lgpc_law_copy(k->law, law);
     return DBW_OK;
 }
@@ -562,17 +566,17 @@ dbw_status_t ctl_kin_stage_step(ctl_kin_stage *k, const ctl_kin_input *in, ctl_k
         // the geometric laws need only the projection of the guiding point
         // (Stanley's input, and the stage's error outputs), not the LGPC's
         // approach path
-        dbw_status_t pst = ctl_path_project(k->path, &k->tr, in->pose.x_m, in->pose.y_m,
-                                            &k->ref.proj);
+        dbw_status_t pst =
+            ctl_path_project(k->path, &k->tr, in->pose.x_m, in->pose.y_m, &k->ref.proj);
         if (pst != DBW_OK) {
             out->horizon = k->hz;
             return dbw_error_set(err, pst, "path projection failed (%s)", dbw_status_name(pst));
         }
         k->ref.lookahead_m = 0.0;
     } else {
-        dbw_status_t rst = ctl_path_reference(k->path, &k->tr, &in->pose, vf_ref,
-                                              k->cfg.kin_sample_s, k->n2, &k->cfg.lookahead,
-                                              &k->ref);
+        dbw_status_t rst =
+            ctl_path_reference(k->path, &k->tr, &in->pose, vf_ref, k->cfg.kin_sample_s, k->n2,
+                               &k->cfg.lookahead, &k->ref);
         if (rst != DBW_OK) {
             out->horizon = k->hz;
             return dbw_error_set(err, rst, "path reference failed (%s)", dbw_status_name(rst));
@@ -746,8 +750,8 @@ dbw_status_t ctl_dyn_stage_step(ctl_dyn_stage *d, const ctl_dyn_stage_input *in,
 {
     if (!d || !in || !out)
         return dbw_error_set(err, DBW_E_INVALID_ARG, "dynamic stage step: NULL argument");
-    if (!fin(in->t_s) || !fin(in->speed_m_s) || !fin(in->beta_rad) ||
-        !fin(in->yaw_rate_rad_s) || !fin(in->kin_steer_cmd_rad))
+    if (!fin(in->t_s) || !fin(in->speed_m_s) || !fin(in->beta_rad) || !fin(in->yaw_rate_rad_s) ||
+        !fin(in->kin_steer_cmd_rad))
         return dbw_error_set(err, DBW_E_INVALID_ARG, "dynamic stage step: non-finite input");
     out->steer_cmd_rad = in->kin_steer_cmd_rad;
     out->dynamic_active = 0;
@@ -782,9 +786,8 @@ dbw_status_t ctl_dyn_stage_step(ctl_dyn_stage *d, const ctl_dyn_stage_input *in,
     int off = el > 0.0 ? (int)std::floor(el / T + 1e-6) : 0;
     if (off > kDynRefMax - d->n2max)
         off = kDynRefMax - d->n2max;
-    dbw_status_t st = ctl_dyn_refs_from_plan(&d->vp, h->vf_m_s, h->steer_rad, h->n,
-                                             h->kin_sample_s, T, d->beta_buf,
-                                             off + d->dcfg.n2_beta, d->yaw_buf,
+    dbw_status_t st = ctl_dyn_refs_from_plan(&d->vp, h->vf_m_s, h->steer_rad, h->n, h->kin_sample_s,
+                                             T, d->beta_buf, off + d->dcfg.n2_beta, d->yaw_buf,
                                              off + d->dcfg.n2_yaw);
     if (st != DBW_OK) {
         ctl_dyn_reset(d->dyn, in->kin_steer_cmd_rad, in->beta_rad, in->yaw_rate_rad_s);

@@ -10,14 +10,15 @@
 
 using ctl_detail::is_fin;
 
-namespace {
+namespace
+{
 
 struct field_rule {
     const char *name;
     double ctl_vehicle_params::*ptr;
-    double lo;          // inclusive unless lo_open
+    double lo; // inclusive unless lo_open
     bool lo_open;
-    double hi;          // inclusive
+    double hi; // inclusive
 };
 
 // Ranges: physical sign first, then a generous plausibility bound so that a
@@ -45,7 +46,10 @@ const field_rule kRules[] = {
     {"rolling_resist_n", &ctl_vehicle_params::rolling_resist_n, 0.0, false, 1e5},
 };
 
-double kin_len(const ctl_vehicle_params *p) { return p->kin_length_m; }
+double kin_len(const ctl_vehicle_params *p)
+{
+    return p->kin_length_m;
+}
 
 } // namespace
 
@@ -67,9 +71,8 @@ extern "C" dbw_status_t ctl_vehicle_validate(const struct ctl_vehicle_params *p,
     }
     double wb = p->cg_to_front_m + p->cg_to_rear_m;
     if (p->kin_length_m < 0.2 * wb || p->kin_length_m > 3.0 * wb)
-        return dbw_error_set(err, DBW_E_RANGE,
-                             "kin_length_m = %g outside [0.2, 3] x wheelbase %g", p->kin_length_m,
-                             wb);
+        return dbw_error_set(err, DBW_E_RANGE, "kin_length_m = %g outside [0.2, 3] x wheelbase %g",
+                             p->kin_length_m, wb);
     if (p->rolling_resist_n >= p->drive_force_max_n)
         return dbw_error_set(err, DBW_E_RANGE,
                              "rolling_resist_n = %g must be < drive_force_max_n = %g",
@@ -121,8 +124,7 @@ extern "C" void ctl_kin_step(const struct ctl_vehicle_params *p, const struct ct
 }
 
 extern "C" void ctl_kin_step_rk4(const struct ctl_vehicle_params *p, const struct ctl_pose *s,
-                                 double vf_m_s, double delta_rad, double dt_s,
-                                 struct ctl_pose *out)
+                                 double vf_m_s, double delta_rad, double dt_s, struct ctl_pose *out)
 {
     using V3 = Eigen::Vector3d;
     auto f = [&](const V3 &x) {
@@ -141,8 +143,8 @@ extern "C" void ctl_kin_step_rk4(const struct ctl_vehicle_params *p, const struc
     out->theta_rad = x1(2);
 }
 
-extern "C" void ctl_local_deriv(const struct ctl_vehicle_params *p, double vf_m_s,
-                                double delta_rad, struct ctl_pose *dot)
+extern "C" void ctl_local_deriv(const struct ctl_vehicle_params *p, double vf_m_s, double delta_rad,
+                                struct ctl_pose *dot)
 {
     dot->x_m = vf_m_s * std::cos(delta_rad);
     dot->y_m = vf_m_s * std::sin(delta_rad);
@@ -162,8 +164,7 @@ extern "C" void ctl_local_step(const struct ctl_vehicle_params *p, const struct 
 }
 
 extern "C" void ctl_error_model(const struct ctl_vehicle_params *p, double vf_m_s, double T_s,
-                                double theta_r_rad, double delta_r_rad, double A[9],
-                                double B[3])
+                                double theta_r_rad, double delta_r_rad, double A[9], double B[3])
 {
     Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> Am(A);
     Eigen::Map<Eigen::Vector3d> Bm(B);
@@ -199,8 +200,8 @@ extern "C" dbw_status_t ctl_tf22_compute(const struct ctl_vehicle_params *p, dou
     t.num_beta[1] = t.d * t.e + t.b * t.f;
     t.num_yaw[0] = t.f;
     t.num_yaw[1] = t.a * t.f + t.c * t.e;
-    const double all[] = {t.a, t.b, t.c, t.d, t.e, t.f, t.den[1], t.den[2],
-                          t.num_beta[1], t.num_yaw[1]};
+    const double all[] = {t.a, t.b,      t.c,      t.d,           t.e,
+                          t.f, t.den[1], t.den[2], t.num_beta[1], t.num_yaw[1]};
     for (double x : all)
         if (!is_fin(x))
             return DBW_E_NUMERIC;

@@ -15,14 +15,15 @@ using ctl_detail::is_fin;
 using ctl_detail::wrap_pi;
 
 struct ctl_path {
-    size_t n;             // dense samples
+    size_t n; // dense samples
     int has_speed;
     double length_m;
     ctl_path_config cfg;
     double *s, *x, *y, *h, *k, *v; // one block, n each
 };
 
-namespace {
+namespace
+{
 
 constexpr size_t kMaxDense = CTL_PATH_SAMPLES_MAX;
 constexpr double kMinChord_m = 1e-6;
@@ -122,7 +123,10 @@ void point_ext(const ctl_path *p, double s, ctl_path_point *out, int *past_end)
     ctl_path_point_at(p, s, out);
 }
 
-bool pose_ok(const ctl_pose *q) { return q && is_fin(q->x_m) && is_fin(q->y_m) && is_fin(q->theta_rad); }
+bool pose_ok(const ctl_pose *q)
+{
+    return q && is_fin(q->x_m) && is_fin(q->y_m) && is_fin(q->theta_rad);
+}
 
 } // namespace
 
@@ -134,8 +138,8 @@ extern "C" void ctl_path_config_default(struct ctl_path_config *cfg)
 }
 
 extern "C" dbw_status_t ctl_path_create(const struct ctl_waypoint *wp, size_t n, int has_speed,
-                                        const struct ctl_path_config *cfg_in,
-                                        struct ctl_path **out, struct dbw_error *err)
+                                        const struct ctl_path_config *cfg_in, struct ctl_path **out,
+                                        struct dbw_error *err)
 {
     if (!out)
         return dbw_error_set(err, DBW_E_INVALID_ARG, "path: out is NULL");
@@ -179,8 +183,9 @@ extern "C" dbw_status_t ctl_path_create(const struct ctl_waypoint *wp, size_t n,
             tc = tn;
         }
         if (!(total_d <= (double)kMaxDense))
-            return dbw_error_set(err, DBW_E_RANGE, "path resamples to %.0f samples: the limit is %zu",
-                                 total_d, kMaxDense);
+            return dbw_error_set(err, DBW_E_RANGE,
+                                 "path resamples to %.0f samples: the limit is %zu", total_d,
+                                 kMaxDense);
     }
 
     // Chord parameter, spline of x(t) and y(t).
@@ -233,7 +238,8 @@ extern "C" dbw_status_t ctl_path_create(const struct ctl_waypoint *wp, size_t n,
         *H = std::atan2(yd, xd);
         *K = sp2 > 1e-18 ? (xd * ydd - yd * xdd) / (sp2 * *ds_dt) : 0.0;
         double u = (tt - t[i]) / (t[i + 1] - t[i]);
-        *speed_out = has_speed ? wp[i].speed_m_s + (wp[i + 1].speed_m_s - wp[i].speed_m_s) * u : 0.0;
+        *speed_out =
+            has_speed ? wp[i].speed_m_s + (wp[i + 1].speed_m_s - wp[i].speed_m_s) * u : 0.0;
     };
 
     // |r'(t)| alone (the Simpson nodes): eval's ds_dt (the same spline_deriv),
@@ -271,7 +277,8 @@ extern "C" dbw_status_t ctl_path_create(const struct ctl_waypoint *wp, size_t n,
             }
             sd_prev = sd;
             if (!is_fin(X) || !is_fin(Y) || !is_fin(H) || !is_fin(K) || !is_fin(sacc)) {
-                st = dbw_error_set(err, DBW_E_NUMERIC, "path: non-finite sample near waypoint %zu", i);
+                st = dbw_error_set(err, DBW_E_NUMERIC, "path: non-finite sample near waypoint %zu",
+                                   i);
                 break;
             }
             p->s[j] = sacc;
@@ -304,9 +311,15 @@ extern "C" void ctl_path_destroy(struct ctl_path *path)
     std::free(path);
 }
 
-extern "C" double ctl_path_length_m(const struct ctl_path *path) { return path->length_m; }
+extern "C" double ctl_path_length_m(const struct ctl_path *path)
+{
+    return path->length_m;
+}
 
-extern "C" int ctl_path_has_speed(const struct ctl_path *path) { return path->has_speed; }
+extern "C" int ctl_path_has_speed(const struct ctl_path *path)
+{
+    return path->has_speed;
+}
 
 extern "C" void ctl_path_point_at(const struct ctl_path *p, double s_m, struct ctl_path_point *out)
 {

@@ -17,15 +17,16 @@
 using ctl_detail::clamp;
 using ctl_detail::is_fin;
 
-namespace {
+namespace
+{
 
 constexpr double kSubStepMax_s = 1e-3;
-constexpr size_t kDelaySlots = 4096;   // enough for steps >= steer_delay_s / 4096
-constexpr double kBlendLo_m_s = 0.3;   // pure kinematic at or below
-constexpr double kBlendHi_m_s = 0.6;   // pure dynamic at or above
-constexpr double kRelax_s = 0.01;      // kinematic relaxation of vy, r at low speed
-constexpr double kStopEps_m_s = 0.01;  // resistances fade in below this speed
-constexpr double kStick_m_s = 1e-3;    // below this with drive <= resistance: stopped
+constexpr size_t kDelaySlots = 4096;  // enough for steps >= steer_delay_s / 4096
+constexpr double kBlendLo_m_s = 0.3;  // pure kinematic at or below
+constexpr double kBlendHi_m_s = 0.6;  // pure dynamic at or above
+constexpr double kRelax_s = 0.01;     // kinematic relaxation of vy, r at low speed
+constexpr double kStopEps_m_s = 0.01; // resistances fade in below this speed
+constexpr double kStick_m_s = 1e-3;   // below this with drive <= resistance: stopped
 
 using Vec6 = Eigen::Matrix<double, 6, 1>; // X, Y, psi, u, vy, r
 
@@ -54,7 +55,8 @@ struct ctl_plant {
     double dl_active;
 };
 
-namespace {
+namespace
+{
 
 struct forces {
     double fd, fb;
@@ -91,8 +93,8 @@ void effective(const ctl_plant *pl, const Vec6 &s, double delta, double *vy_e, d
 Vec6 deriv_dyn(const ctl_plant *pl, const Vec6 &s, double delta, const forces &f)
 {
     const ctl_vehicle_params &p = pl->p;
-    const double m = p.mass_kg, jz = p.yaw_inertia_kg_m2, df = p.cg_to_front_m,
-                 dr = p.cg_to_rear_m, L = df + dr;
+    const double m = p.mass_kg, jz = p.yaw_inertia_kg_m2, df = p.cg_to_front_m, dr = p.cg_to_rear_m,
+                 L = df + dr;
     const double psi = s(2), u = s(3), vy = s(4), r = s(5);
     double vy_e, r_e, w, vy_k, r_k;
     effective(pl, s, delta, &vy_e, &r_e, &w, &vy_k, &r_k);
@@ -278,8 +280,8 @@ extern "C" dbw_status_t ctl_plant_reset(struct ctl_plant *pl, const struct ctl_p
     return DBW_OK;
 }
 
-extern "C" dbw_status_t ctl_plant_step(struct ctl_plant *pl, double steer_cmd_rad,
-                                       double throttle, double brake, double dt_s)
+extern "C" dbw_status_t ctl_plant_step(struct ctl_plant *pl, double steer_cmd_rad, double throttle,
+                                       double brake, double dt_s)
 {
     if (!pl || !is_fin(steer_cmd_rad) || !is_fin(throttle) || !is_fin(brake) || !is_fin(dt_s))
         return DBW_E_INVALID_ARG;

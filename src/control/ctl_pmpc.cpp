@@ -14,16 +14,20 @@
 #include "control/ctl_internal.hpp"
 #include "control/ctl_qp.hpp"
 
-namespace {
+namespace
+{
 
 using ctl::MatN;
 using ctl::NMAX;
 using ctl_detail::clamp;
 
-constexpr double kDmin = 0.2;     /* floor of 1 - kappa e_y (inside the centre of curvature) */
+constexpr double kDmin = 0.2;       /* floor of 1 - kappa e_y (inside the centre of curvature) */
 constexpr double kSubstep_s = 0.01; /* integration step of the delay prediction */
 
-bool fin(double v) { return std::isfinite(v); }
+bool fin(double v)
+{
+    return std::isfinite(v);
+}
 
 /* The model of one interval of length T at speed v, curvature kappa held:
  * state x = [e_y, e_psi, d_a], command u (acting over the whole interval).
@@ -122,26 +126,27 @@ double ff_of(double L, double kap, double smax)
 struct ctl_pmpc {
     ctl_pmpc_config cfg{};
     ctl::QpSolver qp;
-    double u_prev = 0.0;         /* last command */
-    double da_model = 0.0;       /* modelled actual steering now (no measurement) */
+    double u_prev = 0.0;          /* last command */
+    double da_model = 0.0;        /* modelled actual steering now (no measurement) */
     double ring[CTL_DELAY_MAX]{}; /* ring[i] = u(k-1-i): commands sent, newest first */
-    int ring_n = 0;              /* entries that the delay can still reach */
-    double plan[NMAX]{};         /* previous plan, one per plan_T */
+    int ring_n = 0;               /* entries that the delay can still reach */
+    double plan[NMAX]{};          /* previous plan, one per plan_T */
     int plan_n = 0;
     double plan_T = 0.0;
     /* scratch of one step */
     double ubar[NMAX]{}, xbar[NMAX + 1][3]{}, sbar[NMAX + 1]{}, kap[NMAX]{}, uff[NMAX]{};
     double A[NMAX][9]{}, B[NMAX][3]{}, cv[NMAX][3]{};
-    double S[3][NMAX]{};         /* d x_j / d du */
-    double S2h[NMAX + 1][NMAX]{}; /* d d_a(j) / d du per step (rate_on_actual) */
-    double f2h[NMAX + 1]{};       /* d_a(j) at du = 0 */
+    double S[3][NMAX]{};           /* d x_j / d du */
+    double S2h[NMAX + 1][NMAX]{};  /* d d_a(j) / d du per step (rate_on_actual) */
+    double f2h[NMAX + 1]{};        /* d_a(j) at du = 0 */
     double Ad[ctl::MMAX * NMAX]{}; /* dense rows (rate_on_actual) */
     double f[3]{};
     MatN H, J0;
     double g[NMAX]{}, lb[NMAX]{}, ub[NMAX]{}, lbA[ctl::MMAX]{}, ubA[ctl::MMAX]{}, du[NMAX]{};
 };
 
-namespace {
+namespace
+{
 
 /* Command acting tau seconds from now (tau < delay): sent m = ceil((delay -
  * tau) / period) steps ago. */
@@ -468,7 +473,10 @@ dbw_status_t ctl_pmpc_create(const ctl_pmpc_config *cfg, ctl_pmpc **out, dbw_err
     return DBW_OK;
 }
 
-void ctl_pmpc_destroy(ctl_pmpc *c) { delete c; }
+void ctl_pmpc_destroy(ctl_pmpc *c)
+{
+    delete c;
+}
 
 void ctl_pmpc_reset(ctl_pmpc *c, double steer_rad)
 {
@@ -585,7 +593,8 @@ dbw_status_t ctl_pmpc_step(ctl_pmpc *c, const ctl_pmpc_input *in, ctl_pmpc_outpu
         if (!fin(u) || !fin(x[0]) || !fin(x[1]) || !fin(x[2])) {
             out->qp.status = DBW_E_NUMERIC;
             out->qp.reason = CTL_QP_NAN;
-            return dbw_error_set(err, DBW_E_NUMERIC, "pmpc: non-finite plan or prediction at %d", j);
+            return dbw_error_set(err, DBW_E_NUMERIC, "pmpc: non-finite plan or prediction at %d",
+                                 j);
         }
     }
     const double cmd = c->ubar[0];

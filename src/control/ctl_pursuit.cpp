@@ -42,7 +42,8 @@ dbw_status_t ctl_pursuit_check(const ctl_pursuit_config *c, dbw_error *err)
         return dbw_error_set(err, DBW_E_RANGE, "pure_pursuit length_m = %g must be > 0",
                              c->length_m);
     if (!is_fin(c->steer_max_rad) || c->steer_max_rad <= 0.0 || c->steer_max_rad > 1.2)
-        return dbw_error_set(err, DBW_E_RANGE, "pure_pursuit steer_max_rad = %g must be in (0, 1.2]",
+        return dbw_error_set(err, DBW_E_RANGE,
+                             "pure_pursuit steer_max_rad = %g must be in (0, 1.2]",
                              c->steer_max_rad);
     return DBW_OK;
 }
@@ -53,8 +54,8 @@ dbw_status_t ctl_pursuit_step(const ctl_pursuit_config *c, const ctl_path *path,
 {
     if (!c || !path || !tr || !front || !out)
         return dbw_error_set(err, DBW_E_INVALID_ARG, "pure_pursuit step: NULL argument");
-    if (!is_fin(front->x_m) || !is_fin(front->y_m) || !is_fin(front->theta_rad) ||
-        !is_fin(v_m_s) || v_m_s < 0.0)
+    if (!is_fin(front->x_m) || !is_fin(front->y_m) || !is_fin(front->theta_rad) || !is_fin(v_m_s) ||
+        v_m_s < 0.0)
         return dbw_error_set(err, DBW_E_INVALID_ARG,
                              "pure_pursuit step: non-finite pose or speed (or speed < 0)");
     const double L = c->length_m;

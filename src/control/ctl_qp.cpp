@@ -15,16 +15,21 @@
 #include <cstring>
 #include <new>
 
-namespace ctl {
+namespace ctl
+{
 
-namespace {
+namespace
+{
 constexpr double kInf = HUGE_VAL;
 /* A constraint counts as violated below -kFeasTol (absolute; the LGPC's
  * bounds are O(0.01 .. 1)). */
 constexpr double kFeasTol = 1e-11;
 constexpr double kEps = 2.220446049250313e-16;
 
-inline bool finite(double v) { return std::isfinite(v); }
+inline bool finite(double v)
+{
+    return std::isfinite(v);
+}
 } // namespace
 
 bool qp_factor(const MatN &H, int n, MatN &J0, uint64_t *flops)
@@ -38,7 +43,8 @@ bool qp_factor(const MatN &H, int n, MatN &J0, uint64_t *flops)
     for (int j = 0; j < n; j++) {
         double s = Hd[(size_t)(j) * (size_t)H.rows() + (size_t)(j)];
         for (int k = 0; k < j; k++)
-            s -= Ld[(size_t)(k) * (size_t)n + (size_t)(j)] * Ld[(size_t)(k) * (size_t)n + (size_t)(j)];
+            s -= Ld[(size_t)(k) * (size_t)n + (size_t)(j)] *
+                 Ld[(size_t)(k) * (size_t)n + (size_t)(j)];
         fl += 2u * (uint64_t)j + 1;
         if (!(s > 0.0) || !finite(s))
             return false;
@@ -47,7 +53,8 @@ bool qp_factor(const MatN &H, int n, MatN &J0, uint64_t *flops)
         for (int i = j + 1; i < n; i++) {
             double t = Hd[(size_t)(j) * (size_t)H.rows() + (size_t)(i)];
             for (int k = 0; k < j; k++)
-                t -= Ld[(size_t)(k) * (size_t)n + (size_t)(i)] * Ld[(size_t)(k) * (size_t)n + (size_t)(j)];
+                t -= Ld[(size_t)(k) * (size_t)n + (size_t)(i)] *
+                     Ld[(size_t)(k) * (size_t)n + (size_t)(j)];
             Ld[(size_t)(j) * (size_t)n + (size_t)(i)] = t / ljj;
         }
         fl += (uint64_t)(n - j - 1) * (2u * (uint64_t)j + 1);
@@ -65,7 +72,8 @@ bool qp_factor(const MatN &H, int n, MatN &J0, uint64_t *flops)
     double *J0d = J0.data();
     for (int c = 0; c < n; c++) {
         /* column c of L^-T = row c of L^-1; L^-1 lower triangular: solve
-         * L w = e_c, then J0d[(size_t)(c) * (size_t)n + (size_t)(:)]' ... use J0 = (L^-1)': J0d[(size_t)(c) * (size_t)n + (size_t)(i)] = Linv(c, i). */
+         * L w = e_c, then J0d[(size_t)(c) * (size_t)n + (size_t)(:)]' ... use J0 = (L^-1)':
+         * J0d[(size_t)(c) * (size_t)n + (size_t)(i)] = Linv(c, i). */
         /* w = L^-1 e_c has w_i = 0 for i < c. */
         double w[NMAX];
         for (int i = 0; i < c; i++)
@@ -119,22 +127,22 @@ double QpSolver::normal_dot(int id, const double *v) const
         for (int i = 0; i <= j; i++)
             s += v[i];
         break;
-    case Rows::Diff:
-        s = v[j] - (j > 0 ? v[j - 1] : 0.0);
-        break;
+    case Rows::Diff: s = v[j] - (j > 0 ? v[j - 1] : 0.0); break;
     case Rows::Dense: {
         const double *a = in_->A + (size_t)j * (size_t)n_;
         for (int i = 0; i < n_; i++)
             s += a[i] * v[i];
         break;
     }
-    case Rows::None:
-        break;
+    case Rows::None: break;
     }
     return sgn * s;
 }
 
-double QpSolver::value(int id) const { return normal_dot(id, x_) - bound(id); }
+double QpSolver::value(int id) const
+{
+    return normal_dot(id, x_) - bound(id);
+}
 
 void QpSolver::normal_dot_J(int id)
 {
@@ -174,8 +182,7 @@ void QpSolver::normal_dot_J(int id)
         flops_ += 2u * (uint64_t)n * (uint64_t)n;
         break;
     }
-    case Rows::None:
-        break;
+    case Rows::None: break;
     }
 }
 
@@ -263,8 +270,8 @@ void QpSolver::delete_constraint(int pos, int q)
     }
 }
 
-static dbw_status_t fail(ctl_qp_info *info, dbw_error *err, dbw_status_t st,
-                         ctl_qp_reason reason, const char *msg, int iters)
+static dbw_status_t fail(ctl_qp_info *info, dbw_error *err, dbw_status_t st, ctl_qp_reason reason,
+                         const char *msg, int iters)
 {
     info->status = st;
     info->reason = reason;
@@ -285,8 +292,7 @@ dbw_status_t QpSolver::solve(const MatN &J0, const QpIn &in, double *x, double *
     flops_ = 0;
     const int n = n_;
     if (n < 1 || n > NMAX || m_ < 0 || m_ > MMAX || (!in.g && !in.x_unc) || !x ||
-        (in.rows != Rows::None && (!in.lbA || !in.ubA)) ||
-        (in.rows == Rows::Dense && !in.A) ||
+        (in.rows != Rows::None && (!in.lbA || !in.ubA)) || (in.rows == Rows::Dense && !in.A) ||
         ((in.rows == Rows::Cumsum || in.rows == Rows::Diff) && m_ != n) ||
         ((in.lb == nullptr) != (in.ub == nullptr)))
         return fail(info, err, DBW_E_INVALID_ARG, CTL_QP_BAD_INPUT, "bad sizes or NULL data", 0);
@@ -323,7 +329,8 @@ dbw_status_t QpSolver::solve(const MatN &J0, const QpIn &in, double *x, double *
     std::memset(is_act_, 0, sizeof is_act_);
     for (int i = 0; i < n; i++)
         if (!finite(x_[i]))
-            return fail(info, err, DBW_E_NUMERIC, CTL_QP_NAN, "unconstrained minimiser not finite", 0);
+            return fail(info, err, DBW_E_NUMERIC, CTL_QP_NAN, "unconstrained minimiser not finite",
+                        0);
 
     double r_norm = 1.0;
     int q = 0;
@@ -336,8 +343,14 @@ dbw_status_t QpSolver::solve(const MatN &J0, const QpIn &in, double *x, double *
         if (in.lb) {
             for (int i = 0; i < n; i++) {
                 double lo = x_[i] - in.lb[i], hi = in.ub[i] - x_[i];
-                if (lo < sp && !is_act_[2 * i]) { sp = lo; p = 2 * i; }
-                if (hi < sp && !is_act_[2 * i + 1]) { sp = hi; p = 2 * i + 1; }
+                if (lo < sp && !is_act_[2 * i]) {
+                    sp = lo;
+                    p = 2 * i;
+                }
+                if (hi < sp && !is_act_[2 * i + 1]) {
+                    sp = hi;
+                    p = 2 * i + 1;
+                }
             }
             flops_ += 2u * (uint64_t)n;
         }
@@ -365,15 +378,20 @@ dbw_status_t QpSolver::solve(const MatN &J0, const QpIn &in, double *x, double *
                 }
                 flops_ += 2u * (uint64_t)m_ * (uint64_t)n;
                 break;
-            case Rows::None:
-                break;
+            case Rows::None: break;
             }
             flops_ += 3u * (uint64_t)m_;
             for (int j = 0; j < m_; j++) {
                 int id = 2 * n + 2 * j;
                 double lo = rowbuf[j] - in.lbA[j], hi = in.ubA[j] - rowbuf[j];
-                if (lo < sp && !is_act_[id]) { sp = lo; p = id; }
-                if (hi < sp && !is_act_[id + 1]) { sp = hi; p = id + 1; }
+                if (lo < sp && !is_act_[id]) {
+                    sp = lo;
+                    p = id;
+                }
+                if (hi < sp && !is_act_[id + 1]) {
+                    sp = hi;
+                    p = id + 1;
+                }
             }
         }
         if (first) {
@@ -383,7 +401,8 @@ dbw_status_t QpSolver::solve(const MatN &J0, const QpIn &in, double *x, double *
         if (p < 0)
             break; /* optimal */
         if (iters >= limit)
-            return fail(info, err, DBW_E_NUMERIC, CTL_QP_MAX_ITER, "iteration bound reached", iters);
+            return fail(info, err, DBW_E_NUMERIC, CTL_QP_MAX_ITER, "iteration bound reached",
+                        iters);
         u_[q] = 0.0;
         double s_p = sp;
 
@@ -444,7 +463,8 @@ dbw_status_t QpSolver::solve(const MatN &J0, const QpIn &in, double *x, double *
                 iters++;
                 flops_ += 2u * (uint64_t)q;
                 if (iters >= limit)
-                    return fail(info, err, DBW_E_NUMERIC, CTL_QP_MAX_ITER, "iteration bound reached", iters);
+                    return fail(info, err, DBW_E_NUMERIC, CTL_QP_MAX_ITER,
+                                "iteration bound reached", iters);
                 continue;
             }
             /* primal and dual step */
@@ -474,7 +494,8 @@ dbw_status_t QpSolver::solve(const MatN &J0, const QpIn &in, double *x, double *
             s_p = value(p);
             flops_ += 2u * (uint64_t)n;
             if (iters >= limit)
-                return fail(info, err, DBW_E_NUMERIC, CTL_QP_MAX_ITER, "iteration bound reached", iters);
+                return fail(info, err, DBW_E_NUMERIC, CTL_QP_MAX_ITER, "iteration bound reached",
+                            iters);
         }
     }
     for (int i = 0; i < n; i++) {
@@ -573,7 +594,10 @@ extern "C" struct ctl_qp *ctl_qp_create(void)
     return new (std::nothrow) ctl_qp();
 }
 
-extern "C" void ctl_qp_destroy(struct ctl_qp *qp) { delete qp; }
+extern "C" void ctl_qp_destroy(struct ctl_qp *qp)
+{
+    delete qp;
+}
 
 extern "C" void ctl_qp_set_max_iter(struct ctl_qp *qp, int max_iter)
 {
@@ -612,7 +636,8 @@ extern "C" dbw_status_t ctl_qp_solve(struct ctl_qp *qp, const struct ctl_qp_prob
             if (!std::isfinite(h))
                 return dbw_error_set(err, DBW_E_INVALID_ARG, "qp: H[%d][%d] not finite", i, j);
             if (std::fabs(h - p->H[j * n + i]) > 1e-9 * (1.0 + std::fabs(h)))
-                return dbw_error_set(err, DBW_E_INVALID_ARG, "qp: H not symmetric at [%d][%d]", i, j);
+                return dbw_error_set(err, DBW_E_INVALID_ARG, "qp: H not symmetric at [%d][%d]", i,
+                                     j);
         }
         if (!std::isfinite(p->g[i]))
             return dbw_error_set(err, DBW_E_INVALID_ARG, "qp: g[%d] not finite", i);

@@ -10,11 +10,12 @@
 
 #include "control/ctl.h"
 
-namespace ctl {
+namespace ctl
+{
 
-constexpr int NMAX = CTL_HORIZON_MAX;       /* QP variables, control horizon */
-constexpr int MMAX = CTL_QP_ROWS_MAX;       /* general rows */
-constexpr int YMAX = 2 * CTL_HORIZON_MAX;   /* stacked outputs of a 2-output GPC */
+constexpr int NMAX = CTL_HORIZON_MAX;     /* QP variables, control horizon */
+constexpr int MMAX = CTL_QP_ROWS_MAX;     /* general rows */
+constexpr int YMAX = 2 * CTL_HORIZON_MAX; /* stacked outputs of a 2-output GPC */
 
 using MatN = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor, NMAX, NMAX>;
 using VecN = Eigen::Matrix<double, Eigen::Dynamic, 1, Eigen::ColMajor, NMAX, 1>;
@@ -24,22 +25,22 @@ using MatNY = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMa
 
 /* Structure of the general rows of a QP. */
 enum class Rows {
-    None,    /* m = 0 */
-    Dense,   /* A given row-major, m x n */
-    Cumsum,  /* row j = [1 .. 1 (j + 1 ones), 0 ..], m = n: cumulative sums */
-    Diff,    /* row 0 = e0, row j = e_j - e_{j-1}, m = n: differences */
+    None,   /* m = 0 */
+    Dense,  /* A given row-major, m x n */
+    Cumsum, /* row j = [1 .. 1 (j + 1 ones), 0 ..], m = n: cumulative sums */
+    Diff,   /* row 0 = e0, row j = e_j - e_{j-1}, m = n: differences */
 };
 
 struct QpIn {
     int n = 0;
-    const double *g = nullptr;     /* n; may be nullptr when x_unc is given (the dual
-                                    * method needs g only for the start point) */
-    const double *lb = nullptr;    /* n or nullptr (no box) */
+    const double *g = nullptr;  /* n; may be nullptr when x_unc is given (the dual
+                                 * method needs g only for the start point) */
+    const double *lb = nullptr; /* n or nullptr (no box) */
     const double *ub = nullptr;
     Rows rows = Rows::None;
     int m = 0;
-    const double *A = nullptr;     /* Dense only, row-major m x n */
-    const double *lbA = nullptr;   /* m */
+    const double *A = nullptr;   /* Dense only, row-major m x n */
+    const double *lbA = nullptr; /* m */
     const double *ubA = nullptr;
     const double *x_unc = nullptr; /* optional: the unconstrained minimiser -H^-1 g, if known */
 };
@@ -49,13 +50,17 @@ struct QpIn {
 bool qp_factor(const MatN &H, int n, MatN &J0, uint64_t *flops);
 
 /* Dual active-set workspace. */
-class QpSolver {
+class QpSolver
+{
   public:
-    void set_max_iter(int it) { max_iter_ = it; }
+    void set_max_iter(int it)
+    {
+        max_iter_ = it;
+    }
     /* Solve with the factor J0 of H (from qp_factor). x: n; lam_box: n,
      * lam_A: m (may be nullptr). info always filled. */
-    dbw_status_t solve(const MatN &J0, const QpIn &in, double *x, double *lam_box,
-                       double *lam_A, ctl_qp_info *info, dbw_error *err);
+    dbw_status_t solve(const MatN &J0, const QpIn &in, double *x, double *lam_box, double *lam_A,
+                       ctl_qp_info *info, dbw_error *err);
 
   private:
     int n_ = 0, m_ = 0;
@@ -65,17 +70,23 @@ class QpSolver {
     double x_[NMAX], z_[NMAX], d_[NMAX], r_[NMAX];
     /* element access of J_ and R_ (column-major, leading dimension n_)
      * without Eigen's per-coefficient range assertions on the hot path */
-    double &Jm(int i, int k) { return J_.data()[(size_t)k * (size_t)n_ + (size_t)i]; }
-    double &Rm(int i, int k) { return R_.data()[(size_t)k * (size_t)n_ + (size_t)i]; }
+    double &Jm(int i, int k)
+    {
+        return J_.data()[(size_t)k * (size_t)n_ + (size_t)i];
+    }
+    double &Rm(int i, int k)
+    {
+        return R_.data()[(size_t)k * (size_t)n_ + (size_t)i];
+    }
     double u_[NMAX + 1];
-    int act_[NMAX + 1];                 /* active constraint ids, in order */
+    int act_[NMAX + 1]; /* active constraint ids, in order */
     unsigned char is_act_[2 * NMAX + 2 * MMAX];
     uint64_t flops_ = 0;
 
     bool has_side(int id) const;
-    double bound(int id) const;        /* b of n' x >= b */
-    double value(int id) const;        /* n' x - b at x_ */
-    void normal_dot_J(int id);         /* d_ = J_' n */
+    double bound(int id) const;                       /* b of n' x >= b */
+    double value(int id) const;                       /* n' x - b at x_ */
+    void normal_dot_J(int id);                        /* d_ = J_' n */
     double normal_dot(int id, const double *v) const; /* n' v */
     bool add_constraint(int q, double &r_norm);
     void delete_constraint(int pos, int q);

@@ -75,8 +75,8 @@ extern "C" dbw_status_t ctl_speed_step(struct ctl_speed *s, const struct ctl_spe
 {
     if (!s || !in || !out)
         return DBW_E_INVALID_ARG;
-    if (!is_fin(in->setpoint_m_s) || !is_fin(in->measured_m_s) || !is_fin(dt_s) ||
-        !(dt_s > 0.0) || dt_s > 1.0 || std::isnan(in->obstacle_dist_m))
+    if (!is_fin(in->setpoint_m_s) || !is_fin(in->measured_m_s) || !is_fin(dt_s) || !(dt_s > 0.0) ||
+        dt_s > 1.0 || std::isnan(in->obstacle_dist_m))
         return DBW_E_INVALID_ARG;
     const double jmax = s->jerk_max_m_s3, amax = s->accel_max_m_s2, dmax = s->decel_max_m_s2;
     const double v = in->measured_m_s;
@@ -104,7 +104,8 @@ extern "C" dbw_status_t ctl_speed_step(struct ctl_speed *s, const struct ctl_spe
         // than decel_max. need = v^2 / (2 room) plus the speed lost while
         // the braking ramps in at the jerk limit.
         const double room = std::fmax(in->obstacle_dist_m - s->prm.stop_margin_m, 0.01);
-        const double ramp = v_ref * (std::fabs(a_ref) < dmax ? (dmax - std::fabs(a_ref)) / jmax : 0.0);
+        const double ramp =
+            v_ref * (std::fabs(a_ref) < dmax ? (dmax - std::fabs(a_ref)) / jmax : 0.0);
         const double need = v_ref * v_ref / (2.0 * std::fmax(room - 0.5 * ramp, 0.01));
         const double comfort = std::fmin(std::fmin(amax, dmax), -a_des);
         a_des = -std::fmin(dmax, std::fmax(comfort, need));
@@ -146,16 +147,14 @@ extern "C" dbw_status_t ctl_speed_step(struct ctl_speed *s, const struct ctl_spe
         const double roll = (v > s->prm.standstill_m_s || v_ref > 0.0) ? s->rolling_resist_n : 0.0;
         // feed-forward through the traction lag: F + lag F' for the lagged actuator
         const double a_ff = a_ref + s->traction_lag_s * jerk_ref;
-        auto force_of = [&](double ig) {
-            return m * (a_ff + s->prm.kp_1_s * err + ig) + roll;
-        };
+        auto force_of = [&](double ig) { return m * (a_ff + s->prm.kp_1_s * err + ig) + roll; };
         // Force bounds: the actuators' maxima, and the ones that keep the
         // car's own acceleration within [-decel_max, accel_max] on flat
         // ground (drive - roll <= m accel_max, brake + roll <= m decel_max).
         const double f_hi = std::fmin(s->drive_force_max_n, m * amax + roll);
         const double f_lo = -std::fmin(s->brake_force_max_n, std::fmax(m * dmax - roll, 0.0));
-        const double integ_try =
-            clamp(integ + s->prm.ki_1_s2 * err * dt_s, -s->prm.integ_max_m_s2, s->prm.integ_max_m_s2);
+        const double integ_try = clamp(integ + s->prm.ki_1_s2 * err * dt_s, -s->prm.integ_max_m_s2,
+                                       s->prm.integ_max_m_s2);
         const double f_try = force_of(integ_try);
         // anti-windup: integrate only when the force that the error asks for
         // is not at its bound

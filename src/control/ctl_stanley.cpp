@@ -28,8 +28,7 @@ dbw_status_t ctl_stanley_check(const ctl_stanley_config *c, dbw_error *err)
     if (!is_fin(c->k) || c->k <= 0.0)
         return dbw_error_set(err, DBW_E_RANGE, "stanley k = %g must be > 0", c->k);
     if (!is_fin(c->k_heading) || c->k_heading <= 0.0)
-        return dbw_error_set(err, DBW_E_RANGE, "stanley k_heading = %g must be > 0",
-                             c->k_heading);
+        return dbw_error_set(err, DBW_E_RANGE, "stanley k_heading = %g must be > 0", c->k_heading);
     if (!is_fin(c->v0_m_s) || c->v0_m_s < 0.0)
         return dbw_error_set(err, DBW_E_RANGE, "stanley v0_m_s = %g must be >= 0", c->v0_m_s);
     if (!is_fin(c->steer_max_rad) || c->steer_max_rad <= 0.0 || c->steer_max_rad > 1.2)
@@ -43,8 +42,8 @@ dbw_status_t ctl_stanley_step(const ctl_stanley_config *c, const ctl_pose *front
 {
     if (!c || !front || !proj || !out)
         return dbw_error_set(err, DBW_E_INVALID_ARG, "stanley step: NULL argument");
-    if (!is_fin(front->theta_rad) || !is_fin(v_m_s) || v_m_s < 0.0 ||
-        !is_fin(proj->lateral_m) || !is_fin(proj->pt.heading_rad))
+    if (!is_fin(front->theta_rad) || !is_fin(v_m_s) || v_m_s < 0.0 || !is_fin(proj->lateral_m) ||
+        !is_fin(proj->pt.heading_rad))
         return dbw_error_set(err, DBW_E_INVALID_ARG,
                              "stanley step: non-finite pose, projection or speed (or speed < 0)");
     const double he = wrap_pi(front->theta_rad - proj->pt.heading_rad);

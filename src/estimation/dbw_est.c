@@ -5,12 +5,9 @@
 #include <string.h>
 
 static const char *const reject_names[DBW_EST_REJ_COUNT] = {
-    [DBW_EST_REJ_INVALID] = "invalid",
-    [DBW_EST_REJ_NO_FIX] = "no-fix",
-    [DBW_EST_REJ_HDOP] = "hdop",
-    [DBW_EST_REJ_ORDER] = "order",
-    [DBW_EST_REJ_TOO_OLD] = "too-old",
-    [DBW_EST_REJ_FUTURE] = "future",
+    [DBW_EST_REJ_INVALID] = "invalid", [DBW_EST_REJ_NO_FIX] = "no-fix",
+    [DBW_EST_REJ_HDOP] = "hdop",       [DBW_EST_REJ_ORDER] = "order",
+    [DBW_EST_REJ_TOO_OLD] = "too-old", [DBW_EST_REJ_FUTURE] = "future",
     [DBW_EST_REJ_GATE] = "gate",
 };
 
@@ -91,8 +88,8 @@ dbw_status_t dbw_est_config_check(const struct dbw_est_config *c, struct dbw_err
     return DBW_OK;
 }
 
-dbw_status_t dbw_est_init(struct dbw_est *e, const struct dbw_est_config *c,
-                          double rear_to_guide_m, struct dbw_error *err)
+dbw_status_t dbw_est_init(struct dbw_est *e, const struct dbw_est_config *c, double rear_to_guide_m,
+                          struct dbw_error *err)
 {
     if (!e || !c)
         return dbw_error_set(err, DBW_E_INVALID_ARG, "estimator: NULL");
@@ -268,7 +265,7 @@ dbw_status_t dbw_est_gps(struct dbw_est *e, const struct dbw_est_gps_fix *fix, d
     e->last_innovation_m = hypot(nx, ny);
 
     double kxx, kxy, kyx, kyy; /* gain K = P S^-1 */
-    double npxx, npxy, npyy;  /* P after the update */
+    double npxx, npxy, npyy;   /* P after the update */
     if (!e->initialised) {
         kxx = kyy = 1.0;
         kxy = kyx = 0.0;

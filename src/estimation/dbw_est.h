@@ -89,34 +89,34 @@ enum dbw_est_reject {
 const char *dbw_est_reject_name(enum dbw_est_reject r);
 
 struct dbw_est_config {
-    double datum_lat_deg;       /* origin of the local plane */
+    double datum_lat_deg; /* origin of the local plane */
     double datum_lon_deg;
     double datum_h_m;
-    double period_s;            /* tau4 period (sizes the history check) */
-    double gps_period_s;        /* expected interval between fixes */
-    double gps_latency_s;       /* fix measurement time = reception time - latency */
-    double gps_timeout_s;       /* dead-reckoning bound after the last accepted fix */
-    double gps_sigma_m;         /* 1-sigma error per axis of a fix at HDOP 1 */
-    double gps_hdop_max;        /* fixes with a larger HDOP are rejected */
-    int gps_quality_min;        /* fixes with a lower quality are rejected (1 = GPS) */
-    double gate_sigma;          /* innovation gate (Mahalanobis distance) */
-    double antenna_fwd_m;       /* GPS antenna ahead of the guiding point, body frame */
-    double antenna_left_m;      /* GPS antenna left of the guiding point */
-    double compass_offset_deg;  /* added to every reading (declination, mounting) */
+    double period_s;           /* tau4 period (sizes the history check) */
+    double gps_period_s;       /* expected interval between fixes */
+    double gps_latency_s;      /* fix measurement time = reception time - latency */
+    double gps_timeout_s;      /* dead-reckoning bound after the last accepted fix */
+    double gps_sigma_m;        /* 1-sigma error per axis of a fix at HDOP 1 */
+    double gps_hdop_max;       /* fixes with a larger HDOP are rejected */
+    int gps_quality_min;       /* fixes with a lower quality are rejected (1 = GPS) */
+    double gate_sigma;         /* innovation gate (Mahalanobis distance) */
+    double antenna_fwd_m;      /* GPS antenna ahead of the guiding point, body frame */
+    double antenna_left_m;     /* GPS antenna left of the guiding point */
+    double compass_offset_deg; /* added to every reading (declination, mounting) */
     double compass_timeout_s;
     double speed_timeout_s;
-    double speed_scale;         /* wheel speed multiplier (rolling radius calibration) */
-    double dr_along_sigma;      /* along-track random walk, m per sqrt(m) travelled */
-    double dr_cross_sigma;      /* cross-track random walk, m per sqrt(m) travelled */
-    double yaw_rate_tau_s;      /* low-pass of the heading-difference yaw rate (0: none) */
+    double speed_scale;    /* wheel speed multiplier (rolling radius calibration) */
+    double dr_along_sigma; /* along-track random walk, m per sqrt(m) travelled */
+    double dr_cross_sigma; /* cross-track random walk, m per sqrt(m) travelled */
+    double yaw_rate_tau_s; /* low-pass of the heading-difference yaw rate (0: none) */
 };
 
 /* One GPS fix as received. */
 struct dbw_est_gps_fix {
     double lat_deg;
     double lon_deg;
-    double hdop;        /* <= 0 or NaN: unknown, taken as 1 */
-    int quality;        /* NMEA GGA fix quality: 0 none, 1 GPS, 2 DGPS, 4/5 RTK */
+    double hdop;         /* <= 0 or NaN: unknown, taken as 1 */
+    int quality;         /* NMEA GGA fix quality: 0 none, 1 GPS, 2 DGPS, 4/5 RTK */
     dbw_time_ns t_rx_ns; /* reception time */
 };
 
@@ -134,26 +134,26 @@ struct dbw_est {
     double rear_to_guide_m;
     struct dbw_est_geo_datum datum;
     struct dbw_est_hist hist[DBW_EST_HISTORY];
-    unsigned hist_head;       /* index of the newest entry */
+    unsigned hist_head; /* index of the newest entry */
     unsigned hist_len;
-    bool initialised;         /* an accepted fix set the position */
-    bool have_t;              /* hist holds at least the current pose */
+    bool initialised; /* an accepted fix set the position */
+    bool have_t;      /* hist holds at least the current pose */
     /* inputs */
     bool have_compass, have_speed;
-    double theta_rad;         /* latest compass heading (offset applied), local frame */
+    double theta_rad; /* latest compass heading (offset applied), local frame */
     dbw_time_ns compass_t_ns;
-    double speed_m_s;         /* latest wheel speed (scaled) */
+    double speed_m_s; /* latest wheel speed (scaled) */
     dbw_time_ns speed_t_ns;
     double yaw_rate_rad_s;
     bool have_yaw_rate;
-    double step_theta_rad;    /* heading used at the previous step */
-    double step_speed_m_s;    /* speed used at the previous step */
+    double step_theta_rad; /* heading used at the previous step */
+    double step_speed_m_s; /* speed used at the previous step */
     /* GPS */
     dbw_time_ns last_fix_t_ns; /* measurement time of the newest accepted fix */
     uint32_t fixes_accepted;
     uint32_t rejected[DBW_EST_REJ_COUNT];
     uint32_t consecutive_rejects;
-    double last_innovation_m;  /* |z - predicted| of the last fix looked at */
+    double last_innovation_m; /* |z - predicted| of the last fix looked at */
 };
 
 /* What tau4 publishes (to the integrating memory). */
@@ -167,8 +167,8 @@ struct dbw_est_out {
     double gps_age_s;           /* now - measurement time of the last accepted fix (inf: none) */
     double compass_age_s;       /* inf: none yet */
     double speed_age_s;
-    bool initialised;           /* position set by an accepted fix */
-    bool dead_reckoning;        /* gps_age_s > gps_latency_s + 1.5 gps_period_s */
+    bool initialised;    /* position set by an accepted fix */
+    bool dead_reckoning; /* gps_age_s > gps_latency_s + 1.5 gps_period_s */
     bool compass_stale, speed_stale, gps_lost;
     uint32_t fixes_accepted;
     uint32_t rejected[DBW_EST_REJ_COUNT];

@@ -55,8 +55,8 @@ static void enu(const struct dbw_est_geo_datum *d, double lat_rad, double lon_ra
     *n = -d->sin_lat0 * d->cos_lon0 * dx - d->sin_lat0 * d->sin_lon0 * dy + d->cos_lat0 * dz;
 }
 
-dbw_status_t dbw_est_geo_to_local(const struct dbw_est_geo_datum *d, double lat_deg,
-                                  double lon_deg, double *x_m, double *y_m)
+dbw_status_t dbw_est_geo_to_local(const struct dbw_est_geo_datum *d, double lat_deg, double lon_deg,
+                                  double *x_m, double *y_m)
 {
     if (!d || !x_m || !y_m || !isfinite(lat_deg) || !isfinite(lon_deg) || fabs(lat_deg) > 90.0 ||
         fabs(lon_deg) > 180.0)

@@ -34,8 +34,8 @@ dbw_status_t dbw_est_geo_datum(struct dbw_est_geo_datum *d, double lat_deg, doub
 /* (lat, lon) in degrees -> (x east, y north) in metres around d. Returns
  * DBW_E_INVALID_ARG for non-finite or out-of-range input, DBW_E_RANGE for a
  * point more than 100 km from the datum (outside the plane's intended use). */
-dbw_status_t dbw_est_geo_to_local(const struct dbw_est_geo_datum *d, double lat_deg,
-                                  double lon_deg, double *x_m, double *y_m);
+dbw_status_t dbw_est_geo_to_local(const struct dbw_est_geo_datum *d, double lat_deg, double lon_deg,
+                                  double *x_m, double *y_m);
 
 /* Inverse of dbw_est_geo_to_local for |x|, |y| <= 100 km. */
 dbw_status_t dbw_est_geo_from_local(const struct dbw_est_geo_datum *d, double x_m, double y_m,

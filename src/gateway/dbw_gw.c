@@ -34,12 +34,13 @@
 #define STEER_CMD_MAX_AGE_NS (50 * DBW_NS_PER_MS)
 #define TRAC_CMD_MAX_AGE_NS (60 * DBW_NS_PER_MS)
 #define MODE_MAX_AGE_NS (300 * DBW_NS_PER_MS)
-#define OP_POLL_NS (50 * DBW_NS_PER_MS)       /* operator thread period */
+#define OP_POLL_NS (50 * DBW_NS_PER_MS)          /* operator thread period */
 #define OP_RUNLOG_MAX (64 * DBW_OP_RUNLOG_CHUNK) /* what the bridge keeps for late consoles */
-#define OP_APPLICABLE                                                                                      \
-    (DBW_OP_TUNE_BIT(DBW_OP_TUNE_Q_Y) | DBW_OP_TUNE_BIT(DBW_OP_TUNE_Q_THETA) | DBW_OP_TUNE_BIT(DBW_OP_TUNE_R) | \
-     DBW_OP_TUNE_BIT(DBW_OP_TUNE_LOOKAHEAD_BASE_M) | DBW_OP_TUNE_BIT(DBW_OP_TUNE_LOOKAHEAD_GAIN) |           \
-     DBW_OP_TUNE_BIT(DBW_OP_TUNE_LOOKAHEAD_MIN_M) | DBW_OP_TUNE_BIT(DBW_OP_TUNE_LOOKAHEAD_MAX_M))
+#define OP_APPLICABLE                                                                              \
+    (DBW_OP_TUNE_BIT(DBW_OP_TUNE_Q_Y) | DBW_OP_TUNE_BIT(DBW_OP_TUNE_Q_THETA) |                     \
+     DBW_OP_TUNE_BIT(DBW_OP_TUNE_R) | DBW_OP_TUNE_BIT(DBW_OP_TUNE_LOOKAHEAD_BASE_M) |              \
+     DBW_OP_TUNE_BIT(DBW_OP_TUNE_LOOKAHEAD_GAIN) | DBW_OP_TUNE_BIT(DBW_OP_TUNE_LOOKAHEAD_MIN_M) |  \
+     DBW_OP_TUNE_BIT(DBW_OP_TUNE_LOOKAHEAD_MAX_M))
 #define DBW_OP_TUNE_BIT(b) (UINT32_C(1) << (b))
 
 /* ---- mailbox payloads ---------------------------------------------------- */
@@ -68,7 +69,7 @@ struct est_pub {
     char msg[160];
 };
 struct kin_pub {
-    int valid;         /* tau1 ran the controller this period */
+    int valid; /* tau1 ran the controller this period */
     double s_m, lateral_m, heading_err_rad, steer_cmd_rad;
     int at_end, obstacle;
     double obstacle_dist_m;
@@ -95,7 +96,8 @@ struct logline {
 };
 enum { EV_START = 1, EV_STOP = 2 };
 struct sample {
-    double t_s, x_m, y_m, theta_rad, speed_m_s, steer_cmd_rad, steer_rad, lateral_m, heading_err_rad;
+    double t_s, x_m, y_m, theta_rad, speed_m_s, steer_cmd_rad, steer_rad, lateral_m,
+        heading_err_rad;
     int mode;
 };
 
@@ -198,9 +200,9 @@ struct dbw_gw {
     _Atomic int have_path;
     _Atomic uint64_t speed_set_bits;
     _Atomic uint64_t path_id, tuning_id;
-    _Atomic int op_log_dirty;  /* tau1 recorded samples the consoles have not got yet */
-    struct dbw_gw_op_path *j3_path; /* J3 private */
-    struct ctl_waypoint *j3_wp;     /* J3 private */
+    _Atomic int op_log_dirty;             /* tau1 recorded samples the consoles have not got yet */
+    struct dbw_gw_op_path *j3_path;       /* J3 private */
+    struct ctl_waypoint *j3_wp;           /* J3 private */
     struct dbw_op_run_sample *op_samples; /* operator thread private */
     uint32_t tele_seq;
     _Atomic uint32_t op_path_points;
@@ -240,7 +242,10 @@ static dbw_status_t sset(const struct dbw_can_msg_desc *d, void *m, const char *
     return d->signals[i].set(m, v);
 }
 
-static double ts(const struct dbw_gw *g, dbw_time_ns t) { return (double)(t - g->t_base) * 1e-9; }
+static double ts(const struct dbw_gw *g, dbw_time_ns t)
+{
+    return (double)(t - g->t_base) * 1e-9;
+}
 
 /* read a mailbox; true when a value exists and is no older than max_age_ns at now */
 static bool fresh(const struct dbw_mbox_latest *mb, void *out, dbw_time_ns now, int64_t max_age_ns,
@@ -254,7 +259,10 @@ static bool fresh(const struct dbw_mbox_latest *mb, void *out, dbw_time_ns now, 
     return now - t <= max_age_ns;
 }
 
-static int64_t grace(const struct dbw_gw *g) { return (int64_t)llround(g->cfg.input_grace_s * 1e9); }
+static int64_t grace(const struct dbw_gw *g)
+{
+    return (int64_t)llround(g->cfg.input_grace_s * 1e9);
+}
 #define timeout_of(d) ((int64_t)(d)->timeout_ms * DBW_NS_PER_MS + grace(g))
 
 static void logq(struct dbw_mbox_fifo *q, int prio, const char *fmt, ...)
@@ -320,10 +328,10 @@ static dbw_status_t mb_init(struct dbw_gw *g, struct dbw_error *err)
         struct dbw_mbox_latest *mb;
         size_t size;
     } m[] = {
-        {&g->mb_steer, sizeof(struct rep_steer)},    {&g->mb_trac, sizeof(struct rep_trac)},
-        {&g->mb_wheel, sizeof(struct rep_wheel)},    {&g->mb_compass, sizeof(struct rep_compass)},
-        {&g->mb_crash, sizeof(struct rep_crash)},    {&g->mb_gps, sizeof(struct dbw_est_gps_fix)},
-        {&g->mb_est, sizeof(struct est_pub)},        {&g->mb_kin, sizeof(struct kin_pub)},
+        {&g->mb_steer, sizeof(struct rep_steer)},     {&g->mb_trac, sizeof(struct rep_trac)},
+        {&g->mb_wheel, sizeof(struct rep_wheel)},     {&g->mb_compass, sizeof(struct rep_compass)},
+        {&g->mb_crash, sizeof(struct rep_crash)},     {&g->mb_gps, sizeof(struct dbw_est_gps_fix)},
+        {&g->mb_est, sizeof(struct est_pub)},         {&g->mb_kin, sizeof(struct kin_pub)},
         {&g->mb_cmd_steer, sizeof(struct cmd_steer)}, {&g->mb_cmd_trac, sizeof(struct cmd_trac)},
         {&g->mb_mode, sizeof(struct mode_pub)},
     };
@@ -357,10 +365,10 @@ dbw_status_t dbw_gw_create(struct dbw_gw **out, const struct dbw_gw_config *cfg,
     g->efd = -1;
     struct dbw_error e;
     dbw_status_t st;
-#define FAIL(...)                                   \
-    do {                                            \
-        st = dbw_error_set(err, st, __VA_ARGS__);   \
-        goto fail;                                  \
+#define FAIL(...)                                                                                  \
+    do {                                                                                           \
+        st = dbw_error_set(err, st, __VA_ARGS__);                                                  \
+        goto fail;                                                                                 \
     } while (0)
 
     st = dbw_sched_table_validate(&dbw_task_table, &e);
@@ -396,7 +404,8 @@ dbw_status_t dbw_gw_create(struct dbw_gw **out, const struct dbw_gw_config *cfg,
     dbw_gw_config_loop(cfg, &g->vp, period_s(DBW_TASK_TAU1), period_s(DBW_TASK_TAU8),
                        period_s(DBW_TASK_TAU9), &g->lc);
     double vdesign = fmax(cfg->speed_m_s, cfg->ctl.speed_min_m_s);
-    f64_store(&g->j2_speed_bits, vdesign); /* J2 posted before tau1 flagged one (an operator tuning) */
+    f64_store(&g->j2_speed_bits,
+              vdesign); /* J2 posted before tau1 flagged one (an operator tuning) */
     st = ctl_kin_stage_create(&g->lc, &g->vp, g->path, vdesign, &g->kin, &e);
     if (st != DBW_OK)
         FAIL("[control]: %s", e.msg);
@@ -466,15 +475,15 @@ dbw_status_t dbw_gw_create(struct dbw_gw **out, const struct dbw_gw_config *cfg,
             st = DBW_E_NOMEM;
             FAIL("[dds]: out of memory");
         }
-        const char *f[6] = {cfg->dds_identity_ca, cfg->dds_identity_cert, cfg->dds_private_key,
-                            cfg->dds_permissions_ca, cfg->dds_governance, cfg->dds_permissions};
-        static const char *const fk[6] = {"identity_ca", "identity_cert", "private_key",
-                                          "permissions_ca", "governance", "permissions"};
+        const char *f[6] = {cfg->dds_identity_ca,    cfg->dds_identity_cert, cfg->dds_private_key,
+                            cfg->dds_permissions_ca, cfg->dds_governance,    cfg->dds_permissions};
+        static const char *const fk[6] = {"identity_ca",    "identity_cert", "private_key",
+                                          "permissions_ca", "governance",    "permissions"};
         for (int i = 0; i < 6; i++)
             if (f[i][0]) {
                 /* "cred:NAME": the unit's LoadCredential= copy in $CREDENTIALS_DIRECTORY */
-                st = dbw_gw_config_resolve_cred(cfg, fk[i], f[i], getenv("CREDENTIALS_DIRECTORY"), g->dds_file[i],
-                                                sizeof g->dds_file[i], &e);
+                st = dbw_gw_config_resolve_cred(cfg, fk[i], f[i], getenv("CREDENTIALS_DIRECTORY"),
+                                                g->dds_file[i], sizeof g->dds_file[i], &e);
                 if (st != DBW_OK) {
                     if (cfg->dds_security)
                         FAIL("%s", e.msg);
@@ -485,8 +494,10 @@ dbw_status_t dbw_gw_create(struct dbw_gw **out, const struct dbw_gw_config *cfg,
                  * a DDS failure at start */
                 if (cfg->dds_security && access(g->dds_file[i], R_OK) != 0) {
                     st = DBW_E_IO;
-                    FAIL("[dds] %s = %s%s%s: %s (the DDS identity: README \"DDS credentials\"; a test PKI: "
-                         "sudo hil/security/make-pki.sh /etc/dbw/dds, which the unit loads with LoadCredential=)",
+                    FAIL("[dds] %s = %s%s%s: %s (the DDS identity: README \"DDS credentials\"; a "
+                         "test PKI: "
+                         "sudo hil/security/make-pki.sh /etc/dbw/dds, which the unit loads with "
+                         "LoadCredential=)",
                          fk[i], f[i], strcmp(f[i], g->dds_file[i]) ? " -> " : "",
                          strcmp(f[i], g->dds_file[i]) ? g->dds_file[i] : "", strerror(errno));
                 }
@@ -531,8 +542,8 @@ void dbw_gw_destroy(struct dbw_gw *g)
     ctl_path_destroy(g->path);
     ctl_path_destroy(atomic_load(&g->path_pending));
     ctl_path_destroy(atomic_load(&g->path_retired));
-    struct dbw_mbox_latest *m[] = {&g->mb_steer, &g->mb_trac, &g->mb_wheel, &g->mb_compass,
-                                   &g->mb_crash, &g->mb_gps,  &g->mb_est,   &g->mb_kin,
+    struct dbw_mbox_latest *m[] = {&g->mb_steer,     &g->mb_trac,     &g->mb_wheel, &g->mb_compass,
+                                   &g->mb_crash,     &g->mb_gps,      &g->mb_est,   &g->mb_kin,
                                    &g->mb_cmd_steer, &g->mb_cmd_trac, &g->mb_mode};
     for (size_t i = 0; i < sizeof m / sizeof m[0]; i++)
         if (m[i]->words)
@@ -568,19 +579,20 @@ void dbw_gw_describe(const struct dbw_gw *g, FILE *f)
 {
     fprintf(f, "# dbw-gatewayd configuration (effective values)\n");
     dbw_cfg_dump(f, dbw_gw_config_schema(), &g->cfg);
-    fprintf(f, "\n# vehicle file %s: ok (mass %g kg, wheelbase %g m, steer_max %g rad, "
-               "speed_max %g m/s)\n",
+    fprintf(f,
+            "\n# vehicle file %s: ok (mass %g kg, wheelbase %g m, steer_max %g rad, "
+            "speed_max %g m/s)\n",
             g->vehicle_path, g->vp.mass_kg, g->vp.cg_to_front_m + g->vp.cg_to_rear_m,
             g->vp.steer_max_rad, g->vp.speed_max_m_s);
     if (g->cfg.path_file[0])
-        fprintf(f, "# path %s: ok (%zu points, %.2f m, %s speeds)\n", g->path_path,
-                g->path_points, ctl_path_length_m(g->path),
-                ctl_path_has_speed(g->path) ? "with" : "without");
+        fprintf(f, "# path %s: ok (%zu points, %.2f m, %s speeds)\n", g->path_path, g->path_points,
+                ctl_path_length_m(g->path), ctl_path_has_speed(g->path) ? "with" : "without");
     else
         fprintf(f, "# path: none (start refused until a path is defined)\n");
     char lawd[64];
     if (g->has_law)
-        snprintf(lawd, sizeof lawd, "law designed for %.3g m/s", ctl_kin_stage_design_speed(g->kin));
+        snprintf(lawd, sizeof lawd, "law designed for %.3g m/s",
+                 ctl_kin_stage_design_speed(g->kin));
     else
         snprintf(lawd, sizeof lawd, "no LGPC law (J2 idle)");
     fprintf(f, "# control: %s%s%s%s, %s, traction %s\n", dbw_cfg_ctl_name(g->cfg.ctl.controller),
@@ -589,8 +601,8 @@ void dbw_gw_describe(const struct dbw_gw *g, FILE *f)
             g->cfg.traction == DBW_GW_TRACTION_SPEED ? "speed (GW_SPEED_CMD)"
                                                      : "throttle_brake (GW_THROTTLE_BRAKE_CMD)");
     if (g->op_on && g->cfg.dds_security) {
-        static const char *const fk[6] = {"identity_ca", "identity_cert", "private_key",
-                                          "permissions_ca", "governance", "permissions"};
+        static const char *const fk[6] = {"identity_ca",    "identity_cert", "private_key",
+                                          "permissions_ca", "governance",    "permissions"};
         for (int i = 0; i < 6; i++)
             fprintf(f, "# [dds] %s: %s readable\n", fk[i], g->dds_file[i]);
     }
@@ -614,11 +626,12 @@ static void rx_frame(struct dbw_gw *g, const struct can_frame *fr, dbw_time_ns t
         /* a burst of invalid frames or a second sender on an input: the
          * supervisor stops the car with the reason (a single bad frame is
          * only counted) */
-        atomic_fetch_add_explicit(info.alarm == DBW_CAN_E2E_ALARM_BURST ? &g->rx_bursts : &g->rx_conflicts, 1,
-                                  memory_order_relaxed);
+        atomic_fetch_add_explicit(info.alarm == DBW_CAN_E2E_ALARM_BURST ? &g->rx_bursts
+                                                                        : &g->rx_conflicts,
+                                  1, memory_order_relaxed);
         uint32_t none = 0;
-        atomic_compare_exchange_strong(&g->rx_alarm, &none,
-                                       ((uint32_t)info.alarm << 8) | (uint32_t)(info.desc->index & 0xFF));
+        atomic_compare_exchange_strong(
+            &g->rx_alarm, &none, ((uint32_t)info.alarm << 8) | (uint32_t)(info.desc->index & 0xFF));
     }
     if (dst != DBW_OK) {
         /* counted per message and reason by the codec; totals for telemetry and the log */
@@ -628,16 +641,21 @@ static void rx_frame(struct dbw_gw *g, const struct can_frame *fr, dbw_time_ns t
     }
     const struct dbw_can_msg_desc *d = info.desc;
     if (d == g->d_steer) {
-        struct rep_steer r = {sig(d, &m, "ANGLE_ACTUAL"), sig(d, &m, "ANGLE_CMD"),
-                              sig(d, &m, "ENABLED") > 0.5, sig(d, &m, "OVERRIDE") > 0.5,
+        struct rep_steer r = {sig(d, &m, "ANGLE_ACTUAL"),
+                              sig(d, &m, "ANGLE_CMD"),
+                              sig(d, &m, "ENABLED") > 0.5,
+                              sig(d, &m, "OVERRIDE") > 0.5,
                               sig(d, &m, "FAULT_SENSOR") > 0.5 || sig(d, &m, "FAULT_DRIVE") > 0.5 ||
                                   sig(d, &m, "FAULT_POWER") > 0.5,
                               (int)sig(d, &m, "DISENGAGE_REASON")};
         dbw_mbox_latest_write(&g->mb_steer, &r, t);
     } else if (d == g->d_trac) {
-        struct rep_trac r = {sig(d, &m, "SPEED"), (int)sig(d, &m, "MODE"),
-                             sig(d, &m, "ENABLED") > 0.5, sig(d, &m, "OVERRIDE") > 0.5,
-                             sig(d, &m, "FAULT_THROTTLE") > 0.5 || sig(d, &m, "FAULT_BRAKE") > 0.5 ||
+        struct rep_trac r = {sig(d, &m, "SPEED"),
+                             (int)sig(d, &m, "MODE"),
+                             sig(d, &m, "ENABLED") > 0.5,
+                             sig(d, &m, "OVERRIDE") > 0.5,
+                             sig(d, &m, "FAULT_THROTTLE") > 0.5 ||
+                                 sig(d, &m, "FAULT_BRAKE") > 0.5 ||
                                  sig(d, &m, "FAULT_SPEED_SENSOR") > 0.5,
                              (int)sig(d, &m, "DISENGAGE_REASON")};
         dbw_mbox_latest_write(&g->mb_trac, &r, t);
@@ -680,7 +698,8 @@ static void *canrx_main(void *arg)
     struct dbw_gw *g = arg;
     struct dbw_error e;
     if (dbw_sched_adopt_thread(g->sched, DBW_TASK_CANRX, &e) != DBW_OK) {
-        snprintf(g->adopt_msg[0], sizeof g->adopt_msg[0], "canrx: %s (runs at normal priority)", e.msg);
+        snprintf(g->adopt_msg[0], sizeof g->adopt_msg[0], "canrx: %s (runs at normal priority)",
+                 e.msg);
         atomic_store(&g->adopt_fail[0], 1);
     }
     int ep = epoll_create1(EPOLL_CLOEXEC);
@@ -736,7 +755,7 @@ static int fault_code(int f)
     case DBW_GW_FAULT_PLC_DISENGAGED: return 6;
     case DBW_GW_FAULT_BUS_OFF: return 9;
     case DBW_GW_FAULT_DEADLINE: return 11;
-    case DBW_GW_FAULT_E2E: return 2;             /* E2E_CRC: invalid frames (CRC, counter, DLC, range) */
+    case DBW_GW_FAULT_E2E: return 2; /* E2E_CRC: invalid frames (CRC, counter, DLC, range) */
     case DBW_GW_FAULT_SENDER_CONFLICT: return 3; /* E2E_COUNTER: two counter sequences */
     default: return f ? 12 : 0;
     }
@@ -784,7 +803,9 @@ static void cantx_cycle(struct dbw_gw *g, dbw_time_ns now, uint64_t k, uint32_t 
     if (o->actuate) {
         struct cmd_steer cs;
         dbw_time_ns t;
-        if (fresh(&g->mb_cmd_steer, &cs, now, cmd_age(g, STEER_CMD_MAX_AGE_NS, g->d_steer_cmd), &t) && cs.valid) {
+        if (fresh(&g->mb_cmd_steer, &cs, now, cmd_age(g, STEER_CMD_MAX_AGE_NS, g->d_steer_cmd),
+                  &t) &&
+            cs.valid) {
             memset(&m, 0, sizeof m);
             double a = fmax(-0.6, fmin(0.6, cs.angle_rad));
             sset(g->d_steer_cmd, &m, "ANGLE", a);
@@ -792,7 +813,8 @@ static void cantx_cycle(struct dbw_gw *g, dbw_time_ns now, uint64_t k, uint32_t 
             tx(g, g->d_steer_cmd, &m);
         }
         struct cmd_trac ct;
-        if (fresh(&g->mb_cmd_trac, &ct, now, cmd_age(g, TRAC_CMD_MAX_AGE_NS, g->d_tb_cmd), &t) && ct.valid) {
+        if (fresh(&g->mb_cmd_trac, &ct, now, cmd_age(g, TRAC_CMD_MAX_AGE_NS, g->d_tb_cmd), &t) &&
+            ct.valid) {
             memset(&m, 0, sizeof m);
             if (g->cfg.traction == DBW_GW_TRACTION_SPEED) {
                 sset(g->d_speed_cmd, &m, "SPEED", fmax(0.0, fmin(5.0, ct.speed_sp_m_s)));
@@ -826,7 +848,8 @@ static void *cantx_main(void *arg)
     struct dbw_gw *g = arg;
     struct dbw_error e;
     if (dbw_sched_adopt_thread(g->sched, DBW_TASK_CANTX, &e) != DBW_OK) {
-        snprintf(g->adopt_msg[1], sizeof g->adopt_msg[1], "cantx: %s (runs at normal priority)", e.msg);
+        snprintf(g->adopt_msg[1], sizeof g->adopt_msg[1], "cantx: %s (runs at normal priority)",
+                 e.msg);
         atomic_store(&g->adopt_fail[1], 1);
     }
     uint32_t sent_seq = 0;
@@ -844,7 +867,8 @@ static void *cantx_main(void *arg)
         dbw_time_ns st = dbw_sched_now();
         int64_t c0 = thread_cpu_ns();
         cantx_cycle(g, st, k, &sent_seq);
-        dbw_sched_record_job(g->sched, DBW_TASK_CANTX, rel, st, dbw_sched_now(), thread_cpu_ns() - c0);
+        dbw_sched_record_job(g->sched, DBW_TASK_CANTX, rel, st, dbw_sched_now(),
+                             thread_cpu_ns() - c0);
     }
     dbw_sched_release_thread();
     return NULL;
@@ -917,7 +941,8 @@ void dbw_gw_tau1_run(struct dbw_gw *g, dbw_time_ns now)
     if (g->op_on) { /* an applied operator tuning's lookahead law (J2 checked it) */
         struct dbw_op_tuning at;
         uint32_t v = 0;
-        if (dbw_mbox_latest_read(&g->mb_applied, &at, NULL, &v) == DBW_OK && v != g->tau1_applied_seen) {
+        if (dbw_mbox_latest_read(&g->mb_applied, &at, NULL, &v) == DBW_OK &&
+            v != g->tau1_applied_seen) {
             g->tau1_applied_seen = v;
             struct ctl_lookahead la = {at.lookahead_base_m, at.lookahead_gain, at.lookahead_min_m,
                                        at.lookahead_max_m};
@@ -933,7 +958,8 @@ void dbw_gw_tau1_run(struct dbw_gw *g, dbw_time_ns now)
     if (mode == DBW_GW_STARTING && g->tau1_prev_mode != DBW_GW_STARTING) {
         take_pending_path(g);
         struct rep_steer rs;
-        double a = fresh(&g->mb_steer, &rs, now, timeout_of(g->d_steer), NULL) ? rs.actual_rad : 0.0;
+        double a =
+            fresh(&g->mb_steer, &rs, now, timeout_of(g->d_steer), NULL) ? rs.actual_rad : 0.0;
         ctl_kin_stage_reset(g->kin, a);
         g->kin_fails = 0;
     } else if (mode == DBW_GW_IDLE) {
@@ -947,12 +973,13 @@ void dbw_gw_tau1_run(struct dbw_gw *g, dbw_time_ns now)
     kp.obstacle_dist_m = crash_ok ? cr.dist_m : 0.0;
     struct rep_steer rs;
     bool steer_ok = fresh(&g->mb_steer, &rs, now, timeout_of(g->d_steer), NULL);
-    bool est_ok = in.status == DBW_OK && now - in.est.t_ns <= (int64_t)(g->cfg.estimate_timeout_s * 1e9) + grace(g);
+    bool est_ok = in.status == DBW_OK &&
+                  now - in.est.t_ns <= (int64_t)(g->cfg.estimate_timeout_s * 1e9) + grace(g);
     if (mo.follow && est_ok) {
         double delta = steer_ok ? rs.actual_rad : 0.0;
         double vf = fmax(0.0, in.est.speed_m_s / cos(delta));
-        struct ctl_kin_input ki = {ts(g, now), {in.est.x_m, in.est.y_m, in.est.theta_rad}, vf,
-                                   steer_ok, delta};
+        struct ctl_kin_input ki = {
+            ts(g, now), {in.est.x_m, in.est.y_m, in.est.theta_rad}, vf, steer_ok, delta};
         static struct ctl_kin_output ko; /* only tau1 runs this body (single thread) */
         dbw_status_t ks = ctl_kin_stage_step(g->kin, &ki, &ko, &e);
         kp.s_m = ko.s_m;
@@ -982,9 +1009,16 @@ void dbw_gw_tau1_run(struct dbw_gw *g, dbw_time_ns now)
         struct sample *s = &g->ring[n % g->ring_cap];
         /* past the path's end the projection is clamped to the last point: its
          * distance is no lateral error, logged as NaN (a gap in the plots) */
-        *s = (struct sample){ts(g, now), in.est.x_m, in.est.y_m, in.est.theta_rad, in.est.speed_m_s,
-                             ko.steer_cmd_rad, steer_ok ? rs.actual_rad : NAN,
-                             ko.at_end ? NAN : ko.lateral_err_m, ko.heading_err_rad, mode};
+        *s = (struct sample){ts(g, now),
+                             in.est.x_m,
+                             in.est.y_m,
+                             in.est.theta_rad,
+                             in.est.speed_m_s,
+                             ko.steer_cmd_rad,
+                             steer_ok ? rs.actual_rad : NAN,
+                             ko.at_end ? NAN : ko.lateral_err_m,
+                             ko.heading_err_rad,
+                             mode};
         atomic_store(&g->ring_n, n + 1);
         atomic_store(&g->run_log_dirty, 1);
         atomic_store(&g->op_log_dirty, 1);
@@ -1011,17 +1045,19 @@ void dbw_gw_tau8_run(struct dbw_gw *g, dbw_time_ns now)
     struct rep_steer rs;
     bool steer_ok = fresh(&g->mb_steer, &rs, now, timeout_of(g->d_steer), NULL);
     struct est_pub ep;
-    bool est_ok = fresh(&g->mb_est, &ep, now, (int64_t)(g->cfg.estimate_timeout_s * 1e9) + grace(g), NULL) &&
-                  ep.status == DBW_OK;
+    bool est_ok =
+        fresh(&g->mb_est, &ep, now, (int64_t)(g->cfg.estimate_timeout_s * 1e9) + grace(g), NULL) &&
+        ep.status == DBW_OK;
     struct cmd_steer c = {0, 0.0};
     bool hz_ok = h.valid && now - h.t_ns <= (int64_t)(g->cfg.horizon_timeout_s * 1e9) + grace(g);
     if (mok && mo.follow && hz_ok && est_ok) {
         if (!g->tau8_prev_follow)
             ctl_dyn_stage_reset(g->dyn, steer_ok ? rs.actual_rad : h.kin_cmd_rad);
         struct ctl_dyn_stage_input di = {ts(g, now), ep.out.speed_m_s, 0.0, ep.out.yaw_rate_rad_s,
-                                         &h.hz, h.kin_cmd_rad};
+                                         &h.hz,      h.kin_cmd_rad};
         struct ctl_dyn_stage_output dout;
-        (void)ctl_dyn_stage_step(g->dyn, &di, &dout, NULL); /* a failure passes the kinematic command */
+        (void)ctl_dyn_stage_step(g->dyn, &di, &dout,
+                                 NULL); /* a failure passes the kinematic command */
         c.valid = 1;
         c.angle_rad = dout.steer_cmd_rad;
         g->tau8_prev_follow = 1;
@@ -1046,7 +1082,8 @@ void dbw_gw_tau9_run(struct dbw_gw *g, dbw_time_ns now)
     struct rep_trac rt;
     bool trac_ok = fresh(&g->mb_trac, &rt, now, timeout_of(g->d_trac), NULL);
     struct kin_pub kp;
-    bool kin_ok = fresh(&g->mb_kin, &kp, now, 2 * dbw_task_table.tasks[DBW_TASK_TAU1].period_ns + grace(g), NULL);
+    bool kin_ok = fresh(&g->mb_kin, &kp, now,
+                        2 * dbw_task_table.tasks[DBW_TASK_TAU1].period_ns + grace(g), NULL);
     struct rep_crash cr;
     bool crash_ok = fresh(&g->mb_crash, &cr, now, timeout_of(g->d_crash), NULL);
     struct cmd_trac c;
@@ -1091,11 +1128,14 @@ static void log_change(struct dbw_gw *g)
     int prio = g->modem.mode == DBW_GW_SAFE_STOP ? 3 : 5;
     logq(&g->log_sup, prio, "mode %s: %s", dbw_gw_mode_name(g->modem.mode), g->modem.why);
     if (g->op_on) {
-        struct dbw_op_event ev = {g->modem.t_enter, g->modem.mode == DBW_GW_SAFE_STOP ? DBW_OP_SEV_ERROR : DBW_OP_SEV_INFO,
-                                  g->modem.mode == DBW_GW_SAFE_STOP ? DBW_OP_EV_FAULT : DBW_OP_EV_MODE, DBW_OK, ""};
+        struct dbw_op_event ev = {
+            g->modem.t_enter,
+            g->modem.mode == DBW_GW_SAFE_STOP ? DBW_OP_SEV_ERROR : DBW_OP_SEV_INFO,
+            g->modem.mode == DBW_GW_SAFE_STOP ? DBW_OP_EV_FAULT : DBW_OP_EV_MODE, DBW_OK, ""};
         if (g->modem.mode == DBW_GW_SAFE_STOP)
             ev.reason_code = DBW_E_STATE;
-        snprintf(ev.reason, sizeof ev.reason, "mode %s: %s", dbw_gw_mode_name(g->modem.mode), g->modem.why);
+        snprintf(ev.reason, sizeof ev.reason, "mode %s: %s", dbw_gw_mode_name(g->modem.mode),
+                 g->modem.why);
         (void)dbw_mbox_fifo_push(&g->op_ev, &ev); /* full: the console misses it, the log has it */
     }
 }
@@ -1113,20 +1153,21 @@ static void sup_operator(struct dbw_gw *g, dbw_time_ns now)
             st = dbw_gw_mode_start(&g->modem, now, atomic_load(&g->have_path), &e);
             break;
         case DBW_OP_CMD_STOP:
-            st = dbw_gw_mode_stop(&g->modem, now, oc.lost_console ? DBW_GW_REASON_TIMEOUT : DBW_GW_REASON_OPERATOR,
+            st = dbw_gw_mode_stop(&g->modem, now,
+                                  oc.lost_console ? DBW_GW_REASON_TIMEOUT : DBW_GW_REASON_OPERATOR,
                                   oc.lost_console ? "console lost (policy stop)" : "operator", &e);
             break;
         case DBW_OP_CMD_ESTOP:
-            st = dbw_gw_mode_stop(&g->modem, now, DBW_GW_REASON_ESTOP,
-                                  oc.lost_console ? "console lost (policy estop)" : "operator e-stop", &e);
+            st = dbw_gw_mode_stop(
+                &g->modem, now, DBW_GW_REASON_ESTOP,
+                oc.lost_console ? "console lost (policy estop)" : "operator e-stop", &e);
             break;
         case DBW_OP_CMD_SET_SPEED:
             f64_store(&g->speed_set_bits, oc.value);
             logq(&g->log_sup, 5, "%s: speed setpoint %.2f m/s (command %llu)", who, oc.value,
                  (unsigned long long)oc.command_id);
             continue;
-        default:
-            continue;
+        default: continue;
         }
         if (st == DBW_OK)
             log_change(g);
@@ -1137,9 +1178,9 @@ static void sup_operator(struct dbw_gw *g, dbw_time_ns now)
 }
 
 /* Supervisor: the snapshots the operator thread validates against and publishes. */
-static void sup_publish_op(struct dbw_gw *g, dbw_time_ns now, int quiet, bool ep_ok, const struct est_pub *ep,
-                           bool s_ok, const struct rep_steer *rs, bool t_ok, bool kp_ok, const struct kin_pub *kp,
-                           bool c_ok)
+static void sup_publish_op(struct dbw_gw *g, dbw_time_ns now, int quiet, bool ep_ok,
+                           const struct est_pub *ep, bool s_ok, const struct rep_steer *rs,
+                           bool t_ok, bool kp_ok, const struct kin_pub *kp, bool c_ok)
 {
     struct dbw_gw_op_state os = {(int)g->modem.mode, quiet != 0, atomic_load(&g->have_path) != 0,
                                  atomic_load(&g->path_id)};
@@ -1213,9 +1254,11 @@ void dbw_gw_supervisor_run(struct dbw_gw *g, dbw_time_ns now)
     bool s_ok = fresh(&g->mb_steer, &rs, now, timeout_of(g->d_steer), NULL);
     bool t_ok = fresh(&g->mb_trac, &rt, now, timeout_of(g->d_trac), NULL);
     struct est_pub ep;
-    bool ep_ok = fresh(&g->mb_est, &ep, now, 5 * dbw_task_table.tasks[DBW_TASK_TAU4].period_ns + grace(g), NULL);
+    bool ep_ok = fresh(&g->mb_est, &ep, now,
+                       5 * dbw_task_table.tasks[DBW_TASK_TAU4].period_ns + grace(g), NULL);
     struct kin_pub kp;
-    bool kp_ok = fresh(&g->mb_kin, &kp, now, 3 * dbw_task_table.tasks[DBW_TASK_TAU1].period_ns + grace(g), NULL);
+    bool kp_ok = fresh(&g->mb_kin, &kp, now,
+                       3 * dbw_task_table.tasks[DBW_TASK_TAU1].period_ns + grace(g), NULL);
     struct rep_crash cr;
     bool c_ok = fresh(&g->mb_crash, &cr, now, timeout_of(g->d_crash), NULL);
 
@@ -1239,15 +1282,19 @@ void dbw_gw_supervisor_run(struct dbw_gw *g, dbw_time_ns now)
             sup_fault(g, now, f, ep.msg);
         }
         if (!c_ok)
-            sup_fault(g, now, DBW_GW_FAULT_SENSOR_TIMEOUT, "CRASH_SENSOR_REPORT older than its timeout");
+            sup_fault(g, now, DBW_GW_FAULT_SENSOR_TIMEOUT,
+                      "CRASH_SENSOR_REPORT older than its timeout");
         if (kp_ok && kp.fails_consec >= (uint32_t)g->cfg.control_fail_limit) {
-            snprintf(why, sizeof why, "%u consecutive tau1 failures: %s", kp.fails_consec, kp.fail_msg);
+            snprintf(why, sizeof why, "%u consecutive tau1 failures: %s", kp.fails_consec,
+                     kp.fail_msg);
             sup_fault(g, now, DBW_GW_FAULT_CONTROL, why);
         }
         struct cmd_trac ct;
-        if (fresh(&g->mb_cmd_trac, &ct, now, 3 * dbw_task_table.tasks[DBW_TASK_TAU9].period_ns + grace(g), NULL) &&
+        if (fresh(&g->mb_cmd_trac, &ct, now,
+                  3 * dbw_task_table.tasks[DBW_TASK_TAU9].period_ns + grace(g), NULL) &&
             ct.fails_consec >= (uint32_t)g->cfg.control_fail_limit) {
-            snprintf(why, sizeof why, "%u consecutive tau9 failures: %.150s", ct.fails_consec, ct.fail_msg);
+            snprintf(why, sizeof why, "%u consecutive tau9 failures: %.150s", ct.fails_consec,
+                     ct.fail_msg);
             sup_fault(g, now, DBW_GW_FAULT_CONTROL, why);
         }
         if (atomic_load(&g->bus_off) && !g->sup_bus_off_seen) {
@@ -1262,7 +1309,8 @@ void dbw_gw_supervisor_run(struct dbw_gw *g, dbw_time_ns now)
         logq(&g->log_sup, 3, "scheduler fault: %s", sf.msg);
         if (active)
             sup_fault(g, now,
-                      sf.kind == DBW_SCHED_FAULT_HARD_MISS ? DBW_GW_FAULT_DEADLINE : DBW_GW_FAULT_INTERNAL,
+                      sf.kind == DBW_SCHED_FAULT_HARD_MISS ? DBW_GW_FAULT_DEADLINE
+                                                           : DBW_GW_FAULT_INTERNAL,
                       sf.msg);
     }
     /* the hard-miss policy while driving, from the live counters (the sticky
@@ -1287,24 +1335,30 @@ void dbw_gw_supervisor_run(struct dbw_gw *g, dbw_time_ns now)
      * (dead reckoning, compass bounds) decide, as for a loss; a burst on a PLC
      * report, and a second sender on any input, stop the car */
     const struct dbw_can_msg_desc *al_d = al ? dbw_can_msg_at(al & 0xFF) : NULL;
-    bool al_stop = al_d && ((al >> 8) == DBW_CAN_E2E_ALARM_CONFLICT || al_d == g->d_steer || al_d == g->d_trac);
+    bool al_stop = al_d && ((al >> 8) == DBW_CAN_E2E_ALARM_CONFLICT || al_d == g->d_steer ||
+                            al_d == g->d_trac);
     if (al && active && !al_stop) {
-        logq(&g->log_sup, 4, "CAN: a burst of invalid frames on %s (0x%03x): counted; its timeout decides",
+        logq(&g->log_sup, 4,
+             "CAN: a burst of invalid frames on %s (0x%03x): counted; its timeout decides",
              al_d ? al_d->name : "?", al_d ? (unsigned)al_d->id : 0u);
     } else if (al && active) {
         const struct dbw_can_msg_desc *ad = dbw_can_msg_at(al & 0xFF);
         /* (canrx owns g->rx: only the descriptor is read here) */
         if (ad && (al >> 8) == DBW_CAN_E2E_ALARM_BURST)
-            snprintf(why, sizeof why,
-                     "a burst of invalid frames on %s (0x%03x): strike score %d (+1 per rejected frame, "
-                     "-1 per valid one)",
-                     ad->name, (unsigned)ad->id, DBW_CAN_E2E_STRIKE_LIMIT);
+            snprintf(
+                why, sizeof why,
+                "a burst of invalid frames on %s (0x%03x): strike score %d (+1 per rejected frame, "
+                "-1 per valid one)",
+                ad->name, (unsigned)ad->id, DBW_CAN_E2E_STRIKE_LIMIT);
         else if (ad)
-            snprintf(why, sizeof why, "a second sender on %s (0x%03x): %d counter-sequence conflicts within %d ms",
-                     ad->name, (unsigned)ad->id, DBW_CAN_E2E_CONFLICT_EVENTS, DBW_CAN_E2E_CONFLICT_WINDOW_MS);
+            snprintf(why, sizeof why,
+                     "a second sender on %s (0x%03x): %d counter-sequence conflicts within %d ms",
+                     ad->name, (unsigned)ad->id, DBW_CAN_E2E_CONFLICT_EVENTS,
+                     DBW_CAN_E2E_CONFLICT_WINDOW_MS);
         if (ad)
             sup_fault(g, now,
-                      (al >> 8) == DBW_CAN_E2E_ALARM_BURST ? DBW_GW_FAULT_E2E : DBW_GW_FAULT_SENDER_CONFLICT,
+                      (al >> 8) == DBW_CAN_E2E_ALARM_BURST ? DBW_GW_FAULT_E2E
+                                                           : DBW_GW_FAULT_SENDER_CONFLICT,
                       why);
     } else if (al) {
         logq(&g->log_sup, 4, "CAN: %s alarm on %s while not driving (counted)",
@@ -1332,7 +1386,8 @@ void dbw_gw_supervisor_run(struct dbw_gw *g, dbw_time_ns now)
     mp.fault = g->modem.mode == DBW_GW_SAFE_STOP ? (int)g->modem.fault : 0;
     dbw_mbox_latest_write(&g->mb_mode, &mp, now);
     atomic_store(&g->mode_now, (int)g->modem.mode);
-    int quiet = g->modem.mode == DBW_GW_IDLE || (g->modem.mode == DBW_GW_SAFE_STOP && g->modem.phase == 1);
+    int quiet =
+        g->modem.mode == DBW_GW_IDLE || (g->modem.mode == DBW_GW_SAFE_STOP && g->modem.phase == 1);
     atomic_store(&g->quiet, quiet);
     if (g->op_on)
         sup_publish_op(g, now, quiet, ep_ok, &ep, s_ok, &rs, t_ok, kp_ok, &kp, c_ok);
@@ -1362,7 +1417,8 @@ void dbw_gw_supervisor_run(struct dbw_gw *g, dbw_time_ns now)
         sd_notifyf(0, "STATUS=%s%s%s, est %s", dbw_gw_mode_name(g->modem.mode),
                    g->modem.mode == DBW_GW_SAFE_STOP ? " " : "",
                    g->modem.mode == DBW_GW_SAFE_STOP ? dbw_gw_fault_name(g->modem.fault) : "",
-                   ep_ok ? (ep.status == DBW_OK ? (ep.out.dead_reckoning ? "dead-reckoning" : "ok") : "invalid")
+                   ep_ok ? (ep.status == DBW_OK ? (ep.out.dead_reckoning ? "dead-reckoning" : "ok")
+                                                : "invalid")
                          : "none");
 }
 
@@ -1378,10 +1434,11 @@ static void j2_body(void *ctx, const struct dbw_sched_activation *a)
     struct dbw_op_tuning t;
     if (g->op_on && dbw_gw_op_take_tuning(&g->op, &t) == DBW_OK) {
         /* an operator tuning: the weights of the next law (J2 is the only writer of law.cfg) */
-        struct ctl_lookahead la = {t.lookahead_base_m, t.lookahead_gain, t.lookahead_min_m, t.lookahead_max_m};
+        struct ctl_lookahead la = {t.lookahead_base_m, t.lookahead_gain, t.lookahead_min_m,
+                                   t.lookahead_max_m};
         if (ctl_lookahead_check(&la, &e) != DBW_OK) {
-            logq(&g->log_srv, 3, "J2: tuning %llu not applied, the law stays: %s", (unsigned long long)t.command_id,
-                 e.msg);
+            logq(&g->log_srv, 3, "J2: tuning %llu not applied, the law stays: %s",
+                 (unsigned long long)t.command_id, e.msg);
             return;
         }
         struct ctl_lgpc_config keep = g->law.cfg;
@@ -1390,23 +1447,25 @@ static void j2_body(void *ctx, const struct dbw_sched_activation *a)
         g->law.cfg.r = t.r;
         if (dbw_gw_law_redesign(&g->law, v, &e) != DBW_OK) {
             g->law.cfg = keep;
-            logq(&g->log_srv, 3, "J2: tuning %llu not applied, the law stays: %s", (unsigned long long)t.command_id,
-                 e.msg);
+            logq(&g->log_srv, 3, "J2: tuning %llu not applied, the law stays: %s",
+                 (unsigned long long)t.command_id, e.msg);
             return;
         }
         atomic_store(&g->tuning_id, t.command_id);
         (void)dbw_mbox_latest_write(&g->mb_applied, &t, dbw_sched_now());
         logq(&g->log_srv, 5,
-             "J2: tuning %llu applied in law %llu (q_y %g, q_theta %g, r %g) for %.3f m/s; lookahead "
+             "J2: tuning %llu applied in law %llu (q_y %g, q_theta %g, r %g) for %.3f m/s; "
+             "lookahead "
              "clamp(%g + %g |e|, %g, %g) m from tau1's next period",
-             (unsigned long long)t.command_id, (unsigned long long)g->law.version, t.q_y, t.q_theta, t.r, v,
-             la.ld0_m, la.k_lat, la.ld_min_m, la.ld_max_m);
+             (unsigned long long)t.command_id, (unsigned long long)g->law.version, t.q_y, t.q_theta,
+             t.r, v, la.ld0_m, la.k_lat, la.ld_min_m, la.ld_max_m);
         return;
     }
     if (dbw_gw_law_redesign(&g->law, v, &e) != DBW_OK)
         logq(&g->log_srv, 4, "J2: redesign for %.3f m/s failed: %s", v, e.msg);
     else if (g->law.designs <= 3 || g->law.designs % 50 == 0)
-        logq(&g->log_srv, 7, "J2: law %llu designed for %.3f m/s", (unsigned long long)g->law.version, v);
+        logq(&g->log_srv, 7, "J2: law %llu designed for %.3f m/s",
+             (unsigned long long)g->law.version, v);
 }
 
 static void j3_body(void *ctx, const struct dbw_sched_activation *a)
@@ -1420,7 +1479,8 @@ static void j3_body(void *ctx, const struct dbw_sched_activation *a)
         const struct dbw_gw_op_path *op = g->j3_path;
         int has_speed = 1;
         for (uint32_t i = 0; i < op->n; i++) {
-            g->j3_wp[i] = (struct ctl_waypoint){op->points[i].x_m, op->points[i].y_m, op->points[i].speed_m_s};
+            g->j3_wp[i] = (struct ctl_waypoint){op->points[i].x_m, op->points[i].y_m,
+                                                op->points[i].speed_m_s};
             has_speed &= op->points[i].has_speed;
         }
         struct ctl_path *p = NULL;
@@ -1434,7 +1494,8 @@ static void j3_body(void *ctx, const struct dbw_sched_activation *a)
         atomic_store(&g->op_path_points, op->n);
         atomic_store(&g->path_id, op->command_id);
         atomic_store(&g->have_path, 1);
-        logq(&g->log_srv, 5, "J3: operator path %llu: %u points, %.2f m (installed by tau1 while stopped)",
+        logq(&g->log_srv, 5,
+             "J3: operator path %llu: %u points, %.2f m (installed by tau1 while stopped)",
              (unsigned long long)op->command_id, op->n, ctl_path_length_m(p));
         return;
     }
@@ -1468,7 +1529,8 @@ static void write_run_log(struct dbw_gw *g, struct dbw_mbox_fifo *q)
     }
     uint64_t n = atomic_load(&g->ring_n);
     uint64_t first = n > g->ring_cap ? n - g->ring_cap : 0;
-    fprintf(f, "t_s,x_m,y_m,theta_rad,speed_m_s,steer_cmd_rad,steer_rad,lateral_err_m,heading_err_rad,mode\n");
+    fprintf(f, "t_s,x_m,y_m,theta_rad,speed_m_s,steer_cmd_rad,steer_rad,lateral_err_m,heading_err_"
+               "rad,mode\n");
     for (uint64_t i = first; i < n; i++) {
         const struct sample *s = &g->ring[i % g->ring_cap];
         fprintf(f, "%.3f,%.4f,%.4f,%.5f,%.4f,%.5f,%.5f,%.4f,%.5f,%s\n", s->t_s, s->x_m, s->y_m,
@@ -1507,10 +1569,10 @@ static void j7_body(void *ctx, const struct dbw_sched_activation *a)
         logq(&g->log_srv, 4, "J7: stop dropped (event queue full)");
 }
 
-#define BODY(name, fn)                                                     \
-    static void name(void *ctx, const struct dbw_sched_activation *a)    \
-    {                                                                      \
-        fn(ctx, a->start_ns);                                              \
+#define BODY(name, fn)                                                                             \
+    static void name(void *ctx, const struct dbw_sched_activation *a)                              \
+    {                                                                                              \
+        fn(ctx, a->start_ns);                                                                      \
     }
 BODY(b_tau4, dbw_gw_tau4_run)
 BODY(b_tau1, dbw_gw_tau1_run)
@@ -1528,7 +1590,11 @@ static void on_sched_fault(void *ctx, const struct dbw_sched_fault *f)
 static void op_log(void *user, int severity, const char *msg)
 {
     struct dbw_gw *g = user;
-    logq(&g->log_op, severity == DBW_OP_SEV_ERROR ? 3 : severity == DBW_OP_SEV_WARNING ? 4 : 6, "dds: %s", msg);
+    logq(&g->log_op,
+         severity == DBW_OP_SEV_ERROR     ? 3
+         : severity == DBW_OP_SEV_WARNING ? 4
+                                          : 6,
+         "dds: %s", msg);
 }
 
 static dbw_status_t op_on_path(void *user, const struct dbw_op_path *p, struct dbw_error *reason)
@@ -1541,7 +1607,8 @@ static dbw_status_t op_on_path(void *user, const struct dbw_op_path *p, struct d
     return st;
 }
 
-static dbw_status_t op_on_tuning(void *user, const struct dbw_op_tuning *t, struct dbw_error *reason)
+static dbw_status_t op_on_tuning(void *user, const struct dbw_op_tuning *t,
+                                 struct dbw_error *reason)
 {
     struct dbw_gw *g = user;
     if (!g->has_law) /* essp, pure_pursuit, stanley, mpc: no LGPC law for J2 to design */
@@ -1551,11 +1618,13 @@ static dbw_status_t op_on_tuning(void *user, const struct dbw_op_tuning *t, stru
                              dbw_cfg_ctl_name(g->cfg.ctl.controller));
     dbw_status_t st = dbw_gw_op_on_tuning(&g->op, t, reason);
     if (st == DBW_OK)
-        (void)dbw_sched_post(g->sched, DBW_TASK_J2, NULL); /* AGAIN: a redesign is pending and takes it */
+        (void)dbw_sched_post(g->sched, DBW_TASK_J2,
+                             NULL); /* AGAIN: a redesign is pending and takes it */
     return st;
 }
 
-static dbw_status_t op_on_command(void *user, const struct dbw_op_command *c, struct dbw_error *reason)
+static dbw_status_t op_on_command(void *user, const struct dbw_op_command *c,
+                                  struct dbw_error *reason)
 {
     struct dbw_gw *g = user;
     return dbw_gw_op_on_command(&g->op, c, reason);
@@ -1565,7 +1634,8 @@ static void op_on_lost(void *user, enum dbw_op_lost_policy policy, unsigned lost
 {
     struct dbw_gw *g = user;
     int k = lost ? dbw_gw_op_lost_action(&g->op, policy) : 0;
-    logq(&g->log_op, 4, "%u console(s) lost (%d alive), policy %s%s", lost, alive, dbw_op_lost_policy_name(policy),
+    logq(&g->log_op, 4, "%u console(s) lost (%d alive), policy %s%s", lost, alive,
+         dbw_op_lost_policy_name(policy),
          k ? (k == DBW_OP_CMD_ESTOP ? ": emergency stop" : ": controlled stop") : "");
 }
 
@@ -1579,12 +1649,18 @@ static void op_publish_run_log(struct dbw_gw *g)
     size_t k = 0;
     for (uint64_t i = first; i < n; i++, k++) {
         const struct sample *s = &g->ring[i % g->ring_cap];
-        g->op_samples[k] = (struct dbw_op_run_sample){(dbw_time_ns)llround(s->t_s * 1e9), s->x_m, s->y_m,
-                                                      s->theta_rad, s->speed_m_s, s->steer_cmd_rad, s->steer_rad,
+        g->op_samples[k] = (struct dbw_op_run_sample){(dbw_time_ns)llround(s->t_s * 1e9),
+                                                      s->x_m,
+                                                      s->y_m,
+                                                      s->theta_rad,
+                                                      s->speed_m_s,
+                                                      s->steer_cmd_rad,
+                                                      s->steer_rad,
                                                       s->lateral_m};
     }
     dbw_status_t st = dbw_op_bridge_publish_run_log(g->bridge, ++g->op_run_id, g->op_samples, k);
-    logq(&g->log_op, st == DBW_OK ? 6 : 4, "run log %llu: %zu samples published to the consoles (%s)",
+    logq(&g->log_op, st == DBW_OK ? 6 : 4,
+         "run log %llu: %zu samples published to the consoles (%s)",
          (unsigned long long)g->op_run_id, k, dbw_status_name(st));
 }
 
@@ -1606,10 +1682,12 @@ static void *op_main(void *arg)
         if (dbw_mbox_latest_read(&g->mb_tele, &t, NULL, NULL) == DBW_OK) {
             t.commands_rejected = g->op.rejected;
             t.rej_crc = rx_rej(g, DBW_CAN_REJ_CRC);
-            t.rej_counter = rx_rej(g, DBW_CAN_REJ_COUNTER_REPEATED) + rx_rej(g, DBW_CAN_REJ_COUNTER_SKIPPED);
+            t.rej_counter =
+                rx_rej(g, DBW_CAN_REJ_COUNTER_REPEATED) + rx_rej(g, DBW_CAN_REJ_COUNTER_SKIPPED);
             t.rej_dlc = rx_rej(g, DBW_CAN_REJ_DLC);
             t.rej_unknown_id = rx_rej(g, DBW_CAN_REJ_UNKNOWN_ID);
-            t.rej_other = rx_rej(g, DBW_CAN_REJ_RANGE); /* rej_stale: not counted (stale inputs are faults) */
+            t.rej_other =
+                rx_rej(g, DBW_CAN_REJ_RANGE); /* rej_stale: not counted (stale inputs are faults) */
             (void)dbw_op_bridge_publish_telemetry(g->bridge, &t);
         }
         struct dbw_op_tuning at;
@@ -1695,19 +1773,21 @@ static dbw_status_t op_start(struct dbw_gw *g, struct dbw_error *err)
     if (rc != 0)
         return dbw_error_set(err, DBW_E_IO, "operator thread: %s", strerror(rc));
     g->th_op_up = true;
-    logq(&g->log_op, 6, "operator bridge up: domain %d, security %s, lost console: %s, lease %.2f s",
-         g->cfg.dds_domain, g->cfg.dds_security ? "on" : "OFF", dbw_op_lost_policy_name(bc.lost_console),
-         g->cfg.dds_lease_s);
+    logq(&g->log_op, 6,
+         "operator bridge up: domain %d, security %s, lost console: %s, lease %.2f s",
+         g->cfg.dds_domain, g->cfg.dds_security ? "on" : "OFF",
+         dbw_op_lost_policy_name(bc.lost_console), g->cfg.dds_lease_s);
     return DBW_OK;
 }
 
 /* ---- start / stop ------------------------------------------------------------------ */
 dbw_status_t dbw_gw_start(struct dbw_gw *g, struct dbw_error *err)
 {
-    uint32_t ids[] = {g->d_steer->id, g->d_trac->id, g->d_wheel->id, g->d_crash->id,
-                      g->d_compass->id, g->d_lat->id, g->d_lon->id};
+    uint32_t ids[] = {g->d_steer->id,   g->d_trac->id, g->d_wheel->id, g->d_crash->id,
+                      g->d_compass->id, g->d_lat->id,  g->d_lon->id};
     struct dbw_error e;
-    dbw_status_t st = dbw_can_port_open(&g->port, g->cfg.can_interface, ids, sizeof ids / sizeof ids[0], &e);
+    dbw_status_t st =
+        dbw_can_port_open(&g->port, g->cfg.can_interface, ids, sizeof ids / sizeof ids[0], &e);
     if (st != DBW_OK)
         return dbw_error_set(err, st, "[can] interface: %s", e.msg);
     g->efd = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
@@ -1726,9 +1806,9 @@ dbw_status_t dbw_gw_start(struct dbw_gw *g, struct dbw_error *err)
     struct {
         unsigned t;
         dbw_sched_body_fn fn;
-    } b[] = {{DBW_TASK_TAU4, b_tau4}, {DBW_TASK_TAU1, b_tau1}, {DBW_TASK_TAU8, b_tau8},
+    } b[] = {{DBW_TASK_TAU4, b_tau4}, {DBW_TASK_TAU1, b_tau1},      {DBW_TASK_TAU8, b_tau8},
              {DBW_TASK_TAU9, b_tau9}, {DBW_TASK_SUPERVISOR, b_sup}, {DBW_TASK_J2, j2_body},
-             {DBW_TASK_J3, j3_body}, {DBW_TASK_J5, j5_body}, {DBW_TASK_J6, j6_body},
+             {DBW_TASK_J3, j3_body},  {DBW_TASK_J5, j5_body},       {DBW_TASK_J6, j6_body},
              {DBW_TASK_J7, j7_body}};
     for (size_t i = 0; i < sizeof b / sizeof b[0]; i++) {
         st = dbw_sched_bind(g->sched, b[i].t, b[i].fn, g, &e);
@@ -1744,9 +1824,11 @@ dbw_status_t dbw_gw_start(struct dbw_gw *g, struct dbw_error *err)
     }
     /* the server's FIFO: no job can be posted before this function returns */
     if (!dbw_sched_is_rt(g->sched))
-        logq(&g->log_srv, 4, "degraded (no real-time guarantee): %s", dbw_sched_degraded_reason(g->sched));
+        logq(&g->log_srv, 4, "degraded (no real-time guarantee): %s",
+             dbw_sched_degraded_reason(g->sched));
     else
-        logq(&g->log_srv, 6, "real-time: SCHED_FIFO, memory locked, CPU %d", dbw_sched_cpu(g->sched));
+        logq(&g->log_srv, 6, "real-time: SCHED_FIFO, memory locked, CPU %d",
+             dbw_sched_cpu(g->sched));
     if (pthread_create(&g->th_rx, NULL, canrx_main, g) != 0)
         return dbw_error_set(err, DBW_E_IO, "canrx thread: %s", strerror(errno));
     g->th_rx_up = true;
@@ -1799,10 +1881,19 @@ int dbw_gw_drain_logs(struct dbw_gw *g, FILE *f)
     return n;
 }
 
-int dbw_gw_mode_now(struct dbw_gw *g) { return atomic_load(&g->mode_now); }
-bool dbw_gw_is_quiet(struct dbw_gw *g) { return atomic_load(&g->quiet); }
+int dbw_gw_mode_now(struct dbw_gw *g)
+{
+    return atomic_load(&g->mode_now);
+}
+bool dbw_gw_is_quiet(struct dbw_gw *g)
+{
+    return atomic_load(&g->quiet);
+}
 
-static void us(FILE *f, int64_t ns) { fprintf(f, " %8.1f", (double)ns / 1e3); }
+static void us(FILE *f, int64_t ns)
+{
+    fprintf(f, " %8.1f", (double)ns / 1e3);
+}
 
 void dbw_gw_stop(struct dbw_gw *g, FILE *f)
 {
@@ -1855,21 +1946,26 @@ void dbw_gw_stop(struct dbw_gw *g, FILE *f)
         struct dbw_hist h; /* 2 KiB on the main thread's stack, at exit */
         if (dbw_sched_resp_hist(g->sched, i, &h, NULL) != DBW_OK || !h.count)
             continue;
-        fprintf(f, "<7>dbw-gatewayd: response histogram %s (bin upper edge ns:jobs):", dbw_task_table.tasks[i].name);
+        fprintf(f, "<7>dbw-gatewayd: response histogram %s (bin upper edge ns:jobs):",
+                dbw_task_table.tasks[i].name);
         for (unsigned b = 0; b < DBW_HIST_BINS; b++)
             if (h.bins[b])
                 fprintf(f, " %lld:%u", (long long)dbw_hist_bin_upper(b), h.bins[b]);
         fputc('\n', f);
     }
     struct dbw_can_port_stats ps = g->port.stats;
-    fprintf(f, "<6>dbw-gatewayd: CAN rx rejected: crc %u counter-repeated %u counter-skipped %u dlc %u range %u "
-               "unknown-id %u\n",
-            rx_rej(g, DBW_CAN_REJ_CRC), rx_rej(g, DBW_CAN_REJ_COUNTER_REPEATED), rx_rej(g, DBW_CAN_REJ_COUNTER_SKIPPED),
-            rx_rej(g, DBW_CAN_REJ_DLC), rx_rej(g, DBW_CAN_REJ_RANGE), rx_rej(g, DBW_CAN_REJ_UNKNOWN_ID));
+    fprintf(f,
+            "<6>dbw-gatewayd: CAN rx rejected: crc %u counter-repeated %u counter-skipped %u dlc "
+            "%u range %u "
+            "unknown-id %u\n",
+            rx_rej(g, DBW_CAN_REJ_CRC), rx_rej(g, DBW_CAN_REJ_COUNTER_REPEATED),
+            rx_rej(g, DBW_CAN_REJ_COUNTER_SKIPPED), rx_rej(g, DBW_CAN_REJ_DLC),
+            rx_rej(g, DBW_CAN_REJ_RANGE), rx_rej(g, DBW_CAN_REJ_UNKNOWN_ID));
     fprintf(f, "<6>dbw-gatewayd: CAN rx E2E alarms: burst %u sender-conflict %u\n",
             atomic_load(&g->rx_bursts), atomic_load(&g->rx_conflicts));
-    fprintf(f, "<6>dbw-gatewayd: CAN: rx %llu frames, tx %llu frames, tx dropped %llu, bus-off %llu; "
-               "law redesigns %llu (failures %llu); estimate: %u fixes accepted\n",
+    fprintf(f,
+            "<6>dbw-gatewayd: CAN: rx %llu frames, tx %llu frames, tx dropped %llu, bus-off %llu; "
+            "law redesigns %llu (failures %llu); estimate: %u fixes accepted\n",
             (unsigned long long)ps.rx_frames, (unsigned long long)ps.tx_frames,
             (unsigned long long)ps.tx_nobufs, (unsigned long long)ps.bus_off,
             (unsigned long long)g->law.designs, (unsigned long long)g->law.failures,

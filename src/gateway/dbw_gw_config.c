@@ -11,7 +11,9 @@
 typedef struct dbw_gw_config C;
 
 static const struct dbw_cfg_enum_name traction_names[] = {
-    {"throttle_brake", DBW_GW_TRACTION_THROTTLE_BRAKE}, {"speed", DBW_GW_TRACTION_SPEED}, {NULL, 0}};
+    {"throttle_brake", DBW_GW_TRACTION_THROTTLE_BRAKE},
+    {"speed", DBW_GW_TRACTION_SPEED},
+    {NULL, 0}};
 static const struct dbw_cfg_enum_name rt_names[] = {{"auto", DBW_SCHED_RT_AUTO},
                                                     {"off", DBW_SCHED_RT_OFF},
                                                     {"require", DBW_SCHED_RT_REQUIRE},
@@ -63,7 +65,8 @@ static const struct dbw_cfg_key keys[] = {
     KB(dds_enabled, "dds", "enabled", "false",
        "operator console over DDS (the daemon's operator thread owns the bridge)"),
     KI(dds_domain, "dds", "domain", 0, 232, "0", "DDS domain id"),
-    KS(dds_config, "dds", "config", 0, "", "Cyclone DDS config URI(s) or XML (\"\" = $CYCLONEDDS_URI)"),
+    KS(dds_config, "dds", "config", 0, "",
+       "Cyclone DDS config URI(s) or XML (\"\" = $CYCLONEDDS_URI)"),
     KB(dds_security, "dds", "security", "true",
        "DDS Security (false must be set explicitly: logged and published as a warning event)"),
     KS(dds_identity_ca, "dds", "identity_ca", 0, "", "identity CA certificate, PEM"),
@@ -87,17 +90,18 @@ static dbw_status_t check(const void *p, struct dbw_error *err)
     if (cst != DBW_OK)
         return cst;
     if (c->dds_enabled && c->dds_security) {
-        const char *f[6] = {c->dds_identity_ca, c->dds_identity_cert, c->dds_private_key,
-                            c->dds_permissions_ca, c->dds_governance, c->dds_permissions};
-        const char *k[6] = {"identity_ca", "identity_cert", "private_key", "permissions_ca", "governance",
-                            "permissions"};
+        const char *f[6] = {c->dds_identity_ca,    c->dds_identity_cert, c->dds_private_key,
+                            c->dds_permissions_ca, c->dds_governance,    c->dds_permissions};
+        const char *k[6] = {"identity_ca",    "identity_cert", "private_key",
+                            "permissions_ca", "governance",    "permissions"};
         for (int i = 0; i < 6; i++)
             if (!f[i][0])
-                return dbw_error_set(err, DBW_E_RANGE,
-                                     "[dds] security = true needs %s (the DDS identity: the unit loads it "
-                                     "from /etc/dbw/dds with LoadCredential=, named cred:NAME here; "
-                                     "README \"DDS credentials\")",
-                                     k[i]);
+                return dbw_error_set(
+                    err, DBW_E_RANGE,
+                    "[dds] security = true needs %s (the DDS identity: the unit loads it "
+                    "from /etc/dbw/dds with LoadCredential=, named cred:NAME here; "
+                    "README \"DDS credentials\")",
+                    k[i]);
     }
     if (c->autostart && !c->path_file[0])
         return dbw_error_set(err, DBW_E_RANGE, "[run] autostart = true needs [path] file");
@@ -108,7 +112,10 @@ static const struct dbw_cfg_schema schema = {
     "dbw-gatewayd config", keys, sizeof keys / sizeof keys[0], sizeof(C), check,
 };
 
-const struct dbw_cfg_schema *dbw_gw_config_schema(void) { return &schema; }
+const struct dbw_cfg_schema *dbw_gw_config_schema(void)
+{
+    return &schema;
+}
 
 dbw_status_t dbw_gw_config_load(const char *path, C *c, struct dbw_error *err)
 {
@@ -140,8 +147,9 @@ void dbw_gw_config_resolve(const C *c, const char *name, char *out, size_t cap)
         snprintf(out, cap, "%s/%s", c->dir, name);
 }
 
-dbw_status_t dbw_gw_config_resolve_cred(const C *c, const char *key, const char *value, const char *cred_dir,
-                                        char *out, size_t cap, struct dbw_error *err)
+dbw_status_t dbw_gw_config_resolve_cred(const C *c, const char *key, const char *value,
+                                        const char *cred_dir, char *out, size_t cap,
+                                        struct dbw_error *err)
 {
     static const char pfx[] = "cred:";
     out[0] = '\0';
@@ -151,21 +159,25 @@ dbw_status_t dbw_gw_config_resolve_cred(const C *c, const char *key, const char 
     }
     const char *name = value + sizeof pfx - 1;
     if (!name[0] || strchr(name, '/'))
-        return dbw_error_set(err, DBW_E_RANGE, "[dds] %s = %s: a credential name is one file name, without '/'",
-                             key, value);
-    if (!cred_dir || !cred_dir[0])
         return dbw_error_set(err, DBW_E_RANGE,
-                             "[dds] %s = %s: $CREDENTIALS_DIRECTORY is not set (a cred: name is a systemd "
-                             "credential: dbw-gatewayd.service loads it with LoadCredential=%s:FILE; outside "
-                             "systemd name the file itself)",
-                             key, value, name);
+                             "[dds] %s = %s: a credential name is one file name, without '/'", key,
+                             value);
+    if (!cred_dir || !cred_dir[0])
+        return dbw_error_set(
+            err, DBW_E_RANGE,
+            "[dds] %s = %s: $CREDENTIALS_DIRECTORY is not set (a cred: name is a systemd "
+            "credential: dbw-gatewayd.service loads it with LoadCredential=%s:FILE; outside "
+            "systemd name the file itself)",
+            key, value, name);
     if (cred_dir[0] != '/')
-        return dbw_error_set(err, DBW_E_RANGE, "[dds] %s = %s: $CREDENTIALS_DIRECTORY = %s is not an absolute path",
+        return dbw_error_set(err, DBW_E_RANGE,
+                             "[dds] %s = %s: $CREDENTIALS_DIRECTORY = %s is not an absolute path",
                              key, value, cred_dir);
     int n = snprintf(out, cap, "%s/%s", cred_dir, name);
     if (n < 0 || (size_t)n >= cap) {
         out[0] = '\0';
-        return dbw_error_set(err, DBW_E_RANGE, "[dds] %s = %s: $CREDENTIALS_DIRECTORY/%s is longer than %zu bytes",
+        return dbw_error_set(err, DBW_E_RANGE,
+                             "[dds] %s = %s: $CREDENTIALS_DIRECTORY/%s is longer than %zu bytes",
                              key, value, name, cap - 1);
     }
     return DBW_OK;

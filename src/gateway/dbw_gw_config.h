@@ -50,21 +50,23 @@ struct dbw_gw_config {
     /* [control] [lookahead] [lgpc] [essp] [dynamic] [pure_pursuit] [stanley]:
      * the controller keys shared with dbw-sim (config/dbw_cfg_ctl.h) */
     struct dbw_cfg_ctl ctl;
-    int traction;                 /* [control] traction: enum dbw_gw_traction */
+    int traction; /* [control] traction: enum dbw_gw_traction */
     struct dbw_est_config est;
     double safe_default_s, enable_timeout_s, stop_timeout_s, standstill_m_s;
     double horizon_timeout_s, estimate_timeout_s, input_grace_s;
     int control_fail_limit;
-    int rt;                       /* enum dbw_sched_rt */
+    int rt; /* enum dbw_sched_rt */
     int cpu;
     int hard_miss_limit;
     bool dds_enabled;
     int dds_domain;
     char dds_config[1024];
     bool dds_security;
-    char dds_identity_ca[DBW_GW_FILE_MAX], dds_identity_cert[DBW_GW_FILE_MAX], dds_private_key[DBW_GW_FILE_MAX];
-    char dds_permissions_ca[DBW_GW_FILE_MAX], dds_governance[DBW_GW_FILE_MAX], dds_permissions[DBW_GW_FILE_MAX];
-    int lost_console;             /* enum dbw_gw_lost_console */
+    char dds_identity_ca[DBW_GW_FILE_MAX], dds_identity_cert[DBW_GW_FILE_MAX],
+        dds_private_key[DBW_GW_FILE_MAX];
+    char dds_permissions_ca[DBW_GW_FILE_MAX], dds_governance[DBW_GW_FILE_MAX],
+        dds_permissions[DBW_GW_FILE_MAX];
+    int lost_console; /* enum dbw_gw_lost_console */
     double dds_lease_s;
     /* not in the file: the directory of the file (for relative names) */
     char dir[DBW_GW_FILE_MAX];
@@ -84,8 +86,9 @@ void dbw_gw_config_resolve(const struct dbw_gw_config *c, const char *name, char
  * anything else as dbw_gw_config_resolve. DBW_E_RANGE naming the key and the
  * value when NAME is empty or holds '/', when cred_dir is unset or relative,
  * or when the result does not fit in cap bytes; out is then "". */
-dbw_status_t dbw_gw_config_resolve_cred(const struct dbw_gw_config *c, const char *key, const char *value,
-                                        const char *cred_dir, char *out, size_t cap, struct dbw_error *err);
+dbw_status_t dbw_gw_config_resolve_cred(const struct dbw_gw_config *c, const char *key,
+                                        const char *value, const char *cred_dir, char *out,
+                                        size_t cap, struct dbw_error *err);
 /* The loop configuration for vehicle vp with the task periods of the table
  * (kin_period_s = tau1's, dyn = tau8's, speed = tau9's). */
 void dbw_gw_config_loop(const struct dbw_gw_config *c, const struct ctl_vehicle_params *vp,

@@ -26,9 +26,8 @@ static dbw_status_t design(struct dbw_gw_law *l, unsigned i, double v, struct db
     return DBW_OK;
 }
 
-dbw_status_t dbw_gw_law_init(struct dbw_gw_law *l, const struct ctl_lgpc_config *cfg,
-                             double vf_m_s, dbw_gw_lock_fn lock, void *lock_ctx,
-                             struct dbw_error *err)
+dbw_status_t dbw_gw_law_init(struct dbw_gw_law *l, const struct ctl_lgpc_config *cfg, double vf_m_s,
+                             dbw_gw_lock_fn lock, void *lock_ctx, struct dbw_error *err)
 {
     memset(l, 0, sizeof *l);
     if (!cfg || !lock)
@@ -85,8 +84,7 @@ dbw_status_t dbw_gw_law_redesign(struct dbw_gw_law *l, double vf_m_s, struct dbw
 }
 
 dbw_status_t dbw_gw_law_fetch(struct dbw_gw_law *l, struct ctl_kin_stage *k, uint64_t *seen,
-                              bool *copied, struct dbw_gw_law_slot *stamp,
-                              struct dbw_error *err)
+                              bool *copied, struct dbw_gw_law_slot *stamp, struct dbw_error *err)
 {
     *copied = false;
     dbw_status_t st = l->lock(l->lock_ctx, true, err);

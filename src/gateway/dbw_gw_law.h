@@ -26,26 +26,25 @@ typedef dbw_status_t (*dbw_gw_lock_fn)(void *ctx, bool lock, struct dbw_error *e
 
 struct dbw_gw_law_slot {
     struct ctl_lgpc_law *law;
-    double speed_m_s;   /* designed speed */
-    uint64_t version;   /* publication number */
-    double checksum;    /* sum of the gain row (dbw_gw_law_checksum) */
+    double speed_m_s; /* designed speed */
+    uint64_t version; /* publication number */
+    double checksum;  /* sum of the gain row (dbw_gw_law_checksum) */
 };
 
 struct dbw_gw_law {
     struct dbw_gw_law_slot slot[2];
-    unsigned active;                /* index of the published slot (under the lock) */
-    uint64_t version;               /* of the active slot (under the lock) */
-    struct ctl_lgpc_config cfg;     /* what every law is designed with */
+    unsigned active;            /* index of the published slot (under the lock) */
+    uint64_t version;           /* of the active slot (under the lock) */
+    struct ctl_lgpc_config cfg; /* what every law is designed with */
     dbw_gw_lock_fn lock;
     void *lock_ctx;
-    uint64_t designs, failures;     /* J2's counters (writer only) */
+    uint64_t designs, failures; /* J2's counters (writer only) */
 };
 
 /* Allocate both slots and design the first law for vf_m_s (start-up).
  * cfg: the stage's LGPC configuration (ctl_kin_stage_lgpc_config). */
-dbw_status_t dbw_gw_law_init(struct dbw_gw_law *l, const struct ctl_lgpc_config *cfg,
-                             double vf_m_s, dbw_gw_lock_fn lock, void *lock_ctx,
-                             struct dbw_error *err);
+dbw_status_t dbw_gw_law_init(struct dbw_gw_law *l, const struct ctl_lgpc_config *cfg, double vf_m_s,
+                             dbw_gw_lock_fn lock, void *lock_ctx, struct dbw_error *err);
 void dbw_gw_law_destroy(struct dbw_gw_law *l);
 
 /* J2: design a law for vf_m_s into the inactive slot (no lock held), then
@@ -57,8 +56,7 @@ dbw_status_t dbw_gw_law_redesign(struct dbw_gw_law *l, double vf_m_s, struct dbw
  * active law into the stage (and its stamp into *stamp if not NULL) and set
  * *seen. DBW_OK also when nothing changed (*copied = false). */
 dbw_status_t dbw_gw_law_fetch(struct dbw_gw_law *l, struct ctl_kin_stage *k, uint64_t *seen,
-                              bool *copied, struct dbw_gw_law_slot *stamp,
-                              struct dbw_error *err);
+                              bool *copied, struct dbw_gw_law_slot *stamp, struct dbw_error *err);
 
 /* tau1 for tests: copy the active law into dst (preallocated) under the lock,
  * with its stamp. */

@@ -24,7 +24,8 @@ dbw_status_t dbw_gw_mode_config_check(const struct dbw_gw_mode_config *c, struct
     if (c->stop_timeout_ns <= 0)
         return dbw_error_set(err, DBW_E_RANGE, "stop_timeout must be > 0");
     if (!isfinite(c->standstill_m_s) || !(c->standstill_m_s > 0))
-        return dbw_error_set(err, DBW_E_RANGE, "standstill_m_s = %g must be > 0", c->standstill_m_s);
+        return dbw_error_set(err, DBW_E_RANGE, "standstill_m_s = %g must be > 0",
+                             c->standstill_m_s);
     return DBW_OK;
 }
 
@@ -73,8 +74,8 @@ dbw_status_t dbw_gw_mode_stop(struct dbw_gw_modem *m, dbw_time_ns now, int reaso
                              dbw_gw_mode_name(m->mode));
     m->stop_reason = reason;
     char why[96];
-    snprintf(why, sizeof why, "stop requested by %.40s (reason %d): controlled stop to 0 m/s", by ? by : "(unnamed)",
-             reason);
+    snprintf(why, sizeof why, "stop requested by %.40s (reason %d): controlled stop to 0 m/s",
+             by ? by : "(unnamed)", reason);
     enter(m, DBW_GW_STOPPING, now, why);
     return DBW_OK;
 }
@@ -95,7 +96,8 @@ bool dbw_gw_mode_fault(struct dbw_gw_modem *m, dbw_time_ns now, enum dbw_gw_faul
 dbw_status_t dbw_gw_mode_reset(struct dbw_gw_modem *m, dbw_time_ns now, struct dbw_error *err)
 {
     if (m->mode != DBW_GW_SAFE_STOP || m->phase != 1)
-        return dbw_error_set(err, DBW_E_STATE, "reset: only a completed SAFE_STOP can be reset (mode %s)",
+        return dbw_error_set(err, DBW_E_STATE,
+                             "reset: only a completed SAFE_STOP can be reset (mode %s)",
                              dbw_gw_mode_name(m->mode));
     enter(m, DBW_GW_IDLE, now, "reset after safe stop");
     return DBW_OK;
@@ -108,9 +110,7 @@ void dbw_gw_mode_output(const struct dbw_gw_modem *m, struct dbw_gw_mode_output 
     o->enable_seq = m->enable_seq;
     o->hb_state = 1;
     switch (m->mode) {
-    case DBW_GW_IDLE:
-        o->request = DBW_GW_REQ_NONE;
-        break;
+    case DBW_GW_IDLE: o->request = DBW_GW_REQ_NONE; break;
     case DBW_GW_STARTING:
         o->actuate = true;
         o->stop = true;
@@ -135,8 +135,7 @@ void dbw_gw_mode_output(const struct dbw_gw_modem *m, struct dbw_gw_mode_output 
             o->request = DBW_GW_REQ_DISABLE;
         }
         break;
-    default:
-        break;
+    default: break;
     }
 }
 
@@ -169,7 +168,8 @@ bool dbw_gw_mode_step(struct dbw_gw_modem *m, const struct dbw_gw_mode_input *in
             m->phase = 0;
             m->t_phase = now;
         } else if (now - m->t_phase >= m->cfg.enable_timeout_ns) {
-            snprintf(why, sizeof why, "PLCs not enabled within %lld ms, %d edges (steering %s, traction %s%s)",
+            snprintf(why, sizeof why,
+                     "PLCs not enabled within %lld ms, %d edges (steering %s, traction %s%s)",
                      (long long)(m->cfg.enable_timeout_ns / DBW_NS_PER_MS), DBW_GW_ENABLE_TRIES,
                      in->steer_enabled ? "enabled" : "disabled",
                      in->trac_enabled ? "enabled" : "disabled",
@@ -180,7 +180,8 @@ bool dbw_gw_mode_step(struct dbw_gw_modem *m, const struct dbw_gw_mode_input *in
     case DBW_GW_RUNNING:
     case DBW_GW_STOPPING:
         if (!in->reports_fresh) {
-            dbw_gw_mode_fault(m, now, DBW_GW_FAULT_PLC_REPORT, "a PLC report is older than its timeout");
+            dbw_gw_mode_fault(m, now, DBW_GW_FAULT_PLC_REPORT,
+                              "a PLC report is older than its timeout");
         } else if (in->steer_override || in->trac_override) {
             snprintf(why, sizeof why, "driver override on the %s PLC",
                      in->steer_override ? "steering" : "traction");
@@ -191,7 +192,7 @@ bool dbw_gw_mode_step(struct dbw_gw_modem *m, const struct dbw_gw_mode_input *in
             dbw_gw_mode_fault(m, now, DBW_GW_FAULT_PLC_FAULT, why);
         } else if (!in->steer_enabled || !in->trac_enabled) {
             int r = !in->steer_enabled ? in->steer_reason : in->trac_reason;
-            enum dbw_gw_fault f = r == DBW_GW_PLC_E2E_ERROR        ? DBW_GW_FAULT_E2E
+            enum dbw_gw_fault f = r == DBW_GW_PLC_E2E_ERROR         ? DBW_GW_FAULT_E2E
                                   : r == DBW_GW_PLC_SENDER_CONFLICT ? DBW_GW_FAULT_SENDER_CONFLICT
                                                                     : DBW_GW_FAULT_PLC_DISENGAGED;
             snprintf(why, sizeof why, "the %s PLC disengaged: %s%s",
@@ -207,22 +208,23 @@ bool dbw_gw_mode_step(struct dbw_gw_modem *m, const struct dbw_gw_mode_input *in
         } else if (m->mode == DBW_GW_STOPPING &&
                    (standstill(m, in) || now - m->t_enter >= m->cfg.stop_timeout_ns)) {
             enter(m, DBW_GW_IDLE, now,
-                  standstill(m, in) ? "stopped: PLCs disabled, idle" : "stop timeout: PLCs disabled, idle");
+                  standstill(m, in) ? "stopped: PLCs disabled, idle"
+                                    : "stop timeout: PLCs disabled, idle");
         }
         break;
     case DBW_GW_SAFE_STOP:
-        if (m->phase == 0 && (standstill(m, in) || !in->speed_known ||
-                              now - m->t_enter >= m->cfg.stop_timeout_ns)) {
+        if (m->phase == 0 &&
+            (standstill(m, in) || !in->speed_known || now - m->t_enter >= m->cfg.stop_timeout_ns)) {
             m->phase = 1;
             m->t_phase = now;
             m->changes++;
             snprintf(m->why, sizeof m->why, "safe stop (%s) complete%s: PLCs disabled",
                      dbw_gw_fault_name(m->fault),
-                     standstill(m, in) ? "" : (in->speed_known ? " (timeout)" : " (speed unknown)"));
+                     standstill(m, in) ? ""
+                                       : (in->speed_known ? " (timeout)" : " (speed unknown)"));
         }
         break;
-    default:
-        break;
+    default: break;
     }
     dbw_gw_mode_output(m, out);
     /* the DISABLE of a completed stop goes out with the stop's reason */
@@ -241,18 +243,18 @@ const char *dbw_gw_mode_name(enum dbw_gw_mode m)
 
 const char *dbw_gw_fault_name(enum dbw_gw_fault f)
 {
-    static const char *const n[] = {"none",          "sensor_timeout", "gps_lost",
-                                    "estimate",      "plc_disengaged", "plc_override",
-                                    "plc_fault",     "plc_report",     "deadline_miss",
-                                    "bus_off",       "enable_timeout", "control",
-                                    "internal",      "e2e_error",      "sender_conflict"};
+    static const char *const n[] = {
+        "none",           "sensor_timeout", "gps_lost",   "estimate",      "plc_disengaged",
+        "plc_override",   "plc_fault",      "plc_report", "deadline_miss", "bus_off",
+        "enable_timeout", "control",        "internal",   "e2e_error",     "sender_conflict"};
     return (unsigned)f < DBW_GW_FAULT_COUNT ? n[f] : "?";
 }
 
 const char *dbw_gw_plc_reason_name(int r)
 {
     static const char *const n[DBW_GW_PLC_REASON_COUNT] = {
-        "NONE",         "COMMANDED",      "OVERRIDE",      "CMD_TIMEOUT", "HEARTBEAT_TIMEOUT", "E2E_ERROR",
-        "ACTUATOR_FAULT", "SENSOR_FAULT", "ESTOP",         "POWER",       "SENDER_CONFLICT"};
+        "NONE",           "COMMANDED",      "OVERRIDE",     "CMD_TIMEOUT", "HEARTBEAT_TIMEOUT",
+        "E2E_ERROR",      "ACTUATOR_FAULT", "SENSOR_FAULT", "ESTOP",       "POWER",
+        "SENDER_CONFLICT"};
     return r >= 0 && r < DBW_GW_PLC_REASON_COUNT ? n[r] : "?";
 }

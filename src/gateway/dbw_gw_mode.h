@@ -40,20 +40,20 @@ enum dbw_gw_mode {
 
 enum dbw_gw_fault {
     DBW_GW_FAULT_NONE = 0,
-    DBW_GW_FAULT_SENSOR_TIMEOUT,   /* a sensor message older than its timeout */
-    DBW_GW_FAULT_GPS_LOST,         /* dead reckoning beyond its bound */
-    DBW_GW_FAULT_ESTIMATE,         /* estimate invalid (no fix, NaN) */
-    DBW_GW_FAULT_PLC_DISENGAGED,   /* a PLC reports disabled while we drive */
-    DBW_GW_FAULT_PLC_OVERRIDE,     /* the driver took over */
-    DBW_GW_FAULT_PLC_FAULT,        /* a PLC reports a fault bit */
-    DBW_GW_FAULT_PLC_REPORT,       /* a PLC report older than its timeout */
-    DBW_GW_FAULT_DEADLINE,         /* the hard-miss policy tripped */
-    DBW_GW_FAULT_BUS_OFF,          /* CAN controller bus-off */
-    DBW_GW_FAULT_ENABLE_TIMEOUT,   /* the PLCs did not engage in time */
-    DBW_GW_FAULT_CONTROL,          /* the controller failed repeatedly */
-    DBW_GW_FAULT_INTERNAL,         /* lock failure, a broken invariant */
-    DBW_GW_FAULT_E2E,              /* a burst of invalid frames: a PLC's E2E_ERROR or our receiver's */
-    DBW_GW_FAULT_SENDER_CONFLICT,  /* a second sender on an ID: a PLC's SENDER_CONFLICT or ours */
+    DBW_GW_FAULT_SENSOR_TIMEOUT, /* a sensor message older than its timeout */
+    DBW_GW_FAULT_GPS_LOST,       /* dead reckoning beyond its bound */
+    DBW_GW_FAULT_ESTIMATE,       /* estimate invalid (no fix, NaN) */
+    DBW_GW_FAULT_PLC_DISENGAGED, /* a PLC reports disabled while we drive */
+    DBW_GW_FAULT_PLC_OVERRIDE,   /* the driver took over */
+    DBW_GW_FAULT_PLC_FAULT,      /* a PLC reports a fault bit */
+    DBW_GW_FAULT_PLC_REPORT,     /* a PLC report older than its timeout */
+    DBW_GW_FAULT_DEADLINE,       /* the hard-miss policy tripped */
+    DBW_GW_FAULT_BUS_OFF,        /* CAN controller bus-off */
+    DBW_GW_FAULT_ENABLE_TIMEOUT, /* the PLCs did not engage in time */
+    DBW_GW_FAULT_CONTROL,        /* the controller failed repeatedly */
+    DBW_GW_FAULT_INTERNAL,       /* lock failure, a broken invariant */
+    DBW_GW_FAULT_E2E, /* a burst of invalid frames: a PLC's E2E_ERROR or our receiver's */
+    DBW_GW_FAULT_SENDER_CONFLICT, /* a second sender on an ID: a PLC's SENDER_CONFLICT or ours */
     DBW_GW_FAULT_COUNT
 };
 
@@ -81,22 +81,22 @@ enum dbw_gw_request {
 #define DBW_GW_ENABLE_TRIES 3
 
 struct dbw_gw_mode_config {
-    int64_t safe_default_ns;    /* STARTING: safe commands + DISABLE before the edge (> 0) */
-    int64_t enable_timeout_ns;  /* STARTING: edge -> both enabled (> 0) */
-    int64_t stop_timeout_ns;    /* STOPPING / SAFE_STOP: longest stop before DISABLE (> 0) */
-    double standstill_m_s;      /* |speed| below: stopped (> 0) */
+    int64_t safe_default_ns;   /* STARTING: safe commands + DISABLE before the edge (> 0) */
+    int64_t enable_timeout_ns; /* STARTING: edge -> both enabled (> 0) */
+    int64_t stop_timeout_ns;   /* STOPPING / SAFE_STOP: longest stop before DISABLE (> 0) */
+    double standstill_m_s;     /* |speed| below: stopped (> 0) */
 };
 
 /* What the PLC reports and the sensors say, each period. */
 struct dbw_gw_mode_input {
     dbw_time_ns now;
-    bool reports_fresh;         /* both PLC reports within their timeout */
+    bool reports_fresh; /* both PLC reports within their timeout */
     bool steer_enabled, trac_enabled;
     bool steer_override, trac_override;
     bool steer_fault, trac_fault;
-    bool speed_known;           /* speed_m_s is from a fresh report */
+    bool speed_known; /* speed_m_s is from a fresh report */
     double speed_m_s;
-    bool at_end;                /* the kinematic stage reached the path end */
+    bool at_end;                   /* the kinematic stage reached the path end */
     int steer_reason, trac_reason; /* DISENGAGE_REASON of the fresh reports (0 otherwise) */
 };
 
@@ -122,27 +122,27 @@ const char *dbw_gw_plc_reason_name(int r);
 /* What the daemon does in this mode. */
 struct dbw_gw_mode_output {
     enum dbw_gw_mode mode;
-    int request;                /* enum dbw_gw_request for GW_SYSTEM_CMD (ENABLE: see enable_seq) */
-    int reason;                 /* enum dbw_gw_sys_reason with it */
-    uint32_t enable_seq;        /* advances once per ENABLE edge */
-    bool actuate;               /* send steering and traction commands at all */
-    bool follow;                /* steering from the controller (else hold the actual angle) */
-    bool stop;                  /* speed setpoint 0 (controlled stop) */
-    int hb_state;               /* GW_HEARTBEAT STATE: 1 STANDBY 2 ENGAGED 3 FAULT */
+    int request;         /* enum dbw_gw_request for GW_SYSTEM_CMD (ENABLE: see enable_seq) */
+    int reason;          /* enum dbw_gw_sys_reason with it */
+    uint32_t enable_seq; /* advances once per ENABLE edge */
+    bool actuate;        /* send steering and traction commands at all */
+    bool follow;         /* steering from the controller (else hold the actual angle) */
+    bool stop;           /* speed setpoint 0 (controlled stop) */
+    int hb_state;        /* GW_HEARTBEAT STATE: 1 STANDBY 2 ENGAGED 3 FAULT */
 };
 
 struct dbw_gw_modem {
     struct dbw_gw_mode_config cfg;
     enum dbw_gw_mode mode;
-    int phase;                  /* STARTING: 0 safe default, 1 waiting; SAFE_STOP: 1 disabled */
+    int phase; /* STARTING: 0 safe default, 1 waiting; SAFE_STOP: 1 disabled */
     dbw_time_ns t_enter;
     dbw_time_ns t_phase;
-    enum dbw_gw_fault fault;    /* the reason of the current / last SAFE_STOP */
-    int stop_reason;            /* enum dbw_gw_sys_reason of the current stop */
+    enum dbw_gw_fault fault; /* the reason of the current / last SAFE_STOP */
+    int stop_reason;         /* enum dbw_gw_sys_reason of the current stop */
     uint32_t enable_seq;
-    int enable_tries;           /* STARTING: edges tried so far - 1 */
-    uint32_t changes;           /* mode changes so far */
-    char why[200];              /* the reason text of the last change */
+    int enable_tries; /* STARTING: edges tried so far - 1 */
+    uint32_t changes; /* mode changes so far */
+    char why[200];    /* the reason text of the last change */
 };
 
 /* Defaults: 100 ms safe default, 500 ms enable timeout, 20 s stop timeout,

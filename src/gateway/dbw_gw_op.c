@@ -24,7 +24,8 @@ dbw_status_t dbw_gw_op_init(struct dbw_gw_op *o, const struct dbw_op_limits *lim
     if (st == DBW_OK)
         st = dbw_mbox_latest_init(&o->path, sizeof(struct dbw_gw_op_path), err);
     if (st == DBW_OK)
-        st = dbw_mbox_fifo_init(&o->tunings, sizeof(struct dbw_op_tuning), DBW_GW_OP_TUNE_FIFO, err);
+        st =
+            dbw_mbox_fifo_init(&o->tunings, sizeof(struct dbw_op_tuning), DBW_GW_OP_TUNE_FIFO, err);
     if (st != DBW_OK)
         dbw_gw_op_destroy(o);
     return st;
@@ -44,12 +45,14 @@ void dbw_gw_op_destroy(struct dbw_gw_op *o)
     o->staging = NULL;
 }
 
-dbw_status_t dbw_gw_op_publish_state(struct dbw_gw_op *o, const struct dbw_gw_op_state *s, dbw_time_ns now)
+dbw_status_t dbw_gw_op_publish_state(struct dbw_gw_op *o, const struct dbw_gw_op_state *s,
+                                     dbw_time_ns now)
 {
     return dbw_mbox_latest_write(&o->state, s, now);
 }
 
-static dbw_status_t snapshot(struct dbw_gw_op *o, struct dbw_gw_op_state *s, struct dbw_error *reason)
+static dbw_status_t snapshot(struct dbw_gw_op *o, struct dbw_gw_op_state *s,
+                             struct dbw_error *reason)
 {
     if (dbw_mbox_latest_read(&o->state, s, NULL, NULL) != DBW_OK)
         return dbw_error_set(reason, DBW_E_AGAIN, "vehicle state not available yet (try again)");
@@ -67,7 +70,8 @@ static bool moving(int mode)
     return mode == DBW_GW_STARTING || mode == DBW_GW_RUNNING || mode == DBW_GW_STOPPING;
 }
 
-static dbw_status_t push_cmd(struct dbw_gw_op *o, const struct dbw_gw_op_cmd *c, struct dbw_error *reason)
+static dbw_status_t push_cmd(struct dbw_gw_op *o, const struct dbw_gw_op_cmd *c,
+                             struct dbw_error *reason)
 {
     if (dbw_mbox_fifo_push(&o->cmds, c) != DBW_OK)
         return reject(o, dbw_error_set(reason, DBW_E_NOBUFS,
@@ -76,7 +80,8 @@ static dbw_status_t push_cmd(struct dbw_gw_op *o, const struct dbw_gw_op_cmd *c,
     return DBW_OK;
 }
 
-dbw_status_t dbw_gw_op_on_command(void *user, const struct dbw_op_command *c, struct dbw_error *reason)
+dbw_status_t dbw_gw_op_on_command(void *user, const struct dbw_op_command *c,
+                                  struct dbw_error *reason)
 {
     struct dbw_gw_op *o = user;
     struct dbw_gw_op_state s;
@@ -86,28 +91,32 @@ dbw_status_t dbw_gw_op_on_command(void *user, const struct dbw_op_command *c, st
     switch (c->kind) {
     case DBW_OP_CMD_START:
         if (s.mode != DBW_GW_IDLE)
-            return reject(o, dbw_error_set(reason, DBW_E_STATE, "start refused: %s (vehicle is %s; start needs IDLE)",
+            return reject(o, dbw_error_set(reason, DBW_E_STATE,
+                                           "start refused: %s (vehicle is %s; start needs IDLE)",
                                            moving(s.mode) ? "already running" : "not idle", mode));
         if (!s.have_path)
             return reject(o, dbw_error_set(reason, DBW_E_STATE, "start refused: no path loaded"));
         break;
     case DBW_OP_CMD_STOP:
         if (s.mode != DBW_GW_STARTING && s.mode != DBW_GW_RUNNING)
-            return reject(o, dbw_error_set(reason, DBW_E_STATE, "stop refused: vehicle is %s (nothing to stop)",
-                                           mode));
+            return reject(o, dbw_error_set(reason, DBW_E_STATE,
+                                           "stop refused: vehicle is %s (nothing to stop)", mode));
         break;
     case DBW_OP_CMD_ESTOP:
         if (s.quiet)
-            return reject(o, dbw_error_set(reason, DBW_E_STATE,
-                                           "estop refused: vehicle is %s, already stopped and disabled", mode));
+            return reject(
+                o,
+                dbw_error_set(reason, DBW_E_STATE,
+                              "estop refused: vehicle is %s, already stopped and disabled", mode));
         break;
     case DBW_OP_CMD_SET_SPEED:
         if (!(c->value >= 0 && c->value <= o->limits.speed_max_m_s))
-            return reject(o, dbw_error_set(reason, DBW_E_RANGE, "speed %g m/s outside [0, %g]", c->value,
-                                           o->limits.speed_max_m_s));
+            return reject(o, dbw_error_set(reason, DBW_E_RANGE, "speed %g m/s outside [0, %g]",
+                                           c->value, o->limits.speed_max_m_s));
         break;
     default:
-        return reject(o, dbw_error_set(reason, DBW_E_INVALID_ARG, "unknown command kind %u", (unsigned)c->kind));
+        return reject(o, dbw_error_set(reason, DBW_E_INVALID_ARG, "unknown command kind %u",
+                                       (unsigned)c->kind));
     }
     struct dbw_gw_op_cmd q = {.command_id = c->command_id, .kind = c->kind, .value = c->value};
     return push_cmd(o, &q, reason);
@@ -135,7 +144,8 @@ dbw_status_t dbw_gw_op_on_path(void *user, const struct dbw_op_path *p, struct d
     return DBW_OK;
 }
 
-dbw_status_t dbw_gw_op_on_tuning(void *user, const struct dbw_op_tuning *t, struct dbw_error *reason)
+dbw_status_t dbw_gw_op_on_tuning(void *user, const struct dbw_op_tuning *t,
+                                 struct dbw_error *reason)
 {
     struct dbw_gw_op *o = user;
     struct dbw_op_tuning merged;
@@ -147,19 +157,22 @@ dbw_status_t dbw_gw_op_on_tuning(void *user, const struct dbw_op_tuning *t, stru
         unsigned b = 0;
         while (!(extra & (UINT32_C(1) << b)))
             b++;
-        return reject(o, dbw_error_set(reason, DBW_E_INVALID_ARG,
-                                       "tuning key %s is not applied by this vehicle (nothing changed)",
-                                       b < nk ? k[b].key : "?"));
+        return reject(
+            o, dbw_error_set(reason, DBW_E_INVALID_ARG,
+                             "tuning key %s is not applied by this vehicle (nothing changed)",
+                             b < nk ? k[b].key : "?"));
     }
     if (dbw_op_tuning_merge(&o->tuning, t, &merged, &e) != DBW_OK)
         return reject(o, dbw_error_set(reason, e.status, "%s", e.msg));
     if (merged.speed_max_m_s > o->limits.speed_max_m_s)
-        return reject(o, dbw_error_set(reason, DBW_E_RANGE, "speed_max_m_s = %g exceeds the vehicle's %g m/s",
+        return reject(o, dbw_error_set(reason, DBW_E_RANGE,
+                                       "speed_max_m_s = %g exceeds the vehicle's %g m/s",
                                        merged.speed_max_m_s, o->limits.speed_max_m_s));
     if (dbw_mbox_fifo_push(&o->tunings, &merged) != DBW_OK)
-        return reject(o, dbw_error_set(reason, DBW_E_NOBUFS,
-                                       "tuning queue full (%d pending): J2 has not taken the previous ones",
-                                       DBW_GW_OP_TUNE_FIFO));
+        return reject(
+            o, dbw_error_set(reason, DBW_E_NOBUFS,
+                             "tuning queue full (%d pending): J2 has not taken the previous ones",
+                             DBW_GW_OP_TUNE_FIFO));
     o->tuning = merged;
     return DBW_OK;
 }
@@ -170,7 +183,8 @@ int dbw_gw_op_lost_action(struct dbw_gw_op *o, enum dbw_op_lost_policy policy)
     struct dbw_error e;
     if (policy == DBW_OP_LOST_IGNORE || snapshot(o, &s, &e) != DBW_OK || !moving(s.mode))
         return 0;
-    struct dbw_gw_op_cmd q = {.kind = policy == DBW_OP_LOST_ESTOP ? DBW_OP_CMD_ESTOP : DBW_OP_CMD_STOP,
+    struct dbw_gw_op_cmd q = {.kind =
+                                  policy == DBW_OP_LOST_ESTOP ? DBW_OP_CMD_ESTOP : DBW_OP_CMD_STOP,
                               .lost_console = true};
     if (q.kind == DBW_OP_CMD_STOP && s.mode == DBW_GW_STOPPING)
         return 0; /* already stopping */
@@ -214,14 +228,12 @@ enum dbw_op_mode dbw_gw_op_mode(int gw_mode, int stop_reason)
 {
     switch (gw_mode) {
     case DBW_GW_STARTING:
-    case DBW_GW_RUNNING:
-        return DBW_OP_MODE_RUNNING;
+    case DBW_GW_RUNNING: return DBW_OP_MODE_RUNNING;
     case DBW_GW_STOPPING:
         return stop_reason == DBW_GW_REASON_ESTOP ? DBW_OP_MODE_ESTOP : DBW_OP_MODE_STOPPING;
     case DBW_GW_SAFE_STOP:
         return stop_reason == DBW_GW_REASON_ESTOP ? DBW_OP_MODE_ESTOP : DBW_OP_MODE_FAULT;
-    default:
-        return DBW_OP_MODE_IDLE;
+    default: return DBW_OP_MODE_IDLE;
     }
 }
 

@@ -21,15 +21,18 @@
 #include "gateway/dbw_gw_mode.h"
 #include "sched/dbw_sched.h"
 
-#define MAX_SETS DBW_CFG_KEYS_MAX /* every key of the schema once (hil/run passes every controller key) */
+#define MAX_SETS                                                                                   \
+    DBW_CFG_KEYS_MAX /* every key of the schema once (hil/run passes every controller key) */
 
 static void usage(FILE *f)
 {
-    fprintf(f, "usage: dbw-gatewayd --config FILE [--check-config] [--set section.key=value]... [--help]\n"
-               "  --config FILE    the daemon's INI configuration (see README \"dbw-gatewayd\")\n"
-               "  --check-config   validate config, vehicle file, path and schedule table, print\n"
-               "                   what was found and exit 0 (valid) or 2 without touching the bus\n"
-               "  --set S.K=V      override one key after loading (repeatable)\n");
+    fprintf(
+        f,
+        "usage: dbw-gatewayd --config FILE [--check-config] [--set section.key=value]... [--help]\n"
+        "  --config FILE    the daemon's INI configuration (see README \"dbw-gatewayd\")\n"
+        "  --check-config   validate config, vehicle file, path and schedule table, print\n"
+        "                   what was found and exit 0 (valid) or 2 without touching the bus\n"
+        "  --set S.K=V      override one key after loading (repeatable)\n");
 }
 
 int main(int argc, char **argv)
@@ -136,7 +139,8 @@ int main(int argc, char **argv)
                             si.ssi_signo == SIGTERM ? "SIGTERM" : "SIGINT");
                     sd_notify(0, "STOPPING=1");
                     stopping = 1;
-                    stop_deadline = dbw_sched_now() + (int64_t)(cfg.stop_timeout_s + 2.0) * 1000000000LL;
+                    stop_deadline =
+                        dbw_sched_now() + (int64_t)(cfg.stop_timeout_s + 2.0) * 1000000000LL;
                     if (!dbw_gw_is_quiet(g))
                         (void)dbw_gw_request_stop(g, NULL);
                 } else {
@@ -147,7 +151,9 @@ int main(int argc, char **argv)
         }
         if (stopping && (dbw_gw_is_quiet(g) || dbw_sched_now() >= stop_deadline)) {
             if (!dbw_gw_is_quiet(g)) {
-                fprintf(stderr, "<3>dbw-gatewayd: vehicle not stopped at exit (mode %s): the PLC watchdogs take over\n",
+                fprintf(stderr,
+                        "<3>dbw-gatewayd: vehicle not stopped at exit (mode %s): the PLC watchdogs "
+                        "take over\n",
                         dbw_gw_mode_name((enum dbw_gw_mode)dbw_gw_mode_now(g)));
                 rc = 1;
             }

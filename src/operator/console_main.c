@@ -44,8 +44,8 @@ enum {
 struct console {
     struct dbw_op_dds_config dds;
     double timeout_s;
-    long count;                 /* watch: stop after N samples (0: until ^C) */
-    bool follow;                /* events: keep printing */
+    long count;  /* watch: stop after N samples (0: until ^C) */
+    bool follow; /* events: keep printing */
     char issuer[DBW_OP_ISSUER_LEN];
     const char *identity;
     dds_entity_t pp;
@@ -89,7 +89,8 @@ static int fail(int code, const char *fmt, ...)
 
 static int dds_fail(const struct dbw_error *e)
 {
-    return fail(e->status == DBW_E_PERM ? EX_SECURITY : EX_DDS, "%s: %s", dbw_status_name(e->status), e->msg);
+    return fail(e->status == DBW_E_PERM ? EX_SECURITY : EX_DDS, "%s: %s",
+                dbw_status_name(e->status), e->msg);
 }
 
 static const char *mode_name(unsigned m)
@@ -118,10 +119,12 @@ static int check_lost(struct console *c)
     uint32_t lost = atomic_load(&c->veh.lost);
     uint32_t dl = atomic_load(&c->veh.deadline_missed);
     if (lost > 0)
-        return fail(EX_LOST, "vehicle lost: liveliness lease (%.2f s) of its writer expired (vehicle %s)",
+        return fail(EX_LOST,
+                    "vehicle lost: liveliness lease (%.2f s) of its writer expired (vehicle %s)",
                     c->dds.liveliness_lease_s, "dead, hung or cut off");
     if (dl > 0 && c->have_tel)
-        return fail(EX_LOST, "vehicle lost: telemetry missed its %.2f s deadline", c->dds.deadline_s);
+        return fail(EX_LOST, "vehicle lost: telemetry missed its %.2f s deadline",
+                    c->dds.deadline_s);
     return 0;
 }
 
@@ -181,8 +184,9 @@ static int wait_matched(struct console *c, dds_entity_t w, dds_entity_t r_ack, c
         if (pm.current_count > 0 && sm.current_count > 0)
             return 0;
         if (now_s() > t_end)
-            return fail(EX_NO_VEHICLE, "%s: no vehicle on domain %u within %.1f s (not running, another domain, "
-                                       "or not authenticated by DDS Security)",
+            return fail(EX_NO_VEHICLE,
+                        "%s: no vehicle on domain %u within %.1f s (not running, another domain, "
+                        "or not authenticated by DDS Security)",
                         what, (unsigned)c->dds.domain_id, c->timeout_s);
         int rc = step(c);
         if (rc)
@@ -209,7 +213,8 @@ static int wait_ack(struct console *c, dds_entity_t r_ack, uint64_t id, const ch
                         dbw_status_name((dbw_status_t)a.reason_code), a.reason);
         }
         if (now_s() > t_end)
-            return fail(EX_NO_VEHICLE, "%s: no answer from the vehicle within %.1f s", what, c->timeout_s);
+            return fail(EX_NO_VEHICLE, "%s: no answer from the vehicle within %.1f s", what,
+                        c->timeout_s);
         int rc = step(c);
         if (rc)
             return rc;
@@ -235,7 +240,8 @@ static int make_reader(struct console *c, enum dbw_op_topic t, dds_entity_t *r)
     *r = dbw_op_dds_reader(c->pp, t, &c->dds, NULL, &e);
     if (*r < 0) {
         if (e.status == DBW_E_PERM)
-            return fail(EX_SECURITY, "refused by DDS Security: identity '%s' may not subscribe to %s",
+            return fail(EX_SECURITY,
+                        "refused by DDS Security: identity '%s' may not subscribe to %s",
                         c->identity ? c->identity : "(none)", dbw_op_dds_topic_name(t));
         return dds_fail(&e);
     }
@@ -271,7 +277,8 @@ static int path_has_speed;
 static int read_path(const char *fname)
 {
     struct dbw_error e = {0};
-    if (dbw_cfg_path_load(fname, path_pts, DBW_OP_PATH_MAX_POINTS, &path_n, &path_has_speed, &e) != DBW_OK)
+    if (dbw_cfg_path_load(fname, path_pts, DBW_OP_PATH_MAX_POINTS, &path_n, &path_has_speed, &e) !=
+        DBW_OK)
         return fail(EX_INPUT, "%s", e.msg);
     return 0;
 }
@@ -288,8 +295,8 @@ static int cmd_path_load(struct console *c)
     static dbw_msgs_msg_dds__Waypoint_ wp[DBW_OP_PATH_MAX_POINTS];
     size_t n = path_n;
     for (size_t i = 0; i < n; i++)
-        wp[i] = (dbw_msgs_msg_dds__Waypoint_){path_pts[i].x_m, path_pts[i].y_m, path_pts[i].speed_m_s,
-                                              path_has_speed != 0};
+        wp[i] = (dbw_msgs_msg_dds__Waypoint_){path_pts[i].x_m, path_pts[i].y_m,
+                                              path_pts[i].speed_m_s, path_has_speed != 0};
     dbw_msgs_msg_dds__Path_ m = {.command_id = new_command_id()};
     dbw_op_strlcpy(m.issuer, c->issuer, sizeof m.issuer);
     m.points._buffer = wp;
@@ -306,12 +313,15 @@ static int cmd_path_load(struct console *c)
 
 static void print_tuning(const dbw_msgs_msg_dds__Tuning_ *m)
 {
-    printf("tuning id %" PRIu64 " from %s:", m->command_id, m->issuer[0] ? m->issuer : "(defaults)");
-    printf(" n2_yl=%d n2_theta=%d nu=%d q_y=%g q_theta=%g r=%g lookahead_base_m=%g lookahead_gain=%g"
-           " lookahead_min_m=%g lookahead_max_m=%g steer_max_rad=%g steer_rate_max_rad_s=%g speed_max_m_s=%g\n",
-           (int)m->n2_yl, (int)m->n2_theta, (int)m->nu, m->q_y, m->q_theta, m->r, m->lookahead_base_m,
-           m->lookahead_gain, m->lookahead_min_m, m->lookahead_max_m, m->steer_max_rad, m->steer_rate_max_rad_s,
-           m->speed_max_m_s);
+    printf("tuning id %" PRIu64 " from %s:", m->command_id,
+           m->issuer[0] ? m->issuer : "(defaults)");
+    printf(
+        " n2_yl=%d n2_theta=%d nu=%d q_y=%g q_theta=%g r=%g lookahead_base_m=%g lookahead_gain=%g"
+        " lookahead_min_m=%g lookahead_max_m=%g steer_max_rad=%g steer_rate_max_rad_s=%g "
+        "speed_max_m_s=%g\n",
+        (int)m->n2_yl, (int)m->n2_theta, (int)m->nu, m->q_y, m->q_theta, m->r, m->lookahead_base_m,
+        m->lookahead_gain, m->lookahead_min_m, m->lookahead_max_m, m->steer_max_rad,
+        m->steer_rate_max_rad_s, m->speed_max_m_s);
 }
 
 static int cmd_tune(struct console *c, int argc, char **argv)
@@ -330,11 +340,19 @@ static int cmd_tune(struct console *c, int argc, char **argv)
         return rc;
     if ((rc = wait_matched(c, w, r_ack, "tune")))
         return rc;
-    dbw_msgs_msg_dds__Tuning_ m = {.command_id = new_command_id(), .set_mask = t.set_mask, .n2_yl = t.n2_yl,
-                                   .n2_theta = t.n2_theta, .nu = t.nu, .q_y = t.q_y, .q_theta = t.q_theta,
-                                   .r = t.r, .lookahead_base_m = t.lookahead_base_m,
-                                   .lookahead_gain = t.lookahead_gain, .lookahead_min_m = t.lookahead_min_m,
-                                   .lookahead_max_m = t.lookahead_max_m, .steer_max_rad = t.steer_max_rad,
+    dbw_msgs_msg_dds__Tuning_ m = {.command_id = new_command_id(),
+                                   .set_mask = t.set_mask,
+                                   .n2_yl = t.n2_yl,
+                                   .n2_theta = t.n2_theta,
+                                   .nu = t.nu,
+                                   .q_y = t.q_y,
+                                   .q_theta = t.q_theta,
+                                   .r = t.r,
+                                   .lookahead_base_m = t.lookahead_base_m,
+                                   .lookahead_gain = t.lookahead_gain,
+                                   .lookahead_min_m = t.lookahead_min_m,
+                                   .lookahead_max_m = t.lookahead_max_m,
+                                   .steer_max_rad = t.steer_max_rad,
                                    .steer_rate_max_rad_s = t.steer_rate_max_rad_s,
                                    .speed_max_m_s = t.speed_max_m_s};
     dbw_op_strlcpy(m.issuer, c->issuer, sizeof m.issuer);
@@ -356,7 +374,8 @@ static int cmd_tune(struct console *c, int argc, char **argv)
                 return 0;
             }
         if (now_s() > t_end)
-            return fail(EX_NO_VEHICLE, "tune: accepted but not applied within %.1f s", c->timeout_s);
+            return fail(EX_NO_VEHICLE, "tune: accepted but not applied within %.1f s",
+                        c->timeout_s);
         if ((rc = step(c)))
             return rc;
     }
@@ -371,10 +390,11 @@ static int check_lease_mismatch(struct console *c)
 {
     dds_requested_incompatible_qos_status_t st;
     dds_subscription_matched_status_t sm;
-    if (dds_get_requested_incompatible_qos_status(c->r_tel, &st) != DDS_RETCODE_OK || st.total_count == 0 ||
-        st.last_policy_id != DDS_DEADLINE_QOS_POLICY_ID)
+    if (dds_get_requested_incompatible_qos_status(c->r_tel, &st) != DDS_RETCODE_OK ||
+        st.total_count == 0 || st.last_policy_id != DDS_DEADLINE_QOS_POLICY_ID)
         return 0;
-    if (dds_get_subscription_matched_status(c->r_tel, &sm) == DDS_RETCODE_OK && sm.current_count > 0)
+    if (dds_get_subscription_matched_status(c->r_tel, &sm) == DDS_RETCODE_OK &&
+        sm.current_count > 0)
         return 0; /* another vehicle's telemetry matches: wait for it */
     double offered_s = -1;
     dds_entity_t rd = dds_create_reader(c->pp, DDS_BUILTIN_TOPIC_DCPSPUBLICATION, NULL, NULL);
@@ -395,12 +415,15 @@ static int check_lease_mismatch(struct console *c)
         dds_delete(rd);
     }
     if (offered_s > 0)
-        return fail(EX_USAGEX,
-                    "no telemetry: this console's --lease %.2f s is shorter than the vehicle's lease %.2f s "
-                    "(its telemetry deadline), so DDS does not match them; give --lease %.2f or more",
-                    c->dds.deadline_s, offered_s, offered_s);
+        return fail(
+            EX_USAGEX,
+            "no telemetry: this console's --lease %.2f s is shorter than the vehicle's lease %.2f "
+            "s "
+            "(its telemetry deadline), so DDS does not match them; give --lease %.2f or more",
+            c->dds.deadline_s, offered_s, offered_s);
     return fail(EX_USAGEX,
-                "no telemetry: a vehicle's telemetry offers a longer deadline than this console's --lease %.2f s "
+                "no telemetry: a vehicle's telemetry offers a longer deadline than this console's "
+                "--lease %.2f s "
                 "(DDS does not match them); give --lease as long as the vehicle's dds.lease",
                 c->dds.deadline_s);
 }
@@ -425,12 +448,14 @@ static int wait_telemetry(struct console *c)
 static void format_line(const dbw_msgs_msg_dds__Telemetry_ *t, char *out, size_t cap)
 {
     snprintf(out, cap,
-             "%-8s x %8.2f y %8.2f th %6.3f | v %5.2f/%5.2f m/s | steer %6.3f/%6.3f rad | e_y %6.3f m e_th "
+             "%-8s x %8.2f y %8.2f th %6.3f | v %5.2f/%5.2f m/s | steer %6.3f/%6.3f rad | e_y "
+             "%6.3f m e_th "
              "%6.3f rad | health %02x | rej %u | seq %u",
-             mode_name(t->mode), t->x_m, t->y_m, t->theta_rad, t->speed_m_s, t->speed_set_m_s, t->steer_act_rad,
-             t->steer_cmd_rad, t->lateral_err_m, t->heading_err_rad, (unsigned)t->sensor_health,
-             (unsigned)(t->rej_crc + t->rej_counter + t->rej_dlc + t->rej_unknown_id + t->rej_stale + t->rej_other +
-                        t->commands_rejected),
+             mode_name(t->mode), t->x_m, t->y_m, t->theta_rad, t->speed_m_s, t->speed_set_m_s,
+             t->steer_act_rad, t->steer_cmd_rad, t->lateral_err_m, t->heading_err_rad,
+             (unsigned)t->sensor_health,
+             (unsigned)(t->rej_crc + t->rej_counter + t->rej_dlc + t->rej_unknown_id +
+                        t->rej_stale + t->rej_other + t->commands_rejected),
              (unsigned)t->seq);
 }
 
@@ -447,10 +472,13 @@ static int cmd_status(struct console *c)
     printf("steering: actual %.4f rad, commanded %.4f rad\n", t->steer_act_rad, t->steer_cmd_rad);
     printf("errors: lateral %.4f m, heading %.4f rad\n", t->lateral_err_m, t->heading_err_rad);
     printf("sensor health: 0x%02x\n", (unsigned)t->sensor_health);
-    printf("rejected frames: crc %u counter %u dlc %u unknown-id %u stale %u other %u; requests rejected %u\n",
-           (unsigned)t->rej_crc, (unsigned)t->rej_counter, (unsigned)t->rej_dlc, (unsigned)t->rej_unknown_id,
-           (unsigned)t->rej_stale, (unsigned)t->rej_other, (unsigned)t->commands_rejected);
-    printf("PLC disengage reason: steering %u, traction %u (DBC DISENGAGE_REASON; 5 E2E_ERROR, 10 SENDER_CONFLICT)\n",
+    printf("rejected frames: crc %u counter %u dlc %u unknown-id %u stale %u other %u; requests "
+           "rejected %u\n",
+           (unsigned)t->rej_crc, (unsigned)t->rej_counter, (unsigned)t->rej_dlc,
+           (unsigned)t->rej_unknown_id, (unsigned)t->rej_stale, (unsigned)t->rej_other,
+           (unsigned)t->commands_rejected);
+    printf("PLC disengage reason: steering %u, traction %u (DBC DISENGAGE_REASON; 5 E2E_ERROR, 10 "
+           "SENDER_CONFLICT)\n",
            (unsigned)t->steer_disengage_reason, (unsigned)t->trac_disengage_reason);
     printf("path: id %" PRIu64 ", %u points\n", t->path_id, (unsigned)t->path_points);
     printf("tuning in use: id %" PRIu64 "\n", t->tuning_id);
@@ -510,8 +538,8 @@ static int cmd_tasks(struct console *c)
                  (unsigned)t->exec_max_us);
         snprintf(re, sizeof re, "%u/%u/%u", (unsigned)t->resp_p50_us, (unsigned)t->resp_p99_us,
                  (unsigned)t->resp_max_us);
-        printf("%-15s %9u %25s %25s %9u %7u %12" PRIu64 "\n", t->name, (unsigned)t->period_us, ex, re,
-               (unsigned)t->overruns, (unsigned)t->misses, t->releases);
+        printf("%-15s %9u %25s %25s %9u %7u %12" PRIu64 "\n", t->name, (unsigned)t->period_us, ex,
+               re, (unsigned)t->overruns, (unsigned)t->misses, t->releases);
     }
     dds_sample_free(&m, &dbw_msgs_msg_dds__TaskStats__desc, DDS_FREE_CONTENTS);
     return 0;
@@ -560,7 +588,8 @@ static int cmd_path_show(struct console *c)
     memset(&m, 0, sizeof m);
     if ((rc = take_one(c, r, &m, "path show: no active path")))
         return rc;
-    printf("# active path id %" PRIu64 " from %s, %u points\n", m.command_id, m.issuer, (unsigned)m.points._length);
+    printf("# active path id %" PRIu64 " from %s, %u points\n", m.command_id, m.issuer,
+           (unsigned)m.points._length);
     printf("x_m,y_m,speed_m_s\n");
     for (uint32_t i = 0; i < m.points._length; i++) {
         const dbw_msgs_msg_dds__Waypoint_ *w = &m.points._buffer[i];
@@ -592,7 +621,8 @@ static int cmd_log_fetch(struct console *c, const char *out)
         void *ptr = &m;
         dds_sample_info_t si;
         while (dds_take(r, &ptr, &si, 1, 1) > 0) {
-            if (!si.valid_data || m.chunk_count == 0 || m.chunk_count > CHUNKS || m.chunk_index >= m.chunk_count ||
+            if (!si.valid_data || m.chunk_count == 0 || m.chunk_count > CHUNKS ||
+                m.chunk_index >= m.chunk_count ||
                 m.samples._length > dbw_msgs_msg_dds__RUNLOG_CHUNK_MAX || m.run_id < run)
                 continue;
             if (m.run_id > run) { /* a newer run: start over */
@@ -613,10 +643,12 @@ static int cmd_log_fetch(struct console *c, const char *out)
         if (now_s() > t_end) {
             dds_sample_free(&m, &dbw_msgs_msg_dds__RunLog__desc, DDS_FREE_CONTENTS);
             if (count == 0)
-                return fail(EX_NO_VEHICLE, "log fetch: no run log from a vehicle within %.1f s (no run "
-                                           "recorded yet?)",
+                return fail(EX_NO_VEHICLE,
+                            "log fetch: no run log from a vehicle within %.1f s (no run "
+                            "recorded yet?)",
                             c->timeout_s);
-            return fail(EX_NO_VEHICLE, "log fetch: run %" PRIu64 " incomplete after %.1f s", run, c->timeout_s);
+            return fail(EX_NO_VEHICLE, "log fetch: run %" PRIu64 " incomplete after %.1f s", run,
+                        c->timeout_s);
         }
         if ((rc = step(c)))
             return rc;
@@ -631,13 +663,16 @@ static int cmd_log_fetch(struct console *c, const char *out)
     for (uint32_t i = 0; i < count; i++)
         for (uint32_t k = 0; k < len[i]; k++, n++) {
             const dbw_msgs_msg_dds__RunSample_ *s = &buf[i][k];
-            fprintf(f, "%.6f,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g\n", 1e-9 * (double)(s->t_ns - t0), s->x_m, s->y_m,
-                    s->theta_rad, s->speed_m_s, s->steer_cmd_rad, s->steer_act_rad, s->lateral_err_m);
+            fprintf(f, "%.6f,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g\n", 1e-9 * (double)(s->t_ns - t0),
+                    s->x_m, s->y_m, s->theta_rad, s->speed_m_s, s->steer_cmd_rad, s->steer_act_rad,
+                    s->lateral_err_m);
         }
     if (fclose(f) != 0)
         return fail(EX_INPUT, "%s: %s", out, strerror(errno));
-    printf("run %" PRIu64 ": %u samples (of %u) written to %s\n", run, (unsigned)n, (unsigned)total, out);
-    return n == total ? 0 : fail(EX_DDS, "run %" PRIu64 ": got %u samples, expected %u", run, n, total);
+    printf("run %" PRIu64 ": %u samples (of %u) written to %s\n", run, (unsigned)n, (unsigned)total,
+           out);
+    return n == total ? 0
+                      : fail(EX_DDS, "run %" PRIu64 ": got %u samples, expected %u", run, n, total);
 }
 
 static int cmd_events(struct console *c)
@@ -661,8 +696,9 @@ static int cmd_events(struct console *c)
             char ts[32];
             gmtime_r(&wt, &tm);
             strftime(ts, sizeof ts, "%H:%M:%S", &tm);
-            printf("%s.%03d #%u %-7s kind %u (%s): %s\n", ts, (int)((m.wall_ns / DBW_NS_PER_MS) % 1000),
-                   (unsigned)m.seq, m.severity < 3 ? sev[m.severity] : "?", (unsigned)m.kind,
+            printf("%s.%03d #%u %-7s kind %u (%s): %s\n", ts,
+                   (int)((m.wall_ns / DBW_NS_PER_MS) % 1000), (unsigned)m.seq,
+                   m.severity < 3 ? sev[m.severity] : "?", (unsigned)m.kind,
                    dbw_status_name((dbw_status_t)m.reason_code), m.reason);
             shown++;
         }
@@ -674,8 +710,8 @@ static int cmd_events(struct console *c)
         if (!c->follow && settle > 0 && now_s() > settle)
             return 0;
         if (!c->follow && now_s() > t_end)
-            return fail(EX_NO_VEHICLE, "events: no vehicle on domain %u within %.1f s", (unsigned)c->dds.domain_id,
-                        c->timeout_s);
+            return fail(EX_NO_VEHICLE, "events: no vehicle on domain %u within %.1f s",
+                        (unsigned)c->dds.domain_id, c->timeout_s);
         if ((rc = step(c)))
             return interrupted ? 0 : rc;
     }
@@ -683,34 +719,39 @@ static int cmd_events(struct console *c)
 
 static void usage(FILE *f)
 {
-    fprintf(f,
-            "usage: dbw-console [OPTIONS] COMMAND [ARGS]\n"
-            "commands:\n"
-            "  status                 one telemetry snapshot and the tuning in use\n"
-            "  tasks                  the schedule's task statistics (execution/response times)\n"
-            "  watch                  live, one refreshed line (^C to end; --count N)\n"
-            "  start | stop | estop   run control\n"
-            "  speed V                set speed in m/s\n"
-            "  path load FILE.csv     x,y[,speed] per line, header optional (only while stopped)\n"
-            "  path show              the vehicle's active path as CSV\n"
-            "  tune KEY=VALUE...      e.g. tune r=40 n2_yl=30; waits until applied\n"
-            "  log fetch OUT.csv      the last recorded run (J5)\n"
-            "  events                 recent events (--follow to keep printing)\n"
-            "options:\n"
-            "  --domain N             DDS domain (default 0)\n"
-            "  --config URI           Cyclone config (file://..., inline XML); default $CYCLONEDDS_URI\n"
-            "  --sec-dir DIR          DDS Security files made by hil/security/make-pki.sh\n"
-            "  --identity NAME        identity in DIR (default console)\n"
-            "  --ca F --cert F --key F --perm-ca F --governance F --permissions F   explicit files\n"
-            "  --no-security          join without DDS Security (the vehicle must allow it)\n"
-            "  --timeout S            wait for the vehicle/answers (default 5)\n"
-            "  --lease S              liveliness lease and telemetry deadline (default 1; a lost vehicle\n"
-            "                         is reported within it; at least the vehicle's dds.lease: a shorter\n"
-            "                         one is named, exit 2)\n"
-            "  --issuer NAME          name in commands (default console-HOST-PID)\n"
-            "  --count N  --follow    see watch / events\n"
-            "exit: 0 done, 1 input error, 2 usage, 3 refused by the vehicle (its reason), 4 no vehicle or no\n"
-            "      answer in time, 5 vehicle lost, 6 refused by DDS Security, 7 other DDS failure\n");
+    fprintf(
+        f,
+        "usage: dbw-console [OPTIONS] COMMAND [ARGS]\n"
+        "commands:\n"
+        "  status                 one telemetry snapshot and the tuning in use\n"
+        "  tasks                  the schedule's task statistics (execution/response times)\n"
+        "  watch                  live, one refreshed line (^C to end; --count N)\n"
+        "  start | stop | estop   run control\n"
+        "  speed V                set speed in m/s\n"
+        "  path load FILE.csv     x,y[,speed] per line, header optional (only while stopped)\n"
+        "  path show              the vehicle's active path as CSV\n"
+        "  tune KEY=VALUE...      e.g. tune r=40 n2_yl=30; waits until applied\n"
+        "  log fetch OUT.csv      the last recorded run (J5)\n"
+        "  events                 recent events (--follow to keep printing)\n"
+        "options:\n"
+        "  --domain N             DDS domain (default 0)\n"
+        "  --config URI           Cyclone config (file://..., inline XML); default "
+        "$CYCLONEDDS_URI\n"
+        "  --sec-dir DIR          DDS Security files made by hil/security/make-pki.sh\n"
+        "  --identity NAME        identity in DIR (default console)\n"
+        "  --ca F --cert F --key F --perm-ca F --governance F --permissions F   explicit files\n"
+        "  --no-security          join without DDS Security (the vehicle must allow it)\n"
+        "  --timeout S            wait for the vehicle/answers (default 5)\n"
+        "  --lease S              liveliness lease and telemetry deadline (default 1; a lost "
+        "vehicle\n"
+        "                         is reported within it; at least the vehicle's dds.lease: a "
+        "shorter\n"
+        "                         one is named, exit 2)\n"
+        "  --issuer NAME          name in commands (default console-HOST-PID)\n"
+        "  --count N  --follow    see watch / events\n"
+        "exit: 0 done, 1 input error, 2 usage, 3 refused by the vehicle (its reason), 4 no vehicle "
+        "or no\n"
+        "      answer in time, 5 vehicle lost, 6 refused by DDS Security, 7 other DDS failure\n");
 }
 
 int main(int argc, char **argv)
@@ -784,7 +825,8 @@ int main(int argc, char **argv)
         usage(stderr);
         return EX_USAGEX;
     }
-    if (!(c.timeout_s > 0 && c.timeout_s <= 3600) || !(c.dds.liveliness_lease_s >= 0.05 && c.dds.liveliness_lease_s <= 60))
+    if (!(c.timeout_s > 0 && c.timeout_s <= 3600) ||
+        !(c.dds.liveliness_lease_s >= 0.05 && c.dds.liveliness_lease_s <= 60))
         return fail(EX_USAGEX, "--timeout must be in (0, 3600] s and --lease in [0.05, 60] s");
     if (!c.issuer[0]) {
         char host[64] = "host";
@@ -793,8 +835,8 @@ int main(int argc, char **argv)
         snprintf(c.issuer, sizeof c.issuer, "console-%.16s-%d", host, (int)getpid());
     }
     if (c.dds.security) {
-        const char *fmt[6] = {"%s/ca.pem", "%s/%s/cert.pem", "%s/%s/key.pem", "%s/ca.pem", "%s/governance.p7s",
-                              "%s/%s/permissions.p7s"};
+        const char *fmt[6] = {"%s/ca.pem", "%s/%s/cert.pem",    "%s/%s/key.pem",
+                              "%s/ca.pem", "%s/governance.p7s", "%s/%s/permissions.p7s"};
         for (int k = 0; k < 6; k++) {
             if (explicit_files[k])
                 dbw_op_strlcpy(f[k], explicit_files[k], sizeof f[k]);
@@ -804,8 +846,9 @@ int main(int argc, char **argv)
                 else
                     snprintf(f[k], sizeof f[k], fmt[k], sec_dir, c.identity);
             } else {
-                return fail(EX_USAGEX, "security is on: give --sec-dir DIR [--identity NAME] (or the six file "
-                                       "options), or --no-security");
+                return fail(EX_USAGEX,
+                            "security is on: give --sec-dir DIR [--identity NAME] (or the six file "
+                            "options), or --no-security");
             }
         }
         c.dds.identity_ca = f[0];
@@ -838,8 +881,9 @@ int main(int argc, char **argv)
     } else if (!strcmp(cmd, "tune")) {
         if (nargs < 1)
             return fail(EX_USAGEX, "tune: give KEY=VALUE...");
-    } else if (strcmp(cmd, "status") && strcmp(cmd, "tasks") && strcmp(cmd, "watch") && strcmp(cmd, "start") && strcmp(cmd, "stop") &&
-               strcmp(cmd, "estop") && strcmp(cmd, "events")) {
+    } else if (strcmp(cmd, "status") && strcmp(cmd, "tasks") && strcmp(cmd, "watch") &&
+               strcmp(cmd, "start") && strcmp(cmd, "stop") && strcmp(cmd, "estop") &&
+               strcmp(cmd, "events")) {
         fprintf(stderr, "dbw-console: unknown command '%s'\n", cmd);
         usage(stderr);
         return EX_USAGEX;

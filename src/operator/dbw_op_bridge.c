@@ -15,15 +15,16 @@ struct dbw_op_bridge {
     struct dbw_op_bridge_config cfg;
     struct dbw_op_dds_config dds;
     dds_entity_t pp;
-    dds_entity_t w_telemetry, w_task_stats, w_ack, w_event, w_run_log, w_path_active, w_tuning_active;
+    dds_entity_t w_telemetry, w_task_stats, w_ack, w_event, w_run_log, w_path_active,
+        w_tuning_active;
     dds_entity_t r_command, r_path, r_tuning;
     dds_listener_t *cmd_listener;
     struct dbw_op_liveness consoles; /* liveliness of the command writers */
     uint32_t lost_seen;
     uint32_t event_seq;
     uint32_t rejected;
-    struct dbw_op_waypoint *path_buf; /* DBW_OP_PATH_MAX_POINTS, allocated at create */
-    dbw_msgs_msg_dds__Path_ path_sample; /* for taking paths (Cyclone manages its buffer) */
+    struct dbw_op_waypoint *path_buf;        /* DBW_OP_PATH_MAX_POINTS, allocated at create */
+    dbw_msgs_msg_dds__Path_ path_sample;     /* for taking paths (Cyclone manages its buffer) */
     dbw_msgs_msg_dds__RunLog_ runlog_sample; /* buffer of RUNLOG_CHUNK_MAX, allocated at create */
 };
 
@@ -37,15 +38,16 @@ const char *dbw_op_lost_policy_name(enum dbw_op_lost_policy p)
     return "unknown";
 }
 
-dbw_status_t dbw_op_lost_policy_parse(const char *s, enum dbw_op_lost_policy *p, struct dbw_error *err)
+dbw_status_t dbw_op_lost_policy_parse(const char *s, enum dbw_op_lost_policy *p,
+                                      struct dbw_error *err)
 {
     for (int i = DBW_OP_LOST_IGNORE; i <= DBW_OP_LOST_ESTOP; i++)
         if (s && strcmp(s, dbw_op_lost_policy_name((enum dbw_op_lost_policy)i)) == 0) {
             *p = (enum dbw_op_lost_policy)i;
             return DBW_OK;
         }
-    return dbw_error_set(err, DBW_E_INVALID_ARG, "lost-console policy '%s': expected ignore, stop or estop",
-                         s ? s : "");
+    return dbw_error_set(err, DBW_E_INVALID_ARG,
+                         "lost-console policy '%s': expected ignore, stop or estop", s ? s : "");
 }
 
 void dbw_op_bridge_config_default(struct dbw_op_bridge_config *c)
@@ -59,7 +61,8 @@ void dbw_op_bridge_config_default(struct dbw_op_bridge_config *c)
     c->source = "dbw-gatewayd";
 }
 
-static void blog(struct dbw_op_bridge *b, int sev, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+static void blog(struct dbw_op_bridge *b, int sev, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
 static void blog(struct dbw_op_bridge *b, int sev, const char *fmt, ...)
 {
     char m[320];
@@ -70,11 +73,16 @@ static void blog(struct dbw_op_bridge *b, int sev, const char *fmt, ...)
     if (b->cfg.log)
         b->cfg.log(b->cfg.user, sev, m);
     else
-        fprintf(stderr, "dbw-op-bridge: %s: %s\n", sev == DBW_OP_SEV_ERROR ? "error" : sev ? "warning" : "info", m);
+        fprintf(stderr, "dbw-op-bridge: %s: %s\n",
+                sev == DBW_OP_SEV_ERROR ? "error"
+                : sev                   ? "warning"
+                                        : "info",
+                m);
 }
 
 /* snprintf that may truncate on purpose (reasons are bounded strings). */
-static void fmt_reason(char *dst, size_t cap, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+static void fmt_reason(char *dst, size_t cap, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
 static void fmt_reason(char *dst, size_t cap, const char *fmt, ...)
 {
     va_list ap;
@@ -114,21 +122,25 @@ dbw_status_t dbw_op_bridge_create(const struct dbw_op_bridge_config *c, struct d
 {
     *out = NULL;
     if (!c->on_command || !c->on_path || !c->on_tuning)
-        return dbw_error_set(err, DBW_E_INVALID_ARG, "bridge: on_command, on_path and on_tuning are required");
+        return dbw_error_set(err, DBW_E_INVALID_ARG,
+                             "bridge: on_command, on_path and on_tuning are required");
     if (!(c->liveliness_lease_s >= 0.05 && c->liveliness_lease_s <= 60.0))
         return dbw_error_set(err, DBW_E_RANGE, "bridge: liveliness_lease_s = %g outside [0.05, 60]",
                              c->liveliness_lease_s);
     if (!(c->telemetry_deadline_s >= 0.05 && c->telemetry_deadline_s <= 60.0))
-        return dbw_error_set(err, DBW_E_RANGE, "bridge: telemetry_deadline_s = %g outside [0.05, 60]",
+        return dbw_error_set(err, DBW_E_RANGE,
+                             "bridge: telemetry_deadline_s = %g outside [0.05, 60]",
                              c->telemetry_deadline_s);
     if ((unsigned)c->lost_console > DBW_OP_LOST_ESTOP)
-        return dbw_error_set(err, DBW_E_INVALID_ARG, "bridge: unknown lost-console policy %d", (int)c->lost_console);
+        return dbw_error_set(err, DBW_E_INVALID_ARG, "bridge: unknown lost-console policy %d",
+                             (int)c->lost_console);
     struct dbw_op_bridge *b = calloc(1, sizeof *b);
     if (!b)
         return dbw_error_set(err, DBW_E_NOMEM, "bridge: out of memory");
     b->cfg = *c;
     b->path_buf = calloc(DBW_OP_PATH_MAX_POINTS, sizeof *b->path_buf);
-    b->runlog_sample.samples._buffer = calloc(DBW_OP_RUNLOG_CHUNK, sizeof(dbw_msgs_msg_dds__RunSample_));
+    b->runlog_sample.samples._buffer =
+        calloc(DBW_OP_RUNLOG_CHUNK, sizeof(dbw_msgs_msg_dds__RunSample_));
     if (!b->path_buf || !b->runlog_sample.samples._buffer) {
         dbw_op_bridge_destroy(b);
         return dbw_error_set(err, DBW_E_NOMEM, "bridge: out of memory");
@@ -158,17 +170,23 @@ dbw_status_t dbw_op_bridge_create(const struct dbw_op_bridge_config *c, struct d
         enum dbw_op_topic t;
         bool writer;
     } eps[] = {
-        {&b->w_telemetry, DBW_OP_T_TELEMETRY, true},   {&b->w_task_stats, DBW_OP_T_TASK_STATS, true},
-        {&b->w_ack, DBW_OP_T_ACK, true},               {&b->w_event, DBW_OP_T_EVENT, true},
-        {&b->w_run_log, DBW_OP_T_RUN_LOG, true},       {&b->w_path_active, DBW_OP_T_PATH_ACTIVE, true},
+        {&b->w_telemetry, DBW_OP_T_TELEMETRY, true},
+        {&b->w_task_stats, DBW_OP_T_TASK_STATS, true},
+        {&b->w_ack, DBW_OP_T_ACK, true},
+        {&b->w_event, DBW_OP_T_EVENT, true},
+        {&b->w_run_log, DBW_OP_T_RUN_LOG, true},
+        {&b->w_path_active, DBW_OP_T_PATH_ACTIVE, true},
         {&b->w_tuning_active, DBW_OP_T_TUNING_ACTIVE, true},
-        {&b->r_command, DBW_OP_T_COMMAND, false},      {&b->r_path, DBW_OP_T_PATH, false},
+        {&b->r_command, DBW_OP_T_COMMAND, false},
+        {&b->r_path, DBW_OP_T_PATH, false},
         {&b->r_tuning, DBW_OP_T_TUNING, false},
     };
     for (size_t i = 0; i < sizeof eps / sizeof eps[0]; i++) {
-        *eps[i].e = eps[i].writer ? dbw_op_dds_writer(b->pp, eps[i].t, &b->dds, err)
-                                  : dbw_op_dds_reader(b->pp, eps[i].t, &b->dds,
-                                                      eps[i].t == DBW_OP_T_COMMAND ? b->cmd_listener : NULL, err);
+        *eps[i].e =
+            eps[i].writer
+                ? dbw_op_dds_writer(b->pp, eps[i].t, &b->dds, err)
+                : dbw_op_dds_reader(b->pp, eps[i].t, &b->dds,
+                                    eps[i].t == DBW_OP_T_COMMAND ? b->cmd_listener : NULL, err);
         if (*eps[i].e < 0) {
             s = err ? err->status : DBW_E_IO;
             dbw_op_bridge_destroy(b);
@@ -176,19 +194,22 @@ dbw_status_t dbw_op_bridge_create(const struct dbw_op_bridge_config *c, struct d
         }
     }
     if (!c->security) {
-        blog(b, DBW_OP_SEV_WARNING, "DDS Security is OFF by configuration: any participant on domain %u can "
-                                    "see and command this vehicle",
+        blog(b, DBW_OP_SEV_WARNING,
+             "DDS Security is OFF by configuration: any participant on domain %u can "
+             "see and command this vehicle",
              (unsigned)c->domain_id);
-        struct dbw_op_event ev = {.stamp_ns = mono_ns(), .severity = DBW_OP_SEV_WARNING, .kind = DBW_OP_EV_SECURITY};
-        snprintf(ev.reason, sizeof ev.reason, "DDS Security is off by configuration (security = false)");
+        struct dbw_op_event ev = {
+            .stamp_ns = mono_ns(), .severity = DBW_OP_SEV_WARNING, .kind = DBW_OP_EV_SECURITY};
+        snprintf(ev.reason, sizeof ev.reason,
+                 "DDS Security is off by configuration (security = false)");
         dbw_op_bridge_publish_event(b, &ev);
     }
     *out = b;
     return DBW_OK;
 }
 
-static void send_ack(struct dbw_op_bridge *b, uint64_t id, const char *issuer, uint8_t topic, dbw_status_t st,
-                     const char *reason)
+static void send_ack(struct dbw_op_bridge *b, uint64_t id, const char *issuer, uint8_t topic,
+                     dbw_status_t st, const char *reason)
 {
     dbw_msgs_msg_dds__CommandAck_ a;
     memset(&a, 0, sizeof a);
@@ -200,20 +221,22 @@ static void send_ack(struct dbw_op_bridge *b, uint64_t id, const char *issuer, u
     dbw_op_strlcpy(a.reason, st == DBW_OK ? "accepted" : reason, sizeof a.reason);
     dds_return_t rc = dds_write(b->w_ack, &a);
     if (rc < 0)
-        blog(b, DBW_OP_SEV_WARNING, "ack of request %llu from %s not sent: %s", (unsigned long long)id, issuer,
-             dds_strretcode(rc));
+        blog(b, DBW_OP_SEV_WARNING, "ack of request %llu from %s not sent: %s",
+             (unsigned long long)id, issuer, dds_strretcode(rc));
 }
 
-static void reject(struct dbw_op_bridge *b, uint64_t id, const char *issuer, uint8_t topic, const char *what,
-                   const struct dbw_error *e, struct dbw_op_poll_result *r)
+static void reject(struct dbw_op_bridge *b, uint64_t id, const char *issuer, uint8_t topic,
+                   const char *what, const struct dbw_error *e, struct dbw_op_poll_result *r)
 {
     b->rejected++;
     r->rejected++;
     send_ack(b, id, issuer, topic, e->status, e->msg);
-    struct dbw_op_event ev = {.stamp_ns = mono_ns(), .severity = DBW_OP_SEV_WARNING, .kind = DBW_OP_EV_REJECTED,
+    struct dbw_op_event ev = {.stamp_ns = mono_ns(),
+                              .severity = DBW_OP_SEV_WARNING,
+                              .kind = DBW_OP_EV_REJECTED,
                               .reason_code = e->status};
-    fmt_reason(ev.reason, sizeof ev.reason, "%s %llu from %s rejected (%s): %s", what, (unsigned long long)id, issuer,
-             dbw_status_name(e->status), e->msg);
+    fmt_reason(ev.reason, sizeof ev.reason, "%s %llu from %s rejected (%s): %s", what,
+               (unsigned long long)id, issuer, dbw_status_name(e->status), e->msg);
     dbw_op_bridge_publish_event(b, &ev);
 }
 
@@ -222,7 +245,8 @@ static void fill_reason(struct dbw_error *e, dbw_status_t s, const char *what)
 {
     e->status = s;
     if (!e->msg[0])
-        fmt_reason(e->msg, sizeof e->msg, "%s refused by the vehicle (%s)", what, dbw_status_name(s));
+        fmt_reason(e->msg, sizeof e->msg, "%s refused by the vehicle (%s)", what,
+                   dbw_status_name(s));
 }
 
 static bool take_command(struct dbw_op_bridge *b, struct dbw_op_poll_result *r)
@@ -247,7 +271,8 @@ static bool take_command(struct dbw_op_bridge *b, struct dbw_op_poll_result *r)
             fill_reason(&e, s, dbw_op_cmd_name(c.kind));
     }
     if (s != DBW_OK)
-        reject(b, c.command_id, c.issuer, dbw_msgs_msg_dds__ACK_COMMAND, dbw_op_cmd_name(c.kind), &e, r);
+        reject(b, c.command_id, c.issuer, dbw_msgs_msg_dds__ACK_COMMAND, dbw_op_cmd_name(c.kind),
+               &e, r);
     else
         send_ack(b, c.command_id, c.issuer, dbw_msgs_msg_dds__ACK_COMMAND, DBW_OK, NULL);
     return true;
@@ -257,8 +282,8 @@ static void publish_path_active(struct dbw_op_bridge *b, const dbw_msgs_msg_dds_
 {
     dds_return_t rc = dds_write(b->w_path_active, m);
     if (rc < 0)
-        blog(b, DBW_OP_SEV_WARNING, "active path %llu not published: %s", (unsigned long long)m->command_id,
-             dds_strretcode(rc));
+        blog(b, DBW_OP_SEV_WARNING, "active path %llu not published: %s",
+             (unsigned long long)m->command_id, dds_strretcode(rc));
 }
 
 static bool take_path(struct dbw_op_bridge *b, struct dbw_op_poll_result *r)
@@ -277,8 +302,8 @@ static bool take_path(struct dbw_op_bridge *b, struct dbw_op_poll_result *r)
     struct dbw_error e = {0};
     dbw_status_t s = DBW_OK;
     if (m->points._length > DBW_OP_PATH_MAX_POINTS) {
-        s = dbw_error_set(&e, DBW_E_RANGE, "path: %u points, at most %d allowed", (unsigned)m->points._length,
-                          DBW_OP_PATH_MAX_POINTS);
+        s = dbw_error_set(&e, DBW_E_RANGE, "path: %u points, at most %d allowed",
+                          (unsigned)m->points._length, DBW_OP_PATH_MAX_POINTS);
     } else {
         p.n = m->points._length;
         for (size_t i = 0; i < p.n; i++) {
@@ -371,7 +396,8 @@ static bool take_tuning(struct dbw_op_bridge *b, struct dbw_op_poll_result *r)
     return true;
 }
 
-dbw_status_t dbw_op_bridge_poll(struct dbw_op_bridge *b, unsigned max_requests, struct dbw_op_poll_result *res)
+dbw_status_t dbw_op_bridge_poll(struct dbw_op_bridge *b, unsigned max_requests,
+                                struct dbw_op_poll_result *res)
 {
     struct dbw_op_poll_result r = {0};
     unsigned budget = max_requests;
@@ -386,15 +412,18 @@ dbw_status_t dbw_op_bridge_poll(struct dbw_op_bridge *b, unsigned max_requests, 
     if (lost != b->lost_seen) {
         r.consoles_lost = lost - b->lost_seen;
         b->lost_seen = lost;
-        struct dbw_op_event ev = {.stamp_ns = mono_ns(), .severity = DBW_OP_SEV_WARNING,
-                                  .kind = DBW_OP_EV_CONSOLE_LOST, .reason_code = DBW_E_TIMEOUT};
+        struct dbw_op_event ev = {.stamp_ns = mono_ns(),
+                                  .severity = DBW_OP_SEV_WARNING,
+                                  .kind = DBW_OP_EV_CONSOLE_LOST,
+                                  .reason_code = DBW_E_TIMEOUT};
         snprintf(ev.reason, sizeof ev.reason,
-                 "%u console%s lost (liveliness lease %.2f s expired), %d alive; policy: %s", r.consoles_lost,
-                 r.consoles_lost == 1 ? "" : "s", b->cfg.liveliness_lease_s, r.consoles_alive,
-                 dbw_op_lost_policy_name(b->cfg.lost_console));
+                 "%u console%s lost (liveliness lease %.2f s expired), %d alive; policy: %s",
+                 r.consoles_lost, r.consoles_lost == 1 ? "" : "s", b->cfg.liveliness_lease_s,
+                 r.consoles_alive, dbw_op_lost_policy_name(b->cfg.lost_console));
         dbw_op_bridge_publish_event(b, &ev);
         if (b->cfg.on_console_lost)
-            b->cfg.on_console_lost(b->cfg.user, b->cfg.lost_console, r.consoles_lost, r.consoles_alive);
+            b->cfg.on_console_lost(b->cfg.user, b->cfg.lost_console, r.consoles_lost,
+                                   r.consoles_alive);
     }
     dds_return_t rc = dds_assert_liveliness(b->pp);
     if (res)
@@ -418,7 +447,8 @@ static void wall_stamp(dbw_time_ns mono_stamp, builtin_interfaces_msg_dds__Time_
     out->nanosec = (uint32_t)(wall % DBW_NS_PER_S);
 }
 
-dbw_status_t dbw_op_bridge_publish_telemetry(struct dbw_op_bridge *b, const struct dbw_op_telemetry *t)
+dbw_status_t dbw_op_bridge_publish_telemetry(struct dbw_op_bridge *b,
+                                             const struct dbw_op_telemetry *t)
 {
     dbw_msgs_msg_dds__Telemetry_ m;
     memset(&m, 0, sizeof m);
@@ -453,8 +483,9 @@ dbw_status_t dbw_op_bridge_publish_telemetry(struct dbw_op_bridge *b, const stru
     return rc < 0 ? dbw_op_dds_status(rc) : DBW_OK;
 }
 
-dbw_status_t dbw_op_bridge_publish_task_stats(struct dbw_op_bridge *b, const struct dbw_op_task_stat *s,
-                                              size_t n, dbw_time_ns stamp_ns)
+dbw_status_t dbw_op_bridge_publish_task_stats(struct dbw_op_bridge *b,
+                                              const struct dbw_op_task_stat *s, size_t n,
+                                              dbw_time_ns stamp_ns)
 {
     if (n > DBW_OP_TASKS_MAX)
         return DBW_E_RANGE;
@@ -519,8 +550,8 @@ dbw_status_t dbw_op_bridge_publish_run_log(struct dbw_op_bridge *b, uint64_t run
         for (size_t i = 0; i < len; i++) {
             const struct dbw_op_run_sample *p = &s[off + i];
             m->samples._buffer[i] = (dbw_msgs_msg_dds__RunSample_){
-                p->t_ns, p->x_m, p->y_m, p->theta_rad, p->speed_m_s, p->steer_cmd_rad, p->steer_act_rad,
-                p->lateral_err_m};
+                p->t_ns,      p->x_m,           p->y_m,           p->theta_rad,
+                p->speed_m_s, p->steer_cmd_rad, p->steer_act_rad, p->lateral_err_m};
         }
         dds_return_t rc = dds_write(b->w_run_log, m);
         if (rc < 0)
@@ -529,7 +560,8 @@ dbw_status_t dbw_op_bridge_publish_run_log(struct dbw_op_bridge *b, uint64_t run
     return DBW_OK;
 }
 
-dbw_status_t dbw_op_bridge_publish_tuning_applied(struct dbw_op_bridge *b, const struct dbw_op_tuning *t)
+dbw_status_t dbw_op_bridge_publish_tuning_applied(struct dbw_op_bridge *b,
+                                                  const struct dbw_op_tuning *t)
 {
     dbw_msgs_msg_dds__Tuning_ m;
     tuning_to_msg(&m, t);

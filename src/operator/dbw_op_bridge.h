@@ -65,19 +65,19 @@ enum dbw_op_mode {
 #define DBW_OP_HEALTH_BRAKE ((uint32_t)dbw_msgs_msg_dds__HEALTH_BRAKE)
 
 struct dbw_op_telemetry {
-    dbw_time_ns stamp_ns;         /* vehicle monotonic time; the bridge adds the wall-clock stamp */
+    dbw_time_ns stamp_ns; /* vehicle monotonic time; the bridge adds the wall-clock stamp */
     uint32_t seq;
-    uint8_t mode;                 /* enum dbw_op_mode */
+    uint8_t mode; /* enum dbw_op_mode */
     double x_m, y_m, theta_rad;
     double speed_m_s, speed_set_m_s;
     double steer_act_rad, steer_cmd_rad;
     double lateral_err_m, heading_err_rad;
-    uint32_t sensor_health;       /* DBW_OP_HEALTH_* */
+    uint32_t sensor_health; /* DBW_OP_HEALTH_* */
     uint32_t rej_crc, rej_counter, rej_dlc, rej_unknown_id, rej_stale, rej_other; /* CAN frames */
-    uint32_t commands_rejected;   /* operator requests rejected (the bridge adds its own) */
-    uint64_t path_id;             /* command id of the active path, 0: none */
+    uint32_t commands_rejected; /* operator requests rejected (the bridge adds its own) */
+    uint64_t path_id;           /* command id of the active path, 0: none */
     uint32_t path_points;
-    uint64_t tuning_id;           /* command id of the tuning in the law in use, 0: defaults */
+    uint64_t tuning_id;             /* command id of the tuning in the law in use, 0: defaults */
     uint8_t steer_disengage_reason; /* STEERING_REPORT DISENGAGE_REASON (DBC value, 0 = none) */
     uint8_t trac_disengage_reason;  /* TRACTION_REPORT DISENGAGE_REASON */
 };
@@ -95,11 +95,14 @@ struct dbw_op_task_stat {
 
 /* Event kinds (Event_.kind, IDL EV_*). */
 enum dbw_op_event_kind {
-    DBW_OP_EV_MODE = dbw_msgs_msg_dds__EV_MODE,                 /* mode change */
-    DBW_OP_EV_FAULT = dbw_msgs_msg_dds__EV_FAULT,               /* a fault with its reason */
-    DBW_OP_EV_REJECTED = dbw_msgs_msg_dds__EV_REJECTED,         /* a request was rejected (the bridge emits these) */
-    DBW_OP_EV_CONSOLE_LOST = dbw_msgs_msg_dds__EV_CONSOLE_LOST, /* a console's liveliness expired (the bridge emits these) */
-    DBW_OP_EV_SECURITY = dbw_msgs_msg_dds__EV_SECURITY,         /* security configuration (e.g. turned off) */
+    DBW_OP_EV_MODE = dbw_msgs_msg_dds__EV_MODE,   /* mode change */
+    DBW_OP_EV_FAULT = dbw_msgs_msg_dds__EV_FAULT, /* a fault with its reason */
+    DBW_OP_EV_REJECTED =
+        dbw_msgs_msg_dds__EV_REJECTED, /* a request was rejected (the bridge emits these) */
+    DBW_OP_EV_CONSOLE_LOST = dbw_msgs_msg_dds__EV_CONSOLE_LOST, /* a console's liveliness expired
+                                                                   (the bridge emits these) */
+    DBW_OP_EV_SECURITY =
+        dbw_msgs_msg_dds__EV_SECURITY, /* security configuration (e.g. turned off) */
     DBW_OP_EV_INFO = dbw_msgs_msg_dds__EV_INFO,
 };
 /* Event_.severity (IDL SEV_*). */
@@ -110,9 +113,9 @@ enum dbw_op_severity {
 };
 
 struct dbw_op_event {
-    dbw_time_ns stamp_ns;        /* vehicle monotonic time */
-    uint8_t severity;            /* enum dbw_op_severity */
-    uint8_t kind;                /* enum dbw_op_event_kind */
+    dbw_time_ns stamp_ns; /* vehicle monotonic time */
+    uint8_t severity;     /* enum dbw_op_severity */
+    uint8_t kind;         /* enum dbw_op_event_kind */
     dbw_status_t reason_code;
     char reason[DBW_OP_REASON_LEN];
 };
@@ -133,7 +136,8 @@ enum dbw_op_lost_policy {
 };
 const char *dbw_op_lost_policy_name(enum dbw_op_lost_policy p);
 /* Parse "ignore" / "stop" / "estop" (DBW_E_INVALID_ARG naming the word). */
-dbw_status_t dbw_op_lost_policy_parse(const char *s, enum dbw_op_lost_policy *p, struct dbw_error *err);
+dbw_status_t dbw_op_lost_policy_parse(const char *s, enum dbw_op_lost_policy *p,
+                                      struct dbw_error *err);
 
 /* Daemon callbacks, all called from inside dbw_op_bridge_poll() on the
  * caller's thread, after the bridge's own validation passed. Return DBW_OK to
@@ -141,34 +145,38 @@ dbw_status_t dbw_op_lost_policy_parse(const char *s, enum dbw_op_lost_policy *p,
  * mailbox), or a status with reason->msg set to reject it; the bridge sends
  * the CommandAck either way. A full mailbox is a rejection (DBW_E_NOBUFS).
  * The data pointed to is valid only during the call. */
-typedef dbw_status_t (*dbw_op_command_cb)(void *user, const struct dbw_op_command *c, struct dbw_error *reason);
-typedef dbw_status_t (*dbw_op_path_cb)(void *user, const struct dbw_op_path *p, struct dbw_error *reason);
+typedef dbw_status_t (*dbw_op_command_cb)(void *user, const struct dbw_op_command *c,
+                                          struct dbw_error *reason);
+typedef dbw_status_t (*dbw_op_path_cb)(void *user, const struct dbw_op_path *p,
+                                       struct dbw_error *reason);
 /* t is a partial update (t->set_mask): merge with dbw_op_tuning_merge(). */
-typedef dbw_status_t (*dbw_op_tuning_cb)(void *user, const struct dbw_op_tuning *t, struct dbw_error *reason);
+typedef dbw_status_t (*dbw_op_tuning_cb)(void *user, const struct dbw_op_tuning *t,
+                                         struct dbw_error *reason);
 /* lost: consoles lost since the last call; alive: consoles alive now. */
-typedef void (*dbw_op_console_lost_cb)(void *user, enum dbw_op_lost_policy policy, unsigned lost, int alive);
+typedef void (*dbw_op_console_lost_cb)(void *user, enum dbw_op_lost_policy policy, unsigned lost,
+                                       int alive);
 /* Diagnostics of the bridge (severity enum dbw_op_severity). NULL: stderr. */
 typedef void (*dbw_op_log_cb)(void *user, int severity, const char *msg);
 
 /* The strings (paths, source) are referenced, not copied: they must outlive
  * the bridge. */
 struct dbw_op_bridge_config {
-    uint32_t domain_id;          /* default 0 */
-    const char *dds_config;      /* Cyclone config URI(s) or inline XML; NULL: $CYCLONEDDS_URI */
-    bool security;               /* default true; false is logged and published as a warning event */
+    uint32_t domain_id;     /* default 0 */
+    const char *dds_config; /* Cyclone config URI(s) or inline XML; NULL: $CYCLONEDDS_URI */
+    bool security;          /* default true; false is logged and published as a warning event */
     const char *identity_ca, *identity_cert, *private_key; /* PEM files */
     const char *permissions_ca, *governance, *permissions; /* PEM, S/MIME-signed XML */
     double liveliness_lease_s;   /* default 1.0: a lost console/daemon is noticed within it */
     double telemetry_deadline_s; /* default 1.0 (telemetry must come more often) */
     enum dbw_op_lost_policy lost_console; /* default DBW_OP_LOST_STOP */
-    struct dbw_op_limits limits; /* validation limits (vehicle speed_max, path size) */
-    const char *source;          /* Telemetry_.source, e.g. "dbw-gatewayd" */
+    struct dbw_op_limits limits;          /* validation limits (vehicle speed_max, path size) */
+    const char *source;                   /* Telemetry_.source, e.g. "dbw-gatewayd" */
     void *user;
-    dbw_op_command_cb on_command; /* required */
-    dbw_op_path_cb on_path;       /* required */
-    dbw_op_tuning_cb on_tuning;   /* required */
+    dbw_op_command_cb on_command;           /* required */
+    dbw_op_path_cb on_path;                 /* required */
+    dbw_op_tuning_cb on_tuning;             /* required */
     dbw_op_console_lost_cb on_console_lost; /* optional (the poll result also says it) */
-    dbw_op_log_cb log;            /* optional */
+    dbw_op_log_cb log;                      /* optional */
 };
 
 struct dbw_op_bridge;
@@ -200,14 +208,17 @@ struct dbw_op_poll_result {
  * each, publish a rejection event for each refused one and, for an accepted
  * path, its copy on rt/dbw/path_active. Then report lost consoles (callback
  * and *res) and assert this participant's liveliness. res may be NULL. */
-dbw_status_t dbw_op_bridge_poll(struct dbw_op_bridge *b, unsigned max_requests, struct dbw_op_poll_result *res);
+dbw_status_t dbw_op_bridge_poll(struct dbw_op_bridge *b, unsigned max_requests,
+                                struct dbw_op_poll_result *res);
 
 /* Publish one telemetry sample (best effort: never waits). */
-dbw_status_t dbw_op_bridge_publish_telemetry(struct dbw_op_bridge *b, const struct dbw_op_telemetry *t);
+dbw_status_t dbw_op_bridge_publish_telemetry(struct dbw_op_bridge *b,
+                                             const struct dbw_op_telemetry *t);
 
 /* Publish the statistics of n <= DBW_OP_TASKS_MAX tasks. */
-dbw_status_t dbw_op_bridge_publish_task_stats(struct dbw_op_bridge *b, const struct dbw_op_task_stat *s,
-                                              size_t n, dbw_time_ns stamp_ns);
+dbw_status_t dbw_op_bridge_publish_task_stats(struct dbw_op_bridge *b,
+                                              const struct dbw_op_task_stat *s, size_t n,
+                                              dbw_time_ns stamp_ns);
 
 /* Publish an event (reliable, the last 64 are kept for late consoles). */
 dbw_status_t dbw_op_bridge_publish_event(struct dbw_op_bridge *b, const struct dbw_op_event *e);
@@ -222,7 +233,8 @@ dbw_status_t dbw_op_bridge_publish_run_log(struct dbw_op_bridge *b, uint64_t run
 /* Publish the tuning now in the law in use (full set, e.g. the result of
  * dbw_op_tuning_merge once J2 has designed the law with it) on
  * rt/dbw/tuning_active; consoles see their `tune` applied by its command id. */
-dbw_status_t dbw_op_bridge_publish_tuning_applied(struct dbw_op_bridge *b, const struct dbw_op_tuning *t);
+dbw_status_t dbw_op_bridge_publish_tuning_applied(struct dbw_op_bridge *b,
+                                                  const struct dbw_op_tuning *t);
 
 /* Requests rejected by the bridge itself so far (validation, unknown kind). */
 uint32_t dbw_op_bridge_rejected_count(const struct dbw_op_bridge *b);

@@ -29,8 +29,8 @@ static const struct {
 /* Every thread Cyclone 0.10 may create (see its config reference,
  * Threads/Thread[@Name]); all are pinned to the timeshare class so that a
  * daemon started with an RT policy (unit file, chrt) never runs DDS work at
- * an RT priority. (Names Cyclone does not know make it refuse the config.) The application thread that calls the bridge is the
- * daemon's own normal thread. */
+ * an RT priority. (Names Cyclone does not know make it refuse the config.) The application thread
+ * that calls the bridge is the daemon's own normal thread. */
 static const char *const cyclone_threads[] = {
     "gc", "recv", "tev", "dq.builtins", "dq.user", "lease", "fsm", "xmit.user",
 };
@@ -74,7 +74,8 @@ static dbw_status_t abs_file(const char *what, const char *path, char *out, stru
     if (!path || !*path)
         return dbw_error_set(err, DBW_E_INVALID_ARG, "security: no %s file given", what);
     if (!realpath(path, out))
-        return dbw_error_set(err, DBW_E_IO, "security: %s file '%s': %s", what, path, strerror(errno));
+        return dbw_error_set(err, DBW_E_IO, "security: %s file '%s': %s", what, path,
+                             strerror(errno));
     if (access(out, R_OK) != 0)
         return dbw_error_set(err, DBW_E_IO, "security: %s file '%s' not readable: %s", what, path,
                              strerror(errno));
@@ -96,10 +97,12 @@ dbw_status_t dbw_op_dds_compose_config(const struct dbw_op_dds_config *c, char *
                cyclone_threads[i]);
     /* one receive thread ("recv"): the extra ones (recvUC, recvMC) cannot
      * be named in Threads and would inherit the creator's policy */
-    sb_add(&b, "</Threads><Internal><MultipleReceiveThreads>false</MultipleReceiveThreads></Internal>"
-               "</Domain></CycloneDDS>");
+    sb_add(&b,
+           "</Threads><Internal><MultipleReceiveThreads>false</MultipleReceiveThreads></Internal>"
+           "</Domain></CycloneDDS>");
     if (c->security) {
-        char ica[PATH_MAX], crt[PATH_MAX], key[PATH_MAX], pca[PATH_MAX], gov[PATH_MAX], perm[PATH_MAX];
+        char ica[PATH_MAX], crt[PATH_MAX], key[PATH_MAX], pca[PATH_MAX], gov[PATH_MAX],
+            perm[PATH_MAX];
         dbw_status_t s;
         if ((s = abs_file("identity CA", c->identity_ca, ica, err)) != DBW_OK ||
             (s = abs_file("identity certificate", c->identity_cert, crt, err)) != DBW_OK ||
@@ -132,7 +135,8 @@ dbw_status_t dbw_op_dds_compose_config(const struct dbw_op_dds_config *c, char *
                ica, crt, key, pca, gov, perm);
     }
     if (b.overflow)
-        return dbw_error_set(err, DBW_E_NOBUFS, "DDS config: composed configuration exceeds %zu bytes", cap);
+        return dbw_error_set(err, DBW_E_NOBUFS,
+                             "DDS config: composed configuration exceeds %zu bytes", cap);
     return DBW_OK;
 }
 
@@ -159,17 +163,19 @@ dbw_status_t dbw_op_dds_open(const struct dbw_op_dds_config *c, dds_entity_t *pa
     dds_entity_t dom = dds_create_domain((dds_domainid_t)c->domain_id, cfg);
     if (dom < 0)
         return dbw_error_set(err, dbw_op_dds_status(dom),
-                             "DDS: cannot create domain %u (%s); check the Cyclone config", (unsigned)c->domain_id,
-                             dds_strretcode(dom));
+                             "DDS: cannot create domain %u (%s); check the Cyclone config",
+                             (unsigned)c->domain_id, dds_strretcode(dom));
     dds_entity_t pp = dds_create_participant((dds_domainid_t)c->domain_id, NULL, NULL);
     if (pp < 0) {
         dds_delete(dom);
         if (c->security)
-            return dbw_error_set(err, DBW_E_PERM,
-                                 "DDS Security refused the participant on domain %u (%s): identity, "
-                                 "permissions or governance not valid for this CA",
-                                 (unsigned)c->domain_id, dds_strretcode(pp));
-        return dbw_error_set(err, dbw_op_dds_status(pp), "DDS: cannot create participant on domain %u (%s)",
+            return dbw_error_set(
+                err, DBW_E_PERM,
+                "DDS Security refused the participant on domain %u (%s): identity, "
+                "permissions or governance not valid for this CA",
+                (unsigned)c->domain_id, dds_strretcode(pp));
+        return dbw_error_set(err, dbw_op_dds_status(pp),
+                             "DDS: cannot create participant on domain %u (%s)",
                              (unsigned)c->domain_id, dds_strretcode(pp));
     }
     *participant = pp;
@@ -234,46 +240,51 @@ dds_qos_t *dbw_op_dds_qos(enum dbw_op_topic t, bool writer, const struct dbw_op_
         dds_qset_durability(q, DDS_DURABILITY_TRANSIENT_LOCAL);
         dds_qset_history(q, DDS_HISTORY_KEEP_LAST, 64);
         break;
-    case DBW_OP_T_COUNT:
-        break;
+    case DBW_OP_T_COUNT: break;
     }
     /* Cyclone keeps for late joiners what durability_service.history says
      * (default: the last 1), not what history says: make them agree. */
     int32_t depth = 0;
     dds_history_kind_t hk;
     dds_durability_kind_t dk;
-    if (dds_qget_durability(q, &dk) && dk == DDS_DURABILITY_TRANSIENT_LOCAL && dds_qget_history(q, &hk, &depth))
-        dds_qset_durability_service(q, 0, DDS_HISTORY_KEEP_LAST, depth, DDS_LENGTH_UNLIMITED, DDS_LENGTH_UNLIMITED,
-                                    DDS_LENGTH_UNLIMITED);
+    if (dds_qget_durability(q, &dk) && dk == DDS_DURABILITY_TRANSIENT_LOCAL &&
+        dds_qget_history(q, &hk, &depth))
+        dds_qset_durability_service(q, 0, DDS_HISTORY_KEEP_LAST, depth, DDS_LENGTH_UNLIMITED,
+                                    DDS_LENGTH_UNLIMITED, DDS_LENGTH_UNLIMITED);
     return q;
 }
 
 static dds_entity_t make_endpoint(dds_entity_t pp, enum dbw_op_topic t, bool writer,
-                                  const struct dbw_op_dds_config *c, dds_listener_t *l, struct dbw_error *err)
+                                  const struct dbw_op_dds_config *c, dds_listener_t *l,
+                                  struct dbw_error *err)
 {
     dds_entity_t tp = dbw_op_dds_topic(pp, t);
     if (tp < 0) {
-        dbw_error_set(err, dbw_op_dds_status(tp), "DDS: topic %s: %s", topics[t].name, dds_strretcode(tp));
+        dbw_error_set(err, dbw_op_dds_status(tp), "DDS: topic %s: %s", topics[t].name,
+                      dds_strretcode(tp));
         return tp;
     }
     dds_qos_t *q = dbw_op_dds_qos(t, writer, c);
     dds_entity_t e = writer ? dds_create_writer(pp, tp, q, l) : dds_create_reader(pp, tp, q, l);
     dds_delete_qos(q);
     if (e < 0)
-        dbw_error_set(err, dbw_op_dds_status(e), "DDS: %s of %s refused: %s%s", writer ? "writer" : "reader",
-                      topics[t].name, dds_strretcode(e),
-                      e == DDS_RETCODE_NOT_ALLOWED_BY_SECURITY ? " (not in this identity's permissions)" : "");
+        dbw_error_set(err, dbw_op_dds_status(e), "DDS: %s of %s refused: %s%s",
+                      writer ? "writer" : "reader", topics[t].name, dds_strretcode(e),
+                      e == DDS_RETCODE_NOT_ALLOWED_BY_SECURITY
+                          ? " (not in this identity's permissions)"
+                          : "");
     return e;
 }
 
-dds_entity_t dbw_op_dds_writer(dds_entity_t pp, enum dbw_op_topic t, const struct dbw_op_dds_config *c,
-                               struct dbw_error *err)
+dds_entity_t dbw_op_dds_writer(dds_entity_t pp, enum dbw_op_topic t,
+                               const struct dbw_op_dds_config *c, struct dbw_error *err)
 {
     return make_endpoint(pp, t, true, c, NULL, err);
 }
 
-dds_entity_t dbw_op_dds_reader(dds_entity_t pp, enum dbw_op_topic t, const struct dbw_op_dds_config *c,
-                               dds_listener_t *listener, struct dbw_error *err)
+dds_entity_t dbw_op_dds_reader(dds_entity_t pp, enum dbw_op_topic t,
+                               const struct dbw_op_dds_config *c, dds_listener_t *listener,
+                               struct dbw_error *err)
 {
     return make_endpoint(pp, t, false, c, listener, err);
 }

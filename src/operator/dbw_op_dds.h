@@ -73,19 +73,20 @@ dds_qos_t *dbw_op_dds_qos(enum dbw_op_topic t, bool writer, const struct dbw_op_
 
 /* Create a writer/reader of topic t with its QoS and an optional listener.
  * Returns the entity or a negative dds_return_t; err names the topic. */
-dds_entity_t dbw_op_dds_writer(dds_entity_t pp, enum dbw_op_topic t, const struct dbw_op_dds_config *c,
+dds_entity_t dbw_op_dds_writer(dds_entity_t pp, enum dbw_op_topic t,
+                               const struct dbw_op_dds_config *c, struct dbw_error *err);
+dds_entity_t dbw_op_dds_reader(dds_entity_t pp, enum dbw_op_topic t,
+                               const struct dbw_op_dds_config *c, dds_listener_t *listener,
                                struct dbw_error *err);
-dds_entity_t dbw_op_dds_reader(dds_entity_t pp, enum dbw_op_topic t, const struct dbw_op_dds_config *c,
-                               dds_listener_t *listener, struct dbw_error *err);
 
 /* Liveliness of the remote writers matched by one reader, maintained by a
  * listener on a Cyclone thread (atomics only: no lock, no daemon state). */
 struct dbw_op_liveness {
-    _Atomic int32_t alive;      /* writers alive now */
-    _Atomic uint32_t lost;      /* writers whose lease expired (not a clean leave) */
-    _Atomic uint32_t left;      /* writers that went away cleanly */
+    _Atomic int32_t alive; /* writers alive now */
+    _Atomic uint32_t lost; /* writers whose lease expired (not a clean leave) */
+    _Atomic uint32_t left; /* writers that went away cleanly */
     _Atomic uint32_t deadline_missed;
-    _Atomic uint32_t matched;   /* writers ever seen alive */
+    _Atomic uint32_t matched; /* writers ever seen alive */
 };
 
 /* A listener updating lv (liveliness changed, requested deadline missed). The
@@ -93,7 +94,8 @@ struct dbw_op_liveness {
  * Cyclone copies a listener into each entity created with it. */
 dds_listener_t *dbw_op_dds_liveness_listener(struct dbw_op_liveness *lv);
 
-/* Map a negative dds_return_t to a dbw status (DDS_RETCODE_NOT_ALLOWED_BY_SECURITY -> DBW_E_PERM). */
+/* Map a negative dds_return_t to a dbw status (DDS_RETCODE_NOT_ALLOWED_BY_SECURITY -> DBW_E_PERM).
+ */
 dbw_status_t dbw_op_dds_status(dds_return_t rc);
 
 /* Bounded copy of a C string into a fixed char[] (always NUL-terminated). */

@@ -11,10 +11,14 @@
 
 #define CTL_HORIZON_BOUND 50 /* = CTL_HORIZON_MAX of control/ctl.h */
 
-#define K_INT(name, bit, lo, hi) \
-    { #name, bit, true, offsetof(struct dbw_op_tuning, name), lo, hi, "" }
-#define K_DBL(name, bit, lo, hi, unit) \
-    { #name, bit, false, offsetof(struct dbw_op_tuning, name), lo, hi, unit }
+#define K_INT(name, bit, lo, hi)                                                                   \
+    {                                                                                              \
+#name, bit, true, offsetof(struct dbw_op_tuning, name), lo, hi, ""                         \
+    }
+#define K_DBL(name, bit, lo, hi, unit)                                                             \
+    {                                                                                              \
+#name, bit, false, offsetof(struct dbw_op_tuning, name), lo, hi, unit                      \
+    }
 
 static const struct dbw_op_tune_key tune_keys[DBW_OP_TUNE_COUNT] = {
     K_INT(n2_yl, DBW_OP_TUNE_N2_YL, 1, CTL_HORIZON_BOUND),
@@ -106,8 +110,8 @@ static dbw_status_t check_key(const struct dbw_op_tuning *t, unsigned bit, struc
 
 static dbw_status_t check_cross(const struct dbw_op_tuning *t, uint32_t mask, struct dbw_error *err)
 {
-    const uint32_t la = (UINT32_C(1) << DBW_OP_TUNE_LOOKAHEAD_MIN_M) |
-                        (UINT32_C(1) << DBW_OP_TUNE_LOOKAHEAD_MAX_M);
+    const uint32_t la =
+        (UINT32_C(1) << DBW_OP_TUNE_LOOKAHEAD_MIN_M) | (UINT32_C(1) << DBW_OP_TUNE_LOOKAHEAD_MAX_M);
     if ((mask & la) == la && t->lookahead_min_m > t->lookahead_max_m)
         return dbw_error_set(err, DBW_E_RANGE,
                              "tuning key lookahead_min_m = %g m exceeds lookahead_max_m = %g m",
@@ -117,9 +121,10 @@ static dbw_status_t check_cross(const struct dbw_op_tuning *t, uint32_t mask, st
     if ((mask & hz) == hz) {
         int32_t n2 = t->n2_yl > t->n2_theta ? t->n2_yl : t->n2_theta;
         if (t->nu > n2)
-            return dbw_error_set(err, DBW_E_RANGE,
-                                 "tuning key nu = %d exceeds the prediction horizon max(n2_yl, n2_theta) = %d",
-                                 (int)t->nu, (int)n2);
+            return dbw_error_set(
+                err, DBW_E_RANGE,
+                "tuning key nu = %d exceeds the prediction horizon max(n2_yl, n2_theta) = %d",
+                (int)t->nu, (int)n2);
     }
     return DBW_OK;
 }
@@ -169,7 +174,8 @@ dbw_status_t dbw_op_tuning_merge(const struct dbw_op_tuning *cur, const struct d
     return DBW_OK;
 }
 
-static dbw_status_t tuning_kv(struct dbw_op_tuning *t, const char *kv, bool check, struct dbw_error *err)
+static dbw_status_t tuning_kv(struct dbw_op_tuning *t, const char *kv, bool check,
+                              struct dbw_error *err)
 {
     const char *eq = kv ? strchr(kv, '=') : NULL;
     if (!eq || eq == kv)
@@ -202,7 +208,8 @@ static dbw_status_t tuning_kv(struct dbw_op_tuning *t, const char *kv, bool chec
         return dbw_error_set(err, DBW_E_RANGE, "tuning key %s = %g%s%s outside [%g, %g]", k->key, v,
                              k->unit[0] ? " " : "", k->unit, k->min, k->max);
     if (k->is_int && (v < INT32_MIN || v > INT32_MAX))
-        return dbw_error_set(err, DBW_E_RANGE, "tuning key %s = %g does not fit an int32", k->key, v);
+        return dbw_error_set(err, DBW_E_RANGE, "tuning key %s = %g does not fit an int32", k->key,
+                             v);
     tuning_put(t, k->bit, v);
     t->set_mask |= UINT32_C(1) << k->bit;
     return DBW_OK;
@@ -215,7 +222,8 @@ dbw_status_t dbw_op_validate_path(const struct dbw_op_waypoint *pts, size_t n,
     if (max > DBW_OP_PATH_MAX_POINTS)
         max = DBW_OP_PATH_MAX_POINTS;
     if (n < 2)
-        return dbw_error_set(err, DBW_E_RANGE, "path: %zu point%s, at least 2 needed", n, n == 1 ? "" : "s");
+        return dbw_error_set(err, DBW_E_RANGE, "path: %zu point%s, at least 2 needed", n,
+                             n == 1 ? "" : "s");
     if (n > max)
         return dbw_error_set(err, DBW_E_RANGE, "path: %zu points, at most %zu allowed", n, max);
     if (!pts)
@@ -231,8 +239,8 @@ dbw_status_t dbw_op_validate_path(const struct dbw_op_waypoint *pts, size_t n,
         if (st != DBW_OK)
             return dbw_error_set(err, st, "path point %zu: %s", i, e.msg);
         if (p->has_speed && p->speed_m_s > lim->speed_max_m_s)
-            return dbw_error_set(err, DBW_E_RANGE, "path point %zu: speed %g m/s outside [0, %g]", i,
-                                 p->speed_m_s, lim->speed_max_m_s);
+            return dbw_error_set(err, DBW_E_RANGE, "path point %zu: speed %g m/s outside [0, %g]",
+                                 i, p->speed_m_s, lim->speed_max_m_s);
     }
     dbw_status_t st = dbw_cfg_path_end(&acc, &e);
     if (st != DBW_OK)
@@ -251,20 +259,19 @@ const char *dbw_op_cmd_name(unsigned kind)
     }
 }
 
-dbw_status_t dbw_op_validate_command(const struct dbw_op_command *c, const struct dbw_op_limits *lim,
-                                     struct dbw_error *err)
+dbw_status_t dbw_op_validate_command(const struct dbw_op_command *c,
+                                     const struct dbw_op_limits *lim, struct dbw_error *err)
 {
     switch (c->kind) {
     case DBW_OP_CMD_START:
     case DBW_OP_CMD_STOP:
-    case DBW_OP_CMD_ESTOP:
-        return DBW_OK;
+    case DBW_OP_CMD_ESTOP: return DBW_OK;
     case DBW_OP_CMD_SET_SPEED:
         if (!isfinite(c->value))
             return dbw_error_set(err, DBW_E_NUMERIC, "command speed: value is not finite");
         if (c->value < 0.0 || c->value > lim->speed_max_m_s)
-            return dbw_error_set(err, DBW_E_RANGE, "command speed: %g m/s outside [0, %g]", c->value,
-                                 lim->speed_max_m_s);
+            return dbw_error_set(err, DBW_E_RANGE, "command speed: %g m/s outside [0, %g]",
+                                 c->value, lim->speed_max_m_s);
         return DBW_OK;
     default:
         return dbw_error_set(err, DBW_E_INVALID_ARG, "command: unknown kind %u", (unsigned)c->kind);

@@ -33,14 +33,14 @@ enum dbw_op_cmd_kind {
 struct dbw_op_command {
     uint64_t command_id;
     char issuer[DBW_OP_ISSUER_LEN];
-    uint8_t kind;       /* enum dbw_op_cmd_kind */
-    double value;       /* SET_SPEED: m/s */
+    uint8_t kind; /* enum dbw_op_cmd_kind */
+    double value; /* SET_SPEED: m/s */
 };
 
 struct dbw_op_waypoint {
     double x_m;
     double y_m;
-    double speed_m_s;   /* meaningful only if has_speed */
+    double speed_m_s; /* meaningful only if has_speed */
     bool has_speed;
 };
 
@@ -79,15 +79,15 @@ enum dbw_op_tune_bit {
 struct dbw_op_tuning {
     uint64_t command_id;
     char issuer[DBW_OP_ISSUER_LEN];
-    uint32_t set_mask;           /* which fields are meant (DBW_OP_TUNE_*) */
-    int32_t n2_yl;               /* [N2yL] lateral-position prediction horizon */
-    int32_t n2_theta;            /* [N2theta] heading prediction horizon */
-    int32_t nu;                  /* [Nu] control horizon */
-    double q_y;                  /* [Qb] weight of the lateral error */
-    double q_theta;              /* [Qb] weight of the heading error */
-    double r;                    /* [Rb] weight of the steering increments */
+    uint32_t set_mask; /* which fields are meant (DBW_OP_TUNE_*) */
+    int32_t n2_yl;     /* [N2yL] lateral-position prediction horizon */
+    int32_t n2_theta;  /* [N2theta] heading prediction horizon */
+    int32_t nu;        /* [Nu] control horizon */
+    double q_y;        /* [Qb] weight of the lateral error */
+    double q_theta;    /* [Qb] weight of the heading error */
+    double r;          /* [Rb] weight of the steering increments */
     double lookahead_base_m;
-    double lookahead_gain;       /* m of lookahead per m of distance to the path */
+    double lookahead_gain; /* m of lookahead per m of distance to the path */
     double lookahead_min_m;
     double lookahead_max_m;
     double steer_max_rad;        /* |delta| limit used by the law */
@@ -97,18 +97,18 @@ struct dbw_op_tuning {
 
 /* One entry of the tuning bound table. */
 struct dbw_op_tune_key {
-    const char *key;     /* "r", "n2_yl", ... */
-    unsigned bit;        /* enum dbw_op_tune_bit */
-    bool is_int;         /* int32_t field, else double */
-    size_t offset;       /* offsetof(struct dbw_op_tuning, field) */
-    double min, max;     /* inclusive bounds */
-    const char *unit;    /* "", "m", "rad", ... */
+    const char *key;  /* "r", "n2_yl", ... */
+    unsigned bit;     /* enum dbw_op_tune_bit */
+    bool is_int;      /* int32_t field, else double */
+    size_t offset;    /* offsetof(struct dbw_op_tuning, field) */
+    double min, max;  /* inclusive bounds */
+    const char *unit; /* "", "m", "rad", ... */
 };
 
 /* Limits of the validation that come from the vehicle/daemon configuration. */
 struct dbw_op_limits {
-    double speed_max_m_s;      /* commands and path speeds: [0, speed_max_m_s] */
-    size_t path_max_points;    /* <= DBW_OP_PATH_MAX_POINTS */
+    double speed_max_m_s;   /* commands and path speeds: [0, speed_max_m_s] */
+    size_t path_max_points; /* <= DBW_OP_PATH_MAX_POINTS */
 };
 
 /* Defaults: Mini-Baja top speed 2.77 m/s (10 km/h), 4096 points. */
@@ -161,8 +161,8 @@ double dbw_op_tuning_get(const struct dbw_op_tuning *t, unsigned bit);
 
 /* Validate a command: known kind; SET_SPEED value finite and within
  * [0, lim->speed_max_m_s]. */
-dbw_status_t dbw_op_validate_command(const struct dbw_op_command *c, const struct dbw_op_limits *lim,
-                                     struct dbw_error *err);
+dbw_status_t dbw_op_validate_command(const struct dbw_op_command *c,
+                                     const struct dbw_op_limits *lim, struct dbw_error *err);
 
 /* Stable lower-case name of a command kind ("start", ...; "unknown"). */
 const char *dbw_op_cmd_name(unsigned kind);

@@ -22,24 +22,24 @@
 
 struct thread_slot {
     struct dbw_sched *s;
-    int task;            /* table index, or -1 for the server */
+    int task; /* table index, or -1 for the server */
     pthread_t th;
     bool created;
-    void *map;           /* stack mapping (guard page + stack) */
+    void *map; /* stack mapping (guard page + stack) */
     size_t map_len;
 };
 
 struct task_rt {
     dbw_sched_body_fn fn;
     void *ctx;
-    struct dbw_task_stats stats;      /* written by the task's thread only */
-    struct dbw_mbox_latest summary;   /* struct dbw_task_stats_summary */
+    struct dbw_task_stats stats;    /* written by the task's thread only */
+    struct dbw_mbox_latest summary; /* struct dbw_task_stats_summary */
     bool summary_ok;
     /* aperiodic job state: 0 idle, 1 being posted, 2 pending */
     _Atomic int job_state;
     _Atomic uint64_t job_seq;
     _Atomic int64_t job_post_ns;
-    _Atomic uint64_t refused_posts;   /* posts refused (state) from any thread */
+    _Atomic uint64_t refused_posts; /* posts refused (state) from any thread */
 };
 
 struct dbw_sched {
@@ -51,7 +51,7 @@ struct dbw_sched {
     unsigned n_threads_wanted;
 
     bool started, started_once, rt, mem_locked, mutexes_ready;
-    int cpu;                 /* pinned CPU or -1 */
+    int cpu; /* pinned CPU or -1 */
     char reason[240];
     int64_t t0;
 
@@ -88,7 +88,7 @@ static int64_t thread_cpu_ns(void)
 
 static struct timespec to_ts(int64_t ns)
 {
-    struct timespec ts = { .tv_sec = ns / DBW_NS_PER_S, .tv_nsec = ns % DBW_NS_PER_S };
+    struct timespec ts = {.tv_sec = ns / DBW_NS_PER_S, .tv_nsec = ns % DBW_NS_PER_S};
     return ts;
 }
 
@@ -137,8 +137,8 @@ bool dbw_sched_fault(const struct dbw_sched *s, struct dbw_sched_fault *out)
 static void pp_fault_hook(void *ctx, int task, dbw_status_t st, const char *msg)
 {
     struct dbw_sched *s = ctx;
-    struct dbw_sched_fault f = { .kind = DBW_SCHED_FAULT_LOCK, .task = task, .status = st,
-                                 .when_ns = dbw_sched_now() };
+    struct dbw_sched_fault f = {
+        .kind = DBW_SCHED_FAULT_LOCK, .task = task, .status = st, .when_ns = dbw_sched_now()};
     snprintf(f.msg, sizeof f.msg, "%s", msg);
     raise_fault(s, &f);
 }
@@ -154,7 +154,8 @@ dbw_status_t dbw_sched_create(struct dbw_sched **out, const struct dbw_sched_con
     dbw_status_t st = dbw_sched_table_validate(cfg->table, err);
     if (st != DBW_OK)
         return st;
-    if (cfg->rt != DBW_SCHED_RT_AUTO && cfg->rt != DBW_SCHED_RT_OFF && cfg->rt != DBW_SCHED_RT_REQUIRE)
+    if (cfg->rt != DBW_SCHED_RT_AUTO && cfg->rt != DBW_SCHED_RT_OFF &&
+        cfg->rt != DBW_SCHED_RT_REQUIRE)
         return dbw_error_set(err, DBW_E_INVALID_ARG, "sched: unknown rt mode %d", (int)cfg->rt);
     if (cfg->stack_bytes < (size_t)PTHREAD_STACK_MIN || cfg->stack_bytes > ((size_t)64 << 20))
         return dbw_error_set(err, DBW_E_RANGE, "sched: stack size %zu outside %zu..64 MiB",
@@ -208,11 +209,13 @@ dbw_status_t dbw_sched_bind(struct dbw_sched *s, unsigned task, dbw_sched_body_f
     if (task >= s->t->n_tasks)
         return dbw_error_set(err, DBW_E_RANGE, "sched bind: task %u out of range", task);
     if (s->started)
-        return dbw_error_set(err, DBW_E_STATE, "sched bind: %s: already started", s->t->tasks[task].name);
-    if (s->t->tasks[task].kind == DBW_TASK_SPORADIC)
-        return dbw_error_set(err, DBW_E_INVALID_ARG,
-                             "sched bind: %s is sporadic (a daemon thread: use dbw_sched_adopt_thread)",
+        return dbw_error_set(err, DBW_E_STATE, "sched bind: %s: already started",
                              s->t->tasks[task].name);
+    if (s->t->tasks[task].kind == DBW_TASK_SPORADIC)
+        return dbw_error_set(
+            err, DBW_E_INVALID_ARG,
+            "sched bind: %s is sporadic (a daemon thread: use dbw_sched_adopt_thread)",
+            s->t->tasks[task].name);
     s->task[task].fn = fn;
     s->task[task].ctx = ctx;
     return DBW_OK;
@@ -233,11 +236,13 @@ static void apply_flags(struct dbw_sched *s, unsigned task, unsigned flags, int6
 {
     if (flags & DBW_STATS_HARD_TRIP) {
         const struct dbw_task_desc *d = &s->t->tasks[task];
-        struct dbw_sched_fault f = { .kind = DBW_SCHED_FAULT_HARD_MISS, .task = (int)task,
-                                     .consecutive = s->task[task].stats.consecutive_misses,
-                                     .status = DBW_E_TIMEOUT, .when_ns = now };
-        snprintf(f.msg, sizeof f.msg, "hard task %s missed %u consecutive deadlines (%lld us)", d->name,
-                 f.consecutive, (long long)(d->deadline_ns / 1000));
+        struct dbw_sched_fault f = {.kind = DBW_SCHED_FAULT_HARD_MISS,
+                                    .task = (int)task,
+                                    .consecutive = s->task[task].stats.consecutive_misses,
+                                    .status = DBW_E_TIMEOUT,
+                                    .when_ns = now};
+        snprintf(f.msg, sizeof f.msg, "hard task %s missed %u consecutive deadlines (%lld us)",
+                 d->name, f.consecutive, (long long)(d->deadline_ns / 1000));
         raise_fault(s, &f);
     }
 }
@@ -248,8 +253,8 @@ unsigned dbw_sched_record_job(struct dbw_sched *s, unsigned task, dbw_time_ns re
     if (!s || task >= s->t->n_tasks)
         return 0;
     (void)start_ns;
-    unsigned f = dbw_task_stats_record(&s->task[task].stats, &s->t->tasks[task], s->cfg.hard_miss_limit,
-                                       exec_ns, end_ns - release_ns);
+    unsigned f = dbw_task_stats_record(&s->task[task].stats, &s->t->tasks[task],
+                                       s->cfg.hard_miss_limit, exec_ns, end_ns - release_ns);
     publish(s, task, end_ns);
     apply_flags(s, task, f, end_ns);
     return f;
@@ -276,7 +281,8 @@ dbw_status_t dbw_sched_resp_hist(const struct dbw_sched *s, unsigned task, struc
     if (task >= s->t->n_tasks)
         return dbw_error_set(err, DBW_E_RANGE, "sched hist: task %u out of range", task);
     if (s->started)
-        return dbw_error_set(err, DBW_E_STATE, "sched hist: %s: only while stopped", s->t->tasks[task].name);
+        return dbw_error_set(err, DBW_E_STATE, "sched hist: %s: only while stopped",
+                             s->t->tasks[task].name);
     *out = s->task[task].stats.resp;
     return DBW_OK;
 }
@@ -358,8 +364,10 @@ static void *periodic_main(void *arg)
         sleep_until(release);
         if (atomic_load_explicit(&s->stop, memory_order_relaxed))
             break;
-        struct dbw_sched_activation a = { .k = k, .release_ns = release, .start_ns = dbw_sched_now(),
-                                          .deadline_ns = release + d->deadline_ns };
+        struct dbw_sched_activation a = {.k = k,
+                                         .release_ns = release,
+                                         .start_ns = dbw_sched_now(),
+                                         .deadline_ns = release + d->deadline_ns};
         int64_t c0 = thread_cpu_ns();
         tr->fn(tr->ctx, &a);
         int64_t c1 = thread_cpu_ns();
@@ -430,8 +438,11 @@ static void *server_main(void *arg)
             continue;
         }
         tag_server_job(s, j);
-        struct dbw_sched_activation a = { .k = jobs++, .release_ns = posted, .start_ns = dbw_sched_now(),
-                                          .deadline_ns = d->deadline_ns ? posted + d->deadline_ns : 0 };
+        struct dbw_sched_activation a = {.k = jobs++,
+                                         .release_ns = posted,
+                                         .start_ns = dbw_sched_now(),
+                                         .deadline_ns =
+                                             d->deadline_ns ? posted + d->deadline_ns : 0};
         int64_t c0 = thread_cpu_ns();
         tr->fn(tr->ctx, &a);
         int64_t c1 = thread_cpu_ns();
@@ -456,12 +467,13 @@ dbw_status_t dbw_sched_post(struct dbw_sched *s, unsigned task, struct dbw_error
         return dbw_error_set(err, DBW_E_STATE, "sched post: %s: scheduler not running", d->name);
     if (d->stopped_only && !atomic_load(&s->vehicle_stopped)) {
         atomic_fetch_add(&tr->refused_posts, 1);
-        return dbw_error_set(err, DBW_E_STATE, "sched post: %s runs only while the vehicle is stopped",
-                             d->name);
+        return dbw_error_set(err, DBW_E_STATE,
+                             "sched post: %s runs only while the vehicle is stopped", d->name);
     }
     int idle = 0;
     if (!atomic_compare_exchange_strong(&tr->job_state, &idle, 1))
-        return dbw_error_set(err, DBW_E_AGAIN, "sched post: %s already pending (coalesced)", d->name);
+        return dbw_error_set(err, DBW_E_AGAIN, "sched post: %s already pending (coalesced)",
+                             d->name);
     atomic_store_explicit(&tr->job_post_ns, dbw_sched_now(), memory_order_relaxed);
     atomic_store_explicit(&tr->job_seq, atomic_fetch_add(&s->post_seq, 1), memory_order_relaxed);
     atomic_store_explicit(&tr->job_state, 2, memory_order_release);
@@ -501,7 +513,7 @@ static int create_thread(struct dbw_sched *s, struct thread_slot *sl, void *(*fn
     int rc = pthread_attr_init(&a);
     if (rc)
         return rc;
-    struct sched_param sp = { .sched_priority = s->rt ? prio : 0 };
+    struct sched_param sp = {.sched_priority = s->rt ? prio : 0};
     if ((rc = pthread_attr_setinheritsched(&a, PTHREAD_EXPLICIT_SCHED)) == 0 &&
         (rc = pthread_attr_setschedpolicy(&a, s->rt ? SCHED_FIFO : SCHED_OTHER)) == 0 &&
         (rc = pthread_attr_setschedparam(&a, &sp)) == 0) {
@@ -545,9 +557,11 @@ static dbw_status_t map_stack(struct dbw_sched *s, struct thread_slot *sl, struc
 {
     size_t page = (size_t)sysconf(_SC_PAGESIZE);
     size_t len = (s->cfg.stack_bytes + DBW_SCHED_STACK_SAN_EXTRA + page - 1) / page * page + page;
-    void *p = mmap(NULL, len, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS | MAP_STACK, -1, 0);
+    void *p =
+        mmap(NULL, len, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS | MAP_STACK, -1, 0);
     if (p == MAP_FAILED)
-        return dbw_error_set(err, DBW_E_NOMEM, "sched: stack of %zu bytes: mmap: %s", len, strerror(errno));
+        return dbw_error_set(err, DBW_E_NOMEM, "sched: stack of %zu bytes: mmap: %s", len,
+                             strerror(errno));
     if (mprotect(p, page, PROT_NONE) != 0) {
         int e = errno;
         munmap(p, len);
@@ -617,7 +631,7 @@ dbw_status_t dbw_sched_start(struct dbw_sched *s, struct dbw_error *err)
         /* probe SCHED_FIFO at the highest priority of the table (small stack,
          * before memory is locked, so a memlock limit is not mistaken for a
          * scheduling refusal) */
-        struct thread_slot probe = { .s = s, .task = -1 };
+        struct thread_slot probe = {.s = s, .task = -1};
         s->rt = true;
         int rc = create_thread(s, &probe, probe_main, max_priority(t), false);
         s->rt = false;
@@ -652,7 +666,8 @@ dbw_status_t dbw_sched_start(struct dbw_sched *s, struct dbw_error *err)
 
     /* the resource mutexes */
     for (unsigned r = 0; r < t->n_resources; r++) {
-        dbw_status_t st = dbw_pp_init(&s->res[r], t->resources[r].name, r, t->resources[r].ceiling, s->rt, err);
+        dbw_status_t st =
+            dbw_pp_init(&s->res[r], t->resources[r].name, r, t->resources[r].ceiling, s->rt, err);
         if (st != DBW_OK) {
             for (unsigned q = 0; q < r; q++)
                 dbw_pp_destroy(&s->res[q]);
@@ -807,11 +822,12 @@ dbw_status_t dbw_sched_adopt_thread(struct dbw_sched *s, unsigned task, struct d
                                  s->cpu, strerror(rc));
     }
     if (s->rt) {
-        struct sched_param sp = { .sched_priority = d->priority };
+        struct sched_param sp = {.sched_priority = d->priority};
         int rc = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
         if (rc)
             return dbw_error_set(err, rc == EPERM ? DBW_E_PERM : DBW_E_INTERNAL,
-                                 "sched adopt: %s: SCHED_FIFO %d: %s", d->name, d->priority, strerror(rc));
+                                 "sched adopt: %s: SCHED_FIFO %d: %s", d->name, d->priority,
+                                 strerror(rc));
     }
     tag_thread(s, (int)task, d->priority);
     return DBW_OK;

@@ -59,9 +59,9 @@ enum dbw_sched_rt {
 
 /* One release of a task, handed to its body. */
 struct dbw_sched_activation {
-    uint64_t k;             /* release index (periodic) or job count (aperiodic) */
-    dbw_time_ns release_ns; /* nominal release (periodic) or post time (aperiodic) */
-    dbw_time_ns start_ns;   /* when the body was entered */
+    uint64_t k;              /* release index (periodic) or job count (aperiodic) */
+    dbw_time_ns release_ns;  /* nominal release (periodic) or post time (aperiodic) */
+    dbw_time_ns start_ns;    /* when the body was entered */
     dbw_time_ns deadline_ns; /* absolute deadline (0 = none) */
 };
 
@@ -76,9 +76,9 @@ enum dbw_sched_fault_kind {
 
 struct dbw_sched_fault {
     enum dbw_sched_fault_kind kind;
-    int task;                /* table index */
-    uint32_t consecutive;    /* misses in the streak (HARD_MISS) */
-    dbw_status_t status;     /* LOCK: the lock's status */
+    int task;             /* table index */
+    uint32_t consecutive; /* misses in the streak (HARD_MISS) */
+    dbw_status_t status;  /* LOCK: the lock's status */
     dbw_time_ns when_ns;
     char msg[200];
 };
@@ -92,9 +92,9 @@ struct dbw_sched_config {
     enum dbw_sched_rt rt;               /* default AUTO */
     int cpu;                            /* default DBW_SCHED_CPU_LAST */
     size_t stack_bytes;                 /* per thread, default 256 KiB */
-    unsigned hard_miss_limit;           /* N consecutive misses of a hard task; 0 = off; default 3 */
-    int64_t start_delay_ns;             /* t0 = READY + this; default 10 ms */
-    bool allow_unbound;                 /* start with periodic tasks that have no body (no thread) */
+    unsigned hard_miss_limit; /* N consecutive misses of a hard task; 0 = off; default 3 */
+    int64_t start_delay_ns;   /* t0 = READY + this; default 10 ms */
+    bool allow_unbound;       /* start with periodic tasks that have no body (no thread) */
     dbw_sched_fault_fn on_fault;
     void *fault_ctx;
 };

@@ -31,7 +31,8 @@ dbw_status_t dbw_pp_init(struct dbw_pp_mutex *m, const char *name, unsigned id, 
         return dbw_error_set(err, DBW_E_INTERNAL, "resource %s: settype ERRORCHECK: %s", name,
                              strerror(rc));
     }
-    if ((rc = pthread_mutexattr_setprotocol(&a, protect ? PTHREAD_PRIO_PROTECT : PTHREAD_PRIO_NONE)) != 0) {
+    if ((rc = pthread_mutexattr_setprotocol(&a, protect ? PTHREAD_PRIO_PROTECT
+                                                        : PTHREAD_PRIO_NONE)) != 0) {
         pthread_mutexattr_destroy(&a);
         return dbw_error_set(err, DBW_E_INTERNAL, "resource %s: setprotocol %s: %s", name,
                              protect ? "PTHREAD_PRIO_PROTECT" : "PTHREAD_PRIO_NONE", strerror(rc));
@@ -82,8 +83,8 @@ const struct dbw_pp_thread_tag *dbw_pp_thread_current(void)
 }
 
 /* Count and report a fault of the calling thread. */
-static dbw_status_t fault(struct dbw_pp_mutex *m, struct dbw_error *err, dbw_status_t st, const char *fmt,
-                          const char *what, int rc)
+static dbw_status_t fault(struct dbw_pp_mutex *m, struct dbw_error *err, dbw_status_t st,
+                          const char *fmt, const char *what, int rc)
 {
     struct dbw_error local;
     struct dbw_pp_thread_tag *t = &thread_tag;
@@ -126,11 +127,11 @@ dbw_status_t dbw_pp_lock(struct dbw_pp_mutex *m, struct dbw_error *err)
         return dbw_error_set(err, DBW_E_INVALID_ARG, "pp lock: resource not initialised");
     struct dbw_pp_thread_tag *t = &thread_tag;
     if (!t->tagged)
-        return fault(m, err, DBW_E_PERM, "lock of %s refused: %s is not a scheduler thread%s%s",
-                     "", 0);
+        return fault(m, err, DBW_E_PERM, "lock of %s refused: %s is not a scheduler thread%s%s", "",
+                     0);
     if (m->protect && !t->rt)
-        return fault(m, err, DBW_E_PERM, "lock of %s refused: %s is not an RT thread in RT mode%s%s",
-                     "", 0);
+        return fault(m, err, DBW_E_PERM,
+                     "lock of %s refused: %s is not an RT thread in RT mode%s%s", "", 0);
     if (!(t->uses_mask & (1u << m->id)))
         return fault(m, err, DBW_E_PERM,
                      "lock of %s refused: task %s does not declare it in the table%s%s", "", 0);

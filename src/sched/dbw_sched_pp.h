@@ -34,9 +34,9 @@
 struct dbw_pp_mutex {
     pthread_mutex_t m;
     const char *name;
-    unsigned id;       /* resource index (bit in the tag's uses mask) */
+    unsigned id; /* resource index (bit in the tag's uses mask) */
     int ceiling;
-    bool protect;      /* PTHREAD_PRIO_PROTECT (RT mode) or PTHREAD_PRIO_NONE */
+    bool protect; /* PTHREAD_PRIO_PROTECT (RT mode) or PTHREAD_PRIO_NONE */
     bool inited;
     _Atomic uint64_t faults;
 };
@@ -48,9 +48,9 @@ typedef void (*dbw_pp_fault_fn)(void *ctx, int task, dbw_status_t st, const char
 struct dbw_pp_thread_tag {
     bool tagged;
     bool rt;
-    int task;                     /* table index */
-    int priority;                 /* base SCHED_FIFO priority (0 in degraded mode) */
-    uint32_t uses_mask;           /* resources the task declares */
+    int task;           /* table index */
+    int priority;       /* base SCHED_FIFO priority (0 in degraded mode) */
+    uint32_t uses_mask; /* resources the task declares */
     const struct dbw_task_desc *desc;
     struct dbw_task_stats *stats; /* the task's statistics (this thread writes them) */
     dbw_pp_fault_fn on_fault;

@@ -24,9 +24,9 @@ int64_t dbw_hist_bin_upper(unsigned i)
         return (int64_t)i;
     if (i >= DBW_HIST_BINS - 1)
         return INT64_MAX;
-    unsigned octave = i / SUB;      /* >= 1 */
+    unsigned octave = i / SUB; /* >= 1 */
     unsigned sub = i % SUB;
-    unsigned shift = octave - 1;    /* msb - SUB_BITS */
+    unsigned shift = octave - 1; /* msb - SUB_BITS */
     uint64_t lo = ((uint64_t)(SUB + sub)) << shift;
     return (int64_t)(lo + ((uint64_t)1 << shift) - 1);
 }

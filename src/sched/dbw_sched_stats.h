@@ -64,9 +64,9 @@ struct dbw_task_stats {
     uint32_t max_consecutive_misses;
     uint64_t hard_trips;
     uint64_t lock_faults;
-    uint64_t cs_overruns;                  /* critical sections longer than declared */
-    int64_t cs_max_ns[DBW_SCHED_MAX_RES];  /* longest measured critical section per resource */
-    uint64_t refused;                      /* aperiodic: posts refused (state) or dropped */
+    uint64_t cs_overruns;                 /* critical sections longer than declared */
+    int64_t cs_max_ns[DBW_SCHED_MAX_RES]; /* longest measured critical section per resource */
+    uint64_t refused;                     /* aperiodic: posts refused (state) or dropped */
 };
 
 /* What readers see (a copy published after every job). */

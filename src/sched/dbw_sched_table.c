@@ -46,7 +46,8 @@ dbw_status_t dbw_sched_table_validate(const struct dbw_task_table *t, struct dbw
             return dbw_error_set(err, DBW_E_INVALID_ARG, "task %u has no name", i);
         if (d->kind != DBW_TASK_PERIODIC && d->kind != DBW_TASK_SPORADIC &&
             d->kind != DBW_TASK_APERIODIC)
-            return dbw_error_set(err, DBW_E_INVALID_ARG, "task %s: unknown kind %d", n, (int)d->kind);
+            return dbw_error_set(err, DBW_E_INVALID_ARG, "task %s: unknown kind %d", n,
+                                 (int)d->kind);
         if (d->priority < DBW_SCHED_PRIO_MIN || d->priority > DBW_SCHED_PRIO_MAX)
             return dbw_error_set(err, DBW_E_RANGE, "task %s: priority %d outside %d..%d", n,
                                  d->priority, DBW_SCHED_PRIO_MIN, DBW_SCHED_PRIO_MAX);
@@ -62,7 +63,8 @@ dbw_status_t dbw_sched_table_validate(const struct dbw_task_table *t, struct dbw
             if (d->period_ns <= 0)
                 return dbw_error_set(err, DBW_E_RANGE, "task %s: period must be > 0", n);
             if (d->deadline_ns <= 0 || d->deadline_ns > d->period_ns)
-                return dbw_error_set(err, DBW_E_RANGE, "task %s: deadline must be in (0, period]", n);
+                return dbw_error_set(err, DBW_E_RANGE, "task %s: deadline must be in (0, period]",
+                                     n);
             if (d->offset_ns < 0 || d->offset_ns >= d->period_ns)
                 return dbw_error_set(err, DBW_E_RANGE, "task %s: offset must be in [0, period)", n);
             for (unsigned j = 0; j < i; j++)
@@ -74,7 +76,8 @@ dbw_status_t dbw_sched_table_validate(const struct dbw_task_table *t, struct dbw
         if (d->response_bound_ns > 0 && d->deadline_ns > 0 && d->response_bound_ns > d->deadline_ns)
             return dbw_error_set(err, DBW_E_UNSCHEDULABLE,
                                  "task %s: response bound %lld us beyond its deadline %lld us", n,
-                                 (long long)(d->response_bound_ns / 1000), (long long)(d->deadline_ns / 1000));
+                                 (long long)(d->response_bound_ns / 1000),
+                                 (long long)(d->deadline_ns / 1000));
         if (d->n_uses > DBW_SCHED_MAX_USES)
             return dbw_error_set(err, DBW_E_RANGE, "task %s: %u resource uses, at most %d", n,
                                  d->n_uses, DBW_SCHED_MAX_USES);
@@ -126,14 +129,15 @@ void dbw_sched_table_print(const struct dbw_task_table *t, FILE *out)
 {
     if (!t || !out)
         return;
-    fprintf(out, "%-11s %-9s %4s %4s %9s %9s %9s %9s %9s  resources\n", "task", "kind", "prio", "crit",
-            "T_us", "D_us", "C_us", "B_us", "R_us");
+    fprintf(out, "%-11s %-9s %4s %4s %9s %9s %9s %9s %9s  resources\n", "task", "kind", "prio",
+            "crit", "T_us", "D_us", "C_us", "B_us", "R_us");
     for (unsigned i = 0; i < t->n_tasks; i++) {
         const struct dbw_task_desc *d = &t->tasks[i];
-        fprintf(out, "%-11s %-9s %4d %4s %9lld %9lld %9lld %9lld %9lld ", d->name, kind_name(d->kind),
-                d->priority, d->hard ? "hard" : "soft", (long long)(d->period_ns / 1000),
-                (long long)(d->deadline_ns / 1000), (long long)(d->budget_ns / 1000),
-                (long long)(d->blocking_ns / 1000), (long long)(d->response_bound_ns / 1000));
+        fprintf(out, "%-11s %-9s %4d %4s %9lld %9lld %9lld %9lld %9lld ", d->name,
+                kind_name(d->kind), d->priority, d->hard ? "hard" : "soft",
+                (long long)(d->period_ns / 1000), (long long)(d->deadline_ns / 1000),
+                (long long)(d->budget_ns / 1000), (long long)(d->blocking_ns / 1000),
+                (long long)(d->response_bound_ns / 1000));
         if (d->n_uses == 0)
             fprintf(out, " -");
         for (unsigned u = 0; u < d->n_uses && u < DBW_SCHED_MAX_USES; u++)
@@ -143,7 +147,8 @@ void dbw_sched_table_print(const struct dbw_task_table *t, FILE *out)
         fprintf(out, "%s\n", d->stopped_only ? "  (only when stopped)" : "");
     }
     for (unsigned r = 0; r < t->n_resources; r++)
-        fprintf(out, "resource %-8s ceiling %2d  %s\n", t->resources[r].name, t->resources[r].ceiling,
+        fprintf(out, "resource %-8s ceiling %2d  %s\n", t->resources[r].name,
+                t->resources[r].ceiling,
                 t->resources[r].description ? t->resources[r].description : "");
     fprintf(out, "server priority %d, utilisation %.4f\n", t->server_priority,
             (double)t->utilisation_ppm / 1e6);

@@ -52,8 +52,7 @@ static const struct dbw_cfg_key keys[] = {
     KD(v_kin_length_m, "vehicle", "kin_length_m", -1, 10, "-1",
        "override L of theta' = (vf/L) sin(delta), m"),
 
-    DBW_CFG_KEY_ENUM(S, path_type, "path", "type", path_names, NULL,
-                     "rounded_rect | s_path | csv"),
+    DBW_CFG_KEY_ENUM(S, path_type, "path", "type", path_names, NULL, "rounded_rect | s_path | csv"),
     DBW_CFG_KEY_STRING(S, path_file, "path", "file", 0, "",
                        "path CSV x,y[,speed] (type = csv), relative to the scenario file"),
     KD(path_x0_m, "path", "x0_m", -1e5, 1e5, "0", "start of the generated path, m"),
@@ -160,7 +159,10 @@ static const struct dbw_cfg_schema schema = {
     "scenario file", keys, sizeof keys / sizeof keys[0], sizeof(S), scenario_check,
 };
 
-const struct dbw_cfg_schema *dbw_sim_schema(void) { return &schema; }
+const struct dbw_cfg_schema *dbw_sim_schema(void)
+{
+    return &schema;
+}
 
 dbw_status_t dbw_sim_scenario_load(const char *path, struct dbw_sim_scenario *sc,
                                    struct dbw_error *err)
@@ -226,8 +228,14 @@ static void put(struct pw *w, double lx, double ly)
 /* Points of a straight of length len, and of a quarter arc of radius r, at
  * spacing sp (the start point excluded). Doubles: counted (and refused by
  * too_many) before any loop runs, so a huge count is never cast to int. */
-static double seg_points(double len, double sp) { return ceil(len / sp); }
-static double arc_points(double r, double sp) { return fmax(4.0, ceil(r * PI / 2 / sp)); }
+static double seg_points(double len, double sp)
+{
+    return ceil(len / sp);
+}
+static double arc_points(double r, double sp)
+{
+    return fmax(4.0, ceil(r * PI / 2 / sp));
+}
 
 /* The generators' count check, before generating: more than cap (or than an
  * int loop counter holds) points, or a count that is not a number. */
@@ -290,8 +298,7 @@ dbw_status_t dbw_sim_path_rounded_rect(double x0, double y0, double heading, dou
 
 dbw_status_t dbw_sim_path_s(double x0, double y0, double heading, double a, double l,
                             double lead_in, double lead_out, double spacing_m,
-                            struct ctl_waypoint *out, size_t cap, size_t *n,
-                            struct dbw_error *err)
+                            struct ctl_waypoint *out, size_t cap, size_t *n, struct dbw_error *err)
 {
     *n = 0;
     if (!(l > 0 && lead_in >= 0 && lead_out >= 0 && spacing_m > 0) || !isfinite(a) ||
@@ -303,8 +310,9 @@ dbw_status_t dbw_sim_path_s(double x0, double y0, double heading, double a, doub
     double count = 1 + (lead_in > 0 ? seg_points(lead_in, spacing_m) : 0) +
                    ceil(arc_len / spacing_m) + (lead_out > 0 ? seg_points(lead_out, spacing_m) : 0);
     if (too_many(count, cap))
-        return dbw_error_set(err, DBW_E_RANGE, "s_path: %.0f waypoints at spacing %g m, more than %zu",
-                             count, spacing_m, cap);
+        return dbw_error_set(err, DBW_E_RANGE,
+                             "s_path: %.0f waypoints at spacing %g m, more than %zu", count,
+                             spacing_m, cap);
     struct pw p = {out, cap, 0, x0, y0, cos(heading), sin(heading), 0};
     put(&p, 0, 0);
     if (lead_in > 0)
@@ -360,8 +368,7 @@ static void build_loop_config(const S *sc, const struct ctl_vehicle_params *vp,
     dbw_cfg_ctl_to_loop(&sc->ctl, vp, sc->kin_period_s, sc->dyn_period_s, sc->speed_period_s, lc);
 }
 
-static dbw_status_t setup_vehicle(const S *sc, struct ctl_vehicle_params *vp,
-                                  struct dbw_error *err)
+static dbw_status_t setup_vehicle(const S *sc, struct ctl_vehicle_params *vp, struct dbw_error *err)
 {
     char vf[2 * DBW_SIM_FILE_MAX + 2];
     resolve(sc, sc->vehicle_file, vf, sizeof vf);
@@ -465,7 +472,10 @@ static void acc_add(struct acc *a, double v)
         a->max = fabs(v);
     a->n++;
 }
-static double acc_rms(const struct acc *a) { return a->n ? sqrt(a->sum2 / (double)a->n) : 0.0; }
+static double acc_rms(const struct acc *a)
+{
+    return a->n ? sqrt(a->sum2 / (double)a->n) : 0.0;
+}
 /* dst += src, src emptied */
 static void acc_take(struct acc *dst, struct acc *src)
 {
@@ -504,13 +514,13 @@ dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct db
     dbw_status_t st;
     const char *fname = sc->file[0] ? sc->file : sc->name;
 
-#define SETUP(call)                                                                \
-    do {                                                                           \
-        st = (call);                                                               \
-        if (st != DBW_OK) {                                                        \
-            dbw_error_set(err, st, "%s: %s", fname, e.msg);                        \
-            goto out;                                                              \
-        }                                                                          \
+#define SETUP(call)                                                                                \
+    do {                                                                                           \
+        st = (call);                                                                               \
+        if (st != DBW_OK) {                                                                        \
+            dbw_error_set(err, st, "%s: %s", fname, e.msg);                                        \
+            goto out;                                                                              \
+        }                                                                                          \
     } while (0)
 
     if (sc->m_rate_deadband_rad_s >= 0 && sc->m_sign_change_deadband_rad_s != 0.02 &&
@@ -609,8 +619,8 @@ dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct db
         prev_steer = ps.steer_rad;
 
         if (i % n_kin == 0) {
-            struct ctl_kin_input ki = {t, {ps.x_m, ps.y_m, ps.theta_rad}, ps.vf_m_s, 1,
-                                       ps.steer_rad};
+            struct ctl_kin_input ki = {
+                t, {ps.x_m, ps.y_m, ps.theta_rad}, ps.vf_m_s, 1, ps.steer_rad};
             double t0 = now_us();
             dbw_status_t ks = ctl_kin_stage_step(kin, &ki, &ko, &e);
             step_us[m->kin_steps] = now_us() - t0;
@@ -639,8 +649,8 @@ dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct db
             prev_kin_cmd = kin_cmd;
         }
         if (i % n_dyn == 0) {
-            struct ctl_dyn_stage_input di = {t, ps.speed_m_s, ps.beta_rad, ps.yaw_rate_rad_s, &hz,
-                                             kin_cmd};
+            struct ctl_dyn_stage_input di = {t,   ps.speed_m_s, ps.beta_rad, ps.yaw_rate_rad_s,
+                                             &hz, kin_cmd};
             struct ctl_dyn_stage_output dout;
             dbw_status_t ds = ctl_dyn_stage_step(dyn, &di, &dout, &e);
             if (ds != DBW_OK)
@@ -653,8 +663,8 @@ dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct db
                 dyn_active += dout.dynamic_active;
                 if (dout.dynamic_active &&
                     (fabs(act_cmd) > vp.steer_max_rad + eps ||
-                     (prev_dyn_active && fabs(act_cmd - prev_dyn_cmd) >
-                                             vp.steer_rate_max_rad_s * dyn_sample + eps)))
+                     (prev_dyn_active &&
+                      fabs(act_cmd - prev_dyn_cmd) > vp.steer_rate_max_rad_s * dyn_sample + eps)))
                     m->constraint_violations++;
             }
             prev_dyn_active = dout.dynamic_active;
@@ -674,8 +684,9 @@ dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct db
         if (i % n_spd == 0) {
             double obst_d = sc->obstacle_s_m - kin_s;
             int obst = sc->obstacle && obst_d < obst_range_m && obst_d > -1.0;
-            struct ctl_spd_stage_input si = {t,     sc->setpoint_m_s, ps.speed_m_s, path, kin_s,
-                                             kin_at_end, obst,   obst_d > 0 ? obst_d : 0.01};
+            struct ctl_spd_stage_input si = {
+                t,     sc->setpoint_m_s, ps.speed_m_s, path,
+                kin_s, kin_at_end,       obst,         obst_d > 0 ? obst_d : 0.01};
             if (ctl_spd_stage_step(&spd, &si, &so, &e) != DBW_OK)
                 m->step_failures++;
         }
@@ -709,8 +720,8 @@ dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct db
                 sign_pend = 0;
                 cmd_sum2_pend = cmd_w_pend = 0.0;
                 if (csv)
-                    fprintf(csv, "%.3f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.4f\n",
-                            t, ps.x_m, ps.y_m, ps.theta_rad, ps.speed_m_s, act_cmd, ps.steer_rad,
+                    fprintf(csv, "%.3f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.4f\n", t,
+                            ps.x_m, ps.y_m, ps.theta_rad, ps.speed_m_s, act_cmd, ps.steer_rad,
                             ps.beta_rad, ps.yaw_rate_rad_s, past_end ? NAN : pr.lateral_m, he,
                             pr.pt.s_m);
                 if (pr.pt.s_m >= plen - sc->end_margin_m || pr.at_end)
@@ -779,7 +790,8 @@ int dbw_sim_metrics_json(const struct dbw_sim_metrics *m, char *buf, size_t cap)
         "\"steer_sign_changes\":%ld,\"constraint_violations\":%ld,"
         "\"unconstrained_fraction\":%.4f,\"step_us_p50\":%.2f,\"step_us_p99\":%.2f,"
         "\"kin_flops_per_step\":%.0f,\"dyn_flops_per_step\":%.0f,\"dyn_active_fraction\":%.4f,"
-        "\"kin_steps\":%ld,\"dyn_steps\":%ld,\"dyn_gpc_steps\":%ld,\"redesigns\":%ld,\"step_failures\":%ld,"
+        "\"kin_steps\":%ld,\"dyn_steps\":%ld,\"dyn_gpc_steps\":%ld,\"redesigns\":%ld,\"step_"
+        "failures\":%ld,"
         "\"path_length_m\":%.3f,\"path_completed\":%s,\"sim_time_s\":%.3f}",
         m->name, m->controller, m->plant, m->cascade ? "true" : "false",
         m->constrained ? "true" : "false", m->delay_comp ? "true" : "false", m->speed_m_s,
@@ -787,7 +799,7 @@ int dbw_sim_metrics_json(const struct dbw_sim_metrics *m, char *buf, size_t cap)
         m->corner_samples, m->lateral_samples, conv, m->steer_rms_rad, m->steer_rate_rms_rad_s,
         m->steer_cmd_rate_rms_rad_s, m->steer_sign_changes, m->constraint_violations,
         m->unconstrained_fraction, m->step_us_p50, m->step_us_p99, m->kin_flops_per_step,
-        m->dyn_flops_per_step, m->dyn_active_fraction, m->kin_steps, m->dyn_steps,
-        m->dyn_gpc_steps, m->redesigns, m->step_failures, m->path_length_m,
-        m->path_completed ? "true" : "false", m->sim_time_s);
+        m->dyn_flops_per_step, m->dyn_active_fraction, m->kin_steps, m->dyn_steps, m->dyn_gpc_steps,
+        m->redesigns, m->step_failures, m->path_length_m, m->path_completed ? "true" : "false",
+        m->sim_time_s);
 }

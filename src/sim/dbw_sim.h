@@ -84,14 +84,14 @@ struct dbw_sim_scenario {
     /* [scenario] */
     char name[DBW_SIM_NAME_MAX];
     char vehicle_file[DBW_SIM_FILE_MAX];
-    int plant;                 /* enum ctl_plant_kind */
+    int plant; /* enum ctl_plant_kind */
     double duration_max_s;
     double end_margin_m;
     /* [vehicle] overrides; < 0 keeps the vehicle file's value */
-    double v_speed_max_m_s, v_steer_max_rad, v_steer_rate_max_rad_s, v_steer_lag_s,
-        v_steer_delay_s, v_drive_force_max_n, v_tire_mu, v_kin_length_m;
+    double v_speed_max_m_s, v_steer_max_rad, v_steer_rate_max_rad_s, v_steer_lag_s, v_steer_delay_s,
+        v_drive_force_max_n, v_tire_mu, v_kin_length_m;
     /* [path] */
-    int path_type;             /* enum dbw_sim_path_type */
+    int path_type; /* enum dbw_sim_path_type */
     char path_file[DBW_SIM_FILE_MAX];
     double path_x0_m, path_y0_m, path_heading_rad;
     double rr_width_m, rr_height_m, rr_corner_radius_m;
@@ -120,15 +120,16 @@ struct dbw_sim_scenario {
 
 struct dbw_sim_metrics {
     char name[DBW_SIM_NAME_MAX];
-    const char *controller;    /* dbw_cfg_ctl_name: "lgpc" | "essp" | "pure_pursuit" | "stanley" | "mpc" */
-    const char *plant;         /* "kinematic" | "dynamic" */
+    const char
+        *controller;   /* dbw_cfg_ctl_name: "lgpc" | "essp" | "pure_pursuit" | "stanley" | "mpc" */
+    const char *plant; /* "kinematic" | "dynamic" */
     int cascade, constrained, delay_comp;
-    double speed_m_s;          /* mean measured speed */
+    double speed_m_s; /* mean measured speed */
     double lateral_rms_m, lateral_max_m, heading_rms_rad;
     double corner_lateral_rms_m;
     long corner_samples;
-    long lateral_samples;      /* metrics samples counted (none past the path's end) */
-    double converge_time_s;    /* NaN: never within [metrics] converge_band_m to the end */
+    long lateral_samples;   /* metrics samples counted (none past the path's end) */
+    double converge_time_s; /* NaN: never within [metrics] converge_band_m to the end */
     double steer_rms_rad, steer_rate_rms_rad_s, steer_cmd_rate_rms_rad_s;
     long steer_sign_changes;
     long constraint_violations;
@@ -169,14 +170,14 @@ dbw_status_t dbw_sim_path_rounded_rect(double x0, double y0, double heading, dou
                                        size_t cap, size_t *n, struct dbw_error *err);
 dbw_status_t dbw_sim_path_s(double x0, double y0, double heading, double a, double l,
                             double lead_in, double lead_out, double spacing_m,
-                            struct ctl_waypoint *out, size_t cap, size_t *n,
-                            struct dbw_error *err);
+                            struct ctl_waypoint *out, size_t cap, size_t *n, struct dbw_error *err);
 
 /* Write the scenario's path (the waypoints dbw_sim_run follows) as a path
  * CSV to out: a '#' comment line, a header "x,y" (or "x,y,speed"), one row per
  * waypoint, 6 decimals; the form dbw_cfg_path_load reads (dbw-gatewayd's
  * [path] file). DBW_E_RANGE etc. from the generator or the path file. */
-dbw_status_t dbw_sim_path_write(const struct dbw_sim_scenario *sc, FILE *out, struct dbw_error *err);
+dbw_status_t dbw_sim_path_write(const struct dbw_sim_scenario *sc, FILE *out,
+                                struct dbw_error *err);
 /* Run the scenario. csv (may be NULL) receives a header and one row per
  * metrics sample. On a set-up failure (vehicle file, path, controller
  * design) returns its status with the reason (prefixed by the scenario

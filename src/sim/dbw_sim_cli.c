@@ -15,10 +15,11 @@
 
 static void usage(FILE *f)
 {
-    fprintf(f, "usage: dbw-sim SCENARIO.ini [--set section.key=value ...] [--csv OUT.csv]\n"
-               "       dbw-sim --dump SCENARIO.ini [--set ...]   (print the effective scenario)\n"
-               "       dbw-sim --dump-path OUT.csv SCENARIO.ini [--set ...]   (write its path CSV)\n"
-               "       dbw-sim --tune TUNE.ini [--tune-out FILE]   (fit a controller on a suite)\n");
+    fprintf(f,
+            "usage: dbw-sim SCENARIO.ini [--set section.key=value ...] [--csv OUT.csv]\n"
+            "       dbw-sim --dump SCENARIO.ini [--set ...]   (print the effective scenario)\n"
+            "       dbw-sim --dump-path OUT.csv SCENARIO.ini [--set ...]   (write its path CSV)\n"
+            "       dbw-sim --tune TUNE.ini [--tune-out FILE]   (fit a controller on a suite)\n");
 }
 
 /* the command line as one shell-quoted string */
@@ -30,7 +31,8 @@ static void command_of(int argc, char **argv, char *buf, size_t cap)
         const char *a = argv[i];
         int plain = *a != 0;
         for (const char *c = a; *c; c++)
-            if (!strchr("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_./=:,+@%", *c))
+            if (!strchr("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_./=:,+@%",
+                        *c))
                 plain = 0;
         int w = snprintf(buf + n, cap - n, plain ? "%s%s" : "%s'%s'", i ? " " : "", a);
         if (w < 0)

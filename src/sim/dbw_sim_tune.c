@@ -59,8 +59,8 @@ static void dir_of(const char *path, char *out, size_t cap)
 
 static int resolve(const char *dir, const char *name, char *out, size_t cap)
 {
-    int n = name[0] == '/' ? snprintf(out, cap, "%s", name)
-                           : snprintf(out, cap, "%s/%s", dir, name);
+    int n =
+        name[0] == '/' ? snprintf(out, cap, "%s", name) : snprintf(out, cap, "%s/%s", dir, name);
     return n >= 0 && (size_t)n < cap;
 }
 
@@ -212,14 +212,14 @@ static char *reader(char *str, int num, void *stream)
     const char *p = str;
     while (*p == ' ' || *p == '\t')
         p++;
-    c->indented = p != str && *p && *p != '\n' && *p != '\r' && *p != ';' && *p != '#' &&
-                  *p != '[';
+    c->indented = p != str && *p && *p != '\n' && *p != '\r' && *p != ';' && *p != '#' && *p != '[';
     if (*p == '[') {
         const char *e = strchr(p, ']');
         size_t len = e ? (size_t)(e - p - 1) : 0;
         if (e && !((len == 4 && !strncmp(p + 1, "tune", 4)) ||
                    (len == 6 && !strncmp(p + 1, "params", 6))))
-            fail_at(c, c->line, DBW_E_PARSE, "[%.*s]: unknown section (expected [tune] or [params])",
+            fail_at(c, c->line, DBW_E_PARSE,
+                    "[%.*s]: unknown section (expected [tune] or [params])",
                     (int)(len > 60 ? 60 : len), p + 1);
     }
     return str;
@@ -315,8 +315,9 @@ static void tune_key(struct load_ctx *c, const char *key, const char *value)
             t->speeds[t->n_speeds++] = d;
         }
         if (t->n_speeds == 0)
-            fail_at(c, c->line, DBW_E_PARSE, "[tune] speeds: empty (leave the key out to use "
-                                             "each scenario's own setpoint)");
+            fail_at(c, c->line, DBW_E_PARSE,
+                    "[tune] speeds: empty (leave the key out to use "
+                    "each scenario's own setpoint)");
     } else {
         double *dst = lp == &c->l_rate   ? &t->steer_rate_weight
                       : lp == &c->l_inc  ? &t->incomplete_penalty_m
@@ -330,8 +331,8 @@ static void tune_key(struct load_ctx *c, const char *key, const char *value)
         if (dst == &t->xtol_rel)
             hi = 1;
         if (!parse_double(value, &d) || d < lo || d > hi)
-            fail_at(c, c->line, DBW_E_RANGE, "[tune] %s: '%s' not a number in [%g, %g]", key,
-                    value, lo, hi);
+            fail_at(c, c->line, DBW_E_RANGE, "[tune] %s: '%s' not a number in [%g, %g]", key, value,
+                    lo, hi);
         else
             *dst = d;
     }
@@ -358,8 +359,10 @@ static void param_line(struct load_ctx *c, const char *key, const char *value)
         return;
     }
     if (k->type != DBW_CFG_DOUBLE && k->type != DBW_CFG_INT) {
-        fail_at(c, c->line, DBW_E_RANGE, "[params] %s: not a number key (only double and int "
-                                         "keys can be tuned)", key);
+        fail_at(c, c->line, DBW_E_RANGE,
+                "[params] %s: not a number key (only double and int "
+                "keys can be tuned)",
+                key);
         return;
     }
     if (t->n_params == DBW_SIM_TUNE_PARAMS_MAX) {
@@ -382,8 +385,10 @@ static void param_line(struct load_ctx *c, const char *key, const char *value)
         tok[n++] = w;
     }
     if (n < 3 || n > 4 || (n == 4 && strcmp(tok[3], "log"))) {
-        fail_at(c, c->line, DBW_E_PARSE, "[params] %s: expected 'lo start hi' or 'lo start hi "
-                                         "log' (start may be 'shipped'), got '%s'", key, value);
+        fail_at(c, c->line, DBW_E_PARSE,
+                "[params] %s: expected 'lo start hi' or 'lo start hi "
+                "log' (start may be 'shipped'), got '%s'",
+                key, value);
         return;
     }
     p.log_scale = n == 4;
@@ -395,8 +400,7 @@ static void param_line(struct load_ctx *c, const char *key, const char *value)
         return;
     }
     if (!(p.lo < p.hi)) {
-        fail_at(c, c->line, DBW_E_RANGE, "[params] %s: lo = %g must be < hi = %g", key, p.lo,
-                p.hi);
+        fail_at(c, c->line, DBW_E_RANGE, "[params] %s: lo = %g must be < hi = %g", key, p.lo, p.hi);
         return;
     }
     if (p.lo < k->min || p.hi > k->max) {
@@ -422,8 +426,8 @@ static int handler(void *user, const char *section, const char *key, const char 
 {
     struct load_ctx *c = user;
     if (c->indented) {
-        fail_at(c, c->line, DBW_E_PARSE, "[%s] %s: continuation lines are not supported",
-                section, key);
+        fail_at(c, c->line, DBW_E_PARSE, "[%s] %s: continuation lines are not supported", section,
+                key);
         return 1;
     }
     if (!*section)
@@ -577,7 +581,7 @@ static dbw_status_t case_base(const T *t, const char *scen, double speed,
     double vmax = sc->v_speed_max_m_s >= 0 ? sc->v_speed_max_m_s : vp.speed_max_m_s;
     if (sc->setpoint_m_s > vmax + 1e-9) {
         msgf(msg, cap, "speed %g m/s exceeds the vehicle's speed_max_m_s = %g (%s)",
-                 sc->setpoint_m_s, vmax, vf);
+             sc->setpoint_m_s, vmax, vf);
         return DBW_E_RANGE;
     }
     return DBW_OK;
@@ -622,8 +626,8 @@ static dbw_status_t load_suite(T *t, struct dbw_error *err)
         int need = i_name > i_scen ? i_name : i_scen;
         need = need > i_split ? need : i_split;
         if (n <= need) {
-            st = dbw_error_set(err, DBW_E_PARSE, "%s:%d: %d columns, the header has more",
-                               t->suite, ln, n);
+            st = dbw_error_set(err, DBW_E_PARSE, "%s:%d: %d columns, the header has more", t->suite,
+                               ln, n);
             break;
         }
         int heldout;
@@ -656,8 +660,8 @@ static dbw_status_t load_suite(T *t, struct dbw_error *err)
         rows++;
         char scen[3 * DBW_SIM_FILE_MAX];
         if (!resolve(dir, col[i_scen], scen, sizeof scen) || strlen(scen) >= DBW_SIM_FILE_MAX) {
-            st = dbw_error_set(err, DBW_E_RANGE, "%s:%d: scenario file name too long", t->suite,
-                               ln);
+            st =
+                dbw_error_set(err, DBW_E_RANGE, "%s:%d: scenario file name too long", t->suite, ln);
             break;
         }
         for (int s = 0; s < per_row; s++) {
@@ -688,8 +692,10 @@ static dbw_status_t load_suite(T *t, struct dbw_error *err)
     if (t->n_train == 0)
         return dbw_error_set(err, DBW_E_PARSE, "%s: no train rows", t->suite);
     if (t->n_heldout == 0)
-        return dbw_error_set(err, DBW_E_PARSE, "%s: no heldout rows (the result is reported on "
-                                               "them)", t->suite);
+        return dbw_error_set(err, DBW_E_PARSE,
+                             "%s: no heldout rows (the result is reported on "
+                             "them)",
+                             t->suite);
     return DBW_OK;
 }
 
@@ -756,8 +762,8 @@ dbw_status_t dbw_sim_tune_load(const char *path, struct dbw_sim_tune **out, stru
         dir_of(t->suite, sdir, sizeof sdir);
         snprintf(rel, sizeof rel, "%s", c->l_controllers ? t->controllers : "controllers.tsv");
         if (!resolve(sdir, rel, t->controllers, sizeof t->controllers)) {
-            st = dbw_error_set(err, DBW_E_RANGE, "%s: [tune] controllers: file name too long",
-                               path);
+            st =
+                dbw_error_set(err, DBW_E_RANGE, "%s: [tune] controllers: file name too long", path);
             goto out;
         }
     }
@@ -974,10 +980,9 @@ dbw_status_t dbw_sim_tune_run(struct dbw_sim_tune *t, FILE *progress, struct dbw
         if (u[i] + step[i] > 1 && u[i] - step[i] < 0)
             step[i] = fmax(u[i], 1 - u[i]);
     }
-    if (nlopt_set_min_objective(opt, nl_objective, &o) < 0 ||
-        nlopt_set_lower_bounds(opt, lb) < 0 || nlopt_set_upper_bounds(opt, ub) < 0 ||
-        nlopt_set_initial_step(opt, step) < 0 || nlopt_set_maxeval(opt, t->max_evals) < 0 ||
-        nlopt_set_xtol_rel(opt, t->xtol_rel) < 0) {
+    if (nlopt_set_min_objective(opt, nl_objective, &o) < 0 || nlopt_set_lower_bounds(opt, lb) < 0 ||
+        nlopt_set_upper_bounds(opt, ub) < 0 || nlopt_set_initial_step(opt, step) < 0 ||
+        nlopt_set_maxeval(opt, t->max_evals) < 0 || nlopt_set_xtol_rel(opt, t->xtol_rel) < 0) {
         st = dbw_error_set(err, DBW_E_INTERNAL, "tune: NLopt rejected the settings");
         goto out;
     }
@@ -1017,8 +1022,9 @@ out:
 
 static const char *method_name(enum dbw_sim_tune_method m)
 {
-    return m == DBW_SIM_TUNE_COBYLA ? "cobyla" : m == DBW_SIM_TUNE_NELDERMEAD ? "neldermead"
-                                                                              : "bobyqa";
+    return m == DBW_SIM_TUNE_COBYLA       ? "cobyla"
+           : m == DBW_SIM_TUNE_NELDERMEAD ? "neldermead"
+                                          : "bobyqa";
 }
 
 void dbw_sim_tune_snippet(const struct dbw_sim_tune *t, FILE *out)
@@ -1030,7 +1036,8 @@ void dbw_sim_tune_snippet(const struct dbw_sim_tune *t, FILE *out)
     }
 }
 
-static void ev_cells(FILE *out, const struct dbw_sim_tune_eval *a, const struct dbw_sim_tune_eval *b)
+static void ev_cells(FILE *out, const struct dbw_sim_tune_eval *a,
+                     const struct dbw_sim_tune_eval *b)
 {
     if (!a->ok || !b->ok) {
         fprintf(out, " %s | %s | %s | %s | %s/%s | %ld/%ld |", a->ok ? "" : "failed",
@@ -1040,8 +1047,7 @@ static void ev_cells(FILE *out, const struct dbw_sim_tune_eval *a, const struct 
     }
     fprintf(out, " %.4f | %.4f | %.4f | %.4f | %s/%s | %ld/%ld |", a->lateral_rms_m,
             b->lateral_rms_m, a->steer_rate_rms_rad_s, b->steer_rate_rms_rad_s,
-            a->completed ? "yes" : "no", b->completed ? "yes" : "no", a->violations,
-            b->violations);
+            a->completed ? "yes" : "no", b->completed ? "yes" : "no", a->violations, b->violations);
 }
 
 void dbw_sim_tune_report(const struct dbw_sim_tune *t, const char *command, FILE *out)
@@ -1092,9 +1098,10 @@ void dbw_sim_tune_report(const struct dbw_sim_tune *t, const char *command, FILE
         rate_better += k->tuned.steer_rate_rms_rad_s < k->shipped.steer_rate_rms_rad_s;
         rate_worse += k->tuned.steer_rate_rms_rad_s > k->shipped.steer_rate_rms_rad_s;
     }
-    fprintf(out, "Held-out objective J: shipped %.5f, tuned %.5f. Tuned vs shipped per held-out "
-                 "case: lateral RMS lower on %d, higher on %d of %d; steering-rate RMS lower on "
-                 "%d, higher on %d.\n\n",
+    fprintf(out,
+            "Held-out objective J: shipped %.5f, tuned %.5f. Tuned vs shipped per held-out "
+            "case: lateral RMS lower on %d, higher on %d of %d; steering-rate RMS lower on "
+            "%d, higher on %d.\n\n",
             t->heldout_j_shipped, t->heldout_j_tuned, lat_better, lat_worse, t->n_heldout,
             rate_better, rate_worse);
     int differs = 0;
@@ -1110,8 +1117,8 @@ void dbw_sim_tune_report(const struct dbw_sim_tune *t, const char *command, FILE
     fprintf(out, "```\n\nCommand: `%s`\n", command ? command : "dbw-sim --tune");
 }
 
-dbw_status_t dbw_sim_tune_write(const struct dbw_sim_tune *t, const char *command,
-                                const char *path, struct dbw_error *err)
+dbw_status_t dbw_sim_tune_write(const struct dbw_sim_tune *t, const char *command, const char *path,
+                                struct dbw_error *err)
 {
     FILE *f = fopen(path, "w");
     if (!f)

@@ -84,7 +84,7 @@ struct dbw_sim_tune_param {
 
 /* The metrics of one case that the objective and the report use. */
 struct dbw_sim_tune_eval {
-    int ok;       /* set-up and run succeeded */
+    int ok; /* set-up and run succeeded */
     double lateral_rms_m, steer_rate_rms_rad_s;
     int completed;
     long violations; /* constraint_violations + step_failures */
@@ -96,7 +96,7 @@ struct dbw_sim_tune_case {
     char row[DBW_SIM_NAME_MAX];
     char kind[DBW_SIM_NAME_MAX];
     int heldout;
-    double speed_m_s; /* setpoint of this case (the scenario's when no speeds) */
+    double speed_m_s;             /* setpoint of this case (the scenario's when no speeds) */
     struct dbw_sim_scenario base; /* scenario + controller overrides + speed */
     long runs;                    /* closed-loop runs of this case (all purposes) */
     struct dbw_sim_tune_eval start, tuned, shipped; /* train: start/tuned; heldout: shipped/tuned */
@@ -122,13 +122,13 @@ struct dbw_sim_tune {
     /* results of dbw_sim_tune_run */
     int done;
     double x_start[DBW_SIM_TUNE_PARAMS_MAX], x_best[DBW_SIM_TUNE_PARAMS_MAX];
-    double j_start, j_best;           /* training objective */
+    double j_start, j_best; /* training objective */
     double heldout_j_shipped, heldout_j_tuned;
-    double heldout_lat_shipped_m, heldout_lat_tuned_m;     /* means over held-out cases */
+    double heldout_lat_shipped_m, heldout_lat_tuned_m; /* means over held-out cases */
     double heldout_rate_shipped_rad_s, heldout_rate_tuned_rad_s;
-    int evals;          /* objective evaluations (distinct points run) */
-    int best_eval;      /* index of the evaluation that gave x_best (0 = the start) */
-    int nlopt_result;   /* nlopt_result of nlopt_optimize */
+    int evals;        /* objective evaluations (distinct points run) */
+    int best_eval;    /* index of the evaluation that gave x_best (0 = the start) */
+    int nlopt_result; /* nlopt_result of nlopt_optimize */
     double wall_s;
 };
 
@@ -161,8 +161,8 @@ void dbw_sim_tune_report(const struct dbw_sim_tune *t, const char *command, FILE
 
 /* The --tune-out file: a comment header (command, date, training objective,
  * held-out result) then the snippet. DBW_E_IO with the reason. */
-dbw_status_t dbw_sim_tune_write(const struct dbw_sim_tune *t, const char *command,
-                                const char *path, struct dbw_error *err);
+dbw_status_t dbw_sim_tune_write(const struct dbw_sim_tune *t, const char *command, const char *path,
+                                struct dbw_error *err);
 
 #ifdef __cplusplus
 }

@@ -106,7 +106,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         e = (struct dbw_error){DBW_OK, ""};
         if (kind == 0) {
             uint8_t mode = fuzz_u8(&in), fl = fuzz_u8(&in);
-            struct dbw_gw_op_state s = {.mode = mode % DBW_GW_MODE_COUNT, .quiet = fl & 1, .have_path = fl & 2};
+            struct dbw_gw_op_state s = {
+                .mode = mode % DBW_GW_MODE_COUNT, .quiet = fl & 1, .have_path = fl & 2};
             FUZZ_CHECK(dbw_gw_op_publish_state(&op, &s, now++) == DBW_OK);
         } else if (kind == 1) {
             struct dbw_op_command c;
@@ -151,7 +152,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
                     FUZZ_CHECK(n >= 2 && n <= lim.path_max_points);
                     for (size_t i = 0; i < n; i++)
                         FUZZ_CHECK(isfinite(pts[i].x_m) && isfinite(pts[i].y_m) &&
-                                   fabs(pts[i].x_m) <= COORD_MAX_M && fabs(pts[i].y_m) <= COORD_MAX_M);
+                                   fabs(pts[i].x_m) <= COORD_MAX_M &&
+                                   fabs(pts[i].y_m) <= COORD_MAX_M);
                     st = dbw_gw_op_on_path(&op, &p, &e);
                 }
                 if (st != DBW_OK)
