@@ -465,8 +465,8 @@ tune: $(BUILD)/bin/dbw-sim
 
 # ---- habits (issue 14): help, compile_commands.json, format, README TOC --------
 # `make format` rewrites src/ tests/ hil/ with .clang-format; `make
-# format-check` only reports (clang-format --dry-run -Werror). Not yet part
-# of make test: the tree is reformatted once, after the merges.
+# format-check` only reports (clang-format --dry-run -Werror); make test runs
+# it (run-tests.sh's format check).
 FORMAT_FILES = $(shell find src tests hil \( -name '*.c' -o -name '*.h' -o -name '*.cpp' -o -name '*.hpp' \) | sort)
 .PHONY: help format format-check compile_commands.json readme-toc
 help:

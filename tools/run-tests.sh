@@ -6,7 +6,8 @@
 #   hil-inside   (used by hil): the HIL scripts, run where vcan exists
 #   cross        cross builds (aarch64, 32-bit big-endian PowerPC), their unit
 #                tests under qemu-user, control results against the host's
-#   all          unit + clang build + san + cross (CROSS_TARGETS, default none) + hil
+#   all          unit + format check + clang build + san + cross (CROSS_TARGETS,
+#                default none) + hil
 #   sanitized    unit + hil (make test SAN=..., on that sanitizer's tree)
 #   san          (issue 13) the unit tests again under ASan+UBSan: the tree built
 #                by `make SAN=$SAN_UNIT` (default address,undefined) in its own
@@ -141,6 +142,25 @@ san() {
     fi
     tag=""
     echo "  (unit tests under -fsanitize=$SAN_UNIT took $(($(date +%s) - s0)) s)"
+}
+
+# format_check (issue 14): the C/C++ sources against .clang-format (make
+# format-check: clang-format --dry-run -Werror; `make format` mends them)
+format_check() {
+    echo "== format check"
+    out=$log/format-check.log
+    t_start=$(clock)
+    if command -v clang-format >/dev/null 2>&1; then
+        if make --no-print-directory format-check BUILD="$BUILD" >"$out" 2>&1; then
+            echo "ok 1 - every C/C++ file is formatted with .clang-format ($(tail -n 1 "$out"))" >>"$out"
+        else
+            echo "not ok 1 - every C/C++ file is formatted with .clang-format (make format mends it; $(grep '^format-check:' "$out"))" >>"$out"
+        fi
+    else
+        echo "ok 1 - .clang-format check # SKIP clang-format is not installed (make deps installs it)" >>"$out"
+    fi
+    count "$out" format-check 0
+    printf '  %-34s %-4s %6s s  %s\n' format-check "$(verdict "$c_fail")" "$(since "$t_start")" "$(tail -n 1 "$out")"
 }
 
 clang_build() {
@@ -382,7 +402,7 @@ case $mode in
     unit) unit ;;
     hil) hil ;;
     cross) cross ;;
-    all) unit; clang_build; san; CROSS_TARGETS=${MAKE_TEST_CROSS_TARGETS-}; cross; hil ;;
+    all) unit; format_check; clang_build; san; CROSS_TARGETS=${MAKE_TEST_CROSS_TARGETS-}; cross; hil ;;
     san) san ;;
     sanitized) unit; hil ;;
     *) echo "usage: $0 unit|hil|cross|san|sanitized|all" >&2; exit 2 ;;
