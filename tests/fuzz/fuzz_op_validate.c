@@ -8,7 +8,7 @@
  * _tuning), then the daemon's callbacks (src/gateway/dbw_gw_op.c:
  * dbw_gw_op_on_command / _on_path / _on_tuning, merge included), then the
  * consumers: the supervisor's and J2's FIFOs and J3, which builds the path
- * (ctl_path_create) as dbw_gw.c's j3_body does.
+ * (dbw_cfg_path_build) as dbw_gw.c's j3_body does.
  *
  * Input: records, each one kind byte then its fields:
  *   0 state    mode u8, flags u8 (bit0 quiet, bit1 have_path)
@@ -22,6 +22,7 @@
 #include <math.h>
 
 #include "control/ctl.h"
+#include "config/dbw_cfg_path.h"
 #include "fuzz_support.h"
 #include "gateway/dbw_gw_op.h"
 #include "operator/dbw_op_validate.h"
@@ -62,7 +63,7 @@ static void j3(void)
     }
     struct ctl_path *p = NULL;
     struct dbw_error e = {DBW_OK, ""};
-    if (ctl_path_create(j3_wp, j3_path.n, has_speed, NULL, &p, &e) != DBW_OK) {
+    if (dbw_cfg_path_build(j3_wp, j3_path.n, has_speed, &p, &e) != DBW_OK) {
         FUZZ_CHECK(p == NULL && e.msg[0] != 0);
         return;
     }

@@ -1,19 +1,19 @@
 /* tests/fuzz/fuzz_path.c: a path file as dbw-sim (type = csv) and
  * dbw-gatewayd ([path] file, SIGHUP reload) read it: dbw_cfg_path_load
  * (src/config/dbw_cfg_path.c, through the memfd route) into the daemon's
- * 20000-point buffer, then the path building of J3 / start-up
- * (ctl_path_create, src/control/ctl_path.cpp) and a few queries on the
- * result.
+ * DBW_CFG_PATH_POINTS_MAX-point buffer, then the path building of J3 /
+ * start-up as dbw_gw.c calls it (dbw_cfg_path_build: the limits, then
+ * ctl_path_create) and a few queries on the result.
  * Oracles: a refusal carries its status and a reason naming the file; an
- * accepted path has 2..20000 finite points, and the built path a finite
- * length >= 0 whose point and projection queries are finite. */
+ * accepted path has 2..DBW_CFG_PATH_POINTS_MAX finite points, and the built
+ * path a finite length >= 0 whose point and projection queries are finite. */
 #include <math.h>
 
 #include "config/dbw_cfg_path.h"
 #include "control/ctl.h"
 #include "fuzz_support.h"
 
-#define WAYPOINTS_MAX 20000 /* = dbw_gw.c's and DBW_SIM_WAYPOINTS_MAX */
+#define WAYPOINTS_MAX DBW_CFG_PATH_POINTS_MAX /* = dbw_gw.c's */
 
 static struct ctl_waypoint wp[WAYPOINTS_MAX];
 
@@ -34,7 +34,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     for (size_t i = 0; i < n; i++)
         FUZZ_CHECK(isfinite(wp[i].x_m) && isfinite(wp[i].y_m) && isfinite(wp[i].speed_m_s));
     struct ctl_path *p = NULL;
-    st = ctl_path_create(wp, n, has_speed, NULL, &p, &e);
+    st = dbw_cfg_path_build(wp, n, has_speed, &p, &e);
     if (st != DBW_OK) {
         FUZZ_CHECK(p == NULL && e.status == st && e.msg[0] != 0);
         return 0;
