@@ -53,6 +53,7 @@ $(BUILD)/gen/minibaja.h $(BUILD)/gen/dbw_task_table.h: | $(CROSS_DEPS)/.complete
 ifeq ($(CROSS_ARCH),powerpc)
 $(BUILD)/sysroot/.complete: tools/cross/ppc-sysroot.py
 	$(call msg,SYSROOT,$(BUILD)/sysroot)
+	$(Q)mkdir -p $(BUILD)
 	$(Q)$(PYTHON) tools/cross/ppc-sysroot.py /usr/$(CROSS_T) $(BUILD)/sysroot >$(BUILD)/sysroot.log
 	$(Q)touch $@
 all: $(BUILD)/sysroot/.complete
