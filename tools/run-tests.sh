@@ -107,9 +107,12 @@ unit() {
     done
     for t in tests/test_*.sh; do
         [ -f "$t" ] || continue
-        # under a sanitizer (san): not the fuzz run (its own ASan+UBSan build), the
-        # Python DDS client or the tracking suite (time: make test < 25 min)
-        case "${tag:-}$(basename "$t")" in "san: "test_fuzz.sh|"san: "test_dds_python.sh|"san: "test_track.sh) continue ;; esac
+        # under a sanitizer (make test's san stage, or make unit-test SAN=... on its
+        # $BUILD/san-* tree): not the fuzz run (its own ASan+UBSan build), the
+        # Python DDS client (the venv of the main tree) or the tracking suite
+        # (time: make test < 25 min)
+        st=""; case "$BUILD" in *san-*) st="san: " ;; esac
+        case "${tag:-$st}$(basename "$t")" in "san: "test_fuzz.sh|"san: "test_dds_python.sh|"san: "test_track.sh) continue ;; esac
         BUILD=$BUILD run_tap "$(basename "$t" .sh)" 0 sh "$t"
     done
 }
