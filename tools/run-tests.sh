@@ -251,6 +251,17 @@ selected() { [ -z "$HIL_TESTS" ] && return 0; case " $HIL_TESTS " in *" $1 "*) r
 systemd_test() { case $(basename "$1") in test_unit_systemd.sh) return 0 ;; esac; return 1; }
 in_this_boot() { if [ "${HIL_SYSTEMD:-0}" = 1 ]; then systemd_test "$1"; else ! systemd_test "$1"; fi; }
 hil_inside() {
+    # the daemon CPU witness (tests/hil/stall.sh) for the whole boot: on the
+    # last CPU (the daemon's), above every daemon thread, into tmpfs (a write to
+    # the shared 9p tree could hold it off); copied next to the artifacts at the end
+    wit=/dev/shm/dbw-witness.txt wit_pid=""
+    mkdir -p "$BUILD/hil-artifacts"
+    if [ -x "$BUILD/bin/dbw-timer-witness" ]; then
+        "$BUILD/bin/dbw-timer-witness" --cpu $(($(nproc) - 1)) --priority 70 --gap-ms 20 --out "$wit" &
+        wit_pid=$!
+        STALL_WITNESS=$wit
+        export STALL_WITNESS
+    fi
     for t in tests/hil/test_*.sh; do
         [ -f "$t" ] || continue
         selected "$(basename "$t" .sh)" || continue
@@ -276,6 +287,11 @@ hil_inside() {
     # against a stall inside the guest when a check names a VM stall
     echo "# ---- guest kernel: sched_rt_runtime_us $(cat /proc/sys/kernel/sched_rt_runtime_us 2>/dev/null)/$(cat /proc/sys/kernel/sched_rt_period_us 2>/dev/null)"
     dmesg 2>/dev/null | grep -iE 'throttl|lockup|rcu.*stall|hung task|blocked for more' | head -n 20 | sed 's/^/# guest kernel: /'
+    if [ -n "$wit_pid" ]; then
+        kill -TERM "$wit_pid" 2>/dev/null; wait "$wit_pid" 2>/dev/null
+        cp "$wit" "$BUILD/hil-artifacts/witness.txt"
+        awk '$1 == "late" { n++; if ($5 > 100) m++ } $1 == "end" { printf "# ---- daemon CPU witness (dbw-timer-witness, CPU %s, SCHED_FIFO 70, every 5 ms): %s wake-ups, max %s ms late; %d wake-ups over 20 ms late, %d over 100 ms (%s)\n", $2, $3, $4, n, m, FILENAME }' "$BUILD/hil-artifacts/witness.txt"
+    fi
 }
 
 # hil_watch_once LOG: one line for each HIL script that has ended in LOG

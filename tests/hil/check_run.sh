@@ -24,7 +24,7 @@ tap() { n=$((n + 1)); if [ "$1" -eq 0 ]; then echo "ok $n - $2"; else echo "not 
 tap_or_stall() {
     n=$((n + 1))
     if [ "$1" -eq 0 ]; then echo "ok $n - $3"; return; fi
-    if why=$(stall_tied "$2"); then echo "ok $n - $3 # SKIP the VM stalled: $why"
+    if why=$(STALL_WITNESS=$(dirname "$2")/witness.txt stall_tied "$2"); then echo "ok $n - $3 # SKIP the VM stalled: $why"
     else echo "not ok $n - $3"; echo "# no stall tied to it: $why"; fi
 }
 ls "$ART"/*/run.env >/dev/null 2>&1 || { echo "not ok 1 - no hil/run artifacts in $ART (did test_run.sh run?)"; exit 0; }
@@ -75,7 +75,7 @@ if [ -s "$d/metrics.json" ]; then
     r=$("$PY" -c 'import json,sys; m=json.load(open(sys.argv[1])); print(m["hil"]["lateral_rms_m"], m["sim"]["lateral_rms_m"], m["hil"]["path_completed"])' "$d/metrics.json")
     set -- $r
     line="$e lateral RMS through hil/run: HIL $1 m vs dbw-sim $2 m from rest (path completed $3)"
-    if [ "$3" != 1 ] && why=$(stall_tied "$d/bus.log"); then
+    if [ "$3" != 1 ] && why=$(STALL_WITNESS=$d/witness.txt stall_tied "$d/bus.log"); then
         n=$((n + 1)); echo "ok $n - $line # SKIP not completed, the VM stalled: $why"
     elif [ "$3" != 1 ]; then
         n=$((n + 1)); echo "not ok $n - $line: the HIL run did not complete the path ($why)"

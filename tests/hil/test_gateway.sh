@@ -78,7 +78,7 @@ trap 'for p in $PIDS; do kill -9 $p 2>/dev/null; done' EXIT
 run() {
     name=$1; scn=$2; secs=$3; until=$4; shift 4
     d=$ART/$name; rm -rf "$d"; mkdir -p "$d"
-    candump -L "$IF,100:7FF,200:7FF,210:7FF,700:7FF" >"$d/candump.log" 2>/dev/null &
+    candump -L "$IF,011:7FF,100:7FF,101:7FF,102:7FF,200:7FF,210:7FF,700:7FF" >"$d/candump.log" 2>/dev/null &
     cd_pid=$!
     $PLANT_RT $BIN/dbw-plant --can $IF --vehicle $VEH --scenario "$scn" --truth "$d/truth.csv" \
         >"$d/plant.out" 2>"$d/plant.err" &
@@ -186,7 +186,7 @@ katt=0; tied=""
 while [ $katt -lt $ATT_MAX ]; do
 katt=$((katt + 1))
 d=$ART/kill; rm -rf "$d"; mkdir -p "$d"
-candump -L "$IF,100:7FF,200:7FF,210:7FF,700:7FF" >"$d/candump.log" 2>/dev/null &
+candump -L "$IF,011:7FF,100:7FF,101:7FF,102:7FF,200:7FF,210:7FF,700:7FF" >"$d/candump.log" 2>/dev/null &
 cd_pid=$!
 $PLANT_RT $BIN/dbw-plant --can $IF --vehicle $VEH --scenario hil/gateway/plant-exp2.ini --truth "$d/truth.csv" >/dev/null 2>"$d/plant.err" &
 pl_pid=$!
