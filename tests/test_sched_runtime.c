@@ -520,7 +520,8 @@ static void stats_percentiles_on_synthetic_samples(void **state)
     static struct dbw_task_stats st;
     dbw_task_stats_reset(&st);
     for (int i = 1; i <= 100; i++)
-        dbw_task_stats_record(&st, &test_tasks[T_SLOW], 0, i * 10000, i * 20000);
+        dbw_task_stats_record(&st, &test_tasks[T_SLOW], 0, i * 10000, i * 20000, i * 1000,
+                              1000000000 + i * 50000000LL);
     struct dbw_task_stats_summary sum;
     dbw_task_stats_summarise(&st, &test_tasks[T_SLOW], 7, &sum);
     assert_int_equal(sum.jobs, 100);
@@ -530,6 +531,14 @@ static void stats_percentiles_on_synthetic_samples(void **state)
     assert_int_equal(sum.overruns, 0); /* budget 2 ms */
     assert_int_equal(sum.misses, 0);   /* deadline 20 ms */
     assert_int_equal(sum.last_end_ns, 7);
+    /* release latency (start - release) and the release of the worst response */
+    assert_int_equal(sum.rel_max_ns, 100000);
+    assert_true(sum.rel_p50_ns >= 50000 && sum.rel_p50_ns <= 50000 * 17 / 16);
+    assert_int_equal(sum.resp_max_release_ns, 1000000000 + 100 * 50000000LL);
+    /* a later, shorter response keeps the worst one's release */
+    dbw_task_stats_record(&st, &test_tasks[T_SLOW], 0, 10000, 20000, 0, 99);
+    dbw_task_stats_summarise(&st, &test_tasks[T_SLOW], 7, &sum);
+    assert_int_equal(sum.resp_max_release_ns, 1000000000 + 100 * 50000000LL);
 }
 
 static void hard_miss_policy_trips_after_n_consecutive_misses(void **state)

@@ -252,9 +252,9 @@ unsigned dbw_sched_record_job(struct dbw_sched *s, unsigned task, dbw_time_ns re
 {
     if (!s || task >= s->t->n_tasks)
         return 0;
-    (void)start_ns;
-    unsigned f = dbw_task_stats_record(&s->task[task].stats, &s->t->tasks[task],
-                                       s->cfg.hard_miss_limit, exec_ns, end_ns - release_ns);
+    unsigned f =
+        dbw_task_stats_record(&s->task[task].stats, &s->t->tasks[task], s->cfg.hard_miss_limit,
+                              exec_ns, end_ns - release_ns, start_ns - release_ns, release_ns);
     publish(s, task, end_ns);
     apply_flags(s, task, f, end_ns);
     return f;

@@ -89,12 +89,16 @@ static unsigned note_miss(struct dbw_task_stats *st, const struct dbw_task_desc 
 }
 
 unsigned dbw_task_stats_record(struct dbw_task_stats *st, const struct dbw_task_desc *d,
-                               unsigned hard_miss_limit, int64_t exec_ns, int64_t resp_ns)
+                               unsigned hard_miss_limit, int64_t exec_ns, int64_t resp_ns,
+                               int64_t rel_ns, dbw_time_ns release_ns)
 {
     unsigned f = 0;
     st->jobs++;
     dbw_hist_add(&st->exec, exec_ns);
+    if (st->resp.count == 0 || resp_ns > st->resp.max_ns)
+        st->resp_max_release_ns = release_ns;
     dbw_hist_add(&st->resp, resp_ns);
+    dbw_hist_add(&st->rel, rel_ns);
     if (exec_ns > d->budget_ns) {
         st->overruns++;
         f |= DBW_STATS_OVERRUN;
@@ -136,6 +140,10 @@ void dbw_task_stats_summarise(const struct dbw_task_stats *st, const struct dbw_
     o->resp_p50_ns = dbw_hist_quantile(&st->resp, 0.50);
     o->resp_p99_ns = dbw_hist_quantile(&st->resp, 0.99);
     o->resp_max_ns = st->resp.max_ns;
+    o->rel_p50_ns = dbw_hist_quantile(&st->rel, 0.50);
+    o->rel_p99_ns = dbw_hist_quantile(&st->rel, 0.99);
+    o->rel_max_ns = st->rel.max_ns;
+    o->resp_max_release_ns = st->resp_max_release_ns;
     o->budget_ns = d->budget_ns;
     o->deadline_ns = d->deadline_ns;
     memcpy(o->cs_max_ns, st->cs_max_ns, sizeof o->cs_max_ns);

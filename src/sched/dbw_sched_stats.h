@@ -56,6 +56,8 @@ enum {
 
 struct dbw_task_stats {
     struct dbw_hist exec, resp;
+    struct dbw_hist rel;              /* release latency: job start - release (the scheduler's jitter) */
+    dbw_time_ns resp_max_release_ns;  /* CLOCK_MONOTONIC release of the job with the longest response */
     uint64_t jobs;
     uint64_t overruns;
     uint64_t misses;
@@ -75,6 +77,8 @@ struct dbw_task_stats_summary {
     uint32_t consecutive_misses, max_consecutive_misses;
     int64_t exec_p50_ns, exec_p99_ns, exec_max_ns;
     int64_t resp_p50_ns, resp_p99_ns, resp_max_ns;
+    int64_t rel_p50_ns, rel_p99_ns, rel_max_ns; /* release latency (start - release) */
+    dbw_time_ns resp_max_release_ns;            /* release of the worst response (CLOCK_MONOTONIC) */
     int64_t budget_ns, deadline_ns;
     int64_t cs_max_ns[DBW_SCHED_MAX_RES];
     int64_t last_end_ns; /* CLOCK_MONOTONIC end of the last job (progress for the supervisor) */
@@ -83,12 +87,16 @@ struct dbw_task_stats_summary {
 /* Zero every counter and histogram. */
 void dbw_task_stats_reset(struct dbw_task_stats *st);
 
-/* Account one job of task d: exec_ns of CPU time, response resp_ns from its
- * release. hard_miss_limit: N consecutive misses of a hard task trip the
- * policy (0 disables). Returns a mask of DBW_STATS_* flags. Pure apart from
- * *st; no allocation. */
+/* Account one job of task d released at release_ns (CLOCK_MONOTONIC): exec_ns
+ * of CPU time, response resp_ns from its release, release latency rel_ns
+ * (start - release: how late the thread began, which the job cannot help).
+ * The release of the longest response is kept (to find it in a bus capture).
+ * hard_miss_limit: N consecutive misses of a hard task trip the policy (0
+ * disables). Returns a mask of DBW_STATS_* flags. Pure apart from *st; no
+ * allocation. */
 unsigned dbw_task_stats_record(struct dbw_task_stats *st, const struct dbw_task_desc *d,
-                               unsigned hard_miss_limit, int64_t exec_ns, int64_t resp_ns);
+                               unsigned hard_miss_limit, int64_t exec_ns, int64_t resp_ns,
+                               int64_t rel_ns, dbw_time_ns release_ns);
 
 /* Account n releases that were skipped (each is a deadline miss). Same
  * return value and policy as dbw_task_stats_record. */
