@@ -65,7 +65,7 @@ int main(int argc, char **argv)
         return 0;
     long cpu = -1, prio = 48, period_ms = 5, gap_ms = 50;
     const char *out = NULL;
-    for (int i = 1; i < argc; i++) {
+    for (int i = 1; i < argc; i += 2) { /* every option takes a value */
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (!strcmp(a, "--cpu"))
             cpu = opt_long(a, v, CPU_SETSIZE - 1);
@@ -84,7 +84,6 @@ int main(int argc, char **argv)
                     a);
             return 2;
         }
-        i++;
     }
     if (cpu < 0 || !out || period_ms < 1 || prio < 1) {
         fprintf(stderr, "dbw-timer-witness: --cpu N and --out FILE are required; period and "

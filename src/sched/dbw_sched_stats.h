@@ -56,8 +56,9 @@ enum {
 
 struct dbw_task_stats {
     struct dbw_hist exec, resp;
-    struct dbw_hist rel;              /* release latency: job start - release (the scheduler's jitter) */
-    dbw_time_ns resp_max_release_ns;  /* CLOCK_MONOTONIC release of the job with the longest response */
+    struct dbw_hist rel; /* release latency: job start - release (the scheduler's jitter) */
+    dbw_time_ns
+        resp_max_release_ns; /* CLOCK_MONOTONIC release of the job with the longest response */
     uint64_t jobs;
     uint64_t overruns;
     uint64_t misses;
@@ -78,7 +79,7 @@ struct dbw_task_stats_summary {
     int64_t exec_p50_ns, exec_p99_ns, exec_max_ns;
     int64_t resp_p50_ns, resp_p99_ns, resp_max_ns;
     int64_t rel_p50_ns, rel_p99_ns, rel_max_ns; /* release latency (start - release) */
-    dbw_time_ns resp_max_release_ns;            /* release of the worst response (CLOCK_MONOTONIC) */
+    dbw_time_ns resp_max_release_ns; /* release of the worst response (CLOCK_MONOTONIC) */
     int64_t budget_ns, deadline_ns;
     int64_t cs_max_ns[DBW_SCHED_MAX_RES];
     int64_t last_end_ns; /* CLOCK_MONOTONIC end of the last job (progress for the supervisor) */
