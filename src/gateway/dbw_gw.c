@@ -228,12 +228,6 @@ static void f64_store(_Atomic uint64_t *a, double v)
 }
 
 /* ---- small helpers ----------------------------------------------------------- */
-static double sig(const struct dbw_can_msg_desc *d, const void *m, const char *name)
-{
-    int i = dbw_can_signal_index(d, name);
-    return i >= 0 ? d->signals[i].get(m) : NAN;
-}
-
 static dbw_status_t sset(const struct dbw_can_msg_desc *d, void *m, const char *name, double v)
 {
     int i = dbw_can_signal_index(d, name);
@@ -639,51 +633,58 @@ static void rx_frame(struct dbw_gw *g, const struct can_frame *fr, dbw_time_ns t
             atomic_fetch_add_explicit(&g->rx_rej[info.reject], 1, memory_order_relaxed);
         return;
     }
+    /* the generated typed struct and decode functions (compile-time names: a
+     * signal renamed in the DBC fails the build, no string lookup per frame) */
+#define DEC(msg, field) minibaja_##msg##_##field##_decode(m.msg.field)
     const struct dbw_can_msg_desc *d = info.desc;
     if (d == g->d_steer) {
-        struct rep_steer r = {sig(d, &m, "ANGLE_ACTUAL"),
-                              sig(d, &m, "ANGLE_CMD"),
-                              sig(d, &m, "ENABLED") > 0.5,
-                              sig(d, &m, "OVERRIDE") > 0.5,
-                              sig(d, &m, "FAULT_SENSOR") > 0.5 || sig(d, &m, "FAULT_DRIVE") > 0.5 ||
-                                  sig(d, &m, "FAULT_POWER") > 0.5,
-                              (int)sig(d, &m, "DISENGAGE_REASON")};
+        struct rep_steer r = {DEC(steering_report, angle_actual),
+                              DEC(steering_report, angle_cmd),
+                              DEC(steering_report, enabled) > 0.5,
+                              DEC(steering_report, override) > 0.5,
+                              DEC(steering_report, fault_sensor) > 0.5 ||
+                                  DEC(steering_report, fault_drive) > 0.5 ||
+                                  DEC(steering_report, fault_power) > 0.5,
+                              (int)DEC(steering_report, disengage_reason)};
         dbw_mbox_latest_write(&g->mb_steer, &r, t);
     } else if (d == g->d_trac) {
-        struct rep_trac r = {sig(d, &m, "SPEED"),
-                             (int)sig(d, &m, "MODE"),
-                             sig(d, &m, "ENABLED") > 0.5,
-                             sig(d, &m, "OVERRIDE") > 0.5,
-                             sig(d, &m, "FAULT_THROTTLE") > 0.5 ||
-                                 sig(d, &m, "FAULT_BRAKE") > 0.5 ||
-                                 sig(d, &m, "FAULT_SPEED_SENSOR") > 0.5,
-                             (int)sig(d, &m, "DISENGAGE_REASON")};
+        struct rep_trac r = {DEC(traction_report, speed),
+                             (int)DEC(traction_report, mode),
+                             DEC(traction_report, enabled) > 0.5,
+                             DEC(traction_report, override) > 0.5,
+                             DEC(traction_report, fault_throttle) > 0.5 ||
+                                 DEC(traction_report, fault_brake) > 0.5 ||
+                                 DEC(traction_report, fault_speed_sensor) > 0.5,
+                             (int)DEC(traction_report, disengage_reason)};
         dbw_mbox_latest_write(&g->mb_trac, &r, t);
     } else if (d == g->d_wheel) {
-        struct rep_wheel r = {sig(d, &m, "REAR_LEFT"), sig(d, &m, "REAR_RIGHT")};
+        struct rep_wheel r = {DEC(wheel_speed_report, rear_left),
+                              DEC(wheel_speed_report, rear_right)};
         dbw_mbox_latest_write(&g->mb_wheel, &r, t);
     } else if (d == g->d_compass) {
-        struct rep_compass r = {sig(d, &m, "HEADING"), (int)sig(d, &m, "STATUS")};
+        struct rep_compass r = {DEC(compass_heading, heading), (int)DEC(compass_heading, status)};
         if (r.status != 2) /* FAULT: no reading */
             dbw_mbox_latest_write(&g->mb_compass, &r, t);
     } else if (d == g->d_crash) {
-        struct rep_crash r = {sig(d, &m, "OBSTACLE") > 0.5, (int)sig(d, &m, "STATUS"),
-                              sig(d, &m, "DISTANCE")};
+        struct rep_crash r = {DEC(crash_sensor_report, obstacle) > 0.5,
+                              (int)DEC(crash_sensor_report, status),
+                              DEC(crash_sensor_report, distance)};
         dbw_mbox_latest_write(&g->mb_crash, &r, t);
     } else if (d == g->d_lat) {
         g->lat_have = true;
-        g->lat_counter = (int)sig(d, &m, "COUNTER");
-        g->lat_deg = sig(d, &m, "LATITUDE");
-        g->lat_hdop = sig(d, &m, "HDOP");
-        g->lat_quality = (int)sig(d, &m, "FIX_QUALITY");
+        g->lat_counter = (int)DEC(gps_latitude, counter);
+        g->lat_deg = DEC(gps_latitude, latitude);
+        g->lat_hdop = DEC(gps_latitude, hdop);
+        g->lat_quality = (int)DEC(gps_latitude, fix_quality);
     } else if (d == g->d_lon) {
-        if (g->lat_have && g->lat_counter == (int)sig(d, &m, "COUNTER")) {
-            struct dbw_est_gps_fix fx = {g->lat_deg, sig(d, &m, "LONGITUDE"), g->lat_hdop,
+        if (g->lat_have && g->lat_counter == (int)DEC(gps_longitude, counter)) {
+            struct dbw_est_gps_fix fx = {g->lat_deg, DEC(gps_longitude, longitude), g->lat_hdop,
                                          g->lat_quality, t};
             dbw_mbox_latest_write(&g->mb_gps, &fx, t);
         }
         g->lat_have = false;
     }
+#undef DEC
 }
 
 static int64_t thread_cpu_ns(void)

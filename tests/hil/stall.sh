@@ -41,8 +41,8 @@
 # steering; 0x101/0x102 traction; 0x011 heartbeat; the capture must hold it)
 # to the fault. The stall is tied when the witness's late intervals cover so
 # much of that silence that the rest, the daemon's own share, is under half
-# the watchdog: the daemon sends every 10 ms and its measured gaps without a
-# witness line stay under 35 ms; an own share of half the watchdog or more
+# the watchdog: the daemon sends every 20 ms (the DBC's cycle) and its measured gaps without a
+# witness line stayed under 41 ms; an own share of half the watchdog or more
 # is not excused by a stall (it would be a finding of its own):
 #   the daemon's CPU C stood still S ms of the F ms silence of 0xID before the WHAT (F - S = R ms < W/2 ms, half the W ms watchdog; dbw-timer-witness late A-B s; first timeout fault at T s)
 # else returns 1 and prints why not ("no timeout-type fault on the bus", "the
