@@ -185,8 +185,10 @@ def main():
         if m:
             rej[node] = dict(zip(("crc", "counter", "dlc", "range"), map(int, m.groups())))
     can_line = next((l for l in gw_lines if "CAN: rx" in l), "")
-    m = re.search(r"rx (\d+) frames, tx (\d+) frames, tx dropped (\d+), bus-off (\d+)", can_line)
-    gw_can = dict(zip(("rx", "tx", "tx_dropped", "bus_off"), map(int, m.groups()))) if m else {}
+    m = re.search(r"rx (\d+) frames, tx (\d+) frames, tx dropped (\d+), (?:tx refused \(range\) (\d+), )?"
+                  r"bus-off (\d+)", can_line)
+    gw_can = ({k: int(v) for k, v in zip(("rx", "tx", "tx_dropped", "tx_refused", "bus_off"), m.groups())
+               if v is not None} if m else {})
     rej_line = next((l for l in gw_lines if "CAN rx rejected:" in l), "")
     gw_rej = {k: int(v) for k, v in re.findall(r"([a-z-]+) (\d+)", rej_line.split("CAN rx rejected:", 1)[1])} \
         if rej_line else None
@@ -384,6 +386,7 @@ def main():
           + ("Rejected by the daemon on receive: " + ", ".join(f"{k} {v}" for k, v in gw_rej.items())
              if gw_rej is not None else "Rejected by the daemon on receive: not in its log") +
           f" (rx {gw_can.get('rx', '-')}, tx {gw_can.get('tx', '-')}, tx dropped {gw_can.get('tx_dropped', '-')}, "
+          f"tx refused (range) {gw_can.get('tx_refused', '-')}, "
           f"bus-off {gw_can.get('bus_off', '-')}). tests/hil/check_run.sh checks every frame of bus.log.", "",
           "| task | jobs | resp p50 [us] | resp p99 [us] | resp max [us] | deadline [us] | misses |",
           "|---|---|---|---|---|---|---|"] + \

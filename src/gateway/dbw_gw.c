@@ -149,6 +149,7 @@ struct dbw_gw {
      * yet taken, (alarm << 8) | message index, the supervisor takes it */
     _Atomic uint32_t rx_alarm;
     _Atomic uint32_t rx_bursts, rx_conflicts;
+    _Atomic uint32_t tx_refused; /* frames cantx built that dbw_can_encode refused (range) */
     int sup_steer_reason, sup_trac_reason; /* supervisor: DISENGAGE_REASON of the fresh reports */
     _Atomic int adopt_fail[2]; /* canrx/cantx could not adopt their priority: main logs it */
     char adopt_msg[2][300];
@@ -228,14 +229,6 @@ static void f64_store(_Atomic uint64_t *a, double v)
 }
 
 /* ---- small helpers ----------------------------------------------------------- */
-static dbw_status_t sset(const struct dbw_can_msg_desc *d, void *m, const char *name, double v)
-{
-    int i = dbw_can_signal_index(d, name);
-    if (i < 0)
-        return DBW_E_INTERNAL;
-    return d->signals[i].set(m, v);
-}
-
 static double ts(const struct dbw_gw *g, dbw_time_ns t)
 {
     return (double)(t - g->t_base) * 1e-9;
@@ -741,6 +734,8 @@ static void tx(struct dbw_gw *g, const struct dbw_can_msg_desc *d, const void *m
     struct can_frame fr;
     if (dbw_can_encode(d, m, &g->tx, &fr, NULL) == DBW_OK)
         (void)dbw_can_port_send(&g->port, &fr, NULL); /* ENOBUFS counted, frame dropped */
+    else /* a value outside its DBC range: not sent (the PLC's watchdog then acts), counted */
+        atomic_fetch_add_explicit(&g->tx_refused, 1, memory_order_relaxed);
 }
 
 static int fault_code(int f)
@@ -783,6 +778,12 @@ static int64_t cmd_age(const struct dbw_gw *g, int64_t base, const struct dbw_ca
     return a < lim ? a : lim;
 }
 
+/* Set a signal of the message being built through the generated typed struct
+ * and encode function (every value is clamped to its DBC range by the caller
+ * or is a small enum; dbw_can_encode range-checks the raw values again and
+ * refuses the frame, counted, on a violation). */
+#define ENC(msg, field, v) (m.msg.field = minibaja_##msg##_##field##_encode(v))
+
 static void cantx_cycle(struct dbw_gw *g, dbw_time_ns now, uint64_t k, uint32_t *sent_seq)
 {
     struct mode_pub mp;
@@ -798,8 +799,8 @@ static void cantx_cycle(struct dbw_gw *g, dbw_time_ns now, uint64_t k, uint32_t 
         else
             req = DBW_GW_REQ_NONE;
     }
-    sset(g->d_sys, &m, "REQUEST", req);
-    sset(g->d_sys, &m, "REASON", req == DBW_GW_REQ_NONE ? 0 : o->reason);
+    ENC(gw_system_cmd, request, req);
+    ENC(gw_system_cmd, reason, req == DBW_GW_REQ_NONE ? 0 : o->reason);
     tx(g, g->d_sys, &m);
     if (o->actuate) {
         struct cmd_steer cs;
@@ -809,8 +810,8 @@ static void cantx_cycle(struct dbw_gw *g, dbw_time_ns now, uint64_t k, uint32_t 
             cs.valid) {
             memset(&m, 0, sizeof m);
             double a = fmax(-0.6, fmin(0.6, cs.angle_rad));
-            sset(g->d_steer_cmd, &m, "ANGLE", a);
-            sset(g->d_steer_cmd, &m, "RATE_LIMIT", fmin(2.0, g->vp.steer_rate_max_rad_s));
+            ENC(gw_steering_cmd, angle, a);
+            ENC(gw_steering_cmd, rate_limit, fmin(2.0, g->vp.steer_rate_max_rad_s));
             tx(g, g->d_steer_cmd, &m);
         }
         struct cmd_trac ct;
@@ -818,31 +819,32 @@ static void cantx_cycle(struct dbw_gw *g, dbw_time_ns now, uint64_t k, uint32_t 
             ct.valid) {
             memset(&m, 0, sizeof m);
             if (g->cfg.traction == DBW_GW_TRACTION_SPEED) {
-                sset(g->d_speed_cmd, &m, "SPEED", fmax(0.0, fmin(5.0, ct.speed_sp_m_s)));
-                sset(g->d_speed_cmd, &m, "ACCEL_LIMIT", fmin(5.0, g->vp.accel_max_m_s2));
-                sset(g->d_speed_cmd, &m, "DECEL_LIMIT", fmin(5.0, g->vp.decel_max_m_s2));
+                ENC(gw_speed_cmd, speed, fmax(0.0, fmin(5.0, ct.speed_sp_m_s)));
+                ENC(gw_speed_cmd, accel_limit, fmin(5.0, g->vp.accel_max_m_s2));
+                ENC(gw_speed_cmd, decel_limit, fmin(5.0, g->vp.decel_max_m_s2));
                 tx(g, g->d_speed_cmd, &m);
             } else {
-                sset(g->d_tb_cmd, &m, "THROTTLE", fmax(0.0, fmin(1.0, ct.throttle)));
-                sset(g->d_tb_cmd, &m, "BRAKE", fmax(0.0, fmin(1.0, ct.brake)));
+                ENC(gw_throttle_brake_cmd, throttle, fmax(0.0, fmin(1.0, ct.throttle)));
+                ENC(gw_throttle_brake_cmd, brake, fmax(0.0, fmin(1.0, ct.brake)));
                 tx(g, g->d_tb_cmd, &m);
             }
         }
     }
     if (k % 5 == 0) {
         memset(&m, 0, sizeof m);
-        sset(g->d_hb, &m, "STATE", o->hb_state);
-        sset(g->d_hb, &m, "CONTROL_MODE", g->cfg.traction == DBW_GW_TRACTION_SPEED ? 1 : 2);
+        ENC(gw_heartbeat, state, o->hb_state);
+        ENC(gw_heartbeat, control_mode, g->cfg.traction == DBW_GW_TRACTION_SPEED ? 1 : 2);
         tx(g, g->d_hb, &m);
         memset(&m, 0, sizeof m);
         int active = o->mode == DBW_GW_SAFE_STOP && mp.fault != 0;
-        sset(g->d_fault, &m, "SOURCE", active ? fault_source(mp.fault) : 0);
-        sset(g->d_fault, &m, "SEVERITY", active ? 2 : 0);
-        sset(g->d_fault, &m, "CODE", active ? fault_code(mp.fault) : 0);
-        sset(g->d_fault, &m, "ACTIVE_COUNT", active ? 1 : 0);
+        ENC(gw_fault, source, active ? fault_source(mp.fault) : 0);
+        ENC(gw_fault, severity, active ? 2 : 0);
+        ENC(gw_fault, code, active ? fault_code(mp.fault) : 0);
+        ENC(gw_fault, active_count, active ? 1 : 0);
         tx(g, g->d_fault, &m);
     }
 }
+#undef ENC
 
 static void *cantx_main(void *arg)
 {
@@ -1970,11 +1972,12 @@ void dbw_gw_stop(struct dbw_gw *g, FILE *f)
     fprintf(f, "<6>dbw-gatewayd: CAN rx E2E alarms: burst %u sender-conflict %u\n",
             atomic_load(&g->rx_bursts), atomic_load(&g->rx_conflicts));
     fprintf(f,
-            "<6>dbw-gatewayd: CAN: rx %llu frames, tx %llu frames, tx dropped %llu, bus-off %llu; "
-            "law redesigns %llu (failures %llu); estimate: %u fixes accepted\n",
+            "<6>dbw-gatewayd: CAN: rx %llu frames, tx %llu frames, tx dropped %llu, tx refused "
+            "(range) %u, bus-off %llu; law redesigns %llu (failures %llu); estimate: %u fixes "
+            "accepted\n",
             (unsigned long long)ps.rx_frames, (unsigned long long)ps.tx_frames,
-            (unsigned long long)ps.tx_nobufs, (unsigned long long)ps.bus_off,
-            (unsigned long long)g->law.designs, (unsigned long long)g->law.failures,
-            g->est.fixes_accepted);
+            (unsigned long long)ps.tx_nobufs, atomic_load(&g->tx_refused),
+            (unsigned long long)ps.bus_off, (unsigned long long)g->law.designs,
+            (unsigned long long)g->law.failures, g->est.fixes_accepted);
     fflush(f);
 }
