@@ -1832,11 +1832,25 @@ dbw_status_t dbw_gw_start(struct dbw_gw *g, struct dbw_error *err)
     else
         logq(&g->log_srv, 6, "real-time: SCHED_FIFO, memory locked, CPU %d",
              dbw_sched_cpu(g->sched));
-    if (pthread_create(&g->th_rx, NULL, canrx_main, g) != 0)
-        return dbw_error_set(err, DBW_E_IO, "canrx thread: %s", strerror(errno));
+    /* canrx and cantx get the schedule's stack size, not glibc's 8 MiB default:
+     * with memory locked (MCL_FUTURE) every byte of a new stack is faulted in
+     * and locked at creation, while the periodic tasks already run */
+    pthread_attr_t ta;
+    int rc = pthread_attr_init(&ta);
+    if (rc == 0)
+        rc = pthread_attr_setstacksize(&ta, DBW_SCHED_STACK_DEFAULT);
+    if (rc == 0) {
+        rc = pthread_create(&g->th_rx, &ta, canrx_main, g);
+        if (rc != 0)
+            (void)pthread_attr_destroy(&ta);
+    }
+    if (rc != 0)
+        return dbw_error_set(err, DBW_E_IO, "canrx thread: %s", strerror(rc));
     g->th_rx_up = true;
-    if (pthread_create(&g->th_tx, NULL, cantx_main, g) != 0)
-        return dbw_error_set(err, DBW_E_IO, "cantx thread: %s", strerror(errno));
+    rc = pthread_create(&g->th_tx, &ta, cantx_main, g);
+    (void)pthread_attr_destroy(&ta);
+    if (rc != 0)
+        return dbw_error_set(err, DBW_E_IO, "cantx thread: %s", strerror(rc));
     g->th_tx_up = true;
     if (g->op_on)
         return op_start(g, err);
