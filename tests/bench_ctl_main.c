@@ -80,9 +80,7 @@ static int run_only(const char *name, int reps, const struct ctl_vehicle_params 
     if (!strncmp(name, "lgpc", 4)) {
         struct ctl_lgpc_config cfg;
         ctl_lgpc_config_default(&cfg, vp, 0.1);
-        cfg.constrained = !strcmp(name, "lgpc-con");
-        cfg.steer_max_rad = 0.1;
-        cfg.steer_step_max_rad = 0.01;
+        ctl_bench_lgpc_limits(&cfg, !strcmp(name, "lgpc-con"));
         struct ctl_lgpc_law *law = ctl_lgpc_law_create();
         if (ctl_lgpc_law_design(law, &cfg, 1.0, &err) != DBW_OK)
             die("design", &err);
@@ -100,22 +98,8 @@ static int run_only(const char *name, int reps, const struct ctl_vehicle_params 
     if (!strncmp(name, "essp", 4)) {
         struct ctl_pose ref[CTL_HORIZON_MAX + 1];
         double drf[CTL_HORIZON_MAX];
-        for (int i = 0; i <= N; i++) {
-            double a = 0.1 * i / 6.0;
-            ref[i] = (struct ctl_pose){6.0 * sin(a), 6.0 * (1 - cos(a)), a};
-            if (i < N)
-                drf[i] = atan(1.6 / 6.0);
-        }
-        struct ctl_essp_config ec = {.n2 = N,
-                                     .nu = N,
-                                     .q_x = 1,
-                                     .q_y = 1,
-                                     .q_theta = 1,
-                                     .r = 10,
-                                     .sample_s = 0.1,
-                                     .constrained = !strcmp(name, "essp-con"),
-                                     .steer_max_rad = 0.3,
-                                     .steer_step_max_rad = 0.01};
+        ctl_bench_circle(N, ref, drf);
+        struct ctl_essp_config ec = ctl_bench_essp_config(N, !strcmp(name, "essp-con"));
         struct ctl_essp *e;
         if (ctl_essp_create(&ec, vp, &e, &err) != DBW_OK)
             die("essp", &err);
@@ -307,11 +291,7 @@ int main(int argc, char **argv)
     const int N = 30;
     double yr[CTL_HORIZON_MAX], tr[CTL_HORIZON_MAX];
     /* the paper's exp2 situation: approach path curving toward an offset of 1.5 m */
-    for (int j = 0; j < N; j++) {
-        double x = 0.1 * (j + 1);
-        yr[j] = 1.5 * (1 - exp(-x));
-        tr[j] = atan(1.5 * exp(-x));
-    }
+    ctl_bench_approach(N, yr, tr);
     if (only)
         return run_only(only, reps, &vp, yr, tr);
     printf("# dbw-bench-ctl: %d repetitions per row, N2 = Nu = %d unless stated (times in us)\n",
@@ -342,9 +322,7 @@ int main(int argc, char **argv)
     row("LGPC unconstrained (21)", s_unc, out.flops, "k (yr - f)");
 
     /* LGPC constrained, tight limits: constraints active */
-    cfg.constrained = 1;
-    cfg.steer_max_rad = 0.1;
-    cfg.steer_step_max_rad = 0.01;
+    ctl_bench_lgpc_limits(&cfg, 1);
     if (ctl_lgpc_law_design(lc, &cfg, 1.0, &err) != DBW_OK)
         die("design", &err);
     int active = 0, iters = 0;
@@ -406,23 +384,9 @@ int main(int argc, char **argv)
     /* E-SSPC */
     struct ctl_pose ref[CTL_HORIZON_MAX + 1];
     double drf[CTL_HORIZON_MAX];
-    for (int i = 0; i <= N; i++) {
-        double a = 0.1 * i / 6.0;
-        ref[i] = (struct ctl_pose){6.0 * sin(a), 6.0 * (1 - cos(a)), a};
-        if (i < N)
-            drf[i] = atan(1.6 / 6.0);
-    }
+    ctl_bench_circle(N, ref, drf);
     for (int cons = 0; cons < 2; cons++) {
-        struct ctl_essp_config ec = {.n2 = N,
-                                     .nu = N,
-                                     .q_x = 1,
-                                     .q_y = 1,
-                                     .q_theta = 1,
-                                     .r = 10,
-                                     .sample_s = 0.1,
-                                     .constrained = cons,
-                                     .steer_max_rad = 0.3,
-                                     .steer_step_max_rad = 0.01};
+        struct ctl_essp_config ec = ctl_bench_essp_config(N, cons);
         struct ctl_essp *e;
         if (ctl_essp_create(&ec, &vp, &e, &err) != DBW_OK)
             die("essp", &err);

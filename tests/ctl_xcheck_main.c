@@ -53,17 +53,8 @@ static double drf[N];
 
 static void situations(void)
 {
-    for (int j = 0; j < N; j++) {
-        double x = 0.1 * (j + 1);
-        yr[j] = 1.5 * (1 - exp(-x));
-        tr[j] = atan(1.5 * exp(-x));
-    }
-    for (int i = 0; i <= N; i++) {
-        double a = 0.1 * i / 6.0;
-        ref[i] = (struct ctl_pose){6.0 * sin(a), 6.0 * (1 - cos(a)), a};
-        if (i < N)
-            drf[i] = atan(1.6 / 6.0);
-    }
+    ctl_bench_approach(N, yr, tr);
+    ctl_bench_circle(N, ref, drf);
 }
 
 static struct ctl_lgpc_law *lgpc_law(const struct ctl_vehicle_params *vp, int constrained)
@@ -72,9 +63,7 @@ static struct ctl_lgpc_law *lgpc_law(const struct ctl_vehicle_params *vp, int co
     struct dbw_error err = {0};
     ctl_lgpc_config_default(&cfg, vp, 0.1);
     cfg.n2_y = cfg.n2_theta = cfg.nu = N;
-    cfg.constrained = constrained;
-    cfg.steer_max_rad = 0.1;
-    cfg.steer_step_max_rad = 0.01;
+    ctl_bench_lgpc_limits(&cfg, constrained);
     struct ctl_lgpc_law *law = ctl_lgpc_law_create();
     if (!law || ctl_lgpc_law_design(law, &cfg, 1.0, &err) != DBW_OK)
         die("lgpc design", &err);
@@ -83,16 +72,7 @@ static struct ctl_lgpc_law *lgpc_law(const struct ctl_vehicle_params *vp, int co
 
 static struct ctl_essp *essp(const struct ctl_vehicle_params *vp, int constrained)
 {
-    struct ctl_essp_config ec = {.n2 = N,
-                                 .nu = N,
-                                 .q_x = 1,
-                                 .q_y = 1,
-                                 .q_theta = 1,
-                                 .r = 10,
-                                 .sample_s = 0.1,
-                                 .constrained = constrained,
-                                 .steer_max_rad = 0.3,
-                                 .steer_step_max_rad = 0.01};
+    struct ctl_essp_config ec = ctl_bench_essp_config(N, constrained);
     struct ctl_essp *e = NULL;
     struct dbw_error err = {0};
     if (ctl_essp_create(&ec, vp, &e, &err) != DBW_OK)
