@@ -35,7 +35,12 @@ for env in "$ART"/*/run.env; do
     tap $? "$s: report.md, metrics.json and the plots written ($(grep -c '^!\[' "$d/report.md" 2>/dev/null) plots)"
     line=$(grep '^end state:' "$d/report.out")
     att=$(sed -n 's/^attempts=//p' "$env"); retried=$(sed -n 's/^retried_faults=//p' "$env")
-    [ $rc -eq 0 ]; tap_or_stall $? "$d/bus.log" "$s ends in its documented state: $line (attempt $att${retried:+, earlier: $retried})"
+    # how hil/run's loop ended (until, timeout, console_failed, daemon_exited, kill9)
+    # and, for the last three, its one-line cause: in the verdict, so a failure
+    # names its cause in make test's summary
+    ended=$(sed -n 's/^end=//p' "$env"); detail=$(sed -n 's/^end_detail=//p' "$env")
+    gwrc=$(sed -n 's/^gw_rc=//p' "$env")
+    [ $rc -eq 0 ]; tap_or_stall $? "$d/bus.log" "$s ends in its documented state: $line (attempt $att${retried:+, earlier: $retried}; ended by ${ended:-?}${detail:+: $detail}; daemon exit ${gwrc:-?})"
     foreign=""; grep -q '^action=flood' "$env" && foreign=050
     act=$(sed -n 's/^action=//p' "$env")
     extra=""
