@@ -15,6 +15,7 @@
 
 #include <cmocka.h>
 
+#include "ctl_alloc_count.h"
 #include "dbw_test_assert.h"
 #include <pthread.h>
 #include <sched.h>
@@ -104,8 +105,9 @@ struct ctx {
     atomic_bool do_pp, do_errors, errors_done, pp_done;
     /* aperiodic */
     atomic_int job_runs, stopjob_runs;
-    atomic_bool job_hold; /* job spins while set */
-    atomic_bool job_busy; /* job burns CPU for job_busy_ns */
+    atomic_long job_lock_allocs; /* heap allocations of the first job's lock and unlock */
+    atomic_bool job_hold;        /* job spins while set */
+    atomic_bool job_busy;        /* job burns CPU for job_busy_ns */
     int64_t job_busy_ns;
     _Atomic int64_t job_start, job_end;
     atomic_int faults;
@@ -186,10 +188,14 @@ static void job_body(void *p, const struct dbw_sched_activation *a)
     struct ctx *c = p;
     (void)a;
     struct dbw_error e;
+    size_t a0 = ctl_alloc_count();
     if (dbw_sched_lock(c->s, R_A, &e) == DBW_OK) {
-        atomic_store(&c->job_held_prio, kernel_prio());
+        int prio = kernel_prio();
         dbw_sched_unlock(c->s, R_A, &e);
+        atomic_store(&c->job_held_prio, prio);
     }
+    if (atomic_load(&c->job_runs) == 0)
+        atomic_store(&c->job_lock_allocs, (long)(ctl_alloc_count() - a0));
     c->job_start = dbw_sched_now();
     while (atomic_load(&c->job_hold)) {
         struct timespec ts = {0, 200000};
@@ -395,6 +401,10 @@ static void pp_mutex_holder_runs_at_its_ceiling(void **state)
     /* the server's job (priority 1) also runs at the ceiling inside */
     assert_int_equal(atomic_load(&C.job_runs), 1);
     assert_int_equal(atomic_load(&C.job_held_prio), test_res[R_A].ceiling);
+    /* the server thread's first ceiling lock allocates nothing: glibc's
+     * priority-protection record was made at the thread's start
+     * (dbw_pp_thread_warm), not in the job */
+    assert_int_equal(atomic_load(&C.job_lock_allocs), 0);
     assert_int_equal(C.slow.policy[0], SCHED_FIFO);
     /* no lock fault; deadline misses depend on the machine (a TCG VM misses) */
     assert_int_equal(atomic_load(&C.lock_faults), 0);

@@ -308,6 +308,15 @@ static void tag_thread(struct dbw_sched *s, int task, int prio)
     dbw_pp_thread_tag(&tag);
 }
 
+/* A scheduler thread's start: its tag, and glibc's priority-protection record
+ * allocated now, not at its first ceiling lock (a server job's, after READY:
+ * make bench's allocation table). A failure shows at the real lock instead. */
+static void start_thread(struct dbw_sched *s, int task, int prio)
+{
+    tag_thread(s, task, prio);
+    (void)dbw_pp_thread_warm(s->rt ? prio : 0);
+}
+
 /* The server runs several jobs: switch the tag to the job being run. */
 static void tag_server_job(struct dbw_sched *s, int task)
 {
@@ -354,7 +363,7 @@ static void *periodic_main(void *arg)
     unsigned task = (unsigned)sl->task;
     const struct dbw_task_desc *d = &s->t->tasks[task];
     struct task_rt *tr = &s->task[task];
-    tag_thread(s, sl->task, d->priority);
+    start_thread(s, sl->task, d->priority);
     if (!gate_wait(s))
         return NULL;
     int64_t base = s->t0 + d->offset_ns;
@@ -418,7 +427,7 @@ static void *server_main(void *arg)
 {
     struct thread_slot *sl = arg;
     struct dbw_sched *s = sl->s;
-    tag_thread(s, -1, s->t->server_priority);
+    start_thread(s, -1, s->t->server_priority);
     if (!gate_wait(s))
         return NULL;
     uint64_t jobs = 0;
@@ -706,6 +715,12 @@ dbw_status_t dbw_sched_start(struct dbw_sched *s, struct dbw_error *err)
         }
         sl->created = true;
         created++;
+        /* "dbw-TASK" in ps -L, top -H, /proc/PID/task/TID/comm and the bench's
+         * per-thread allocation table; a name the kernel refuses (longer
+         * than 15 bytes: truncated here first) changes nothing else */
+        char tn[16];
+        snprintf(tn, sizeof tn, "dbw-%s", server ? "server" : t->tasks[i].name);
+        (void)pthread_setname_np(sl->th, tn);
     }
     if (st != DBW_OK) {
         abort_threads(s);

@@ -72,6 +72,26 @@ void dbw_pp_thread_tag(const struct dbw_pp_thread_tag *tag)
     }
 }
 
+int dbw_pp_thread_warm(int prio)
+{
+    if (prio < 1)
+        return 0;
+    pthread_mutexattr_t a;
+    pthread_mutex_t m;
+    int rc = pthread_mutexattr_init(&a);
+    if (rc)
+        return rc;
+    if ((rc = pthread_mutexattr_setprotocol(&a, PTHREAD_PRIO_PROTECT)) == 0 &&
+        (rc = pthread_mutexattr_setprioceiling(&a, prio)) == 0 &&
+        (rc = pthread_mutex_init(&m, &a)) == 0) {
+        if ((rc = pthread_mutex_lock(&m)) == 0)
+            rc = pthread_mutex_unlock(&m);
+        (void)pthread_mutex_destroy(&m);
+    }
+    (void)pthread_mutexattr_destroy(&a);
+    return rc;
+}
+
 void dbw_pp_thread_untag(void)
 {
     memset(&thread_tag, 0, sizeof thread_tag);

@@ -70,6 +70,14 @@ void dbw_pp_destroy(struct dbw_pp_mutex *m);
 /* Tag the calling thread (copied). Call from the thread itself. */
 void dbw_pp_thread_tag(const struct dbw_pp_thread_tag *tag);
 
+/* Calling thread, at its start (before the schedule's gate opens): one lock
+ * and unlock of a private PTHREAD_PRIO_PROTECT mutex with ceiling prio, so
+ * that glibc allocates its per-thread priority-protection record
+ * (__pthread_tpp_change_priority callocs it at a thread's first such lock)
+ * now and no later lock allocates. A no-op when prio < 1 (not SCHED_FIFO).
+ * Returns the first pthread error (0: done). */
+int dbw_pp_thread_warm(int prio);
+
 /* Remove the calling thread's tag. */
 void dbw_pp_thread_untag(void);
 
