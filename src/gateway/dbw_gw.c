@@ -2,6 +2,7 @@
 #include "gateway/dbw_gw.h"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <math.h>
 #include <pthread.h>
 #include <stdarg.h>
@@ -175,10 +176,20 @@ struct dbw_gw {
     struct dbw_gw_modem modem;
     uint64_t sup_jobs[DBW_SCHED_MAX_TASKS];
     bool sup_sched_fault_seen, sup_dr, sup_bus_off_seen;
-    uint64_t sup_ticks;
     int sup_prev_quiet;
+    /* systemd notification, handed from the supervisor to the main thread
+     * (dbw_gw_notify): sd_notify opens a socket and sends on it, sd_notifyf
+     * allocates; neither belongs in a SCHED_FIFO task. wd_seq grows at each
+     * supervisor period in which every periodic task ran; status_code packs
+     * the STATUS= words (status_pack). The main thread's copies of what it
+     * last sent are its own. */
+    _Atomic uint64_t wd_seq;
+    _Atomic uint32_t status_code;
+    uint64_t wd_sent;
+    uint32_t status_sent;
     _Atomic int mode_now;
     _Atomic int quiet;
+    char j5_buf[8192]; /* J5's output buffer (write_run_log) */
     /* run log (tau1 writes, J5 reads while stopped) */
     struct sample *ring;
     size_t ring_cap;
@@ -1126,6 +1137,15 @@ void dbw_gw_tau9_run(struct dbw_gw *g, dbw_time_ns now)
 }
 
 /* ---- supervisor ------------------------------------------------------------------ */
+/* STATUS= words in one word for the main thread: mode (bits 0-7), fault
+ * (8-15), estimator state (16-17: none, ok, dead-reckoning, invalid) and bit
+ * 31 set, so that 0 means "nothing published yet" */
+static uint32_t status_pack(enum dbw_gw_mode mode, enum dbw_gw_fault fault, int est)
+{
+    return (1u << 31) | ((uint32_t)mode & 0xff) | (((uint32_t)fault & 0xff) << 8) |
+           (((uint32_t)est & 3) << 16);
+}
+
 static void log_change(struct dbw_gw *g)
 {
     int prio = g->modem.mode == DBW_GW_SAFE_STOP ? 3 : 5;
@@ -1415,14 +1435,28 @@ void dbw_gw_supervisor_run(struct dbw_gw *g, dbw_time_ns now)
         }
     }
     if (progress)
+        atomic_fetch_add(&g->wd_seq, 1);
+    int est = ep_ok ? (ep.status == DBW_OK ? (ep.out.dead_reckoning ? 2 : 1) : 3) : 0;
+    atomic_store(&g->status_code, status_pack(g->modem.mode, g->modem.fault, est));
+}
+
+void dbw_gw_notify(struct dbw_gw *g)
+{
+    uint64_t w = atomic_load(&g->wd_seq);
+    if (w != g->wd_sent) {
+        g->wd_sent = w;
         sd_notify(0, "WATCHDOG=1");
-    if (g->sup_ticks++ % 10 == 0 || mp.out.mode != DBW_GW_IDLE)
-        sd_notifyf(0, "STATUS=%s%s%s, est %s", dbw_gw_mode_name(g->modem.mode),
-                   g->modem.mode == DBW_GW_SAFE_STOP ? " " : "",
-                   g->modem.mode == DBW_GW_SAFE_STOP ? dbw_gw_fault_name(g->modem.fault) : "",
-                   ep_ok ? (ep.status == DBW_OK ? (ep.out.dead_reckoning ? "dead-reckoning" : "ok")
-                                                : "invalid")
-                         : "none");
+    }
+    uint32_t c = atomic_load(&g->status_code);
+    if (c != 0 && c != g->status_sent) {
+        static const char *const est_name[] = {"none", "ok", "dead-reckoning", "invalid"};
+        g->status_sent = c;
+        enum dbw_gw_mode mode = (enum dbw_gw_mode)(c & 0xff);
+        sd_notifyf(
+            0, "STATUS=%s%s%s, est %s", dbw_gw_mode_name(mode), mode == DBW_GW_SAFE_STOP ? " " : "",
+            mode == DBW_GW_SAFE_STOP ? dbw_gw_fault_name((enum dbw_gw_fault)((c >> 8) & 0xff)) : "",
+            est_name[(c >> 16) & 3]);
+    }
 }
 
 /* ---- aperiodic jobs ------------------------------------------------------------------ */
@@ -1519,29 +1553,75 @@ static void j3_body(void *ctx, const struct dbw_sched_activation *a)
          g->path_path, n, ctl_path_length_m(p));
 }
 
+/* J5's output: whole lines into a fixed buffer, written out with write(2)
+ * when full and at the end (no stdio: fopen and its buffer are heap
+ * allocations, and J5 runs on the real-time server). false on a write error. */
+struct run_log_out {
+    int fd;
+    size_t len, cap;
+    bool bad;
+    char *buf; /* the gateway's j5_buf */
+};
+
+static void run_log_flush(struct run_log_out *o)
+{
+    size_t off = 0;
+    while (off < o->len && !o->bad) {
+        ssize_t w = write(o->fd, o->buf + off, o->len - off);
+        if (w < 0 && errno == EINTR)
+            continue;
+        if (w <= 0)
+            o->bad = true;
+        else
+            off += (size_t)w;
+    }
+    o->len = 0;
+}
+
+static void run_log_line(struct run_log_out *o, const char *fmt, ...)
+    __attribute__((format(printf, 2, 3)));
+static void run_log_line(struct run_log_out *o, const char *fmt, ...)
+{
+    for (int pass = 0; pass < 2; pass++) {
+        va_list ap;
+        va_start(ap, fmt);
+        int n = vsnprintf(o->buf + o->len, o->cap - o->len, fmt, ap);
+        va_end(ap);
+        if (n >= 0 && (size_t)n < o->cap - o->len) {
+            o->len += (size_t)n;
+            return;
+        }
+        run_log_flush(o); /* did not fit: out with what is there, then once more */
+    }
+    o->bad = true; /* a line longer than the buffer: never made by the formats below */
+}
+
 static void write_run_log(struct dbw_gw *g, struct dbw_mbox_fifo *q)
 {
     if (!g->cfg.run_log[0])
         return;
     char path[2 * DBW_GW_FILE_MAX];
     snprintf(path, sizeof path, "%s", g->cfg.run_log);
-    FILE *f = fopen(path, "w");
-    if (!f) {
+    struct run_log_out o = {.fd = open(path, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644),
+                            .cap = sizeof g->j5_buf,
+                            .buf = g->j5_buf};
+    if (o.fd < 0) {
         logq(q, 3, "J5: run log %s: %s", path, strerror(errno));
         return;
     }
     uint64_t n = atomic_load(&g->ring_n);
     uint64_t first = n > g->ring_cap ? n - g->ring_cap : 0;
-    fprintf(f, "t_s,x_m,y_m,theta_rad,speed_m_s,steer_cmd_rad,steer_rad,lateral_err_m,heading_err_"
-               "rad,mode\n");
+    run_log_line(&o, "t_s,x_m,y_m,theta_rad,speed_m_s,steer_cmd_rad,steer_rad,lateral_err_m,"
+                     "heading_err_rad,mode\n");
     for (uint64_t i = first; i < n; i++) {
         const struct sample *s = &g->ring[i % g->ring_cap];
-        fprintf(f, "%.3f,%.4f,%.4f,%.5f,%.4f,%.5f,%.5f,%.4f,%.5f,%s\n", s->t_s, s->x_m, s->y_m,
-                s->theta_rad, s->speed_m_s, s->steer_cmd_rad, s->steer_rad, s->lateral_m,
-                s->heading_err_rad, dbw_gw_mode_name((enum dbw_gw_mode)s->mode));
+        run_log_line(&o, "%.3f,%.4f,%.4f,%.5f,%.4f,%.5f,%.5f,%.4f,%.5f,%s\n", s->t_s, s->x_m,
+                     s->y_m, s->theta_rad, s->speed_m_s, s->steer_cmd_rad, s->steer_rad,
+                     s->lateral_m, s->heading_err_rad, dbw_gw_mode_name((enum dbw_gw_mode)s->mode));
     }
-    int bad = ferror(f);
-    bad |= fclose(f) != 0;
+    run_log_flush(&o);
+    bool bad = o.bad;
+    bad |= close(o.fd) != 0;
     atomic_store(&g->run_log_dirty, 0);
     logq(q, bad ? 3 : 6, "J5: run log %s: %llu samples%s", path, (unsigned long long)(n - first),
          bad ? " (write error)" : "");
@@ -1847,11 +1927,13 @@ dbw_status_t dbw_gw_start(struct dbw_gw *g, struct dbw_error *err)
     if (rc != 0)
         return dbw_error_set(err, DBW_E_IO, "canrx thread: %s", strerror(rc));
     g->th_rx_up = true;
+    (void)pthread_setname_np(g->th_rx, "dbw-canrx"); /* a name only: ps -L, top -H */
     rc = pthread_create(&g->th_tx, &ta, cantx_main, g);
     (void)pthread_attr_destroy(&ta);
     if (rc != 0)
         return dbw_error_set(err, DBW_E_IO, "cantx thread: %s", strerror(rc));
     g->th_tx_up = true;
+    (void)pthread_setname_np(g->th_tx, "dbw-cantx");
     if (g->op_on)
         return op_start(g, err);
     return DBW_OK;

@@ -20,8 +20,10 @@
  *          watchdog takes over), and the heartbeat stops when the
  *          supervisor's output is stale.
  *   supervisor (periodic 100 ms): mode machine (dbw_gw_mode), faults, J5/J6/J7
- *          posts, sd_notify WATCHDOG=1 (only when every periodic task ran
- *          since the last ping) and STATUS=.
+ *          posts; marks the watchdog (only when every periodic task ran
+ *          since its last period) and the STATUS= words, which the main
+ *          thread sends to systemd (dbw_gw_notify: no socket and no
+ *          allocation in the real-time task).
  *   server: J2 law redesign (dbw_gw_law), J3 path reload, J5 run log, J6
  *          start, J7 stop.
  * Logs are queued by the RT threads into bounded FIFOs and printed to stderr
@@ -62,6 +64,13 @@ dbw_status_t dbw_gw_request_path_reload(struct dbw_gw *g, struct dbw_error *err)
 
 /* Print queued log lines to f (main thread). Returns the number printed. */
 int dbw_gw_drain_logs(struct dbw_gw *g, FILE *f);
+
+/* Main thread, in its loop (every 50 ms): sd_notify WATCHDOG=1 when the
+ * supervisor marked progress since the last call, STATUS= when the mode,
+ * fault or estimator state changed since the last one sent. A main thread
+ * that stops calling it lets systemd's watchdog fire, as a stuck supervisor
+ * does. */
+void dbw_gw_notify(struct dbw_gw *g);
 
 /* The current mode (enum dbw_gw_mode) as last published; true when the
  * vehicle is stopped with the PLCs disabled (IDLE, or a completed SAFE_STOP). */

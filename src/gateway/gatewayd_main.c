@@ -128,6 +128,7 @@ int main(int argc, char **argv)
         struct pollfd pfd = {sfd, POLLIN, 0};
         poll(&pfd, 1, 50);
         dbw_gw_drain_logs(g, stderr);
+        dbw_gw_notify(g);
         struct signalfd_siginfo si;
         while (read(sfd, &si, sizeof si) == (ssize_t)sizeof si) {
             if (si.ssi_signo == SIGHUP) {
