@@ -345,8 +345,16 @@ test: deps
 	$(Q)BUILD=$(BUILD) JOBS=$(JOBS) tools/run-tests.sh $(if $(strip $(SAN)),sanitized,all)
 
 bench: deps
-	$(Q)$(MAKE) --no-print-directory -j$(JOBS) all
+	$(Q)$(MAKE) --no-print-directory -j$(JOBS) all $(PRELOAD_ALLOC)
 	$(Q)BUILD=$(BUILD) tools/bench.sh
+
+# LD_PRELOAD heap counter per thread (make bench: tools/bench-rt.sh); the
+# host's compiler, no sanitizer and no CFLAGS of the tree (it replaces malloc)
+PRELOAD_ALLOC := $(BUILD)/lib/dbw-alloc-count.so
+$(PRELOAD_ALLOC): tests/alloc_count_preload.c
+	$(call msg,CC,$@)
+	@mkdir -p $(dir $@)
+	$(Q)cc -std=c11 -D_GNU_SOURCE $(WARN) -O2 -fPIC -shared -o $@ $< -ldl
 
 run: deps
 	$(Q)$(MAKE) --no-print-directory -j$(JOBS) all

@@ -8,6 +8,10 @@
 #    pinned venv), solutions compared, time ratios printed.
 # 3. If valgrind is installed: instructions per step (callgrind, collected
 #    inside the step function only), the machine-independent cost measure.
+# 4. tools/bench-rt.sh (BENCH_RT=0 leaves it out): in one hil/vm boot, each
+#    task's release latency as a ratio to cyclictest's, and the heap
+#    allocations per thread after READY=1; exit 1 when a hot-path thread
+#    (periodic task, canrx, cantx) allocated (or the step could not run).
 set -eu
 BUILD=${BUILD:-build}
 reps=${1:-20000}
@@ -35,4 +39,11 @@ if command -v valgrind >/dev/null 2>&1; then
         ir=$(sed -n 's/^totals: *\([0-9]*\).*/\1/p; s/^summary: *\([0-9]*\).*/\1/p' "$cg" | head -n 1)
         printf '| %-34s | %14d | %s\n' "$name" $((ir / n)) "$info"
     done
+fi
+
+if [ "${BENCH_RT:-1}" = 1 ]; then
+    rc=0
+    BUILD=$BUILD tools/bench-rt.sh >"$out/rt.txt" 2>&1 || rc=$?
+    grep -v '^hil/run: \|^hil/vm: ' "$out/rt.txt" || true
+    [ $rc -eq 0 ] || { echo "bench: tools/bench-rt.sh failed (exit $rc; $out/rt.txt)" >&2; exit $rc; }
 fi

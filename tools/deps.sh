@@ -26,6 +26,7 @@ busybox-static:file:/bin/busybox
 cpio:cmd:cpio
 can-utils:cmd:candump
 stress-ng:cmd:stress-ng
+rt-tests:cmd:cyclictest
 iproute2:cmd:ip
 systemd:cmd:systemd-analyze
 gcc-aarch64-linux-gnu:cmd:aarch64-linux-gnu-gcc

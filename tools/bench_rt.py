@@ -1,0 +1,163 @@
+#!/usr/bin/env python3
+"""tools/bench_rt.py: the summary of tools/bench-rt.sh (make bench, issue 15).
+
+Reads DIR/cyclictest.hist and DIR/cyclictest-run.hist (the peer's latency
+histograms, 1 us bins: alone before the run, and beside it) and
+DIR/run/gw.err (the daemon's exit table: rel_p99, rel_max per task) and
+DIR/run/alloc.txt (tests/alloc_count_preload.c). Prints the release latency of
+each task as a ratio to the peer's p99 and max of the same VM boot, and the
+heap allocations after READY=1 per thread. Exit 1 when the peer or the run
+left nothing to compare, or when a real-time thread of the daemon allocated
+after READY (a SCHED_FIFO or SCHED_RR thread but the aperiodic server: the
+periodic tasks, canrx, cantx); the server's allocations (its jobs) are
+reported on their own line; 0 otherwise. The count runs from READY=1 to STOPPING=1.
+Standard library only."""
+import argparse
+import re
+import sys
+
+
+def peer_stats(path):
+    """(samples, p50_us, p99_us, max_us, overflows) of a cyclictest --histfile."""
+    bins, over, mx = [], 0, None
+    for line in open(path, errors="replace"):
+        m = re.match(r"^(\d+)\s+(\d+)\s*$", line)
+        if m:
+            bins.append((int(m.group(1)), int(m.group(2))))
+            continue
+        m = re.match(r"^# Histogram Overflows:\s*(\d+)", line)
+        if m:
+            over = int(m.group(1))
+        m = re.match(r"^# Max Latencies:\s*(\d+)", line)
+        if m:
+            mx = int(m.group(1))
+    n = sum(c for _, c in bins) + over
+    if n == 0:
+        return None
+
+    def q(p):
+        want, acc = p * n, 0
+        for us, c in bins:
+            acc += c
+            if acc >= want:
+                return us
+        return None  # in the overflow (beyond the histogram)
+
+    return n, q(0.5), q(0.99), mx, over
+
+
+def task_table(path):
+    """{task: {column: float}} from the daemon's exit table (by its header)."""
+    lines = open(path, errors="replace").read().splitlines()
+    head, rows = None, {}
+    for l in lines:
+        body = re.sub(r"^<\d>dbw-gatewayd:\s*", "", l)
+        if body.startswith("task ") and "rel_p99" in body:
+            head = body.split()
+            continue
+        if head:
+            f = body.split()
+            if len(f) != len(head):
+                if rows:
+                    break
+                continue
+            try:
+                rows[f[0]] = {k: float(v) for k, v in zip(head[1:], f[1:])}
+            except ValueError:
+                break
+    return rows
+
+
+def allocs(path):
+    ready, threads, total = None, [], None
+    for l in open(path, errors="replace"):
+        f = l.split()
+        if f[:1] == ["ready"]:
+            ready = int(f[1])
+        elif f[:1] == ["thread"] and len(f) == 9:
+            threads.append((f[2], int(f[1]), f[3], int(f[4]), int(f[6]), int(f[8])))
+        elif f[:1] == ["total"]:
+            total = l.strip()
+    return ready, threads, total
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--dir", required=True)
+    ap.add_argument("--scenario", default="?")
+    ap.add_argument("--peer-s", default="?")
+    a = ap.parse_args()
+    bad = []
+    peers = {}
+    for k, f in (("alone", "cyclictest.hist"), ("beside", "cyclictest-run.hist")):
+        try:
+            peers[k] = peer_stats(a.dir + "/" + f)
+        except OSError as e:
+            peers[k] = None
+            bad.append(f"no peer histogram {f} ({e})")
+    peer, alone = peers["beside"], peers["alone"]
+    try:
+        tasks = task_table(a.dir + "/run/gw.err")
+    except OSError as e:
+        tasks = {}
+        bad.append(f"no daemon log ({e})")
+    if not tasks:
+        bad.append("no task statistics table in run/gw.err (the daemon's exit table)")
+    print()
+    print(f"# release latency against cyclictest, same VM boot (tools/bench-rt.sh; scenario {a.scenario})")
+    for k, what in (("alone", f"{a.peer_s} s alone before the run"), ("beside", "beside the run, for its whole length")):
+        pk = peers[k]
+        if pk:
+            n, p50, p99, mx, over = pk
+            print(f"peer {k}: cyclictest SCHED_FIFO 46 on the daemon's CPU, 5 ms interval, {what}:"
+                  f" {n} samples, p50 {p50} us, p99 {p99 if p99 is not None else '>100000'} us, max {mx} us,"
+                  f" {over} beyond 100 ms")
+        else:
+            bad.append(f"the peer ({k}) left no samples")
+    print("| task       | jobs  | rel_p99 us | rel_max us | p99 / beside p99 | max / beside max | p99 / alone p99 |")
+    print("|------------|-------|------------|------------|------------------|------------------|-----------------|")
+    for t, r in tasks.items():
+        if r.get("rel_max", 0) == 0 and r.get("rel_p99", 0) == 0:
+            continue  # event-driven (canrx): no release time of its own
+        rp, rm = r.get("rel_p99"), r.get("rel_max")
+        q99 = f"{rp / peer[2]:.2f}" if peer and peer[2] else "-"
+        qmx = f"{rm / peer[3]:.2f}" if peer and peer[3] else "-"
+        qa = f"{rp / alone[2]:.2f}" if alone and alone[2] else "-"
+        print(f"| {t:<10} | {int(r.get('jobs', 0)):5d} | {rp:10.1f} | {rm:10.1f} | {q99:>16} | {qmx:>16} | {qa:>15} |")
+    print()
+    print("# heap allocations from READY=1 to STOPPING=1 per thread (LD_PRELOAD tests/alloc_count_preload.c)")
+    try:
+        ready, threads, total = allocs(a.dir + "/run/alloc.txt")
+    except OSError as e:
+        ready, threads, total = None, [], None
+        bad.append(f"no allocation report ({e})")
+    if ready == 0:
+        bad.append("the daemon never sent READY=1 under the counter")
+    rt_alloc, server = [], None
+    print("| thread           | policy    | allocs | bytes      |")
+    print("|------------------|-----------|--------|------------|")
+    for name, tid, pol, prio, n, b in sorted(threads, key=lambda x: -x[4]):
+        is_rt = pol in ("fifo", "rr")  # the real-time threads: SCHED_FIFO (the daemon's own)
+        if is_rt and name == "dbw-server":
+            server = (n, b)  # the aperiodic server's jobs: reported, not the hot path
+        elif is_rt and n:
+            rt_alloc.append(f"{name} (SCHED_{pol.upper()} {prio}) {n}")
+        print(f"| {name:<16} | {pol + ' ' + str(prio):<9} | {n:6d} | {b:10d} |")
+    if total:
+        print(total)
+    names = {t[0] for t in threads}
+    print("hot path (periodic tasks, canrx, cantx: SCHED_FIFO threads but the server) allocating after READY: "
+          + (", ".join(rt_alloc) if rt_alloc else "none")
+          + f" (threads seen allocating: {len(names)}; a thread that never allocated is not listed)")
+    if server:
+        print(f"aperiodic server (SCHED_FIFO, its jobs J2-J7): {server[0]} allocations, {server[1]} bytes"
+              " (DBW_ALLOC_TRACE=dbw-server names them)")
+    if rt_alloc:
+        bad.append("a hot-path thread allocated after READY: " + ", ".join(rt_alloc))
+    for b in bad:
+        print("bench-rt: " + b, file=sys.stderr)
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
