@@ -236,6 +236,22 @@ static void sleep_ms(int ms)
     }
 }
 
+/* Under a sanitizer with its own allocator runtime (ASan, TSan, MSan, LSan:
+ * ctl_alloc_count.h's CTL_ALLOC_COUNT_HOOK) every test runs the scheduler
+ * degraded (SCHED_OTHER) and the real-time-only checks skip: those runtimes
+ * guard their allocator with spin locks that are not priority-safe, and two
+ * SCHED_FIFO threads on one CPU can livelock in them. Measured: the ASan+UBSan
+ * build of this test took 845 s once instead of about 1 s, its FIFO 30 task
+ * thread spinning at exit (AsanThread::Destroy, Quarantine::Drain,
+ * StaticSpinMutex::LockSlow with sched_yield) on a lock held by the preempted
+ * FIFO 1 server thread on the same CPU. The plain build tests the RT paths. */
+#ifdef CTL_ALLOC_COUNT_HOOK
+#define TEST_RT DBW_SCHED_RT_OFF
+#define TEST_RT_WHY "a sanitizer runtime's allocator locks are not priority-safe: RT off"
+#else
+#define TEST_RT DBW_SCHED_RT_AUTO
+#endif
+
 /* Create and start the test table with every body bound. */
 static struct dbw_sched *start_test(enum dbw_sched_rt rt, unsigned hard_limit)
 {
@@ -333,7 +349,7 @@ static void check_releases(struct dbw_sched *s, const struct rec *r, const struc
 static void periodic_threads_release_on_schedule(void **state)
 {
     (void)state;
-    struct dbw_sched *s = start_test(DBW_SCHED_RT_AUTO, 3);
+    struct dbw_sched *s = start_test(TEST_RT, 3);
     sleep_ms(210);
     struct dbw_hist h; /* the writers run: no copy of a histogram being written */
     assert_status(dbw_sched_resp_hist(s, T_FAST, &h, NULL), DBW_E_STATE);
@@ -376,7 +392,7 @@ static void degraded_mode_says_so_and_keeps_releasing(void **state)
 static void pp_mutex_holder_runs_at_its_ceiling(void **state)
 {
     (void)state;
-    struct dbw_sched *s = start_test(DBW_SCHED_RT_AUTO, 3);
+    struct dbw_sched *s = start_test(TEST_RT, 3);
     if (!dbw_sched_is_rt(s)) {
         print_message("# SKIP: %s\n", dbw_sched_degraded_reason(s));
         dbw_sched_destroy(s);
@@ -414,7 +430,7 @@ static void pp_mutex_holder_runs_at_its_ceiling(void **state)
 static void lock_errors_are_reported(void **state)
 {
     (void)state;
-    struct dbw_sched *s = start_test(DBW_SCHED_RT_AUTO, 3);
+    struct dbw_sched *s = start_test(TEST_RT, 3);
     struct dbw_error e = {0};
     /* from this (untagged) thread: refused, counted, latched */
     assert_status_err(dbw_sched_lock(s, R_A, &e), DBW_E_PERM, &e);
@@ -453,7 +469,7 @@ static void lock_errors_are_reported(void **state)
 static void server_coalesces_gates_and_is_preempted(void **state)
 {
     (void)state;
-    struct dbw_sched *s = start_test(DBW_SCHED_RT_AUTO, 3);
+    struct dbw_sched *s = start_test(TEST_RT, 3);
     struct dbw_error e;
     atomic_store(&C.job_hold, true);
     assert_status_err(dbw_sched_post(s, T_JOB, &e), DBW_OK, &e);
@@ -681,6 +697,7 @@ static void shipped_table_runs(void **state)
     (void)state;
     struct dbw_sched_config cfg;
     dbw_sched_config_default(&cfg);
+    cfg.rt = TEST_RT;
     cfg.allow_unbound = true;
     struct dbw_sched *s = NULL;
     struct dbw_error e = {0};
@@ -776,6 +793,7 @@ static void each_shipped_mutex_holder_runs_at_its_ceiling(void **state)
     const struct dbw_task_table *t = &dbw_task_table;
     struct dbw_sched_config cfg;
     dbw_sched_config_default(&cfg);
+    cfg.rt = TEST_RT;
     cfg.allow_unbound = true;
     struct dbw_sched *s = NULL;
     struct dbw_error e = {0};
@@ -861,6 +879,9 @@ int main(void)
         cmocka_unit_test(shipped_table_runs),
         cmocka_unit_test(each_shipped_mutex_holder_runs_at_its_ceiling),
     };
+#ifdef CTL_ALLOC_COUNT_HOOK
+    printf("# %s (the RT-only checks skip here; the plain build runs them)\n", TEST_RT_WHY);
+#endif
     /* DBW_TEST_FILTER="*ceiling*" runs a subset (tests/hil/test_sched.sh) */
     const char *filter = getenv("DBW_TEST_FILTER");
     if (filter && *filter)
