@@ -201,8 +201,9 @@ if chrt -f 5 true 2>/dev/null; then rt="chrt -f 5"; fi
 log=$work/peer.log
 if [ "$PEER" = gateway ]; then
     # the daemon picks its own RT policy ([schedule] rt = auto); its operator
-    # thread (dbw-op) and Cyclone's threads must stay SCHED_OTHER, its RT
-    # task threads (unnamed: dbw-gatewayd) are left out of the check
+    # thread (dbw-op) and Cyclone's threads must stay SCHED_OTHER; its own RT
+    # threads (dbw-TASK, dbw-server, dbw-canrx, dbw-cantx) and the main thread
+    # (dbw-gatewayd) are left out of the check
     start_gateway peer ""
 else
     $rt "$PEER_BIN" --domain "$DOM" --lease $LEASE --sec-dir "$SEC" --lost-console stop >"$log" 2>&1 &
@@ -214,7 +215,8 @@ if [ -n "$rt" ]; then
     bad=""
     for t in /proc/$peer_pid/task/*; do
         [ "$(basename "$t")" = "$peer_pid" ] && continue
-        [ "$PEER" = gateway ] && [ "$(cat "$t/comm")" = dbw-gatewayd ] && continue
+        c=$(cat "$t/comm")
+        [ "$PEER" = gateway ] && [ "$c" != dbw-op ] && case $c in dbw-*) true ;; *) false ;; esac && continue
         pol=$(awk '{print $41}' "$t/stat")
         [ "$pol" = 0 ] || bad="$bad $(cat "$t/comm")=$pol"
     done
