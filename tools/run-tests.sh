@@ -95,7 +95,7 @@ run_tap() {
         echo "# runner: not ok: $name $(exit_line $rc)" >>"$out"
     fi
     count "$out" "$name" "$need_plan"
-    printf '  %-34s %-4s %6s s  %s\n' "$name" "$(verdict "$c_fail")" "$t_took" "$(grep -cE '^ok ' "$out") ok, $(grep -cE '^not ok ' "$out") not ok$( [ $rc -ne 0 ] && echo ", $(exit_line $rc)")"
+    printf '  %-34s %-4s %6s s  %s\n' "$name" "$(verdict "$c_fail")" "$t_took" "$(grep -E '^ok ' "$out" | grep -vci '# skip') ok, $(grep -E '^not ok ' "$out" | grep -vci '# skip') not ok$( [ "$c_skip" -gt 0 ] && echo ", $c_skip skipped")$( [ $rc -ne 0 ] && echo ", $(exit_line $rc)")"
 }
 
 unit() {
