@@ -395,12 +395,12 @@ hil() {
     hil_skip=$((hil_skip + c_skip))
     printf '  %-34s %s\n' hil "$(grep -E '^ok ' "$out" | grep -vci '# skip') ok, $(grep -cE '^not ok |^# runner: not ok' "$out") not ok, $c_skip skipped (log: $out)"
     # The systemd boot (tests/hil/test_unit_systemd.sh, issue 14) is not part of
-    # make test yet: its start-then-stop check has not passed (README, "systemd").
-    # HIL_WITH_SYSTEMD=1, or HIL_TESTS naming it, runs it.
+    # make test: one more VM boot (about 2 min) would take make test past its
+    # 25 min (README, "systemd"). HIL_WITH_SYSTEMD=1, or HIL_TESTS naming it, runs it.
     case " $HIL_TESTS " in
         *" test_unit_systemd "*) hil_systemd ;;
         *) if [ "${HIL_WITH_SYSTEMD:-0}" = 1 ]; then hil_systemd
-           else printf '  %-34s %s\n' hil-systemd "not run (opt-in: HIL_WITH_SYSTEMD=1; not yet green)"; fi ;;
+           else printf '  %-34s %s\n' hil-systemd "not run (opt-in: HIL_WITH_SYSTEMD=1, one more VM boot of about 2 min)"; fi ;;
     esac
     # host-side checks of what the HIL tests recorded (decoding, plots, ...)
     for t in tests/hil/check_*.sh; do

@@ -45,12 +45,20 @@ tap $? "sudo hil/security/make-pki.sh /etc/dbw/dds (files $(stat -c %a /etc/dbw/
 # multicast in hil/vm, so Cyclone gets unicast discovery (hil/dds/loopback.xml)
 head -n 120 hil/paths/exp2-s-path.csv >/etc/dbw/route.csv
 cp hil/dds/loopback.xml /etc/dbw/cyclonedds.xml
-# (and a 3 s liveliness lease, as the other HIL tests in the TCG VM)
+# (and the TCG VM's allowances of every other HIL test, hil/gateway-vcan.ini:
+# a 3 s liveliness lease; compass and speed inputs 0.55 s, 250 ms of input
+# grace, the hard-miss policy off. Without them the installed defaults, made
+# for a vehicle computer, end the run in SAFE_STOP sensor_timeout in the VM:
+# session 4's run of this test)
 sed -i -e 's|^file = *; no initial path.*|file = /etc/dbw/route.csv|' -e 's|^lease = 1 |lease = 3 |' \
-    -e '/^\[dds\]/a config = file:///etc/dbw/cyclonedds.xml' /etc/dbw/dbw-gatewayd.ini
+    -e '/^\[dds\]/a config = file:///etc/dbw/cyclonedds.xml' \
+    -e '/^\[estimation\]/a compass_timeout_s = 0.55\nspeed_timeout_s = 0.55' \
+    -e 's|^hard_miss_limit = 3|hard_miss_limit = 0|' /etc/dbw/dbw-gatewayd.ini
+printf '\n[supervisor]\ninput_grace_s = 0.25\n' >>/etc/dbw/dbw-gatewayd.ini
 grep -q "^file = /etc/dbw/route.csv" /etc/dbw/dbw-gatewayd.ini && grep -q "^config = file:///etc/dbw/cyclonedds.xml" /etc/dbw/dbw-gatewayd.ini &&
-    grep -q "^lease = 3 " /etc/dbw/dbw-gatewayd.ini
-tap $? "the installed config edited: [path] file, [dds] config, lease"
+    grep -q "^lease = 3 " /etc/dbw/dbw-gatewayd.ini && grep -q "^compass_timeout_s = 0.55" /etc/dbw/dbw-gatewayd.ini &&
+    grep -q "^hard_miss_limit = 0" /etc/dbw/dbw-gatewayd.ini && grep -q "^input_grace_s = 0.25" /etc/dbw/dbw-gatewayd.ini
+tap $? "the installed config edited: [path] file, [dds] config, lease; the VM's input allowances of hil/gateway-vcan.ini"
 export CYCLONEDDS_URI=file:///etc/dbw/cyclonedds.xml
 
 # ---- the CAN link: systemd-networkd with the shipped .network ---------------------
