@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include <cmocka.h>
+#include "dbw_test_tmpdir.h"
 
 #include "dbw_test_assert.h"
 
@@ -62,16 +63,13 @@ static int file_no;
 static int setup(void **state)
 {
     (void)state;
-    snprintf(tmpdir, sizeof tmpdir, "/tmp/test_cfg.XXXXXX");
-    return mkdtemp(tmpdir) ? 0 : -1;
+    return dbw_test_tmpdir_make(tmpdir, sizeof tmpdir, "test_cfg");
 }
 
 static int teardown(void **state)
 {
     (void)state;
-    char cmd[128];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmpdir);
-    return system(cmd) == 0 ? 0 : -1;
+    return dbw_test_tmpdir_remove(tmpdir);
 }
 
 /* Write text to a fresh file; returns its path (static buffer per call). */

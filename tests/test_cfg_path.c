@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include <cmocka.h>
+#include "dbw_test_tmpdir.h"
 
 #include "dbw_test_assert.h"
 
@@ -24,16 +25,13 @@ static int file_no;
 static int setup(void **state)
 {
     (void)state;
-    snprintf(tmpdir, sizeof tmpdir, "/tmp/test_cfg_path.XXXXXX");
-    return mkdtemp(tmpdir) ? 0 : -1;
+    return dbw_test_tmpdir_make(tmpdir, sizeof tmpdir, "test_cfg_path");
 }
 
 static int teardown(void **state)
 {
     (void)state;
-    char cmd[128];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmpdir);
-    return system(cmd) == 0 ? 0 : -1;
+    return dbw_test_tmpdir_remove(tmpdir);
 }
 
 /* Write len bytes of text to a fresh file; returns its path (8 rotating buffers). */

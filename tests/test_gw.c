@@ -16,6 +16,7 @@
 #include <unistd.h>
 
 #include <cmocka.h>
+#include "dbw_test_tmpdir.h"
 
 #include "ctl_alloc_count.h"
 #include "dbw_test_assert.h"
@@ -33,16 +34,13 @@ static char dir[64];
 static int setup(void **state)
 {
     (void)state;
-    snprintf(dir, sizeof dir, "/tmp/test_gw_XXXXXX");
-    return mkdtemp(dir) ? 0 : -1;
+    return dbw_test_tmpdir_make(dir, sizeof dir, "test_gw");
 }
 
 static int teardown(void **state)
 {
     (void)state;
-    char cmd[128];
-    snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
-    return system(cmd);
+    return dbw_test_tmpdir_remove(dir);
 }
 
 /* every datagram waiting on fd, joined by '|' into out; the count */

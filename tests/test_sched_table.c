@@ -6,6 +6,7 @@
 #include <stdint.h>
 
 #include <cmocka.h>
+#include "dbw_test_tmpdir.h"
 
 #include "dbw_test_assert.h"
 #include <stdio.h>
@@ -249,16 +250,13 @@ static char tmpdir[64];
 static int setup_tmp(void **state)
 {
     (void)state;
-    snprintf(tmpdir, sizeof tmpdir, "/tmp/test_sched_table.XXXXXX");
-    return mkdtemp(tmpdir) ? 0 : -1;
+    return dbw_test_tmpdir_make(tmpdir, sizeof tmpdir, "test_sched_table");
 }
 
 static int teardown_tmp(void **state)
 {
     (void)state;
-    char cmd[128];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmpdir);
-    return system(cmd) == 0 ? 0 : -1;
+    return dbw_test_tmpdir_remove(tmpdir);
 }
 
 static const char *python(void)
