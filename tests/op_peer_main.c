@@ -340,7 +340,11 @@ int main(int argc, char **argv)
         if (++tick % 10 == 0) {
             struct dbw_op_task_stat st[2] = {
                 {.name = "peer_loop", .period_us = (uint32_t)(period_ms * 1000), .releases = tick},
-                {.name = "fake_tau1", .period_us = 50000, .releases = tick * 2}};
+                {.name = "fake_tau1",
+                 .period_us = 50000,
+                 .releases = tick * 2,
+                 .rel_p99_us = 120,
+                 .rel_max_us = 450}};
             dbw_op_bridge_publish_task_stats(p.bridge, st, 2, now);
         }
     }

@@ -10,3 +10,5 @@ uint32 resp_max_us
 uint32 overruns
 uint32 misses
 uint64 releases
+uint32 rel_p99_us
+uint32 rel_max_us

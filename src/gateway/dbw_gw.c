@@ -1799,6 +1799,8 @@ static void *op_main(void *arg)
                 o->overruns = (uint32_t)su.overruns;
                 o->misses = (uint32_t)su.misses;
                 o->releases = su.jobs;
+                o->rel_p99_us = (uint32_t)(su.rel_p99_ns / 1000);
+                o->rel_max_us = (uint32_t)(su.rel_max_ns / 1000);
             }
             (void)dbw_op_bridge_publish_task_stats(g->bridge, st, n, dbw_sched_now());
         }

@@ -529,17 +529,18 @@ static int cmd_tasks(struct console *c)
     memset(&m, 0, sizeof m);
     if ((rc = take_one(c, r, &m, "tasks: no task statistics")))
         return rc;
-    printf("%-15s %9s %25s %25s %9s %7s %12s\n", "task", "period_us", "exec p50/p99/max us",
-           "response p50/p99/max us", "overruns", "misses", "releases");
+    printf("%-15s %9s %25s %25s %20s %9s %7s %12s\n", "task", "period_us", "exec p50/p99/max us",
+           "response p50/p99/max us", "release p99/max us", "overruns", "misses", "releases");
     for (uint32_t i = 0; i < m.tasks._length; i++) {
         const dbw_msgs_msg_dds__TaskStat_ *t = &m.tasks._buffer[i];
-        char ex[40], re[40];
+        char ex[40], re[40], rl[28];
         snprintf(ex, sizeof ex, "%u/%u/%u", (unsigned)t->exec_p50_us, (unsigned)t->exec_p99_us,
                  (unsigned)t->exec_max_us);
         snprintf(re, sizeof re, "%u/%u/%u", (unsigned)t->resp_p50_us, (unsigned)t->resp_p99_us,
                  (unsigned)t->resp_max_us);
-        printf("%-15s %9u %25s %25s %9u %7u %12" PRIu64 "\n", t->name, (unsigned)t->period_us, ex,
-               re, (unsigned)t->overruns, (unsigned)t->misses, t->releases);
+        snprintf(rl, sizeof rl, "%u/%u", (unsigned)t->rel_p99_us, (unsigned)t->rel_max_us);
+        printf("%-15s %9u %25s %25s %20s %9u %7u %12" PRIu64 "\n", t->name, (unsigned)t->period_us,
+               ex, re, rl, (unsigned)t->overruns, (unsigned)t->misses, t->releases);
     }
     dds_sample_free(&m, &dbw_msgs_msg_dds__TaskStats__desc, DDS_FREE_CONTENTS);
     return 0;

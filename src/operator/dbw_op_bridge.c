@@ -503,6 +503,8 @@ dbw_status_t dbw_op_bridge_publish_task_stats(struct dbw_op_bridge *b,
         tasks[i].overruns = s[i].overruns;
         tasks[i].misses = s[i].misses;
         tasks[i].releases = s[i].releases;
+        tasks[i].rel_p99_us = s[i].rel_p99_us;
+        tasks[i].rel_max_us = s[i].rel_max_us;
     }
     dbw_msgs_msg_dds__TaskStats_ m = {.stamp_ns = stamp_ns};
     m.tasks._buffer = tasks;

@@ -89,6 +89,7 @@ struct dbw_op_task_stat {
     uint32_t resp_p50_us, resp_p99_us, resp_max_us;
     uint32_t overruns, misses;
     uint64_t releases;
+    uint32_t rel_p99_us, rel_max_us; /* release latency: start minus release */
 };
 #define DBW_OP_TASKS_MAX 16
 #define DBW_OP_RUNLOG_CHUNK 256 /* samples per RunLog_ chunk (= IDL RUNLOG_CHUNK_MAX) */

@@ -28,6 +28,13 @@ op_run() {
     if has "mode: RUNNING"; then ok "status shows RUNNING"; else nok "status shows RUNNING"; sed 's/^/#   /' "$work/out"; fi
     expect 0 "tasks shows the task statistics" tasks
     if has "^fake_tau1 " || has "^tau1 "; then ok "task statistics list the vehicle's tasks"; else nok "task statistics list the vehicle's tasks"; sed 's/^/#   /' "$work/out"; fi
+    # the release latency (start minus release) of each task: a column of its own
+    # (the stand-in publishes 120/450 us for fake_tau1; the daemon its measured ones)
+    if has "release p99/max us" && { has "^fake_tau1 .* 120/450 " ||
+        awk '$1 == "tau1" { for (i = 2; i <= NF; i++) if ($i ~ /^[0-9]+\/[0-9]+$/) n++; found = 1 }
+             END { exit !(found && n == 1) }' "$work/out"; }; then
+        ok "task statistics carry each task's release latency p99/max"
+    else nok "task statistics carry each task's release latency p99/max"; sed 's/^/#   /' "$work/out"; fi
     expect 0 "tune r=40 lookahead_max_m=5 accepted and applied" tune r=40 lookahead_max_m=5
     if has "applied: " && has " r=40 " && has "lookahead_max_m=5"; then ok "applied tuning has r=40 and lookahead_max_m=5"; else nok "applied tuning has r=40 and lookahead_max_m=5"; sed 's/^/#   /' "$work/out"; fi
     tid=$(sed -n 's/^applied: tuning id \([0-9]*\).*/\1/p' "$work/out")
