@@ -50,7 +50,7 @@ count() {
     set -- $c
     pass=$((pass + $1)); fail=$((fail + $2)); skip=$((skip + $3)); xfail=$((xfail + $4)); retry=$((retry + $5))
     c_skip=$3 c_fail=$2
-    f=$(printf '%s\n' "$r" | sed -n "s/^FAIL /  ${tag:-}/p")
+    f=$(printf '%s\n' "$r" | sed -n -e "s/^FAIL /  ${tag:-}/p" -e "s/^WHY /      | /p")
     [ -n "$f" ] && failed_names="$failed_names
 $f"
     f=$(printf '%s\n' "$r" | sed -n "s/^RETRY /  ${tag:-}/p")

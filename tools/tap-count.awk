@@ -6,6 +6,9 @@
 # (hil.log) holds several scripts, each after a line "# ---- SCRIPT", and its
 # lines are attributed to that script. Prints one line per finding:
 #   FAIL <text>     a failure (named in the runner's "failed:" list)
+#   WHY <text>      after the first FAIL of each source: up to 3 of the "#"
+#                   comment lines that follow it (the test's own account of
+#                   the failure), so that the summary says why
 #   XFAIL <text>    an expected failure found on the list
 #   NOTE <text>     a listed expected failure measured with other numbers
 #   RETRY <text>    a retry a test reported ("# RETRY ..." line)
@@ -39,9 +42,14 @@ BEGIN {
 /^# ---- [^ ]+$/ { cur = substr($0, 8); add_src(cur); next }
 /^# runner: not ok: / { fails++; printf "FAIL %s\n", substr($0, 19); next }
 /^[ \t]*# RETRY / { retries++; t = $0; sub(/^[ \t]*# RETRY /, "", t); printf "RETRY %s: %s\n", cur, t; next }
+/^[ \t]*#/ {
+    if (want_why > 0) { t = trim($0); if (length(t) > 240) t = substr(t, 1, 237) "..."; printf "WHY %s\n", t; want_why-- }
+    next
+}
 /^1\.\.[0-9]+/ { plan[cur] += substr($1, 4) + 0; hasplan[cur] = 1; next }
 /^(not )?ok [0-9]+/ {
     results[cur]++
+    want_why = 0
     isnot = ($1 == "not")
     text = $0; sub(/^(not )?ok [0-9]+( -)? ?/, "", text)
     if (toupper(text) ~ /# SKIP/) { skips++; printf "SKIPLINE %s: %s\n", cur, text; next }
@@ -61,7 +69,7 @@ BEGIN {
     }
     for (k = 1; k <= nl; k++)
         if (ls[k] == cur && lstate[k] == "absent" && index(text, ln[k]) == 1) lstate[k] = isnot ? "failed" : "passed"
-    if (isnot) { fails++; printf "FAIL %s: %s\n", cur, text } else passes++
+    if (isnot) { fails++; printf "FAIL %s: %s\n", cur, text; if (!(cur in whyd)) { whyd[cur] = 1; want_why = 3 } } else passes++
     next
 }
 END {

@@ -34,37 +34,38 @@ n=0
 pids=""
 
 . tests/hil/stall.sh
-# Each check's time window runs from the previous TAP line, or from the start
-# of the console call whose output it reads (the last one) when that is
-# earlier, to its own line: at every TAP line chk_from, and at every console
-# call con_from, is set to the size in bytes of the vehicle's bus capture.
-# (chk_hold set: several checks of one attempt share its window.)
-busz() { z=0; [ -n "${busl:-}" ] && [ -f "$busl" ] && z=$(stat -c %s "$busl" 2>/dev/null || echo 0); echo "$z"; }
-mark() { [ -n "${chk_hold:-}" ] && return 0; chk_from=$(busz); return 0; }
-chk_from=0 con_from=0
-ok() { n=$((n + 1)); echo "ok $n - $*"; mark; }
 # A failing check is a skip only when the vehicle is in a timeout-type
-# SAFE_STOP whose first timeout fault on the bus lies inside THIS check's
-# window and a VM stall is tied to it (see disturbed); every other failure,
-# a later check's included, is a failure.
+# SAFE_STOP whose first timeout fault on the bus came after the last failing
+# check (byte $fail_from of the vehicle's bus capture, 0 at each start of the
+# vehicle) and a VM stall is tied to it (see disturbed). A SAFE_STOP is
+# latched until the daemon restarts, so the first check to fail after it is
+# the one it made fail (checks in between, a "stop" command for one, pass in
+# SAFE_STOP too); every later failure, and every other one, is a failure.
+# (chk_hold set: several checks of one attempt read the same result and share
+# one verdict: a failure among them moves $fail_from only at hold_end.)
+busz() { z=0; [ -n "${busl:-}" ] && [ -f "$busl" ] && z=$(stat -c %s "$busl" 2>/dev/null || echo 0); echo "$z"; }
+fail_from=0
+ok() { n=$((n + 1)); echo "ok $n - $*"; }
 nok() {
     n=$((n + 1))
     if disturbed; then echo "ok $n - $* # SKIP $stall"; else echo "not ok $n - $*"; [ -n "${nostall:-}" ] && echo "# $nostall"; fi
-    mark
+    if [ -n "${chk_hold:-}" ]; then held_fail=1; else fail_from=$(busz); fi
 }
+# hold_end: the end of a chk_hold group; a failure in it moves $fail_from
+hold_end() { chk_hold=""; [ -n "${held_fail:-}" ] && fail_from=$(busz); held_fail=""; }
 # disturbed: true when the daemon (PEER=gateway) is in a SAFE_STOP with a
 # timeout-type reason, the first timeout-type fault on the bus came after the
-# start of this check's window (byte $chk_from or $con_from of the capture), and a STEERING_REPORT
+# last failing check (byte $fail_from of the capture), and a STEERING_REPORT
 # gap (dbw-plant: every 10 ms, SCHED_FIFO on CPU 0) longer than the tripped
-# watchdog overlaps that fault's window (stall_tied, tests/hil/stall.sh): the
-# whole VM stalled, the PLCs disengaged through no fault of the daemon. Sets
-# $stall to the numbers, or $nostall to why not.
+# watchdog overlaps that fault's window, or the daemon's CPU alone stood still
+# through it (stall_tied, tests/hil/stall.sh): the whole VM stalled, the PLCs
+# disengaged through no fault of the daemon. Sets $stall to the numbers, or
+# $nostall to why not.
 disturbed() {
     nostall=""
     [ "$PEER" = gateway ] && [ -n "${glog:-}" ] || return 1
     f=$(grep -o 'mode SAFE_STOP: fault [a-z_]*' "$glog" | tail -n 1 | awk '{ print $4 }')
     case $f in plc_disengaged|plc_report|sensor_timeout|enable_timeout|gps_lost) ;; *) return 1 ;; esac
-    from=$chk_from; [ "$con_from" -lt "$from" ] && from=$con_from
     # the latched SAFE_STOP's first fault does not move: measured once per
     # capture and fault (the capture is large, the TCG VM slow)
     if [ "${st_key:-}" != "$busl:$f" ]; then
@@ -75,15 +76,15 @@ disturbed() {
     fi
     if [ "$st_pos" -lt 0 ]; then
         nostall="the vehicle is in SAFE_STOP $f, no stall tied to it: $st_why"; return 1
-    elif [ "$st_pos" -lt "$from" ]; then
-        nostall="the vehicle is in SAFE_STOP $f, whose first timeout fault on the bus came before this check's window (byte $st_pos < $from of the capture): not this check's failure"; return 1
+    elif [ "$st_pos" -lt "$fail_from" ]; then
+        nostall="the vehicle is in SAFE_STOP $f, whose first timeout fault on the bus came before the last failing check (byte $st_pos < $fail_from of the capture): that check was its failure, not this one"; return 1
     elif [ "$st_rc" -ne 0 ]; then
-        nostall="the vehicle is in SAFE_STOP $f, no stall tied to this check: $st_why"; return 1
+        nostall="the vehicle is in SAFE_STOP $f, no stall tied to it: $st_why"; return 1
     fi
-    stall="the vehicle is in SAFE_STOP $f after a stall of the TCG VM in this check: $st_why"
+    stall="the vehicle is in SAFE_STOP $f after a stall of the TCG VM since the last failing check: $st_why"
     return 0
 }
-skip() { n=$((n + 1)); echo "ok $n - $1 # SKIP $2"; mark; }
+skip() { n=$((n + 1)); echo "ok $n - $1 # SKIP $2"; }
 diag() { echo "# $*"; }
 
 keep=$BUILD/test-logs/operator
@@ -102,7 +103,6 @@ trap 'exit 130' INT
 
 # con ARGS...: run the console (secure, identity console); output in $work/out, status in $rc
 con() {
-    con_from=$(busz)
     "$CON" --domain "$DOM" --timeout $T --lease $LEASE --sec-dir "$SEC" "$@" >"$work/out" 2>&1
     rc=$?
 }
@@ -141,7 +141,7 @@ stop_peer() { kill "$1" 2>/dev/null; wait "$1" 2>/dev/null; }
 # --set says dds.security=false.
 start_gateway() {
     glog=$work/$1.log; gname=$1; nsx=""; [ -n "$2" ] && nsx="ip netns exec $2 env CYCLONEDDS_URI=$NSURI"; shift 2
-    busl=$work/$gname.bus; chk_from=0 con_from=0
+    busl=$work/$gname.bus; fail_from=0
     $nsx candump -L vcan0 >"$busl" 2>/dev/null &
     cd_pid=$!
     pids="$pids $cd_pid"

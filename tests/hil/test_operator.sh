@@ -13,11 +13,12 @@
 # ---- the run: path, speed, start, tune, watch, stop, log --------------------------
 # op_run: the run and every rejection against one daemon. When a check of it
 # is a skip because a stall of the whole TCG VM disengaged the PLCs
-# (disturbed, op_common.sh: the stall measured on the bus and tied to that
-# check's window), the daemon's SAFE_STOP is latched and every later check of
-# the run would fail for it: the daemon is restarted and the run repeated once,
-# as a "# RETRY" line with the measured stall; the first attempt's lines stay
-# in the log as comments.
+# (disturbed, op_common.sh: the stall measured on the bus and tied to the
+# SAFE_STOP that made it fail), the daemon's SAFE_STOP is latched and every
+# later check of the run would fail for it: the daemon is restarted and the
+# run repeated, at most OP_ATTEMPTS times in all (3, as test_gateway.sh's
+# closed-loop cases), each retry a "# RETRY" line with its measured stall;
+# the earlier attempts' lines stay in the log as comments.
 op_run() {
     expect 0 "path load accepted" path load "$work/path.csv"
     expect 0 "path show returns the active path" path show
@@ -116,12 +117,13 @@ op_run() {
     con events
     if has "rejected (out-of-range): tuning key r = 4e+07" && has "start .* rejected (state)"; then ok "rejections are in the vehicle's events"; else nok "rejections are in the vehicle's events"; sed 's/^/#   /' "$work/out" | tail -n 5; fi
 }
+OP_ATTEMPTS=${OP_ATTEMPTS:-3}
 n0=$n attempt=1
 while :; do
     n=$n0
     op_run >"$work/run$attempt.tap" 2>&1
     why=$(sed -n 's/^ok [0-9]* - .* # SKIP \(the vehicle is in SAFE_STOP .* after a stall of the TCG VM .*\)$/\1/p' "$work/run$attempt.tap" | head -n 1)
-    if [ -n "$why" ] && [ $attempt -lt 2 ]; then
+    if [ -n "$why" ] && [ $attempt -lt "$OP_ATTEMPTS" ]; then
         echo "# RETRY operator-run: attempt $attempt: $why; the daemon restarted, the run and its rejections repeated"
         sed "s/^/#   attempt $attempt: /" "$work/run$attempt.tap"
         stop_gateway

@@ -53,7 +53,7 @@ while [ $attempt -lt 3 ] && { [ -z "$idle" ] || [ -z "$reason" ]; } && disturbed
     con path load "$work/path.csv"; con speed 1.0
     attempt=$((attempt + 1)); lost_try
 done
-# the five checks below read the same (last) attempt: they share its window
+# the five checks below read the same (last) attempt: one verdict (op_common.sh)
 chk_hold=1
 if [ "$srt" -eq 0 ]; then ok "start for the lost-console test (attempt $attempt)"; else nok "start for the lost-console test (exit $srt)"; fi
 if [ -n "$lost" ]; then ok "a killed console is noticed as lost (event)"; else nok "a killed console is noticed as lost"; sed 's/^/#   /' "$work/lost_events.out" | tail -n 5; fi
@@ -61,7 +61,7 @@ if [ "$nlost" -eq 1 ]; then ok "consoles that exit cleanly are not reported lost
 else nok "consoles that exit cleanly are not reported lost ($nlost lost events)"; fi
 if [ -n "$idle" ]; then ok "lost-console policy 'stop' stopped the run"; else nok "lost-console policy 'stop' stopped the run"; sed 's/^/#   /' "$work/lost_status.out" | head -n 3; fi
 if [ -n "$reason" ]; then ok "the stop names its reason (console lost, policy stop)"; else nok "the stop names its reason"; sed 's/^/#   /' "$work/out" | tail -n 5; fi
-chk_hold=""; mark
+hold_end
 
 "$CON" --domain "$DOM" --timeout $T --lease $LEASE --sec-dir "$SEC" watch >"$work/watch.out" 2>&1 &
 wpid=$!
