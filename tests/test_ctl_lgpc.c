@@ -696,6 +696,97 @@ static void run_lane_change(int delay_comp, double *overshoot, double *iae)
     ctl_lgpc_law_destroy(law);
 }
 
+/* The QP's warm start (default CTL_QP_WARM_SAME: the previous sample's
+ * active set; CTL_QP_WARM_SHIFT: that set one step on) changes where each
+ * solve starts, never the step:
+ * in a closed loop with tight limits (a 2 m lane change, |delta| <= 0.15,
+ * |d_delta| <= 0.01 per sample) every command equals that of a cold-started
+ * controller (CTL_QP_WARM_OFF), and most constrained samples are solved
+ * from the guess, in both warm modes. */
+/* One closed loop of warm_started_steps_...: the lgpc with cw's warm mode
+ * drives, a cold one (CTL_QP_WARM_OFF) steps on the same inputs. */
+static void warm_against_cold_run(struct ctl_lgpc_config cw, int *constrained, int *from_guess,
+                                  int *rejected, double *worst)
+{
+    struct ctl_vehicle_params vp = veh;
+    struct ctl_lgpc_config cc = cw;
+    cc.qp_warm = CTL_QP_WARM_OFF;
+    struct ctl_lgpc_law *lw = ctl_lgpc_law_create(), *lc = ctl_lgpc_law_create();
+    assert_status(ctl_lgpc_law_design(lw, &cw, 1.0, NULL), DBW_OK);
+    assert_status(ctl_lgpc_law_design(lc, &cc, 1.0, NULL), DBW_OK);
+    struct ctl_lgpc *w = ctl_lgpc_create(), *c = ctl_lgpc_create();
+    struct ctl_pose s = {0, 0, 0};
+    *constrained = *from_guess = *rejected = 0;
+    *worst = 0.0;
+    for (int k = 0; k < 300; k++) {
+        double yr[HM], tr[HM];
+        for (int j = 0; j < 30; j++) {
+            struct ctl_pose p = {s.x_m + 0.1 * (j + 1), 2.0, 0.0}, l;
+            ctl_abs2local(&s, &p, &l);
+            yr[j] = l.y_m;
+            tr[j] = l.theta_rad;
+        }
+        struct ctl_lgpc_input in = {.y_ref_m = yr, .theta_ref_rad = tr};
+        struct ctl_lgpc_output ow, oc;
+        assert_status(ctl_lgpc_step(w, lw, &in, &ow, NULL), DBW_OK);
+        assert_status(ctl_lgpc_step(c, lc, &in, &oc, NULL), DBW_OK);
+        assert_int_equal(oc.qp.warm_start, CTL_QP_START_COLD);
+        *worst = fmax(*worst, fabs(ow.steer_rad - oc.steer_rad));
+        for (int i = 0; i < ow.n_plan; i++)
+            *worst = fmax(*worst, fabs(ow.steer_plan_rad[i] - oc.steer_plan_rad[i]));
+        if (!oc.qp.unconstrained_feasible)
+            (*constrained)++;
+        *from_guess += ow.qp.warm_start == CTL_QP_START_GUESS;
+        *rejected += ow.qp.warm_start == CTL_QP_START_GUESS_REJECTED;
+        ctl_kin_step(&vp, &s, 1.0, ow.steer_rad, 0.1, &s);
+    }
+    /* a reset forgets the remembered set: the next solve starts cold */
+    ctl_lgpc_reset(w, 0.0);
+    double yr[HM], tr[HM];
+    for (int j = 0; j < 30; j++) {
+        yr[j] = 2.0;
+        tr[j] = 0.0;
+    }
+    struct ctl_lgpc_input in = {.y_ref_m = yr, .theta_ref_rad = tr};
+    struct ctl_lgpc_output ow;
+    assert_status(ctl_lgpc_step(w, lw, &in, &ow, NULL), DBW_OK);
+    assert_false(ow.qp.unconstrained_feasible);
+    assert_int_equal(ow.qp.warm_start, CTL_QP_START_COLD);
+    ctl_lgpc_destroy(w);
+    ctl_lgpc_destroy(c);
+    ctl_lgpc_law_destroy(lw);
+    ctl_lgpc_law_destroy(lc);
+}
+
+static void warm_started_steps_equal_cold_ones_in_a_closed_loop(void **state)
+{
+    (void)state;
+    struct ctl_vehicle_params vp = veh;
+    struct ctl_lgpc_config cw;
+    ctl_lgpc_config_default(&cw, &vp, 0.1);
+    assert_int_equal(cw.qp_warm, CTL_QP_WARM_SAME);
+    cw.steer_max_rad = 0.15;
+    cw.steer_step_max_rad = 0.01;
+    for (int mode = 0; mode < 2; mode++) {
+        cw.qp_warm = mode ? CTL_QP_WARM_SHIFT : CTL_QP_WARM_SAME;
+        int constrained, from_guess, rejected;
+        double worst;
+        warm_against_cold_run(cw, &constrained, &from_guess, &rejected, &worst);
+        printf("# %s: 300 samples, %d constrained: %d solved from the guess, %d guesses "
+               "rejected; max |warm - cold| over commands and plans %.2e rad\n",
+               mode ? "shift" : "same", constrained, from_guess, rejected, worst);
+        assert_near(worst, 0.0, 1e-9);
+        assert_true(constrained >= 20);
+        assert_true(2 * from_guess >= constrained);
+    }
+    cw.qp_warm = (enum ctl_qp_warm)7;
+    struct ctl_lgpc_law *bad = ctl_lgpc_law_create();
+    struct dbw_error err = {0};
+    assert_status_err(ctl_lgpc_law_design(bad, &cw, 1.0, &err), DBW_E_RANGE, &err);
+    assert_non_null(strstr(err.msg, "qp_warm = 7"));
+    ctl_lgpc_law_destroy(bad);
+}
+
 static void delay_compensation_reduces_overshoot_with_a_slow_steering_drive(void **state)
 {
     (void)state;
@@ -872,6 +963,7 @@ int main(void)
         cmocka_unit_test(tight_limits_are_met_exactly_not_by_clipping),
         cmocka_unit_test(infeasible_and_nan_inputs_give_status_reason_and_no_nan),
         cmocka_unit_test(law_copy_and_speed_validity),
+        cmocka_unit_test(warm_started_steps_equal_cold_ones_in_a_closed_loop),
         cmocka_unit_test(delay_compensation_reduces_overshoot_with_a_slow_steering_drive),
         cmocka_unit_test(delay_compensation_helps_against_the_nonlinear_plant_drive),
         cmocka_unit_test(largest_horizon_with_200_constraints_is_solved_exactly),

@@ -1,6 +1,7 @@
 /* test_ctl_qp.c: the dense QP solver (Goldfarb-Idnani dual active set)
  * against NLopt's SLSQP on random feasible problems, its KKT conditions,
- * the unconstrained shortcut, failure statuses, and no allocation per solve. */
+ * the unconstrained shortcut, failure statuses, the warm start (same
+ * solution from any guess), the kept factor, and no allocation per solve. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -498,6 +499,131 @@ static void alloc_counter_sees_every_allocation_form(void **state)
     free(p);
 }
 
+/* P as a horizon problem: rows are the cumulative sums (A lower triangle of
+ * ones, m = n), tight box and row bounds, the gradient drifting with k. */
+static void make_horizon(struct prob *Q, int n, int k)
+{
+    if (k == 0)
+        make_random(Q, n, n, 0.0);
+    for (int j = 0; j < n; j++) {
+        for (int i = 0; i < n; i++)
+            Q->A[j * n + i] = i <= j ? 1.0 : 0.0;
+        Q->lbA[j] = -0.3;
+        Q->ubA[j] = 0.3;
+    }
+    for (int i = 0; i < n; i++) {
+        Q->lb[i] = -0.05;
+        Q->ub[i] = 0.05;
+        Q->g[i] = 0.04 * n * sin(0.04 * k + 0.2 * i) + 0.01 * n * cos(0.11 * k - 0.3 * i);
+    }
+    Q->p = (struct ctl_qp_problem){n, n, Q->H, Q->g, Q->lb, Q->ub, Q->A, Q->lbA, Q->ubA};
+}
+
+/* A warm start only changes where the solve starts: on a sequence of
+ * problems that drift (the closed loop's case), the solution from the
+ * previous active set (CTL_QP_WARM_SAME) is the cold solution, a KKT point,
+ * and most constrained steps are solved from the guess. Cumulative-sum rows
+ * are taken by their structure (the KKT check reads them as dense). */
+static void warm_start_gives_the_cold_solution_on_a_drifting_sequence(void **state)
+{
+    (void)state;
+    struct ctl_qp *cold = ctl_qp_create(), *warm = ctl_qp_create();
+    assert_non_null(cold);
+    assert_non_null(warm);
+    ctl_qp_set_warm(warm, CTL_QP_WARM_SAME);
+    const int n = 30, steps = 120;
+    int constrained = 0, from_guess = 0, rejected = 0, active_max = 0;
+    double worst_dx = 0.0, worst_kkt = 0.0;
+    for (int k = 0; k < steps; k++) {
+        make_horizon(&P, n, k);
+        double xc[NM], xw[NM], lbx[NM], la[MM];
+        struct ctl_qp_info ic, iw;
+        struct dbw_error err = {0};
+        assert_status_err(ctl_qp_solve(cold, &P.p, xc, NULL, NULL, &ic, &err), DBW_OK, &err);
+        assert_status_err(ctl_qp_solve(warm, &P.p, xw, lbx, la, &iw, &err), DBW_OK, &err);
+        assert_int_equal(ic.warm_start, CTL_QP_START_COLD);
+        for (int i = 0; i < n; i++)
+            worst_dx = fmax(worst_dx, fabs(xw[i] - xc[i]));
+        worst_kkt = fmax(worst_kkt, kkt_worst(&P, xw, lbx, la));
+        if (!ic.unconstrained_feasible)
+            constrained++;
+        from_guess += iw.warm_start == CTL_QP_START_GUESS;
+        rejected += iw.warm_start == CTL_QP_START_GUESS_REJECTED;
+        if (iw.warm_start == CTL_QP_START_GUESS)
+            assert_int_equal(iw.active_set_size, ic.active_set_size);
+        if (ic.active_set_size > active_max)
+            active_max = ic.active_set_size;
+    }
+    printf("# %d steps, %d constrained (active sets up to %d): %d solved from the guess, %d "
+           "guesses rejected; max |x_warm - x_cold| %.2e, KKT max %.2e\n",
+           steps, constrained, active_max, from_guess, rejected, worst_dx, worst_kkt);
+    assert_near(worst_dx, 0.0, 1e-8);
+    assert_near(worst_kkt, 0.0, 1e-8);
+    assert_true(constrained >= steps / 2);
+    assert_true(active_max >= 10);
+    assert_true(2 * from_guess >= constrained);
+    ctl_qp_destroy(cold);
+    ctl_qp_destroy(warm);
+}
+
+/* A guess that is wrong everywhere (the gradient reversed, so every active
+ * bound is on the other side now) is rejected and the solve starts cold:
+ * the same solution as a cold solver's. */
+static void a_wrong_guess_is_rejected_and_the_cold_solution_returned(void **state)
+{
+    (void)state;
+    struct ctl_qp *cold = ctl_qp_create(), *warm = ctl_qp_create();
+    ctl_qp_set_warm(warm, CTL_QP_WARM_SAME);
+    const int n = 30;
+    make_horizon(&P, n, 0);
+    double xc[NM], xw[NM], lbx[NM], la[MM];
+    struct ctl_qp_info ic, iw;
+    assert_status(ctl_qp_solve(warm, &P.p, xw, NULL, NULL, &iw, NULL), DBW_OK);
+    assert_int_equal(iw.warm_start, CTL_QP_START_COLD); /* nothing remembered yet */
+    int first_active = iw.active_set_size;
+    for (int i = 0; i < n; i++)
+        P.g[i] = -P.g[i];
+    assert_status(ctl_qp_solve(cold, &P.p, xc, NULL, NULL, &ic, NULL), DBW_OK);
+    assert_status(ctl_qp_solve(warm, &P.p, xw, lbx, la, &iw, NULL), DBW_OK);
+    printf("# first solve %d active; reversed: %d active, warm start %d after %d rounds\n",
+           first_active, ic.active_set_size, (int)iw.warm_start, iw.warm_rounds);
+    assert_true(first_active >= 10);
+    assert_int_equal(iw.warm_start, CTL_QP_START_GUESS_REJECTED);
+    assert_true(iw.warm_rounds >= 1);
+    for (int i = 0; i < n; i++)
+        assert_near(xw[i], xc[i], 1e-10);
+    assert_near(kkt_worst(&P, xw, lbx, la), 0.0, 1e-8);
+    /* CTL_QP_WARM_OFF again: cold, the remembered set forgotten */
+    ctl_qp_set_warm(warm, CTL_QP_WARM_OFF);
+    assert_status(ctl_qp_solve(warm, &P.p, xw, NULL, NULL, &iw, NULL), DBW_OK);
+    assert_int_equal(iw.warm_start, CTL_QP_START_COLD);
+    assert_int_equal(iw.warm_rounds, 0);
+    ctl_qp_destroy(cold);
+    ctl_qp_destroy(warm);
+}
+
+/* The factor of H is kept while H is the same (the second solve counts no
+ * Cholesky), and a changed H is factorised again: both answers KKT points. */
+static void the_factor_of_an_unchanged_hessian_is_reused(void **state)
+{
+    (void)state;
+    struct ctl_qp *qp = ctl_qp_create();
+    const int n = 20;
+    make_horizon(&P, n, 0);
+    double x[NM], lbx[NM], la[MM];
+    struct ctl_qp_info i1, i2, i3;
+    assert_status(ctl_qp_solve(qp, &P.p, x, lbx, la, &i1, NULL), DBW_OK);
+    assert_status(ctl_qp_solve(qp, &P.p, x, lbx, la, &i2, NULL), DBW_OK);
+    assert_near(kkt_worst(&P, x, lbx, la), 0.0, 1e-8);
+    /* the Cholesky of a 20 x 20 H and its inverse factor: > n^3 / 3 operations */
+    assert_true(i1.flops > i2.flops + (uint64_t)(n * n * n / 3));
+    P.H[0] += 1.0;
+    assert_status(ctl_qp_solve(qp, &P.p, x, lbx, la, &i3, NULL), DBW_OK);
+    assert_near(kkt_worst(&P, x, lbx, la), 0.0, 1e-8);
+    assert_true(i3.flops > i2.flops + (uint64_t)(n * n * n / 3));
+    ctl_qp_destroy(qp);
+}
+
 static void solve_does_not_allocate(void **state)
 {
     (void)state;
@@ -510,6 +636,14 @@ static void solve_does_not_allocate(void **state)
         assert_status(ctl_qp_solve(qp, &P.p, x, lbx, la, &info, NULL), DBW_OK);
     assert_int_equal(ctl_alloc_count() - a0, 0);
     assert_true(info.active_set_size > 0);
+    /* warm-started, from a guess that verifies and from one that does not */
+    ctl_qp_set_warm(qp, CTL_QP_WARM_SHIFT);
+    a0 = ctl_alloc_count();
+    for (int r = 0; r < 20; r++) {
+        make_horizon(&P, 30, r);
+        assert_status(ctl_qp_solve(qp, &P.p, x, lbx, la, &info, NULL), DBW_OK);
+    }
+    assert_int_equal(ctl_alloc_count() - a0, 0);
     ctl_qp_destroy(qp);
 }
 
@@ -524,6 +658,9 @@ int main(void)
         cmocka_unit_test(one_sided_boxes_keep_their_finite_side),
         cmocka_unit_test(iteration_bound_stops_with_reason),
         cmocka_unit_test(alloc_counter_sees_every_allocation_form),
+        cmocka_unit_test(warm_start_gives_the_cold_solution_on_a_drifting_sequence),
+        cmocka_unit_test(a_wrong_guess_is_rejected_and_the_cold_solution_returned),
+        cmocka_unit_test(the_factor_of_an_unchanged_hessian_is_reused),
         cmocka_unit_test(solve_does_not_allocate),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -353,14 +353,49 @@ enum ctl_qp_reason {
     CTL_QP_NAN,        /* a NaN appeared in the iterates (DBW_E_NUMERIC) */
 };
 
+/* How a solve started (ctl_qp_info.warm_start). */
+enum ctl_qp_start {
+    CTL_QP_START_COLD = 0,           /* from the unconstrained minimiser (no guess to try) */
+    CTL_QP_START_GUESS = 1,          /* solved from the guessed active set, verified */
+    CTL_QP_START_GUESS_REJECTED = 2, /* the guess did not verify: solved cold after it */
+};
+
 /* What one solve did. */
 struct ctl_qp_info {
     dbw_status_t status;
     enum ctl_qp_reason reason;
-    int unconstrained_feasible; /* 1: the unconstrained minimiser met every bound */
-    int active_set_size;        /* active constraints at the solution */
-    int iterations;             /* constraint additions + removals */
-    uint64_t flops;             /* floating-point operations of the solve */
+    int unconstrained_feasible;   /* 1: the unconstrained minimiser met every bound */
+    int active_set_size;          /* active constraints at the solution */
+    int iterations;               /* cold start's constraint additions + removals */
+    uint64_t flops;               /* floating-point operations of the solve */
+    enum ctl_qp_start warm_start; /* how it started (CTL_QP_START_COLD without a warm mode) */
+    int warm_rounds;              /* solves of the guess-and-verify start (0: not tried) */
+};
+
+/* Warm start of ctl_qp_solve (and of the LGPC's QP, ctl_lgpc_config.qp_warm):
+ *   CTL_QP_WARM_OFF    every solve from the unconstrained minimiser (default);
+ *   CTL_QP_WARM_SAME   the previous successful solve's active set as a guess;
+ *   CTL_QP_WARM_SHIFT  that set moved one step along a receding horizon: the
+ *                      constraint on variable i (row j) of the previous
+ *                      problem is the one on variable i-1 (row j-1) now, the
+ *                      last variable (row) keeps its state. For problems
+ *                      whose variables are the samples of a horizon.
+ * A guess is only a start: the point that makes the guessed constraints
+ * active is accepted when it is the solution (no constraint violated by
+ * more than 1e-9, every multiplier >= 0, up to 1e-9 of the largest); up to
+ * 6 rounds add the most violated constraint or drop the most negative
+ * multiplier. When the mode's guess is rejected, the other mode's (SAME <->
+ * SHIFT) gets its 6 rounds, then the solve starts cold, so the result is the
+ * same with any guess (to those tolerances) and the cost at worst that of
+ * 12 rounds plus a cold solve. The start needs boxes and structured rows
+ * (none, cumulative sums, differences, as the LGPC's): dense rows start
+ * cold. Every round is O(k^2 + n k) for k active constraints, from the
+ * Gram matrix of all the constraints built once per factor of H
+ * (O((n + m) n^2), at the first warm solve after H changed). */
+enum ctl_qp_warm {
+    CTL_QP_WARM_OFF = 0,
+    CTL_QP_WARM_SAME = 1,
+    CTL_QP_WARM_SHIFT = 2,
 };
 
 /* Workspace of fixed maximum size (no allocation after create). */
@@ -370,10 +405,17 @@ void ctl_qp_destroy(struct ctl_qp *qp);
 /* Iteration bound (additions + removals); <= 0 restores the default
  * 4 * (n + 2 m) + 10. */
 void ctl_qp_set_max_iter(struct ctl_qp *qp, int max_iter);
+/* Warm start of the next solves (enum ctl_qp_warm; CTL_QP_WARM_OFF after
+ * create). Changing it forgets the remembered active set. */
+void ctl_qp_set_warm(struct ctl_qp *qp, enum ctl_qp_warm mode);
 
-/* Solve p (factorises H, then the dual active set from the unconstrained
- * minimiser). x (n) receives the solution; lam_box (n) and lam_A (m) the
- * multipliers (either may be NULL). info may be NULL. Hot: no allocation.
+/* Solve p: factorises H (kept for the next solve while H is the same,
+ * element for element), then the dual active set from the unconstrained
+ * minimiser, or from a guess (ctl_qp_set_warm). Rows whose A is the
+ * cumulative-sum (lower triangle of ones) or difference (e_j - e_{j-1})
+ * pattern of a horizon, m = n, are solved by that structure. x (n) receives
+ * the solution; lam_box (n) and lam_A (m) the multipliers (either may be
+ * NULL). info may be NULL. Hot: no allocation.
  * On failure x is all zeros (nothing is written when n itself is out of
  * [1, CTL_HORIZON_MAX]) and the status/reason/err say why. */
 dbw_status_t ctl_qp_solve(struct ctl_qp *qp, const struct ctl_qp_problem *p, double *x,
@@ -409,13 +451,17 @@ struct ctl_lgpc_config {
     double steer_lag_s;        /* first-order lag time constant, >= 0 (delay_comp) */
     double steer_delay_s;      /* pure delay, >= 0, <= CTL_DELAY_MAX samples (delay_comp) */
     int qp_max_iter;           /* 0: default bound */
+    enum ctl_qp_warm qp_warm;  /* start of each QP (constrained): default CTL_QP_WARM_SAME,
+                                * the previous sample's active set */
 };
 
 /* Defaults from the paper's experiment 2 (N2 = [30 30], Nu = 30, Q = I,
  * R = 10) with the vehicle's length and limits (d_delta_max =
  * steer_rate_max_rad_s * sample_s), constrained, delay compensation off with
  * the vehicle's lag and delay filled in. vp may be NULL (L = 1 m, 0.5 rad,
- * 0.5 rad/s, no lag). */
+ * 0.5 rad/s, no lag), the QP warm-started from the previous sample's active
+ * set (CTL_QP_WARM_SAME: on the QP sequences of `make bench`, 12 track paths,
+ * it needed fewer rounds than CTL_QP_WARM_SHIFT on every one). */
 void ctl_lgpc_config_default(struct ctl_lgpc_config *cfg, const struct ctl_vehicle_params *vp,
                              double sample_s);
 
@@ -511,6 +557,13 @@ struct ctl_qp_buffers {
 dbw_status_t ctl_lgpc_qp(const struct ctl_lgpc *c, const struct ctl_lgpc_law *law,
                          const struct ctl_lgpc_input *in, struct ctl_qp_buffers *buf,
                          struct ctl_qp_problem *p, struct dbw_error *err);
+/* The QP that the last constrained ctl_lgpc_step solved with law (call it
+ * before the law is redesigned), in the same form as ctl_lgpc_qp: for
+ * benchmarks that replay a closed loop's QPs (dbw-sim --dump-qp).
+ * DBW_E_STATE when no constrained step was made since the last reset. */
+dbw_status_t ctl_lgpc_last_qp(const struct ctl_lgpc *c, const struct ctl_lgpc_law *law,
+                              struct ctl_qp_buffers *buf, struct ctl_qp_problem *p,
+                              struct dbw_error *err);
 
 /* Operation count of one unconstrained LGPC step at these sizes (the same
  * number ctl_lgpc_step reports for an unconstrained law). */
@@ -1138,6 +1191,11 @@ dbw_status_t ctl_kin_stage_set_law(struct ctl_kin_stage *k, const struct ctl_lgp
  * steering. Hot: no allocation. */
 dbw_status_t ctl_kin_stage_step(struct ctl_kin_stage *k, const struct ctl_kin_input *in,
                                 struct ctl_kin_output *out, struct dbw_error *err);
+/* The QP of the stage's last step (ctl_lgpc_last_qp) for a constrained lgpc
+ * stage; DBW_E_STATE for another controller, an unconstrained law, or before
+ * the first constrained step. Not hot (a benchmark's recorder). */
+dbw_status_t ctl_kin_stage_last_qp(const struct ctl_kin_stage *k, struct ctl_qp_buffers *buf,
+                                   struct ctl_qp_problem *p, struct dbw_error *err);
 
 struct ctl_dyn_stage;
 

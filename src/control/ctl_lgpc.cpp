@@ -53,6 +53,7 @@ struct ctl_lgpc {
     ctl::QpSolver qp;
     double e[YMAX];
     double xunc[NMAX], lb[NMAX], ub[NMAX], lbA[NMAX], ubA[NMAX], du[NMAX];
+    int qp_valid = 0; /* the arrays above hold the last constrained step's QP */
 };
 
 namespace
@@ -94,6 +95,11 @@ dbw_status_t check_cfg(const ctl_lgpc_config *c, dbw_error *err)
             return dbw_error_set(err, DBW_E_RANGE, "lgpc: steer_step_max_rad = %g must be > 0",
                                  c->steer_step_max_rad);
     }
+    if (c->qp_warm != CTL_QP_WARM_OFF && c->qp_warm != CTL_QP_WARM_SAME &&
+        c->qp_warm != CTL_QP_WARM_SHIFT)
+        return dbw_error_set(err, DBW_E_RANGE,
+                             "lgpc: qp_warm = %d must be 0 (off), 1 (same) or 2 (shift)",
+                             (int)c->qp_warm);
     if (c->delay_comp) {
         ctl_steer_model m;
         dbw_error e2;
@@ -212,6 +218,7 @@ extern "C" void ctl_lgpc_config_default(struct ctl_lgpc_config *cfg,
     cfg->steer_lag_s = vp ? vp->steer_lag_s : 0.0;
     cfg->steer_delay_s = vp ? vp->steer_delay_s : 0.0;
     cfg->qp_max_iter = 0;
+    cfg->qp_warm = CTL_QP_WARM_SAME;
 }
 
 extern "C" struct ctl_lgpc_law *ctl_lgpc_law_create(void)
@@ -411,6 +418,8 @@ extern "C" void ctl_lgpc_reset(struct ctl_lgpc *c, double steer_rad)
     if (!std::isfinite(steer_rad))
         steer_rad = 0.0;
     c->u_prev = steer_rad;
+    c->qp.forget(); /* a new start: no active set to guess from */
+    c->qp_valid = 0;
     c->sm.steer_rad = steer_rad;
     c->sm.head = 0;
     for (int i = 0; i < CTL_DELAY_MAX; i++)
@@ -484,6 +493,7 @@ extern "C" dbw_status_t ctl_lgpc_step(struct ctl_lgpc *c, const struct ctl_lgpc_
             c->ubA[i] = cfg.steer_max_rad - c->u_prev;
         }
         fl += 2u * (uint64_t)nu * (uint64_t)ny + 2;
+        c->qp_valid = 1;
         ctl::QpIn q;
         q.n = nu;
         q.g = nullptr; /* not needed: the start point x_unc = K e is given */
@@ -495,6 +505,9 @@ extern "C" dbw_status_t ctl_lgpc_step(struct ctl_lgpc *c, const struct ctl_lgpc_
         q.ubA = c->ubA;
         q.x_unc = c->xunc;
         c->qp.set_max_iter(cfg.qp_max_iter);
+        c->qp.set_warm(cfg.qp_warm == CTL_QP_WARM_SHIFT  ? ctl::Warm::Shift
+                       : cfg.qp_warm == CTL_QP_WARM_SAME ? ctl::Warm::Same
+                                                         : ctl::Warm::Off);
         st = c->qp.solve(core.J0, q, c->du, nullptr, nullptr, &out->qp, err);
         fl += out->qp.flops;
         if (st != DBW_OK) {
@@ -576,6 +589,34 @@ extern "C" dbw_status_t ctl_lgpc_qp(const struct ctl_lgpc *c, const struct ctl_l
         }
     }
     delete cc;
+    *p = ctl_qp_problem{nu, nu, buf->H, buf->g, buf->lb, buf->ub, buf->A, buf->lbA, buf->ubA};
+    return DBW_OK;
+}
+
+extern "C" dbw_status_t ctl_lgpc_last_qp(const struct ctl_lgpc *c, const struct ctl_lgpc_law *law,
+                                         struct ctl_qp_buffers *buf, struct ctl_qp_problem *p,
+                                         struct dbw_error *err)
+{
+    if (!c || !law || !buf || !p)
+        return dbw_error_set(err, DBW_E_INVALID_ARG, "lgpc: NULL argument");
+    if (!c->qp_valid || !law->designed || !law->cfg.constrained)
+        return dbw_error_set(err, DBW_E_STATE, "lgpc: no constrained step since the last reset");
+    const GpcCore &core = law->core;
+    const int ny = core.ny, nu = core.nu;
+    for (int i = 0; i < nu; i++) {
+        double h = 0.0;
+        for (int j = 0; j < ny; j++)
+            h += core.GtQ(i, j) * c->e[j];
+        buf->g[i] = -h;
+        buf->lb[i] = c->lb[i];
+        buf->ub[i] = c->ub[i];
+        buf->lbA[i] = c->lbA[i];
+        buf->ubA[i] = c->ubA[i];
+        for (int k = 0; k < nu; k++) {
+            buf->H[i * nu + k] = core.H(i, k);
+            buf->A[i * nu + k] = (k <= i) ? 1.0 : 0.0;
+        }
+    }
     *p = ctl_qp_problem{nu, nu, buf->H, buf->g, buf->lb, buf->ub, buf->A, buf->lbA, buf->ubA};
     return DBW_OK;
 }

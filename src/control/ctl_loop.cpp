@@ -905,4 +905,15 @@ dbw_status_t ctl_spd_stage_step(ctl_spd_stage *s, const ctl_spd_stage_input *in,
     return DBW_OK;
 }
 
+dbw_status_t ctl_kin_stage_last_qp(const ctl_kin_stage *k, ctl_qp_buffers *buf, ctl_qp_problem *p,
+                                   dbw_error *err)
+{
+    if (!k || !buf || !p)
+        return dbw_error_set(err, DBW_E_INVALID_ARG, "kin stage: NULL argument");
+    if (k->cfg.controller != CTL_LOOP_LGPC || !k->lgpc || !k->law)
+        return dbw_error_set(err, DBW_E_STATE, "kin stage: controller %s has no LGPC QP",
+                             controller_name(k->cfg.controller));
+    return ctl_lgpc_last_qp(k->lgpc, k->law, buf, p, err);
+}
+
 } // extern "C"

@@ -25,6 +25,15 @@ constexpr double kInf = HUGE_VAL;
  * bounds are O(0.01 .. 1)). */
 constexpr double kFeasTol = 1e-11;
 constexpr double kEps = 2.220446049250313e-16;
+/* Guess-and-verify start: the point from the guessed active set is accepted
+ * when no constraint is violated by more than kWarmFeasTol (absolute: 1e-9
+ * rad of steering in the LGPC) and no multiplier is below -kWarmDualTol
+ * times the largest one; each round adds the most violated constraint or
+ * drops the most negative multiplier, at most kWarmRounds rounds, then the
+ * cold start (exact, with its own bound). */
+constexpr double kWarmFeasTol = 1e-9;
+constexpr double kWarmDualTol = 1e-9;
+constexpr int kWarmRounds = 6;
 
 inline bool finite(double v)
 {
@@ -270,6 +279,392 @@ void QpSolver::delete_constraint(int pos, int q)
     }
 }
 
+/* The most violated constraint not in the active set at x_: its id and
+ * value (n' x - b) in sp, or -1 when none is below thresh (< 0). */
+int QpSolver::most_violated(double thresh, double &sp)
+{
+    const int n = n_;
+    const QpIn &in = *in_;
+    int p = -1;
+    sp = thresh;
+    double rowbuf[MMAX];
+    if (in.lb) {
+        for (int i = 0; i < n; i++) {
+            double lo = x_[i] - in.lb[i], hi = in.ub[i] - x_[i];
+            if (lo < sp && !is_act_[2 * i]) {
+                sp = lo;
+                p = 2 * i;
+            }
+            if (hi < sp && !is_act_[2 * i + 1]) {
+                sp = hi;
+                p = 2 * i + 1;
+            }
+        }
+        flops_ += 2u * (uint64_t)n;
+    }
+    if (m_ > 0) {
+        switch (in.rows) {
+        case Rows::Cumsum: {
+            double acc = 0.0;
+            for (int j = 0; j < m_; j++) {
+                acc += x_[j];
+                rowbuf[j] = acc;
+            }
+            break;
+        }
+        case Rows::Diff:
+            for (int j = 0; j < m_; j++)
+                rowbuf[j] = x_[j] - (j > 0 ? x_[j - 1] : 0.0);
+            break;
+        case Rows::Dense:
+            for (int j = 0; j < m_; j++) {
+                const double *a = in.A + (size_t)j * (size_t)n;
+                double acc = 0.0;
+                for (int i = 0; i < n; i++)
+                    acc += a[i] * x_[i];
+                rowbuf[j] = acc;
+            }
+            flops_ += 2u * (uint64_t)m_ * (uint64_t)n;
+            break;
+        case Rows::None: break;
+        }
+        flops_ += 3u * (uint64_t)m_;
+        for (int j = 0; j < m_; j++) {
+            int id = 2 * n + 2 * j;
+            double lo = rowbuf[j] - in.lbA[j], hi = in.ubA[j] - rowbuf[j];
+            if (lo < sp && !is_act_[id]) {
+                sp = lo;
+                p = id;
+            }
+            if (hi < sp && !is_act_[id + 1]) {
+                sp = hi;
+                p = id + 1;
+            }
+        }
+    }
+    return p;
+}
+
+/* The guess for this solve, from the remembered active set (mode Same) or
+ * that set moved one step along the horizon (Shift), as ids of the
+ * n' x >= b form: only constraints of this problem with a finite side, one
+ * side of each, at most n. */
+int QpSolver::make_guess(int *ids, Warm mode) const
+{
+    const int n = n_;
+    int k = 0;
+    if (mode == Warm::Off)
+        return 0;
+    auto push = [&](const ActRec &r, int idx) {
+        const int lim = r.row ? m_ : n;
+        if (idx < 0 || idx >= lim || k >= n)
+            return;
+        const int id = r.row ? 2 * n + 2 * idx + r.side : 2 * idx + r.side;
+        if (!has_side(id))
+            return;
+        for (int b = 0; b < k; b++)
+            if ((ids[b] >> 1) == (id >> 1))
+                return;
+        ids[k++] = id;
+    };
+    for (int a = 0; a < last_n_; a++)
+        push(last_[a], mode == Warm::Shift ? last_[a].index - 1 : last_[a].index);
+    if (mode == Warm::Shift) /* the last entry of the horizon keeps its state */
+        for (int a = 0; a < last_n_; a++)
+            if (last_[a].index == (last_[a].row ? m_ : n) - 1)
+                push(last_[a], last_[a].index);
+    return k;
+}
+
+/* v = J0' n_id (n entries; J0 upper triangular). have_prefix: P_ holds the
+ * prefix sums of J0's rows (made on first use for a cumulative-sum row). */
+void QpSolver::column_of(const MatN &J0, int id, double *v, bool &have_prefix)
+{
+    const int n = n_;
+    const double *J0d = J0.data();
+    const double sgn = (id & 1) ? -1.0 : 1.0;
+    if (id < 2 * n) {
+        const int i = id >> 1;
+        for (int t = 0; t < n; t++)
+            v[t] = sgn * J0d[(size_t)t * (size_t)n + (size_t)i];
+        return;
+    }
+    const int j = (id - 2 * n) >> 1;
+    switch (in_->rows) {
+    case Rows::Cumsum:
+        if (!have_prefix) {
+            for (int t = 0; t < n; t++) {
+                double acc = 0.0;
+                for (int i = 0; i < n; i++) {
+                    acc += J0d[(size_t)t * (size_t)n + (size_t)i];
+                    P_[(size_t)t * (size_t)n + (size_t)i] = acc;
+                }
+            }
+            flops_ += (uint64_t)n * (uint64_t)n;
+            have_prefix = true;
+        }
+        for (int t = 0; t < n; t++)
+            v[t] = sgn * P_[(size_t)t * (size_t)n + (size_t)j];
+        break;
+    case Rows::Diff:
+        for (int t = 0; t < n; t++)
+            v[t] = sgn * (J0d[(size_t)t * (size_t)n + (size_t)j] -
+                          (j > 0 ? J0d[(size_t)t * (size_t)n + (size_t)(j - 1)] : 0.0));
+        flops_ += (uint64_t)n;
+        break;
+    case Rows::Dense: {
+        const double *a = in_->A + (size_t)j * (size_t)n;
+        for (int t = 0; t < n; t++) {
+            double acc = 0.0;
+            for (int i = 0; i <= t; i++)
+                acc += a[i] * J0d[(size_t)t * (size_t)n + (size_t)i];
+            v[t] = sgn * acc;
+        }
+        flops_ += (uint64_t)n * (uint64_t)(n + 1);
+        break;
+    }
+    case Rows::None:
+        for (int t = 0; t < n; t++)
+            v[t] = 0.0;
+        break;
+    }
+}
+
+/* The warm-start cache for the factor J0 and this problem's structure: for
+ * every constraint normal a_v (v < n: the box e_v; v >= n: row v - n),
+ * W(:, v) = H^-1 a_v = J0 J0' a_v and the Gram matrix G(v, u) = a_v' H^-1 a_u,
+ * so that the matrix of any set of active constraints is gathered, not
+ * computed. Built once per factor (a copy of J0 tells when it changed):
+ * O((n + m) n^2); nothing per sample. */
+void QpSolver::build_cache(const MatN &J0)
+{
+    const int n = n_, nv = n_ + m_;
+    const double *J0d = J0.data();
+    std::memcpy(Jc_, J0d, sizeof(double) * (size_t)n * (size_t)n);
+    bool have_prefix = false;
+    double y[NMAX];
+    for (int v = 0; v < nv; v++) {
+        column_of(J0, v < n ? 2 * v : 2 * n + 2 * (v - n), y, have_prefix); /* y = J0' a_v */
+        double *w = &Wc_[(size_t)v * NMAX];
+        for (int i = 0; i < n; i++) { /* w = J0 y, J0 upper triangular */
+            double acc = 0.0;
+            for (int t = i; t < n; t++)
+                acc += J0d[(size_t)t * (size_t)n + (size_t)i] * y[t];
+            w[i] = acc;
+        }
+        flops_ += (uint64_t)n * (uint64_t)(n + 1);
+    }
+    for (int u = 0; u < nv; u++) {
+        const double *w = &Wc_[(size_t)u * NMAX];
+        double *g = &Gc_[(size_t)u * kNV];
+        for (int v = 0; v < n; v++)
+            g[v] = w[v];
+        double acc = 0.0;
+        for (int j = 0; j < m_; j++) {
+            switch (in_->rows) {
+            case Rows::Cumsum:
+                acc += w[j];
+                g[n + j] = acc;
+                break;
+            case Rows::Diff: g[n + j] = w[j] - (j > 0 ? w[j - 1] : 0.0); break;
+            case Rows::Dense:
+            case Rows::None: g[n + j] = 0.0; break; /* not cached (see solve) */
+            }
+        }
+        flops_ += (uint64_t)m_;
+    }
+    cn_ = n;
+    cm_ = m_;
+    crows_ = in_->rows;
+    fact_k_ = 0; /* M_'s factor was of the old Gram matrix */
+}
+
+/* Gather the Gram entries of rows j0 .. k-1 of guess_ into M_ and factor
+ * them in place (lower Cholesky; rows 0 .. j0-1 are factored already and do
+ * not depend on later rows); false when the set is (numerically)
+ * dependent. */
+bool QpSolver::gather_factor(int j0, int k)
+{
+    const int n = n_;
+    auto nv = [n](int id) { return id < 2 * n ? id >> 1 : n + ((id - 2 * n) >> 1); };
+    for (int a = j0; a < k; a++) {
+        const int va = nv(guess_[a]);
+        const double sa = (guess_[a] & 1) ? -1.0 : 1.0;
+        for (int b = 0; b <= a; b++) {
+            const double sb = (guess_[b] & 1) ? -1.0 : 1.0;
+            M_[(size_t)a * NMAX + (size_t)b] =
+                sa * sb * Gc_[(size_t)va * kNV + (size_t)nv(guess_[b])];
+        }
+    }
+    for (int j = j0; j < k; j++)
+        if (!factor_row(j))
+            return false;
+    return true;
+}
+
+/* Row j of the Cholesky factor of M_ (rows 0 .. j-1 factored, M_'s row j
+ * gathered): C(j, 0 .. j) in place. false: dependent. */
+bool QpSolver::factor_row(int j)
+{
+    double *cj = &M_[(size_t)j * NMAX];
+    double d = cj[j];
+    const double mjj = d;
+    for (int b = 0; b < j; b++) {
+        const double *cb = &M_[(size_t)b * NMAX];
+        double t = cj[b];
+        for (int p = 0; p < b; p++)
+            t -= cj[p] * cb[p];
+        t /= cb[b];
+        cj[b] = t;
+        d -= t * t;
+    }
+    flops_ += (uint64_t)j * (uint64_t)(j + 2);
+    if (!(d > 1e-12 * mjj) || !finite(d))
+        return false;
+    cj[j] = std::sqrt(d);
+    return true;
+}
+
+/* Guess-and-verify start from the k constraints in guess_ (x_ holds the
+ * unconstrained minimiser x_u; the cache is built). The point that makes
+ * them active,
+ *   x = x_u + H^-1 N lam,  (N' H^-1 N) lam = b - N' x_u,
+ * with N' H^-1 N gathered from the cache (C C' = it, Cholesky) and
+ * H^-1 N = W's columns. It is the solution when it violates no constraint
+ * and lam >= 0 (the KKT conditions of a strictly convex QP, which has one
+ * solution). Otherwise the round drops the most negative multiplier (and
+ * factors again) or adds the most violated constraint (one more row of the
+ * factor), at most kWarmRounds rounds. True: x_, act_ and u_ hold the
+ * solution and its q_out active constraints (is_act_ unset); false: the
+ * caller starts cold. rounds counts the solves made. */
+bool QpSolver::try_guess(int k, int &q_out, int &rounds)
+{
+    const int n = n_;
+    auto nv = [n](int id) { return id < 2 * n ? id >> 1 : n + ((id - 2 * n) >> 1); };
+    double xu[NMAX];
+    for (int i = 0; i < n; i++)
+        xu[i] = x_[i];
+    /* rows of M_ factored for the same leading constraints in the previous
+     * solve stay valid (the Gram matrix is the cache's) */
+    int j0 = 0;
+    while (j0 < k && j0 < fact_k_ && fact_ids_[j0] == guess_[j0])
+        j0++;
+    fact_k_ = 0;
+    if (!gather_factor(j0, k))
+        return false;
+    /* the rows' values at x_u, once (normal_dot of a cumulative-sum row is O(n)) */
+    double rowu[MMAX];
+    for (int j = 0; j < m_; j++) {
+        switch (in_->rows) {
+        case Rows::Cumsum: rowu[j] = (j > 0 ? rowu[j - 1] : 0.0) + xu[j]; break;
+        case Rows::Diff: rowu[j] = xu[j] - (j > 0 ? xu[j - 1] : 0.0); break;
+        case Rows::Dense:
+        case Rows::None: rowu[j] = 0.0; break; /* not cached (see solve) */
+        }
+    }
+    auto value_u = [&](int id) { /* n_id' x_u */
+                                 const double sg = (id & 1) ? -1.0 : 1.0;
+                                 return sg * (id < 2 * n ? xu[id >> 1] : rowu[(id - 2 * n) >> 1]);
+    };
+    for (rounds = 0; rounds < kWarmRounds;) {
+        rounds++;
+        /* lam = C'^-1 C^-1 (b - N' x_u) */
+        for (int a = 0; a < k; a++) { /* C y = r (rows of C contiguous) */
+            const double *ca = &M_[(size_t)a * NMAX];
+            double t = bound(guess_[a]) - value_u(guess_[a]);
+            for (int p = 0; p < a; p++)
+                t -= ca[p] * lam_[p];
+            lam_[a] = t / ca[a];
+        }
+        for (int a = k - 1; a >= 0; a--) { /* C' lam = y, by rows of C */
+            const double *ca = &M_[(size_t)a * NMAX];
+            const double la = lam_[a] / ca[a];
+            lam_[a] = la;
+            for (int p = 0; p < a; p++)
+                lam_[p] -= ca[p] * la;
+        }
+        flops_ += 2u * (uint64_t)k * (uint64_t)(k + 1) + (uint64_t)k;
+        double lmax = 1.0;
+        for (int a = 0; a < k; a++) {
+            if (!finite(lam_[a]))
+                return false;
+            lmax = std::fmax(lmax, std::fabs(lam_[a]));
+        }
+        int neg = -1;
+        double lmin = -kWarmDualTol * lmax;
+        for (int a = 0; a < k; a++)
+            if (lam_[a] < lmin) {
+                lmin = lam_[a];
+                neg = a;
+            }
+        if (neg >= 0) { /* not active at the solution: drop it, factor its rows on again */
+            for (int a = neg; a + 1 < k; a++)
+                guess_[a] = guess_[a + 1];
+            k--;
+            if (!gather_factor(neg, k))
+                return false;
+            continue;
+        }
+        /* x = x_u + sum_a lam_a s_a W(:, v_a) */
+        for (int i = 0; i < n; i++)
+            x_[i] = xu[i];
+        for (int a = 0; a < k; a++) {
+            const double c = (guess_[a] & 1) ? -lam_[a] : lam_[a];
+            const double *w = &Wc_[(size_t)nv(guess_[a]) * NMAX];
+            for (int i = 0; i < n; i++)
+                x_[i] += c * w[i];
+        }
+        flops_ += 2u * (uint64_t)n * (uint64_t)k;
+        double sp = 0.0;
+        const int p = most_violated(-kWarmFeasTol, sp);
+        if (p < 0) {
+            for (int a = 0; a < k; a++) {
+                act_[a] = guess_[a];
+                u_[a] = std::fmax(lam_[a], 0.0);
+                fact_ids_[a] = guess_[a];
+            }
+            fact_k_ = k;
+            q_out = k;
+            return true;
+        }
+        if (k >= n)
+            return false;
+        /* add p: one more row of M and of its factor */
+        guess_[k] = p;
+        const int vp = nv(p);
+        const double sgp = (p & 1) ? -1.0 : 1.0;
+        for (int b = 0; b <= k; b++) {
+            const double sb = (guess_[b] & 1) ? -1.0 : 1.0;
+            M_[(size_t)k * NMAX + (size_t)b] =
+                sgp * sb * Gc_[(size_t)vp * kNV + (size_t)nv(guess_[b])];
+        }
+        if (!factor_row(k))
+            return false;
+        k++;
+    }
+    return false;
+}
+
+/* Remember the k active constraints ids (for the next solve's guess). */
+void QpSolver::remember(const int *ids, int k)
+{
+    const int n = n_;
+    last_n_ = 0;
+    for (int a = 0; a < k && last_n_ < NMAX; a++) {
+        const int id = ids[a];
+        ActRec r;
+        r.side = (unsigned char)(id & 1);
+        if (id < 2 * n) {
+            r.row = 0;
+            r.index = (short)(id >> 1);
+        } else {
+            r.row = 1;
+            r.index = (short)((id - 2 * n) >> 1);
+        }
+        last_[last_n_++] = r;
+    }
+}
+
 static dbw_status_t fail(ctl_qp_info *info, dbw_error *err, dbw_status_t st, ctl_qp_reason reason,
                          const char *msg, int iters)
 {
@@ -301,8 +696,6 @@ dbw_status_t QpSolver::solve(const MatN &J0, const QpIn &in, double *x, double *
 
     /* Unconstrained minimiser x = -J0 J0' g (or the caller's). */
     const double *J0d = J0.data();
-    J_ = J0;
-    R_.setZero(n, n);
     if (in.x_unc) {
         for (int i = 0; i < n; i++)
             x_[i] = in.x_unc[i];
@@ -332,68 +725,55 @@ dbw_status_t QpSolver::solve(const MatN &J0, const QpIn &in, double *x, double *
             return fail(info, err, DBW_E_NUMERIC, CTL_QP_NAN, "unconstrained minimiser not finite",
                         0);
 
-    double r_norm = 1.0;
+    /* the warm start: the guessed active set, verified (try_guess); when the
+     * guess of the solver's mode is rejected, that of the other mode (Same
+     * <-> Shift), then the cold start */
     int q = 0;
+    bool solved = false;
+    double sp0 = 0.0;
+    /* the warm start needs the cache: structured rows (or none) only */
+    const bool cacheable =
+        in.rows == Rows::None || in.rows == Rows::Cumsum || in.rows == Rows::Diff;
+    if (warm_ != Warm::Off && cacheable && last_n_ > 0 && most_violated(-kFeasTol, sp0) >= 0) {
+        if (cn_ != n || cm_ != m_ || crows_ != in.rows ||
+            (in.factor_id != 0
+                 ? in.factor_id != cid_
+                 : std::memcmp(Jc_, J0.data(), sizeof(double) * (size_t)n * (size_t)n) != 0)) {
+            build_cache(J0);
+            cid_ = in.factor_id;
+        }
+        double xsave[NMAX];
+        for (int i = 0; i < n; i++)
+            xsave[i] = x_[i];
+        const Warm modes[2] = {warm_, warm_ == Warm::Same ? Warm::Shift : Warm::Same};
+        for (int t = 0; t < 2 && !solved; t++) {
+            const int k_guess = make_guess(guess_, modes[t]);
+            if (k_guess == 0)
+                continue;
+            int rounds = 0;
+            solved = try_guess(k_guess, q, rounds);
+            info->warm_start = solved ? CTL_QP_START_GUESS : CTL_QP_START_GUESS_REJECTED;
+            info->warm_rounds += rounds;
+            if (!solved) {
+                q = 0;
+                for (int i = 0; i < n; i++)
+                    x_[i] = xsave[i];
+                for (int i = 0; i <= NMAX; i++) {
+                    act_[i] = -1;
+                    u_[i] = 0.0;
+                }
+            }
+        }
+    }
+    last_n_ = 0;           /* remembered again only by a successful solve */
+    bool jr_ready = false; /* J_ = J0, R_ = 0: made at the first addition */
+
+    double r_norm = 1.0;
     bool first = true;
-    double rowbuf[MMAX];
-    for (;;) {
+    while (!solved) {
         /* Step 1: most violated inactive constraint (all values in one pass). */
-        int p = -1;
-        double sp = -kFeasTol;
-        if (in.lb) {
-            for (int i = 0; i < n; i++) {
-                double lo = x_[i] - in.lb[i], hi = in.ub[i] - x_[i];
-                if (lo < sp && !is_act_[2 * i]) {
-                    sp = lo;
-                    p = 2 * i;
-                }
-                if (hi < sp && !is_act_[2 * i + 1]) {
-                    sp = hi;
-                    p = 2 * i + 1;
-                }
-            }
-            flops_ += 2u * (uint64_t)n;
-        }
-        if (m_ > 0) {
-            switch (in.rows) {
-            case Rows::Cumsum: {
-                double s = 0.0;
-                for (int j = 0; j < m_; j++) {
-                    s += x_[j];
-                    rowbuf[j] = s;
-                }
-                break;
-            }
-            case Rows::Diff:
-                for (int j = 0; j < m_; j++)
-                    rowbuf[j] = x_[j] - (j > 0 ? x_[j - 1] : 0.0);
-                break;
-            case Rows::Dense:
-                for (int j = 0; j < m_; j++) {
-                    const double *a = in.A + (size_t)j * (size_t)n;
-                    double s = 0.0;
-                    for (int i = 0; i < n; i++)
-                        s += a[i] * x_[i];
-                    rowbuf[j] = s;
-                }
-                flops_ += 2u * (uint64_t)m_ * (uint64_t)n;
-                break;
-            case Rows::None: break;
-            }
-            flops_ += 3u * (uint64_t)m_;
-            for (int j = 0; j < m_; j++) {
-                int id = 2 * n + 2 * j;
-                double lo = rowbuf[j] - in.lbA[j], hi = in.ubA[j] - rowbuf[j];
-                if (lo < sp && !is_act_[id]) {
-                    sp = lo;
-                    p = id;
-                }
-                if (hi < sp && !is_act_[id + 1]) {
-                    sp = hi;
-                    p = id + 1;
-                }
-            }
-        }
+        double sp = 0.0;
+        int p = most_violated(-kFeasTol, sp);
         if (first) {
             info->unconstrained_feasible = (p < 0);
             first = false;
@@ -403,6 +783,11 @@ dbw_status_t QpSolver::solve(const MatN &J0, const QpIn &in, double *x, double *
         if (iters >= limit)
             return fail(info, err, DBW_E_NUMERIC, CTL_QP_MAX_ITER, "iteration bound reached",
                         iters);
+        if (!jr_ready) {
+            J_ = J0;
+            R_.setZero(n, n);
+            jr_ready = true;
+        }
         u_[q] = 0.0;
         double s_p = sp;
 
@@ -519,6 +904,8 @@ dbw_status_t QpSolver::solve(const MatN &J0, const QpIn &in, double *x, double *
             lam_A[(id - 2 * n) >> 1] = lam;
         }
     }
+    if (warm_ != Warm::Off)
+        remember(act_, q);
     info->status = DBW_OK;
     info->reason = CTL_QP_SOLVED;
     info->active_set_size = q;
@@ -587,7 +974,31 @@ void GpcCore::copy_from(const GpcCore &o)
 struct ctl_qp {
     ctl::QpSolver solver;
     ctl::MatN H, J0;
+    /* the previous solve's H (checked, J0 its factor) and A (checked, rows
+     * its structure), row-major as the caller gave them */
+    double Hc[ctl::NMAX * ctl::NMAX];
+    double Ac[ctl::MMAX * ctl::NMAX];
+    int n = 0, m = 0;
+    bool have_factor = false, have_rows = false;
+    ctl::Rows rows = ctl::Rows::None;
+    uint64_t factor_id = 0; /* counts the factors made: names J0 for the solver's cache */
 };
+
+/* The structure of A (m x n, row-major): Cumsum or Diff when it is exactly
+ * that pattern with m = n, else Dense. */
+static ctl::Rows rows_of(const double *A, int m, int n)
+{
+    if (m != n)
+        return ctl::Rows::Dense;
+    bool cum = true, diff = true;
+    for (int j = 0; j < m && (cum || diff); j++)
+        for (int i = 0; i < n; i++) {
+            const double a = A[(size_t)j * (size_t)n + (size_t)i];
+            cum = cum && a == (i <= j ? 1.0 : 0.0);
+            diff = diff && a == (i == j ? 1.0 : i == j - 1 ? -1.0 : 0.0);
+        }
+    return cum ? ctl::Rows::Cumsum : diff ? ctl::Rows::Diff : ctl::Rows::Dense;
+}
 
 extern "C" struct ctl_qp *ctl_qp_create(void)
 {
@@ -603,6 +1014,16 @@ extern "C" void ctl_qp_set_max_iter(struct ctl_qp *qp, int max_iter)
 {
     if (qp)
         qp->solver.set_max_iter(max_iter > 0 ? max_iter : 0);
+}
+
+extern "C" void ctl_qp_set_warm(struct ctl_qp *qp, enum ctl_qp_warm mode)
+{
+    if (!qp)
+        return;
+    qp->solver.set_warm(mode == CTL_QP_WARM_SAME    ? ctl::Warm::Same
+                        : mode == CTL_QP_WARM_SHIFT ? ctl::Warm::Shift
+                                                    : ctl::Warm::Off);
+    qp->solver.forget();
 }
 
 extern "C" dbw_status_t ctl_qp_solve(struct ctl_qp *qp, const struct ctl_qp_problem *p, double *x,
@@ -630,15 +1051,23 @@ extern "C" dbw_status_t ctl_qp_solve(struct ctl_qp *qp, const struct ctl_qp_prob
     if (!p->H || !p->g || ((p->lb == nullptr) != (p->ub == nullptr)) ||
         (m > 0 && (!p->A || !p->lbA || !p->ubA)))
         return dbw_error_set(err, DBW_E_INVALID_ARG, "qp: NULL H, g, A or bounds");
+    /* H and A as the previous solve's (bit for bit): already checked, H
+     * factorised and A's structure known */
+    const size_t hn = sizeof(double) * (size_t)n * (size_t)n,
+                 an = sizeof(double) * (size_t)m * (size_t)n;
+    const bool same_H = qp->have_factor && qp->n == n && std::memcmp(qp->Hc, p->H, hn) == 0;
+    const bool same_A =
+        qp->have_rows && qp->n == n && qp->m == m && (m == 0 || std::memcmp(qp->Ac, p->A, an) == 0);
     for (int i = 0; i < n; i++) {
-        for (int j = 0; j < n; j++) {
-            double h = p->H[i * n + j];
-            if (!std::isfinite(h))
-                return dbw_error_set(err, DBW_E_INVALID_ARG, "qp: H[%d][%d] not finite", i, j);
-            if (std::fabs(h - p->H[j * n + i]) > 1e-9 * (1.0 + std::fabs(h)))
-                return dbw_error_set(err, DBW_E_INVALID_ARG, "qp: H not symmetric at [%d][%d]", i,
-                                     j);
-        }
+        if (!same_H)
+            for (int j = 0; j < n; j++) {
+                double h = p->H[i * n + j];
+                if (!std::isfinite(h))
+                    return dbw_error_set(err, DBW_E_INVALID_ARG, "qp: H[%d][%d] not finite", i, j);
+                if (std::fabs(h - p->H[j * n + i]) > 1e-9 * (1.0 + std::fabs(h)))
+                    return dbw_error_set(err, DBW_E_INVALID_ARG, "qp: H not symmetric at [%d][%d]",
+                                         i, j);
+            }
         if (!std::isfinite(p->g[i]))
             return dbw_error_set(err, DBW_E_INVALID_ARG, "qp: g[%d] not finite", i);
         if (p->lb && (std::isnan(p->lb[i]) || std::isnan(p->ub[i]) || !(p->lb[i] < p->ub[i]) ||
@@ -647,30 +1076,46 @@ extern "C" dbw_status_t ctl_qp_solve(struct ctl_qp *qp, const struct ctl_qp_prob
                                  p->lb[i], p->ub[i]);
     }
     for (int j = 0; j < m; j++) {
-        for (int i = 0; i < n; i++)
-            if (!std::isfinite(p->A[j * n + i]))
-                return dbw_error_set(err, DBW_E_INVALID_ARG, "qp: A[%d][%d] not finite", j, i);
+        if (!same_A)
+            for (int i = 0; i < n; i++)
+                if (!std::isfinite(p->A[j * n + i]))
+                    return dbw_error_set(err, DBW_E_INVALID_ARG, "qp: A[%d][%d] not finite", j, i);
         if (std::isnan(p->lbA[j]) || std::isnan(p->ubA[j]) || !(p->lbA[j] < p->ubA[j]) ||
             p->lbA[j] == HUGE_VAL || p->ubA[j] == -HUGE_VAL)
             return dbw_error_set(err, DBW_E_RANGE, "qp: row %d: need lbA < ubA, got [%g, %g]", j,
                                  p->lbA[j], p->ubA[j]);
     }
-    qp->H.resize(n, n);
-    for (int i = 0; i < n; i++)
-        for (int j = 0; j < n; j++)
-            qp->H(i, j) = p->H[i * n + j];
     uint64_t fl = 0;
-    if (!ctl::qp_factor(qp->H, n, qp->J0, &fl)) {
-        info->status = DBW_E_NUMERIC;
-        info->reason = CTL_QP_NOT_CONVEX;
-        return dbw_error_set(err, DBW_E_NUMERIC, "qp: H is not positive definite");
+    if (!same_H) {
+        qp->have_factor = false;
+        qp->H.resize(n, n);
+        for (int i = 0; i < n; i++)
+            for (int j = 0; j < n; j++)
+                qp->H(i, j) = p->H[i * n + j];
+        if (!ctl::qp_factor(qp->H, n, qp->J0, &fl)) {
+            info->status = DBW_E_NUMERIC;
+            info->reason = CTL_QP_NOT_CONVEX;
+            return dbw_error_set(err, DBW_E_NUMERIC, "qp: H is not positive definite");
+        }
+        std::memcpy(qp->Hc, p->H, hn);
+        qp->have_factor = true;
+        qp->factor_id++;
     }
+    if (!same_A) {
+        qp->rows = m > 0 ? rows_of(p->A, m, n) : ctl::Rows::None;
+        if (m > 0)
+            std::memcpy(qp->Ac, p->A, an);
+        qp->have_rows = true;
+    }
+    qp->n = n;
+    qp->m = m;
     ctl::QpIn in;
     in.n = n;
     in.g = p->g;
     in.lb = p->lb;
     in.ub = p->ub;
-    in.rows = m > 0 ? ctl::Rows::Dense : ctl::Rows::None;
+    in.rows = qp->rows;
+    in.factor_id = qp->factor_id;
     in.m = m;
     in.A = p->A;
     in.lbA = p->lbA;

@@ -43,11 +43,29 @@ struct QpIn {
     const double *lbA = nullptr; /* m */
     const double *ubA = nullptr;
     const double *x_unc = nullptr; /* optional: the unconstrained minimiser -H^-1 g, if known */
+    /* optional: nonzero names the factor J0 for this solver (a new value for
+     * every new factor), so the warm-start cache need not compare J0 with
+     * its copy; 0: compared */
+    uint64_t factor_id = 0;
 };
 
 /* Cholesky H = L L' and J0 = L^-T (upper triangular), n <= NMAX. Returns false
  * if H is not (numerically) positive definite. Adds its operations to *flops. */
 bool qp_factor(const MatN &H, int n, MatN &J0, uint64_t *flops);
+
+/* Where a solve starts (ctl.h, enum ctl_qp_warm): Off, the unconstrained
+ * minimiser only; Same, the previous solve's active set as a guess; Shift,
+ * that set moved one step along a receding horizon (box i and row j of the
+ * previous sample are box i-1 and row j-1 now; the last entry keeps its
+ * state). */
+enum class Warm { Off, Same, Shift };
+
+/* One remembered active constraint, by structure (valid across sizes). */
+struct ActRec {
+    unsigned char row;  /* 0: box, 1: general row */
+    unsigned char side; /* 0: lower bound active, 1: upper */
+    short index;        /* variable (box) or row */
+};
 
 /* Dual active-set workspace. */
 class QpSolver
@@ -57,8 +75,21 @@ class QpSolver
     {
         max_iter_ = it;
     }
+    void set_warm(Warm w)
+    {
+        warm_ = w;
+    }
+    /* Forget the remembered active set (the next solve starts cold). */
+    void forget()
+    {
+        last_n_ = 0;
+    }
     /* Solve with the factor J0 of H (from qp_factor). x: n; lam_box: n,
-     * lam_A: m (may be nullptr). info always filled. */
+     * lam_A: m (may be nullptr). info always filled. With a warm mode and a
+     * remembered active set, first the guess-and-verify start (try_guess)
+     * from the mode's guess, then from the other mode's; when neither
+     * verifies, the cold dual active set from the unconstrained minimiser.
+     * The active set of a successful solve is remembered for the next one. */
     dbw_status_t solve(const MatN &J0, const QpIn &in, double *x, double *lam_box, double *lam_A,
                        ctl_qp_info *info, dbw_error *err);
 
@@ -66,6 +97,27 @@ class QpSolver
     int n_ = 0, m_ = 0;
     const QpIn *in_ = nullptr;
     int max_iter_ = 0;
+    Warm warm_ = Warm::Off;
+    ActRec last_[NMAX];
+    int last_n_ = 0;
+    /* warm-start cache (build_cache): the factor it was built from, W =
+     * H^-1 N and the Gram matrix N' H^-1 N over every constraint normal
+     * (n box + m rows, n + m <= kNV), for structured rows only */
+    static constexpr int kNV = 2 * NMAX;
+    double Jc_[NMAX * NMAX];
+    double Wc_[kNV * NMAX], Gc_[kNV * kNV];
+    int cn_ = -1, cm_ = -1;
+    Rows crows_ = Rows::None;
+    uint64_t cid_ = 0; /* the factor_id it was built for (0: none given) */
+    /* guess-and-verify scratch: the gathered Gram matrix of the guess and
+     * its Cholesky factor C (lower triangle, row-major: C(a, b) at
+     * M_[a * NMAX + b]), P = prefix
+     * sums of J0's rows (cumulative-sum rows, while building the cache) */
+    double M_[NMAX * NMAX], P_[NMAX * NMAX];
+    double lam_[NMAX];
+    int guess_[NMAX];
+    int fact_ids_[NMAX]; /* the constraints whose Gram rows M_ holds factored */
+    int fact_k_ = 0;
     MatN J_, R_;
     double x_[NMAX], z_[NMAX], d_[NMAX], r_[NMAX];
     /* element access of J_ and R_ (column-major, leading dimension n_)
@@ -90,6 +142,14 @@ class QpSolver
     double normal_dot(int id, const double *v) const; /* n' v */
     bool add_constraint(int q, double &r_norm);
     void delete_constraint(int pos, int q);
+    int most_violated(double thresh, double &sp);
+    int make_guess(int *ids, Warm mode) const;
+    void column_of(const MatN &J0, int id, double *v, bool &have_prefix);
+    void build_cache(const MatN &J0);
+    bool gather_factor(int j0, int k);
+    bool factor_row(int j);
+    bool try_guess(int k, int &q_out, int &rounds);
+    void remember(const int *ids, int k);
 };
 
 /* GPC core for one input and stacked outputs: prediction y^ = G du + f.
