@@ -277,6 +277,91 @@ static void dump_path_writes_the_generated_waypoints(void **state)
     assert_int_equal(run_cli(2, b, buf, sizeof buf), 2);
 }
 
+/* dbw-sim --dump-qp: one block per constrained LGPC step in the documented
+ * form (dbw_sim.h), each a QP of the vehicle's limits (|d_delta| <=
+ * steer_rate_max_rad_s * T, |delta| <= steer_max_rad around the previous
+ * command) that the solver takes, some with active constraints (the hairpin
+ * of the track suite); a scenario whose controller has no such QP is refused
+ * naming the need. */
+static void dump_qp_writes_each_constrained_lgpc_step(void **state)
+{
+    (void)state;
+    const char *out = write_tmp("hairpin.qp", "");
+    char buf[1024];
+    char *a[] = {"dbw-sim", "hil/track/hairpin_r3p5.ini", "--dump-qp", (char *)out, NULL};
+    assert_int_equal(run_cli(4, a, buf, sizeof buf), 0);
+    struct ctl_vehicle_params vp;
+    assert_int_equal(ctl_test_load_minibaja(&vp), 0);
+    FILE *f = fopen(out, "r");
+    assert_non_null(f);
+    static char line[65536];
+    static double H[CTL_HORIZON_MAX * CTL_HORIZON_MAX], A[CTL_HORIZON_MAX * CTL_HORIZON_MAX];
+    double g[CTL_HORIZON_MAX], lb[CTL_HORIZON_MAX], ub[CTL_HORIZON_MAX], lbA[CTL_HORIZON_MAX],
+        ubA[CTL_HORIZON_MAX];
+    double *vec[] = {g, lb, ub, NULL, lbA, ubA};
+    const char *key[] = {"g", "lb", "ub", "A", "lbA", "ubA"};
+    int blocks = 0, full_h = 0, active = 0, n = 0, m = 0;
+    struct ctl_qp *qp = ctl_qp_create();
+    while (fgets(line, sizeof line, f)) {
+        if (line[0] == '#')
+            continue;
+        long step;
+        double t;
+        assert_int_equal(sscanf(line, "qp %ld %lf %d %d", &step, &t, &n, &m), 4);
+        assert_int_equal(n, 30);
+        assert_int_equal(m, n);
+        assert_non_null(fgets(line, sizeof line, f));
+        if (strcmp(line, "H =\n") != 0) {
+            char *c = line + 1;
+            for (int i = 0; i < n * n; i++)
+                H[i] = strtod(c, &c);
+            full_h++;
+        }
+        assert_true(full_h > 0);
+        for (int k = 0; k < 6; k++) {
+            assert_non_null(fgets(line, sizeof line, f));
+            assert_int_equal(strncmp(line, key[k], strlen(key[k])), 0);
+            if (!vec[k]) {
+                assert_string_equal(line, "A cumsum\n");
+                continue;
+            }
+            char *c = line + strlen(key[k]);
+            for (int i = 0; i < n; i++)
+                vec[k][i] = strtod(c, &c);
+        }
+        for (int j = 0; j < n; j++)
+            for (int i = 0; i < n; i++)
+                A[j * n + i] = i <= j ? 1.0 : 0.0;
+        for (int i = 0; i < n; i++) {
+            assert_near(ub[i], vp.steer_rate_max_rad_s * 0.05, 1e-12);
+            assert_near(lb[i], -ub[i], 0.0);
+            assert_near(ubA[i] - lbA[i], 2.0 * vp.steer_max_rad, 1e-12);
+        }
+        struct ctl_qp_problem p = {n, m, H, g, lb, ub, A, lbA, ubA};
+        double x[CTL_HORIZON_MAX];
+        struct ctl_qp_info info;
+        struct dbw_error e = {0};
+        assert_status_err(ctl_qp_solve(qp, &p, x, NULL, NULL, &info, &e), DBW_OK, &e);
+        active += !info.unconstrained_feasible;
+        blocks++;
+    }
+    fclose(f);
+    ctl_qp_destroy(qp);
+    printf("# %d QPs (%d with active constraints), %d distinct Hessians written in full\n", blocks,
+           active, full_h);
+    assert_true(blocks > 300);
+    assert_true(active > 50);
+    assert_true(full_h < blocks / 10); /* the law changes rarely: "H =" */
+    char *b[] = {"dbw-sim",   "hil/track/hairpin_r3p5.ini",
+                 "--set",     "control.controller=stanley",
+                 "--dump-qp", (char *)out,
+                 NULL};
+    assert_int_equal(run_cli(6, b, buf, sizeof buf), 2);
+    assert_non_null(strstr(buf, "--dump-qp needs [controller] controller = lgpc"));
+    char *c[] = {"dbw-sim", "hil/track/hairpin_r3p5.ini", "--dump-qp", NULL};
+    assert_int_equal(run_cli(3, c, buf, sizeof buf), 2);
+}
+
 static void rounded_rect_generator(void **state)
 {
     (void)state;
@@ -847,6 +932,7 @@ int main(void)
         cmocka_unit_test(path_csv_parser),
         cmocka_unit_test(csv_path_scenario_runs),
         cmocka_unit_test(dump_path_writes_the_generated_waypoints),
+        cmocka_unit_test(dump_qp_writes_each_constrained_lgpc_step),
         cmocka_unit_test(rounded_rect_generator),
         cmocka_unit_test(generators_refuse_too_many_points_before_generating),
         cmocka_unit_test(same_scenario_same_metrics),

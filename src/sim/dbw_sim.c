@@ -486,8 +486,55 @@ static void acc_take(struct acc *dst, struct acc *src)
     memset(src, 0, sizeof *src);
 }
 
+/* The recorder of dbw_sim_run_dump: the QP of each constrained LGPC step. */
+struct qp_rec {
+    struct ctl_qp_buffers buf;
+    double H_prev[CTL_HORIZON_MAX * CTL_HORIZON_MAX];
+    int n_prev;
+    long blocks;
+};
+
+static void put_vec(FILE *f, const char *key, const double *v, int n)
+{
+    fputs(key, f);
+    for (int i = 0; i < n; i++)
+        fprintf(f, " %.17g", v[i]);
+    fputc('\n', f);
+}
+
+/* One block of the dump format (dbw_sim.h) for the stage's last QP. */
+static void qp_record(struct qp_rec *r, FILE *f, const struct ctl_kin_stage *kin, long step,
+                      double t_s)
+{
+    struct ctl_qp_problem p;
+    if (ctl_kin_stage_last_qp(kin, &r->buf, &p, NULL) != DBW_OK)
+        return;
+    const int n = p.n, nn = p.n * p.n;
+    fprintf(f, "qp %ld %.6f %d %d\n", step, t_s, p.n, p.m);
+    if (n == r->n_prev && memcmp(r->H_prev, p.H, sizeof(double) * (size_t)nn) == 0) {
+        fputs("H =\n", f);
+    } else {
+        put_vec(f, "H", p.H, nn);
+        memcpy(r->H_prev, p.H, sizeof(double) * (size_t)nn);
+        r->n_prev = n;
+    }
+    put_vec(f, "g", p.g, n);
+    put_vec(f, "lb", p.lb, n);
+    put_vec(f, "ub", p.ub, n);
+    fputs("A cumsum\n", f);
+    put_vec(f, "lbA", p.lbA, p.m);
+    put_vec(f, "ubA", p.ubA, p.m);
+    r->blocks++;
+}
+
 dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct dbw_sim_metrics *m,
                          int *setup_failed, struct dbw_error *err)
+{
+    return dbw_sim_run_dump(sc, csv, NULL, m, setup_failed, err);
+}
+
+dbw_status_t dbw_sim_run_dump(const struct dbw_sim_scenario *sc, FILE *csv, FILE *qp_out,
+                              struct dbw_sim_metrics *m, int *setup_failed, struct dbw_error *err)
 {
     int dummy;
     if (!setup_failed)
@@ -511,6 +558,7 @@ dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct db
     struct ctl_dyn_stage *dyn = NULL;
     struct ctl_spd_stage spd;
     double *step_us = NULL;
+    struct qp_rec *rec = NULL;
     dbw_status_t st;
     const char *fname = sc->file[0] ? sc->file : sc->name;
 
@@ -553,7 +601,22 @@ dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct db
     long n_ticks = lround(sc->duration_max_s / TICK_S);
     long max_kin = n_ticks / n_kin + 2;
     step_us = malloc(sizeof *step_us * (size_t)max_kin);
-    if (!step_us) {
+    if (qp_out) {
+        if (lc.controller != CTL_LOOP_LGPC || !lc.constrained) {
+            st = dbw_error_set(
+                err, DBW_E_RANGE,
+                "%s: --dump-qp needs [controller] controller = lgpc, constrained = 1", fname);
+            goto out;
+        }
+        rec = calloc(1, sizeof *rec);
+        fprintf(qp_out,
+                "# dbw-sim QP dump v1: %s, one block per constrained LGPC step:\n"
+                "# min 1/2 x'Hx + g'x, lb <= x <= ub, lbA <= A x <= ubA (x: the steering steps)\n"
+                "# qp STEP T_S N M / H (N*N row-major; 'H =': the previous block's) / g / lb / ub\n"
+                "# / A cumsum (row j: x_0 + .. + x_j) / lbA / ubA\n",
+                fname);
+    }
+    if (!step_us || (qp_out && !rec)) {
         st = dbw_error_set(err, DBW_E_NOMEM, "%s: out of memory", fname);
         goto out;
     }
@@ -624,6 +687,8 @@ dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct db
             double t0 = now_us();
             dbw_status_t ks = ctl_kin_stage_step(kin, &ki, &ko, &e);
             step_us[m->kin_steps] = now_us() - t0;
+            if (rec && ks == DBW_OK && !ko.held)
+                qp_record(rec, qp_out, kin, m->kin_steps, t);
             m->kin_steps++;
             kin_s = ko.s_m;
             kin_at_end = ko.at_end;
@@ -766,6 +831,7 @@ dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct db
 out:
 #undef SETUP
     free(step_us);
+    free(rec);
     ctl_plant_destroy(plant);
     ctl_dyn_stage_destroy(dyn);
     ctl_kin_stage_destroy(kin);

@@ -187,6 +187,19 @@ dbw_status_t dbw_sim_path_write(const struct dbw_sim_scenario *sc, FILE *out,
 dbw_status_t dbw_sim_run(const struct dbw_sim_scenario *sc, FILE *csv, struct dbw_sim_metrics *m,
                          int *setup_failed, struct dbw_error *err);
 
+/* dbw_sim_run, and qp_out (may be NULL) receives the QP of every constrained
+ * LGPC step (the scenario must use controller = lgpc, constrained = 1, else
+ * a set-up error): the replay sequence of `make bench`. Text, one block per
+ * step, '#' comment lines first:
+ *   qp STEP T_S N M
+ *   H h00 h01 ... (N*N, row-major)   or   "H =" (the previous block's H)
+ *   g ... / lb ... / ub ...          (N values each)
+ *   A cumsum                         (row j = x_0 + ... + x_j, M = N)
+ *   lbA ... / ubA ...                (M values each)
+ * numbers as %.17g. */
+dbw_status_t dbw_sim_run_dump(const struct dbw_sim_scenario *sc, FILE *csv, FILE *qp_out,
+                              struct dbw_sim_metrics *m, int *setup_failed, struct dbw_error *err);
+
 /* The metrics as one JSON object (no newline) into buf; returns the length
  * snprintf would have written. */
 int dbw_sim_metrics_json(const struct dbw_sim_metrics *m, char *buf, size_t cap);

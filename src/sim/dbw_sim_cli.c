@@ -1,5 +1,5 @@
 /* dbw_sim_cli.c: the command line of dbw-sim, callable in-process (tests).
- *   dbw-sim SCENARIO.ini [--set section.key=value ...] [--csv OUT.csv]
+ *   dbw-sim SCENARIO.ini [--set section.key=value ...] [--csv OUT.csv] [--dump-qp OUT.txt]
  *   dbw-sim --dump-path OUT.csv SCENARIO.ini [--set ...]  (write the path, no run)
  *   dbw-sim --tune TUNE.ini [--tune-out FILE]  (fit a controller: src/sim/dbw_sim_tune.h)
  * Prints, as the last line of out, one JSON object of metrics. Returns the
@@ -15,11 +15,13 @@
 
 static void usage(FILE *f)
 {
-    fprintf(f,
-            "usage: dbw-sim SCENARIO.ini [--set section.key=value ...] [--csv OUT.csv]\n"
-            "       dbw-sim --dump SCENARIO.ini [--set ...]   (print the effective scenario)\n"
-            "       dbw-sim --dump-path OUT.csv SCENARIO.ini [--set ...]   (write its path CSV)\n"
-            "       dbw-sim --tune TUNE.ini [--tune-out FILE]   (fit a controller on a suite)\n");
+    fprintf(
+        f,
+        "usage: dbw-sim SCENARIO.ini [--set section.key=value ...] [--csv OUT.csv]\n"
+        "               [--dump-qp OUT.txt]   (each constrained LGPC step's QP, for make bench)\n"
+        "       dbw-sim --dump SCENARIO.ini [--set ...]   (print the effective scenario)\n"
+        "       dbw-sim --dump-path OUT.csv SCENARIO.ini [--set ...]   (write its path CSV)\n"
+        "       dbw-sim --tune TUNE.ini [--tune-out FILE]   (fit a controller on a suite)\n");
 }
 
 /* the command line as one shell-quoted string */
@@ -69,7 +71,8 @@ static int tune_cli(const char *tune, const char *tune_out, int argc, char **arg
 
 int dbw_sim_cli(int argc, char **argv, FILE *out, FILE *errf)
 {
-    const char *scen = NULL, *csv_path = NULL, *path_out = NULL, *tune = NULL, *tune_out = NULL;
+    const char *scen = NULL, *csv_path = NULL, *path_out = NULL, *tune = NULL, *tune_out = NULL,
+               *qp_path = NULL;
     int dump = 0;
     const char *sets[256];
     int n_sets = 0;
@@ -91,6 +94,13 @@ int dbw_sim_cli(int argc, char **argv, FILE *out, FILE *errf)
                 return 2;
             }
             path_out = argv[++i];
+        } else if (strcmp(argv[i], "--dump-qp") == 0) {
+            if (i + 1 >= argc) {
+                fprintf(errf, "dbw-sim: --dump-qp needs an argument\n");
+                usage(errf);
+                return 2;
+            }
+            qp_path = argv[++i];
         } else if (strcmp(argv[i], "--set") == 0 || strcmp(argv[i], "--csv") == 0) {
             if (i + 1 >= argc) {
                 fprintf(errf, "dbw-sim: %s needs an argument\n", argv[i]);
@@ -127,9 +137,9 @@ int dbw_sim_cli(int argc, char **argv, FILE *out, FILE *errf)
         return 2;
     }
     if (tune) {
-        if (scen || n_sets || csv_path || path_out || dump) {
-            fprintf(errf, "dbw-sim: --tune takes no scenario, --set, --csv, --dump or "
-                          "--dump-path (the tune file names the suite)\n");
+        if (scen || n_sets || csv_path || path_out || dump || qp_path) {
+            fprintf(errf, "dbw-sim: --tune takes no scenario, --set, --csv, --dump, "
+                          "--dump-path or --dump-qp (the tune file names the suite)\n");
             return 2;
         }
         return tune_cli(tune, tune_out, argc, argv, out, errf);
@@ -177,13 +187,30 @@ int dbw_sim_cli(int argc, char **argv, FILE *out, FILE *errf)
             return 1;
         }
     }
+    FILE *qpf = NULL;
+    if (qp_path) {
+        qpf = fopen(qp_path, "w");
+        if (!qpf) {
+            fprintf(errf, "dbw-sim: %s: cannot create: %s\n", qp_path, strerror(errno));
+            if (csv)
+                fclose(csv);
+            return 1;
+        }
+    }
     struct dbw_sim_metrics m;
     int setup_failed = 0;
-    dbw_status_t st = dbw_sim_run(&sc, csv, &m, &setup_failed, &err);
+    dbw_status_t st = dbw_sim_run_dump(&sc, csv, qpf, &m, &setup_failed, &err);
+    int wfail = 0;
     if (csv && fclose(csv) != 0) {
         fprintf(errf, "dbw-sim: %s: write failed\n", csv_path);
-        return 1;
+        wfail = 1;
     }
+    if (qpf && fclose(qpf) != 0) {
+        fprintf(errf, "dbw-sim: %s: write failed\n", qp_path);
+        wfail = 1;
+    }
+    if (wfail)
+        return 1;
     if (st != DBW_OK) {
         fprintf(errf, "dbw-sim: %s\n", err.msg);
         return setup_failed ? 2 : 1;
