@@ -19,6 +19,7 @@
 #include <cstring>
 #include <new>
 
+#include "control/ctl_internal.hpp"
 #include "control/ctl_qp.hpp"
 
 namespace
@@ -95,11 +96,10 @@ dbw_status_t check_cfg(const ctl_lgpc_config *c, dbw_error *err)
             return dbw_error_set(err, DBW_E_RANGE, "lgpc: steer_step_max_rad = %g must be > 0",
                                  c->steer_step_max_rad);
     }
-    if (c->qp_warm != CTL_QP_WARM_OFF && c->qp_warm != CTL_QP_WARM_SAME &&
-        c->qp_warm != CTL_QP_WARM_SHIFT)
+    const long long warm = ctl_detail::enum_raw(c->qp_warm); // any int from C
+    if (warm != CTL_QP_WARM_OFF && warm != CTL_QP_WARM_SAME && warm != CTL_QP_WARM_SHIFT)
         return dbw_error_set(err, DBW_E_RANGE,
-                             "lgpc: qp_warm = %d must be 0 (off), 1 (same) or 2 (shift)",
-                             (int)c->qp_warm);
+                             "lgpc: qp_warm = %lld must be 0 (off), 1 (same) or 2 (shift)", warm);
     if (c->delay_comp) {
         ctl_steer_model m;
         dbw_error e2;
