@@ -6,6 +6,12 @@
 #    designs; writes the constrained LGPC QP to $BUILD/bench/lgpc_qp.json.
 # 2. tools/bench_osqp.py: the same QP solved by OSQP (Python package from the
 #    pinned venv), solutions compared, time ratios printed.
+# 2b. QP sequences from closed loops: dbw-sim --dump-qp records the QP of
+#    every constrained LGPC step on each path of the track suite
+#    (hil/track/suite.tsv); dbw-bench-qp solves each sequence with ours cold
+#    and warm-started, tools/bench_qp.py with DAQP and OSQP (cold and warm);
+#    one table over all 12 paths, then the growth with N (N2 = Nu = 10 .. 50)
+#    on three of them. Raw data in $BUILD/bench/qp/.
 # 3. If valgrind is installed: instructions per step (callgrind, collected
 #    inside the step function only), the machine-independent cost measure.
 # 4. tools/bench-rt.sh (BENCH_RT=0 leaves it out): in one hil/vm boot, each
@@ -22,6 +28,47 @@ mkdir -p "$out"
 bin=$BUILD/bin/dbw-bench-ctl
 "$bin" --reps "$reps" --json "$out/lgpc_qp.json" | tee "$out/ctl.txt"
 "$BUILD/venv/bin/python" tools/bench_osqp.py "$out/lgpc_qp.json" 200 | tee "$out/osqp.txt"
+
+qd=$out/qp
+mkdir -p "$qd"
+# qp_seq NAME SCENARIO [--set ...]: record and solve one sequence; prints its two files
+qp_seq() {
+    name=$1 scn=$2
+    shift 2
+    "$BUILD/bin/dbw-sim" "$scn" --set control.controller=lgpc --set control.constrained=true "$@" \
+        --dump-qp "$qd/$name.txt" >"$qd/$name.sim.json" ||
+        { echo "bench: dbw-sim $scn --dump-qp failed" >&2; exit 1; }
+    "$BUILD/bin/dbw-bench-qp" "$qd/$name.txt" --json "$qd/$name.json" >"$qd/$name.ours.txt" ||
+        { echo "bench: dbw-bench-qp $qd/$name.txt failed: $(tail -n 1 "$qd/$name.ours.txt")" >&2; exit 1; }
+    echo "$qd/$name.txt $qd/$name.json"
+}
+pairs=""
+while IFS="$(printf '\t')" read -r name scn _split _kind; do
+    [ "$name" = name ] && continue
+    pairs="$pairs $(qp_seq "$name" "hil/track/$scn")"
+done <hil/track/suite.tsv
+# shellcheck disable=SC2086
+"$BUILD/venv/bin/python" tools/bench_qp.py $pairs \
+    --label "of the 12 track paths (hil/track/suite.tsv), lgpc constrained, N2 = Nu = 30" | tee "$out/qp.txt"
+echo
+echo "# growth with the horizon N2 = Nu = N: medians over the steps with active constraints of"
+echo "# hairpin_r3p5, figure_eight and mixed_b (us; ratios to ours warm-started)"
+echo "| N      | con. QPs | active | ours cold | ours warm | DAQP cold | DAQP warm | OSQP 1e-6 | DAQP/ours | OSQP/ours |"
+echo "|--------|----------|--------|-----------|-----------|-----------|-----------|-----------|-----------|-----------|"
+: >"$out/qp-growth.txt"
+for N in 10 20 30 40 50; do
+    gp=""
+    for name in hairpin_r3p5 figure_eight mixed_b; do
+        # each --set is checked whole: nu <= n2 at every step
+        if [ "$N" -lt 30 ]; then hz="--set lgpc.nu=$N --set lgpc.n2_y=$N --set lgpc.n2_theta=$N"
+        else hz="--set lgpc.n2_y=$N --set lgpc.n2_theta=$N --set lgpc.nu=$N"; fi
+        # shellcheck disable=SC2086
+        gp="$gp $(qp_seq "$name.N$N" "hil/track/$name.ini" $hz)"
+    done
+    # shellcheck disable=SC2086
+    "$BUILD/venv/bin/python" tools/bench_qp.py $gp --brief "$N" >>"$out/qp-growth.txt"
+    tail -n 1 "$out/qp-growth.txt"
+done
 
 if command -v valgrind >/dev/null 2>&1; then
     n=200
