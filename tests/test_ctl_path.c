@@ -1,7 +1,9 @@
 /* test_ctl_path.c: reference path (arc length, heading, curvature), windowed
  * projection on a self-crossing path, abs2Local, the Pure-Pursuit approaching
- * path and its N2 local reference points, rejection of bad paths, and no
- * allocation in the per-sample calls. */
+ * path and its N2 local reference points, rejection of bad paths, no
+ * allocation in the per-sample calls, and a path of fixed capacity rebuilt in
+ * place (the samples of ctl_path_create, refusals that leave it unchanged, no
+ * allocation). */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -552,6 +554,144 @@ static void per_sample_path_calls_do_not_allocate(void **state)
     ctl_path_destroy(p);
 }
 
+/* ---- a path of fixed capacity, rebuilt in place (J3) ------------------- */
+
+/* figure-eight waypoints with speeds: n of them on a lobe of size a */
+static void fig8_waypoints(struct ctl_waypoint *wp, int n, double a)
+{
+    for (int i = 0; i < n; i++) {
+        double t = -M_PI / 2 + 0.2 + (2 * M_PI - 0.4) * i / (n - 1);
+        wp[i].x_m = a * sin(t);
+        wp[i].y_m = a * sin(t) * cos(t);
+        wp[i].speed_m_s = 1.0 + 0.5 * cos(t);
+    }
+}
+
+/* every stored sample of a and b equal, bit for bit, and the same length */
+static void assert_same_samples(const struct ctl_path *a, const struct ctl_path *b)
+{
+    assert_int_equal(ctl_path_sample_count(a), ctl_path_sample_count(b));
+    assert_true(ctl_path_sample_count(a) >= 2);
+    assert_memory_equal(&(double){ctl_path_length_m(a)}, &(double){ctl_path_length_m(b)},
+                        sizeof(double));
+    assert_int_equal(ctl_path_has_speed(a), ctl_path_has_speed(b));
+    for (size_t i = 0; i < ctl_path_sample_count(a); i++) {
+        struct ctl_path_point pa, pb;
+        ctl_path_sample(a, i, &pa);
+        ctl_path_sample(b, i, &pb);
+        assert_memory_equal(&pa, &pb, sizeof pa);
+    }
+}
+
+static void rebuilt_path_has_the_samples_of_a_created_one(void **state)
+{
+    (void)state;
+    struct dbw_error e;
+    struct ctl_path *cap = NULL;
+    assert_status_err(ctl_path_create_capacity(4096, CTL_PATH_SAMPLES_MAX, &cap, &e), DBW_OK, &e);
+    assert_int_equal(ctl_path_sample_count(cap), 0);
+    static struct ctl_waypoint big[400],
+        small[5] = {{0, 0, 0}, {3, 1, 0}, {5, 4, 0}, {4, 8, 0}, {0, 9, 0}};
+    fig8_waypoints(big, 400, 30.0);
+    struct ctl_path_config cfg;
+    ctl_path_config_default(&cfg);
+    cfg.ds_m = 0.1;
+    /* a big path with speeds, then a small one without (fewer samples than the
+     * big one left behind), then the big one again with another step: each as
+     * ctl_path_create makes it */
+    const struct {
+        const struct ctl_waypoint *wp;
+        size_t n;
+        int has_speed;
+        const struct ctl_path_config *cfg;
+    } seq[] = {{big, 400, 1, NULL}, {small, 5, 0, NULL}, {big, 400, 1, &cfg}};
+    for (size_t k = 0; k < sizeof seq / sizeof seq[0]; k++) {
+        struct ctl_path *ref = NULL;
+        assert_status_err(
+            ctl_path_create(seq[k].wp, seq[k].n, seq[k].has_speed, seq[k].cfg, &ref, &e), DBW_OK,
+            &e);
+        assert_status_err(
+            ctl_path_rebuild(cap, seq[k].wp, seq[k].n, seq[k].has_speed, seq[k].cfg, &e), DBW_OK,
+            &e);
+        assert_same_samples(cap, ref);
+        /* and queries between the samples agree too */
+        for (double s = 0.0; s < ctl_path_length_m(ref); s += 0.37) {
+            struct ctl_path_point qa, qb;
+            ctl_path_point_at(cap, s, &qa);
+            ctl_path_point_at(ref, s, &qb);
+            assert_memory_equal(&qa, &qb, sizeof qa);
+        }
+        ctl_path_destroy(ref);
+    }
+    ctl_path_destroy(cap);
+}
+
+static void path_too_big_for_its_capacity_is_refused_and_left_unchanged(void **state)
+{
+    (void)state;
+    struct dbw_error e;
+    struct ctl_path *p = (struct ctl_path *)1;
+    assert_status_err(ctl_path_create_capacity(1, 100, &p, &e), DBW_E_INVALID_ARG, &e);
+    assert_null(p);
+    assert_status_err(ctl_path_create_capacity(8, CTL_PATH_SAMPLES_MAX + 1, &p, &e), DBW_E_RANGE,
+                      &e);
+    assert_non_null(strstr(e.msg, "samples outside"));
+    assert_status_err(ctl_path_create_capacity(8, 200, &p, &e), DBW_OK, &e);
+    struct ctl_waypoint wp[9] = {{0, 0, 1}, {1, 0, 1}, {2, 0.5, 1}, {3, 0, 1}, {4, 0, 1},
+                                 {5, 0, 1}, {6, 0, 1}, {7, 0, 1},   {8, 0, 1}};
+    assert_status_err(ctl_path_rebuild(p, wp, 5, 1, NULL, &e), DBW_OK, &e);
+    struct ctl_path *ref = NULL;
+    assert_status_err(ctl_path_create(wp, 5, 1, NULL, &ref, &e), DBW_OK, &e);
+    assert_same_samples(p, ref);
+
+    /* more waypoints than it holds */
+    assert_status_err(ctl_path_rebuild(p, wp, 9, 1, NULL, &e), DBW_E_RANGE, &e);
+    assert_non_null(strstr(e.msg, "9 waypoints: this path holds at most 8"));
+    assert_same_samples(p, ref);
+    /* more samples than it holds: 2 points 20 m apart are 401 samples */
+    struct ctl_waypoint far[2] = {{0, 0, 0}, {20, 0, 0}};
+    assert_status_err(ctl_path_rebuild(p, far, 2, 0, NULL, &e), DBW_E_RANGE, &e);
+    assert_non_null(strstr(e.msg, "resamples to 401 samples: this path holds at most 200"));
+    assert_same_samples(p, ref);
+    /* ctl_path_create's rejections leave it unchanged too */
+    wp[3].y_m = NAN;
+    assert_status_err(ctl_path_rebuild(p, wp, 5, 1, NULL, &e), DBW_E_RANGE, &e);
+    assert_non_null(strstr(e.msg, "waypoint 3"));
+    assert_same_samples(p, ref);
+    assert_status_err(ctl_path_rebuild(p, wp, 1, 1, NULL, &e), DBW_E_INVALID_ARG, &e);
+    assert_same_samples(p, ref);
+    assert_status_err(ctl_path_rebuild(NULL, wp, 5, 1, NULL, &e), DBW_E_INVALID_ARG, &e);
+    ctl_path_destroy(ref);
+    ctl_path_destroy(p);
+}
+
+static void path_rebuild_allocates_nothing(void **state)
+{
+    (void)state;
+    struct dbw_error e;
+    struct ctl_path *p = NULL;
+    assert_status_err(ctl_path_create_capacity(4096, CTL_PATH_SAMPLES_MAX, &p, &e), DBW_OK, &e);
+    static struct ctl_waypoint wp[4096];
+    fig8_waypoints(wp, 4096, 100.0);
+    struct ctl_waypoint far[2] = {{0, 0, 0}, {5000, 0, 0}};
+    size_t a0 = ctl_alloc_count();
+    for (int k = 0; k < 3; k++) {
+        assert_status_err(ctl_path_rebuild(p, wp, 4096, 1, NULL, &e), DBW_OK, &e);
+        assert_status_err(ctl_path_rebuild(p, wp, 40, 0, NULL, &e), DBW_OK, &e);
+        assert_status_err(ctl_path_rebuild(p, far, 2, 0, NULL, &e), DBW_E_RANGE, &e);
+    }
+    size_t a1 = ctl_alloc_count();
+    printf("# allocations in 9 rebuilds (3 refused): %zu\n", a1 - a0);
+    assert_int_equal(a1 - a0, 0);
+    /* the counter counts: the same path made by ctl_path_create allocates */
+    struct ctl_path *q = NULL;
+    assert_status_err(ctl_path_create(wp, 40, 0, NULL, &q, &e), DBW_OK, &e);
+    assert_true(ctl_alloc_count() > a1);
+    assert_same_samples(p, q);
+    ctl_path_destroy(q);
+    ctl_path_destroy(p);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -572,6 +712,9 @@ int main(void)
         cmocka_unit_test(reference_beyond_the_path_end_extends_straight),
         cmocka_unit_test(reference_on_a_curve_is_continuous_in_heading),
         cmocka_unit_test(per_sample_path_calls_do_not_allocate),
+        cmocka_unit_test(rebuilt_path_has_the_samples_of_a_created_one),
+        cmocka_unit_test(path_too_big_for_its_capacity_is_refused_and_left_unchanged),
+        cmocka_unit_test(path_rebuild_allocates_nothing),
     };
     return cmocka_run_group_tests(tests, setup, NULL);
 }

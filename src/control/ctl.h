@@ -162,8 +162,9 @@ dbw_status_t ctl_tf22_compute(const struct ctl_vehicle_params *p, double v_m_s, 
  * spline in chord length, resampled into a dense polyline (spacing
  * ctl_path_config.ds_m) that carries arc length s, heading and curvature
  * (curvature from the spline's derivatives). Queries interpolate the dense
- * samples. Created and destroyed off the hot path (J3); everything else on a
- * path is hot (no allocation) and the path itself is read-only after create,
+ * samples. Created and destroyed off the hot path (at start-up, or
+ * ctl_path_rebuild in place in J3); everything else on a path is hot (no
+ * allocation) and the path itself is read-only after create or rebuild,
  * so several tasks may read it. The only mutable per-user state is the small
  * ctl_path_tracker. */
 struct ctl_path;
@@ -201,6 +202,36 @@ dbw_status_t ctl_path_create(const struct ctl_waypoint *wp, size_t n, int has_sp
                              struct dbw_error *err);
 void ctl_path_destroy(struct ctl_path *path);
 
+/* A path object of fixed capacity, for a caller that must not allocate after
+ * start-up (dbw-gatewayd's J3): room for points_max waypoints and samples_max
+ * dense samples (2 <= samples_max <= CTL_PATH_SAMPLES_MAX), allocated here
+ * once, about 48 bytes a sample and 56 a waypoint (the gateway's
+ * DBW_CFG_PATH_POINTS_MAX and CTL_PATH_SAMPLES_MAX: 1.4 MB). Empty until its
+ * first successful ctl_path_rebuild: only ctl_path_rebuild,
+ * ctl_path_sample_count (0) and ctl_path_destroy may be called on an empty
+ * path. DBW_E_INVALID_ARG for out NULL or points_max < 2, DBW_E_RANGE for
+ * samples_max outside its bounds, DBW_E_NOMEM; *out is NULL on failure. */
+dbw_status_t ctl_path_create_capacity(size_t points_max, size_t samples_max, struct ctl_path **out,
+                                      struct dbw_error *err);
+
+/* Rebuild path in place from n waypoints: the path ctl_path_create gives for
+ * the same arguments (the same samples, bit for bit), written into path's
+ * own memory, no allocation. Every rejection of ctl_path_create (same
+ * statuses and reasons) and a path bigger than the capacity (DBW_E_RANGE:
+ * "path: 5000 waypoints: this path holds at most 4096 (unchanged)", "path
+ * resamples to N samples: this path holds at most M (unchanged)") are found
+ * before anything is written: path is then unchanged, still the previous
+ * path. Only a sample that is not finite while resampling (DBW_E_NUMERIC;
+ * coordinates near the double range, never for waypoints within
+ * dbw_cfg_path_check's limits) or a broken invariant (DBW_E_INTERNAL) leave
+ * path empty. A path being read by another thread must not be rebuilt: the
+ * gateway rebuilds a spare one and hands it over. Works on a path of
+ * ctl_path_create too (its capacity is its own size). Not hot: the cost of
+ * ctl_path_create without the allocation (J3). */
+dbw_status_t ctl_path_rebuild(struct ctl_path *path, const struct ctl_waypoint *wp, size_t n,
+                              int has_speed, const struct ctl_path_config *cfg,
+                              struct dbw_error *err);
+
 /* Total arc length (of the smoothed path) in metres. */
 double ctl_path_length_m(const struct ctl_path *path);
 /* 1 when the waypoints carried speeds. */
@@ -218,6 +249,12 @@ struct ctl_path_point {
 
 /* Point at s (clamped to [0, length]). Hot, pure. */
 void ctl_path_point_at(const struct ctl_path *path, double s_m, struct ctl_path_point *out);
+
+/* Dense samples of the path (0 for an empty capacity path). */
+size_t ctl_path_sample_count(const struct ctl_path *path);
+/* The dense sample i (< ctl_path_sample_count) as stored: s, x, y, heading,
+ * curvature, speed. Pure. */
+void ctl_path_sample(const struct ctl_path *path, size_t i, struct ctl_path_point *out);
 
 /* Per-user projection state: the previous projection's arc length. Set
  * initialised = 0 (or call ctl_path_tracker_reset) to force a global search

@@ -1,7 +1,8 @@
 // ctl_path.cpp: reference path (spline + dense arc-length table), windowed
 // nearest-point projection, abs2Local and the Pure-Pursuit approaching path
 // (the paper's Reference Trajectory Supervisor-Generator). All allocation is
-// in ctl_path_create; every other call is bounded and allocation-free.
+// in ctl_path_create and ctl_path_create_capacity; every other call
+// (ctl_path_rebuild too) is bounded and allocation-free.
 #include "control/ctl.h"
 
 #include <cmath>
@@ -15,11 +16,13 @@ using ctl_detail::is_fin;
 using ctl_detail::wrap_pi;
 
 struct ctl_path {
-    size_t n; // dense samples
+    size_t n; // dense samples (0: empty, a capacity path before its first rebuild)
     int has_speed;
     double length_m;
     ctl_path_config cfg;
-    double *s, *x, *y, *h, *k, *v; // one block, n each
+    size_t points_max, samples_max; // capacity (ctl_path_create: exactly its path)
+    double *s, *x, *y, *h, *k, *v;  // one block, samples_max each
+    double *work;                   // the same block: the spline's 7 arrays of points_max
 };
 
 namespace
@@ -27,6 +30,8 @@ namespace
 
 constexpr size_t kMaxDense = CTL_PATH_SAMPLES_MAX;
 constexpr double kMinChord_m = 1e-6;
+constexpr size_t kSampleArrays = 6; // s, x, y, h, k, v
+constexpr size_t kWorkArrays = 7;   // fill()'s t, fx, fy, Mx, My and the solver's c, d
 
 // Natural cubic spline second derivatives M for values f at knots t (n >= 3).
 // Work arrays c (n) and d (n) are caller-provided. Thomas algorithm.
@@ -137,29 +142,32 @@ extern "C" void ctl_path_config_default(struct ctl_path_config *cfg)
     cfg->window_fwd_m = 6.0;
 }
 
-extern "C" dbw_status_t ctl_path_create(const struct ctl_waypoint *wp, size_t n, int has_speed,
-                                        const struct ctl_path_config *cfg_in, struct ctl_path **out,
-                                        struct dbw_error *err)
+namespace
 {
-    if (!out)
-        return dbw_error_set(err, DBW_E_INVALID_ARG, "path: out is NULL");
-    *out = nullptr;
+
+// Every check of ctl_path_create / ctl_path_rebuild on the arguments, before
+// anything is written: the config (defaults for NULL) into *cfg and the dense
+// sample count into *total (the chord parameter t and the segment counts
+// exactly as fill() has them).
+dbw_status_t check_input(const struct ctl_waypoint *wp, size_t n, int has_speed,
+                         const struct ctl_path_config *cfg_in, ctl_path_config *cfg, size_t *total,
+                         struct dbw_error *err)
+{
     if (!wp)
         return dbw_error_set(err, DBW_E_INVALID_ARG, "path: waypoints NULL");
     if (n < 2)
         return dbw_error_set(err, DBW_E_INVALID_ARG, "path: %zu waypoint(s), need at least 2", n);
-    ctl_path_config cfg;
-    ctl_path_config_default(&cfg);
+    ctl_path_config_default(cfg);
     if (cfg_in)
-        cfg = *cfg_in;
-    if (!is_fin(cfg.ds_m) || !(cfg.ds_m > 0.0) || cfg.ds_m > 1.0)
-        return dbw_error_set(err, DBW_E_RANGE, "path: ds_m = %g outside (0, 1]", cfg.ds_m);
-    if (!is_fin(cfg.window_back_m) || !(cfg.window_back_m >= 0.0))
+        *cfg = *cfg_in;
+    if (!is_fin(cfg->ds_m) || !(cfg->ds_m > 0.0) || cfg->ds_m > 1.0)
+        return dbw_error_set(err, DBW_E_RANGE, "path: ds_m = %g outside (0, 1]", cfg->ds_m);
+    if (!is_fin(cfg->window_back_m) || !(cfg->window_back_m >= 0.0))
         return dbw_error_set(err, DBW_E_RANGE, "path: window_back_m = %g must be >= 0",
-                             cfg.window_back_m);
-    if (!is_fin(cfg.window_fwd_m) || !(cfg.window_fwd_m > 0.0))
+                             cfg->window_back_m);
+    if (!is_fin(cfg->window_fwd_m) || !(cfg->window_fwd_m > 0.0))
         return dbw_error_set(err, DBW_E_RANGE, "path: window_fwd_m = %g must be > 0",
-                             cfg.window_fwd_m);
+                             cfg->window_fwd_m);
     for (size_t i = 0; i < n; i++) {
         if (!is_fin(wp[i].x_m) || !is_fin(wp[i].y_m))
             return dbw_error_set(err, DBW_E_RANGE, "path: waypoint %zu: non-finite coordinate", i);
@@ -171,27 +179,52 @@ extern "C" dbw_status_t ctl_path_create(const struct ctl_waypoint *wp, size_t n,
                                  "path: waypoint %zu repeats waypoint %zu (%g, %g)", i, i - 1,
                                  wp[i].x_m, wp[i].y_m);
     }
-
-    // The dense sample count, before anything is allocated: the chord
-    // parameter t and the segment counts exactly as the sampling below has them.
-    {
-        double tc = 0.0, total_d = 1.0;
-        for (size_t i = 0; i + 1 < n; i++) {
-            double tn = tc + std::hypot(wp[i + 1].x_m - wp[i].x_m, wp[i + 1].y_m - wp[i].y_m);
-            double m = std::ceil((tn - tc) / cfg.ds_m);
-            total_d += m < 1.0 ? 1.0 : m;
-            tc = tn;
-        }
-        if (!(total_d <= (double)kMaxDense))
-            return dbw_error_set(err, DBW_E_RANGE,
-                                 "path resamples to %.0f samples: the limit is %zu", total_d,
-                                 kMaxDense);
+    double tc = 0.0, total_d = 1.0;
+    for (size_t i = 0; i + 1 < n; i++) {
+        double tn = tc + std::hypot(wp[i + 1].x_m - wp[i].x_m, wp[i + 1].y_m - wp[i].y_m);
+        double m = std::ceil((tn - tc) / cfg->ds_m);
+        total_d += m < 1.0 ? 1.0 : m;
+        tc = tn;
     }
+    if (!(total_d <= (double)kMaxDense))
+        return dbw_error_set(err, DBW_E_RANGE, "path resamples to %.0f samples: the limit is %zu",
+                             total_d, kMaxDense);
+    *total = (size_t)total_d;
+    return DBW_OK;
+}
 
+// The path object with room for points_max waypoints (the spline's work
+// arrays) and samples_max dense samples: two allocations, all there is. Empty
+// (n = 0) until fill().
+ctl_path *alloc_path(size_t points_max, size_t samples_max)
+{
+    ctl_path *p = static_cast<ctl_path *>(std::calloc(1, sizeof(ctl_path)));
+    double *blk = static_cast<double *>(
+        std::malloc(sizeof(double) * (samples_max * kSampleArrays + points_max * kWorkArrays)));
+    if (!p || !blk) {
+        std::free(p);
+        std::free(blk);
+        return nullptr;
+    }
+    p->points_max = points_max;
+    p->samples_max = samples_max;
+    p->s = blk;
+    p->x = blk + samples_max;
+    p->y = blk + 2 * samples_max;
+    p->h = blk + 3 * samples_max;
+    p->k = blk + 4 * samples_max;
+    p->v = blk + 5 * samples_max;
+    p->work = blk + kSampleArrays * samples_max;
+    return p;
+}
+
+// Sample the waypoints (checked by check_input, total of its count, within
+// p's capacity) into p in place: no allocation. On failure p is left empty.
+dbw_status_t fill(ctl_path *p, const struct ctl_waypoint *wp, size_t n, int has_speed,
+                  const ctl_path_config &cfg, size_t total, struct dbw_error *err)
+{
     // Chord parameter, spline of x(t) and y(t).
-    double *tmp = static_cast<double *>(std::malloc(sizeof(double) * n * 7));
-    if (!tmp)
-        return dbw_error_set(err, DBW_E_NOMEM, "path: no memory for %zu waypoints", n);
+    double *tmp = p->work;
     double *t = tmp, *fx = tmp + n, *fy = tmp + 2 * n, *Mx = tmp + 3 * n, *My = tmp + 4 * n,
            *wc = tmp + 5 * n, *wd = tmp + 6 * n;
     t[0] = 0.0;
@@ -204,29 +237,9 @@ extern "C" dbw_status_t ctl_path_create(const struct ctl_waypoint *wp, size_t n,
     spline_second_derivs(t, fx, n, Mx, wc, wd);
     spline_second_derivs(t, fy, n, My, wc, wd);
 
-    // The count checked above (same chords, same arithmetic): <= kMaxDense.
-    size_t total = 1;
-    for (size_t i = 0; i + 1 < n; i++) {
-        double m = std::ceil((t[i + 1] - t[i]) / cfg.ds_m);
-        total += m < 1.0 ? 1 : (size_t)m;
-    }
-    ctl_path *p = static_cast<ctl_path *>(std::calloc(1, sizeof(ctl_path)));
-    double *blk = static_cast<double *>(std::malloc(sizeof(double) * total * 6));
-    if (!p || !blk) {
-        std::free(p);
-        std::free(blk);
-        std::free(tmp);
-        return dbw_error_set(err, DBW_E_NOMEM, "path: no memory for %zu samples", total);
-    }
-    p->n = total;
+    p->n = 0; // empty while the samples are rewritten
     p->has_speed = has_speed ? 1 : 0;
     p->cfg = cfg;
-    p->s = blk;
-    p->x = blk + total;
-    p->y = blk + 2 * total;
-    p->h = blk + 3 * total;
-    p->k = blk + 4 * total;
-    p->v = blk + 5 * total;
 
     auto eval = [&](size_t i, double tt, double *X, double *Y, double *H, double *K,
                     double *speed_out, double *ds_dt) {
@@ -252,8 +265,7 @@ extern "C" dbw_status_t ctl_path_create(const struct ctl_waypoint *wp, size_t n,
 
     size_t j = 0;
     double sacc = 0.0, hprev = 0.0, sd_prev = 0.0;
-    dbw_status_t st = DBW_OK;
-    for (size_t i = 0; i + 1 < n && st == DBW_OK; i++) {
+    for (size_t i = 0; i + 1 < n; i++) {
         double hseg = t[i + 1] - t[i];
         size_t m = (size_t)std::ceil(hseg / cfg.ds_m);
         if (m < 1)
@@ -276,11 +288,11 @@ extern "C" dbw_status_t ctl_path_create(const struct ctl_waypoint *wp, size_t n,
                 H = hprev + wrap_pi(H - hprev); // unwrap
             }
             sd_prev = sd;
-            if (!is_fin(X) || !is_fin(Y) || !is_fin(H) || !is_fin(K) || !is_fin(sacc)) {
-                st = dbw_error_set(err, DBW_E_NUMERIC, "path: non-finite sample near waypoint %zu",
-                                   i);
-                break;
-            }
+            if (!is_fin(X) || !is_fin(Y) || !is_fin(H) || !is_fin(K) || !is_fin(sacc))
+                return dbw_error_set(err, DBW_E_NUMERIC,
+                                     "path: non-finite sample near waypoint %zu", i);
+            if (j >= total) // check_input's count is this loop's: a broken invariant
+                return dbw_error_set(err, DBW_E_INTERNAL, "path: more than %zu samples", total);
             p->s[j] = sacc;
             p->x[j] = X;
             p->y[j] = Y;
@@ -291,16 +303,82 @@ extern "C" dbw_status_t ctl_path_create(const struct ctl_waypoint *wp, size_t n,
             j++;
         }
     }
-    std::free(tmp);
-    if (st == DBW_OK && j != total)
-        st = dbw_error_set(err, DBW_E_INTERNAL, "path: %zu samples, expected %zu", j, total);
+    if (j != total)
+        return dbw_error_set(err, DBW_E_INTERNAL, "path: %zu samples, expected %zu", j, total);
+    p->length_m = p->s[total - 1];
+    p->n = total;
+    return DBW_OK;
+}
+
+} // namespace
+
+extern "C" dbw_status_t ctl_path_create(const struct ctl_waypoint *wp, size_t n, int has_speed,
+                                        const struct ctl_path_config *cfg_in, struct ctl_path **out,
+                                        struct dbw_error *err)
+{
+    if (!out)
+        return dbw_error_set(err, DBW_E_INVALID_ARG, "path: out is NULL");
+    *out = nullptr;
+    ctl_path_config cfg;
+    size_t total = 0;
+    dbw_status_t st = check_input(wp, n, has_speed, cfg_in, &cfg, &total, err);
+    if (st != DBW_OK)
+        return st;
+    ctl_path *p = alloc_path(n, total);
+    if (!p)
+        return dbw_error_set(err, DBW_E_NOMEM, "path: no memory for %zu samples", total);
+    st = fill(p, wp, n, has_speed, cfg, total, err);
     if (st != DBW_OK) {
         ctl_path_destroy(p);
         return st;
     }
-    p->length_m = p->s[total - 1];
     *out = p;
     return DBW_OK;
+}
+
+extern "C" dbw_status_t ctl_path_create_capacity(size_t points_max, size_t samples_max,
+                                                 struct ctl_path **out, struct dbw_error *err)
+{
+    if (!out)
+        return dbw_error_set(err, DBW_E_INVALID_ARG, "path: out is NULL");
+    *out = nullptr;
+    if (points_max < 2)
+        return dbw_error_set(err, DBW_E_INVALID_ARG,
+                             "path capacity: %zu waypoint(s), a path needs at least 2", points_max);
+    if (samples_max < 2 || samples_max > kMaxDense)
+        return dbw_error_set(err, DBW_E_RANGE, "path capacity: %zu samples outside [2, %zu]",
+                             samples_max, kMaxDense);
+    ctl_path *p = alloc_path(points_max, samples_max);
+    if (!p)
+        return dbw_error_set(err, DBW_E_NOMEM,
+                             "path capacity: no memory for %zu waypoints and %zu samples",
+                             points_max, samples_max);
+    *out = p;
+    return DBW_OK;
+}
+
+extern "C" dbw_status_t ctl_path_rebuild(struct ctl_path *path, const struct ctl_waypoint *wp,
+                                         size_t n, int has_speed,
+                                         const struct ctl_path_config *cfg_in,
+                                         struct dbw_error *err)
+{
+    if (!path)
+        return dbw_error_set(err, DBW_E_INVALID_ARG, "path rebuild: path is NULL");
+    ctl_path_config cfg;
+    size_t total = 0;
+    dbw_status_t st = check_input(wp, n, has_speed, cfg_in, &cfg, &total, err);
+    if (st != DBW_OK)
+        return st;
+    if (n > path->points_max)
+        return dbw_error_set(err, DBW_E_RANGE,
+                             "path: %zu waypoints: this path holds at most %zu (unchanged)", n,
+                             path->points_max);
+    if (total > path->samples_max)
+        return dbw_error_set(err, DBW_E_RANGE,
+                             "path resamples to %zu samples: this path holds at most %zu "
+                             "(unchanged)",
+                             total, path->samples_max);
+    return fill(path, wp, n, has_speed, cfg, total, err);
 }
 
 extern "C" void ctl_path_destroy(struct ctl_path *path)
@@ -309,6 +387,21 @@ extern "C" void ctl_path_destroy(struct ctl_path *path)
         return;
     std::free(path->s);
     std::free(path);
+}
+
+extern "C" size_t ctl_path_sample_count(const struct ctl_path *path)
+{
+    return path->n;
+}
+
+extern "C" void ctl_path_sample(const struct ctl_path *path, size_t i, struct ctl_path_point *out)
+{
+    out->s_m = path->s[i];
+    out->x_m = path->x[i];
+    out->y_m = path->y[i];
+    out->heading_rad = path->h[i];
+    out->curvature_1_m = path->k[i];
+    out->speed_m_s = path->v[i];
 }
 
 extern "C" double ctl_path_length_m(const struct ctl_path *path)
