@@ -1,6 +1,8 @@
 /* test_cfg_path.c: the one path parser and path builder (src/config/dbw_cfg_path.h):
  * the CSV syntax, the decimal number rule, the rules of every path and the
- * bounds (length, points, samples) checked before anything is allocated. */
+ * bounds (length, points, samples) checked before anything is allocated, and
+ * J3's allocation-free reload (a file into the caller's buffer, rebuilt into
+ * a path of fixed capacity). */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -267,6 +269,112 @@ static void the_file_reader_refuses_nul_and_directories(void **state)
     assert_int_equal(n, 2);
 }
 
+/* J3's reload: the file read into a buffer of the caller's (open/read(2), no
+ * stdio) and rebuilt into a path of fixed capacity: the points of
+ * dbw_cfg_path_load, the path of dbw_cfg_path_build, and after the set-up not
+ * one allocation, for the largest file the limits allow as for refused ones. */
+static void file_reload_into_preallocated_memory_allocates_nothing(void **state)
+{
+    (void)state;
+    /* the worst case of the limits: 4096 points, 1000 m, with a speed */
+    const size_t n = DBW_CFG_PATH_POINTS_MAX;
+    size_t cap = 48 * n;
+    char *text = malloc(cap);
+    assert_non_null(text);
+    size_t len = (size_t)snprintf(text, cap, "x,y,speed\n");
+    double step = 0.99 * DBW_CFG_PATH_LENGTH_MAX_M / (double)n; /* with the zigzag: 991 m */
+    for (size_t i = 0; i < n; i++)
+        len += (size_t)snprintf(text + len, cap - len, "%.6f,%.6f,%.6f\n", step * (double)i,
+                                (i % 2) ? 0.01 : 0.0, 1.0 + 0.001 * (double)(i % 7));
+    const char *big = write_bytes(text, len);
+    free(text);
+    const char *bad = write_text("x,y\n0,0\n1,0\n1,0\n");
+    char *buf = malloc(DBW_CFG_PATH_LOAD_BUF);
+    static struct ctl_waypoint got[DBW_CFG_PATH_POINTS_MAX];
+    struct ctl_path *p = NULL, *ref = NULL;
+    struct dbw_error e;
+    assert_non_null(buf);
+    assert_status_err(
+        ctl_path_create_capacity(DBW_CFG_PATH_POINTS_MAX, CTL_PATH_SAMPLES_MAX, &p, &e), DBW_OK,
+        &e);
+    size_t nref = 0, ngot = 0;
+    int hsref = 0, hsgot = 0;
+    assert_status_err(dbw_cfg_path_load(big, wp, DBW_CFG_PATH_POINTS_MAX, &nref, &hsref, &e),
+                      DBW_OK, &e);
+    assert_status_err(dbw_cfg_path_build(wp, nref, hsref, &ref, &e), DBW_OK, &e);
+
+    size_t a0 = ctl_alloc_count();
+    for (int k = 0; k < 2; k++) {
+        assert_status_err(dbw_cfg_path_load_into(big, buf, DBW_CFG_PATH_LOAD_BUF, got,
+                                                 DBW_CFG_PATH_POINTS_MAX, &ngot, &hsgot, &e),
+                          DBW_OK, &e);
+        assert_status_err(dbw_cfg_path_rebuild(p, got, ngot, hsgot, &e), DBW_OK, &e);
+        assert_int_equal(dbw_cfg_path_load_into(bad, buf, DBW_CFG_PATH_LOAD_BUF, got,
+                                                DBW_CFG_PATH_POINTS_MAX, &ngot, &hsgot, &e),
+                         DBW_E_RANGE);
+        assert_non_null(strstr(e.msg, ":4: (1, 0) repeats the previous point"));
+    }
+    size_t a1 = ctl_alloc_count();
+    printf("# allocations in 2 reloads of a %zu-point file and 2 refused ones: %zu\n", nref,
+           a1 - a0);
+    assert_int_equal(a1 - a0, 0);
+
+    /* the last good load is what dbw_cfg_path_load and dbw_cfg_path_build give */
+    assert_status_err(dbw_cfg_path_load_into(big, buf, DBW_CFG_PATH_LOAD_BUF, got,
+                                             DBW_CFG_PATH_POINTS_MAX, &ngot, &hsgot, &e),
+                      DBW_OK, &e);
+    assert_int_equal(ngot, nref);
+    assert_int_equal(hsgot, 1);
+    assert_int_equal(hsgot, hsref);
+    assert_memory_equal(got, wp, nref * sizeof wp[0]);
+    assert_int_equal(ctl_path_sample_count(p), ctl_path_sample_count(ref));
+    assert_true(ctl_path_length_m(p) == ctl_path_length_m(ref));
+    /* a refused rebuild leaves the path it holds */
+    struct ctl_waypoint far[2] = {{0, 0, 0}, {99999, 0, 0}};
+    assert_int_equal(dbw_cfg_path_rebuild(p, far, 2, 0, &e), DBW_E_RANGE);
+    assert_string_equal(e.msg, "path: path is 99999 m long: the limit is 1000 m");
+    assert_true(ctl_path_length_m(p) == ctl_path_length_m(ref));
+    ctl_path_destroy(ref);
+    ctl_path_destroy(p);
+    free(buf);
+}
+
+/* A file longer than the caller's buffer is refused naming the file and the
+ * limit: a regular file by its size, a pipe when the read passes the limit. */
+static void a_file_bigger_than_the_buffer_is_refused_naming_it_and_the_limit(void **state)
+{
+    (void)state;
+    char buf[32], want[256];
+    size_t n = 9;
+    int hs;
+    struct dbw_error e;
+    static const char text[] = "x,y\n0,0\n1,0\n2,0\n3,0\n4,0\n5,0\n6,0\n7,0\n8,0\n9,0\n10,0\n";
+    assert_true(sizeof text - 1 > sizeof buf - 1);
+    const char *f = write_text(text);
+    assert_int_equal(dbw_cfg_path_load_into(f, buf, sizeof buf, wp, 16, &n, &hs, &e), DBW_E_RANGE);
+    snprintf(want, sizeof want, "%s: %zu bytes: the limit is %zu", f, sizeof text - 1,
+             sizeof buf - 1);
+    assert_string_equal(e.msg, want);
+    assert_int_equal(n, 0);
+    /* the same text through a pipe (no size to look at) */
+    int fds[2];
+    assert_int_equal(pipe(fds), 0);
+    assert_int_equal(write(fds[1], text, sizeof text - 1), (ssize_t)(sizeof text - 1));
+    close(fds[1]);
+    char fname[64];
+    snprintf(fname, sizeof fname, "/proc/self/fd/%d", fds[0]);
+    assert_int_equal(dbw_cfg_path_load_into(fname, buf, sizeof buf, wp, 16, &n, &hs, &e),
+                     DBW_E_RANGE);
+    snprintf(want, sizeof want, "%s: longer than %zu bytes (the limit)", fname, sizeof buf - 1);
+    assert_string_equal(e.msg, want);
+    close(fds[0]);
+    /* a file that fits is read and parsed whole (the buffer's last byte is the NUL) */
+    f = write_bytes(text, sizeof buf - 1);
+    assert_int_equal(dbw_cfg_path_load_into(f, buf, sizeof buf, wp, 16, &n, &hs, &e), DBW_OK);
+    assert_true(n >= 2);
+    assert_true(wp[n - 1].x_m == (double)(n - 1));
+}
+
 /* Every shipped path passes the rules (the limits fit what the tracks need). */
 static void shipped_paths_are_within_the_limits(void **state)
 {
@@ -302,6 +410,8 @@ int main(void)
         cmocka_unit_test(path_rules_name_the_line),
         cmocka_unit_test(the_file_reader_refuses_nul_and_directories),
         cmocka_unit_test(shipped_paths_are_within_the_limits),
+        cmocka_unit_test(file_reload_into_preallocated_memory_allocates_nothing),
+        cmocka_unit_test(a_file_bigger_than_the_buffer_is_refused_naming_it_and_the_limit),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

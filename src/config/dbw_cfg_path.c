@@ -2,11 +2,12 @@
 #include "config/dbw_cfg_path.h"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <math.h>
-#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include "config/dbw_cfg.h"
 
@@ -110,6 +111,15 @@ dbw_status_t dbw_cfg_path_build(const struct ctl_waypoint *wp, size_t n, int has
     if (st != DBW_OK)
         return st;
     return ctl_path_create(wp, n, has_speed, NULL, out, err);
+}
+
+dbw_status_t dbw_cfg_path_rebuild(struct ctl_path *path, const struct ctl_waypoint *wp, size_t n,
+                                  int has_speed, struct dbw_error *err)
+{
+    dbw_status_t st = dbw_cfg_path_check(wp, n, has_speed, err);
+    if (st != DBW_OK)
+        return st;
+    return ctl_path_rebuild(path, wp, n, has_speed, NULL, err);
 }
 
 /* ---- CSV ---------------------------------------------------------------------- */
@@ -243,6 +253,63 @@ dbw_status_t dbw_cfg_path_parse(const char *text, const char *fname, struct ctl_
     return DBW_OK;
 }
 
+/* Read the file at path into buf (size bytes: the file and its NUL) with
+ * open/read(2): no stdio, no allocation. */
+static dbw_status_t read_file(const char *path, char *buf, size_t size, size_t *len_out,
+                              struct dbw_error *err)
+{
+    if (!buf || size < 1)
+        return dbw_error_set(err, DBW_E_INVALID_ARG, "%s: no buffer to read into", path);
+    size_t limit = size - 1;
+    int fd = open(path, O_RDONLY | O_CLOEXEC);
+    if (fd < 0)
+        return dbw_error_set(err, DBW_E_IO, "%s: cannot open: %s", path, strerror(errno));
+    struct stat sb;
+    dbw_status_t st = DBW_OK;
+    if (fstat(fd, &sb) == 0 && S_ISDIR(sb.st_mode))
+        st = dbw_error_set(err, DBW_E_IO, "%s: is a directory, not a path file", path);
+    else if (fstat(fd, &sb) == 0 && S_ISREG(sb.st_mode) && (unsigned long long)sb.st_size > limit)
+        st = dbw_error_set(err, DBW_E_RANGE, "%s: %llu bytes: the limit is %zu", path,
+                           (unsigned long long)sb.st_size, limit);
+    size_t len = 0;
+    while (st == DBW_OK) {
+        /* one byte past the limit tells a longer file (a pipe, a growing file) */
+        ssize_t got = read(fd, buf + len, size - len);
+        if (got < 0 && errno == EINTR)
+            continue;
+        if (got < 0)
+            st = dbw_error_set(err, DBW_E_IO, "%s: read error: %s", path, strerror(errno));
+        else if (got == 0)
+            break;
+        else if ((len += (size_t)got) > limit)
+            st = dbw_error_set(err, DBW_E_RANGE, "%s: longer than %zu bytes (the limit)", path,
+                               limit);
+    }
+    close(fd);
+    if (st != DBW_OK)
+        return st;
+    buf[len] = 0;
+    *len_out = len;
+    return DBW_OK;
+}
+
+dbw_status_t dbw_cfg_path_load_into(const char *path, char *buf, size_t size,
+                                    struct ctl_waypoint *out, size_t cap, size_t *n, int *has_speed,
+                                    struct dbw_error *err)
+{
+    if (n)
+        *n = 0;
+    if (!path)
+        return dbw_error_set(err, DBW_E_INVALID_ARG, "path csv: file name NULL");
+    size_t len = 0;
+    dbw_status_t st = read_file(path, buf, size, &len, err);
+    if (st != DBW_OK)
+        return st;
+    if (memchr(buf, 0, len))
+        return dbw_error_set(err, DBW_E_PARSE, "%s: contains a NUL byte (not a text file)", path);
+    return dbw_cfg_path_parse(buf, path, out, cap, n, has_speed, err);
+}
+
 dbw_status_t dbw_cfg_path_load(const char *path, struct ctl_waypoint *out, size_t cap, size_t *n,
                                int *has_speed, struct dbw_error *err)
 {
@@ -250,58 +317,11 @@ dbw_status_t dbw_cfg_path_load(const char *path, struct ctl_waypoint *out, size_
         *n = 0;
     if (!path)
         return dbw_error_set(err, DBW_E_INVALID_ARG, "path csv: file name NULL");
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return dbw_error_set(err, DBW_E_IO, "%s: cannot open: %s", path, strerror(errno));
-    struct stat sb;
-    if (fstat(fileno(f), &sb) == 0 && S_ISDIR(sb.st_mode)) {
-        fclose(f);
-        return dbw_error_set(err, DBW_E_IO, "%s: is a directory, not a path file", path);
-    }
-    if (fstat(fileno(f), &sb) == 0 && S_ISREG(sb.st_mode) &&
-        (unsigned long long)sb.st_size > DBW_CFG_PATH_FILE_MAX) {
-        fclose(f);
-        return dbw_error_set(err, DBW_E_RANGE, "%s: %llu bytes: the limit is %zu", path,
-                             (unsigned long long)sb.st_size, DBW_CFG_PATH_FILE_MAX);
-    }
-    size_t len = 0, room = 4096;
-    char *buf = malloc(room);
-    dbw_status_t st = DBW_OK;
-    if (!buf) {
-        fclose(f);
+    char *buf = malloc(DBW_CFG_PATH_LOAD_BUF);
+    if (!buf)
         return dbw_error_set(err, DBW_E_NOMEM, "%s: out of memory", path);
-    }
-    for (;;) {
-        if (len + 1 >= room) {
-            char *nb = realloc(buf, room * 2);
-            if (!nb) {
-                st = dbw_error_set(err, DBW_E_NOMEM, "%s: out of memory", path);
-                break;
-            }
-            buf = nb;
-            room *= 2;
-        }
-        size_t got = fread(buf + len, 1, room - 1 - len, f);
-        len += got;
-        if (len > DBW_CFG_PATH_FILE_MAX) { /* a pipe or a growing file */
-            st = dbw_error_set(err, DBW_E_RANGE, "%s: longer than %zu bytes (the limit)", path,
-                               DBW_CFG_PATH_FILE_MAX);
-            break;
-        }
-        if (got == 0) {
-            if (ferror(f))
-                st = dbw_error_set(err, DBW_E_IO, "%s: read error: %s", path, strerror(errno));
-            break;
-        }
-    }
-    fclose(f);
-    if (st == DBW_OK) {
-        buf[len] = 0;
-        if (memchr(buf, 0, len))
-            st = dbw_error_set(err, DBW_E_PARSE, "%s: contains a NUL byte (not a text file)", path);
-        else
-            st = dbw_cfg_path_parse(buf, path, out, cap, n, has_speed, err);
-    }
+    dbw_status_t st =
+        dbw_cfg_path_load_into(path, buf, DBW_CFG_PATH_LOAD_BUF, out, cap, n, has_speed, err);
     free(buf);
     return st;
 }

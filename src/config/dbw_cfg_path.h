@@ -35,8 +35,9 @@
  * cost against the budget. DBW_CFG_PATH_POINTS_MAX is the DDS Path's
  * PATH_MAX_POINTS, so a file the daemon reads can also be sent by the console.
  *
- * Start-up / J3 code only (file I/O, building allocates); the check functions
- * allocate nothing. */
+ * Start-up / J3 code only (file I/O). dbw_cfg_path_load and
+ * dbw_cfg_path_build allocate; the check functions, dbw_cfg_path_parse,
+ * dbw_cfg_path_load_into and dbw_cfg_path_rebuild (J3's) allocate nothing. */
 #ifndef DBW_CFG_PATH_H
 #define DBW_CFG_PATH_H
 
@@ -97,6 +98,13 @@ dbw_status_t dbw_cfg_path_check(const struct ctl_waypoint *wp, size_t n, int has
 dbw_status_t dbw_cfg_path_build(const struct ctl_waypoint *wp, size_t n, int has_speed,
                                 struct ctl_path **out, struct dbw_error *err);
 
+/* dbw_cfg_path_check, then ctl_path_rebuild into path (a path of
+ * ctl_path_create_capacity, DBW_CFG_PATH_POINTS_MAX and CTL_PATH_SAMPLES_MAX
+ * hold every path the check accepts): dbw_cfg_path_build without allocating
+ * (J3). A refused path leaves path unchanged (ctl_path_rebuild's contract). */
+dbw_status_t dbw_cfg_path_rebuild(struct ctl_path *path, const struct ctl_waypoint *wp, size_t n,
+                                  int has_speed, struct dbw_error *err);
+
 /* Parse the NUL-terminated CSV text (fname names it in reasons). On DBW_OK
  * out[0 .. *n-1] hold the points and *has_speed is 1 for the 3-field form.
  * On failure *n = 0 and err says "fname:LINE: reason" (DBW_E_PARSE for
@@ -110,6 +118,22 @@ dbw_status_t dbw_cfg_path_parse(const char *text, const char *fname, struct ctl_
  * file longer than DBW_CFG_PATH_FILE_MAX, DBW_E_PARSE for a NUL byte. */
 dbw_status_t dbw_cfg_path_load(const char *path, struct ctl_waypoint *out, size_t cap, size_t *n,
                                int *has_speed, struct dbw_error *err);
+
+/* The buffer dbw_cfg_path_load_into needs for every file the limit allows:
+ * the file and its NUL. */
+#define DBW_CFG_PATH_LOAD_BUF (DBW_CFG_PATH_FILE_MAX + 1)
+
+/* dbw_cfg_path_load without allocating (J3's SIGHUP reload): the file is read
+ * with open/read(2) into buf (size bytes, the caller's, allocated at
+ * start-up: DBW_CFG_PATH_LOAD_BUF), then parsed by dbw_cfg_path_parse on
+ * that text. A file longer than size - 1 bytes is refused with DBW_E_RANGE
+ * naming the file and that limit ("FILE: 2000000 bytes: the limit is
+ * 1048576", or "FILE: longer than 1048576 bytes (the limit)" for one that
+ * grows while read); every other reason as dbw_cfg_path_load (which is this
+ * function on a buffer of its own). */
+dbw_status_t dbw_cfg_path_load_into(const char *path, char *buf, size_t size,
+                                    struct ctl_waypoint *out, size_t cap, size_t *n, int *has_speed,
+                                    struct dbw_error *err);
 
 #ifdef __cplusplus
 }
