@@ -30,6 +30,10 @@
 #include "sched/dbw_sched.h"
 
 #define WAYPOINTS_MAX DBW_CFG_PATH_POINTS_MAX
+/* installed + pending + retired (tau1 installs only once J3 took the retired
+ * one back, so J3 always finds a spare after taking it) */
+#define PATH_POOL_N 3
+_Static_assert(DBW_OP_PATH_MAX_POINTS <= WAYPOINTS_MAX, "J3's waypoints hold an operator path");
 #define LOG_FIFO_LEN 256
 #define TX_PERIOD_NS (20 * DBW_NS_PER_MS)
 #define STEER_CMD_MAX_AGE_NS (50 * DBW_NS_PER_MS)
@@ -121,9 +125,16 @@ struct dbw_gw {
     char vehicle_path[2 * DBW_GW_FILE_MAX];
     char path_path[2 * DBW_GW_FILE_MAX];
     size_t path_points;
-    struct ctl_path *path;
+    /* The path objects, all of them, made at create (ctl_path_create_capacity,
+     * room for every path the limits allow): one installed (tau1's), one
+     * pending and one retired at most; J3 rebuilds a spare in place. */
+    struct ctl_path *path_pool[PATH_POOL_N];
+    struct ctl_path *path;                   /* installed (tau1) */
     _Atomic(struct ctl_path *) path_pending; /* J3 -> tau1 */
-    _Atomic(struct ctl_path *) path_retired; /* tau1 -> J3 (to free) */
+    _Atomic(struct ctl_path *) path_retired; /* tau1 -> J3 (a spare again) */
+    struct ctl_path *j3_spare[PATH_POOL_N];  /* J3 private: neither installed, pending nor retired */
+    size_t j3_nspare;
+    char *j3_file; /* J3 private: the [path] file's text (DBW_CFG_PATH_LOAD_BUF) */
     struct ctl_kin_stage *kin;
     struct ctl_dyn_stage *dyn;
     struct ctl_spd_stage spd;
@@ -214,7 +225,7 @@ struct dbw_gw {
     _Atomic uint64_t path_id, tuning_id;
     _Atomic int op_log_dirty;             /* tau1 recorded samples the consoles have not got yet */
     struct dbw_gw_op_path *j3_path;       /* J3 private */
-    struct ctl_waypoint *j3_wp;           /* J3 private */
+    struct ctl_waypoint *j3_wp;           /* J3 private (WAYPOINTS_MAX) */
     struct dbw_op_run_sample *op_samples; /* operator thread private */
     uint32_t tele_seq;
     _Atomic uint32_t op_path_points;
@@ -298,25 +309,23 @@ static struct dbw_gw_mode_output mode_out(struct dbw_gw *g, dbw_time_ns now, boo
 }
 
 /* ---- create / describe ----------------------------------------------------------- */
-static dbw_status_t load_path(struct dbw_gw *g, const char *file, struct ctl_path **out,
+/* Read the path file into J3's buffers and rebuild p from it (start-up and
+ * J3: no allocation). A refusal leaves p as it was. */
+static dbw_status_t load_path(struct dbw_gw *g, const char *file, struct ctl_path *p,
                               size_t *npts, struct dbw_error *err)
 {
-    struct ctl_waypoint *wp = malloc(sizeof *wp * WAYPOINTS_MAX);
-    if (!wp)
-        return dbw_error_set(err, DBW_E_NOMEM, "path: out of memory");
     size_t n = 0;
     int has_speed = 0;
-    dbw_status_t st = dbw_cfg_path_load(file, wp, WAYPOINTS_MAX, &n, &has_speed, err);
+    dbw_status_t st = dbw_cfg_path_load_into(file, g->j3_file, DBW_CFG_PATH_LOAD_BUF, g->j3_wp,
+                                             WAYPOINTS_MAX, &n, &has_speed, err);
     if (st == DBW_OK) {
         struct dbw_error e;
-        st = dbw_cfg_path_build(wp, n, has_speed, out, &e);
+        st = dbw_cfg_path_rebuild(p, g->j3_wp, n, has_speed, &e);
         if (st != DBW_OK)
             dbw_error_set(err, st, "%s: %s", file, e.msg);
     }
-    free(wp);
     if (st == DBW_OK && npts)
         *npts = n;
-    (void)g;
     return st;
 }
 
@@ -386,16 +395,30 @@ dbw_status_t dbw_gw_create(struct dbw_gw **out, const struct dbw_gw_config *cfg,
         FAIL("[run] speed_m_s = %g exceeds the vehicle's speed_max_m_s = %g", cfg->speed_m_s,
              g->vp.speed_max_m_s);
     }
+    for (int i = 0; i < PATH_POOL_N; i++) {
+        st = ctl_path_create_capacity(WAYPOINTS_MAX, CTL_PATH_SAMPLES_MAX, &g->path_pool[i], &e);
+        if (st != DBW_OK)
+            FAIL("path objects: %s", e.msg);
+    }
+    g->path = g->path_pool[0];
+    for (int i = 1; i < PATH_POOL_N; i++)
+        g->j3_spare[g->j3_nspare++] = g->path_pool[i];
+    g->j3_wp = malloc(sizeof *g->j3_wp * WAYPOINTS_MAX);
+    g->j3_file = malloc(DBW_CFG_PATH_LOAD_BUF);
+    if (!g->j3_wp || !g->j3_file) {
+        st = DBW_E_NOMEM;
+        FAIL("path buffers: out of memory");
+    }
     if (cfg->path_file[0]) {
         dbw_gw_config_resolve(cfg, cfg->path_file, g->path_path, sizeof g->path_path);
-        st = load_path(g, g->path_path, &g->path, &g->path_points, &e);
+        st = load_path(g, g->path_path, g->path, &g->path_points, &e);
         if (st != DBW_OK)
             FAIL("[path] file: %s", e.msg);
     } else {
         /* the stage needs a path to exist: a 2-point placeholder, never driven
          * (start is refused without a defined path) */
         struct ctl_waypoint wp[2] = {{0, 0, 0}, {1, 0, 0}};
-        st = dbw_cfg_path_build(wp, 2, 0, &g->path, &e);
+        st = dbw_cfg_path_rebuild(g->path, wp, 2, 0, &e);
         if (st != DBW_OK)
             FAIL("placeholder path: %s", e.msg);
     }
@@ -467,9 +490,8 @@ dbw_status_t dbw_gw_create(struct dbw_gw **out, const struct dbw_gw_config *cfg,
         if (st != DBW_OK)
             FAIL("[dds] mailboxes: %s", e.msg);
         g->j3_path = malloc(sizeof *g->j3_path);
-        g->j3_wp = malloc(sizeof *g->j3_wp * DBW_OP_PATH_MAX_POINTS);
         g->op_samples = malloc(sizeof *g->op_samples * OP_RUNLOG_MAX);
-        if (!g->j3_path || !g->j3_wp || !g->op_samples) {
+        if (!g->j3_path || !g->op_samples) {
             st = DBW_E_NOMEM;
             FAIL("[dds]: out of memory");
         }
@@ -537,9 +559,8 @@ void dbw_gw_destroy(struct dbw_gw *g)
     ctl_dyn_stage_destroy(g->dyn);
     if (g->has_law)
         dbw_gw_law_destroy(&g->law);
-    ctl_path_destroy(g->path);
-    ctl_path_destroy(atomic_load(&g->path_pending));
-    ctl_path_destroy(atomic_load(&g->path_retired));
+    for (int i = 0; i < PATH_POOL_N; i++) /* installed, pending, retired and spares */
+        ctl_path_destroy(g->path_pool[i]);
     struct dbw_mbox_latest *m[] = {&g->mb_steer,     &g->mb_trac,     &g->mb_wheel, &g->mb_compass,
                                    &g->mb_crash,     &g->mb_gps,      &g->mb_est,   &g->mb_kin,
                                    &g->mb_cmd_steer, &g->mb_cmd_trac, &g->mb_mode};
@@ -566,6 +587,7 @@ void dbw_gw_destroy(struct dbw_gw *g)
     }
     free(g->j3_path);
     free(g->j3_wp);
+    free(g->j3_file);
     free(g->op_samples);
     dbw_can_port_close(&g->port);
     if (g->efd >= 0)
@@ -1505,12 +1527,31 @@ static void j2_body(void *ctx, const struct dbw_sched_activation *a)
              (unsigned long long)g->law.version, v);
 }
 
-static void j3_body(void *ctx, const struct dbw_sched_activation *a)
+/* J3's spare path objects: taken to be rebuilt, given back when refused,
+ * replaced (a pending path J3 overwrote) or retired by tau1. */
+static void j3_give_back(struct dbw_gw *g, struct ctl_path *p)
 {
-    (void)a;
-    struct dbw_gw *g = ctx;
-    struct ctl_path *old = atomic_exchange(&g->path_retired, NULL);
-    ctl_path_destroy(old);
+    if (p)
+        g->j3_spare[g->j3_nspare++] = p;
+}
+
+/* Hand the rebuilt spare p to tau1 (installed while stopped); a path still
+ * pending from an earlier J3 becomes a spare again. */
+static void j3_hand_over(struct dbw_gw *g, struct ctl_path *p)
+{
+    g->j3_nspare--; /* p is the last spare (j3_run took it from there) */
+    j3_give_back(g, atomic_exchange(&g->path_pending, p));
+}
+
+void dbw_gw_j3_run(struct dbw_gw *g)
+{
+    j3_give_back(g, atomic_exchange(&g->path_retired, NULL));
+    /* out now: the installed path and at most one pending: a spare is left */
+    if (g->j3_nspare == 0) {
+        logq(&g->log_srv, 3, "J3: no spare path object (a broken invariant), nothing changed");
+        return;
+    }
+    struct ctl_path *p = g->j3_spare[g->j3_nspare - 1];
     struct dbw_error e0;
     if (g->op_on && dbw_gw_op_take_path(&g->op, g->j3_path) == DBW_OK) {
         const struct dbw_gw_op_path *op = g->j3_path;
@@ -1520,14 +1561,12 @@ static void j3_body(void *ctx, const struct dbw_sched_activation *a)
                                                 op->points[i].speed_m_s};
             has_speed &= op->points[i].has_speed;
         }
-        struct ctl_path *p = NULL;
-        if (dbw_cfg_path_build(g->j3_wp, op->n, has_speed, &p, &e0) != DBW_OK) {
+        if (dbw_cfg_path_rebuild(p, g->j3_wp, op->n, has_speed, &e0) != DBW_OK) {
             logq(&g->log_srv, 3, "J3: operator path %llu refused, the old one stays: %s",
                  (unsigned long long)op->command_id, e0.msg);
             return;
         }
-        struct ctl_path *prev = atomic_exchange(&g->path_pending, p);
-        ctl_path_destroy(prev);
+        j3_hand_over(g, p);
         atomic_store(&g->op_path_points, op->n);
         atomic_store(&g->path_id, op->command_id);
         atomic_store(&g->have_path, 1);
@@ -1540,17 +1579,21 @@ static void j3_body(void *ctx, const struct dbw_sched_activation *a)
         logq(&g->log_srv, 4, "J3: no [path] file configured, nothing to reload");
         return;
     }
-    struct ctl_path *p = NULL;
     size_t n = 0;
     struct dbw_error e;
-    if (load_path(g, g->path_path, &p, &n, &e) != DBW_OK) {
+    if (load_path(g, g->path_path, p, &n, &e) != DBW_OK) {
         logq(&g->log_srv, 3, "J3: path refused, the old one stays: %s", e.msg);
         return;
     }
-    struct ctl_path *prev = atomic_exchange(&g->path_pending, p);
-    ctl_path_destroy(prev);
+    j3_hand_over(g, p);
     logq(&g->log_srv, 5, "J3: path %s: %zu points, %.2f m (installed by tau1 while stopped)",
          g->path_path, n, ctl_path_length_m(p));
+}
+
+static void j3_body(void *ctx, const struct dbw_sched_activation *a)
+{
+    (void)a;
+    dbw_gw_j3_run(ctx);
 }
 
 /* J5's output: whole lines into a fixed buffer, written out with write(2)
@@ -1680,14 +1723,21 @@ static void op_log(void *user, int severity, const char *msg)
          "dds: %s", msg);
 }
 
-static dbw_status_t op_on_path(void *user, const struct dbw_op_path *p, struct dbw_error *reason)
+dbw_status_t dbw_gw_operator_path(struct dbw_gw *g, const struct dbw_op_path *p,
+                                  struct dbw_error *reason)
 {
-    struct dbw_gw *g = user;
+    if (!g->op_on)
+        return dbw_error_set(reason, DBW_E_STATE, "path refused: [dds] is not enabled");
     dbw_status_t st = dbw_gw_op_on_path(&g->op, p, reason);
     if (st == DBW_OK && dbw_sched_post(g->sched, DBW_TASK_J3, NULL) != DBW_OK)
         logq(&g->log_op, 4, "operator path %llu: J3 already pending, taken at its next run",
              (unsigned long long)p->command_id);
     return st;
+}
+
+static dbw_status_t op_on_path(void *user, const struct dbw_op_path *p, struct dbw_error *reason)
+{
+    return dbw_gw_operator_path(user, p, reason);
 }
 
 static dbw_status_t op_on_tuning(void *user, const struct dbw_op_tuning *t,

@@ -88,5 +88,19 @@ void dbw_gw_tau1_run(struct dbw_gw *g, dbw_time_ns now);
 void dbw_gw_tau8_run(struct dbw_gw *g, dbw_time_ns now);
 void dbw_gw_tau9_run(struct dbw_gw *g, dbw_time_ns now);
 void dbw_gw_supervisor_run(struct dbw_gw *g, dbw_time_ns now);
+/* J3 (the server, posted by SIGHUP or an operator Path; the scheduler runs it
+ * only while stopped): the operator's path when one is waiting, else the
+ * [path] file again, rebuilt into a spare of the path objects made at create
+ * and handed to tau1, which installs it while stopped. A refused path leaves
+ * the old one (logged with its reason). Allocates nothing. */
+void dbw_gw_j3_run(struct dbw_gw *g);
+
+/* The operator's Path from the DDS bridge (its path callback): checked and
+ * queued for J3 (dbw_gw_op_on_path), then J3 posted. Needs [dds] enabled;
+ * tests call it on a gateway created without start (J3 is then not posted:
+ * they call dbw_gw_j3_run). */
+struct dbw_op_path;
+dbw_status_t dbw_gw_operator_path(struct dbw_gw *g, const struct dbw_op_path *p,
+                                  struct dbw_error *reason);
 
 #endif
