@@ -14,8 +14,9 @@
 #    release, the daemon's own exit table: rel_p99, rel_max) as a ratio to the
 #    peer's p99 and max beside it (and the p99 ratio to the peer alone), and
 #    the allocation table;
-#    exit 1 when a hot-path thread of the daemon (a periodic task, canrx,
-#    cantx) allocated after READY; the aperiodic server's count is reported.
+#    exit 1 when a real-time thread of the daemon (a periodic task, canrx,
+#    cantx, the aperiodic server dbw-server) allocated after READY; the
+#    server's count is also reported on its own line.
 # DBW_ALLOC_TRACE=NAME[,NAME]: backtraces of those threads' allocations in
 # run/gw.err (tests/alloc_count_preload.c), to find an allocation the table shows.
 # Files: $BUILD/bench/rt/{cyclictest.hist,cyclictest.out,run/,alloc.txt via run/}.

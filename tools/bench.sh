@@ -10,8 +10,9 @@
 #    inside the step function only), the machine-independent cost measure.
 # 4. tools/bench-rt.sh (BENCH_RT=0 leaves it out): in one hil/vm boot, each
 #    task's release latency as a ratio to cyclictest's, and the heap
-#    allocations per thread after READY=1; exit 1 when a hot-path thread
-#    (periodic task, canrx, cantx) allocated (or the step could not run).
+#    allocations per thread after READY=1; exit 1 when a real-time thread
+#    (periodic task, canrx, cantx, the server) allocated (or the step could
+#    not run).
 set -eu
 BUILD=${BUILD:-build}
 reps=${1:-20000}

@@ -8,9 +8,10 @@ DIR/run/alloc.txt (tests/alloc_count_preload.c). Prints the release latency of
 each task as a ratio to the peer's p99 and max of the same VM boot, and the
 heap allocations after READY=1 per thread. Exit 1 when the peer or the run
 left nothing to compare, or when a real-time thread of the daemon allocated
-after READY (a SCHED_FIFO or SCHED_RR thread but the aperiodic server: the
-periodic tasks, canrx, cantx); the server's allocations (its jobs) are
-reported on their own line; 0 otherwise. The count runs from READY=1 to STOPPING=1.
+after READY (a SCHED_FIFO or SCHED_RR thread: the periodic tasks, canrx,
+cantx and the aperiodic server dbw-server, whose jobs J2-J7 allocate nothing
+since J3 rebuilds a preallocated path; its count is also on a line of its
+own); 0 otherwise. The count runs from READY=1 to STOPPING=1.
 Standard library only."""
 import argparse
 import re
@@ -133,27 +134,26 @@ def main():
         bad.append(f"no allocation report ({e})")
     if ready == 0:
         bad.append("the daemon never sent READY=1 under the counter")
-    rt_alloc, server = [], None
+    rt_alloc, server = [], (0, 0)
     print("| thread           | policy    | allocs | bytes      |")
     print("|------------------|-----------|--------|------------|")
     for name, tid, pol, prio, n, b in sorted(threads, key=lambda x: -x[4]):
         is_rt = pol in ("fifo", "rr")  # the real-time threads: SCHED_FIFO (the daemon's own)
         if is_rt and name == "dbw-server":
-            server = (n, b)  # the aperiodic server's jobs: reported, not the hot path
-        elif is_rt and n:
+            server = (n, b)  # the aperiodic server's jobs: also on their own line
+        if is_rt and n:
             rt_alloc.append(f"{name} (SCHED_{pol.upper()} {prio}) {n}")
         print(f"| {name:<16} | {pol + ' ' + str(prio):<9} | {n:6d} | {b:10d} |")
     if total:
         print(total)
     names = {t[0] for t in threads}
-    print("hot path (periodic tasks, canrx, cantx: SCHED_FIFO threads but the server) allocating after READY: "
-          + (", ".join(rt_alloc) if rt_alloc else "none")
+    print("real-time threads (SCHED_FIFO: periodic tasks, canrx, cantx, the aperiodic server) allocating"
+          " after READY: " + (", ".join(rt_alloc) if rt_alloc else "none")
           + f" (threads seen allocating: {len(names)}; a thread that never allocated is not listed)")
-    if server:
-        print(f"aperiodic server (SCHED_FIFO, its jobs J2-J7): {server[0]} allocations, {server[1]} bytes"
-              " (DBW_ALLOC_TRACE=dbw-server names them)")
+    print(f"aperiodic server dbw-server (SCHED_FIFO, its jobs J2-J7): {server[0]} allocations, {server[1]} bytes"
+          + (" (DBW_ALLOC_TRACE=dbw-server names them)" if server[0] else ""))
     if rt_alloc:
-        bad.append("a hot-path thread allocated after READY: " + ", ".join(rt_alloc))
+        bad.append("a real-time thread allocated after READY: " + ", ".join(rt_alloc))
     for b in bad:
         print("bench-rt: " + b, file=sys.stderr)
     return 1 if bad else 0
