@@ -6,7 +6,8 @@
  *
  * --j3: J3's work at the path limits (src/config/dbw_cfg_path.h): the worst
  * path files are written into DIR, then each is read and built as J3 does on
- * a SIGHUP (dbw_cfg_path_load + dbw_cfg_path_build + the old path's free),
+ * a SIGHUP (dbw_cfg_path_load_into the buffer made at start-up +
+ * dbw_cfg_path_rebuild of a spare path of full capacity: no allocation),
  * CPU time per job (CLOCK_THREAD_CPUTIME_ID, what the daemon's job statistics
  * count against the budget), median and max over N jobs, and the ratio of the
  * max to J3's budget in src/sched/tasks.tbl.
@@ -202,7 +203,16 @@ static int run_j3(const char *dir, int reps)
          DBW_CFG_PATH_LENGTH_MAX_M, -1},
         {"146 m track (mixed_a: 584 points)", 584, 146.0, 0},
     };
-    printf("# J3 at the path limits: CPU time of one job (load + build + free), %d jobs;"
+    char *buf = malloc(DBW_CFG_PATH_LOAD_BUF);
+    struct ctl_path *p = NULL;
+    struct dbw_error e;
+    if (!buf || ctl_path_create_capacity(DBW_CFG_PATH_POINTS_MAX, CTL_PATH_SAMPLES_MAX, &p, &e) != DBW_OK) {
+        fprintf(stderr, "dbw-bench-ctl: no memory for J3's buffers\n");
+        free(buf);
+        return 1;
+    }
+    int rc = 0;
+    printf("# J3 at the path limits: CPU time of one job (load + rebuild in place), %d jobs;"
            " J3 budget %.1f ms\n",
            reps, budget_ns / 1e6);
     printf("| %-48s | %8s | %10s | %10s | %9s |\n", "path file", "samples", "median ms", "max ms",
@@ -210,33 +220,25 @@ static int run_j3(const char *dir, int reps)
     for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
         char file[512];
         snprintf(file, sizeof file, "%s/j3-%zu.csv", dir, c);
-        if (j3_write(file, cases[c].n, cases[c].len_m, cases[c].pad) != 0) {
+        double *t = NULL;
+        if (j3_write(file, cases[c].n, cases[c].len_m, cases[c].pad) != 0 ||
+            !(t = malloc(sizeof(double) * (size_t)reps))) {
             fprintf(stderr, "dbw-bench-ctl: cannot write %s\n", file);
-            return 1;
+            rc = 1;
+            break;
         }
-        double *t = malloc(sizeof(double) * (size_t)reps);
-        if (!t)
-            return 1;
         double samples = 0;
-        struct ctl_path *old = NULL;
-        for (int r = 0; r < reps; r++) {
-            struct dbw_error e;
+        dbw_status_t st = DBW_OK;
+        for (int r = 0; r < reps && st == DBW_OK; r++) {
             size_t n = 0;
             int hs = 0;
-            struct ctl_path *p = NULL;
             double t0 = cpu_ns();
-            dbw_status_t st = dbw_cfg_path_load(file, wp, DBW_CFG_PATH_POINTS_MAX, &n, &hs, &e);
+            st = dbw_cfg_path_load_into(file, buf, DBW_CFG_PATH_LOAD_BUF, wp,
+                                        DBW_CFG_PATH_POINTS_MAX, &n, &hs, &e);
             if (st == DBW_OK)
-                st = dbw_cfg_path_build(wp, n, hs, &p, &e);
-            ctl_path_destroy(old); /* J3 frees the path tau1 retired */
+                st = dbw_cfg_path_rebuild(p, wp, n, hs, &e);
             t[r] = cpu_ns() - t0;
-            if (st != DBW_OK) {
-                fprintf(stderr, "dbw-bench-ctl: %s\n", e.msg);
-                free(t);
-                return 1;
-            }
-            old = p;
-            if (r == 0) {
+            if (r == 0 && st == DBW_OK) {
                 struct dbw_cfg_path_acc a;
                 dbw_cfg_path_begin(&a);
                 for (size_t i = 0; i < n; i++)
@@ -244,13 +246,20 @@ static int run_j3(const char *dir, int reps)
                 samples = a.samples;
             }
         }
-        ctl_path_destroy(old);
+        if (st != DBW_OK) {
+            fprintf(stderr, "dbw-bench-ctl: %s\n", e.msg);
+            free(t);
+            rc = 1;
+            break;
+        }
         qsort(t, (size_t)reps, sizeof *t, cmp_d);
         printf("| %-48s | %8.0f | %10.3f | %10.3f | %9.2f |\n", cases[c].name, samples,
                t[reps / 2] / 1e6, t[reps - 1] / 1e6, t[reps - 1] / budget_ns);
         free(t);
     }
-    return 0;
+    ctl_path_destroy(p);
+    free(buf);
+    return rc;
 }
 
 int main(int argc, char **argv)

@@ -45,6 +45,25 @@ static int teardown(void **state)
     return dbw_test_tmpdir_remove(dir);
 }
 
+/* A gateway (not started) from the base config plus the extra sections. */
+static struct dbw_gw *create_gw(const char *name, const char *extra)
+{
+    char cwd[160], path[256];
+    assert_non_null(getcwd(cwd, sizeof cwd));
+    snprintf(path, sizeof path, "%s/%s", dir, name);
+    FILE *f = fopen(path, "w");
+    assert_non_null(f);
+    fprintf(f, base, cwd);
+    fputs(extra, f);
+    assert_int_equal(fclose(f), 0);
+    struct dbw_gw_config c;
+    struct dbw_error e;
+    assert_status_err(dbw_gw_config_load(path, &c, &e), DBW_OK, &e);
+    struct dbw_gw *g = NULL;
+    assert_status_err(dbw_gw_create(&g, &c, &e), DBW_OK, &e);
+    return g;
+}
+
 /* every datagram waiting on fd, joined by '|' into out; the count */
 static int drain(int fd, char *out, size_t cap)
 {
@@ -67,18 +86,7 @@ static int drain(int fd, char *out, size_t cap)
 static void supervisor_marks_watchdog_and_status_main_thread_sends_them(void **state)
 {
     (void)state;
-    char cwd[160], path[256];
-    assert_non_null(getcwd(cwd, sizeof cwd));
-    snprintf(path, sizeof path, "%s/gw.ini", dir);
-    FILE *f = fopen(path, "w");
-    assert_non_null(f);
-    fprintf(f, base, cwd);
-    fclose(f);
-    struct dbw_gw_config c;
-    struct dbw_error e;
-    assert_status_err(dbw_gw_config_load(path, &c, &e), DBW_OK, &e);
-    struct dbw_gw *g = NULL;
-    assert_status_err(dbw_gw_create(&g, &c, &e), DBW_OK, &e);
+    struct dbw_gw *g = create_gw("gw.ini", "");
 
     /* systemd's notification socket, played by this test */
     int fd = socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
@@ -175,21 +183,12 @@ static void offer_operator_path(struct dbw_gw *g, uint64_t id, double len_m)
 static void j3_reload_and_operator_path_allocate_nothing(void **state)
 {
     (void)state;
-    char cwd[160], ini[256], csv[256], logs[8192];
-    assert_non_null(getcwd(cwd, sizeof cwd));
-    snprintf(ini, sizeof ini, "%s/gw-j3.ini", dir);
+    char csv[256], extra[400], logs[8192];
     snprintf(csv, sizeof csv, "%s/j3.csv", dir);
     write_file(csv, "x,y\n0,0\n5,0\n10,0\n");
-    FILE *f = fopen(ini, "w");
-    assert_non_null(f);
-    fprintf(f, base, cwd);
-    fprintf(f, "[path]\nfile = %s\n[dds]\nenabled = true\nsecurity = false\n", csv);
-    fclose(f);
-    struct dbw_gw_config c;
-    struct dbw_error e;
-    assert_status_err(dbw_gw_config_load(ini, &c, &e), DBW_OK, &e);
-    struct dbw_gw *g = NULL;
-    assert_status_err(dbw_gw_create(&g, &c, &e), DBW_OK, &e);
+    snprintf(extra, sizeof extra, "[path]\nfile = %s\n[dds]\nenabled = true\nsecurity = false\n",
+             csv);
+    struct dbw_gw *g = create_gw("gw-j3.ini", extra);
     assert_near(installed_length_m(g), 10.0, 1e-6);
     dbw_time_ns t = 100000000;
     dbw_gw_supervisor_run(g, t); /* the vehicle state the operator's path is checked against */

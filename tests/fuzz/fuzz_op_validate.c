@@ -7,8 +7,9 @@
  * (src/operator/dbw_op_validate.c: dbw_op_validate_command / _path /
  * _tuning), then the daemon's callbacks (src/gateway/dbw_gw_op.c:
  * dbw_gw_op_on_command / _on_path / _on_tuning, merge included), then the
- * consumers: the supervisor's and J2's FIFOs and J3, which builds the path
- * (dbw_cfg_path_build) as dbw_gw.c's j3_body does.
+ * consumers: the supervisor's and J2's FIFOs and J3, which rebuilds a spare
+ * path of full capacity in place (dbw_cfg_path_rebuild) as dbw_gw.c's
+ * dbw_gw_j3_run does.
  *
  * Input: records, each one kind byte then its fields:
  *   0 state    mode u8, flags u8 (bit0 quiet, bit1 have_path)
@@ -61,14 +62,19 @@ static void j3(void)
                                          j3_path.points[i].speed_m_s};
         has_speed &= j3_path.points[i].has_speed;
     }
-    struct ctl_path *p = NULL;
+    /* J3's spare: one path of full capacity, made once, rebuilt in place */
+    static struct ctl_path *p;
     struct dbw_error e = {DBW_OK, ""};
-    if (dbw_cfg_path_build(j3_wp, j3_path.n, has_speed, &p, &e) != DBW_OK) {
-        FUZZ_CHECK(p == NULL && e.msg[0] != 0);
+    if (!p)
+        FUZZ_CHECK(ctl_path_create_capacity(DBW_CFG_PATH_POINTS_MAX, CTL_PATH_SAMPLES_MAX, &p, &e) ==
+                   DBW_OK);
+    size_t before = ctl_path_sample_count(p);
+    if (dbw_cfg_path_rebuild(p, j3_wp, j3_path.n, has_speed, &e) != DBW_OK) {
+        /* refused whole: the reason, and the path it held */
+        FUZZ_CHECK(e.msg[0] != 0 && ctl_path_sample_count(p) == before);
         return;
     }
     FUZZ_CHECK(isfinite(ctl_path_length_m(p)));
-    ctl_path_destroy(p);
 }
 
 static void tuning_in_bounds(const struct dbw_op_tuning *t)
