@@ -206,7 +206,8 @@ static int run_j3(const char *dir, int reps)
     char *buf = malloc(DBW_CFG_PATH_LOAD_BUF);
     struct ctl_path *p = NULL;
     struct dbw_error e;
-    if (!buf || ctl_path_create_capacity(DBW_CFG_PATH_POINTS_MAX, CTL_PATH_SAMPLES_MAX, &p, &e) != DBW_OK) {
+    if (!buf ||
+        ctl_path_create_capacity(DBW_CFG_PATH_POINTS_MAX, CTL_PATH_SAMPLES_MAX, &p, &e) != DBW_OK) {
         fprintf(stderr, "dbw-bench-ctl: no memory for J3's buffers\n");
         free(buf);
         return 1;

@@ -168,8 +168,7 @@ static void drain_logs(struct dbw_gw *g, char *out, size_t cap)
 /* An operator path straight north, len_m long, in 3 points at 1 m/s. */
 static void offer_operator_path(struct dbw_gw *g, uint64_t id, double len_m)
 {
-    struct dbw_op_waypoint pts[3] = {
-        {0, 0, 1, true}, {0, len_m / 2, 1, true}, {0, len_m, 1, true}};
+    struct dbw_op_waypoint pts[3] = {{0, 0, 1, true}, {0, len_m / 2, 1, true}, {0, len_m, 1, true}};
     struct dbw_op_path p = {.command_id = id, .n = 3, .points = pts};
     struct dbw_error e;
     assert_status_err(dbw_gw_operator_path(g, &p, &e), DBW_OK, &e);

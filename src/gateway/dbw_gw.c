@@ -132,7 +132,7 @@ struct dbw_gw {
     struct ctl_path *path;                   /* installed (tau1) */
     _Atomic(struct ctl_path *) path_pending; /* J3 -> tau1 */
     _Atomic(struct ctl_path *) path_retired; /* tau1 -> J3 (a spare again) */
-    struct ctl_path *j3_spare[PATH_POOL_N];  /* J3 private: neither installed, pending nor retired */
+    struct ctl_path *j3_spare[PATH_POOL_N]; /* J3 private: neither installed, pending nor retired */
     size_t j3_nspare;
     char *j3_file; /* J3 private: the [path] file's text (DBW_CFG_PATH_LOAD_BUF) */
     struct ctl_kin_stage *kin;
@@ -311,8 +311,8 @@ static struct dbw_gw_mode_output mode_out(struct dbw_gw *g, dbw_time_ns now, boo
 /* ---- create / describe ----------------------------------------------------------- */
 /* Read the path file into J3's buffers and rebuild p from it (start-up and
  * J3: no allocation). A refusal leaves p as it was. */
-static dbw_status_t load_path(struct dbw_gw *g, const char *file, struct ctl_path *p,
-                              size_t *npts, struct dbw_error *err)
+static dbw_status_t load_path(struct dbw_gw *g, const char *file, struct ctl_path *p, size_t *npts,
+                              struct dbw_error *err)
 {
     size_t n = 0;
     int has_speed = 0;

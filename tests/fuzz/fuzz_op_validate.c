@@ -66,8 +66,8 @@ static void j3(void)
     static struct ctl_path *p;
     struct dbw_error e = {DBW_OK, ""};
     if (!p)
-        FUZZ_CHECK(ctl_path_create_capacity(DBW_CFG_PATH_POINTS_MAX, CTL_PATH_SAMPLES_MAX, &p, &e) ==
-                   DBW_OK);
+        FUZZ_CHECK(ctl_path_create_capacity(DBW_CFG_PATH_POINTS_MAX, CTL_PATH_SAMPLES_MAX, &p,
+                                            &e) == DBW_OK);
     size_t before = ctl_path_sample_count(p);
     if (dbw_cfg_path_rebuild(p, j3_wp, j3_path.n, has_speed, &e) != DBW_OK) {
         /* refused whole: the reason, and the path it held */
