@@ -32,26 +32,13 @@
 #include "ctl_test_support.h"
 #include "dbw_task_table.h"
 
-static double now_ns(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
-}
-
-static int cmp_d(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
 struct stat {
     double med_us, p99_us;
 };
 
 static struct stat stats(double *t, int n)
 {
-    qsort(t, (size_t)n, sizeof *t, cmp_d);
+    qsort(t, (size_t)n, sizeof *t, ctl_bench_cmp_double);
     struct stat s = {t[n / 2] / 1e3, t[(int)floor(0.99 * (n - 1))] / 1e3};
     return s;
 }
@@ -253,7 +240,7 @@ static int run_j3(const char *dir, int reps)
             rc = 1;
             break;
         }
-        qsort(t, (size_t)reps, sizeof *t, cmp_d);
+        qsort(t, (size_t)reps, sizeof *t, ctl_bench_cmp_double);
         printf("| %-48s | %8.0f | %10.3f | %10.3f | %9.2f |\n", cases[c].name, samples,
                t[reps / 2] / 1e6, t[reps - 1] / 1e6, t[reps - 1] / budget_ns);
         free(t);
@@ -322,9 +309,9 @@ int main(int argc, char **argv)
     struct ctl_lgpc_output out;
     for (int r = 0; r < reps; r++) {
         ctl_lgpc_reset(c, 0.0);
-        double t0 = now_ns();
+        double t0 = ctl_bench_now_ns();
         dbw_status_t st = ctl_lgpc_step(c, lu, &in, &out, &err);
-        t[r] = now_ns() - t0;
+        t[r] = ctl_bench_now_ns() - t0;
         if (st != DBW_OK)
             die("lgpc step", &err);
     }
@@ -338,9 +325,9 @@ int main(int argc, char **argv)
     int active = 0, iters = 0;
     for (int r = 0; r < reps; r++) {
         ctl_lgpc_reset(c, 0.0);
-        double t0 = now_ns();
+        double t0 = ctl_bench_now_ns();
         dbw_status_t st = ctl_lgpc_step(c, lc, &in, &out, &err);
-        t[r] = now_ns() - t0;
+        t[r] = ctl_bench_now_ns() - t0;
         if (st != DBW_OK)
             die("lgpc constrained step", &err);
         active = out.qp.active_set_size;
@@ -364,9 +351,9 @@ int main(int argc, char **argv)
     double x[CTL_HORIZON_MAX];
     struct ctl_qp_info qi;
     for (int r = 0; r < reps; r++) {
-        double t0 = now_ns();
+        double t0 = ctl_bench_now_ns();
         dbw_status_t st = ctl_qp_solve(qp, &p, x, NULL, NULL, &qi, &err);
-        t[r] = now_ns() - t0;
+        t[r] = ctl_bench_now_ns() - t0;
         if (st != DBW_OK)
             die("qp solve", &err);
     }
@@ -382,9 +369,9 @@ int main(int argc, char **argv)
         die("design", &err);
     for (int r = 0; r < reps; r++) {
         ctl_lgpc_reset(c, 0.0);
-        double t0 = now_ns();
+        double t0 = ctl_bench_now_ns();
         dbw_status_t st = ctl_lgpc_step(c, ld, &in, &out, &err);
-        t[r] = now_ns() - t0;
+        t[r] = ctl_bench_now_ns() - t0;
         if (st != DBW_OK)
             die("lgpc delay step", &err);
     }
@@ -405,9 +392,9 @@ int main(int argc, char **argv)
         struct ctl_essp_output eo;
         for (int r = 0; r < reps; r++) {
             ctl_essp_reset(e, 0.0);
-            double t0 = now_ns();
+            double t0 = ctl_bench_now_ns();
             dbw_status_t st = ctl_essp_step(e, &ei, &eo, &err);
-            t[r] = now_ns() - t0;
+            t[r] = ctl_bench_now_ns() - t0;
             if (st != DBW_OK)
                 die("essp step", &err);
         }
@@ -437,9 +424,9 @@ int main(int argc, char **argv)
                                .yaw_ref_rad_s = yw};
     struct ctl_dyn_output dout;
     for (int r = 0; r < reps; r++) {
-        double t0 = now_ns();
+        double t0 = ctl_bench_now_ns();
         dbw_status_t st = ctl_dyn_step(dy, ds, &di, &dout, &err);
-        t[r] = now_ns() - t0;
+        t[r] = ctl_bench_now_ns() - t0;
         if (st != DBW_OK)
             die("dyn step", &err);
     }
@@ -451,9 +438,9 @@ int main(int argc, char **argv)
     struct ctl_lgpc_law *lw = ctl_lgpc_law_create();
     cfg.delay_comp = 0;
     for (int r = 0; r < dreps; r++) {
-        double t0 = now_ns();
+        double t0 = ctl_bench_now_ns();
         dbw_status_t st = ctl_lgpc_law_design(lw, &cfg, 1.0 + 0.001 * r, &err);
-        t[r] = now_ns() - t0;
+        t[r] = ctl_bench_now_ns() - t0;
         if (st != DBW_OK)
             die("design", &err);
     }
@@ -461,18 +448,18 @@ int main(int argc, char **argv)
     row("J2: LGPC law design (N2 = [30 30], Nu = 30)", stats(t, dreps), 0, note);
     int sreps = 20;
     for (int r = 0; r < sreps; r++) {
-        double t0 = now_ns();
+        double t0 = ctl_bench_now_ns();
         dbw_status_t st = ctl_dyn_schedule_design(ds, &dc, &vp, &err);
-        t[r] = now_ns() - t0;
+        t[r] = ctl_bench_now_ns() - t0;
         if (st != DBW_OK)
             die("dyn design", &err);
     }
     snprintf(note, sizeof note, "%d repetitions; %d grid points 1..16 m/s", sreps, dc.grid_n);
     row("J2: dynamic GPC gain schedule design", stats(t, sreps), 0, note);
     for (int r = 0; r < reps; r++) {
-        double t0 = now_ns();
+        double t0 = ctl_bench_now_ns();
         ctl_lgpc_law_copy(lw, lc);
-        t[r] = now_ns() - t0;
+        t[r] = ctl_bench_now_ns() - t0;
     }
     row("law publication: ctl_lgpc_law_copy (N = 30)", stats(t, reps), 0,
         "into a preallocated slot");

@@ -21,6 +21,7 @@
 
 #include "common/dbw_version.h"
 #include "control/ctl.h"
+#include "ctl_test_support.h"
 
 #define NM CTL_HORIZON_MAX
 
@@ -36,19 +37,6 @@ struct seq {
     double (*H)[NM * NM];
     int nh, caph;
 };
-
-static double now_ns(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
-}
-
-static int cmp_d(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
 
 /* Read "KEY v1 v2 ..." (exactly want values) from line into v; 0 on success. */
 static int read_vec(const char *line, const char *key, double *v, int want)
@@ -198,11 +186,11 @@ int main(int argc, char **argv)
             double x[NM], xw[NM];
             struct ctl_qp_info ic, iw;
             struct dbw_error e = {0};
-            double t0 = now_ns();
+            double t0 = ctl_bench_now_ns();
             dbw_status_t sc = ctl_qp_solve(cold, &p, x, NULL, NULL, &ic, &e);
-            double t1 = now_ns();
+            double t1 = ctl_bench_now_ns();
             dbw_status_t sw = ctl_qp_solve(warm, &p, xw, NULL, NULL, &iw, &e);
-            double t2 = now_ns();
+            double t2 = ctl_bench_now_ns();
             if (sc != DBW_OK || sw != DBW_OK) {
                 fprintf(stderr, "dbw-bench-qp: %s: step %ld: %s\n", dump, b->step, e.msg);
                 return 1;
@@ -236,8 +224,8 @@ int main(int argc, char **argv)
             dump, passes, mode == CTL_QP_WARM_SHIFT ? "shift" : "same", worst);
     int n_con = 0, n_guess = 0, n_rej = 0;
     for (int k = 0; k < nb; k++) {
-        qsort(&tc[(size_t)k * (size_t)passes], (size_t)passes, sizeof *tc, cmp_d);
-        qsort(&tw[(size_t)k * (size_t)passes], (size_t)passes, sizeof *tw, cmp_d);
+        qsort(&tc[(size_t)k * (size_t)passes], (size_t)passes, sizeof *tc, ctl_bench_cmp_double);
+        qsort(&tw[(size_t)k * (size_t)passes], (size_t)passes, sizeof *tw, ctl_bench_cmp_double);
         n_con += act[k] > 0;
         n_guess += start[k] == CTL_QP_START_GUESS;
         n_rej += start[k] == CTL_QP_START_GUESS_REJECTED;

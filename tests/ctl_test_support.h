@@ -11,11 +11,26 @@
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
+#include <time.h>
 
 #include "config/dbw_cfg_vehicle.h"
 #include "control/ctl.h"
 
 #define CTL_TEST_VEHICLE_FILE "src/control/params/minibaja.ini"
+
+/* Benchmarks: CLOCK_MONOTONIC in ns, and a qsort comparator of doubles. */
+static inline double ctl_bench_now_ns(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
+}
+
+static inline int ctl_bench_cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
 
 /* 0 on success: the shipped vehicle file through the project's loader
  * (which also runs ctl_vehicle_validate). On failure the reason is printed
