@@ -62,7 +62,8 @@ def security_xml(sec, ident):
 
 # QoS as documented in src/operator/README.md (what a third party reads there)
 Q_TEL = Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(1))
-Q_ACK = Qos(Policy.Reliability.Reliable(duration(milliseconds=100)), Policy.History.KeepLast(32))
+Q_ACK = Qos(Policy.Reliability.Reliable(duration(milliseconds=100)), Policy.Durability.TransientLocal,
+            Policy.History.KeepLast(32))
 Q_EVENT = Qos(Policy.Reliability.Reliable(duration(milliseconds=100)), Policy.Durability.TransientLocal,
               Policy.History.KeepLast(64))
 Q_CMD = Qos(Policy.Reliability.Reliable(duration(milliseconds=100)), Policy.History.KeepAll)

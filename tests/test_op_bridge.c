@@ -161,6 +161,32 @@ static void command_valid_reaches_callback_and_is_acked(void **state)
     assert_string_equal(f->rec.last_cmd.issuer, "test");
 }
 
+/* An ack that the vehicle wrote before the console's ack reader existed (the
+ * vehicle's writer matches that reader only later: discovery is not
+ * symmetric) still reaches the reader when it comes: the ack topic is
+ * transient local (last 32). A command is written and taken by the bridge
+ * with no ack reader on the console's side; a reader made afterwards gets
+ * its ack. */
+static void an_ack_written_before_the_reader_matched_still_arrives(void **state)
+{
+    struct fx *f = *state;
+    struct dbw_error e = {0};
+    dds_delete(f->r_ack); /* no ack reader while the command is taken */
+    unsigned before = f->rec.commands;
+    send_cmd(f, 77, DBW_OP_CMD_SET_SPEED, 0.5);
+    for (int i = 0; i < 500 && f->rec.commands == before; i++) {
+        dbw_op_bridge_poll(f->b, 16, NULL);
+        nap();
+    }
+    assert_int_equal(f->rec.commands, before + 1); /* taken and acked, no reader yet */
+    f->r_ack = dbw_op_dds_reader(f->pp, DBW_OP_T_ACK, &f->dds, NULL, &e);
+    assert_true(f->r_ack > 0);
+    dbw_msgs_msg_dds__CommandAck_ a;
+    assert_true(await_ack(f, 77, &a));
+    assert_true(a.accepted);
+    assert_string_equal(a.issuer, "test");
+}
+
 static void command_invalid_rejected_before_callback(void **state)
 {
     struct fx *f = *state;
@@ -358,6 +384,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(command_valid_reaches_callback_and_is_acked),
         cmocka_unit_test(command_invalid_rejected_before_callback),
+        cmocka_unit_test(an_ack_written_before_the_reader_matched_still_arrives),
         cmocka_unit_test(command_refused_by_daemon_carries_its_reason),
         cmocka_unit_test(path_validated_acked_and_republished),
         cmocka_unit_test(tuning_partial_update_validated),

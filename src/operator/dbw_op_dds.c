@@ -226,7 +226,13 @@ dds_qos_t *dbw_op_dds_qos(enum dbw_op_topic t, bool writer, const struct dbw_op_
         dds_qset_history(q, DDS_HISTORY_KEEP_LAST, 1);
         break;
     case DBW_OP_T_ACK:
+        /* transient local: a console's ack reader that the vehicle's writer
+         * matches only after it wrote the ack (discovery is not symmetric:
+         * the console sees its reader matched first) still gets it; a
+         * volatile ack was lost so in hil/run's first command in the TCG VM
+         * ("no answer from the vehicle", the path installed) */
         dds_qset_reliability(q, DDS_RELIABILITY_RELIABLE, DDS_MSECS(10));
+        dds_qset_durability(q, DDS_DURABILITY_TRANSIENT_LOCAL);
         dds_qset_history(q, DDS_HISTORY_KEEP_LAST, 32);
         break;
     case DBW_OP_T_EVENT:
