@@ -497,8 +497,9 @@ struct ctl_lgpc_config {
  * steer_rate_max_rad_s * sample_s), constrained, delay compensation off with
  * the vehicle's lag and delay filled in. vp may be NULL (L = 1 m, 0.5 rad,
  * 0.5 rad/s, no lag), the QP warm-started from the previous sample's active
- * set (CTL_QP_WARM_SAME: on the QP sequences of `make bench`, 12 track paths,
- * it needed fewer rounds than CTL_QP_WARM_SHIFT on every one). */
+ * set (CTL_QP_WARM_SAME: on the QP sequences of `make bench`'s 12 track
+ * paths, the 9 with active constraints, it needed fewer rounds than
+ * CTL_QP_WARM_SHIFT on 8; on offset_lat3's 2 such QPs it needed more). */
 void ctl_lgpc_config_default(struct ctl_lgpc_config *cfg, const struct ctl_vehicle_params *vp,
                              double sample_s);
 

@@ -376,8 +376,9 @@ int QpSolver::make_guess(int *ids, Warm mode) const
     return k;
 }
 
-/* v = J0' n_id (n entries; J0 upper triangular). have_prefix: P_ holds the
- * prefix sums of J0's rows (made on first use for a cumulative-sum row). */
+/* v = J0' n_id for a box or a structured row (n entries; J0 upper triangular; a dense row, never
+ * cached, gives 0). have_prefix: P_ holds the prefix sums of J0's rows (made on first use for a
+ * cumulative-sum row). */
 void QpSolver::column_of(const MatN &J0, int id, double *v, bool &have_prefix)
 {
     const int n = n_;
@@ -412,17 +413,7 @@ void QpSolver::column_of(const MatN &J0, int id, double *v, bool &have_prefix)
                           (j > 0 ? J0d[(size_t)t * (size_t)n + (size_t)(j - 1)] : 0.0));
         flops_ += (uint64_t)n;
         break;
-    case Rows::Dense: {
-        const double *a = in_->A + (size_t)j * (size_t)n;
-        for (int t = 0; t < n; t++) {
-            double acc = 0.0;
-            for (int i = 0; i <= t; i++)
-                acc += a[i] * J0d[(size_t)t * (size_t)n + (size_t)i];
-            v[t] = sgn * acc;
-        }
-        flops_ += (uint64_t)n * (uint64_t)(n + 1);
-        break;
-    }
+    case Rows::Dense: /* not cached (solve starts dense rows cold) */
     case Rows::None:
         for (int t = 0; t < n; t++)
             v[t] = 0.0;
