@@ -7,7 +7,10 @@
  * Reads every block of DUMP (the format of dbw_sim_run_dump, src/sim/dbw_sim.h),
  * solves the whole sequence in order P times (default 15) with ctl_qp_solve
  * from a cold start (CTL_QP_WARM_OFF) and warm-started (the LGPC's default
- * mode, ctl_lgpc_config_default, or --warm), each solve timed alone (CLOCK_MONOTONIC), and writes
+ * mode, ctl_lgpc_config_default, or --warm), each solve timed alone (CLOCK_MONOTONIC). At each
+ * new Hessian (a new law) both solvers are given it first with ctl_qp_prepare, as the daemon's
+ * J2 factors a new law and builds its warm-start cache: that time is the step's "prepare_us",
+ * not part of its solve (DAQP's setup of a new H stays in its time, tools/bench_qp.py). Writes
  * per step the median time of each over the passes, the active set, how the warm solve started, and
  * the cold solution to OUT (JSON) for tools/bench_qp.py, which solves the same sequence with DAQP
  * and OSQP. Prints one summary line. Exits 1 when a solve fails or warm and cold solutions differ
@@ -165,17 +168,19 @@ int main(int argc, char **argv)
     const int nb = q.nb;
     double *tc = malloc(sizeof *tc * (size_t)nb * (size_t)passes);
     double *tw = malloc(sizeof *tw * (size_t)nb * (size_t)passes);
+    double *tp = calloc((size_t)nb * (size_t)passes, sizeof *tp);
     double(*xc)[NM] = malloc(sizeof *xc * (size_t)nb);
     int *act = malloc(sizeof *act * (size_t)nb), *start = malloc(sizeof *start * (size_t)nb),
         *rounds = malloc(sizeof *rounds * (size_t)nb);
     uint64_t(*fl)[2] = malloc(sizeof *fl * (size_t)nb);
     struct ctl_qp *cold = ctl_qp_create(), *warm = ctl_qp_create();
-    if (!tc || !tw || !xc || !act || !start || !rounds || !fl || !cold || !warm)
+    if (!tc || !tw || !tp || !xc || !act || !start || !rounds || !fl || !cold || !warm)
         return 1;
     static double A[NM * NM];
     double worst = 0.0;
     for (int pass = 0; pass < passes; pass++) {
         ctl_qp_set_warm(warm, mode); /* forgets: each pass starts like a run */
+        int h_prev = -1;
         for (int k = 0; k < nb; k++) {
             const struct block *b = &q.b[k];
             const int n = b->n;
@@ -186,6 +191,21 @@ int main(int argc, char **argv)
             double x[NM], xw[NM];
             struct ctl_qp_info ic, iw;
             struct dbw_error e = {0};
+            if (b->h != h_prev) {
+                /* a new law: its factor and warm-start cache are J2's work in
+                 * the daemon (ctl_lgpc_law_design), done ahead and timed apart */
+                double tp0 = ctl_bench_now_ns();
+                if (ctl_qp_prepare(warm, &p, NULL, &e) != DBW_OK) {
+                    fprintf(stderr, "dbw-bench-qp: %s: step %ld: %s\n", dump, b->step, e.msg);
+                    return 1;
+                }
+                tp[(size_t)k * (size_t)passes + (size_t)pass] = ctl_bench_now_ns() - tp0;
+                if (ctl_qp_prepare(cold, &p, NULL, &e) != DBW_OK) {
+                    fprintf(stderr, "dbw-bench-qp: %s: step %ld: %s\n", dump, b->step, e.msg);
+                    return 1;
+                }
+                h_prev = b->h;
+            }
             double t0 = ctl_bench_now_ns();
             dbw_status_t sc = ctl_qp_solve(cold, &p, x, NULL, NULL, &ic, &e);
             double t1 = ctl_bench_now_ns();
@@ -226,16 +246,19 @@ int main(int argc, char **argv)
     for (int k = 0; k < nb; k++) {
         qsort(&tc[(size_t)k * (size_t)passes], (size_t)passes, sizeof *tc, ctl_bench_cmp_double);
         qsort(&tw[(size_t)k * (size_t)passes], (size_t)passes, sizeof *tw, ctl_bench_cmp_double);
+        qsort(&tp[(size_t)k * (size_t)passes], (size_t)passes, sizeof *tp, ctl_bench_cmp_double);
         n_con += act[k] > 0;
         n_guess += start[k] == CTL_QP_START_GUESS;
         n_rej += start[k] == CTL_QP_START_GUESS_REJECTED;
         fprintf(f,
                 " {\"step\": %ld, \"n\": %d, \"active\": %d, \"warm_start\": %d, \"rounds\": %d, "
-                "\"cold_us\": %.4f, \"warm_us\": %.4f, \"cold_flops\": %llu, \"warm_flops\": %llu, "
+                "\"cold_us\": %.4f, \"warm_us\": %.4f, \"prepare_us\": %.4f, \"cold_flops\": %llu, "
+                "\"warm_flops\": %llu, "
                 "\"x\": [",
                 q.b[k].step, q.b[k].n, act[k], start[k], rounds[k],
                 tc[(size_t)k * (size_t)passes + (size_t)passes / 2] / 1e3,
                 tw[(size_t)k * (size_t)passes + (size_t)passes / 2] / 1e3,
+                tp[(size_t)k * (size_t)passes + (size_t)passes / 2] / 1e3,
                 (unsigned long long)fl[k][0], (unsigned long long)fl[k][1]);
         for (int i = 0; i < q.b[k].n; i++)
             fprintf(f, "%s%.17g", i ? ", " : "", xc[k][i]);
@@ -253,6 +276,7 @@ int main(int argc, char **argv)
     ctl_qp_destroy(warm);
     free(tc);
     free(tw);
+    free(tp);
     free(xc);
     free(act);
     free(start);

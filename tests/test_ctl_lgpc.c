@@ -787,6 +787,66 @@ static void warm_started_steps_equal_cold_ones_in_a_closed_loop(void **state)
     ctl_lgpc_law_destroy(bad);
 }
 
+/* A law brings the warm-start cache of its factor (built by
+ * ctl_lgpc_law_design, in the daemon's J2): after a redesign in the middle
+ * of a constrained closed loop, the warm-started steps use it and build
+ * none (ctl_qp_info.cache_built stays 0), where a solver given no cache
+ * builds one in the step; the commands equal a cold controller's. */
+static void a_new_law_brings_its_warm_start_cache_to_the_step(void **state)
+{
+    (void)state;
+    struct ctl_vehicle_params vp = veh;
+    struct ctl_lgpc_config cw;
+    ctl_lgpc_config_default(&cw, &vp, 0.1);
+    cw.steer_max_rad = 0.15;
+    cw.steer_step_max_rad = 0.01;
+    struct ctl_lgpc_config cc = cw;
+    cc.qp_warm = CTL_QP_WARM_OFF;
+    struct ctl_lgpc_law *lw = ctl_lgpc_law_create(), *lc = ctl_lgpc_law_create();
+    assert_status(ctl_lgpc_law_design(lw, &cw, 1.0, NULL), DBW_OK);
+    assert_status(ctl_lgpc_law_design(lc, &cc, 1.0, NULL), DBW_OK);
+    struct ctl_lgpc *w = ctl_lgpc_create(), *c = ctl_lgpc_create();
+    struct ctl_pose s = {0, 0, 0};
+    int warm_steps = 0, built = 0, warm_after = 0;
+    double worst = 0.0;
+    for (int k = 0; k < 200; k++) {
+        if (k == 60 || k == 120) { /* new laws, as J2 publishes them */
+            double v = k == 60 ? 1.3 : 0.8;
+            assert_status(ctl_lgpc_law_design(lw, &cw, v, NULL), DBW_OK);
+            assert_status(ctl_lgpc_law_design(lc, &cc, v, NULL), DBW_OK);
+        }
+        double yr[HM], tr[HM];
+        for (int j = 0; j < 30; j++) {
+            struct ctl_pose p = {s.x_m + 0.1 * (j + 1), k < 100 ? 2.0 : -1.0, 0.0}, l;
+            ctl_abs2local(&s, &p, &l);
+            yr[j] = l.y_m;
+            tr[j] = l.theta_rad;
+        }
+        struct ctl_lgpc_input in = {.y_ref_m = yr, .theta_ref_rad = tr};
+        struct ctl_lgpc_output ow, oc;
+        assert_status(ctl_lgpc_step(w, lw, &in, &ow, NULL), DBW_OK);
+        assert_status(ctl_lgpc_step(c, lc, &in, &oc, NULL), DBW_OK);
+        worst = fmax(worst, fabs(ow.steer_rad - oc.steer_rad));
+        const int warm = ow.qp.warm_start != CTL_QP_START_COLD;
+        warm_steps += warm;
+        built += ow.qp.cache_built;
+        if (warm && (k >= 60 && k < 70))
+            warm_after++;
+        ctl_kin_step(&vp, &s, 1.0, ow.steer_rad, 0.1, &s);
+    }
+    printf("# 200 samples, 2 redesigns: %d warm-started steps (%d in the 10 after the first "
+           "redesign), %d built a cache; max |warm - cold| %.2e rad\n",
+           warm_steps, warm_after, built, worst);
+    assert_true(warm_steps >= 20);
+    assert_true(warm_after >= 1);
+    assert_int_equal(built, 0);
+    assert_near(worst, 0.0, 1e-9);
+    ctl_lgpc_destroy(w);
+    ctl_lgpc_destroy(c);
+    ctl_lgpc_law_destroy(lw);
+    ctl_lgpc_law_destroy(lc);
+}
+
 static void delay_compensation_reduces_overshoot_with_a_slow_steering_drive(void **state)
 {
     (void)state;
@@ -964,6 +1024,7 @@ int main(void)
         cmocka_unit_test(infeasible_and_nan_inputs_give_status_reason_and_no_nan),
         cmocka_unit_test(law_copy_and_speed_validity),
         cmocka_unit_test(warm_started_steps_equal_cold_ones_in_a_closed_loop),
+        cmocka_unit_test(a_new_law_brings_its_warm_start_cache_to_the_step),
         cmocka_unit_test(delay_compensation_reduces_overshoot_with_a_slow_steering_drive),
         cmocka_unit_test(delay_compensation_helps_against_the_nonlinear_plant_drive),
         cmocka_unit_test(largest_horizon_with_200_constraints_is_solved_exactly),

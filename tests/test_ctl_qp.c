@@ -624,6 +624,65 @@ static void the_factor_of_an_unchanged_hessian_is_reused(void **state)
     ctl_qp_destroy(qp);
 }
 
+/* ctl_qp_prepare does a new H's work ahead (the daemon's J2 with a new law):
+ * the warm solve after it counts neither the Cholesky nor the warm-start
+ * cache of the new factor (the Gram matrix of all 2n normals: >= 2n n (n + 1)
+ * operations), which an unprepared solver does in the solve; both give the
+ * same answer. Preparing an unchanged H does nothing; a bad H is refused. */
+static void a_prepared_hessian_costs_the_warm_solve_neither_factor_nor_cache(void **state)
+{
+    (void)state;
+    struct ctl_qp *a = ctl_qp_create(), *b = ctl_qp_create();
+    assert_non_null(a);
+    assert_non_null(b);
+    ctl_qp_set_warm(a, CTL_QP_WARM_SAME);
+    ctl_qp_set_warm(b, CTL_QP_WARM_SAME);
+    const int n = 30;
+    double xa[NM], xb[NM], lbx[NM], la[MM];
+    struct ctl_qp_info ia, ib;
+    struct dbw_error err = {0};
+    for (int k = 0; k < 10; k++) {
+        make_horizon(&P, n, k);
+        assert_status(ctl_qp_solve(a, &P.p, xa, NULL, NULL, &ia, NULL), DBW_OK);
+        assert_status(ctl_qp_solve(b, &P.p, xb, NULL, NULL, &ib, NULL), DBW_OK);
+    }
+    const uint64_t cache_min = 2u * (uint64_t)n * (uint64_t)n * (uint64_t)(n + 1);
+    const uint64_t chol_min = (uint64_t)(n * n * n / 3);
+    uint64_t fl = 0;
+    assert_status_err(ctl_qp_prepare(a, &P.p, &fl, &err), DBW_OK, &err);
+    assert_true(fl >= cache_min && fl < cache_min + chol_min); /* the cache of the kept factor */
+    assert_status_err(ctl_qp_prepare(a, &P.p, &fl, &err), DBW_OK, &err);
+    assert_int_equal(fl, 0); /* again: nothing to do */
+    for (int i = 0; i < n; i++)
+        P.H[i * n + i] *= 1.5; /* a new law */
+    make_horizon(&P, n, 10);
+    assert_status_err(ctl_qp_prepare(a, &P.p, &fl, &err), DBW_OK, &err);
+    assert_true(fl >= cache_min + chol_min);
+    assert_status(ctl_qp_solve(a, &P.p, xa, NULL, NULL, &ia, NULL), DBW_OK);
+    assert_status(ctl_qp_solve(b, &P.p, xb, lbx, la, &ib, NULL), DBW_OK);
+    printf("# prepare %llu operations; warm solve after it %llu (%s), unprepared %llu (%s)\n",
+           (unsigned long long)fl, (unsigned long long)ia.flops,
+           ia.warm_start == CTL_QP_START_GUESS ? "from the guess" : "guess rejected",
+           (unsigned long long)ib.flops,
+           ib.warm_start == CTL_QP_START_GUESS ? "from the guess" : "guess rejected");
+    assert_true(ia.warm_start == CTL_QP_START_GUESS ||
+                ia.warm_start == CTL_QP_START_GUESS_REJECTED);
+    assert_int_equal(ia.warm_start, ib.warm_start);
+    assert_int_equal(ia.cache_built, 0);
+    assert_int_equal(ib.cache_built, 1);
+    assert_true(ib.flops >= ia.flops + cache_min + chol_min);
+    for (int i = 0; i < n; i++)
+        assert_near(xa[i], xb[i], 1e-12);
+    assert_near(kkt_worst(&P, xb, lbx, la), 0.0, 1e-8);
+    /* a bad H is refused, naming the problem */
+    P.H[1] += 1.0; /* H[0][1] != H[1][0] */
+    assert_status_err(ctl_qp_prepare(a, &P.p, &fl, &err), DBW_E_INVALID_ARG, &err);
+    assert_non_null(strstr(err.msg, "not symmetric"));
+    assert_status(ctl_qp_prepare(NULL, &P.p, NULL, &err), DBW_E_INVALID_ARG);
+    ctl_qp_destroy(a);
+    ctl_qp_destroy(b);
+}
+
 static void solve_does_not_allocate(void **state)
 {
     (void)state;
@@ -661,6 +720,7 @@ int main(void)
         cmocka_unit_test(warm_start_gives_the_cold_solution_on_a_drifting_sequence),
         cmocka_unit_test(a_wrong_guess_is_rejected_and_the_cold_solution_returned),
         cmocka_unit_test(the_factor_of_an_unchanged_hessian_is_reused),
+        cmocka_unit_test(a_prepared_hessian_costs_the_warm_solve_neither_factor_nor_cache),
         cmocka_unit_test(solve_does_not_allocate),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

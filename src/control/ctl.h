@@ -407,6 +407,9 @@ struct ctl_qp_info {
     uint64_t flops;               /* floating-point operations of the solve */
     enum ctl_qp_start warm_start; /* how it started (CTL_QP_START_COLD without a warm mode) */
     int warm_rounds;              /* solves of the guess-and-verify start (0: not tried) */
+    int cache_built;              /* 1: this solve built the warm-start cache of a new factor,
+                                   * O((n + m) n^2), the work ctl_qp_prepare and an LGPC law's
+                                   * design (J2) do ahead; 0: it had one */
 };
 
 /* Warm start of ctl_qp_solve (and of the LGPC's QP, ctl_lgpc_config.qp_warm):
@@ -458,6 +461,16 @@ void ctl_qp_set_warm(struct ctl_qp *qp, enum ctl_qp_warm mode);
 dbw_status_t ctl_qp_solve(struct ctl_qp *qp, const struct ctl_qp_problem *p, double *x,
                           double *lam_box, double *lam_A, struct ctl_qp_info *info,
                           struct dbw_error *err);
+
+/* The work of a new H and A done ahead, as the daemon's J2 does it with a
+ * new law: H checked and factorised, A's structure found, and for structured
+ * rows (cumulative sums, differences, none) the warm-start cache of that
+ * factor built (O((n + m) n^2)), so that the next ctl_qp_solve with the same
+ * H and A (bit for bit) does none of it. g and the bounds are not read (may
+ * be NULL). *flops (may be NULL) receives the operations done. Not hot: call
+ * it when H or A changed; a solve with another H or A works as before. */
+dbw_status_t ctl_qp_prepare(struct ctl_qp *qp, const struct ctl_qp_problem *p, uint64_t *flops,
+                            struct dbw_error *err);
 
 /* ---- kinematic LGPC (17)-(21) on the CARIMA model (19) of (6) ------------ */
 

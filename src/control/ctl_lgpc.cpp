@@ -43,6 +43,9 @@ struct ctl_lgpc_law {
     double lag_a = 0;        /* steering lag pole (delay_comp) */
     int delay_n = 0;         /* steering delay in samples (delay_comp) */
     GpcCore core;
+    /* the QP's warm-start cache of core.J0 (constrained with a warm mode:
+     * built by the design, in J2, not in tau1's first solve; else n = -1) */
+    ctl::QpCache qc;
     /* Where ctl_lgpc_law_design builds before it publishes (allocated with
      * the handle, so a redesign allocates nothing); NULL in a scratch. */
     ctl_lgpc_law *scratch = nullptr;
@@ -308,6 +311,9 @@ extern "C" dbw_status_t ctl_lgpc_law_design(struct ctl_lgpc_law *law,
                              "lgpc: G' Qb G + Rb not positive definite at %g m/s (r = %g)", vf_m_s,
                              cfg->r);
     }
+    tmp->qc.n = -1;
+    if (cfg->constrained && cfg->qp_warm != CTL_QP_WARM_OFF)
+        ctl::qp_cache_build(core.J0, nu, ctl::Rows::Cumsum, nu, tmp->qc, nullptr);
     tmp->cfg = *cfg;
     tmp->vf = vf_m_s;
     tmp->b_y = b_y;
@@ -330,8 +336,10 @@ extern "C" void ctl_lgpc_law_copy(struct ctl_lgpc_law *dst, const struct ctl_lgp
     dst->b_t = src->b_t;
     dst->lag_a = src->lag_a;
     dst->delay_n = src->delay_n;
-    if (src->designed)
+    if (src->designed) {
         dst->core.copy_from(src->core);
+        dst->qc.copy_from(src->qc);
+    }
     dst->designed = src->designed;
 }
 
@@ -504,6 +512,7 @@ extern "C" dbw_status_t ctl_lgpc_step(struct ctl_lgpc *c, const struct ctl_lgpc_
         q.lbA = c->lbA;
         q.ubA = c->ubA;
         q.x_unc = c->xunc;
+        q.cache = &law->qc; /* built with the law (J2) */
         c->qp.set_max_iter(cfg.qp_max_iter);
         c->qp.set_warm(cfg.qp_warm == CTL_QP_WARM_SHIFT  ? ctl::Warm::Shift
                        : cfg.qp_warm == CTL_QP_WARM_SAME ? ctl::Warm::Same

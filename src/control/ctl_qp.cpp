@@ -376,98 +376,82 @@ int QpSolver::make_guess(int *ids, Warm mode) const
     return k;
 }
 
-/* v = J0' n_id for a box or a structured row (n entries; J0 upper triangular; a dense row, never
- * cached, gives 0). have_prefix: P_ holds the prefix sums of J0's rows (made on first use for a
- * cumulative-sum row). */
-void QpSolver::column_of(const MatN &J0, int id, double *v, bool &have_prefix)
+void QpCache::copy_from(const QpCache &o)
 {
-    const int n = n_;
-    const double *J0d = J0.data();
-    const double sgn = (id & 1) ? -1.0 : 1.0;
-    if (id < 2 * n) {
-        const int i = id >> 1;
-        for (int t = 0; t < n; t++)
-            v[t] = sgn * J0d[(size_t)t * (size_t)n + (size_t)i];
+    n = o.n;
+    m = o.m;
+    rows = o.rows;
+    if (o.n < 0)
         return;
-    }
-    const int j = (id - 2 * n) >> 1;
-    switch (in_->rows) {
-    case Rows::Cumsum:
-        if (!have_prefix) {
-            for (int t = 0; t < n; t++) {
-                double acc = 0.0;
-                for (int i = 0; i < n; i++) {
-                    acc += J0d[(size_t)t * (size_t)n + (size_t)i];
-                    P_[(size_t)t * (size_t)n + (size_t)i] = acc;
-                }
-            }
-            flops_ += (uint64_t)n * (uint64_t)n;
-            have_prefix = true;
-        }
-        for (int t = 0; t < n; t++)
-            v[t] = sgn * P_[(size_t)t * (size_t)n + (size_t)j];
-        break;
-    case Rows::Diff:
-        for (int t = 0; t < n; t++)
-            v[t] = sgn * (J0d[(size_t)t * (size_t)n + (size_t)j] -
-                          (j > 0 ? J0d[(size_t)t * (size_t)n + (size_t)(j - 1)] : 0.0));
-        flops_ += (uint64_t)n;
-        break;
-    case Rows::Dense: /* not cached (solve starts dense rows cold) */
-    case Rows::None:
-        for (int t = 0; t < n; t++)
-            v[t] = 0.0;
-        break;
-    }
+    const size_t nv = (size_t)o.n + (size_t)o.m;
+    std::memcpy(W, o.W, sizeof(double) * nv * (size_t)o.n);
+    std::memcpy(G, o.G, sizeof(double) * nv * nv);
 }
 
-/* The warm-start cache for the factor J0 and this problem's structure: for
- * every constraint normal a_v (v < n: the box e_v; v >= n: row v - n),
- * W(:, v) = H^-1 a_v = J0 J0' a_v and the Gram matrix G(v, u) = a_v' H^-1 a_u,
- * so that the matrix of any set of active constraints is gathered, not
- * computed. Built once per factor (a copy of J0 tells when it changed):
- * O((n + m) n^2); nothing per sample. */
-void QpSolver::build_cache(const MatN &J0)
+/* For every constraint normal a_v, y = J0' a_v (J0 upper triangular,
+ * column-major: J0(i, t) at J0d[t n + i]), then W(:, v) = J0 y = H^-1 a_v;
+ * the Gram row u is a_v' W(:, u) for the boxes (W's entries) and the rows
+ * (their structure applied to W(:, u)). */
+void qp_cache_build(const MatN &J0, int n, Rows rows, int m, QpCache &c, uint64_t *flops)
 {
-    const int n = n_, nv = n_ + m_;
+    c.n = -1;
+    if (n < 1 || n > NMAX || m < 0 || m > NMAX || rows == Rows::Dense ||
+        (rows == Rows::None && m != 0) || ((rows == Rows::Cumsum || rows == Rows::Diff) && m > n))
+        return;
+    const int nv = n + m;
     const double *J0d = J0.data();
-    std::memcpy(Jc_, J0d, sizeof(double) * (size_t)n * (size_t)n);
-    bool have_prefix = false;
-    double y[NMAX];
+    uint64_t fl = 0;
+    double y[NMAX], run[NMAX];
+    for (int t = 0; t < n; t++)
+        run[t] = 0.0;
     for (int v = 0; v < nv; v++) {
-        column_of(J0, v < n ? 2 * v : 2 * n + 2 * (v - n), y, have_prefix); /* y = J0' a_v */
-        double *w = &Wc_[(size_t)v * NMAX];
+        if (v < n) { /* the box e_v */
+            for (int t = 0; t < n; t++)
+                y[t] = J0d[(size_t)t * (size_t)n + (size_t)v];
+        } else if (rows == Rows::Cumsum) { /* e_0 + .. + e_j: a running sum */
+            const int j = v - n;
+            for (int t = 0; t < n; t++) {
+                run[t] += J0d[(size_t)t * (size_t)n + (size_t)j];
+                y[t] = run[t];
+            }
+            fl += (uint64_t)n;
+        } else { /* Diff: e_j - e_{j-1} */
+            const int j = v - n;
+            for (int t = 0; t < n; t++)
+                y[t] = J0d[(size_t)t * (size_t)n + (size_t)j] -
+                       (j > 0 ? J0d[(size_t)t * (size_t)n + (size_t)(j - 1)] : 0.0);
+            fl += (uint64_t)n;
+        }
+        double *w = &c.W[(size_t)v * (size_t)n];
         for (int i = 0; i < n; i++) { /* w = J0 y, J0 upper triangular */
             double acc = 0.0;
             for (int t = i; t < n; t++)
                 acc += J0d[(size_t)t * (size_t)n + (size_t)i] * y[t];
             w[i] = acc;
         }
-        flops_ += (uint64_t)n * (uint64_t)(n + 1);
+        fl += (uint64_t)n * (uint64_t)(n + 1);
     }
     for (int u = 0; u < nv; u++) {
-        const double *w = &Wc_[(size_t)u * NMAX];
-        double *g = &Gc_[(size_t)u * kNV];
+        const double *w = &c.W[(size_t)u * (size_t)n];
+        double *g = &c.G[(size_t)u * (size_t)nv];
         for (int v = 0; v < n; v++)
             g[v] = w[v];
         double acc = 0.0;
-        for (int j = 0; j < m_; j++) {
-            switch (in_->rows) {
-            case Rows::Cumsum:
+        for (int j = 0; j < m; j++) {
+            if (rows == Rows::Cumsum) {
                 acc += w[j];
                 g[n + j] = acc;
-                break;
-            case Rows::Diff: g[n + j] = w[j] - (j > 0 ? w[j - 1] : 0.0); break;
-            case Rows::Dense:
-            case Rows::None: g[n + j] = 0.0; break; /* not cached (see solve) */
+            } else {
+                g[n + j] = w[j] - (j > 0 ? w[j - 1] : 0.0);
             }
         }
-        flops_ += (uint64_t)m_;
+        fl += (uint64_t)m;
     }
-    cn_ = n;
-    cm_ = m_;
-    crows_ = in_->rows;
-    fact_k_ = 0; /* M_'s factor was of the old Gram matrix */
+    c.n = n;
+    c.m = m;
+    c.rows = rows;
+    if (flops)
+        *flops += fl;
 }
 
 /* Gather the Gram entries of rows j0 .. k-1 of guess_ into M_ and factor
@@ -478,13 +462,14 @@ bool QpSolver::gather_factor(int j0, int k)
 {
     const int n = n_;
     auto nv = [n](int id) { return id < 2 * n ? id >> 1 : n + ((id - 2 * n) >> 1); };
+    const int nvt = n + m_; /* the Gram matrix's row length */
     for (int a = j0; a < k; a++) {
         const int va = nv(guess_[a]);
         const double sa = (guess_[a] & 1) ? -1.0 : 1.0;
         for (int b = 0; b <= a; b++) {
             const double sb = (guess_[b] & 1) ? -1.0 : 1.0;
             M_[(size_t)a * NMAX + (size_t)b] =
-                sa * sb * Gc_[(size_t)va * kNV + (size_t)nv(guess_[b])];
+                sa * sb * cache_->G[(size_t)va * (size_t)nvt + (size_t)nv(guess_[b])];
         }
     }
     for (int j = j0; j < k; j++)
@@ -532,6 +517,7 @@ bool QpSolver::try_guess(int k, int &q_out, int &rounds)
 {
     const int n = n_;
     auto nv = [n](int id) { return id < 2 * n ? id >> 1 : n + ((id - 2 * n) >> 1); };
+    const int nvt = n + m_; /* the Gram matrix's row length */
     double xu[NMAX];
     for (int i = 0; i < n; i++)
         xu[i] = x_[i];
@@ -601,7 +587,7 @@ bool QpSolver::try_guess(int k, int &q_out, int &rounds)
             x_[i] = xu[i];
         for (int a = 0; a < k; a++) {
             const double c = (guess_[a] & 1) ? -lam_[a] : lam_[a];
-            const double *w = &Wc_[(size_t)nv(guess_[a]) * NMAX];
+            const double *w = &cache_->W[(size_t)nv(guess_[a]) * (size_t)n];
             for (int i = 0; i < n; i++)
                 x_[i] += c * w[i];
         }
@@ -627,7 +613,7 @@ bool QpSolver::try_guess(int k, int &q_out, int &rounds)
         for (int b = 0; b <= k; b++) {
             const double sb = (guess_[b] & 1) ? -1.0 : 1.0;
             M_[(size_t)k * NMAX + (size_t)b] =
-                sgp * sb * Gc_[(size_t)vp * kNV + (size_t)nv(guess_[b])];
+                sgp * sb * cache_->G[(size_t)vp * (size_t)nvt + (size_t)nv(guess_[b])];
         }
         if (!factor_row(k))
             return false;
@@ -726,12 +712,28 @@ dbw_status_t QpSolver::solve(const MatN &J0, const QpIn &in, double *x, double *
     const bool cacheable =
         in.rows == Rows::None || in.rows == Rows::Cumsum || in.rows == Rows::Diff;
     if (warm_ != Warm::Off && cacheable && last_n_ > 0 && most_violated(-kFeasTol, sp0) >= 0) {
+        /* the cache for this J0: the caller's when it fits, else our own */
         if (cn_ != n || cm_ != m_ || crows_ != in.rows ||
             (in.factor_id != 0
                  ? in.factor_id != cid_
                  : std::memcmp(Jc_, J0.data(), sizeof(double) * (size_t)n * (size_t)n) != 0)) {
-            build_cache(J0);
+            std::memcpy(Jc_, J0.data(), sizeof(double) * (size_t)n * (size_t)n);
+            cn_ = n;
+            cm_ = m_;
+            crows_ = in.rows;
             cid_ = in.factor_id;
+            own_built_ = false;
+            fact_k_ = 0; /* M_'s factor was of the old Gram matrix */
+        }
+        if (in.cache && in.cache->n == n && in.cache->m == m_ && in.cache->rows == in.rows) {
+            cache_ = in.cache;
+        } else {
+            if (!own_built_) {
+                qp_cache_build(J0, n, in.rows, m_, own_, &flops_);
+                own_built_ = true;
+                info->cache_built = 1;
+            }
+            cache_ = &own_;
         }
         double xsave[NMAX];
         for (int i = 0; i < n; i++)
@@ -973,6 +975,9 @@ struct ctl_qp {
     bool have_factor = false, have_rows = false;
     ctl::Rows rows = ctl::Rows::None;
     uint64_t factor_id = 0; /* counts the factors made: names J0 for the solver's cache */
+    /* the warm-start cache ctl_qp_prepare built, for factor cache_id (0: none) */
+    ctl::QpCache cache;
+    uint64_t cache_id = 0;
 };
 
 /* The structure of A (m x n, row-major): Cumsum or Diff when it is exactly
@@ -1017,6 +1022,87 @@ extern "C" void ctl_qp_set_warm(struct ctl_qp *qp, enum ctl_qp_warm mode)
     qp->solver.forget();
 }
 
+/* H and A of p into qp: when they are the previous call's (bit for bit)
+ * nothing is done (already checked, H factorised, A's structure known);
+ * else checked (finite, H symmetric), H factorised (a new factor_id) and
+ * A's structure found. n, m and the pointers are checked by the caller. */
+static dbw_status_t take_HA(struct ctl_qp *qp, const struct ctl_qp_problem *p, uint64_t *fl,
+                            struct ctl_qp_info *info, struct dbw_error *err)
+{
+    const int n = p->n, m = p->m;
+    const size_t hn = sizeof(double) * (size_t)n * (size_t)n,
+                 an = sizeof(double) * (size_t)m * (size_t)n;
+    const bool same_H = qp->have_factor && qp->n == n && std::memcmp(qp->Hc, p->H, hn) == 0;
+    const bool same_A =
+        qp->have_rows && qp->n == n && qp->m == m && (m == 0 || std::memcmp(qp->Ac, p->A, an) == 0);
+    if (!same_H)
+        for (int i = 0; i < n; i++)
+            for (int j = 0; j < n; j++) {
+                double h = p->H[i * n + j];
+                if (!std::isfinite(h))
+                    return dbw_error_set(err, DBW_E_INVALID_ARG, "qp: H[%d][%d] not finite", i, j);
+                if (std::fabs(h - p->H[j * n + i]) > 1e-9 * (1.0 + std::fabs(h)))
+                    return dbw_error_set(err, DBW_E_INVALID_ARG, "qp: H not symmetric at [%d][%d]",
+                                         i, j);
+            }
+    if (!same_A)
+        for (int j = 0; j < m; j++)
+            for (int i = 0; i < n; i++)
+                if (!std::isfinite(p->A[j * n + i]))
+                    return dbw_error_set(err, DBW_E_INVALID_ARG, "qp: A[%d][%d] not finite", j, i);
+    if (!same_H) {
+        qp->have_factor = false;
+        qp->H.resize(n, n);
+        for (int i = 0; i < n; i++)
+            for (int j = 0; j < n; j++)
+                qp->H(i, j) = p->H[i * n + j];
+        if (!ctl::qp_factor(qp->H, n, qp->J0, fl)) {
+            info->status = DBW_E_NUMERIC;
+            info->reason = CTL_QP_NOT_CONVEX;
+            return dbw_error_set(err, DBW_E_NUMERIC, "qp: H is not positive definite");
+        }
+        std::memcpy(qp->Hc, p->H, hn);
+        qp->have_factor = true;
+        qp->factor_id++;
+    }
+    if (!same_A) {
+        qp->rows = m > 0 ? rows_of(p->A, m, n) : ctl::Rows::None;
+        if (m > 0)
+            std::memcpy(qp->Ac, p->A, an);
+        qp->have_rows = true;
+        qp->cache_id = 0; /* the cache was of the old rows */
+    }
+    qp->n = n;
+    qp->m = m;
+    return DBW_OK;
+}
+
+extern "C" dbw_status_t ctl_qp_prepare(struct ctl_qp *qp, const struct ctl_qp_problem *p,
+                                       uint64_t *flops, struct dbw_error *err)
+{
+    if (!qp || !p)
+        return dbw_error_set(err, DBW_E_INVALID_ARG, "qp: NULL argument");
+    const int n = p->n, m = p->m;
+    if (n < 1 || n > ctl::NMAX)
+        return dbw_error_set(err, DBW_E_INVALID_ARG, "qp: n = %d outside [1, %d]", n, ctl::NMAX);
+    if (m < 0 || m > ctl::MMAX)
+        return dbw_error_set(err, DBW_E_INVALID_ARG, "qp: m = %d outside [0, %d]", m, ctl::MMAX);
+    if (!p->H || (m > 0 && !p->A))
+        return dbw_error_set(err, DBW_E_INVALID_ARG, "qp: NULL H or A");
+    ctl_qp_info info;
+    uint64_t fl = 0;
+    dbw_status_t st = take_HA(qp, p, &fl, &info, err);
+    if (st != DBW_OK)
+        return st;
+    if (qp->cache_id != qp->factor_id) {
+        ctl::qp_cache_build(qp->J0, n, qp->rows, m, qp->cache, &fl);
+        qp->cache_id = qp->cache.n == n ? qp->factor_id : 0; /* dense rows: no cache */
+    }
+    if (flops)
+        *flops = fl;
+    return DBW_OK;
+}
+
 extern "C" dbw_status_t ctl_qp_solve(struct ctl_qp *qp, const struct ctl_qp_problem *p, double *x,
                                      double *lam_box, double *lam_A, struct ctl_qp_info *info,
                                      struct dbw_error *err)
@@ -1042,23 +1128,7 @@ extern "C" dbw_status_t ctl_qp_solve(struct ctl_qp *qp, const struct ctl_qp_prob
     if (!p->H || !p->g || ((p->lb == nullptr) != (p->ub == nullptr)) ||
         (m > 0 && (!p->A || !p->lbA || !p->ubA)))
         return dbw_error_set(err, DBW_E_INVALID_ARG, "qp: NULL H, g, A or bounds");
-    /* H and A as the previous solve's (bit for bit): already checked, H
-     * factorised and A's structure known */
-    const size_t hn = sizeof(double) * (size_t)n * (size_t)n,
-                 an = sizeof(double) * (size_t)m * (size_t)n;
-    const bool same_H = qp->have_factor && qp->n == n && std::memcmp(qp->Hc, p->H, hn) == 0;
-    const bool same_A =
-        qp->have_rows && qp->n == n && qp->m == m && (m == 0 || std::memcmp(qp->Ac, p->A, an) == 0);
     for (int i = 0; i < n; i++) {
-        if (!same_H)
-            for (int j = 0; j < n; j++) {
-                double h = p->H[i * n + j];
-                if (!std::isfinite(h))
-                    return dbw_error_set(err, DBW_E_INVALID_ARG, "qp: H[%d][%d] not finite", i, j);
-                if (std::fabs(h - p->H[j * n + i]) > 1e-9 * (1.0 + std::fabs(h)))
-                    return dbw_error_set(err, DBW_E_INVALID_ARG, "qp: H not symmetric at [%d][%d]",
-                                         i, j);
-            }
         if (!std::isfinite(p->g[i]))
             return dbw_error_set(err, DBW_E_INVALID_ARG, "qp: g[%d] not finite", i);
         if (p->lb && (std::isnan(p->lb[i]) || std::isnan(p->ub[i]) || !(p->lb[i] < p->ub[i]) ||
@@ -1066,40 +1136,15 @@ extern "C" dbw_status_t ctl_qp_solve(struct ctl_qp *qp, const struct ctl_qp_prob
             return dbw_error_set(err, DBW_E_RANGE, "qp: box %d: need lb < ub, got [%g, %g]", i,
                                  p->lb[i], p->ub[i]);
     }
-    for (int j = 0; j < m; j++) {
-        if (!same_A)
-            for (int i = 0; i < n; i++)
-                if (!std::isfinite(p->A[j * n + i]))
-                    return dbw_error_set(err, DBW_E_INVALID_ARG, "qp: A[%d][%d] not finite", j, i);
+    for (int j = 0; j < m; j++)
         if (std::isnan(p->lbA[j]) || std::isnan(p->ubA[j]) || !(p->lbA[j] < p->ubA[j]) ||
             p->lbA[j] == HUGE_VAL || p->ubA[j] == -HUGE_VAL)
             return dbw_error_set(err, DBW_E_RANGE, "qp: row %d: need lbA < ubA, got [%g, %g]", j,
                                  p->lbA[j], p->ubA[j]);
-    }
     uint64_t fl = 0;
-    if (!same_H) {
-        qp->have_factor = false;
-        qp->H.resize(n, n);
-        for (int i = 0; i < n; i++)
-            for (int j = 0; j < n; j++)
-                qp->H(i, j) = p->H[i * n + j];
-        if (!ctl::qp_factor(qp->H, n, qp->J0, &fl)) {
-            info->status = DBW_E_NUMERIC;
-            info->reason = CTL_QP_NOT_CONVEX;
-            return dbw_error_set(err, DBW_E_NUMERIC, "qp: H is not positive definite");
-        }
-        std::memcpy(qp->Hc, p->H, hn);
-        qp->have_factor = true;
-        qp->factor_id++;
-    }
-    if (!same_A) {
-        qp->rows = m > 0 ? rows_of(p->A, m, n) : ctl::Rows::None;
-        if (m > 0)
-            std::memcpy(qp->Ac, p->A, an);
-        qp->have_rows = true;
-    }
-    qp->n = n;
-    qp->m = m;
+    dbw_status_t st0 = take_HA(qp, p, &fl, info, err);
+    if (st0 != DBW_OK)
+        return st0;
     ctl::QpIn in;
     in.n = n;
     in.g = p->g;
@@ -1107,6 +1152,7 @@ extern "C" dbw_status_t ctl_qp_solve(struct ctl_qp *qp, const struct ctl_qp_prob
     in.ub = p->ub;
     in.rows = qp->rows;
     in.factor_id = qp->factor_id;
+    in.cache = qp->cache_id == qp->factor_id ? &qp->cache : nullptr; /* ctl_qp_prepare's */
     in.m = m;
     in.A = p->A;
     in.lbA = p->lbA;

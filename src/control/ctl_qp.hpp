@@ -31,6 +31,28 @@ enum class Rows {
     Diff,   /* row 0 = e0, row j = e_j - e_{j-1}, m = n: differences */
 };
 
+/* The warm-start cache of a factor J0 and a structure of the rows: for every
+ * constraint normal a_v (v < n: the box e_v; v >= n: general row v - n),
+ * W(:, v) = H^-1 a_v and the Gram matrix a_v' H^-1 a_u, so the matrix of
+ * any guessed active set is gathered, not computed. Compact: W row v at
+ * W[v * n], Gram row u at G[u * (n + m)]. n < 0: not built. Built by
+ * qp_cache_build (O((n + m) n^2)); the solver builds its own when the
+ * caller gives none (QpIn.cache), the LGPC law builds it with the law (J2). */
+struct QpCache {
+    static constexpr int kNV = 2 * NMAX;
+    int n = -1, m = -1;
+    Rows rows = Rows::None;
+    double W[kNV * NMAX];
+    double G[kNV * kNV];
+    /* copy the used part only (a law copy under the model lock) */
+    void copy_from(const QpCache &o);
+};
+
+/* Build c for the factor J0 (n x n, of qp_factor) and rows None, Cumsum or
+ * Diff with m rows (a Dense structure leaves c unbuilt: c.n = -1). Adds its
+ * operations to *flops (may be nullptr). Allocates nothing. */
+void qp_cache_build(const MatN &J0, int n, Rows rows, int m, QpCache &c, uint64_t *flops);
+
 struct QpIn {
     int n = 0;
     const double *g = nullptr;  /* n; may be nullptr when x_unc is given (the dual
@@ -47,6 +69,11 @@ struct QpIn {
      * every new factor), so the warm-start cache need not compare J0 with
      * its copy; 0: compared */
     uint64_t factor_id = 0;
+    /* optional: the warm-start cache of this J0 and these rows, built beside
+     * the factor (qp_cache_build; the LGPC law's, made in J2): the solver
+     * uses it instead of building its own in the step when n, m and rows
+     * match; the caller promises it was built from this J0 */
+    const QpCache *cache = nullptr;
 };
 
 /* Cholesky H = L L' and J0 = L^-T (upper triangular), n <= NMAX. Returns false
@@ -100,20 +127,20 @@ class QpSolver
     Warm warm_ = Warm::Off;
     ActRec last_[NMAX];
     int last_n_ = 0;
-    /* warm-start cache (build_cache): the factor it was built from, W =
-     * H^-1 N and the Gram matrix N' H^-1 N over every constraint normal
-     * (n box + m rows, n + m <= kNV), for structured rows only */
-    static constexpr int kNV = 2 * NMAX;
+    /* warm-start cache: the one in use (the caller's QpIn.cache, or own_
+     * built from J0 by qp_cache_build) and the factor it is for: a copy of J0
+     * (Jc_) or its factor_id (cid_), the sizes and structure */
+    QpCache own_;
+    bool own_built_ = false; /* own_ was built for Jc_ */
+    const QpCache *cache_ = &own_;
     double Jc_[NMAX * NMAX];
-    double Wc_[kNV * NMAX], Gc_[kNV * kNV];
     int cn_ = -1, cm_ = -1;
     Rows crows_ = Rows::None;
     uint64_t cid_ = 0; /* the factor_id it was built for (0: none given) */
     /* guess-and-verify scratch: the gathered Gram matrix of the guess and
      * its Cholesky factor C (lower triangle, row-major: C(a, b) at
-     * M_[a * NMAX + b]), P = prefix
-     * sums of J0's rows (cumulative-sum rows, while building the cache) */
-    double M_[NMAX * NMAX], P_[NMAX * NMAX];
+     * M_[a * NMAX + b]) */
+    double M_[NMAX * NMAX];
     double lam_[NMAX];
     int guess_[NMAX];
     int fact_ids_[NMAX]; /* the constraints whose Gram rows M_ holds factored */
@@ -144,8 +171,6 @@ class QpSolver
     void delete_constraint(int pos, int q);
     int most_violated(double thresh, double &sp);
     int make_guess(int *ids, Warm mode) const;
-    void column_of(const MatN &J0, int id, double *v, bool &have_prefix);
-    void build_cache(const MatN &J0);
     bool gather_factor(int j0, int k);
     bool factor_row(int j);
     bool try_guess(int k, int &q_out, int &rounds);
