@@ -130,6 +130,19 @@ static void set_errors_leave_the_scenario_unchanged(void **state)
     assert_memory_equal(&sc, &before, sizeof sc);
     assert_status_err(dbw_sim_scenario_set(&sc, "lgpc.r=40", &e), DBW_OK, &e);
     assert_true(sc.ctl.r == 40.0);
+    /* [lgpc] qp_warm: same (the default) | shift | off, to the loop's LGPC */
+    assert_int_equal(sc.ctl.qp_warm, CTL_QP_WARM_SAME);
+    before = sc;
+    assert_int_not_equal(dbw_sim_scenario_set(&sc, "lgpc.qp_warm=fast", &e), DBW_OK);
+    assert_non_null(strstr(e.msg, "qp_warm"));
+    assert_non_null(strstr(e.msg, "fast"));
+    assert_memory_equal(&sc, &before, sizeof sc);
+    assert_status_err(dbw_sim_scenario_set(&sc, "lgpc.qp_warm=off", &e), DBW_OK, &e);
+    struct ctl_loop_config lc;
+    struct ctl_vehicle_params vp;
+    assert_int_equal(ctl_test_load_minibaja(&vp), 0);
+    dbw_cfg_ctl_to_loop(&sc.ctl, &vp, sc.kin_period_s, sc.dyn_period_s, sc.speed_period_s, &lc);
+    assert_int_equal(lc.lgpc.qp_warm, CTL_QP_WARM_OFF);
 }
 
 static int run_cli(int argc, char **argv, char *errbuf, size_t cap)

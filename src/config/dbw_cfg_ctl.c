@@ -8,6 +8,13 @@ const struct dbw_cfg_enum_name dbw_cfg_ctl_names[] = {
     {"stanley", CTL_LOOP_STANLEY}, {"mpc", CTL_LOOP_MPC},   {NULL, 0},
 };
 
+const struct dbw_cfg_enum_name dbw_cfg_ctl_qp_warm_names[] = {
+    {"same", CTL_QP_WARM_SAME},
+    {"shift", CTL_QP_WARM_SHIFT},
+    {"off", CTL_QP_WARM_OFF},
+    {NULL, 0},
+};
+
 const char *dbw_cfg_ctl_name(int controller)
 {
     for (const struct dbw_cfg_enum_name *n = dbw_cfg_ctl_names; n->name; n++)
@@ -105,6 +112,7 @@ void dbw_cfg_ctl_to_loop(const struct dbw_cfg_ctl *c, const struct ctl_vehicle_p
     lc->lgpc.q_y = c->q_y;
     lc->lgpc.q_theta = c->q_theta;
     lc->lgpc.r = c->r;
+    lc->lgpc.qp_warm = (enum ctl_qp_warm)c->qp_warm;
     lc->essp.n2 = c->e_n2;
     lc->essp.nu = c->e_nu;
     lc->essp.q_x = c->e_q_x;

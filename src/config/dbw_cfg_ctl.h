@@ -15,7 +15,7 @@
  *                  constrained delay_comp kin_sample_s dyn_sample_s
  *                  redesign_tol_m_s speed_min_m_s
  *   [lookahead]    ld0_m k_lat ld_min_m ld_max_m         (LGPC / E-SSPC approach)
- *   [lgpc]         n2_y n2_theta nu q_y q_theta r
+ *   [lgpc]         n2_y n2_theta nu q_y q_theta r qp_warm
  *   [essp]         n2 nu q_x q_y q_theta r
  *   [dynamic]      n2_beta n2_yaw nu grid_n q_beta q_yaw r speed_min_m_s speed_max_m_s
  *   [pure_pursuit] k_v ld0_m ld_min_m ld_max_m
@@ -45,6 +45,7 @@ struct dbw_cfg_ctl {
     /* [lgpc] */
     int n2_y, n2_theta, nu;
     double q_y, q_theta, r;
+    int qp_warm; /* enum ctl_qp_warm */
     /* [essp] */
     int e_n2, e_nu;
     double e_q_x, e_q_y, e_q_theta, e_r;
@@ -64,6 +65,8 @@ struct dbw_cfg_ctl {
 
 /* Names of the [control] controller key ({NULL, 0}-terminated). */
 extern const struct dbw_cfg_enum_name dbw_cfg_ctl_names[];
+/* Names of the [lgpc] qp_warm key (enum ctl_qp_warm; {NULL, 0}-terminated). */
+extern const struct dbw_cfg_enum_name dbw_cfg_ctl_qp_warm_names[];
 
 #define DBW_CFG_CTL_D_(T, m, f, sec, k, lo, hi, def, doc)                                          \
     DBW_CFG_KEY_DOUBLE(T, m.f, sec, k, lo, hi, def, doc)
@@ -99,6 +102,8 @@ extern const struct dbw_cfg_enum_name dbw_cfg_ctl_names[];
         DBW_CFG_CTL_D_(T, m, q_y, "lgpc", "q_y", 0, 1e6, "1", "Qb weight of yL"),                  \
         DBW_CFG_CTL_D_(T, m, q_theta, "lgpc", "q_theta", 0, 1e6, "1", "Qb weight of theta"),       \
         DBW_CFG_CTL_D_(T, m, r, "lgpc", "r", 1e-6, 1e8, "10", "Rb weight of d_delta^2"),           \
+        DBW_CFG_KEY_ENUM(T, m.qp_warm, "lgpc", "qp_warm", dbw_cfg_ctl_qp_warm_names, "same",       \
+                         "start of the constrained QP: same (previous active set) | shift | off"), \
         DBW_CFG_CTL_I_(T, m, e_n2, "essp", "n2", 1, CTL_HORIZON_MAX, "30", "E-SSPC N2"),           \
         DBW_CFG_CTL_I_(T, m, e_nu, "essp", "nu", 1, CTL_HORIZON_MAX, "30", "E-SSPC Nu"),           \
         DBW_CFG_CTL_D_(T, m, e_q_x, "essp", "q_x", 0, 1e6, "1", "Qa weight of x~"),                \
