@@ -1,8 +1,18 @@
 /* bench_ctl_main.c: dbw-bench-ctl, per-step timing of the control laws
  * (not a test: timings on this machine are noisy and never asserted).
  *
- *   dbw-bench-ctl [--reps N] [--json FILE] [--only lgpc-unc|lgpc-con|essp-unc|essp-con|dyn]
+ *   dbw-bench-ctl [--reps N] [--json FILE] [--rows FILE]
+ *   dbw-bench-ctl --only lgpc-unc|lgpc-con|essp-unc|essp-con|dyn [--reps N] [--json FILE]
  *   dbw-bench-ctl --j3 DIR [--reps N]
+ *
+ * --rows FILE: also append one row per timing of the table to FILE in the row
+ * format of tools/bench_table.py (tab-separated: figure, ours, peer,
+ * peer_value, ratio, goal, verdict, command; the header first when FILE is
+ * new or empty), each with the command that measures it alone (--only NAME
+ * where there is one).
+ * --only NAME: one kind of step, reps times and nothing else (for callgrind,
+ * tools/bench.sh); prints "median_us M p99_us P flops F [active A]". With
+ * --json (lgpc-con only): that step's QP as below, for tools/bench_osqp.py.
  *
  * --j3: J3's work at the path limits (src/config/dbw_cfg_path.h): the worst
  * path files are written into DIR, then each is read and built as J3 does on
@@ -49,6 +59,87 @@ static void row(const char *what, struct stat s, uint64_t flops, const char *not
            (unsigned long long)flops, note);
 }
 
+/* --rows: the row file (NULL: none), the program's name and the repetitions
+ * for the command column. */
+static FILE *rows_f;
+static const char *rows_argv0;
+static int rows_reps;
+
+/* A time in us as tools/bench_table.py's fmt_us prints it. */
+static void fmt_us(char *buf, size_t len, double us)
+{
+    const char *f = us < 1 ? "%.3f us" : us < 10 ? "%.2f us" : us < 100 ? "%.1f us" : "%.0f us";
+    snprintf(buf, len, f, us);
+}
+
+/* One row of the bench table: what (median of reps, p99 in the text), the
+ * goal and its verdict ("-" for none), measured alone by --only only_name
+ * (NULL: the whole table), both with the run's --reps. */
+static void table_row(const char *what, struct stat s, int reps, const char *only_name,
+                      const char *goal, const char *verdict)
+{
+    if (!rows_f)
+        return;
+    char med[32], p99[32], cmd[256];
+    fmt_us(med, sizeof med, s.med_us);
+    fmt_us(p99, sizeof p99, s.p99_us);
+    if (only_name)
+        snprintf(cmd, sizeof cmd, "%s --only %s --reps %d", rows_argv0, only_name, rows_reps);
+    else
+        snprintf(cmd, sizeof cmd, "%s --reps %d", rows_argv0, rows_reps);
+    fprintf(rows_f, "%s: median of %d (p99 %s)\t%s\t-\t-\t-\t%s\t%s\t%s\n", what, reps, p99, med,
+            goal, verdict, cmd);
+}
+
+/* The constrained LGPC QP p, our step's and ctl_qp_solve's solutions and our
+ * times (qp, unc: NULL when not measured) as JSON for tools/bench_osqp.py;
+ * 0 on success. */
+static int write_json(const char *json, const struct ctl_qp_problem *p, const double *x_step,
+                      const double *x_qp, int active, struct stat con, const struct stat *qp,
+                      const struct stat *unc)
+{
+    FILE *f = fopen(json, "w");
+    if (!f) {
+        perror(json);
+        return 1;
+    }
+    int n = p->n, m = p->m;
+    fprintf(f, "{\n \"n\": %d, \"m\": %d,\n", n, m);
+    fprintf(f, " \"ours_step_median_us\": %.6f, \"ours_step_p99_us\": %.6f,\n", con.med_us,
+            con.p99_us);
+    if (qp)
+        fprintf(f, " \"ours_qp_solve_median_us\": %.6f,\n", qp->med_us);
+    if (unc)
+        fprintf(f, " \"ours_unconstrained_median_us\": %.6f,\n", unc->med_us);
+    fprintf(f, " \"active\": %d,\n", active);
+#define ARR(name, ptr, len)                                                                        \
+    do {                                                                                           \
+        fprintf(f, " \"%s\": [", name);                                                            \
+        for (int i_ = 0; i_ < (len); i_++)                                                         \
+            fprintf(f, "%s%.17g", i_ ? ", " : "", (ptr)[i_]);                                      \
+        fprintf(f, "],\n");                                                                        \
+    } while (0)
+    ARR("H", p->H, n * n);
+    ARR("g", p->g, n);
+    ARR("lb", p->lb, n);
+    ARR("ub", p->ub, n);
+    ARR("A", p->A, m * n);
+    ARR("lbA", p->lbA, m);
+    ARR("ubA", p->ubA, m);
+    ARR("x_step", x_step, n);
+#undef ARR
+    fprintf(f, " \"x_qp\": [");
+    for (int i = 0; i < n; i++)
+        fprintf(f, "%s%.17g", i ? ", " : "", x_qp[i]);
+    fprintf(f, "]\n}\n");
+    if (fclose(f) != 0) {
+        perror(json);
+        return 1;
+    }
+    printf("# constrained LGPC QP written to %s\n", json);
+    return 0;
+}
+
 static void die(const char *what, const struct dbw_error *e)
 {
     fprintf(stderr, "dbw-bench-ctl: %s: %s\n", what, e ? e->msg : "failed");
@@ -57,12 +148,24 @@ static void die(const char *what, const struct dbw_error *e)
 
 static struct ctl_qp_buffers qb;
 
+/* Prints the median and p99 of the n times t (ns) for --only. */
+static void only_times(double *t, int n)
+{
+    struct stat s = stats(t, n);
+    printf("median_us %.3f p99_us %.3f ", s.med_us, s.p99_us);
+}
+
 /* --only NAME: run one kind of step reps times with nothing else, for an
  * instruction count under callgrind (tools/bench.sh divides Ir by reps;
- * the design calls are outside the collected function). */
-static int run_only(const char *name, int reps, const struct ctl_vehicle_params *vp,
-                    const double *yr, const double *tr)
+ * the design calls and the clock reads are outside the collected function),
+ * each step timed into t (reps entries); json (lgpc-con, else NULL): the QP. */
+static int run_only(const char *name, int reps, double *t, const char *json,
+                    const struct ctl_vehicle_params *vp, const double *yr, const double *tr)
 {
+    if (json && strcmp(name, "lgpc-con") != 0) {
+        fprintf(stderr, "dbw-bench-ctl: --json with --only is for lgpc-con\n");
+        return 2;
+    }
     struct dbw_error err = {0};
     const int N = 30;
     if (!strncmp(name, "lgpc", 4)) {
@@ -77,10 +180,30 @@ static int run_only(const char *name, int reps, const struct ctl_vehicle_params 
         struct ctl_lgpc_output out;
         for (int r = 0; r < reps; r++) {
             ctl_lgpc_reset(c, 0.0);
-            if (ctl_lgpc_step(c, law, &in, &out, &err) != DBW_OK)
+            double t0 = ctl_bench_now_ns();
+            dbw_status_t st = ctl_lgpc_step(c, law, &in, &out, &err);
+            t[r] = ctl_bench_now_ns() - t0;
+            if (st != DBW_OK)
                 die("step", &err);
         }
+        struct stat s = stats(t, reps);
+        only_times(t, reps);
         printf("flops %llu active %d\n", (unsigned long long)out.flops, out.qp.active_set_size);
+        if (json) { /* the QP of this step, and ctl_qp_solve's answer to it */
+            double xs[CTL_HORIZON_MAX], xq[CTL_HORIZON_MAX];
+            for (int i = 0; i < N; i++)
+                xs[i] = out.steer_plan_rad[i] - (i ? out.steer_plan_rad[i - 1] : 0.0);
+            struct ctl_qp_problem p;
+            struct ctl_qp_info qi;
+            struct ctl_qp *qp = ctl_qp_create();
+            ctl_lgpc_reset(c, 0.0);
+            if (ctl_lgpc_qp(c, law, &in, &qb, &p, &err) != DBW_OK ||
+                ctl_qp_solve(qp, &p, xq, NULL, NULL, &qi, &err) != DBW_OK)
+                die("lgpc qp export", &err);
+            int rc = write_json(json, &p, xs, xq, out.qp.active_set_size, s, NULL, NULL);
+            ctl_qp_destroy(qp);
+            return rc;
+        }
         return 0;
     }
     if (!strncmp(name, "essp", 4)) {
@@ -96,9 +219,13 @@ static int run_only(const char *name, int reps, const struct ctl_vehicle_params 
         struct ctl_essp_output eo;
         for (int r = 0; r < reps; r++) {
             ctl_essp_reset(e, 0.0);
-            if (ctl_essp_step(e, &ei, &eo, &err) != DBW_OK)
+            double t0 = ctl_bench_now_ns();
+            dbw_status_t st = ctl_essp_step(e, &ei, &eo, &err);
+            t[r] = ctl_bench_now_ns() - t0;
+            if (st != DBW_OK)
                 die("essp step", &err);
         }
+        only_times(t, reps);
         printf("flops %llu active %d\n", (unsigned long long)eo.flops, eo.qp.active_set_size);
         return 0;
     }
@@ -117,9 +244,14 @@ static int run_only(const char *name, int reps, const struct ctl_vehicle_params 
         struct ctl_dyn_input di = {
             .speed_m_s = 9.0, .yaw_rate_rad_s = 0.1, .beta_ref_rad = br, .yaw_ref_rad_s = yw};
         struct ctl_dyn_output dout;
-        for (int r = 0; r < reps; r++)
-            if (ctl_dyn_step(dy, ds, &di, &dout, &err) != DBW_OK)
+        for (int r = 0; r < reps; r++) {
+            double t0 = ctl_bench_now_ns();
+            dbw_status_t st = ctl_dyn_step(dy, ds, &di, &dout, &err);
+            t[r] = ctl_bench_now_ns() - t0;
+            if (st != DBW_OK)
                 die("dyn step", &err);
+        }
+        only_times(t, reps);
         printf("flops %llu\n", (unsigned long long)dout.flops);
         return 0;
     }
@@ -255,20 +387,23 @@ int main(int argc, char **argv)
     if (dbw_version_arg(argc, argv, "dbw-bench-ctl"))
         return 0;
     int reps = 20000;
-    const char *json = NULL, *only = NULL, *j3 = NULL;
+    const char *json = NULL, *only = NULL, *j3 = NULL, *rows = NULL;
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--reps") && i + 1 < argc)
             reps = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--json") && i + 1 < argc)
             json = argv[++i];
+        else if (!strcmp(argv[i], "--rows") && i + 1 < argc)
+            rows = argv[++i];
         else if (!strcmp(argv[i], "--only") && i + 1 < argc)
             only = argv[++i];
         else if (!strcmp(argv[i], "--j3") && i + 1 < argc)
             j3 = argv[++i];
         else {
             fprintf(stderr,
-                    "usage: dbw-bench-ctl [--reps N] [--json FILE] "
-                    "[--only lgpc-unc|lgpc-con|essp-unc|essp-con|dyn] | --j3 DIR [--reps N]\n");
+                    "usage: dbw-bench-ctl [--reps N] [--json FILE] [--rows FILE] | "
+                    "--only lgpc-unc|lgpc-con|essp-unc|essp-con|dyn [--reps N] [--json FILE] | "
+                    "--j3 DIR [--reps N]\n");
             return 2;
         }
     }
@@ -289,8 +424,24 @@ int main(int argc, char **argv)
     double yr[CTL_HORIZON_MAX], tr[CTL_HORIZON_MAX];
     /* the paper's exp2 situation: approach path curving toward an offset of 1.5 m */
     ctl_bench_approach(N, yr, tr);
-    if (only)
-        return run_only(only, reps, &vp, yr, tr);
+    if (only) {
+        int rc = run_only(only, reps, t, json, &vp, yr, tr);
+        free(t);
+        return rc;
+    }
+    if (rows) {
+        FILE *rf = fopen(rows, "a");
+        if (!rf) {
+            perror(rows);
+            free(t);
+            return 1;
+        }
+        if (ftell(rf) == 0)
+            fprintf(rf, "figure\tours\tpeer\tpeer_value\tratio\tgoal\tverdict\tcommand\n");
+        rows_f = rf;
+        rows_argv0 = argv[0];
+        rows_reps = reps;
+    }
     printf("# dbw-bench-ctl: %d repetitions per row, N2 = Nu = %d unless stated (times in us)\n",
            reps, N);
     printf("| %-52s | %10s | %10s | %9s | %s\n", "step", "median", "p99", "flops", "note");
@@ -317,6 +468,8 @@ int main(int argc, char **argv)
     }
     struct stat s_unc = stats(t, reps);
     row("LGPC unconstrained (21)", s_unc, out.flops, "k (yr - f)");
+    table_row("LGPC step, unconstrained, N2 = Nu = 30", s_unc, reps, "lgpc-unc", "< 1 us",
+              s_unc.med_us < 1.0 ? "met" : "not met");
 
     /* LGPC constrained, tight limits: constraints active */
     ctl_bench_lgpc_limits(&cfg, 1);
@@ -338,6 +491,10 @@ int main(int argc, char **argv)
     snprintf(note, sizeof note, "|delta|<=0.1, |d_delta|<=0.01: %d active, %d iterations%s", active,
              iters, out.qp.unconstrained_feasible ? " (unconstrained feasible!)" : "");
     row("LGPC constrained (exact QP, dual active set)", s_con, out.flops, note);
+    snprintf(note, sizeof note,
+             "LGPC step, constrained, N2 = Nu = 30, bench limits (%d active, %d iterations)",
+             active, iters);
+    table_row(note, s_con, reps, "lgpc-con", "-", "-");
     double ours_x[CTL_HORIZON_MAX];
     for (int i = 0; i < N; i++)
         ours_x[i] = out.steer_plan_rad[i] - (i ? out.steer_plan_rad[i - 1] : 0.0);
@@ -359,6 +516,8 @@ int main(int argc, char **argv)
     }
     struct stat s_qp = stats(t, reps);
     row("same QP by ctl_qp_solve (incl. Cholesky of H)", s_qp, qi.flops, "generic dense rows");
+    table_row("the same QP by ctl_qp_solve (incl. the Cholesky factor of H)", s_qp, reps, NULL, "-",
+              "-");
 
     /* LGPC with delay compensation, constrained */
     cfg.delay_comp = 1;
@@ -375,8 +534,10 @@ int main(int argc, char **argv)
         if (st != DBW_OK)
             die("lgpc delay step", &err);
     }
-    row("LGPC constrained + delay compensation", stats(t, reps), out.flops,
-        "delay 2 samples, lag 0.25 s");
+    struct stat s_del = stats(t, reps);
+    row("LGPC constrained + delay compensation", s_del, out.flops, "delay 2 samples, lag 0.25 s");
+    table_row("LGPC step, constrained + delay compensation (2 samples, lag 0.25 s)", s_del, reps,
+              NULL, "-", "-");
 
     /* E-SSPC */
     struct ctl_pose ref[CTL_HORIZON_MAX + 1];
@@ -400,8 +561,11 @@ int main(int argc, char **argv)
         }
         snprintf(note, sizeof note, "relinearised each sample%s",
                  cons ? ", |d_delta|<=0.01 active" : "");
-        row(cons ? "E-SSPC constrained" : "E-SSPC unconstrained (14)", stats(t, reps), eo.flops,
-            note);
+        struct stat s_e = stats(t, reps);
+        row(cons ? "E-SSPC constrained" : "E-SSPC unconstrained (14)", s_e, eo.flops, note);
+        table_row(cons ? "E-SSPC step, constrained (|d_delta| <= 0.01 active), N = 30"
+                       : "E-SSPC step, unconstrained, N = 30",
+                  s_e, reps, cons ? "essp-con" : "essp-unc", "-", "-");
         ctl_essp_destroy(e);
     }
 
@@ -430,8 +594,11 @@ int main(int argc, char **argv)
         if (st != DBW_OK)
             die("dyn step", &err);
     }
-    row("dynamic GPC [beta; yaw rate], N2 = [10 10], Nu = 10", stats(t, reps), dout.flops,
+    struct stat s_dyn = stats(t, reps);
+    row("dynamic GPC [beta; yaw rate], N2 = [10 10], Nu = 10", s_dyn, dout.flops,
         "9 m/s grid point");
+    table_row("dynamic GPC step [beta; yaw rate], N2 = [10 10], Nu = 10, 9 m/s", s_dyn, reps, "dyn",
+              "-", "-");
 
     /* J2 designs */
     int dreps = reps / 20 < 50 ? 50 : reps / 20;
@@ -445,7 +612,9 @@ int main(int argc, char **argv)
             die("design", &err);
     }
     snprintf(note, sizeof note, "%d repetitions; G, K, G'Q, inverse Cholesky", dreps);
-    row("J2: LGPC law design (N2 = [30 30], Nu = 30)", stats(t, dreps), 0, note);
+    struct stat s_j2 = stats(t, dreps);
+    row("J2: LGPC law design (N2 = [30 30], Nu = 30)", s_j2, 0, note);
+    table_row("J2: LGPC law design, N2 = [30 30], Nu = 30", s_j2, dreps, NULL, "-", "-");
     int sreps = 20;
     for (int r = 0; r < sreps; r++) {
         double t0 = ctl_bench_now_ns();
@@ -455,49 +624,25 @@ int main(int argc, char **argv)
             die("dyn design", &err);
     }
     snprintf(note, sizeof note, "%d repetitions; %d grid points 1..16 m/s", sreps, dc.grid_n);
-    row("J2: dynamic GPC gain schedule design", stats(t, sreps), 0, note);
+    struct stat s_sch = stats(t, sreps);
+    row("J2: dynamic GPC gain schedule design", s_sch, 0, note);
+    table_row("J2: dynamic GPC gain schedule design (31 grid points)", s_sch, sreps, NULL, "-",
+              "-");
     for (int r = 0; r < reps; r++) {
         double t0 = ctl_bench_now_ns();
         ctl_lgpc_law_copy(lw, lc);
         t[r] = ctl_bench_now_ns() - t0;
     }
-    row("law publication: ctl_lgpc_law_copy (N = 30)", stats(t, reps), 0,
-        "into a preallocated slot");
+    struct stat s_cp = stats(t, reps);
+    row("law publication: ctl_lgpc_law_copy (N = 30)", s_cp, 0, "into a preallocated slot");
+    table_row("law publication: ctl_lgpc_law_copy, N = 30", s_cp, reps, NULL, "-", "-");
 
-    if (json) {
-        FILE *f = fopen(json, "w");
-        if (!f) {
-            perror(json);
-            return 1;
-        }
-        int n = p.n, m = p.m;
-        fprintf(f, "{\n \"n\": %d, \"m\": %d,\n", n, m);
-        fprintf(f, " \"ours_step_median_us\": %.6f, \"ours_step_p99_us\": %.6f,\n", s_con.med_us,
-                s_con.p99_us);
-        fprintf(f, " \"ours_qp_solve_median_us\": %.6f,\n", s_qp.med_us);
-        fprintf(f, " \"ours_unconstrained_median_us\": %.6f,\n", s_unc.med_us);
-        fprintf(f, " \"active\": %d,\n", active);
-#define ARR(name, ptr, len)                                                                        \
-    do {                                                                                           \
-        fprintf(f, " \"%s\": [", name);                                                            \
-        for (int i_ = 0; i_ < (len); i_++)                                                         \
-            fprintf(f, "%s%.17g", i_ ? ", " : "", (ptr)[i_]);                                      \
-        fprintf(f, "],\n");                                                                        \
-    } while (0)
-        ARR("H", p.H, n * n);
-        ARR("g", p.g, n);
-        ARR("lb", p.lb, n);
-        ARR("ub", p.ub, n);
-        ARR("A", p.A, m * n);
-        ARR("lbA", p.lbA, m);
-        ARR("ubA", p.ubA, m);
-        ARR("x_step", ours_x, n);
-        fprintf(f, " \"x_qp\": [");
-        for (int i = 0; i < n; i++)
-            fprintf(f, "%s%.17g", i ? ", " : "", x[i]);
-        fprintf(f, "]\n}\n");
-        fclose(f);
-        printf("# constrained LGPC QP written to %s\n", json);
+    int rc = 0;
+    if (json && write_json(json, &p, ours_x, x, active, s_con, &s_qp, &s_unc) != 0)
+        rc = 1;
+    if (rows_f && fclose(rows_f) != 0) {
+        perror(rows);
+        rc = 1;
     }
     ctl_qp_destroy(qp);
     ctl_lgpc_destroy(c);
@@ -508,5 +653,5 @@ int main(int argc, char **argv)
     ctl_dyn_destroy(dy);
     ctl_dyn_schedule_destroy(ds);
     free(t);
-    return 0;
+    return rc;
 }

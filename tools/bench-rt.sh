@@ -13,13 +13,15 @@
 # 3. on the host, tools/bench_rt.py: each task's release latency (start minus
 #    release, the daemon's own exit table: rel_p99, rel_max) as a ratio to the
 #    peer's p99 and max beside it (and the p99 ratio to the peer alone), and
-#    the allocation table;
+#    the allocation table; its figures also as rows of tools/bench_table.py
+#    in $BUILD/bench/rows/rt.tsv (make bench's one table);
 #    exit 1 when a real-time thread of the daemon (a periodic task, canrx,
 #    cantx, the aperiodic server dbw-server) allocated after READY; the
 #    server's count is also reported on its own line.
 # DBW_ALLOC_TRACE=NAME[,NAME]: backtraces of those threads' allocations in
 # run/gw.err (tests/alloc_count_preload.c), to find an allocation the table shows.
-# Files: $BUILD/bench/rt/{cyclictest.hist,cyclictest.out,run/,alloc.txt via run/}.
+# Files: $BUILD/bench/rt/{cyclictest.hist,cyclictest.out,run/,alloc.txt via run/},
+# $BUILD/bench/rows/rt.tsv.
 set -eu
 BUILD=${BUILD:-build}
 top=$(cd "$(dirname "$0")/.." && pwd)
@@ -50,9 +52,15 @@ command -v cyclictest >/dev/null 2>&1 ||
     { echo "bench-rt: no cyclictest (Debian rt-tests; make deps installs it)" >&2; exit 1; }
 lib=$BUILD/lib/dbw-alloc-count.so
 [ -f "$lib" ] || { echo "bench-rt: $lib not built (make bench builds it)" >&2; exit 1; }
-rm -rf "$out"
-mkdir -p "$out/run"
+rows=$BUILD/bench/rows/rt.tsv
+rm -rf "$out" "$rows"
+mkdir -p "$out/run" "$(dirname "$rows")"
 hil/run "$scn" --out "$out/run" --prepare
 hil/vm -- env BUILD="$BUILD" BENCH_RT_PEER_S="$peer_s" BENCH_RT_SCENARIO="$scn" \
     ${DBW_ALLOC_TRACE:+DBW_ALLOC_TRACE="$DBW_ALLOC_TRACE"} sh tools/bench-rt.sh --inside
-exec "${PYTHON:-python3}" tools/bench_rt.py --dir "$out" --scenario "$scn" --peer-s "$peer_s"
+# the command that reproduces the rows (the settings that differ from the defaults)
+cmd="BUILD=$BUILD"
+[ "$scn" = exp2-s-path-r10 ] || cmd="$cmd BENCH_RT_SCENARIO=$scn"
+[ "$peer_s" = 30 ] || cmd="$cmd BENCH_RT_PEER_S=$peer_s"
+exec "${PYTHON:-python3}" tools/bench_rt.py --dir "$out" --scenario "$scn" --peer-s "$peer_s" \
+    --rows "$rows" --command "$cmd tools/bench-rt.sh"

@@ -1,9 +1,14 @@
 #!/usr/bin/env python3
-"""bench_osqp.py QP.json: solve the constrained LGPC QP exported by
-dbw-bench-ctl with OSQP (eps_abs = eps_rel = 1e-9, polish on), time it, and
-print the comparison with our solver (max abs difference of the solutions,
-time ratios). Only numbers measured in this run are printed."""
+"""bench_osqp.py QP.json [reps] [--rows FILE --command CMD]: solve the
+constrained LGPC QP exported by dbw-bench-ctl --json with OSQP (eps_abs =
+eps_rel = 1e-9, polish on), time it, and print the comparison with our solver
+(max abs difference of the solutions, time ratios). --rows: also append the
+time and the accuracy figures as rows of tools/bench_table.py's format to
+FILE, CMD being the command that reproduces them (tools/bench.sh passes it).
+Only numbers measured in this run are printed."""
+import argparse
 import json
+import os
 import statistics
 import sys
 import time
@@ -12,13 +17,19 @@ import numpy as np
 import osqp
 from scipy import sparse
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import bench_table  # noqa: E402  (the row format)
+
 
 def main():
-    if len(sys.argv) < 2:
-        print("usage: bench_osqp.py QP.json [reps]", file=sys.stderr)
-        return 2
-    d = json.load(open(sys.argv[1]))
-    reps = int(sys.argv[2]) if len(sys.argv) > 2 else 200
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("qp_json")
+    ap.add_argument("reps", nargs="?", type=int, default=200)
+    ap.add_argument("--rows")
+    ap.add_argument("--command", default="-")
+    a = ap.parse_args()
+    d = json.load(open(a.qp_json))
+    reps = a.reps
     n, m = d["n"], d["m"]
     H = np.array(d["H"]).reshape(n, n)
     A = np.array(d["A"]).reshape(m, n)
@@ -60,8 +71,21 @@ def main():
     print("| %-44s | %10.2e | %s" % ("max |x_osqp - x_ctl_qp_solve|", diff_qp, ""))
     r = med_solve / ours
     print("| %-44s | %10.1f | %s" % ("ratio OSQP solve / ours (constrained, N=30)", r, "goal >= 10x: %s" % ("met" if r >= 10 else "NOT met")))
-    u = d["ours_unconstrained_median_us"]
-    print("| %-44s | %10.3f | %s" % ("ours: unconstrained LGPC step median us", u, "goal < 1 us: %s" % ("met" if u < 1.0 else "NOT met")))
+    u = d.get("ours_unconstrained_median_us")
+    if u is not None:
+        print("| %-44s | %10.3f | %s" % ("ours: unconstrained LGPC step median us", u, "goal < 1 us: %s" % ("met" if u < 1.0 else "NOT met")))
+    if a.rows:
+        peer = "OSQP %s, eps 1e-9, polish, cold (%s, %d iterations)" % (osqp.__version__, status, iters)
+        what = ("hand-made bench QP (N2 = Nu = 30, %d of %d active, degenerate; one QP)"
+                % (d["active"], n))
+        bench_table.write_rows(a.rows, [
+            ["Constrained LGPC step, %s: our whole step vs OSQP's solve (median of %d); ratio OSQP/ours"
+             % (what, reps), bench_table.fmt_us(ours), peer, bench_table.fmt_us(med_solve),
+             bench_table.fmt_ratio(med_solve, ours), "ratio >= 10x", bench_table.verdict(r >= 10),
+             a.command],
+            ["Same solution, %s: max |x_OSQP - x_ours|" % what, "%.1e" % diff_step, peer, "-", "-",
+             "<= 1e-6", bench_table.verdict(diff_step <= 1e-6), a.command],
+        ])
     return 0
 
 

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
-"""bench_qp.py DUMP OURS.json [DUMP OURS.json ...] [--label NAME] [--brief NAME]:
-the QP sequences of closed loops
+"""bench_qp.py DUMP OURS.json [DUMP OURS.json ...] [--label NAME] [--brief NAME]
+[--rows FILE --command CMD]: the QP sequences of closed loops
 (dbw-sim --dump-qp DUMP), which dbw-bench-qp solved with our solver (OURS.json:
 per step the median time cold and warm-started, the active set, our solution),
 solved again by DAQP and OSQP, each set up once per distinct Hessian and then
@@ -18,8 +18,13 @@ setup_time; OSQP info update_time + solve_time + polish_time), so Python's call
 overhead is not counted against them. Prints one Markdown table: per solver and
 start, the median over all steps and over the steps with active constraints,
 p99 and max, the largest difference from our solution, and the ratio of the
-median (steps with active constraints) to our warm-started median. Only numbers
-measured in this run are printed."""
+median (steps with active constraints) to our warm-started median. --brief N:
+one row of the growth table instead (N is its first cell). --rows: also append
+the figures as rows of tools/bench_table.py's format to FILE (the medians over
+the steps with active constraints against each peer, the ratio peer/ours, the
+goal and its verdict; the accuracy against DAQP), CMD being the command that
+reproduces them (tools/bench.sh passes it). Only numbers measured in this run
+are printed."""
 import contextlib
 import json
 import os
@@ -28,6 +33,10 @@ import sys
 import time
 
 import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import bench_table  # noqa: E402  (the row format)
+from bench_table import fmt_ratio, fmt_us  # noqa: E402
 
 
 def load_dump(path):
@@ -180,9 +189,87 @@ def med(v):
     return statistics.median(v) if v else float("nan")
 
 
+def versions():
+    from importlib import metadata
+    out = {}
+    for p in ("daqp", "osqp"):
+        try:
+            out[p] = metadata.version(p)
+        except metadata.PackageNotFoundError:
+            out[p] = "?"
+    return out
+
+
+def table_rows(rows, ours, con, label, brief, command):
+    """The rows of tools/bench_table.py for this run (full or --brief)."""
+    v = versions()
+    K, S = len(con), len(ours)
+    amed = med([ours[i]["active"] for i in con])
+
+    def m(key):
+        return med([rows[key][0][i] for i in con])
+
+    def ok(good):
+        return bench_table.verdict(good) if K else "-"
+
+    cold, warm = ("ours (ctl_qp_solve)", "cold"), ("ours (ctl_qp_solve)", "warm (previous active set)")
+    dcold, dwarm = ("DAQP", "cold"), ("DAQP", "warm (previous working set)")
+    ow, oc = m(warm), m(cold)
+    daqp_name = "DAQP %s" % v["daqp"]
+    out = []
+    if brief:
+        what = ("Growth with N: constrained QP, N2 = Nu = %s, %s (%d QPs with active constraints, "
+                "median %g active; medians over those)" % (brief, label or "", K, amed))
+        dq = m(dwarm)
+        out.append(["%s: ours warm (cold %s) vs DAQP warm; ratio DAQP/ours" % (what, fmt_us(oc)),
+                    fmt_us(ow), daqp_name + " warm (previous working set)",
+                    fmt_us(dq), fmt_ratio(dq, ow), "ratio >= 1x", ok(ow <= dq), command])
+        k = ("OSQP eps 1e-6 + polish", "warm (previous x, y)")
+        oq = m(k)
+        out.append(["%s: ours warm vs OSQP eps 1e-6 warm; ratio OSQP/ours" % what,
+                    fmt_us(ow), "OSQP %s eps 1e-6 + polish, warm (previous x, y)" % v["osqp"],
+                    fmt_us(oq), fmt_ratio(oq, ow), "ratio >= 10x", ok(oq >= 10 * ow), command])
+        return out
+    what = ("Constrained QP, %s (%d of %d QPs with active constraints, median %g active; medians "
+            "over those)" % (label or "", K, S, amed))
+    dq, dqc = m(dwarm), m(dcold)
+    out.append(["%s: ours warm (previous active set) vs DAQP warm; ratio DAQP/ours" % what,
+                fmt_us(ow), daqp_name + " warm (previous working set)", fmt_us(dq),
+                fmt_ratio(dq, ow), "ratio >= 1x (at or below DAQP's)", ok(ow <= dq), command])
+    out.append(["%s: ours cold vs DAQP cold (no goal: it is warm-started where the interface "
+                "allows); ratio DAQP/ours" % what, fmt_us(oc), daqp_name + " cold (empty working set)",
+                fmt_us(dqc), fmt_ratio(dqc, oc), "-", "-", command])
+    for key in rows:
+        if not key[0].startswith("OSQP"):
+            continue
+        t, dx, note = rows[key]
+        oq = m(key)
+        extra = "" if note == "status solved" else "; " + note
+        out.append(["%s: ours warm vs OSQP %s, %s (x within %.1e of ours%s); ratio OSQP/ours"
+                    % (what, key[0][5:], key[1].split(" (")[0], max(dx), extra), fmt_us(ow),
+                    "OSQP %s %s, %s" % (v["osqp"], key[0][5:], key[1]), fmt_us(oq),
+                    fmt_ratio(oq, ow), "ratio >= 10x", ok(oq >= 10 * ow), command])
+    acc = max(max(rows[k][1]) for k in rows if k[0] == "DAQP")
+    out.append(["Same solution, constrained QP, %s: max |x_DAQP - x_ours| over all %d QPs, "
+                "DAQP cold and warm" % (label or "", S), "%.1e" % acc, daqp_name + " cold and warm",
+                "-", "-", "<= 1e-6", bench_table.verdict(acc <= 1e-6), command])
+    return out
+
+
 def main():
     args = sys.argv[1:]
-    label, brief = None, None
+    label, brief, rows_file, command = None, None, None, "-"
+    for opt in ("--rows", "--command"):
+        if opt in args:
+            k = args.index(opt)
+            if k + 1 >= len(args):
+                args = []
+                break
+            if opt == "--rows":
+                rows_file = args[k + 1]
+            else:
+                command = args[k + 1]
+            del args[k:k + 2]
     if "--label" in args:
         k = args.index("--label")
         label = args[k + 1]
@@ -192,13 +279,15 @@ def main():
         brief = args[k + 1]
         del args[k:k + 2]
     if len(args) < 2 or len(args) % 2:
-        print("usage: bench_qp.py DUMP OURS.json [DUMP OURS.json ...] [--label NAME] [--brief NAME]",
-              file=sys.stderr)
+        print("usage: bench_qp.py DUMP OURS.json [DUMP OURS.json ...] [--label NAME] [--brief NAME]"
+              " [--rows FILE --command CMD]", file=sys.stderr)
         return 2
     pairs = [(args[i], args[i + 1]) for i in range(0, len(args), 2)]
     rows, ours, con, blocks = solve_all(pairs)
     wkey = ("ours (ctl_qp_solve)", "warm (previous active set)")
     ref = med([rows[wkey][0][i] for i in con])
+    if rows_file:
+        bench_table.write_rows(rows_file, table_rows(rows, ours, con, label, brief, command))
     if brief:  # one row: the growth table of make bench
         dq = med([rows[("DAQP", "warm (previous working set)")][0][i] for i in con])
         dqc = med([rows[("DAQP", "cold")][0][i] for i in con])

@@ -12,10 +12,21 @@ after READY (a SCHED_FIFO or SCHED_RR thread: the periodic tasks, canrx,
 cantx and the aperiodic server dbw-server, whose jobs J2-J7 allocate nothing
 since J3 rebuilds a preallocated path; its count is also on a line of its
 own); 0 otherwise. The count runs from READY=1 to STOPPING=1.
+--rows FILE: also append the figures as rows of tools/bench_table.py's format
+to FILE (each task's p99 against the peer's p99 beside it, goal <= 1.2x for the
+periodic and sporadic tasks of src/sched/tasks.tbl; the allocations of the
+SCHED_FIFO threads, goal 0; the DDS threads' allocation rate), CMD
+(--command) being the command that reproduces them; the rows are written
+whatever failed, with what is missing said in them.
 Standard library only."""
 import argparse
+import os
 import re
 import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import bench_table  # noqa: E402  (the row format)
+from bench_table import fmt_ratio, fmt_us  # noqa: E402
 
 
 def peer_stats(path):
@@ -82,11 +93,81 @@ def allocs(path):
     return ready, threads, total
 
 
+def task_kinds(path):
+    """{task: (kind, period_s or None)} from src/sched/tasks.tbl."""
+    unit = {"us": 1e-6, "ms": 1e-3, "s": 1.0}
+    out = {}
+    for line in open(path, errors="replace"):
+        f = line.split("#", 1)[0].split()
+        if len(f) >= 4 and f[0] == "task":
+            m = re.fullmatch(r"(\d+)(us|ms|s)", f[3])
+            out[f[1]] = (f[2], int(m.group(1)) * unit[m.group(2)] if m else None)
+    return out
+
+
+def table_rows(a, peer, alone, tasks, kinds, threads, have_alloc, rt_alloc, server):
+    """The rows of tools/bench_table.py for this run."""
+    out, cmd = [], a.command
+    if peer:
+        pn, pp50, pp99, pmx, _ = peer
+        pname = ("cyclictest beside the run (SCHED_FIFO 46, the daemon's CPU, 5 ms; %d samples, max %s us%s)"
+                 % (pn, pmx, "; alone before it p99 %s us" % alone[2] if alone and alone[2] else ""))
+    else:
+        pp99 = pmx = None
+        pname = "cyclictest beside the run: no samples"
+    for t, r in tasks.items():
+        rp, rm = r.get("rel_p99", 0), r.get("rel_max", 0)
+        if rp == 0 and rm == 0:
+            continue  # event-driven (canrx): no release time of its own
+        kind = kinds.get(t, ("?", None))[0]
+        goal = kind in ("periodic", "sporadic")
+        what = ("Release latency p99 (start - release, the daemon's exit table), %s (%s, %d jobs; "
+                "max %s, %s the peer's)%s; ratio ours/peer"
+                % (t, kind, int(r.get("jobs", 0)), fmt_us(rm), fmt_ratio(rm, pmx),
+                   "" if goal else ", aperiodic: run by the background server, no goal"))
+        ok = pp99 is not None and pp99 > 0 and rp / pp99 <= 1.2
+        out.append([what, fmt_us(rp), pname, fmt_us(pp99) if pp99 is not None else "-",
+                    fmt_ratio(rp, pp99), "ratio <= 1.2x" if goal else "-",
+                    bench_table.verdict(ok) if goal else "-", cmd])
+    if not tasks:
+        out.append(["Release latency p99 per task: no task statistics in run/gw.err", "-", pname, "-",
+                    "-", "ratio <= 1.2x", "not met", cmd])
+    counter = "LD_PRELOAD tests/alloc_count_preload.c, READY=1 to STOPPING=1"
+    n_rt = sum(n for _, _, pol, _, n, _ in threads if pol in ("fifo", "rr"))
+    out.append(["Heap allocations after READY in the daemon's SCHED_FIFO threads (periodic tasks, canrx, "
+                "cantx, the aperiodic server; %s): %s"
+                % (counter, ("allocating: " + ", ".join(rt_alloc)) if rt_alloc else
+                   "none allocated" if have_alloc else "no allocation report"),
+                str(n_rt) if have_alloc else "-", "-", "-", "-", "0 in every SCHED_FIFO thread",
+                bench_table.verdict(have_alloc and not rt_alloc), cmd])
+    out.append(["Heap allocations after READY, the aperiodic server dbw-server (SCHED_FIFO; its jobs J2-J7)",
+                "%d (%d bytes)" % server if have_alloc else "-", "-", "-", "-", "0",
+                bench_table.verdict(have_alloc and server[0] == 0), cmd])
+    dds = [(name, n) for name, _, pol, _, n, _ in threads
+           if pol not in ("fifo", "rr") and name != "dbw-gatewayd"]
+    main_n = sum(n for name, _, pol, _, n, _ in threads if name == "dbw-gatewayd")
+    span = max((r.get("jobs", 0) * kinds[t][1] for t, r in tasks.items()
+                if t in kinds and kinds[t][0] == "periodic" and kinds[t][1]), default=0)
+    total = sum(n for _, n in dds)
+    if have_alloc and span > 0:
+        out.append(["Heap allocation rate after READY, the DDS threads (SCHED_OTHER: %s; the main thread "
+                    "%d in all), over the daemon's %.1f s (a periodic task's jobs x its period)"
+                    % (", ".join("%s %d" % d for d in sorted(dds, key=lambda d: -d[1])) or "none", main_n,
+                       span), "%.0f /s" % (total / span), "-", "-", "-", "reported (no bound)", "-", cmd])
+    else:
+        out.append(["Heap allocation rate after READY, the DDS threads: no allocation report or task table",
+                    "-", "-", "-", "-", "reported (no bound)", "-", cmd])
+    return out
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--dir", required=True)
     ap.add_argument("--scenario", default="?")
     ap.add_argument("--peer-s", default="?")
+    ap.add_argument("--rows")
+    ap.add_argument("--command", default="-")
+    ap.add_argument("--tasks", default="src/sched/tasks.tbl")
     a = ap.parse_args()
     bad = []
     peers = {}
@@ -154,6 +235,15 @@ def main():
           + (" (DBW_ALLOC_TRACE=dbw-server names them)" if server[0] else ""))
     if rt_alloc:
         bad.append("a real-time thread allocated after READY: " + ", ".join(rt_alloc))
+    if a.rows:
+        try:
+            kinds = task_kinds(a.tasks)
+        except OSError as e:
+            kinds = {}
+            bad.append(f"no task table {a.tasks} ({e})")
+        have_alloc = ready is not None and ready != 0
+        bench_table.write_rows(a.rows, table_rows(a, peer, alone, tasks, kinds, threads, have_alloc,
+                                                  rt_alloc, server))
     for b in bad:
         print("bench-rt: " + b, file=sys.stderr)
     return 1 if bad else 0
