@@ -91,7 +91,7 @@ step_qp() {
     say "  DAQP and OSQP on the 12 sequences (tools/bench_qp.py)"
     # shellcheck disable=SC2086
     "$py" tools/bench_qp.py $pairs \
-        --label "of the 12 track paths (hil/track/suite.tsv), lgpc constrained, N2 = Nu = 30" \
+        --label "the 12 track paths (hil/track/suite.tsv), lgpc constrained, N2 = Nu = 30" \
         --rows "$rows/qp.tsv" --command "BUILD=$BUILD tools/bench.sh --step qp"
 }
 

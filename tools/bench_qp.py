@@ -301,7 +301,7 @@ def main():
     amed = med([ours[i]["active"] for i in con])
     nguess = sum(1 for i in con if ours[i]["warm_start"] == 1)
     print()
-    print("# QP sequences %s: %d QPs, n = %d, %d with active constraints (median %g, max %d active), "
+    print("# QP sequences of %s: %d QPs, n = %d, %d with active constraints (median %g, max %d active), "
           "ours warm-started solved %d of those from the guess; times in us, each solver's own timer"
           % (label or " ".join(p[0] for p in pairs), len(ours), blocks[0]["n"], len(con), amed, amax, nguess))
     print("| %-26s | %-27s | %8s | %11s | %9s | %9s | %9s | %8s | %s" % (
