@@ -149,11 +149,16 @@ def table_rows(a, peer, alone, tasks, kinds, threads, have_alloc, rt_alloc, serv
     span = max((r.get("jobs", 0) * kinds[t][1] for t, r in tasks.items()
                 if t in kinds and kinds[t][0] == "periodic" and kinds[t][1]), default=0)
     total = sum(n for _, n in dds)
+    op = sum(n for name, n in dds if name == "dbw-op")
+    over = "over the daemon's %.1f s (a periodic task's jobs x its period)" % span
     if have_alloc and span > 0:
-        out.append(["Heap allocation rate after READY, the DDS threads (SCHED_OTHER: %s; the main thread "
-                    "%d in all), over the daemon's %.1f s (a periodic task's jobs x its period)"
+        out.append(["Heap allocation rate after READY, the DDS thread dbw-op (SCHED_OTHER: the daemon's "
+                    "operator thread), %s" % over, "%.0f /s" % (op / span), "-", "-", "-", "reported (no bound)",
+                    "-", cmd])
+        out.append(["Heap allocation rate after READY, all DDS threads (SCHED_OTHER: %s; the main thread "
+                    "%d in all), %s"
                     % (", ".join("%s %d" % d for d in sorted(dds, key=lambda d: -d[1])) or "none", main_n,
-                       span), "%.0f /s" % (total / span), "-", "-", "-", "reported (no bound)", "-", cmd])
+                       over), "%.0f /s" % (total / span), "-", "-", "-", "reported (no bound)", "-", cmd])
     else:
         out.append(["Heap allocation rate after READY, the DDS threads: no allocation report or task table",
                     "-", "-", "-", "-", "reported (no bound)", "-", cmd])
