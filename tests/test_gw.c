@@ -1,4 +1,4 @@
-/* test_gw.c: dbw_gw.c's task bodies on a gateway created without start (no
+/* test_gw.c: the task bodies (src/gateway/dbw_gw_*.c) on a gateway created without start (no
  * threads, no CAN): the supervisor's systemd notification leaves the
  * real-time task without a heap allocation, and the main thread sends it
  * (dbw_gw_notify) to $NOTIFY_SOCKET: WATCHDOG=1 once per marked period,

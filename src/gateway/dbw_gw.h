@@ -1,31 +1,40 @@
 /* dbw_gw.h: dbw-gatewayd, the task set of the paper on Linux driving the
  * vehicle over CAN (DESIGN.md data flow).
  *
- * Threads (all created by dbw_gw_start, before READY):
- *   canrx  (sporadic, adopts its table priority): epoll on the CAN port and an
- *          eventfd; decodes every frame (E2E, ranges) and writes the sensor
- *          mailboxes with the kernel receive time; GPS_LATITUDE and
- *          GPS_LONGITUDE are paired by COUNTER into one fix.
- *   tau4   (periodic 20 ms): sensor mailboxes -> dbw_est -> integrating memory.
- *   tau1   (periodic 50 ms): integrating memory + crash sensor ->
- *          ctl_kin_stage_step -> kinematic horizon; flags J2 when the law is
- *          out of its speed tolerance; records the run log.
- *   tau8   (periodic 10 ms): kinematic horizon -> ctl_dyn_stage_step ->
- *          steering command (or the actual angle held, or nothing).
- *   tau9   (periodic 20 ms): ctl_spd_stage_step -> throttle/brake or a speed
- *          setpoint (or nothing).
- *   cantx  (sporadic, every 20 ms): GW_SYSTEM_CMD, GW_STEERING_CMD, the traction
- *          command, every 100 ms GW_HEARTBEAT and GW_FAULT; a command whose
- *          producer's output is older than its timeout is NOT sent (the PLC
- *          watchdog takes over), and the heartbeat stops when the
- *          supervisor's output is stale.
- *   supervisor (periodic 100 ms): mode machine (dbw_gw_mode), faults, J5/J6/J7
- *          posts; marks the watchdog (only when every periodic task ran
- *          since its last period) and the STATUS= words, which the main
- *          thread sends to systemd (dbw_gw_notify: no socket and no
- *          allocation in the real-time task).
- *   server: J2 law redesign (dbw_gw_law), J3 path reload, J5 run log, J6
- *          start, J7 stop.
+ * Threads (all created by dbw_gw_start, before READY), each in its own file
+ * of src/gateway/ (the state they share: dbw_gw_internal.h, private):
+ *   canrx  (dbw_gw_canrx.c; sporadic, adopts its table priority): epoll on
+ *          the CAN port and an eventfd; decodes every frame (E2E, ranges)
+ *          and writes the sensor mailboxes with the kernel receive time;
+ *          GPS_LATITUDE and GPS_LONGITUDE are paired by COUNTER into one fix.
+ *   tau4   (dbw_gw_tasks.c; periodic 20 ms): sensor mailboxes -> dbw_est ->
+ *          integrating memory.
+ *   tau1   (dbw_gw_tasks.c; periodic 50 ms): integrating memory + crash
+ *          sensor -> ctl_kin_stage_step -> kinematic horizon; flags J2 when
+ *          the law is out of its speed tolerance; records the run log.
+ *   tau8   (dbw_gw_tasks.c; periodic 10 ms): kinematic horizon ->
+ *          ctl_dyn_stage_step -> steering command (or the actual angle held,
+ *          or nothing).
+ *   tau9   (dbw_gw_tasks.c; periodic 20 ms): ctl_spd_stage_step ->
+ *          throttle/brake or a speed setpoint (or nothing).
+ *   cantx  (dbw_gw_cantx.c; sporadic, every 20 ms): GW_SYSTEM_CMD,
+ *          GW_STEERING_CMD, the traction command, every 100 ms GW_HEARTBEAT
+ *          and GW_FAULT; a command whose producer's output is older than its
+ *          timeout is NOT sent (the PLC watchdog takes over), and the
+ *          heartbeat stops when the supervisor's output is stale.
+ *   supervisor (dbw_gw_supervisor.c; periodic 100 ms): mode machine
+ *          (dbw_gw_mode), faults, J5/J6/J7 posts; marks the watchdog (only
+ *          when every periodic task ran since its last period) and the
+ *          STATUS= words, which the main thread sends to systemd
+ *          (dbw_gw_notify, same file: no socket and no allocation in the
+ *          real-time task).
+ *   server (dbw_gw_server.c): J2 law redesign (dbw_gw_law), J3 path reload,
+ *          J5 run log, J6 start, J7 stop.
+ *   operator (dbw_gw_opthread.c; SCHED_OTHER, only with [dds] enabled): owns
+ *          the DDS bridge; its callbacks hand the operator's commands, paths
+ *          and tunings to the real-time side through dbw_gw_op.c.
+ *   main   (dbw_gw.c): create, describe, start, the requests, the log
+ *          drain, stop, destroy (gatewayd_main.c's thread).
  * Logs are queued by the RT threads into bounded FIFOs and printed to stderr
  * by the main thread with sd-daemon priority prefixes.
  * Task bodies are plain functions callable without threads (tests). */

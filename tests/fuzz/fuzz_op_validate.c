@@ -8,7 +8,7 @@
  * _tuning), then the daemon's callbacks (src/gateway/dbw_gw_op.c:
  * dbw_gw_op_on_command / _on_path / _on_tuning, merge included), then the
  * consumers: the supervisor's and J2's FIFOs and J3, which rebuilds a spare
- * path of full capacity in place (dbw_cfg_path_rebuild) as dbw_gw.c's
+ * path of full capacity in place (dbw_cfg_path_rebuild) as dbw_gw_server.c's
  * dbw_gw_j3_run does.
  *
  * Input: records, each one kind byte then its fields:

@@ -2,7 +2,7 @@
  * dbw-gatewayd ([path] file, SIGHUP reload) read it: dbw_cfg_path_load
  * (src/config/dbw_cfg_path.c, through the memfd route) into the daemon's
  * DBW_CFG_PATH_POINTS_MAX-point buffer, then the path building of J3 /
- * start-up as dbw_gw.c calls it (dbw_cfg_path_build: the limits, then
+ * start-up as dbw_gw_server.c calls it (dbw_cfg_path_build: the limits, then
  * ctl_path_create) and a few queries on the result.
  * Oracles: a refusal carries its status and a reason naming the file; an
  * accepted path has 2..DBW_CFG_PATH_POINTS_MAX finite points, and the built
@@ -13,7 +13,7 @@
 #include "control/ctl.h"
 #include "fuzz_support.h"
 
-#define WAYPOINTS_MAX DBW_CFG_PATH_POINTS_MAX /* = dbw_gw.c's */
+#define WAYPOINTS_MAX DBW_CFG_PATH_POINTS_MAX /* = dbw_gw_internal.h's */
 
 static struct ctl_waypoint wp[WAYPOINTS_MAX];
 
