@@ -15,7 +15,8 @@
 # each path costs beyond dbw_can_decode (its inclusive Ir from
 # callgrind_annotate), the part where the two differ.
 # Writes $BUILD/bench/rows/rx.tsv (header, then one line per figure:
-# figure ours peer peer_value ratio goal verdict command; ratio = ours / peer)
+# figure ours peer peer_value ratio goal verdict command; ratio = ours / peer,
+# "0.96x": the format of tools/bench_table.py)
 # and prints it; the callgrind files stay in $BUILD/bench/rx/.
 # Without valgrind: says so, writes no row (and removes an old one), exits 0.
 set -eu
@@ -61,9 +62,9 @@ awk -v f="$frames" -v mix="$mix" -v ti="$t_ir" -v td="$t_dec" -v pi="$ir" -v pd=
     print "figure", "ours", "peer", "peer_value", "ratio", "goal", "verdict", "command"
     print "instructions per received CAN frame (typed decode, mix of " mix " frames)",
           sprintf("%.0f Ir", ti / f), "descriptor-table decode of every signal",
-          sprintf("%.0f Ir", pi / f), sprintf("%.2f", ti / pi), "-", "-", cmd
+          sprintf("%.0f Ir", pi / f), sprintf("%.2fx", ti / pi), "-", "-", cmd
     print "instructions per received CAN frame beyond dbw_can_decode (signals, mailboxes)",
           sprintf("%.0f Ir", (ti - td) / f), "descriptor-table get() of every signal",
-          sprintf("%.0f Ir", (pi - pd) / f), sprintf("%.2f", (ti - td) / (pi - pd)), "-", "-", cmd
+          sprintf("%.0f Ir", (pi - pd) / f), sprintf("%.2fx", (ti - td) / (pi - pd)), "-", "-", cmd
 }' >"$rows/rx.tsv"
 cat "$rows/rx.tsv"
