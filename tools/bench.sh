@@ -25,6 +25,9 @@
 # qp-growth. The same at N2 = Nu = 10 .. 50 on three of the paths.
 # callgrind. If valgrind is installed: instructions per step (callgrind,
 #    collected inside the step function only), the machine-independent cost.
+# rx. If valgrind is installed: tools/bench-rx.sh, instructions per received
+#    CAN frame through the daemon's typed receive path (dbw-bench-rx), the
+#    descriptor-table decode beside it.
 # rt. tools/bench-rt.sh (BENCH_RT=0 leaves it out): in one hil/vm boot, each
 #    task's release latency as a ratio to cyclictest's, and the heap
 #    allocations per thread after READY=1; exit 1 when a real-time thread
@@ -44,7 +47,7 @@ out=$BUILD/bench
 rows=$out/rows
 py=$BUILD/venv/bin/python
 bin=$BUILD/bin/dbw-bench-ctl
-steps="ctl osqp qp qp-growth callgrind rt"
+steps="ctl osqp qp qp-growth callgrind rx rt"
 case " $steps " in
 *" ${only:-ctl} "*) ;;
 *) echo "bench: --step: one of: $steps" >&2; exit 2 ;;
@@ -154,6 +157,10 @@ step_callgrind() {
     done
 }
 
+step_rx() {
+    BUILD=$BUILD tools/bench-rx.sh
+}
+
 step_rt() {
     BUILD=$BUILD tools/bench-rt.sh
 }
@@ -204,9 +211,10 @@ run_step qp "QP sequences of the 12 track paths: ours, DAQP, OSQP (about 2 min)"
 run_step qp-growth "the growth with N = ${BENCH_QP_N:-10 20 30 40 50} (several minutes)"
 if command -v valgrind >/dev/null 2>&1; then
     run_step callgrind "instructions per step (valgrind)"
+    run_step rx "instructions per received CAN frame (valgrind, tools/bench-rx.sh)"
 elif [ -z "$only" ] || [ "$only" = callgrind ]; then
-    say "callgrind: left out (no valgrind)"
-    note "callgrind left out (no valgrind)"
+    say "callgrind, rx: left out (no valgrind)"
+    note "callgrind and rx left out (no valgrind)"
 fi
 if [ "${BENCH_RT:-1}" = 1 ] || [ "$only" = rt ]; then
     run_step rt "tools/bench-rt.sh in one hil/vm boot (about 3 min)"
