@@ -226,6 +226,15 @@ $(BUILD)/tests/%: $(BUILD)/obj/tests/%.o $(ALL_LIBS)
 	@mkdir -p $(dir $@)
 	$(Q)$(CXX) $(LDFLAGS) -o $@ $< $(ALL_LIBS) $(LIBS)
 
+# ---- message authentication (issue 16; README "Message authentication (issue
+# 16, foundation)"): src/can/dbw_can_secoc.c uses OpenSSL's libcrypto (Debian's
+# libssl-dev; cross builds: tools/cross-deps.sh). Only what calls it links it:
+# today its unit test; the bus does not use it yet.
+CRYPTO_LIBS ?= $(or $(shell pkg-config --libs libcrypto 2>/dev/null),-lcrypto)
+SECOC_USERS := $(BUILD)/tests/test_can_secoc
+$(SECOC_USERS): LIBS += $(CRYPTO_LIBS)
+# ---- end message authentication ---------------------------------------------------
+
 # ---- sched (issue 5): task table checked and generated at build time ---------
 # tools/schedgen.py (stdlib Python) runs the response-time analysis on
 # src/sched/tasks.tbl, computes the ceilings and writes $(GEN)/dbw_task_table.{c,h}

@@ -13,6 +13,7 @@ cyclonedds-tools:cmd:idlc
 libcmocka-dev:pc:cmocka
 libinih-dev:pc:inih
 libsystemd-dev:pc:libsystemd
+libssl-dev:pc:libcrypto
 pkg-config:cmd:pkg-config
 gcc:cmd:gcc
 g++:cmd:g++
