@@ -44,6 +44,11 @@ override LIBDIRS    := src/common src/config src/can src/control src/sched
 override LINK_ORDER := sched config control can common
 override EXISTING_PROGRAMS :=
 override TEST_SRCS  := $(foreach t,$(CROSS_TESTS),$(wildcard tests/$(t).c))
+# issue 16's message authentication needs OpenSSL's libcrypto, which Debian has
+# no 32-bit PowerPC package of; built from source it costs about 2.5 CPU-min per
+# target in every fresh make test. Left out of cross builds until the bus uses
+# it (README "Cross builds").
+CROSS_LEAVE_OUT := src/can/dbw_can_secoc.c
 $(CROSS_DEPS)/.complete:
 	$(call msg,DEPS,$(CROSS_DEPS))
 	$(Q)tools/cross-deps.sh $(CROSS_T) $(CROSS_DEPS) $(CROSS_HOST)/cross-src
@@ -174,7 +179,7 @@ $(patsubst %.c,$(BUILD)/obj/%.o,$(wildcard src/operator/*.c src/gateway/*.c test
 # ---- libraries: one per folder ---------------------------------------------
 LIBDIRS := src/common src/config src/can src/control src/estimation src/sched src/gateway \
            src/operator src/sim hil/plant
-srcs_of  = $(filter-out %_main.c %_main.cpp,$(wildcard $(1)/*.c $(1)/*.cpp))
+srcs_of  = $(filter-out %_main.c %_main.cpp $(CROSS_LEAVE_OUT),$(wildcard $(1)/*.c $(1)/*.cpp))
 objs_of  = $(patsubst %,$(BUILD)/obj/%.o,$(basename $(call srcs_of,$(1))))
 libname  = $(BUILD)/lib/libdbw_$(notdir $(1)).a
 
