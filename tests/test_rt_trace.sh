@@ -3,8 +3,9 @@
 # splits a release latency as the trace says: on a hand-made trace, dbw-tau1's
 # timer expires 200 us late (hrtimer now - expires), then dbw-canrx runs
 # 300 us before tau1 is switched in: total 500, timer 200, wait 300, canrx 300
-# named; a second release on an idle CPU waits 50 us behind <idle>. A trace
-# with no dbw- release is an error, not an empty table.
+# named; a second release on an idle CPU waits 50 us behind <idle>; with
+# canrx made less urgent than tau1 its 300 us count as blocking. A trace with
+# no dbw- release is an error, not an empty table.
 set -u
 top=$(cd "$(dirname "$0")/.." && pwd)
 cd "$top"
@@ -41,13 +42,25 @@ else
     echo "not ok 2 - the late release (above p90): timer part 200 us, wait 300 us, all of it dbw-canrx"
     printf '%s\n' "$late" | sed 's/^/#   /'
 fi
+# the same trace with canrx less urgent than tau1 (kernel prio 95 > 89): its
+# 300 us in tau1's wait are blocking (a held ceiling or a kernel section)
+sed 's/next_comm=dbw-canrx next_pid=11 next_prio=60/next_comm=dbw-canrx next_pid=11 next_prio=95/' "$d/t.txt" >"$d/b.txt"
+blk=$(python3 tools/rt_trace.py --trace "$d/b.txt" --cpu 1 --keep-s 100 2>&1 | sed -n '/^## lower-priority/,$p' | grep -m1 '^| dbw-tau1 ')
+if printf '%s\n' "$blk" | grep -q '|        2 |             1 |           300.0 | dbw-canrx 300 |' &&
+    python3 tools/rt_trace.py --trace "$d/t.txt" --cpu 1 --keep-s 100 2>&1 | sed -n '/^## lower-priority/,$p' |
+    grep -m1 '^| dbw-tau1 ' | grep -q '|             0 |'; then
+    echo "ok 3 - a less urgent dbw- thread in the wait is blocking (1 of 2 releases, 300 us, named); a more urgent one is not"
+else
+    echo "not ok 3 - a less urgent dbw- thread in the wait is blocking (1 of 2 releases, 300 us, named); a more urgent one is not"
+    printf '%s\n' "$blk" | sed 's/^/#   /'
+fi
 grep -v 'dbw-tau1' "$d/t.txt" | sed 's/dbw-canrx/other/g' >"$d/none.txt"
 msg=$(python3 tools/rt_trace.py --trace "$d/none.txt" --cpu 1 2>&1)
 rc=$?
 if [ $rc -eq 1 ] && printf '%s\n' "$msg" | grep -q "no release of a dbw- thread in $d/none.txt"; then
-    echo "ok 3 - a trace without a dbw- release exits 1 naming the file"
+    echo "ok 4 - a trace without a dbw- release exits 1 naming the file"
 else
-    echo "not ok 3 - a trace without a dbw- release exits 1 naming the file (exit $rc)"
+    echo "not ok 4 - a trace without a dbw- release exits 1 naming the file (exit $rc)"
     printf '%s\n' "$msg" | sed 's/^/#   /'
 fi
-echo "1..3"
+echo "1..4"

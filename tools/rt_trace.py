@@ -10,7 +10,8 @@ its latency is split in two:
   wait part:  from that handling to the thread's sched_switch in (the trace
               clock), during which the CPU ran other threads, each named with
               the time it ran (interrupts are counted under the thread they
-              interrupted).
+              interrupted); for the daemon's CPU (--cpu) only: a thread switched in
+              on another CPU shows its split, not who ran there.
 Only the last --keep-s seconds are read (the trace's start may be cut by the
 ring buffer). Prints one table per kind of release: all releases, and the
 late ones (above the thread's own p90), with the threads that ran in the
@@ -93,7 +94,10 @@ def analyse(ev, cpu):
             if npid in pending:
                 timer_us, t_exp = pending.pop(npid)
                 wait_us = (ts - t_exp) * 1e6
-                releases[ncomm].append((timer_us + wait_us, timer_us, wait_us, dict(ran[npid])))
+                # what ran is known for the daemon's CPU only (a thread on another
+                # CPU waited behind that CPU's threads, not traced here)
+                releases[ncomm].append((timer_us + wait_us, timer_us, wait_us,
+                                        dict(ran[npid]) if c == cpu else None))
                 ran[npid].clear()
         if kind == "hrtimer_start":
             kv = dict(KV.findall(rest))
@@ -115,11 +119,12 @@ def table(releases, late):
             continue
         by = collections.defaultdict(float)
         for r in sel:
-            for k, v in r[3].items():
+            for k, v in (r[3] or {}).items():
                 by[k] += v
         n = len(sel)
         top = sorted(by.items(), key=lambda kv: -kv[1])[:4]
-        who = ", ".join(f"{k} {v / n:.0f}" for k, v in top)
+        on_cpu = sum(1 for r in sel if r[3] is not None)
+        who = ", ".join(f"{k} {v / n:.0f}" for k, v in top) if on_cpu else "- (on another CPU)"
         rows.append((comm, len(rs), n, pct(tot, 0.5), pct(tot, 0.99), max(tot),
                      sum(r[1] for r in sel) / n, sum(r[2] for r in sel) / n, who))
     return rows
@@ -147,6 +152,36 @@ def main():
         print("|----------------|----------|---------|-----------|-----------|-----------|------------|-----------|-------------------------------|")
         for r in table(rel, late):
             print(f"| {r[0]:<14} | {r[1]:8d} | {r[2]:7d} | {r[3]:9.1f} | {r[4]:9.1f} | {r[5]:9.1f} | {r[6]:10.1f} | {r[7]:9.1f} | {r[8]} |")
+    # a lower-priority daemon thread running in a higher one's wait holds a
+    # resource whose ceiling is at least the waiter's priority (or is in the
+    # kernel, not preemptible): the blocking that the schedule's analysis bounds
+    prio = {}
+    for _ts, _c, kind, rest, _pid, _comm in ev:
+        if kind == "sched_switch":
+            m = re.search(r"next_comm=(.+?) next_pid=\d+ next_prio=(\d+)", rest)
+            if m:
+                prio[m.group(1)] = int(m.group(2))  # the kernel's: smaller is more urgent
+    print()
+    print("## lower-priority dbw- threads in the wait (blocking: a held ceiling or a kernel section)")
+    print("| thread         | releases | with blocking | blocking max us | by (us in all) |")
+    print("|----------------|----------|---------------|-----------------|----------------|")
+    for comm in sorted(rel):
+        if not comm.startswith("dbw-") or comm not in prio:
+            continue
+        rs = [x for x in rel[comm] if x[3] is not None]
+        if not rs:
+            continue
+        by = collections.defaultdict(float)
+        hit, worst = 0, 0.0
+        for x in rs:
+            b = {k: v for k, v in x[3].items() if k.startswith("dbw-") and k in prio and prio[k] > prio[comm]}
+            if b:
+                hit += 1
+                worst = max(worst, sum(b.values()))
+                for k, v in b.items():
+                    by[k] += v
+        who = ", ".join(f"{k} {v:.0f}" for k, v in sorted(by.items(), key=lambda kv: -kv[1])) or "-"
+        print(f"| {comm:<14} | {len(rs):8d} | {hit:13d} | {worst:15.1f} | {who} |")
     if a.gw_log:
         try:
             with open(a.gw_log, errors="replace") as f:
