@@ -703,6 +703,18 @@ static void run_lane_change(int delay_comp, double *overshoot, double *iae)
  * |d_delta| <= 0.01 per sample) every command equals that of a cold-started
  * controller (CTL_QP_WARM_OFF), and most constrained samples are solved
  * from the guess, in both warm modes. */
+/* The 30 references of a straight lane at y = y_m ahead of the pose s, in
+ * s's frame (the lane changes of the warm-start tests). */
+static void lane_refs(const struct ctl_pose *s, double y_m, double *yr, double *tr)
+{
+    for (int j = 0; j < 30; j++) {
+        struct ctl_pose p = {s->x_m + 0.1 * (j + 1), y_m, 0.0}, l;
+        ctl_abs2local(s, &p, &l);
+        yr[j] = l.y_m;
+        tr[j] = l.theta_rad;
+    }
+}
+
 /* One closed loop of warm_started_steps_...: the lgpc with cw's warm mode
  * drives, a cold one (CTL_QP_WARM_OFF) steps on the same inputs. */
 static void warm_against_cold_run(struct ctl_lgpc_config cw, int *constrained, int *from_guess,
@@ -720,12 +732,7 @@ static void warm_against_cold_run(struct ctl_lgpc_config cw, int *constrained, i
     *worst = 0.0;
     for (int k = 0; k < 300; k++) {
         double yr[HM], tr[HM];
-        for (int j = 0; j < 30; j++) {
-            struct ctl_pose p = {s.x_m + 0.1 * (j + 1), 2.0, 0.0}, l;
-            ctl_abs2local(&s, &p, &l);
-            yr[j] = l.y_m;
-            tr[j] = l.theta_rad;
-        }
+        lane_refs(&s, 2.0, yr, tr);
         struct ctl_lgpc_input in = {.y_ref_m = yr, .theta_ref_rad = tr};
         struct ctl_lgpc_output ow, oc;
         assert_status(ctl_lgpc_step(w, lw, &in, &ow, NULL), DBW_OK);
@@ -816,12 +823,7 @@ static void a_new_law_brings_its_warm_start_cache_to_the_step(void **state)
             assert_status(ctl_lgpc_law_design(lc, &cc, v, NULL), DBW_OK);
         }
         double yr[HM], tr[HM];
-        for (int j = 0; j < 30; j++) {
-            struct ctl_pose p = {s.x_m + 0.1 * (j + 1), k < 100 ? 2.0 : -1.0, 0.0}, l;
-            ctl_abs2local(&s, &p, &l);
-            yr[j] = l.y_m;
-            tr[j] = l.theta_rad;
-        }
+        lane_refs(&s, k < 100 ? 2.0 : -1.0, yr, tr);
         struct ctl_lgpc_input in = {.y_ref_m = yr, .theta_ref_rad = tr};
         struct ctl_lgpc_output ow, oc;
         assert_status(ctl_lgpc_step(w, lw, &in, &ow, NULL), DBW_OK);
