@@ -4,6 +4,7 @@
 #   make deps       install what is missing (apt-get as root), make the venv
 #   make test       unit tests, clang build, HIL tests inside hil/vm
 #   make bench      benchmarks (not part of the tests)
+#   make bench-rt   the real-time benchmark alone (one hil/vm boot)
 #   make mutate     mutation testing of the core on the unit tests (not part of the tests)
 #   make soak       fault soak: random faults in back-to-back HIL runs (minutes; not a test)
 #   make run        exp2 over real SocketCAN with a report (the shipped controller, mpc)
@@ -320,7 +321,7 @@ $(VENV_STAMP): tools/requirements.txt
 	$(Q)touch $@
 
 # ---- top-level targets -------------------------------------------------------
-.PHONY: all deps test unit-test hil-test clang-build bench run install clean venv mutate
+.PHONY: all deps test unit-test hil-test clang-build bench bench-rt run install clean venv mutate
 .DEFAULT_GOAL := all
 
 all: $(BINS) $(TEST_BINS) $(BUILD)/security/.complete
@@ -363,6 +364,13 @@ test: deps
 bench: deps
 	$(Q)$(MAKE) --no-print-directory -j$(JOBS) all $(PRELOAD_ALLOC)
 	$(Q)BUILD=$(BUILD) tools/bench.sh
+
+# make bench's real-time step alone (one hil/vm boot): its rows, then the
+# table of each task's release latency p50/p99/max beside cyclictest's
+bench-rt: deps
+	$(Q)$(MAKE) --no-print-directory -j$(JOBS) all $(PRELOAD_ALLOC)
+	$(Q)rc=0; BUILD=$(BUILD) tools/bench.sh --step rt || rc=$$?; \
+	    sed -n '/^# release latency/,/^$$/p' $(BUILD)/bench/rt.txt; exit $$rc
 
 # LD_PRELOAD heap counter per thread (make bench: tools/bench-rt.sh); the
 # host's compiler, no sanitizer and no CFLAGS of the tree (it replaces malloc)
@@ -505,6 +513,7 @@ help:
 	@echo '  clang-build     the tree with clang -Wall -Wextra -Werror into $$(BUILD)/clang'
 	@echo '  run             exp2 over real SocketCAN with a report (build/run/exp2)'
 	@echo '  bench           benchmarks (not part of the tests)'
+	@echo '  bench-rt        the real-time benchmark alone (release latency beside cyclictest, allocations)'
 	@echo '  track           the tracking suite (TRACK_ARGS=...)'
 	@echo '  tune            dbw-sim --tune with TUNE=hil/tune/NAME.ini'
 	@echo '  mutate          mutation testing (MUTATE_MODULES, MUTATE_MAX, ...)'

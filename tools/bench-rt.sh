@@ -11,7 +11,7 @@
 #    allocation after READY=1, per thread; the same cyclictest runs beside it
 #    for the whole run (the peer under the same load);
 # 3. on the host, tools/bench_rt.py: each task's release latency (start minus
-#    release, the daemon's own exit table: rel_p99, rel_max) as a ratio to the
+#    release, the daemon's own exit table: rel_p50, rel_p99, rel_max) as a ratio to the
 #    peer's p99 and max beside it (and the p99 ratio to the peer alone), and
 #    the allocation table; its figures also as rows of tools/bench_table.py
 #    in $BUILD/bench/rows/rt.tsv (make bench's one table);

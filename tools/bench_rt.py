@@ -3,7 +3,7 @@
 
 Reads DIR/cyclictest.hist and DIR/cyclictest-run.hist (the peer's latency
 histograms, 1 us bins: alone before the run, and beside it) and
-DIR/run/gw.err (the daemon's exit table: rel_p99, rel_max per task) and
+DIR/run/gw.err (the daemon's exit table: rel_p50, rel_p99, rel_max per task) and
 DIR/run/alloc.txt (tests/alloc_count_preload.c). Prints the release latency of
 each task as a ratio to the peer's p99 and max of the same VM boot, and the
 heap allocations after READY=1 per thread. Exit 1 when the peer or the run
@@ -113,7 +113,7 @@ def table_rows(a, peer, alone, tasks, kinds, threads, have_alloc, rt_alloc, serv
         pname = ("cyclictest beside the run (SCHED_FIFO 46, the daemon's CPU, 5 ms; %d samples, max %s us%s)"
                  % (pn, pmx, "; alone before it p99 %s us" % alone[2] if alone and alone[2] else ""))
     else:
-        pp99 = pmx = None
+        pp50 = pp99 = pmx = None
         pname = "cyclictest beside the run: no samples"
     for t, r in tasks.items():
         rp, rm = r.get("rel_p99", 0), r.get("rel_max", 0)
@@ -121,9 +121,11 @@ def table_rows(a, peer, alone, tasks, kinds, threads, have_alloc, rt_alloc, serv
             continue  # event-driven (canrx): no release time of its own
         kind = kinds.get(t, ("?", None))[0]
         goal = kind in ("periodic", "sporadic")
+        r50 = r.get("rel_p50")
         what = ("Release latency p99 (start - release, the daemon's exit table), %s (%s, %d jobs; "
-                "max %s, %s the peer's)%s; ratio ours/peer"
-                % (t, kind, int(r.get("jobs", 0)), fmt_us(rm), fmt_ratio(rm, pmx),
+                "p50 %s, the peer's %s; max %s, %s the peer's)%s; ratio ours/peer"
+                % (t, kind, int(r.get("jobs", 0)), fmt_us(r50) if r50 is not None else "-",
+                   fmt_us(pp50) if pp50 is not None else "-", fmt_us(rm), fmt_ratio(rm, pmx),
                    "" if goal else ", aperiodic: run by the background server, no goal"))
         ok = pp99 is not None and pp99 > 0 and rp / pp99 <= 1.2
         out.append([what, fmt_us(rp), pname, fmt_us(pp99) if pp99 is not None else "-",
@@ -201,16 +203,23 @@ def main():
                   f" {over} beyond 100 ms")
         else:
             bad.append(f"the peer ({k}) left no samples")
-    print("| task       | jobs  | rel_p99 us | rel_max us | p99 / beside p99 | max / beside max | p99 / alone p99 |")
-    print("|------------|-------|------------|------------|------------------|------------------|-----------------|")
+    print("| task       | jobs  | rel_p50 us | rel_p99 us | rel_max us | p50 / beside p50 | p99 / beside p99 | max / beside max | p99 / alone p99 |")
+    print("|------------|-------|------------|------------|------------|------------------|------------------|------------------|-----------------|")
+    if peer:  # the peer's own line: its p50/p99/max beside the run
+        n, p50, p99, mx, _ = peer
+        p50s = f"{p50:10.1f}" if p50 is not None else "   >100000"
+        p99s = f"{p99:10.1f}" if p99 is not None else "   >100000"
+        print(f"| cyclictest | {n:5d} | {p50s} | {p99s} | {mx:10.1f} | {'(the peer)':>16} | {'':>16} | {'':>16} | {'':>15} |")
     for t, r in tasks.items():
         if r.get("rel_max", 0) == 0 and r.get("rel_p99", 0) == 0:
             continue  # event-driven (canrx): no release time of its own
-        rp, rm = r.get("rel_p99"), r.get("rel_max")
+        r50, rp, rm = r.get("rel_p50"), r.get("rel_p99"), r.get("rel_max")
+        q50 = f"{r50 / peer[1]:.2f}" if peer and peer[1] and r50 is not None else "-"
         q99 = f"{rp / peer[2]:.2f}" if peer and peer[2] else "-"
         qmx = f"{rm / peer[3]:.2f}" if peer and peer[3] else "-"
         qa = f"{rp / alone[2]:.2f}" if alone and alone[2] else "-"
-        print(f"| {t:<10} | {int(r.get('jobs', 0)):5d} | {rp:10.1f} | {rm:10.1f} | {q99:>16} | {qmx:>16} | {qa:>15} |")
+        s50 = f"{r50:10.1f}" if r50 is not None else f"{'-':>10}"
+        print(f"| {t:<10} | {int(r.get('jobs', 0)):5d} | {s50} | {rp:10.1f} | {rm:10.1f} | {q50:>16} | {q99:>16} | {qmx:>16} | {qa:>15} |")
     print()
     print("# heap allocations from READY=1 to STOPPING=1 per thread (LD_PRELOAD tests/alloc_count_preload.c)")
     try:

@@ -523,7 +523,8 @@ void dbw_gw_stop(struct dbw_gw *g, FILE *f)
     fprintf(f, "<6>dbw-gatewayd: task statistics (%s), times in us:\n",
             dbw_sched_is_rt(g->sched) ? "SCHED_FIFO" : "degraded, SCHED_OTHER");
     fprintf(f, "<6>dbw-gatewayd:   task           jobs exec_p50 exec_p99 exec_max resp_p50 "
-               "resp_p99 resp_max  budget deadline misses overruns  rel_p99  rel_max worst_at_s\n");
+               "resp_p99 resp_max  budget deadline misses overruns  rel_p50  rel_p99  rel_max "
+               "worst_at_s\n");
     for (unsigned i = 0; i < dbw_task_table.n_tasks; i++) {
         struct dbw_task_stats_summary s;
         if (dbw_sched_stats_read(g->sched, i, &s, NULL) != DBW_OK)
@@ -539,6 +540,7 @@ void dbw_gw_stop(struct dbw_gw *g, FILE *f)
         us(f, s.budget_ns);
         us(f, s.deadline_ns);
         fprintf(f, " %6llu %8llu", (unsigned long long)s.misses, (unsigned long long)s.overruns);
+        us(f, s.rel_p50_ns);
         us(f, s.rel_p99_ns);
         us(f, s.rel_max_ns);
         /* when the worst response was released, in s from the schedule's t0 */
