@@ -370,7 +370,7 @@ static void dump_qp_writes_each_constrained_lgpc_step(void **state)
                  "--dump-qp", (char *)out,
                  NULL};
     assert_int_equal(run_cli(6, b, buf, sizeof buf), 2);
-    assert_non_null(strstr(buf, "--dump-qp needs [controller] controller = lgpc"));
+    assert_non_null(strstr(buf, "--dump-qp needs [control] controller = lgpc"));
     char *c[] = {"dbw-sim", "hil/track/hairpin_r3p5.ini", "--dump-qp", NULL};
     assert_int_equal(run_cli(3, c, buf, sizeof buf), 2);
 }

@@ -605,7 +605,7 @@ dbw_status_t dbw_sim_run_dump(const struct dbw_sim_scenario *sc, FILE *csv, FILE
         if (lc.controller != CTL_LOOP_LGPC || !lc.constrained) {
             st = dbw_error_set(
                 err, DBW_E_RANGE,
-                "%s: --dump-qp needs [controller] controller = lgpc, constrained = 1", fname);
+                "%s: --dump-qp needs [control] controller = lgpc and constrained = true", fname);
             goto out;
         }
         rec = calloc(1, sizeof *rec);
