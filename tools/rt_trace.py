@@ -50,32 +50,22 @@ def parse(path, keep_s):
 
 
 def analyse(ev, cpu):
-    timer_owner = {}            # hrtimer pointer -> (pid, comm, function)
-    pending = {}                # pid -> (timer part us, t of expiry handling)
+    timers = {}                 # hrtimer pointer -> (owner pid, requested expiry ns)
+    waiting = {}                # pid -> (timer part us, trace time of the expiry handling)
     cur = {}                    # cpu -> (pid, comm, since)
-    names = {}
     ran = collections.defaultdict(lambda: collections.defaultdict(float))  # pid -> comm -> us in the current wait
-    releases = collections.defaultdict(list)  # comm -> [(total, timer, wait, {comm: us})]
+    releases = collections.defaultdict(list)  # comm -> [(total, timer, wait, {comm: us} or None)]
     for ts, c, kind, rest, pid, comm in ev:
         if kind == "hrtimer_start":
             kv = dict(KV.findall(rest))
-            fn = kv.get("function", "")
-            if fn in ("hrtimer_wakeup", "timerfd_tmrproc"):
-                timer_owner[kv.get("hrtimer")] = (pid, comm, fn)
+            if kv.get("function") in ("hrtimer_wakeup", "timerfd_tmrproc") and "expires" in kv:
+                timers[kv.get("hrtimer")] = (pid, int(kv["expires"]))
         elif kind == "hrtimer_expire_entry":
             kv = dict(KV.findall(rest))
-            own = timer_owner.get(kv.get("hrtimer"))
-            if not own:
-                continue
-            # 'now' is the expiry handling's time; the requested expiry came with hrtimer_start
-            # (its 'expires'): kept per owner below
-            o_pid = own[0]
-            req = pending.get(("req", kv.get("hrtimer")))
-            if req is None:
-                continue
-            timer_us = (int(kv["now"]) - req) / 1e3
-            pending[o_pid] = (timer_us, ts)
-            ran[o_pid].clear()
+            t = timers.get(kv.get("hrtimer"))
+            if t:  # 'now': when the expiry was handled, the kernel's monotonic clock
+                waiting[t[0]] = ((int(kv["now"]) - t[1]) / 1e3, ts)
+                ran[t[0]].clear()
         elif kind == "sched_switch":
             m = SWITCH.search(rest)
             if not m:
@@ -83,26 +73,20 @@ def analyse(ev, cpu):
             npid, ncomm = int(m["np"]), m["nc"]
             prev = cur.get(c)
             if prev and c == cpu:
-                ppid, pcomm, since = prev
-                for w in pending:
-                    if isinstance(w, int):
-                        t0 = max(since, pending[w][1])
-                        if ts > t0:
-                            ran[w][pcomm] += (ts - t0) * 1e6
+                _ppid, pcomm, since = prev
+                for w, (_t, t_exp) in waiting.items():
+                    t0 = max(since, t_exp)
+                    if ts > t0:
+                        ran[w][pcomm] += (ts - t0) * 1e6
             cur[c] = (npid, ncomm, ts)
-            names[npid] = ncomm
-            if npid in pending:
-                timer_us, t_exp = pending.pop(npid)
+            if npid in waiting:
+                timer_us, t_exp = waiting.pop(npid)
                 wait_us = (ts - t_exp) * 1e6
                 # what ran is known for the daemon's CPU only (a thread on another
                 # CPU waited behind that CPU's threads, not traced here)
                 releases[ncomm].append((timer_us + wait_us, timer_us, wait_us,
                                         dict(ran[npid]) if c == cpu else None))
                 ran[npid].clear()
-        if kind == "hrtimer_start":
-            kv = dict(KV.findall(rest))
-            if kv.get("function", "") in ("hrtimer_wakeup", "timerfd_tmrproc") and "expires" in kv:
-                pending[("req", kv.get("hrtimer"))] = int(kv["expires"])
     return releases
 
 
