@@ -49,7 +49,7 @@ override TEST_SRCS  := $(foreach t,$(CROSS_TESTS),$(wildcard tests/$(t).c))
 # no 32-bit PowerPC package of; built from source it costs about 2.5 CPU-min per
 # target in every fresh make test. Left out of cross builds until the bus uses
 # it (README "Cross builds").
-CROSS_LEAVE_OUT := src/can/dbw_can_secoc.c
+CROSS_LEAVE_OUT := src/can/dbw_can_secoc.c src/can/dbw_can_auth.c
 $(CROSS_DEPS)/.complete:
 	$(call msg,DEPS,$(CROSS_DEPS))
 	$(Q)tools/cross-deps.sh $(CROSS_T) $(CROSS_DEPS) $(CROSS_HOST)/cross-src
@@ -232,13 +232,14 @@ $(BUILD)/tests/%: $(BUILD)/obj/tests/%.o $(ALL_LIBS)
 	@mkdir -p $(dir $@)
 	$(Q)$(CXX) $(LDFLAGS) -o $@ $< $(ALL_LIBS) $(LIBS)
 
-# ---- message authentication (issue 16; README "Message authentication (issue
-# 16, foundation)"): src/can/dbw_can_secoc.c uses OpenSSL's libcrypto (Debian's
-# libssl-dev; cross builds: tools/cross-deps.sh). Only what calls it links it:
-# today its unit test; the bus does not use it yet.
+# ---- message authentication (issue 16; README "Message authentication"):
+# src/can/dbw_can_secoc.c and dbw_can_auth.c use OpenSSL's libcrypto (Debian's
+# libssl-dev), so every host program and test links it (static libraries: only
+# those that call them pull the objects in). Cross builds leave both out.
 CRYPTO_LIBS ?= $(or $(shell pkg-config --libs libcrypto 2>/dev/null),-lcrypto)
-SECOC_USERS := $(BUILD)/tests/test_can_secoc
-$(SECOC_USERS): LIBS += $(CRYPTO_LIBS)
+ifeq ($(CROSS),)
+LIBS += $(CRYPTO_LIBS)
+endif
 # ---- end message authentication ---------------------------------------------------
 
 # ---- sched (issue 5): task table checked and generated at build time ---------

@@ -51,7 +51,7 @@ static const struct dbw_can_msg_desc *idx(int i)
 static void table_lists_every_message_sorted_and_found_by_id_and_name(void **state)
 {
     (void)state;
-    assert_int_equal(dbw_can_msg_count(), 15);
+    assert_int_equal(dbw_can_msg_count(), 21);
     for (size_t i = 0; i < dbw_can_msg_count(); i++) {
         const struct dbw_can_msg_desc *d = dbw_can_msg_at(i);
         assert_non_null(d);
@@ -65,7 +65,7 @@ static void table_lists_every_message_sorted_and_found_by_id_and_name(void **sta
         for (size_t k = 0; k < d->n_signals; k++)
             assert_int_equal(dbw_can_signal_index(d, d->signals[k].name), (int)k);
     }
-    assert_null(dbw_can_msg_at(15));
+    assert_null(dbw_can_msg_at(21));
     assert_null(dbw_can_msg_by_id(0x555));
     assert_null(dbw_can_msg_by_id(0));
     assert_null(dbw_can_msg_by_name("NO_SUCH_MSG"));
@@ -168,6 +168,8 @@ static void every_signal_round_trips_at_min_mid_and_max_within_half_an_lsb(void 
     int checked = 0;
     for (size_t i = 0; i < dbw_can_msg_count(); i++) {
         const struct dbw_can_msg_desc *d = dbw_can_msg_at(i);
+        if (d->secoc)
+            continue; /* needs a key: test_can_auth round-trips them */
         for (size_t k = 0; k < d->n_signals; k++) {
             if ((int)k == d->counter_sig || (int)k == d->crc_sig)
                 continue;
@@ -453,8 +455,8 @@ static void every_rejection_has_its_code_counts_and_leaves_the_struct(void **sta
     assert_ptr_equal(info.desc, d);
     assert_int_equal(info.reject, DBW_CAN_REJ_NONE);
 
-    /* an enum past its value table (DISENGAGE_REASON 11 > 10) */
-    m.disengage_reason = 11;
+    /* an enum past its value table (DISENGAGE_REASON 12 > 11) */
+    m.disengage_reason = 12;
     f = raw_frame(d, &m, 12);
     assert_status(dbw_can_decode(&rx, &f, 60 * MS, &out, sizeof out, &info, NULL), DBW_E_RANGE);
     assert_int_equal(info.signal, dbw_can_signal_index(d, "DISENGAGE_REASON"));

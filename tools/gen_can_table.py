@@ -24,6 +24,8 @@ from cantools.database.can.c_source import camel_to_snake_case
 
 COUNTER = "COUNTER"
 CRC = "CRC"
+FRESHNESS = "FRESHNESS"
+MAC = "MAC"
 
 
 class ContractError(Exception):
@@ -127,6 +129,29 @@ def check_message(m):
                                 "so a counter wrap is always seen as a timeout")
     elif COUNTER in names or CRC in names:
         raise ContractError(f"{where}: {COUNTER}/{CRC} signals on a message without DbwE2E")
+    secoc = attr(m, "DbwSecOC", 0)
+    if secoc not in (0, 1, 2):
+        raise ContractError(f"{where}: DbwSecOC must be 0, 1 or 2")
+    if secoc:
+        # the one layout dbw_can_auth.h relies on: the authentic payload in
+        # bytes 0..3, FRESHNESS at 32|4, MAC at 36|28, 8 bytes, no E2E
+        if e2e:
+            raise ContractError(f"{where}: DbwSecOC and DbwE2E exclude each other")
+        if m.length != 8:
+            raise ContractError(f"{where}: an authenticated message has DLC 8")
+        for n, start, length in ((FRESHNESS, 32, 4), (MAC, 36, 28)):
+            if n not in names:
+                raise ContractError(f"{where}: authenticated message needs signal {n}")
+            k = m.get_signal_by_name(n)
+            if k.start != start or k.length != length or k.is_signed or k.scale != 1 \
+                    or k.offset != 0:
+                raise ContractError(f"{where}: {n} must be unsigned raw bits {start}|{length}")
+        for k in m.signals:
+            if k.name not in (FRESHNESS, MAC) and k.start + k.length > 32:
+                raise ContractError(f"{where} signal {k.name}: outside the authentic "
+                                    "payload (bytes 0..3)")
+    elif FRESHNESS in names or MAC in names:
+        raise ContractError(f"{where}: {FRESHNESS}/{MAC} signals on a message without DbwSecOC")
 
 
 def generate(db, dbname, outdir):
@@ -231,9 +256,12 @@ def generate(db, dbname, outdir):
         names = [s.name for s in m.signals]
         cnt = names.index(COUNTER) if COUNTER in names else -1
         crc = names.index(CRC) if CRC in names else -1
+        fre = names.index(FRESHNESS) if FRESHNESS in names else -1
+        mac = names.index(MAC) if MAC in names else -1
         c.append(f"    {{{i}, 0x{m.frame_id:03x}u, {c_string(m.name)}, {m.length}, "
                  f"{c_string(m.senders[0])}, {m.cycle_time}u, {attr(m, 'DbwTimeoutMs')}u, "
                  f"{'true' if attr(m, 'DbwE2E', 0) else 'false'}, {cnt}, {crc}, "
+                 f"{attr(m, 'DbwSecOC', 0)}, {fre}, {mac}, "
                  f"pack_{ms}, unpack_{ms}, sizeof(struct {dbname}_{ms}_t), "
                  f"signals_{ms}, {len(m.signals)}}},")
     c.append("};")
@@ -249,12 +277,13 @@ def generate(db, dbname, outdir):
 
 
 def markdown(db):
-    rows = ["| ID | message | sender | cycle ms | timeout ms | E2E |",
-            "| --- | --- | --- | --- | --- | --- |"]
+    rows = ["| ID | message | sender | cycle ms | timeout ms | E2E | SecOC |",
+            "| --- | --- | --- | --- | --- | --- | --- |"]
     for m in sorted(db.messages, key=lambda m: m.frame_id):
         check_message(m)
         rows.append(f"| 0x{m.frame_id:03X} | {m.name} | {m.senders[0]} | {m.cycle_time} | "
-                    f"{attr(m, 'DbwTimeoutMs')} | {'yes' if attr(m, 'DbwE2E', 0) else 'no'} |")
+                    f"{attr(m, 'DbwTimeoutMs')} | {'yes' if attr(m, 'DbwE2E', 0) else 'no'} | "
+                    f"{('no', 'yes', 'sync')[attr(m, 'DbwSecOC', 0)]} |")
     return "\n".join(rows)
 
 

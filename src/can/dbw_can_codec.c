@@ -55,6 +55,24 @@ void dbw_can_tx_init(struct dbw_can_tx *tx)
         return;
     for (size_t i = 0; i < DBW_CAN_N_MESSAGES; i++)
         dbw_can_e2e_tx_init(&tx->msg[i]);
+    tx->auth_tag = NULL;
+    tx->auth = NULL;
+}
+
+void dbw_can_tx_set_auth(struct dbw_can_tx *tx, dbw_can_auth_tag_fn fn, void *ctx)
+{
+    if (!tx)
+        return;
+    tx->auth_tag = fn;
+    tx->auth = fn ? ctx : NULL;
+}
+
+void dbw_can_rx_set_auth(struct dbw_can_rx *rx, dbw_can_auth_check_fn fn, void *ctx)
+{
+    if (!rx)
+        return;
+    rx->auth_check = fn;
+    rx->auth = fn ? ctx : NULL;
 }
 
 void dbw_can_rx_init(struct dbw_can_rx *rx)
@@ -64,12 +82,59 @@ void dbw_can_rx_init(struct dbw_can_rx *rx)
     for (size_t i = 0; i < DBW_CAN_N_MESSAGES; i++)
         dbw_can_e2e_rx_init(&rx->msg[i]);
     rx->unknown_id = 0;
+    rx->auth_check = NULL;
+    rx->auth = NULL;
+    memset(rx->refuse, 0, sizeof rx->refuse);
 }
 
 /* desc must be an entry of the generated table (its state lives at index). */
 static bool desc_ok(const struct dbw_can_msg_desc *desc)
 {
     return desc && desc->index < DBW_CAN_N_MESSAGES && desc == &minibaja_table[desc->index];
+}
+
+dbw_status_t dbw_can_rx_refuse(struct dbw_can_rx *rx, const struct dbw_can_msg_desc *desc,
+                               struct dbw_error *err)
+{
+    if (!rx || !desc_ok(desc))
+        return dbw_error_set(err, DBW_E_INVALID_ARG,
+                             "refuse: NULL argument or a descriptor not from the table");
+    rx->refuse[desc->index] = true;
+    return DBW_OK;
+}
+
+/* The authenticated encode: pack with FRESHNESS = MAC = 0, the hook tags the
+ * authentic payload (bytes 0..3), pack again with the tags. */
+static dbw_status_t encode_auth(const struct dbw_can_msg_desc *desc, const void *msg,
+                                struct dbw_can_tx *tx, uint8_t *data, struct dbw_error *err)
+{
+    if (!tx->auth_tag)
+        return dbw_error_set(err, DBW_E_STATE,
+                             "encode: %s (0x%03x) is authenticated and this node has no key",
+                             desc->name, (unsigned)desc->id);
+    dbw_can_any_msg tmp;
+    memcpy(&tmp, msg, desc->struct_size);
+    const struct dbw_can_signal_desc *fs = &desc->signals[desc->fresh_sig];
+    const struct dbw_can_signal_desc *ms = &desc->signals[desc->mac_sig];
+    fs->set_raw(&tmp, 0);
+    ms->set_raw(&tmp, 0);
+    int n = desc->pack(data, &tmp, CAN_MAX_DLEN);
+    if (n != (int)desc->dlc)
+        return dbw_error_set(err, DBW_E_INTERNAL,
+                             "encode: %s (0x%03x): pack returned %d, DLC is %u", desc->name,
+                             (unsigned)desc->id, n, (unsigned)desc->dlc);
+    uint32_t fresh = 0, mac = 0;
+    dbw_status_t st = tx->auth_tag(tx->auth, desc, msg, data, &fresh, &mac, err);
+    if (st != DBW_OK)
+        return st;
+    fs->set_raw(&tmp, fresh);
+    ms->set_raw(&tmp, mac);
+    n = desc->pack(data, &tmp, CAN_MAX_DLEN);
+    if (n != (int)desc->dlc)
+        return dbw_error_set(err, DBW_E_INTERNAL,
+                             "encode: %s (0x%03x): pack returned %d, DLC is %u", desc->name,
+                             (unsigned)desc->id, n, (unsigned)desc->dlc);
+    return DBW_OK;
 }
 
 static bool raw_in_choices(const struct dbw_can_signal_desc *s, int64_t raw)
@@ -88,7 +153,8 @@ dbw_status_t dbw_can_check_ranges(const struct dbw_can_msg_desc *desc, const voi
     if (!desc || !msg)
         return dbw_error_set(err, DBW_E_INVALID_ARG, "range check: NULL argument");
     for (size_t i = 0; i < desc->n_signals; i++) {
-        if ((int)i == desc->counter_sig || (int)i == desc->crc_sig)
+        if ((int)i == desc->counter_sig || (int)i == desc->crc_sig || (int)i == desc->fresh_sig ||
+            (int)i == desc->mac_sig)
             continue;
         const struct dbw_can_signal_desc *s = &desc->signals[i];
         int64_t raw = s->get_raw(msg);
@@ -121,14 +187,20 @@ dbw_status_t dbw_can_encode(const struct dbw_can_msg_desc *desc, const void *msg
     if (st != DBW_OK)
         return st;
     uint8_t data[CAN_MAX_DLEN] = {0};
-    int n = desc->pack(data, msg, sizeof data);
-    if (n != (int)desc->dlc)
-        return dbw_error_set(err, DBW_E_INTERNAL,
-                             "encode: %s (0x%03x): pack returned %d, DLC is %u", desc->name,
-                             (unsigned)desc->id, n, (unsigned)desc->dlc);
-    st = dbw_can_e2e_protect(desc, &tx->msg[desc->index], data, desc->dlc, err);
-    if (st != DBW_OK)
-        return st;
+    if (desc->secoc) {
+        st = encode_auth(desc, msg, tx, data, err);
+        if (st != DBW_OK)
+            return st;
+    } else {
+        int n = desc->pack(data, msg, sizeof data);
+        if (n != (int)desc->dlc)
+            return dbw_error_set(err, DBW_E_INTERNAL,
+                                 "encode: %s (0x%03x): pack returned %d, DLC is %u", desc->name,
+                                 (unsigned)desc->id, n, (unsigned)desc->dlc);
+        st = dbw_can_e2e_protect(desc, &tx->msg[desc->index], data, desc->dlc, err);
+        if (st != DBW_OK)
+            return st;
+    }
     memset(out, 0, sizeof *out);
     out->can_id = desc->id & CAN_SFF_MASK;
     out->len = desc->dlc;
@@ -194,6 +266,32 @@ dbw_status_t dbw_can_decode(struct dbw_can_rx *rx, const struct can_frame *in, d
         }
         return dbw_error_set(err, DBW_E_DLC, "%s (0x%03x): unpack refused %zu bytes", desc->name,
                              (unsigned)desc->id, dlc);
+    }
+    if (rx->refuse[desc->index] || desc->secoc) {
+        enum dbw_can_reject aw = DBW_CAN_REJ_AUTH;
+        if (rx->refuse[desc->index])
+            s = dbw_error_set(err, DBW_E_AUTH,
+                              "%s (0x%03x) refused: this receiver obeys only authenticated "
+                              "commands (%s_AUTH)",
+                              desc->name, (unsigned)desc->id, desc->name);
+        else if (!rx->auth_check)
+            s = dbw_error_set(err, DBW_E_AUTH,
+                              "%s (0x%03x) is authenticated and this receiver has no key",
+                              desc->name, (unsigned)desc->id);
+        else
+            s = rx->auth_check(rx->auth, desc, &tmp, in->data,
+                               (uint32_t)desc->signals[desc->fresh_sig].get_raw(&tmp),
+                               (uint32_t)desc->signals[desc->mac_sig].get_raw(&tmp), &aw, err);
+        if (s != DBW_OK) {
+            if (aw != DBW_CAN_REJ_AUTH_UNSYNCED)
+                aw = DBW_CAN_REJ_AUTH;
+            dbw_can_e2e_count_reject(st, aw);
+            if (info) {
+                info->reject = aw;
+                info->alarm = dbw_can_e2e_alarm(st);
+            }
+            return DBW_E_AUTH;
+        }
     }
     int bad = -1;
     s = dbw_can_check_ranges(desc, &tmp, &bad, err);

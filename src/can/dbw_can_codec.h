@@ -14,6 +14,16 @@
  * when its last delivered frame is no older than its DbwTimeoutMs (every
  * signal of a message shares its message's freshness).
  *
+ * Authenticated messages (DbwSecOC, dbw_can_desc.h): the codec has no
+ * crypto; it calls the hooks a node attaches (dbw_can_tx_set_auth,
+ * dbw_can_rx_set_auth; dbw_can_auth.h provides them). Encode packs the
+ * message, gives the hook the authentic payload (bytes 0..3) to get FRESHNESS
+ * and MAC, and packs again with them. Decode checks the DLC, then the hook
+ * (before any range check or delivery). Without a hook, an authenticated
+ * message is never encoded (DBW_E_STATE) and every one received is rejected
+ * (DBW_CAN_REJ_AUTH). dbw_can_rx_refuse marks a message a keyed receiver
+ * must refuse (its unauthenticated twin), rejected as DBW_CAN_REJ_AUTH.
+ *
  * No I/O, no clocks (times are parameters), no allocation. */
 #ifndef DBW_CAN_CODEC_H
 #define DBW_CAN_CODEC_H
@@ -34,15 +44,40 @@
 /* Any generated message struct fits in this. */
 typedef union minibaja_table_any_msg dbw_can_any_msg;
 
-/* Transmit state of a node: one alive counter per message. */
+/* Sender hook of authenticated messages: from the authentic payload
+ * (payload[0..3] of the packed frame) and the caller's message struct msg, the
+ * FRESHNESS and MAC raw values of the frame (taking a freshness value). No
+ * allocation. An error leaves no freshness value used. */
+typedef dbw_status_t (*dbw_can_auth_tag_fn)(void *ctx, const struct dbw_can_msg_desc *desc,
+                                            const void *msg, const uint8_t payload[4],
+                                            uint32_t *freshness, uint32_t *mac,
+                                            struct dbw_error *err);
+
+/* Receiver hook: DBW_OK when the frame (authentic payload, message struct,
+ * its FRESHNESS and MAC raw values) is authentic and fresh (the hook's
+ * freshness state then advances), else DBW_E_AUTH with *why =
+ * DBW_CAN_REJ_AUTH or DBW_CAN_REJ_AUTH_UNSYNCED and the reason in err. */
+typedef dbw_status_t (*dbw_can_auth_check_fn)(void *ctx, const struct dbw_can_msg_desc *desc,
+                                              const void *msg, const uint8_t payload[4],
+                                              uint32_t freshness, uint32_t mac,
+                                              enum dbw_can_reject *why, struct dbw_error *err);
+
+/* Transmit state of a node: one alive counter per message, and the
+ * authentication hook (NULL: none). */
 struct dbw_can_tx {
     struct dbw_can_e2e_tx msg[DBW_CAN_N_MESSAGES];
+    dbw_can_auth_tag_fn auth_tag;
+    void *auth;
 };
 
-/* Receive state of a node: E2E state, counters and freshness per message. */
+/* Receive state of a node: E2E state, counters and freshness per message,
+ * the authentication hook (NULL: none) and the messages it refuses. */
 struct dbw_can_rx {
     struct dbw_can_e2e_rx msg[DBW_CAN_N_MESSAGES];
     uint32_t unknown_id; /* frames with an ID not in the contract */
+    dbw_can_auth_check_fn auth_check;
+    void *auth;
+    bool refuse[DBW_CAN_N_MESSAGES]; /* rejected as DBW_CAN_REJ_AUTH (dbw_can_rx_refuse) */
 };
 
 /* What dbw_can_decode() saw, filled on success and on rejection. */
@@ -69,21 +104,37 @@ const struct dbw_can_msg_desc *dbw_can_msg_by_name(const char *name);
 /* Signal index of desc by DBC name ("ANGLE"), -1 if none. */
 int dbw_can_signal_index(const struct dbw_can_msg_desc *desc, const char *name);
 
-/* Zero all counters: tx counters start at 0, rx is unsynchronised. */
+/* Zero all counters: tx counters start at 0, rx is unsynchronised; no
+ * authentication hook, nothing refused. */
 void dbw_can_tx_init(struct dbw_can_tx *tx);
 void dbw_can_rx_init(struct dbw_can_rx *rx);
 
+/* Attach (or with NULL detach) the authentication hook and its context. */
+void dbw_can_tx_set_auth(struct dbw_can_tx *tx, dbw_can_auth_tag_fn fn, void *ctx);
+void dbw_can_rx_set_auth(struct dbw_can_rx *rx, dbw_can_auth_check_fn fn, void *ctx);
+
+/* Refuse every frame of desc from now on: each one is rejected as
+ * DBW_CAN_REJ_AUTH (a strike), naming its authenticated twin when there is
+ * one (desc's name + "_AUTH"). For a keyed receiver: its unauthenticated
+ * commands. DBW_E_INVALID_ARG for NULL or a descriptor not from the table. */
+dbw_status_t dbw_can_rx_refuse(struct dbw_can_rx *rx, const struct dbw_can_msg_desc *desc,
+                               struct dbw_error *err);
+
 /* Check every signal of msg (a struct minibaja_<desc>_t) against its raw
- * range and value table, except COUNTER and CRC (the E2E layer owns them).
+ * range and value table, except COUNTER, CRC, FRESHNESS and MAC (the E2E and
+ * authentication layers own them).
  * DBW_OK, or DBW_E_RANGE with *bad_signal (if not NULL) = the first bad one. */
 dbw_status_t dbw_can_check_ranges(const struct dbw_can_msg_desc *desc, const void *msg,
                                   int *bad_signal, struct dbw_error *err);
 
 /* Encode msg (struct minibaja_<desc>_t) into *out: range check, cantools
  * pack, then counter and CRC from tx (whose counter of this message then
- * advances). On any error *out and tx are untouched: DBW_E_INVALID_ARG (NULL,
- * desc not from the table), DBW_E_RANGE (a signal outside its DBC range; the
- * message names it), DBW_E_INTERNAL (the generated pack failed). */
+ * advances), or for an authenticated message FRESHNESS and MAC from tx's hook
+ * (their values in msg are ignored). On any error *out and tx are untouched:
+ * DBW_E_INVALID_ARG (NULL, desc not from the table), DBW_E_RANGE (a signal
+ * outside its DBC range; the message names it), DBW_E_INTERNAL (the
+ * generated pack failed), DBW_E_STATE (an authenticated message and no hook),
+ * or the hook's error. */
 dbw_status_t dbw_can_encode(const struct dbw_can_msg_desc *desc, const void *msg,
                             struct dbw_can_tx *tx, struct can_frame *out, struct dbw_error *err);
 
@@ -97,6 +148,8 @@ dbw_status_t dbw_can_encode(const struct dbw_can_msg_desc *desc, const void *msg
  *   DBW_E_CRC         CRC-8 mismatch
  *   DBW_E_COUNTER     alive counter repeated or skipped (info->reject tells which)
  *   DBW_E_RANGE       a signal outside its DBC [min, max] or value table
+ *   DBW_E_AUTH        an authenticated message that failed its hook (or no
+ *                     hook), or a message refused (dbw_can_rx_refuse)
  * DBW_E_INVALID_ARG (NULL, msg_out too small) is not counted.
  * info (if not NULL) tells which message and why, and the bad-frame alarm the
  * frame raised (info->alarm: the receiver acts on BURST / CONFLICT, never on

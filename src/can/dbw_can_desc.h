@@ -11,7 +11,10 @@
  * IDs; Intel (little-endian) signals; for E2E messages a 4-bit unsigned
  * COUNTER inside one byte and an 8-bit unsigned CRC that is the last byte;
  * timeout_ms > cycle_ms and, for E2E messages, timeout_ms < 15 * cycle_ms (so
- * a gap that wraps the 4-bit counter is always seen as a timeout). */
+ * a gap that wraps the 4-bit counter is always seen as a timeout); for
+ * authenticated messages (DbwSecOC 1 or 2, never with E2E) DLC 8, every
+ * signal inside bytes 0..3 (the authentic payload), FRESHNESS at bits 32..35
+ * and MAC at bits 36..63, unsigned raw. */
 #ifndef DBW_CAN_DESC_H
 #define DBW_CAN_DESC_H
 
@@ -56,6 +59,10 @@ struct dbw_can_msg_desc {
     bool e2e;            /* DbwE2E: counter + CRC-8 protected */
     int counter_sig;     /* index into signals of COUNTER, -1 if none */
     int crc_sig;         /* index into signals of CRC, -1 if none */
+    uint8_t secoc;       /* DbwSecOC: 0 none, 1 authenticated (FRESHNESS + MAC,
+                          * dbw_can_auth.h), 2 the freshness sync */
+    int fresh_sig;       /* index into signals of FRESHNESS, -1 if none */
+    int mac_sig;         /* index into signals of MAC, -1 if none */
     /* cantools pack into dst[0..size-1]: returns the DLC or a negative errno. */
     int (*pack)(uint8_t *dst, const void *msg, size_t size);
     /* cantools unpack from src[0..size-1]: 0 or a negative errno. */

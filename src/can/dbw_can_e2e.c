@@ -11,6 +11,8 @@ static const char *const reject_names[DBW_CAN_REJ_COUNT] = {
     [DBW_CAN_REJ_COUNTER_REPEATED] = "counter-repeated",
     [DBW_CAN_REJ_COUNTER_SKIPPED] = "counter-skipped",
     [DBW_CAN_REJ_RANGE] = "range",
+    [DBW_CAN_REJ_AUTH] = "auth",
+    [DBW_CAN_REJ_AUTH_UNSYNCED] = "auth-unsynced",
 };
 
 const char *dbw_can_reject_name(enum dbw_can_reject r)
@@ -26,6 +28,7 @@ const char *dbw_can_e2e_alarm_name(enum dbw_can_e2e_alarm a)
     case DBW_CAN_E2E_ALARM_NONE: return "none";
     case DBW_CAN_E2E_ALARM_BURST: return "burst";
     case DBW_CAN_E2E_ALARM_CONFLICT: return "conflict";
+    case DBW_CAN_E2E_ALARM_AUTH: return "auth";
     }
     return "unknown-alarm";
 }
@@ -40,6 +43,8 @@ dbw_status_t dbw_can_reject_status(enum dbw_can_reject r)
     case DBW_CAN_REJ_COUNTER_REPEATED:
     case DBW_CAN_REJ_COUNTER_SKIPPED: return DBW_E_COUNTER;
     case DBW_CAN_REJ_RANGE: return DBW_E_RANGE;
+    case DBW_CAN_REJ_AUTH:
+    case DBW_CAN_REJ_AUTH_UNSYNCED: return DBW_E_AUTH;
     case DBW_CAN_REJ_COUNT: break;
     }
     return DBW_E_INTERNAL;
@@ -269,14 +274,15 @@ void dbw_can_e2e_count_reject(struct dbw_can_e2e_rx *rx, enum dbw_can_reject r)
     rx->rejected[r]++;
     /* a skipped counter is evidence of lost frames (an overloaded receiver
      * or bus), not of bad data: counted, no strike (staleness covers it) */
-    if (r == DBW_CAN_REJ_UNKNOWN_ID || r == DBW_CAN_REJ_COUNTER_SKIPPED)
+    if (r == DBW_CAN_REJ_UNKNOWN_ID || r == DBW_CAN_REJ_COUNTER_SKIPPED ||
+        r == DBW_CAN_REJ_AUTH_UNSYNCED)
         return;
     if (rx->strikes < DBW_CAN_E2E_STRIKE_LIMIT && ++rx->strikes == DBW_CAN_E2E_STRIKE_LIMIT)
         rx->bursts++; /* counted once per climb to the limit */
     rx->last_strike_ns = rx->last_check_ns;
     /* every rejection at the limit raises it (a receiver engaged again meanwhile sees it) */
     if (rx->strikes >= DBW_CAN_E2E_STRIKE_LIMIT && rx->alarm == DBW_CAN_E2E_ALARM_NONE)
-        rx->alarm = DBW_CAN_E2E_ALARM_BURST;
+        rx->alarm = r == DBW_CAN_REJ_AUTH ? DBW_CAN_E2E_ALARM_AUTH : DBW_CAN_E2E_ALARM_BURST;
 }
 
 enum dbw_can_e2e_alarm dbw_can_e2e_alarm(const struct dbw_can_e2e_rx *rx)

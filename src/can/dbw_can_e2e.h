@@ -57,6 +57,11 @@
  *     false alarm in ~23 days of a 50 Hz stream), while 3 would give one
  *     every ~6 h. A flood of invalid frames faster than the genuine stream
  *     raises it within 4 of its frames.
+ *   AUTH: the same score, raised instead of BURST when the rejection that
+ *     brings it to the limit is an authentication failure (DBW_CAN_REJ_AUTH,
+ *     dbw_can_auth.h): the receiver then disengages with reason AUTH. A frame
+ *     that arrives before the first freshness sync (DBW_CAN_REJ_AUTH_UNSYNCED)
+ *     is dropped and counted without a strike, like a skipped counter.
  *   CONFLICT: two senders on one ID (a second sender, a replayer). Conflict
  *     events: (a) a frame in sequence with the reference right after a
  *     skipped one (a lost frame gives a switch, not this); (b) a repeated
@@ -97,6 +102,10 @@ enum dbw_can_reject {
     DBW_CAN_REJ_COUNTER_REPEATED, /* DBW_E_COUNTER */
     DBW_CAN_REJ_COUNTER_SKIPPED,  /* DBW_E_COUNTER */
     DBW_CAN_REJ_RANGE,            /* DBW_E_RANGE */
+    DBW_CAN_REJ_AUTH,             /* DBW_E_AUTH: bad MAC, replayed or old freshness, a
+                                   * bad sync, or unauthenticated where a key is required */
+    DBW_CAN_REJ_AUTH_UNSYNCED,    /* DBW_E_AUTH: authenticated frame before any freshness
+                                   * sync (no strike: not evidence of a bad frame) */
     DBW_CAN_REJ_COUNT
 };
 
@@ -116,6 +125,8 @@ enum dbw_can_e2e_alarm {
     DBW_CAN_E2E_ALARM_NONE = 0,
     DBW_CAN_E2E_ALARM_BURST,    /* the strike score reached its limit */
     DBW_CAN_E2E_ALARM_CONFLICT, /* a second sequence (sender) on the ID */
+    DBW_CAN_E2E_ALARM_AUTH,     /* the strike score reached its limit on an
+                                 * authentication failure (DBW_CAN_REJ_AUTH) */
 };
 
 /* "none", "burst", "conflict"; never NULL. */

@@ -25,6 +25,7 @@ static const char *const status_names[DBW_STATUS_COUNT] = {
     [DBW_E_PERM] = "permission",
     [DBW_E_NOMEM] = "no-memory",
     [DBW_E_INTERNAL] = "internal",
+    [DBW_E_AUTH] = "auth",
 };
 
 const char *dbw_status_name(dbw_status_t s)

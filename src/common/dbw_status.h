@@ -34,6 +34,7 @@ typedef enum dbw_status {
     DBW_E_PERM,          /* not permitted (RT scheduling, security) */
     DBW_E_NOMEM,         /* allocation failed (start-up only) */
     DBW_E_INTERNAL,      /* a broken invariant: a bug */
+    DBW_E_AUTH,          /* SecOC: a frame failed authentication or freshness */
     DBW_STATUS_COUNT
 } dbw_status_t;
 

@@ -200,6 +200,9 @@ bool dbw_gw_mode_step(struct dbw_gw_modem *m, const struct dbw_gw_mode_input *in
                      r == DBW_GW_PLC_E2E_ERROR ? " (a burst of invalid command frames)"
                      : r == DBW_GW_PLC_SENDER_CONFLICT
                          ? " (two counter sequences on one command ID: a second sender)"
+                     : r == DBW_GW_PLC_AUTH
+                         ? " (a burst of command frames that failed authentication: forged, "
+                           "replayed or unauthenticated)"
                          : "");
             dbw_gw_mode_fault(m, now, f, why);
         } else if (m->mode == DBW_GW_RUNNING && in->at_end) {
@@ -255,6 +258,6 @@ const char *dbw_gw_plc_reason_name(int r)
     static const char *const n[DBW_GW_PLC_REASON_COUNT] = {
         "NONE",           "COMMANDED",      "OVERRIDE",     "CMD_TIMEOUT", "HEARTBEAT_TIMEOUT",
         "E2E_ERROR",      "ACTUATOR_FAULT", "SENSOR_FAULT", "ESTOP",       "POWER",
-        "SENDER_CONFLICT"};
+        "SENDER_CONFLICT", "AUTH"};
     return r >= 0 && r < DBW_GW_PLC_REASON_COUNT ? n[r] : "?";
 }

@@ -16,7 +16,8 @@
  * While RUNNING, a PLC that reports disabled, override or a fault, and any
  * fault the daemon raises (dbw_gw_mode_fault), give SAFE_STOP with that
  * reason; a PLC disengaged with DISENGAGE_REASON E2E_ERROR gives the fault
- * e2e_error, with SENDER_CONFLICT sender_conflict, any other plc_disengaged,
+ * e2e_error, with SENDER_CONFLICT sender_conflict, any other (AUTH included:
+ * a burst of command frames that failed authentication) plc_disengaged,
  * and the text names the PLC's reason ("the steering PLC disengaged:
  * CMD_TIMEOUT"). An obstacle is not a fault (the speed stage stops for it).
  * Single writer (the supervisor); the output is a plain value to publish. */
@@ -113,6 +114,7 @@ enum dbw_gw_plc_reason {
     DBW_GW_PLC_ESTOP = 8,
     DBW_GW_PLC_POWER = 9,
     DBW_GW_PLC_SENDER_CONFLICT = 10,
+    DBW_GW_PLC_AUTH = 11, /* a burst of command frames that failed authentication */
     DBW_GW_PLC_REASON_COUNT
 };
 
