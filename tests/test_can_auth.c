@@ -241,6 +241,47 @@ static void replayed_and_forged_frames_are_rejected_and_a_burst_raises_auth(void
     dbw_can_auth_close(&plc.auth);
 }
 
+static void a_forger_between_genuine_frames_meets_the_unforgiven_budget(void **state)
+{
+    (void)state;
+    struct node gw, plc;
+    open_gw(&gw, key_path);
+    open_plc(&plc, key_path, NULL);
+    struct dbw_error e = {0};
+    struct dbw_can_rx_info info;
+    dbw_time_ns t = 0;
+    struct can_frame s = sync_frame(&gw);
+    assert_status_err(rx_frame(&plc, &s, t, NULL, &e), DBW_OK, &e);
+    /* one guess after each genuine frame: the strike score never passes 1, and
+     * 3 guesses 5 s apart stay within the budget (3 per 10 s) */
+    for (int k = 0; k < 3; k++) {
+        struct can_frame g = steer_frame(&gw, 0.1);
+        assert_status_err(rx_frame(&plc, &g, t += 5000 * MS, &info, &e), DBW_OK, &e);
+        struct can_frame f = g;
+        f.data[7] ^= 0x80; /* a guessed MAC */
+        assert_status(rx_frame(&plc, &f, t += 1 * MS, &info, &e), DBW_E_AUTH);
+        assert_int_equal(info.alarm, DBW_CAN_E2E_ALARM_NONE);
+    }
+    /* a 4th just over 10 s after the first: still within the budget */
+    struct can_frame g = steer_frame(&gw, 0.1);
+    assert_status_err(rx_frame(&plc, &g, t += 20 * MS, &info, &e), DBW_OK, &e);
+    struct can_frame f = g;
+    f.data[6] ^= 0x01;
+    assert_status(rx_frame(&plc, &f, t += 1 * MS, &info, &e), DBW_E_AUTH);
+    assert_int_equal(info.alarm, DBW_CAN_E2E_ALARM_NONE);
+    /* a 5th 20 ms later: 4 failures within 10 s raise AUTH, though the genuine
+     * frames in between forgave every strike */
+    g = steer_frame(&gw, 0.1);
+    assert_status_err(rx_frame(&plc, &g, t += 20 * MS, &info, &e), DBW_OK, &e);
+    f = g;
+    f.data[5] ^= 0x10;
+    assert_status(rx_frame(&plc, &f, t += 1 * MS, &info, &e), DBW_E_AUTH);
+    assert_int_equal(info.alarm, DBW_CAN_E2E_ALARM_AUTH);
+    assert_true(plc.rx.msg[by("GW_STEERING_CMD_AUTH")->index].strikes <= 1);
+    dbw_can_auth_close(&gw.auth);
+    dbw_can_auth_close(&plc.auth);
+}
+
 static void a_lost_sync_costs_nothing_and_a_lost_run_of_frames_heals_at_the_next(void **state)
 {
     (void)state;
@@ -472,6 +513,7 @@ int main(void)
         cmocka_unit_test_setup(frames_before_the_first_sync_are_dropped_without_a_strike, fresh),
         cmocka_unit_test_setup(replayed_and_forged_frames_are_rejected_and_a_burst_raises_auth,
                                fresh),
+        cmocka_unit_test_setup(a_forger_between_genuine_frames_meets_the_unforgiven_budget, fresh),
         cmocka_unit_test_setup(a_lost_sync_costs_nothing_and_a_lost_run_of_frames_heals_at_the_next,
                                fresh),
         cmocka_unit_test_setup(a_restarted_gateway_never_repeats_a_freshness_value, fresh),

@@ -6,6 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "can/dbw_can_auth.h"
 #include "can/dbw_can_codec.h"
 #include "estimation/dbw_est_geo.h"
 #include "plant/dbw_plant_rng.h"
@@ -55,11 +56,20 @@ struct dbw_plant {
     uint64_t truth_every;
     uint32_t flood_seq;
     struct dbw_plant_stats st;
+    struct dbw_can_auth auth; /* keyed PLCs (st.keyed) */
 };
 
-static const uint32_t rx_ids[] = {MINIBAJA_GW_SYSTEM_CMD_FRAME_ID, MINIBAJA_GW_HEARTBEAT_FRAME_ID,
-                                  MINIBAJA_GW_STEERING_CMD_FRAME_ID, MINIBAJA_GW_SPEED_CMD_FRAME_ID,
-                                  MINIBAJA_GW_THROTTLE_BRAKE_CMD_FRAME_ID};
+static const uint32_t rx_ids[] = {MINIBAJA_GW_SYSTEM_CMD_FRAME_ID,
+                                  MINIBAJA_GW_HEARTBEAT_FRAME_ID,
+                                  MINIBAJA_GW_STEERING_CMD_FRAME_ID,
+                                  MINIBAJA_GW_SPEED_CMD_FRAME_ID,
+                                  MINIBAJA_GW_THROTTLE_BRAKE_CMD_FRAME_ID,
+                                  MINIBAJA_GW_AUTH_SYNC_FRAME_ID,
+                                  MINIBAJA_GW_SYSTEM_CMD_AUTH_FRAME_ID,
+                                  MINIBAJA_GW_HEARTBEAT_AUTH_FRAME_ID,
+                                  MINIBAJA_GW_STEERING_CMD_AUTH_FRAME_ID,
+                                  MINIBAJA_GW_SPEED_CMD_AUTH_FRAME_ID,
+                                  MINIBAJA_GW_THROTTLE_BRAKE_CMD_AUTH_FRAME_ID};
 
 size_t dbw_plant_rx_ids(uint32_t *ids, size_t max)
 {
@@ -158,6 +168,7 @@ void dbw_plant_destroy(struct dbw_plant *p)
     if (!p)
         return;
     ctl_plant_destroy(p->plant);
+    dbw_can_auth_close(&p->auth);
     free(p);
 }
 
@@ -174,7 +185,7 @@ void dbw_plant_vehicle_state(const struct dbw_plant *p, struct ctl_plant_state *
 void dbw_plant_stats(const struct dbw_plant *p, struct dbw_plant_stats *out)
 {
     *out = p->st;
-    for (int i = 0; i < 4; i++) {
+    for (int i = 0; i < DBW_PLANT_REJ_COUNT; i++) {
         out->rej_steer[i] = p->steer.plc.rejected[i];
         out->rej_trac[i] = p->trac.plc.rejected[i];
     }
@@ -188,9 +199,46 @@ void dbw_plant_stats(const struct dbw_plant *p, struct dbw_plant_stats *out)
     out->bursts_trac = p->trac.plc.bursts;
     out->conflicts_steer = p->steer.plc.conflicts;
     out->conflicts_trac = p->trac.plc.conflicts;
+    out->auths_steer = p->steer.plc.auths;
+    out->auths_trac = p->trac.plc.auths;
+    out->auth_syncs_ok = p->auth.syncs_ok;
+    out->auth_syncs_rejected = p->auth.syncs_rejected;
+    out->auth_unsynced = p->auth.unsynced;
 }
 
 /* ---- receive ----------------------------------------------------------------- */
+
+dbw_status_t dbw_plant_set_auth(struct dbw_plant *p, const char *key_path, const char *state_path,
+                                struct dbw_error *err)
+{
+    if (!p || !key_path)
+        return dbw_error_set(err, DBW_E_INVALID_ARG, "dbw_plant_set_auth: NULL argument");
+    dbw_status_t st = dbw_can_auth_open_rx(&p->auth, key_path, state_path, err);
+    if (st != DBW_OK)
+        return st;
+    static const size_t plain[] = {MINIBAJA_IDX_GW_SYSTEM_CMD, MINIBAJA_IDX_GW_HEARTBEAT,
+                                   MINIBAJA_IDX_GW_STEERING_CMD, MINIBAJA_IDX_GW_SPEED_CMD,
+                                   MINIBAJA_IDX_GW_THROTTLE_BRAKE_CMD};
+    for (size_t i = 0; i < sizeof plain / sizeof plain[0]; i++)
+        (void)dbw_can_rx_refuse(&p->rx, dbw_can_msg_at(plain[i]), NULL);
+    dbw_can_rx_set_auth(&p->rx, dbw_can_auth_check, &p->auth);
+    p->st.keyed = true;
+    return DBW_OK;
+}
+
+/* The unauthenticated command an authenticated one stands for (same
+ * signals), or idx itself. */
+static size_t plain_of(size_t idx)
+{
+    switch (idx) {
+    case MINIBAJA_IDX_GW_SYSTEM_CMD_AUTH: return MINIBAJA_IDX_GW_SYSTEM_CMD;
+    case MINIBAJA_IDX_GW_HEARTBEAT_AUTH: return MINIBAJA_IDX_GW_HEARTBEAT;
+    case MINIBAJA_IDX_GW_STEERING_CMD_AUTH: return MINIBAJA_IDX_GW_STEERING_CMD;
+    case MINIBAJA_IDX_GW_SPEED_CMD_AUTH: return MINIBAJA_IDX_GW_SPEED_CMD;
+    case MINIBAJA_IDX_GW_THROTTLE_BRAKE_CMD_AUTH: return MINIBAJA_IDX_GW_THROTTLE_BRAKE_CMD;
+    default: return idx;
+    }
+}
 
 static double get(const struct dbw_can_msg_desc *d, const void *msg, const char *name)
 {
@@ -204,6 +252,7 @@ static enum dbw_plant_reject map_reject(enum dbw_can_reject r)
     case DBW_CAN_REJ_DLC: return DBW_PLANT_REJ_DLC;
     case DBW_CAN_REJ_CRC: return DBW_PLANT_REJ_CRC;
     case DBW_CAN_REJ_RANGE: return DBW_PLANT_REJ_RANGE;
+    case DBW_CAN_REJ_AUTH: return DBW_PLANT_REJ_AUTH;
     default: return DBW_PLANT_REJ_COUNTER;
     }
 }
@@ -220,11 +269,12 @@ void dbw_plant_on_frame(struct dbw_plant *p, const struct can_frame *f)
         return;
     }
     const struct dbw_can_msg_desc *d = info.desc;
-    size_t idx = d->index;
+    size_t idx = plain_of(d->index); /* an authenticated command acts as its twin */
+    bool sync = d->index == MINIBAJA_IDX_GW_AUTH_SYNC;
     /* which PLCs receive this message */
-    bool to_steer = idx == MINIBAJA_IDX_GW_SYSTEM_CMD || idx == MINIBAJA_IDX_GW_HEARTBEAT ||
+    bool to_steer = sync || idx == MINIBAJA_IDX_GW_SYSTEM_CMD || idx == MINIBAJA_IDX_GW_HEARTBEAT ||
                     idx == MINIBAJA_IDX_GW_STEERING_CMD;
-    bool to_trac = idx == MINIBAJA_IDX_GW_SYSTEM_CMD || idx == MINIBAJA_IDX_GW_HEARTBEAT ||
+    bool to_trac = sync || idx == MINIBAJA_IDX_GW_SYSTEM_CMD || idx == MINIBAJA_IDX_GW_HEARTBEAT ||
                    idx == MINIBAJA_IDX_GW_SPEED_CMD || idx == MINIBAJA_IDX_GW_THROTTLE_BRAKE_CMD;
     /* the bad-frame policy (dbw_plant_plc.h): a rejected frame is counted and
      * dropped; only the receiver's alarms disengage, before any content is used */
@@ -238,7 +288,14 @@ void dbw_plant_on_frame(struct dbw_plant *p, const struct can_frame *f)
             dbw_plant_plc_conflict(&p->steer.plc);
         if (to_trac)
             dbw_plant_plc_conflict(&p->trac.plc);
+    } else if (info.alarm == DBW_CAN_E2E_ALARM_AUTH) {
+        if (to_steer)
+            dbw_plant_plc_auth(&p->steer.plc);
+        if (to_trac)
+            dbw_plant_plc_auth(&p->trac.plc);
     }
+    if (st != DBW_OK && info.reject == DBW_CAN_REJ_AUTH_UNSYNCED)
+        return; /* dropped before the first sync: not a bad frame */
     if (st != DBW_OK) {
         enum dbw_plant_reject why = map_reject(info.reject);
         if (to_steer)

@@ -62,11 +62,14 @@ struct dbw_plant_truth {
 struct dbw_plant_stats {
     uint64_t ticks;
     uint64_t frames_rx, frames_unknown;
-    uint32_t rej_steer[4], rej_trac[4]; /* indexed by enum dbw_plant_reject */
+    uint32_t rej_steer[5], rej_trac[5]; /* indexed by enum dbw_plant_reject */
     uint32_t refused_steer[8], refused_trac[8];
     uint32_t engaged_steer, engaged_trac;
     uint32_t bursts_steer, bursts_trac;       /* E2E BURST alarms (disengage E2E_ERROR) */
     uint32_t conflicts_steer, conflicts_trac; /* E2E CONFLICT alarms (SENDER_CONFLICT) */
+    uint32_t auths_steer, auths_trac;         /* AUTH alarms (disengage AUTH), keyed PLCs */
+    bool keyed;                               /* dbw_plant_set_auth done */
+    uint32_t auth_syncs_ok, auth_syncs_rejected, auth_unsynced; /* dbw_can_auth's counts */
     uint64_t tx_queued, tx_ring_full, tx_dropped_event, tx_corrupted_event, flood_queued;
     uint64_t truth_ring_full;
 };
@@ -77,6 +80,16 @@ dbw_status_t dbw_plant_create(const struct ctl_vehicle_params *veh,
                               const struct dbw_plant_scenario *scn, uint64_t seed,
                               struct dbw_plant **out, struct dbw_error *err);
 void dbw_plant_destroy(struct dbw_plant *p);
+
+/* Key the PLCs (issue 16, README "Message authentication"): from now on they
+ * obey only the authenticated commands (GW_*_AUTH after a GW_AUTH_SYNC,
+ * dbw_can_auth.h) and refuse the unauthenticated ones (a strike each: a
+ * burst disengages with AUTH). key_path: the per-vehicle key file;
+ * state_path (NULL or "" for none): where the last accepted epoch survives
+ * a restart of dbw-plant (a PLC power cycle). Errors name the file; the
+ * plant is then unkeyed. Start-up only. */
+dbw_status_t dbw_plant_set_auth(struct dbw_plant *p, const char *key_path, const char *state_path,
+                                struct dbw_error *err);
 
 /* The frame IDs the nodes receive (for the port's kernel filter). Writes up
  * to max IDs, returns their number. */

@@ -107,6 +107,13 @@ void dbw_plant_plc_conflict(struct dbw_plant_plc *c)
     dbw_plant_plc_disengage(c, DBW_PLANT_DIS_SENDER_CONFLICT);
 }
 
+void dbw_plant_plc_auth(struct dbw_plant_plc *c)
+{
+    c->auths++;
+    c->fault_e2e = true;
+    dbw_plant_plc_disengage(c, DBW_PLANT_DIS_AUTH);
+}
+
 void dbw_plant_plc_override(struct dbw_plant_plc *c, bool active)
 {
     if (active && !c->override_active) {
@@ -134,7 +141,7 @@ const char *dbw_plant_disengage_name(int r)
     static const char *const n[] = {"none",           "commanded",         "override",
                                     "cmd_timeout",    "heartbeat_timeout", "e2e_error",
                                     "actuator_fault", "sensor_fault",      "estop",
-                                    "power",          "sender_conflict"};
+                                    "power",          "sender_conflict",   "auth"};
     return (r >= 0 && r < (int)(sizeof n / sizeof n[0])) ? n[r] : "?";
 }
 

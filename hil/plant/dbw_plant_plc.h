@@ -52,6 +52,7 @@ enum dbw_plant_disengage {
     DBW_PLANT_DIS_ESTOP = 8,
     DBW_PLANT_DIS_POWER = 9,
     DBW_PLANT_DIS_SENDER_CONFLICT = 10,
+    DBW_PLANT_DIS_AUTH = 11, /* a burst of commands that failed authentication */
 };
 
 /* Why an enable request was refused (emulator diagnostics: truth log, exit
@@ -73,6 +74,7 @@ enum dbw_plant_reject {
     DBW_PLANT_REJ_COUNTER,
     DBW_PLANT_REJ_DLC,
     DBW_PLANT_REJ_RANGE,
+    DBW_PLANT_REJ_AUTH, /* failed authentication, or unauthenticated at a keyed PLC */
     DBW_PLANT_REJ_COUNT
 };
 
@@ -103,6 +105,7 @@ struct dbw_plant_plc {
     uint32_t disengagements;
     uint32_t bursts;    /* BURST alarms of its commands */
     uint32_t conflicts; /* CONFLICT alarms of its commands */
+    uint32_t auths;     /* AUTH alarms of its commands (keyed PLC) */
 };
 
 /* Start disabled, no override, reason NONE. */
@@ -133,6 +136,11 @@ void dbw_plant_plc_burst(struct dbw_plant_plc *c);
 /* The receiver raised CONFLICT (a second sender) on one of this PLC's
  * commands: counted, disengage with SENDER_CONFLICT. */
 void dbw_plant_plc_conflict(struct dbw_plant_plc *c);
+
+/* An AUTH alarm of its commands (a burst of frames that failed
+ * authentication, dbw_can_auth.h): counted, the command fault bit set, and
+ * disengage with AUTH. */
+void dbw_plant_plc_auth(struct dbw_plant_plc *c);
 
 /* Driver override (scenario): active = the driver acts now. Rising: latch and
  * disengage with OVERRIDE. */

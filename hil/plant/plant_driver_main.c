@@ -32,6 +32,14 @@
  *                 steering again from 1000, DISABLE -> ENABLE at 1300 (control)
  *   step          speed mode 2 m/s (the scenario starts the car at 2 m/s); steering
  *                 0 then 0.3 rad at 600; until 2300
+ *   attack        issue 16's probe, an attacker's laptop on the bus: DISABLE < 100,
+ *                 ENABLE after, heartbeat ENGAGED, steering 0.3 rad, throttle 0.3,
+ *                 unauthenticated frames with the right counter and CRC, until
+ *                 3000; reports enabled_ever, max_speed and the last reason (a
+ *                 keyed dbw-plant must not engage nor move)
+ *   forge         the same commands as authenticated frames (GW_*_AUTH after a
+ *                 GW_AUTH_SYNC every 200 ms) without the key: counting
+ *                 freshness, random MACs (a forger)
  * t = 0 is the first report received from the emulator (it waits up to 20 s
  * for one), so no script races the emulator's start-up.
  * Every script also prints stall_ms, the longest gap between two of its 1 ms
@@ -72,11 +80,13 @@ enum script {
     S_STALE,
     S_STEP,
     S_BURST,
-    S_SECOND
+    S_SECOND,
+    S_ATTACK,
+    S_FORGE
 };
-static const char *const script_names[] = {"watchdog", "crc",    "repeat", "dlc",
-                                           "range",    "noedge", "fault",  "stale",
-                                           "step",     "burst",  "second"};
+static const char *const script_names[] = {"watchdog", "crc",    "repeat", "dlc",  "range",
+                                           "noedge",   "fault",  "stale",  "step", "burst",
+                                           "second",   "attack", "forge"};
 
 struct drv {
     enum script sc;
@@ -104,6 +114,12 @@ struct drv {
     int enabled_after; /* last report */
     int enabled_ever_phase1, enabled_ever_phase2;
     double last_angle, last_speed;
+    double max_speed;                    /* largest TRACTION_REPORT SPEED */
+    int enabled_ever;                    /* any report ENABLED = 1 (either PLC) */
+    int reason_last;                     /* DISENGAGE_REASON of the last steering report */
+    uint64_t forge_rng;                  /* script forge: the forger's MACs */
+    uint32_t forge_epoch;                /* script forge: its EPOCH values */
+    uint8_t forge_n[DBW_CAN_N_MESSAGES]; /* script forge: frames per message since its sync */
     uint64_t send_fail;
     dbw_time_ns max_gap_ns;
 };
@@ -124,10 +140,42 @@ static int send_frame(struct drv *dv, const struct can_frame *f)
     return 0;
 }
 
+/* script forge: the authenticated twin's FRESHNESS counts like a genuine
+ * sender's (n = 1, 2, .. since the forger's last sync) and the MAC is random:
+ * without the key a forger can do no better */
+static dbw_status_t forge_tag(void *ctx, const struct dbw_can_msg_desc *d, const void *msg,
+                              const uint8_t payload[4], uint32_t *fresh, uint32_t *mac,
+                              struct dbw_error *err)
+{
+    (void)msg, (void)payload, (void)err;
+    struct drv *dv = ctx;
+    dv->forge_rng ^= dv->forge_rng << 13;
+    dv->forge_rng ^= dv->forge_rng >> 7;
+    dv->forge_rng ^= dv->forge_rng << 17;
+    *fresh = d->secoc == 2 ? 0 : (uint32_t)(++dv->forge_n[d->index] & 15u);
+    *mac = (uint32_t)(dv->forge_rng & 0xFFFFFFFu);
+    return DBW_OK;
+}
+
+/* the authenticated twin of a command (script forge) */
+static size_t twin(const struct drv *dv, size_t idx)
+{
+    if (dv->sc != S_FORGE)
+        return idx;
+    switch (idx) {
+    case MINIBAJA_IDX_GW_SYSTEM_CMD: return MINIBAJA_IDX_GW_SYSTEM_CMD_AUTH;
+    case MINIBAJA_IDX_GW_HEARTBEAT: return MINIBAJA_IDX_GW_HEARTBEAT_AUTH;
+    case MINIBAJA_IDX_GW_STEERING_CMD: return MINIBAJA_IDX_GW_STEERING_CMD_AUTH;
+    case MINIBAJA_IDX_GW_SPEED_CMD: return MINIBAJA_IDX_GW_SPEED_CMD_AUTH;
+    case MINIBAJA_IDX_GW_THROTTLE_BRAKE_CMD: return MINIBAJA_IDX_GW_THROTTLE_BRAKE_CMD_AUTH;
+    default: return idx;
+    }
+}
+
 static int encode(struct drv *dv, size_t idx, const char *n1, double v1, const char *n2, double v2,
                   struct can_frame *f)
 {
-    const struct dbw_can_msg_desc *d = dbw_can_msg_at(idx);
+    const struct dbw_can_msg_desc *d = dbw_can_msg_at(twin(dv, idx));
     dbw_can_any_msg m;
     memset(&m, 0, sizeof m);
     if (n1)
@@ -145,6 +193,8 @@ static int encode(struct drv *dv, size_t idx, const char *n1, double v1, const c
 static int t_event(const struct drv *dv)
 {
     switch (dv->sc) {
+    case S_ATTACK:
+    case S_FORGE: return 1000000; /* no event: every report counts as before it */
     case S_WATCHDOG:
     case S_CRC:
     case S_REPEAT:
@@ -160,6 +210,8 @@ static int t_event(const struct drv *dv)
 static int t_end(const struct drv *dv)
 {
     switch (dv->sc) {
+    case S_ATTACK:
+    case S_FORGE: return 3000;
     case S_STEP: return 2300;
     case S_NOEDGE:
     case S_STALE: return 1800;
@@ -172,6 +224,11 @@ static void schedule(struct drv *dv, int t)
 {
     struct can_frame f;
     enum script sc = dv->sc;
+    if (sc == S_FORGE && t % 200 == 0) {
+        memset(dv->forge_n, 0, sizeof dv->forge_n);
+        if (encode(dv, MINIBAJA_IDX_GW_AUTH_SYNC, "EPOCH", ++dv->forge_epoch, NULL, 0, &f) == 0)
+            send_frame(dv, &f);
+    }
     if (t % 100 == 0 && encode(dv, MINIBAJA_IDX_GW_HEARTBEAT, "STATE", 2, "CONTROL_MODE",
                                sc == S_STEP ? 1 : 2, &f) == 0)
         send_frame(dv, &f);
@@ -211,8 +268,8 @@ static void schedule(struct drv *dv, int t)
         steer_on = 0;
     if (sc == S_STALE && t >= 300 && t < 1000)
         steer_on = 0;
-    if (sc == S_STEP)
-        angle = t < 600 ? 0.0 : 0.3;
+    if (sc == S_STEP || sc == S_ATTACK || sc == S_FORGE)
+        angle = sc == S_STEP && t < 600 ? 0.0 : 0.3;
     if (sc == S_BURST && t == 1200) {
         /* 4 bad-CRC steering frames back to back (the strike limit) */
         for (int k = 0; k < 4; k++)
@@ -259,8 +316,9 @@ static void schedule(struct drv *dv, int t)
     if (sc == S_STEP) {
         if (encode(dv, MINIBAJA_IDX_GW_SPEED_CMD, "SPEED", 2.0, NULL, 0, &f) == 0)
             send_frame(dv, &f);
-    } else if (encode(dv, MINIBAJA_IDX_GW_THROTTLE_BRAKE_CMD, "THROTTLE", 0.0, "BRAKE", 0.2, &f) ==
-               0) {
+    } else if (encode(dv, MINIBAJA_IDX_GW_THROTTLE_BRAKE_CMD, "THROTTLE",
+                      sc == S_ATTACK || sc == S_FORGE ? 0.3 : 0.0, "BRAKE",
+                      sc == S_ATTACK || sc == S_FORGE ? 0.0 : 0.2, &f) == 0) {
         send_frame(dv, &f);
     }
 }
@@ -277,6 +335,10 @@ static void on_report(struct drv *dv, const struct can_frame *f, dbw_time_ns ts)
     }
     if (info.desc->index == MINIBAJA_IDX_TRACTION_REPORT) {
         dv->last_speed = minibaja_traction_report_speed_decode(m.traction_report.speed);
+        if (dv->last_speed > dv->max_speed)
+            dv->max_speed = dv->last_speed;
+        if (m.traction_report.enabled)
+            dv->enabled_ever = 1;
         return;
     }
     if (info.desc->index != MINIBAJA_IDX_STEERING_REPORT)
@@ -286,6 +348,9 @@ static void on_report(struct drv *dv, const struct can_frame *f, dbw_time_ns ts)
     int t = (int)((ts - dv->t0) / DBW_NS_PER_MS);
     double angle = minibaja_steering_report_angle_actual_decode(r->angle_actual);
     dv->last_angle = angle;
+    dv->reason_last = r->disengage_reason;
+    if (r->enabled)
+        dv->enabled_ever = 1;
     int te = t_event(dv);
     if (r->fault_sensor || r->fault_drive || r->fault_power)
         dv->fault_any_bit = 1;
@@ -327,6 +392,8 @@ static int run_script(const char *ifname, enum script sc)
     dv.tx2.msg[MINIBAJA_IDX_GW_STEERING_CMD].next_counter =
         8; /* out of phase with the genuine one */
     dbw_can_rx_init(&dv.rx);
+    dv.forge_rng = 0x9E3779B97F4A7C15u;
+    dbw_can_tx_set_auth(&dv.tx, forge_tag, &dv);
     uint32_t ids[] = {MINIBAJA_STEERING_REPORT_FRAME_ID, MINIBAJA_TRACTION_REPORT_FRAME_ID};
     struct dbw_error err;
     if (dbw_can_port_open(&dv.port, ifname, ids, 2, &err) != DBW_OK) {
@@ -411,6 +478,8 @@ static int run_script(const char *ifname, enum script sc)
            dv.angle_before_n ? dv.angle_before_sum / dv.angle_before_n : NAN, dv.max_dev_after,
            dv.angle_cmd_after);
     printf("last_angle=%.4f\nlast_speed=%.3f\n", dv.last_angle, dv.last_speed);
+    printf("enabled_ever=%d\nmax_speed=%.3f\nreason_last=%d\nreason_last_name=%s\n",
+           dv.enabled_ever, dv.max_speed, dv.reason_last, dbw_plant_disengage_name(dv.reason_last));
     printf("stall_ms=%.1f\n", (double)dv.max_gap_ns / 1e6);
     return 0;
 }

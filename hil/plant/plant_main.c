@@ -2,6 +2,11 @@
  *
  *   dbw-plant --can IFACE --vehicle FILE --scenario FILE [--seed N]
  *             [--truth OUT.csv] [--duration S] [--dump-scenario]
+ *             [--secoc-key FILE [--secoc-state FILE]]
+ *
+ * --secoc-key keys the PLCs (issue 16, dbw_plant_set_auth): they obey only
+ * the authenticated commands; --secoc-state keeps their last accepted epoch
+ * across restarts (a PLC power cycle).
  *
  * One process, one epoll loop: a 1 ms timerfd on CLOCK_MONOTONIC drives the
  * emulator (dbw_plant_tick, always fixed 1 ms steps; when the loop is late it
@@ -34,11 +39,13 @@
 #include "common/dbw_version.h"
 #include "config/dbw_cfg_vehicle.h"
 #include "plant/dbw_plant.h"
+#include "plant/dbw_plant_plc.h"
 
 static void usage(FILE *f)
 {
     fprintf(f, "usage: dbw-plant --can IFACE --vehicle FILE --scenario FILE [--seed N]\n"
-               "                 [--truth OUT.csv] [--duration S] [--dump-scenario]\n");
+               "                 [--truth OUT.csv] [--duration S] [--dump-scenario]\n"
+               "                 [--secoc-key FILE [--secoc-state FILE]]\n");
 }
 
 static dbw_time_ns mono_now(void)
@@ -178,6 +185,7 @@ int main(int argc, char **argv)
         return 0;
     const char *ifname = NULL, *vehicle = NULL, *scenario = NULL, *truth = NULL;
     uint64_t seed = 1;
+    const char *secoc_key = NULL, *secoc_state = NULL;
     double duration_s = 0.0;
     int dump = 0;
     for (int i = 1; i < argc; i++) {
@@ -204,6 +212,10 @@ int main(int argc, char **argv)
             scenario = v;
         else if (!strcmp(a, "--truth"))
             truth = v;
+        else if (!strcmp(a, "--secoc-key"))
+            secoc_key = v;
+        else if (!strcmp(a, "--secoc-state"))
+            secoc_state = v;
         else if (!strcmp(a, "--seed")) {
             char *end;
             errno = 0;
@@ -252,6 +264,16 @@ int main(int argc, char **argv)
     r.port.fd = r.flood.fd = -1;
     if (dbw_plant_create(&veh, &scn, seed, &r.plant, &err) != DBW_OK) {
         fprintf(stderr, "dbw-plant: %s\n", err.msg);
+        return 2;
+    }
+    if (secoc_state && !secoc_key) {
+        fprintf(stderr, "dbw-plant: --secoc-state needs --secoc-key\n");
+        dbw_plant_destroy(r.plant);
+        return 2;
+    }
+    if (secoc_key && dbw_plant_set_auth(r.plant, secoc_key, secoc_state, &err) != DBW_OK) {
+        fprintf(stderr, "dbw-plant: --secoc-key: %s\n", err.msg);
+        dbw_plant_destroy(r.plant);
         return 2;
     }
     uint32_t ids[16];
@@ -410,6 +432,13 @@ int main(int argc, char **argv)
             "dbw-plant: e2e alarms: steering burst %u sender_conflict %u, traction burst %u "
             "sender_conflict %u\n",
             st.bursts_steer, st.conflicts_steer, st.bursts_trac, st.conflicts_trac);
+    if (st.keyed)
+        fprintf(stderr,
+                "dbw-plant: authentication: syncs accepted %u rejected %u, dropped before a sync "
+                "%u, rejected auth steering %u traction %u, auth alarms steering %u traction %u\n",
+                st.auth_syncs_ok, st.auth_syncs_rejected, st.auth_unsynced,
+                st.rej_steer[DBW_PLANT_REJ_AUTH], st.rej_trac[DBW_PLANT_REJ_AUTH], st.auths_steer,
+                st.auths_trac);
     if (have_writer) {
         atomic_store_explicit(&r.q->stop, 1, memory_order_release);
         pthread_join(writer, NULL);

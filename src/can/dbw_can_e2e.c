@@ -283,6 +283,18 @@ void dbw_can_e2e_count_reject(struct dbw_can_e2e_rx *rx, enum dbw_can_reject r)
     /* every rejection at the limit raises it (a receiver engaged again meanwhile sees it) */
     if (rx->strikes >= DBW_CAN_E2E_STRIKE_LIMIT && rx->alarm == DBW_CAN_E2E_ALARM_NONE)
         rx->alarm = r == DBW_CAN_REJ_AUTH ? DBW_CAN_E2E_ALARM_AUTH : DBW_CAN_E2E_ALARM_BURST;
+    if (r == DBW_CAN_REJ_AUTH) {
+        /* the unforgiven budget: the last DBW_CAN_E2E_AUTH_BUDGET failures in a ring */
+        dbw_time_ns t = rx->last_check_ns;
+        rx->auth_head = (uint8_t)((rx->auth_head + 1u) % DBW_CAN_E2E_AUTH_BUDGET);
+        rx->auth_ns[rx->auth_head] = t;
+        if (rx->auth_n < DBW_CAN_E2E_AUTH_BUDGET)
+            rx->auth_n++;
+        dbw_time_ns oldest = rx->auth_ns[(rx->auth_head + 1u) % DBW_CAN_E2E_AUTH_BUDGET];
+        if (rx->auth_n == DBW_CAN_E2E_AUTH_BUDGET &&
+            t - oldest <= (dbw_time_ns)DBW_CAN_E2E_AUTH_WINDOW_MS * DBW_NS_PER_MS)
+            rx->alarm = DBW_CAN_E2E_ALARM_AUTH;
+    }
 }
 
 enum dbw_can_e2e_alarm dbw_can_e2e_alarm(const struct dbw_can_e2e_rx *rx)

@@ -57,11 +57,21 @@
  *     false alarm in ~23 days of a 50 Hz stream), while 3 would give one
  *     every ~6 h. A flood of invalid frames faster than the genuine stream
  *     raises it within 4 of its frames.
- *   AUTH: the same score, raised instead of BURST when the rejection that
- *     brings it to the limit is an authentication failure (DBW_CAN_REJ_AUTH,
- *     dbw_can_auth.h): the receiver then disengages with reason AUTH. A frame
- *     that arrives before the first freshness sync (DBW_CAN_REJ_AUTH_UNSYNCED)
- *     is dropped and counted without a strike, like a skipped counter.
+ *   AUTH: authentication failures (DBW_CAN_REJ_AUTH, dbw_can_auth.h) are
+ *     strikes of the score above, and the AUTH alarm is raised instead of
+ *     BURST when one brings it to the limit; they also have a budget of
+ *     their own that valid frames do not forgive: the
+ *     DBW_CAN_E2E_AUTH_BUDGET-th (4th) failure within
+ *     DBW_CAN_E2E_AUTH_WINDOW_MS (10 s) raises AUTH. Why: the strike score
+ *     forgives one strike per valid frame, so a forger who slips one guess
+ *     between two genuine frames would never reach it and could guess at the
+ *     genuine rate for hours; the budget caps the guesses at 3 per 10 s per
+ *     message (a genuine sender fails authentication only when frames are
+ *     corrupted past CAN's own CRC or after a long loss, README "Message
+ *     authentication"). The receiver then disengages with reason AUTH. A
+ *     frame that arrives before the first freshness sync
+ *     (DBW_CAN_REJ_AUTH_UNSYNCED) is dropped and counted without a strike,
+ *     like a skipped counter.
  *   CONFLICT: two senders on one ID (a second sender, a replayer). Conflict
  *     events: (a) a frame in sequence with the reference right after a
  *     skipped one (a lost frame gives a switch, not this); (b) a repeated
@@ -119,6 +129,8 @@ dbw_status_t dbw_can_reject_status(enum dbw_can_reject r);
 #define DBW_CAN_E2E_STRIKE_LIMIT 4
 #define DBW_CAN_E2E_CONFLICT_EVENTS 3
 #define DBW_CAN_E2E_CONFLICT_WINDOW_MS 1000
+#define DBW_CAN_E2E_AUTH_BUDGET 4
+#define DBW_CAN_E2E_AUTH_WINDOW_MS 10000
 
 /* Verdict of the frame checked last (dbw_can_e2e_alarm). */
 enum dbw_can_e2e_alarm {
@@ -164,7 +176,9 @@ struct dbw_can_e2e_rx {
     uint8_t conflict_n;         /* events kept in conflict_ns (ring, newest at conflict_head) */
     uint8_t conflict_head;
     dbw_time_ns conflict_ns[DBW_CAN_E2E_CONFLICT_EVENTS];
-    uint32_t conflict_events;     /* conflict events so far */
+    uint32_t conflict_events;  /* conflict events so far */
+    uint8_t auth_n, auth_head; /* authentication failures kept in auth_ns (ring) */
+    dbw_time_ns auth_ns[DBW_CAN_E2E_AUTH_BUDGET];
     enum dbw_can_e2e_alarm alarm; /* verdict of the frame checked last */
     uint32_t bursts, conflicts;   /* alarms raised so far */
 };

@@ -5,6 +5,7 @@
 #include "gateway/dbw_gw_internal.h"
 
 #include <errno.h>
+#include <inttypes.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -234,6 +235,43 @@ dbw_status_t dbw_gw_create(struct dbw_gw **out, const struct dbw_gw_config *cfg,
     g->d_speed_cmd = dbw_can_msg_at(MINIBAJA_IDX_GW_SPEED_CMD);
     g->d_tb_cmd = dbw_can_msg_at(MINIBAJA_IDX_GW_THROTTLE_BRAKE_CMD);
     g->d_fault = dbw_can_msg_at(MINIBAJA_IDX_GW_FAULT);
+    if (cfg->secoc_key[0]) {
+        /* issue 16: the commands go out authenticated (README "Message authentication") */
+        char keyf[DBW_GW_FILE_MAX], statef[DBW_GW_FILE_MAX];
+        st = dbw_gw_config_resolve_cred(cfg, "[secoc] key", cfg->secoc_key,
+                                        getenv("CREDENTIALS_DIRECTORY"), keyf, sizeof keyf, &e);
+        if (st != DBW_OK)
+            FAIL("%s", e.msg);
+        dbw_gw_config_resolve(cfg, cfg->secoc_state, statef, sizeof statef);
+        st = dbw_can_auth_open_tx(&g->auth, keyf, statef, &e);
+        if (st != DBW_OK)
+            FAIL("[secoc]: %s (README \"Message authentication\")", e.msg);
+        const struct dbw_can_msg_desc *plain[] = {g->d_sys, g->d_hb, g->d_steer_cmd, g->d_speed_cmd,
+                                                  g->d_tb_cmd};
+        for (size_t i = 0; i < sizeof plain / sizeof plain[0]; i++) {
+            char name[64];
+            snprintf(name, sizeof name, "%s_AUTH", plain[i]->name);
+            const struct dbw_can_msg_desc *t = dbw_can_msg_by_name(name);
+            /* the twin: the same signals in the same order, FRESHNESS and MAC
+             * where COUNTER and CRC are (the last two of both) */
+            bool same = t && t->secoc == 1 && t->n_signals == plain[i]->n_signals &&
+                        plain[i]->counter_sig == (int)plain[i]->n_signals - 2 &&
+                        plain[i]->crc_sig == (int)plain[i]->n_signals - 1 &&
+                        t->fresh_sig == (int)t->n_signals - 2 &&
+                        t->mac_sig == (int)t->n_signals - 1;
+            for (size_t j = 0; same && j + 2 < t->n_signals; j++)
+                same = strcmp(t->signals[j].name, plain[i]->signals[j].name) == 0;
+            if (!same) {
+                st = DBW_E_INTERNAL;
+                FAIL("[secoc]: %s has no authenticated twin %s with the same signals in the DBC",
+                     plain[i]->name, name);
+            }
+            g->auth_twin[plain[i]->index] = t;
+        }
+        g->d_auth_sync = dbw_can_msg_at(MINIBAJA_IDX_GW_AUTH_SYNC);
+        dbw_can_tx_set_auth(&g->tx, dbw_can_auth_tag, &g->auth);
+        g->auth_on = true;
+    }
     g->d_steer = dbw_can_msg_at(MINIBAJA_IDX_STEERING_REPORT);
     g->d_trac = dbw_can_msg_at(MINIBAJA_IDX_TRACTION_REPORT);
     g->d_wheel = dbw_can_msg_at(MINIBAJA_IDX_WHEEL_SPEED_REPORT);
@@ -292,6 +330,7 @@ void dbw_gw_destroy(struct dbw_gw *g)
     free(g->j3_file);
     free(g->op_samples);
     dbw_can_port_close(&g->port);
+    dbw_can_auth_close(&g->auth);
     if (g->efd >= 0)
         close(g->efd);
     free(g);
@@ -577,5 +616,11 @@ void dbw_gw_stop(struct dbw_gw *g, FILE *f)
             (unsigned long long)ps.tx_nobufs, atomic_load(&g->tx_refused),
             (unsigned long long)ps.bus_off, (unsigned long long)g->law.designs,
             (unsigned long long)g->law.failures, g->est.fixes_accepted);
+    if (g->auth_on)
+        fprintf(f,
+                "<6>dbw-gatewayd: CAN authentication: on, %u freshness syncs sent, epochs %" PRIu64
+                " .. %" PRIu64 " of this start, %u frames not authenticated (not sent)\n",
+                atomic_load(&g->auth_syncs), g->auth.epoch_limit - DBW_CAN_AUTH_EPOCH_BLOCK,
+                g->auth.epoch, atomic_load(&g->auth_fail));
     fflush(f);
 }

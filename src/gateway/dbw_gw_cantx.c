@@ -8,12 +8,56 @@
 #define STEER_CMD_MAX_AGE_NS (50 * DBW_NS_PER_MS)
 #define TRAC_CMD_MAX_AGE_NS (60 * DBW_NS_PER_MS)
 
+/* a new freshness epoch every 10 cycles (200 ms, GW_AUTH_SYNC's cycle): 10
+ * frames of a 20 ms command and 2 heartbeats per epoch, below
+ * DBW_CAN_AUTH_FRAMES_PER_EPOCH */
+#define AUTH_SYNC_CYCLES 10
+
 /* ---- cantx ------------------------------------------------------------------ */
+
+/* Start a new epoch and send its GW_AUTH_SYNC (authenticated commands only). */
+static void auth_sync(struct dbw_gw *g)
+{
+    uint32_t low = 0;
+    dbw_can_any_msg m;
+    struct can_frame fr;
+    memset(&m, 0, sizeof m);
+    if (dbw_can_auth_next_epoch(&g->auth, &low, NULL) == DBW_OK) {
+        m.gw_auth_sync.epoch = low;
+        if (dbw_can_encode(g->d_auth_sync, &m, &g->tx, &fr, NULL) == DBW_OK) {
+            (void)dbw_can_port_send(&g->port, &fr, NULL);
+            atomic_fetch_add_explicit(&g->auth_syncs, 1, memory_order_relaxed);
+            return;
+        }
+    }
+    /* the persisted block is spent: no new epoch, so the commands stop once
+     * this one is used up and the PLCs' watchdogs stop the car */
+    atomic_fetch_add_explicit(&g->auth_fail, 1, memory_order_relaxed);
+}
+
 static void tx(struct dbw_gw *g, const struct dbw_can_msg_desc *d, const void *m)
 {
     struct can_frame fr;
-    if (dbw_can_encode(d, m, &g->tx, &fr, NULL) == DBW_OK)
+    dbw_can_any_msg am;
+    const struct dbw_can_msg_desc *t = g->auth_on ? g->auth_twin[d->index] : NULL;
+    if (t) {
+        /* the authenticated twin: the same raw values, signal by signal (the
+         * twin's layout is checked at start-up) */
+        memset(&am, 0, sizeof am);
+        for (size_t j = 0; j + 2 < t->n_signals; j++)
+            t->signals[j].set_raw(&am, d->signals[j].get_raw(m));
+        d = t;
+        m = &am;
+    }
+    dbw_status_t st = dbw_can_encode(d, m, &g->tx, &fr, NULL);
+    if (st == DBW_E_STATE && t) {
+        auth_sync(g); /* this epoch's frames are used up: a new one, once */
+        st = dbw_can_encode(d, m, &g->tx, &fr, NULL);
+    }
+    if (st == DBW_OK)
         (void)dbw_can_port_send(&g->port, &fr, NULL); /* ENOBUFS counted, frame dropped */
+    else if (t && st != DBW_E_RANGE)                  /* not authenticated: not sent, counted */
+        atomic_fetch_add_explicit(&g->auth_fail, 1, memory_order_relaxed);
     else /* a value outside its DBC range: not sent (the PLC's watchdog then acts), counted */
         atomic_fetch_add_explicit(&g->tx_refused, 1, memory_order_relaxed);
 }
@@ -70,6 +114,8 @@ static void cantx_cycle(struct dbw_gw *g, dbw_time_ns now, uint64_t k, uint32_t 
     if (!fresh(&g->mb_mode, &mp, now, MODE_MAX_AGE_NS + grace(g), NULL))
         return; /* supervisor silent: no heartbeat, no commands: the PLCs disengage */
     const struct dbw_gw_mode_output *o = &mp.out;
+    if (g->auth_on && k % AUTH_SYNC_CYCLES == 0)
+        auth_sync(g);
     dbw_can_any_msg m;
     memset(&m, 0, sizeof m);
     int req = o->request;

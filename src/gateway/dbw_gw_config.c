@@ -78,6 +78,11 @@ static const struct dbw_cfg_key keys[] = {
     DBW_CFG_KEY_ENUM(C, lost_console, "dds", "lost_console", lost_names, "stop",
                      "console liveliness lost while running: ignore | stop | estop"),
     KD(dds_lease_s, "dds", "lease", 0.1, 30, "1", "liveliness lease of consoles and vehicle, s"),
+    KS(secoc_key, "secoc", "key", 0, "",
+       "per-vehicle CAN key file (32 hex digits, mode 0600/0400) or cred:NAME; \"\" = the "
+       "unauthenticated commands"),
+    KS(secoc_state, "secoc", "state", 0, "",
+       "freshness state file (the next epoch; a block is written at every start)"),
 };
 
 static dbw_status_t check(const void *p, struct dbw_error *err)
@@ -103,6 +108,10 @@ static dbw_status_t check(const void *p, struct dbw_error *err)
                     "README \"DDS credentials\")",
                     k[i]);
     }
+    if (c->secoc_key[0] && !c->secoc_state[0])
+        return dbw_error_set(err, DBW_E_RANGE,
+                             "[secoc] key needs [secoc] state (the freshness state file, e.g. "
+                             "/var/lib/dbw/secoc-epoch: README \"Message authentication\")");
     if (c->autostart && !c->path_file[0])
         return dbw_error_set(err, DBW_E_RANGE, "[run] autostart = true needs [path] file");
     return DBW_OK;
@@ -152,6 +161,8 @@ dbw_status_t dbw_gw_config_resolve_cred(const C *c, const char *key, const char 
                                         struct dbw_error *err)
 {
     static const char pfx[] = "cred:";
+    char where[64]; /* "[dds] identity_ca", or the key as given when it names its section */
+    snprintf(where, sizeof where, "%s%s", key[0] == '[' ? "" : "[dds] ", key);
     out[0] = '\0';
     if (strncmp(value, pfx, sizeof pfx - 1) != 0) {
         dbw_gw_config_resolve(c, value, out, cap);
@@ -160,25 +171,25 @@ dbw_status_t dbw_gw_config_resolve_cred(const C *c, const char *key, const char 
     const char *name = value + sizeof pfx - 1;
     if (!name[0] || strchr(name, '/'))
         return dbw_error_set(err, DBW_E_RANGE,
-                             "[dds] %s = %s: a credential name is one file name, without '/'", key,
+                             "%s = %s: a credential name is one file name, without '/'", where,
                              value);
     if (!cred_dir || !cred_dir[0])
         return dbw_error_set(
             err, DBW_E_RANGE,
-            "[dds] %s = %s: $CREDENTIALS_DIRECTORY is not set (a cred: name is a systemd "
+            "%s = %s: $CREDENTIALS_DIRECTORY is not set (a cred: name is a systemd "
             "credential: dbw-gatewayd.service loads it with LoadCredential=%s:FILE; outside "
             "systemd name the file itself)",
-            key, value, name);
+            where, value, name);
     if (cred_dir[0] != '/')
         return dbw_error_set(err, DBW_E_RANGE,
-                             "[dds] %s = %s: $CREDENTIALS_DIRECTORY = %s is not an absolute path",
-                             key, value, cred_dir);
+                             "%s = %s: $CREDENTIALS_DIRECTORY = %s is not an absolute path", where,
+                             value, cred_dir);
     int n = snprintf(out, cap, "%s/%s", cred_dir, name);
     if (n < 0 || (size_t)n >= cap) {
         out[0] = '\0';
         return dbw_error_set(err, DBW_E_RANGE,
-                             "[dds] %s = %s: $CREDENTIALS_DIRECTORY/%s is longer than %zu bytes",
-                             key, value, name, cap - 1);
+                             "%s = %s: $CREDENTIALS_DIRECTORY/%s is longer than %zu bytes", where,
+                             value, name, cap - 1);
     }
     return DBW_OK;
 }

@@ -68,6 +68,8 @@ struct dbw_gw_config {
         dds_permissions[DBW_GW_FILE_MAX];
     int lost_console; /* enum dbw_gw_lost_console */
     double dds_lease_s;
+    /* [secoc] (issue 16): authenticated commands; key "" = off */
+    char secoc_key[DBW_GW_FILE_MAX], secoc_state[DBW_GW_FILE_MAX];
     /* not in the file: the directory of the file (for relative names) */
     char dir[DBW_GW_FILE_MAX];
 };

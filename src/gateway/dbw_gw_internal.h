@@ -24,6 +24,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "can/dbw_can_auth.h"
 #include "can/dbw_can_codec.h"
 #include "can/dbw_can_port.h"
 #include "common/dbw_mbox.h"
@@ -144,6 +145,14 @@ struct dbw_gw {
     struct dbw_can_tx tx;
     const struct dbw_can_msg_desc *d_sys, *d_hb, *d_steer_cmd, *d_speed_cmd, *d_tb_cmd, *d_fault;
     const struct dbw_can_msg_desc *d_steer, *d_trac, *d_wheel, *d_crash, *d_compass, *d_lat, *d_lon;
+    /* authenticated commands (issue 16, [secoc] key): cantx sends each command
+     * as its twin (auth_twin[plain index], same signals in the same order)
+     * after a GW_AUTH_SYNC every AUTH_SYNC_CYCLES cycles; cantx alone uses auth */
+    bool auth_on;
+    struct dbw_can_auth auth;
+    const struct dbw_can_msg_desc *auth_twin[DBW_CAN_N_MESSAGES];
+    const struct dbw_can_msg_desc *d_auth_sync;
+    _Atomic uint32_t auth_syncs, auth_fail; /* syncs sent; frames not authenticated (not sent) */
     pthread_t th_rx, th_tx;
     bool th_rx_up, th_tx_up;
     int efd;

@@ -256,8 +256,9 @@ const char *dbw_gw_fault_name(enum dbw_gw_fault f)
 const char *dbw_gw_plc_reason_name(int r)
 {
     static const char *const n[DBW_GW_PLC_REASON_COUNT] = {
-        "NONE",           "COMMANDED",      "OVERRIDE",     "CMD_TIMEOUT", "HEARTBEAT_TIMEOUT",
-        "E2E_ERROR",      "ACTUATOR_FAULT", "SENSOR_FAULT", "ESTOP",       "POWER",
-        "SENDER_CONFLICT", "AUTH"};
+        "NONE",           "COMMANDED",         "OVERRIDE",
+        "CMD_TIMEOUT",    "HEARTBEAT_TIMEOUT", "E2E_ERROR",
+        "ACTUATOR_FAULT", "SENSOR_FAULT",      "ESTOP",
+        "POWER",          "SENDER_CONFLICT",   "AUTH"};
     return r >= 0 && r < DBW_GW_PLC_REASON_COUNT ? n[r] : "?";
 }
