@@ -14,12 +14,14 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cmocka.h>
 
 #include "dbw_test_assert.h"
 
+#include "can/dbw_can_auth.h"
 #include "can/dbw_can_codec.h"
 #include "plant/dbw_plant.h"
 #include "plant/dbw_plant_plc.h"
@@ -55,7 +57,8 @@ struct gw {
     struct dbw_plant_truth truth; /* last truth row */
     struct minibaja_steering_report_t steer_rep;
     int have_steer_rep;
-    int keep_tx; /* leave frames queued (determinism test) */
+    int keep_tx;               /* leave frames queued (determinism test) */
+    struct dbw_can_auth *auth; /* authenticated commands (gw_authenticate) */
 };
 
 static void gw_init(struct gw *g)
@@ -76,6 +79,12 @@ static struct can_frame gw_frame(struct gw *g, size_t idx, const char *n1, doubl
                                  const char *n2, double v2)
 {
     const struct dbw_can_msg_desc *d = dbw_can_msg_at(idx);
+    if (g->auth && !d->secoc) {
+        char twin[64];
+        snprintf(twin, sizeof twin, "%s_AUTH", d->name);
+        d = dbw_can_msg_by_name(twin);
+        assert_non_null(d);
+    }
     dbw_can_any_msg m;
     memset(&m, 0, sizeof m);
     if (n1)
@@ -92,6 +101,12 @@ static struct can_frame gw_frame(struct gw *g, size_t idx, const char *n1, doubl
 static void gw_ms(struct gw *g, struct dbw_plant *p, int t, int req, double angle, double thr,
                   int send_cmds)
 {
+    if (g->auth && t % 200 == 0) {
+        uint32_t low = 0;
+        assert_status(dbw_can_auth_next_epoch(g->auth, &low, NULL), DBW_OK);
+        struct can_frame f = gw_frame(g, MINIBAJA_IDX_GW_AUTH_SYNC, "EPOCH", low, NULL, 0);
+        dbw_plant_on_frame(p, &f);
+    }
     if (t % 100 == 0) {
         struct can_frame f = gw_frame(g, MINIBAJA_IDX_GW_HEARTBEAT, "STATE", 2, "CONTROL_MODE", 2);
         dbw_plant_on_frame(p, &f);
@@ -350,6 +365,74 @@ static void a_second_sender_on_the_steering_command_is_a_sender_conflict(void **
     }
 }
 
+/* A keyed plant (dbw_plant_set_auth) engages and steers on the authenticated
+ * commands of a keyed gateway, and refuses the same commands unauthenticated:
+ * it never engages, disengages with AUTH and counts them. */
+static void a_keyed_plant_obeys_only_authenticated_commands(void **state)
+{
+    (void)state;
+    char dir[] = "/tmp/test_plant_core.XXXXXX";
+    assert_non_null(mkdtemp(dir));
+    char key[64], gw_state[64], plc_state[64];
+    snprintf(key, sizeof key, "%s/k", dir);
+    snprintf(gw_state, sizeof gw_state, "%s/gw", dir);
+    snprintf(plc_state, sizeof plc_state, "%s/plc", dir);
+    FILE *f = fopen(key, "w");
+    assert_non_null(f);
+    fputs("00112233445566778899aabbccddeeff\n", f);
+    fclose(f);
+    assert_int_equal(chmod(key, 0600), 0);
+    struct dbw_error err = {0};
+    /* authenticated: engages and follows */
+    struct dbw_can_auth auth;
+    assert_status_err(dbw_can_auth_open_tx(&auth, key, gw_state, &err), DBW_OK, &err);
+    struct gw g;
+    gw_init(&g);
+    dbw_can_tx_set_auth(&g.tx, dbw_can_auth_tag, &auth);
+    g.auth = &auth;
+    struct dbw_plant *p = new_plant(7, NULL);
+    assert_status_err(dbw_plant_set_auth(p, key, plc_state, &err), DBW_OK, &err);
+    int t = 0;
+    engage(&g, p, &t, 0.1);
+    for (; t < 2000; t++)
+        gw_ms(&g, p, t, DBW_PLANT_REQ_NONE, 0.1, 0.0, 1);
+    assert_int_equal(g.steer_rep.enabled, 1);
+    assert_float_equal(g.truth.steer_rad, 0.1, 2e-3);
+    struct dbw_plant_stats st;
+    dbw_plant_stats(p, &st);
+    assert_true(st.keyed);
+    assert_int_equal(st.auth_syncs_ok, 10);
+    assert_int_equal(st.rej_steer[DBW_PLANT_REJ_AUTH], 0);
+    dbw_plant_destroy(p);
+    dbw_can_auth_close(&auth);
+    /* the same commands unauthenticated, to a keyed plant: refused */
+    gw_init(&g);
+    p = new_plant(7, NULL);
+    assert_status_err(dbw_plant_set_auth(p, key, plc_state, &err), DBW_OK, &err);
+    t = 0;
+    engage(&g, p, &t, 0.1);
+    for (; t < 1000; t++)
+        gw_ms(&g, p, t, DBW_PLANT_REQ_NONE, 0.1, 0.3, 1);
+    assert_int_equal(g.steer_rep.enabled, 0);
+    assert_int_equal(g.steer_rep.disengage_reason, DBW_PLANT_DIS_AUTH);
+    assert_true(!g.truth.steer_enabled && !g.truth.trac_enabled);
+    assert_float_equal(g.truth.speed_m_s, 0.0, 1e-9);
+    dbw_plant_stats(p, &st);
+    assert_true(st.rej_steer[DBW_PLANT_REJ_AUTH] > 100 && st.auths_steer > 0);
+    dbw_plant_destroy(p);
+    /* a bad key file: named, the plant stays unkeyed */
+    assert_int_equal(chmod(key, 0644), 0);
+    p = new_plant(7, NULL);
+    assert_int_equal(dbw_plant_set_auth(p, key, NULL, &err), DBW_E_PERM);
+    assert_non_null(strstr(err.msg, key));
+    dbw_plant_stats(p, &st);
+    assert_false(st.keyed);
+    dbw_plant_destroy(p);
+    char cmd[96];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
+    assert_int_equal(system(cmd), 0);
+}
+
 static void same_seed_same_run_other_seed_other_noise(void **state)
 {
     (void)state;
@@ -542,6 +625,7 @@ int main(void)
         cmocka_unit_test(a_burst_of_invalid_frames_disengages_at_once_with_e2e_error),
         cmocka_unit_test(a_corrupted_stream_is_named_e2e_error_before_the_watchdog),
         cmocka_unit_test(a_second_sender_on_the_steering_command_is_a_sender_conflict),
+        cmocka_unit_test(a_keyed_plant_obeys_only_authenticated_commands),
         cmocka_unit_test(same_seed_same_run_other_seed_other_noise),
         cmocka_unit_test(open_loop_kinematic_turn),
         cmocka_unit_test(scenario_errors_name_file_line_key),

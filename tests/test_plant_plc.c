@@ -628,18 +628,20 @@ static void plant_reason_names_are_distinct_and_bounded(void **state)
     static const char *const dis[] = {"none",           "commanded",         "override",
                                       "cmd_timeout",    "heartbeat_timeout", "e2e_error",
                                       "actuator_fault", "sensor_fault",      "estop",
-                                      "power",          "sender_conflict"};
-    for (int i = 0; i < 11; i++)
+                                      "power",          "sender_conflict",   "auth"};
+    for (int i = 0; i < 12; i++)
         assert_string_equal(dbw_plant_disengage_name(i), dis[i]);
     static const char *const ref[] = {"none",      "no_edge",   "override", "fault",
                                       "heartbeat", "stale_cmd", "conflict"};
     assert_int_equal(DBW_PLANT_REFUSE_COUNT, 7);
     for (int i = 0; i < DBW_PLANT_REFUSE_COUNT; i++)
         assert_string_equal(dbw_plant_refuse_name(i), ref[i]);
-    static const char *const rej[] = {"crc", "counter", "dlc", "range"};
-    for (int i = 0; i < 4; i++)
+    static const char *const rej[] = {"crc", "counter", "dlc", "range", "auth"};
+    assert_int_equal(DBW_PLANT_REJ_COUNT, 5);
+    for (int i = 0; i < DBW_PLANT_REJ_COUNT; i++)
         assert_string_equal(dbw_plant_reject_name(i), rej[i]);
-    assert_string_equal(dbw_plant_disengage_name(11), "?");
+    assert_string_equal(dbw_plant_disengage_name(12), "?");
+    assert_string_equal(dbw_plant_reject_name(DBW_PLANT_REJ_COUNT), "?");
     assert_string_equal(dbw_plant_refuse_name(DBW_PLANT_REFUSE_COUNT), "?");
     assert_string_equal(dbw_plant_reject_name(-1), "?");
 }

@@ -154,6 +154,6 @@ const char *dbw_plant_refuse_name(int r)
 
 const char *dbw_plant_reject_name(int r)
 {
-    static const char *const n[] = {"crc", "counter", "dlc", "range"};
+    static const char *const n[] = {"crc", "counter", "dlc", "range", "auth"};
     return (r >= 0 && r < (int)(sizeof n / sizeof n[0])) ? n[r] : "?";
 }
