@@ -208,6 +208,7 @@ PROGRAMS := dbw-gatewayd:src/gateway/gatewayd_main.c \
             dbw-bench-ctl:tests/bench_ctl_main.c \
             dbw-bench-qp:tests/bench_qp_main.c \
             dbw-bench-rx:tests/bench_rx_main.c \
+            dbw-bench-auth:tests/bench_auth_main.c \
             dbw-truth-metrics:tests/truth_metrics_main.c \
             dbw-timer-witness:tests/timer_witness_main.c
 prog_name = $(word 1,$(subst :, ,$(1)))

@@ -353,6 +353,32 @@ static void a_restarted_gateway_never_repeats_a_freshness_value(void **state)
     dbw_can_auth_close(&plc.auth);
 }
 
+static void a_plc_asleep_through_many_gateway_starts_still_follows(void **state)
+{
+    (void)state;
+    struct node gw, plc;
+    open_plc(&plc, key_path, rx_state);
+    struct dbw_error e = {0};
+    open_gw(&gw, key_path);
+    struct can_frame s = sync_frame(&gw);
+    assert_status_err(rx_frame(&plc, &s, 0, NULL, &e), DBW_OK, &e);
+    dbw_can_auth_close(&gw.auth);
+    /* 200 starts the PLC never sees (each takes a block), then one it does */
+    for (int k = 0; k < 200; k++) {
+        open_gw(&gw, key_path);
+        dbw_can_auth_close(&gw.auth);
+    }
+    open_gw(&gw, key_path);
+    s = sync_frame(&gw);
+    assert_true(gw.auth.epoch - plc.auth.epoch > 200 * DBW_CAN_AUTH_EPOCH_BLOCK);
+    assert_status_err(rx_frame(&plc, &s, 100 * MS, NULL, &e), DBW_OK, &e);
+    assert_int_equal(plc.auth.epoch, gw.auth.epoch);
+    struct can_frame f = steer_frame(&gw, 0.2);
+    assert_status_err(rx_frame(&plc, &f, 120 * MS, NULL, &e), DBW_OK, &e);
+    dbw_can_auth_close(&gw.auth);
+    dbw_can_auth_close(&plc.auth);
+}
+
 static void a_power_cycled_plc_refuses_a_replayed_drive(void **state)
 {
     (void)state;
@@ -458,7 +484,7 @@ static void bad_state_and_key_files_are_named(void **state)
     assert_non_null(strstr(e.msg, tx_state));
     write_file(tx_state, "dbw-auth-epoch 1152921504606846975\n", 0600);
     assert_status(dbw_can_auth_open_tx(&a, key_path, tx_state, &e), DBW_E_RANGE);
-    write_file(tx_state, "dbw-auth-epoch 576460748008456192\n", 0600);
+    write_file(tx_state, "dbw-auth-epoch 576460752286646272\n", 0600);
     assert_status(dbw_can_auth_open_tx(&a, key_path, tx_state, &e), DBW_E_RANGE);
     assert_non_null(strstr(e.msg, "spent"));
     assert_status(dbw_can_auth_open_tx(&a, key_path, NULL, &e), DBW_E_INVALID_ARG);
@@ -517,6 +543,7 @@ int main(void)
         cmocka_unit_test_setup(a_lost_sync_costs_nothing_and_a_lost_run_of_frames_heals_at_the_next,
                                fresh),
         cmocka_unit_test_setup(a_restarted_gateway_never_repeats_a_freshness_value, fresh),
+        cmocka_unit_test_setup(a_plc_asleep_through_many_gateway_starts_still_follows, fresh),
         cmocka_unit_test_setup(a_power_cycled_plc_refuses_a_replayed_drive, fresh),
         cmocka_unit_test_setup(a_keyed_plc_refuses_the_unauthenticated_twin, fresh),
         cmocka_unit_test_setup(an_epoch_carries_at_most_fifteen_frames_per_message, fresh),

@@ -28,6 +28,10 @@
 # rx. If valgrind is installed: tools/bench-rx.sh, instructions per received
 #    CAN frame through the daemon's typed receive path (dbw-bench-rx), the
 #    descriptor-table decode beside it.
+# auth. tools/bench-auth.sh: the authenticated command frames (issue 16)
+#    against the unauthenticated ones, per frame on the sender's and the
+#    receiver's side (instructions under valgrind when installed, and time),
+#    the time added to a cantx cycle and the CPU share at the DBC rates.
 # rt. tools/bench-rt.sh (BENCH_RT=0 leaves it out): in one hil/vm boot, each
 #    task's release latency as a ratio to cyclictest's, and the heap
 #    allocations per thread after READY=1; exit 1 when a real-time thread
@@ -47,7 +51,7 @@ out=$BUILD/bench
 rows=$out/rows
 py=$BUILD/venv/bin/python
 bin=$BUILD/bin/dbw-bench-ctl
-steps="ctl osqp qp qp-growth callgrind rx rt"
+steps="ctl osqp qp qp-growth callgrind rx auth rt"
 case " $steps " in
 *" ${only:-ctl} "*) ;;
 *) echo "bench: --step: one of: $steps" >&2; exit 2 ;;
@@ -161,6 +165,10 @@ step_rx() {
     BUILD=$BUILD tools/bench-rx.sh
 }
 
+step_auth() {
+    BUILD=$BUILD tools/bench-auth.sh
+}
+
 step_rt() {
     BUILD=$BUILD tools/bench-rt.sh
 }
@@ -216,6 +224,7 @@ elif [ -z "$only" ] || [ "$only" = callgrind ]; then
     say "callgrind, rx: left out (no valgrind)"
     note "callgrind and rx left out (no valgrind)"
 fi
+run_step auth "authenticated command frames against plain ones (tools/bench-auth.sh)"
 if [ "${BENCH_RT:-1}" = 1 ] || [ "$only" = rt ]; then
     run_step rt "tools/bench-rt.sh in one hil/vm boot (about 3 min)"
 elif [ -z "$only" ]; then

@@ -32,7 +32,7 @@ import subprocess
 import sys
 
 HEADER = ["figure", "ours", "peer", "peer_value", "ratio", "goal", "verdict", "command"]
-ORDER = ["ctl", "osqp", "qp", "qp-growth", "callgrind", "rx", "rt"]
+ORDER = ["ctl", "osqp", "qp", "qp-growth", "callgrind", "rx", "auth", "rt"]
 VERDICTS = ("met", "not met", "-")
 TITLES = ["figure", "ours", "peer (same run)", "peer value", "ratio", "goal", "verdict",
           "command reproducing it"]

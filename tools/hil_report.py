@@ -189,6 +189,9 @@ def main():
                   r"bus-off (\d+)", can_line)
     gw_can = ({k: int(v) for k, v in zip(("rx", "tx", "tx_dropped", "tx_refused", "bus_off"), m.groups())
                if v is not None} if m else {})
+    auth_gw = next((l.split("dbw-gatewayd: ", 1)[-1] for l in gw_lines if "CAN authentication:" in l), "")
+    auth_plant = next((l.split("dbw-plant: ", 1)[-1] for l in plant_err.splitlines()
+                       if "dbw-plant: authentication:" in l), "")
     rej_line = next((l for l in gw_lines if "CAN rx rejected:" in l), "")
     gw_rej = {k: int(v) for k, v in re.findall(r"([a-z-]+) (\d+)", rej_line.split("CAN rx rejected:", 1)[1])} \
         if rej_line else None
@@ -242,6 +245,8 @@ def main():
     metrics = {
         "scenario": env.get("scenario"), "sim_scenario": env.get("sim"), "plant_scenario": env.get("plant"),
         "drive": env.get("drive"),
+        "secoc": env.get("secoc") == "1",
+        "secoc_gateway": auth_gw or None, "secoc_plcs": auth_plant or None,
         "drive_note": ("the run was driven by dbw-console over DDS (secure): path load, speed, start, "
                        "stop, log fetch" if env.get("drive") == "console" else
                        "the run was started by the daemon's [run] autostart, not through dbw-console: "
@@ -388,6 +393,9 @@ def main():
           f" (rx {gw_can.get('rx', '-')}, tx {gw_can.get('tx', '-')}, tx dropped {gw_can.get('tx_dropped', '-')}, "
           f"tx refused (range) {gw_can.get('tx_refused', '-')}, "
           f"bus-off {gw_can.get('bus_off', '-')}). tests/hil/check_run.sh checks every frame of bus.log.", "",
+          "Message authentication (README \"Message authentication\"): " +
+          (f"{auth_gw}; PLCs: {auth_plant}." if env.get("secoc") == "1"
+           else "off (the unauthenticated commands; scenario key secoc = true turns it on)."), "",
           "| task | jobs | resp p50 [us] | resp p99 [us] | resp max [us] | deadline [us] | misses |",
           "|---|---|---|---|---|---|---|"] + \
         [f"| {n} | {int(v['jobs'])} | {v['resp_p50']:.0f} | {v['resp_p99']:.0f} | {v['resp_max']:.0f} | "

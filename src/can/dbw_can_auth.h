@@ -9,9 +9,12 @@
  *     one (E + 1) and carries its low 32 bits (EPOCH); the sync itself is
  *     authenticated with FV = 16 * E (FRESHNESS 0). The sender persists a
  *     limit before using epochs below it (dbw_can_auth_open_tx: one durable
- *     write per start, a block of 2^32 epochs, 27 years at the gateway's 5
- *     syncs/s), so no epoch repeats across restarts while the state file
- *     survives.
+ *     write per start, a block of 2^24 epochs, 38.8 days of running at the
+ *     gateway's 5 syncs/s; then no new epoch is made and the commands stop:
+ *     restart the sender), so no epoch repeats across restarts while the
+ *     state file survives. The block is small against the receiver's
+ *     reconstruction range (the sync carries 32 bits): a receiver follows
+ *     the sender across up to 255 starts it did not see (2^32 / 2^24 - 1).
  *   n: the frames of that message since the sync, 1 .. 15 (FRESHNESS = n).
  *     A 16th frame in one epoch is refused (DBW_E_STATE): send a sync first.
  * The MAC covers ID (4 bytes big-endian) || bytes 0..3 of the frame (the
@@ -54,7 +57,7 @@
 #define DBW_CAN_AUTH_FV_BITS 4
 #define DBW_CAN_AUTH_WINDOW 15           /* largest accepted FV step */
 #define DBW_CAN_AUTH_FRAMES_PER_EPOCH 15 /* per message, between two syncs */
-#define DBW_CAN_AUTH_EPOCH_BLOCK (UINT64_C(1) << 32)
+#define DBW_CAN_AUTH_EPOCH_BLOCK (UINT64_C(1) << 24)
 #define DBW_CAN_AUTH_EPOCH_MAX ((UINT64_C(1) << 59) - 1) /* 16 * E fits in 63 bits */
 #define DBW_CAN_AUTH_PATH_MAX 256
 

@@ -243,7 +243,10 @@ dbw_status_t dbw_gw_create(struct dbw_gw **out, const struct dbw_gw_config *cfg,
         if (st != DBW_OK)
             FAIL("%s", e.msg);
         dbw_gw_config_resolve(cfg, cfg->secoc_state, statef, sizeof statef);
-        st = dbw_can_auth_open_tx(&g->auth, keyf, statef, &e);
+        /* --check-config reads the key and the state (a receiver's open) but
+         * writes nothing: only a real start takes a freshness block */
+        st = cfg->check_only ? dbw_can_auth_open_rx(&g->auth, keyf, statef, &e)
+                             : dbw_can_auth_open_tx(&g->auth, keyf, statef, &e);
         if (st != DBW_OK)
             FAIL("[secoc]: %s (README \"Message authentication\")", e.msg);
         const struct dbw_can_msg_desc *plain[] = {g->d_sys, g->d_hb, g->d_steer_cmd, g->d_speed_cmd,

@@ -70,6 +70,9 @@ struct dbw_gw_config {
     double dds_lease_s;
     /* [secoc] (issue 16): authenticated commands; key "" = off */
     char secoc_key[DBW_GW_FILE_MAX], secoc_state[DBW_GW_FILE_MAX];
+    /* not a key: set by --check-config, whose dbw_gw_create validates the key
+     * and the freshness state without writing the state */
+    bool check_only;
     /* not in the file: the directory of the file (for relative names) */
     char dir[DBW_GW_FILE_MAX];
 };

@@ -79,6 +79,7 @@ int main(int argc, char **argv)
             fprintf(stderr, "<3>dbw-gatewayd: %s: %s\n", config, e.msg);
             return 2;
         }
+    cfg.check_only = check;
     struct dbw_gw *g;
     if (dbw_gw_create(&g, &cfg, &e) != DBW_OK) {
         fprintf(stderr, "<3>dbw-gatewayd: %s: %s\n", config, e.msg);

@@ -72,6 +72,9 @@ $BIN/dbw-plant --can $IF --vehicle $VEH --scenario $SCN --secoc-key "$KEYS/open.
 [ $rc -eq 2 ] && grep -q "$KEYS/open.key" "$ART/plant-openkey.err"
 tap $? "dbw-plant refuses the same key file by name (exit $rc)"
 [ ! -e "$GWSTATE" ]; tap $? "no refused start wrote the freshness state"
+$BIN/dbw-gatewayd --config $CFG $AUTH_GW --check-config >"$ART/check.out" 2>&1; rc=$?
+[ $rc -eq 0 ] && [ ! -e "$GWSTATE" ]
+tap $? "--check-config with the key validates it and takes no freshness block (exit $rc)"
 
 # ---- 2. the attack of the issue, and a forger -------------------------------
 # drive NAME SCRIPT [plant args]: dbw-plant (at rest) and dbw-plant-driver SCRIPT
