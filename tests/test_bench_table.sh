@@ -74,6 +74,6 @@ for k in range(2):
 tap $? "write_rows: one header, rows appended, units and ratio formatted, read back clean"
 
 sh tools/bench.sh --step nonesuch >/dev/null 2>"$d/err"; rc=$?
-[ $rc -eq 2 ] && grep -q "one of: ctl osqp qp qp-growth callgrind rx rt" "$d/err"
+[ $rc -eq 2 ] && grep -q "one of: ctl osqp qp qp-growth callgrind rx auth rt" "$d/err"
 tap $? "tools/bench.sh --step with an unknown step: exit 2 naming the steps (rc $rc)"
 echo "1..$n"
