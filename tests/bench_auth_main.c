@@ -145,21 +145,18 @@ static int64_t now_ns(void)
 
 int main(int argc, char **argv)
 {
-    int reps = 200, rx_side = 0;
-    struct bench *b = calloc(1, sizeof *b);
-    const char *key_src = "hil/security/secoc-test.key";
-    if (!b)
-        return 1;
     if (dbw_version_arg(argc, argv, "dbw-bench-auth"))
         return 0;
+    int reps = 200, rx_side = 0, auth = 0;
+    const char *key_src = "hil/security/secoc-test.key";
     for (int i = 1; i < argc; i++) {
         const char *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (!strcmp(argv[i], "--reps") && v) {
             reps = atoi(v);
             i++;
         } else if (!strcmp(argv[i], "--mode") && v) {
-            b->auth = !strcmp(v, "auth");
-            if (!b->auth && strcmp(v, "plain")) {
+            auth = !strcmp(v, "auth");
+            if (!auth && strcmp(v, "plain")) {
                 fprintf(stderr, "dbw-bench-auth: --mode plain|auth, not %s\n", v);
                 return 2;
             }
@@ -184,6 +181,10 @@ int main(int argc, char **argv)
         fprintf(stderr, "dbw-bench-auth: --reps %d: 1 .. 1000000\n", reps);
         return 2;
     }
+    struct bench *b = calloc(1, sizeof *b);
+    if (!b)
+        return 1;
+    b->auth = auth;
     /* the key as a 0600 file and a throwaway freshness state */
     char dir[] = "/tmp/dbw-bench-auth.XXXXXX", key[64], st[64], cmd[256];
     if (!mkdtemp(dir))

@@ -128,15 +128,23 @@ static dbw_status_t rx_frame(struct node *plc, const struct can_frame *f, dbw_ti
     return dbw_can_decode(&plc->rx, f, t, &out, sizeof out, info, e);
 }
 
+/* a keyed gateway and a keyed PLC (no state file) after the gateway's first
+ * sync, accepted at t = 0 */
+static void synced_pair(struct node *gw, struct node *plc)
+{
+    open_gw(gw, key_path);
+    open_plc(plc, key_path, NULL);
+    struct can_frame s = sync_frame(gw);
+    struct dbw_error e = {0};
+    assert_status_err(rx_frame(plc, &s, 0, NULL, &e), DBW_OK, &e);
+}
+
 static void every_authenticated_message_round_trips_after_a_sync(void **state)
 {
     (void)state;
     struct node gw, plc;
-    open_gw(&gw, key_path);
-    open_plc(&plc, key_path, NULL);
-    struct can_frame s = sync_frame(&gw);
+    synced_pair(&gw, &plc);
     struct dbw_error e = {0};
-    assert_status_err(rx_frame(&plc, &s, 0, NULL, &e), DBW_OK, &e);
     int checked = 0;
     for (size_t i = 0; i < dbw_can_msg_count(); i++) {
         const struct dbw_can_msg_desc *d = dbw_can_msg_at(i);
@@ -196,12 +204,9 @@ static void replayed_and_forged_frames_are_rejected_and_a_burst_raises_auth(void
 {
     (void)state;
     struct node gw, plc;
-    open_gw(&gw, key_path);
-    open_plc(&plc, key_path, NULL);
-    struct can_frame s = sync_frame(&gw);
+    synced_pair(&gw, &plc);
     struct dbw_error e = {0};
     struct dbw_can_rx_info info;
-    assert_status_err(rx_frame(&plc, &s, 0, NULL, &e), DBW_OK, &e);
     struct can_frame a = steer_frame(&gw, 0.3);
     assert_status_err(rx_frame(&plc, &a, 20 * MS, NULL, &e), DBW_OK, &e);
     /* the same frame again: authentic, not fresh */
@@ -245,13 +250,10 @@ static void a_forger_between_genuine_frames_meets_the_unforgiven_budget(void **s
 {
     (void)state;
     struct node gw, plc;
-    open_gw(&gw, key_path);
-    open_plc(&plc, key_path, NULL);
+    synced_pair(&gw, &plc);
     struct dbw_error e = {0};
     struct dbw_can_rx_info info;
     dbw_time_ns t = 0;
-    struct can_frame s = sync_frame(&gw);
-    assert_status_err(rx_frame(&plc, &s, t, NULL, &e), DBW_OK, &e);
     /* one guess after each genuine frame: the strike score never passes 1, and
      * 3 guesses 5 s apart stay within the budget (3 per 10 s) */
     for (int k = 0; k < 3; k++) {
@@ -286,12 +288,10 @@ static void a_lost_sync_costs_nothing_and_a_lost_run_of_frames_heals_at_the_next
 {
     (void)state;
     struct node gw, plc;
-    open_gw(&gw, key_path);
-    open_plc(&plc, key_path, NULL);
+    synced_pair(&gw, &plc);
     struct dbw_error e = {0};
     dbw_time_ns t = 0;
-    struct can_frame s = sync_frame(&gw);
-    assert_status_err(rx_frame(&plc, &s, t, NULL, &e), DBW_OK, &e);
+    struct can_frame s;
     for (int k = 0; k < 10; k++) {
         struct can_frame f = steer_frame(&gw, 0.0);
         assert_status_err(rx_frame(&plc, &f, t += 20 * MS, NULL, &e), DBW_OK, &e);
@@ -513,11 +513,8 @@ static void tagging_and_checking_allocate_nothing(void **state)
 {
     (void)state;
     struct node gw, plc;
-    open_gw(&gw, key_path);
-    open_plc(&plc, key_path, NULL);
+    synced_pair(&gw, &plc);
     struct dbw_error e = {0};
-    struct can_frame s = sync_frame(&gw);
-    assert_status_err(rx_frame(&plc, &s, 0, NULL, &e), DBW_OK, &e);
     struct can_frame f = steer_frame(&gw, 0.1);
     assert_status_err(rx_frame(&plc, &f, 20 * MS, NULL, &e), DBW_OK, &e);
     long before = ctl_alloc_count();

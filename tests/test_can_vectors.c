@@ -62,28 +62,9 @@ static int is_e2e_sig(const struct dbw_can_msg_desc *d, size_t j)
 }
 
 /* Authenticated messages: the vectors pin their byte layout with FRESHNESS
- * and MAC as the row's raw values (these hooks pass them through and accept
- * every frame); the MAC itself is test_can_auth's (host builds: the cross
- * builds have no libcrypto). */
-static dbw_status_t rows_tag(void *ctx, const struct dbw_can_msg_desc *d, const void *msg,
-                             const uint8_t payload[4], uint32_t *fresh, uint32_t *mac,
-                             struct dbw_error *err)
-{
-    (void)ctx;
-    (void)payload;
-    (void)err;
-    *fresh = (uint32_t)d->signals[d->fresh_sig].get_raw(msg);
-    *mac = (uint32_t)d->signals[d->mac_sig].get_raw(msg);
-    return DBW_OK;
-}
-
-static dbw_status_t rows_accept(void *ctx, const struct dbw_can_msg_desc *d, const void *msg,
-                                const uint8_t payload[4], uint32_t fresh, uint32_t mac,
-                                enum dbw_can_reject *why, struct dbw_error *err)
-{
-    (void)ctx, (void)d, (void)msg, (void)payload, (void)fresh, (void)mac, (void)why, (void)err;
-    return DBW_OK;
-}
+ * and MAC as the row's raw values (dbw_can_auth_tag_as_given, and
+ * dbw_can_auth_unverified to read them back); the MAC itself is
+ * test_can_auth's (host builds: the cross builds have no libcrypto). */
 
 /* Raw value of signal s in row kind k (see the header comment). */
 static int64_t row_raw(const struct dbw_can_signal_desc *s, int k, uint64_t *rng)
@@ -122,7 +103,7 @@ static int write_vectors(const char *path)
         const struct dbw_can_msg_desc *d = dbw_can_msg_at(i);
         struct dbw_can_tx tx;
         dbw_can_tx_init(&tx);
-        dbw_can_tx_set_auth(&tx, rows_tag, NULL);
+        dbw_can_tx_set_auth(&tx, dbw_can_auth_tag_as_given, NULL);
         uint64_t rng = 0x17u * 1000003u + d->id;
         for (int k = 0; k < ROWS_PER_MSG; k++) {
             dbw_can_any_msg m;
@@ -140,7 +121,7 @@ static int write_vectors(const char *path)
             /* the decoded struct holds COUNTER and CRC as sent */
             struct dbw_can_rx rx;
             dbw_can_rx_init(&rx);
-            dbw_can_rx_set_auth(&rx, rows_accept, NULL);
+            dbw_can_rx_set_auth(&rx, dbw_can_auth_unverified, NULL);
             dbw_can_any_msg out;
             if (dbw_can_decode(&rx, &fr, 0, &out, sizeof out, NULL, &e) != DBW_OK) {
                 fprintf(stderr, "test_can_vectors: %s row %d decodes with: %s\n", d->name, k,
@@ -285,7 +266,7 @@ static void every_row_encodes_to_the_committed_bytes(void **state)
     static struct dbw_can_tx tx[DBW_CAN_N_MESSAGES];
     for (size_t i = 0; i < DBW_CAN_N_MESSAGES; i++) {
         dbw_can_tx_init(&tx[i]);
-        dbw_can_tx_set_auth(&tx[i], rows_tag, NULL);
+        dbw_can_tx_set_auth(&tx[i], dbw_can_auth_tag_as_given, NULL);
     }
     for (int k = 0; k < n_rows; k++) {
         const struct row *r = &rows[k];
@@ -319,7 +300,7 @@ static void every_committed_frame_decodes_to_its_values(void **state)
     (void)state;
     static struct dbw_can_rx rx;
     dbw_can_rx_init(&rx);
-    dbw_can_rx_set_auth(&rx, rows_accept, NULL);
+    dbw_can_rx_set_auth(&rx, dbw_can_auth_unverified, NULL);
     for (int k = 0; k < n_rows; k++) {
         const struct row *r = &rows[k];
         const struct dbw_can_msg_desc *d = r->d;

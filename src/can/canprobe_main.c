@@ -88,25 +88,6 @@ static void fill_random(const struct dbw_can_msg_desc *d, void *msg, uint64_t *r
     }
 }
 
-/* the hooks of the header comment's "Authenticated messages" */
-static dbw_status_t forge_tag(void *ctx, const struct dbw_can_msg_desc *d, const void *msg,
-                              const uint8_t payload[4], uint32_t *fresh, uint32_t *mac,
-                              struct dbw_error *err)
-{
-    (void)ctx, (void)payload, (void)err;
-    *fresh = (uint32_t)d->signals[d->fresh_sig].get_raw(msg);
-    *mac = (uint32_t)d->signals[d->mac_sig].get_raw(msg);
-    return DBW_OK;
-}
-
-static dbw_status_t unverified(void *ctx, const struct dbw_can_msg_desc *d, const void *msg,
-                               const uint8_t payload[4], uint32_t fresh, uint32_t mac,
-                               enum dbw_can_reject *why, struct dbw_error *err)
-{
-    (void)ctx, (void)d, (void)msg, (void)payload, (void)fresh, (void)mac, (void)why, (void)err;
-    return DBW_OK;
-}
-
 static int parse_ids(const char *list, uint32_t *ids, size_t *n)
 {
     *n = 0;
@@ -135,7 +116,7 @@ static int do_send(struct dbw_can_port *port, int rounds, uint64_t seed, long ga
 {
     struct dbw_can_tx tx;
     dbw_can_tx_init(&tx);
-    dbw_can_tx_set_auth(&tx, forge_tag, NULL);
+    dbw_can_tx_set_auth(&tx, dbw_can_auth_tag_as_given, NULL);
     uint64_t rng = seed ? seed : 0x9E3779B97F4A7C15u;
     dbw_can_any_msg msg;
     struct dbw_error err;
@@ -180,7 +161,7 @@ static int do_recv(struct dbw_can_port *port, long count, long timeout_ms)
 {
     struct dbw_can_rx rx;
     dbw_can_rx_init(&rx);
-    dbw_can_rx_set_auth(&rx, unverified, NULL);
+    dbw_can_rx_set_auth(&rx, dbw_can_auth_unverified, NULL);
     long delivered = 0, rejected = 0;
     dbw_time_ns deadline = now_ns() + timeout_ms * DBW_NS_PER_MS;
     struct pollfd pfd = {.fd = dbw_can_port_fd(port), .events = POLLIN};

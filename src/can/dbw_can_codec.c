@@ -103,6 +103,29 @@ dbw_status_t dbw_can_rx_refuse(struct dbw_can_rx *rx, const struct dbw_can_msg_d
     return DBW_OK;
 }
 
+dbw_status_t dbw_can_auth_tag_as_given(void *ctx, const struct dbw_can_msg_desc *desc,
+                                       const void *msg, const uint8_t payload[4],
+                                       uint32_t *freshness, uint32_t *mac, struct dbw_error *err)
+{
+    (void)ctx, (void)payload;
+    if (!desc_ok(desc) || !msg || !freshness || !mac || desc->fresh_sig < 0 || desc->mac_sig < 0)
+        return dbw_error_set(err, DBW_E_INVALID_ARG,
+                             "auth tag as given: not an authenticated "
+                             "message from the table, or NULL");
+    *freshness = (uint32_t)desc->signals[desc->fresh_sig].get_raw(msg);
+    *mac = (uint32_t)desc->signals[desc->mac_sig].get_raw(msg);
+    return DBW_OK;
+}
+
+dbw_status_t dbw_can_auth_unverified(void *ctx, const struct dbw_can_msg_desc *desc,
+                                     const void *msg, const uint8_t payload[4], uint32_t freshness,
+                                     uint32_t mac, enum dbw_can_reject *why, struct dbw_error *err)
+{
+    (void)ctx, (void)desc, (void)msg, (void)payload, (void)freshness, (void)mac, (void)why,
+        (void)err;
+    return DBW_OK;
+}
+
 /* The authenticated encode: pack with FRESHNESS = MAC = 0, the hook tags the
  * authentic payload (bytes 0..3), pack again with the tags. */
 static dbw_status_t encode_auth(const struct dbw_can_msg_desc *desc, const void *msg,

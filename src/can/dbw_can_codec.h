@@ -113,6 +113,20 @@ void dbw_can_rx_init(struct dbw_can_rx *rx);
 void dbw_can_tx_set_auth(struct dbw_can_tx *tx, dbw_can_auth_tag_fn fn, void *ctx);
 void dbw_can_rx_set_auth(struct dbw_can_rx *rx, dbw_can_auth_check_fn fn, void *ctx);
 
+/* Hooks for a node without a key that must still make or read the bytes of
+ * authenticated frames (test peers, loggers, the byte-layout vectors):
+ * dbw_can_auth_tag_as_given tags a frame with the FRESHNESS and MAC values of
+ * the caller's message itself (what a sender without the key, a forger, can
+ * do); dbw_can_auth_unverified accepts every frame without checking (what
+ * candump and cantools do). Never attach dbw_can_auth_unverified to a
+ * receiver that acts on commands. ctx is unused. */
+dbw_status_t dbw_can_auth_tag_as_given(void *ctx, const struct dbw_can_msg_desc *desc,
+                                       const void *msg, const uint8_t payload[4],
+                                       uint32_t *freshness, uint32_t *mac, struct dbw_error *err);
+dbw_status_t dbw_can_auth_unverified(void *ctx, const struct dbw_can_msg_desc *desc,
+                                     const void *msg, const uint8_t payload[4], uint32_t freshness,
+                                     uint32_t mac, enum dbw_can_reject *why, struct dbw_error *err);
+
 /* Refuse every frame of desc from now on: each one is rejected as
  * DBW_CAN_REJ_AUTH (a strike), naming its authenticated twin when there is
  * one (desc's name + "_AUTH"). For a keyed receiver: its unauthenticated

@@ -39,67 +39,10 @@ PLANT_RT=""
 if chrt -f 60 true 2>/dev/null && taskset -c 0 true 2>/dev/null; then PLANT_RT="chrt -f 60 taskset -c 0"; fi
 n=0
 . tests/hil/stall.sh
-# SKIPNOTE set: a failing stall-sensitive check (tap_s) of the current case is
-# reported as a skip with that note (the last attempt's failure was tied to a
-# VM stall: stall_tied); tap is always strict.
-SKIPNOTE=""
-tap() { n=$((n + 1)); if [ "$1" -eq 0 ]; then echo "ok $n - $2"; else echo "not ok $n - $2"; fi; }
-tap_s() {
-    n=$((n + 1))
-    if [ "$1" -eq 0 ]; then echo "ok $n - $2"
-    elif [ -n "$SKIPNOTE" ]; then echo "ok $n - $2 # SKIP $SKIPNOTE"
-    else echo "not ok $n - $2"; fi
-}
-# failed_attempt CASE ATT BUSLOG [TO_T]: the attempt ATT of CASE failed: when
-# a stall is tied to it, print the RETRY line (when another attempt follows),
-# set $tied and return 0 (try again); else print why not, clear $tied, return 1.
-failed_attempt() {
-    if why=$(stall_tied "$3" 0 "${4:-0}"); then
-        tied="attempt $2 of $ATT_MAX: $why"
-        [ "$2" -lt "$ATT_MAX" ] && echo "# RETRY $1: attempt $2 failed, tied to a VM stall: $why"
-        return 0
-    fi
-    tied=""
-    echo "# $1: attempt $2 failed, no stall tied to it ($why): not retried"
-    return 1
-}
-# case_end CASE GOOD: set SKIPNOTE when the case failed and its last attempt's failure was tied
-case_end() {
-    SKIPNOTE=""
-    [ "$2" -ne 0 ] && [ -n "$tied" ] && SKIPNOTE="the VM stalled, tied to the failure of the $tied"
-    return 0
-}
-PIDS=""
+. tests/hil/gw_common.sh
 trap 'for p in $PIDS; do kill -9 $p 2>/dev/null; done' EXIT
-
-# run NAME SCENARIO SECONDS UNTIL_REGEX [extra gateway args...]: one closed-loop run;
-# the gateway is stopped with SIGTERM once UNTIL_REGEX appears in its log
-# (or after SECONDS); files in $ART/NAME/
-run() {
-    name=$1; scn=$2; secs=$3; until=$4; shift 4
-    d=$ART/$name; rm -rf "$d"; mkdir -p "$d"
-    candump -L "$IF,011:7FF,100:7FF,101:7FF,102:7FF,200:7FF,210:7FF,700:7FF" >"$d/candump.log" 2>/dev/null &
-    cd_pid=$!
-    $PLANT_RT $BIN/dbw-plant --can $IF --vehicle $VEH --scenario "$scn" --truth "$d/truth.csv" \
-        >"$d/plant.out" 2>"$d/plant.err" &
-    pl_pid=$!
-    PIDS="$cd_pid $pl_pid"
-    sleep 0.3
-    $BIN/dbw-gatewayd --config $CFG --set run.run_log="$d/run.csv" "$@" 2>"$d/gw.err" &
-    gw_pid=$!
-    PIDS="$PIDS $gw_pid"
-    t_end=$(($(date +%s) + secs))
-    while [ "$(date +%s)" -lt $t_end ]; do
-        sleep 0.3
-        grep -Eq "$until" "$d/gw.err" && break
-        kill -0 $gw_pid 2>/dev/null || break
-    done
-    sleep 0.5
-    kill -TERM $gw_pid 2>/dev/null; wait $gw_pid; echo $? >"$d/gw.rc"
-    kill -TERM $pl_pid 2>/dev/null; wait $pl_pid 2>/dev/null
-    kill $cd_pid 2>/dev/null; wait $cd_pid 2>/dev/null
-    PIDS=""
-}
+# run NAME SCENARIO SECONDS UNTIL_REGEX [extra gateway args...]: gw_run (tests/hil/gw_common.sh)
+run() { gw_run "$@"; }
 
 # last value of column COL in the truth log, and the max
 tcol() { awk -F, -v c="$2" 'NR == 1 { for (i = 1; i <= NF; i++) if ($i == c) k = i; next } { v = $k } END { print v }' "$1"; }

@@ -38,14 +38,7 @@ PLANT_RT=""
 if chrt -f 60 true 2>/dev/null && taskset -c 0 true 2>/dev/null; then PLANT_RT="chrt -f 60 taskset -c 0"; fi
 n=0
 . tests/hil/stall.sh
-tap() { n=$((n + 1)); if [ "$1" -eq 0 ]; then echo "ok $n - $2"; else echo "not ok $n - $2"; fi; }
-SKIPNOTE=""
-tap_s() {
-    n=$((n + 1))
-    if [ "$1" -eq 0 ]; then echo "ok $n - $2"
-    elif [ -n "$SKIPNOTE" ]; then echo "ok $n - $2 # SKIP $SKIPNOTE"
-    else echo "not ok $n - $2"; fi
-}
+. tests/hil/gw_common.sh
 PIDS=""
 KEYS=$(mktemp -d)
 trap 'for p in $PIDS; do kill -9 $p 2>/dev/null; done; rm -rf "$KEYS"' EXIT
@@ -75,6 +68,14 @@ tap $? "dbw-plant refuses the same key file by name (exit $rc)"
 $BIN/dbw-gatewayd --config $CFG $AUTH_GW --check-config >"$ART/check.out" 2>&1; rc=$?
 [ $rc -eq 0 ] && [ ! -e "$GWSTATE" ]
 tap $? "--check-config with the key validates it and takes no freshness block (exit $rc)"
+# the key as a systemd credential (LoadCredential=secoc.key:FILE puts a 0400 copy there)
+mkdir -p "$KEYS/cred"; install -m 0400 hil/security/secoc-test.key "$KEYS/cred/secoc.key"
+CREDENTIALS_DIRECTORY=$KEYS/cred $BIN/dbw-gatewayd --config $CFG --set secoc.state="$GWSTATE" \
+    --set secoc.key=cred:secoc.key --check-config >"$ART/cred.out" 2>&1; rc=$?
+env -u CREDENTIALS_DIRECTORY $BIN/dbw-gatewayd --config $CFG --set secoc.state="$GWSTATE" \
+    --set secoc.key=cred:secoc.key --check-config >"$ART/nocred.out" 2>&1; rc2=$?
+[ $rc -eq 0 ] && [ $rc2 -eq 2 ] && grep -q '\[secoc\] key = cred:secoc.key: \$CREDENTIALS_DIRECTORY is not set' "$ART/nocred.out"
+tap $? "key = cred:secoc.key reads \$CREDENTIALS_DIRECTORY/secoc.key (exit $rc), and without systemd's variable is refused naming it (exit $rc2)"
 
 # ---- 2. the attack of the issue, and a forger -------------------------------
 # drive NAME SCRIPT [plant args]: dbw-plant (at rest) and dbw-plant-driver SCRIPT
@@ -109,31 +110,12 @@ srej=$(echo "$st" | sed -n 's/.*syncs accepted \([0-9]*\) rejected \([0-9]*\).*/
 tap $? "a MAC forger engages nothing and moves nothing (enabled $e, max speed $v m/s; forged syncs: $sok accepted, $srej rejected)"
 
 # ---- 3. exp2 authenticated ------------------------------------------------------
-# run NAME SECONDS UNTIL_REGEX: keyed plant and keyed daemon, candump of everything
+# run NAME SECONDS UNTIL_REGEX: gw_run (tests/hil/gw_common.sh) with a keyed
+# plant and a keyed daemon, candump of everything
 run() {
-    name=$1; secs=$2; until=$3
-    d=$ART/$name; rm -rf "$d"; mkdir -p "$d"
-    candump -L "$IF" >"$d/candump.log" 2>/dev/null &
-    cd_pid=$!
-    $PLANT_RT $BIN/dbw-plant --can $IF --vehicle $VEH --scenario $SCN --truth "$d/truth.csv" $AUTH_PLANT \
-        >/dev/null 2>"$d/plant.err" &
-    pl_pid=$!
-    PIDS="$cd_pid $pl_pid"
-    sleep 0.3
-    $BIN/dbw-gatewayd --config $CFG --set run.run_log="$d/run.csv" $AUTH_GW 2>"$d/gw.err" &
-    gw_pid=$!
-    PIDS="$PIDS $gw_pid"
-    t_end=$(($(date +%s) + secs))
-    while [ "$(date +%s)" -lt $t_end ]; do
-        sleep 0.3
-        grep -Eq "$until" "$d/gw.err" && break
-        kill -0 $gw_pid 2>/dev/null || break
-    done
-    sleep 0.5
-    kill -TERM $gw_pid 2>/dev/null; wait $gw_pid; echo $? >"$d/gw.rc"
-    kill -TERM $pl_pid 2>/dev/null; wait $pl_pid 2>/dev/null
-    kill $cd_pid 2>/dev/null; wait $cd_pid 2>/dev/null
-    PIDS=""
+    GW_CANDUMP_FILTER=$IF GW_PLANT_ARGS=$AUTH_PLANT
+    # shellcheck disable=SC2086 # AUTH_GW: words
+    gw_run "$1" $SCN "$2" "$3" $AUTH_GW
 }
 att=0; good=1; tied=""
 while [ $att -lt $ATT_MAX ]; do
@@ -141,14 +123,9 @@ while [ $att -lt $ATT_MAX ]; do
     run exp2 75 "mode IDLE|SAFE_STOP"
     if grep -q "mode IDLE: stopped" "$ART/exp2/gw.err" && ! grep -q SAFE_STOP "$ART/exp2/gw.err"; then good=0; break; fi
     cp "$ART/exp2/gw.err" "$ART/exp2-attempt$att.err"
-    if why=$(stall_tied "$ART/exp2/candump.log" 0 0); then
-        tied="attempt $att of $ATT_MAX: $why"
-        [ $att -lt $ATT_MAX ] && echo "# RETRY exp2: attempt $att failed, tied to a VM stall: $why"
-    else
-        tied=""; echo "# exp2: attempt $att failed, no stall tied to it ($why): not retried"; break
-    fi
+    failed_attempt exp2 $att "$ART/exp2/candump.log" || break
 done
-SKIPNOTE=""; [ $good -ne 0 ] && [ -n "$tied" ] && SKIPNOTE="the VM stalled, tied to the failure of the $tied"
+case_end exp2 $good
 [ -n "$SKIPNOTE" ] && echo "$tied" >"$ART/exp2/disturbed"
 echo "$att" >"$ART/exp2/attempts"
 tap_s $good "exp2 authenticated: handshake, path driven to its end, controlled stop to IDLE (attempt $att of $ATT_MAX$( [ $good -ne 0 ] && echo ": $(grep -m1 SAFE_STOP "$ART/exp2/gw.err")"))"
@@ -164,6 +141,7 @@ nauth=$(grep -cE ' (012|013|014|110|111|112)#' "$ART/exp2/candump.log")
 tap $? "exp2 authenticated: the bus carried $nauth authenticated frames and $nplain unauthenticated commands"
 
 # ---- 4. replay of the captured drive into the power-cycled PLCs -------------------
+SKIPNOTE=""
 d=$ART/replay; mkdir -p "$d"
 # from the first sync on, the commands and syncs only, 14 s of them
 awk 'BEGIN { on = 0 } $3 ~ /^012#/ { on = 1 } on && $3 ~ /^(012|013|014|110|111|112)#/ { print }' \
