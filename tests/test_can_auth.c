@@ -379,6 +379,40 @@ static void a_plc_asleep_through_many_gateway_starts_still_follows(void **state)
     dbw_can_auth_close(&plc.auth);
 }
 
+static uint64_t stored_epoch(const char *path)
+{
+    FILE *f = fopen(path, "r");
+    assert_non_null(f);
+    unsigned long long v = 0;
+    assert_int_equal(fscanf(f, "dbw-auth-epoch %llu", &v), 1);
+    fclose(f);
+    return v;
+}
+
+static void a_plc_persists_its_epoch_ahead_once_per_16_syncs(void **state)
+{
+    (void)state;
+    struct node gw, plc;
+    open_gw(&gw, key_path);
+    open_plc(&plc, key_path, rx_state);
+    struct dbw_error e = {0};
+    struct can_frame s = sync_frame(&gw);
+    uint64_t e1 = gw.auth.epoch;
+    assert_status_err(rx_frame(&plc, &s, 0, NULL, &e), DBW_OK, &e);
+    assert_int_equal(stored_epoch(rx_state), e1 + DBW_CAN_AUTH_RX_AHEAD);
+    for (int k = 1; k < DBW_CAN_AUTH_RX_AHEAD; k++) {
+        s = sync_frame(&gw);
+        assert_status_err(rx_frame(&plc, &s, k * 200 * MS, NULL, &e), DBW_OK, &e);
+        assert_int_equal(stored_epoch(rx_state), e1 + DBW_CAN_AUTH_RX_AHEAD); /* not rewritten */
+    }
+    s = sync_frame(&gw); /* reaches the stored epoch: the next block */
+    assert_status_err(rx_frame(&plc, &s, 4000 * MS, NULL, &e), DBW_OK, &e);
+    assert_int_equal(stored_epoch(rx_state), e1 + 2 * DBW_CAN_AUTH_RX_AHEAD);
+    assert_int_equal(plc.auth.state_write_errors, 0);
+    dbw_can_auth_close(&gw.auth);
+    dbw_can_auth_close(&plc.auth);
+}
+
 static void a_power_cycled_plc_refuses_a_replayed_drive(void **state)
 {
     (void)state;
@@ -394,9 +428,10 @@ static void a_power_cycled_plc_refuses_a_replayed_drive(void **state)
         assert_status_err(rx_frame(&plc, &cap[k], (k + 1) * 20 * MS, NULL, &e), DBW_OK, &e);
     }
     dbw_can_auth_close(&plc.auth);
-    /* power cycle: the stored epoch comes back, the captured sync and drive do not pass */
+    /* power cycle: the stored epoch (persisted 16 ahead) comes back, the captured
+     * sync and drive do not pass */
     open_plc(&plc, key_path, rx_state);
-    assert_int_equal(plc.auth.epoch, gw.auth.epoch);
+    assert_int_equal(plc.auth.epoch, gw.auth.epoch + DBW_CAN_AUTH_RX_AHEAD);
     struct dbw_can_rx_info info;
     assert_status(rx_frame(&plc, &s, 200 * MS, &info, &e), DBW_E_AUTH);
     assert_int_equal(info.reject, DBW_CAN_REJ_AUTH);
@@ -409,8 +444,17 @@ static void a_power_cycled_plc_refuses_a_replayed_drive(void **state)
     open_plc(&forgetful, key_path, NULL);
     assert_status_err(rx_frame(&forgetful, &s, 0, NULL, &e), DBW_OK, &e);
     assert_status_err(rx_frame(&forgetful, &cap[0], 20 * MS, NULL, &e), DBW_OK, &e);
-    /* the gateway's next sync brings the power-cycled PLC back */
-    struct can_frame s2 = sync_frame(&gw);
+    /* the gateway's next 16 syncs are not above the stored epoch: dropped
+     * without a strike; the 17th brings the power-cycled PLC back */
+    struct can_frame s2;
+    for (int k = 0; k < DBW_CAN_AUTH_RX_AHEAD; k++) {
+        s2 = sync_frame(&gw);
+        assert_status(rx_frame(&plc, &s2, (k + 20) * 20 * MS, &info, &e), DBW_E_AUTH);
+        assert_int_equal(info.reject, DBW_CAN_REJ_AUTH_UNSYNCED);
+        assert_int_equal(info.alarm, DBW_CAN_E2E_ALARM_NONE);
+    }
+    assert_int_equal(plc.auth.syncs_early, DBW_CAN_AUTH_RX_AHEAD);
+    s2 = sync_frame(&gw);
     assert_status_err(rx_frame(&plc, &s2, 400 * MS, NULL, &e), DBW_OK, &e);
     struct can_frame f = steer_frame(&gw, 0.5);
     assert_status_err(rx_frame(&plc, &f, 420 * MS, NULL, &e), DBW_OK, &e);
@@ -541,6 +585,7 @@ int main(void)
                                fresh),
         cmocka_unit_test_setup(a_restarted_gateway_never_repeats_a_freshness_value, fresh),
         cmocka_unit_test_setup(a_plc_asleep_through_many_gateway_starts_still_follows, fresh),
+        cmocka_unit_test_setup(a_plc_persists_its_epoch_ahead_once_per_16_syncs, fresh),
         cmocka_unit_test_setup(a_power_cycled_plc_refuses_a_replayed_drive, fresh),
         cmocka_unit_test_setup(a_keyed_plc_refuses_the_unauthenticated_twin, fresh),
         cmocka_unit_test_setup(an_epoch_carries_at_most_fifteen_frames_per_message, fresh),

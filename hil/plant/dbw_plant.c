@@ -204,6 +204,7 @@ void dbw_plant_stats(const struct dbw_plant *p, struct dbw_plant_stats *out)
     out->auth_syncs_ok = p->auth.syncs_ok;
     out->auth_syncs_rejected = p->auth.syncs_rejected;
     out->auth_unsynced = p->auth.unsynced;
+    out->auth_syncs_early = p->auth.syncs_early;
 }
 
 /* ---- receive ----------------------------------------------------------------- */

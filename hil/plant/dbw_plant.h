@@ -70,6 +70,7 @@ struct dbw_plant_stats {
     uint32_t auths_steer, auths_trac;         /* AUTH alarms (disengage AUTH), keyed PLCs */
     bool keyed;                               /* dbw_plant_set_auth done */
     uint32_t auth_syncs_ok, auth_syncs_rejected, auth_unsynced; /* dbw_can_auth's counts */
+    uint32_t auth_syncs_early; /* authentic syncs at or below the stored epoch (power cycle) */
     uint64_t tx_queued, tx_ring_full, tx_dropped_event, tx_corrupted_event, flood_queued;
     uint64_t truth_ring_full;
 };

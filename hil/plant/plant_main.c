@@ -435,10 +435,11 @@ int main(int argc, char **argv)
     if (st.keyed)
         fprintf(stderr,
                 "dbw-plant: authentication: syncs accepted %u rejected %u, dropped before a sync "
-                "%u, rejected auth steering %u traction %u, auth alarms steering %u traction %u\n",
+                "%u, rejected auth steering %u traction %u, auth alarms steering %u traction %u, "
+                "syncs at or below the stored epoch %u\n",
                 st.auth_syncs_ok, st.auth_syncs_rejected, st.auth_unsynced,
                 st.rej_steer[DBW_PLANT_REJ_AUTH], st.rej_trac[DBW_PLANT_REJ_AUTH], st.auths_steer,
-                st.auths_trac);
+                st.auths_trac, st.auth_syncs_early);
     if (have_writer) {
         atomic_store_explicit(&r.q->stop, 1, memory_order_release);
         pthread_join(writer, NULL);

@@ -165,6 +165,7 @@ dbw_status_t dbw_can_auth_open_rx(struct dbw_can_auth *a, const char *key_path,
     bool missing = false;
     if (a->state_path[0])
         st = state_read(a->state_path, &a->epoch, &missing, err);
+    a->stored = a->epoch;
     if (st != DBW_OK) {
         dbw_can_auth_close(a);
         return st;
@@ -245,7 +246,7 @@ dbw_status_t dbw_can_auth_tag(void *ctx, const struct dbw_can_msg_desc *desc, co
 
 static dbw_status_t check_sync(struct dbw_can_auth *a, const struct dbw_can_msg_desc *desc,
                                const void *msg, const uint8_t payload[4], uint32_t freshness,
-                               uint32_t mac, struct dbw_error *err)
+                               uint32_t mac, enum dbw_can_reject *why, struct dbw_error *err)
 {
     uint32_t low = epoch_field(desc, msg);
     uint64_t e = (a->epoch & ~UINT64_C(0xFFFFFFFF)) | low;
@@ -262,7 +263,28 @@ static dbw_status_t check_sync(struct dbw_can_auth *a, const struct dbw_can_msg_
     dbw_status_t st = dbw_can_secoc_mac(&a->secoc, desc->id, payload, 4, 16 * e, &want, err);
     if (st != DBW_OK)
         return st;
-    if (want != (mac & ((UINT32_C(1) << DBW_CAN_AUTH_MAC_BITS) - 1))) {
+    uint32_t mac28 = mac & ((UINT32_C(1) << DBW_CAN_AUTH_MAC_BITS) - 1);
+    uint64_t o = e - (UINT64_C(1) << 32); /* the same low bits at or below the last epoch */
+    if (want != mac28 && !a->synced && e >= (UINT64_C(1) << 32) && o <= a->epoch &&
+        o + DBW_CAN_AUTH_RX_AHEAD > a->epoch) {
+        /* after a power cycle: an authentic sync at or below the stored epoch
+         * (persisted ahead of what was accepted) is the genuine sender not yet
+         * past it: dropped without a strike, at most DBW_CAN_AUTH_RX_AHEAD of them */
+        st = dbw_can_secoc_mac(&a->secoc, desc->id, payload, 4, 16 * o, &want, err);
+        if (st != DBW_OK)
+            return st;
+        if (want == mac28) {
+            a->syncs_early++;
+            if (why)
+                *why = DBW_CAN_REJ_AUTH_UNSYNCED;
+            return dbw_error_set(err, DBW_E_AUTH,
+                                 "%s: epoch %" PRIu64 " is not above the stored %" PRIu64
+                                 " (persisted ahead): waiting for a newer sync",
+                                 desc->name, o, a->epoch);
+        }
+        want = ~mac28; /* neither reading matches */
+    }
+    if (want != mac28) {
         a->syncs_rejected++;
         return dbw_error_set(err, DBW_E_AUTH,
                              "%s: bad MAC for epoch %" PRIu64
@@ -276,8 +298,15 @@ static dbw_status_t check_sync(struct dbw_can_auth *a, const struct dbw_can_msg_
     for (size_t i = 0; i < DBW_CAN_N_MESSAGES; i++)
         if (a->rx[i].last < 16 * e)
             (void)dbw_can_secoc_rx_sync(&a->rx[i], 16 * e, NULL);
-    if (a->state_path[0] && state_write(a->state_path, e, false, NULL) != DBW_OK)
-        a->state_write_errors++;
+    if (a->state_path[0] && e >= a->stored) {
+        /* persist ahead: after a power cycle the PLC refuses every epoch up to
+         * the stored one, so it is never behind what it has accepted */
+        uint64_t ahead = e + DBW_CAN_AUTH_RX_AHEAD;
+        if (state_write(a->state_path, ahead, true, NULL) == DBW_OK)
+            a->stored = ahead;
+        else
+            a->state_write_errors++;
+    }
     return DBW_OK;
 }
 
@@ -293,7 +322,7 @@ dbw_status_t dbw_can_auth_check(void *ctx, const struct dbw_can_msg_desc *desc, 
         return dbw_error_set(err, DBW_E_AUTH,
                              "auth check: NULL argument, not a receiver or not authenticated");
     if (desc->secoc == 2)
-        return check_sync(a, desc, msg, payload, freshness, mac, err);
+        return check_sync(a, desc, msg, payload, freshness, mac, why, err);
     if (!a->synced) {
         a->unsynced++;
         if (why)

@@ -28,10 +28,16 @@
  *     one) is accepted;
  *   - a sync: E = the smallest value above the last accepted epoch whose low
  *     32 bits are EPOCH; accepted if its MAC over FV = 16 * E matches and
- *     FRESHNESS is 0; then every message's last accepted FV becomes 16 * E
- *     and (with a state file) E is written to it. Otherwise DBW_CAN_REJ_AUTH
- *     (a forged sync, or a replayed old one: both fail the MAC at the
- *     reconstructed E);
+ *     FRESHNESS is 0; then every message's last accepted FV becomes 16 * E.
+ *     With a state file, when E reaches the stored epoch, E +
+ *     DBW_CAN_AUTH_RX_AHEAD (16) is written to it durably (one write per 16
+ *     syncs, 3.2 s: a PLC's non-volatile memory is not written 5 times a
+ *     second), so after a power cycle the receiver refuses every epoch it
+ *     may have accepted before, and waits at most 16 syncs for a newer one
+ *     (the genuine syncs it refuses meanwhile, authentic and within those 16
+ *     epochs, are DBW_CAN_REJ_AUTH_UNSYNCED: dropped without a strike).
+ *     Otherwise DBW_CAN_REJ_AUTH (a forged sync, or a replayed old one: both
+ *     fail the MAC at the reconstructed E);
  *   - a frame: dbw_can_secoc_rx_check with window 15 against that message's
  *     last accepted FV: OK, or DBW_CAN_REJ_AUTH naming bad-mac, replay or
  *     out-of-window.
@@ -42,7 +48,8 @@
  * Threads: a context is used by one thread at a time (the CMAC context is
  * not thread-safe). Allocation: only dbw_can_auth_open_*; the hooks allocate
  * nothing. Files: only dbw_can_auth_open_* and, for a receiver with a state
- * file, an accepted sync (write to a temporary file and rename). */
+ * file, one accepted sync in 16 (a temporary file, fsync, rename, fsync of
+ * the folder). */
 #ifndef DBW_CAN_AUTH_H
 #define DBW_CAN_AUTH_H
 
@@ -60,6 +67,7 @@
 #define DBW_CAN_AUTH_EPOCH_BLOCK (UINT64_C(1) << 24)
 #define DBW_CAN_AUTH_EPOCH_MAX ((UINT64_C(1) << 59) - 1) /* 16 * E fits in 63 bits */
 #define DBW_CAN_AUTH_PATH_MAX 256
+#define DBW_CAN_AUTH_RX_AHEAD 16 /* epochs a receiver persists ahead (3.2 s of syncs) */
 
 struct dbw_can_auth {
     struct dbw_can_secoc secoc;
@@ -72,7 +80,9 @@ struct dbw_can_auth {
     bool synced; /* a sync was accepted since open */
     struct dbw_can_secoc_rx rx[DBW_CAN_N_MESSAGES];
     char state_path[DBW_CAN_AUTH_PATH_MAX]; /* "" = none */
+    uint64_t stored; /* receiver with a state file: the epoch it holds (>= epoch) */
     uint32_t syncs_ok, syncs_rejected, unsynced, state_write_errors;
+    uint32_t syncs_early; /* authentic syncs at or below the stored epoch after a power cycle */
 };
 
 /* Open a sender: key from key_path (dbw_can_secoc_key_load's format and
@@ -89,8 +99,9 @@ dbw_status_t dbw_can_auth_open_tx(struct dbw_can_auth *a, const char *key_path,
 /* Open a receiver: key from key_path; state_path NULL or "" for none (the
  * stored epoch is then 0: after a power cycle any authentic sync is taken,
  * including a replayed old one, README "Message authentication"), else the
- * last accepted epoch is read from it ("dbw-auth-epoch N"; missing = 0) and
- * each accepted sync is written to it. Unsynchronised. Start-up only. */
+ * stored epoch is read from it ("dbw-auth-epoch N"; missing = 0: only syncs
+ * above it are taken) and accepted syncs keep it ahead (header comment).
+ * Unsynchronised. Start-up only. */
 dbw_status_t dbw_can_auth_open_rx(struct dbw_can_auth *a, const char *key_path,
                                   const char *state_path, struct dbw_error *err);
 
