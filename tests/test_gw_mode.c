@@ -201,6 +201,8 @@ static void plc_disengage_reason_names_the_fault_and_the_text(void **state)
         {false, DBW_GW_PLC_E2E_ERROR, DBW_GW_FAULT_E2E, "traction PLC disengaged: E2E_ERROR"},
         {true, DBW_GW_PLC_SENDER_CONFLICT, DBW_GW_FAULT_SENDER_CONFLICT,
          "steering PLC disengaged: SENDER_CONFLICT (two counter sequences"},
+        {true, DBW_GW_PLC_AUTH, DBW_GW_FAULT_AUTH,
+         "steering PLC disengaged: AUTH (a burst of command frames that failed authentication"},
         {true, DBW_GW_PLC_CMD_TIMEOUT, DBW_GW_FAULT_PLC_DISENGAGED,
          "steering PLC disengaged: CMD_TIMEOUT"},
         {false, DBW_GW_PLC_HEARTBEAT_TIMEOUT, DBW_GW_FAULT_PLC_DISENGAGED,
@@ -544,9 +546,10 @@ static void mode_and_fault_names_are_the_documented_ones(void **state)
     for (int i = 0; i < DBW_GW_MODE_COUNT; i++)
         assert_string_equal(dbw_gw_mode_name((enum dbw_gw_mode)i), modes[i]);
     static const char *const faults[] = {
-        "none",           "sensor_timeout", "gps_lost",   "estimate",      "plc_disengaged",
-        "plc_override",   "plc_fault",      "plc_report", "deadline_miss", "bus_off",
-        "enable_timeout", "control",        "internal",   "e2e_error",     "sender_conflict"};
+        "none",           "sensor_timeout", "gps_lost",        "estimate",
+        "plc_disengaged", "plc_override",   "plc_fault",       "plc_report",
+        "deadline_miss",  "bus_off",        "enable_timeout",  "control",
+        "internal",       "e2e_error",      "sender_conflict", "auth"};
     assert_int_equal(DBW_GW_FAULT_COUNT, sizeof faults / sizeof faults[0]);
     for (int i = 0; i < DBW_GW_FAULT_COUNT; i++)
         assert_string_equal(dbw_gw_fault_name((enum dbw_gw_fault)i), faults[i]);

@@ -77,6 +77,7 @@ static int fault_code(int f)
     case DBW_GW_FAULT_DEADLINE: return 11;
     case DBW_GW_FAULT_E2E: return 2; /* E2E_CRC: invalid frames (CRC, counter, DLC, range) */
     case DBW_GW_FAULT_SENDER_CONFLICT: return 3; /* E2E_COUNTER: two counter sequences */
+    case DBW_GW_FAULT_AUTH: return 13;           /* AUTH: commands that failed authentication */
     default: return f ? 12 : 0;
     }
 }
@@ -88,6 +89,7 @@ static int fault_source(int f)
     case DBW_GW_FAULT_PLC_OVERRIDE:
     case DBW_GW_FAULT_PLC_FAULT:
     case DBW_GW_FAULT_PLC_DISENGAGED:
+    case DBW_GW_FAULT_AUTH:
     case DBW_GW_FAULT_PLC_REPORT: return 1;
     case DBW_GW_FAULT_BUS_OFF: return 7;
     default: return 0;

@@ -194,6 +194,7 @@ bool dbw_gw_mode_step(struct dbw_gw_modem *m, const struct dbw_gw_mode_input *in
             int r = !in->steer_enabled ? in->steer_reason : in->trac_reason;
             enum dbw_gw_fault f = r == DBW_GW_PLC_E2E_ERROR         ? DBW_GW_FAULT_E2E
                                   : r == DBW_GW_PLC_SENDER_CONFLICT ? DBW_GW_FAULT_SENDER_CONFLICT
+                                  : r == DBW_GW_PLC_AUTH            ? DBW_GW_FAULT_AUTH
                                                                     : DBW_GW_FAULT_PLC_DISENGAGED;
             snprintf(why, sizeof why, "the %s PLC disengaged: %s%s",
                      !in->steer_enabled ? "steering" : "traction", dbw_gw_plc_reason_name(r),
@@ -247,9 +248,10 @@ const char *dbw_gw_mode_name(enum dbw_gw_mode m)
 const char *dbw_gw_fault_name(enum dbw_gw_fault f)
 {
     static const char *const n[] = {
-        "none",           "sensor_timeout", "gps_lost",   "estimate",      "plc_disengaged",
-        "plc_override",   "plc_fault",      "plc_report", "deadline_miss", "bus_off",
-        "enable_timeout", "control",        "internal",   "e2e_error",     "sender_conflict"};
+        "none",           "sensor_timeout", "gps_lost",        "estimate",
+        "plc_disengaged", "plc_override",   "plc_fault",       "plc_report",
+        "deadline_miss",  "bus_off",        "enable_timeout",  "control",
+        "internal",       "e2e_error",      "sender_conflict", "auth"};
     return (unsigned)f < DBW_GW_FAULT_COUNT ? n[f] : "?";
 }
 

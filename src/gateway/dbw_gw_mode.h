@@ -16,8 +16,8 @@
  * While RUNNING, a PLC that reports disabled, override or a fault, and any
  * fault the daemon raises (dbw_gw_mode_fault), give SAFE_STOP with that
  * reason; a PLC disengaged with DISENGAGE_REASON E2E_ERROR gives the fault
- * e2e_error, with SENDER_CONFLICT sender_conflict, any other (AUTH included:
- * a burst of command frames that failed authentication) plc_disengaged,
+ * e2e_error, with SENDER_CONFLICT sender_conflict, with AUTH auth (a burst of
+ * command frames that failed authentication), any other plc_disengaged,
  * and the text names the PLC's reason ("the steering PLC disengaged:
  * CMD_TIMEOUT"). An obstacle is not a fault (the speed stage stops for it).
  * Single writer (the supervisor); the output is a plain value to publish. */
@@ -55,6 +55,7 @@ enum dbw_gw_fault {
     DBW_GW_FAULT_INTERNAL,       /* lock failure, a broken invariant */
     DBW_GW_FAULT_E2E, /* a burst of invalid frames: a PLC's E2E_ERROR or our receiver's */
     DBW_GW_FAULT_SENDER_CONFLICT, /* a second sender on an ID: a PLC's SENDER_CONFLICT or ours */
+    DBW_GW_FAULT_AUTH,            /* a PLC's AUTH: a burst of commands that failed authentication */
     DBW_GW_FAULT_COUNT
 };
 
