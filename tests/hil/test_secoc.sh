@@ -179,4 +179,35 @@ for k in 1 2; do
 done
 kill -TERM $pl 2>/dev/null; wait $pl 2>/dev/null; PIDS=""
 [ $ok_runs -eq 2 ]; tap_s $? "two daemon starts in a row (a new freshness block each) both engage the same keyed PLCs ($ok_runs of 2 reached RUNNING)"
+
+# ---- 6. a forger while the car drives: the PLC disengages AUTH, the daemon stops ------
+SKIPNOTE=""
+att=0; good=1; tied=""
+while [ $att -lt $ATT_MAX ]; do
+    att=$((att + 1))
+    d=$ART/forge-running; rm -rf "$d"; mkdir -p "$d"
+    candump -L "$IF" >"$d/candump.log" 2>/dev/null &
+    cdp=$!
+    $PLANT_RT $BIN/dbw-plant --can $IF --vehicle $VEH --scenario $SCN --truth "$d/truth.csv" $AUTH_PLANT \
+        >/dev/null 2>"$d/plant.err" &
+    pl=$!; PIDS="$cdp $pl"
+    sleep 0.3
+    # shellcheck disable=SC2086 # AUTH_GW: words
+    $BIN/dbw-gatewayd --config $CFG $AUTH_GW 2>"$d/gw.err" &
+    gw=$!; PIDS="$PIDS $gw"
+    t_end=$(($(date +%s) + 25)); while [ "$(date +%s)" -lt $t_end ] && ! grep -q "mode RUNNING" "$d/gw.err"; do sleep 0.2; done
+    sleep 2
+    # forged GW_STEERING_CMD_AUTH frames (random FRESHNESS and MAC: dbw-canprobe has no key), 2 ms apart
+    $BIN/dbw-canprobe send --can $IF --only GW_STEERING_CMD_AUTH --rounds 8 --gap-us 2000 >/dev/null 2>"$d/probe.err"
+    t_end=$(($(date +%s) + 10)); while [ "$(date +%s)" -lt $t_end ] && ! grep -q "mode SAFE_STOP" "$d/gw.err"; do sleep 0.2; done
+    sleep 1
+    kill -TERM $gw 2>/dev/null; wait $gw 2>/dev/null
+    kill -TERM $pl 2>/dev/null; wait $pl 2>/dev/null
+    kill $cdp 2>/dev/null; wait $cdp 2>/dev/null; PIDS=""
+    grep -q "mode RUNNING" "$d/gw.err" && grep -q "mode SAFE_STOP: fault auth: the steering PLC disengaged: AUTH" "$d/gw.err" && { good=0; break; }
+    cp "$d/gw.err" "$ART/forge-running-attempt$att.err"
+    failed_attempt forge-running $att "$d/candump.log" || break
+done
+case_end forge-running $good
+tap_s $good "a forger while the car drives: the steering PLC disengages AUTH and the daemon stops ($(grep -m1 'mode SAFE_STOP' "$d/gw.err" | sed 's/^<[0-9]>dbw-gatewayd: //' | cut -c1-150); attempt $att)"
 echo "1..$n"
