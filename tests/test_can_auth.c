@@ -409,6 +409,21 @@ static void a_plc_persists_its_epoch_ahead_once_per_16_syncs(void **state)
     assert_status_err(rx_frame(&plc, &s, 4000 * MS, NULL, &e), DBW_OK, &e);
     assert_int_equal(stored_epoch(rx_state), e1 + 2 * DBW_CAN_AUTH_RX_AHEAD);
     assert_int_equal(plc.auth.state_write_errors, 0);
+    dbw_can_auth_close(&plc.auth);
+    /* a state that cannot be written (its folder is gone): the sync is not
+     * taken, nothing newer is obeyed, no strike */
+    char lost[160];
+    snprintf(lost, sizeof lost, "%s/gone/plc-epoch", dir);
+    open_plc(&plc, key_path, lost);
+    s = sync_frame(&gw);
+    struct dbw_can_rx_info info;
+    assert_status(rx_frame(&plc, &s, 5000 * MS, &info, &e), DBW_E_AUTH);
+    assert_int_equal(info.reject, DBW_CAN_REJ_AUTH_UNSYNCED);
+    assert_non_null(strstr(e.msg, "cannot be kept"));
+    assert_int_equal(plc.auth.state_write_errors, 1);
+    assert_false(plc.auth.synced);
+    struct can_frame f = steer_frame(&gw, 0.1);
+    assert_status(rx_frame(&plc, &f, 5020 * MS, &info, &e), DBW_E_AUTH);
     dbw_can_auth_close(&gw.auth);
     dbw_can_auth_close(&plc.auth);
 }

@@ -292,21 +292,29 @@ static dbw_status_t check_sync(struct dbw_can_auth *a, const struct dbw_can_msg_
                              ")",
                              desc->name, e, a->epoch);
     }
+    if (a->state_path[0] && e >= a->stored) {
+        /* persist ahead, before accepting: after a power cycle the PLC refuses
+         * every epoch up to the stored one, so it is never behind what it has
+         * accepted; a PLC that cannot persist accepts nothing newer (fail safe) */
+        uint64_t ahead = e + DBW_CAN_AUTH_RX_AHEAD;
+        struct dbw_error we;
+        if (state_write(a->state_path, ahead, true, &we) != DBW_OK) {
+            a->state_write_errors++;
+            if (why)
+                *why = DBW_CAN_REJ_AUTH_UNSYNCED;
+            return dbw_error_set(err, DBW_E_AUTH,
+                                 "%s: epoch %" PRIu64 " not taken: its freshness state cannot be "
+                                 "kept (%s)",
+                                 desc->name, e, we.msg);
+        }
+        a->stored = ahead;
+    }
     a->epoch = e;
     a->synced = true;
     a->syncs_ok++;
     for (size_t i = 0; i < DBW_CAN_N_MESSAGES; i++)
         if (a->rx[i].last < 16 * e)
             (void)dbw_can_secoc_rx_sync(&a->rx[i], 16 * e, NULL);
-    if (a->state_path[0] && e >= a->stored) {
-        /* persist ahead: after a power cycle the PLC refuses every epoch up to
-         * the stored one, so it is never behind what it has accepted */
-        uint64_t ahead = e + DBW_CAN_AUTH_RX_AHEAD;
-        if (state_write(a->state_path, ahead, true, NULL) == DBW_OK)
-            a->stored = ahead;
-        else
-            a->state_write_errors++;
-    }
     return DBW_OK;
 }
 

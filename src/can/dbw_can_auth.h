@@ -30,7 +30,10 @@
  *     32 bits are EPOCH; accepted if its MAC over FV = 16 * E matches and
  *     FRESHNESS is 0; then every message's last accepted FV becomes 16 * E.
  *     With a state file, when E reaches the stored epoch, E +
- *     DBW_CAN_AUTH_RX_AHEAD (16) is written to it durably (one write per 16
+ *     DBW_CAN_AUTH_RX_AHEAD (16) is written to it durably before E is
+ *     accepted (if the write fails the sync is not taken, counted in
+ *     state_write_errors: a PLC that cannot keep its state obeys nothing
+ *     newer; DBW_CAN_REJ_AUTH_UNSYNCED, no strike) (one write per 16
  *     syncs, 3.2 s: a PLC's non-volatile memory is not written 5 times a
  *     second), so after a power cycle the receiver refuses every epoch it
  *     may have accepted before, and waits at most 16 syncs for a newer one
