@@ -92,16 +92,10 @@ static void fill(struct bench *b, size_t k, dbw_can_any_msg *m)
     memset(m, 0, sizeof *m);
     if (d->secoc == 2)
         return; /* its EPOCH is the sender's work: bench_auth_tx */
-    if (it->idx == twin(b->auth, MINIBAJA_IDX_GW_STEERING_CMD)) {
-        (void)d->signals[0].set(m, it->a);
-        (void)d->signals[1].set(m, it->b);
-    } else if (it->idx == twin(b->auth, MINIBAJA_IDX_GW_THROTTLE_BRAKE_CMD)) {
-        (void)d->signals[0].set(m, it->a);
-        (void)d->signals[1].set(m, it->b);
-    } else if (it->idx == twin(b->auth, MINIBAJA_IDX_GW_HEARTBEAT)) {
-        (void)d->signals[0].set(m, it->a);
-        (void)d->signals[1].set(m, it->b);
-    }
+    /* every command of the mix has its two values in its first two signals
+     * (SYSTEM: REQUEST 0, REASON 0) */
+    (void)d->signals[0].set(m, it->a);
+    (void)d->signals[1].set(m, it->b);
 }
 
 /* the measured sender work: encode the second's frames */

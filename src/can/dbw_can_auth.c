@@ -18,19 +18,15 @@ static const struct dbw_can_secoc_cfg profile = {
     .window = DBW_CAN_AUTH_WINDOW,
 };
 
-/* Read "dbw-auth-epoch N\n" from path into *epoch; a missing file gives
- * *missing = true. */
-static dbw_status_t state_read(const char *path, uint64_t *epoch, bool *missing,
-                               struct dbw_error *err)
+/* Read "dbw-auth-epoch N\n" from path into *epoch; a missing file gives 0
+ * (a first start). */
+static dbw_status_t state_read(const char *path, uint64_t *epoch, struct dbw_error *err)
 {
     *epoch = 0;
-    *missing = false;
     int fd = open(path, O_RDONLY | O_CLOEXEC);
     if (fd < 0) {
-        if (errno == ENOENT) {
-            *missing = true;
+        if (errno == ENOENT)
             return DBW_OK;
-        }
         return dbw_error_set(err, DBW_E_IO, "freshness state %s: %s", path, strerror(errno));
     }
     char buf[64];
@@ -61,10 +57,9 @@ static dbw_status_t state_read(const char *path, uint64_t *epoch, bool *missing,
     return DBW_OK;
 }
 
-/* Write "dbw-auth-epoch N\n" to path: a temporary file beside it, renamed
- * over it; durable (fsync of file and folder) when durable. */
-static dbw_status_t state_write(const char *path, uint64_t epoch, bool durable,
-                                struct dbw_error *err)
+/* Write "dbw-auth-epoch N\n" to path durably: a temporary file beside it,
+ * fsync, renamed over it, fsync of the folder. */
+static dbw_status_t state_write(const char *path, uint64_t epoch, struct dbw_error *err)
 {
     char tmp[DBW_CAN_AUTH_PATH_MAX + 8];
     if (snprintf(tmp, sizeof tmp, "%s.tmp", path) >= (int)sizeof tmp)
@@ -74,7 +69,7 @@ static dbw_status_t state_write(const char *path, uint64_t epoch, bool durable,
         return dbw_error_set(err, DBW_E_IO, "freshness state %s: %s", tmp, strerror(errno));
     char line[64];
     int len = snprintf(line, sizeof line, STATE_TAG "%" PRIu64 "\n", epoch);
-    bool ok = write(fd, line, (size_t)len) == len && (!durable || fsync(fd) == 0);
+    bool ok = write(fd, line, (size_t)len) == len && fsync(fd) == 0;
     int e = errno;
     if (close(fd) != 0 && ok) {
         ok = false;
@@ -86,26 +81,24 @@ static dbw_status_t state_write(const char *path, uint64_t epoch, bool durable,
         unlink(tmp);
         return dbw_error_set(err, DBW_E_IO, "freshness state %s: %s", path, strerror(e));
     }
-    if (durable) {
-        char dir[DBW_CAN_AUTH_PATH_MAX];
-        snprintf(dir, sizeof dir, "%s", path);
-        char *slash = strrchr(dir, '/');
-        if (slash == dir)
-            slash[1] = '\0';
-        else if (slash)
-            *slash = '\0';
-        else
-            snprintf(dir, sizeof dir, ".");
-        int dfd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-        if (dfd < 0 || fsync(dfd) != 0) {
-            e = errno;
-            if (dfd >= 0)
-                close(dfd);
-            return dbw_error_set(err, DBW_E_IO, "freshness state %s: folder %s: %s", path, dir,
-                                 strerror(e));
-        }
-        close(dfd);
+    char dir[DBW_CAN_AUTH_PATH_MAX];
+    snprintf(dir, sizeof dir, "%s", path);
+    char *slash = strrchr(dir, '/');
+    if (slash == dir)
+        slash[1] = '\0';
+    else if (slash)
+        *slash = '\0';
+    else
+        snprintf(dir, sizeof dir, ".");
+    int dfd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    if (dfd < 0 || fsync(dfd) != 0) {
+        e = errno;
+        if (dfd >= 0)
+            close(dfd);
+        return dbw_error_set(err, DBW_E_IO, "freshness state %s: folder %s: %s", path, dir,
+                             strerror(e));
     }
+    close(dfd);
     return DBW_OK;
 }
 
@@ -133,11 +126,8 @@ dbw_status_t dbw_can_auth_open_tx(struct dbw_can_auth *a, const char *key_path,
     if (st != DBW_OK)
         return st;
     uint64_t first = 0;
-    bool missing = false;
-    st = state_read(a->state_path, &first, &missing, err);
-    if (st == DBW_OK && missing)
-        first = 1;
-    if (st == DBW_OK && first == 0)
+    st = state_read(a->state_path, &first, err);
+    if (st == DBW_OK && first == 0) /* a first start (no file) or a file saying 0 */
         first = 1;
     if (st == DBW_OK && first > DBW_CAN_AUTH_EPOCH_MAX - DBW_CAN_AUTH_EPOCH_BLOCK)
         st = dbw_error_set(err, DBW_E_RANGE,
@@ -145,7 +135,7 @@ dbw_status_t dbw_can_auth_open_tx(struct dbw_can_auth *a, const char *key_path,
                            " below %" PRIu64 " (the epochs are spent: a new key starts again)",
                            a->state_path, first, DBW_CAN_AUTH_EPOCH_BLOCK, DBW_CAN_AUTH_EPOCH_MAX);
     if (st == DBW_OK)
-        st = state_write(a->state_path, first + DBW_CAN_AUTH_EPOCH_BLOCK, true, err);
+        st = state_write(a->state_path, first + DBW_CAN_AUTH_EPOCH_BLOCK, err);
     if (st != DBW_OK) {
         dbw_can_auth_close(a);
         return st;
@@ -162,9 +152,8 @@ dbw_status_t dbw_can_auth_open_rx(struct dbw_can_auth *a, const char *key_path,
     dbw_status_t st = open_common(a, key_path, state_path && *state_path ? state_path : NULL, err);
     if (st != DBW_OK)
         return st;
-    bool missing = false;
     if (a->state_path[0])
-        st = state_read(a->state_path, &a->epoch, &missing, err);
+        st = state_read(a->state_path, &a->epoch, err);
     a->stored = a->epoch;
     if (st != DBW_OK) {
         dbw_can_auth_close(a);
@@ -264,8 +253,9 @@ static dbw_status_t check_sync(struct dbw_can_auth *a, const struct dbw_can_msg_
     if (st != DBW_OK)
         return st;
     uint32_t mac28 = mac & ((UINT32_C(1) << DBW_CAN_AUTH_MAC_BITS) - 1);
+    bool authentic = want == mac28;
     uint64_t o = e - (UINT64_C(1) << 32); /* the same low bits at or below the last epoch */
-    if (want != mac28 && !a->synced && e >= (UINT64_C(1) << 32) && o <= a->epoch &&
+    if (!authentic && !a->synced && e >= (UINT64_C(1) << 32) && o <= a->epoch &&
         o + DBW_CAN_AUTH_RX_AHEAD > a->epoch) {
         /* after a power cycle: an authentic sync at or below the stored epoch
          * (persisted ahead of what was accepted) is the genuine sender not yet
@@ -282,9 +272,8 @@ static dbw_status_t check_sync(struct dbw_can_auth *a, const struct dbw_can_msg_
                                  " (persisted ahead): waiting for a newer sync",
                                  desc->name, o, a->epoch);
         }
-        want = ~mac28; /* neither reading matches */
     }
-    if (want != mac28) {
+    if (!authentic) {
         a->syncs_rejected++;
         return dbw_error_set(err, DBW_E_AUTH,
                              "%s: bad MAC for epoch %" PRIu64
@@ -298,7 +287,7 @@ static dbw_status_t check_sync(struct dbw_can_auth *a, const struct dbw_can_msg_
          * accepted; a PLC that cannot persist accepts nothing newer (fail safe) */
         uint64_t ahead = e + DBW_CAN_AUTH_RX_AHEAD;
         struct dbw_error we;
-        if (state_write(a->state_path, ahead, true, &we) != DBW_OK) {
+        if (state_write(a->state_path, ahead, &we) != DBW_OK) {
             a->state_write_errors++;
             if (why)
                 *why = DBW_CAN_REJ_AUTH_UNSYNCED;
