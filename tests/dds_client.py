@@ -183,15 +183,15 @@ def mode_console(a):
 
     ok(path_m.wait(a.timeout) > 0, "console: the path writer matches the vehicle's reader")
     pts = [M.Waypoint_(x_m=float(x), y_m=0.0, speed_m_s=0.0, has_speed=False) for x in (0, 100, 200, 300)]
-    path_w.write(M.Path_(command_id=base + 1, issuer=issuer, points=pts))
+    path_w.write(M.Path_(command_id=base + 1, issuer=issuer, vehicle="", points=pts))
     s = acked(base + 1)
     ok(s is not None and s.accepted and s.topic == M.ACK_PATH,
        f"console: a 4-point path is acked as accepted (ACK_PATH)", f"ack: {s}")
     ok(cmd_m.wait(a.timeout) > 0, "console: the command writer matches the vehicle's reader")
-    cmd_w.write(M.Command_(command_id=base + 2, issuer=issuer, kind=M.CMD_SET_SPEED, value=1.0))
+    cmd_w.write(M.Command_(command_id=base + 2, issuer=issuer, vehicle="", kind=M.CMD_SET_SPEED, value=1.0))
     s = acked(base + 2)
     ok(s is not None and s.accepted, "console: speed 1.0 m/s (CMD_SET_SPEED) is accepted", f"ack: {s}")
-    cmd_w.write(M.Command_(command_id=base + 3, issuer=issuer, kind=M.CMD_START, value=0.0))
+    cmd_w.write(M.Command_(command_id=base + 3, issuer=issuer, vehicle="", kind=M.CMD_START, value=0.0))
     s = acked(base + 3)
     ok(s is not None and s.accepted and s.topic == M.ACK_COMMAND,
        "console: start (CMD_START) is accepted", f"ack: {s}")
@@ -202,7 +202,7 @@ def mode_console(a):
     e = take_until(ev_r, lambda s: s.kind == M.EV_MODE and "RUNNING" in s.reason, a.timeout)
     ok(e is not None and e.severity == M.SEV_INFO,
        f"console: an EV_MODE event of severity SEV_INFO says RUNNING ({e.reason if e else None!r})")
-    cmd_w.write(M.Command_(command_id=base + 4, issuer=issuer, kind=M.CMD_STOP, value=0.0))
+    cmd_w.write(M.Command_(command_id=base + 4, issuer=issuer, vehicle="", kind=M.CMD_STOP, value=0.0))
     s = acked(base + 4)
     t = take_until(tel_r, lambda s: s.mode == M.MODE_IDLE, a.timeout)
     ok(s is not None and s.accepted and t is not None, "console: stop is accepted and the vehicle is IDLE again")
@@ -232,7 +232,7 @@ def mode_nocred(a):
     ack_r = DataReader(dp, Topic(dp, "rt/dbw/command_ack", M.CommandAck_), qos=Q_ACK)
     cmd_m = Matched()
     cmd_w = DataWriter(dp, Topic(dp, "rt/dbw/command", M.Command_), qos=Q_CMD, listener=cmd_m.listener)
-    cmd_w.write(M.Command_(command_id=77, issuer="py-nocred", kind=M.CMD_START, value=0.0))
+    cmd_w.write(M.Command_(command_id=77, issuer="py-nocred", vehicle="", kind=M.CMD_START, value=0.0))
     s = take_until(ack_r, lambda s: True, a.quiet)
     ok(s is None and cmd_m.count == 0,
        f"no credentials: a start reaches no vehicle (no match, no ack within {a.quiet} s)", f"ack: {s}")

@@ -12,6 +12,7 @@
  *   dbw-op-peer [--domain N] [--config URI] [--no-security | --sec-dir DIR
  *               [--identity NAME]] [--lost-console ignore|stop|estop]
  *               [--lease S] [--period-ms MS] [--vmax M_S] [--path-max N]
+ *               [--vehicle NAME]   (topics rt/NAME/dbw/...; a fleet's stand-in)
  *
  * Runs until SIGINT/SIGTERM. */
 #include <math.h>
@@ -218,7 +219,7 @@ static void usage(void)
     fprintf(stderr,
             "usage: dbw-op-peer [--domain N] [--config URI] [--no-security | --sec-dir DIR "
             "[--identity NAME]] [--lost-console ignore|stop|estop] [--lease S] [--period-ms MS] "
-            "[--vmax M_S] [--path-max N]\n");
+            "[--vmax M_S] [--path-max N] [--vehicle NAME]\n");
 }
 
 int main(int argc, char **argv)
@@ -252,7 +253,13 @@ int main(int argc, char **argv)
             sec_dir = v;
         else if (!strcmp(a, "--identity"))
             identity = v;
-        else if (!strcmp(a, "--lease")) /* telemetry deadline = lease */
+        else if (!strcmp(a, "--vehicle")) {
+            if (dbw_op_validate_vehicle_name(v, &e) != DBW_OK) {
+                fprintf(stderr, "dbw-op-peer: --vehicle: %s\n", e.msg);
+                return 2;
+            }
+            cfg.vehicle = v;
+        } else if (!strcmp(a, "--lease")) /* telemetry deadline = lease */
             cfg.liveliness_lease_s = cfg.telemetry_deadline_s = strtod(v, NULL);
         else if (!strcmp(a, "--period-ms"))
             period_ms = strtol(v, NULL, 10);
@@ -312,9 +319,10 @@ int main(int argc, char **argv)
     signal(SIGTERM, on_signal);
     dbw_op_bridge_publish_tuning_applied(p.bridge, &p.tuning);
     fprintf(stderr,
-            "dbw-op-peer: up on domain %u, security %s, lost-console policy %s (FAKE vehicle)\n",
-            (unsigned)cfg.domain_id, cfg.security ? "on" : "OFF",
-            dbw_op_lost_policy_name(cfg.lost_console));
+            "dbw-op-peer: up on domain %u, vehicle %s, security %s, lost-console policy %s (FAKE "
+            "vehicle)\n",
+            (unsigned)cfg.domain_id, cfg.vehicle && *cfg.vehicle ? cfg.vehicle : "(none)",
+            cfg.security ? "on" : "OFF", dbw_op_lost_policy_name(cfg.lost_console));
     dbw_time_ns last = now_ns();
     unsigned tick = 0;
     while (!stop_flag) {

@@ -70,6 +70,7 @@ static void minimal_config_loads_with_defaults(void **state)
     assert_false(c.dds_enabled);
     assert_true(c.dds_security); /* off only when said explicitly */
     assert_int_equal(c.lost_console, DBW_GW_LOST_STOP);
+    assert_string_equal(c.dds_vehicle, ""); /* one vehicle on its domain: rt/dbw/... */
     assert_true(c.dds_lease_s == 1.0);
     /* and the daemon builds from it (vehicle, stages, law, estimator) */
     struct dbw_gw *g = NULL;
@@ -115,6 +116,8 @@ static void bad_files_are_refused_with_file_line_reason(void **state)
     expect_error("[dds]\nenabled = true\n", DBW_E_RANGE, NULL, "needs identity_ca");
     expect_error("[dds]\nlost_console = continue\n", DBW_E_PARSE, NULL, "continue");
     expect_error("[dds]\nlease = 0\n", DBW_E_RANGE, NULL, "lease");
+    expect_error("[dds]\nvehicle = baja-1\n", DBW_E_RANGE, NULL,
+                 "[dds] vehicle: vehicle name 'baja-1': character 5");
     expect_error("[lookahead]\nld0_m = 10\n", DBW_E_RANGE, NULL, "ld0_m = 10 must be <= ld_max_m");
     expect_error("[pure_pursuit]\nld_min_m = 5\nld_max_m = 4\n", DBW_E_RANGE, NULL,
                  "[pure_pursuit] ld_min_m = 5 must be <= ld_max_m = 4");

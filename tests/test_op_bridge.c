@@ -379,6 +379,164 @@ static void config_errors_named(void **state)
     assert_non_null(strstr(e.msg, "'panic'"));
 }
 
+/* ---- a fleet's vehicle: topics rt/baja1/dbw/..., requests naming it ---- */
+
+struct fleet_fx {
+    struct rec rec;
+    struct dbw_op_bridge *b;
+    dds_entity_t pp, w_cmd, w_cmd_plain, r_ack, r_ev, r_tel;
+};
+
+static int fleet_setup(void **state)
+{
+    static struct fleet_fx f;
+    memset(&f, 0, sizeof f);
+    struct dbw_op_bridge_config c;
+    dbw_op_bridge_config_default(&c);
+    c.domain_id = 170 + (uint32_t)(getpid() % 30);
+    c.dds_config = LOOPBACK_ONLY;
+    c.security = false;
+    c.vehicle = "baja1";
+    c.user = &f.rec;
+    c.on_command = on_command;
+    c.on_path = on_path;
+    c.on_tuning = on_tuning;
+    struct dbw_error e = {0};
+    if (dbw_op_bridge_create(&c, &f.b, &e) != DBW_OK) {
+        fprintf(stderr, "bridge: %s\n", e.msg);
+        return -1;
+    }
+    struct dbw_op_dds_config d = {
+        .domain_id = c.domain_id, .vehicle = "baja1", .liveliness_lease_s = 1.0, .deadline_s = 1.0};
+    struct dbw_op_dds_config plain = d;
+    plain.vehicle = NULL;
+    f.pp = dds_create_participant(c.domain_id, NULL, NULL);
+    if (f.pp < 0)
+        return -1;
+    f.w_cmd = dbw_op_dds_writer(f.pp, DBW_OP_T_COMMAND, &d, &e);
+    f.w_cmd_plain = dbw_op_dds_writer(f.pp, DBW_OP_T_COMMAND, &plain, &e);
+    f.r_ack = dbw_op_dds_reader(f.pp, DBW_OP_T_ACK, &d, NULL, &e);
+    f.r_ev = dbw_op_dds_reader(f.pp, DBW_OP_T_EVENT, &d, NULL, &e);
+    f.r_tel = dbw_op_dds_reader(f.pp, DBW_OP_T_TELEMETRY, &d, NULL, &e);
+    if (f.w_cmd < 0 || f.w_cmd_plain < 0 || f.r_ack < 0 || f.r_ev < 0 || f.r_tel < 0)
+        return -1;
+    *state = &f;
+    return 0;
+}
+
+static int fleet_teardown(void **state)
+{
+    struct fleet_fx *f = *state;
+    dds_delete(f->pp);
+    dbw_op_bridge_destroy(f->b);
+    return 0;
+}
+
+static void fleet_send(dds_entity_t w, uint64_t id, const char *vehicle)
+{
+    dbw_msgs_msg_dds__Command_ m = {.command_id = id, .kind = DBW_OP_CMD_SET_SPEED, .value = 0.5};
+    snprintf(m.issuer, sizeof m.issuer, "ops");
+    snprintf(m.vehicle, sizeof m.vehicle, "%s", vehicle);
+    assert_true(dds_write(w, &m) >= 0);
+}
+
+/* Poll until the ack of id arrives (true) or 2 s of polls pass (false). */
+static bool fleet_ack(struct fleet_fx *f, uint64_t id)
+{
+    for (int i = 0; i < 200; i++) {
+        dbw_op_bridge_poll(f->b, 16, NULL);
+        dbw_msgs_msg_dds__CommandAck_ a;
+        void *ptr = &a;
+        dds_sample_info_t si;
+        while (dds_take(f->r_ack, &ptr, &si, 1, 1) > 0)
+            if (si.valid_data && a.command_id == id)
+                return true;
+        nap();
+    }
+    return false;
+}
+
+static void a_fleet_vehicle_obeys_requests_naming_it_on_its_own_topics(void **state)
+{
+    struct fleet_fx *f = *state;
+    unsigned before = f->rec.commands;
+    fleet_send(f->w_cmd, 31, "baja1");
+    assert_true(fleet_ack(f, 31));
+    assert_int_equal(f->rec.commands, before + 1);
+    /* the same command on the unnamed rt/dbw/command never reaches it */
+    fleet_send(f->w_cmd_plain, 32, "baja1");
+    assert_false(fleet_ack(f, 32));
+    assert_int_equal(f->rec.commands, before + 1);
+}
+
+static void a_request_naming_another_vehicle_is_ignored_counted_and_logged(void **state)
+{
+    struct fleet_fx *f = *state;
+    unsigned before = f->rec.commands;
+    uint32_t ignored = dbw_op_bridge_not_for_vehicle_count(f->b);
+    fleet_send(f->w_cmd, 41, "baja2");
+    assert_false(fleet_ack(f, 41)); /* no ack: ignored */
+    assert_int_equal(f->rec.commands, before);
+    assert_int_equal(dbw_op_bridge_not_for_vehicle_count(f->b), ignored + 1);
+    bool logged = false;
+    for (int i = 0; i < 200 && !logged; i++) {
+        dbw_msgs_msg_dds__Event_ ev;
+        void *ptr = &ev;
+        dds_sample_info_t si;
+        while (dds_take(f->r_ev, &ptr, &si, 1, 1) > 0)
+            if (si.valid_data && ev.kind == DBW_OP_EV_REJECTED &&
+                strstr(ev.reason, "command 41 from ops ignored: it is for vehicle 'baja2', this is "
+                                  "'baja1'"))
+                logged = true;
+        nap();
+    }
+    assert_true(logged);
+    /* telemetry names the vehicle and carries the count */
+    struct dbw_op_telemetry t = {.seq = 9};
+    dbw_msgs_msg_dds__Telemetry_ m;
+    bool got = false;
+    for (int i = 0; i < 300 && !got; i++) {
+        assert_status(dbw_op_bridge_publish_telemetry(f->b, &t), DBW_OK);
+        nap();
+        void *ptr = &m;
+        dds_sample_info_t si;
+        got = dds_take(f->r_tel, &ptr, &si, 1, 1) > 0 && si.valid_data && m.seq == 9;
+    }
+    assert_true(got);
+    assert_string_equal(m.vehicle, "baja1");
+    assert_int_equal(m.requests_not_for_vehicle, ignored + 1);
+}
+
+static void vehicle_names_and_topic_names(void **state)
+{
+    (void)state;
+    struct dbw_error e = {0};
+    char tn[DBW_OP_TOPIC_NAME_LEN], v[DBW_OP_VEHICLE_LEN];
+    assert_string_equal(dbw_op_dds_topic_name("baja1", DBW_OP_T_ACK, tn),
+                        "rt/baja1/dbw/command_ack");
+    assert_string_equal(dbw_op_dds_topic_name(NULL, DBW_OP_T_TELEMETRY, tn), "rt/dbw/telemetry");
+    assert_string_equal(dbw_op_dds_topic_name("", DBW_OP_T_TELEMETRY, tn), "rt/dbw/telemetry");
+    assert_true(dbw_op_dds_topic_vehicle("rt/baja_2/dbw/telemetry", DBW_OP_T_TELEMETRY, v));
+    assert_string_equal(v, "baja_2");
+    assert_true(dbw_op_dds_topic_vehicle("rt/dbw/telemetry", DBW_OP_T_TELEMETRY, v));
+    assert_string_equal(v, "");
+    assert_false(dbw_op_dds_topic_vehicle("rt/baja1/dbw/event", DBW_OP_T_TELEMETRY, v));
+    assert_false(dbw_op_dds_topic_vehicle("rt/a/b/dbw/telemetry", DBW_OP_T_TELEMETRY, v));
+    assert_false(dbw_op_dds_topic_vehicle("rt/1x/dbw/telemetry", DBW_OP_T_TELEMETRY, v));
+    assert_false(dbw_op_dds_topic_vehicle("rt//dbw/telemetry", DBW_OP_T_TELEMETRY, v));
+    /* a bridge refuses a bad name before joining the domain */
+    struct dbw_op_bridge_config c;
+    struct dbw_op_bridge *b = NULL;
+    dbw_op_bridge_config_default(&c);
+    c.on_command = on_command;
+    c.on_path = on_path;
+    c.on_tuning = on_tuning;
+    c.vehicle = "baja 1";
+    assert_status_err(dbw_op_bridge_create(&c, &b, &e), DBW_E_INVALID_ARG, &e);
+    assert_non_null(strstr(e.msg, "vehicle name 'baja 1'"));
+    assert_null(b);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -394,8 +552,14 @@ int main(void)
     };
     const struct CMUnitTest plain[] = {
         cmocka_unit_test(config_errors_named),
+        cmocka_unit_test(vehicle_names_and_topic_names),
+    };
+    const struct CMUnitTest fleet[] = {
+        cmocka_unit_test(a_fleet_vehicle_obeys_requests_naming_it_on_its_own_topics),
+        cmocka_unit_test(a_request_naming_another_vehicle_is_ignored_counted_and_logged),
     };
     int fails = cmocka_run_group_tests_name("bridge", tests, setup, teardown);
     fails += cmocka_run_group_tests_name("bridge_config", plain, NULL, NULL);
+    fails += cmocka_run_group_tests_name("bridge_fleet", fleet, fleet_setup, fleet_teardown);
     return fails;
 }

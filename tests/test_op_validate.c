@@ -307,6 +307,28 @@ static void command_kinds_and_speed(void **state)
     assert_string_equal(dbw_op_cmd_name(42), "unknown");
 }
 
+static void vehicle_names_follow_the_ros2_token_rules(void **state)
+{
+    (void)state;
+    struct dbw_error e = {0};
+    assert_status_err(dbw_op_validate_vehicle_name("baja1", &e), DBW_OK, &e);
+    assert_status_err(dbw_op_validate_vehicle_name("Shuttle_07", &e), DBW_OK, &e);
+    assert_status_err(dbw_op_validate_vehicle_name("", &e), DBW_OK, &e); /* one vehicle, rt/dbw */
+    assert_status_err(dbw_op_validate_vehicle_name("1baja", &e), DBW_E_INVALID_ARG, &e);
+    assert_non_null(strstr(e.msg, "must start with a letter"));
+    assert_status_err(dbw_op_validate_vehicle_name("baja-1", &e), DBW_E_INVALID_ARG, &e);
+    assert_non_null(strstr(e.msg, "character 5 ('-')"));
+    assert_status_err(dbw_op_validate_vehicle_name("baja/1", &e), DBW_E_INVALID_ARG, &e);
+    assert_status_err(dbw_op_validate_vehicle_name("a__b", &e), DBW_E_INVALID_ARG, &e);
+    assert_non_null(strstr(e.msg, "two underscores"));
+    assert_status_err(dbw_op_validate_vehicle_name("abcdefghijabcdefghijabcdefghij1", &e), DBW_OK,
+                      &e); /* 31 */
+    assert_status_err(dbw_op_validate_vehicle_name("abcdefghijabcdefghijabcdefghij12", &e),
+                      DBW_E_INVALID_ARG, &e);
+    assert_non_null(strstr(e.msg, "longer than 31"));
+    assert_status_err(dbw_op_validate_vehicle_name(NULL, &e), DBW_E_INVALID_ARG, &e);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -321,6 +343,7 @@ int main(void)
         cmocka_unit_test(tuning_parse_errors),
         cmocka_unit_test(tuning_cross_rules_and_merge),
         cmocka_unit_test(command_kinds_and_speed),
+        cmocka_unit_test(vehicle_names_follow_the_ros2_token_rules),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

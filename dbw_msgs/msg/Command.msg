@@ -6,5 +6,6 @@ uint8 CMD_SET_SPEED = 4
 
 uint64 command_id
 string<=31 issuer
+string<=31 vehicle  # the vehicle it is for (its [dds] vehicle; "" on a one-vehicle domain)
 uint8 kind
 float64 value

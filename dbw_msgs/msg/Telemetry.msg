@@ -41,3 +41,5 @@ string<=47 source
 # 0 NONE while engaged, 3 CMD_TIMEOUT, 5 E2E_ERROR, 10 SENDER_CONFLICT, ...)
 uint8 steer_disengage_reason
 uint8 trac_disengage_reason
+string<=31 vehicle  # the vehicle's name ([dds] vehicle; "" on a one-vehicle domain)
+uint32 requests_not_for_vehicle  # requests on this vehicle's topics naming another: ignored

@@ -1,6 +1,7 @@
 # Tuning.msg: dbw_msgs::msg::dds_::Tuning_ of src/operator/dbw_msgs.idl (see there for units and meaning).
 uint64 command_id
 string<=31 issuer
+string<=31 vehicle  # the vehicle it is for (its [dds] vehicle; "" on a one-vehicle domain)
 uint32 set_mask
 int32 n2_yl
 int32 n2_theta

@@ -1,5 +1,5 @@
 #!/bin/sh
-# hil/security/make-pki.sh [OUTDIR]: a TEST PKI for DDS Security (issue 6).
+# hil/security/make-pki.sh [--fleet FLEET] [OUTDIR]: a TEST PKI for DDS Security (issue 6).
 #
 # Makes, under OUTDIR (default build/security; never commit it, it holds keys):
 #   ca.pem ca.key                   one test CA, used as identity CA and permissions CA
@@ -7,20 +7,97 @@
 #   NAME/cert.pem NAME/key.pem      identity of NAME (vehicle, console, observer)
 #   NAME/permissions.xml NAME/permissions.p7s   its permissions, signed by the CA
 #   rogue/...                       an identity from ANOTHER CA (must be refused)
+# With --fleet FLEET (issue 18), instead of vehicle/console/observer/rogue:
+# one identity per line of FLEET (a text file; '#' starts a comment):
+#   vehicle NAME                      a vehicle: publishes rt/NAME/dbw/<vehicle
+#                                     topics>, reads rt/NAME/dbw/{command,path,tuning}
+#   console NAME [command V...] [observe V...]
+#                                     a console: commands (and reads everything of)
+#                                     the vehicles after `command`, reads only the
+#                                     telemetry, task_stats and events of those after
+#                                     `observe`; `all` = every vehicle, present or
+#                                     future (the DDS pattern rt/*/dbw/...)
+# Names: a letter, then letters, digits and single underscores, at most 31
+# (the vehicle names of the daemon's [dds] vehicle); each name once.
 # Signing uses `openssl smime -sign -text`, the format Cyclone DDS expects.
 # Re-running keeps an existing CA (delete OUTDIR to start over) and does
 # nothing while OUTDIR/.complete is newer than this script and the governance.
 set -eu
 here=$(cd "$(dirname "$0")" && pwd)
+fleet=
+if [ "${1-}" = --fleet ]; then
+    [ $# -ge 2 ] || { echo "make-pki: --fleet needs a file" >&2; exit 2; }
+    [ -r "$2" ] || { echo "make-pki: fleet file '$2': not readable" >&2; exit 2; }
+    fleet=$(cd "$(dirname "$2")" && pwd)/$(basename "$2")
+    shift 2
+fi
 out=${1:-build/security}
 days=3650
 subj_base="/C=BR/O=dbw test"
+# --- the fleet file, checked whole before anything is made ------------------------
+fleet_vehicles= fleet_consoles=
+valid_name() {
+    case $1 in
+        '' | [!A-Za-z]* | *[!A-Za-z0-9_]* | *__*) return 1 ;;
+    esac
+    [ ${#1} -le 31 ]
+}
+if [ -n "$fleet" ]; then
+    lineno=0 seen=" "
+    while IFS= read -r line || [ -n "$line" ]; do
+        lineno=$((lineno + 1))
+        line=${line%%#*}
+        set -f; set -- $line; set +f
+        [ $# -gt 0 ] || continue
+        where="make-pki: $fleet:$lineno"
+        kind=$1 name=${2-}
+        case $kind in vehicle | console) ;; *)
+            echo "$where: '$kind': expected 'vehicle NAME' or 'console NAME [command V...] [observe V...]'" >&2; exit 2 ;;
+        esac
+        valid_name "$name" || { echo "$where: $kind name '$name': a letter, then letters, digits, single underscores, at most 31" >&2; exit 2; }
+        case $seen in *" $name "*) echo "$where: '$name' is named twice" >&2; exit 2 ;; esac
+        seen="$seen$name "
+        if [ "$kind" = vehicle ]; then
+            [ $# -eq 2 ] || { echo "$where: 'vehicle $name' takes nothing after the name" >&2; exit 2; }
+            fleet_vehicles="$fleet_vehicles $name"
+        else
+            shift 2
+            mode=
+            for w in "$@"; do
+                case $w in command | observe) mode=$w ;; *)
+                    [ -n "$mode" ] || { echo "$where: '$w': expected 'command' or 'observe' first" >&2; exit 2; }
+                    [ "$w" = all ] || valid_name "$w" || { echo "$where: vehicle '$w': not a valid name" >&2; exit 2; } ;;
+                esac
+            done
+            fleet_consoles="$fleet_consoles $lineno"
+        fi
+    done < "$fleet"
+    [ -n "$fleet_vehicles" ] || { echo "make-pki: $fleet: no vehicle" >&2; exit 2; }
+    # every vehicle a console names is in the file
+    lineno=0
+    while IFS= read -r line || [ -n "$line" ]; do
+        lineno=$((lineno + 1))
+        line=${line%%#*}
+        set -f; set -- $line; set +f
+        [ "${1-}" = console ] || continue
+        shift 2
+        for w in "$@"; do
+            case $w in command | observe | all) continue ;; esac
+            case " $fleet_vehicles " in *" $w "*) ;; *)
+                echo "make-pki: $fleet:$lineno: vehicle '$w' is not in the fleet (vehicles:$fleet_vehicles)" >&2; exit 2 ;;
+            esac
+        done
+    done < "$fleet"
+fi
+
 mkdir -p "$out"
 out=$(cd "$out" && pwd)
 umask 077
 # up to date: nothing to do (make builds it on the host; the HIL test re-checks)
 if [ -f "$out/.complete" ] && [ "$out/.complete" -nt "$here/make-pki.sh" ] &&
-   [ "$out/.complete" -nt "$here/governance.xml" ]; then
+   [ "$out/.complete" -nt "$here/governance.xml" ] &&
+   { [ -z "$fleet" ] || [ "$out/.complete" -nt "$fleet" ]; } &&
+   [ "$(cat "$out/.complete")" = "${fleet:-default}" ]; then
     echo "make-pki: test PKI in $out is up to date"
     exit 0
 fi
@@ -100,6 +177,7 @@ X
 }
 
 VEHICLE_PUB="telemetry task_stats event run_log command_ack path_active tuning_active"
+OBSERVE_SUB="telemetry task_stats event"
 CONSOLE_PUB="command path tuning"
 # What every SROS2-enabled ROS 2 node needs (issue 14), so a ROS 2 node holding
 # the console's or the observer's identity (e.g. `ros2 topic echo
@@ -111,6 +189,39 @@ ROS_SRV="describe_parameters get_parameter_types get_parameters list_parameters 
          set_parameters_atomically get_type_description"
 ROS_PUB="ros_discovery_info rt/rosout rt/parameter_events $(for s in $ROS_SRV; do printf 'rr/*/%sReply ' "$s"; done)"
 ROS_SUB="ros_discovery_info rt/parameter_events $(for s in $ROS_SRV; do printf 'rq/*/%sRequest ' "$s"; done)"
+# ns VEHICLE NAME...: the full topic names rt/VEHICLE/dbw/NAME
+ns() { v=$1; shift; for t in "$@"; do printf 'rt/%s/dbw/%s ' "$v" "$t"; done; }
+
+if [ -n "$fleet" ]; then
+    for v in $fleet_vehicles; do
+        identity "$v" "$out/ca.pem" "$out/ca.key" "$out/$v"
+        permissions "$v" "$(ns "$v" $VEHICLE_PUB)" "$(ns "$v" $CONSOLE_PUB)"
+    done
+    made=$fleet_vehicles
+    while IFS= read -r line || [ -n "$line" ]; do
+        line=${line%%#*}
+        set -f; set -- $line; set +f
+        [ "${1-}" = console ] || continue
+        name=$2; shift 2
+        pub= sub= mode=
+        for w in "$@"; do
+            case $w in command | observe) mode=$w; continue ;; esac
+            [ "$w" = all ] && w='*'
+            if [ "$mode" = command ]; then
+                pub="$pub $(ns "$w" $CONSOLE_PUB)"; sub="$sub $(ns "$w" $VEHICLE_PUB)"
+            else
+                sub="$sub $(ns "$w" $OBSERVE_SUB)"
+            fi
+        done
+        identity "$name" "$out/ca.pem" "$out/ca.key" "$out/$name"
+        permissions "$name" "$pub $ROS_PUB" "$sub $ROS_SUB"
+        made="$made $name"
+    done < "$fleet"
+    echo "$fleet" > "$out/.complete"
+    echo "make-pki: fleet PKI in $out (CA, governance,$made)"
+    exit 0
+fi
+
 for n in vehicle console observer; do identity "$n" "$out/ca.pem" "$out/ca.key" "$out/$n"; done
 permissions vehicle "$VEHICLE_PUB" "$CONSOLE_PUB"
 permissions console "$CONSOLE_PUB $ROS_PUB" "$VEHICLE_PUB $ROS_SUB"
@@ -123,5 +234,5 @@ q openssl req -x509 -newkey ec -pkeyopt ec_paramgen_curve:prime256v1 -nodes -sha
 identity console "$out/rogue-ca/ca.pem" "$out/rogue-ca/ca.key" "$out/rogue"
 cp "$out/console/permissions.p7s" "$out/rogue/permissions.p7s"
 
-touch "$out/.complete"
+echo default > "$out/.complete"
 echo "make-pki: test PKI in $out (CA, governance, vehicle, console, observer, rogue)"

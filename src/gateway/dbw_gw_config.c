@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "estimation/dbw_est_cfg.h"
+#include "operator/dbw_op_validate.h"
 #include "sched/dbw_sched.h"
 
 typedef struct dbw_gw_config C;
@@ -65,6 +66,9 @@ static const struct dbw_cfg_key keys[] = {
     KB(dds_enabled, "dds", "enabled", "false",
        "operator console over DDS (the daemon's operator thread owns the bridge)"),
     KI(dds_domain, "dds", "domain", 0, 232, "0", "DDS domain id"),
+    KS(dds_vehicle, "dds", "vehicle", 0, "",
+       "this vehicle's name on a fleet's domain (topics rt/NAME/dbw/...; a letter, then letters, "
+       "digits, single underscores; \"\" = the one vehicle of the domain, rt/dbw/...)"),
     KS(dds_config, "dds", "config", 0, "",
        "Cyclone DDS config URI(s) or XML (\"\" = $CYCLONEDDS_URI)"),
     KB(dds_security, "dds", "security", "true",
@@ -94,6 +98,9 @@ static dbw_status_t check(const void *p, struct dbw_error *err)
     dbw_status_t cst = dbw_cfg_ctl_check(&c->ctl, err);
     if (cst != DBW_OK)
         return cst;
+    struct dbw_error ve = {0};
+    if (dbw_op_validate_vehicle_name(c->dds_vehicle, &ve) != DBW_OK)
+        return dbw_error_set(err, DBW_E_RANGE, "[dds] vehicle: %s", ve.msg);
     if (c->dds_enabled && c->dds_security) {
         const char *f[6] = {c->dds_identity_ca,    c->dds_identity_cert, c->dds_private_key,
                             c->dds_permissions_ca, c->dds_governance,    c->dds_permissions};

@@ -60,6 +60,7 @@ struct dbw_gw_config {
     int hard_miss_limit;
     bool dds_enabled;
     int dds_domain;
+    char dds_vehicle[32]; /* DBW_OP_VEHICLE_LEN */
     char dds_config[1024];
     bool dds_security;
     char dds_identity_ca[DBW_GW_FILE_MAX], dds_identity_cert[DBW_GW_FILE_MAX],

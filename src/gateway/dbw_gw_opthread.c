@@ -170,6 +170,7 @@ dbw_status_t dbw_gw_opthread_start(struct dbw_gw *g, struct dbw_error *err)
     struct dbw_op_bridge_config bc;
     dbw_op_bridge_config_default(&bc);
     bc.domain_id = (uint32_t)g->cfg.dds_domain;
+    bc.vehicle = g->cfg.dds_vehicle;
     bc.dds_config = g->dds_cfg[0] ? g->dds_cfg : NULL;
     bc.security = g->cfg.dds_security;
     bc.identity_ca = g->dds_file[0];
@@ -207,8 +208,11 @@ dbw_status_t dbw_gw_opthread_start(struct dbw_gw *g, struct dbw_error *err)
         return dbw_error_set(err, DBW_E_IO, "operator thread: %s", strerror(rc));
     g->th_op_up = true;
     dbw_gw_logq(&g->log_op, 6,
-                "operator bridge up: domain %d, security %s, lost console: %s, lease %.2f s",
-                g->cfg.dds_domain, g->cfg.dds_security ? "on" : "OFF",
-                dbw_op_lost_policy_name(bc.lost_console), g->cfg.dds_lease_s);
+                "operator bridge up: domain %d, vehicle %s, security %s, lost console: %s, "
+                "lease %.2f s",
+                g->cfg.dds_domain,
+                g->cfg.dds_vehicle[0] ? g->cfg.dds_vehicle : "(none: topics rt/dbw/...)",
+                g->cfg.dds_security ? "on" : "OFF", dbw_op_lost_policy_name(bc.lost_console),
+                g->cfg.dds_lease_s);
     return DBW_OK;
 }

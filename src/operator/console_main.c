@@ -2,7 +2,12 @@
  *
  *   dbw-console [OPTIONS] COMMAND [ARGS]
  *     status | tasks | watch | start | stop | estop | speed V | path load FILE.csv |
- *     path show | tune KEY=VALUE... | log fetch OUT.csv | events
+ *     path show | tune KEY=VALUE... | log fetch OUT.csv | events | fleet
+ *
+ * Vehicles: on a fleet's domain each vehicle's topics are rt/NAME/dbw/...
+ * (its [dds] vehicle); every verb but fleet talks to one: --vehicle NAME, or
+ * the only vehicle found (two or more without --vehicle, or a NAME not among
+ * those found: exit 2 naming the known ones).
  *
  * Exit status (also in `dbw-console --help`):
  *   0 done (accepted; for tune: accepted and applied)
@@ -15,6 +20,7 @@
  *   7 other DDS failure */
 #include <errno.h>
 #include <inttypes.h>
+#include <sys/resource.h>
 #include <math.h>
 #include <signal.h>
 #include <stdarg.h>
@@ -41,8 +47,34 @@ enum {
     EX_DDS = 7,
 };
 
+#define FLEET_MAX 128 /* vehicles a console tracks */
+#define PUB_MAX 4096  /* telemetry publications tracked (one per vehicle, and history) */
+
+/* What discovery (DCPSPublication) says about the vehicles on the domain: one
+ * entry per vehicle whose telemetry writer is (or was) seen. */
+struct vehicle_seen {
+    char name[DBW_OP_VEHICLE_LEN];
+    int writers;   /* telemetry writers alive now */
+    double seen_s; /* when first seen (console's monotonic clock) */
+};
+
 struct console {
     struct dbw_op_dds_config dds;
+    const char *vehicle_opt;              /* --vehicle (NULL: the only one found) */
+    char vehicle[DBW_OP_VEHICLE_LEN];     /* the vehicle talked to */
+    char req_vehicle[DBW_OP_VEHICLE_LEN]; /* named in requests (--request-vehicle; tests) */
+    bool req_vehicle_set;
+    dds_entity_t r_pub; /* DCPSPublication: the vehicles on the domain */
+    struct vehicle_seen seen[FLEET_MAX];
+    int n_seen;
+    struct {
+        dds_instance_handle_t ih;
+        int idx;
+    } pubs[PUB_MAX];
+    int n_pubs;
+    double start_s;
+    double interval_s; /* fleet: table period */
+    bool stats;        /* fleet: print discovery, latency and CPU at the end */
     double timeout_s;
     long count;  /* watch: stop after N samples (0: until ^C) */
     bool follow; /* events: keep printing */
@@ -140,11 +172,151 @@ static int step(struct console *c)
     return check_lost(c);
 }
 
-static int open_session(struct console *c)
+/* Take what discovery learnt since the last call: vehicles whose telemetry
+ * writer appeared (rt/NAME/dbw/telemetry, or rt/dbw/telemetry: the unnamed
+ * one) or went away. */
+static void pump_discovery(struct console *c)
+{
+    void *buf[64] = {NULL};
+    dds_sample_info_t si[64];
+    int n;
+    while ((n = dds_take(c->r_pub, buf, si, 64, 64)) > 0) {
+        for (int i = 0; i < n; i++) {
+            const dds_builtintopic_endpoint_t *ep = buf[i];
+            int k = 0;
+            while (k < c->n_pubs && c->pubs[k].ih != si[i].instance_handle)
+                k++;
+            if (si[i].valid_data && si[i].instance_state == DDS_IST_ALIVE) {
+                char name[DBW_OP_VEHICLE_LEN];
+                if (k < c->n_pubs || !ep->topic_name ||
+                    !dbw_op_dds_topic_vehicle(ep->topic_name, DBW_OP_T_TELEMETRY, name) ||
+                    c->n_pubs >= PUB_MAX)
+                    continue; /* known, not a vehicle's telemetry, or too many */
+                int v = 0;
+                while (v < c->n_seen && strcmp(c->seen[v].name, name) != 0)
+                    v++;
+                if (v == c->n_seen) {
+                    if (c->n_seen >= FLEET_MAX)
+                        continue;
+                    dbw_op_strlcpy(c->seen[v].name, name, sizeof c->seen[v].name);
+                    c->seen[v].writers = 0;
+                    c->seen[v].seen_s = now_s();
+                    c->n_seen++;
+                }
+                c->seen[v].writers++;
+                c->pubs[c->n_pubs].ih = si[i].instance_handle;
+                c->pubs[c->n_pubs].idx = v;
+                c->n_pubs++;
+            } else if (si[i].instance_state != DDS_IST_ALIVE && k < c->n_pubs &&
+                       c->pubs[k].idx >= 0) {
+                c->seen[c->pubs[k].idx].writers--;
+                c->pubs[k].idx = -1; /* gone (the entry stays: its handle is not reused) */
+            }
+        }
+        dds_return_loan(c->r_pub, buf, n);
+    }
+}
+
+static const char *shown_name(const char *v)
+{
+    return v[0] ? v : "(unnamed: rt/dbw)";
+}
+
+/* "a, b, c": the vehicles alive now. */
+static void known_list(const struct console *c, char *out, size_t cap)
+{
+    size_t len = 0;
+    out[0] = 0;
+    for (int v = 0; v < c->n_seen; v++)
+        if (c->seen[v].writers > 0 && len < cap) {
+            int w = snprintf(out + len, cap - len, "%s%s", len ? ", " : "",
+                             shown_name(c->seen[v].name));
+            len += w > 0 ? (size_t)w : 0;
+        }
+    if (!out[0])
+        snprintf(out, cap, "none");
+}
+
+/* Choose the vehicle of this session: --vehicle NAME once discovery shows
+ * it, or the only one found. After the first vehicle is seen, discovery is
+ * given 1 s more for others (one console on a fleet must not guess). */
+static int resolve_vehicle(struct console *c)
+{
+    const double settle_s = 1.0;
+    double t_end = now_s() + c->timeout_s, first = -1;
+    char list[1024];
+    for (;;) {
+        pump_discovery(c);
+        int alive = 0, match = -1;
+        for (int v = 0; v < c->n_seen; v++)
+            if (c->seen[v].writers > 0) {
+                alive++;
+                if (c->vehicle_opt && !strcmp(c->seen[v].name, c->vehicle_opt))
+                    match = v;
+                if (first < 0)
+                    first = now_s();
+            }
+        if (match >= 0) {
+            dbw_op_strlcpy(c->vehicle, c->seen[match].name, sizeof c->vehicle);
+            return 0;
+        }
+        bool settled = first >= 0 && now_s() > first + settle_s;
+        if (!c->vehicle_opt && alive == 1 && settled) {
+            for (int v = 0; v < c->n_seen; v++)
+                if (c->seen[v].writers > 0)
+                    dbw_op_strlcpy(c->vehicle, c->seen[v].name, sizeof c->vehicle);
+            return 0;
+        }
+        if (!c->vehicle_opt && alive > 1 && settled) {
+            known_list(c, list, sizeof list);
+            return fail(EX_USAGEX, "%d vehicles on domain %u: give --vehicle NAME (known: %s)",
+                        alive, (unsigned)c->dds.domain_id, list);
+        }
+        if (c->vehicle_opt && alive > 0 && settled) {
+            known_list(c, list, sizeof list);
+            return fail(EX_USAGEX, "no vehicle '%s' on domain %u (known: %s)", c->vehicle_opt,
+                        (unsigned)c->dds.domain_id, list);
+        }
+        if (now_s() > t_end) {
+            if (c->vehicle_opt)
+                return fail(EX_NO_VEHICLE,
+                            "no vehicle '%s' on domain %u within %.1f s (no vehicle found: not "
+                            "running, another domain, or not authenticated by DDS Security)",
+                            c->vehicle_opt, (unsigned)c->dds.domain_id, c->timeout_s);
+            return fail(EX_NO_VEHICLE,
+                        "no vehicle on domain %u within %.1f s (not running, another domain, or "
+                        "not authenticated by DDS Security)",
+                        (unsigned)c->dds.domain_id, c->timeout_s);
+        }
+        nap_ms(20);
+        dds_assert_liveliness(c->pp);
+        if (interrupted)
+            return fail(EX_NO_VEHICLE, "interrupted");
+    }
+}
+
+/* Join the domain and start discovery (every verb). */
+static int open_domain(struct console *c)
 {
     struct dbw_error e = {0};
     if (dbw_op_dds_open(&c->dds, &c->pp, &e) != DBW_OK)
         return dds_fail(&e);
+    c->r_pub = dds_create_reader(c->pp, DDS_BUILTIN_TOPIC_DCPSPUBLICATION, NULL, NULL);
+    if (c->r_pub < 0)
+        return fail(EX_DDS, "DDS: discovery reader: %s", dds_strretcode(c->r_pub));
+    return 0;
+}
+
+/* Choose the vehicle and read its telemetry (every verb but fleet). */
+static int open_session(struct console *c)
+{
+    struct dbw_error e = {0};
+    int rc = resolve_vehicle(c);
+    if (rc)
+        return rc;
+    c->dds.vehicle = c->vehicle;
+    if (!c->req_vehicle_set)
+        dbw_op_strlcpy(c->req_vehicle, c->vehicle, sizeof c->req_vehicle);
     /* the reader keeps a copy of the listener (Cyclone copies it on create):
      * ours is deleted here (LeakSanitizer found the 216-byte object) */
     dds_listener_t *l = dbw_op_dds_liveness_listener(&c->veh);
@@ -224,11 +396,15 @@ static int wait_ack(struct console *c, dds_entity_t r_ack, uint64_t id, const ch
 static int make_writer(struct console *c, enum dbw_op_topic t, dds_entity_t *w)
 {
     struct dbw_error e = {0};
+    char tn[DBW_OP_TOPIC_NAME_LEN];
     *w = dbw_op_dds_writer(c->pp, t, &c->dds, &e);
     if (*w < 0) {
         if (e.status == DBW_E_PERM)
-            return fail(EX_SECURITY, "refused by DDS Security: identity '%s' may not publish %s",
-                        c->identity ? c->identity : "(none)", dbw_op_dds_topic_name(t));
+            return fail(EX_SECURITY,
+                        "refused by DDS Security: identity '%s' may not publish %s (not allowed "
+                        "to command vehicle %s)",
+                        c->identity ? c->identity : "(none)",
+                        dbw_op_dds_topic_name(c->vehicle, t, tn), shown_name(c->vehicle));
         return dds_fail(&e);
     }
     return 0;
@@ -237,12 +413,13 @@ static int make_writer(struct console *c, enum dbw_op_topic t, dds_entity_t *w)
 static int make_reader(struct console *c, enum dbw_op_topic t, dds_entity_t *r)
 {
     struct dbw_error e = {0};
+    char tn[DBW_OP_TOPIC_NAME_LEN];
     *r = dbw_op_dds_reader(c->pp, t, &c->dds, NULL, &e);
     if (*r < 0) {
         if (e.status == DBW_E_PERM)
-            return fail(EX_SECURITY,
-                        "refused by DDS Security: identity '%s' may not subscribe to %s",
-                        c->identity ? c->identity : "(none)", dbw_op_dds_topic_name(t));
+            return fail(
+                EX_SECURITY, "refused by DDS Security: identity '%s' may not subscribe to %s",
+                c->identity ? c->identity : "(none)", dbw_op_dds_topic_name(c->vehicle, t, tn));
         return dds_fail(&e);
     }
     return 0;
@@ -261,6 +438,7 @@ static int cmd_command(struct console *c, uint8_t kind, double value)
         return rc;
     dbw_msgs_msg_dds__Command_ m = {.command_id = new_command_id(), .kind = kind, .value = value};
     dbw_op_strlcpy(m.issuer, c->issuer, sizeof m.issuer);
+    dbw_op_strlcpy(m.vehicle, c->req_vehicle, sizeof m.vehicle);
     dds_return_t wr = dds_write(w, &m);
     if (wr < 0)
         return fail(EX_DDS, "%s: write failed: %s", what, dds_strretcode(wr));
@@ -299,6 +477,7 @@ static int cmd_path_load(struct console *c)
                                               path_pts[i].speed_m_s, path_has_speed != 0};
     dbw_msgs_msg_dds__Path_ m = {.command_id = new_command_id()};
     dbw_op_strlcpy(m.issuer, c->issuer, sizeof m.issuer);
+    dbw_op_strlcpy(m.vehicle, c->req_vehicle, sizeof m.vehicle);
     m.points._buffer = wp;
     m.points._length = (uint32_t)n;
     m.points._maximum = DBW_OP_PATH_MAX_POINTS;
@@ -356,6 +535,7 @@ static int cmd_tune(struct console *c, int argc, char **argv)
                                    .steer_rate_max_rad_s = t.steer_rate_max_rad_s,
                                    .speed_max_m_s = t.speed_max_m_s};
     dbw_op_strlcpy(m.issuer, c->issuer, sizeof m.issuer);
+    dbw_op_strlcpy(m.vehicle, c->req_vehicle, sizeof m.vehicle);
     dds_return_t wr = dds_write(w, &m);
     if (wr < 0)
         return fail(EX_DDS, "tune: write failed: %s", dds_strretcode(wr));
@@ -390,6 +570,8 @@ static int check_lease_mismatch(struct console *c)
 {
     dds_requested_incompatible_qos_status_t st;
     dds_subscription_matched_status_t sm;
+    char tn[DBW_OP_TOPIC_NAME_LEN];
+    dbw_op_dds_topic_name(c->vehicle, DBW_OP_T_TELEMETRY, tn);
     if (dds_get_requested_incompatible_qos_status(c->r_tel, &st) != DDS_RETCODE_OK ||
         st.total_count == 0 || st.last_policy_id != DDS_DEADLINE_QOS_POLICY_ID)
         return 0;
@@ -405,8 +587,7 @@ static int check_lease_mismatch(struct console *c)
         for (int i = 0; i < n; i++) {
             const dds_builtintopic_endpoint_t *ep = buf[i];
             dds_duration_t d;
-            if (si[i].valid_data && ep->topic_name &&
-                !strcmp(ep->topic_name, dbw_op_dds_topic_name(DBW_OP_T_TELEMETRY)) && ep->qos &&
+            if (si[i].valid_data && ep->topic_name && !strcmp(ep->topic_name, tn) && ep->qos &&
                 dds_qget_deadline(ep->qos, &d) && d != DDS_INFINITY && 1e-9 * (double)d > offered_s)
                 offered_s = 1e-9 * (double)d;
         }
@@ -465,7 +646,7 @@ static int cmd_status(struct console *c)
     if (rc)
         return rc;
     const dbw_msgs_msg_dds__Telemetry_ *t = &c->tel;
-    printf("vehicle: %s\n", t->source);
+    printf("vehicle: %s (%s)\n", shown_name(t->vehicle), t->source);
     printf("mode: %s\n", mode_name(t->mode));
     printf("pose: x %.3f m, y %.3f m, theta %.4f rad\n", t->x_m, t->y_m, t->theta_rad);
     printf("speed: %.3f m/s (set %.3f m/s)\n", t->speed_m_s, t->speed_set_m_s);
@@ -477,6 +658,7 @@ static int cmd_status(struct console *c)
            (unsigned)t->rej_crc, (unsigned)t->rej_counter, (unsigned)t->rej_dlc,
            (unsigned)t->rej_unknown_id, (unsigned)t->rej_stale, (unsigned)t->rej_other,
            (unsigned)t->commands_rejected);
+    printf("requests for other vehicles (ignored): %u\n", (unsigned)t->requests_not_for_vehicle);
     printf("PLC disengage reason: steering %u, traction %u (DBC DISENGAGE_REASON; 5 E2E_ERROR, 10 "
            "SENDER_CONFLICT)\n",
            (unsigned)t->steer_disengage_reason, (unsigned)t->trac_disengage_reason);
@@ -718,6 +900,174 @@ static int cmd_events(struct console *c)
     }
 }
 
+/* ---- fleet ------------------------------------------------------------------ */
+
+struct fleet_row {
+    dds_entity_t r;
+    dbw_msgs_msg_dds__Telemetry_ tel;
+    bool have;
+    double rx_s;    /* last sample received (monotonic) */
+    double first_s; /* first sample received, since the console started */
+};
+
+static double wall_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_REALTIME, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static double cpu_s(void)
+{
+    struct rusage ru;
+    getrusage(RUSAGE_SELF, &ru);
+    return (double)ru.ru_utime.tv_sec + 1e-6 * (double)ru.ru_utime.tv_usec +
+           (double)ru.ru_stime.tv_sec + 1e-6 * (double)ru.ru_stime.tv_usec;
+}
+
+static int cmp_float(const void *a, const void *b)
+{
+    float x = *(const float *)a, y = *(const float *)b;
+    return x < y ? -1 : x > y;
+}
+
+static void print_fleet(const struct console *c, const struct fleet_row *rows, bool tty)
+{
+    if (tty)
+        printf("\033[H\033[J");
+    printf("%-20s %-8s %9s %9s %8s %8s %7s %6s  %s\n", "VEHICLE", "MODE", "X_M", "Y_M", "THETA",
+           "V_M_S", "HEALTH", "AGE_S", "SOURCE");
+    double now = now_s();
+    int shown = 0;
+    for (int v = 0; v < c->n_seen; v++) {
+        const struct fleet_row *f = &rows[v];
+        const char *name = shown_name(c->seen[v].name);
+        if (!f->have) {
+            printf("%-20s %-8s %9s %9s %8s %8s %7s %6s  %s\n", name, "-", "-", "-", "-", "-", "-",
+                   "-", c->seen[v].writers > 0 ? "(no telemetry yet)" : "(gone)");
+        } else {
+            const dbw_msgs_msg_dds__Telemetry_ *t = &f->tel;
+            printf("%-20s %-8s %9.2f %9.2f %8.3f %8.2f %7s %6.1f  %s%s\n", name, mode_name(t->mode),
+                   t->x_m, t->y_m, t->theta_rad, t->speed_m_s,
+                   (t->sensor_health & 0x7f) == 0x7f ? "ok" : "FAULT", now - f->rx_s, t->source,
+                   c->seen[v].writers > 0 ? "" : " (gone)");
+        }
+        shown++;
+    }
+    if (!shown)
+        printf("(no vehicle on domain %u yet)\n", (unsigned)c->dds.domain_id);
+    if (!tty)
+        printf("\n");
+    fflush(stdout);
+}
+
+/* Every vehicle on the domain, a table refreshed every --interval s (--count
+ * tables, 0: until ^C). --stats: when the last of --expect N vehicles (or
+ * of those found) first sent telemetry, the latency of telemetry (its wall
+ * stamp to this console's take, same-host clocks) and this console's CPU. */
+static int cmd_fleet(struct console *c, long expect)
+{
+    static struct fleet_row rows[FLEET_MAX];
+    enum { LAT_MAX = 1 << 21 };
+    static float lat_ms[LAT_MAX];
+    size_t n_lat = 0, n_samples = 0;
+    dds_entity_t ws = dds_create_waitset(c->pp);
+    if (ws < 0)
+        return fail(EX_DDS, "DDS: waitset: %s", dds_strretcode(ws));
+    bool tty = isatty(STDOUT_FILENO);
+    double next_table = now_s() + c->interval_s, all_s = -1, win_start = -1, cpu0 = 0;
+    long tables = 0;
+    int opened = 0;
+    for (;;) {
+        pump_discovery(c);
+        for (; opened < c->n_seen; opened++) { /* a new vehicle: read its telemetry */
+            struct dbw_error e = {0};
+            struct dbw_op_dds_config d = c->dds;
+            d.vehicle = c->seen[opened].name;
+            rows[opened].r = dbw_op_dds_reader(c->pp, DBW_OP_T_TELEMETRY, &d, NULL, &e);
+            if (rows[opened].r < 0)
+                return e.status == DBW_E_PERM
+                           ? fail(EX_SECURITY,
+                                  "refused by DDS Security: identity '%s' may not read vehicle "
+                                  "%s's telemetry",
+                                  c->identity ? c->identity : "(none)",
+                                  shown_name(c->seen[opened].name))
+                           : dds_fail(&e);
+            dds_set_status_mask(rows[opened].r, DDS_DATA_AVAILABLE_STATUS);
+            dds_waitset_attach(ws, rows[opened].r, (dds_attach_t)opened);
+        }
+        dds_attach_t xs[FLEET_MAX];
+        dds_return_t k = dds_waitset_wait(ws, xs, FLEET_MAX, DDS_MSECS(20));
+        double rx_wall = wall_s(), rx = now_s();
+        for (int i = 0; i < k && i < FLEET_MAX; i++) {
+            struct fleet_row *f = &rows[(int)xs[i]];
+            dbw_msgs_msg_dds__Telemetry_ m;
+            void *ptr = &m;
+            dds_sample_info_t si;
+            while (dds_take(f->r, &ptr, &si, 1, 1) > 0) {
+                if (!si.valid_data)
+                    continue;
+                if (!f->have)
+                    f->first_s = rx - c->start_s;
+                f->tel = m;
+                f->have = true;
+                f->rx_s = rx;
+                if (win_start >= 0) {
+                    n_samples++;
+                    double l = 1e3 * (rx_wall - ((double)m.stamp.sec + 1e-9 * m.stamp.nanosec));
+                    if (n_lat < LAT_MAX)
+                        lat_ms[n_lat++] = (float)l;
+                }
+            }
+        }
+        dds_assert_liveliness(c->pp);
+        int with_tel = 0;
+        for (int v = 0; v < c->n_seen; v++)
+            with_tel += rows[v].have;
+        if (all_s < 0 && with_tel > 0 && with_tel >= (expect > 0 ? expect : c->n_seen)) {
+            all_s = 0;
+            for (int v = 0; v < c->n_seen; v++)
+                if (rows[v].have && rows[v].first_s > all_s)
+                    all_s = rows[v].first_s;
+            win_start = now_s(); /* the measurement window: from here to the last table */
+            cpu0 = cpu_s();
+            next_table = win_start + c->interval_s;
+        }
+        if (expect > 0 && all_s < 0 && now_s() > c->start_s + c->timeout_s) {
+            print_fleet(c, rows, false);
+            return fail(EX_NO_VEHICLE, "fleet: telemetry from %d of %ld vehicles within %.1f s",
+                        with_tel, expect, c->timeout_s);
+        }
+        if (now_s() >= next_table && (expect <= 0 || all_s >= 0)) {
+            next_table += c->interval_s;
+            print_fleet(c, rows, tty);
+            if (c->count > 0 && ++tables >= c->count)
+                break;
+        }
+        if (interrupted)
+            break;
+    }
+    if (c->stats && win_start >= 0) {
+        double win = now_s() - win_start, cpu = cpu_s() - cpu0;
+        int with_tel = 0;
+        for (int v = 0; v < c->n_seen; v++)
+            with_tel += rows[v].have;
+        qsort(lat_ms, n_lat, sizeof lat_ms[0], cmp_float);
+        printf("fleet: vehicles %d, telemetry from %d; discovery: the last vehicle's first "
+               "telemetry %.3f s after the console started\n",
+               c->n_seen, with_tel, all_s);
+        printf("fleet: %zu telemetry samples in %.2f s (%.1f Hz per vehicle); latency stamp to "
+               "take p50 %.2f ms p99 %.2f ms max %.2f ms\n",
+               n_samples, win, with_tel > 0 && win > 0 ? (double)n_samples / win / with_tel : 0.0,
+               n_lat ? lat_ms[n_lat / 2] : 0.0,
+               n_lat ? lat_ms[(size_t)(0.99 * (double)(n_lat - 1))] : 0.0,
+               n_lat ? lat_ms[n_lat - 1] : 0.0);
+        printf("fleet: console CPU %.1f %% of one core over %.2f s\n",
+               win > 0 ? 100.0 * cpu / win : 0.0, win);
+    }
+    return 0;
+}
+
 static void usage(FILE *f)
 {
     fprintf(
@@ -734,8 +1084,14 @@ static void usage(FILE *f)
         "  tune KEY=VALUE...      e.g. tune r=40 n2_yl=30; waits until applied\n"
         "  log fetch OUT.csv      the last recorded run (J5)\n"
         "  events                 recent events (--follow to keep printing)\n"
+        "  fleet                  every vehicle on the domain: mode, pose, speed, health, age of\n"
+        "                         its telemetry (refreshed every --interval s; --count N tables;\n"
+        "                         --expect N waits for N vehicles; --stats: discovery, latency, "
+        "CPU)\n"
         "options:\n"
         "  --domain N             DDS domain (default 0)\n"
+        "  --vehicle NAME         the vehicle (its [dds] vehicle); required when the domain has\n"
+        "                         more than one; an unknown NAME lists the known ones (exit 2)\n"
         "  --config URI           Cyclone config (file://..., inline XML); default "
         "$CYCLONEDDS_URI\n"
         "  --sec-dir DIR          DDS Security files made by hil/security/make-pki.sh\n"
@@ -749,7 +1105,10 @@ static void usage(FILE *f)
         "shorter\n"
         "                         one is named, exit 2)\n"
         "  --issuer NAME          name in commands (default console-HOST-PID)\n"
-        "  --count N  --follow    see watch / events\n"
+        "  --count N  --follow    see watch / events / fleet\n"
+        "  --interval S --expect N --stats   see fleet\n"
+        "  --request-vehicle NAME name put in requests (default: --vehicle; to test a vehicle's\n"
+        "                         refusal of requests for another)\n"
         "exit: 0 done, 1 input error, 2 usage, 3 refused by the vehicle (its reason), 4 no vehicle "
         "or no\n"
         "      answer in time, 5 vehicle lost, 6 refused by DDS Security, 7 other DDS failure\n");
@@ -764,6 +1123,9 @@ int main(int argc, char **argv)
     c.dds.deadline_s = 1.0;
     c.dds.security = true;
     c.timeout_s = 5.0;
+    c.interval_s = 1.0;
+    c.start_s = now_s();
+    long expect = 0;
     const char *sec_dir = NULL;
     c.identity = "console";
     static char f[6][4096];
@@ -781,6 +1143,10 @@ int main(int argc, char **argv)
         }
         if (!strcmp(a, "--follow")) {
             c.follow = true;
+            continue;
+        }
+        if (!strcmp(a, "--stats")) {
+            c.stats = true;
             continue;
         }
         if (i + 1 >= argc) {
@@ -816,7 +1182,21 @@ int main(int argc, char **argv)
             dbw_op_strlcpy(c.issuer, v, sizeof c.issuer);
         else if (!strcmp(a, "--count"))
             c.count = strtol(v, NULL, 10);
-        else {
+        else if (!strcmp(a, "--interval"))
+            c.interval_s = strtod(v, NULL);
+        else if (!strcmp(a, "--expect"))
+            expect = strtol(v, NULL, 10);
+        else if (!strcmp(a, "--vehicle") || !strcmp(a, "--request-vehicle")) {
+            struct dbw_error e = {0};
+            if (dbw_op_validate_vehicle_name(v, &e) != DBW_OK)
+                return fail(EX_USAGEX, "%s: %s", a, e.msg);
+            if (!strcmp(a, "--vehicle")) {
+                c.vehicle_opt = v;
+            } else {
+                dbw_op_strlcpy(c.req_vehicle, v, sizeof c.req_vehicle);
+                c.req_vehicle_set = true;
+            }
+        } else {
             fprintf(stderr, "dbw-console: unknown option %s\n", a);
             usage(stderr);
             return EX_USAGEX;
@@ -829,6 +1209,9 @@ int main(int argc, char **argv)
     if (!(c.timeout_s > 0 && c.timeout_s <= 3600) ||
         !(c.dds.liveliness_lease_s >= 0.05 && c.dds.liveliness_lease_s <= 60))
         return fail(EX_USAGEX, "--timeout must be in (0, 3600] s and --lease in [0.05, 60] s");
+    if (!(c.interval_s >= 0.05 && c.interval_s <= 3600) || expect < 0 || expect > FLEET_MAX)
+        return fail(EX_USAGEX, "--interval must be in [0.05, 3600] s and --expect in [0, %d]",
+                    FLEET_MAX);
     if (!c.issuer[0]) {
         char host[64] = "host";
         gethostname(host, sizeof host - 1);
@@ -884,14 +1267,24 @@ int main(int argc, char **argv)
             return fail(EX_USAGEX, "tune: give KEY=VALUE...");
     } else if (strcmp(cmd, "status") && strcmp(cmd, "tasks") && strcmp(cmd, "watch") &&
                strcmp(cmd, "start") && strcmp(cmd, "stop") && strcmp(cmd, "estop") &&
-               strcmp(cmd, "events")) {
+               strcmp(cmd, "events") && strcmp(cmd, "fleet")) {
         fprintf(stderr, "dbw-console: unknown command '%s'\n", cmd);
         usage(stderr);
         return EX_USAGEX;
+    } else if (nargs > 0) { /* e.g. an option after the command: it would be ignored */
+        return fail(EX_USAGEX, "%s takes no arguments (got '%s'; options go before the command)",
+                    cmd, args[0]);
     }
     signal(SIGINT, on_sigint);
     signal(SIGTERM, on_sigint);
-    int rc = open_session(&c);
+    int rc = open_domain(&c);
+    if (!rc && !strcmp(cmd, "fleet")) {
+        rc = cmd_fleet(&c, expect);
+        close_session(&c);
+        return rc;
+    }
+    if (!rc)
+        rc = open_session(&c);
     if (rc) {
         close_session(&c);
         return rc;

@@ -23,6 +23,8 @@ struct dbw_op_bridge {
     uint32_t lost_seen;
     uint32_t event_seq;
     uint32_t rejected;
+    uint32_t not_for_vehicle;
+    char vehicle[DBW_OP_VEHICLE_LEN];
     struct dbw_op_waypoint *path_buf;        /* DBW_OP_PATH_MAX_POINTS, allocated at create */
     dbw_msgs_msg_dds__Path_ path_sample;     /* for taking paths (Cyclone manages its buffer) */
     dbw_msgs_msg_dds__RunLog_ runlog_sample; /* buffer of RUNLOG_CHUNK_MAX, allocated at create */
@@ -134,10 +136,15 @@ dbw_status_t dbw_op_bridge_create(const struct dbw_op_bridge_config *c, struct d
     if ((unsigned)c->lost_console > DBW_OP_LOST_ESTOP)
         return dbw_error_set(err, DBW_E_INVALID_ARG, "bridge: unknown lost-console policy %d",
                              (int)c->lost_console);
+    struct dbw_error ve = {0};
+    if (c->vehicle && dbw_op_validate_vehicle_name(c->vehicle, &ve) != DBW_OK)
+        return dbw_error_set(err, ve.status, "bridge: %s", ve.msg);
     struct dbw_op_bridge *b = calloc(1, sizeof *b);
     if (!b)
         return dbw_error_set(err, DBW_E_NOMEM, "bridge: out of memory");
     b->cfg = *c;
+    dbw_op_strlcpy(b->vehicle, c->vehicle, sizeof b->vehicle);
+    b->cfg.vehicle = b->vehicle;
     b->path_buf = calloc(DBW_OP_PATH_MAX_POINTS, sizeof *b->path_buf);
     b->runlog_sample.samples._buffer =
         calloc(DBW_OP_RUNLOG_CHUNK, sizeof(dbw_msgs_msg_dds__RunSample_));
@@ -148,6 +155,7 @@ dbw_status_t dbw_op_bridge_create(const struct dbw_op_bridge_config *c, struct d
     b->runlog_sample.samples._maximum = DBW_OP_RUNLOG_CHUNK;
     b->dds = (struct dbw_op_dds_config){
         .domain_id = c->domain_id,
+        .vehicle = b->vehicle,
         .dds_config = c->dds_config,
         .security = c->security,
         .identity_ca = c->identity_ca,
@@ -249,6 +257,27 @@ static void fill_reason(struct dbw_error *e, dbw_status_t s, const char *what)
                    dbw_status_name(s));
 }
 
+/* A request whose vehicle is not this one (a console's mistake or a sample
+ * written into this vehicle's topics for another): ignored, counted, logged.
+ * Returns true when it is not for this vehicle. */
+static bool not_for_vehicle(struct dbw_op_bridge *b, const char *what, uint64_t id,
+                            const char *issuer, const char *vehicle)
+{
+    if (strncmp(vehicle, b->vehicle, sizeof b->vehicle) == 0)
+        return false;
+    b->not_for_vehicle++;
+    struct dbw_op_event ev = {.stamp_ns = mono_ns(),
+                              .severity = DBW_OP_SEV_WARNING,
+                              .kind = DBW_OP_EV_REJECTED,
+                              .reason_code = DBW_E_INVALID_ARG};
+    fmt_reason(
+        ev.reason, sizeof ev.reason,
+        "%s %llu from %s ignored: it is for vehicle '%.31s', this is '%s' (%u ignored so far)",
+        what, (unsigned long long)id, issuer, vehicle, b->vehicle, b->not_for_vehicle);
+    dbw_op_bridge_publish_event(b, &ev);
+    return true;
+}
+
 static bool take_command(struct dbw_op_bridge *b, struct dbw_op_poll_result *r)
 {
     dbw_msgs_msg_dds__Command_ m;
@@ -257,7 +286,7 @@ static bool take_command(struct dbw_op_bridge *b, struct dbw_op_poll_result *r)
     dds_return_t n = dds_take(b->r_command, &ptr, &si, 1, 1);
     if (n <= 0)
         return false;
-    if (!si.valid_data)
+    if (!si.valid_data || not_for_vehicle(b, "command", m.command_id, m.issuer, m.vehicle))
         return true;
     r->commands++;
     struct dbw_op_command c = {.command_id = m.command_id, .kind = m.kind, .value = m.value};
@@ -293,7 +322,8 @@ static bool take_path(struct dbw_op_bridge *b, struct dbw_op_poll_result *r)
     dds_return_t n = dds_take(b->r_path, &ptr, &si, 1, 1);
     if (n <= 0)
         return false;
-    if (!si.valid_data)
+    if (!si.valid_data || not_for_vehicle(b, "path", b->path_sample.command_id,
+                                          b->path_sample.issuer, b->path_sample.vehicle))
         return true;
     r->paths++;
     const dbw_msgs_msg_dds__Path_ *m = &b->path_sample;
@@ -347,11 +377,13 @@ static void tuning_from_msg(struct dbw_op_tuning *t, const dbw_msgs_msg_dds__Tun
     t->speed_max_m_s = m->speed_max_m_s;
 }
 
-static void tuning_to_msg(dbw_msgs_msg_dds__Tuning_ *m, const struct dbw_op_tuning *t)
+static void tuning_to_msg(dbw_msgs_msg_dds__Tuning_ *m, const struct dbw_op_tuning *t,
+                          const char *b_vehicle)
 {
     memset(m, 0, sizeof *m);
     m->command_id = t->command_id;
     dbw_op_strlcpy(m->issuer, t->issuer, sizeof m->issuer);
+    dbw_op_strlcpy(m->vehicle, b_vehicle, sizeof m->vehicle);
     m->set_mask = t->set_mask;
     m->n2_yl = t->n2_yl;
     m->n2_theta = t->n2_theta;
@@ -376,7 +408,7 @@ static bool take_tuning(struct dbw_op_bridge *b, struct dbw_op_poll_result *r)
     dds_return_t n = dds_take(b->r_tuning, &ptr, &si, 1, 1);
     if (n <= 0)
         return false;
-    if (!si.valid_data)
+    if (!si.valid_data || not_for_vehicle(b, "tuning", m.command_id, m.issuer, m.vehicle))
         return true;
     r->tunings++;
     struct dbw_op_tuning t;
@@ -479,6 +511,8 @@ dbw_status_t dbw_op_bridge_publish_telemetry(struct dbw_op_bridge *b,
     m.steer_disengage_reason = t->steer_disengage_reason;
     m.trac_disengage_reason = t->trac_disengage_reason;
     dbw_op_strlcpy(m.source, b->cfg.source ? b->cfg.source : "", sizeof m.source);
+    dbw_op_strlcpy(m.vehicle, b->vehicle, sizeof m.vehicle);
+    m.requests_not_for_vehicle = b->not_for_vehicle;
     dds_return_t rc = dds_write(b->w_telemetry, &m);
     return rc < 0 ? dbw_op_dds_status(rc) : DBW_OK;
 }
@@ -566,7 +600,7 @@ dbw_status_t dbw_op_bridge_publish_tuning_applied(struct dbw_op_bridge *b,
                                                   const struct dbw_op_tuning *t)
 {
     dbw_msgs_msg_dds__Tuning_ m;
-    tuning_to_msg(&m, t);
+    tuning_to_msg(&m, t, b->vehicle);
     dds_return_t rc = dds_write(b->w_tuning_active, &m);
     return rc < 0 ? dbw_op_dds_status(rc) : DBW_OK;
 }
@@ -574,4 +608,9 @@ dbw_status_t dbw_op_bridge_publish_tuning_applied(struct dbw_op_bridge *b,
 uint32_t dbw_op_bridge_rejected_count(const struct dbw_op_bridge *b)
 {
     return b->rejected;
+}
+
+uint32_t dbw_op_bridge_not_for_vehicle_count(const struct dbw_op_bridge *b)
+{
+    return b->not_for_vehicle;
 }

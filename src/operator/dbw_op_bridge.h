@@ -163,6 +163,10 @@ typedef void (*dbw_op_log_cb)(void *user, int severity, const char *msg);
  * the bridge. */
 struct dbw_op_bridge_config {
     uint32_t domain_id;     /* default 0 */
+    const char *vehicle;    /* this vehicle's name (dbw_op_validate_vehicle_name): its topics
+                               are rt/VEHICLE/dbw/...; NULL or "" (default): rt/dbw/..., the
+                               one vehicle of its domain. Requests naming another vehicle are
+                               ignored, counted and logged as an event. */
     const char *dds_config; /* Cyclone config URI(s) or inline XML; NULL: $CYCLONEDDS_URI */
     bool security;          /* default true; false is logged and published as a warning event */
     const char *identity_ca, *identity_cert, *private_key; /* PEM files */
@@ -207,7 +211,8 @@ struct dbw_op_poll_result {
  * then tunings; never blocks waiting for one), validate each with
  * dbw_op_validate_*, hand the valid ones to the callbacks, send the ack of
  * each, publish a rejection event for each refused one and, for an accepted
- * path, its copy on rt/dbw/path_active. Then report lost consoles (callback
+ * path, its copy on path_active. A request whose vehicle is not this one
+ * is ignored (counted, an event, no ack, no callback). Then report lost consoles (callback
  * and *res) and assert this participant's liveliness. res may be NULL. */
 dbw_status_t dbw_op_bridge_poll(struct dbw_op_bridge *b, unsigned max_requests,
                                 struct dbw_op_poll_result *res);
@@ -239,5 +244,9 @@ dbw_status_t dbw_op_bridge_publish_tuning_applied(struct dbw_op_bridge *b,
 
 /* Requests rejected by the bridge itself so far (validation, unknown kind). */
 uint32_t dbw_op_bridge_rejected_count(const struct dbw_op_bridge *b);
+
+/* Requests ignored so far because they named another vehicle (no ack, no
+ * callback; each is an EV_REJECTED event and Telemetry_.requests_not_for_vehicle). */
+uint32_t dbw_op_bridge_not_for_vehicle_count(const struct dbw_op_bridge *b);
 
 #endif

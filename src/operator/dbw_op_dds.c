@@ -10,20 +10,22 @@
 #include <string.h>
 #include <unistd.h>
 
+/* The topics' names within a vehicle's namespace: rt/dbw/NAME on a
+ * one-vehicle domain, rt/VEHICLE/dbw/NAME on a fleet (ROS 2's /VEHICLE/dbw/NAME). */
 static const struct {
     const char *name;
     const dds_topic_descriptor_t *desc;
 } topics[DBW_OP_T_COUNT] = {
-    [DBW_OP_T_TELEMETRY] = {"rt/dbw/telemetry", &dbw_msgs_msg_dds__Telemetry__desc},
-    [DBW_OP_T_TASK_STATS] = {"rt/dbw/task_stats", &dbw_msgs_msg_dds__TaskStats__desc},
-    [DBW_OP_T_COMMAND] = {"rt/dbw/command", &dbw_msgs_msg_dds__Command__desc},
-    [DBW_OP_T_PATH] = {"rt/dbw/path", &dbw_msgs_msg_dds__Path__desc},
-    [DBW_OP_T_TUNING] = {"rt/dbw/tuning", &dbw_msgs_msg_dds__Tuning__desc},
-    [DBW_OP_T_ACK] = {"rt/dbw/command_ack", &dbw_msgs_msg_dds__CommandAck__desc},
-    [DBW_OP_T_EVENT] = {"rt/dbw/event", &dbw_msgs_msg_dds__Event__desc},
-    [DBW_OP_T_RUN_LOG] = {"rt/dbw/run_log", &dbw_msgs_msg_dds__RunLog__desc},
-    [DBW_OP_T_PATH_ACTIVE] = {"rt/dbw/path_active", &dbw_msgs_msg_dds__Path__desc},
-    [DBW_OP_T_TUNING_ACTIVE] = {"rt/dbw/tuning_active", &dbw_msgs_msg_dds__Tuning__desc},
+    [DBW_OP_T_TELEMETRY] = {"telemetry", &dbw_msgs_msg_dds__Telemetry__desc},
+    [DBW_OP_T_TASK_STATS] = {"task_stats", &dbw_msgs_msg_dds__TaskStats__desc},
+    [DBW_OP_T_COMMAND] = {"command", &dbw_msgs_msg_dds__Command__desc},
+    [DBW_OP_T_PATH] = {"path", &dbw_msgs_msg_dds__Path__desc},
+    [DBW_OP_T_TUNING] = {"tuning", &dbw_msgs_msg_dds__Tuning__desc},
+    [DBW_OP_T_ACK] = {"command_ack", &dbw_msgs_msg_dds__CommandAck__desc},
+    [DBW_OP_T_EVENT] = {"event", &dbw_msgs_msg_dds__Event__desc},
+    [DBW_OP_T_RUN_LOG] = {"run_log", &dbw_msgs_msg_dds__RunLog__desc},
+    [DBW_OP_T_PATH_ACTIVE] = {"path_active", &dbw_msgs_msg_dds__Path__desc},
+    [DBW_OP_T_TUNING_ACTIVE] = {"tuning_active", &dbw_msgs_msg_dds__Tuning__desc},
 };
 
 /* Every thread Cyclone 0.10 may create (see its config reference,
@@ -35,9 +37,40 @@ static const char *const cyclone_threads[] = {
     "gc", "recv", "tev", "dq.builtins", "dq.user", "lease", "fsm", "xmit.user",
 };
 
-const char *dbw_op_dds_topic_name(enum dbw_op_topic t)
+const char *dbw_op_dds_topic_base(enum dbw_op_topic t)
 {
     return (unsigned)t < DBW_OP_T_COUNT ? topics[t].name : "?";
+}
+
+const char *dbw_op_dds_topic_name(const char *vehicle, enum dbw_op_topic t,
+                                  char out[DBW_OP_TOPIC_NAME_LEN])
+{
+    if (vehicle && *vehicle)
+        snprintf(out, DBW_OP_TOPIC_NAME_LEN, "rt/%.31s/dbw/%s", vehicle, dbw_op_dds_topic_base(t));
+    else
+        snprintf(out, DBW_OP_TOPIC_NAME_LEN, "rt/dbw/%s", dbw_op_dds_topic_base(t));
+    return out;
+}
+
+bool dbw_op_dds_topic_vehicle(const char *topic_name, enum dbw_op_topic t,
+                              char vehicle[DBW_OP_VEHICLE_LEN])
+{
+    if (!topic_name || strncmp(topic_name, "rt/", 3) != 0)
+        return false;
+    const char *rest = topic_name + 3;
+    char tail[DBW_OP_TOPIC_NAME_LEN];
+    snprintf(tail, sizeof tail, "dbw/%s", dbw_op_dds_topic_base(t));
+    if (strcmp(rest, tail) == 0) { /* rt/dbw/NAME: the one vehicle without a name */
+        vehicle[0] = 0;
+        return true;
+    }
+    const char *slash = strchr(rest, '/');
+    size_t n = slash ? (size_t)(slash - rest) : 0;
+    if (n == 0 || n >= DBW_OP_VEHICLE_LEN || strcmp(slash + 1, tail) != 0)
+        return false;
+    memcpy(vehicle, rest, n);
+    vehicle[n] = 0;
+    return dbw_op_validate_vehicle_name(vehicle, NULL) == DBW_OK;
 }
 
 void dbw_op_strlcpy(char *dst, const char *src, size_t cap)
@@ -182,11 +215,13 @@ dbw_status_t dbw_op_dds_open(const struct dbw_op_dds_config *c, dds_entity_t *pa
     return DBW_OK;
 }
 
-dds_entity_t dbw_op_dds_topic(dds_entity_t pp, enum dbw_op_topic t)
+dds_entity_t dbw_op_dds_topic(dds_entity_t pp, enum dbw_op_topic t, const char *vehicle)
 {
     if ((unsigned)t >= DBW_OP_T_COUNT)
         return DDS_RETCODE_BAD_PARAMETER;
-    return dds_create_topic(pp, topics[t].desc, topics[t].name, NULL, NULL);
+    char name[DBW_OP_TOPIC_NAME_LEN];
+    return dds_create_topic(pp, topics[t].desc, dbw_op_dds_topic_name(vehicle, t, name), NULL,
+                            NULL);
 }
 
 dds_qos_t *dbw_op_dds_qos(enum dbw_op_topic t, bool writer, const struct dbw_op_dds_config *c)
@@ -264,10 +299,11 @@ static dds_entity_t make_endpoint(dds_entity_t pp, enum dbw_op_topic t, bool wri
                                   const struct dbw_op_dds_config *c, dds_listener_t *l,
                                   struct dbw_error *err)
 {
-    dds_entity_t tp = dbw_op_dds_topic(pp, t);
+    char name[DBW_OP_TOPIC_NAME_LEN];
+    dbw_op_dds_topic_name(c->vehicle, t, name);
+    dds_entity_t tp = dbw_op_dds_topic(pp, t, c->vehicle);
     if (tp < 0) {
-        dbw_error_set(err, dbw_op_dds_status(tp), "DDS: topic %s: %s", topics[t].name,
-                      dds_strretcode(tp));
+        dbw_error_set(err, dbw_op_dds_status(tp), "DDS: topic %s: %s", name, dds_strretcode(tp));
         return tp;
     }
     dds_qos_t *q = dbw_op_dds_qos(t, writer, c);
@@ -275,7 +311,7 @@ static dds_entity_t make_endpoint(dds_entity_t pp, enum dbw_op_topic t, bool wri
     dds_delete_qos(q);
     if (e < 0)
         dbw_error_set(err, dbw_op_dds_status(e), "DDS: %s of %s refused: %s%s",
-                      writer ? "writer" : "reader", topics[t].name, dds_strretcode(e),
+                      writer ? "writer" : "reader", name, dds_strretcode(e),
                       e == DDS_RETCODE_NOT_ALLOWED_BY_SECURITY
                           ? " (not in this identity's permissions)"
                           : "");

@@ -15,6 +15,9 @@
 
 #include "common/dbw_status.h"
 #include "dbw_msgs.h"
+#include "operator/dbw_op_validate.h"
+
+#define DBW_OP_TOPIC_NAME_LEN 64 /* "rt/" + vehicle (<= 31) + "/dbw/" + name, with NUL */
 
 enum dbw_op_topic {
     DBW_OP_T_TELEMETRY,
@@ -33,6 +36,8 @@ enum dbw_op_topic {
 /* Where and how to join the DDS domain (security files are paths). */
 struct dbw_op_dds_config {
     uint32_t domain_id;
+    const char *vehicle;        /* the vehicle's namespace (topics rt/VEHICLE/dbw/...);
+                                   NULL or "": rt/dbw/... (one vehicle on the domain) */
     const char *dds_config;     /* Cyclone config: "file://a.xml", a list, or inline
                                    XML; NULL: $CYCLONEDDS_URI (or Cyclone's defaults) */
     bool security;              /* DDS Security on (all six files required) */
@@ -46,8 +51,19 @@ struct dbw_op_dds_config {
     double deadline_s;          /* telemetry deadline (writer offers, reader requests) */
 };
 
-/* Topic name ("rt/dbw/telemetry", ...). */
-const char *dbw_op_dds_topic_name(enum dbw_op_topic t);
+/* The topic's name within a namespace ("telemetry", "command_ack", ...). */
+const char *dbw_op_dds_topic_base(enum dbw_op_topic t);
+
+/* The topic's DDS name for vehicle (validated name, NULL or ""): into out,
+ * which is returned: "rt/baja1/dbw/telemetry", or "rt/dbw/telemetry" without
+ * a name. */
+const char *dbw_op_dds_topic_name(const char *vehicle, enum dbw_op_topic t,
+                                  char out[DBW_OP_TOPIC_NAME_LEN]);
+
+/* Whether topic_name is topic t of some vehicle; if so its name into
+ * vehicle ("" for rt/dbw/...). Names that are not valid vehicle names are not. */
+bool dbw_op_dds_topic_vehicle(const char *topic_name, enum dbw_op_topic t,
+                              char vehicle[DBW_OP_VEHICLE_LEN]);
 
 /* Compose the Cyclone configuration string for c: the user's config first,
  * then a fragment that puts every Cyclone thread in the normal (timeshare)
@@ -64,14 +80,15 @@ dbw_status_t dbw_op_dds_compose_config(const struct dbw_op_dds_config *c, char *
 dbw_status_t dbw_op_dds_open(const struct dbw_op_dds_config *c, dds_entity_t *participant,
                              struct dbw_error *err);
 
-/* Find-or-create the topic t in participant pp (negative dds_return_t on failure). */
-dds_entity_t dbw_op_dds_topic(dds_entity_t pp, enum dbw_op_topic t);
+/* Find-or-create vehicle's topic t in participant pp (negative dds_return_t on failure). */
+dds_entity_t dbw_op_dds_topic(dds_entity_t pp, enum dbw_op_topic t, const char *vehicle);
 
 /* The QoS of topic t for a writer (writer = true) or a reader, per the
  * table in src/operator/README.md. Caller deletes it (dds_delete_qos). */
 dds_qos_t *dbw_op_dds_qos(enum dbw_op_topic t, bool writer, const struct dbw_op_dds_config *c);
 
-/* Create a writer/reader of topic t with its QoS and an optional listener.
+/* Create a writer/reader of topic t of vehicle c->vehicle with its QoS and
+ * an optional listener.
  * Returns the entity or a negative dds_return_t; err names the topic. */
 dds_entity_t dbw_op_dds_writer(dds_entity_t pp, enum dbw_op_topic t,
                                const struct dbw_op_dds_config *c, struct dbw_error *err);

@@ -4,6 +4,7 @@
 #include "config/dbw_cfg.h"
 #include "config/dbw_cfg_path.h"
 
+#include <ctype.h>
 #include <errno.h>
 #include <math.h>
 #include <stdlib.h>
@@ -245,6 +246,37 @@ dbw_status_t dbw_op_validate_path(const struct dbw_op_waypoint *pts, size_t n,
     dbw_status_t st = dbw_cfg_path_end(&acc, &e);
     if (st != DBW_OK)
         return dbw_error_set(err, st, "path: %s", e.msg);
+    return DBW_OK;
+}
+
+dbw_status_t dbw_op_validate_vehicle_name(const char *name, struct dbw_error *err)
+{
+    if (!name)
+        return dbw_error_set(err, DBW_E_INVALID_ARG, "vehicle name: none given");
+    size_t n = strnlen(name, DBW_OP_VEHICLE_LEN);
+    if (n >= DBW_OP_VEHICLE_LEN)
+        return dbw_error_set(err, DBW_E_INVALID_ARG,
+                             "vehicle name '%.40s...': longer than %d characters", name,
+                             DBW_OP_VEHICLE_LEN - 1);
+    if (n == 0)
+        return DBW_OK;
+    if (!isalpha((unsigned char)name[0]))
+        return dbw_error_set(
+            err, DBW_E_INVALID_ARG,
+            "vehicle name '%s': must start with a letter (a ROS 2 namespace token)", name);
+    for (size_t i = 1; i < n; i++) {
+        unsigned char ch = (unsigned char)name[i];
+        if (!(isalnum(ch) || ch == '_'))
+            return dbw_error_set(
+                err, DBW_E_INVALID_ARG,
+                "vehicle name '%s': character %zu ('%c') is not a letter, digit or "
+                "underscore",
+                name, i + 1, isprint(ch) ? ch : '?');
+        if (ch == '_' && name[i - 1] == '_')
+            return dbw_error_set(
+                err, DBW_E_INVALID_ARG,
+                "vehicle name '%s': two underscores in a row (ROS 2 reserves them)", name);
+    }
     return DBW_OK;
 }
 

@@ -21,6 +21,7 @@
 #define DBW_OP_PATH_MAX_POINTS 4096 /* = dbw_msgs::msg::dds_::PATH_MAX_POINTS */
 #define DBW_OP_ISSUER_LEN 32        /* char[] size incl. NUL (IDL string<31>) */
 #define DBW_OP_REASON_LEN 256       /* char[] size incl. NUL (IDL string<255>) */
+#define DBW_OP_VEHICLE_LEN 32       /* char[] size incl. NUL (IDL string<31>) */
 
 /* Command kinds (= IDL CMD_*). */
 enum dbw_op_cmd_kind {
@@ -163,6 +164,13 @@ double dbw_op_tuning_get(const struct dbw_op_tuning *t, unsigned bit);
  * [0, lim->speed_max_m_s]. */
 dbw_status_t dbw_op_validate_command(const struct dbw_op_command *c,
                                      const struct dbw_op_limits *lim, struct dbw_error *err);
+
+/* Validate a vehicle's name (the daemon's [dds] vehicle, dbw-console
+ * --vehicle): 1..31 characters, a letter first, then letters, digits and
+ * single underscores (a ROS 2 namespace token: the vehicle's topics are
+ * rt/NAME/dbw/..., ROS 2's /NAME/dbw/...). "" (no name: one vehicle on the
+ * domain, topics rt/dbw/...) is valid. DBW_E_INVALID_ARG naming the rule broken. */
+dbw_status_t dbw_op_validate_vehicle_name(const char *name, struct dbw_error *err);
 
 /* Stable lower-case name of a command kind ("start", ...; "unknown"). */
 const char *dbw_op_cmd_name(unsigned kind);
