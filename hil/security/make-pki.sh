@@ -98,7 +98,7 @@ if [ -f "$out/.complete" ] && [ "$out/.complete" -nt "$here/make-pki.sh" ] &&
    [ "$out/.complete" -nt "$here/governance.xml" ] &&
    { [ -z "$fleet" ] || [ "$out/.complete" -nt "$fleet" ]; } &&
    [ "$(cat "$out/.complete")" = "${fleet:-default}" ]; then
-    echo "make-pki: test PKI in $out is up to date"
+    echo "make-pki: ${fleet:+fleet }PKI in $out is up to date"
     exit 0
 fi
 rm -f "$out/.complete"

@@ -72,7 +72,20 @@ struct console {
         int idx;
     } pubs[PUB_MAX];
     int n_pubs;
+    /* the remote participants (DCPSParticipant), and whether discovery has
+     * shown an endpoint of each (a secure one: its handshake is done) */
+    dds_entity_t r_part, r_sub;
+    dds_guid_t self;
+    struct {
+        dds_instance_handle_t ih;
+        dds_guid_t key;
+        bool alive, resolved;
+    } parts[PUB_MAX];
+    int n_parts;
+    double changed_s; /* last time a participant or vehicle came or went */
     double start_s;
+    double joined_s; /* when this participant joined (rejoin_if_refused) */
+    int rejoins;
     double interval_s; /* fleet: table period */
     bool stats;        /* fleet: print discovery, latency and CPU at the end */
     double timeout_s;
@@ -175,14 +188,78 @@ static int step(struct console *c)
 /* Take what discovery learnt since the last call: vehicles whose telemetry
  * writer appeared (rt/NAME/dbw/telemetry, or rt/dbw/telemetry: the unnamed
  * one) or went away. */
+static void pump_participants(struct console *c)
+{
+    void *buf[64] = {NULL};
+    dds_sample_info_t si[64];
+    int n;
+    while ((n = dds_take(c->r_part, buf, si, 64, 64)) > 0) {
+        for (int i = 0; i < n; i++) {
+            const dds_builtintopic_participant_t *p = buf[i];
+            int k = 0;
+            while (k < c->n_parts && c->parts[k].ih != si[i].instance_handle)
+                k++;
+            if (si[i].valid_data && si[i].instance_state == DDS_IST_ALIVE) {
+                if (k < c->n_parts || c->n_parts >= PUB_MAX ||
+                    !memcmp(&p->key, &c->self, sizeof c->self))
+                    continue; /* known, too many, or this console */
+                c->parts[k].ih = si[i].instance_handle;
+                c->parts[k].key = p->key;
+                c->parts[k].alive = true;
+                c->parts[k].resolved = false;
+                c->n_parts++;
+                c->changed_s = now_s();
+            } else if (si[i].instance_state != DDS_IST_ALIVE && k < c->n_parts) {
+                c->parts[k].alive = false;
+                c->changed_s = now_s();
+            }
+        }
+        dds_return_loan(c->r_part, buf, n);
+    }
+}
+
+/* A participant with a reader is resolved too (a console that only reads). */
+static void pump_subscriptions(struct console *c)
+{
+    void *buf[64] = {NULL};
+    dds_sample_info_t si[64];
+    int n;
+    while ((n = dds_take(c->r_sub, buf, si, 64, 64)) > 0) {
+        for (int i = 0; i < n; i++) {
+            const dds_builtintopic_endpoint_t *ep = buf[i];
+            if (si[i].valid_data)
+                for (int k = 0; k < c->n_parts; k++)
+                    if (!memcmp(&c->parts[k].key, &ep->participant_key, sizeof ep->participant_key))
+                        c->parts[k].resolved = true;
+        }
+        dds_return_loan(c->r_sub, buf, n);
+    }
+}
+
+/* Every remote participant known has shown an endpoint (none is still in
+ * its security handshake, which in the TCG VM takes seconds per vehicle). */
+static bool participants_resolved(const struct console *c)
+{
+    for (int k = 0; k < c->n_parts; k++)
+        if (c->parts[k].alive && !c->parts[k].resolved)
+            return false;
+    return true;
+}
+
 static void pump_discovery(struct console *c)
 {
     void *buf[64] = {NULL};
     dds_sample_info_t si[64];
     int n;
+    pump_participants(c);
+    pump_subscriptions(c);
     while ((n = dds_take(c->r_pub, buf, si, 64, 64)) > 0) {
         for (int i = 0; i < n; i++) {
             const dds_builtintopic_endpoint_t *ep = buf[i];
+            if (si[i].valid_data)
+                for (int k = 0; k < c->n_parts; k++)
+                    if (!memcmp(&c->parts[k].key, &ep->participant_key, sizeof ep->participant_key))
+                        c->parts[k].resolved = true;
             int k = 0;
             while (k < c->n_pubs && c->pubs[k].ih != si[i].instance_handle)
                 k++;
@@ -204,12 +281,14 @@ static void pump_discovery(struct console *c)
                     c->n_seen++;
                 }
                 c->seen[v].writers++;
+                c->changed_s = now_s();
                 c->pubs[c->n_pubs].ih = si[i].instance_handle;
                 c->pubs[c->n_pubs].idx = v;
                 c->n_pubs++;
             } else if (si[i].instance_state != DDS_IST_ALIVE && k < c->n_pubs &&
                        c->pubs[k].idx >= 0) {
                 c->seen[c->pubs[k].idx].writers--;
+                c->changed_s = now_s();
                 c->pubs[k].idx = -1; /* gone (the entry stays: its handle is not reused) */
             }
         }
@@ -237,13 +316,18 @@ static void known_list(const struct console *c, char *out, size_t cap)
         snprintf(out, cap, "none");
 }
 
+static int rejoin_if_refused(struct console *c);
+
 /* Choose the vehicle of this session: --vehicle NAME once discovery shows
- * it, or the only one found. After the first vehicle is seen, discovery is
- * given 1 s more for others (one console on a fleet must not guess). */
+ * it, or the only one found. "Found" waits until discovery has settled:
+ * every remote participant known has shown its endpoints (no security
+ * handshake still running) and nothing came or went for 1 s; one console on
+ * a fleet must not guess. An unknown NAME is named once settled (or at
+ * --timeout) with the vehicles known. */
 static int resolve_vehicle(struct console *c)
 {
-    const double settle_s = 1.0;
-    double t_end = now_s() + c->timeout_s, first = -1;
+    const double quiet_s = 1.0;
+    double t_end = now_s() + c->timeout_s;
     char list[1024];
     for (;;) {
         pump_discovery(c);
@@ -253,31 +337,30 @@ static int resolve_vehicle(struct console *c)
                 alive++;
                 if (c->vehicle_opt && !strcmp(c->seen[v].name, c->vehicle_opt))
                     match = v;
-                if (first < 0)
-                    first = now_s();
             }
         if (match >= 0) {
             dbw_op_strlcpy(c->vehicle, c->seen[match].name, sizeof c->vehicle);
             return 0;
         }
-        bool settled = first >= 0 && now_s() > first + settle_s;
-        if (!c->vehicle_opt && alive == 1 && settled) {
+        bool settled = alive > 0 && participants_resolved(c) && now_s() > c->changed_s + quiet_s;
+        bool late = now_s() > t_end;
+        if (!c->vehicle_opt && alive == 1 && (settled || late)) {
             for (int v = 0; v < c->n_seen; v++)
                 if (c->seen[v].writers > 0)
                     dbw_op_strlcpy(c->vehicle, c->seen[v].name, sizeof c->vehicle);
             return 0;
         }
-        if (!c->vehicle_opt && alive > 1 && settled) {
+        if (!c->vehicle_opt && alive > 1 && (settled || late)) {
             known_list(c, list, sizeof list);
             return fail(EX_USAGEX, "%d vehicles on domain %u: give --vehicle NAME (known: %s)",
                         alive, (unsigned)c->dds.domain_id, list);
         }
-        if (c->vehicle_opt && alive > 0 && settled) {
+        if (c->vehicle_opt && alive > 0 && (settled || late)) {
             known_list(c, list, sizeof list);
             return fail(EX_USAGEX, "no vehicle '%s' on domain %u (known: %s)", c->vehicle_opt,
                         (unsigned)c->dds.domain_id, list);
         }
-        if (now_s() > t_end) {
+        if (late) {
             if (c->vehicle_opt)
                 return fail(EX_NO_VEHICLE,
                             "no vehicle '%s' on domain %u within %.1f s (no vehicle found: not "
@@ -288,6 +371,9 @@ static int resolve_vehicle(struct console *c)
                         "not authenticated by DDS Security)",
                         (unsigned)c->dds.domain_id, c->timeout_s);
         }
+        int rj = rejoin_if_refused(c);
+        if (rj < 0)
+            return -rj;
         nap_ms(20);
         dds_assert_liveliness(c->pp);
         if (interrupted)
@@ -295,15 +381,48 @@ static int resolve_vehicle(struct console *c)
     }
 }
 
+/* Cyclone's log, counted: "Remote secure participant ... not allowed"
+ * (Cyclone 0.10 refuses a remote secure participant whose discovery message
+ * arrives while this participant's own security set-up is not done, and then
+ * may not take that participant's later discovery messages either: seen in
+ * the TCG VM with three vehicles, no vehicle found in 120 s). Counted and not
+ * printed (rejoin_if_refused says what it does about them); every other
+ * message goes to stderr as Cyclone's default sink does. Called on Cyclone's
+ * threads: an atomic and stderr only. */
+static _Atomic unsigned refused_participants;
+static void log_sink(void *user, const dds_log_data_t *d)
+{
+    (void)user;
+    if (d->message && strstr(d->message, "Remote secure participant") &&
+        strstr(d->message, "not allowed")) {
+        atomic_fetch_add(&refused_participants, 1);
+        return;
+    }
+    if (d->message)
+        fwrite(d->message, 1, d->size, stderr);
+}
+
 /* Join the domain and start discovery (every verb). */
 static int open_domain(struct console *c)
 {
     struct dbw_error e = {0};
+    atomic_store(&refused_participants, 0);
+    c->joined_s = now_s();
+    c->n_seen = 0;
+    c->n_pubs = 0;
     if (dbw_op_dds_open(&c->dds, &c->pp, &e) != DBW_OK)
         return dds_fail(&e);
+    c->n_parts = 0;
+    c->changed_s = now_s();
+    dds_get_guid(c->pp, &c->self);
     c->r_pub = dds_create_reader(c->pp, DDS_BUILTIN_TOPIC_DCPSPUBLICATION, NULL, NULL);
-    if (c->r_pub < 0)
-        return fail(EX_DDS, "DDS: discovery reader: %s", dds_strretcode(c->r_pub));
+    c->r_part = dds_create_reader(c->pp, DDS_BUILTIN_TOPIC_DCPSPARTICIPANT, NULL, NULL);
+    c->r_sub = dds_create_reader(c->pp, DDS_BUILTIN_TOPIC_DCPSSUBSCRIPTION, NULL, NULL);
+    if (c->r_pub < 0 || c->r_part < 0 || c->r_sub < 0)
+        return fail(EX_DDS, "DDS: discovery readers: %s",
+                    dds_strretcode(c->r_pub < 0    ? c->r_pub
+                                   : c->r_part < 0 ? c->r_part
+                                                   : c->r_sub));
     return 0;
 }
 
@@ -335,6 +454,29 @@ static void close_session(struct console *c)
         if (dom > 0)
             dds_delete(dom);
     }
+    c->pp = 0;
+}
+
+/* No vehicle found 8 s after joining while Cyclone refused remote secure
+ * participants (log_sink): leave the domain and join it again with a new
+ * participant, at most twice. Returns 1 when it rejoined, 0 when not, or an
+ * exit status (<0 never) when the new join failed (negated: -EX_...). */
+static int rejoin_if_refused(struct console *c)
+{
+    const double wait_s = 8.0;
+    unsigned refused = atomic_load(&refused_participants);
+    if (c->n_seen > 0 || refused == 0 || now_s() < c->joined_s + wait_s || c->rejoins >= 2)
+        return 0;
+    c->rejoins++;
+    fprintf(
+        stderr,
+        "dbw-console: DDS Security refused %u discovery message%s of remote participants and no "
+        "vehicle was found in %.0f s (Cyclone's start-up race): joining domain %u again "
+        "(%d of 2)\n",
+        refused, refused == 1 ? "" : "s", wait_s, (unsigned)c->dds.domain_id, c->rejoins);
+    close_session(c);
+    int rc = open_domain(c);
+    return rc ? -rc : 1;
 }
 
 static uint64_t new_command_id(void)
@@ -979,6 +1121,11 @@ static int cmd_fleet(struct console *c, long expect)
     long tables = 0;
     int opened = 0;
     for (;;) {
+        int rj = rejoin_if_refused(c);
+        if (rj < 0)
+            return -rj;
+        if (rj > 0 && (ws = dds_create_waitset(c->pp)) < 0)
+            return fail(EX_DDS, "DDS: waitset: %s", dds_strretcode(ws));
         pump_discovery(c);
         for (; opened < c->n_seen; opened++) { /* a new vehicle: read its telemetry */
             struct dbw_error e = {0};
@@ -1277,6 +1424,7 @@ int main(int argc, char **argv)
     }
     signal(SIGINT, on_sigint);
     signal(SIGTERM, on_sigint);
+    dds_set_log_sink(log_sink, NULL);
     int rc = open_domain(&c);
     if (!rc && !strcmp(cmd, "fleet")) {
         rc = cmd_fleet(&c, expect);
