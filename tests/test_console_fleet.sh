@@ -4,7 +4,8 @@
 # tests/hil/test_fleet.sh in hil/vm). Per-vehicle topics and permissions
 # (hil/security/fleet-hil.txt): `dbw-console fleet` lists the three; a verb
 # without --vehicle on a fleet, or with an unknown name, names the known ones
-# (exit 2); `ops` commands baja1 but may only watch baja3 and `watcher`
+# (exit 2), and a command to a named vehicle needs --vehicle even when it is
+# the only one found; `ops` commands baja1 but may only watch baja3 and `watcher`
 # commands nothing (exit 6, DDS Security); a request written into baja1's
 # topics for baja2 is ignored by baja1, counted and logged; make-pki.sh
 # refuses a bad fleet file naming its line and makes nothing.
@@ -82,4 +83,14 @@ tap $? "baja1 counts it in its telemetry and kept the speed ops set ($(grep -E '
 $CON --identity ops --vehicle baja2 status >"$tmp/out" 2>&1
 grep -q "^requests for other vehicles (ignored): 0" "$tmp/out" && grep -q "^speed: .*(set 0.000 m/s)" "$tmp/out"
 tap $? "baja2 got nothing of it ($(grep -E '^(speed|requests)' "$tmp/out" | tr '\n' ' '))"
+# one named vehicle left: read-only verbs use it, commands need --vehicle
+set -- $pids
+kill "$2" "$3" 2>/dev/null; wait "$2" "$3" 2>/dev/null
+sleep 1
+$CON --identity ops status >"$tmp/out" 2>&1; rc=$?
+[ "$rc" -eq 0 ] && grep -q "^vehicle: baja1" "$tmp/out"
+tap $? "with baja1 alone on the domain, status without --vehicle reads it (exit $rc)"
+$CON --identity ops speed 1.0 >"$tmp/out" 2>&1; rc=$?
+[ "$rc" -eq 2 ] && grep -q "vehicle 'baja1' is one of a fleet (its topics are named): give --vehicle baja1 to command it" "$tmp/out"
+tap $? "but a command without --vehicle to that named vehicle is refused (exit $rc: $(cat "$tmp/out"))"
 echo "1..$n"

@@ -64,6 +64,7 @@ struct console {
     char vehicle[DBW_OP_VEHICLE_LEN];     /* the vehicle talked to */
     char req_vehicle[DBW_OP_VEHICLE_LEN]; /* named in requests (--request-vehicle; tests) */
     bool req_vehicle_set;
+    bool commanding; /* the verb commands (start, stop, estop, speed, path load, tune) */
     dds_entity_t r_pub; /* DCPSPublication: the vehicles on the domain */
     struct vehicle_seen seen[FLEET_MAX];
     int n_seen;
@@ -319,7 +320,8 @@ static void known_list(const struct console *c, char *out, size_t cap)
 static int rejoin_if_refused(struct console *c);
 
 /* Choose the vehicle of this session: --vehicle NAME once discovery shows
- * it, or the only one found. "Found" waits until discovery has settled:
+ * it, or the only one found (to command a named one, --vehicle is required:
+ * discovery cannot prove that no other vehicle is about to appear). "Found" waits until discovery has settled:
  * every remote participant known has shown its endpoints (no security
  * handshake still running) and nothing came or went for 1 s; one console on
  * a fleet must not guess. An unknown NAME is named once settled (or at
@@ -348,6 +350,13 @@ static int resolve_vehicle(struct console *c)
             for (int v = 0; v < c->n_seen; v++)
                 if (c->seen[v].writers > 0)
                     dbw_op_strlcpy(c->vehicle, c->seen[v].name, sizeof c->vehicle);
+            /* a named vehicle is one of a fleet, whose other vehicles may not
+             * be discovered yet: a command never goes to a vehicle it guessed */
+            if (c->vehicle[0] && c->commanding)
+                return fail(EX_USAGEX,
+                            "vehicle '%s' is one of a fleet (its topics are named): give "
+                            "--vehicle %s to command it (vehicles found so far: %s)",
+                            c->vehicle, c->vehicle, c->vehicle);
             return 0;
         }
         if (!c->vehicle_opt && alive > 1 && (settled || late)) {
@@ -457,15 +466,22 @@ static void close_session(struct console *c)
     c->pp = 0;
 }
 
-/* No vehicle found 8 s after joining while Cyclone refused remote secure
- * participants (log_sink): leave the domain and join it again with a new
- * participant, at most twice. Returns 1 when it rejoined, 0 when not, or an
+/* No remote participant taken 10 s after joining while Cyclone refused
+ * remote secure participants (log_sink): leave the domain and join it again
+ * with a new participant, at most twice. (A participant that was taken and
+ * is in its handshake is never cut off: in the TCG VM a handshake takes 10 to
+ * 20 s; and peers that repeat their discovery message every few seconds,
+ * Cyclone's Discovery/SPDPInterval, get past the refusal by themselves.) Returns 1 when it rejoined, 0 when not, or an
  * exit status (<0 never) when the new join failed (negated: -EX_...). */
 static int rejoin_if_refused(struct console *c)
 {
-    const double wait_s = 8.0;
+    const double wait_s = 10.0;
     unsigned refused = atomic_load(&refused_participants);
-    if (c->n_seen > 0 || refused == 0 || now_s() < c->joined_s + wait_s || c->rejoins >= 2)
+    int known = 0; /* remote participants taken since (in their handshake or done) */
+    for (int k = 0; k < c->n_parts; k++)
+        known += c->parts[k].alive;
+    if (known > 0 || c->n_seen > 0 || refused == 0 || now_s() < c->joined_s + wait_s ||
+        c->rejoins >= 2)
         return 0;
     c->rejoins++;
     fprintf(
@@ -1422,6 +1438,9 @@ int main(int argc, char **argv)
         return fail(EX_USAGEX, "%s takes no arguments (got '%s'; options go before the command)",
                     cmd, args[0]);
     }
+    c.commanding = !strcmp(cmd, "start") || !strcmp(cmd, "stop") || !strcmp(cmd, "estop") ||
+                   !strcmp(cmd, "speed") || !strcmp(cmd, "tune") ||
+                   (!strcmp(cmd, "path") && !strcmp(args[0], "load"));
     signal(SIGINT, on_sigint);
     signal(SIGTERM, on_sigint);
     dds_set_log_sink(log_sink, NULL);

@@ -18,6 +18,13 @@
 # DDS Security; stopping baja2 leaves baja1 driving; baja1 drives to the end
 # of its path; a daemon that exits leaves the other two on the domain.
 #
+# The daemons run with [schedule] rt = off here: three plants (SCHED_FIFO on
+# CPU 0, about 90 % of it in the TCG VM) and three daemons (about 26 % of a
+# CPU each while idle) leave the two vCPUs nearly full, and the daemons' RT
+# threads starved the consoles' security handshakes (the first `fleet` took
+# 108 s with RT daemons); their timing is the business of test_gateway.sh and
+# test_sched.sh, not of this test.
+#
 # A check about a driving vehicle may skip only when that vehicle's daemon is
 # in a timeout-type SAFE_STOP tied to a measured VM stall (tests/hil/stall.sh
 # on its own bus capture). Prints TAP lines.
@@ -79,12 +86,15 @@ ok "four network namespaces routed over veth (vehicles 10.79.1-3.1, console 10.7
 mkcfg() {
     printf '<CycloneDDS><Domain Id="any"><General><Interfaces><NetworkInterface address="%s"/></Interfaces>' "$1"
     printf '<AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex>'
-    printf '<MaxAutoParticipantIndex>8</MaxAutoParticipantIndex><Peers>'
+    printf '<MaxAutoParticipantIndex>8</MaxAutoParticipantIndex><SPDPInterval>2s</SPDPInterval><Peers>'
     shift
     for a in "$@"; do printf '<Peer Address="%s"/>' "$a"; done
     printf '</Peers></Discovery></Domain></CycloneDDS>\n'
 }
-for k in 1 2 3; do mkcfg 10.79.$k.1 10.79.9.1 >"$work/dds_$k.xml"; done
+for k in 1 2 3; do
+    mkcfg 10.79.$k.1 10.79.9.1 >"$work/dds_$k.xml"
+    mkcfg 10.79.9.1 10.79.$k.1 >"$work/dds_c$k.xml"
+done
 mkcfg 10.79.9.1 10.79.1.1 10.79.2.1 10.79.3.1 >"$work/dds_c.xml"
 
 # ---- the fleet's PKI ----------------------------------------------------------------
@@ -112,7 +122,7 @@ start_vehicle() {
     V=$top/$SEC/baja$k
     $nsx $B/dbw-gatewayd --config hil/gateway-vcan.ini --set run.autostart=false --set path.file= \
         --set dds.domain=$DOM --set dds.lease=$LEASE --set dds.lost_console=ignore \
-        --set dds.vehicle=baja$k \
+        --set dds.vehicle=baja$k --set schedule.rt=off \
         --set dds.identity_ca=$top/$SEC/ca.pem --set dds.permissions_ca=$top/$SEC/ca.pem \
         --set dds.governance=$top/$SEC/governance.p7s --set dds.identity_cert=$V/cert.pem \
         --set dds.private_key=$V/key.pem --set dds.permissions=$V/permissions.p7s \
@@ -127,17 +137,44 @@ start_vehicle 1
 start_vehicle 2 --set control.controller=pure_pursuit
 start_vehicle 3
 
-# con IDENTITY ARGS...: the console in its namespace; output in $work/out, status in $rc
-con() {
-    id=$1; shift
-    ip netns exec dbwfl_c env CYCLONEDDS_URI="file://$work/dds_c.xml" $B/dbw-console --domain $DOM \
-        --timeout $T --lease $LEASE --sec-dir "$SEC" --identity "$id" "$@" >"$work/out" 2>&1
-    rc=$?
+# con IDENTITY ARGS...: the console in its namespace, discovering the three
+# vehicles; output in $work/out, status in $rc. conv K IDENTITY ARGS...: the
+# console for vehicle bajaK (--vehicle bajaK, discovery of that vehicle's host
+# only: one security handshake per call, not three, in the TCG VM).
+# A call that found no vehicle while DDS Security refused the vehicles'
+# discovery (the console names it: Cyclone's start-up race, see README "A
+# fleet on one domain") is repeated, at most twice, with a RETRY line: nothing
+# was sent by it (the console sends only to a vehicle it found).
+con() { con_in dds_c "$@"; }
+conv() { k=$1; id=$2; shift 2; con_in "dds_c$k" "$id" --vehicle "baja$k" "$@"; }
+con_in() {
+    cfg=$1 id=$2; shift 2
+    try=1
+    while :; do
+        ip netns exec dbwfl_c env CYCLONEDDS_URI="file://$work/$cfg.xml${FLEET_TRACE:+,file://$FLEET_TRACE}" $B/dbw-console --domain $DOM \
+            --timeout $T --lease $LEASE --sec-dir "$SEC" --identity "$id" "$@" >"$work/out" 2>&1
+        rc=$?
+        [ "$rc" -eq 4 ] && [ $try -le 2 ] && grep -q "^dbw-console: no vehicle" "$work/out" &&
+            grep -q "DDS Security refused [0-9]* discovery message" "$work/out" || break
+        diag "RETRY console $*: $(grep -m 1 'DDS Security refused' "$work/out" | sed 's/^dbw-console: //') and then: $(tail -n 1 "$work/out")"
+        try=$((try + 1))
+    done
 }
 has() { grep -q -- "$1" "$work/out"; }
 show() { sed 's/^/#   /' "$work/out" | head -n "${1:-12}"; }
-mode_of() { con ops --vehicle "$1" status; sed -n 's/^mode: //p' "$work/out"; }
-# wait_mode VEHICLE MODE [TRIES]: poll until VEHICLE reports MODE (FAULT ends the wait)
+# the watcher's fleet table, refreshed every second for the whole test: the
+# vehicles' modes come from it (one participant, not a console per poll)
+monitor() {
+    ip netns exec dbwfl_c env CYCLONEDDS_URI="file://$work/dds_c.xml" $B/dbw-console --domain $DOM \
+        --timeout 120 --lease $LEASE --sec-dir "$SEC" --identity watcher --expect 3 fleet >"$work/mon.out" 2>&1 &
+    mon=$!
+    pids="$pids $mon"
+}
+# mode_of VEHICLE: its mode in the monitor's last table
+mode_of() { awk -v v="$1" '$1 == v { m = $2 } END { print m }' "$work/mon.out"; }
+# row_of VEHICLE: its row in the last table
+row_of() { awk -v v="$1" '$1 == v { r = $0 } END { print r }' "$work/mon.out"; }
+# wait_mode VEHICLE MODE [SECONDS]: until VEHICLE reports MODE (FAULT ends the wait)
 wait_mode() {
     i=0
     while [ $i -lt "${3:-60}" ]; do
@@ -174,59 +211,54 @@ else
     for k in 1 2 3; do tail -n 5 "$work/gw$k.log" | sed "s/^/#   gw$k: /"; done
     echo "1..$n"; exit 0
 fi
-con ops status
-if [ "$rc" -eq 2 ] && has "3 vehicles on domain $DOM: give --vehicle NAME (known: "; then
-    ok "a verb without --vehicle is refused naming the three ($(cat "$work/out"))"
-else nok "a verb without --vehicle is refused naming the three (exit $rc)"; show; fi
-con ops --vehicle baja9 status
-if [ "$rc" -eq 2 ] && has "no vehicle 'baja9' on domain $DOM (known: "; then ok "an unknown --vehicle is refused naming the known ones"
-else nok "an unknown --vehicle is refused naming the known ones (exit $rc)"; show; fi
-
+monitor
+con ops start
+if [ "$rc" -eq 2 ] && has "give --vehicle"; then
+    ok "a start without --vehicle on a fleet is refused, naming the vehicles found ($(cat "$work/out"))"
+else nok "a start without --vehicle on a fleet is refused (exit $rc)"; show; fi
 # ---- paths: baja1 the exp2 S-path (LGPC), baja2 a lane change from its start pose (pure pursuit)
 awk -F, 'NR <= 2 || /^#/ { if ($0 ~ /^x/) print "x,y"; next } { printf "%.4f,%.4f\n", $1 + 1, $2 + 1.5 }' \
     hil/track/paths/lane_change_single.csv >"$work/lane.csv"
 good=0
-con ops --vehicle baja1 path load hil/paths/exp2-s-path.csv || true; [ "$rc" -eq 0 ] || { good=1; show; }
-con ops --vehicle baja2 path load "$work/lane.csv"; [ "$rc" -eq 0 ] || { good=1; show; }
-con ops --vehicle baja1 speed 1.0; [ "$rc" -eq 0 ] || { good=1; show; }
-con ops --vehicle baja2 speed 1.0; [ "$rc" -eq 0 ] || { good=1; show; }
-if [ $good -eq 0 ]; then ok "ops loads a different path into baja1 and baja2 and sets their speeds"
-else nok "ops loads a path into baja1 and baja2 and sets their speeds"; fi
+# (the speed: [run] speed_m_s, 1 m/s)
+conv 1 ops path load hil/paths/exp2-s-path.csv; [ "$rc" -eq 0 ] || { good=1; show; }
+conv 2 ops path load "$work/lane.csv"; [ "$rc" -eq 0 ] || { good=1; show; }
+if [ $good -eq 0 ]; then ok "ops loads a different path into baja1 and into baja2"
+else nok "ops loads a different path into baja1 and into baja2"; fi
 
 # ---- refusals -----------------------------------------------------------------------------
-con ops --vehicle baja1 --request-vehicle baja2 --timeout 5 start
+conv 1 ops --request-vehicle baja2 --timeout 15 start
 r1=$rc
-con ops --vehicle baja1 events
-if [ "$r1" -eq 4 ] && has "ignored: it is for vehicle 'baja2', this is 'baja1'"; then
-    ok "a start written into baja1's topics for baja2 is ignored by baja1 and logged ($(grep -o "start [0-9]* from [^ ]* ignored.*" "$work/out" | head -n 1))"
-else nok "a start for baja2 on baja1's topics is ignored and logged (exit $r1)"; show; fi
-con ops --vehicle baja1 status
-if has "^mode: IDLE" && has "^requests for other vehicles (ignored): 1"; then ok "baja1 stayed IDLE and counts the ignored request"
-else nok "baja1 stayed IDLE and counts the ignored request"; show 20; fi
-con ops --vehicle baja3 start
+conv 1 ops events
+if [ "$r1" -eq 4 ] && has "ignored: it is for vehicle 'baja2', this is 'baja1' (1 ignored so far)" &&
+    [ "$(mode_of baja1)" = IDLE ]; then
+    ok "a start written into baja1's topics for baja2 is ignored by baja1 (it stays IDLE), counted and logged ($(grep -o "start [0-9]* from [^ ]* ignored.*" "$work/out" | head -n 1))"
+else nok "a start for baja2 on baja1's topics is ignored, counted and logged (exit $r1, baja1 $(mode_of baja1))"; show; fi
+conv 3 ops start
 if [ "$rc" -eq 6 ] && has "identity 'ops' may not publish rt/baja3/dbw/command"; then
     ok "ops may only observe baja3: its start is refused by DDS Security ($(cat "$work/out"))"
 else nok "ops may only observe baja3: its start is refused (exit $rc)"; show; fi
-con watcher --vehicle baja1 start
+conv 1 watcher start
 if [ "$rc" -eq 6 ] && has "identity 'watcher' may not publish rt/baja1/dbw/command"; then ok "the watcher's start is refused by DDS Security"
 else nok "the watcher's start is refused (exit $rc)"; show; fi
 m3=$(mode_of baja3)
+[ -n "$m3" ] || { sleep 5; m3=$(mode_of baja3); } # the monitor's first table
 if [ "$m3" = IDLE ]; then ok "baja3 is IDLE (it obeyed nothing)"; else nok "baja3 is IDLE (mode '$m3')"; fi
 
 # ---- two vehicles driving at once ------------------------------------------------------------
-con ops --vehicle baja1 start; s1=$rc
-con ops --vehicle baja2 start; s2=$rc
-sleep 3
-con watcher --expect 3 --count 1 fleet
-cp "$work/out" "$work/fleet_driving.out"
+conv 1 ops start; s1=$rc
+conv 2 ops start; s2=$rc
+sleep 4
 good=1
-[ "$s1" -eq 0 ] && [ "$s2" -eq 0 ] && has "^baja1 *RUNNING" && has "^baja2 *RUNNING" && has "^baja3 *IDLE" && good=0
+[ "$s1" -eq 0 ] && [ "$s2" -eq 0 ] && [ "$(mode_of baja1)" = RUNNING ] && [ "$(mode_of baja2)" = RUNNING ] &&
+    [ "$(mode_of baja3)" = IDLE ] && good=0
 check_drive $good "ops drives baja1 and baja2 at once (starts exit $s1 $s2), the fleet shows both RUNNING and baja3 IDLE" 1 2
-[ $good -ne 0 ] && show 8
-sleep 5
-con ops --vehicle baja2 stop; st2=$rc
+for k in 1 2 3; do diag "$(row_of baja$k)"; done
+sleep 4
+conv 2 ops stop; st2=$rc
 good=1; [ "$st2" -eq 0 ] && wait_mode baja2 IDLE 30 && good=0
 check_drive $good "stop of baja2 accepted and baja2 brakes to IDLE" 2
+diag "$(row_of baja2)"
 m1=$(mode_of baja1)
 good=1; [ "$m1" = RUNNING ] && good=0
 check_drive $good "baja1 still drives while baja2 stopped (mode $m1)" 1
@@ -239,14 +271,13 @@ done
 # ---- a vehicle leaves: the others stay ------------------------------------------------------
 # shellcheck disable=SC2154 # gw3: set by start_vehicle's eval
 kill "$gw3"; wait "$gw3" 2>/dev/null
-sleep $((LEASE + 2))
-con watcher --count 1 fleet
-if [ "$rc" -eq 0 ] && has "^baja1 .* [0-9]\.[0-9]  dbw-gatewayd$" && has "^baja2 .* [0-9]\.[0-9]  dbw-gatewayd$" &&
-    grep -q "^baja3 .*(gone)" "$work/out"; then
+i=0
+while [ $i -lt 30 ] && ! row_of baja3 | grep -q "(gone)"; do sleep 1; i=$((i + 1)); done
+sleep 2
+r1=$(row_of baja1) r2=$(row_of baja2) r3=$(row_of baja3)
+if echo "$r3" | grep -q "(gone)" && echo "$r1" | grep -q " [0-9]\.[0-9]  dbw-gatewayd$" &&
+    echo "$r2" | grep -q " [0-9]\.[0-9]  dbw-gatewayd$"; then
     ok "baja3's daemon exited: the fleet shows it gone, baja1 and baja2 fresh"
-    show 5
-elif [ "$rc" -eq 0 ] && has "^baja1 .* [0-9]\.[0-9]  dbw-gatewayd$" && has "^baja2 .* [0-9]\.[0-9]  dbw-gatewayd$" && ! has "^baja3"; then
-    ok "baja3's daemon exited: the fleet lists baja1 and baja2 fresh, baja3 no more"
-    show 5
-else nok "baja3's daemon exited: baja1 and baja2 stay on the domain (exit $rc)"; show; fi
+else nok "baja3's daemon exited: the fleet shows it gone, baja1 and baja2 fresh"; fi
+for r in "$r1" "$r2" "$r3"; do diag "$r"; done
 echo "1..$n"
