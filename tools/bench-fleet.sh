@@ -13,12 +13,11 @@
 #   1. cold: the console is started right after the N vehicles (all start
 #      together): `dbw-console ... --expect N --count 1 --stats fleet`; its
 #      discovery figure is the time from its start to the first telemetry of
-#      the last vehicle (secure discovery: every participant authenticates
-#      with every other, the vehicles among themselves too).
-#   2. settle: the vehicles' total CPU, sampled every 2 s, until two
+#      the last vehicle (secure discovery: the console authenticates with
+#      every vehicle, and in the mesh the vehicles with each other too).
+#   2. settle: the vehicles' total CPU, sampled every 2 s, until three
 #      successive samples differ by at most 2 points or 10 % (at most
-#      FLEET_SETTLE_MAX s, default 300): the vehicles' own discovery of each
-#      other is over.
+#      FLEET_SETTLE_MAX s, default 300): the vehicles' own discovery is over.
 #   3. join: a second console joins the settled fleet, `--expect N --count
 #      FLEET_TABLES --interval 1 --stats` (default 10 tables: a 10 s window):
 #      its discovery, the telemetry rate it receives per vehicle, the latency
@@ -30,8 +29,16 @@
 # run), the largest N whose received rate per vehicle stays within 5 % of the
 # nominal 20 Hz, and writes $BUILD/bench/rows/fleet.tsv (tools/bench_table.py's
 # format). Raw output (each console's, each vehicle's log) in
-# $BUILD/bench/fleet/. FLEET_TIMEOUT (default 900 s) bounds each console's
+# $BUILD/bench/fleet/. FLEET_TIMEOUT (default 300 s) bounds each console's
 # wait for the N vehicles.
+# FLEET_TOPOLOGY: mesh (default: hil/dds/loopback.xml, every participant
+# sends discovery to every port of localhost, so each vehicle also discovers
+# and authenticates every other: N (N - 1) / 2 handshakes on this host) or
+# star (each vehicle's only DDS peer is the console's port, a fixed
+# participant index: the vehicles never meet, N handshakes; what N vehicles
+# on N hosts cost the console). Measured on 2 cores, Cyclone DDS 0.10.2: the
+# mesh at 100 vehicles does not converge (handshakes time out, some
+# vehicles' Cyclone threads fsm/gc crash; Cyclone issues #1548, #1895).
 set -eu
 BUILD=${BUILD:-build}
 top=$(cd "$(dirname "$0")/.." && pwd)

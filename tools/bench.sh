@@ -37,6 +37,13 @@
 #    allocations per thread after READY=1; exit 1 when a real-time thread
 #    (periodic task, canrx, cantx, the server) allocated (or the step could
 #    not run).
+# fleet. tools/bench-fleet.sh (BENCH_FLEET=0 leaves it out): 1, 10, 50 and
+#    100 secure stand-in vehicles (dbw-op-peer, one process each) and one
+#    fleet console on the host: discovery time, telemetry rate per vehicle,
+#    latency p50/p99, console CPU, as ratios against N = 1 of the same run.
+#    Star topology by default (FLEET_TOPOLOGY=mesh: every participant
+#    discovers every other, which at 100 vehicles on 2 cores does not finish:
+#    see the script); several minutes.
 set -eu
 BUILD=${BUILD:-build}
 only=""
@@ -51,7 +58,7 @@ out=$BUILD/bench
 rows=$out/rows
 py=$BUILD/venv/bin/python
 bin=$BUILD/bin/dbw-bench-ctl
-steps="ctl osqp qp qp-growth callgrind rx auth rt"
+steps="ctl osqp qp qp-growth callgrind rx auth rt fleet"
 case " $steps " in
 *" ${only:-ctl} "*) ;;
 *) echo "bench: --step: one of: $steps" >&2; exit 2 ;;
@@ -173,6 +180,10 @@ step_rt() {
     BUILD=$BUILD tools/bench-rt.sh
 }
 
+step_fleet() {
+    FLEET_TOPOLOGY=${FLEET_TOPOLOGY:-star} BUILD=$BUILD tools/bench-fleet.sh
+}
+
 notes=""
 note() { notes="${notes:+$notes; }$*"; }
 
@@ -230,5 +241,11 @@ if [ "${BENCH_RT:-1}" = 1 ] || [ "$only" = rt ]; then
 elif [ -z "$only" ]; then
     say "rt: left out (BENCH_RT=0)"
     note "rt (release latency, allocations) left out: BENCH_RT=0"
+fi
+if [ "${BENCH_FLEET:-1}" = 1 ] || [ "$only" = fleet ]; then
+    run_step fleet "tools/bench-fleet.sh: 1 to 100 secure vehicles and one console (several minutes)"
+elif [ -z "$only" ]; then
+    say "fleet: left out (BENCH_FLEET=0)"
+    note "fleet (vehicles at scale) left out: BENCH_FLEET=0"
 fi
 table

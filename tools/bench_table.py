@@ -32,7 +32,7 @@ import subprocess
 import sys
 
 HEADER = ["figure", "ours", "peer", "peer_value", "ratio", "goal", "verdict", "command"]
-ORDER = ["ctl", "osqp", "qp", "qp-growth", "callgrind", "rx", "auth", "rt"]
+ORDER = ["ctl", "osqp", "qp", "qp-growth", "callgrind", "rx", "auth", "rt", "fleet"]
 VERDICTS = ("met", "not met", "-")
 TITLES = ["figure", "ours", "peer (same run)", "peer value", "ratio", "goal", "verdict",
           "command reproducing it"]
