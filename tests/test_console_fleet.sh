@@ -53,7 +53,7 @@ r=$?; tap $r "fleet lists the three vehicles with mode, pose, speed, health and 
 $CON --identity ops status >"$tmp/out" 2>&1; rc=$?
 [ "$rc" -eq 2 ] && grep -q "3 vehicles on domain $DOM: give --vehicle NAME (known: .*baja1" "$tmp/out"
 tap $? "a verb without --vehicle on a fleet is refused naming the known vehicles (exit $rc: $(cat "$tmp/out"))"
-$CON --identity ops --vehicle baja7 status >"$tmp/out" 2>&1; rc=$?
+$CON --identity ops --vehicle baja7 --timeout 3 status >"$tmp/out" 2>&1; rc=$?
 [ "$rc" -eq 2 ] && grep -q "no vehicle 'baja7' on domain $DOM (known: " "$tmp/out"
 tap $? "an unknown --vehicle is refused naming the known ones (exit $rc: $(cat "$tmp/out"))"
 $CON --identity ops --vehicle 'baja 7' status >"$tmp/out" 2>&1; rc=$?

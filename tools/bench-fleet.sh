@@ -31,14 +31,15 @@
 # format). Raw output (each console's, each vehicle's log) in
 # $BUILD/bench/fleet/. FLEET_TIMEOUT (default 300 s) bounds each console's
 # wait for the N vehicles.
-# FLEET_TOPOLOGY: mesh (default: hil/dds/loopback.xml, every participant
+# FLEET_TOPOLOGY: mesh (hil/dds/loopback.xml, every participant
 # sends discovery to every port of localhost, so each vehicle also discovers
 # and authenticates every other: N (N - 1) / 2 handshakes on this host) or
-# star (each vehicle's only DDS peer is the console's port, a fixed
+# star (the default: each vehicle's only DDS peer is the console's port, a fixed
 # participant index: the vehicles never meet, N handshakes; what N vehicles
-# on N hosts cost the console). Measured on 2 cores, Cyclone DDS 0.10.2: the
-# mesh at 100 vehicles does not converge (handshakes time out, some
-# vehicles' Cyclone threads fsm/gc crash; Cyclone issues #1548, #1895).
+# on N hosts cost the console). Measured on 2 cores, Cyclone DDS 0.10.2 (one
+# run, with a HIL VM on the same cores part of the time): the mesh at 100
+# vehicles did not converge (handshakes time out, some vehicles' Cyclone
+# threads fsm/gc crash; Cyclone issues #1548, #1895).
 set -eu
 BUILD=${BUILD:-build}
 top=$(cd "$(dirname "$0")/.." && pwd)
@@ -46,7 +47,7 @@ cd "$top"
 sizes=${FLEET_SIZES:-1 10 50 100}
 tables=${FLEET_TABLES:-10}
 timeout=${FLEET_TIMEOUT:-300}
-topo=${FLEET_TOPOLOGY:-mesh}
+topo=${FLEET_TOPOLOGY:-star}
 case $topo in mesh | star) ;; *) echo "bench-fleet: FLEET_TOPOLOGY: mesh or star, not '$topo'" >&2; exit 2 ;; esac
 settle_max=${FLEET_SETTLE_MAX:-300}
 nominal_hz=20

@@ -324,8 +324,8 @@ static int rejoin_if_refused(struct console *c);
  * discovery cannot prove that no other vehicle is about to appear). "Found" waits until discovery has settled:
  * every remote participant known has shown its endpoints (no security
  * handshake still running) and nothing came or went for 1 s; one console on
- * a fleet must not guess. An unknown NAME is named once settled (or at
- * --timeout) with the vehicles known. */
+ * a fleet must not guess. An unknown NAME is named at --timeout with the
+ * vehicles known. */
 static int resolve_vehicle(struct console *c)
 {
     const double quiet_s = 1.0;
@@ -364,7 +364,10 @@ static int resolve_vehicle(struct console *c)
             return fail(EX_USAGEX, "%d vehicles on domain %u: give --vehicle NAME (known: %s)",
                         alive, (unsigned)c->dds.domain_id, list);
         }
-        if (c->vehicle_opt && alive > 0 && (settled || late)) {
+        /* an unknown NAME only at --timeout: a vehicle whose discovery message
+         * Cyclone refused (its start-up race) is not known yet when the others
+         * have settled */
+        if (c->vehicle_opt && alive > 0 && late) {
             known_list(c, list, sizeof list);
             return fail(EX_USAGEX, "no vehicle '%s' on domain %u (known: %s)", c->vehicle_opt,
                         (unsigned)c->dds.domain_id, list);
@@ -1024,7 +1027,7 @@ static int cmd_events(struct console *c)
         return rc;
     static const char *const sev[] = {"info", "warning", "error"};
     double t_end = now_s() + c->timeout_s, settle = -1;
-    unsigned shown = 0;
+    unsigned shown = 0, shown_before = 0;
     for (;;) {
         dbw_msgs_msg_dds__Event_ m;
         void *ptr = &m;
@@ -1046,8 +1049,15 @@ static int cmd_events(struct console *c)
         fflush(stdout);
         dds_subscription_matched_status_t sm;
         dds_get_subscription_matched_status(r, &sm);
+        /* the history arrives after the match: done 0.5 s after its last
+         * event, or 3 s after the match if none came (a loaded host, the TCG
+         * VM: 0.5 s after the match was not enough there) */
         if (sm.current_count > 0 && settle < 0)
-            settle = now_s() + 0.5; /* the history arrives right after the match */
+            settle = now_s() + 3.0;
+        if (settle > 0 && shown != shown_before) {
+            shown_before = shown;
+            settle = now_s() + 0.5;
+        }
         if (!c->follow && settle > 0 && now_s() > settle)
             return 0;
         if (!c->follow && now_s() > t_end)

@@ -18,12 +18,13 @@
 # DDS Security; stopping baja2 leaves baja1 driving; baja1 drives to the end
 # of its path; a daemon that exits leaves the other two on the domain.
 #
-# The daemons run with [schedule] rt = off here: three plants (SCHED_FIFO on
-# CPU 0, about 90 % of it in the TCG VM) and three daemons (about 26 % of a
-# CPU each while idle) leave the two vCPUs nearly full, and the daemons' RT
-# threads starved the consoles' security handshakes (the first `fleet` took
-# 108 s with RT daemons); their timing is the business of test_gateway.sh and
-# test_sched.sh, not of this test.
+# The TCG VM is nearly full with three vehicles: measured inside it, all
+# idle, CPU 0 92 % busy with the three plants (SCHED_FIFO) and CPU 1 68 %
+# with the three daemons (26 % each). The daemons keep their RT threads (with
+# them at SCHED_OTHER two driving daemons missed their steering commands while
+# a console handshook: PLC CMD_TIMEOUT, SAFE_STOP), so the consoles, which
+# are SCHED_OTHER, are slow there (the first `fleet` took 108 s): every console
+# call gets 240 s. This test is opt-in (tools/run-tests.sh, HIL_WITH_FLEET=1).
 #
 # A check about a driving vehicle may skip only when that vehicle's daemon is
 # in a timeout-type SAFE_STOP tied to a measured VM stall (tests/hil/stall.sh
@@ -61,7 +62,7 @@ trap 'exit 143' TERM
 trap 'exit 130' INT
 DOM=$((60 + $$ % 40))
 # the TCG VM: answers and leases get slack (a stall longer than the lease is a lost peer)
-T=30 LEASE=3
+T=240 LEASE=3
 SEC=$BUILD/security-fleet
 
 # ---- the network: four namespaces routed through the root one ----------------------
@@ -122,7 +123,7 @@ start_vehicle() {
     V=$top/$SEC/baja$k
     $nsx $B/dbw-gatewayd --config hil/gateway-vcan.ini --set run.autostart=false --set path.file= \
         --set dds.domain=$DOM --set dds.lease=$LEASE --set dds.lost_console=ignore \
-        --set dds.vehicle=baja$k --set schedule.rt=off \
+        --set dds.vehicle=baja$k \
         --set dds.identity_ca=$top/$SEC/ca.pem --set dds.permissions_ca=$top/$SEC/ca.pem \
         --set dds.governance=$top/$SEC/governance.p7s --set dds.identity_cert=$V/cert.pem \
         --set dds.private_key=$V/key.pem --set dds.permissions=$V/permissions.p7s \
@@ -166,7 +167,7 @@ show() { sed 's/^/#   /' "$work/out" | head -n "${1:-12}"; }
 # vehicles' modes come from it (one participant, not a console per poll)
 monitor() {
     ip netns exec dbwfl_c env CYCLONEDDS_URI="file://$work/dds_c.xml" $B/dbw-console --domain $DOM \
-        --timeout 120 --lease $LEASE --sec-dir "$SEC" --identity watcher --expect 3 fleet >"$work/mon.out" 2>&1 &
+        --timeout 400 --lease $LEASE --sec-dir "$SEC" --identity watcher --expect 3 fleet >"$work/mon.out" 2>&1 &
     mon=$!
     pids="$pids $mon"
 }
@@ -202,7 +203,7 @@ check_drive() {
     nok "$text"; for k in "$@"; do tied "$k"; diag "$why"; done
 }
 
-con watcher --timeout 120 --expect 3 --count 1 --stats fleet
+con watcher --timeout 400 --expect 3 --count 1 --stats fleet
 if [ "$rc" -eq 0 ] && has "^baja1 *IDLE" && has "^baja2 *IDLE" && has "^baja3 *IDLE"; then
     ok "fleet: the watcher lists the three vehicles, IDLE ($(sed -n 's/^fleet: vehicles \([0-9]*\).*discovery: \(.*\)$/\1 vehicles; \2/p' "$work/out"))"
     show 5
@@ -227,12 +228,12 @@ if [ $good -eq 0 ]; then ok "ops loads a different path into baja1 and into baja
 else nok "ops loads a different path into baja1 and into baja2"; fi
 
 # ---- refusals -----------------------------------------------------------------------------
-conv 1 ops --request-vehicle baja2 --timeout 15 start
+conv 1 ops --request-vehicle baja2 start
 r1=$rc
 conv 1 ops events
 if [ "$r1" -eq 4 ] && has "ignored: it is for vehicle 'baja2', this is 'baja1' (1 ignored so far)" &&
     [ "$(mode_of baja1)" = IDLE ]; then
-    ok "a start written into baja1's topics for baja2 is ignored by baja1 (it stays IDLE), counted and logged ($(grep -o "start [0-9]* from [^ ]* ignored.*" "$work/out" | head -n 1))"
+    ok "a start written into baja1's topics for baja2 is ignored by baja1 (it stays IDLE), counted and logged ($(grep -o "command [0-9]* from [^ ]* ignored.*" "$work/out" | head -n 1))"
 else nok "a start for baja2 on baja1's topics is ignored, counted and logged (exit $r1, baja1 $(mode_of baja1))"; show; fi
 conv 3 ops start
 if [ "$rc" -eq 6 ] && has "identity 'ops' may not publish rt/baja3/dbw/command"; then
