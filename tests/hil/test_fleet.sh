@@ -228,7 +228,7 @@ if [ $good -eq 0 ]; then ok "ops loads a different path into baja1 and into baja
 else nok "ops loads a different path into baja1 and into baja2"; fi
 
 # ---- refusals -----------------------------------------------------------------------------
-conv 1 ops --request-vehicle baja2 start
+conv 1 ops --request-vehicle baja2 --timeout 120 start # discovery and the ack that does not come share it
 r1=$rc
 conv 1 ops events
 if [ "$r1" -eq 4 ] && has "ignored: it is for vehicle 'baja2', this is 'baja1' (1 ignored so far)" &&
