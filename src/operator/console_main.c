@@ -64,7 +64,7 @@ struct console {
     char vehicle[DBW_OP_VEHICLE_LEN];     /* the vehicle talked to */
     char req_vehicle[DBW_OP_VEHICLE_LEN]; /* named in requests (--request-vehicle; tests) */
     bool req_vehicle_set;
-    bool commanding; /* the verb commands (start, stop, estop, speed, path load, tune) */
+    bool commanding;    /* the verb commands (start, stop, estop, speed, path load, tune) */
     dds_entity_t r_pub; /* DCPSPublication: the vehicles on the domain */
     struct vehicle_seen seen[FLEET_MAX];
     int n_seen;
@@ -321,11 +321,10 @@ static int rejoin_if_refused(struct console *c);
 
 /* Choose the vehicle of this session: --vehicle NAME once discovery shows
  * it, or the only one found (to command a named one, --vehicle is required:
- * discovery cannot prove that no other vehicle is about to appear). "Found" waits until discovery has settled:
- * every remote participant known has shown its endpoints (no security
- * handshake still running) and nothing came or went for 1 s; one console on
- * a fleet must not guess. An unknown NAME is named at --timeout with the
- * vehicles known. */
+ * discovery cannot prove that no other vehicle is about to appear). "Found" waits until discovery
+ * has settled: every remote participant known has shown its endpoints (no security handshake still
+ * running) and nothing came or went for 1 s; one console on a fleet must not guess. An unknown NAME
+ * is named at --timeout with the vehicles known. */
 static int resolve_vehicle(struct console *c)
 {
     const double quiet_s = 1.0;
@@ -474,8 +473,9 @@ static void close_session(struct console *c)
  * with a new participant, at most twice. (A participant that was taken and
  * is in its handshake is never cut off: in the TCG VM a handshake takes 10 to
  * 20 s; and peers that repeat their discovery message every few seconds,
- * Cyclone's Discovery/SPDPInterval, get past the refusal by themselves.) Returns 1 when it rejoined, 0 when not, or an
- * exit status (<0 never) when the new join failed (negated: -EX_...). */
+ * Cyclone's Discovery/SPDPInterval, get past the refusal by themselves.) Returns 1 when it
+ * rejoined, 0 when not, or an exit status (<0 never) when the new join failed (negated: -EX_...).
+ */
 static int rejoin_if_refused(struct console *c)
 {
     const double wait_s = 10.0;
