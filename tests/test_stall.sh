@@ -71,7 +71,19 @@ grep -v ' 102#' "$tmp/c.log" >"$tmp/d.log"
 why=$(STALL_WITNESS=$tmp/w95.txt stall_tied "$tmp/d.log"); rc=$?
 [ $rc -ne 0 ] && echo "$why" | grep -q "not in the capture"; tap $? "without the command in the capture the witness does not apply ($why)"
 
-# 9-10: dbw-timer-witness itself: with --gap-ms 0 every wake-up is a late line
+# 9: an authenticated bus (issue 16): the steering command is the twin 0x110,
+# and the witness ties its silence like that of 0x100
+cap "$tmp/e.log" 1.00 1.12 9 9 110 200
+why=$(STALL_WITNESS=$tmp/w95.txt stall_tied "$tmp/e.log"); rc=$?
+[ $rc -eq 0 ] && echo "$why" | grep -q "CPU 1 stood still 95 ms of the 130 ms silence of 0x110 before the steering PLC CMD_TIMEOUT"; tap $? "a daemon CPU stall ties a steering CMD_TIMEOUT through the authenticated twin 0x110 ($why)"
+
+# 10: the PLC timed out while its command never paused: not tied, and said so
+cap "$tmp/f.log" 3 3 9 9 100 200
+awk '$3 ~ /^200#/ && substr($1, 2, 17) + 0 >= '$T0' + 1.12 { sub(/200#0000000001000000/, "200#0000000000030000") } { print }' "$tmp/f.log" >"$tmp/g.log"
+why=$(STALL_WITNESS=$tmp/w95.txt stall_tied "$tmp/g.log"); rc=$?
+[ $rc -ne 0 ] && echo "$why" | grep -q "0x100 was not silent over 30 ms in that window"; tap $? "a CMD_TIMEOUT with the command on the bus all along is not tied, and says so ($why)"
+
+# 11-12: dbw-timer-witness itself: with --gap-ms 0 every wake-up is a late line
 # (a wake-up is never early), and SIGTERM ends it with the count
 W=${BUILD:-build}/bin/dbw-timer-witness
 if [ ! -x "$W" ]; then

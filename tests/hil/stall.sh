@@ -38,8 +38,9 @@
 # is $STALL_WITNESS (default $BUILD/hil-artifacts/witness.txt). For a PLC
 # CMD_TIMEOUT or HEARTBEAT_TIMEOUT, the command silence is measured on the
 # bus: from the last frame of the watched command before the fault (0x100
-# steering; 0x101/0x102 traction; 0x011 heartbeat; the capture must hold it)
-# to the fault. The stall is tied when the witness's late intervals cover so
+# steering; 0x101/0x102 traction; 0x011 heartbeat; on an authenticated bus
+# (issue 16) their twins 0x110, 0x111/0x112 and 0x014, which stand for them;
+# the capture must hold it) to the fault. The stall is tied when the witness's late intervals cover so
 # much of that silence that the rest, the daemon's own share, is under half
 # the watchdog: the daemon sends every 20 ms (the DBC's cycle) and its measured gaps without a
 # witness line stayed under 41 ms; an own share of half the watchdog or more
@@ -65,9 +66,13 @@ stall_tied() {
         t = substr($1, 2, length($1) - 2) + 0
         if (t0 == "") t0 = t
         split($3, p, "#"); id = p[1]; d = p[2]
-        if (id == "100" || id == "101" || id == "102" || id == "011") {
-            if ((id in lastc) && t - lastc[id] > 0.03) { nc[id]++; cs[id, nc[id]] = lastc[id]; ce[id, nc[id]] = t }
-            lastc[id] = t
+        # an authenticated command counts as its plain twin (the PLC watches either)
+        cid0 = id
+        if (id == "110") cid0 = "100"; else if (id == "111") cid0 = "101"; else if (id == "112") cid0 = "102"; else if (id == "014") cid0 = "011"
+        if (cid0 == "100" || cid0 == "101" || cid0 == "102" || cid0 == "011") {
+            seen[cid0] = id
+            if ((cid0 in lastc) && t - lastc[cid0] > 0.03) { nc[cid0]++; cs[cid0, nc[cid0]] = lastc[cid0]; ce[cid0, nc[cid0]] = t }
+            lastc[cid0] = t
         }
         if (id == "200") {
             if (first != "" && t > tdone) { ng++; gs[ng] = pt; ge[ng] = t; exit }
@@ -118,7 +123,10 @@ stall_tied() {
             for (k = 1; k <= nc[c]; k++)
                 if (cs[c, k] >= w0 && cs[c, k] <= tf && ce[c, k] - cs[c, k] > sil) { sil = ce[c, k] - cs[c, k]; sa = cs[c, k]; sb = ce[c, k]; tcid = c }
         }
-        if (tcid == "") { print why "; the watched command is not in the capture, so the daemon CPU witness does not apply"; exit 1 }
+        if (tcid == "") {
+            for (j = 1; j <= ncid; j++) if (cid[j] in seen) { print why "; the watched command 0x" seen[cid[j]] " was not silent over 30 ms in that window (the PLC timed out with it on the bus), so the daemon CPU witness does not apply"; exit 1 }
+            print why "; the watched command is not in the capture, so the daemon CPU witness does not apply"; exit 1
+        }
         cov = 0; wl = ""; wn = 0; wcpu = ""
         while ((getline wline < witness) > 0) {
             wn++; split(wline, wf, " ")
@@ -131,10 +139,10 @@ stall_tied() {
         close(witness)
         if (wn == 0) { print why "; no daemon CPU witness (" witness " missing or empty)"; exit 1 }
         if (cov > 0 && (sil - cov) * 1000 < tw / 2) {
-            printf "the daemon'"'"'s CPU %s stood still %.0f ms of the %.0f ms silence of 0x%s before the %s (%.0f - %.0f = %.0f ms < %d ms, half the %d ms watchdog; dbw-timer-witness late %s s; first timeout fault at %.3f s)\n", wcpu, cov * 1000, sil * 1000, tcid, twhat, sil * 1000, cov * 1000, (sil - cov) * 1000, tw / 2, tw, wl, tf - t0
+            printf "the daemon'"'"'s CPU %s stood still %.0f ms of the %.0f ms silence of 0x%s before the %s (%.0f - %.0f = %.0f ms < %d ms, half the %d ms watchdog; dbw-timer-witness late %s s; first timeout fault at %.3f s)\n", wcpu, cov * 1000, sil * 1000, seen[tcid], twhat, sil * 1000, cov * 1000, (sil - cov) * 1000, tw / 2, tw, wl, tf - t0
             exit 0
         }
-        printf "%s; the daemon CPU witness covers %.0f ms of the %.0f ms silence of 0x%s (the rest %.0f ms >= %d ms, half the %d ms watchdog)\n", why, cov * 1000, sil * 1000, tcid, (sil - cov) * 1000, tw / 2, tw
+        printf "%s; the daemon CPU witness covers %.0f ms of the %.0f ms silence of 0x%s (the rest %.0f ms >= %d ms, half the %d ms watchdog)\n", why, cov * 1000, sil * 1000, seen[tcid], (sil - cov) * 1000, tw / 2, tw
         exit 1
     }' "$1"
 }
