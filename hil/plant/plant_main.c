@@ -2,7 +2,7 @@
  *
  *   dbw-plant --can IFACE --vehicle FILE --scenario FILE [--seed N]
  *             [--truth OUT.csv] [--duration S] [--dump-scenario]
- *             [--secoc-key FILE [--secoc-state FILE]]
+ *             [--secoc-key FILE [--secoc-state FILE]] [--wake-ms N]
  *
  * --secoc-key keys the PLCs (issue 16, dbw_plant_set_auth): they obey only
  * the authenticated commands; --secoc-state keeps their last accepted epoch
@@ -10,7 +10,11 @@
  *
  * One process, one epoll loop: a 1 ms timerfd on CLOCK_MONOTONIC drives the
  * emulator (dbw_plant_tick, always fixed 1 ms steps; when the loop is late it
- * catches up with several steps), the port's fd delivers the gateway's frames
+ * catches up with several steps; --wake-ms N, 1 to 10, wakes it every N ms
+ * instead: the same 1 ms physics steps, N at a time, and each frame still
+ * acts at its kernel receive time, but the frames the steps produce leave up
+ * to N - 1 ms late, in bursts; for a host that runs several plants, such as
+ * the fleet test's TCG VM), the port's fd delivers the gateway's frames
  * (each applied after the steps up to its kernel receive time), a signalfd
  * ends the run cleanly on SIGINT/SIGTERM. Frames produced by a step are sent
  * right after it (non-blocking; a full kernel queue is counted, the frame
@@ -45,7 +49,7 @@ static void usage(FILE *f)
 {
     fprintf(f, "usage: dbw-plant --can IFACE --vehicle FILE --scenario FILE [--seed N]\n"
                "                 [--truth OUT.csv] [--duration S] [--dump-scenario]\n"
-               "                 [--secoc-key FILE [--secoc-state FILE]]\n");
+               "                 [--secoc-key FILE [--secoc-state FILE]] [--wake-ms N]\n");
 }
 
 static dbw_time_ns mono_now(void)
@@ -108,6 +112,7 @@ struct run {
     uint64_t tx_fail;
     uint64_t max_catchup;
     uint64_t late_wakeups;
+    uint64_t wake_steps; /* steps per wake-up on time (--wake-ms) */
 };
 
 static void drain(struct run *r)
@@ -149,7 +154,7 @@ static int advance(struct run *r, dbw_time_ns target_ns, dbw_time_ns end_ns)
     }
     if (n > r->max_catchup)
         r->max_catchup = n;
-    if (n > 1)
+    if (n > r->wake_steps)
         r->late_wakeups++;
     return 0;
 }
@@ -187,6 +192,7 @@ int main(int argc, char **argv)
     uint64_t seed = 1;
     const char *secoc_key = NULL, *secoc_state = NULL;
     double duration_s = 0.0;
+    long wake_ms = 1;
     int dump = 0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
@@ -222,6 +228,17 @@ int main(int argc, char **argv)
             seed = strtoull(v, &end, 0);
             if (errno || *end || !*v) {
                 fprintf(stderr, "dbw-plant: --seed '%s': not an unsigned integer\n", v);
+                return 2;
+            }
+        } else if (!strcmp(a, "--wake-ms")) {
+            char *end;
+            errno = 0;
+            wake_ms = strtol(v, &end, 10);
+            if (errno || *end || !*v || wake_ms < 1 || wake_ms > 10) {
+                fprintf(stderr,
+                        "dbw-plant: --wake-ms '%s': must be a whole number of milliseconds in "
+                        "[1, 10]\n",
+                        v);
                 return 2;
             }
         } else if (!strcmp(a, "--duration")) {
@@ -262,6 +279,7 @@ int main(int argc, char **argv)
     struct run r;
     memset(&r, 0, sizeof r);
     r.port.fd = r.flood.fd = -1;
+    r.wake_steps = (uint64_t)wake_ms; /* a 1 ms step (DBW_PLANT_STEP_NS) per ms */
     if (dbw_plant_create(&veh, &scn, seed, &r.plant, &err) != DBW_OK) {
         fprintf(stderr, "dbw-plant: %s\n", err.msg);
         return 2;
@@ -344,7 +362,7 @@ int main(int argc, char **argv)
         return 1;
     }
     dbw_time_ns t0 = mono_now();
-    struct itimerspec its = {.it_interval = {0, 1000000},
+    struct itimerspec its = {.it_interval = {0, wake_ms * DBW_NS_PER_MS},
                              .it_value = {(time_t)((t0 + DBW_NS_PER_MS) / DBW_NS_PER_S),
                                           (long)((t0 + DBW_NS_PER_MS) % DBW_NS_PER_S)}};
     timerfd_settime(tfd, TFD_TIMER_ABSTIME, &its, NULL);
@@ -361,8 +379,8 @@ int main(int argc, char **argv)
         epoll_ctl(ep, EPOLL_CTL_ADD, ev.data.fd, &ev);
     }
     dbw_time_ns end_ns = duration_s > 0 ? (dbw_time_ns)(duration_s * 1e9) : INT64_MAX;
-    fprintf(stderr, "dbw-plant: running on %s (seed %" PRIu64 ", scenario %s)\n", ifname, seed,
-            scenario);
+    fprintf(stderr, "dbw-plant: running on %s (seed %" PRIu64 ", scenario %s, wake every %ld ms)\n",
+            ifname, seed, scenario, wake_ms);
     int rc = 0, stop = 0;
     while (!stop && dbw_plant_now(r.plant) < end_ns) {
         struct epoll_event evs[8];
