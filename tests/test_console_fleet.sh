@@ -8,7 +8,8 @@
 # the only one found; `ops` commands baja1 but may only watch baja3 and `watcher`
 # commands nothing (exit 6, DDS Security); a request written into baja1's
 # topics for baja2 is ignored by baja1, counted and logged; make-pki.sh
-# refuses a bad fleet file naming its line and makes nothing.
+# refuses a bad fleet file naming its line and makes nothing; `dbw-console
+# session` runs many verbs on one participant with the same rules.
 set -u
 BUILD=${BUILD:-build}
 n=0
@@ -83,6 +84,22 @@ tap $? "baja1 counts it in its telemetry and kept the speed ops set ($(grep -E '
 $CON --identity ops --vehicle baja2 status >"$tmp/out" 2>&1
 grep -q "^requests for other vehicles (ignored): 0" "$tmp/out" && grep -q "^speed: .*(set 0.000 m/s)" "$tmp/out"
 tap $? "baja2 got nothing of it ($(grep -E '^(speed|requests)' "$tmp/out" | tr '\n' ' '))"
+# a session: many verbs on one participant, each line's exit status after it
+printf '%s\n' '# a comment: skipped' 'status' '--vehicle baja2 speed 0.5' '--vehicle baja3 speed 0.5' \
+    '--vehicle baja2 status' '--vehicle baja2 fleet' '--bogus 1 status' \
+    '--vehicle baja2 --timeout 2 --request-vehicle baja1 stop' |
+    $CON --identity ops session >"$tmp/sess.out" 2>&1
+rc=$?
+ex=$(sed -n 's/^session: line \([0-9]*\) exit \([0-9]*\)$/\1:\2/p' "$tmp/sess.out" | tr '\n' ' ')
+[ "$rc" -eq 2 ] && [ "$ex" = "2:2 3:0 4:6 5:0 6:2 7:2 8:4 " ] &&
+    grep -q "^session: end: 7 verbs, 5 failed$" "$tmp/sess.out"
+r=$?; tap $r "a session runs one verb per line and ends each with its exit status (line:exit $ex; session exit $rc, the first failure)"
+[ $r -ne 0 ] && sed 's/^/#   /' "$tmp/sess.out"
+grep -q "3 vehicles on domain $DOM: give --vehicle NAME" "$tmp/sess.out" &&
+    grep -q "identity 'ops' may not publish rt/baja3/dbw/command" "$tmp/sess.out" &&
+    grep -q "^speed: .*(set 0.500 m/s)" "$tmp/sess.out" && grep -q "fleet is not a session verb" "$tmp/sess.out" &&
+    grep -q "unknown line option --bogus" "$tmp/sess.out" && grep -q "stop: no answer from the vehicle" "$tmp/sess.out"
+tap $? "in a session the fleet rules, DDS Security and the vehicle's answers are those of one-shot consoles"
 # one named vehicle left: read-only verbs use it, commands need --vehicle
 set -- $pids
 kill "$2" "$3" 2>/dev/null; wait "$2" "$3" 2>/dev/null

@@ -2,7 +2,16 @@
  *
  *   dbw-console [OPTIONS] COMMAND [ARGS]
  *     status | tasks | watch | start | stop | estop | speed V | path load FILE.csv |
- *     path show | tune KEY=VALUE... | log fetch OUT.csv | events | fleet
+ *     path show | tune KEY=VALUE... | log fetch OUT.csv | events | fleet | session
+ *
+ * session: one participant for many verbs, read from standard input one per
+ * line ("[--vehicle NAME] [--request-vehicle NAME] [--timeout S] VERB ARGS",
+ * words split at blanks, no quoting, '#' starts a comment line); each line's
+ * output ends with "session: line N exit RC" on stdout. Its security
+ * handshakes happen once, not per verb (in the TCG VM 10 to 20 s per
+ * vehicle). Between lines it keeps asserting its liveliness (a vehicle whose
+ * dds.lost_console acts on a lost console sees it alive) and following
+ * discovery. fleet, watch, session and --follow are not session verbs.
  *
  * Vehicles: on a fleet's domain each vehicle's topics are rt/NAME/dbw/...
  * (its [dds] vehicle); every verb but fleet talks to one: --vehicle NAME, or
@@ -20,6 +29,7 @@
  *   7 other DDS failure */
 #include <errno.h>
 #include <inttypes.h>
+#include <poll.h>
 #include <sys/resource.h>
 #include <math.h>
 #include <signal.h>
@@ -99,6 +109,10 @@ struct console {
     struct dbw_op_liveness veh; /* liveliness of the vehicle's telemetry writer */
     dbw_msgs_msg_dds__Telemetry_ tel;
     bool have_tel;
+    /* the endpoints one verb made (make_writer, make_reader, open_session):
+     * a session deletes them after the verb */
+    dds_entity_t made[16];
+    int n_made;
 };
 
 static volatile sig_atomic_t interrupted;
@@ -137,6 +151,15 @@ static int dds_fail(const struct dbw_error *e)
 {
     return fail(e->status == DBW_E_PERM ? EX_SECURITY : EX_DDS, "%s: %s",
                 dbw_status_name(e->status), e->msg);
+}
+
+/* Keep endpoint e of this verb for end_verb (a session's clean-up); e < 0
+ * passes through. */
+static dds_entity_t remember(struct console *c, dds_entity_t e)
+{
+    if (e > 0 && c->n_made < (int)(sizeof c->made / sizeof c->made[0]))
+        c->made[c->n_made++] = e;
+    return e;
 }
 
 static const char *mode_name(unsigned m)
@@ -219,6 +242,14 @@ static void pump_participants(struct console *c)
     }
 }
 
+/* The remote participant of key has shown an endpoint: its handshake is done. */
+static void mark_resolved(struct console *c, const dds_guid_t *key)
+{
+    for (int k = 0; k < c->n_parts; k++)
+        if (!memcmp(&c->parts[k].key, key, sizeof *key))
+            c->parts[k].resolved = true;
+}
+
 /* A participant with a reader is resolved too (a console that only reads). */
 static void pump_subscriptions(struct console *c)
 {
@@ -229,9 +260,7 @@ static void pump_subscriptions(struct console *c)
         for (int i = 0; i < n; i++) {
             const dds_builtintopic_endpoint_t *ep = buf[i];
             if (si[i].valid_data)
-                for (int k = 0; k < c->n_parts; k++)
-                    if (!memcmp(&c->parts[k].key, &ep->participant_key, sizeof ep->participant_key))
-                        c->parts[k].resolved = true;
+                mark_resolved(c, &ep->participant_key);
         }
         dds_return_loan(c->r_sub, buf, n);
     }
@@ -258,9 +287,7 @@ static void pump_discovery(struct console *c)
         for (int i = 0; i < n; i++) {
             const dds_builtintopic_endpoint_t *ep = buf[i];
             if (si[i].valid_data)
-                for (int k = 0; k < c->n_parts; k++)
-                    if (!memcmp(&c->parts[k].key, &ep->participant_key, sizeof ep->participant_key))
-                        c->parts[k].resolved = true;
+                mark_resolved(c, &ep->participant_key);
             int k = 0;
             while (k < c->n_pubs && c->pubs[k].ih != si[i].instance_handle)
                 k++;
@@ -450,7 +477,7 @@ static int open_session(struct console *c)
     /* the reader keeps a copy of the listener (Cyclone copies it on create):
      * ours is deleted here (LeakSanitizer found the 216-byte object) */
     dds_listener_t *l = dbw_op_dds_liveness_listener(&c->veh);
-    c->r_tel = dbw_op_dds_reader(c->pp, DBW_OP_T_TELEMETRY, &c->dds, l, &e);
+    c->r_tel = remember(c, dbw_op_dds_reader(c->pp, DBW_OP_T_TELEMETRY, &c->dds, l, &e));
     dds_delete_listener(l);
     if (c->r_tel < 0)
         return dds_fail(&e);
@@ -466,6 +493,7 @@ static void close_session(struct console *c)
             dds_delete(dom);
     }
     c->pp = 0;
+    c->n_made = 0; /* deleted with the participant */
 }
 
 /* No remote participant taken 10 s after joining while Cyclone refused
@@ -558,7 +586,7 @@ static int make_writer(struct console *c, enum dbw_op_topic t, dds_entity_t *w)
 {
     struct dbw_error e = {0};
     char tn[DBW_OP_TOPIC_NAME_LEN];
-    *w = dbw_op_dds_writer(c->pp, t, &c->dds, &e);
+    *w = remember(c, dbw_op_dds_writer(c->pp, t, &c->dds, &e));
     if (*w < 0) {
         if (e.status == DBW_E_PERM)
             return fail(EX_SECURITY,
@@ -575,7 +603,7 @@ static int make_reader(struct console *c, enum dbw_op_topic t, dds_entity_t *r)
 {
     struct dbw_error e = {0};
     char tn[DBW_OP_TOPIC_NAME_LEN];
-    *r = dbw_op_dds_reader(c->pp, t, &c->dds, NULL, &e);
+    *r = remember(c, dbw_op_dds_reader(c->pp, t, &c->dds, NULL, &e));
     if (*r < 0) {
         if (e.status == DBW_E_PERM)
             return fail(
@@ -827,7 +855,8 @@ static int cmd_status(struct console *c)
     printf("tuning in use: id %" PRIu64 "\n", t->tuning_id);
     /* the full tuning, if this identity may read it */
     struct dbw_error e = {0};
-    dds_entity_t r = dbw_op_dds_reader(c->pp, DBW_OP_T_TUNING_ACTIVE, &c->dds, NULL, &e);
+    dds_entity_t r =
+        remember(c, dbw_op_dds_reader(c->pp, DBW_OP_T_TUNING_ACTIVE, &c->dds, NULL, &e));
     if (r > 0) {
         double t_end = now_s() + 1.0;
         while (now_s() < t_end) {
@@ -1261,6 +1290,11 @@ static void usage(FILE *f)
         "                         its telemetry (refreshed every --interval s; --count N tables;\n"
         "                         --expect N waits for N vehicles; --stats: discovery, latency, "
         "CPU)\n"
+        "  session                the verbs on standard input, one per line, on one participant\n"
+        "                         (one security handshake per vehicle for all of them); a line:\n"
+        "                         [--vehicle NAME] [--request-vehicle NAME] [--timeout S] VERB "
+        "ARGS;\n"
+        "                         each ends with 'session: line N exit RC' on stdout\n"
         "options:\n"
         "  --domain N             DDS domain (default 0)\n"
         "  --vehicle NAME         the vehicle (its [dds] vehicle); required when the domain has\n"
@@ -1285,6 +1319,261 @@ static void usage(FILE *f)
         "exit: 0 done, 1 input error, 2 usage, 3 refused by the vehicle (its reason), 4 no vehicle "
         "or no\n"
         "      answer in time, 5 vehicle lost, 6 refused by DDS Security, 7 other DDS failure\n");
+}
+
+/* ---- verbs and the session ------------------------------------------------ */
+
+/* A verb line: the verb, its arguments and what they parse to. */
+struct verb {
+    const char *cmd;
+    int nargs;
+    char **args;
+    double speed; /* speed V */
+};
+
+/* The usage errors of verb v, found before it touches DDS (a one-shot
+ * console: before joining the domain); reads the file of `path load`. Sets
+ * c->commanding. Returns 0 or the exit status after its message. In a session
+ * (in_session) fleet, watch and session are refused. */
+static int check_verb(struct console *c, struct verb *v, bool in_session)
+{
+    const char *cmd = v->cmd;
+    int nargs = v->nargs;
+    char **args = v->args;
+    if (!strcmp(cmd, "speed")) {
+        char *end = NULL;
+        if (nargs != 1 || (v->speed = strtod(args[0], &end), end == args[0] || *end))
+            return fail(EX_USAGEX, "speed: give one number in m/s");
+    } else if (!strcmp(cmd, "path")) {
+        if (!(nargs == 2 && !strcmp(args[0], "load")) && !(nargs == 1 && !strcmp(args[0], "show")))
+            return fail(EX_USAGEX, "path: 'path load FILE.csv' or 'path show'");
+        if (!strcmp(args[0], "load") && read_path(args[1])) /* a bad file, before joining */
+            return EX_INPUT;
+    } else if (!strcmp(cmd, "log")) {
+        if (nargs != 2 || strcmp(args[0], "fetch"))
+            return fail(EX_USAGEX, "log: 'log fetch OUT.csv'");
+    } else if (!strcmp(cmd, "tune")) {
+        if (nargs < 1)
+            return fail(EX_USAGEX, "tune: give KEY=VALUE...");
+    } else if (in_session &&
+               (!strcmp(cmd, "fleet") || !strcmp(cmd, "watch") || !strcmp(cmd, "session"))) {
+        return fail(EX_USAGEX, "%s is not a session verb (run it as a console of its own)", cmd);
+    } else if (strcmp(cmd, "status") && strcmp(cmd, "tasks") && strcmp(cmd, "watch") &&
+               strcmp(cmd, "start") && strcmp(cmd, "stop") && strcmp(cmd, "estop") &&
+               strcmp(cmd, "events") && strcmp(cmd, "fleet")) {
+        fprintf(stderr, "dbw-console: unknown command '%s'\n", cmd);
+        if (!in_session)
+            usage(stderr);
+        return EX_USAGEX;
+    } else if (nargs > 0) { /* e.g. an option after the command: it would be ignored */
+        return fail(EX_USAGEX, "%s takes no arguments (got '%s'; options go before the command)",
+                    cmd, args[0]);
+    }
+    c->commanding = !strcmp(cmd, "start") || !strcmp(cmd, "stop") || !strcmp(cmd, "estop") ||
+                    !strcmp(cmd, "speed") || !strcmp(cmd, "tune") ||
+                    (!strcmp(cmd, "path") && !strcmp(args[0], "load"));
+    return 0;
+}
+
+/* Choose the vehicle and run verb v (checked by check_verb; not fleet) on
+ * the joined domain. Returns its exit status. */
+static int run_verb(struct console *c, const struct verb *v)
+{
+    const char *cmd = v->cmd;
+    char **args = v->args;
+    int rc = open_session(c);
+    if (rc)
+        return rc;
+    if (!strcmp(cmd, "status"))
+        rc = cmd_status(c);
+    else if (!strcmp(cmd, "tasks"))
+        rc = cmd_tasks(c);
+    else if (!strcmp(cmd, "watch"))
+        rc = cmd_watch(c);
+    else if (!strcmp(cmd, "start"))
+        rc = cmd_command(c, DBW_OP_CMD_START, 0);
+    else if (!strcmp(cmd, "stop"))
+        rc = cmd_command(c, DBW_OP_CMD_STOP, 0);
+    else if (!strcmp(cmd, "estop"))
+        rc = cmd_command(c, DBW_OP_CMD_ESTOP, 0);
+    else if (!strcmp(cmd, "speed"))
+        rc = cmd_command(c, DBW_OP_CMD_SET_SPEED, v->speed);
+    else if (!strcmp(cmd, "path"))
+        rc = !strcmp(args[0], "load") ? cmd_path_load(c) : cmd_path_show(c);
+    else if (!strcmp(cmd, "tune"))
+        rc = cmd_tune(c, v->nargs, v->args);
+    else if (!strcmp(cmd, "log"))
+        rc = cmd_log_fetch(c, args[1]);
+    else if (!strcmp(cmd, "events"))
+        rc = cmd_events(c);
+    return rc;
+}
+
+/* After a session's verb: delete the endpoints (and their topic entities)
+ * it made and forget its vehicle, so the next line starts clean. Returns 0,
+ * or EX_DDS when DDS refused a delete (named). */
+static int end_verb(struct console *c)
+{
+    int rc = 0;
+    for (int k = c->n_made - 1; k >= 0; k--) {
+        dds_entity_t tp = dds_get_topic(c->made[k]);
+        dds_return_t d = dds_delete(c->made[k]);
+        if (d == DDS_RETCODE_OK && tp > 0)
+            d = dds_delete(tp);
+        if (d != DDS_RETCODE_OK && !rc)
+            rc = fail(EX_DDS, "session: deleting the endpoints of that verb: %s", dds_strretcode(d));
+    }
+    c->n_made = 0;
+    c->r_tel = 0;
+    c->vehicle[0] = 0;
+    c->dds.vehicle = NULL;
+    c->have_tel = false;
+    atomic_store(&c->veh.alive, 0);
+    atomic_store(&c->veh.lost, 0);
+    atomic_store(&c->veh.left, 0);
+    atomic_store(&c->veh.deadline_missed, 0);
+    atomic_store(&c->veh.matched, 0);
+    c->commanding = false;
+    return rc;
+}
+
+/* One session line: per-line options, then the verb. Returns its exit
+ * status (0 for a blank or comment line, *blank set). */
+static int session_line(struct console *c, char *line, bool *blank)
+{
+    char *argv[64];
+    int argc = 0;
+    char *save = NULL;
+    for (char *w = strtok_r(line, " \t\r", &save); w; w = strtok_r(NULL, " \t\r", &save)) {
+        if (argc == 64)
+            return fail(EX_USAGEX, "session: more than 64 words on one line");
+        argv[argc++] = w;
+    }
+    *blank = argc == 0 || argv[0][0] == '#';
+    if (*blank)
+        return 0;
+    const double timeout_s = c->timeout_s;
+    c->vehicle_opt = NULL;
+    c->req_vehicle_set = false;
+    int i = 0, rc = 0;
+    for (; i < argc && argv[i][0] == '-' && argv[i][1] == '-'; i += 2) {
+        const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
+        struct dbw_error e = {0};
+        if (strcmp(a, "--vehicle") && strcmp(a, "--request-vehicle") && strcmp(a, "--timeout")) {
+            rc = fail(EX_USAGEX,
+                      "session: unknown line option %s (a line takes --vehicle, "
+                      "--request-vehicle and --timeout)",
+                      a);
+            break;
+        }
+        if (!v) {
+            rc = fail(EX_USAGEX, "session: %s needs a value", a);
+            break;
+        }
+        if (!strcmp(a, "--timeout")) {
+            char *end = NULL;
+            double t = strtod(v, &end);
+            if (end == v || *end || !(t > 0 && t <= 3600)) {
+                rc = fail(EX_USAGEX, "session: --timeout must be in (0, 3600] s (got '%s')", v);
+                break;
+            }
+            c->timeout_s = t;
+        } else if (dbw_op_validate_vehicle_name(v, &e) != DBW_OK) {
+            rc = fail(EX_USAGEX, "%s: %s", a, e.msg);
+            break;
+        } else if (!strcmp(a, "--vehicle")) {
+            c->vehicle_opt = v;
+        } else {
+            dbw_op_strlcpy(c->req_vehicle, v, sizeof c->req_vehicle);
+            c->req_vehicle_set = true;
+        }
+    }
+    if (!rc && i >= argc)
+        rc = fail(EX_USAGEX, "session: a line with options and no verb");
+    if (!rc) {
+        struct verb v = {.cmd = argv[i], .nargs = argc - i - 1, .args = argv + i + 1};
+        rc = check_verb(c, &v, true);
+        if (!rc)
+            rc = run_verb(c, &v);
+        int erc = end_verb(c);
+        if (!rc)
+            rc = erc;
+    }
+    c->timeout_s = timeout_s;
+    c->vehicle_opt = NULL;
+    return rc;
+}
+
+/* dbw-console session: verbs from standard input on one participant, until
+ * end of input or ^C. Returns 0 when every verb exited 0, else the exit
+ * status of the first that did not (each line's is in its "session: line N
+ * exit RC"). */
+static int cmd_session(struct console *c)
+{
+    static char buf[8192], line[8192];
+    size_t len = 0;
+    bool eof = false, overlong = false;
+    int lineno = 0, verbs = 0, failed = 0, first_rc = 0;
+    setvbuf(stdout, NULL, _IOLBF, 0);
+    printf("session: joined domain %u as %s; one verb per line on standard input\n",
+           (unsigned)c->dds.domain_id, c->identity ? c->identity : "(no security)");
+    while (!interrupted) {
+        char *nl = memchr(buf, '\n', len);
+        if (!nl && !eof && len < sizeof buf - 1) {
+            struct pollfd pfd = {.fd = STDIN_FILENO, .events = POLLIN};
+            int pr = poll(&pfd, 1, 20);
+            if (pr > 0) {
+                ssize_t r = read(STDIN_FILENO, buf + len, sizeof buf - 1 - len);
+                if (r == 0)
+                    eof = true;
+                else if (r > 0)
+                    len += (size_t)r;
+                else if (errno != EINTR && errno != EAGAIN)
+                    return fail(EX_INPUT, "session: standard input: %s", strerror(errno));
+            } else if (pr < 0 && errno != EINTR) {
+                return fail(EX_INPUT, "session: standard input: %s", strerror(errno));
+            }
+            /* between lines: stay alive and follow discovery */
+            dds_assert_liveliness(c->pp);
+            pump_discovery(c);
+            continue;
+        }
+        if (!nl && len == 0)
+            break; /* end of input */
+        size_t n = nl ? (size_t)(nl - buf) : len;
+        bool whole = nl != NULL || eof;
+        memcpy(line, buf, n);
+        line[n] = 0;
+        len -= nl ? n + 1 : n;
+        memmove(buf, buf + (nl ? n + 1 : n), len);
+        if (!whole || overlong) { /* a line longer than the buffer: refused whole */
+            overlong = !whole;
+            if (whole) {
+                lineno++;
+                failed++;
+                int rc = fail(EX_USAGEX, "session: line %d is longer than %zu bytes", lineno,
+                              sizeof buf - 2);
+                first_rc = first_rc ? first_rc : rc;
+                printf("session: line %d exit %d\n", lineno, rc);
+            }
+            continue;
+        }
+        lineno++;
+        bool blank = false;
+        int rc = session_line(c, line, &blank);
+        if (blank)
+            continue;
+        verbs++;
+        fflush(stdout);
+        printf("session: line %d exit %d\n", lineno, rc);
+        if (rc) {
+            failed++;
+            first_rc = first_rc ? first_rc : rc;
+        }
+    }
+    printf("session: end: %d verb%s, %d failed%s\n", verbs, verbs == 1 ? "" : "s", failed,
+           interrupted ? " (interrupted)" : "");
+    return first_rc;
 }
 
 int main(int argc, char **argv)
@@ -1418,76 +1707,25 @@ int main(int argc, char **argv)
         c.identity = NULL;
     }
 
-    const char *cmd = argv[i];
-    int nargs = argc - i - 1;
-    char **args = argv + i + 1;
-    /* usage errors before joining the domain */
-    double speed = 0;
-    if (!strcmp(cmd, "speed")) {
-        char *end = NULL;
-        if (nargs != 1 || (speed = strtod(args[0], &end), end == args[0] || *end))
-            return fail(EX_USAGEX, "speed: give one number in m/s");
-    } else if (!strcmp(cmd, "path")) {
-        if (!(nargs == 2 && !strcmp(args[0], "load")) && !(nargs == 1 && !strcmp(args[0], "show")))
-            return fail(EX_USAGEX, "path: 'path load FILE.csv' or 'path show'");
-        if (!strcmp(args[0], "load") && read_path(args[1])) /* a bad file, before joining */
-            return EX_INPUT;
-    } else if (!strcmp(cmd, "log")) {
-        if (nargs != 2 || strcmp(args[0], "fetch"))
-            return fail(EX_USAGEX, "log: 'log fetch OUT.csv'");
-    } else if (!strcmp(cmd, "tune")) {
-        if (nargs < 1)
-            return fail(EX_USAGEX, "tune: give KEY=VALUE...");
-    } else if (strcmp(cmd, "status") && strcmp(cmd, "tasks") && strcmp(cmd, "watch") &&
-               strcmp(cmd, "start") && strcmp(cmd, "stop") && strcmp(cmd, "estop") &&
-               strcmp(cmd, "events") && strcmp(cmd, "fleet")) {
-        fprintf(stderr, "dbw-console: unknown command '%s'\n", cmd);
-        usage(stderr);
-        return EX_USAGEX;
-    } else if (nargs > 0) { /* e.g. an option after the command: it would be ignored */
-        return fail(EX_USAGEX, "%s takes no arguments (got '%s'; options go before the command)",
-                    cmd, args[0]);
-    }
-    c.commanding = !strcmp(cmd, "start") || !strcmp(cmd, "stop") || !strcmp(cmd, "estop") ||
-                   !strcmp(cmd, "speed") || !strcmp(cmd, "tune") ||
-                   (!strcmp(cmd, "path") && !strcmp(args[0], "load"));
+    struct verb v = {.cmd = argv[i], .nargs = argc - i - 1, .args = argv + i + 1};
+    bool session = !strcmp(v.cmd, "session");
+    if (session && v.nargs > 0)
+        return fail(EX_USAGEX, "session takes no arguments (its verbs come on standard input)");
+    if (session && c.follow)
+        return fail(EX_USAGEX, "--follow is not for a session (events ends after its history)");
+    int rc = session ? 0 : check_verb(&c, &v, false); /* usage errors before joining the domain */
+    if (rc)
+        return rc;
     signal(SIGINT, on_sigint);
     signal(SIGTERM, on_sigint);
     dds_set_log_sink(log_sink, NULL);
-    int rc = open_domain(&c);
-    if (!rc && !strcmp(cmd, "fleet")) {
+    rc = open_domain(&c);
+    if (!rc && session)
+        rc = cmd_session(&c);
+    else if (!rc && !strcmp(v.cmd, "fleet"))
         rc = cmd_fleet(&c, expect);
-        close_session(&c);
-        return rc;
-    }
-    if (!rc)
-        rc = open_session(&c);
-    if (rc) {
-        close_session(&c);
-        return rc;
-    }
-    if (!strcmp(cmd, "status"))
-        rc = cmd_status(&c);
-    else if (!strcmp(cmd, "tasks"))
-        rc = cmd_tasks(&c);
-    else if (!strcmp(cmd, "watch"))
-        rc = cmd_watch(&c);
-    else if (!strcmp(cmd, "start"))
-        rc = cmd_command(&c, DBW_OP_CMD_START, 0);
-    else if (!strcmp(cmd, "stop"))
-        rc = cmd_command(&c, DBW_OP_CMD_STOP, 0);
-    else if (!strcmp(cmd, "estop"))
-        rc = cmd_command(&c, DBW_OP_CMD_ESTOP, 0);
-    else if (!strcmp(cmd, "speed"))
-        rc = cmd_command(&c, DBW_OP_CMD_SET_SPEED, speed);
-    else if (!strcmp(cmd, "path"))
-        rc = !strcmp(args[0], "load") ? cmd_path_load(&c) : cmd_path_show(&c);
-    else if (!strcmp(cmd, "tune"))
-        rc = cmd_tune(&c, nargs, args);
-    else if (!strcmp(cmd, "log"))
-        rc = cmd_log_fetch(&c, args[1]);
-    else if (!strcmp(cmd, "events"))
-        rc = cmd_events(&c);
+    else if (!rc)
+        rc = run_verb(&c, &v);
     close_session(&c);
     return rc;
 }
