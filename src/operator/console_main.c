@@ -9,9 +9,9 @@
  * words split at blanks, no quoting, '#' starts a comment line); each line's
  * output ends with "session: line N exit RC" on stdout. Its security
  * handshakes happen once, not per verb (in the TCG VM 10 to 20 s per
- * vehicle). Between lines it keeps asserting its liveliness (a vehicle whose
- * dds.lost_console acts on a lost console sees it alive) and following
- * discovery. fleet, watch, session and --follow are not session verbs.
+ * vehicle). Each verb's endpoints are deleted after it, as a one-shot
+ * console's are at its exit; between lines it asserts its liveliness and
+ * follows discovery. fleet, watch, session and --follow are not session verbs.
  *
  * Vehicles: on a fleet's domain each vehicle's topics are rt/NAME/dbw/...
  * (its [dds] vehicle); every verb but fleet talks to one: --vehicle NAME, or
