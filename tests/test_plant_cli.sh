@@ -9,11 +9,11 @@ n=0
 tap() { n=$((n + 1)); if [ "$1" -eq 0 ]; then echo "ok $n - $2"; else echo "not ok $n - $2"; fi; }
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 for bad in 0 11 2.5 abc -3 ""; do
-    "$P" --can nosuchcan0 --vehicle src/control/params/minibaja.ini --wake-ms "$bad" >"$tmp/out" 2>&1; rc=$?
+    "$P" --can nosuchcan0 --vehicle src/control/params/minibaja.ini --scenario hil/gateway/plant-exp2.ini --wake-ms "$bad" >"$tmp/out" 2>&1; rc=$?
     [ $rc -eq 2 ] && grep -q "^dbw-plant: --wake-ms '$bad': must be a whole number of milliseconds in \[1, 10\]" "$tmp/out"
     tap $? "--wake-ms '$bad' is refused by name, exit 2 (exit $rc: $(head -n 1 "$tmp/out"))"
 done
-"$P" --can nosuchcan0 --vehicle src/control/params/minibaja.ini --wake-ms 5 >"$tmp/out" 2>&1; rc=$?
+"$P" --can nosuchcan0 --vehicle src/control/params/minibaja.ini --scenario hil/gateway/plant-exp2.ini --wake-ms 5 >"$tmp/out" 2>&1; rc=$?
 [ $rc -eq 2 ] && ! grep -q -- "--wake-ms" "$tmp/out" && grep -q "nosuchcan0" "$tmp/out"
 tap $? "--wake-ms 5 is taken: the next error is the missing interface (exit $rc: $(head -n 1 "$tmp/out"))"
 "$P" --help | grep -q -- "\[--wake-ms N\]"

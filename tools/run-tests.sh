@@ -250,18 +250,6 @@ selected() { [ -z "$HIL_TESTS" ] && return 0; case " $HIL_TESTS " in *" $1 "*) r
 # (hil/vm --systemd), HIL_SYSTEMD=1 inside it; the other boot leaves them out.
 systemd_test() { case $(basename "$1") in test_unit_systemd.sh) return 0 ;; esac; return 1; }
 in_this_boot() { if [ "${HIL_SYSTEMD:-0}" = 1 ]; then systemd_test "$1"; else ! systemd_test "$1"; fi; }
-# The three-vehicle fleet (tests/hil/test_fleet.sh, issue 18) is opt-in: three
-# daemons and three plants fill the TCG VM's two vCPUs (measured: about 170 %
-# of 200 % idle, README "A fleet on one domain"), it takes 6 to 10 min there,
-# and it is not yet reliable in it (a driving daemon starved into a PLC
-# CMD_TIMEOUT). HIL_WITH_FLEET=1, or HIL_TESTS naming it, runs it.
-optin_skip() {
-    case $(basename "$1") in
-        test_fleet.sh) case " $HIL_TESTS " in *" test_fleet "*) return 1 ;; esac
-                       [ "${HIL_WITH_FLEET:-0}" = 1 ] && return 1; return 0 ;;
-    esac
-    return 1
-}
 hil_inside() {
     # the daemon CPU witness (tests/hil/stall.sh) for the whole boot: on the
     # last CPU (the daemon's), above every daemon thread, into tmpfs (a write to
@@ -278,7 +266,6 @@ hil_inside() {
         [ -f "$t" ] || continue
         selected "$(basename "$t" .sh)" || continue
         in_this_boot "$t" || continue
-        optin_skip "$t" && continue
         name=$(basename "$t" .sh)
         echo "# ---- $name"
         s0=$(date +%s)
@@ -385,7 +372,7 @@ hil_systemd() {
 hil() {
     echo "== HIL tests (hil/vm)"
     out=$log/hil.log
-    hil/vm -- env BUILD="$BUILD" HIL_TIMEOUT_S="$HIL_TIMEOUT_S" HIL_TESTS="$HIL_TESTS" HIL_WITH_FLEET="${HIL_WITH_FLEET:-0}" tools/run-tests.sh hil-inside >"$out" 2>&1 &
+    hil/vm -- env BUILD="$BUILD" HIL_TIMEOUT_S="$HIL_TIMEOUT_S" HIL_TESTS="$HIL_TESTS" tools/run-tests.sh hil-inside >"$out" 2>&1 &
     vm_pid=$!
     hil_watch "$vm_pid" "$out"
     wait "$vm_pid"
@@ -401,15 +388,12 @@ hil() {
         [ -f "$t" ] || continue
         selected "$(basename "$t" .sh)" || continue
         systemd_test "$t" && continue
-        optin_skip "$t" && continue
         grep -q "^# ---- $(basename "$t" .sh) took " "$out" ||
             echo "# runner: not ok: $t did not run to its end in the VM (no '# ---- $(basename "$t" .sh) took' line)" >>"$out"
     done
     count "$out" hil 0
     hil_skip=$((hil_skip + c_skip))
     printf '  %-34s %s\n' hil "$(grep -E '^ok ' "$out" | grep -vci '# skip') ok, $(grep -cE '^not ok |^# runner: not ok' "$out") not ok, $c_skip skipped (log: $out)"
-    optin_skip tests/hil/test_fleet.sh &&
-        printf '  %-34s %s\n' hil-fleet "not run (opt-in: HIL_WITH_FLEET=1, three vehicles in the VM, 6 to 10 min)"
     # The systemd boot (tests/hil/test_unit_systemd.sh, issue 14) is not part of
     # make test: one more VM boot (about 2 min) would take make test past its
     # 25 min (README, "systemd"). HIL_WITH_SYSTEMD=1, or HIL_TESTS naming it, runs it.

@@ -18,13 +18,17 @@
 # DDS Security; stopping baja2 leaves baja1 driving; baja1 drives to the end
 # of its path; a daemon that exits leaves the other two on the domain.
 #
-# The TCG VM is nearly full with three vehicles: measured inside it, all
-# idle, CPU 0 92 % busy with the three plants (SCHED_FIFO) and CPU 1 68 %
-# with the three daemons (26 % each). The daemons keep their RT threads (with
-# them at SCHED_OTHER two driving daemons missed their steering commands while
-# a console handshook: PLC CMD_TIMEOUT, SAFE_STOP), so the consoles, which
-# are SCHED_OTHER, are slow there (the first `fleet` took 108 s): every console
-# call gets 240 s. This test is opt-in (tools/run-tests.sh, HIL_WITH_FLEET=1).
+# The TCG VM is nearly full with three vehicles (session 11, measured inside
+# it, all idle: CPU 0 92 % busy with the three plants at SCHED_FIFO waking
+# every 1 ms, CPU 1 68 % with the three daemons, 26 % each), and each
+# console process is a new secure participant whose handshakes take 10 to
+# 20 s per vehicle there. So: the plants wake every 5 ms (dbw-plant
+# --wake-ms 5: the same 1 ms physics steps, their frames up to 4 ms late);
+# the daemons keep their RT threads (at SCHED_OTHER two driving daemons
+# missed their steering commands while a console handshook: PLC CMD_TIMEOUT,
+# SAFE_STOP); ops drives through one `dbw-console session` (one participant,
+# one handshake per vehicle for every verb of the test) and the watcher
+# through one `fleet` table for the whole test plus one refused start.
 #
 # A check about a driving vehicle may skip only when that vehicle's daemon is
 # in a timeout-type SAFE_STOP tied to a measured VM stall (tests/hil/stall.sh
@@ -117,7 +121,7 @@ start_vehicle() {
     pids="$pids $!"
     # shellcheck disable=SC2086 # prt: words
     $nsx $prt $B/dbw-plant --can vcan0 --vehicle src/control/params/minibaja.ini \
-        --scenario hil/gateway/plant-exp2.ini >/dev/null 2>"$work/plant$k.err" &
+        --scenario hil/gateway/plant-exp2.ini --wake-ms 5 >/dev/null 2>"$work/plant$k.err" &
     pids="$pids $!"
     sleep 0.3
     V=$top/$SEC/baja$k
@@ -138,15 +142,13 @@ start_vehicle 1
 start_vehicle 2 --set control.controller=pure_pursuit
 start_vehicle 3
 
-# con IDENTITY ARGS...: the console in its namespace, discovering the three
-# vehicles; output in $work/out, status in $rc. conv K IDENTITY ARGS...: the
-# console for vehicle bajaK (--vehicle bajaK, discovery of that vehicle's host
-# only: one security handshake per call, not three, in the TCG VM).
+# conv K IDENTITY ARGS...: a one-shot console for vehicle bajaK (--vehicle
+# bajaK, discovery of that vehicle's host only: one security handshake, not
+# three); output in $work/out, status in $rc.
 # A call that found no vehicle while DDS Security refused the vehicles'
 # discovery (the console names it: Cyclone's start-up race, see README "A
 # fleet on one domain") is repeated, at most twice, with a RETRY line: nothing
 # was sent by it (the console sends only to a vehicle it found).
-con() { con_in dds_c "$@"; }
 conv() { k=$1; id=$2; shift 2; con_in "dds_c$k" "$id" --vehicle "baja$k" "$@"; }
 con_in() {
     cfg=$1 id=$2; shift 2
@@ -203,52 +205,80 @@ check_drive() {
     nok "$text"; for k in "$@"; do tied "$k"; diag "$why"; done
 }
 
-con watcher --timeout 400 --expect 3 --count 1 --stats fleet
-if [ "$rc" -eq 0 ] && has "^baja1 *IDLE" && has "^baja2 *IDLE" && has "^baja3 *IDLE"; then
-    ok "fleet: the watcher lists the three vehicles, IDLE ($(sed -n 's/^fleet: vehicles \([0-9]*\).*discovery: \(.*\)$/\1 vehicles; \2/p' "$work/out"))"
-    show 5
+# ---- the watcher's fleet table; ops's session ---------------------------------------------
+monitor
+i=0
+while [ $i -lt 400 ] && ! { [ "$(mode_of baja1)" = IDLE ] && [ "$(mode_of baja2)" = IDLE ] && [ "$(mode_of baja3)" = IDLE ]; }; do
+    sleep 1; i=$((i + 1))
+    kill -0 "$mon" 2>/dev/null || break
+done
+if [ "$(mode_of baja1)" = IDLE ] && [ "$(mode_of baja2)" = IDLE ] && [ "$(mode_of baja3)" = IDLE ]; then
+    ok "fleet: the watcher's table lists the three vehicles, IDLE (after about $i s)"
+    tail -n 5 "$work/mon.out" | sed 's/^/#   /'
 else
-    nok "fleet: the watcher lists the three vehicles (exit $rc)"; show 20
+    nok "fleet: the watcher's table lists the three vehicles, IDLE (after $i s)"; tail -n 20 "$work/mon.out" | sed 's/^/#   /'
     for k in 1 2 3; do tail -n 5 "$work/gw$k.log" | sed "s/^/#   gw$k: /"; done
     echo "1..$n"; exit 0
 fi
-monitor
-con ops start
+# ops: one session for the whole test (dbw-console session, verbs on a FIFO)
+mkfifo "$work/ops.in"
+ip netns exec dbwfl_c env CYCLONEDDS_URI="file://$work/dds_c.xml" $B/dbw-console --domain $DOM \
+    --timeout $T --lease $LEASE --sec-dir "$SEC" --identity ops session <"$work/ops.in" >"$work/ops.out" 2>&1 &
+sess_pid=$!
+pids="$pids $sess_pid"
+exec 3>"$work/ops.in"
+lines=0
+# sess LINE: one verb in ops's session; its output in $work/out, its exit status in $rc
+sess() {
+    lines=$((lines + 1))
+    from=$(wc -c <"$work/ops.out")
+    echo "$*" >&3
+    i=0
+    while [ "$(grep -c '^session: line [0-9]* exit' "$work/ops.out")" -lt $lines ]; do
+        if ! kill -0 "$sess_pid" 2>/dev/null || [ $i -ge $((T * 5 + 50)) ]; then
+            tail -c +$((from + 1)) "$work/ops.out" >"$work/out"; rc=99
+            diag "the ops session ended or did not answer '$*' (waited $((i / 5)) s)"; return
+        fi
+        sleep 0.2; i=$((i + 1))
+    done
+    tail -c +$((from + 1)) "$work/ops.out" >"$work/out"
+    rc=$(sed -n 's/^session: line [0-9]* exit \([0-9]*\)$/\1/p' "$work/out" | tail -n 1)
+}
+sess start
 if [ "$rc" -eq 2 ] && has "give --vehicle"; then
-    ok "a start without --vehicle on a fleet is refused, naming the vehicles found ($(cat "$work/out"))"
+    ok "a start without --vehicle on a fleet is refused, naming the vehicles found ($(grep -m 1 'give --vehicle' "$work/out"))"
 else nok "a start without --vehicle on a fleet is refused (exit $rc)"; show; fi
 # ---- paths: baja1 the exp2 S-path (LGPC), baja2 a lane change from its start pose (pure pursuit)
 awk -F, 'NR <= 2 || /^#/ { if ($0 ~ /^x/) print "x,y"; next } { printf "%.4f,%.4f\n", $1 + 1, $2 + 1.5 }' \
     hil/track/paths/lane_change_single.csv >"$work/lane.csv"
 good=0
 # (the speed: [run] speed_m_s, 1 m/s)
-conv 1 ops path load hil/paths/exp2-s-path.csv; [ "$rc" -eq 0 ] || { good=1; show; }
-conv 2 ops path load "$work/lane.csv"; [ "$rc" -eq 0 ] || { good=1; show; }
+sess --vehicle baja1 path load hil/paths/exp2-s-path.csv; [ "$rc" -eq 0 ] || { good=1; show; }
+sess --vehicle baja2 path load "$work/lane.csv"; [ "$rc" -eq 0 ] || { good=1; show; }
 if [ $good -eq 0 ]; then ok "ops loads a different path into baja1 and into baja2"
 else nok "ops loads a different path into baja1 and into baja2"; fi
 
 # ---- refusals -----------------------------------------------------------------------------
-conv 1 ops --request-vehicle baja2 --timeout 120 start # discovery and the ack that does not come share it
+sess --vehicle baja1 --request-vehicle baja2 --timeout 30 start # no ack comes: 30 s
 r1=$rc
-conv 1 ops events
+sess --vehicle baja1 events
 if [ "$r1" -eq 4 ] && has "ignored: it is for vehicle 'baja2', this is 'baja1' (1 ignored so far)" &&
     [ "$(mode_of baja1)" = IDLE ]; then
     ok "a start written into baja1's topics for baja2 is ignored by baja1 (it stays IDLE), counted and logged ($(grep -o "command [0-9]* from [^ ]* ignored.*" "$work/out" | head -n 1))"
 else nok "a start for baja2 on baja1's topics is ignored, counted and logged (exit $r1, baja1 $(mode_of baja1))"; show; fi
-conv 3 ops start
+sess --vehicle baja3 start
 if [ "$rc" -eq 6 ] && has "identity 'ops' may not publish rt/baja3/dbw/command"; then
-    ok "ops may only observe baja3: its start is refused by DDS Security ($(cat "$work/out"))"
+    ok "ops may only observe baja3: its start is refused by DDS Security ($(grep -m 1 'refused by DDS Security' "$work/out"))"
 else nok "ops may only observe baja3: its start is refused (exit $rc)"; show; fi
 conv 1 watcher start
 if [ "$rc" -eq 6 ] && has "identity 'watcher' may not publish rt/baja1/dbw/command"; then ok "the watcher's start is refused by DDS Security"
 else nok "the watcher's start is refused (exit $rc)"; show; fi
 m3=$(mode_of baja3)
-[ -n "$m3" ] || { sleep 5; m3=$(mode_of baja3); } # the monitor's first table
 if [ "$m3" = IDLE ]; then ok "baja3 is IDLE (it obeyed nothing)"; else nok "baja3 is IDLE (mode '$m3')"; fi
 
 # ---- two vehicles driving at once ------------------------------------------------------------
-conv 1 ops start; s1=$rc
-conv 2 ops start; s2=$rc
+sess --vehicle baja1 start; s1=$rc
+sess --vehicle baja2 start; s2=$rc
 sleep 4
 good=1
 [ "$s1" -eq 0 ] && [ "$s2" -eq 0 ] && [ "$(mode_of baja1)" = RUNNING ] && [ "$(mode_of baja2)" = RUNNING ] &&
@@ -256,7 +286,7 @@ good=1
 check_drive $good "ops drives baja1 and baja2 at once (starts exit $s1 $s2), the fleet shows both RUNNING and baja3 IDLE" 1 2
 for k in 1 2 3; do diag "$(row_of baja$k)"; done
 sleep 4
-conv 2 ops stop; st2=$rc
+sess --vehicle baja2 stop; st2=$rc
 good=1; [ "$st2" -eq 0 ] && wait_mode baja2 IDLE 30 && good=0
 check_drive $good "stop of baja2 accepted and baja2 brakes to IDLE" 2
 diag "$(row_of baja2)"
@@ -268,6 +298,12 @@ check_drive $good "baja1 drove its S-path to the end and stopped (IDLE)" 1
 for k in 1 2; do
     if grep -q "mode SAFE_STOP" "$work/gw$k.log"; then diag "baja$k: $(grep -o 'mode SAFE_STOP: .*' "$work/gw$k.log" | head -n 1)"; fi
 done
+exec 3>&-
+i=0
+while [ $i -lt 50 ] && kill -0 "$sess_pid" 2>/dev/null; do sleep 0.2; i=$((i + 1)); done
+if grep -q "^session: end: $lines verbs, 3 failed$" "$work/ops.out"; then
+    ok "ops's session ends at the end of its input: $lines verbs on one participant, the 3 refusals its only failures"
+else nok "ops's session ends at the end of its input with $lines verbs, 3 failed ($(tail -n 1 "$work/ops.out"))"; fi
 
 # ---- a vehicle leaves: the others stay ------------------------------------------------------
 # shellcheck disable=SC2154 # gw3: set by start_vehicle's eval
