@@ -1421,7 +1421,8 @@ static int end_verb(struct console *c)
         if (d == DDS_RETCODE_OK && tp > 0)
             d = dds_delete(tp);
         if (d != DDS_RETCODE_OK && !rc)
-            rc = fail(EX_DDS, "session: deleting the endpoints of that verb: %s", dds_strretcode(d));
+            rc =
+                fail(EX_DDS, "session: deleting the endpoints of that verb: %s", dds_strretcode(d));
     }
     c->n_made = 0;
     c->r_tel = 0;
