@@ -5,7 +5,8 @@
 # security. Its telemetry offers a 2 s deadline; a console asking for 1 s is
 # never matched by DDS and used to say "no telemetry". It now says which
 # values disagree, with both, and exits 2 (usage) at once; a console with the
-# vehicle's lease, or a longer one, sees the telemetry.
+# vehicle's lease, or a longer one, sees the telemetry. The fleet table says
+# it in that vehicle's row.
 set -u
 BUILD=${BUILD:-build}
 n=0
@@ -38,4 +39,9 @@ for cmd in status watch; do
         sed 's/^/#   /' "$tmp/out"
     fi
 done
+# the fleet table cannot exit on it (other vehicles may match): the row says it
+$CON --lease 1 --timeout 3 --expect 1 fleet >"$tmp/out" 2>&1; rc=$?
+[ "$rc" -eq 4 ] && grep -q "^(unnamed: rt/dbw) .*(no telemetry: its lease is longer than this console's --lease)" "$tmp/out"
+r=$?; tap $r "fleet with --lease 1 against a 2 s vehicle says so in the vehicle's row (exit $rc)"
+[ $r -ne 0 ] && sed 's/^/#   /' "$tmp/out"
 echo "1..$n"

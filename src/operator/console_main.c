@@ -1140,8 +1140,17 @@ static void print_fleet(const struct console *c, const struct fleet_row *rows, b
         const struct fleet_row *f = &rows[v];
         const char *name = shown_name(c->seen[v].name);
         if (!f->have) {
+            /* a vehicle whose lease (its telemetry deadline) is longer than our
+             * --lease never matches (check_lease_mismatch): say so in its row */
+            dds_requested_incompatible_qos_status_t iq;
+            bool lease = f->r > 0 &&
+                         dds_get_requested_incompatible_qos_status(f->r, &iq) == DDS_RETCODE_OK &&
+                         iq.total_count > 0 && iq.last_policy_id == DDS_DEADLINE_QOS_POLICY_ID;
             printf("%-20s %-8s %9s %9s %8s %8s %7s %6s  %s\n", name, "-", "-", "-", "-", "-", "-",
-                   "-", c->seen[v].writers > 0 ? "(no telemetry yet)" : "(gone)");
+                   "-",
+                   c->seen[v].writers == 0 ? "(gone)"
+                   : lease ? "(no telemetry: its lease is longer than this console's --lease)"
+                           : "(no telemetry yet)");
         } else {
             const dbw_msgs_msg_dds__Telemetry_ *t = &f->tel;
             printf("%-20s %-8s %9.2f %9.2f %8.3f %8.2f %7s %6.1f  %s%s\n", name, mode_name(t->mode),
