@@ -259,7 +259,7 @@ if [ $good -eq 0 ]; then ok "ops loads a different path into baja1 and into baja
 else nok "ops loads a different path into baja1 and into baja2"; fi
 
 # ---- refusals -----------------------------------------------------------------------------
-sess --vehicle baja1 --request-vehicle baja2 --timeout 30 start # no ack comes: 30 s
+sess --vehicle baja1 --request-vehicle baja2 --timeout 10 start # no ack comes: 10 s (the session has matched baja1 already)
 r1=$rc
 sess --vehicle baja1 events
 if [ "$r1" -eq 4 ] && has "ignored: it is for vehicle 'baja2', this is 'baja1' (1 ignored so far)" &&
