@@ -18,6 +18,16 @@ SCNS=${DBW_RUN_SCENARIOS:-"exp2-s-path-r10 exp2-s-path-mpc fault-override fault-
 [ "$SCNS" = all ] && SCNS=$ALL
 n=0
 tap() { n=$((n + 1)); if [ "$1" -eq 0 ]; then echo "ok $n - $2"; else echo "not ok $n - $2"; fi; }
+. tests/hil/stall.sh
+# tap_run OK TEXT DIR: a check of what a run of DIR did; a failure is a skip
+# only when the run's last attempt (hil/run retries up to its limit, each
+# tied to a stall) ended in a timeout-type fault tied to a measured VM stall
+# on its own bus (tests/hil/stall.sh, as check_run.sh does for its checks)
+tap_run() {
+    if [ "$1" -ne 0 ] && why=$(STALL_WITNESS=$3/witness.txt stall_tied "$3/bus.log"); then
+        n=$((n + 1)); echo "ok $n - $2 # SKIP the run's last attempt was cut short by a VM stall: $why"
+    else tap "$1" "$2"; fi
+}
 hil/run no-such-scenario --no-report >/dev/null 2>"$ART/nosuch.err"; rc=$?
 [ $rc -eq 2 ] && grep -q "HIL scenarios:" "$ART/nosuch.err"; tap $? "an unknown scenario is refused with the list (exit $rc)"
 hil/run sim-9ms-fastdrive-cascade --no-report >/dev/null 2>"$ART/offline.err"; rc=$?
@@ -44,7 +54,7 @@ if [ -d "$d" ]; then
     # the console's own words: path accepted, start accepted, the run log fetched over DDS
     samples=$(($(wc -l <"$d/run-console.csv" 2>/dev/null || echo 1) - 1))
     grep -q '^path (.* points): accepted' "$d/console.log" && grep -q '^start: accepted' "$d/console.log" && [ "$samples" -ge 100 ]
-    tap $? "dbw-console loaded the path, started the run and fetched its run log over DDS ($samples samples; $(grep -c '^\$ dbw-console' "$d/console.log" 2>/dev/null) console calls)"
+    tap_run $? "dbw-console loaded the path, started the run and fetched its run log over DDS ($samples samples; $(grep -c '^\$ dbw-console' "$d/console.log" 2>/dev/null) console calls)" "$d"
     grep -q 'hil/run: .* s  mode RUNNING' "$d/hil-run.out"
     tap $? "hil/run printed a progress line with elapsed time, mode and s ($(tr '\r' '\n' <"$d/hil-run.out" | grep 'mode RUNNING' | tail -1 | sed 's/  */ /g'))"
     # its output is a file here: progress comes as separate lines (not one
