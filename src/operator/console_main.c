@@ -109,8 +109,10 @@ struct console {
     struct dbw_op_liveness veh; /* liveliness of the vehicle's telemetry writer */
     dbw_msgs_msg_dds__Telemetry_ tel;
     bool have_tel;
-    /* the endpoints one verb made (make_writer, make_reader, open_session):
-     * a session deletes them after the verb */
+    /* the endpoints one verb made (make_writer, make_reader, open_session,
+     * cmd_status): a session deletes them after the verb. A verb makes at
+     * most 4 (tune: the telemetry reader, its writer and two readers), so the
+     * 16 places never fill (remember would then leave one to the participant) */
     dds_entity_t made[16];
     int n_made;
 };
