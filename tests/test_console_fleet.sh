@@ -100,6 +100,20 @@ grep -q "3 vehicles on domain $DOM: give --vehicle NAME" "$tmp/sess.out" &&
     grep -q "^speed: .*(set 0.500 m/s)" "$tmp/sess.out" && grep -q "fleet is not a session verb" "$tmp/sess.out" &&
     grep -q "unknown line option --bogus" "$tmp/sess.out" && grep -q "stop: no answer from the vehicle" "$tmp/sess.out"
 tap $? "in a session the fleet rules, DDS Security and the vehicle's answers are those of one-shot consoles"
+# a session's malformed lines: each refused with its reason (exit 2), nothing
+# sent, the next line still runs; an over-long line counts as one failed verb
+{ printf '%s\n' '--timeout' '--timeout nan status' '--vehicle bad-name status' '--vehicle baja1' 'status a b'
+    head -c 9000 /dev/zero | tr '\0' x; printf '\n--vehicle baja1 status\n'; } |
+    $CON --identity ops session >"$tmp/sess2.out" 2>&1
+rc=$?
+ex=$(sed -n 's/^session: line \([0-9]*\) exit \([0-9]*\)$/\1:\2/p' "$tmp/sess2.out" | tr '\n' ' ')
+[ "$rc" -eq 2 ] && [ "$ex" = "1:2 2:2 3:2 4:2 5:2 6:2 7:0 " ] && grep -q "^session: end: 7 verbs, 6 failed$" "$tmp/sess2.out" &&
+    grep -q "session: --timeout needs a value" "$tmp/sess2.out" && grep -q "got 'nan'" "$tmp/sess2.out" &&
+    grep -q "vehicle name 'bad-name'" "$tmp/sess2.out" && grep -q "a line with options and no verb" "$tmp/sess2.out" &&
+    grep -q "status takes no arguments" "$tmp/sess2.out" && grep -q "line 6 is longer than 8190 bytes" "$tmp/sess2.out" &&
+    grep -q "^vehicle: baja1" "$tmp/sess2.out"
+r=$?; tap $r "a session refuses each malformed line with its reason and runs the next (line:exit $ex)"
+[ $r -ne 0 ] && sed 's/^/#   /' "$tmp/sess2.out" | head -n 20
 # one named vehicle left: read-only verbs use it, commands need --vehicle
 set -- $pids
 kill "$2" "$3" 2>/dev/null; wait "$2" "$3" 2>/dev/null

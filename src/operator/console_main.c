@@ -1562,6 +1562,7 @@ static int cmd_session(struct console *c)
             overlong = !whole;
             if (whole) {
                 lineno++;
+                verbs++;
                 failed++;
                 int rc = fail(EX_USAGEX, "session: line %d is longer than %zu bytes", lineno,
                               sizeof buf - 2);
